@@ -1,0 +1,35 @@
+# Entry points of the dock suite. Every target first runs the idempotent set-up
+# (scripts/setup.sh: venv, packages, colcon build; a no-op when up to date).
+#   make demo    run the main job (./dock demo)
+#   make test    the whole test suite with real rclpy + Fast DDS
+#                (PYTEST_ARGS="tests/test_install.py -x" replaces the default "tests")
+#   make lint    ruff check
+#   make bench   benchmarks/run_all.py
+SHELL := /bin/bash
+.SHELLFLAGS := -euo pipefail -c
+ROOT := $(abspath $(dir $(lastword $(MAKEFILE_LIST))))
+SETUP := bash $(ROOT)/scripts/setup.sh
+ENV := cd $(ROOT) && source scripts/env.sh
+LINT_PATHS := $(wildcard $(addprefix $(ROOT)/,ros2_ws/src tests benchmarks))
+PYTEST_ARGS ?=
+
+.PHONY: setup demo test lint bench
+
+setup:
+	@$(SETUP)
+
+demo: setup
+	@cd $(ROOT) && ./dock demo
+
+# pytest exit 5 ("no tests collected") counts as a failure.
+test: setup
+	@$(ENV) && rc=0 && python -m pytest $(if $(PYTEST_ARGS),$(PYTEST_ARGS),tests) || rc=$$?; \
+	if [ "$$rc" -eq 5 ]; then echo "make test: pytest collected no tests" >&2; exit 1; fi; \
+	exit "$$rc"
+
+lint: setup
+	@$(ENV) && ruff check $(LINT_PATHS)
+
+bench: setup
+	@$(ENV) && if [ -f benchmarks/run_all.py ]; then python benchmarks/run_all.py; \
+	else echo "make bench: benchmarks/run_all.py does not exist yet" >&2; fi

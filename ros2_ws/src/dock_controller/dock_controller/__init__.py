@@ -1,0 +1,2 @@
+"""MR damper and clutch/brake control (controller_node), PSO stiffness optimisation
+(optimizer_node)."""

@@ -1,0 +1,421 @@
+"""Time integration of the Kane model, one system or a whole batch at once.
+
+Two methods, the user's choice:
+
+* ``METHOD_DOPRI5``: Dormand–Prince 5(4) with error control (rtol/atol per state
+  component, FSAL, step-size controller with safety factor 0.9, growth limited to
+  [0.2, 5]). Local error per step is below ``atol + rtol·|x|``; see README for the
+  measured global accuracy.
+* ``METHOD_RK4``: classical fixed-step Runge–Kutta 4 with step ``dt``.
+
+Both integrate each interval between *breakpoints* separately: the start and end of
+every load segment (so a pulse's discontinuity is never stepped over: the
+integrator stops exactly at it and restarts on the other side) and every output
+sample time. Within an interval the load is one linear function of time.
+
+While stepping, the peaks of |x4|, |x5|, |x6|, |x10| are tracked, including the
+extremum inside a step (cubic Hermite interpolation with the joint rates at both
+ends), and the state is checked for non-finite values.
+
+The batch entry point runs systems in parallel (numba ``prange``, both cores),
+each system with its own stiffness and damping: the shape of MuJoCo's
+``rollout``, without a Python loop per system.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from dock_sim.kane_model import N_STATE, derivative, make_workspace
+
+METHOD_DOPRI5 = 0
+METHOD_RK4 = 1
+
+STATUS_OK = 0
+STATUS_NONFINITE = 1
+STATUS_STEP_UNDERFLOW = 2
+STATUS_MAX_STEPS = 3
+STATUS_SINGULAR_MASS_MATRIX = 4
+STATUS_TEXT = {
+    STATUS_OK: "ok",
+    STATUS_NONFINITE: "non-finite state",
+    STATUS_STEP_UNDERFLOW: "step size underflow",
+    STATUS_MAX_STEPS: "maximum number of steps reached",
+    STATUS_SINGULAR_MASS_MATRIX: "mass matrix J(x) not positive definite",
+}
+
+# Dormand–Prince 5(4) tableau.
+_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
+_A = np.array(
+    [
+        [0, 0, 0, 0, 0, 0],
+        [1 / 5, 0, 0, 0, 0, 0],
+        [3 / 40, 9 / 40, 0, 0, 0, 0],
+        [44 / 45, -56 / 15, 32 / 9, 0, 0, 0],
+        [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0, 0],
+        [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656, 0],
+        [35 / 384, 0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84],
+    ]
+)
+_E = np.array(
+    [71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40]
+)
+
+#: Joint positions (x4, x5, x6, x10) and rates (y4, y5, y6, y10) in the state.
+_JX = np.array([4, 5, 6, 10])
+_JY = np.array([14, 15, 16, 20])
+#: sin(85°): beyond it the Euler angles x1..x3 are flagged as near-singular.
+EULER_WARN_SIN = float(np.sin(np.deg2rad(85.0)))
+
+
+@njit(cache=True, inline="always")
+def _load_at(t, seg, seg_t0, seg_t1, seg_w0, seg_w1, out):  # noqa: ANN001, ANN202
+    """Wrench of load segment ``seg`` at time t (zero if seg < 0)."""
+    if seg < 0:
+        out[:] = 0.0
+        return
+    span = seg_t1[seg] - seg_t0[seg]
+    a = 0.0 if span <= 0.0 else (t - seg_t0[seg]) / span
+    for i in range(6):
+        out[i] = seg_w0[seg, i] + a * (seg_w1[seg, i] - seg_w0[seg, i])
+
+
+@njit(cache=True)
+def _segment_of(tm, seg_t0, seg_t1):  # noqa: ANN001, ANN202
+    """Index of the load segment containing time tm (interval midpoint), or -1."""
+    for i in range(seg_t0.shape[0]):
+        if seg_t0[i] <= tm < seg_t1[i]:
+            return i
+    return -1
+
+
+@njit(cache=True)
+def _track_peaks(t, h, x0, x1, peaks, peak_times):  # noqa: ANN001, ANN202
+    """Update joint peaks over one step [t, t+h] with a cubic Hermite interpolant."""
+    for j in range(4):
+        p0 = x0[_JX[j]]
+        p1 = x1[_JX[j]]
+        v0 = x0[_JY[j]] * h
+        v1 = x1[_JY[j]] * h
+        if abs(p1) > peaks[j]:
+            peaks[j] = abs(p1)
+            peak_times[j] = t + h
+        # p(s) = p0 + v0 s + c s^2 + e s^3 on s in [0, 1]
+        c = 3.0 * (p1 - p0) - 2.0 * v0 - v1
+        e = 2.0 * (p0 - p1) + v0 + v1
+        # p'(s) = v0 + 2 c s + 3 e s^2
+        qa, qb, qc = 3.0 * e, 2.0 * c, v0
+        roots = np.empty(2)
+        n = 0
+        if abs(qa) < 1e-300:
+            if abs(qb) > 1e-300:
+                roots[0] = -qc / qb
+                n = 1
+        else:
+            disc = qb * qb - 4.0 * qa * qc
+            if disc >= 0.0:
+                sq = np.sqrt(disc)
+                roots[0] = (-qb - sq) / (2.0 * qa)
+                roots[1] = (-qb + sq) / (2.0 * qa)
+                n = 2
+        for i in range(n):
+            s = roots[i]
+            if 0.0 < s < 1.0:
+                val = abs(p0 + s * (v0 + s * (c + s * e)))
+                if val > peaks[j]:
+                    peaks[j] = val
+                    peak_times[j] = t + s * h
+
+
+@njit(cache=True)
+def _all_finite(x):  # noqa: ANN001, ANN202
+    for i in range(x.shape[0]):
+        if not np.isfinite(x[i]):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _normalise_quaternion(x):  # noqa: ANN001, ANN202
+    n = np.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + x[3] * x[3])
+    for i in range(4):
+        x[i] /= n
+
+
+@njit(cache=True)
+def integrate_one(
+    state: np.ndarray,
+    t_start: float,
+    t_end: float,
+    seg_t0: np.ndarray,
+    seg_t1: np.ndarray,
+    seg_w0: np.ndarray,
+    seg_w1: np.ndarray,
+    mass: np.ndarray,
+    inertia: np.ndarray,
+    d: np.ndarray,
+    r: np.ndarray,
+    stiffness: np.ndarray,
+    damping: np.ndarray,
+    method: int,
+    rtol: float,
+    atol: float,
+    dt: float,
+    h_init: float,
+    max_steps: int,
+    sample_times: np.ndarray,
+    samples: np.ndarray,
+    peaks: np.ndarray,
+    peak_times: np.ndarray,
+    info: np.ndarray,
+) -> int:
+    """Integrate one system in place from t_start to t_end.
+
+    Args:
+        state: (23,) in/out.
+        seg_t0, seg_t1: (L,) load segment start/end times [s]; seg_w0/seg_w1 (L, 6)
+            the wrench at the start/end of each segment (linear in between, zero
+            outside every segment).
+        mass, inertia, d, r: Table 2 arrays.
+        stiffness, damping: (4,) joint K and B (SI).
+        method: METHOD_DOPRI5 or METHOD_RK4.
+        rtol, atol: DOPRI5 tolerances; dt: RK4 step; h_init: first DOPRI5 step
+            (≤ 0: automatic). max_steps: limit on accepted + rejected steps.
+        sample_times: (S,) increasing output times within [t_start, t_end].
+        samples: (S, 23) out, the state at each sample time.
+        peaks, peak_times: (4,) in/out running peaks of |x4|, |x5|, |x6|, |x10|.
+        info: (4,) out: accepted steps, rejected steps, last step size, time reached.
+
+    Returns:
+        A STATUS_* code.
+    """
+    n = N_STATE
+    # breakpoints: t_start, t_end, every load segment bound and sample time inside
+    nb = 2 + 2 * seg_t0.shape[0] + sample_times.shape[0]
+    bp = np.empty(nb)
+    bp[0] = t_start
+    bp[1] = t_end
+    m = 2
+    for i in range(seg_t0.shape[0]):
+        for tb in (seg_t0[i], seg_t1[i]):
+            if t_start < tb < t_end:
+                bp[m] = tb
+                m += 1
+    for i in range(sample_times.shape[0]):
+        if t_start < sample_times[i] < t_end:
+            bp[m] = sample_times[i]
+            m += 1
+    bp = np.unique(bp[:m])
+
+    k = np.empty((7, n))
+    x_new = np.empty(n)
+    x_tmp = np.empty(n)
+    wrench = np.empty(6)
+    ws = make_workspace()
+    accepted = 0
+    rejected = 0
+    h = h_init
+    status = STATUS_OK
+    si = 0
+    # samples at exactly t_start
+    while si < sample_times.shape[0] and sample_times[si] <= t_start:
+        samples[si, :] = state
+        si += 1
+    t = t_start
+    if not _all_finite(state):
+        info[3] = t
+        return STATUS_NONFINITE
+    for ib in range(bp.shape[0] - 1):
+        a, b = bp[ib], bp[ib + 1]
+        seg = _segment_of(0.5 * (a + b), seg_t0, seg_t1)
+        t = a
+        if method == METHOD_RK4:
+            nsteps = int(np.ceil((b - a) / dt - 1e-9))
+            if nsteps < 1:
+                nsteps = 1
+            hs = (b - a) / nsteps
+            for _ in range(nsteps):
+                for stage in range(4):
+                    cs = 0.0 if stage == 0 else (0.5 if stage < 3 else 1.0)
+                    for i in range(n):
+                        if stage == 0:
+                            x_tmp[i] = state[i]
+                        elif stage < 3:
+                            x_tmp[i] = state[i] + 0.5 * hs * k[stage - 1, i]
+                        else:
+                            x_tmp[i] = state[i] + hs * k[2, i]
+                    _load_at(t + cs * hs, seg, seg_t0, seg_t1, seg_w0, seg_w1, wrench)
+                    if not derivative(
+                        x_tmp, wrench, mass, inertia, d, r, stiffness, damping, k[stage], ws
+                    ):
+                        status = STATUS_SINGULAR_MASS_MATRIX
+                        break
+                if status != 0:
+                    break
+                for i in range(n):
+                    x_new[i] = state[i] + hs / 6.0 * (
+                        k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i]
+                    )
+                _normalise_quaternion(x_new)
+                if not _all_finite(x_new):
+                    status = STATUS_NONFINITE
+                    break
+                _track_peaks(t, hs, state, x_new, peaks, peak_times)
+                state[:] = x_new
+                t += hs
+                accepted += 1
+                if accepted >= max_steps:
+                    status = STATUS_MAX_STEPS
+                    break
+            h = hs
+        else:
+            _load_at(a, seg, seg_t0, seg_t1, seg_w0, seg_w1, wrench)
+            if not derivative(state, wrench, mass, inertia, d, r, stiffness, damping, k[0], ws):
+                status = STATUS_SINGULAR_MASS_MATRIX
+                break
+            if h <= 0.0:
+                # Hairer's starting step heuristic (simplified)
+                d0 = 0.0
+                d1 = 0.0
+                for i in range(n):
+                    sc = atol + rtol * abs(state[i])
+                    d0 += (state[i] / sc) ** 2
+                    d1 += (k[0, i] / sc) ** 2
+                d0 = np.sqrt(d0 / n)
+                d1 = np.sqrt(d1 / n)
+                h = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+                h = min(h, 1e-3)
+            if not (np.isfinite(h) and h > 0.0):
+                status = STATUS_STEP_UNDERFLOW
+                break
+            while t < b:
+                if accepted + rejected >= max_steps:
+                    status = STATUS_MAX_STEPS
+                    break
+                last = False
+                if t + h >= b - 1e-12 * max(1.0, abs(b)):
+                    h_step = b - t
+                    last = True
+                else:
+                    h_step = h
+                bad = False
+                for stage in range(1, 7):
+                    for i in range(n):
+                        acc = 0.0
+                        for j in range(stage):
+                            acc += _A[stage, j] * k[j, i]
+                        x_tmp[i] = state[i] + h_step * acc
+                    _load_at(
+                        t + _C[stage] * h_step, seg, seg_t0, seg_t1, seg_w0, seg_w1, wrench
+                    )
+                    if not derivative(
+                        x_tmp, wrench, mass, inertia, d, r, stiffness, damping, k[stage], ws
+                    ):
+                        bad = True
+                        break
+                # the last stage point is the 5th-order solution (FSAL)
+                x_new[:] = x_tmp
+                err = 1e10
+                if not bad:
+                    err = 0.0
+                    for i in range(n):
+                        e = 0.0
+                        for j in range(7):
+                            e += _E[j] * k[j, i]
+                        e *= h_step
+                        sc = atol + rtol * max(abs(state[i]), abs(x_new[i]))
+                        err += (e / sc) ** 2
+                    err = np.sqrt(err / n)
+                    if not np.isfinite(err):
+                        err = 1e10
+                if err <= 1.0:
+                    _normalise_quaternion(x_new)
+                    if not _all_finite(x_new):
+                        status = STATUS_NONFINITE
+                        break
+                    _track_peaks(t, h_step, state, x_new, peaks, peak_times)
+                    state[:] = x_new
+                    k[0, :] = k[6, :]
+                    t = b if last else t + h_step
+                    accepted += 1
+                    fac = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** -0.2))
+                    if not last or fac < 1.0:
+                        h = h_step * fac
+                else:
+                    rejected += 1
+                    h = h_step * max(0.2, 0.9 * err ** -0.2)
+                    if h < 1e-14 * max(1.0, abs(t)):
+                        status = STATUS_STEP_UNDERFLOW
+                        break
+            if status != 0:
+                break
+        while si < sample_times.shape[0] and sample_times[si] <= t + 1e-12 * max(1.0, abs(t)):
+            samples[si, :] = state
+            si += 1
+    info[0] = accepted
+    info[1] = rejected
+    info[2] = h
+    info[3] = t
+    return status
+
+
+@njit(cache=True, parallel=True)
+def integrate_batch(
+    states: np.ndarray,
+    t_start: float,
+    t_end: float,
+    seg_t0: np.ndarray,
+    seg_t1: np.ndarray,
+    seg_w0: np.ndarray,
+    seg_w1: np.ndarray,
+    mass: np.ndarray,
+    inertia: np.ndarray,
+    d: np.ndarray,
+    r: np.ndarray,
+    stiffness: np.ndarray,
+    damping: np.ndarray,
+    method: int,
+    rtol: float,
+    atol: float,
+    dt: float,
+    max_steps: int,
+    sample_times: np.ndarray,
+    samples: np.ndarray,
+    peaks: np.ndarray,
+    peak_times: np.ndarray,
+    info: np.ndarray,
+    status: np.ndarray,
+) -> None:
+    """Integrate B systems in parallel; every array has the batch axis first.
+
+    states (B, 23) in/out; stiffness, damping (B, 4); samples (B, S, 23) out;
+    peaks, peak_times (B, 4) in/out; info (B, 4) out; status (B,) out.
+    """
+    for b in prange(states.shape[0]):
+        status[b] = integrate_one(
+            states[b],
+            t_start,
+            t_end,
+            seg_t0,
+            seg_t1,
+            seg_w0,
+            seg_w1,
+            mass,
+            inertia,
+            d,
+            r,
+            stiffness[b],
+            damping[b],
+            method,
+            rtol,
+            atol,
+            dt,
+            -1.0,
+            max_steps,
+            sample_times,
+            samples[b],
+            peaks[b],
+            peak_times[b],
+            info[b],
+        )

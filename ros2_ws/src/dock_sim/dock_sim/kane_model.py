@@ -1,0 +1,538 @@
+"""The integrated 10-DOF Kane model of the docking mechanism on its free-floating base.
+
+Implements the paper's Section 3 (eq. 1 to 17) with the corrections listed in
+DESIGN.md ("Known misprints"):
+
+* generalised coordinates x1..x10 and speeds y1..y10 exactly as eq. (1): y1..y3 the
+  base angular velocity in the inertial frame, y4..y6 the Gyro-X/Y/Z joint rates,
+  y7..y9 the velocity of the base frame origin, y10 the Slide-Z rate;
+* rotations eq. (2), (3): A_1 = Rot(X,x1)·Rot(Y,x2)·Rot(Z,x3), A_2 = A_1·Rot(X,x4),
+  A_3 = A_2·Rot(Y,x5), A_4 = A_3·Rot(Z,x6), A_5 = A_4;
+* partial angular velocities W_k (eq. 6 to 8) and partial linear velocities V_k of
+  every centroid (eq. 9 to 12, with the identity for the base's linear speeds for
+  every segment, including k = 5);
+* joint springs and dampers (eq. 13) enter as generalised forces -K·x - B·y of
+  their own coordinate (the action/reaction pair on adjacent segments, eq. 14,
+  contributes exactly that through the partial velocities);
+* external force at the tip of segment 5 and torque on segment 5, both in the
+  inertial frame, projected with the tip's partial velocity and W_5 (eq. 14, one
+  frame for force and lever arm);
+* inertia tensors in the inertial frame A_k·I_k·A_kᵀ (eq. 15, 17), so that
+  J(x)·ẏ = f(x, y, t) with J = Σ m_k V_kᵀV_k + W_kᵀ I_k⁰ W_k (eq. 17).
+
+The base attitude is carried as a unit quaternion instead of the Euler angles of
+eq. (5), which are singular at x2 = ±90° (DESIGN.md); x1..x3 are derived from it
+for output (see :mod:`dock_sim.attitude`).
+
+State vector layout (``N_STATE`` = 23 floats per system)::
+
+    0..3    base attitude quaternion (w, x, y, z), frame 1 → inertial
+    4..6    x4, x5, x6   Gyro-X, Gyro-Y, Gyro-Z joint angles [rad]
+    7..9    x7, x8, x9   base frame origin position, inertial [m]
+    10      x10          Slide-Z displacement [m]
+    11..20  y1..y10      generalised speeds [rad/s | m/s]
+    21      energy dissipated by the four joint dampers [J]
+    22      work done by the external load [J]
+
+Everything here is compiled with numba; no rclpy, no Python objects.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+N_STATE = 23
+N_DOF = 10
+IDX_QUAT = slice(0, 4)
+IDX_X = slice(4, 11)  # x4..x10
+IDX_Y = slice(11, 21)  # y1..y10
+IDX_DISSIPATED = 21
+IDX_WORK = 22
+#: Positions of x4, x5, x6, x10 (the four joints) in the state vector.
+JOINT_STATE_INDEX = np.array([4, 5, 6, 10])
+#: Positions of y4, y5, y6, y10 in the state vector.
+JOINT_RATE_INDEX = np.array([14, 15, 16, 20])
+#: Positions of y4, y5, y6, y10 in the generalised-speed vector y (0-based).
+JOINT_DOF = np.array([3, 4, 5, 9])
+
+
+@njit(cache=True)
+def quat_to_rot(q: np.ndarray, out: np.ndarray) -> None:
+    """Rotation matrix (3, 3) of the unit quaternion q = (w, x, y, z)."""
+    n = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    w, x, y, z = q[0] / n, q[1] / n, q[2] / n, q[3] / n
+    out[0, 0] = 1.0 - 2.0 * (y * y + z * z)
+    out[0, 1] = 2.0 * (x * y - w * z)
+    out[0, 2] = 2.0 * (x * z + w * y)
+    out[1, 0] = 2.0 * (x * y + w * z)
+    out[1, 1] = 1.0 - 2.0 * (x * x + z * z)
+    out[1, 2] = 2.0 * (y * z - w * x)
+    out[2, 0] = 2.0 * (x * z - w * y)
+    out[2, 1] = 2.0 * (y * z + w * x)
+    out[2, 2] = 1.0 - 2.0 * (x * x + y * y)
+
+
+@njit(cache=True, inline="always")
+def _cross(a0, a1, a2, b0, b1, b2):  # noqa: ANN001, ANN202 - numba scalar helper
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
+@njit(cache=True)
+def segment_kinematics(
+    state: np.ndarray,
+    d: np.ndarray,
+    r: np.ndarray,
+    rot: np.ndarray,
+    W: np.ndarray,
+    V: np.ndarray,
+    Vtip: np.ndarray,
+    pos: np.ndarray,
+    alpha_b: np.ndarray,
+    acc_b: np.ndarray,
+    omega: np.ndarray,
+    rho: np.ndarray,
+    vec: np.ndarray,
+) -> None:
+    """Rotations, partial velocities and velocity-product accelerations (eq. 2 to 12).
+
+    Args:
+        state: (23,) state vector (layout in the module docstring).
+        d, r: (5, 3) Table 2 joint and centroid vectors in each segment frame.
+        rot: (5, 3, 3) out, A_k⁰.
+        W: (5, 3, 10) out, partial angular velocities of each segment (eq. 8).
+        V: (5, 3, 10) out, partial linear velocities of each centroid (eq. 12).
+        Vtip: (3, 10) out, partial linear velocity of the tip of segment 5.
+        pos: (6, 3) out, positions of the five centroids and the tip relative to
+            the base frame origin (inertial axes).
+        alpha_b: (5, 3) out, angular acceleration of each segment at ẏ = 0.
+        acc_b: (6, 3) out, acceleration of each centroid and the tip at ẏ = 0.
+        omega: (5, 3) out, angular velocity of each segment (inertial).
+        rho, vec: (6, 3) and (4, 3) scratch.
+    """
+    quat_to_rot(state[0:4], rot[0])
+    # eq. (2), (3): A2 = A1 Rot(X, x4), A3 = A2 Rot(Y, x5), A4 = A3 Rot(Z, x6), A5 = A4.
+    c, s = np.cos(state[4]), np.sin(state[4])
+    for i in range(3):
+        rot[1, i, 0] = rot[0, i, 0]
+        rot[1, i, 1] = c * rot[0, i, 1] + s * rot[0, i, 2]
+        rot[1, i, 2] = -s * rot[0, i, 1] + c * rot[0, i, 2]
+    c, s = np.cos(state[5]), np.sin(state[5])
+    for i in range(3):
+        rot[2, i, 0] = c * rot[1, i, 0] - s * rot[1, i, 2]
+        rot[2, i, 1] = rot[1, i, 1]
+        rot[2, i, 2] = s * rot[1, i, 0] + c * rot[1, i, 2]
+    c, s = np.cos(state[6]), np.sin(state[6])
+    for i in range(3):
+        rot[3, i, 0] = c * rot[2, i, 0] + s * rot[2, i, 1]
+        rot[3, i, 1] = -s * rot[2, i, 0] + c * rot[2, i, 1]
+        rot[3, i, 2] = rot[2, i, 2]
+        for j in range(3):
+            rot[4, i, j] = rot[3, i, j]
+
+    # Joint axes in the inertial frame: Gyro-X = X of frame 1, Gyro-Y = Y of
+    # frame 2, Gyro-Z = Z of frame 3; Slide-Z along Z of frame 4.
+    a4 = rot[0, :, 0]
+    a5 = rot[1, :, 1]
+    a6 = rot[2, :, 2]
+    u = rot[3, :, 2]
+    y = state[11:21]
+
+    # eq. (6) to (8): W_k, the angular velocities w_k and their ẏ = 0 accelerations.
+    W[:] = 0.0
+    for k in range(5):
+        for i in range(3):
+            W[k, i, i] = 1.0
+            omega[k, i] = y[i]
+        if k >= 1:
+            for i in range(3):
+                W[k, i, 3] = a4[i]
+                omega[k, i] += a4[i] * y[3]
+        if k >= 2:
+            for i in range(3):
+                W[k, i, 4] = a5[i]
+                omega[k, i] += a5[i] * y[4]
+        if k >= 3:
+            for i in range(3):
+                W[k, i, 5] = a6[i]
+                omega[k, i] += a6[i] * y[5]
+    alpha_b[0, :] = 0.0
+    cx, cy, cz = _cross(omega[0, 0], omega[0, 1], omega[0, 2], a4[0], a4[1], a4[2])
+    alpha_b[1, 0], alpha_b[1, 1], alpha_b[1, 2] = cx * y[3], cy * y[3], cz * y[3]
+    cx, cy, cz = _cross(omega[1, 0], omega[1, 1], omega[1, 2], a5[0], a5[1], a5[2])
+    for i, ci in enumerate((cx, cy, cz)):
+        alpha_b[2, i] = alpha_b[1, i] + ci * y[4]
+    cx, cy, cz = _cross(omega[2, 0], omega[2, 1], omega[2, 2], a6[0], a6[1], a6[2])
+    for i, ci in enumerate((cx, cy, cz)):
+        alpha_b[3, i] = alpha_b[2, i] + ci * y[5]
+        alpha_b[4, i] = alpha_b[3, i]
+
+    # eq. (9): centroid positions relative to the base frame origin s_1.
+    # g = A1 d1 is the common gyro point; rho = p - (s1 + g) for k >= 2.
+    g = vec[0]
+    c1 = vec[1]
+    slide = vec[2]
+    tipv = vec[3]
+    vec[:] = 0.0
+    rho[:] = 0.0
+    for i in range(3):
+        for j in range(3):
+            g[i] += rot[0, i, j] * d[0, j]
+            c1[i] += rot[0, i, j] * r[0, j]
+    for j in range(3):
+        slide[j] = d[3, j]
+        tipv[j] = d[3, j] + d[4, j]
+    slide[2] += state[10]
+    tipv[2] += state[10]
+    for i in range(3):
+        for j in range(3):
+            rho[1, i] += rot[1, i, j] * r[1, j]
+            rho[2, i] += rot[2, i, j] * r[2, j]
+            rho[3, i] += rot[3, i, j] * r[3, j]
+            rho[4, i] += rot[3, i, j] * (slide[j] + r[4, j])
+            rho[5, i] += rot[3, i, j] * tipv[j]
+    for i in range(3):
+        pos[0, i] = c1[i]
+        for k in range(1, 6):
+            pos[k, i] = g[i] + rho[k, i]
+
+    # eq. (10) to (12): partial linear velocities of the centroids and the tip.
+    V[:] = 0.0
+    Vtip[:] = 0.0
+    w1 = omega[0]
+    # velocity-product acceleration of the gyro point: w1 x (w1 x g)
+    t0, t1, t2 = _cross(w1[0], w1[1], w1[2], g[0], g[1], g[2])
+    aG0, aG1, aG2 = _cross(w1[0], w1[1], w1[2], t0, t1, t2)
+    for k in range(6):  # 0..4 centroids, 5 the tip (on segment 5)
+        seg = k if k < 5 else 4
+        Vk = V[k] if k < 5 else Vtip
+        p = pos[k]
+        for col in range(3):
+            e0, e1, e2 = (1.0 if col == 0 else 0.0), (1.0 if col == 1 else 0.0), (
+                1.0 if col == 2 else 0.0
+            )
+            v0, v1, v2 = _cross(e0, e1, e2, p[0], p[1], p[2])
+            Vk[0, col], Vk[1, col], Vk[2, col] = v0, v1, v2
+            Vk[col, 6 + col] = 1.0
+        wk = omega[seg]
+        if k == 0:
+            t0, t1, t2 = _cross(w1[0], w1[1], w1[2], c1[0], c1[1], c1[2])
+            b0, b1, b2 = _cross(w1[0], w1[1], w1[2], t0, t1, t2)
+            acc_b[0, 0], acc_b[0, 1], acc_b[0, 2] = b0, b1, b2
+            continue
+        rk = rho[k]
+        if seg >= 1:
+            v0, v1, v2 = _cross(a4[0], a4[1], a4[2], rk[0], rk[1], rk[2])
+            Vk[0, 3], Vk[1, 3], Vk[2, 3] = v0, v1, v2
+        if seg >= 2:
+            v0, v1, v2 = _cross(a5[0], a5[1], a5[2], rk[0], rk[1], rk[2])
+            Vk[0, 4], Vk[1, 4], Vk[2, 4] = v0, v1, v2
+        if seg >= 3:
+            v0, v1, v2 = _cross(a6[0], a6[1], a6[2], rk[0], rk[1], rk[2])
+            Vk[0, 5], Vk[1, 5], Vk[2, 5] = v0, v1, v2
+        # a_b = aG + alpha_b x rho + w x (w x rho) [+ 2 w x u y10 on segment 5]
+        al = alpha_b[seg]
+        q0, q1, q2 = _cross(al[0], al[1], al[2], rk[0], rk[1], rk[2])
+        t0, t1, t2 = _cross(wk[0], wk[1], wk[2], rk[0], rk[1], rk[2])
+        s0, s1, s2 = _cross(wk[0], wk[1], wk[2], t0, t1, t2)
+        acc_b[k, 0] = aG0 + q0 + s0
+        acc_b[k, 1] = aG1 + q1 + s1
+        acc_b[k, 2] = aG2 + q2 + s2
+        if seg == 4:
+            for i in range(3):
+                Vk[i, 9] = u[i]
+            c0, c1_, c2 = _cross(wk[0], wk[1], wk[2], u[0], u[1], u[2])
+            acc_b[k, 0] += 2.0 * c0 * y[9]
+            acc_b[k, 1] += 2.0 * c1_ * y[9]
+            acc_b[k, 2] += 2.0 * c2 * y[9]
+
+
+@njit(cache=True)
+def make_workspace():  # noqa: ANN201 - numba tuple of arrays
+    """Scratch arrays for :func:`derivative` (allocated once per integration)."""
+    return (
+        np.empty((10, 10)),  # J
+        np.empty(10),  # f
+        np.empty((5, 3, 3)),  # rot
+        np.empty((5, 3, 10)),  # W
+        np.empty((5, 3, 10)),  # V
+        np.empty((3, 10)),  # Vtip
+        np.empty((6, 3)),  # pos
+        np.empty((5, 3)),  # alpha_b
+        np.empty((6, 3)),  # acc_b
+        np.empty((5, 3)),  # omega
+        np.empty((6, 3)),  # rho
+        np.empty((4, 3)),  # vec
+        np.empty((3, 10)),  # Iw
+        np.empty((3, 3)),  # I0
+    )
+
+
+@njit(cache=True)
+def _cholesky_solve(A: np.ndarray, b: np.ndarray) -> bool:
+    """Solve A x = b in place (b ← x) for symmetric positive definite A (n, n)."""
+    n = A.shape[0]
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s -= A[j, k] * A[j, k]
+        if not s > 0.0:
+            return False
+        A[j, j] = np.sqrt(s)
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s -= A[i, k] * A[j, k]
+            A[i, j] = s / A[j, j]
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= A[i, k] * b[k]
+        b[i] = s / A[i, i]
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for k in range(i + 1, n):
+            s -= A[k, i] * b[k]
+        b[i] = s / A[i, i]
+    return True
+
+
+@njit(cache=True)
+def mass_matrix_and_bias(
+    state: np.ndarray,
+    mass: np.ndarray,
+    inertia: np.ndarray,
+    d: np.ndarray,
+    r: np.ndarray,
+    J: np.ndarray,
+    bias: np.ndarray,
+    rot: np.ndarray,
+    W: np.ndarray,
+    V: np.ndarray,
+    Vtip: np.ndarray,
+    pos: np.ndarray,
+    alpha_b: np.ndarray,
+    acc_b: np.ndarray,
+    omega: np.ndarray,
+    rho: np.ndarray,
+    vec: np.ndarray,
+    Iw: np.ndarray,
+    I0: np.ndarray,
+) -> None:
+    """J(x) and the velocity-product part of f (eq. 15 to 17).
+
+    Fills J (10, 10) with Σ m_k V_kᵀV_k + W_kᵀ I_k⁰ W_k and bias (10,) with
+    Σ m_k V_kᵀ a_k^b + W_kᵀ (I_k⁰ α_k^b + ω_k × I_k⁰ ω_k), so that the equations of
+    motion read J ẏ = Q − bias.
+    """
+    segment_kinematics(state, d, r, rot, W, V, Vtip, pos, alpha_b, acc_b, omega, rho, vec)
+    J[:] = 0.0
+    bias[:] = 0.0
+    for k in range(5):
+        # inertia tensor in the inertial frame: A_k diag(I_k) A_kᵀ
+        for i in range(3):
+            for j in range(3):
+                acc = 0.0
+                for m in range(3):
+                    acc += rot[k, i, m] * inertia[k, m] * rot[k, j, m]
+                I0[i, j] = acc
+        Wk = W[k]
+        Vk = V[k]
+        nw = 3 + min(k, 3)  # W_k is zero beyond column nw (eq. 8)
+        for i in range(3):
+            for col in range(nw):
+                acc = 0.0
+                for m in range(3):
+                    acc += I0[i, m] * Wk[m, col]
+                Iw[i, col] = acc
+        mk = mass[k]
+        for a in range(10):
+            for b in range(a, 10):
+                acc = 0.0
+                for i in range(3):
+                    acc += Vk[i, a] * Vk[i, b]
+                acc *= mk
+                if b < nw:
+                    for i in range(3):
+                        acc += Wk[i, a] * Iw[i, b]
+                J[a, b] += acc
+        # I⁰ω_k and I⁰α_k^b
+        w = omega[k]
+        iw0 = I0[0, 0] * w[0] + I0[0, 1] * w[1] + I0[0, 2] * w[2]
+        iw1 = I0[1, 0] * w[0] + I0[1, 1] * w[1] + I0[1, 2] * w[2]
+        iw2 = I0[2, 0] * w[0] + I0[2, 1] * w[1] + I0[2, 2] * w[2]
+        al = alpha_b[k]
+        g0, g1, g2 = _cross(w[0], w[1], w[2], iw0, iw1, iw2)
+        tq0 = I0[0, 0] * al[0] + I0[0, 1] * al[1] + I0[0, 2] * al[2] + g0
+        tq1 = I0[1, 0] * al[0] + I0[1, 1] * al[1] + I0[1, 2] * al[2] + g1
+        tq2 = I0[2, 0] * al[0] + I0[2, 1] * al[1] + I0[2, 2] * al[2] + g2
+        for col in range(10):
+            bias[col] += mk * (
+                Vk[0, col] * acc_b[k, 0] + Vk[1, col] * acc_b[k, 1] + Vk[2, col] * acc_b[k, 2]
+            ) + (Wk[0, col] * tq0 + Wk[1, col] * tq1 + Wk[2, col] * tq2)
+    for a in range(10):
+        for b in range(a):
+            J[a, b] = J[b, a]
+
+
+@njit(cache=True)
+def derivative(
+    state: np.ndarray,
+    wrench: np.ndarray,
+    mass: np.ndarray,
+    inertia: np.ndarray,
+    d: np.ndarray,
+    r: np.ndarray,
+    stiffness: np.ndarray,
+    damping: np.ndarray,
+    out: np.ndarray,
+    ws: tuple,
+) -> bool:
+    """Time derivative of the state (eq. 17) under an external wrench.
+
+    Args:
+        state: (23,) state.
+        wrench: (6,) force at the tip [N] and torque on segment 5 [N·m], inertial frame.
+        mass, inertia, d, r: Table 2 arrays (see :class:`MechanismParameters`).
+        stiffness: (4,) K of Gyro-X, Gyro-Y, Gyro-Z [N·m/rad], Slide-Z [N/m].
+        damping: (4,) B of the same joints [N·m·s/rad, N·s/m].
+        out: (23,) receives the derivative.
+        ws: scratch arrays from :func:`make_workspace`.
+
+    Returns:
+        False when J(x) is not positive definite (non-finite state), else True.
+    """
+    J, f, rot, W, V, Vtip, pos, alpha_b, acc_b, omega, rho, vec, Iw, I0 = ws
+    mass_matrix_and_bias(
+        state, mass, inertia, d, r, J, f, rot, W, V, Vtip, pos,
+        alpha_b, acc_b, omega, rho, vec, Iw, I0,
+    )  # fmt: skip
+    y = state[11:21]
+    for col in range(10):
+        f[col] = -f[col]
+    dissipation = 0.0
+    for j in range(4):
+        dof = 9 if j == 3 else 3 + j
+        xi = state[10] if j == 3 else state[4 + j]
+        f[dof] += -stiffness[j] * xi - damping[j] * y[dof]
+        dissipation += damping[j] * y[dof] * y[dof]
+    # external wrench: Vtipᵀ F + W5ᵀ M
+    power = 0.0
+    for col in range(10):
+        gen = 0.0
+        for i in range(3):
+            gen += Vtip[i, col] * wrench[i] + W[4, i, col] * wrench[3 + i]
+        f[col] += gen
+        power += gen * y[col]
+    ok = _cholesky_solve(J, f)
+    # kinematics: q̇ = ½ (0, ω) ⊗ q with ω = y1..y3 in the inertial frame
+    qw, qx, qy, qz = state[0], state[1], state[2], state[3]
+    wx, wy, wz = y[0], y[1], y[2]
+    out[0] = 0.5 * (-wx * qx - wy * qy - wz * qz)
+    out[1] = 0.5 * (qw * wx + wy * qz - wz * qy)
+    out[2] = 0.5 * (qw * wy + wz * qx - wx * qz)
+    out[3] = 0.5 * (qw * wz + wx * qy - wy * qx)
+    for i in range(3):
+        out[4 + i] = y[3 + i]  # x4..x6
+        out[7 + i] = y[6 + i]  # x7..x9
+    out[10] = y[9]
+    for col in range(10):
+        out[11 + col] = f[col]
+    out[21] = dissipation
+    out[22] = power
+    return ok
+
+
+@njit(cache=True)
+def invariants(
+    state: np.ndarray,
+    mass: np.ndarray,
+    inertia: np.ndarray,
+    d: np.ndarray,
+    r: np.ndarray,
+    stiffness: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """Conserved quantities of one state.
+
+    out (8,): linear momentum (3) [N·s], angular momentum about the inertial origin
+    (3) [N·m·s], kinetic energy and spring potential energy [J].
+    """
+    J, f, rot, W, V, Vtip, pos, alpha_b, acc_b, omega, rho, vec, Iw, I0 = make_workspace()
+    mass_matrix_and_bias(
+        state, mass, inertia, d, r, J, f, rot, W, V, Vtip, pos,
+        alpha_b, acc_b, omega, rho, vec, Iw, I0,
+    )  # fmt: skip
+    y = state[11:21]
+    s = state[7:10]
+    out[:] = 0.0
+    for k in range(5):
+        v = np.zeros(3)
+        w = np.zeros(3)
+        for i in range(3):
+            for col in range(10):
+                v[i] += V[k, i, col] * y[col]
+                w[i] += W[k, i, col] * y[col]
+        p0, p1, p2 = s[0] + pos[k, 0], s[1] + pos[k, 1], s[2] + pos[k, 2]
+        m = mass[k]
+        for i in range(3):
+            out[i] += m * v[i]
+        h0, h1, h2 = _cross(p0, p1, p2, m * v[0], m * v[1], m * v[2])
+        Rw = np.zeros(3)  # body-frame angular velocity
+        for i in range(3):
+            for j in range(3):
+                Rw[i] += rot[k, j, i] * w[j]
+        Lb = Rw * inertia[k]
+        for i in range(3):
+            li = 0.0
+            for j in range(3):
+                li += rot[k, i, j] * Lb[j]
+            out[3 + i] += li
+        out[3] += h0
+        out[4] += h1
+        out[5] += h2
+        out[6] += 0.5 * m * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) + 0.5 * (
+            Rw[0] * Lb[0] + Rw[1] * Lb[1] + Rw[2] * Lb[2]
+        )
+    out[7] = 0.5 * (
+        stiffness[0] * state[4] ** 2
+        + stiffness[1] * state[5] ** 2
+        + stiffness[2] * state[6] ** 2
+        + stiffness[3] * state[10] ** 2
+    )
+
+
+@njit(cache=True)
+def tip_position(state: np.ndarray, d: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """(3,) inertial position of the tip of segment 5, where the load acts [m]."""
+    _, _, rot, W, V, Vtip, pos, alpha_b, acc_b, omega, rho, vec, _, _ = make_workspace()
+    segment_kinematics(state, d, r, rot, W, V, Vtip, pos, alpha_b, acc_b, omega, rho, vec)
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = state[7 + i] + pos[5, i]
+    return out
+
+
+@njit(cache=True)
+def invariants_many(
+    states: np.ndarray,
+    mass: np.ndarray,
+    inertia: np.ndarray,
+    d: np.ndarray,
+    r: np.ndarray,
+    stiffness: np.ndarray,
+) -> np.ndarray:
+    """:func:`invariants` of every row of states (S, 23) → (S, 8)."""
+    out = np.empty((states.shape[0], 8))
+    for i in range(states.shape[0]):
+        invariants(states[i], mass, inertia, d, r, stiffness, out[i])
+    return out
+
+
+@njit(cache=True)
+def tip_positions(states: np.ndarray, d: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """:func:`tip_position` of every row of states (S, 23) → (S, 3)."""
+    out = np.empty((states.shape[0], 3))
+    for i in range(states.shape[0]):
+        out[i] = tip_position(states[i], d, r)
+    return out

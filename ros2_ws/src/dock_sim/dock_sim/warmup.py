@@ -1,0 +1,33 @@
+"""Compile every numba kernel of dock_sim into its on-disk cache (``python -m dock_sim.warmup``).
+
+Run by scripts/setup.sh after a build, so that the first simulation a node or a
+test runs does not pay the compile time (about a minute on this machine).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from dock_sim import parameters as P
+from dock_sim.integrator import STATUS_OK
+from dock_sim.simulation import IntegratorOptions, simulate, simulate_batch
+
+
+def main() -> int:
+    t0 = time.perf_counter()
+    for method in ("dopri5", "rk4"):
+        tr = simulate(P.STIFFNESS_TABLE6, P.DAMPING_TABLE3, None, 0.05,
+                      options=IntegratorOptions(method=method))
+        assert tr.ok, tr.message
+        tr.invariants()
+        tr.tip()
+    res = simulate_batch(np.tile(P.STIFFNESS_TABLE6, (2, 1)), P.DAMPING_TABLE3, None, 0.05)
+    assert np.all(res.status == STATUS_OK)
+    print(f"dock_sim kernels compiled and cached in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

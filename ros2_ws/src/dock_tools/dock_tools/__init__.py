@@ -1,0 +1,1 @@
+"""The dock command line and its tools: demo, recording, replay, reports."""

@@ -1,0 +1,151 @@
+"""Shared pytest fixtures for the dock suite's tests (real rclpy, real Fast DDS).
+
+- Every test run gets its own ROS_DOMAIN_ID and keeps DDS discovery on this
+  host, so parallel runs (two developers, CI) never see each other's nodes.
+  The values go into os.environ, so every spawned process inherits them.
+- ``spawn`` starts a real process in its own session (process group) with its
+  output in files, and on teardown stops the whole group: SIGINT, up to 10 s
+  of grace, then SIGKILL. No process outlives its test.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import pytest
+
+STOP_GRACE_S = 10.0
+
+
+def _run_domain_id() -> int:
+    """A ROS_DOMAIN_ID for this run: DOCK_TEST_ROS_DOMAIN_ID, else 1..101 from the pid."""
+    explicit = os.environ.get("DOCK_TEST_ROS_DOMAIN_ID")
+    if explicit:
+        return int(explicit)
+    return 1 + os.getpid() % 101
+
+
+def _configure_ros_environment() -> None:
+    os.environ["ROS_DOMAIN_ID"] = str(_run_domain_id())
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+    os.environ.setdefault("PYTHONUNBUFFERED", "1")
+
+
+# Set at import time as well, so that a test module which initialises rclpy
+# while it is being collected already sees the run's domain.
+_configure_ros_environment()
+
+
+@pytest.fixture(scope="session", autouse=True)
+def ros_test_environment() -> Iterator[int]:
+    """The run's ROS_DOMAIN_ID (also in os.environ, with LOCALHOST discovery)."""
+    _configure_ros_environment()
+    yield int(os.environ["ROS_DOMAIN_ID"])
+
+
+class SpawnedProcess:
+    """A process started by ``spawn``: the Popen plus its captured output."""
+
+    def __init__(self, cmd: list[str], log_dir: Path, index: int, **popen_kwargs) -> None:
+        self.cmd = list(cmd)
+        name = re.sub(r"[^A-Za-z0-9_.-]+", "_", Path(str(cmd[0])).name)[:40] or "proc"
+        self.stdout_path = log_dir / f"spawn{index:02d}_{name}.stdout"
+        self.stderr_path = log_dir / f"spawn{index:02d}_{name}.stderr"
+        popen_kwargs.setdefault("stdin", subprocess.DEVNULL)
+        with open(self.stdout_path, "wb") as out, open(self.stderr_path, "wb") as err:
+            self.popen = subprocess.Popen(
+                self.cmd, stdout=out, stderr=err, start_new_session=True, **popen_kwargs
+            )
+
+    @property
+    def pid(self) -> int:
+        return self.popen.pid
+
+    def poll(self) -> int | None:
+        return self.popen.poll()
+
+    def stdout(self) -> str:
+        return self.stdout_path.read_text(errors="replace")
+
+    def stderr(self) -> str:
+        return self.stderr_path.read_text(errors="replace")
+
+    def wait_for_output(self, pattern: str, timeout: float = 20.0, stream: str = "stdout") -> str:
+        """Wait until the regex ``pattern`` shows in the stream; return that text.
+
+        Fails early, with both streams in the message, if the process exits first.
+        """
+        read = self.stdout if stream == "stdout" else self.stderr
+        deadline = time.monotonic() + timeout
+        while True:
+            text = read()
+            if re.search(pattern, text):
+                return text
+            if self.popen.poll() is not None:
+                text = read()
+                if re.search(pattern, text):
+                    return text
+                raise AssertionError(
+                    f"{self.cmd} exited with {self.popen.returncode} before printing "
+                    f"{pattern!r}\n{self.describe()}"
+                )
+            if time.monotonic() > deadline:
+                raise AssertionError(
+                    f"{self.cmd} did not print {pattern!r} within {timeout} s\n{self.describe()}"
+                )
+            time.sleep(0.05)
+
+    def describe(self) -> str:
+        return f"--- stdout ---\n{self.stdout()}\n--- stderr ---\n{self.stderr()}"
+
+    def stop(self, grace: float = STOP_GRACE_S) -> int | None:
+        """SIGINT to the process group, up to ``grace`` s, then SIGKILL; returns the exit code."""
+        if self.popen.poll() is None:
+            _signal_group(self.popen.pid, signal.SIGINT)
+            try:
+                self.popen.wait(timeout=grace)
+            except subprocess.TimeoutExpired:
+                pass
+        # Anything left in the group (the process itself or its children) is killed.
+        _signal_group(self.popen.pid, signal.SIGKILL)
+        try:
+            self.popen.wait(timeout=grace)
+        except subprocess.TimeoutExpired:
+            pass
+        return self.popen.returncode
+
+
+def _signal_group(pgid: int, sig: int) -> None:
+    try:
+        os.killpg(pgid, sig)
+    except (ProcessLookupError, PermissionError):
+        pass
+
+
+@pytest.fixture
+def spawn(tmp_path: Path) -> Iterator[Callable[..., SpawnedProcess]]:
+    """Factory: ``spawn(cmd, **popen_kwargs)`` starts a real process, stopped at teardown."""
+    started: list[SpawnedProcess] = []
+
+    def _spawn(cmd: list[str], **popen_kwargs) -> SpawnedProcess:
+        proc = SpawnedProcess(cmd, tmp_path, len(started), **popen_kwargs)
+        started.append(proc)
+        return proc
+
+    yield _spawn
+    for proc in reversed(started):
+        proc.stop()
+
+
+@pytest.fixture
+def python_exe() -> str:
+    """The interpreter running the tests (the venv's), for child scripts."""
+    return sys.executable
