@@ -1,0 +1,61 @@
+"""The ``dock`` command line: the suite's entry point where no ``ros2`` command exists.
+
+Each sub-command lives in its own module under :mod:`dock_tools.commands` with two
+functions, ``add_arguments(parser)`` and ``main(args) -> int``; it is imported only
+when it runs, so ``dock --help`` stays fast and one command's dependencies never
+break another.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+#: name → (module, one-line help). The order is the order of ``dock --help``.
+COMMANDS: dict[str, tuple[str, str]] = {
+    "demo": ("dock_tools.commands.demo", "run the main job: sim_node + Section 5.1 collision"),
+    "sim": ("dock_tools.commands.sim", "run sim_node (= ros2 run dock_sim sim_node)"),
+    "simulate": ("dock_tools.commands.simulate", "one offline scenario, no ROS graph"),
+    "tables": ("dock_tools.commands.tables", "the paper's Table 5 recomputed beside the paper's"),
+    "record": ("dock_tools.commands.record", "record the suite's topics to a rosbag2 bag"),
+    "replay": ("dock_tools.commands.replay", "play a rosbag2 (MCAP) bag back on its topics"),
+    "bag": ("dock_tools.commands.bag", "inspect or repair a recorded bag"),
+    "report": ("dock_tools.commands.report", "plots and a summary from a bag"),
+    "optimize": ("dock_tools.commands.optimize", "call /optimize_stiffness with a progress bar"),
+    "study": ("dock_tools.commands.study", "the paper's 100-run PSO study (Figs. 9, 10)"),
+}
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """Top-level parser; fills in the arguments of ``command`` only (lazy import)."""
+    parser = argparse.ArgumentParser(
+        prog="dock", description="Bionic soft-docking mechanism suite (ROS 2 Jazzy)."
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (module, help_text) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        if name == command:
+            importlib.import_module(module).add_arguments(p)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    command = next((a for a in argv if not a.startswith("-")), None)
+    if command is not None and command not in COMMANDS:
+        build_parser().error(f"unknown command {command!r}; see 'dock --help'")
+    parser = build_parser(command)
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 0
+    module = importlib.import_module(COMMANDS[args.command][0])
+    try:
+        return int(module.main(args) or 0)
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

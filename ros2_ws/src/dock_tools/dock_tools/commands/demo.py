@@ -1,0 +1,231 @@
+"""``dock demo``: the suite's main job on the paper's defaults.
+
+Starts sim_node (and, where available, the bag recorder) as real processes, applies
+the Section 5.1 six-dimensional collision through ``/dock/start_scenario``, listens
+to the encoder and Slide-Z displacement topics until the horizon, then prints the
+joint peaks measured by the sensors beside the offline model and Table 1, and
+leaves the run behind in ``bags/<name>/``: the rosbag2 recording, ``summary.json``
+and ``joints.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
+
+import numpy as np
+
+from dock_sim import parameters as P
+from dock_sim import topics
+from dock_sim.simulation import simulate
+from dock_sim.units import displacement_to_paper
+
+STIFFNESS_SETS = {
+    "table6": P.STIFFNESS_TABLE6,
+    "min_fitness": P.STIFFNESS_MIN_FITNESS,
+    "max_fitness": P.STIFFNESS_MAX_FITNESS,
+}
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--duration", type=float, default=P.HORIZON_SECTION_51,
+                   help="simulated seconds after the collision (default 50)")
+    p.add_argument("--real-time-factor", type=float, default=0.0,
+                   help="sim_node pace: 1 = wall clock, 0 = as fast as possible (default)")
+    p.add_argument("--stiffness-set", choices=sorted(STIFFNESS_SETS), default="table6",
+                   help="spring set (Table 6 = the paper's optimum, or Table 4 rows)")
+    p.add_argument("--name", help="run name under bags/ (default: demo-<timestamp>)")
+    p.add_argument("--bags", default=None, help="folder for runs (default: <repo>/bags)")
+    p.add_argument("--no-record", action="store_true", help="do not record a bag")
+    p.add_argument("--timeout", type=float, default=300.0, help="wall-clock limit [s]")
+
+
+def _repo_root() -> Path:
+    env = os.environ.get("DOCK_ROOT")
+    return Path(env) if env else Path.cwd()
+
+
+def _stop(proc: subprocess.Popen, grace: float = 10.0) -> None:
+    if proc.poll() is not None:
+        return
+    try:
+        os.killpg(proc.pid, signal.SIGINT)
+        proc.wait(timeout=grace)
+    except (subprocess.TimeoutExpired, ProcessLookupError):
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.wait()
+
+
+def _recorder_available() -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("dock_tools.recorder_node") is not None
+
+
+class _Listener:
+    """Collects the sensor topics of one run (what a controller would see)."""
+
+    def __init__(self, node) -> None:  # noqa: ANN001 - rclpy.node.Node
+        from rosgraph_msgs.msg import Clock
+
+        from dock_msgs.msg import EncoderReading, LinearDisplacement
+
+        self.samples: dict[str, list[tuple[float, float]]] = {n: [] for n in range(4)}
+        self.clock = 0.0
+        for j, name in enumerate(topics.ENCODERS):
+            node.create_subscription(EncoderReading, name, self._encoder(j), 1000)
+        node.create_subscription(LinearDisplacement, topics.SLIDE_DISPLACEMENT,
+                                 self._encoder(3, field="displacement"), 1000)
+        node.create_subscription(Clock, topics.CLOCK, self._on_clock, 100)
+
+    def _encoder(self, j: int, field: str = "angle"):  # noqa: ANN202
+        def callback(msg) -> None:  # noqa: ANN001
+            t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            self.samples[j].append((t, getattr(msg, field)))
+
+        return callback
+
+    def _on_clock(self, msg) -> None:  # noqa: ANN001
+        self.clock = msg.clock.sec + 1e-9 * msg.clock.nanosec
+
+    def series(self, t0: float) -> tuple[np.ndarray, np.ndarray]:
+        """(S,) times since t0 and (S, 4) joint readings on the common stamps."""
+        per_joint = [dict(self.samples[j]) for j in range(4)]
+        stamps = sorted(set.intersection(*(set(d) for d in per_joint)))
+        stamps = [s for s in stamps if s >= t0 - 1e-9]
+        joints = np.array([[per_joint[j][s] for j in range(4)] for s in stamps])
+        return np.array(stamps) - t0, joints.reshape(-1, 4)
+
+
+def main(args: argparse.Namespace) -> int:
+    import rclpy
+
+    from dock_msgs.srv import StartScenario
+
+    root = _repo_root()
+    bags = Path(args.bags) if args.bags else root / "bags"
+    name = args.name or datetime.now().strftime("demo-%Y%m%d-%H%M%S")
+    run_dir = bags / name
+    if run_dir.exists():
+        print(f"dock demo: error: {run_dir} exists already; choose another --name",
+              file=sys.stderr)
+        return 2
+    bags.mkdir(parents=True, exist_ok=True)
+    stiffness = STIFFNESS_SETS[args.stiffness_set]
+    logs = bags / f".{name}-logs"
+    logs.mkdir(parents=True, exist_ok=True)
+
+    def start(cmd: list[str], log: str) -> subprocess.Popen:
+        with open(logs / f"{log}.log", "wb") as out:
+            return subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT,
+                                    stdin=subprocess.DEVNULL, start_new_session=True)
+
+    sim = start([sys.executable, "-m", "dock_sim.sim_node", "--ros-args",
+                 "-p", f"real_time_factor:={args.real_time_factor}",
+                 "-p", f"stiffness:={list(map(float, stiffness))}"], "sim_node")
+    recorder = None
+    record = not args.no_record and _recorder_available()
+    if record:
+        recorder = start([sys.executable, "-m", "dock_tools.cli", "record", "-o", str(run_dir)],
+                         "recorder")
+    else:
+        run_dir.mkdir(parents=True)
+    rclpy.init()
+    node = rclpy.create_node("dock_demo")
+    listener = _Listener(node)
+    deadline = time.monotonic() + args.timeout
+    try:
+        client = node.create_client(StartScenario, topics.START_SCENARIO)
+        while not client.wait_for_service(timeout_sec=0.5):
+            if sim.poll() is not None or time.monotonic() > deadline:
+                print(f"dock demo: error: sim_node did not start; see {logs}/sim_node.log",
+                      file=sys.stderr)
+                return 1
+        if recorder is not None:  # let the recorder subscribe before the collision
+            while node.count_subscribers(topics.ENCODER_GYRO_X) < 2:
+                rclpy.spin_once(node, timeout_sec=0.1)
+                if recorder.poll() is not None or time.monotonic() > deadline:
+                    print(f"dock demo: warning: recorder not subscribed; see {logs}",
+                          file=sys.stderr)
+                    break
+            time.sleep(1.0)  # it discovers the remaining topics on its next poll
+        request = StartScenario.Request(scenario="pulse_6d", reset=True)
+        future = client.call_async(request)
+        rclpy.spin_until_future_complete(node, future, timeout_sec=30.0)
+        response = future.result()
+        if response is None or not response.success:
+            reason = "no answer" if response is None else response.message
+            print(f"dock demo: error: scenario refused: {reason}", file=sys.stderr)
+            return 1
+        t0 = response.start_time
+        print(f"Section 5.1 collision applied at t = {t0:.3f} s (simulated); "
+              f"integrating {args.duration:g} s ...", flush=True)
+        wall = time.monotonic()
+        while listener.clock < t0 + args.duration:
+            rclpy.spin_once(node, timeout_sec=0.1)
+            if sim.poll() is not None or time.monotonic() > deadline:
+                print("dock demo: error: sim_node stopped or the run timed out",
+                      file=sys.stderr)
+                return 1
+        for _ in range(20):  # drain what is still in flight
+            rclpy.spin_once(node, timeout_sec=0.02)
+        wall = time.monotonic() - wall
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        if recorder is not None:
+            _stop(recorder)
+        _stop(sim)
+
+    t, measured = listener.series(t0)
+    keep = t <= args.duration + 1e-9
+    t, measured = t[keep], measured[keep]
+    model = simulate(stiffness, P.DAMPING_TABLE3, None, args.duration)
+    sensor_peaks = np.abs(measured).max(axis=0)
+    summary = {
+        "scenario": "pulse_6d (Section 5.1)",
+        "stiffness": stiffness.tolist(),
+        "damping": P.DAMPING_TABLE3.tolist(),
+        "simulated_s": args.duration,
+        "wall_s": round(wall, 3),
+        "sensor_samples": int(t.size),
+        "peaks_sensor_si": sensor_peaks.tolist(),
+        "peaks_model_si": model.peaks.tolist(),
+        "peak_times_model_s": model.peak_times.tolist(),
+        "within_limited_amplitude": bool(np.all(sensor_peaks <= P.LIMITED_AMPLITUDE)),
+        "above_control_amplitude": (sensor_peaks >= P.CONTROL_AMPLITUDE).tolist(),
+        "bag": str(run_dir) if record else None,
+    }
+    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    from dock_tools.plots import plot_joints
+
+    plot_joints(run_dir / "joints.png",
+                {"sensors (sim_node topics)": (t, measured), "offline model": (model.t,
+                                                                               model.joints)},
+                f"Section 5.1 collision, {args.stiffness_set} stiffness, Table 3 damping")
+    _print_table(sensor_peaks, model.peaks)
+    print(f"\n{t.size} sensor samples over {args.duration:g} s simulated in {wall:.1f} s wall.")
+    print(f"Run data: {run_dir}/ ({'rosbag2 MCAP bag, ' if record else ''}"
+          "summary.json, joints.png)")
+    return 0
+
+
+def _print_table(sensor: np.ndarray, model: np.ndarray) -> None:
+    rows = zip(("Gyro-X", "Gyro-Y", "Gyro-Z", "Slide-Z"), displacement_to_paper(sensor),
+               displacement_to_paper(model), displacement_to_paper(P.CONTROL_AMPLITUDE),
+               displacement_to_paper(P.LIMITED_AMPLITUDE), ("deg",) * 3 + ("mm",),
+               strict=True)
+    print(f"\n{'joint':8} {'sensor peak':>12} {'model peak':>11} {'control':>8} "
+          f"{'limited':>8}  unit")
+    for name, s, m, c, lim, unit in rows:
+        print(f"{name:8} {s:12.2f} {m:11.2f} {c:8.1f} {lim:8.1f}  {unit}")

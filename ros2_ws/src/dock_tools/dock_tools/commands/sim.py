@@ -1,0 +1,23 @@
+"""``dock sim``: run sim_node, the same executable as ``ros2 run dock_sim sim_node``.
+
+Arguments after ``--`` go to the node unchanged, e.g.
+``dock sim -- --ros-args -p real_time_factor:=0.0``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("ros_args", nargs=argparse.REMAINDER,
+                   help="arguments passed to the node (e.g. --ros-args -p sensor_rate:=200.0)")
+
+
+def main(args: argparse.Namespace) -> int:
+    from dock_sim import sim_node
+
+    extra = [a for a in args.ros_args if a != "--"]
+    sys.argv = ["sim_node", *extra]
+    return int(sim_node.main() or 0)

@@ -1,0 +1,114 @@
+"""``dock simulate``: one collision scenario integrated offline, no ROS graph.
+
+Defaults are the paper's Section 5.1 case: Table 6 stiffness, Table 3 damping,
+F = M = [100, 100, 100] (N, N·m, inertial frame) for 0.01 s, 50 s. Prints a JSON
+summary (peaks of |x4|, |x5|, |x6| [rad] and |x10| [m] with their times, plus the
+same peaks in the paper's units) and optionally writes the sampled trajectory as
+CSV with columns t, x1..x10, y1..y10 (SI, radians).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+
+from dock_sim import parameters as P
+from dock_sim.loads import AXES, LoadSchedule
+from dock_sim.simulation import IntegratorOptions, simulate
+from dock_sim.units import (
+    damping_from_paper,
+    displacement_to_paper,
+    stiffness_from_paper,
+)
+
+STIFFNESS_SETS = {
+    "table6": P.STIFFNESS_TABLE6,
+    "min_fitness": P.STIFFNESS_MIN_FITNESS,
+    "max_fitness": P.STIFFNESS_MAX_FITNESS,
+}
+DAMPING_SETS = {"table3": P.DAMPING_TABLE3, "damping1": P.DAMPING_1, "damping2": P.DAMPING_2}
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--scenario", default="pulse_6d", choices=["pulse_6d", "unidirectional",
+                   "docking"], help="pulse_6d: Section 5.1 (F and M on all axes); "
+                   "unidirectional: Section 5.2 (one axis, see --axis)")
+    p.add_argument("--axis", choices=sorted(AXES), default="fx",
+                   help="unidirectional pulse axis (Section 5.2, Fig. 15)")
+    p.add_argument("--magnitude", type=float, default=P.UNIDIRECTIONAL_MAGNITUDE,
+                   help="unidirectional pulse magnitude [N or N·m] (default 100)")
+    p.add_argument("--stiffness", type=float, nargs=4, metavar=("KX", "KY", "KZ", "KS"),
+                   help="joint stiffness [N·m/rad ×3, N/m] (default: Table 6)")
+    p.add_argument("--stiffness-set", choices=sorted(STIFFNESS_SETS), default="table6",
+                   help="named stiffness set when --stiffness is not given")
+    p.add_argument("--damping", type=float, nargs=4, metavar=("CX", "CY", "CZ", "CS"),
+                   help="joint damping [N·m·s/rad ×3, N·s/m] (default: Table 3)")
+    p.add_argument("--damping-set", choices=sorted(DAMPING_SETS), default="table3",
+                   help="named damping set when --damping is not given")
+    p.add_argument("--paper-units", action="store_true",
+                   help="read --stiffness in N·mm/deg, N/mm and --damping in N·mm·s/deg, N·s/mm")
+    p.add_argument("--force", type=float, nargs=3, metavar=("FX", "FY", "FZ"),
+                   default=list(P.PULSE_FORCE), help="pulse force at the tip [N], inertial")
+    p.add_argument("--torque", type=float, nargs=3, metavar=("MX", "MY", "MZ"),
+                   default=list(P.PULSE_TORQUE), help="pulse torque on segment 5 [N·m]")
+    p.add_argument("--pulse", type=float, default=P.PULSE_DURATION, metavar="SECONDS",
+                   help="pulse duration [s] (default 0.01)")
+    p.add_argument("--duration", type=float, default=P.HORIZON_SECTION_51, metavar="SECONDS",
+                   help="simulated time [s] (default 50)")
+    p.add_argument("--sample", type=float, default=0.01, metavar="SECONDS",
+                   help="output sample interval [s] (default 0.01)")
+    p.add_argument("--output", metavar="FILE.csv", help="write t,x1..x10,y1..y10 (SI) here")
+    p.add_argument("--method", choices=["dopri5", "rk4"], default="dopri5",
+                   help="dopri5: adaptive with error control; rk4: fixed step --dt")
+    p.add_argument("--rtol", type=float, default=1e-8, help="dopri5 relative tolerance")
+    p.add_argument("--atol", type=float, default=1e-10, help="dopri5 absolute tolerance")
+    p.add_argument("--dt", type=float, default=1e-3, help="rk4 step [s]")
+
+
+def _fail(message: str) -> int:
+    print(f"dock simulate: error: {message}", file=sys.stderr)
+    return 2
+
+
+def main(args: argparse.Namespace) -> int:
+    if args.scenario == "docking":
+        return _fail("the Section 6 docking scenario is not implemented yet")
+    if args.stiffness is not None:
+        k = np.array(args.stiffness)
+        k = stiffness_from_paper(k) if args.paper_units else k
+    else:
+        k = STIFFNESS_SETS[args.stiffness_set]
+    if args.damping is not None:
+        b = np.array(args.damping)
+        b = damping_from_paper(b) if args.paper_units else b
+    else:
+        b = DAMPING_SETS[args.damping_set]
+    try:
+        if args.scenario == "unidirectional":
+            load = LoadSchedule.unidirectional(args.axis, args.magnitude, args.pulse)
+        else:
+            load = LoadSchedule.pulse(args.force, args.torque, args.pulse)
+        options = IntegratorOptions(method=args.method, rtol=args.rtol, atol=args.atol,
+                                    dt=args.dt)
+        if np.any(k <= 0):
+            raise ValueError("stiffness must be positive")
+        traj = simulate(k, b, load, args.duration, sample=args.sample, options=options)
+    except ValueError as exc:
+        return _fail(str(exc))
+    summary = traj.summary()
+    summary["scenario"] = args.scenario
+    summary["stiffness"] = k.tolist()
+    summary["damping"] = b.tolist()
+    summary["peaks_paper_units"] = dict(
+        zip(("x4_deg", "x5_deg", "x6_deg", "x10_mm"),
+            displacement_to_paper(traj.peaks).round(4).tolist(), strict=True)
+    )
+    summary["exceeds_limited_amplitude"] = bool(np.any(traj.peaks > P.LIMITED_AMPLITUDE))
+    if args.output:
+        traj.to_csv(args.output)
+        summary["output"] = args.output
+    print(json.dumps(summary))
+    return 0 if traj.ok else 1
