@@ -27,10 +27,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from dock_sim.kane_model import N_STATE, derivative, make_workspace
+from dock_sim.docking_model import docking_derivative
+from dock_sim.kane_model import derivative, make_workspace
 
 METHOD_DOPRI5 = 0
 METHOD_RK4 = 1
+
+KIND_MECHANISM = 0  # the 23-value state of dock_sim.kane_model
+KIND_DOCKING = 1  # the 37-value state of dock_sim.docking_model
 
 STATUS_OK = 0
 STATUS_NONFINITE = 1
@@ -137,10 +141,22 @@ def _all_finite(x):  # noqa: ANN001, ANN202
 
 
 @njit(cache=True)
-def _normalise_quaternion(x):  # noqa: ANN001, ANN202
-    n = np.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + x[3] * x[3])
-    for i in range(4):
-        x[i] /= n
+def _normalise_quaternions(x, kind):  # noqa: ANN001, ANN202
+    for start in (0, 26):
+        if start == 26 and kind != KIND_DOCKING:
+            break
+        n = np.sqrt(x[start] ** 2 + x[start + 1] ** 2 + x[start + 2] ** 2 + x[start + 3] ** 2)
+        for i in range(4):
+            x[start + i] /= n
+
+
+@njit(cache=True)
+def _rhs(kind, x, wrench, mass, inertia, d, r, stiffness, damping, extra, out, ws):  # noqa: ANN001, ANN202
+    """The model selected by ``kind``: KIND_MECHANISM or KIND_DOCKING."""
+    if kind == KIND_DOCKING:
+        return docking_derivative(x, wrench, mass, inertia, d, r, stiffness, damping, extra,
+                                  out, ws)
+    return derivative(x, wrench, mass, inertia, d, r, stiffness, damping, out, ws)
 
 
 @njit(cache=True)
@@ -169,6 +185,9 @@ def integrate_one(
     peaks: np.ndarray,
     peak_times: np.ndarray,
     info: np.ndarray,
+    kind: int,
+    extra: np.ndarray,
+    h_max: float,
 ) -> int:
     """Integrate one system in place from t_start to t_end.
 
@@ -186,11 +205,14 @@ def integrate_one(
         samples: (S, 23) out, the state at each sample time.
         peaks, peak_times: (4,) in/out running peaks of |x4|, |x5|, |x6|, |x10|.
         info: (4,) out: accepted steps, rejected steps, last step size, time reached.
+        kind: KIND_MECHANISM (state (23,)) or KIND_DOCKING (state (37,), parameters
+            ``extra`` as in :mod:`dock_sim.docking_model`).
+        h_max: largest step [s] (DOPRI5; np.inf for none).
 
     Returns:
         A STATUS_* code.
     """
-    n = N_STATE
+    n = state.shape[0]
     # breakpoints: t_start, t_end, every load segment bound and sample time inside
     nb = 2 + 2 * seg_t0.shape[0] + sample_times.shape[0]
     bp = np.empty(nb)
@@ -246,9 +268,8 @@ def integrate_one(
                         else:
                             x_tmp[i] = state[i] + hs * k[2, i]
                     _load_at(t + cs * hs, seg, seg_t0, seg_t1, seg_w0, seg_w1, wrench)
-                    if not derivative(
-                        x_tmp, wrench, mass, inertia, d, r, stiffness, damping, k[stage], ws
-                    ):
+                    if not _rhs(kind, x_tmp, wrench, mass, inertia, d, r, stiffness, damping,
+                                extra, k[stage], ws):
                         status = STATUS_SINGULAR_MASS_MATRIX
                         break
                 if status != 0:
@@ -257,7 +278,7 @@ def integrate_one(
                     x_new[i] = state[i] + hs / 6.0 * (
                         k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i]
                     )
-                _normalise_quaternion(x_new)
+                _normalise_quaternions(x_new, kind)
                 if not _all_finite(x_new):
                     status = STATUS_NONFINITE
                     break
@@ -271,7 +292,8 @@ def integrate_one(
             h = hs
         else:
             _load_at(a, seg, seg_t0, seg_t1, seg_w0, seg_w1, wrench)
-            if not derivative(state, wrench, mass, inertia, d, r, stiffness, damping, k[0], ws):
+            if not _rhs(kind, state, wrench, mass, inertia, d, r, stiffness, damping, extra,
+                        k[0], ws):
                 status = STATUS_SINGULAR_MASS_MATRIX
                 break
             if h <= 0.0:
@@ -294,6 +316,7 @@ def integrate_one(
                     status = STATUS_MAX_STEPS
                     break
                 last = False
+                h = min(h, h_max)
                 if t + h >= b - 1e-12 * max(1.0, abs(b)):
                     h_step = b - t
                     last = True
@@ -309,9 +332,8 @@ def integrate_one(
                     _load_at(
                         t + _C[stage] * h_step, seg, seg_t0, seg_t1, seg_w0, seg_w1, wrench
                     )
-                    if not derivative(
-                        x_tmp, wrench, mass, inertia, d, r, stiffness, damping, k[stage], ws
-                    ):
+                    if not _rhs(kind, x_tmp, wrench, mass, inertia, d, r, stiffness, damping,
+                                extra, k[stage], ws):
                         bad = True
                         break
                 # the last stage point is the 5th-order solution (FSAL)
@@ -330,7 +352,7 @@ def integrate_one(
                     if not np.isfinite(err):
                         err = 1e10
                 if err <= 1.0:
-                    _normalise_quaternion(x_new)
+                    _normalise_quaternions(x_new, kind)
                     if not _all_finite(x_new):
                         status = STATUS_NONFINITE
                         break
@@ -386,6 +408,9 @@ def integrate_batch(
     peak_times: np.ndarray,
     info: np.ndarray,
     status: np.ndarray,
+    kind: int,
+    extra: np.ndarray,
+    h_max: float,
 ) -> None:
     """Integrate B systems in parallel; every array has the batch axis first.
 
@@ -418,4 +443,7 @@ def integrate_batch(
             peaks[b],
             peak_times[b],
             info[b],
+            kind,
+            extra,
+            h_max,
         )

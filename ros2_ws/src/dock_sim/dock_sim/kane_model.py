@@ -376,6 +376,148 @@ def mass_matrix_and_bias(
 
 
 @njit(cache=True)
+def generalised_forces(
+    state: np.ndarray,
+    wrench: np.ndarray,
+    mass: np.ndarray,
+    inertia: np.ndarray,
+    d: np.ndarray,
+    r: np.ndarray,
+    stiffness: np.ndarray,
+    damping: np.ndarray,
+    ws: tuple,
+) -> tuple[float, float]:
+    """Assemble J (ws[0]) and f = Q − bias (ws[1]) of eq. (17).
+
+    Q holds the joint springs and dampers (eq. 13) and the external wrench
+    (eq. 14: tip force through the tip's partial velocity, torque through W_5).
+    Further point forces can be added to ws[1] with :func:`add_point_force`
+    before :func:`solve_accelerations`.
+
+    Returns:
+        (power dissipated by the joint dampers [W], power of the wrench [W]).
+    """
+    J, f, rot, W, V, Vtip, pos, alpha_b, acc_b, omega, rho, vec, Iw, I0 = ws
+    mass_matrix_and_bias(
+        state, mass, inertia, d, r, J, f, rot, W, V, Vtip, pos,
+        alpha_b, acc_b, omega, rho, vec, Iw, I0,
+    )  # fmt: skip
+    y = state[11:21]
+    for col in range(10):
+        f[col] = -f[col]
+    dissipation = 0.0
+    for j in range(4):
+        dof = 9 if j == 3 else 3 + j
+        xi = state[10] if j == 3 else state[4 + j]
+        f[dof] += -stiffness[j] * xi - damping[j] * y[dof]
+        dissipation += damping[j] * y[dof] * y[dof]
+    # external wrench: Vtipᵀ F + W5ᵀ M
+    power = 0.0
+    for col in range(10):
+        gen = 0.0
+        for i in range(3):
+            gen += Vtip[i, col] * wrench[i] + W[4, i, col] * wrench[3 + i]
+        f[col] += gen
+        power += gen * y[col]
+    return dissipation, power
+
+
+@njit(cache=True)
+def point_velocity(state: np.ndarray, point: np.ndarray, ws: tuple, out: np.ndarray) -> None:
+    """Inertial velocity (3,) of the material point of segment 5 at ``point``.
+
+    Requires the kinematics of ws to be current (after :func:`generalised_forces`).
+    ``point`` is relative to the base frame origin s_1 (inertial axes).
+    """
+    omega = ws[9]
+    rot = ws[2]
+    g = ws[11][0]
+    y = state[11:21]
+    w1 = omega[0]
+    w5 = omega[4]
+    rel = np.empty(3)
+    for i in range(3):
+        rel[i] = point[i] - g[i]
+    a0, a1, a2 = _cross(w1[0], w1[1], w1[2], point[0], point[1], point[2])
+    b0, b1, b2 = _cross(w5[0] - w1[0], w5[1] - w1[1], w5[2] - w1[2], rel[0], rel[1], rel[2])
+    out[0] = y[6] + a0 + b0 + rot[3, 0, 2] * y[9]
+    out[1] = y[7] + a1 + b1 + rot[3, 1, 2] * y[9]
+    out[2] = y[8] + a2 + b2 + rot[3, 2, 2] * y[9]
+
+
+@njit(cache=True)
+def add_point_force(point: np.ndarray, force: np.ndarray, ws: tuple) -> None:
+    """Add V_Pᵀ·F to f for a force F (3,) at a point of segment 5 (relative to s_1).
+
+    V_P has the structure of eq. (12): e_i × P for the base rotation, a_j × (P − G)
+    for the gyro joints, the identity for the base translation and the slide axis.
+    """
+    f = ws[1]
+    rot = ws[2]
+    g = ws[11][0]
+    c0, c1, c2 = _cross(point[0], point[1], point[2], force[0], force[1], force[2])
+    f[0] += c0
+    f[1] += c1
+    f[2] += c2
+    rel0, rel1, rel2 = point[0] - g[0], point[1] - g[1], point[2] - g[2]
+    m0, m1, m2 = _cross(rel0, rel1, rel2, force[0], force[1], force[2])
+    f[3] += rot[0, 0, 0] * m0 + rot[0, 1, 0] * m1 + rot[0, 2, 0] * m2
+    f[4] += rot[1, 0, 1] * m0 + rot[1, 1, 1] * m1 + rot[1, 2, 1] * m2
+    f[5] += rot[2, 0, 2] * m0 + rot[2, 1, 2] * m1 + rot[2, 2, 2] * m2
+    for i in range(3):
+        f[6 + i] += force[i]
+    f[9] += rot[3, 0, 2] * force[0] + rot[3, 1, 2] * force[1] + rot[3, 2, 2] * force[2]
+
+
+@njit(cache=True)
+def solve_accelerations(
+    state: np.ndarray,
+    lock: np.ndarray,
+    ws: tuple,
+    out: np.ndarray,
+    dissipation: float,
+    power: float,
+) -> bool:
+    """Solve J ẏ = f and fill the mechanism's part of the state derivative (out[0:23]).
+
+    A joint with lock[j] true is held: its row and column are removed from J (the
+    constraint force of a lock does no work along the other coordinates), so its
+    acceleration is zero; its rate must be zero too (it is, when it was locked at rest).
+    """
+    J = ws[0]
+    f = ws[1]
+    for j in range(4):
+        if lock[j]:
+            dof = 9 if j == 3 else 3 + j
+            for c in range(10):
+                J[dof, c] = 0.0
+                J[c, dof] = 0.0
+            J[dof, dof] = 1.0
+            f[dof] = 0.0
+    ok = _cholesky_solve(J, f)
+    y = state[11:21]
+    # kinematics: q̇ = ½ (0, ω) ⊗ q with ω = y1..y3 in the inertial frame
+    qw, qx, qy, qz = state[0], state[1], state[2], state[3]
+    wx, wy, wz = y[0], y[1], y[2]
+    out[0] = 0.5 * (-wx * qx - wy * qy - wz * qz)
+    out[1] = 0.5 * (qw * wx + wy * qz - wz * qy)
+    out[2] = 0.5 * (qw * wy + wz * qx - wx * qz)
+    out[3] = 0.5 * (qw * wz + wx * qy - wy * qx)
+    for i in range(3):
+        out[4 + i] = y[3 + i]  # x4..x6
+        out[7 + i] = y[6 + i]  # x7..x9
+    out[10] = y[9]
+    for col in range(10):
+        out[11 + col] = f[col]
+    out[21] = dissipation
+    out[22] = power
+    return ok
+
+
+NO_LOCK = np.zeros(4, dtype=np.bool_)
+
+
+@njit(cache=True)
 def derivative(
     state: np.ndarray,
     wrench: np.ndarray,
@@ -402,45 +544,10 @@ def derivative(
     Returns:
         False when J(x) is not positive definite (non-finite state), else True.
     """
-    J, f, rot, W, V, Vtip, pos, alpha_b, acc_b, omega, rho, vec, Iw, I0 = ws
-    mass_matrix_and_bias(
-        state, mass, inertia, d, r, J, f, rot, W, V, Vtip, pos,
-        alpha_b, acc_b, omega, rho, vec, Iw, I0,
-    )  # fmt: skip
-    y = state[11:21]
-    for col in range(10):
-        f[col] = -f[col]
-    dissipation = 0.0
-    for j in range(4):
-        dof = 9 if j == 3 else 3 + j
-        xi = state[10] if j == 3 else state[4 + j]
-        f[dof] += -stiffness[j] * xi - damping[j] * y[dof]
-        dissipation += damping[j] * y[dof] * y[dof]
-    # external wrench: Vtipᵀ F + W5ᵀ M
-    power = 0.0
-    for col in range(10):
-        gen = 0.0
-        for i in range(3):
-            gen += Vtip[i, col] * wrench[i] + W[4, i, col] * wrench[3 + i]
-        f[col] += gen
-        power += gen * y[col]
-    ok = _cholesky_solve(J, f)
-    # kinematics: q̇ = ½ (0, ω) ⊗ q with ω = y1..y3 in the inertial frame
-    qw, qx, qy, qz = state[0], state[1], state[2], state[3]
-    wx, wy, wz = y[0], y[1], y[2]
-    out[0] = 0.5 * (-wx * qx - wy * qy - wz * qz)
-    out[1] = 0.5 * (qw * wx + wy * qz - wz * qy)
-    out[2] = 0.5 * (qw * wy + wz * qx - wx * qz)
-    out[3] = 0.5 * (qw * wz + wx * qy - wy * qx)
-    for i in range(3):
-        out[4 + i] = y[3 + i]  # x4..x6
-        out[7 + i] = y[6 + i]  # x7..x9
-    out[10] = y[9]
-    for col in range(10):
-        out[11 + col] = f[col]
-    out[21] = dissipation
-    out[22] = power
-    return ok
+    dissipation, power = generalised_forces(
+        state, wrench, mass, inertia, d, r, stiffness, damping, ws
+    )
+    return solve_accelerations(state, NO_LOCK, ws, out, dissipation, power)
 
 
 @njit(cache=True)

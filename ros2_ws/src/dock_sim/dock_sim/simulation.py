@@ -23,7 +23,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dock_sim.attitude import euler_xyz
+from dock_sim.docking_model import N_STATE_DOCKING
 from dock_sim.integrator import (
+    KIND_MECHANISM,
     METHOD_DOPRI5,
     METHOD_RK4,
     STATUS_OK,
@@ -39,6 +41,7 @@ from dock_sim.parameters import (
     MechanismParameters,
 )
 
+NO_EXTRA = np.empty(0)
 JOINT_X = np.array([4, 5, 6, 10])  # state indices of x4, x5, x6, x10
 JOINT_Y = np.array([14, 15, 16, 20])  # state indices of y4, y5, y6, y10
 
@@ -296,6 +299,7 @@ def simulate_batch(
         mechanism.mass, mechanism.inertia, mechanism.d, mechanism.r,
         k, b, options.method_code, options.rtol, options.atol, options.dt,
         options.max_steps, ts, samples, peaks, peak_times, info, status,
+        KIND_MECHANISM, NO_EXTRA, np.inf,
     )  # fmt: skip
     return BatchResult(
         peaks=peaks,
@@ -355,19 +359,26 @@ class Simulator:
         mechanism: MechanismParameters = TABLE2,
         options: IntegratorOptions = ACCURATE,
         state0: ArrayLike | None = None,
+        kind: int = KIND_MECHANISM,
+        extra: ArrayLike = NO_EXTRA,
+        h_max: float = np.inf,
     ) -> None:
         self.mechanism = mechanism
         self.options = options
         self.stiffness = _joint_vector("stiffness", stiffness, None)
         self.damping = _joint_vector("damping", damping, None)
         self.load = LoadSchedule.none()
+        self.kind = int(kind)
+        self.extra = np.ascontiguousarray(extra, dtype=float)
+        self.h_max = float(h_max)
+        self.n_state = N_STATE if self.kind == KIND_MECHANISM else N_STATE_DOCKING
         self.reset(state0)
 
     def reset(self, state0: ArrayLike | None = None, t: float = 0.0) -> None:
         """Back to the zero state (or state0) at time t; peaks cleared."""
         self.state = zero_state() if state0 is None else np.array(state0, dtype=float)
-        if self.state.shape != (N_STATE,):
-            raise ValueError(f"state must have {N_STATE} values")
+        if self.state.shape != (self.n_state,):
+            raise ValueError(f"state must have {self.n_state} values")
         self.t = float(t)
         self.peaks = np.abs(self.state[JOINT_X])
         self.peak_times = np.zeros(4)
@@ -390,7 +401,7 @@ class Simulator:
                 f"simulation stopped at t={self.t:.6g} s: {STATUS_TEXT[self.status]}"
             )
         ts = np.empty(0) if sample_times is None else np.asarray(sample_times, dtype=float)
-        samples = np.zeros((ts.size, N_STATE))
+        samples = np.zeros((ts.size, self.n_state))
         if t_end <= self.t:
             samples[:] = self.state
             return samples
@@ -401,6 +412,7 @@ class Simulator:
             self.load.w1, m.mass, m.inertia, m.d, m.r, self.stiffness, self.damping,
             self.options.method_code, self.options.rtol, self.options.atol, self.options.dt,
             self._h, self.options.max_steps, ts, samples, self.peaks, self.peak_times, info,
+            self.kind, self.extra, self.h_max,
         )  # fmt: skip
         self.steps += int(info[0])
         self._h = float(info[2])

@@ -36,6 +36,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", default="pulse_6d", choices=["pulse_6d", "unidirectional",
                    "docking"], help="pulse_6d: Section 5.1 (F and M on all axes); "
                    "unidirectional: Section 5.2 (one axis, see --axis)")
+    p.add_argument("--mode", choices=["rigid", "damping1", "damping2"], default="damping2",
+                   help="docking: rigid (every joint locked), damping1 or damping2 (Table 9)")
     p.add_argument("--axis", choices=sorted(AXES), default="fx",
                    help="unidirectional pulse axis (Section 5.2, Fig. 15)")
     p.add_argument("--magnitude", type=float, default=P.UNIDIRECTIONAL_MAGNITUDE,
@@ -56,8 +58,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    default=list(P.PULSE_TORQUE), help="pulse torque on segment 5 [N·m]")
     p.add_argument("--pulse", type=float, default=P.PULSE_DURATION, metavar="SECONDS",
                    help="pulse duration [s] (default 0.01)")
-    p.add_argument("--duration", type=float, default=P.HORIZON_SECTION_51, metavar="SECONDS",
-                   help="simulated time [s] (default 50)")
+    p.add_argument("--duration", type=float, default=None, metavar="SECONDS",
+                   help="simulated time [s] (default 50; docking: 10 as in Section 6)")
     p.add_argument("--sample", type=float, default=0.01, metavar="SECONDS",
                    help="output sample interval [s] (default 0.01)")
     p.add_argument("--output", metavar="FILE.csv", help="write t,x1..x10,y1..y10 (SI) here")
@@ -75,7 +77,7 @@ def _fail(message: str) -> int:
 
 def main(args: argparse.Namespace) -> int:
     if args.scenario == "docking":
-        return _fail("the Section 6 docking scenario is not implemented yet")
+        return _docking(args)
     if args.stiffness is not None:
         k = np.array(args.stiffness)
         k = stiffness_from_paper(k) if args.paper_units else k
@@ -95,7 +97,8 @@ def main(args: argparse.Namespace) -> int:
                                     dt=args.dt)
         if np.any(k <= 0):
             raise ValueError("stiffness must be positive")
-        traj = simulate(k, b, load, args.duration, sample=args.sample, options=options)
+        duration = P.HORIZON_SECTION_51 if args.duration is None else args.duration
+        traj = simulate(k, b, load, duration, sample=args.sample, options=options)
     except ValueError as exc:
         return _fail(str(exc))
     summary = traj.summary()
@@ -112,3 +115,45 @@ def main(args: argparse.Namespace) -> int:
         summary["output"] = args.output
     print(json.dumps(summary))
     return 0 if traj.ok else 1
+
+
+def _docking(args: argparse.Namespace) -> int:
+    """Section 6: the free target against the docking plate (dock_sim.docking)."""
+    from dock_sim.docking import simulate_docking
+
+    k = None
+    if args.stiffness is not None:
+        k = np.array(args.stiffness)
+        k = stiffness_from_paper(k) if args.paper_units else k
+    b = None
+    if args.damping is not None:
+        b = np.array(args.damping)
+        b = damping_from_paper(b) if args.paper_units else b
+    try:
+        options = IntegratorOptions(method=args.method, rtol=args.rtol, atol=args.atol,
+                                    dt=args.dt)
+        run = simulate_docking(args.mode, 10.0 if args.duration is None else args.duration,
+                               stiffness=k, damping=b, options=options, sample=args.sample)
+    except ValueError as exc:
+        return _fail(str(exc))
+    summary = run.summary()
+    summary["stiffness"] = run.stiffness.tolist()
+    summary["damping"] = run.damping.tolist()
+    if args.output:
+        from dock_sim.attitude import euler_xyz
+
+        angles, _ = euler_xyz(run.state[:, 0:4])
+        header = (["t"] + [f"x{i}" for i in range(1, 11)] + [f"y{i}" for i in range(1, 11)]
+                  + ["target_x", "target_y", "target_z", "target_vx", "target_vy", "target_vz",
+                     "contact_fx", "contact_fy", "contact_fz", "contact_mx", "contact_my",
+                     "contact_mz"])
+        data = np.column_stack([run.t, angles, run.state[:, 4:11], run.state[:, 11:21],
+                                run.state[:, 23:26], run.state[:, 30:33], -run.force,
+                                run.torque])
+        np.savetxt(args.output, data, delimiter=",", header=",".join(header), comments="",
+                   fmt="%.10g")
+        summary["output"] = args.output
+        summary["output_columns"] = ("SI; contact force and torque act on the plate (tip of "
+                                     "segment 5), torque about the tip, inertial frame")
+    print(json.dumps(summary))
+    return 0 if run.status == 0 else 1
