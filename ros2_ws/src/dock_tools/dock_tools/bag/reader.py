@@ -1,0 +1,377 @@
+"""Read rosbag2 bags with MCAP storage, ours or rosbag2's own (metadata versions 4..9).
+
+:class:`BagReader` opens a bag folder (``metadata.yaml`` + ``*.mcap``) or a single
+``.mcap`` file and yields :class:`BagMessage` tuples ``(topic, type, timestamp_ns,
+data)`` with the raw CDR bytes, in time order. A storage file without its summary
+(the writer was killed) is still read, record by record, up to the last complete
+chunk; :func:`scan_mcap` is that salvaging scan, shared with
+:mod:`dock_tools.bag.repair`.
+"""
+
+from __future__ import annotations
+
+import heapq
+import os
+import time
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any, NamedTuple
+
+import yaml
+from mcap.exceptions import McapError
+from mcap.reader import SeekingReader
+from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Metadata, Schema
+from mcap.stream_reader import MAGIC_SIZE, StreamReader, breakup_chunk
+
+from .writer import PROVISIONAL_KEY, normalize_qos_profiles
+
+
+class BagError(RuntimeError):
+    """The path is no readable bag; the message says why and what to do."""
+
+
+class BagMessage(NamedTuple):
+    """One recorded message: topic, type (``pkg/msg/Name``), receive time [ns], CDR bytes."""
+
+    topic: str
+    type: str
+    timestamp_ns: int
+    data: bytes
+
+
+@dataclass
+class TopicInfo:
+    """A topic of a bag: what metadata.yaml (or the MCAP channel) says about it."""
+
+    name: str
+    type: str
+    message_count: int = 0
+    serialization_format: str = "cdr"
+    offered_qos_profiles: list[dict[str, Any]] = field(default_factory=list)
+    type_description_hash: str = ""
+    schema_encoding: str = ""
+    schema_text: str = ""
+
+
+# ------------------------------------------------------------------ MCAP salvage
+@dataclass
+class ScanResult:
+    """What a record-by-record scan of one MCAP file found."""
+
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    channels: dict[int, Channel] = field(default_factory=dict)
+    metadata: list[Metadata] = field(default_factory=list)
+    complete: bool = False  #: the footer was reached
+    error: str = ""  #: why the scan stopped early ("" if it did not)
+    good_bytes: int = 0  #: file offset after the last record read whole
+
+
+def scan_mcap(
+    stream: IO[bytes], result: ScanResult | None = None, *, validate_crcs: bool = True
+) -> Iterator[tuple[Channel, Message]]:
+    """Yield ``(channel, message)`` for every message of every complete record, in file order.
+
+    Works on files without summary or footer (a killed writer): it stops quietly at the
+    first truncated or corrupt record and notes why in ``result``. Schemas, channels and
+    metadata records seen are collected in ``result`` too.
+    """
+    result = result if result is not None else ScanResult()
+    reader = StreamReader(stream, emit_chunks=True, validate_crcs=False)
+    try:
+        for record in reader.records:
+            if isinstance(record, Chunk):
+                try:
+                    inner = breakup_chunk(record, validate_crc=validate_crcs)
+                except Exception as exc:  # noqa: BLE001 (any damage: stop at this chunk)
+                    result.error = f"damaged chunk at offset {result.good_bytes}: {exc}"
+                    return
+                for item in inner:
+                    yield from _take(item, result)
+            else:
+                yield from _take(record, result)
+            result.good_bytes = stream.tell()
+            if isinstance(record, (DataEnd, Footer)):
+                result.complete = True
+                if isinstance(record, Footer):
+                    return
+    except Exception as exc:  # noqa: BLE001 (EndOfFile, struct.error, ... from a cut record)
+        stream.seek(0, os.SEEK_END)
+        if stream.tell() == result.good_bytes:
+            result.error = "no summary: the writer stopped after its last complete record"
+        else:
+            result.error = (
+                f"the last {stream.tell() - result.good_bytes} bytes are an incomplete record "
+                f"({type(exc).__name__}), dropped"
+            )
+
+
+def _take(record: Any, result: ScanResult) -> Iterator[tuple[Channel, Message]]:
+    if isinstance(record, Message):
+        channel = result.channels.get(record.channel_id)
+        if channel is not None:
+            yield channel, record
+    elif isinstance(record, Schema):
+        result.schemas[record.id] = record
+    elif isinstance(record, Channel):
+        result.channels[record.id] = record
+    elif isinstance(record, Metadata):
+        result.metadata.append(record)
+
+
+def has_summary(path: Path) -> bool:
+    """True if the MCAP file ends in a footer with its magic (it was closed cleanly)."""
+    try:
+        with open(path, "rb") as f:
+            f.seek(0, os.SEEK_END)
+            size = f.tell()
+            if size < 2 * MAGIC_SIZE + 29:
+                return False
+            f.seek(size - MAGIC_SIZE)
+            return f.read(MAGIC_SIZE) == b"\x89MCAP0\r\n"
+    except OSError:
+        return False
+
+
+# ------------------------------------------------------------------------ reader
+def load_metadata(bag_dir: Path) -> dict[str, Any]:
+    """``rosbag2_bagfile_information`` of a bag folder.
+
+    Raises:
+        BagError: missing (suggests ``dock bag repair``) or unreadable metadata.yaml.
+    """
+    path = bag_dir / "metadata.yaml"
+    if not path.is_file():
+        if any(bag_dir.glob("*.mcap")):
+            raise BagError(
+                f"{bag_dir} has MCAP data but no metadata.yaml (was the recorder killed?); "
+                f"rebuild it with: dock bag repair {bag_dir}"
+            )
+        raise BagError(f"{bag_dir} is not a bag: it has no metadata.yaml and no .mcap file")
+    try:
+        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+        info = doc["rosbag2_bagfile_information"]
+        if not isinstance(info, dict):
+            raise TypeError("rosbag2_bagfile_information is not a mapping")
+    except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
+        raise BagError(
+            f"{path} is not a rosbag2 metadata file ({exc}); rebuild it with: "
+            f"dock bag repair {bag_dir}"
+        ) from exc
+    return info
+
+
+class BagReader:
+    """A rosbag2 bag with MCAP storage (a folder with metadata.yaml, or one .mcap file).
+
+    Raises (on construction):
+        BagError: the path does not exist, is no bag, has no metadata.yaml, uses another
+            storage (sqlite3), or names storage files that are missing.
+    """
+
+    def __init__(self, path: str | os.PathLike[str]) -> None:
+        self.path = Path(path)
+        if not self.path.exists():
+            raise BagError(f"no such bag: {self.path}")
+        self.metadata: dict[str, Any] = {}
+        if self.path.is_file():
+            if self.path.suffix != ".mcap":
+                raise BagError(f"{self.path} is neither a bag folder nor an .mcap file")
+            self.files = [self.path]
+        else:
+            self.metadata = load_metadata(self.path)
+            storage = str(self.metadata.get("storage_identifier", "")) or "mcap"
+            if storage != "mcap":
+                raise BagError(
+                    f"{self.path} uses {storage!r} storage; only MCAP bags are supported"
+                )
+            names = self.metadata.get("relative_file_paths") or []
+            self.files = [self.path / str(n) for n in names]
+            missing = [str(f) for f in self.files if not f.is_file()]
+            if missing:
+                raise BagError(f"{self.path}: storage files missing: {', '.join(missing)}")
+            if not self.files:
+                raise BagError(f"{self.path}: metadata.yaml lists no storage files")
+        self.complete = all(has_summary(f) for f in self.files)
+        custom = self.metadata.get("custom_data") or {}
+        self.provisional = isinstance(custom, dict) and PROVISIONAL_KEY in custom
+        self.topics: dict[str, TopicInfo] = {}
+        self._load_topics()
+
+    # -- description ----------------------------------------------------------
+    def _load_topics(self) -> None:
+        for item in self.metadata.get("topics_with_message_count") or []:
+            meta = item.get("topic_metadata", {})
+            self.topics[meta["name"]] = TopicInfo(
+                name=meta["name"],
+                type=meta["type"],
+                message_count=int(item.get("message_count", 0)),
+                serialization_format=meta.get("serialization_format", "cdr"),
+                offered_qos_profiles=normalize_qos_profiles(meta.get("offered_qos_profiles")),
+                type_description_hash=meta.get("type_description_hash", "") or "",
+            )
+        # Schemas (and, for a bare .mcap file, the topics themselves) from the storage.
+        for path in self.files:
+            for schema, channel, count in self._channels_of(path):
+                info = self.topics.get(channel.topic)
+                if info is None:
+                    info = TopicInfo(
+                        name=channel.topic,
+                        type=schema.name if schema else "",
+                        message_count=count,
+                        offered_qos_profiles=normalize_qos_profiles(
+                            channel.metadata.get("offered_qos_profiles")
+                        ),
+                        type_description_hash=channel.metadata.get("topic_type_hash", ""),
+                    )
+                    self.topics[channel.topic] = info
+                elif not self.metadata:
+                    info.message_count += count
+                if schema is not None and not info.schema_text:
+                    info.schema_encoding = schema.encoding
+                    info.schema_text = schema.data.decode("utf-8", errors="replace")
+
+    def _channels_of(self, path: Path) -> Iterator[tuple[Schema | None, Channel, int]]:
+        if has_summary(path):
+            try:
+                with open(path, "rb") as f:
+                    summary = SeekingReader(f).get_summary()
+                if summary is not None:
+                    counts = summary.statistics.channel_message_counts if summary.statistics else {}
+                    for cid, channel in summary.channels.items():
+                        yield summary.schemas.get(channel.schema_id), channel, counts.get(cid, 0)
+                    return
+            except (McapError, OSError, ValueError):
+                pass
+        counts: dict[int, int] = {}
+        result = ScanResult()
+        with open(path, "rb") as f:
+            for channel, _ in scan_mcap(f, result):
+                counts[channel.id] = counts.get(channel.id, 0) + 1
+        for cid, channel in result.channels.items():
+            yield result.schemas.get(channel.schema_id), channel, counts.get(cid, 0)
+
+    @property
+    def message_count(self) -> int:
+        return sum(t.message_count for t in self.topics.values())
+
+    @property
+    def start_ns(self) -> int | None:
+        """Start time [ns] from metadata.yaml (None for a bare or empty file)."""
+        start = (self.metadata.get("starting_time") or {}).get("nanoseconds_since_epoch")
+        return None if start is None or self.message_count == 0 else int(start)
+
+    @property
+    def duration_ns(self) -> int:
+        return int((self.metadata.get("duration") or {}).get("nanoseconds", 0))
+
+    def check_topics(self, topics: Iterable[str]) -> list[str]:
+        """The given topic names, checked to exist in the bag.
+
+        Raises:
+            BagError: names one or more topics the bag does not have.
+        """
+        wanted = list(topics)
+        unknown = [t for t in wanted if t not in self.topics]
+        if unknown:
+            have = ", ".join(sorted(self.topics)) or "(none)"
+            raise BagError(
+                f"{self.path} has no topic {', '.join(unknown)}; its topics are: {have}"
+            )
+        return wanted
+
+    # -- messages -------------------------------------------------------------
+    def messages(self, topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
+        """Every message (of ``topics``, if given), in receive-time order per file.
+
+        Raises:
+            BagError: ``topics`` names a topic the bag does not have.
+        """
+        selected = set(self.check_topics(topics)) if topics is not None else None
+        for path in self.files:
+            yield from self._file_messages(path, selected)
+
+    def _file_messages(self, path: Path, selected: set[str] | None) -> Iterator[BagMessage]:
+        types = {name: t.type for name, t in self.topics.items()}
+        if has_summary(path):
+            try:
+                with open(path, "rb") as f:
+                    reader = SeekingReader(f)
+                    for schema, channel, msg in reader.iter_messages(
+                        topics=list(selected) if selected is not None else None,
+                        log_time_order=True,
+                    ):
+                        yield BagMessage(
+                            channel.topic,
+                            types.get(channel.topic) or (schema.name if schema else ""),
+                            msg.log_time,
+                            msg.data,
+                        )
+                return
+            except (McapError, OSError, ValueError):
+                pass  # a damaged summary: fall back to the salvaging scan below
+        # No summary: a recording cut short. Stream it; order messages by time within a
+        # window (chunks are written in time order, messages within one nearly so).
+        with open(path, "rb") as f:
+            yield from _time_ordered(
+                (
+                    BagMessage(
+                        channel.topic,
+                        types.get(channel.topic) or "",
+                        msg.log_time,
+                        msg.data,
+                    )
+                    for channel, msg in scan_mcap(f)
+                    if selected is None or channel.topic in selected
+                ),
+                window=4096,
+            )
+
+
+def _time_ordered(messages: Iterable[BagMessage], window: int) -> Iterator[BagMessage]:
+    """Re-order a nearly sorted stream by timestamp with a bounded heap (stable)."""
+    heap: list[tuple[int, int, BagMessage]] = []
+    for i, msg in enumerate(messages):
+        heapq.heappush(heap, (msg.timestamp_ns, i, msg))
+        if len(heap) > window:
+            yield heapq.heappop(heap)[2]
+    while heap:
+        yield heapq.heappop(heap)[2]
+
+
+def _stamp(t_ns: int) -> str:
+    sec, nsec = divmod(int(t_ns), 1_000_000_000)
+    when = time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime(sec))
+    return f"{when}.{nsec:09d} UTC ({sec}.{nsec:09d})"
+
+
+def describe_bag(path: str | os.PathLike[str]) -> str:
+    """``dock bag info``: a human-readable description of a bag (like ``ros2 bag info``)."""
+    reader = BagReader(path)
+    meta = reader.metadata
+    lines = [f"Files:             {', '.join(str(f.name) for f in reader.files)}"]
+    size = sum(f.stat().st_size for f in reader.files)
+    lines.append(f"Bag size:          {size / 1024:.1f} KiB")
+    lines.append(f"Storage id:        {meta.get('storage_identifier', 'mcap')}"
+                 f"   (metadata version {meta.get('version', '-')})")
+    duration = reader.duration_ns / 1e9
+    lines.append(f"Duration:          {duration:.3f} s")
+    if reader.start_ns is not None:
+        start = reader.start_ns
+        lines.append(f"Start:             {_stamp(start)}")
+        lines.append(f"End:               {_stamp(start + reader.duration_ns)}")
+    lines.append(f"Messages:          {reader.message_count}")
+    lines.append("Topic information:")
+    width = max((len(t) for t in reader.topics), default=0)
+    for name in sorted(reader.topics):
+        t = reader.topics[name]
+        lines.append(
+            f"  {name:<{width}}  {t.type}  count {t.message_count}  "
+            f"serialization {t.serialization_format}"
+        )
+    if not reader.complete or reader.provisional:
+        lines.append(
+            "WARNING: this recording was not closed cleanly (the recorder was killed, or is "
+            f"still running); counts may be short. Repair it with: dock bag repair {reader.path}"
+        )
+    return "\n".join(lines)

@@ -1,0 +1,274 @@
+"""Play a rosbag2 (MCAP) bag back on its topics: ``dock replay BAG``.
+
+- The timing core (:func:`timeline`, :func:`bag_time_at`) is plain Python: recorded
+  receive times, scaled by ``rate``, become wall-clock deadlines.
+- :class:`PlayerNode` is the thin rclpy shell: one publisher per topic, of the
+  recorded type and with a QoS derived from the recorded offered profiles, that
+  publishes the recorded serialized bytes as they are (``Publisher.publish(bytes)``
+  is rclpy's raw publish, no deserialise/serialise round trip), and an optional
+  ``/clock`` publisher driven by the bag's timestamps, so that nodes with
+  ``use_sim_time`` follow the replay.
+- Topics whose Python message classes are not installed (for example ``test_msgs``
+  in rosbag2's own test bags) cannot get a publisher in rclpy; they are skipped with
+  a message that names the missing package.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+from .bag.reader import BagError, BagMessage, BagReader, TopicInfo
+from .bag.schema import import_message_class, split_type_name
+
+CLOCK_TOPIC = "/clock"
+DEFAULT_CLOCK_HZ = 100.0
+#: After every publisher has a subscriber: time for the readers to match back [s].
+SETTLE_S = 0.3
+
+
+# ------------------------------------------------------------------ timing core
+def timeline(
+    messages: Iterable[BagMessage], rate: float, start_wall: float
+) -> Iterator[tuple[float, BagMessage]]:
+    """``(wall deadline [s], message)``: each message at ``start_wall + (t - t0) / rate``.
+
+    ``t0`` is the first message's timestamp; times that go backwards (a multi-file bag
+    or clock steps) are played at once rather than waited for.
+    """
+    if rate <= 0:
+        raise ValueError(f"rate must be > 0, got {rate}")
+    t0: int | None = None
+    for msg in messages:
+        if t0 is None:
+            t0 = msg.timestamp_ns
+        yield start_wall + max(0, msg.timestamp_ns - t0) / 1e9 / rate, msg
+
+
+def bag_time_at(wall: float, start_wall: float, t0_ns: int, rate: float) -> int:
+    """The bag time [ns] that playback has reached at ``wall`` (never before ``t0_ns``)."""
+    return t0_ns + int(max(0.0, wall - start_wall) * rate * 1e9)
+
+
+def missing_package_hint(type_name: str) -> str:
+    """What to install for a type whose Python class is missing (the PyPI wheel name)."""
+    try:
+        pkg = split_type_name(type_name)[0]
+    except ValueError:
+        return ""
+    return f"pip install ros-jazzy-{pkg.replace('_', '-')}"
+
+
+@dataclass
+class PlayOptions:
+    """What ``dock replay`` asks for."""
+
+    bag: str
+    rate: float = 1.0
+    loop: bool = False
+    topics: Sequence[str] | None = None
+    clock_hz: float | None = None  #: publish /clock at this rate; None = no /clock
+    wait_for_subscribers: float = 3.0  #: up to this long [s] before the first message
+    start_paused: float = 0.0  #: extra delay [s] before playing
+    log: Callable[[str], None] = field(default=lambda text: print(text, flush=True))
+
+
+@dataclass
+class PlayResult:
+    """What a playback did."""
+
+    published: int = 0
+    skipped_topics: dict[str, str] = field(default_factory=dict)  #: topic → reason
+    loops: int = 0
+    clock_messages: int = 0
+
+
+# ------------------------------------------------------------------ rclpy shell
+def _qos_for(info: TopicInfo) -> QoSProfile:
+    """Replay QoS: best effort / transient local only when every recorded publisher offered
+    it (reliable publishers also serve best-effort readers), depth >= 100."""
+    profiles = info.offered_qos_profiles
+    best_effort = bool(profiles) and all(p["reliability"] == "best_effort" for p in profiles)
+    latched = bool(profiles) and all(p["durability"] == "transient_local" for p in profiles)
+    depth = max([100] + [int(p.get("depth", 0)) for p in profiles])
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )
+
+
+class PlayerNode(Node):
+    """Publishers for a bag's playable topics (and /clock); the play loop drives them."""
+
+    def __init__(self, reader: BagReader, topics: Sequence[str], clock: bool,
+                 result: PlayResult, log: Callable[[str], None]) -> None:
+        super().__init__("dock_player")
+        self.publishers_by_topic: dict[str, Any] = {}
+        for name in topics:
+            info = reader.topics[name]
+            reason = self._add_publisher(name, info, clock)
+            if reason:
+                result.skipped_topics[name] = reason
+                log(f"skipping {name} [{info.type}]: {reason}")
+        self.clock_publisher = None
+        if clock:
+            self.clock_publisher = self.create_publisher(
+                Clock, CLOCK_TOPIC, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+
+    def _add_publisher(self, name: str, info: TopicInfo, clock: bool) -> str:
+        """Create the topic's publisher; return why it cannot be played ("" if it can)."""
+        if clock and name == CLOCK_TOPIC:
+            return "replaced by the player's own /clock (--clock)"
+        if info.serialization_format != "cdr":
+            return f"serialization {info.serialization_format} is not cdr"
+        try:
+            msg_class = import_message_class(info.type)
+        except (ImportError, ValueError) as exc:
+            hint = missing_package_hint(info.type)
+            return f"{exc}" + (f"; to play it: {hint}" if hint else "")
+        self.publishers_by_topic[name] = self.create_publisher(msg_class, name, _qos_for(info))
+        return ""
+
+
+def _wait_for_subscribers(publishers: Iterable[Any], timeout: float) -> bool:
+    """Give discovery up to ``timeout`` s to match every publisher with a subscriber.
+
+    Matching is not symmetric: a publisher can see a subscription before that reader has
+    matched the publisher, and what is sent in between is lost for a volatile reader. So
+    after the last match the player waits a little longer. True if all matched.
+    """
+    deadline = time.monotonic() + timeout
+    pubs = list(publishers)
+    while rclpy.ok() and time.monotonic() < deadline:
+        if all(p.get_subscription_count() > 0 for p in pubs):
+            time.sleep(SETTLE_S)
+            return True
+        time.sleep(0.02)
+    return False
+
+
+def play(options: PlayOptions) -> int:
+    """Play a bag (rclpy init to shutdown); returns the exit code (0, 1 nothing to play, 2 bad
+    input). Stops early on SIGINT/SIGTERM."""
+    log = options.log
+    if options.rate <= 0:
+        log(f"dock replay: --rate must be > 0, got {options.rate}")
+        return 2
+    try:
+        reader = BagReader(options.bag)
+        topics = reader.check_topics(options.topics) if options.topics else sorted(reader.topics)
+    except BagError as exc:
+        log(f"dock replay: {exc}")
+        return 2
+    if not reader.complete:
+        log(f"warning: {reader.path} was not closed cleanly; playing what it holds "
+            f"(repair it with: dock bag repair {reader.path})")
+    rclpy.init()
+    result = PlayResult()
+    node = None
+    try:
+        node = PlayerNode(reader, topics, options.clock_hz is not None, result, log)
+        publishers, clock_pub = node.publishers_by_topic, node.clock_publisher
+        if not publishers and clock_pub is None:
+            log("dock replay: nothing to play (every topic was skipped)")
+            return 1
+        count = sum(reader.topics[t].message_count for t in publishers)
+        log(f"playing {count} messages on {len(publishers)} topics from {reader.path} "
+            f"at rate {options.rate:g}" + (" (looping)" if options.loop else "")
+            + (f" with /clock at {options.clock_hz:g} Hz" if clock_pub is not None else ""))
+        if not _wait_for_subscribers(
+            list(publishers.values()) + ([clock_pub] if clock_pub is not None else []),
+            options.wait_for_subscribers,
+        ):
+            log(f"not every topic has a subscriber after {options.wait_for_subscribers:g} s; "
+                "playing anyway")
+        if options.start_paused > 0:
+            time.sleep(options.start_paused)
+        try:
+            _play_loop(reader, publishers, clock_pub, options, result)
+        except KeyboardInterrupt:
+            log("stopped (Ctrl-C)")
+        log(f"played {result.published} messages"
+            + (f" in {result.loops} loops" if options.loop else "")
+            + (f", {result.clock_messages} /clock messages" if clock_pub is not None else ""))
+    finally:
+        if node is not None:
+            # Give reliable late readers a moment to get the last samples before teardown.
+            time.sleep(0.2)
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+def _play_loop(reader: BagReader, publishers: dict[str, Any], clock_pub: Any,
+               options: PlayOptions, result: PlayResult) -> None:
+    period = 1.0 / options.clock_hz if options.clock_hz else 0.0
+    clock_msg = Clock()
+
+    def publish_clock(t_ns: int) -> None:
+        clock_msg.clock.sec, clock_msg.clock.nanosec = divmod(t_ns, 1_000_000_000)
+        clock_pub.publish(clock_msg)
+        result.clock_messages += 1
+
+    # With --clock, messages of skipped topics still advance time: iterate all of them.
+    wanted = list(publishers) if clock_pub is None else list(reader.topics)
+    first = True
+    while rclpy.ok() and (first or options.loop):
+        first = False
+        start = time.monotonic()
+        t0: int | None = None
+        next_clock = start
+        last_t = 0
+        for deadline, msg in timeline(reader.messages(wanted), options.rate, start):
+            if t0 is None:
+                t0 = msg.timestamp_ns
+                if clock_pub is not None:
+                    publish_clock(t0)
+                    next_clock = start + period
+            while rclpy.ok():
+                now = time.monotonic()
+                if clock_pub is not None and now >= next_clock:
+                    publish_clock(min(bag_time_at(now, start, t0, options.rate),
+                                      msg.timestamp_ns))
+                    next_clock += period * max(1, int((now - next_clock) / period) + 1)
+                if now >= deadline:
+                    break
+                wake = deadline if clock_pub is None else min(deadline, next_clock)
+                time.sleep(min(0.05, max(0.0, wake - now)))
+            if not rclpy.ok():
+                return
+            pub = publishers.get(msg.topic)
+            if pub is not None:
+                pub.publish(msg.data)
+                result.published += 1
+            last_t = msg.timestamp_ns
+        if clock_pub is not None and t0 is not None:
+            publish_clock(last_t)
+        result.loops += 1
+        if t0 is None:
+            return  # an empty bag: nothing to loop over
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m dock_tools.player BAG [RATE]`` (``dock replay`` has every option)."""
+    argv = sys.argv[1:] if argv is None else argv
+    if not argv:
+        print("usage: python -m dock_tools.player BAG [RATE]", file=sys.stderr)
+        return 2
+    rate = float(argv[1]) if len(argv) > 1 else 1.0
+    return play(PlayOptions(bag=argv[0], rate=rate))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

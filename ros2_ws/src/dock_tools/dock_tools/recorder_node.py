@@ -1,0 +1,352 @@
+"""recorder_node: record topics of the ROS graph to a rosbag2 bag (MCAP storage).
+
+A thin rclpy shell around :class:`dock_tools.bag.writer.BagWriter`:
+
+- discovers topics at run time by polling ``get_topic_names_and_types()`` (so topics
+  that appear later are recorded too), every topic (minus ``exclude``) or the chosen
+  ``topics``, plus the service event topics ``<service>/_service_event`` of
+  ``services`` (the suite's ``/optimize_stiffness`` and ``/dock/start_scenario`` by
+  default; they exist while the servers have introspection enabled);
+- subscribes with ``raw=True``: the serialized CDR bytes go to the bag untouched;
+- requests a QoS every publisher is compatible with (reliable / transient local only
+  if all publishers offer it, like rosbag2) and re-subscribes if a later publisher
+  would not match; the offered profiles go to the bag's metadata;
+- closes the bag cleanly (complete MCAP, final metadata.yaml) on SIGINT and SIGTERM.
+
+Run: ``recorder_node --ros-args -p output:=bags/run1`` or ``dock record -o bags/run1``.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from dock_sim import topics as dock_topics
+from dock_tools.bag.schema import DefinitionNotFoundError, import_message_class, message_definition
+from dock_tools.bag.writer import DEFAULT_FLUSH_INTERVAL_S, BagWriter, qos_profile
+
+NODE_NAME = "dock_recorder"
+SERVICE_EVENT_SUFFIX = "/_service_event"
+DEFAULT_SERVICES = (dock_topics.OPTIMIZE_STIFFNESS, dock_topics.START_SCENARIO)
+#: Most messages one callback takes from its subscription before yielding to the executor.
+DRAIN_MAX = 256
+#: Not recorded with "all topics" unless asked for: every node's log and parameter chatter.
+DEFAULT_EXCLUDE = ("/rosout", "/parameter_events")
+
+
+def default_bag_path(now: float | None = None) -> Path:
+    """``bags/<YYYYmmdd-HHMMSS>`` in the suite's checkout (DOCK_ROOT) or the current folder."""
+    stamp = time.strftime("%Y%m%d-%H%M%S", time.localtime(now))
+    root = Path(os.environ.get("DOCK_ROOT") or ".")
+    return root / "bags" / stamp
+
+
+@dataclass(frozen=True)
+class _Param:
+    name: str
+    default: Any
+    description: str
+    check: Callable[[Any], str | None] = lambda _v: None
+
+
+def _positive(value: Any) -> str | None:
+    return None if value > 0 else "must be > 0"
+
+
+def _compression(value: Any) -> str | None:
+    return None if value in ("none", "zstd", "lz4") else "must be one of none, zstd, lz4"
+
+
+#: Every parameter of the node, declared once (type from the default).
+PARAMETERS: tuple[_Param, ...] = (
+    _Param("output", "", "bag folder to create; '' = bags/<YYYYmmdd-HHMMSS>"),
+    _Param("topics", [""], "topics to record; empty = every topic in the graph (minus exclude)"),
+    _Param("exclude", list(DEFAULT_EXCLUDE), "regular expressions of topics not to record when "
+           "recording every topic ([''] = none)"),
+    _Param("services", list(DEFAULT_SERVICES), "services whose introspection events "
+           "(<service>/_service_event) are recorded ([''] = none)"),
+    _Param("discovery_period", 0.2, "how often the graph is polled for new topics [s]",
+           _positive),
+    _Param("flush_interval", DEFAULT_FLUSH_INTERVAL_S,
+           "longest time a message stays in memory before it is on disk [s]", _positive),
+    _Param("queue_depth", 1000, "subscription history depth (KEEP_LAST) per topic", _positive),
+    _Param("compression", "none", "MCAP chunk compression: none, zstd, lz4", _compression),
+)
+
+
+@dataclass
+class _Recorded:
+    channel_id: int
+    type_name: str
+    qos: QoSProfile
+    publishers: int
+    subscription: Any = None
+    count: int = 0
+
+
+@dataclass
+class RecorderStats:
+    """Messages recorded per topic, for the closing summary."""
+
+    counts: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def total(self) -> int:
+        return sum(self.counts.values())
+
+
+class RecorderNode(Node):
+    """Records the graph's topics into one bag; see the module docstring."""
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **node_kwargs)
+        for p in PARAMETERS:
+            self.declare_parameter(p.name, p.default, ParameterDescriptor(
+                description=p.description, read_only=True,
+                type=_param_type(p.default)))
+        self.add_on_set_parameters_callback(self._refuse_invalid)
+        for p in PARAMETERS:
+            problem = p.check(self.get_parameter(p.name).value)
+            if problem:
+                raise ValueError(f"parameter {p.name}: {problem}")
+
+        param = self.get_parameter
+        output = param("output").value or str(default_bag_path())
+        self.topics = [t for t in param("topics").value if t]
+        self.exclude = [re.compile(x) for x in param("exclude").value if x]
+        services = [s for s in param("services").value if s]
+        self.service_topics = {s.rstrip("/") + SERVICE_EVENT_SUFFIX for s in services}
+        self.depth = int(param("queue_depth").value)
+        self.writer = BagWriter(
+            output,
+            flush_interval=float(param("flush_interval").value),
+            compression=str(param("compression").value),
+        )
+        self.writer.open()
+        self._recorded: dict[str, _Recorded] = {}
+        self._refused: set[str] = set()
+        self.get_logger().info(f"recording to {self.writer.path}")
+        self._discover()
+        self.create_timer(float(param("discovery_period").value), self._discover)
+        # Flushes are triggered by writes; this timer bounds the age of data when idle.
+        self.create_timer(min(0.25, self.writer.flush_interval / 4), self.writer.maybe_flush)
+
+    # -- parameters ---------------------------------------------------------
+    def _refuse_invalid(self, params: list[Parameter]) -> SetParametersResult:
+        checks = {p.name: p for p in PARAMETERS}
+        for item in params:
+            spec = checks.get(item.name)
+            problem = spec.check(item.value) if spec else None
+            if problem:
+                return SetParametersResult(successful=False, reason=f"{item.name}: {problem}")
+        return SetParametersResult(successful=True)
+
+    # -- discovery ----------------------------------------------------------
+    def wanted(self, topic: str) -> bool:
+        """Whether ``topic`` is to be recorded."""
+        if topic in self.service_topics:
+            return True
+        if self.topics:
+            return topic in self.topics
+        if topic.endswith(SERVICE_EVENT_SUFFIX):
+            return True  # every service event when recording everything
+        return not any(x.fullmatch(topic) for x in self.exclude)
+
+    def _discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if not self.wanted(topic):
+                continue
+            recorded = self._recorded.get(topic)
+            if recorded is None:
+                if topic not in self._refused:
+                    self._start_recording(topic, types)
+            else:
+                self._check_publishers(topic, recorded)
+
+    def _offered(self, topic: str) -> list[Any]:
+        return list(self.get_publishers_info_by_topic(topic))
+
+    def _start_recording(self, topic: str, types: Sequence[str]) -> None:
+        infos = self._offered(topic)
+        if not infos:
+            return  # no publisher yet: wait, to adapt to its QoS
+        type_name = types[0]
+        if len(types) > 1:
+            self.get_logger().warning(
+                f"{topic} has several types {list(types)}; recording {type_name} only")
+        try:
+            msg_class = import_message_class(type_name)
+            definition = message_definition(type_name)
+        except (ImportError, DefinitionNotFoundError, ValueError) as exc:
+            self._refused.add(topic)
+            self.get_logger().error(f"not recording {topic} [{type_name}]: {exc}")
+            return
+        type_hash = next((str(i.topic_type_hash) for i in infos
+                          if i.topic_type_hash.version > 0), "")
+        channel_id = self.writer.add_topic(
+            topic, type_name,
+            offered_qos_profiles=[_qos_dict(i.qos_profile) for i in infos],
+            definition=definition, type_hash=type_hash or None,
+        )
+        recorded = _Recorded(channel_id, type_name, self._qos_for(infos), len(infos))
+        recorded.subscription = self._subscribe(topic, msg_class, recorded)
+        self._recorded[topic] = recorded
+        self.get_logger().info(
+            f"subscribed to {topic} [{type_name}] "
+            f"({_policy(recorded.qos.reliability)}, {_policy(recorded.qos.durability)})")
+
+    def _qos_for(self, infos: Sequence[Any]) -> QoSProfile:
+        """The strictest QoS that every offering publisher matches (rosbag2's rule)."""
+        reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+        latched = all(
+            i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+        return QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=self.depth,
+            reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+        )
+
+    def _subscribe(self, topic: str, msg_class: type, recorded: _Recorded) -> Any:
+        """A raw subscription whose callback drains the topic's whole queue at once.
+
+        rclpy's executor costs far more per callback (wait set, task) than writing a
+        message does, so after the message it was handed the callback takes what else is
+        waiting straight from the subscription handle (as the executor itself does), up to
+        ``DRAIN_MAX`` messages, before it gives the executor back.
+        """
+        write = self.writer.write
+        channel_id = recorded.channel_id
+
+        def on_message(data: bytes, info: dict[str, Any]) -> None:
+            received = info.get("received_timestamp") or time.time_ns()
+            write(channel_id, received, data, info.get("source_timestamp") or received)
+            taken = 1
+            sub = recorded.subscription
+            if sub is not None:
+                with sub.handle:
+                    while taken < DRAIN_MAX:
+                        more = sub.handle.take_message(msg_class, True)
+                        if more is None:
+                            break
+                        data, info = more
+                        received = info.get("received_timestamp") or time.time_ns()
+                        write(channel_id, received, data,
+                              info.get("source_timestamp") or received)
+                        taken += 1
+            recorded.count += taken
+
+        return self.create_subscription(msg_class, topic, on_message, recorded.qos, raw=True)
+
+    def _check_publishers(self, topic: str, recorded: _Recorded) -> None:
+        count = self.count_publishers(topic)
+        if count == recorded.publishers:
+            return
+        recorded.publishers = count
+        if count == 0:
+            return
+        qos = self._qos_for(self._offered(topic))
+        looser = (
+            (recorded.qos.reliability == ReliabilityPolicy.RELIABLE
+             and qos.reliability == ReliabilityPolicy.BEST_EFFORT)
+            or (recorded.qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                and qos.durability == DurabilityPolicy.VOLATILE))
+        if looser and recorded.subscription is not None:
+            self.get_logger().warning(
+                f"a new publisher of {topic} offers {_policy(qos.reliability)}/"
+                f"{_policy(qos.durability)}; re-subscribing to match it")
+            self.destroy_subscription(recorded.subscription)
+            recorded.qos = qos
+            recorded.subscription = self._subscribe(
+                topic, import_message_class(recorded.type_name), recorded)
+
+    # -- closing ------------------------------------------------------------
+    def close(self) -> RecorderStats:
+        """Close the bag (idempotent) and return what was recorded."""
+        self.writer.close()
+        return RecorderStats({t: r.count for t, r in self._recorded.items()})
+
+
+def _param_type(default: Any) -> int:
+    if isinstance(default, bool):
+        return ParameterType.PARAMETER_BOOL
+    if isinstance(default, int):
+        return ParameterType.PARAMETER_INTEGER
+    if isinstance(default, float):
+        return ParameterType.PARAMETER_DOUBLE
+    if isinstance(default, list):
+        return ParameterType.PARAMETER_STRING_ARRAY
+    return ParameterType.PARAMETER_STRING
+
+
+def _policy(value: Any) -> str:
+    return getattr(value, "name", str(value)).lower()
+
+
+def _qos_dict(qos: QoSProfile) -> dict[str, Any]:
+    """rclpy's offered QoS (from get_publishers_info_by_topic) in rosbag2 v9 form."""
+    return qos_profile(
+        history=int(qos.history),
+        depth=int(qos.depth),
+        reliability=int(qos.reliability),
+        durability=int(qos.durability),
+        deadline=qos.deadline.nanoseconds,
+        lifespan=qos.lifespan.nanoseconds,
+        liveliness=int(qos.liveliness),
+        liveliness_lease_duration=qos.liveliness_lease_duration.nanoseconds,
+        avoid_ros_namespace_conventions=bool(qos.avoid_ros_namespace_conventions),
+    )
+
+
+def run(parameter_overrides: Sequence[Parameter] = (), args: list[str] | None = None) -> int:
+    """Init rclpy, record until SIGINT/SIGTERM, close the bag, print a summary; exit code."""
+    rclpy.init(args=args)
+    node: RecorderNode | None = None
+    try:
+        try:
+            node = RecorderNode(parameter_overrides=list(parameter_overrides))
+        except (ValueError, OSError, RuntimeError, ParameterException, re.error) as exc:
+            print(f"recorder_node: {exc}", file=sys.stderr)
+            return 2
+        # SingleThreadedExecutor: rclpy 7.1's experimental EventsExecutor busy-loops here and
+        # ignores shutdown (no timer fires, SIGINT/SIGTERM are not honoured).
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        try:
+            executor.spin()
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+    finally:
+        if node is not None:
+            stats = node.close()
+            print(f"recorded {stats.total} messages on {len(stats.counts)} topics "
+                  f"to {node.writer.path}", flush=True)
+            for topic, count in sorted(stats.counts.items()):
+                print(f"  {topic}: {count}", flush=True)
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``recorder_node`` (parameters via ``--ros-args -p name:=value``)."""
+    return run(args=args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
