@@ -37,8 +37,9 @@ STIFFNESS_SETS = {
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=float, default=P.HORIZON_SECTION_51,
                    help="simulated seconds after the collision (default 50)")
-    p.add_argument("--real-time-factor", type=float, default=0.0,
-                   help="sim_node pace: 1 = wall clock, 0 = as fast as possible (default)")
+    p.add_argument("--real-time-factor", type=float, default=5.0,
+                   help="sim_node pace: 1 = wall clock, 0 = as fast as possible; default 5, "
+                        "which the recorder keeps up with on 2 cores")
     p.add_argument("--stiffness-set", choices=sorted(STIFFNESS_SETS), default="table6",
                    help="spring set (Table 6 = the paper's optimum, or Table 4 rows)")
     p.add_argument("--name", help="run name under bags/ (default: demo-<timestamp>)")
@@ -97,6 +98,23 @@ class _Listener:
 
     def _on_clock(self, msg) -> None:  # noqa: ANN001
         self.clock = msg.clock.sec + 1e-9 * msg.clock.nanosec
+
+    def load_bag(self, bag: Path) -> None:
+        """Replace the live samples by the recorded ones (the recorder loses nothing;
+        a Python subscriber at many times real time may)."""
+        from rclpy.serialization import deserialize_message
+
+        from dock_tools.bag.reader import BagReader
+        from dock_tools.bag.schema import import_message_class
+
+        names = {name: j for j, name in enumerate(topics.ENCODERS)}
+        names[topics.SLIDE_DISPLACEMENT] = 3
+        self.samples = {j: [] for j in range(4)}
+        for m in BagReader(bag).messages(list(names)):
+            msg = deserialize_message(m.data, import_message_class(m.type))
+            t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            j = names[m.topic]
+            self.samples[j].append((t, msg.displacement if j == 3 else msg.angle))
 
     def series(self, t0: float) -> tuple[np.ndarray, np.ndarray]:
         """(S,) times since t0 and (S, 4) joint readings on the common stamps."""
@@ -187,6 +205,8 @@ def main(args: argparse.Namespace) -> int:
             _stop(recorder)
         _stop(sim)
 
+    if record:
+        listener.load_bag(run_dir)
     t, measured = listener.series(t0)
     keep = t <= args.duration + 1e-9
     t, measured = t[keep], measured[keep]
@@ -199,6 +219,7 @@ def main(args: argparse.Namespace) -> int:
         "simulated_s": args.duration,
         "wall_s": round(wall, 3),
         "sensor_samples": int(t.size),
+        "sensor_source": "recorded bag" if record else "live subscription",
         "peaks_sensor_si": sensor_peaks.tolist(),
         "peaks_model_si": model.peaks.tolist(),
         "peak_times_model_s": model.peak_times.tolist(),
