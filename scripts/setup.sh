@@ -211,6 +211,9 @@ if [ "$(cat "$KERNEL_STAMP" 2>/dev/null)" = "$kernel_hash" ] \
 else
   say "compile: numba kernels (about a minute the first time)"
   t0=$SECONDS
+  # numba checks only each cached function's own file, not the modules it calls:
+  # after any change to the kernels every cached entry is dropped and rebuilt.
+  rm -f "$WS"/src/dock_sim/dock_sim/__pycache__/*.nbi "$WS"/src/dock_sim/dock_sim/__pycache__/*.nbc
   log_cmd bash -c "source '$ROOT/scripts/env.sh' && python -m dock_sim.warmup"
   echo "$kernel_hash" >"$KERNEL_STAMP"
   say "compile: done in $((SECONDS - t0)) s"

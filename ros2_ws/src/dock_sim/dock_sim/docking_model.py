@@ -24,6 +24,7 @@ Parameter vector ``extra`` (``N_EXTRA``)::
     6..8    probe centre in the target frame [m]
     9..16   ContactParameters.as_array()
     17..20  lock flags of Gyro-X, Gyro-Y, Gyro-Z, Slide-Z (1 = held)
+    (17..37 optionally the whole device block of kane_model.DEVICE_BLOCK)
 """
 
 from __future__ import annotations
@@ -33,8 +34,10 @@ from numba import njit
 
 from dock_sim.contact import sphere_plate_contact
 from dock_sim.kane_model import (
+    DEVICE_BLOCK,
     _cross,
     add_point_force,
+    apply_slip,
     generalised_forces,
     point_velocity,
     quat_to_rot,
@@ -142,6 +145,8 @@ def docking_derivative(
     lock = np.empty(4, dtype=np.bool_)
     for j in range(4):
         lock[j] = extra[17 + j] > 0.5
+    if extra.shape[0] >= 17 + DEVICE_BLOCK:  # device block: slipping locks
+        dissipation += apply_slip(state, extra[17:], ws)
     ok = solve_accelerations(state, lock, ws, out, dissipation, power)
     # target: Newton and Euler (inertia principal in the target frame)
     m_t = extra[0]

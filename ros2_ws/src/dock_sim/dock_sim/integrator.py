@@ -28,7 +28,15 @@ import numpy as np
 from numba import njit, prange
 
 from dock_sim.docking_model import docking_derivative
-from dock_sim.kane_model import derivative, make_workspace
+from dock_sim.kane_model import (
+    DEVICE_BLOCK,
+    apply_slip,
+    derivative,
+    device_damping,
+    generalised_forces,
+    make_workspace,
+    solve_accelerations,
+)
 
 METHOD_DOPRI5 = 0
 METHOD_RK4 = 1
@@ -151,12 +159,57 @@ def _normalise_quaternions(x, kind):  # noqa: ANN001, ANN202
 
 
 @njit(cache=True)
-def _rhs(kind, x, wrench, mass, inertia, d, r, stiffness, damping, extra, out, ws):  # noqa: ANN001, ANN202
-    """The model selected by ``kind``: KIND_MECHANISM or KIND_DOCKING."""
+def _rhs(kind, t, x, wrench, mass, inertia, d, r, stiffness, damping, extra, out, ws):  # noqa: ANN001, ANN202
+    """The model selected by ``kind``: KIND_MECHANISM or KIND_DOCKING.
+
+    With a device block in ``extra`` (kane_model.DEVICE_BLOCK values, after the
+    docking parameters for KIND_DOCKING) the MR damping follows its lag law in time
+    and the locks hold or slip (see dock_sim.devices).
+    """
+    offset = 17 if kind == KIND_DOCKING else 0
+    if extra.shape[0] >= offset + DEVICE_BLOCK:
+        block = extra[offset:offset + DEVICE_BLOCK]
+        c = np.empty(4)
+        device_damping(block, t, c)
+        if kind == KIND_DOCKING:
+            return docking_derivative(x, wrench, mass, inertia, d, r, stiffness, c, extra,
+                                      out, ws)
+        dissipation, power = generalised_forces(x, wrench, mass, inertia, d, r, stiffness, c,
+                                                ws)
+        dissipation += apply_slip(x, block, ws)
+        lock = np.empty(4, dtype=np.bool_)
+        for j in range(4):
+            lock[j] = block[j] > 0.5
+        return solve_accelerations(x, lock, ws, out, dissipation, power)
     if kind == KIND_DOCKING:
         return docking_derivative(x, wrench, mass, inertia, d, r, stiffness, damping, extra,
                                   out, ws)
     return derivative(x, wrench, mass, inertia, d, r, stiffness, damping, out, ws)
+
+
+@njit(cache=True)
+def lock_reactions(
+    kind: int,
+    t: float,
+    state: np.ndarray,
+    wrench: np.ndarray,
+    mass: np.ndarray,
+    inertia: np.ndarray,
+    d: np.ndarray,
+    r: np.ndarray,
+    stiffness: np.ndarray,
+    damping: np.ndarray,
+    extra: np.ndarray,
+) -> np.ndarray:
+    """Torque/force (4,) each held joint's lock transmits at this state (0 if free).
+
+    λ_j = (J ẏ)_j − f_j of the unconstrained row j, with every force of the model
+    (springs, dampers, load, contact) in f.
+    """
+    ws = make_workspace()
+    out = np.empty(state.shape[0])
+    _rhs(kind, t, state, wrench, mass, inertia, d, r, stiffness, damping, extra, out, ws)
+    return ws[14].copy()
 
 
 @njit(cache=True)
@@ -268,8 +321,8 @@ def integrate_one(
                         else:
                             x_tmp[i] = state[i] + hs * k[2, i]
                     _load_at(t + cs * hs, seg, seg_t0, seg_t1, seg_w0, seg_w1, wrench)
-                    if not _rhs(kind, x_tmp, wrench, mass, inertia, d, r, stiffness, damping,
-                                extra, k[stage], ws):
+                    if not _rhs(kind, t + cs * hs, x_tmp, wrench, mass, inertia, d, r,
+                                stiffness, damping, extra, k[stage], ws):
                         status = STATUS_SINGULAR_MASS_MATRIX
                         break
                 if status != 0:
@@ -292,7 +345,7 @@ def integrate_one(
             h = hs
         else:
             _load_at(a, seg, seg_t0, seg_t1, seg_w0, seg_w1, wrench)
-            if not _rhs(kind, state, wrench, mass, inertia, d, r, stiffness, damping, extra,
+            if not _rhs(kind, a, state, wrench, mass, inertia, d, r, stiffness, damping, extra,
                         k[0], ws):
                 status = STATUS_SINGULAR_MASS_MATRIX
                 break
@@ -332,8 +385,8 @@ def integrate_one(
                     _load_at(
                         t + _C[stage] * h_step, seg, seg_t0, seg_t1, seg_w0, seg_w1, wrench
                     )
-                    if not _rhs(kind, x_tmp, wrench, mass, inertia, d, r, stiffness, damping,
-                                extra, k[stage], ws):
+                    if not _rhs(kind, t + _C[stage] * h_step, x_tmp, wrench, mass, inertia, d,
+                                r, stiffness, damping, extra, k[stage], ws):
                         bad = True
                         break
                 # the last stage point is the 5th-order solution (FSAL)

@@ -265,6 +265,7 @@ def make_workspace():  # noqa: ANN201 - numba tuple of arrays
         np.empty((4, 3)),  # vec
         np.empty((3, 10)),  # Iw
         np.empty((3, 3)),  # I0
+        np.zeros(4),  # lock reactions (see solve_accelerations)
     )
 
 
@@ -397,7 +398,7 @@ def generalised_forces(
     Returns:
         (power dissipated by the joint dampers [W], power of the wrench [W]).
     """
-    J, f, rot, W, V, Vtip, pos, alpha_b, acc_b, omega, rho, vec, Iw, I0 = ws
+    J, f, rot, W, V, Vtip, pos, alpha_b, acc_b, omega, rho, vec, Iw, I0, _ = ws
     mass_matrix_and_bias(
         state, mass, inertia, d, r, J, f, rot, W, V, Vtip, pos,
         alpha_b, acc_b, omega, rho, vec, Iw, I0,
@@ -486,15 +487,36 @@ def solve_accelerations(
     """
     J = ws[0]
     f = ws[1]
+    lam = ws[14]
+    lam[:] = 0.0
+    held = False
     for j in range(4):
-        if lock[j]:
-            dof = 9 if j == 3 else 3 + j
-            for c in range(10):
-                J[dof, c] = 0.0
-                J[c, dof] = 0.0
-            J[dof, dof] = 1.0
-            f[dof] = 0.0
+        held = held or lock[j]
+    if held:
+        # λ_j = (J ẏ)_j − f_j with the unconstrained row j: kept before J is reduced.
+        rows = np.zeros((4, 11))
+        for j in range(4):
+            if lock[j]:
+                dof = 9 if j == 3 else 3 + j
+                for c in range(10):
+                    rows[j, c] = J[dof, c]
+                rows[j, 10] = f[dof]
+        for j in range(4):
+            if lock[j]:
+                dof = 9 if j == 3 else 3 + j
+                for c in range(10):
+                    J[dof, c] = 0.0
+                    J[c, dof] = 0.0
+                J[dof, dof] = 1.0
+                f[dof] = 0.0
     ok = _cholesky_solve(J, f)
+    if held:
+        for j in range(4):
+            if lock[j]:
+                acc = -rows[j, 10]
+                for c in range(10):
+                    acc += rows[j, c] * f[c]
+                lam[j] = acc
     y = state[11:21]
     # kinematics: q̇ = ½ (0, ω) ⊗ q with ω = y1..y3 in the inertial frame
     qw, qx, qy, qz = state[0], state[1], state[2], state[3]
@@ -515,6 +537,53 @@ def solve_accelerations(
 
 
 NO_LOCK = np.zeros(4, dtype=np.bool_)
+
+#: Length of the device block (MR dampers and locks) of a parameter vector:
+#: lock flags (4, 1 = held), slip torque or force of each lock (4, opposing the joint
+#: rate), and the MR damping law c(t) = c_target + (c0 − c_target)·exp(−(t − t0)/τ)
+#: as c0 (4), c_target (4), τ (4), t0 (1); then the rate (4) below which a slipping
+#: lock's torque is ramped linearly to zero (Coulomb friction regularised, so that
+#: the integrator never chatters on a sign change; the device layer sticks the
+#: joint there).
+DEVICE_BLOCK = 25
+
+
+@njit(cache=True)
+def device_damping(block: np.ndarray, t: float, out: np.ndarray) -> None:
+    """MR damper coefficients (4,) at time t from a device block (first-order lag)."""
+    for j in range(4):
+        tau = block[16 + j]
+        c0 = block[8 + j]
+        ct = block[12 + j]
+        out[j] = ct + (c0 - ct) * np.exp(-(t - block[20]) / tau) if tau > 0.0 else ct
+
+
+@njit(cache=True)
+def apply_slip(state: np.ndarray, block: np.ndarray, ws: tuple) -> float:
+    """Add the slipping locks' torques/forces −T·sign(ẋ) to f; returns their power loss."""
+    f = ws[1]
+    y = state[11:21]
+    loss = 0.0
+    for j in range(4):
+        torque = block[4 + j]
+        if torque > 0.0 and block[j] < 0.5:
+            dof = 9 if j == 3 else 3 + j
+            v = y[dof]
+            sgn = min(1.0, max(-1.0, v / block[21 + j]))
+            f[dof] -= torque * sgn
+            loss += torque * abs(sgn * v)
+    return loss
+
+
+@njit(cache=True)
+def mass_matrix(
+    state: np.ndarray, mass: np.ndarray, inertia: np.ndarray, d: np.ndarray, r: np.ndarray
+) -> np.ndarray:
+    """J(x) (10, 10) of eq. (17)."""
+    ws = make_workspace()
+    zeros = np.zeros(4)
+    generalised_forces(state, np.zeros(6), mass, inertia, d, r, zeros, zeros, ws)
+    return ws[0].copy()
 
 
 @njit(cache=True)
@@ -565,7 +634,7 @@ def invariants(
     out (8,): linear momentum (3) [N·s], angular momentum about the inertial origin
     (3) [N·m·s], kinetic energy and spring potential energy [J].
     """
-    J, f, rot, W, V, Vtip, pos, alpha_b, acc_b, omega, rho, vec, Iw, I0 = make_workspace()
+    J, f, rot, W, V, Vtip, pos, alpha_b, acc_b, omega, rho, vec, Iw, I0, _ = make_workspace()
     mass_matrix_and_bias(
         state, mass, inertia, d, r, J, f, rot, W, V, Vtip, pos,
         alpha_b, acc_b, omega, rho, vec, Iw, I0,
@@ -612,7 +681,7 @@ def invariants(
 @njit(cache=True)
 def tip_position(state: np.ndarray, d: np.ndarray, r: np.ndarray) -> np.ndarray:
     """(3,) inertial position of the tip of segment 5, where the load acts [m]."""
-    _, _, rot, W, V, Vtip, pos, alpha_b, acc_b, omega, rho, vec, _, _ = make_workspace()
+    _, _, rot, W, V, Vtip, pos, alpha_b, acc_b, omega, rho, vec, _, _, _ = make_workspace()
     segment_kinematics(state, d, r, rot, W, V, Vtip, pos, alpha_b, acc_b, omega, rho, vec)
     out = np.empty(3)
     for i in range(3):

@@ -142,3 +142,28 @@ TARGET_INERTIA: NDArray[np.float64] = np.full(3, 50_000.0 * KG_MM2)
 TARGET_SPEED: NDArray[np.float64] = np.full(3, 500.0 * MM)
 TARGET_ANGULAR_SPEED: NDArray[np.float64] = np.full(3, 30.0 * DEG)
 TARGET_OFFSET: NDArray[np.float64] = np.full(3, 200.0 * MM)
+
+# MR dampers and locks (the suite's device defaults; the paper gives none beyond Table 9).
+MR_DAMPING_OFF: NDArray[np.float64] = DAMPING_1
+"""Off-state (zero-current) coefficients of the four MR dampers = Table 9 Damping 1."""
+
+MR_DAMPING_MAX: NDArray[np.float64] = np.array([10.0, 10.0, 10.0, 200.0])
+"""Saturated (maximum-current) coefficients [N·m·s/rad ×3, N·s/m]: about 10× Damping 2
+on the gyro joints and 20× on Slide-Z, above critical damping of every joint with
+Table 6 springs (about 3.2, 8.1, 1.6 N·m·s/rad and 165 N·s/m)."""
+
+MR_TIME_CONSTANT: float = 0.015
+"""First-order response time of coil current and fluid [s] (published MR dampers: 10-20 ms)."""
+
+MR_CURRENT_MAX: float = 1.0
+"""Coil current at which the coefficient saturates [A]."""
+
+LOCK_HOLDING: NDArray[np.float64] = np.array([5.0, 5.0, 5.0, 100.0])
+"""Rated holding torque of the three electromagnetic clutches [N·m] and holding force of
+the brake slide [N]."""
+
+LOCK_KINETIC_RATIO: float = 0.8
+"""Slipping torque/force as a fraction of the holding value."""
+
+LOCK_ENGAGE_TIME: float = 0.03
+"""Time from the engage command to full holding capacity [s] (electromagnet build-up)."""
