@@ -126,3 +126,22 @@ def test_device_parameters_are_checked():
         DeviceParameters(damping_max=np.zeros(4))
     with pytest.raises(ValueError, match="kinetic_ratio"):
         DeviceParameters(kinetic_ratio=1.5)
+
+
+def test_rigid_body_rate_is_the_base_rate_once_the_joints_are_locked():
+    """After capture (all joints held) base and mechanism move as one body, so the base's
+    angular velocity equals I_sys⁻¹·H; before it, it differs."""
+    from dock_sim.metrics import rigid_body_rate
+
+    sim = Simulator(K6, P.DAMPING_1)
+    sim.load = LoadSchedule.pulse()
+    dev = DeviceSimulator(sim)
+    dev.advance(0.5)
+    moving = sim.state.copy()
+    dev.command(damping=P.MR_DAMPING_MAX, lock=[True] * 4)
+    dev.advance(3.0)
+    assert dev.lock_state().tolist() == [LOCK_ENGAGED] * 4
+    states = np.stack([moving, sim.state])
+    rigid = rigid_body_rate(states)
+    np.testing.assert_allclose(rigid[1], sim.state[11:14], atol=1e-9)
+    assert np.linalg.norm(rigid[0] - moving[11:14]) > 1e-3

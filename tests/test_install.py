@@ -77,6 +77,7 @@ EXPECTED_SERVICES = {
         {
             "scenario": "string",
             "axis": "string",
+            "mode": "string",
             "magnitude": "double",
             "force": "geometry_msgs/Vector3",
             "torque": "geometry_msgs/Vector3",

@@ -106,7 +106,7 @@ def test_scenario_requests_map_to_the_papers_loads() -> None:
     assert scenario_spec("custom").force == (100.0, 100.0, 100.0)
     for kwargs, field in [
         ({"scenario": "warp"}, "scenario"),
-        ({"scenario": "docking"}, "not implemented"),
+        ({"scenario": "docking", "mode": "soft"}, "mode"),
         ({"scenario": "unidirectional"}, "axis"),
         ({"scenario": "unidirectional", "axis": "fq"}, "axis"),
         ({"scenario": "pulse_6d", "duration": -1.0}, "duration"),
@@ -373,7 +373,7 @@ def test_refusals_damper_commands_and_recovery(
         ({"scenario": "warp"}, "scenario"),
         ({"scenario": "unidirectional", "axis": "fq"}, "axis"),
         ({"scenario": "pulse_6d", "duration": -1.0}, "duration"),
-        ({"scenario": "docking"}, "not implemented"),
+        ({"scenario": "docking", "mode": "soft"}, "mode"),
     ]:
         resp = probe.scenario(**fields)
         assert not resp.success and word in resp.message, resp.message
@@ -387,13 +387,20 @@ def test_refusals_damper_commands_and_recovery(
     strong = np.array([0.5, 0.5, 0.5, 50.0])
 
     def damper_is(values: np.ndarray) -> bool:
-        return bool(damper) and np.allclose(damper[-1].damping, values, rtol=1e-15)
+        return bool(damper) and np.allclose(damper[-1].commanded_damping, values, rtol=1e-15)
 
     probe.spin_until(lambda: damper_is(strong), 10.0, "DamperState with the new damping")
     # only the valid command arrived at the physics: the bad ones in between changed nothing
-    changed = [np.array(m.damping) for m in damper]
+    changed = [np.array(m.commanded_damping) for m in damper]
     assert all(np.allclose(c, P.DAMPING_TABLE3) or np.allclose(c, strong) for c in changed)
-    assert list(damper[-1].lock_state) == [DamperState.LOCK_RELEASED] * 4
+    # the MR dampers reach the command with their lag (15 ms), the current follows
+    probe.spin_until(lambda: np.allclose(damper[-1].damping, strong, rtol=1e-6), 10.0,
+                     "the MR coefficients reaching the command")
+    assert all(0.0 < i <= P.MR_CURRENT_MAX for i in damper[-1].coil_current)
+    engaged = (DamperState.LOCK_ENGAGING, DamperState.LOCK_ENGAGED, DamperState.LOCK_SLIPPING)
+    state = list(damper[-1].lock_state)
+    assert state[0] in engaged and state[2] in engaged, state
+    assert state[1] == state[3] == DamperState.LOCK_RELEASED, state
 
     # the physics uses it: a collision now follows the offline model with that damping
     resp = probe.scenario(scenario="pulse_6d", reset=True)

@@ -101,6 +101,11 @@ class MRDampers:
         self._target = np.clip(c, self.params.damping_off, self.params.damping_max)
         self._t = float(t)
 
+    def set_now(self, coefficients: ArrayLike, t: float) -> None:
+        """Start at these coefficients with no transient (initial condition)."""
+        self.command(coefficients, t)
+        self._start = self._target.copy()
+
     def coefficient(self, t: float) -> NDArray[np.float64]:
         """Coefficients reached at time t (4,) [N·m·s/rad ×3, N·s/m]."""
         decay = np.exp(-(t - self._t) / self.params.time_constant)

@@ -45,6 +45,7 @@ from dock_sim.kane_model import (
     make_workspace,
     tip_positions,
 )
+from dock_sim.metrics import capture_time, settling_time
 from dock_sim.simulation import ACCURATE, IntegratorOptions, Simulator, zero_state
 
 Mode = Literal["rigid", "damping1", "damping2"]
@@ -255,35 +256,6 @@ def _first_episode_change(
     i0 = max(int(np.searchsorted(t, a)) - 1, 0)
     i1 = min(int(np.searchsorted(t, b)) + 1, len(t) - 1)
     return float(np.linalg.norm(v[i1] - v[i0]))
-
-
-def settling_time(t: NDArray[np.float64], x: NDArray[np.float64], fraction: float = 0.02
-                  ) -> float | None:
-    """The paper's reading: the last time |x| exceeds ``fraction`` of its peak [s]."""
-    a = np.abs(x)
-    peak = a.max()
-    if peak == 0.0:
-        return None
-    above = np.nonzero(a > fraction * peak)[0]
-    return float(t[above[-1]])
-
-
-def capture_time(
-    t: NDArray[np.float64],
-    rates: NDArray[np.float64],
-    gyro_limit: float = np.deg2rad(1.0),
-    slide_limit: float = 1e-3,
-) -> float | None:
-    """First time after which every gyro rate stays below 1 deg/s and the slide rate
-    below 1 mm/s for good (None if they never settle within the run)."""
-    limits = np.array([gyro_limit, gyro_limit, gyro_limit, slide_limit])
-    moving = np.any(np.abs(rates) >= limits, axis=1)
-    idx = np.nonzero(moving)[0]
-    if idx.size == 0:
-        return float(t[0])
-    if idx[-1] == len(t) - 1:
-        return None
-    return float(t[idx[-1] + 1])
 
 
 def simulate_docking(

@@ -18,13 +18,45 @@ and :mod:`dock_sim.sensors` (Section 2). Every tick advances the model by
 * ``/dock/load`` (geometry_msgs/WrenchStamped, frame "world"): the external load on
   segment 5, averaged over the step that ends at the stamp (a 0.01 s pulse and
   0.01 s ticks would otherwise fall between two samples; the average keeps the
-  impulse: Σ wrench·dt over the messages equals the applied impulse);
-* ``/dock/damper_state`` (dock_msgs/DamperState): the viscous coefficients in use
-  (reached = commanded for now), their effort −B·ẋ, currents 0, locks released;
+  impulse: Σ wrench·dt over the messages equals the applied impulse). During a
+  docking run: the contact wrench on the plate, see below;
+* ``/dock/damper_state`` (dock_msgs/DamperState): the MR dampers and locks of
+  dock_sim.devices: commanded and reached coefficients (15 ms lag, saturation),
+  coil currents, damper efforts, lock states (released, engaging, engaged,
+  slipping), lock torques/forces and the energy dissipated since the scenario
+  started. DamperCommands go to these devices; the ``damping`` parameter is a
+  command too. In the rigid docking mode the joints are held by ideal locks
+  (the paper's rigid condition), reported engaged, and commands are ignored;
+* ``/dock/target/odom`` (nav_msgs/Odometry, docking runs only): the target's centroid
+  and attitude in "world", twist in the child frame "target" (its body axes), the
+  same conventions as the base odometry;
 * ``/diagnostics`` (diagnostic_msgs/DiagnosticArray, about 1 Hz wall time): OK;
   WARN near the x2 = ±90° Euler singularity (reporting only: the model integrates
   a quaternion); ERROR with the integrator's message when it stopped. The node
   stays alive; a StartScenario request with ``reset`` true recovers.
+
+Docking (Section 6, ``StartScenario`` scenario "docking", field ``mode``): "rigid",
+"damping1" or "damping2" (Table 9; empty = "damping2"). The request always resets:
+the mechanism at rest in the zero state and the target (Table 7) 200 mm off the tip
+on every axis, at the current simulated time (``start_time``); the node's Simulator
+switches to the coupled mechanism + target model (dock_sim.docking, maximum step
+1 ms) with the mode's stiffness (Table 6) and damping, holding every joint in
+"rigid". The mode's values are written to the ``stiffness`` and ``damping``
+parameters (visible with ``ros2 param get``); when the node returns to the
+mechanism-only model (any later StartScenario with reset, or "" + reset) the values
+from before the run come back, unless the parameters were changed meanwhile. A pulse
+scenario without reset is refused during a docking run. ``/dock/load`` then carries
+the contact wrench on the docking plate (the reaction of the force on the target),
+*the mean over the step that ends at the stamp*, like the pulse load, and obtained
+from the target's momentum change over the step (the contact is the only load on
+the target), so Σ force·dt over the messages equals the contact impulse exactly:
+force = −m_t·Δv_t/dt; torque = −ΔH_Q/dt, the mean moment of that force about Q, the
+tip of segment 5 at the middle of the step (the mean of its positions at both ends;
+H_Q the target's angular momentum about Q). It differs from the mean moment about
+the moving tip by at most max|tip − Q| over the step times the mean |force| (about
+|Δtip|/2·|force|). Messages between contacts are exact zeros. The 1 ms maximum step
+applies to "dopri5"; with "rk4" choose ``rk4_dt`` well below the contact's time scale
+(about 1e-5 s).
 
 Pacing: ``real_time_factor`` 1 runs at wall-clock pace, k > 0 k times faster,
 0 as fast as possible. The ticks are paced on the steady clock, so the node is
@@ -78,7 +110,10 @@ from dock_msgs.msg import (
 )
 from dock_msgs.srv import StartScenario
 from dock_sim import topics
-from dock_sim.integrator import EULER_WARN_SIN
+from dock_sim.devices import DeviceSimulator
+from dock_sim.docking import MODES, DockingScenario
+from dock_sim.integrator import EULER_WARN_SIN, KIND_DOCKING
+from dock_sim.kane_model import tip_positions
 from dock_sim.loads import AXES, LoadSchedule
 from dock_sim.parameters import (
     DAMPING_TABLE3,
@@ -120,6 +155,14 @@ EVENT_QOS = QoSProfile(
 )
 
 SCENARIOS = ("pulse_6d", "unidirectional", "custom", "docking")
+DOCKING_MODES = tuple(MODES)  # "rigid", "damping1", "damping2" (Table 9)
+DOCKING_DEFAULT_MODE = "damping2"
+#: Largest integration step of the docking model [s] (as dock_sim.docking.simulate_docking):
+#: the stiff contact must not be stepped over.
+DOCKING_H_MAX = 1e-3
+#: Until topics.py has them (lead's file): the target odometry topic and frame.
+TARGET_ODOM = getattr(topics, "TARGET_ODOM", "/dock/target/odom")
+FRAME_TARGET = getattr(topics, "FRAME_TARGET", "target")
 _DEFAULT_OPTIONS = IntegratorOptions()
 
 
@@ -363,14 +406,22 @@ class ScenarioError(ValueError):
 
 @dataclass(frozen=True)
 class ScenarioSpec:
-    """A collision load to apply: a rectangular pulse (Section 5.1 / 5.2)."""
+    """A collision to apply: a rectangular pulse (Section 5.1 / 5.2), or the Section 6
+    docking contact (``mode`` set, no external load)."""
 
     name: str
     force: tuple[float, float, float]
     torque: tuple[float, float, float]
     duration: float
+    mode: str = ""  # docking only: a key of dock_sim.docking.MODES
+
+    @property
+    def docking(self) -> bool:
+        return bool(self.mode)
 
     def schedule(self, start: float) -> LoadSchedule:
+        if self.docking:
+            return LoadSchedule.none()
         return LoadSchedule.pulse(self.force, self.torque, self.duration, start)
 
 
@@ -385,6 +436,8 @@ def scenario_spec(
     force: Sequence[float] = (0.0, 0.0, 0.0),
     torque: Sequence[float] = (0.0, 0.0, 0.0),
     duration: float = 0.0,
+    *,
+    mode: str = "",
 ) -> ScenarioSpec:
     """The load of a StartScenario request; zero/empty fields take the paper's defaults.
 
@@ -392,16 +445,18 @@ def scenario_spec(
       100 N and 100 N·m);
     * "unidirectional": Section 5.2, one component ``axis`` (fx..mz) of ``magnitude``;
     * "custom": ``force`` and ``torque`` as given; both all-zero → the Section 5.1 pulse;
-    * "docking": Section 6 contact, not implemented yet.
+    * "docking": Section 6 contact with the target in ``mode`` "rigid", "damping1" or
+      "damping2" (Table 9; "" → "damping2"); no load field may be set.
 
     Raises:
         ScenarioError: naming the offending field.
     """
     if scenario not in SCENARIOS:
         raise ScenarioError(f"scenario: unknown {scenario!r}; expected one of {list(SCENARIOS)}")
+    if scenario != "docking" and mode:
+        raise ScenarioError(f"mode: only used by scenario 'docking', not {scenario!r}")
     if scenario == "docking":
-        raise ScenarioError("scenario: 'docking' (the Section 6 contact with a target) "
-                            "is not implemented yet")
+        return _docking_spec(mode, axis, magnitude, force, torque, duration)
     for field_name, values in (("force", force), ("torque", torque),
                                ("magnitude", [magnitude]), ("duration", [duration])):
         if not all(math.isfinite(v) for v in values):
@@ -434,8 +489,36 @@ def scenario_spec(
     return ScenarioSpec(scenario, _triple(force), _triple(torque), dur)
 
 
+def _docking_spec(
+    mode: str,
+    axis: str,
+    magnitude: float,
+    force: Sequence[float],
+    torque: Sequence[float],
+    duration: float,
+) -> ScenarioSpec:
+    mode = mode or DOCKING_DEFAULT_MODE
+    if mode not in MODES:
+        raise ScenarioError(f"mode: unknown {mode!r} for scenario 'docking'; expected one of "
+                            f"{list(DOCKING_MODES)} (Table 9) or '' (= {DOCKING_DEFAULT_MODE!r})")
+    unused = "not used by scenario 'docking' (the load is the contact with the target)"
+    if axis:
+        raise ScenarioError(f"axis: {unused}")
+    if magnitude != 0.0:
+        raise ScenarioError(f"magnitude: {unused}")
+    if any(v != 0.0 for v in (*force, *torque)):
+        raise ScenarioError(f"force/torque: {unused}")
+    if duration != 0.0:
+        raise ScenarioError("duration: not used by scenario 'docking' (the run goes on until "
+                            "the next StartScenario)")
+    return ScenarioSpec("docking", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, mode=mode)
+
+
 def _autostart_spec(value: str) -> ScenarioSpec:
     name, _, axis = value.partition(":")
+    if name == "docking":
+        raise ScenarioError("'docking' cannot be autostarted; start it with the "
+                            f"{topics.START_SCENARIO} service")
     if name == "unidirectional" and not axis:
         raise ScenarioError("write 'unidirectional:<axis>' with axis one of fx..mz")
     return scenario_spec(name, axis=axis)
@@ -484,8 +567,51 @@ def _to_body(q: Sequence[float], v: Sequence[float]) -> tuple[float, float, floa
     return (vx - 2.0 * (w * cx - dx), vy - 2.0 * (w * cy - dy), vz - 2.0 * (w * cz - dz))
 
 
+def _to_world(q: Sequence[float], v: Sequence[float]) -> tuple[float, float, float]:
+    """A·v: a body-axes vector in the inertial frame, A the rotation of quaternion q."""
+    w, x, y, z = q
+    return _to_body((w, -x, -y, -z), v)
+
+
 def _set_vector3(v: Any, values: Sequence[float]) -> None:
     v.x, v.y, v.z = float(values[0]), float(values[1]), float(values[2])
+
+
+def target_momenta(
+    state: NDArray[np.float64], scenario: DockingScenario, about: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Linear momentum (3,) and angular momentum about the fixed point ``about`` (3,) of
+    the docking target in a (37,) state (layout of dock_sim.docking_model), inertial."""
+    q = state[26:30].tolist()
+    w_body = _to_body(q, state[33:36].tolist())
+    h_c = np.array(_to_world(q, (scenario.target_inertia * w_body).tolist()))
+    p = scenario.target_mass * state[30:33]
+    return p, h_c + np.cross(state[23:26] - about, p)
+
+
+def contact_wrench(
+    s0: NDArray[np.float64],
+    s1: NDArray[np.float64],
+    dt: float,
+    scenario: DockingScenario,
+    mechanism: MechanismParameters,
+) -> NDArray[np.float64] | None:
+    """Mean contact wrench on the docking plate over a step from state s0 to s1 (37,).
+
+    (6,) force [N] and torque [N·m] about Q, the tip of segment 5 at mid-step (mean of
+    its positions at both ends), inertial; None when there was no contact in the step
+    (the target's velocity did not change). From the target's momentum change: the
+    contact is the only load on the target, so force·dt is the contact impulse on the
+    plate exactly and torque·dt the angular impulse about Q.
+    """
+    if np.array_equal(s0[30:33], s1[30:33]):
+        return None
+    pair = np.ascontiguousarray(np.stack((s0[:23], s1[:23])))
+    tips = tip_positions(pair, mechanism.d, mechanism.r)
+    q = 0.5 * (tips[0] + tips[1])
+    p0, h0 = target_momenta(s0, scenario, q)
+    p1, h1 = target_momenta(s1, scenario, q)
+    return np.concatenate((-(p1 - p0) / dt, -(h1 - h0) / dt))
 
 
 def _warm_up(sim: Simulator) -> None:
@@ -493,6 +619,18 @@ def _warm_up(sim: Simulator) -> None:
     probe = Simulator(sim.stiffness, sim.damping, mechanism=sim.mechanism, options=sim.options)
     probe.load = LoadSchedule.pulse(duration=1e-3)
     probe.advance(2e-3)
+    tip_positions(np.ascontiguousarray(probe.state[None]), sim.mechanism.d, sim.mechanism.r)
+
+
+@dataclass
+class _DockingRun:
+    """The docking run in progress (node side)."""
+
+    mode: str
+    locks: tuple[bool, ...]  # Gyro-X, Gyro-Y, Gyro-Z, Slide-Z held
+    scenario: DockingScenario
+    saved: dict[str, list[float]]  # stiffness/damping parameters from before the run
+    applied: dict[str, list[float]]  # the mode's values written into them
 
 
 # --------------------------------------------------------------------------- node
@@ -511,6 +649,8 @@ class SimNode(Node):
         self._sim = Simulator(self._p["stiffness"], self._p["damping"],
                               mechanism=_mechanism(self._p), options=_options(self._p))
         _warm_up(self._sim)
+        self._dev: DeviceSimulator | None = None  # MR dampers and locks on the joints
+        self._attach_devices(self._p["damping"])
         self._make_sensors()
         self._t = 0.0  # simulated time of the last tick [s]
         self._rate_epoch = 0.0  # simulated time of tick 0 at the current sensor_rate
@@ -519,6 +659,7 @@ class SimNode(Node):
         self._failure_logged = False
         self._lock_logged = False
         self._max_sin_x2 = 0.0  # max |sin x2| since the last diagnostics report
+        self._docking: _DockingRun | None = None  # set while the docking model runs
         self._build_messages()
 
         self._pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, SENSOR_QOS)
@@ -528,6 +669,7 @@ class SimNode(Node):
                                                SENSOR_QOS)
         self._pub_joints = self.create_publisher(JointState, topics.JOINT_STATES, SENSOR_QOS)
         self._pub_odom = self.create_publisher(Odometry, topics.BASE_ODOM, SENSOR_QOS)
+        self._pub_target = self.create_publisher(Odometry, TARGET_ODOM, SENSOR_QOS)
         self._pub_load = self.create_publisher(WrenchStamped, topics.LOAD, SENSOR_QOS)
         self._pub_damper = self.create_publisher(DamperState, topics.DAMPER_STATE, SENSOR_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STATE_QOS)
@@ -573,6 +715,8 @@ class SimNode(Node):
         self._msg_joints = JointState(name=list(JOINT_NAMES))
         self._msg_odom = Odometry(child_frame_id=topics.FRAME_BASE)
         self._msg_odom.header.frame_id = topics.FRAME_INERTIAL
+        self._msg_target = Odometry(child_frame_id=FRAME_TARGET)
+        self._msg_target.header.frame_id = topics.FRAME_INERTIAL
         self._msg_load = WrenchStamped()
         self._msg_load.header.frame_id = topics.FRAME_INERTIAL
         self._msg_damper = DamperState(
@@ -627,13 +771,14 @@ class SimNode(Node):
         """Advance one tick and publish it; False when the integrator stopped."""
         t_prev = self._t
         t_next = self._rate_epoch + (self._tick + 1) * self._dt
-        self._sim.advance(t_next)
+        s_prev = self._sim.state.copy() if self._docking is not None else None
+        (self._dev or self._sim).advance(t_next)
         if not self._sim.ok:
             self._report_failure()
             return False
         self._tick += 1
         self._t = t_next
-        self._publish(t_prev, t_next)
+        self._publish(t_prev, t_next, s_prev)
         return True
 
     def _report_failure(self) -> None:
@@ -644,7 +789,8 @@ class SimNode(Node):
                 f"integrator stopped at t = {self._sim.t:.6g} s: {self._sim.message}; "
                 "the state is frozen until a StartScenario request with reset = true")
 
-    def _publish(self, t_prev: float, t: float) -> None:
+    def _publish(self, t_prev: float, t: float, s_prev: NDArray[np.float64] | None) -> None:
+        """Every topic of one tick; s_prev: the state at t_prev (docking runs only)."""
         s = self._sim.state
         stamp = stamp_of(t)
         self._msg_clock.clock = stamp
@@ -676,15 +822,27 @@ class SimNode(Node):
         self._pub_joints.publish(js)
 
         self._publish_odometry(s, stamp)
-        self._publish_load(t_prev, t, stamp)
+        if self._docking is not None:
+            self._publish_target(s, stamp)
+        self._publish_load(t_prev, t, stamp, s_prev)
 
         ds = self._msg_damper
-        b = self._sim.damping
         ds.header.stamp = stamp
-        ds.commanded_damping = b.tolist()
-        ds.damping = ds.commanded_damping
-        ds.effort = [-float(b[i]) * vel[i] for i in range(4)]
-        ds.dissipated_energy = float(s[21]) - self._energy_offset
+        if self._dev is not None:
+            rep = self._dev.report()
+            ds.commanded_damping = rep["commanded_damping"].tolist()
+            ds.damping = rep["damping"].tolist()
+            ds.coil_current = rep["coil_current"].tolist()
+            ds.effort = rep["effort"].tolist()
+            ds.lock_state = [int(v) for v in rep["lock_state"]]
+            ds.lock_effort = rep["lock_effort"].tolist()
+            ds.dissipated_energy = float(rep["dissipated_energy"]) - self._energy_offset
+        else:  # ideal locks of the rigid docking mode; viscous damping
+            b = self._sim.damping
+            ds.commanded_damping = b.tolist()
+            ds.damping = ds.commanded_damping
+            ds.effort = [-float(b[i]) * vel[i] for i in range(4)]
+            ds.dissipated_energy = float(s[21]) - self._energy_offset
         self._pub_damper.publish(ds)
 
     def _publish_odometry(self, s: NDArray[np.float64], stamp: Time) -> None:
@@ -705,8 +863,26 @@ class SimNode(Node):
         _set_vector3(odom.twist.twist.angular, _to_body((w, x, y, z), s[11:14].tolist()))
         self._pub_odom.publish(odom)
 
-    def _publish_load(self, t_prev: float, t: float, stamp: Time) -> None:
-        w = mean_wrench(self._sim.load, t_prev, t)
+    def _publish_target(self, s: NDArray[np.float64], stamp: Time) -> None:
+        odom = self._msg_target
+        odom.header.stamp = stamp
+        pose = odom.pose.pose
+        _set_vector3(pose.position, s[23:26].tolist())
+        q = s[26:30].tolist()
+        o = pose.orientation
+        o.w, o.x, o.y, o.z = q
+        _set_vector3(odom.twist.twist.linear, _to_body(q, s[30:33].tolist()))
+        _set_vector3(odom.twist.twist.angular, _to_body(q, s[33:36].tolist()))
+        self._pub_target.publish(odom)
+
+    def _publish_load(
+        self, t_prev: float, t: float, stamp: Time, s_prev: NDArray[np.float64] | None
+    ) -> None:
+        if self._docking is not None and s_prev is not None:
+            w = contact_wrench(s_prev, self._sim.state, t - t_prev, self._docking.scenario,
+                               self._sim.mechanism)
+        else:
+            w = mean_wrench(self._sim.load, t_prev, t)
         msg = self._msg_load
         msg.header.stamp = stamp
         if w is not None or self._load_active:
@@ -751,6 +927,8 @@ class SimNode(Node):
                 ("base_euler_x1_x2_x3_deg", " ".join(f"{math.degrees(v):.3f}" for v in x[:3])),
                 ("damping", " ".join(f"{v:.6g}" for v in sim.damping)),
                 ("stiffness", " ".join(f"{v:.6g}" for v in sim.stiffness)),
+                ("model", "mechanism" if self._docking is None
+                 else f"docking ({self._docking.mode})"),
             )
         ]
         msg = DiagnosticArray(status=[status])
@@ -773,7 +951,10 @@ class SimNode(Node):
         if "stiffness" in changed:
             self._sim.set_stiffness(self._p["stiffness"])
         if "damping" in changed:
-            self._sim.set_damping(self._p["damping"])
+            if self._dev is not None:  # a new MR command: reached with the damper's lag
+                self._dev.command(damping=self._p["damping"])
+            else:
+                self._sim.set_damping(self._p["damping"])
         if changed & set(MECHANISM_PARAMETERS):
             self._sim.mechanism = _mechanism(self._p)
         if changed & set(INTEGRATOR_PARAMETERS):
@@ -798,12 +979,13 @@ class SimNode(Node):
         if problem is not None:
             self.get_logger().warning(f"DamperCommand refused ({problem}); damping unchanged")
             return
-        if len(msg.lock) and not self._lock_logged:
-            self._lock_logged = True
-            self.get_logger().info(
-                "DamperCommand lock requests are accepted but not simulated yet (the clutch/"
-                "brake physics arrives with the MR damper model); locks stay released")
-        self._sim.set_damping(damping)
+        if self._dev is None:  # rigid docking mode: ideal locks, commands do not apply
+            if not self._lock_logged:
+                self._lock_logged = True
+                self.get_logger().info("DamperCommand ignored while the rigid docking mode "
+                                       "holds every joint")
+            return
+        self._dev.command(damping=damping, lock=list(msg.lock) if len(msg.lock) else None)
 
     def _on_start_scenario(
         self, request: StartScenario.Request, response: StartScenario.Response
@@ -817,11 +999,17 @@ class SimNode(Node):
                     request.scenario, request.axis, request.magnitude,
                     (request.force.x, request.force.y, request.force.z),
                     (request.torque.x, request.torque.y, request.torque.z),
-                    request.duration,
+                    request.duration, mode=request.mode,
                 )
         except ScenarioError as err:
             response.success, response.message = False, str(err)
             self.get_logger().warning(f"StartScenario refused: {err}")
+            return response
+        if spec is not None and spec.docking:  # reset implied
+            response.start_time = self._start_docking(spec.mode)
+            response.success = True
+            response.message = self._docking_description(response.start_time)
+            self.get_logger().info(response.message)
             return response
         if request.reset:
             self._reset()
@@ -829,6 +1017,13 @@ class SimNode(Node):
             response.success = False
             response.message = (f"simulation stopped at t = {self._sim.t:.6g} s "
                                 f"({self._sim.message}); send reset = true to recover")
+            return response
+        elif spec is not None and self._docking is not None:
+            response.success = False
+            response.message = (f"reset: a docking run ({self._docking.mode}) is in progress; "
+                                f"{spec.name!r} needs reset = true (back to the mechanism-only "
+                                "model)")
+            self.get_logger().warning(f"StartScenario refused: {response.message}")
             return response
         if spec is None:
             response.success, response.message = True, f"reset at t = {self._t:.6g} s"
@@ -842,13 +1037,104 @@ class SimNode(Node):
         return response
 
     def _reset(self) -> None:
-        """Zero state at the current simulated time; clears an integrator failure."""
+        """Zero state at the current simulated time; clears an integrator failure.
+
+        Ends a docking run: back to the mechanism-only model.
+        """
+        if self._docking is not None:
+            self._leave_docking()
         self._sim.reset(t=self._t)
         self._sim.load = LoadSchedule.none()
+        # the locks are released; the dampers keep the last command (no transient)
+        keep = self._dev.dampers.commanded if self._dev is not None else self._p["damping"]
+        self._attach_devices(keep)
         self._energy_offset = 0.0
         self._failure_logged = False
         self._schedule_ticks()
         self.get_logger().info(f"reset to the zero state at t = {self._t:.6g} s")
+
+    def _attach_devices(self, damping: Sequence[float],
+                        base_extra: NDArray[np.float64] | None = None) -> None:
+        """Fresh MR dampers (at ``damping``, no transient) and released locks on the
+        current Simulator (dock_sim.devices)."""
+        self._dev = DeviceSimulator(self._sim, base_extra=base_extra)
+        self._dev.dampers.set_now(damping, self._sim.t)
+        self._dev.command()
+
+    def _set_own_parameters(self, values: dict[str, list[float]]) -> None:
+        """Write node parameters at once (visible to ``ros2 param``; the parameter
+        callbacks apply them to the Simulator)."""
+        result = self.set_parameters_atomically(
+            [Parameter(k, value=v) for k, v in values.items()])
+        if not result.successful:
+            self.get_logger().error(f"could not set parameters {sorted(values)}: "
+                                    f"{result.reason}")
+
+    def _start_docking(self, mode: str) -> float:
+        """Switch to the coupled mechanism + target model in the Section 6 initial state
+        at the current simulated time (a reset) with the mode's stiffness, damping and
+        locks; returns the start time."""
+        stiffness, damping, lock = MODES[mode]
+        locks = tuple(bool(v) for v in np.broadcast_to(lock, (4,)))
+        scenario = DockingScenario()
+        mechanism = _mechanism(self._p)
+        saved = self._docking.saved if self._docking is not None else {
+            "stiffness": _floats(self._p["stiffness"]), "damping": _floats(self._p["damping"])}
+        applied = {"stiffness": _floats(stiffness), "damping": _floats(damping)}
+        start = self._t
+        state0 = scenario.initial_state(mechanism)
+        self._sim = Simulator(stiffness, damping, mechanism=mechanism, options=_options(self._p),
+                              state0=state0, kind=KIND_DOCKING,
+                              extra=scenario.extra(np.array(locks)), h_max=DOCKING_H_MAX)
+        self._sim.reset(state0, t=start)
+        if any(locks):
+            self._dev = None  # "rigid": the paper's rigid condition, ideal locks
+        else:
+            self._attach_devices(damping, base_extra=scenario.extra(False))
+        self._docking = _DockingRun(mode, locks, scenario, saved, applied)
+        self._set_own_parameters(applied)
+        self._energy_offset = 0.0
+        self._failure_logged = False
+        self._msg_damper.lock_state = [
+            DamperState.LOCK_ENGAGED if held else DamperState.LOCK_RELEASED for held in locks]
+        self._schedule_ticks()
+        event = ScenarioEvent(scenario="docking", start_time=start, duration=0.0)
+        event.header.stamp = stamp_of(start)
+        event.header.frame_id = topics.FRAME_INERTIAL
+        self._pub_event.publish(event)
+        return start
+
+    def _docking_description(self, start: float) -> str:
+        run = self._docking
+        assert run is not None
+        sc = run.scenario
+        held = [name for name, h in zip(JOINT_NAMES, run.locks, strict=True) if h]
+        label = {"rigid": "Damping 1", "damping1": "Damping 1", "damping2": "Damping 2"}
+        return (
+            f"docking ({run.mode}, Section 6): target {sc.target_mass:g} kg from "
+            f"{_floats(sc.target_offset)} m off the tip at {_floats(sc.target_velocity)} m/s, "
+            f"{_floats(sc.target_angular_velocity)} rad/s, from t = {start:.6g} s; "
+            f"parameters set for the run: stiffness = {run.applied['stiffness']} (Table 6), "
+            f"damping = {run.applied['damping']} (Table 9 {label[run.mode]}), restored at the "
+            f"next reset; joints held: {held or 'none'}; contact wrench on {topics.LOAD}, "
+            f"target odometry on {TARGET_ODOM}")
+
+    def _leave_docking(self) -> None:
+        """Back to the mechanism-only model; restore the parameters the run replaced
+        (unless they were changed during the run)."""
+        run, self._docking = self._docking, None
+        assert run is not None
+        restore = {name: value for name, value in run.saved.items()
+                   if _floats(self._p[name]) == run.applied[name]}
+        self._sim = Simulator(self._p["stiffness"], self._p["damping"],
+                              mechanism=_mechanism(self._p), options=_options(self._p))
+        self._attach_devices(self._p["damping"])
+        if restore:
+            self._set_own_parameters(restore)
+        self._msg_damper.lock_state = [DamperState.LOCK_RELEASED] * 4
+        self.get_logger().info(
+            f"docking run ({run.mode}) ended: mechanism-only model"
+            + (f", parameters {sorted(restore)} restored" if restore else ""))
 
     def _start(self, spec: ScenarioSpec) -> float:
         """Apply the load from the current tick boundary on (the next step); start time."""

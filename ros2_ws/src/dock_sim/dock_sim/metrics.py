@@ -1,0 +1,117 @@
+"""Capture metrics: settling, capture time and the base's motion relative to the whole.
+
+* settling time as the paper reads it: the last time |x| exceeds 2 % of its peak;
+* capture time: from the collision until every gyro joint rate stays below 1 deg/s and
+  the slide rate below 1 mm/s for good (internal motion stopped);
+* base relative motion: after a collision the system keeps its angular momentum, so
+  the base never stops; what settles is the difference between the base's angular
+  velocity and ω_rigid = I_sys⁻¹·H, the angular velocity the whole system would have
+  as one rigid body (I_sys its inertia about the common centroid, H its angular
+  momentum about that centroid).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from dock_sim.kane_model import make_workspace, segment_kinematics
+from dock_sim.parameters import TABLE2, MechanismParameters
+
+
+def settling_time(t: NDArray[np.float64], x: NDArray[np.float64], fraction: float = 0.02
+                  ) -> float | None:
+    """The last time |x| exceeds ``fraction`` of its peak [s] (None if x ≡ 0)."""
+    a = np.abs(np.asarray(x, dtype=float))
+    peak = a.max() if a.size else 0.0
+    if peak == 0.0:
+        return None
+    above = np.nonzero(a > fraction * peak)[0]
+    return float(t[above[-1]])
+
+
+def capture_time(
+    t: NDArray[np.float64],
+    rates: NDArray[np.float64],
+    gyro_limit: float = np.deg2rad(1.0),
+    slide_limit: float = 1e-3,
+) -> float | None:
+    """First time after which every gyro rate (S, 3 of rates (S, 4)) stays below 1 deg/s
+    and the slide rate below 1 mm/s for good; None if motion lasts to the end."""
+    limits = np.array([gyro_limit, gyro_limit, gyro_limit, slide_limit])
+    moving = np.any(np.abs(rates) >= limits, axis=1)
+    idx = np.nonzero(moving)[0]
+    if idx.size == 0:
+        return float(t[0])
+    if idx[-1] == len(t) - 1:
+        return None
+    return float(t[idx[-1] + 1])
+
+
+@njit(cache=True)
+def _rigid_rates(states, mass, inertia, d, r):  # noqa: ANN001, ANN202
+    n = states.shape[0]
+    out = np.empty((n, 3))
+    J, f, rot, W, V, Vtip, pos, alpha_b, acc_b, omega, rho, vec, Iw, I0, _ = make_workspace()
+    for s in range(n):
+        st = states[s]
+        segment_kinematics(st, d, r, rot, W, V, Vtip, pos, alpha_b, acc_b, omega, rho, vec)
+        y = st[11:21]
+        total = mass.sum()
+        cm = np.zeros(3)
+        vcm = np.zeros(3)
+        vel = np.zeros((5, 3))
+        for k in range(5):
+            for i in range(3):
+                acc = 0.0
+                for c in range(10):
+                    acc += V[k, i, c] * y[c]
+                vel[k, i] = acc
+                cm[i] += mass[k] * pos[k, i] / total
+                vcm[i] += mass[k] * acc / total
+        Isys = np.zeros((3, 3))
+        H = np.zeros(3)
+        for k in range(5):
+            rk = pos[k] - cm
+            vk = vel[k] - vcm
+            Rk = rot[k]
+            for i in range(3):
+                for j in range(3):
+                    acc = 0.0
+                    for m in range(3):
+                        acc += Rk[i, m] * inertia[k, m] * Rk[j, m]
+                    Isys[i, j] += acc - mass[k] * rk[i] * rk[j]
+                Isys[i, i] += mass[k] * (rk[0] ** 2 + rk[1] ** 2 + rk[2] ** 2)
+            Ik = np.zeros((3, 3))
+            for i in range(3):
+                for j in range(3):
+                    for m in range(3):
+                        Ik[i, j] += Rk[i, m] * inertia[k, m] * Rk[j, m]
+            for i in range(3):
+                for j in range(3):
+                    H[i] += Ik[i, j] * omega[k, j]
+            H[0] += mass[k] * (rk[1] * vk[2] - rk[2] * vk[1])
+            H[1] += mass[k] * (rk[2] * vk[0] - rk[0] * vk[2])
+            H[2] += mass[k] * (rk[0] * vk[1] - rk[1] * vk[0])
+        out[s] = np.linalg.solve(Isys, H)
+    return out
+
+
+def rigid_body_rate(states: NDArray[np.float64], mechanism: MechanismParameters = TABLE2
+                    ) -> NDArray[np.float64]:
+    """ω_rigid = I_sys⁻¹·H (S, 3) for mechanism states (S, ≥23) [rad/s, inertial]."""
+    m = mechanism
+    s = np.ascontiguousarray(np.asarray(states, dtype=float)[:, :23])
+    return _rigid_rates(s, m.mass, m.inertia, m.d, m.r)
+
+
+def base_relative_settling(
+    t: NDArray[np.float64], states: NDArray[np.float64], fraction: float = 0.02,
+    mechanism: MechanismParameters = TABLE2,
+) -> tuple[float | None, NDArray[np.float64]]:
+    """Time after which |ω_base − ω_rigid| stays below ``fraction`` of its peak, and
+    that difference (S,) [rad/s]."""
+    diff = np.linalg.norm(np.asarray(states)[:, 11:14] - rigid_body_rate(states, mechanism),
+                          axis=1)
+    return settling_time(t, diff, fraction), diff
