@@ -79,7 +79,8 @@ ACCURATE = IntegratorOptions()
 """Default: reference accuracy (rtol 1e-8)."""
 
 FAST = IntegratorOptions(rtol=1e-6, atol=1e-8)
-"""Optimiser accuracy: peaks within about 1e-4 relative of ACCURATE (see README)."""
+"""Screening accuracy: peaks within about 1e-3 relative of ACCURATE (the worst case is a
+late peak near 50 s; the optimiser uses rtol 3e-7 for 3e-4)."""
 
 
 def zero_state(batch: int | None = None) -> NDArray[np.float64]:
@@ -96,7 +97,8 @@ def _joint_vector(name: str, value: ArrayLike, batch: int | None) -> NDArray[np.
         if arr.shape != (4,):
             raise ValueError(f"{name} must have 4 values (Gyro-X, Gyro-Y, Gyro-Z, Slide-Z)")
     else:
-        arr = np.broadcast_to(arr, (batch, 4)) if arr.shape == (4,) else arr
+        # a writable copy: numba compiles read-only arrays (broadcast views) separately
+        arr = np.array(np.broadcast_to(arr, (batch, 4))) if arr.shape == (4,) else arr
         if arr.shape != (batch, 4):
             raise ValueError(f"{name} must have shape (4,) or ({batch}, 4), got {arr.shape}")
     if not np.all(np.isfinite(arr)):

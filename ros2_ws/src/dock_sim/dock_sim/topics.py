@@ -26,6 +26,7 @@ OPTIMIZATION_PROGRESS = "/optimize_stiffness/progress"  # dock_msgs/Optimization
 
 START_SCENARIO = "/dock/start_scenario"  # dock_msgs/srv/StartScenario
 OPTIMIZE_STIFFNESS = "/optimize_stiffness"  # dock_msgs/srv/OptimizeStiffness
+OPTIMIZE_STIFFNESS_CANCEL = "/optimize_stiffness/cancel"  # std_srvs/srv/Trigger
 
 # Frames (REP 103): the inertial frame OXYZ and the five segment frames O_k X_k Y_k Z_k.
 FRAME_INERTIAL = "world"

@@ -1,0 +1,370 @@
+"""optimizer_node: PSO stiffness optimisation (paper Section 4) behind ``/optimize_stiffness``.
+
+Interfaces (SI units and radians):
+
+* service ``/optimize_stiffness`` (dock_msgs/srv/OptimizeStiffness): every request
+  field that is zero or empty takes the paper's default (swarm 30, 100 iterations,
+  50 s horizon, Section 5.1 pulse, Table 3 damping, equal weights, ω 0.9 → 0.4,
+  c1 = c2 = 2, the default box of :mod:`dock_controller.fitness`); ``seed`` is used as
+  given (0 is a seed like any other, so every run is reproducible). An invalid request
+  is answered with success false and a message "invalid request: <field>: <reason>";
+  the node keeps serving. Only one optimisation runs at a time: a request that arrives
+  while one is running is refused at once (success false, message starting with
+  "busy"), it is not queued.
+* service ``/optimize_stiffness/cancel`` (std_srvs/srv/Trigger): asks the running
+  optimisation to stop after its current iteration; its response then carries the best
+  so far with success false and a message starting with "cancelled".
+* topic ``/optimize_stiffness/progress`` (dock_msgs/msg/OptimizationProgress): one
+  message per PSO iteration.
+* with ``apply_to_sim`` the optimum is set on a running sim_node through its
+  ``stiffness`` parameter (rcl_interfaces/srv/SetParameters on
+  ``<sim_node>/set_parameters``); if no sim_node answers, the response keeps
+  success true (the optimisation did succeed) and its message says that the stiffness
+  was not applied and why.
+
+Threading: the optimisation runs in the service callback, on one thread of a
+MultiThreadedExecutor; the model's batch integration releases the GIL while it runs on
+both cores, so the other callbacks stay responsive. The optimisation service sits in a
+ReentrantCallbackGroup guarded by a non-blocking lock, so that a second request is
+answered (refused) while the first one runs: in a MutuallyExclusiveCallbackGroup it
+would wait in the queue until the first finished and then start. Cancel and the
+sim_node client have MutuallyExclusive groups of their own.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rcl_interfaces.srv import SetParameters
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_srvs.srv import Trigger
+
+from dock_controller.fitness import (
+    DEFAULT_FEASIBILITY_MARGIN,
+    DEFAULT_STAGE_ENDS,
+    DEFAULT_UPPER_BOUND,
+    MAX_HORIZON,
+    MAX_ITERATIONS,
+    MAX_SWARM_SIZE,
+    CollisionCase,
+    StiffnessObjective,
+    StiffnessResult,
+    optimize_stiffness,
+    problem_from_fields,
+)
+from dock_controller.pso import DEFAULT_VELOCITY_CLAMP, IterationReport
+from dock_msgs.msg import OptimizationProgress
+from dock_msgs.srv import OptimizeStiffness
+from dock_sim import topics
+
+NODE_NAME = "optimizer_node"
+CANCEL_SERVICE = topics.OPTIMIZE_STIFFNESS_CANCEL
+"""std_srvs/srv/Trigger: stop the running optimisation after its current iteration."""
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One node parameter, declared once with default, description and range."""
+
+    name: str
+    default: Any
+    description: str
+    float_range: tuple[float, float] | None = None
+    int_range: tuple[int, int] | None = None
+    choices: tuple[str, ...] = ()
+
+    def descriptor(self) -> ParameterDescriptor:
+        d = ParameterDescriptor(description=self.description)
+        if self.float_range is not None:
+            d.floating_point_range = [FloatingPointRange(
+                from_value=self.float_range[0], to_value=self.float_range[1])]
+        if self.int_range is not None:
+            d.integer_range = [IntegerRange(
+                from_value=self.int_range[0], to_value=self.int_range[1], step=1)]
+        if self.choices:
+            d.additional_constraints = "one of " + ", ".join(self.choices)
+        return d
+
+    def check(self, value: Any) -> str | None:
+        """Why ``value`` is refused, or None."""
+        if self.choices and value not in self.choices:
+            return f"{self.name} must be one of {list(self.choices)}, got {value!r}"
+        if self.name == "stage_ends":
+            if any(not (math.isfinite(v) and v > 0) for v in value):
+                return "stage_ends must be positive finite times [s]"
+        return None
+
+
+PARAMETERS: tuple[ParamSpec, ...] = (
+    ParamSpec("max_swarm_size", MAX_SWARM_SIZE,
+              "Largest swarm_size a request may ask for (larger ones are refused).",
+              int_range=(1, 100_000)),
+    ParamSpec("max_iterations_limit", MAX_ITERATIONS,
+              "Largest max_iterations a request may ask for.", int_range=(1, 1_000_000)),
+    ParamSpec("max_horizon", MAX_HORIZON,
+              "Longest simulated horizon a request may ask for [s].",
+              float_range=(0.01, 36_000.0)),
+    ParamSpec("velocity_clamp", DEFAULT_VELOCITY_CLAMP,
+              "PSO velocity limit as a fraction of (upper_bound - lower_bound).",
+              float_range=(1e-3, 1.0)),
+    ParamSpec("feasibility_margin", DEFAULT_FEASIBILITY_MARGIN,
+              "Relative safety margin below the Table 1 limited amplitudes (0.001 = 0.1 %).",
+              float_range=(0.0, 0.1)),
+    ParamSpec("stage_ends", list(DEFAULT_STAGE_ENDS),
+              "Times [s] at which particles that already exceeded a limited amplitude are "
+              "dropped from the rest of the horizon (empty: one stage)."),
+    ParamSpec("convergence_check", "refuse",
+              "What to do when c1, c2, inertia_min, inertia_max violate eq. (23): "
+              "'refuse' the request or 'warn' in the response message and run.",
+              choices=("refuse", "warn")),
+    ParamSpec("sim_node", "/sim_node",
+              "Fully qualified name of the sim_node that apply_to_sim updates "
+              "(its <name>/set_parameters service)."),
+    ParamSpec("apply_timeout", 3.0,
+              "How long apply_to_sim waits for the sim_node to answer [s].",
+              float_range=(0.1, 60.0)),
+)
+
+
+def _floats(values: Any) -> list[float]:
+    return [float(v) for v in np.asarray(values, dtype=float).reshape(-1)]
+
+
+class OptimizerNode(Node):
+    """Serves /optimize_stiffness; the search itself is dock_controller.fitness."""
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        for spec in PARAMETERS:
+            self.declare_parameter(spec.name, spec.default, spec.descriptor())
+        for spec in PARAMETERS:
+            problem = spec.check(self.get_parameter(spec.name).value)
+            if problem is not None:
+                raise ValueError(problem)
+        self.add_on_set_parameters_callback(self._check_parameters)
+
+        self._busy = threading.Lock()
+        self._cancel = threading.Event()
+        self._running: dict[str, int] = {}
+        self._wall_clock = Clock(clock_type=ClockType.SYSTEM_TIME)
+
+        self._progress_pub = self.create_publisher(
+            OptimizationProgress, topics.OPTIMIZATION_PROGRESS, 10)
+        self._optimize_srv = self.create_service(
+            OptimizeStiffness, topics.OPTIMIZE_STIFFNESS, self._on_optimize,
+            callback_group=ReentrantCallbackGroup())
+        self._cancel_srv = self.create_service(
+            Trigger, CANCEL_SERVICE, self._on_cancel,
+            callback_group=MutuallyExclusiveCallbackGroup())
+        self._client_group = MutuallyExclusiveCallbackGroup()
+        self._sim_clients: dict[str, Any] = {}
+        self._warm_up()
+        self.get_logger().info(
+            f"ready: {topics.OPTIMIZE_STIFFNESS}, {CANCEL_SERVICE}, "
+            f"progress on {topics.OPTIMIZATION_PROGRESS}")
+
+    # ------------------------------------------------------------------ parameters
+    def _param(self, name: str) -> Any:
+        return self.get_parameter(name).value
+
+    def _check_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        specs = {s.name: s for s in PARAMETERS}
+        for p in params:
+            spec = specs.get(p.name)
+            problem = None if spec is None else spec.check(p.value)
+            if problem is not None:
+                return SetParametersResult(successful=False, reason=problem)
+        return SetParametersResult(successful=True)
+
+    def _warm_up(self) -> None:
+        """Load the compiled integrator (numba cache) before the first request."""
+        objective = StiffnessObjective(CollisionCase(horizon=0.05), stage_ends=(0.02,))
+        objective.evaluate(np.tile(DEFAULT_UPPER_BOUND, (2, 1)))
+
+    # ------------------------------------------------------------------ services
+    def _on_cancel(self, request: Trigger.Request, response: Trigger.Response) -> Any:
+        if not self._busy.locked():
+            response.success = False
+            response.message = "no optimisation is running"
+            return response
+        self._cancel.set()
+        response.success = True
+        response.message = (f"cancel requested at iteration {self._running.get('iteration', 0)}"
+                            f"/{self._running.get('max_iterations', 0)}; the optimisation stops "
+                            "after its current iteration")  # fmt: skip
+        return response
+
+    def _on_optimize(
+        self, request: OptimizeStiffness.Request, response: OptimizeStiffness.Response
+    ) -> OptimizeStiffness.Response:
+        if not self._busy.acquire(blocking=False):
+            response.success = False
+            response.message = (
+                f"busy: an optimisation is already running (iteration "
+                f"{self._running.get('iteration', 0)}/{self._running.get('max_iterations', 0)});"
+                f" wait for it or call {CANCEL_SERVICE}")
+            return response
+        try:
+            self._cancel.clear()
+            self._running = {"iteration": 0, "max_iterations": 0}
+            return self._optimize(request, response)
+        except Exception as err:  # the node keeps serving whatever happens
+            self.get_logger().error(f"optimisation failed: {err!r}")
+            response.success = False
+            response.message = f"internal error: {err}"
+            return response
+        finally:
+            self._running = {}
+            self._busy.release()
+
+    def _optimize(
+        self, request: OptimizeStiffness.Request, response: OptimizeStiffness.Response
+    ) -> OptimizeStiffness.Response:
+        strict = self._param("convergence_check") == "refuse"
+        try:
+            problem, settings, report = problem_from_fields(
+                swarm_size=request.swarm_size,
+                max_iterations=request.max_iterations,
+                horizon=request.horizon,
+                lower_bound=_floats(request.lower_bound),
+                upper_bound=_floats(request.upper_bound),
+                weights=_floats(request.weights),
+                c1=request.c1,
+                c2=request.c2,
+                inertia_min=request.inertia_min,
+                inertia_max=request.inertia_max,
+                seed=request.seed,
+                run_all_iterations=request.run_all_iterations,
+                damping=_floats(request.damping),
+                force=_floats(request.force),
+                torque=_floats(request.torque),
+                pulse=request.pulse,
+                velocity_clamp=self._param("velocity_clamp"),
+                feasibility_margin=self._param("feasibility_margin"),
+                max_swarm_size=self._param("max_swarm_size"),
+                max_iteration_limit=self._param("max_iterations_limit"),
+                max_horizon=self._param("max_horizon"),
+                require_convergence=strict,
+            )
+        except ValueError as err:
+            response.success = False
+            response.message = f"invalid request: {err}"
+            self.get_logger().warning(response.message)
+            return response
+        self._running["max_iterations"] = settings.max_iterations
+        objective = problem.objective(stage_ends=tuple(self._param("stage_ends")))
+        self.get_logger().info(
+            f"optimising: swarm {settings.swarm_size}, up to {settings.max_iterations} "
+            f"iterations, horizon {problem.case.horizon:g} s, seed {settings.seed}, "
+            f"{'all iterations' if settings.stop_below is None else 'stop at F_g < 1'}")
+        result = optimize_stiffness(problem, settings, self._progress_callback(),
+                                    cancel=self._cancel, objective=objective,
+                                    require_convergence=False)  # fmt: skip
+        message = result.message
+        if not report.ok:
+            message += f"; warning: {report}"
+        if request.apply_to_sim:
+            message += "; " + self._apply_to_sim(result)
+        self.get_logger().info(message)
+        _fill_response(response, result, message)
+        return response
+
+    def _progress_callback(self) -> Callable[[IterationReport], None]:
+        def publish(report: IterationReport) -> None:
+            self._running["iteration"] = report.iteration
+            msg = OptimizationProgress()
+            msg.header.stamp = self._wall_clock.now().to_msg()
+            msg.iteration = report.iteration
+            msg.max_iterations = report.max_iterations
+            msg.simulations = report.evaluations
+            msg.best_fitness = float(report.best_value)
+            msg.best_stiffness = ([] if report.best_position is None
+                                  else _floats(report.best_position))  # fmt: skip
+            msg.feasible_fraction = float(report.feasible_fraction)
+            self._progress_pub.publish(msg)
+
+        return publish
+
+    def _apply_to_sim(self, result: StiffnessResult) -> str:
+        """Set the optimum on sim_node; returns a sentence for the response message."""
+        if not result.success:
+            return "stiffness not applied to sim_node (no optimum)"
+        name = str(self._param("sim_node")).rstrip("/") or "/sim_node"
+        service = f"{name}/set_parameters"
+        timeout = float(self._param("apply_timeout"))
+        client = self._sim_clients.get(service)
+        if client is None:
+            client = self.create_client(SetParameters, service,
+                                        callback_group=self._client_group)  # fmt: skip
+            self._sim_clients[service] = client
+        if not client.wait_for_service(timeout_sec=timeout):
+            return f"apply_to_sim failed: no sim_node answered on {service} within {timeout:g} s"
+        request = SetParameters.Request()
+        request.parameters = [Parameter("stiffness", Parameter.Type.DOUBLE_ARRAY,
+                                        _floats(result.stiffness)).to_parameter_msg()]
+        done = threading.Event()
+        future = client.call_async(request)
+        future.add_done_callback(lambda _f: done.set())
+        if not done.wait(timeout) or future.result() is None:
+            return f"apply_to_sim failed: {service} did not answer within {timeout:g} s"
+        answer = future.result().results[0]
+        if not answer.successful:
+            return f"apply_to_sim failed: sim_node refused the stiffness: {answer.reason}"
+        return f"stiffness applied to {name}"
+
+
+def _fill_response(response: OptimizeStiffness.Response, result: StiffnessResult,
+                   message: str) -> None:  # fmt: skip
+    response.success = bool(result.success)
+    response.message = message
+    response.stiffness = _floats(result.stiffness)
+    response.fitness = float(result.fitness)
+    response.peaks = _floats(result.peaks)
+    response.iterations = int(result.iterations)
+    response.simulations = int(result.simulations)
+    response.criterion_met = bool(result.criterion_met)
+    response.wall_time = float(result.wall_time)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point: init, spin a MultiThreadedExecutor, clean exit on Ctrl-C or SIGTERM."""
+    rclpy.init(args=sys.argv if args is None else args)
+    node = None
+    code = 0
+    try:
+        node = OptimizerNode()
+        executor = MultiThreadedExecutor(num_threads=4)
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as err:  # invalid start-up parameters
+        print(f"{NODE_NAME}: {err}", file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            node._cancel.set()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

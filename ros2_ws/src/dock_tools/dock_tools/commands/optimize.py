@@ -1,0 +1,300 @@
+"""``dock optimize``: call ``/optimize_stiffness`` (PSO, paper Section 4) with a progress bar.
+
+Every option left out takes the paper's default (the service's empty/zero rule): swarm
+30, up to 100 iterations, 50 s horizon, Section 5.1 pulse, Table 3 damping, equal
+weights, ω 0.9 → 0.4, c1 = c2 = 2, the default stiffness box, seed 0, stop at the first
+F_g < 1 (``--run-all`` runs every iteration and returns the best).
+
+Stiffness bounds and damping are SI ([N·m/rad ×3, N/m], [N·m·s/rad ×3, N·s/m]) unless
+``--paper-units`` is given ([N·mm/deg ×3, N/mm], [N·mm·s/deg ×3, N·s/mm]).
+
+If no optimizer_node answers within ``--wait`` seconds, one is started as a child
+process (``python -m dock_controller.optimizer_node``, its own process group, its log in
+a temporary file) and stopped again when the call ends; ``--no-start`` fails instead.
+Only one optimisation runs per optimizer_node: a second call while one runs is refused
+with a "busy" message. Ctrl-C cancels the running optimisation through
+``/optimize_stiffness/cancel`` and prints the best so far.
+
+The progress bar (stderr) is fed by ``/optimize_stiffness/progress``. ``--json`` prints
+the response as one JSON line on stdout with keys stiffness (4 SI values), fitness,
+peaks (4 SI values), iterations, simulations, criterion_met, wall_s (plus success and
+message). Exit code 0 on success, 1 when the optimiser reports failure, 2 on a usage or
+connection error, 130 after Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from typing import Any
+
+import numpy as np
+
+from dock_sim.units import (
+    damping_from_paper,
+    displacement_to_paper,
+    stiffness_from_paper,
+    stiffness_to_paper,
+)
+
+LABELS = ("Gyro-X", "Gyro-Y", "Gyro-Z", "Slide-Z")
+START_TIMEOUT_S = 120.0  # a first start may compile the integrator (numba) for a minute
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--swarm-size", type=int, default=0, help="particles (default 30)")
+    p.add_argument("--iterations", type=int, default=0, help="iteration limit (default 100)")
+    p.add_argument("--horizon", type=float, default=0.0, metavar="SECONDS",
+                   help="simulated time of every evaluation [s] (default 50)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--run-all", action="store_true",
+                   help="run every iteration and return the best (default: stop at F_g < 1)")
+    p.add_argument("--lower", type=float, nargs=4, metavar=("KX", "KY", "KZ", "KS"),
+                   help="lower stiffness bound (SI, or paper units with --paper-units)")
+    p.add_argument("--upper", type=float, nargs=4, metavar=("KX", "KY", "KZ", "KS"),
+                   help="upper stiffness bound (SI, or paper units with --paper-units)")
+    p.add_argument("--weights", type=float, nargs=4, metavar=("A1", "A2", "A3", "A4"),
+                   help="weights a_i of eq. (21), summing to 1 (default 0.25 each)")
+    p.add_argument("--c1", type=float, default=0.0, help="cognitive coefficient (default 2)")
+    p.add_argument("--c2", type=float, default=0.0, help="social coefficient (default 2)")
+    p.add_argument("--inertia-min", type=float, default=0.0, help="ω1 of eq. (22) (0.4)")
+    p.add_argument("--inertia-max", type=float, default=0.0, help="ω2 of eq. (22) (0.9)")
+    p.add_argument("--damping", type=float, nargs=4, metavar=("CX", "CY", "CZ", "CS"),
+                   help="joint damping (SI, or paper units with --paper-units; default Table 3)")
+    p.add_argument("--force", type=float, nargs=3, metavar=("FX", "FY", "FZ"),
+                   help="pulse force [N], inertial frame (default 100 100 100)")
+    p.add_argument("--torque", type=float, nargs=3, metavar=("MX", "MY", "MZ"),
+                   help="pulse torque [N·m], inertial frame (default 100 100 100)")
+    p.add_argument("--pulse", type=float, default=0.0, metavar="SECONDS",
+                   help="pulse duration [s] (default 0.01)")
+    p.add_argument("--paper-units", action="store_true",
+                   help="--lower/--upper in N·mm/deg ×3, N/mm; --damping in N·mm·s/deg ×3, N·s/mm")
+    p.add_argument("--apply-to-sim", action="store_true",
+                   help="set the optimum on a running sim_node (its 'stiffness' parameter)")
+    p.add_argument("--json", action="store_true", help="print the response as one JSON line")
+    p.add_argument("--wait", type=float, default=2.0, metavar="SECONDS",
+                   help="how long to look for a running optimizer_node (default 2 s)")
+    p.add_argument("--no-start", action="store_true",
+                   help="fail instead of starting an optimizer_node when none is running")
+    p.add_argument("--timeout", type=float, default=3600.0, metavar="SECONDS",
+                   help="give up waiting for the response after this long (default 1 h)")
+
+
+def _fail(message: str, code: int = 2) -> int:
+    print(f"dock optimize: error: {message}", file=sys.stderr)
+    return code
+
+
+def build_request(args: argparse.Namespace) -> Any:
+    """The OptimizeStiffness request of the options (validation is the node's)."""
+    from dock_msgs.srv import OptimizeStiffness
+
+    req = OptimizeStiffness.Request()
+    for name in ("swarm_size", "iterations", "seed"):
+        if getattr(args, name) < 0 or getattr(args, name) > 2**32 - 1:
+            raise ValueError(f"--{name.replace('_', '-')} must be in [0, 2^32 - 1]")
+    req.swarm_size = args.swarm_size
+    req.max_iterations = args.iterations
+    req.horizon = args.horizon
+    req.seed = args.seed
+    req.run_all_iterations = args.run_all
+    to_si = stiffness_from_paper if args.paper_units else np.asarray
+    if args.lower is not None:
+        req.lower_bound = [float(v) for v in to_si(args.lower)]
+    if args.upper is not None:
+        req.upper_bound = [float(v) for v in to_si(args.upper)]
+    if args.weights is not None:
+        req.weights = [float(v) for v in args.weights]
+    if args.damping is not None:
+        d = damping_from_paper(args.damping) if args.paper_units else np.asarray(args.damping)
+        req.damping = [float(v) for v in d]
+    if args.force is not None:
+        req.force = [float(v) for v in args.force]
+    if args.torque is not None:
+        req.torque = [float(v) for v in args.torque]
+    req.pulse = args.pulse
+    req.c1, req.c2 = args.c1, args.c2
+    req.inertia_min, req.inertia_max = args.inertia_min, args.inertia_max
+    req.apply_to_sim = args.apply_to_sim
+    return req
+
+
+class ProgressBar:
+    """A one-line text bar on stderr (redrawn in place on a terminal, every 10 % otherwise)."""
+
+    def __init__(self, stream: Any = sys.stderr, width: int = 30) -> None:
+        self.stream = stream
+        self.width = width
+        self.tty = bool(getattr(stream, "isatty", lambda: False)())
+        self._last_decile = -1
+        self.started = time.monotonic()
+        self.drawn = False
+
+    def update(self, iteration: int, total: int, fitness: float, simulations: int,
+               feasible: float) -> None:  # fmt: skip
+        frac = 0.0 if total <= 0 else min(1.0, iteration / total)
+        fill = int(round(frac * self.width))
+        fit = f"{fitness:.4f}" if math.isfinite(fitness) else "none"
+        line = (f"[{'#' * fill}{'.' * (self.width - fill)}] {iteration}/{total} "
+                f"F_g={fit} sims={simulations} feasible={feasible:.0%} "
+                f"{time.monotonic() - self.started:.0f}s")  # fmt: skip
+        if self.tty:
+            self.stream.write("\r" + line + "\x1b[K")
+            self.drawn = True
+        elif int(frac * 10) != self._last_decile:
+            self._last_decile = int(frac * 10)
+            self.stream.write(line + "\n")
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.tty and self.drawn:
+            self.stream.write("\n")
+            self.stream.flush()
+            self.drawn = False
+
+
+def _start_node(log_dir: str) -> tuple[subprocess.Popen, str]:
+    log_path = os.path.join(log_dir, "optimizer_node.log")
+    with open(log_path, "wb") as log:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "dock_controller.optimizer_node"],
+            stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
+    return proc, log_path
+
+
+def _stop_node(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        try:
+            os.killpg(proc.pid, signal.SIGINT)
+            proc.wait(timeout=10)
+        except (ProcessLookupError, subprocess.TimeoutExpired):
+            pass
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+    try:
+        proc.wait(timeout=5)
+    except subprocess.TimeoutExpired:
+        pass
+
+
+def response_json(resp: Any) -> dict[str, Any]:
+    """The --json keys of an OptimizeStiffness response (SI; NaN/inf → null)."""
+    def num(x: float) -> float | None:
+        return float(x) if math.isfinite(x) else None
+
+    return {
+        "success": bool(resp.success),
+        "message": str(resp.message),
+        "stiffness": [num(v) for v in resp.stiffness],
+        "fitness": num(resp.fitness),
+        "peaks": [num(v) for v in resp.peaks],
+        "iterations": int(resp.iterations),
+        "simulations": int(resp.simulations),
+        "criterion_met": bool(resp.criterion_met),
+        "wall_s": float(resp.wall_time),
+    }
+
+
+def _print_human(resp: Any) -> None:
+    print(resp.message)
+    if len(resp.stiffness) != 4 or not np.all(np.isfinite(resp.stiffness)):
+        return
+    k_paper = stiffness_to_paper(resp.stiffness)
+    peaks_paper = displacement_to_paper(resp.peaks) if len(resp.peaks) == 4 else [math.nan] * 4
+    units_k = ("N·m/rad", "N·m/rad", "N·m/rad", "N/m")
+    units_kp = ("N·mm/deg", "N·mm/deg", "N·mm/deg", "N/mm")
+    units_p = ("deg", "deg", "deg", "mm")
+    print(f"{'joint':8s} {'stiffness (SI)':>22s} {'stiffness (paper)':>22s} {'peak':>12s}")
+    for i, label in enumerate(LABELS):
+        print(f"{label:8s} {resp.stiffness[i]:>13.6g} {units_k[i]:8s} "
+              f"{k_paper[i]:>13.5g} {units_kp[i]:8s} {peaks_paper[i]:>8.3f} {units_p[i]}")
+    print(f"F_g = {resp.fitness:.6g} (eq. 21; criterion F_g < 1 "
+          f"{'met' if resp.criterion_met else 'not met'}), {resp.iterations} iterations, "
+          f"{resp.simulations} simulations, {resp.wall_time:.1f} s")
+
+
+def main(args: argparse.Namespace) -> int:
+    try:
+        request = build_request(args)
+    except ValueError as err:
+        return _fail(str(err))
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+    from std_srvs.srv import Trigger
+
+    from dock_controller.optimizer_node import CANCEL_SERVICE
+    from dock_msgs.msg import OptimizationProgress
+    from dock_msgs.srv import OptimizeStiffness
+    from dock_sim import topics
+
+    # Keep Python's own Ctrl-C handling: the context must stay up to send the cancel.
+    rclpy.init(args=None, signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node(f"dock_optimize_{os.getpid()}")
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    bar = ProgressBar()
+    child: subprocess.Popen | None = None
+    log_dir = tempfile.mkdtemp(prefix="dock_optimize_")
+    code = 0
+    try:
+        node.create_subscription(
+            OptimizationProgress, topics.OPTIMIZATION_PROGRESS,
+            lambda m: bar.update(m.iteration, m.max_iterations, m.best_fitness,
+                                 m.simulations, m.feasible_fraction), 10)  # fmt: skip
+        client = node.create_client(OptimizeStiffness, topics.OPTIMIZE_STIFFNESS)
+        cancel = node.create_client(Trigger, CANCEL_SERVICE)
+        if not client.wait_for_service(timeout_sec=max(args.wait, 0.0)):
+            if args.no_start:
+                return _fail(f"no optimizer_node answers on {topics.OPTIMIZE_STIFFNESS}")
+            print("dock optimize: no optimizer_node running; starting one", file=sys.stderr)
+            child, log_path = _start_node(log_dir)
+            deadline = time.monotonic() + START_TIMEOUT_S
+            while not client.wait_for_service(timeout_sec=0.5):
+                if child.poll() is not None or time.monotonic() > deadline:
+                    with open(log_path, errors="replace") as fh:
+                        log = fh.read()[-2000:]
+                    return _fail(f"the optimizer_node it started did not come up:\n{log}")
+        future = client.call_async(request)
+        deadline = time.monotonic() + args.timeout
+        interrupted = False
+        while not future.done():
+            try:
+                executor.spin_once(timeout_sec=0.1)
+            except KeyboardInterrupt:
+                if interrupted:
+                    raise
+                interrupted = True
+                print("\ndock optimize: cancelling ...", file=sys.stderr)
+                cancel.call_async(Trigger.Request())
+                deadline = time.monotonic() + 60.0
+            if time.monotonic() > deadline:
+                return _fail("no response before --timeout")
+        bar.close()
+        resp = future.result()
+        if args.json:
+            print(json.dumps(response_json(resp)), flush=True)
+        else:
+            _print_human(resp)
+        code = 130 if interrupted else (0 if resp.success else 1)
+    except KeyboardInterrupt:
+        code = 130
+    finally:
+        bar.close()
+        if child is not None:
+            _stop_node(child)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return code

@@ -1,0 +1,136 @@
+"""``dock study``: the paper's repeated PSO optimisation (Section 5.1, Figs. 9 to 14), no ROS.
+
+Runs the stiffness optimisation ``--runs`` times (default 100) with seeds ``--seed``,
+``--seed + 1``, ... in this process (dock_controller.study: all runs advance in lockstep,
+every iteration's swarms in one batch simulation on both cores), re-checks every
+reported optimum by an independent accurate simulation (peaks below the limited
+amplitudes, peaks and fitness within 1e-3 relative of what the optimiser reported),
+and writes to ``--out`` (default ``out/study``):
+
+* ``study.csv``: one row per run (seed, fitness, 4 stiffnesses, 4 peaks, iterations,
+  simulations, re-check), SI and paper units;
+* ``fig09_fitness.png``, ``fig10_stiffness.png``: like the paper's Figs. 9 and 10;
+* ``fig11_gyro_x.png`` .. ``fig14_slide_z.png``: joint histories of the min and max
+  fitness runs (Figs. 11 to 14), re-simulated accurately;
+* ``summary.json``: timings, best and worst run, re-check statistics.
+
+The PSO options are those of ``dock optimize`` (defaults: swarm 30, up to 100
+iterations, 50 s horizon, stop at F_g < 1; ``--run-all`` runs all iterations). Exit code
+0 when every run found an optimum that passed the re-check, 1 otherwise, 2 on bad options.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from dock_sim.units import damping_from_paper, stiffness_from_paper, stiffness_to_paper
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--runs", type=int, default=100, help="number of runs (default 100)")
+    p.add_argument("--seed", type=int, default=1, help="seed of the first run (default 1)")
+    p.add_argument("--out", type=Path, default=Path("out/study"), metavar="DIR",
+                   help="output folder (default out/study)")
+    p.add_argument("--swarm-size", type=int, default=0, help="particles (default 30)")
+    p.add_argument("--iterations", type=int, default=0, help="iteration limit (default 100)")
+    p.add_argument("--horizon", type=float, default=0.0, metavar="SECONDS",
+                   help="simulated time of every evaluation [s] (default 50)")
+    p.add_argument("--run-all", action="store_true",
+                   help="run every iteration of every run (default: stop at F_g < 1)")
+    p.add_argument("--lower", type=float, nargs=4, metavar=("KX", "KY", "KZ", "KS"),
+                   help="lower stiffness bound (SI, or paper units with --paper-units)")
+    p.add_argument("--upper", type=float, nargs=4, metavar=("KX", "KY", "KZ", "KS"),
+                   help="upper stiffness bound (SI, or paper units with --paper-units)")
+    p.add_argument("--weights", type=float, nargs=4, metavar=("A1", "A2", "A3", "A4"),
+                   help="weights a_i of eq. (21), summing to 1 (default 0.25 each)")
+    p.add_argument("--damping", type=float, nargs=4, metavar=("CX", "CY", "CZ", "CS"),
+                   help="joint damping (SI, or paper units with --paper-units; default Table 3)")
+    p.add_argument("--c1", type=float, default=0.0, help="cognitive coefficient (default 2)")
+    p.add_argument("--c2", type=float, default=0.0, help="social coefficient (default 2)")
+    p.add_argument("--inertia-min", type=float, default=0.0, help="ω1 of eq. (22) (0.4)")
+    p.add_argument("--inertia-max", type=float, default=0.0, help="ω2 of eq. (22) (0.9)")
+    p.add_argument("--paper-units", action="store_true",
+                   help="--lower/--upper in N·mm/deg ×3, N/mm; --damping in N·mm·s/deg ×3, N·s/mm")
+    p.add_argument("--no-plots", action="store_true", help="write the CSV and summary only")
+    p.add_argument("--no-check", action="store_true", help="skip the accurate re-checks")
+    p.add_argument("--json", action="store_true", help="print summary.json's content on stdout")
+
+
+def _fail(message: str) -> int:
+    print(f"dock study: error: {message}", file=sys.stderr)
+    return 2
+
+
+def main(args: argparse.Namespace) -> int:
+    from dock_controller.fitness import problem_from_fields
+    from dock_controller.study import run_study, verify_study, write_report
+
+    if args.runs < 1 or args.runs > 100_000:
+        return _fail("--runs must be in [1, 100000]")
+    to_si = stiffness_from_paper if args.paper_units else np.asarray
+    damping = None
+    if args.damping is not None:
+        damping = damping_from_paper(args.damping) if args.paper_units else args.damping
+    try:
+        problem, settings, _ = problem_from_fields(
+            swarm_size=args.swarm_size, max_iterations=args.iterations, horizon=args.horizon,
+            lower_bound=None if args.lower is None else to_si(args.lower),
+            upper_bound=None if args.upper is None else to_si(args.upper),
+            weights=args.weights, c1=args.c1, c2=args.c2, inertia_min=args.inertia_min,
+            inertia_max=args.inertia_max, seed=args.seed,
+            run_all_iterations=args.run_all, damping=damping,
+        )  # fmt: skip
+    except ValueError as err:
+        return _fail(str(err))
+
+    tty = sys.stderr.isatty()
+
+    def progress(iteration: int, active: int, sims: int, elapsed: float) -> None:
+        line = (f"iteration {iteration}/{settings.max_iterations}: {active} of {args.runs} "
+                f"runs active, {sims} simulations, {elapsed:.0f} s")  # fmt: skip
+        print(("\r" + line + "\x1b[K") if tty else line, end="" if tty else "\n",
+              file=sys.stderr, flush=True)  # fmt: skip
+
+    print(f"dock study: {args.runs} runs, seeds {args.seed}..{args.seed + args.runs - 1}, "
+          f"swarm {settings.swarm_size}, up to {settings.max_iterations} iterations, "
+          f"horizon {problem.case.horizon:g} s, box [N·mm/deg, N/mm] "
+          f"{np.round(stiffness_to_paper(problem.lower), 4).tolist()} .. "
+          f"{np.round(stiffness_to_paper(problem.upper), 4).tolist()}",
+          file=sys.stderr)  # fmt: skip
+    started = time.monotonic()
+    study = run_study(args.runs, args.seed, problem, settings, progress=progress)
+    if tty:
+        print(file=sys.stderr)
+    if not args.no_check:
+        print(f"dock study: re-checking {len(study.found())} optima by accurate simulation",
+              file=sys.stderr)
+        verify_study(study)
+    result = write_report(study, args.out, plots=not args.no_plots)
+    total = time.monotonic() - started
+    result["total_wall_s"] = total
+    with open(args.out / "summary.json", "w") as fh:
+        json.dump(result, fh, indent=2)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(f"{args.runs} runs in {total:.1f} s (optimisation {study.wall_time:.1f} s, "
+              f"{study.simulations} simulations; re-checks {study.verify_time:.1f} s)")
+        print(f"optimum found in {result['runs_with_optimum']} runs, F_g < 1 in "
+              f"{result['runs_meeting_criterion']}; F_g min {result['fitness_min']}, "
+              f"max {result['fitness_max']}")
+        if not args.no_check:
+            print(f"re-check (rel. tol. {result['check_tolerance_rel']:g}): "
+                  f"{result['checks_ok']}/{result['checked']} ok, max peak error "
+                  f"{result['check_max_peaks_rel_err']}, max fitness error "
+                  f"{result['check_max_fitness_rel_err']}")
+        print(f"wrote {args.out}/ (study.csv, summary.json"
+              f"{', fig09..fig14 PNGs' if not args.no_plots else ''})")
+    all_found = result["runs_with_optimum"] == args.runs
+    checks_ok = args.no_check or result["checks_ok"] == result["checked"]
+    return 0 if all_found and checks_ok else 1
