@@ -53,6 +53,7 @@ EXPECTED_MESSAGES = {
         "lock_state": "sequence<uint8>",
         "lock_effort": F64_SEQ,
         "dissipated_energy": "double",
+        "lock_energy": "double",
     },
     "OptimizationProgress": {
         "header": "std_msgs/Header",

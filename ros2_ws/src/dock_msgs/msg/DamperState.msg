@@ -34,3 +34,6 @@ float64[] lock_effort
 
 # Energy dissipated by all dampers and slipping locks [J], since the scenario started.
 float64 dissipated_energy
+
+# Part of dissipated_energy that the locks took (slipping and sticking) [J].
+float64 lock_energy

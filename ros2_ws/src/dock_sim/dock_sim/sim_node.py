@@ -837,6 +837,7 @@ class SimNode(Node):
             ds.lock_state = [int(v) for v in rep["lock_state"]]
             ds.lock_effort = rep["lock_effort"].tolist()
             ds.dissipated_energy = float(rep["dissipated_energy"]) - self._energy_offset
+            ds.lock_energy = float(rep["lock_energy"])
         else:  # ideal locks of the rigid docking mode; viscous damping
             b = self._sim.damping
             ds.commanded_damping = b.tolist()
