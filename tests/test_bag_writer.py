@@ -94,14 +94,14 @@ def _make(store, type_name: str, i: int):
         z = np.zeros(4)
         return T[ns](Header(Time(i, 0), ""), ["gyro_x", "gyro_y", "gyro_z", "slide_z"],
                      z, np.array(v["damping"]), z, z, np.array(v["lock_state"], np.uint8), z,
-                     v["dissipated_energy"])
+                     v["dissipated_energy"], 0.0)
     if type_name.endswith("StartScenario_Event"):
         info = T["service_msgs/msg/ServiceEventInfo"](v["event_type"], Time(i, 5),
                                                        np.arange(16, dtype=np.uint8), i)
         vec = T["geometry_msgs/msg/Vector3"]
         req = T["dock_msgs/msg/StartScenario_Request"](
-            v["scenario"], "", v["magnitude"], vec(1.0, 2.0, 3.0), vec(0.0, 0.0, 0.5), 0.01,
-            False)
+            v["scenario"], "", "", v["magnitude"], vec(1.0, 2.0, 3.0), vec(0.0, 0.0, 0.5),
+            0.01, False)
         return T[ns](info, [req], [])
     return T[ns](Time(v["sec"], v["nanosec"]))
 
