@@ -144,7 +144,10 @@ MAX_STEPS_PER_TICK = 100_000
 FAST_BATCH_WALL_S = 0.005
 #: With real_time_factor > 0, at most this many ticks are caught up in one callback;
 #: beyond it the pace is re-anchored (the node cannot keep up) and a warning logged.
-MAX_CATCH_UP_TICKS = 50
+#: Small, so that damper commands arriving meanwhile apply within 50 ms of sim time
+#: even when the machine is loaded (a closed loop degrades more from late commands
+#: than from a slower pace).
+MAX_CATCH_UP_TICKS = 5
 DIAGNOSTICS_PERIOD_S = 1.0
 MIN_TIMER_PERIOD_S = 1e-3
 

@@ -25,6 +25,7 @@ DIAGNOSTICS = "/diagnostics"  # diagnostic_msgs/DiagnosticArray
 OPTIMIZATION_PROGRESS = "/optimize_stiffness/progress"  # dock_msgs/OptimizationProgress
 
 START_SCENARIO = "/dock/start_scenario"  # dock_msgs/srv/StartScenario
+RELEASE_LOCKS = "/dock/release_locks"  # std_srvs/srv/Trigger (controller_node)
 OPTIMIZE_STIFFNESS = "/optimize_stiffness"  # dock_msgs/srv/OptimizeStiffness
 OPTIMIZE_STIFFNESS_CANCEL = "/optimize_stiffness/cancel"  # std_srvs/srv/Trigger
 
