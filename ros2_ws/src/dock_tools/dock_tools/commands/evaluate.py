@@ -1,0 +1,297 @@
+"""``dock evaluate``: every controller mode through the real nodes, one collision each.
+
+Per mode (or per value of ``--sweep``) it starts three real processes, sim_node
+(``real_time_factor``), controller_node (``use_sim_time``, ``mode``, ``--set``
+parameters) and the recorder (``dock record -o <output>/bags/<run>``); waits for
+the scenario service, the first DamperCommand and the recorder's subscriptions;
+triggers the scenario (``pulse_6d`` with reset, Section 5.1; or ``docking`` in mode
+``damping1``, Section 6, where the controller's commands drive the MR dampers and
+locks); follows ``/clock`` to start + ``--duration``; stops the processes (SIGINT,
+then SIGKILL) and analyses the bag with :mod:`dock_tools.evaluation`.
+
+Writes ``<output>/evaluation.md`` and ``evaluation.json`` (default output
+``out/evaluate/<scenario>/``; with ``--sweep`` also ``tradeoff.png``), keeps the bags
+under ``<output>/bags/`` and the node logs under ``<output>/logs/``. Unless
+ROS_DOMAIN_ID is set, the run uses a domain of its own so that other sessions on
+this host do not meet its nodes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+PASSIVE_DEFAULT = ("passive_damping1", "passive_damping2")
+SEMI_ACTIVE = ("skyhook", "skyhook_on_off", "groundhook", "balance", "lyapunov")
+DEFAULT_MODES = PASSIVE_DEFAULT + SEMI_ACTIVE
+ALL_MODES = PASSIVE_DEFAULT + ("passive",) + SEMI_ACTIVE
+#: Wall time the recorder gets to write what is in flight once sim_node stopped [s].
+DRAIN_S = 1.5
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--scenario", choices=("pulse_6d", "docking"), default="pulse_6d",
+                   help="pulse_6d: Section 5.1 collision (reset); docking: Section 6 in "
+                        "mode damping1, dampers and locks driven by the controller")
+    p.add_argument("--modes", nargs="+", choices=ALL_MODES, default=None,
+                   help="controller modes (default: passive_damping1 passive_damping2 and "
+                        "every semi-active mode; with --sweep: skyhook)")
+    p.add_argument("--duration", type=float, default=10.0,
+                   help="simulated seconds after the scenario start (default 10)")
+    p.add_argument("--real-time-factor", type=float, default=5.0,
+                   help="sim_node pace (default 5)")
+    p.add_argument("--output", default=None,
+                   help="output folder (default out/evaluate/<scenario>)")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="extra controller parameter (ROS syntax), repeatable")
+    p.add_argument("--sweep", nargs="+", metavar=("NAME", "VALUES"), default=None,
+                   help="one mode over several values of one controller parameter, e.g. "
+                        "--sweep skyhook_gain [1.6,4.0,0.8,80] [3.2,8.0,1.6,160]; "
+                        "writes tradeoff.png")
+    p.add_argument("--timeout", type=float, default=180.0,
+                   help="wall-clock limit per run [s] (default 180)")
+
+
+def _stop(procs: list[subprocess.Popen], grace: float = 10.0) -> None:
+    """SIGINT to every process group, then SIGKILL to those still alive after grace."""
+    for proc in procs:
+        if proc.poll() is None:
+            try:
+                os.killpg(proc.pid, signal.SIGINT)
+            except ProcessLookupError:
+                pass
+    end = time.monotonic() + grace
+    for proc in procs:
+        try:
+            proc.wait(timeout=max(end - time.monotonic(), 0.1))
+        except subprocess.TimeoutExpired:
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            proc.wait()
+
+
+def ros_value(text: str) -> str:
+    """A ROS override value: a numeric list with any float becomes all floats (ROS
+    refuses mixed arrays such as [1.6,4.0,0.8,80]); anything else is passed as is."""
+    import yaml
+
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
+    if (isinstance(value, list) and value
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+            and any(isinstance(v, float) for v in value)):
+        return "[" + ",".join(repr(float(v)) for v in value) + "]"
+    return text
+
+
+class RunFailed(RuntimeError):
+    pass
+
+
+def run_once(node: Any, label: str, mode: str, params: list[str], args: argparse.Namespace,
+             out: Path) -> tuple[Path, float, float]:
+    """One collision through the real nodes; returns (bag, scenario start, wall s)."""
+    import rclpy
+    from rosgraph_msgs.msg import Clock
+
+    from dock_msgs.msg import DamperCommand
+    from dock_msgs.srv import StartScenario
+    from dock_sim import topics
+
+    safe = re.sub(r"[^A-Za-z0-9_.=-]+", "_", label)
+    bag = out / "bags" / safe
+    logs = out / "logs" / safe
+    if bag.exists():
+        shutil.rmtree(bag)
+    bag.parent.mkdir(parents=True, exist_ok=True)
+    logs.mkdir(parents=True, exist_ok=True)
+
+    def start(cmd: list[str], name: str) -> subprocess.Popen:
+        with open(logs / f"{name}.log", "wb") as log:
+            return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                                    stdin=subprocess.DEVNULL, start_new_session=True)
+
+    py = sys.executable
+    ctl_args = ["-p", "use_sim_time:=true", "-p", f"mode:={mode}"]
+    for item in params:
+        name, value = item.split("=", 1)
+        ctl_args += ["-p", f"{name}:={ros_value(value)}"]
+    procs: list[subprocess.Popen] = []
+    clock = [-math.inf]
+    commands = [0]
+    subs: list[Any] = []
+    wall0 = time.monotonic()
+    deadline = wall0 + args.timeout
+    try:
+        procs.append(start([py, "-m", "dock_sim.sim_node", "--ros-args", "-p",
+                            f"real_time_factor:={args.real_time_factor}"], "sim_node"))
+        procs.append(start([py, "-m", "dock_controller.controller_node", "--ros-args",
+                            *ctl_args], "controller_node"))
+        procs.append(start([py, "-m", "dock_tools.cli", "record", "-o", str(bag)], "recorder"))
+        names = ("sim_node", "controller_node", "recorder")
+
+        def check(what: str) -> None:
+            for proc, name in zip(procs, names, strict=True):
+                if proc.poll() is not None:
+                    raise RunFailed(f"{name} exited ({proc.returncode}) while {what}; "
+                                    f"see {logs}/{name}.log")
+            if time.monotonic() > deadline:
+                raise RunFailed(f"timed out while {what}; see {logs}")
+
+        def on_clock(msg: Any) -> None:
+            clock[0] = msg.clock.sec + 1e-9 * msg.clock.nanosec
+
+        def on_command(msg: Any) -> None:
+            commands[0] += 1
+
+        subs.append(node.create_subscription(Clock, topics.CLOCK, on_clock, 10))
+        cmd_sub = node.create_subscription(DamperCommand, topics.DAMPER_COMMAND, on_command, 10)
+        subs.append(cmd_sub)
+        client = node.create_client(StartScenario, topics.START_SCENARIO)
+        while not client.wait_for_service(timeout_sec=0.2):
+            check("waiting for /dock/start_scenario")
+        while commands[0] == 0:
+            rclpy.spin_once(node, timeout_sec=0.1)
+            check("waiting for the first DamperCommand")
+        node.destroy_subscription(cmd_sub)
+        subs.remove(cmd_sub)
+        # controller_node + recorder on the encoders; the recorder alone on /joint_states
+        while (node.count_subscribers(topics.ENCODER_GYRO_X) < 2
+               or node.count_subscribers(topics.JOINT_STATES) < 1
+               or node.count_subscribers(topics.BASE_ODOM) < 1):
+            rclpy.spin_once(node, timeout_sec=0.1)
+            check("waiting for the recorder to subscribe")
+        time.sleep(1.0)  # it discovers the remaining topics on its next poll
+        if args.scenario == "docking":
+            request = StartScenario.Request(scenario="docking", mode="damping1")
+        else:
+            request = StartScenario.Request(scenario="pulse_6d", reset=True)
+        future = client.call_async(request)
+        rclpy.spin_until_future_complete(node, future, timeout_sec=30.0)
+        response = future.result()
+        if response is None or not response.success:
+            raise RunFailed("scenario refused: " + ("no answer" if response is None
+                                                    else response.message))
+        t0 = response.start_time
+        sim_wall = time.monotonic()
+        while clock[0] < t0 + args.duration + 0.05:
+            rclpy.spin_once(node, timeout_sec=0.1)
+            check("following /clock")
+        sim_wall = time.monotonic() - sim_wall
+        node.destroy_client(client)
+    finally:
+        for s in subs:
+            node.destroy_subscription(s)
+        # sim_node and controller first; the recorder gets what is still in flight
+        _stop(procs[:2])
+        if len(procs) > 2:
+            time.sleep(DRAIN_S)
+        _stop(procs[2:])
+    return bag, t0, sim_wall
+
+
+def _labels(args: argparse.Namespace) -> list[tuple[str, str, list[str]]]:
+    """(label, mode, controller parameters) of every run."""
+    if args.sweep:
+        if len(args.sweep) < 2:
+            raise SystemExit("dock evaluate: --sweep needs NAME and at least one VALUE")
+        if args.modes and len(args.modes) != 1:
+            raise SystemExit("dock evaluate: --sweep runs one mode; give one --modes")
+        mode = args.modes[0] if args.modes else "skyhook"
+        name, values = args.sweep[0], args.sweep[1:]
+        return [(f"{mode} {name}={v}", mode, [*args.set, f"{name}={v}"]) for v in values]
+    return [(m, m, list(args.set)) for m in (args.modes or DEFAULT_MODES)]
+
+
+def main(args: argparse.Namespace) -> int:
+    for item in args.set:
+        if "=" not in item:
+            print(f"dock evaluate: --set needs NAME=VALUE, got {item!r}", file=sys.stderr)
+            return 2
+    runs = _labels(args)
+    root = Path(os.environ.get("DOCK_ROOT") or Path.cwd())
+    out = Path(args.output) if args.output else root / "out" / "evaluate" / args.scenario
+    out.mkdir(parents=True, exist_ok=True)
+    if "ROS_DOMAIN_ID" not in os.environ:  # keep away from other sessions on this host
+        os.environ["ROS_DOMAIN_ID"] = str(120 + os.getpid() % 100)
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+    import rclpy
+
+    from dock_tools import evaluation as ev
+
+    rclpy.init()
+    node = rclpy.create_node("dock_evaluate")
+    results: dict[str, dict[str, Any]] = {}
+    failed: dict[str, str] = {}
+    total = time.monotonic()
+    try:
+        for label, mode, params in runs:
+            wall = time.monotonic()
+            print(f"[{label}] running {args.duration:g} s of {args.scenario} ...", flush=True)
+            try:
+                bag, t0, sim_wall = run_once(node, label, mode, params, args, out)
+            except RunFailed as err:
+                print(f"[{label}] FAILED: {err}", file=sys.stderr, flush=True)
+                failed[label] = str(err)
+                continue
+            run = ev.load_run(bag, t0)
+            r = ev.evaluate_run(run, args.duration)
+            r.update(mode=mode, parameters=params, bag=str(bag),
+                     wall_s=round(time.monotonic() - wall, 2),
+                     achieved_real_time_factor=round(args.duration / sim_wall, 2)
+                     if sim_wall > 0 else None, paper_units=ev.to_paper(r))
+            results[label] = r
+            print(f"[{label}] done in {r['wall_s']:.1f} s wall "
+                  f"(x{r['achieved_real_time_factor']} real time), {r['samples']} samples",
+                  flush=True)
+    except KeyboardInterrupt:
+        print("dock evaluate: interrupted", file=sys.stderr)
+        return 130
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+    table = ev.markdown_table(results, docking=args.scenario == "docking")
+    title = (f"# dock evaluate: {args.scenario}, {args.duration:g} s simulated, "
+             f"real_time_factor {args.real_time_factor:g}\n")
+    if args.set:
+        title += f"\nController parameters: {' '.join(args.set)}\n"
+    text = title + "\n" + table + "\n"
+    if failed:
+        text += "\nFailed runs:\n" + "".join(f"- {k}: {v}\n" for k, v in failed.items())
+    (out / "evaluation.md").write_text(text)
+    doc = {"scenario": args.scenario, "duration_s": args.duration,
+           "real_time_factor": args.real_time_factor, "units": "SI (rad, m, s, J, N)",
+           "sweep": args.sweep, "runs": results, "failed": failed,
+           "wall_s": round(time.monotonic() - total, 2)}
+    (out / "evaluation.json").write_text(json.dumps(doc, indent=2, default=_json) + "\n")
+    print("\n" + text)
+    if args.sweep and results:
+        ev.plot_tradeoff(out / "tradeoff.png", results, args.sweep[0], args.scenario,
+                      args.duration)
+        print(f"trade-off plot: {out / 'tradeoff.png'}")
+    print(f"written: {out / 'evaluation.md'}, {out / 'evaluation.json'}; bags in "
+          f"{out / 'bags'}; total {doc['wall_s']:.1f} s wall")
+    return 1 if failed else 0
+
+
+def _json(x: Any) -> Any:
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return str(x)

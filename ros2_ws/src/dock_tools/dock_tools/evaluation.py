@@ -1,0 +1,462 @@
+"""Metrics of one collision run through the real nodes (``dock evaluate``), SI inside.
+
+Pure functions from recorded arrays to numbers; only :func:`load_run` touches a bag
+(and imports rclpy's serialisation, lazily). Times in the results are seconds after
+the collision (the first sample with a non-zero load on ``/dock/load``, else the
+scenario's start). The paper's units (deg, mm, deg/s, mm/s) appear only in
+:func:`to_paper` and the table.
+
+* joint peaks |x4|, |x5|, |x6|, |x10| against Table 1 (control, limited amplitude);
+* settling time per joint (last time |x| exceeds 2 % of its peak), only when no lock
+  engaged during the run (otherwise the joints were held, "locked");
+* capture time (:func:`dock_sim.metrics.capture_time`) and the joint offsets then;
+* base disturbance: peak |ω_base|, peak |v_base(t) − v_base(t_c)| (world frame), and
+  the time after which |ω_base − ω_rigid| stays below 2 % of its peak;
+* energy taken by the dampers and by the locks (last ``/dock/damper_state``);
+* lock jolt: the largest base angular acceleration in the 0.3 s after the first lock
+  leaves LOCK_RELEASED, divided by the largest in the 0.1 s after the collision.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dock_sim.parameters import CONTROL_AMPLITUDE, LIMITED_AMPLITUDE
+from dock_sim.units import DEG, JOINT_NAMES, MM, displacement_to_paper
+
+Array = NDArray[np.float64]
+
+#: Windows of the lock-jolt comparison [s].
+COLLISION_WINDOW_S = 0.1
+LOCK_WINDOW_S = 0.3
+SETTLING_FRACTION = 0.02
+
+
+# ------------------------------------------------------------------ data of one run
+@dataclass
+class RunData:
+    """The recorded topics of one run as arrays (stamps: simulated time [s])."""
+
+    start_time: float  #: scenario start (StartScenario.start_time) [s]
+    js_t: Array  #: (S,) /joint_states stamps
+    q: Array  #: (S, 4) x4, x5, x6 [rad], x10 [m]
+    qd: Array  #: (S, 4) joint rates [rad/s ×3, m/s]
+    odom_t: Array  #: (M,) base odometry stamps
+    quat: Array  #: (M, 4) base attitude w, x, y, z (base_link → world)
+    pos: Array  #: (M, 3) base frame origin, world [m]
+    v_body: Array  #: (M, 3) twist.linear, base_link axes [m/s]
+    w_body: Array  #: (M, 3) twist.angular, base_link axes [rad/s]
+    ds_t: Array = field(default_factory=lambda: np.zeros(0))  #: damper_state stamps
+    lock_state: NDArray[np.int64] = field(default_factory=lambda: np.zeros((0, 4), int))
+    dissipated: Array = field(default_factory=lambda: np.zeros(0))  #: total [J]
+    lock_energy: Array = field(default_factory=lambda: np.zeros(0))  #: locks' part [J]
+    load_t: Array = field(default_factory=lambda: np.zeros(0))
+    force: Array = field(default_factory=lambda: np.zeros((0, 3)))  #: /dock/load force [N]
+    phases: list[tuple[float, str]] = field(default_factory=list)  #: controller phases
+
+
+def _stamp(msg: Any) -> float:
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
+def load_run(bag: str | Path, start_time: float) -> RunData:
+    """Read one evaluation bag into :class:`RunData` (imports rclpy serialisation)."""
+    from rclpy.serialization import deserialize_message
+
+    from dock_sim import topics
+    from dock_tools.bag.reader import BagReader
+    from dock_tools.bag.schema import import_message_class
+
+    reader = BagReader(bag)
+    wanted = [topics.JOINT_STATES, topics.BASE_ODOM, topics.DAMPER_STATE, topics.LOAD,
+              topics.DIAGNOSTICS]
+    present = [t for t in wanted if t in reader.topics]
+    js: dict[float, tuple[list[float], list[float]]] = {}
+    od: dict[float, list[float]] = {}
+    ds: list[tuple[float, list[int], float, float]] = []
+    ld: list[tuple[float, list[float]]] = []
+    phases: list[tuple[float, str]] = []
+    classes: dict[str, type] = {}
+    for m in reader.messages(present):
+        cls = classes.get(m.type) or classes.setdefault(m.type, import_message_class(m.type))
+        msg = deserialize_message(m.data, cls)
+        if m.topic == topics.JOINT_STATES:
+            order = [list(msg.name).index(n) for n in JOINT_NAMES]
+            js[_stamp(msg)] = ([msg.position[i] for i in order],
+                               [msg.velocity[i] for i in order])
+        elif m.topic == topics.BASE_ODOM:
+            p, o, tw = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist
+            od[_stamp(msg)] = [o.w, o.x, o.y, o.z, p.x, p.y, p.z, tw.linear.x, tw.linear.y,
+                               tw.linear.z, tw.angular.x, tw.angular.y, tw.angular.z]
+        elif m.topic == topics.DAMPER_STATE:
+            locks = list(msg.lock_state) or [0, 0, 0, 0]
+            ds.append((_stamp(msg), [int(v) for v in locks], msg.dissipated_energy,
+                       msg.lock_energy))
+        elif m.topic == topics.LOAD:
+            f = msg.wrench.force
+            ld.append((_stamp(msg), [f.x, f.y, f.z]))
+        elif m.topic == topics.DIAGNOSTICS:
+            for st in msg.status:
+                if st.name.startswith("controller_node"):
+                    kv = {k.key: k.value for k in st.values}
+                    if "phase" in kv and (not phases or phases[-1][1] != kv["phase"]):
+                        phases.append((_stamp(msg), kv["phase"]))
+    jt = np.array(sorted(js))
+    ot = np.array(sorted(od))
+    jq = np.array([js[t][0] for t in jt]).reshape(-1, 4)
+    jv = np.array([js[t][1] for t in jt]).reshape(-1, 4)
+    oa = np.array([od[t] for t in ot]).reshape(-1, 13)
+    ds.sort(key=lambda r: r[0])
+    ld.sort(key=lambda r: r[0])
+    return RunData(
+        start_time=float(start_time), js_t=jt, q=jq, qd=jv, odom_t=ot, quat=oa[:, 0:4],
+        pos=oa[:, 4:7], v_body=oa[:, 7:10], w_body=oa[:, 10:13],
+        ds_t=np.array([r[0] for r in ds]),
+        lock_state=np.array([r[1] for r in ds], dtype=int).reshape(-1, 4),
+        dissipated=np.array([r[2] for r in ds]), lock_energy=np.array([r[3] for r in ds]),
+        load_t=np.array([r[0] for r in ld]),
+        force=np.array([r[1] for r in ld]).reshape(-1, 3), phases=phases,
+    )
+
+
+# ------------------------------------------------------------------ pure helpers
+def quat_rotate(quat: Array, v: Array) -> Array:
+    """Rotate body vectors v (S, 3) by unit quaternions (S, 4) w, x, y, z: R(q)·v."""
+    q = np.asarray(quat, dtype=float)
+    v = np.asarray(v, dtype=float)
+    w, u = q[:, :1], q[:, 1:4]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+def match_stamps(ta: Array, tb: Array, tol: float = 1e-6) -> tuple[NDArray[np.int64],
+                                                                    NDArray[np.int64]]:
+    """Indices (ia, ib) of the samples of two sorted stamp arrays that coincide."""
+    ta, tb = np.asarray(ta, dtype=float), np.asarray(tb, dtype=float)
+    if ta.size == 0 or tb.size == 0:
+        return np.zeros(0, int), np.zeros(0, int)
+    j = np.clip(np.searchsorted(tb, ta), 1, tb.size - 1) if tb.size > 1 else np.zeros(
+        ta.size, int)
+    if tb.size > 1:
+        left = np.abs(tb[j - 1] - ta) <= np.abs(tb[j] - ta)
+        j = np.where(left, j - 1, j)
+    ok = np.abs(tb[j] - ta) <= tol
+    return np.nonzero(ok)[0], j[ok]
+
+
+def mechanism_states(quat: Array, pos: Array, v_body: Array, w_body: Array, q: Array,
+                     qd: Array) -> Array:
+    """The 23-value mechanism state (kane_model layout) of matched samples (S, 23)."""
+    s = np.zeros((len(quat), 23))
+    s[:, 0:4] = quat
+    s[:, 4:7] = q[:, 0:3]
+    s[:, 7:10] = pos
+    s[:, 10] = q[:, 3]
+    s[:, 11:14] = quat_rotate(quat, w_body)
+    s[:, 14:17] = qd[:, 0:3]
+    s[:, 17:20] = quat_rotate(quat, v_body)
+    s[:, 20] = qd[:, 3]
+    return s
+
+
+def collision_time(run: RunData, threshold: float = 1e-9) -> float:
+    """First load stamp at or after the scenario start with a non-zero force (the
+    stamp ends the step the load acted in), else the scenario start."""
+    if run.load_t.size:
+        mag = np.linalg.norm(run.force, axis=1)
+        hit = np.nonzero((run.load_t >= run.start_time - 1e-9) & (mag > threshold))[0]
+        if hit.size:
+            # the message is the mean over the step that ends at its stamp
+            k = hit[0]
+            prev = run.load_t[k - 1] if k > 0 else run.start_time
+            return float(max(prev, run.start_time))
+    return float(run.start_time)
+
+
+def joint_peaks(q: Array) -> Array:
+    """max |x| per joint (4,) [rad ×3, m]."""
+    q = np.asarray(q, dtype=float).reshape(-1, 4)
+    return np.abs(q).max(axis=0) if len(q) else np.full(4, math.nan)
+
+
+def settling_times(t: Array, q: Array, fraction: float = SETTLING_FRACTION
+                   ) -> list[float | None]:
+    """Per joint: the last time |x| exceeds ``fraction`` of its peak (None if x ≡ 0)."""
+    from dock_sim.metrics import settling_time
+
+    return [settling_time(t, q[:, j], fraction) for j in range(q.shape[1])]
+
+
+def capture(t: Array, q: Array, qd: Array) -> tuple[float | None, Array | None]:
+    """Capture time (every gyro rate < 1 deg/s and slide rate < 1 mm/s for good) and the
+    joint offsets at that time; (None, None) if the joints still move at the end."""
+    from dock_sim.metrics import capture_time
+
+    if len(t) == 0:
+        return None, None
+    tc = capture_time(t, qd)
+    if tc is None:
+        return None, None
+    k = int(np.searchsorted(t, tc))
+    return tc, np.asarray(q[min(k, len(t) - 1)], dtype=float)
+
+
+def peak_velocity_change(v_world: Array) -> float:
+    """max_t |v(t) − v(0)| [m/s] of world-frame velocities (S, 3)."""
+    v = np.asarray(v_world, dtype=float)
+    return float(np.linalg.norm(v - v[0], axis=1).max()) if len(v) else math.nan
+
+
+def angular_acceleration(t: Array, w: Array) -> tuple[Array, Array]:
+    """|Δω/Δt| over each sample interval, stamped at the interval's end: (S−1,), (S−1,)."""
+    t = np.asarray(t, dtype=float)
+    w = np.asarray(w, dtype=float)
+    dt = np.diff(t)
+    ok = dt > 0
+    acc = np.linalg.norm(np.diff(w, axis=0), axis=1)[ok] / dt[ok]
+    return t[1:][ok], acc
+
+
+def window_peak(t: Array, x: Array, t0: float, length: float) -> float:
+    """max x over t0 < t ≤ t0 + length (nan if no sample)."""
+    sel = (t > t0 + 1e-12) & (t <= t0 + length + 1e-9)
+    return float(np.max(x[sel])) if np.any(sel) else math.nan
+
+
+def lock_jolt(t: Array, w_world: Array, t_collision: float, t_lock: float | None
+              ) -> dict[str, float | None]:
+    """Peak base angular acceleration after the first lock vs. after the collision."""
+    ta, acc = angular_acceleration(t, w_world)
+    coll = window_peak(ta, acc, t_collision, COLLISION_WINDOW_S)
+    if t_lock is None or t_lock < t_collision:
+        return {"collision_peak": coll, "lock_peak": None, "ratio": None}
+    lock = window_peak(ta, acc, t_lock, LOCK_WINDOW_S)
+    ratio = lock / coll if coll > 0 and math.isfinite(lock) else None
+    return {"collision_peak": coll, "lock_peak": lock, "ratio": ratio}
+
+
+def first_lock_time(t: Array, lock_state: NDArray[np.int64], after: float) -> float | None:
+    """First stamp ≥ after at which any lock_state leaves LOCK_RELEASED (0)."""
+    sel = np.nonzero((np.asarray(t) >= after - 1e-9) & np.any(lock_state != 0, axis=1))[0]
+    return float(t[sel[0]]) if sel.size else None
+
+
+def window_motion(t: Array, q: Array, t0: float, t1: float) -> float:
+    """RMS over t0 ≤ t ≤ t1 of the joints normalised by Table 1's limited amplitude."""
+    sel = (t >= t0) & (t <= t1)
+    if not np.any(sel):
+        return math.nan
+    return float(np.sqrt(np.mean((q[sel] / LIMITED_AMPLITUDE) ** 2)))
+
+
+def _settled(ts: float | None, t: Array) -> float | None:
+    """A settling time at the last sample means "not settled within the run": None."""
+    return None if ts is None or (len(t) and ts >= t[-1]) else ts
+
+
+def _opt(x: float | None) -> float | None:
+    return None if x is None or not math.isfinite(x) else float(x)
+
+
+# ------------------------------------------------------------------ all metrics
+def evaluate_run(run: RunData, duration: float, with_rigid_rate: bool = True) -> dict[str, Any]:
+    """Every metric of one run (SI, times after the collision); JSON-ready."""
+    tc = collision_time(run)
+    t_end = run.start_time + duration + 1e-9
+    js = (run.js_t >= tc - 1e-9) & (run.js_t <= t_end)
+    t, q, qd = run.js_t[js] - tc, run.q[js], run.qd[js]
+    peaks = joint_peaks(q)
+    lock_t = first_lock_time(run.ds_t, run.lock_state, run.start_time)
+    locked = lock_t is not None and lock_t <= t_end
+    # a joint still above 2 % at the last sample has not settled within the run: None
+    settle = None if locked else [_settled(s, t) for s in settling_times(t, q)]
+    t_cap, offsets = capture(t, q, qd)
+
+    om = (run.odom_t >= tc - 0.05) & (run.odom_t <= t_end)
+    ot = run.odom_t[om]
+    w_world = quat_rotate(run.quat[om], run.w_body[om])
+    v_world = quat_rotate(run.quat[om], run.v_body[om])
+    after = ot >= tc - 1e-9
+    k0 = max(int(np.argmax(after)) - 1, 0) if np.any(after) else 0  # last sample before
+    w_norm = np.linalg.norm(run.w_body[om], axis=1)
+    peak_w = float(w_norm[after].max()) if np.any(after) else math.nan
+    dv = peak_velocity_change(v_world[k0:])
+    rel_settle = None
+    rel_peak = None
+    if with_rigid_rate:
+        ia, ib = match_stamps(ot[after], t + tc)
+        if ia.size > 2:
+            from dock_sim.metrics import base_relative_settling
+
+            o_idx = np.nonzero(om)[0][after][ia]
+            states = mechanism_states(run.quat[o_idx], run.pos[o_idx], run.v_body[o_idx],
+                                      run.w_body[o_idx], q[ib], qd[ib])
+            ts, diff = base_relative_settling(t[ib], states, SETTLING_FRACTION)
+            rel_settle, rel_peak = _settled(ts, t[ib]), float(diff.max())
+    jolt = lock_jolt(ot, w_world, tc, lock_t)
+
+    d_sel = run.ds_t <= t_end
+    total = float(run.dissipated[d_sel][-1]) if np.any(d_sel) else math.nan
+    lock_e = float(run.lock_energy[d_sel][-1]) if np.any(d_sel) else math.nan
+    l_sel = (run.load_t >= run.start_time - 1e-9) & (run.load_t <= t_end)
+    force_peak = (float(np.linalg.norm(run.force[l_sel], axis=1).max())
+                  if np.any(l_sel) else math.nan)
+    return {
+        "collision_time_s": tc,
+        "samples": int(t.size),
+        "simulated_s": float(t[-1]) if t.size else 0.0,
+        "peaks": peaks.tolist(),
+        "above_control_amplitude": (peaks > CONTROL_AMPLITUDE).tolist(),
+        "above_limited_amplitude": (peaks > LIMITED_AMPLITUDE).tolist(),
+        "locked": bool(locked),
+        "first_lock_s": None if lock_t is None else lock_t - tc,
+        "settling_s": settle,
+        "capture_s": _opt(t_cap),
+        "capture_offsets": None if offsets is None else offsets.tolist(),
+        "base_peak_rate": _opt(peak_w),
+        "base_peak_dv": _opt(dv),
+        "base_relative_settling_s": _opt(rel_settle),
+        "base_relative_peak": _opt(rel_peak),
+        "energy_total_j": _opt(total),
+        "energy_lock_j": _opt(lock_e),
+        "energy_damper_j": _opt(total - lock_e),
+        "jolt_collision": _opt(jolt["collision_peak"]),
+        "jolt_lock": _opt(jolt["lock_peak"]),
+        "jolt_ratio": _opt(jolt["ratio"]),
+        "peak_contact_force": _opt(force_peak),
+        "late_motion": _opt(window_motion(t, q, duration / 2, duration)),
+        "phases": [(p_t - tc, name) for p_t, name in run.phases if p_t <= t_end],
+        "failsafe_after_collision": sum(1 for p_t, name in run.phases
+                                        if tc <= p_t <= t_end and name == "FAILSAFE"),
+        **coverage(run.js_t[(run.js_t >= run.start_time - 1e-9) & (run.js_t <= t_end)],
+                   run.start_time, run.start_time + duration),
+    }
+
+
+def coverage(t: Array, t0: float, t1: float, period: float | None = None) -> dict[str, float]:
+    """Share of the expected samples over [t0, t1] present (period: median interval)
+    and the longest gap between samples (or to the ends) [s]."""
+    t = np.asarray(t, dtype=float)
+    if t.size < 2:
+        return {"data_coverage": 0.0, "largest_gap_s": float(t1 - t0)}
+    period = period or float(np.median(np.diff(t)))
+    expected = max((t1 - t0) / period, 1.0)
+    gaps = np.diff(np.concatenate([[t0], t, [t1]]))
+    return {"data_coverage": float(min(t.size / expected, 1.0)),
+            "largest_gap_s": float(max(gaps.max() - period, 0.0))}
+
+
+# ------------------------------------------------------------------ table
+def _f(x: float | None, fmt: str = ".2f") -> str:
+    return "–" if x is None or not math.isfinite(x) else format(x, fmt)
+
+
+def to_paper(result: dict[str, Any]) -> dict[str, Any]:
+    """The table's values in the paper's units (deg, mm, deg/s, mm/s)."""
+    peaks = displacement_to_paper(result["peaks"])
+    off = result["capture_offsets"]
+    return {
+        "peaks": peaks.tolist(),
+        "capture_offsets": None if off is None else displacement_to_paper(off).tolist(),
+        "base_peak_rate_deg_s": None if result["base_peak_rate"] is None
+        else result["base_peak_rate"] / DEG,
+        "base_peak_dv_mm_s": None if result["base_peak_dv"] is None
+        else result["base_peak_dv"] / MM,
+    }
+
+
+def _data_note(r: dict[str, Any]) -> str:
+    note = f"{100 * r['data_coverage']:.0f} %"
+    if r["largest_gap_s"] > 0.05:
+        note += f", gap {r['largest_gap_s']:.2f} s"
+    if r["failsafe_after_collision"]:
+        note += f", FAILSAFE ×{r['failsafe_after_collision']}"
+    return note
+
+
+def markdown_table(results: dict[str, dict[str, Any]], docking: bool = False) -> str:
+    """One row per run (label → :func:`evaluate_run` result)."""
+    ctl = displacement_to_paper(CONTROL_AMPLITUDE)
+    lim = displacement_to_paper(LIMITED_AMPLITUDE)
+    head = ["run", "peak X/Y/Z [deg], S [mm]", "settling X/Y/Z/S [s]", "capture [s]",
+            "offsets at capture [deg, mm]", "ω_base peak [deg/s]", "Δv_base peak [mm/s]",
+            "base−rigid settle [s]", "E damper / lock [J]", "first lock [s]", "jolt ratio",
+            "data"]
+    if docking:
+        head.append("peak contact [N]")
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for label, r in results.items():
+        p = to_paper(r)
+        marks = ["!!" if a else "!" if c else "" for c, a in
+                 zip(r["above_control_amplitude"], r["above_limited_amplitude"], strict=True)]
+        peaks = "/".join(f"{v:.1f}{m}" for v, m in zip(p["peaks"], marks, strict=True))
+        end = f">{r['simulated_s']:.0f}"
+        settle = ("locked" if r["locked"] else
+                  "/".join(end if s is None else f"{s:.1f}" for s in r["settling_s"]))
+        off = ("–" if p["capture_offsets"] is None else
+               "/".join(f"{v:.1f}" for v in p["capture_offsets"]))
+        cap = _f(r["capture_s"]) if r["capture_s"] is not None else f"> {r['simulated_s']:.1f}"
+        row = [label, peaks, settle, cap, off, _f(p["base_peak_rate_deg_s"]),
+               _f(p["base_peak_dv_mm_s"], ".1f"),
+               end if r["base_relative_settling_s"] is None
+               else _f(r["base_relative_settling_s"]),
+               f"{_f(r['energy_damper_j'])} / {_f(r['energy_lock_j'])}",
+               _f(r["first_lock_s"]), _f(r["jolt_ratio"], ".2g"), _data_note(r)]
+        if docking:
+            row.append(_f(r["peak_contact_force"], ".0f"))
+        lines.append("| " + " | ".join(row) + " |")
+    lines.append("")
+    lines.append(f"Table 1: control amplitude {'/'.join(f'{v:g}' for v in ctl)}, limited "
+                 f"amplitude {'/'.join(f'{v:g}' for v in lim)} (deg ×3, mm); a peak marked "
+                 "! exceeds the control amplitude, !! the limited amplitude. Times are "
+                 "after the collision. Jolt ratio: peak base angular acceleration in the "
+                 f"{LOCK_WINDOW_S:g} s after the first lock engages / in the "
+                 f"{COLLISION_WINDOW_S:g} s after the collision (goal ≤ 1). Data: share "
+                 "of the /joint_states samples the bag holds, longest gap, controller "
+                 "FAILSAFE entries (sensor timeouts) after the collision.")
+    return "\n".join(lines)
+
+
+# ------------------------------------------------------------------ trade-off plot
+def plot_tradeoff(path: str | Path, results: dict[str, dict[str, Any]], parameter: str,
+                  scenario: str, duration: float) -> None:
+    """Capture time against peak base angular rate (and, for docking, peak contact
+    force), one labelled point per run; uncaptured runs drawn hollow at the horizon."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    docking = scenario == "docking"
+    fig, axes = plt.subplots(1, 2 if docking else 1, figsize=(12 if docking else 8, 5.5),
+                             squeeze=False)
+    panels = [("base_peak_rate", 1 / DEG, "peak base angular rate [deg/s]")]
+    if docking:
+        panels.append(("peak_contact_force", 1.0, "peak contact force [N]"))
+    for ax, (key, scale, xlabel) in zip(axes[0], panels, strict=True):
+        for label, r in results.items():
+            x = r.get(key)
+            if x is None:
+                continue
+            captured = r["capture_s"] is not None
+            y = r["capture_s"] if captured else r["simulated_s"]
+            ax.plot(x * scale, y, "o", ms=8, mfc="C0" if captured else "none", mec="C0")
+            text = label.split(f"{parameter}=", 1)[-1]
+            ax.annotate(text if captured else text + " (not captured)", (x * scale, y),
+                        textcoords="offset points", xytext=(6, 6), fontsize=8)
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("capture time after the collision [s]")
+        ax.grid(True, alpha=0.3)
+        ax.set_title(f"capture time vs {xlabel.split(' [')[0]}")
+    mode = next(iter(results.values()))["mode"] if results else ""
+    fig.suptitle(f"Trade-off over {parameter} ({mode}, {scenario}, {duration:g} s simulated)\n"
+                 "hollow marker: not captured within the run", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
