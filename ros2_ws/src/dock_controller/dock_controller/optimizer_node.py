@@ -54,6 +54,8 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import qos_profile_services_default
+from rclpy.service_introspection import ServiceIntrospectionState
 from std_srvs.srv import Trigger
 
 from dock_controller.fitness import (
@@ -170,6 +172,9 @@ class OptimizerNode(Node):
         self._optimize_srv = self.create_service(
             OptimizeStiffness, topics.OPTIMIZE_STIFFNESS, self._on_optimize,
             callback_group=ReentrantCallbackGroup())
+        # requests and responses on /optimize_stiffness/_service_event, for the recorder
+        self._optimize_srv.configure_introspection(
+            self.get_clock(), qos_profile_services_default, ServiceIntrospectionState.CONTENTS)
         self._cancel_srv = self.create_service(
             Trigger, CANCEL_SERVICE, self._on_cancel,
             callback_group=MutuallyExclusiveCallbackGroup())

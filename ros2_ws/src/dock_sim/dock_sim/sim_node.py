@@ -97,7 +97,8 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_services_default
+from rclpy.service_introspection import ServiceIntrospectionState
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
@@ -679,7 +680,10 @@ class SimNode(Node):
         self._pub_event = self.create_publisher(ScenarioEvent, topics.SCENARIO_EVENT, EVENT_QOS)
         self.create_subscription(DamperCommand, topics.DAMPER_COMMAND, self._on_damper_command,
                                  STATE_QOS)
-        self.create_service(StartScenario, topics.START_SCENARIO, self._on_start_scenario)
+        srv = self.create_service(StartScenario, topics.START_SCENARIO, self._on_start_scenario)
+        # requests and responses on /dock/start_scenario/_service_event, for the recorder
+        srv.configure_introspection(self.get_clock(), qos_profile_services_default,
+                                    ServiceIntrospectionState.CONTENTS)
 
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._tick_timer = None
