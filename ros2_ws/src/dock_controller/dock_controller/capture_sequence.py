@@ -20,8 +20,8 @@ the target is acquired):
 ``LOCKING``
     Entered when every joint rate has stayed below ``lock_rate`` for ``hold_time``
     (and ``auto_lock`` is on): the clutches and the brake are commanded engaged and
-    the dampers to maximum; ends after ``lock_engage_time`` or as soon as the lock
-    feedback reports all four engaged.
+    the dampers to maximum; ends as soon as the lock feedback (DamperState) reports
+    all four engaged, or, where no feedback arrives, after ``lock_engage_time``.
 ``CAPTURED``
     Locks engaged, maximum damping (it takes over if a lock slips): the base and the
     target move as one body. If a joint moves faster than ``collision_rate`` again
@@ -225,8 +225,10 @@ class CaptureSequence:
         elif ph is Phase.STABILISING and p.auto_lock and held:
             self._enter(Phase.LOCKING, t, f"joints below lock_rate for {p.hold_time:g} s")
         elif ph is Phase.LOCKING:
+            # with lock feedback, CAPTURED only once it confirms all four (a slipping
+            # lock is no capture); without feedback, after the engage time
             confirmed = locks_engaged is not None and bool(np.all(locks_engaged))
-            if confirmed or t - self._since >= p.lock_engage_time:
+            if confirmed or (locks_engaged is None and t - self._since >= p.lock_engage_time):
                 self._enter(Phase.CAPTURED, t, "locks engaged (feedback)" if confirmed else
                             f"locks engaged ({p.lock_engage_time:g} s engage time)")
         elif ph is Phase.CAPTURED and moving:
