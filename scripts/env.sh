@@ -44,6 +44,10 @@ esac
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export DOCK_ROOT="$_dock_root"
+case ":$PATH:" in
+  *":$_dock_root:"*) ;;
+  *) export PATH="$_dock_root:$PATH" ;;  # the `dock` command (the ./dock wrapper)
+esac
 
 case "$_dock_opts" in *e*) set -e ;; esac
 case "$_dock_opts" in *u*) set -u ;; esac

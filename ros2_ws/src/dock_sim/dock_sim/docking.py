@@ -241,7 +241,9 @@ class DockingRun:
         }
         for i, name in enumerate(joint_names):
             out[f"peak_{name}"] = float(self.peaks[i])
-            out[f"settling_{name}_s"] = settling_time(self.t, self.joints[:, i])
+            ts = settling_time(self.t, self.joints[:, i])
+            # still outside the 2 % band at the end of the run: not settled (None)
+            out[f"settling_{name}_s"] = None if ts is not None and ts >= self.t[-1] else ts
         out["exceeds_limited_amplitude"] = bool(np.any(self.peaks > P.LIMITED_AMPLITUDE))
         out["capture_time_s"] = capture_time(self.t, self.state[:, [14, 15, 16, 20]])
         return out

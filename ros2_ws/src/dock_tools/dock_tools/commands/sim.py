@@ -12,7 +12,8 @@ import sys
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("ros_args", nargs=argparse.REMAINDER,
-                   help="arguments passed to the node (e.g. --ros-args -p sensor_rate:=200.0)")
+                   help="arguments for the node after --, e.g. "
+                        "dock sim -- --ros-args -p sensor_rate:=200.0")
 
 
 def main(args: argparse.Namespace) -> int:
