@@ -18,7 +18,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "sim": ("dock_tools.commands.sim", "run sim_node (= ros2 run dock_sim sim_node)"),
     "simulate": ("dock_tools.commands.simulate", "one offline scenario, no ROS graph"),
     "tables": ("dock_tools.commands.tables", "the paper's Table 5 beside ours"),
-    "record": ("dock_tools.commands.record", "record every topic (or a chosen list) to a rosbag2 bag"),
+    "record": ("dock_tools.commands.record", "record all topics (or some) to a rosbag2 bag"),
     "replay": ("dock_tools.commands.replay", "play a rosbag2 (MCAP) bag back on its topics"),
     "bag": ("dock_tools.commands.bag", "inspect or repair a recorded bag"),
     "report": ("dock_tools.commands.report", "plots and a summary from a bag"),
