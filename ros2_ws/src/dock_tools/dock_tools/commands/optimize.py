@@ -48,14 +48,13 @@ LABELS = ("Gyro-X", "Gyro-Y", "Gyro-Z", "Slide-Z")
 START_TIMEOUT_S = 120.0  # a first start may compile the integrator (numba) for a minute
 
 
-def add_arguments(p: argparse.ArgumentParser) -> None:
+def add_pso_arguments(p: argparse.ArgumentParser, run_all_help: str) -> None:
+    """The PSO settings shared by ``dock optimize`` and ``dock study`` (0/empty = paper's)."""
     p.add_argument("--swarm-size", type=int, default=0, help="particles (default 30)")
     p.add_argument("--iterations", type=int, default=0, help="iteration limit (default 100)")
     p.add_argument("--horizon", type=float, default=0.0, metavar="SECONDS",
                    help="simulated time of every evaluation [s] (default 50)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--run-all", action="store_true",
-                   help="run every iteration and return the best (default: stop at F_g < 1)")
+    p.add_argument("--run-all", action="store_true", help=run_all_help)
     p.add_argument("--lower", type=float, nargs=4, metavar=("KX", "KY", "KZ", "KS"),
                    help="lower stiffness bound (SI, or paper units with --paper-units)")
     p.add_argument("--upper", type=float, nargs=4, metavar=("KX", "KY", "KZ", "KS"),
@@ -68,14 +67,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--inertia-max", type=float, default=0.0, help="ω2 of eq. (22) (0.9)")
     p.add_argument("--damping", type=float, nargs=4, metavar=("CX", "CY", "CZ", "CS"),
                    help="joint damping (SI, or paper units with --paper-units; default Table 3)")
+    p.add_argument("--paper-units", action="store_true",
+                   help="--lower/--upper in N·mm/deg ×3, N/mm; --damping in N·mm·s/deg ×3, N·s/mm")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_pso_arguments(p, "run every iteration and return the best (default: stop at F_g < 1)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--force", type=float, nargs=3, metavar=("FX", "FY", "FZ"),
                    help="pulse force [N], inertial frame (default 100 100 100)")
     p.add_argument("--torque", type=float, nargs=3, metavar=("MX", "MY", "MZ"),
                    help="pulse torque [N·m], inertial frame (default 100 100 100)")
     p.add_argument("--pulse", type=float, default=0.0, metavar="SECONDS",
                    help="pulse duration [s] (default 0.01)")
-    p.add_argument("--paper-units", action="store_true",
-                   help="--lower/--upper in N·mm/deg ×3, N/mm; --damping in N·mm·s/deg ×3, N·s/mm")
     p.add_argument("--apply-to-sim", action="store_true",
                    help="set the optimum on a running sim_node (its 'stiffness' parameter)")
     p.add_argument("--json", action="store_true", help="print the response as one JSON line")

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from dock_sim.units import damping_from_paper, stiffness_from_paper, stiffness_to_paper
+from dock_tools.commands.optimize import add_pso_arguments
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -37,26 +38,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=1, help="seed of the first run (default 1)")
     p.add_argument("--out", type=Path, default=Path("out/study"), metavar="DIR",
                    help="output folder (default out/study)")
-    p.add_argument("--swarm-size", type=int, default=0, help="particles (default 30)")
-    p.add_argument("--iterations", type=int, default=0, help="iteration limit (default 100)")
-    p.add_argument("--horizon", type=float, default=0.0, metavar="SECONDS",
-                   help="simulated time of every evaluation [s] (default 50)")
-    p.add_argument("--run-all", action="store_true",
-                   help="run every iteration of every run (default: stop at F_g < 1)")
-    p.add_argument("--lower", type=float, nargs=4, metavar=("KX", "KY", "KZ", "KS"),
-                   help="lower stiffness bound (SI, or paper units with --paper-units)")
-    p.add_argument("--upper", type=float, nargs=4, metavar=("KX", "KY", "KZ", "KS"),
-                   help="upper stiffness bound (SI, or paper units with --paper-units)")
-    p.add_argument("--weights", type=float, nargs=4, metavar=("A1", "A2", "A3", "A4"),
-                   help="weights a_i of eq. (21), summing to 1 (default 0.25 each)")
-    p.add_argument("--damping", type=float, nargs=4, metavar=("CX", "CY", "CZ", "CS"),
-                   help="joint damping (SI, or paper units with --paper-units; default Table 3)")
-    p.add_argument("--c1", type=float, default=0.0, help="cognitive coefficient (default 2)")
-    p.add_argument("--c2", type=float, default=0.0, help="social coefficient (default 2)")
-    p.add_argument("--inertia-min", type=float, default=0.0, help="ω1 of eq. (22) (0.4)")
-    p.add_argument("--inertia-max", type=float, default=0.0, help="ω2 of eq. (22) (0.9)")
-    p.add_argument("--paper-units", action="store_true",
-                   help="--lower/--upper in N·mm/deg ×3, N/mm; --damping in N·mm·s/deg ×3, N·s/mm")
+    add_pso_arguments(p, "run every iteration of every run (default: stop at F_g < 1)")
     p.add_argument("--no-plots", action="store_true", help="write the CSV and summary only")
     p.add_argument("--no-check", action="store_true", help="skip the accurate re-checks")
     p.add_argument("--json", action="store_true", help="print summary.json's content on stdout")
