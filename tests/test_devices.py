@@ -17,6 +17,7 @@ from dock_sim.devices import (
 )
 from dock_sim.kane_model import invariants_many
 from dock_sim.loads import LoadSchedule
+from dock_sim.packed import body_of
 from dock_sim.simulation import Simulator, simulate
 
 K6 = P.STIFFNESS_TABLE6
@@ -24,7 +25,7 @@ K6 = P.STIFFNESS_TABLE6
 
 def _invariants(dev: DeviceSimulator) -> np.ndarray:
     m = P.TABLE2
-    return invariants_many(dev.sim.state[None].copy(), m.mass, m.inertia, m.d, m.r, K6)[0]
+    return invariants_many(dev.sim.state[None].copy(), body_of(m), K6)[0]
 
 
 def test_damper_lag_and_saturation():

@@ -54,9 +54,10 @@ def pulse_run():
 
 def _invariants(states, stiffness=K6):
     from dock_sim.kane_model import invariants_many
+    from dock_sim.packed import body_of
 
     m = P.TABLE2
-    inv = invariants_many(np.ascontiguousarray(states), m.mass, m.inertia, m.d, m.r, stiffness)
+    inv = invariants_many(np.ascontiguousarray(states), body_of(m), stiffness)
     return inv[:, 0:3], inv[:, 3:6], inv[:, 6] + inv[:, 7]
 
 
@@ -70,8 +71,9 @@ def test_linear_momentum_equals_impulse_and_is_conserved(pulse_run):
 def test_angular_momentum_equals_angular_impulse_about_origin(pulse_run):
     fine, during, _, after = pulse_run
     from dock_sim.kane_model import tip_positions
+    from dock_sim.packed import body_of
 
-    tip = tip_positions(np.ascontiguousarray(during), P.TABLE2.d, P.TABLE2.r)
+    tip = tip_positions(np.ascontiguousarray(during), body_of(P.TABLE2))
     moment = np.cross(tip, P.PULSE_FORCE) + P.PULSE_TORQUE  # (S, 3) about the origin
     # Simpson's rule over the 200 sub-intervals of the pulse
     h = fine[1] - fine[0]

@@ -41,6 +41,7 @@ from numpy.typing import ArrayLike, NDArray
 from dock_sim import parameters as P
 from dock_sim.integrator import KIND_DOCKING, lock_reactions
 from dock_sim.kane_model import DEVICE_BLOCK, mass_matrix
+from dock_sim.packed import Joints, Model, body_of
 from dock_sim.simulation import Simulator
 
 LOCK_RELEASED = 0
@@ -200,8 +201,8 @@ class DeviceSimulator:
         off = 17 if s.kind == KIND_DOCKING else 0
         extra[off:off + 4] = stuck.astype(float)
         extra[off + 4:off + 8] = 0.0
-        return lock_reactions(s.kind, s.t, s.state, s.load.at(s.t), m.mass, m.inertia, m.d,
-                              m.r, s.stiffness, s.damping, extra)
+        return lock_reactions(Model(body_of(m), s.kind, extra), Joints(s.stiffness, s.damping),
+                              s.t, s.state, s.load.at(s.t))
 
     def _stick(self, j: int) -> None:
         """Hold joint j: remove its rate with a momentum-conserving impulse.
@@ -212,7 +213,7 @@ class DeviceSimulator:
         """
         s = self.sim
         m = s.mechanism
-        Minv = np.linalg.inv(mass_matrix(s.state, m.mass, m.inertia, m.d, m.r))
+        Minv = np.linalg.inv(mass_matrix(s.state, body_of(m)))
         self.stuck[j] = True
         dofs = _DOF[self.stuck]
         y = s.state[11:21].copy()

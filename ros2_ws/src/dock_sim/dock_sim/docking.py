@@ -46,6 +46,7 @@ from dock_sim.kane_model import (
     tip_positions,
 )
 from dock_sim.metrics import capture_time, settling_time
+from dock_sim.packed import body_of
 from dock_sim.simulation import ACCURATE, IntegratorOptions, Simulator, zero_state
 
 Mode = Literal["rigid", "damping1", "damping2"]
@@ -100,7 +101,7 @@ class DockingScenario:
         """Mechanism at rest in the zero state; the target at tip + offset."""
         s = np.zeros(N_STATE_DOCKING)
         s[:23] = zero_state()
-        tip = tip_positions(zero_state()[None], mechanism.d, mechanism.r)[0]
+        tip = tip_positions(zero_state()[None], body_of(mechanism))[0]
         s[23:26] = tip + self.target_offset
         s[26] = 1.0
         s[30:33] = self.target_velocity
@@ -109,7 +110,7 @@ class DockingScenario:
 
 
 @njit(cache=True)
-def _contact_history(states, extra, mass, inertia, d, r, stiffness, damping):  # noqa: ANN001, ANN202
+def _contact_history(states, extra, body, stiffness, damping):  # noqa: ANN001, ANN202
     ws = make_workspace()
     n = states.shape[0]
     depth = np.empty(n)
@@ -117,7 +118,7 @@ def _contact_history(states, extra, mass, inertia, d, r, stiffness, damping):  #
     point = np.empty((n, 3))
     wrench = np.zeros(6)
     for i in range(n):
-        generalised_forces(states[i], wrench, mass, inertia, d, r, stiffness, damping, ws)
+        generalised_forces(states[i], wrench, body, stiffness, damping, ws)
         depth[i] = contact_state(states[i], extra, ws, force[i], point[i])
         if depth[i] <= 0.0:
             force[i, :] = 0.0
@@ -158,8 +159,8 @@ class DockingRun:
         """Total linear (S, 3) and angular momentum about the origin (S, 3) of base,
         mechanism and target."""
         m = self.mechanism
-        inv = invariants_many(np.ascontiguousarray(self.state[:, :23]), m.mass, m.inertia,
-                              m.d, m.r, self.stiffness)
+        inv = invariants_many(np.ascontiguousarray(self.state[:, :23]), body_of(m),
+                              self.stiffness)
         mt = self.scenario.target_mass
         p_t = mt * self.state[:, 30:33]
         R = quat_to_matrix(self.state[:, 26:30])
@@ -172,8 +173,8 @@ class DockingRun:
         """Kinetic + spring energy of mechanism and target (S,) [J], plus (``elastic``)
         the contact's elastic energy k·δ^(e+1)/(e+1)."""
         m = self.mechanism
-        inv = invariants_many(np.ascontiguousarray(self.state[:, :23]), m.mass, m.inertia,
-                              m.d, m.r, self.stiffness)
+        inv = invariants_many(np.ascontiguousarray(self.state[:, :23]), body_of(m),
+                              self.stiffness)
         R = quat_to_matrix(self.state[:, 26:30])
         w_body = np.einsum("sji,sj->si", R, self.state[:, 33:36])
         kin_t = 0.5 * self.scenario.target_mass * np.sum(self.state[:, 30:33] ** 2, axis=1)
@@ -299,9 +300,9 @@ def simulate_docking(
     ]))
     states = sim.advance(duration, sample_times=ts)
     m = mechanism
-    depth, force, point = _contact_history(states, extra, m.mass, m.inertia, m.d, m.r,
-                                           sim.stiffness, sim.damping)
-    tip = tip_positions(np.ascontiguousarray(states[:, :23]), m.d, m.r)
+    depth, force, point = _contact_history(states, extra, body_of(m), sim.stiffness,
+                                           sim.damping)
+    tip = tip_positions(np.ascontiguousarray(states[:, :23]), body_of(m))
     torque = np.cross(point - tip, -force)
     run = DockingRun(mode=mode, t=ts, state=states, depth=depth, force=force, torque=torque,
                      stiffness=sim.stiffness, damping=sim.damping, peaks=sim.peaks.copy(),
@@ -330,12 +331,12 @@ def _refine(
     ts = np.arange(run.t[i0], run.t[i1] + 0.5 * dt, dt)
     states = sim.advance(float(ts[-1]), sample_times=ts)
     m = run.mechanism
-    depth, force, point = _contact_history(states, extra, m.mass, m.inertia, m.d, m.r,
-                                           run.stiffness, run.damping)
+    depth, force, point = _contact_history(states, extra, body_of(m), run.stiffness,
+                                           run.damping)
     on = np.nonzero(np.linalg.norm(force, axis=1) > 0)[0]
     if on.size == 0:
         return start, end, 0.0, 0.0
-    tip = tip_positions(np.ascontiguousarray(states[:, :23]), m.d, m.r)
+    tip = tip_positions(np.ascontiguousarray(states[:, :23]), body_of(m))
     torque = np.cross(point - tip, -force)
     return (float(ts[on[0]]), float(ts[on[-1]] + dt), float(np.linalg.norm(force, axis=1).max()),
             float(np.linalg.norm(torque, axis=1).max()))

@@ -6,25 +6,8 @@ The contact force (:mod:`dock_sim.contact`, Table 8) acts at the same point on
 both bodies with opposite signs, so it is internal: total linear and angular
 momentum of base, mechanism and target are conserved through the collision.
 
-State layout (``N_STATE_DOCKING`` = 37): the mechanism's 23 values
-(:mod:`dock_sim.kane_model`), then the target::
-
-    23..25  target centroid position, inertial [m]
-    26..29  target attitude quaternion (w, x, y, z), body → inertial
-    30..32  target centroid velocity, inertial [m/s]
-    33..35  target angular velocity, inertial [rad/s]
-    36      work of the contact forces on the two bodies together [J] (≤ 0: dissipated)
-
-Parameter vector ``extra`` (``N_EXTRA``)::
-
-    0       target mass [kg]
-    1..3    target principal inertias [kg·m²]
-    4       probe radius [m]
-    5       plate radius [m]
-    6..8    probe centre in the target frame [m]
-    9..16   ContactParameters.as_array()
-    17..20  lock flags of Gyro-X, Gyro-Y, Gyro-Z, Slide-Z (1 = held)
-    (17..37 optionally the whole device block of kane_model.DEVICE_BLOCK)
+State and parameter layouts (``N_STATE_DOCKING`` = 37 values, ``extra`` of
+``N_EXTRA`` = 21, optionally followed by the device block): :mod:`dock_sim.layout`.
 """
 
 from __future__ import annotations
@@ -34,7 +17,6 @@ from numba import njit
 
 from dock_sim.contact import sphere_plate_contact
 from dock_sim.kane_model import (
-    DEVICE_BLOCK,
     _cross,
     add_point_force,
     apply_slip,
@@ -43,21 +25,36 @@ from dock_sim.kane_model import (
     quat_to_rot,
     solve_accelerations,
 )
+from dock_sim.layout import (
+    DEVICE_BLOCK,
+    E_CONTACT,
+    E_DEVICE_DOCKING,
+    E_LOCKS,
+    E_PLATE_RADIUS,
+    E_PROBE_CENTRE,
+    E_PROBE_RADIUS,
+    E_TARGET_INERTIA,
+    E_TARGET_MASS,
+    I_BASE_POS,
+    I_CONTACT_WORK,
+    I_TARGET_OMEGA,
+    I_TARGET_POS,
+    I_TARGET_QUAT,
+    I_TARGET_VEL,
+    N_CONTACT,
+    N_EXTRA,
+    N_STATE_DOCKING,
+)
+from dock_sim.packed import Body, Workspace
 
-N_STATE_DOCKING = 37
-N_EXTRA = 21
-IDX_TARGET_POS = slice(23, 26)
-IDX_TARGET_QUAT = slice(26, 30)
-IDX_TARGET_VEL = slice(30, 33)
-IDX_TARGET_OMEGA = slice(33, 36)
-IDX_CONTACT_WORK = 36
+__all__ = ["N_EXTRA", "N_STATE_DOCKING", "contact_state", "docking_derivative"]
 
 
 @njit(cache=True)
 def contact_state(
     state: np.ndarray,
     extra: np.ndarray,
-    ws: tuple,
+    ws: Workspace,
     force_on_target: np.ndarray,
     point: np.ndarray,
 ) -> float:
@@ -65,16 +62,16 @@ def contact_state(
 
     ws must hold the mechanism's current kinematics (after generalised_forces).
     """
-    s = state[7:10]
-    pos = ws[6]
-    rot = ws[2]
+    s = state[I_BASE_POS:I_BASE_POS + 3]
+    pos = ws.pos
+    rot = ws.rot
     Rt = np.empty((3, 3))
-    quat_to_rot(state[26:30], Rt)
+    quat_to_rot(state[I_TARGET_QUAT:I_TARGET_QUAT + 4], Rt)
     centre = np.empty(3)
     for i in range(3):
-        centre[i] = state[23 + i]
+        centre[i] = state[I_TARGET_POS + i]
         for j in range(3):
-            centre[i] += Rt[i, j] * extra[6 + j]
+            centre[i] += Rt[i, j] * extra[E_PROBE_CENTRE + j]
     plate = np.empty(3)
     normal = np.empty(3)
     for i in range(3):
@@ -91,39 +88,38 @@ def contact_state(
         rel[i] = point[i] - s[i]
     v_plate = np.empty(3)
     point_velocity(state, rel, ws, v_plate)
-    w = state[33:36]
-    arm0, arm1, arm2 = point[0] - state[23], point[1] - state[24], point[2] - state[25]
+    w = state[I_TARGET_OMEGA:I_TARGET_OMEGA + 3]
+    p = I_TARGET_POS
+    arm0, arm1, arm2 = point[0] - state[p], point[1] - state[p + 1], point[2] - state[p + 2]
     c0, c1, c2 = _cross(w[0], w[1], w[2], arm0, arm1, arm2)
     v_target = np.empty(3)
-    v_target[0] = state[30] + c0
-    v_target[1] = state[31] + c1
-    v_target[2] = state[32] + c2
-    return sphere_plate_contact(centre, extra[4], plate, normal, extra[5], v_target, v_plate,
-                                extra[9:17], force_on_target, point)
+    v_target[0] = state[I_TARGET_VEL] + c0
+    v_target[1] = state[I_TARGET_VEL + 1] + c1
+    v_target[2] = state[I_TARGET_VEL + 2] + c2
+    return sphere_plate_contact(centre, extra[E_PROBE_RADIUS], plate, normal,
+                                extra[E_PLATE_RADIUS], v_target, v_plate,
+                                extra[E_CONTACT:E_CONTACT + N_CONTACT], force_on_target,
+                                point)  # fmt: skip
 
 
 @njit(cache=True)
 def docking_derivative(
     state: np.ndarray,
     wrench: np.ndarray,
-    mass: np.ndarray,
-    inertia: np.ndarray,
-    d: np.ndarray,
-    r: np.ndarray,
+    body: Body,
     stiffness: np.ndarray,
     damping: np.ndarray,
     extra: np.ndarray,
     out: np.ndarray,
-    ws: tuple,
+    ws: Workspace,
 ) -> bool:
     """Time derivative of the coupled mechanism + target state (37,)."""
-    dissipation, power = generalised_forces(
-        state, wrench, mass, inertia, d, r, stiffness, damping, ws
-    )
+    dissipation, power = generalised_forces(state, wrench, body, stiffness, damping, ws)
     force = np.empty(3)
     point = np.empty(3)
     depth = contact_state(state, extra, ws, force, point)
-    s = state[7:10]
+    s = state[I_BASE_POS:I_BASE_POS + 3]
+    tp, tv, tw = I_TARGET_POS, I_TARGET_VEL, I_TARGET_OMEGA
     contact_power = 0.0
     if depth > 0.0:
         rel = np.empty(3)
@@ -134,45 +130,47 @@ def docking_derivative(
         # relative velocity at the point: power of the pair = F_target · (v_t − v_p)
         v_plate = np.empty(3)
         point_velocity(state, rel, ws, v_plate)
-        w = state[33:36]
-        arm0, arm1, arm2 = point[0] - state[23], point[1] - state[24], point[2] - state[25]
+        w = state[tw:tw + 3]
+        arm0, arm1, arm2 = point[0] - state[tp], point[1] - state[tp + 1], point[2] - state[tp + 2]
         c0, c1, c2 = _cross(w[0], w[1], w[2], arm0, arm1, arm2)
         contact_power = (
-            force[0] * (state[30] + c0 - v_plate[0])
-            + force[1] * (state[31] + c1 - v_plate[1])
-            + force[2] * (state[32] + c2 - v_plate[2])
+            force[0] * (state[tv] + c0 - v_plate[0])
+            + force[1] * (state[tv + 1] + c1 - v_plate[1])
+            + force[2] * (state[tv + 2] + c2 - v_plate[2])
         )
     lock = np.empty(4, dtype=np.bool_)
     for j in range(4):
-        lock[j] = extra[17 + j] > 0.5
-    if extra.shape[0] >= 17 + DEVICE_BLOCK:  # device block: slipping locks
-        dissipation += apply_slip(state, extra[17:], ws)
+        lock[j] = extra[E_LOCKS + j] > 0.5
+    if extra.shape[0] >= E_DEVICE_DOCKING + DEVICE_BLOCK:  # device block: slipping locks
+        dissipation += apply_slip(state, extra[E_DEVICE_DOCKING:], ws)
     ok = solve_accelerations(state, lock, ws, out, dissipation, power)
     # target: Newton and Euler (inertia principal in the target frame)
-    m_t = extra[0]
+    m_t = extra[E_TARGET_MASS]
     for i in range(3):
-        out[23 + i] = state[30 + i]
-        out[30 + i] = force[i] / m_t
-    qw, qx, qy, qz = state[26], state[27], state[28], state[29]
-    wx, wy, wz = state[33], state[34], state[35]
-    out[26] = 0.5 * (-wx * qx - wy * qy - wz * qz)
-    out[27] = 0.5 * (qw * wx + wy * qz - wz * qy)
-    out[28] = 0.5 * (qw * wy + wz * qx - wx * qz)
-    out[29] = 0.5 * (qw * wz + wx * qy - wy * qx)
+        out[tp + i] = state[tv + i]
+        out[tv + i] = force[i] / m_t
+    q = I_TARGET_QUAT
+    qw, qx, qy, qz = state[q], state[q + 1], state[q + 2], state[q + 3]
+    wx, wy, wz = state[tw], state[tw + 1], state[tw + 2]
+    out[q] = 0.5 * (-wx * qx - wy * qy - wz * qz)
+    out[q + 1] = 0.5 * (qw * wx + wy * qz - wz * qy)
+    out[q + 2] = 0.5 * (qw * wy + wz * qx - wx * qz)
+    out[q + 3] = 0.5 * (qw * wz + wx * qy - wy * qx)
     Rt = np.empty((3, 3))
-    quat_to_rot(state[26:30], Rt)
+    quat_to_rot(state[q:q + 4], Rt)
     torque = np.zeros(3)
     if depth > 0.0:
-        arm0, arm1, arm2 = point[0] - state[23], point[1] - state[24], point[2] - state[25]
+        arm0, arm1, arm2 = point[0] - state[tp], point[1] - state[tp + 1], point[2] - state[tp + 2]
         t0, t1, t2 = _cross(arm0, arm1, arm2, force[0], force[1], force[2])
         torque[0], torque[1], torque[2] = t0, t1, t2
     wb = np.zeros(3)  # body-frame angular velocity and torque
     tb = np.zeros(3)
     for i in range(3):
         for j in range(3):
-            wb[i] += Rt[j, i] * state[33 + j]
+            wb[i] += Rt[j, i] * state[tw + j]
             tb[i] += Rt[j, i] * torque[j]
-    I1, I2, I3 = extra[1], extra[2], extra[3]
+    ti = E_TARGET_INERTIA
+    I1, I2, I3 = extra[ti], extra[ti + 1], extra[ti + 2]
     db = np.empty(3)
     db[0] = (tb[0] - (I3 - I2) * wb[1] * wb[2]) / I1
     db[1] = (tb[1] - (I1 - I3) * wb[2] * wb[0]) / I2
@@ -181,6 +179,6 @@ def docking_derivative(
         acc = 0.0
         for j in range(3):
             acc += Rt[i, j] * db[j]
-        out[33 + i] = acc
-    out[36] = contact_power
+        out[tw + i] = acc
+    out[I_CONTACT_WORK] = contact_power
     return ok

@@ -29,7 +29,6 @@ from numba import njit, prange
 
 from dock_sim.docking_model import docking_derivative
 from dock_sim.kane_model import (
-    DEVICE_BLOCK,
     apply_slip,
     derivative,
     device_damping,
@@ -37,6 +36,16 @@ from dock_sim.kane_model import (
     make_workspace,
     solve_accelerations,
 )
+from dock_sim.layout import (
+    D_LOCK,
+    DEVICE_BLOCK,
+    E_DEVICE_DOCKING,
+    I_QUAT,
+    I_TARGET_QUAT,
+    JOINT_X,
+    JOINT_Y,
+)
+from dock_sim.packed import Body, Joints, Load, Model, Options, Record
 
 METHOD_DOPRI5 = 0
 METHOD_RK4 = 1
@@ -74,23 +83,20 @@ _E = np.array(
     [71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40]
 )
 
-#: Joint positions (x4, x5, x6, x10) and rates (y4, y5, y6, y10) in the state.
-_JX = np.array([4, 5, 6, 10])
-_JY = np.array([14, 15, 16, 20])
 #: sin(85°): beyond it the Euler angles x1..x3 are flagged as near-singular.
 EULER_WARN_SIN = float(np.sin(np.deg2rad(85.0)))
 
 
 @njit(cache=True, inline="always")
-def _load_at(t, seg, seg_t0, seg_t1, seg_w0, seg_w1, out):  # noqa: ANN001, ANN202
+def _load_at(t, seg, load, out):  # noqa: ANN001, ANN202
     """Wrench of load segment ``seg`` at time t (zero if seg < 0)."""
     if seg < 0:
         out[:] = 0.0
         return
-    span = seg_t1[seg] - seg_t0[seg]
-    a = 0.0 if span <= 0.0 else (t - seg_t0[seg]) / span
+    span = load.t1[seg] - load.t0[seg]
+    a = 0.0 if span <= 0.0 else (t - load.t0[seg]) / span
     for i in range(6):
-        out[i] = seg_w0[seg, i] + a * (seg_w1[seg, i] - seg_w0[seg, i])
+        out[i] = load.w0[seg, i] + a * (load.w1[seg, i] - load.w0[seg, i])
 
 
 @njit(cache=True)
@@ -106,10 +112,10 @@ def _segment_of(tm, seg_t0, seg_t1):  # noqa: ANN001, ANN202
 def _track_peaks(t, h, x0, x1, peaks, peak_times):  # noqa: ANN001, ANN202
     """Update joint peaks over one step [t, t+h] with a cubic Hermite interpolant."""
     for j in range(4):
-        p0 = x0[_JX[j]]
-        p1 = x1[_JX[j]]
-        v0 = x0[_JY[j]] * h
-        v1 = x1[_JY[j]] * h
+        p0 = x0[JOINT_X[j]]
+        p1 = x1[JOINT_X[j]]
+        v0 = x0[JOINT_Y[j]] * h
+        v1 = x1[JOINT_Y[j]] * h
         if abs(p1) > peaks[j]:
             peaks[j] = abs(p1)
             peak_times[j] = t + h
@@ -150,8 +156,8 @@ def _all_finite(x):  # noqa: ANN001, ANN202
 
 @njit(cache=True)
 def _normalise_quaternions(x, kind):  # noqa: ANN001, ANN202
-    for start in (0, 26):
-        if start == 26 and kind != KIND_DOCKING:
+    for start in (I_QUAT, I_TARGET_QUAT):
+        if start == I_TARGET_QUAT and kind != KIND_DOCKING:
             break
         n = np.sqrt(x[start] ** 2 + x[start + 1] ** 2 + x[start + 2] ** 2 + x[start + 3] ** 2)
         for i in range(4):
@@ -159,48 +165,38 @@ def _normalise_quaternions(x, kind):  # noqa: ANN001, ANN202
 
 
 @njit(cache=True)
-def _rhs(kind, t, x, wrench, mass, inertia, d, r, stiffness, damping, extra, out, ws):  # noqa: ANN001, ANN202
-    """The model selected by ``kind``: KIND_MECHANISM or KIND_DOCKING.
+def _rhs(model, joints, t, x, wrench, out, ws):  # noqa: ANN001, ANN202
+    """Derivative of the model selected by ``model.kind``: KIND_MECHANISM or KIND_DOCKING.
 
-    With a device block in ``extra`` (kane_model.DEVICE_BLOCK values, after the
-    docking parameters for KIND_DOCKING) the MR damping follows its lag law in time
-    and the locks hold or slip (see dock_sim.devices).
+    With a device block in ``model.extra`` (:data:`dock_sim.layout.DEVICE_BLOCK` values,
+    after the docking parameters for KIND_DOCKING) the MR damping follows its lag law
+    in time and the locks hold or slip (see dock_sim.devices).
     """
-    offset = 17 if kind == KIND_DOCKING else 0
+    kind = model.kind
+    extra = model.extra
+    body = model.body
+    offset = E_DEVICE_DOCKING if kind == KIND_DOCKING else 0
     if extra.shape[0] >= offset + DEVICE_BLOCK:
         block = extra[offset:offset + DEVICE_BLOCK]
         c = np.empty(4)
         device_damping(block, t, c)
         if kind == KIND_DOCKING:
-            return docking_derivative(x, wrench, mass, inertia, d, r, stiffness, c, extra,
-                                      out, ws)
-        dissipation, power = generalised_forces(x, wrench, mass, inertia, d, r, stiffness, c,
-                                                ws)
+            return docking_derivative(x, wrench, body, joints.stiffness, c, extra, out, ws)
+        dissipation, power = generalised_forces(x, wrench, body, joints.stiffness, c, ws)
         dissipation += apply_slip(x, block, ws)
         lock = np.empty(4, dtype=np.bool_)
         for j in range(4):
-            lock[j] = block[j] > 0.5
+            lock[j] = block[D_LOCK + j] > 0.5
         return solve_accelerations(x, lock, ws, out, dissipation, power)
     if kind == KIND_DOCKING:
-        return docking_derivative(x, wrench, mass, inertia, d, r, stiffness, damping, extra,
-                                  out, ws)
-    return derivative(x, wrench, mass, inertia, d, r, stiffness, damping, out, ws)
+        return docking_derivative(x, wrench, body, joints.stiffness, joints.damping, extra,
+                                  out, ws)  # fmt: skip
+    return derivative(x, wrench, body, joints.stiffness, joints.damping, out, ws)
 
 
 @njit(cache=True)
-def lock_reactions(
-    kind: int,
-    t: float,
-    state: np.ndarray,
-    wrench: np.ndarray,
-    mass: np.ndarray,
-    inertia: np.ndarray,
-    d: np.ndarray,
-    r: np.ndarray,
-    stiffness: np.ndarray,
-    damping: np.ndarray,
-    extra: np.ndarray,
-) -> np.ndarray:
+def lock_reactions(model: Model, joints: Joints, t: float, state: np.ndarray,
+                   wrench: np.ndarray) -> np.ndarray:
     """Torque/force (4,) each held joint's lock transmits at this state (0 if free).
 
     λ_j = (J ẏ)_j − f_j of the unconstrained row j, with every force of the model
@@ -208,8 +204,8 @@ def lock_reactions(
     """
     ws = make_workspace()
     out = np.empty(state.shape[0])
-    _rhs(kind, t, state, wrench, mass, inertia, d, r, stiffness, damping, extra, out, ws)
-    return ws[14].copy()
+    _rhs(model, joints, t, state, wrench, out, ws)
+    return ws.lam.copy()
 
 
 @njit(cache=True)
@@ -217,54 +213,34 @@ def integrate_one(
     state: np.ndarray,
     t_start: float,
     t_end: float,
-    seg_t0: np.ndarray,
-    seg_t1: np.ndarray,
-    seg_w0: np.ndarray,
-    seg_w1: np.ndarray,
-    mass: np.ndarray,
-    inertia: np.ndarray,
-    d: np.ndarray,
-    r: np.ndarray,
-    stiffness: np.ndarray,
-    damping: np.ndarray,
-    method: int,
-    rtol: float,
-    atol: float,
-    dt: float,
-    h_init: float,
-    max_steps: int,
-    sample_times: np.ndarray,
-    samples: np.ndarray,
-    peaks: np.ndarray,
-    peak_times: np.ndarray,
-    info: np.ndarray,
-    kind: int,
-    extra: np.ndarray,
-    h_max: float,
+    model: Model,
+    joints: Joints,
+    load: Load,
+    opts: Options,
+    rec: Record,
 ) -> int:
     """Integrate one system in place from t_start to t_end.
 
     Args:
-        state: (23,) in/out.
-        seg_t0, seg_t1: (L,) load segment start/end times [s]; seg_w0/seg_w1 (L, 6)
-            the wrench at the start/end of each segment (linear in between, zero
-            outside every segment).
-        mass, inertia, d, r: Table 2 arrays.
-        stiffness, damping: (4,) joint K and B (SI).
-        method: METHOD_DOPRI5 or METHOD_RK4.
-        rtol, atol: DOPRI5 tolerances; dt: RK4 step; h_init: first DOPRI5 step
-            (≤ 0: automatic). max_steps: limit on accepted + rejected steps.
-        sample_times: (S,) increasing output times within [t_start, t_end].
-        samples: (S, 23) out, the state at each sample time.
-        peaks, peak_times: (4,) in/out running peaks of |x4|, |x5|, |x6|, |x10|.
-        info: (4,) out: accepted steps, rejected steps, last step size, time reached.
-        kind: KIND_MECHANISM (state (23,)) or KIND_DOCKING (state (37,), parameters
-            ``extra`` as in :mod:`dock_sim.docking_model`).
-        h_max: largest step [s] (DOPRI5; np.inf for none).
+        state: (n,) in/out (n = 23 for KIND_MECHANISM, 37 for KIND_DOCKING).
+        model: body, kind and parameter vector (:class:`dock_sim.packed.Model`).
+        joints: (4,) stiffness and damping (SI).
+        load: load segments (linear in time within each, zero outside every segment).
+        opts: method, tolerances, RK4 step, first step (≤ 0: automatic), step limit
+            (accepted + rejected steps) and largest step (np.inf for none).
+        rec: sample_times (S,) increasing within [t_start, t_end]; samples (S, n) out,
+            the state at each sample time; peaks, peak_times (4,) in/out running peaks
+            of |x4|, |x5|, |x6|, |x10|; info (4,) out: accepted steps, rejected steps,
+            last step size, time reached.
 
     Returns:
         A STATUS_* code.
     """
+    seg_t0, seg_t1 = load.t0, load.t1
+    sample_times, samples = rec.sample_times, rec.samples
+    peaks, peak_times, info = rec.peaks, rec.peak_times, rec.info
+    method, rtol, atol, dt = opts.method, opts.rtol, opts.atol, opts.dt
+    max_steps, h_max = opts.max_steps, opts.h_max
     n = state.shape[0]
     # breakpoints: t_start, t_end, every load segment bound and sample time inside
     nb = 2 + 2 * seg_t0.shape[0] + sample_times.shape[0]
@@ -290,7 +266,7 @@ def integrate_one(
     ws = make_workspace()
     accepted = 0
     rejected = 0
-    h = h_init
+    h = opts.h_init
     status = STATUS_OK
     si = 0
     # samples at exactly t_start
@@ -320,9 +296,8 @@ def integrate_one(
                             x_tmp[i] = state[i] + 0.5 * hs * k[stage - 1, i]
                         else:
                             x_tmp[i] = state[i] + hs * k[2, i]
-                    _load_at(t + cs * hs, seg, seg_t0, seg_t1, seg_w0, seg_w1, wrench)
-                    if not _rhs(kind, t + cs * hs, x_tmp, wrench, mass, inertia, d, r,
-                                stiffness, damping, extra, k[stage], ws):
+                    _load_at(t + cs * hs, seg, load, wrench)
+                    if not _rhs(model, joints, t + cs * hs, x_tmp, wrench, k[stage], ws):
                         status = STATUS_SINGULAR_MASS_MATRIX
                         break
                 if status != 0:
@@ -331,7 +306,7 @@ def integrate_one(
                     x_new[i] = state[i] + hs / 6.0 * (
                         k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i]
                     )
-                _normalise_quaternions(x_new, kind)
+                _normalise_quaternions(x_new, model.kind)
                 if not _all_finite(x_new):
                     status = STATUS_NONFINITE
                     break
@@ -344,9 +319,8 @@ def integrate_one(
                     break
             h = hs
         else:
-            _load_at(a, seg, seg_t0, seg_t1, seg_w0, seg_w1, wrench)
-            if not _rhs(kind, a, state, wrench, mass, inertia, d, r, stiffness, damping, extra,
-                        k[0], ws):
+            _load_at(a, seg, load, wrench)
+            if not _rhs(model, joints, a, state, wrench, k[0], ws):
                 status = STATUS_SINGULAR_MASS_MATRIX
                 break
             if h <= 0.0:
@@ -382,11 +356,9 @@ def integrate_one(
                         for j in range(stage):
                             acc += _A[stage, j] * k[j, i]
                         x_tmp[i] = state[i] + h_step * acc
-                    _load_at(
-                        t + _C[stage] * h_step, seg, seg_t0, seg_t1, seg_w0, seg_w1, wrench
-                    )
-                    if not _rhs(kind, t + _C[stage] * h_step, x_tmp, wrench, mass, inertia, d,
-                                r, stiffness, damping, extra, k[stage], ws):
+                    _load_at(t + _C[stage] * h_step, seg, load, wrench)
+                    if not _rhs(model, joints, t + _C[stage] * h_step, x_tmp, wrench,
+                                k[stage], ws):
                         bad = True
                         break
                 # the last stage point is the 5th-order solution (FSAL)
@@ -405,7 +377,7 @@ def integrate_one(
                     if not np.isfinite(err):
                         err = 1e10
                 if err <= 1.0:
-                    _normalise_quaternions(x_new, kind)
+                    _normalise_quaternions(x_new, model.kind)
                     if not _all_finite(x_new):
                         status = STATUS_NONFINITE
                         break
@@ -440,63 +412,33 @@ def integrate_batch(
     states: np.ndarray,
     t_start: float,
     t_end: float,
-    seg_t0: np.ndarray,
-    seg_t1: np.ndarray,
-    seg_w0: np.ndarray,
-    seg_w1: np.ndarray,
-    mass: np.ndarray,
-    inertia: np.ndarray,
-    d: np.ndarray,
-    r: np.ndarray,
-    stiffness: np.ndarray,
-    damping: np.ndarray,
-    method: int,
-    rtol: float,
-    atol: float,
-    dt: float,
-    max_steps: int,
-    sample_times: np.ndarray,
-    samples: np.ndarray,
-    peaks: np.ndarray,
-    peak_times: np.ndarray,
-    info: np.ndarray,
+    model: Model,
+    joints: Joints,
+    load: Load,
+    opts: Options,
+    rec: Record,
     status: np.ndarray,
-    kind: int,
-    extra: np.ndarray,
-    h_max: float,
 ) -> None:
     """Integrate B systems in parallel; every array has the batch axis first.
 
-    states (B, 23) in/out; stiffness, damping (B, 4); samples (B, S, 23) out;
-    peaks, peak_times (B, 4) in/out; info (B, 4) out; status (B,) out.
+    states (B, n) in/out; joints (B, 4) stiffness and damping; rec: sample_times (S,)
+    shared, samples (B, S, n) out, peaks and peak_times (B, 4) in/out, info (B, 4) out;
+    status (B,) out. opts.h_init is ignored (automatic first step).
     """
+    # numba's parallel loop takes arrays and scalars, not tuples of arrays: unpack the
+    # packed model here and rebuild it per system inside the loop
+    mass, inertia, d, r = model.body.mass, model.body.inertia, model.body.d, model.body.r
+    kind, extra = model.kind, model.extra
+    t0, t1, w0, w1 = load.t0, load.t1, load.w0, load.w1
+    method, rtol, atol, dt = opts.method, opts.rtol, opts.atol, opts.dt
+    max_steps, h_max = opts.max_steps, opts.h_max
+    stiffness, damping = joints.stiffness, joints.damping
+    sample_times, samples = rec.sample_times, rec.samples
+    peaks, peak_times, info = rec.peaks, rec.peak_times, rec.info
     for b in prange(states.shape[0]):
         status[b] = integrate_one(
-            states[b],
-            t_start,
-            t_end,
-            seg_t0,
-            seg_t1,
-            seg_w0,
-            seg_w1,
-            mass,
-            inertia,
-            d,
-            r,
-            stiffness[b],
-            damping[b],
-            method,
-            rtol,
-            atol,
-            dt,
-            -1.0,
-            max_steps,
-            sample_times,
-            samples[b],
-            peaks[b],
-            peak_times[b],
-            info[b],
-            kind,
-            extra,
-            h_max,
-        )
+            states[b], t_start, t_end, Model(Body(mass, inertia, d, r), kind, extra),
+            Joints(stiffness[b], damping[b]), Load(t0, t1, w0, w1),
+            Options(method, rtol, atol, dt, -1.0, max_steps, h_max),
+            Record(sample_times, samples[b], peaks[b], peak_times[b], info[b]),
+        )  # fmt: skip

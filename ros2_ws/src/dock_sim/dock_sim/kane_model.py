@@ -24,15 +24,8 @@ The base attitude is carried as a unit quaternion instead of the Euler angles of
 eq. (5), which are singular at x2 = ±90° (DESIGN.md); x1..x3 are derived from it
 for output (see :mod:`dock_sim.attitude`).
 
-State vector layout (``N_STATE`` = 23 floats per system)::
-
-    0..3    base attitude quaternion (w, x, y, z), frame 1 → inertial
-    4..6    x4, x5, x6   Gyro-X, Gyro-Y, Gyro-Z joint angles [rad]
-    7..9    x7, x8, x9   base frame origin position, inertial [m]
-    10      x10          Slide-Z displacement [m]
-    11..20  y1..y10      generalised speeds [rad/s | m/s]
-    21      energy dissipated by the four joint dampers [J]
-    22      work done by the external load [J]
+State layout: :mod:`dock_sim.layout` (``N_STATE`` = 23 floats per system); the
+kernel takes the packed model of :mod:`dock_sim.packed`.
 
 Everything here is compiled with numba; no rclpy, no Python objects.
 """
@@ -42,19 +35,31 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-N_STATE = 23
-N_DOF = 10
-IDX_QUAT = slice(0, 4)
-IDX_X = slice(4, 11)  # x4..x10
-IDX_Y = slice(11, 21)  # y1..y10
-IDX_DISSIPATED = 21
-IDX_WORK = 22
-#: Positions of x4, x5, x6, x10 (the four joints) in the state vector.
-JOINT_STATE_INDEX = np.array([4, 5, 6, 10])
-#: Positions of y4, y5, y6, y10 in the state vector.
-JOINT_RATE_INDEX = np.array([14, 15, 16, 20])
-#: Positions of y4, y5, y6, y10 in the generalised-speed vector y (0-based).
-JOINT_DOF = np.array([3, 4, 5, 9])
+from dock_sim.layout import (  # noqa: E402 - re-exported for callers
+    D_C0,
+    D_CTARGET,
+    D_LOCK,
+    D_SLIP,
+    D_STICK_RATE,
+    D_T0,
+    D_TAU,
+    DEVICE_BLOCK,
+    I_BASE_POS,
+    I_DISSIPATED,
+    I_GYRO,
+    I_QUAT,
+    I_SLIDE,
+    I_WORK,
+    I_Y,
+    JOINT_DOF,
+    JOINT_X,
+    JOINT_Y,
+    N_DOF,
+    N_STATE,
+)
+from dock_sim.packed import Body, Workspace  # noqa: E402
+
+__all__ = ["DEVICE_BLOCK", "JOINT_DOF", "JOINT_X", "JOINT_Y", "N_DOF", "N_STATE"]
 
 
 @njit(cache=True)
@@ -79,50 +84,35 @@ def _cross(a0, a1, a2, b0, b1, b2):  # noqa: ANN001, ANN202 - numba scalar helpe
 
 
 @njit(cache=True)
-def segment_kinematics(
-    state: np.ndarray,
-    d: np.ndarray,
-    r: np.ndarray,
-    rot: np.ndarray,
-    W: np.ndarray,
-    V: np.ndarray,
-    Vtip: np.ndarray,
-    pos: np.ndarray,
-    alpha_b: np.ndarray,
-    acc_b: np.ndarray,
-    omega: np.ndarray,
-    rho: np.ndarray,
-    vec: np.ndarray,
-) -> None:
+def segment_kinematics(state: np.ndarray, body: Body, ws: Workspace) -> None:
     """Rotations, partial velocities and velocity-product accelerations (eq. 2 to 12).
 
     Args:
-        state: (23,) state vector (layout in the module docstring).
-        d, r: (5, 3) Table 2 joint and centroid vectors in each segment frame.
-        rot: (5, 3, 3) out, A_k⁰.
-        W: (5, 3, 10) out, partial angular velocities of each segment (eq. 8).
-        V: (5, 3, 10) out, partial linear velocities of each centroid (eq. 12).
-        Vtip: (3, 10) out, partial linear velocity of the tip of segment 5.
-        pos: (6, 3) out, positions of the five centroids and the tip relative to
-            the base frame origin (inertial axes).
-        alpha_b: (5, 3) out, angular acceleration of each segment at ẏ = 0.
-        acc_b: (6, 3) out, acceleration of each centroid and the tip at ẏ = 0.
-        omega: (5, 3) out, angular velocity of each segment (inertial).
-        rho, vec: (6, 3) and (4, 3) scratch.
+        state: (23,) state vector (:mod:`dock_sim.layout`).
+        body: Table 2 parameters (d, r: joint and centroid vectors in each frame).
+        ws: receives ws.rot (A_k⁰), ws.W and ws.V (partial angular velocities of each
+            segment, eq. 8, and partial linear velocities of each centroid, eq. 12),
+            ws.Vtip (of the tip of segment 5), ws.pos (centroids and tip relative to
+            the base frame origin, inertial axes), ws.alpha_b and ws.acc_b
+            (accelerations at ẏ = 0), ws.omega (segment angular velocities); ws.rho
+            and ws.vec are scratch (ws.vec[0] keeps the gyro point A_1 d_1).
     """
-    quat_to_rot(state[0:4], rot[0])
+    d, r = body.d, body.r
+    rot, W, V, Vtip, pos = ws.rot, ws.W, ws.V, ws.Vtip, ws.pos
+    alpha_b, acc_b, omega, rho, vec = ws.alpha_b, ws.acc_b, ws.omega, ws.rho, ws.vec
+    quat_to_rot(state[I_QUAT:I_QUAT + 4], rot[0])
     # eq. (2), (3): A2 = A1 Rot(X, x4), A3 = A2 Rot(Y, x5), A4 = A3 Rot(Z, x6), A5 = A4.
-    c, s = np.cos(state[4]), np.sin(state[4])
+    c, s = np.cos(state[I_GYRO]), np.sin(state[I_GYRO])
     for i in range(3):
         rot[1, i, 0] = rot[0, i, 0]
         rot[1, i, 1] = c * rot[0, i, 1] + s * rot[0, i, 2]
         rot[1, i, 2] = -s * rot[0, i, 1] + c * rot[0, i, 2]
-    c, s = np.cos(state[5]), np.sin(state[5])
+    c, s = np.cos(state[I_GYRO + 1]), np.sin(state[I_GYRO + 1])
     for i in range(3):
         rot[2, i, 0] = c * rot[1, i, 0] - s * rot[1, i, 2]
         rot[2, i, 1] = rot[1, i, 1]
         rot[2, i, 2] = s * rot[1, i, 0] + c * rot[1, i, 2]
-    c, s = np.cos(state[6]), np.sin(state[6])
+    c, s = np.cos(state[I_GYRO + 2]), np.sin(state[I_GYRO + 2])
     for i in range(3):
         rot[3, i, 0] = c * rot[2, i, 0] + s * rot[2, i, 1]
         rot[3, i, 1] = -s * rot[2, i, 0] + c * rot[2, i, 1]
@@ -136,7 +126,7 @@ def segment_kinematics(
     a5 = rot[1, :, 1]
     a6 = rot[2, :, 2]
     u = rot[3, :, 2]
-    y = state[11:21]
+    y = state[I_Y:I_Y + N_DOF]
 
     # eq. (6) to (8): W_k, the angular velocities w_k and their ẏ = 0 accelerations.
     W[:] = 0.0
@@ -182,8 +172,8 @@ def segment_kinematics(
     for j in range(3):
         slide[j] = d[3, j]
         tipv[j] = d[3, j] + d[4, j]
-    slide[2] += state[10]
-    tipv[2] += state[10]
+    slide[2] += state[I_SLIDE]
+    tipv[2] += state[I_SLIDE]
     for i in range(3):
         for j in range(3):
             rho[1, i] += rot[1, i, j] * r[1, j]
@@ -248,24 +238,24 @@ def segment_kinematics(
 
 
 @njit(cache=True)
-def make_workspace():  # noqa: ANN201 - numba tuple of arrays
-    """Scratch arrays for :func:`derivative` (allocated once per integration)."""
-    return (
-        np.empty((10, 10)),  # J
-        np.empty(10),  # f
+def make_workspace() -> Workspace:
+    """Scratch arrays for one derivative evaluation (allocated once per integration)."""
+    return Workspace(
+        np.empty((N_DOF, N_DOF)),  # J
+        np.empty(N_DOF),  # f
         np.empty((5, 3, 3)),  # rot
-        np.empty((5, 3, 10)),  # W
-        np.empty((5, 3, 10)),  # V
-        np.empty((3, 10)),  # Vtip
+        np.empty((5, 3, N_DOF)),  # W
+        np.empty((5, 3, N_DOF)),  # V
+        np.empty((3, N_DOF)),  # Vtip
         np.empty((6, 3)),  # pos
         np.empty((5, 3)),  # alpha_b
         np.empty((6, 3)),  # acc_b
         np.empty((5, 3)),  # omega
         np.empty((6, 3)),  # rho
         np.empty((4, 3)),  # vec
-        np.empty((3, 10)),  # Iw
+        np.empty((3, N_DOF)),  # Iw
         np.empty((3, 3)),  # I0
-        np.zeros(4),  # lock reactions (see solve_accelerations)
+        np.zeros(4),  # lam: lock reactions (see solve_accelerations)
     )
 
 
@@ -299,34 +289,17 @@ def _cholesky_solve(A: np.ndarray, b: np.ndarray) -> bool:
 
 
 @njit(cache=True)
-def mass_matrix_and_bias(
-    state: np.ndarray,
-    mass: np.ndarray,
-    inertia: np.ndarray,
-    d: np.ndarray,
-    r: np.ndarray,
-    J: np.ndarray,
-    bias: np.ndarray,
-    rot: np.ndarray,
-    W: np.ndarray,
-    V: np.ndarray,
-    Vtip: np.ndarray,
-    pos: np.ndarray,
-    alpha_b: np.ndarray,
-    acc_b: np.ndarray,
-    omega: np.ndarray,
-    rho: np.ndarray,
-    vec: np.ndarray,
-    Iw: np.ndarray,
-    I0: np.ndarray,
-) -> None:
+def mass_matrix_and_bias(state: np.ndarray, body: Body, ws: Workspace) -> None:
     """J(x) and the velocity-product part of f (eq. 15 to 17).
 
-    Fills J (10, 10) with Σ m_k V_kᵀV_k + W_kᵀ I_k⁰ W_k and bias (10,) with
-    Σ m_k V_kᵀ a_k^b + W_kᵀ (I_k⁰ α_k^b + ω_k × I_k⁰ ω_k), so that the equations of
-    motion read J ẏ = Q − bias.
+    Fills ws.J (10, 10) with Σ m_k V_kᵀV_k + W_kᵀ I_k⁰ W_k and bias (10,) with
+    Σ m_k V_kᵀ a_k^b + W_kᵀ (I_k⁰ α_k^b + ω_k × I_k⁰ ω_k) (into ws.f), so that the
+    equations of motion read J ẏ = Q − bias.
     """
-    segment_kinematics(state, d, r, rot, W, V, Vtip, pos, alpha_b, acc_b, omega, rho, vec)
+    segment_kinematics(state, body, ws)
+    mass, inertia = body.mass, body.inertia
+    J, bias, rot, W, V = ws.J, ws.f, ws.rot, ws.W, ws.V
+    alpha_b, acc_b, omega, Iw, I0 = ws.alpha_b, ws.acc_b, ws.omega, ws.Iw, ws.I0
     J[:] = 0.0
     bias[:] = 0.0
     for k in range(5):
@@ -380,36 +353,30 @@ def mass_matrix_and_bias(
 def generalised_forces(
     state: np.ndarray,
     wrench: np.ndarray,
-    mass: np.ndarray,
-    inertia: np.ndarray,
-    d: np.ndarray,
-    r: np.ndarray,
+    body: Body,
     stiffness: np.ndarray,
     damping: np.ndarray,
-    ws: tuple,
+    ws: Workspace,
 ) -> tuple[float, float]:
-    """Assemble J (ws[0]) and f = Q − bias (ws[1]) of eq. (17).
+    """Assemble J (ws.J) and f = Q − bias (ws.f) of eq. (17).
 
     Q holds the joint springs and dampers (eq. 13) and the external wrench
     (eq. 14: tip force through the tip's partial velocity, torque through W_5).
-    Further point forces can be added to ws[1] with :func:`add_point_force`
+    Further point forces can be added to ws.f with :func:`add_point_force`
     before :func:`solve_accelerations`.
 
     Returns:
         (power dissipated by the joint dampers [W], power of the wrench [W]).
     """
-    J, f, rot, W, V, Vtip, pos, alpha_b, acc_b, omega, rho, vec, Iw, I0, _ = ws
-    mass_matrix_and_bias(
-        state, mass, inertia, d, r, J, f, rot, W, V, Vtip, pos,
-        alpha_b, acc_b, omega, rho, vec, Iw, I0,
-    )  # fmt: skip
-    y = state[11:21]
+    mass_matrix_and_bias(state, body, ws)
+    f, W, Vtip = ws.f, ws.W, ws.Vtip
+    y = state[I_Y:I_Y + N_DOF]
     for col in range(10):
         f[col] = -f[col]
     dissipation = 0.0
     for j in range(4):
-        dof = 9 if j == 3 else 3 + j
-        xi = state[10] if j == 3 else state[4 + j]
+        dof = JOINT_DOF[j]
+        xi = state[JOINT_X[j]]
         f[dof] += -stiffness[j] * xi - damping[j] * y[dof]
         dissipation += damping[j] * y[dof] * y[dof]
     # external wrench: Vtipᵀ F + W5ᵀ M
@@ -424,16 +391,16 @@ def generalised_forces(
 
 
 @njit(cache=True)
-def point_velocity(state: np.ndarray, point: np.ndarray, ws: tuple, out: np.ndarray) -> None:
+def point_velocity(state: np.ndarray, point: np.ndarray, ws: Workspace, out: np.ndarray) -> None:
     """Inertial velocity (3,) of the material point of segment 5 at ``point``.
 
     Requires the kinematics of ws to be current (after :func:`generalised_forces`).
     ``point`` is relative to the base frame origin s_1 (inertial axes).
     """
-    omega = ws[9]
-    rot = ws[2]
-    g = ws[11][0]
-    y = state[11:21]
+    omega = ws.omega
+    rot = ws.rot
+    g = ws.vec[0]
+    y = state[I_Y:I_Y + N_DOF]
     w1 = omega[0]
     w5 = omega[4]
     rel = np.empty(3)
@@ -447,15 +414,15 @@ def point_velocity(state: np.ndarray, point: np.ndarray, ws: tuple, out: np.ndar
 
 
 @njit(cache=True)
-def add_point_force(point: np.ndarray, force: np.ndarray, ws: tuple) -> None:
+def add_point_force(point: np.ndarray, force: np.ndarray, ws: Workspace) -> None:
     """Add V_Pᵀ·F to f for a force F (3,) at a point of segment 5 (relative to s_1).
 
     V_P has the structure of eq. (12): e_i × P for the base rotation, a_j × (P − G)
     for the gyro joints, the identity for the base translation and the slide axis.
     """
-    f = ws[1]
-    rot = ws[2]
-    g = ws[11][0]
+    f = ws.f
+    rot = ws.rot
+    g = ws.vec[0]
     c0, c1, c2 = _cross(point[0], point[1], point[2], force[0], force[1], force[2])
     f[0] += c0
     f[1] += c1
@@ -474,7 +441,7 @@ def add_point_force(point: np.ndarray, force: np.ndarray, ws: tuple) -> None:
 def solve_accelerations(
     state: np.ndarray,
     lock: np.ndarray,
-    ws: tuple,
+    ws: Workspace,
     out: np.ndarray,
     dissipation: float,
     power: float,
@@ -485,9 +452,9 @@ def solve_accelerations(
     constraint force of a lock does no work along the other coordinates), so its
     acceleration is zero; its rate must be zero too (it is, when it was locked at rest).
     """
-    J = ws[0]
-    f = ws[1]
-    lam = ws[14]
+    J = ws.J
+    f = ws.f
+    lam = ws.lam
     lam[:] = 0.0
     held = False
     for j in range(4):
@@ -497,13 +464,13 @@ def solve_accelerations(
         rows = np.zeros((4, 11))
         for j in range(4):
             if lock[j]:
-                dof = 9 if j == 3 else 3 + j
+                dof = JOINT_DOF[j]
                 for c in range(10):
                     rows[j, c] = J[dof, c]
                 rows[j, 10] = f[dof]
         for j in range(4):
             if lock[j]:
-                dof = 9 if j == 3 else 3 + j
+                dof = JOINT_DOF[j]
                 for c in range(10):
                     J[dof, c] = 0.0
                     J[c, dof] = 0.0
@@ -517,130 +484,104 @@ def solve_accelerations(
                 for c in range(10):
                     acc += rows[j, c] * f[c]
                 lam[j] = acc
-    y = state[11:21]
+    y = state[I_Y:I_Y + N_DOF]
     # kinematics: q̇ = ½ (0, ω) ⊗ q with ω = y1..y3 in the inertial frame
-    qw, qx, qy, qz = state[0], state[1], state[2], state[3]
+    qw, qx, qy, qz = state[I_QUAT], state[I_QUAT + 1], state[I_QUAT + 2], state[I_QUAT + 3]
     wx, wy, wz = y[0], y[1], y[2]
-    out[0] = 0.5 * (-wx * qx - wy * qy - wz * qz)
-    out[1] = 0.5 * (qw * wx + wy * qz - wz * qy)
-    out[2] = 0.5 * (qw * wy + wz * qx - wx * qz)
-    out[3] = 0.5 * (qw * wz + wx * qy - wy * qx)
+    out[I_QUAT] = 0.5 * (-wx * qx - wy * qy - wz * qz)
+    out[I_QUAT + 1] = 0.5 * (qw * wx + wy * qz - wz * qy)
+    out[I_QUAT + 2] = 0.5 * (qw * wy + wz * qx - wx * qz)
+    out[I_QUAT + 3] = 0.5 * (qw * wz + wx * qy - wy * qx)
     for i in range(3):
-        out[4 + i] = y[3 + i]  # x4..x6
-        out[7 + i] = y[6 + i]  # x7..x9
-    out[10] = y[9]
+        out[I_GYRO + i] = y[3 + i]  # x4..x6
+        out[I_BASE_POS + i] = y[6 + i]  # x7..x9
+    out[I_SLIDE] = y[9]
     for col in range(10):
-        out[11 + col] = f[col]
-    out[21] = dissipation
-    out[22] = power
+        out[I_Y + col] = f[col]
+    out[I_DISSIPATED] = dissipation
+    out[I_WORK] = power
     return ok
 
 
 NO_LOCK = np.zeros(4, dtype=np.bool_)
 
-#: Length of the device block (MR dampers and locks) of a parameter vector:
-#: lock flags (4, 1 = held), slip torque or force of each lock (4, opposing the joint
-#: rate), and the MR damping law c(t) = c_target + (c0 − c_target)·exp(−(t − t0)/τ)
-#: as c0 (4), c_target (4), τ (4), t0 (1); then the rate (4) below which a slipping
-#: lock's torque is ramped linearly to zero (Coulomb friction regularised, so that
-#: the integrator never chatters on a sign change; the device layer sticks the
-#: joint there).
-DEVICE_BLOCK = 25
-
-
 @njit(cache=True)
 def device_damping(block: np.ndarray, t: float, out: np.ndarray) -> None:
     """MR damper coefficients (4,) at time t from a device block (first-order lag)."""
     for j in range(4):
-        tau = block[16 + j]
-        c0 = block[8 + j]
-        ct = block[12 + j]
-        out[j] = ct + (c0 - ct) * np.exp(-(t - block[20]) / tau) if tau > 0.0 else ct
+        tau = block[D_TAU + j]
+        c0 = block[D_C0 + j]
+        ct = block[D_CTARGET + j]
+        out[j] = ct + (c0 - ct) * np.exp(-(t - block[D_T0]) / tau) if tau > 0.0 else ct
 
 
 @njit(cache=True)
-def apply_slip(state: np.ndarray, block: np.ndarray, ws: tuple) -> float:
+def apply_slip(state: np.ndarray, block: np.ndarray, ws: Workspace) -> float:
     """Add the slipping locks' torques/forces −T·sign(ẋ) to f; returns their power loss."""
-    f = ws[1]
-    y = state[11:21]
+    f = ws.f
+    y = state[I_Y:I_Y + N_DOF]
     loss = 0.0
     for j in range(4):
-        torque = block[4 + j]
-        if torque > 0.0 and block[j] < 0.5:
-            dof = 9 if j == 3 else 3 + j
+        torque = block[D_SLIP + j]
+        if torque > 0.0 and block[D_LOCK + j] < 0.5:
+            dof = JOINT_DOF[j]
             v = y[dof]
-            sgn = min(1.0, max(-1.0, v / block[21 + j]))
+            sgn = min(1.0, max(-1.0, v / block[D_STICK_RATE + j]))
             f[dof] -= torque * sgn
             loss += torque * abs(sgn * v)
     return loss
 
 
 @njit(cache=True)
-def mass_matrix(
-    state: np.ndarray, mass: np.ndarray, inertia: np.ndarray, d: np.ndarray, r: np.ndarray
-) -> np.ndarray:
+def mass_matrix(state: np.ndarray, body: Body) -> np.ndarray:
     """J(x) (10, 10) of eq. (17)."""
     ws = make_workspace()
     zeros = np.zeros(4)
-    generalised_forces(state, np.zeros(6), mass, inertia, d, r, zeros, zeros, ws)
-    return ws[0].copy()
+    generalised_forces(state, np.zeros(6), body, zeros, zeros, ws)
+    return ws.J.copy()
 
 
 @njit(cache=True)
 def derivative(
     state: np.ndarray,
     wrench: np.ndarray,
-    mass: np.ndarray,
-    inertia: np.ndarray,
-    d: np.ndarray,
-    r: np.ndarray,
+    body: Body,
     stiffness: np.ndarray,
     damping: np.ndarray,
     out: np.ndarray,
-    ws: tuple,
+    ws: Workspace,
 ) -> bool:
     """Time derivative of the state (eq. 17) under an external wrench.
 
     Args:
         state: (23,) state.
         wrench: (6,) force at the tip [N] and torque on segment 5 [N·m], inertial frame.
-        mass, inertia, d, r: Table 2 arrays (see :class:`MechanismParameters`).
+        body: Table 2 parameters.
         stiffness: (4,) K of Gyro-X, Gyro-Y, Gyro-Z [N·m/rad], Slide-Z [N/m].
         damping: (4,) B of the same joints [N·m·s/rad, N·s/m].
         out: (23,) receives the derivative.
-        ws: scratch arrays from :func:`make_workspace`.
+        ws: scratch from :func:`make_workspace`.
 
     Returns:
         False when J(x) is not positive definite (non-finite state), else True.
     """
-    dissipation, power = generalised_forces(
-        state, wrench, mass, inertia, d, r, stiffness, damping, ws
-    )
+    dissipation, power = generalised_forces(state, wrench, body, stiffness, damping, ws)
     return solve_accelerations(state, NO_LOCK, ws, out, dissipation, power)
 
 
 @njit(cache=True)
-def invariants(
-    state: np.ndarray,
-    mass: np.ndarray,
-    inertia: np.ndarray,
-    d: np.ndarray,
-    r: np.ndarray,
-    stiffness: np.ndarray,
-    out: np.ndarray,
-) -> None:
+def invariants(state: np.ndarray, body: Body, stiffness: np.ndarray, out: np.ndarray) -> None:
     """Conserved quantities of one state.
 
     out (8,): linear momentum (3) [N·s], angular momentum about the inertial origin
     (3) [N·m·s], kinetic energy and spring potential energy [J].
     """
-    J, f, rot, W, V, Vtip, pos, alpha_b, acc_b, omega, rho, vec, Iw, I0, _ = make_workspace()
-    mass_matrix_and_bias(
-        state, mass, inertia, d, r, J, f, rot, W, V, Vtip, pos,
-        alpha_b, acc_b, omega, rho, vec, Iw, I0,
-    )  # fmt: skip
-    y = state[11:21]
-    s = state[7:10]
+    ws = make_workspace()
+    mass_matrix_and_bias(state, body, ws)
+    mass, inertia = body.mass, body.inertia
+    rot, W, V, pos = ws.rot, ws.W, ws.V, ws.pos
+    y = state[I_Y:I_Y + N_DOF]
+    s = state[I_BASE_POS:I_BASE_POS + 3]
     out[:] = 0.0
     for k in range(5):
         v = np.zeros(3)
@@ -670,45 +611,35 @@ def invariants(
         out[6] += 0.5 * m * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) + 0.5 * (
             Rw[0] * Lb[0] + Rw[1] * Lb[1] + Rw[2] * Lb[2]
         )
-    out[7] = 0.5 * (
-        stiffness[0] * state[4] ** 2
-        + stiffness[1] * state[5] ** 2
-        + stiffness[2] * state[6] ** 2
-        + stiffness[3] * state[10] ** 2
-    )
+    out[7] = 0.0
+    for j in range(4):
+        out[7] += 0.5 * stiffness[j] * state[JOINT_X[j]] ** 2
 
 
 @njit(cache=True)
-def tip_position(state: np.ndarray, d: np.ndarray, r: np.ndarray) -> np.ndarray:
+def tip_position(state: np.ndarray, body: Body) -> np.ndarray:
     """(3,) inertial position of the tip of segment 5, where the load acts [m]."""
-    _, _, rot, W, V, Vtip, pos, alpha_b, acc_b, omega, rho, vec, _, _, _ = make_workspace()
-    segment_kinematics(state, d, r, rot, W, V, Vtip, pos, alpha_b, acc_b, omega, rho, vec)
+    ws = make_workspace()
+    segment_kinematics(state, body, ws)
     out = np.empty(3)
     for i in range(3):
-        out[i] = state[7 + i] + pos[5, i]
+        out[i] = state[I_BASE_POS + i] + ws.pos[5, i]
     return out
 
 
 @njit(cache=True)
-def invariants_many(
-    states: np.ndarray,
-    mass: np.ndarray,
-    inertia: np.ndarray,
-    d: np.ndarray,
-    r: np.ndarray,
-    stiffness: np.ndarray,
-) -> np.ndarray:
+def invariants_many(states: np.ndarray, body: Body, stiffness: np.ndarray) -> np.ndarray:
     """:func:`invariants` of every row of states (S, 23) → (S, 8)."""
     out = np.empty((states.shape[0], 8))
     for i in range(states.shape[0]):
-        invariants(states[i], mass, inertia, d, r, stiffness, out[i])
+        invariants(states[i], body, stiffness, out[i])
     return out
 
 
 @njit(cache=True)
-def tip_positions(states: np.ndarray, d: np.ndarray, r: np.ndarray) -> np.ndarray:
+def tip_positions(states: np.ndarray, body: Body) -> np.ndarray:
     """:func:`tip_position` of every row of states (S, 23) → (S, 3)."""
     out = np.empty((states.shape[0], 3))
     for i in range(states.shape[0]):
-        out[i] = tip_position(states[i], d, r)
+        out[i] = tip_position(states[i], body)
     return out

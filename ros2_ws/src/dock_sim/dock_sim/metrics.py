@@ -17,6 +17,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from dock_sim.kane_model import make_workspace, segment_kinematics
+from dock_sim.packed import body_of
 from dock_sim.parameters import TABLE2, MechanismParameters
 
 
@@ -50,13 +51,15 @@ def capture_time(
 
 
 @njit(cache=True)
-def _rigid_rates(states, mass, inertia, d, r):  # noqa: ANN001, ANN202
+def _rigid_rates(states, body):  # noqa: ANN001, ANN202
     n = states.shape[0]
     out = np.empty((n, 3))
-    J, f, rot, W, V, Vtip, pos, alpha_b, acc_b, omega, rho, vec, Iw, I0, _ = make_workspace()
+    mass, inertia = body.mass, body.inertia
+    ws = make_workspace()
+    rot, V, pos, omega = ws.rot, ws.V, ws.pos, ws.omega
     for s in range(n):
         st = states[s]
-        segment_kinematics(st, d, r, rot, W, V, Vtip, pos, alpha_b, acc_b, omega, rho, vec)
+        segment_kinematics(st, body, ws)
         y = st[11:21]
         total = mass.sum()
         cm = np.zeros(3)
@@ -103,7 +106,7 @@ def rigid_body_rate(states: NDArray[np.float64], mechanism: MechanismParameters 
     """ω_rigid = I_sys⁻¹·H (S, 3) for mechanism states (S, ≥23) [rad/s, inertial]."""
     m = mechanism
     s = np.ascontiguousarray(np.asarray(states, dtype=float)[:, :23])
-    return _rigid_rates(s, m.mass, m.inertia, m.d, m.r)
+    return _rigid_rates(s, body_of(m))
 
 
 def base_relative_settling(

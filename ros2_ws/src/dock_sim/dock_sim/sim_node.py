@@ -110,12 +110,14 @@ from dock_msgs.msg import (
     ScenarioEvent,
 )
 from dock_msgs.srv import StartScenario
+from dock_sim import layout as L
 from dock_sim import topics
 from dock_sim.devices import DeviceSimulator
 from dock_sim.docking import MODES, DockingScenario
 from dock_sim.integrator import EULER_WARN_SIN, KIND_DOCKING
 from dock_sim.kane_model import tip_positions
 from dock_sim.loads import AXES, LoadSchedule
+from dock_sim.packed import body_of
 from dock_sim.parameters import (
     DAMPING_TABLE3,
     PULSE_DURATION,
@@ -586,11 +588,11 @@ def target_momenta(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Linear momentum (3,) and angular momentum about the fixed point ``about`` (3,) of
     the docking target in a (37,) state (layout of dock_sim.docking_model), inertial."""
-    q = state[26:30].tolist()
-    w_body = _to_body(q, state[33:36].tolist())
+    q = state[L.TARGET_QUAT].tolist()
+    w_body = _to_body(q, state[L.TARGET_OMEGA].tolist())
     h_c = np.array(_to_world(q, (scenario.target_inertia * w_body).tolist()))
-    p = scenario.target_mass * state[30:33]
-    return p, h_c + np.cross(state[23:26] - about, p)
+    p = scenario.target_mass * state[L.TARGET_VEL]
+    return p, h_c + np.cross(state[L.TARGET_POS] - about, p)
 
 
 def contact_wrench(
@@ -608,10 +610,10 @@ def contact_wrench(
     contact is the only load on the target, so force·dt is the contact impulse on the
     plate exactly and torque·dt the angular impulse about Q.
     """
-    if np.array_equal(s0[30:33], s1[30:33]):
+    if np.array_equal(s0[L.TARGET_VEL], s1[L.TARGET_VEL]):
         return None
-    pair = np.ascontiguousarray(np.stack((s0[:23], s1[:23])))
-    tips = tip_positions(pair, mechanism.d, mechanism.r)
+    pair = np.ascontiguousarray(np.stack((s0[L.MECHANISM], s1[L.MECHANISM])))
+    tips = tip_positions(pair, body_of(mechanism))
     q = 0.5 * (tips[0] + tips[1])
     p0, h0 = target_momenta(s0, scenario, q)
     p1, h1 = target_momenta(s1, scenario, q)
@@ -623,7 +625,7 @@ def _warm_up(sim: Simulator) -> None:
     probe = Simulator(sim.stiffness, sim.damping, mechanism=sim.mechanism, options=sim.options)
     probe.load = LoadSchedule.pulse(duration=1e-3)
     probe.advance(2e-3)
-    tip_positions(np.ascontiguousarray(probe.state[None]), sim.mechanism.d, sim.mechanism.r)
+    tip_positions(np.ascontiguousarray(probe.state[None]), body_of(sim.mechanism))
 
 
 @dataclass
@@ -803,7 +805,7 @@ class SimNode(Node):
         self._msg_clock.clock = stamp
         self._pub_clock.publish(self._msg_clock)
 
-        counts, angles = self._encoder.measure(s[4:7])
+        counts, angles = self._encoder.measure(s[L.GYRO])
         cpr = self._encoder.counts_per_revolution
         for msg, pub, c, a in zip(self._msg_enc, self._pub_enc, counts.tolist(),
                                   angles.tolist(), strict=True):
@@ -812,7 +814,7 @@ class SimNode(Node):
             msg.counts_per_revolution = cpr
             msg.angle = a
             pub.publish(msg)
-        c, x = self._slide.measure(s[10])
+        c, x = self._slide.measure(s[L.I_SLIDE])
         disp = self._msg_disp
         disp.header.stamp = stamp
         disp.counts = int(c)
@@ -820,8 +822,8 @@ class SimNode(Node):
         disp.displacement = float(x)
         self._pub_disp.publish(disp)
 
-        pos = [float(s[4]), float(s[5]), float(s[6]), float(s[10])]
-        vel = [float(s[14]), float(s[15]), float(s[16]), float(s[20])]
+        pos = s[L.JOINT_X].tolist()
+        vel = s[L.JOINT_Y].tolist()
         js = self._msg_joints
         js.header.stamp = stamp
         js.position = pos
@@ -850,15 +852,15 @@ class SimNode(Node):
             ds.commanded_damping = b.tolist()
             ds.damping = ds.commanded_damping
             ds.effort = [-float(b[i]) * vel[i] for i in range(4)]
-            ds.dissipated_energy = float(s[21]) - self._energy_offset
+            ds.dissipated_energy = float(s[L.I_DISSIPATED]) - self._energy_offset
         self._pub_damper.publish(ds)
 
     def _publish_odometry(self, s: NDArray[np.float64], stamp: Time) -> None:
         odom = self._msg_odom
         odom.header.stamp = stamp
         pose = odom.pose.pose
-        pose.position.x, pose.position.y, pose.position.z = float(s[7]), float(s[8]), float(s[9])
-        w, x, y, z = s[0:4].tolist()
+        pose.position.x, pose.position.y, pose.position.z = s[L.BASE_POS].tolist()
+        w, x, y, z = s[L.QUAT].tolist()
         # sin x2 = A_1[0, 2] (eq. 2): tracked every tick so that the 1 Hz diagnostics
         # report a pass near the x2 = ±90° singularity however short it was
         sin_x2 = abs(2.0 * (x * z + w * y))
@@ -866,21 +868,21 @@ class SimNode(Node):
             self._max_sin_x2 = sin_x2
         q = pose.orientation
         q.w, q.x, q.y, q.z = w, x, y, z
-        v = _to_body((w, x, y, z), s[17:20].tolist())  # y7..y9, inertial → base_link
+        v = _to_body((w, x, y, z), s[L.BASE_VEL].tolist())  # y7..y9, inertial → base_link
         _set_vector3(odom.twist.twist.linear, v)
-        _set_vector3(odom.twist.twist.angular, _to_body((w, x, y, z), s[11:14].tolist()))
+        _set_vector3(odom.twist.twist.angular, _to_body((w, x, y, z), s[L.BASE_OMEGA].tolist()))
         self._pub_odom.publish(odom)
 
     def _publish_target(self, s: NDArray[np.float64], stamp: Time) -> None:
         odom = self._msg_target
         odom.header.stamp = stamp
         pose = odom.pose.pose
-        _set_vector3(pose.position, s[23:26].tolist())
-        q = s[26:30].tolist()
+        _set_vector3(pose.position, s[L.TARGET_POS].tolist())
+        q = s[L.TARGET_QUAT].tolist()
         o = pose.orientation
         o.w, o.x, o.y, o.z = q
-        _set_vector3(odom.twist.twist.linear, _to_body(q, s[30:33].tolist()))
-        _set_vector3(odom.twist.twist.angular, _to_body(q, s[33:36].tolist()))
+        _set_vector3(odom.twist.twist.linear, _to_body(q, s[L.TARGET_VEL].tolist()))
+        _set_vector3(odom.twist.twist.angular, _to_body(q, s[L.TARGET_OMEGA].tolist()))
         self._pub_target.publish(odom)
 
     def _publish_load(
@@ -1148,7 +1150,7 @@ class SimNode(Node):
         """Apply the load from the current tick boundary on (the next step); start time."""
         start = self._t
         self._sim.load = spec.schedule(start)  # replaces any load still pending
-        self._energy_offset = float(self._sim.state[21])
+        self._energy_offset = float(self._sim.state[L.I_DISSIPATED])
         event = ScenarioEvent(scenario=spec.name, start_time=start, duration=spec.duration)
         event.header.stamp = stamp_of(start)
         event.header.frame_id = topics.FRAME_INERTIAL

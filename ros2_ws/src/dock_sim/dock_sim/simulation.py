@@ -22,8 +22,8 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from dock_sim import layout as L
 from dock_sim.attitude import euler_xyz
-from dock_sim.docking_model import N_STATE_DOCKING
 from dock_sim.integrator import (
     KIND_MECHANISM,
     METHOD_DOPRI5,
@@ -33,8 +33,10 @@ from dock_sim.integrator import (
     integrate_batch,
     integrate_one,
 )
-from dock_sim.kane_model import N_STATE, invariants_many, tip_positions
+from dock_sim.kane_model import invariants_many, tip_positions
+from dock_sim.layout import JOINT_X, N_STATE, N_STATE_DOCKING
 from dock_sim.loads import LoadSchedule
+from dock_sim.packed import Joints, Model, Options, Record, body_of, load_of, options
 from dock_sim.parameters import (
     DAMPING_TABLE3,
     TABLE2,
@@ -42,8 +44,6 @@ from dock_sim.parameters import (
 )
 
 NO_EXTRA = np.empty(0)
-JOINT_X = np.array([4, 5, 6, 10])  # state indices of x4, x5, x6, x10
-JOINT_Y = np.array([14, 15, 16, 20])  # state indices of y4, y5, y6, y10
 
 
 @dataclass(frozen=True)
@@ -74,6 +74,11 @@ class IntegratorOptions:
     def method_code(self) -> int:
         return METHOD_DOPRI5 if self.method == "dopri5" else METHOD_RK4
 
+    def packed(self, h_init: float = -1.0, h_max: float = np.inf) -> Options:
+        """The kernel's :class:`dock_sim.packed.Options`."""
+        return options(self.method_code, self.rtol, self.atol, self.dt, self.max_steps,
+                       h_init, h_max)  # fmt: skip
+
 
 ACCURATE = IntegratorOptions()
 """Default: reference accuracy (rtol 1e-8)."""
@@ -87,7 +92,7 @@ def zero_state(batch: int | None = None) -> NDArray[np.float64]:
     """The paper's initial state (all zero, identity attitude): (23,) or (B, 23)."""
     shape = (N_STATE,) if batch is None else (batch, N_STATE)
     s = np.zeros(shape)
-    s[..., 0] = 1.0
+    s[..., L.I_QUAT] = 1.0
     return s
 
 
@@ -114,7 +119,7 @@ class Trajectory:
 
     Attributes:
         t: (S,) sample times [s].
-        state: (S, 23) raw model states (layout in :mod:`dock_sim.kane_model`).
+        state: (S, 23) raw model states (layout in :mod:`dock_sim.layout`).
         stiffness, damping: (4,) the joint parameters used.
         peaks, peak_times: (4,) max |x4|, |x5|, |x6| [rad], |x10| [m] over the whole
             run (between samples too) and when they occurred [s].
@@ -143,18 +148,18 @@ class Trajectory:
     @property
     def euler(self) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         """(S, 3) x1..x3 and (S,) near-singular flags."""
-        return euler_xyz(self.state[:, 0:4])
+        return euler_xyz(self.state[:, L.QUAT])
 
     @property
     def x(self) -> NDArray[np.float64]:
         """(S, 10) generalised coordinates x1..x10 of eq. (1)."""
         angles, _ = self.euler
-        return np.concatenate([angles, self.state[:, 4:11]], axis=1)
+        return np.concatenate([angles, self.state[:, L.X]], axis=1)
 
     @property
     def y(self) -> NDArray[np.float64]:
         """(S, 10) generalised speeds y1..y10 of eq. (1)."""
-        return self.state[:, 11:21]
+        return self.state[:, L.Y]
 
     @property
     def joints(self) -> NDArray[np.float64]:
@@ -163,16 +168,15 @@ class Trajectory:
 
     @property
     def dissipated_energy(self) -> NDArray[np.float64]:
-        return self.state[:, 21]
+        return self.state[:, L.I_DISSIPATED]
 
     @property
     def load_work(self) -> NDArray[np.float64]:
-        return self.state[:, 22]
+        return self.state[:, L.I_WORK]
 
     def invariants(self) -> dict[str, NDArray[np.float64]]:
         """Linear momentum (S, 3), angular momentum about the origin (S, 3), energies (S,)."""
-        m = self.mechanism
-        inv = invariants_many(self.state, m.mass, m.inertia, m.d, m.r, self.stiffness)
+        inv = invariants_many(self.state, body_of(self.mechanism), self.stiffness)
         return {
             "linear_momentum": inv[:, 0:3],
             "angular_momentum": inv[:, 3:6],
@@ -183,7 +187,7 @@ class Trajectory:
 
     def tip(self) -> NDArray[np.float64]:
         """(S, 3) inertial position of the tip of segment 5 [m]."""
-        return tip_positions(self.state, self.mechanism.d, self.mechanism.r)
+        return tip_positions(self.state, body_of(self.mechanism))
 
     def summary(self) -> dict[str, object]:
         """JSON-ready summary: joint peaks and their times, status, Euler warning."""
@@ -297,11 +301,9 @@ def simulate_batch(
     info = np.zeros((batch, 4))
     status = np.zeros(batch, dtype=np.int64)
     integrate_batch(
-        states, 0.0, float(duration), load.t0, load.t1, load.w0, load.w1,
-        mechanism.mass, mechanism.inertia, mechanism.d, mechanism.r,
-        k, b, options.method_code, options.rtol, options.atol, options.dt,
-        options.max_steps, ts, samples, peaks, peak_times, info, status,
-        KIND_MECHANISM, NO_EXTRA, np.inf,
+        states, 0.0, float(duration), Model(body_of(mechanism), KIND_MECHANISM, NO_EXTRA),
+        Joints(k, b), load_of(load), options.packed(),
+        Record(ts, samples, peaks, peak_times, info), status,
     )  # fmt: skip
     return BatchResult(
         peaks=peaks,
@@ -408,18 +410,21 @@ class Simulator:
             samples[:] = self.state
             return samples
         info = np.zeros(4)
-        m = self.mechanism
         self.status = integrate_one(
-            self.state, self.t, float(t_end), self.load.t0, self.load.t1, self.load.w0,
-            self.load.w1, m.mass, m.inertia, m.d, m.r, self.stiffness, self.damping,
-            self.options.method_code, self.options.rtol, self.options.atol, self.options.dt,
-            self._h, self.options.max_steps, ts, samples, self.peaks, self.peak_times, info,
-            self.kind, self.extra, self.h_max,
+            self.state, self.t, float(t_end), self.model(),
+            Joints(self.stiffness, self.damping), load_of(self.load),
+            self.options.packed(self._h, self.h_max),
+            Record(ts, samples, self.peaks, self.peak_times, info),
         )  # fmt: skip
         self.steps += int(info[0])
         self._h = float(info[2])
         self.t = float(info[3])
         return samples
+
+    def model(self) -> Model:
+        """The kernel's packed model of this simulator (body, kind, extra)."""
+        return Model(body_of(self.mechanism), self.kind,
+                     np.ascontiguousarray(self.extra, dtype=float))  # fmt: skip
 
     @property
     def ok(self) -> bool:
@@ -432,10 +437,10 @@ class Simulator:
     @property
     def x(self) -> NDArray[np.float64]:
         """(10,) current x1..x10."""
-        angles, _ = euler_xyz(self.state[None, 0:4], unwrap=False)
-        return np.concatenate([angles[0], self.state[4:11]])
+        angles, _ = euler_xyz(self.state[None, L.QUAT], unwrap=False)
+        return np.concatenate([angles[0], self.state[L.X]])
 
     @property
     def euler_singular(self) -> bool:
-        _, singular = euler_xyz(self.state[None, 0:4], unwrap=False)
+        _, singular = euler_xyz(self.state[None, L.QUAT], unwrap=False)
         return bool(singular[0])
