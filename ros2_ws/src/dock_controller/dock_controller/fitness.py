@@ -13,11 +13,12 @@ Gyro-Y, Gyro-Z, Slide-Z and are SI: stiffness [N·m/rad ×3, N/m], peaks and amp
   never keeps it as a best. The limits are applied with a small safety margin
   (default 0.1 %, ``feasibility_margin``): the optimum sits on a limit, and it must
   stay feasible when it is re-simulated at the ACCURATE tolerance.
-* Integration tolerance (:data:`OPTIMISER_OPTIONS`, rtol 3e-7, atol 3e-9): over 200
-  near-optimal stiffness sets the peaks agree with ACCURATE (rtol 1e-8) to 3e-4
-  relative at worst (1e-4 at the 99th percentile). dock_sim's FAST (rtol 1e-6) costs
-  about 8 % less but was off by up to 1.0e-3 on peaks that occur late in the 50 s
-  horizon (phase error accumulates), as large as the feasibility margin.
+* Integration tolerance (:data:`OPTIMISER_OPTIONS`, DOP853 rtol 1e-6, atol 1e-8): over
+  128 stiffness sets (64 uniform in the default box, 64 around the min-fitness set)
+  the peaks agree with DOP853 at rtol 1e-11 to 5.9e-5 relative at worst (1.9e-5 at the
+  99th percentile), well inside the feasibility margin; DOPRI5 at rtol 3e-7 (the
+  previous setting) was at 1.4e-4 and cost about twice the CPU. Reproduce with
+  ``python benchmarks/bench_tolerance.py``.
 * Evaluation (:class:`StiffnessObjective`): the whole swarm goes through
   ``dock_sim.simulation.simulate_batch`` (compiled, parallel over systems on both
   cores). The horizon is integrated in stages (default ends 2, 5, 12, 25 s and the
@@ -90,7 +91,7 @@ DEFAULT_FEASIBILITY_MARGIN = 1e-3
 DEFAULT_STAGE_ENDS: tuple[float, ...] = (2.0, 5.0, 12.0, 25.0)
 """Stage ends [s] of the staged evaluation (the horizon is always the last one)."""
 
-OPTIMISER_OPTIONS = IntegratorOptions(rtol=3e-7, atol=3e-9)
+OPTIMISER_OPTIONS = IntegratorOptions(method="dop853", rtol=1e-6, atol=1e-8)
 """Integrator settings of every optimiser evaluation (see the module docstring)."""
 
 WEIGHT_SUM_TOLERANCE = 1e-6

@@ -9,10 +9,10 @@ single ``optimize_stiffness`` call with the same seed gives.
 
 Each reported optimum is then re-checked by :func:`verify`: an independent simulation
 through ``dock_sim.simulation.simulate`` (the single-system path at the ACCURATE
-tolerance, rtol 1e-8, no staged horizon), which must give peaks below the limited
+tolerance, DOP853 rtol 1e-9, no staged horizon), which must give peaks below the limited
 amplitudes of Table 1 and peaks and fitness equal to what the optimiser reported
 within a relative tolerance of ``VERIFY_RTOL`` = 1e-3 (the optimiser's integration,
-rtol 3e-7, agrees with ACCURATE to 3e-4 at worst and 1e-5 typically).
+DOP853 rtol 1e-6, agrees with rtol 1e-11 to 6e-5 at worst; benchmarks/bench_tolerance.py).
 
 :func:`write_report` writes ``study.csv`` (one row per run), ``summary.json``, and the
 figures: ``fig09_fitness.png`` and ``fig10_stiffness.png`` (like the paper's Figs. 9 and

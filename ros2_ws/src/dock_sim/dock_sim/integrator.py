@@ -1,21 +1,28 @@
 """Time integration of the Kane model, one system or a whole batch at once.
 
-Two methods, the user's choice:
+Three methods, the user's choice:
 
-* ``METHOD_DOPRI5``: Dormand–Prince 5(4) with error control (rtol/atol per state
-  component, FSAL, step-size controller with safety factor 0.9, growth limited to
-  [0.2, 5]). Local error per step is below ``atol + rtol·|x|``; see README for the
-  measured global accuracy.
+* ``METHOD_DOP853``: Hairer's explicit Runge–Kutta 8(5,3) pair (12 stages, FSAL)
+  with its 7th-order dense output (3 more stages, computed only for a step that
+  needs it), error norm and step-size control as in Hairer's DOP853 / scipy's
+  ``DOP853`` (safety 0.9, growth in [0.2, 10]). Tableau from ``scipy.integrate``.
+* ``METHOD_DOPRI5``: Dormand–Prince 5(4) (7 stages, FSAL) with its free 4th-order
+  dense output, growth in [0.2, 5]. Tableau from scipy's ``RK45``.
 * ``METHOD_RK4``: classical fixed-step Runge–Kutta 4 with step ``dt``.
 
-Both integrate each interval between *breakpoints* separately: the start and end of
-every load segment (so a pulse's discontinuity is never stepped over: the
-integrator stops exactly at it and restarts on the other side) and every output
-sample time. Within an interval the load is one linear function of time.
+Local error per step is below ``atol + rtol·|x|`` per state component (scaled RMS);
+see README for the measured global accuracy. Every method integrates each interval
+between *breakpoints* separately: the start and end of every load segment (so a
+pulse's discontinuity is never stepped over: the integrator stops exactly at it and
+restarts on the other side). Within an interval the load is one linear function of
+time. The adaptive methods step freely across output sample times and evaluate
+their dense output there; RK4 also stops at every sample time.
 
 While stepping, the peaks of |x4|, |x5|, |x6|, |x10| are tracked, including the
-extremum inside a step (cubic Hermite interpolation with the joint rates at both
-ends), and the state is checked for non-finite values.
+extremum inside a step: a cubic Hermite estimate (joint positions and rates at both
+ends) tells which steps may hold a new peak, and the adaptive methods locate it on
+their dense output (RK4 keeps the Hermite value). The state is checked for
+non-finite values.
 
 The batch entry point runs systems in parallel (numba ``prange``, both cores),
 each system with its own stiffness and damping: the shape of MuJoCo's
@@ -26,6 +33,8 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit, prange
+from scipy.integrate._ivp import dop853_coefficients as _dop853
+from scipy.integrate._ivp.rk import RK45
 
 from dock_sim.docking_model import docking_derivative
 from dock_sim.kane_model import (
@@ -49,6 +58,12 @@ from dock_sim.packed import Body, Joints, Load, Model, Options, Record
 
 METHOD_DOPRI5 = 0
 METHOD_RK4 = 1
+METHOD_DOP853 = 2
+
+#: A step whose interpolated joint extremum comes within this fraction of the running
+#: peak is refined with the dense output (cheaper steps are bounded by the cubic
+#: Hermite estimate, whose error is far below 5 % at the accepted step sizes).
+PEAK_MARGIN = 0.05
 
 KIND_MECHANISM = 0  # the 23-value state of dock_sim.kane_model
 KIND_DOCKING = 1  # the 37-value state of dock_sim.docking_model
@@ -66,22 +81,20 @@ STATUS_TEXT = {
     STATUS_SINGULAR_MASS_MATRIX: "mass matrix J(x) not positive definite",
 }
 
-# Dormand–Prince 5(4) tableau.
-_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
-_A = np.array(
-    [
-        [0, 0, 0, 0, 0, 0],
-        [1 / 5, 0, 0, 0, 0, 0],
-        [3 / 40, 9 / 40, 0, 0, 0, 0],
-        [44 / 45, -56 / 15, 32 / 9, 0, 0, 0],
-        [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0, 0],
-        [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656, 0],
-        [35 / 384, 0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84],
-    ]
-)
-_E = np.array(
-    [71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40]
-)
+# Tableaux (from scipy.integrate, the reference implementations of both pairs).
+_RK45 = RK45
+_C5 = np.concatenate((_RK45.C, [1.0]))  # 7 nodes, the last for the FSAL stage
+_A5 = np.zeros((7, 6))
+_A5[:6, :5] = _RK45.A
+_A5[6, :] = _RK45.B
+_E5 = np.ascontiguousarray(_RK45.E)  # (7,)
+_P5 = np.ascontiguousarray(_RK45.P)  # (7, 4) dense output, eq. of scipy's RK45
+# 12 stages, the FSAL stage (row 12 = the weights B), 3 stages for the interpolant
+_C8 = np.ascontiguousarray(_dop853.C[:16])
+_A8 = np.ascontiguousarray(_dop853.A[:16, :16])
+_E8_5 = np.ascontiguousarray(_dop853.E5)  # (13,)
+_E8_3 = np.ascontiguousarray(_dop853.E3)
+_D8 = np.ascontiguousarray(_dop853.D)  # (4, 16)
 
 #: sin(85°): beyond it the Euler angles x1..x3 are flagged as near-singular.
 EULER_WARN_SIN = float(np.sin(np.deg2rad(85.0)))
@@ -106,44 +119,6 @@ def _segment_of(tm, seg_t0, seg_t1):  # noqa: ANN001, ANN202
         if seg_t0[i] <= tm < seg_t1[i]:
             return i
     return -1
-
-
-@njit(cache=True)
-def _track_peaks(t, h, x0, x1, peaks, peak_times):  # noqa: ANN001, ANN202
-    """Update joint peaks over one step [t, t+h] with a cubic Hermite interpolant."""
-    for j in range(4):
-        p0 = x0[JOINT_X[j]]
-        p1 = x1[JOINT_X[j]]
-        v0 = x0[JOINT_Y[j]] * h
-        v1 = x1[JOINT_Y[j]] * h
-        if abs(p1) > peaks[j]:
-            peaks[j] = abs(p1)
-            peak_times[j] = t + h
-        # p(s) = p0 + v0 s + c s^2 + e s^3 on s in [0, 1]
-        c = 3.0 * (p1 - p0) - 2.0 * v0 - v1
-        e = 2.0 * (p0 - p1) + v0 + v1
-        # p'(s) = v0 + 2 c s + 3 e s^2
-        qa, qb, qc = 3.0 * e, 2.0 * c, v0
-        roots = np.empty(2)
-        n = 0
-        if abs(qa) < 1e-300:
-            if abs(qb) > 1e-300:
-                roots[0] = -qc / qb
-                n = 1
-        else:
-            disc = qb * qb - 4.0 * qa * qc
-            if disc >= 0.0:
-                sq = np.sqrt(disc)
-                roots[0] = (-qb - sq) / (2.0 * qa)
-                roots[1] = (-qb + sq) / (2.0 * qa)
-                n = 2
-        for i in range(n):
-            s = roots[i]
-            if 0.0 < s < 1.0:
-                val = abs(p0 + s * (v0 + s * (c + s * e)))
-                if val > peaks[j]:
-                    peaks[j] = val
-                    peak_times[j] = t + s * h
 
 
 @njit(cache=True)
@@ -209,6 +184,164 @@ def lock_reactions(model: Model, joints: Joints, t: float, state: np.ndarray,
 
 
 @njit(cache=True)
+def _stages(model, joints, t, h, x, k, first, last, A, C, seg, load, wrench, x_tmp, ws):  # noqa: ANN001, ANN202
+    """Stage derivatives k[first..last-1] of an explicit RK step from (t, x); False if J
+    is singular. On return x_tmp holds the last stage point."""
+    n = x.shape[0]
+    for s in range(first, last):
+        for i in range(n):
+            acc = 0.0
+            for j in range(s):
+                acc += A[s, j] * k[j, i]
+            x_tmp[i] = x[i] + h * acc
+        ts = t + C[s] * h
+        _load_at(ts, seg, load, wrench)
+        if not _rhs(model, joints, ts, x_tmp, wrench, k[s], ws):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _error_norm(method, h, x0, x1, k, rtol, atol):  # noqa: ANN001, ANN202
+    """Scaled RMS norm of the embedded error estimate (≤ 1: accept)."""
+    n = x0.shape[0]
+    if method == METHOD_DOP853:
+        e5n = 0.0
+        e3n = 0.0
+        for i in range(n):
+            e5 = 0.0
+            e3 = 0.0
+            for j in range(13):
+                e5 += _E8_5[j] * k[j, i]
+                e3 += _E8_3[j] * k[j, i]
+            sc = atol + rtol * max(abs(x0[i]), abs(x1[i]))
+            e5n += (e5 / sc) ** 2
+            e3n += (e3 / sc) ** 2
+        if e5n == 0.0 and e3n == 0.0:
+            return 0.0
+        return h * e5n / np.sqrt((e5n + 0.01 * e3n) * n)
+    err = 0.0
+    for i in range(n):
+        e = 0.0
+        for j in range(7):
+            e += _E5[j] * k[j, i]
+        sc = atol + rtol * max(abs(x0[i]), abs(x1[i]))
+        err += (h * e / sc) ** 2
+    return np.sqrt(err / n)
+
+
+@njit(cache=True)
+def _dense_coefficients(method, h, x0, x1, k, i, coef):  # noqa: ANN001, ANN202
+    """Dense-output coefficients of component i over the last step (into coef[0:7]).
+
+    DOP853: the 7th-order interpolant of Hairer's DOP853 (k[13:16] must hold the three
+    extra stages); DOPRI5: the 4th-order interpolant of scipy's RK45 (no extra stage).
+    """
+    if method == METHOD_DOP853:
+        dy = x1[i] - x0[i]
+        coef[0] = dy
+        coef[1] = h * k[0, i] - dy
+        coef[2] = 2.0 * dy - h * (k[12, i] + k[0, i])
+        for r in range(4):
+            acc = 0.0
+            for j in range(16):
+                acc += _D8[r, j] * k[j, i]
+            coef[3 + r] = h * acc
+    else:
+        for m in range(4):
+            acc = 0.0
+            for j in range(7):
+                acc += k[j, i] * _P5[j, m]
+            coef[m] = h * acc
+
+
+@njit(cache=True, inline="always")
+def _dense_value(method, coef, x0i, s):  # noqa: ANN001, ANN202
+    """Value at the fraction s ∈ [0, 1] of the last step of a component (see above)."""
+    if method == METHOD_DOP853:
+        r = 1.0 - s
+        return x0i + s * (coef[0] + r * (coef[1] + s * (coef[2] + r * (
+            coef[3] + s * (coef[4] + r * (coef[5] + s * coef[6]))))))
+    return x0i + s * (coef[0] + s * (coef[1] + s * (coef[2] + s * coef[3])))
+
+
+@njit(cache=True)
+def _dense_peak(method, coef, x0i):  # noqa: ANN001, ANN202
+    """(max |x(s)|, s) of a dense-output component over s ∈ [0, 1]: a 16-point scan,
+    then golden-section refinement around the best point."""
+    best, sb = -1.0, 0.0
+    for m in range(17):
+        s = m / 16.0
+        v = abs(_dense_value(method, coef, x0i, s))
+        if v > best:
+            best, sb = v, s
+    lo = max(0.0, sb - 1.0 / 16.0)
+    hi = min(1.0, sb + 1.0 / 16.0)
+    g = 0.6180339887498949
+    a = hi - g * (hi - lo)
+    b = lo + g * (hi - lo)
+    fa = abs(_dense_value(method, coef, x0i, a))
+    fb = abs(_dense_value(method, coef, x0i, b))
+    for _ in range(40):
+        if fa > fb:
+            hi, b, fb = b, a, fa
+            a = hi - g * (hi - lo)
+            fa = abs(_dense_value(method, coef, x0i, a))
+        else:
+            lo, a, fa = a, b, fb
+            b = lo + g * (hi - lo)
+            fb = abs(_dense_value(method, coef, x0i, b))
+    if fa > best:
+        best, sb = fa, a
+    if fb > best:
+        best, sb = fb, b
+    return best, sb
+
+
+@njit(cache=True)
+def _hermite_extremum(p0, p1, v0, v1):  # noqa: ANN001, ANN202
+    """Largest |p(s)| at an interior stationary point s ∈ (0, 1) of the cubic Hermite
+    interpolant with values p0, p1 and scaled slopes v0, v1 (−1 if there is none)."""
+    c = 3.0 * (p1 - p0) - 2.0 * v0 - v1
+    e = 2.0 * (p0 - p1) + v0 + v1
+    qa, qb, qc = 3.0 * e, 2.0 * c, v0
+    best = -1.0
+    sbest = -1.0
+    if abs(qa) < 1e-300:
+        if abs(qb) > 1e-300:
+            s = -qc / qb
+            if 0.0 < s < 1.0:
+                best = abs(p0 + s * (v0 + s * (c + s * e)))
+                sbest = s
+        return best, sbest
+    disc = qb * qb - 4.0 * qa * qc
+    if disc >= 0.0:
+        sq = np.sqrt(disc)
+        for s in ((-qb - sq) / (2.0 * qa), (-qb + sq) / (2.0 * qa)):
+            if 0.0 < s < 1.0:
+                val = abs(p0 + s * (v0 + s * (c + s * e)))
+                if val > best:
+                    best = val
+                    sbest = s
+    return best, sbest
+
+
+@njit(cache=True)
+def _track_peaks(t, h, x0, x1, peaks, peak_times):  # noqa: ANN001, ANN202
+    """Update joint peaks over one step [t, t+h] with a cubic Hermite interpolant (RK4)."""
+    for j in range(4):
+        p0 = x0[JOINT_X[j]]
+        p1 = x1[JOINT_X[j]]
+        if abs(p1) > peaks[j]:
+            peaks[j] = abs(p1)
+            peak_times[j] = t + h
+        val, s = _hermite_extremum(p0, p1, x0[JOINT_Y[j]] * h, x1[JOINT_Y[j]] * h)
+        if val > peaks[j]:
+            peaks[j] = val
+            peak_times[j] = t + s * h
+
+
+@njit(cache=True)
 def integrate_one(
     state: np.ndarray,
     t_start: float,
@@ -241,9 +374,12 @@ def integrate_one(
     peaks, peak_times, info = rec.peaks, rec.peak_times, rec.info
     method, rtol, atol, dt = opts.method, opts.rtol, opts.atol, opts.dt
     max_steps, h_max = opts.max_steps, opts.h_max
+    kind = model.kind
     n = state.shape[0]
-    # breakpoints: t_start, t_end, every load segment bound and sample time inside
-    nb = 2 + 2 * seg_t0.shape[0] + sample_times.shape[0]
+    n_samples = sample_times.shape[0]
+    # breakpoints: t_start, t_end, every load segment bound inside (and, for the
+    # fixed-step RK4, every sample time: the adaptive methods sample by dense output)
+    nb = 2 + 2 * seg_t0.shape[0] + (n_samples if method == METHOD_RK4 else 0)
     bp = np.empty(nb)
     bp[0] = t_start
     bp[1] = t_end
@@ -253,15 +389,24 @@ def integrate_one(
             if t_start < tb < t_end:
                 bp[m] = tb
                 m += 1
-    for i in range(sample_times.shape[0]):
-        if t_start < sample_times[i] < t_end:
-            bp[m] = sample_times[i]
-            m += 1
+    if method == METHOD_RK4:
+        for i in range(n_samples):
+            if t_start < sample_times[i] < t_end:
+                bp[m] = sample_times[i]
+                m += 1
     bp = np.unique(bp[:m])
 
-    k = np.empty((7, n))
+    if method == METHOD_DOP853:
+        A, C, n_k, order = _A8, _C8, 13, 8.0
+        fac_max = 10.0
+    else:
+        A, C, n_k, order = _A5, _C5, 7, 5.0
+        fac_max = 5.0
+    k = np.empty((16, n))
     x_new = np.empty(n)
     x_tmp = np.empty(n)
+    coef = np.empty(7)
+    dense = np.empty((n, 7))  # every component's interpolant of the current step
     wrench = np.empty(6)
     ws = make_workspace()
     accepted = 0
@@ -270,7 +415,7 @@ def integrate_one(
     status = STATUS_OK
     si = 0
     # samples at exactly t_start
-    while si < sample_times.shape[0] and sample_times[si] <= t_start:
+    while si < n_samples and sample_times[si] <= t_start:
         samples[si, :] = state
         si += 1
     t = t_start
@@ -306,7 +451,7 @@ def integrate_one(
                     x_new[i] = state[i] + hs / 6.0 * (
                         k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i]
                     )
-                _normalise_quaternions(x_new, model.kind)
+                _normalise_quaternions(x_new, kind)
                 if not _all_finite(x_new):
                     status = STATUS_NONFINITE
                     break
@@ -318,88 +463,125 @@ def integrate_one(
                     status = STATUS_MAX_STEPS
                     break
             h = hs
-        else:
-            _load_at(a, seg, load, wrench)
-            if not _rhs(model, joints, a, state, wrench, k[0], ws):
-                status = STATUS_SINGULAR_MASS_MATRIX
-                break
-            if h <= 0.0:
-                # Hairer's starting step heuristic (simplified)
-                d0 = 0.0
-                d1 = 0.0
-                for i in range(n):
-                    sc = atol + rtol * abs(state[i])
-                    d0 += (state[i] / sc) ** 2
-                    d1 += (k[0, i] / sc) ** 2
-                d0 = np.sqrt(d0 / n)
-                d1 = np.sqrt(d1 / n)
-                h = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
-                h = min(h, 1e-3)
-            if not (np.isfinite(h) and h > 0.0):
-                status = STATUS_STEP_UNDERFLOW
-                break
-            while t < b:
-                if accepted + rejected >= max_steps:
-                    status = STATUS_MAX_STEPS
-                    break
-                last = False
-                h = min(h, h_max)
-                if t + h >= b - 1e-12 * max(1.0, abs(b)):
-                    h_step = b - t
-                    last = True
-                else:
-                    h_step = h
-                bad = False
-                for stage in range(1, 7):
-                    for i in range(n):
-                        acc = 0.0
-                        for j in range(stage):
-                            acc += _A[stage, j] * k[j, i]
-                        x_tmp[i] = state[i] + h_step * acc
-                    _load_at(t + _C[stage] * h_step, seg, load, wrench)
-                    if not _rhs(model, joints, t + _C[stage] * h_step, x_tmp, wrench,
-                                k[stage], ws):
-                        bad = True
-                        break
-                # the last stage point is the 5th-order solution (FSAL)
-                x_new[:] = x_tmp
-                err = 1e10
-                if not bad:
-                    err = 0.0
-                    for i in range(n):
-                        e = 0.0
-                        for j in range(7):
-                            e += _E[j] * k[j, i]
-                        e *= h_step
-                        sc = atol + rtol * max(abs(state[i]), abs(x_new[i]))
-                        err += (e / sc) ** 2
-                    err = np.sqrt(err / n)
-                    if not np.isfinite(err):
-                        err = 1e10
-                if err <= 1.0:
-                    _normalise_quaternions(x_new, model.kind)
-                    if not _all_finite(x_new):
-                        status = STATUS_NONFINITE
-                        break
-                    _track_peaks(t, h_step, state, x_new, peaks, peak_times)
-                    state[:] = x_new
-                    k[0, :] = k[6, :]
-                    t = b if last else t + h_step
-                    accepted += 1
-                    fac = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err ** -0.2))
-                    if not last or fac < 1.0:
-                        h = h_step * fac
-                else:
-                    rejected += 1
-                    h = h_step * max(0.2, 0.9 * err ** -0.2)
-                    if h < 1e-14 * max(1.0, abs(t)):
-                        status = STATUS_STEP_UNDERFLOW
-                        break
+            while si < n_samples and sample_times[si] <= t + 1e-12 * max(1.0, abs(t)):
+                samples[si, :] = state
+                si += 1
             if status != 0:
                 break
-        while si < sample_times.shape[0] and sample_times[si] <= t + 1e-12 * max(1.0, abs(t)):
-            samples[si, :] = state
-            si += 1
+            continue
+
+        # adaptive embedded pair (DOPRI5 or DOP853) with dense output
+        _load_at(a, seg, load, wrench)
+        if not _rhs(model, joints, a, state, wrench, k[0], ws):
+            status = STATUS_SINGULAR_MASS_MATRIX
+            break
+        if h <= 0.0:
+            # Hairer's starting step heuristic (simplified)
+            d0 = 0.0
+            d1 = 0.0
+            for i in range(n):
+                sc = atol + rtol * abs(state[i])
+                d0 += (state[i] / sc) ** 2
+                d1 += (k[0, i] / sc) ** 2
+            d0 = np.sqrt(d0 / n)
+            d1 = np.sqrt(d1 / n)
+            h = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+            h = min(h, 1e-3)
+        if not (np.isfinite(h) and h > 0.0):
+            status = STATUS_STEP_UNDERFLOW
+            break
+        while t < b:
+            if accepted + rejected >= max_steps:
+                status = STATUS_MAX_STEPS
+                break
+            last = False
+            h = min(h, h_max)
+            if t + h >= b - 1e-12 * max(1.0, abs(b)):
+                h_step = b - t
+                last = True
+            else:
+                h_step = h
+            err = 1e10
+            if _stages(model, joints, t, h_step, state, k, 1, n_k, A, C, seg, load, wrench,
+                       x_tmp, ws):
+                # the last stage point is the new solution (FSAL)
+                x_new[:] = x_tmp
+                err = _error_norm(method, h_step, state, x_new, k, rtol, atol)
+                if not np.isfinite(err):
+                    err = 1e10
+            if err > 1.0:
+                rejected += 1
+                h = h_step * max(0.2, 0.9 * err ** (-1.0 / order))
+                if h < 1e-14 * max(1.0, abs(t)):
+                    status = STATUS_STEP_UNDERFLOW
+                    break
+                continue
+            _normalise_quaternions(x_new, kind)
+            if not _all_finite(x_new):
+                status = STATUS_NONFINITE
+                break
+            t_new = b if last else t + h_step
+            # DOP853's interpolant needs three more stages; computed once, when needed
+            extra_done = method != METHOD_DOP853
+            for j in range(4):
+                ix = JOINT_X[j]
+                p0 = state[ix]
+                p1 = x_new[ix]
+                if abs(p1) > peaks[j]:
+                    peaks[j] = abs(p1)
+                    peak_times[j] = t_new
+                v0 = state[JOINT_Y[j]] * h_step
+                v1 = x_new[JOINT_Y[j]] * h_step
+                guess, _ = _hermite_extremum(p0, p1, v0, v1)
+                if not (v0 * v1 < 0.0 or guess >= 0.0):
+                    continue  # monotonic over the step: the end values bound it
+                if max(guess, abs(p0), abs(p1)) < (1.0 - PEAK_MARGIN) * peaks[j]:
+                    continue  # cannot reach the running peak
+                if not extra_done:
+                    extra_done = True
+                    if not _stages(model, joints, t, h_step, state, k, 13, 16, A, C, seg,
+                                   load, wrench, x_tmp, ws):
+                        status = STATUS_SINGULAR_MASS_MATRIX
+                        break
+                _dense_coefficients(method, h_step, state, x_new, k, ix, coef)
+                val, s = _dense_peak(method, coef, p0)
+                if val > peaks[j]:
+                    peaks[j] = val
+                    peak_times[j] = t + s * h_step
+            if status != 0:
+                break
+            tol_t = 1e-12 * max(1.0, abs(t_new))
+            dense_done = False
+            while si < n_samples and sample_times[si] <= t_new + tol_t:
+                if sample_times[si] >= t_new - tol_t:
+                    samples[si, :] = x_new
+                else:
+                    if not extra_done:
+                        extra_done = True
+                        if not _stages(model, joints, t, h_step, state, k, 13, 16, A, C,
+                                       seg, load, wrench, x_tmp, ws):
+                            status = STATUS_SINGULAR_MASS_MATRIX
+                            break
+                    if not dense_done:
+                        dense_done = True
+                        for i in range(n):
+                            _dense_coefficients(method, h_step, state, x_new, k, i, dense[i])
+                    s = (sample_times[si] - t) / h_step
+                    for i in range(n):
+                        samples[si, i] = _dense_value(method, dense[i], state[i], s)
+                    _normalise_quaternions(samples[si], kind)
+                si += 1
+            if status != 0:
+                break
+            state[:] = x_new
+            k[0, :] = k[n_k - 1, :]
+            t = t_new
+            accepted += 1
+            fac = fac_max if err == 0.0 else min(fac_max, max(0.2, 0.9 * err ** (-1.0 / order)))
+            if not last or fac < 1.0:
+                h = h_step * fac
+        if status != 0:
+            break
     info[0] = accepted
     info[1] = rejected
     info[2] = h

@@ -288,6 +288,19 @@ def _cholesky_solve(A: np.ndarray, b: np.ndarray) -> bool:
     return True
 
 
+#: Columns (generalised speeds) in which V_k and W_k of segment k can be non-zero, in
+#: increasing order (eq. 8, 12): y1..y3 and y7..y9 for every segment, the gyro rates
+#: y4..y6 of the joints proximal to it, y10 for segment 5.
+_ACTIVE = np.array([
+    [0, 1, 2, 6, 7, 8, 0, 0, 0, 0],
+    [0, 1, 2, 3, 6, 7, 8, 0, 0, 0],
+    [0, 1, 2, 3, 4, 6, 7, 8, 0, 0],
+    [0, 1, 2, 3, 4, 5, 6, 7, 8, 0],
+    [0, 1, 2, 3, 4, 5, 6, 7, 8, 9],
+])
+_N_ACTIVE = np.array([6, 7, 8, 9, 10])
+
+
 @njit(cache=True)
 def mass_matrix_and_bias(state: np.ndarray, body: Body, ws: Workspace) -> None:
     """J(x) and the velocity-product part of f (eq. 15 to 17).
@@ -320,15 +333,18 @@ def mass_matrix_and_bias(state: np.ndarray, body: Body, ws: Workspace) -> None:
                     acc += I0[i, m] * Wk[m, col]
                 Iw[i, col] = acc
         mk = mass[k]
-        for a in range(10):
-            for b in range(a, 10):
-                acc = 0.0
-                for i in range(3):
-                    acc += Vk[i, a] * Vk[i, b]
-                acc *= mk
-                if b < nw:
-                    for i in range(3):
-                        acc += Wk[i, a] * Iw[i, b]
+        # only the columns where V_k can be non-zero (eq. 12): base rotation and
+        # translation, the gyro joints proximal to segment k, the slide for k = 5
+        nc = _N_ACTIVE[k]
+        for ia in range(nc):
+            a = _ACTIVE[k, ia]
+            va0, va1, va2 = Vk[0, a], Vk[1, a], Vk[2, a]
+            wa = a < nw
+            for ib in range(ia, nc):
+                b = _ACTIVE[k, ib]
+                acc = mk * (va0 * Vk[0, b] + va1 * Vk[1, b] + va2 * Vk[2, b])
+                if wa and b < nw:
+                    acc += Wk[0, a] * Iw[0, b] + Wk[1, a] * Iw[1, b] + Wk[2, a] * Iw[2, b]
                 J[a, b] += acc
         # I⁰ω_k and I⁰α_k^b
         w = omega[k]

@@ -26,6 +26,7 @@ from dock_sim import layout as L
 from dock_sim.attitude import euler_xyz
 from dock_sim.integrator import (
     KIND_MECHANISM,
+    METHOD_DOP853,
     METHOD_DOPRI5,
     METHOD_RK4,
     STATUS_OK,
@@ -44,25 +45,28 @@ from dock_sim.parameters import (
 )
 
 NO_EXTRA = np.empty(0)
+METHOD_CODES = {"dop853": METHOD_DOP853, "dopri5": METHOD_DOPRI5, "rk4": METHOD_RK4}
 
 
 @dataclass(frozen=True)
 class IntegratorOptions:
     """Integration settings.
 
-    method "dopri5": adaptive Dormand–Prince 5(4) with tolerances rtol/atol;
-    method "rk4": fixed-step RK4 with step dt. max_steps bounds the work per call.
+    method "dop853": adaptive Runge–Kutta 8(5,3) (Hairer) with dense output, tolerances
+    rtol/atol; "dopri5": adaptive Dormand–Prince 5(4); "rk4": fixed-step RK4 with step
+    dt. max_steps bounds the work per call.
     """
 
-    method: Literal["dopri5", "rk4"] = "dopri5"
+    method: Literal["dop853", "dopri5", "rk4"] = "dopri5"
     rtol: float = 1e-8
     atol: float = 1e-10
     dt: float = 1e-3
     max_steps: int = 2_000_000
 
     def __post_init__(self) -> None:
-        if self.method not in ("dopri5", "rk4"):
-            raise ValueError(f"method must be 'dopri5' or 'rk4', got {self.method!r}")
+        if self.method not in METHOD_CODES:
+            raise ValueError(f"method must be one of {', '.join(METHOD_CODES)}, "
+                             f"got {self.method!r}")
         for name in ("rtol", "atol", "dt"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
@@ -72,7 +76,7 @@ class IntegratorOptions:
 
     @property
     def method_code(self) -> int:
-        return METHOD_DOPRI5 if self.method == "dopri5" else METHOD_RK4
+        return METHOD_CODES[self.method]
 
     def packed(self, h_init: float = -1.0, h_max: float = np.inf) -> Options:
         """The kernel's :class:`dock_sim.packed.Options`."""
@@ -80,12 +84,18 @@ class IntegratorOptions:
                        h_init, h_max)  # fmt: skip
 
 
-ACCURATE = IntegratorOptions()
-"""Default: reference accuracy (rtol 1e-8)."""
+ACCURATE = IntegratorOptions(method="dop853", rtol=1e-9, atol=1e-11)
+"""Default of :func:`simulate`: reference accuracy (DOP853 rtol 1e-9: joint samples of
+the 50 s Section 5.1 case within about 3e-6 deg | mm of rtol 1e-12; momentum constant to
+about 1e-12 relative at every dense-output sample)."""
 
-FAST = IntegratorOptions(rtol=1e-6, atol=1e-8)
-"""Screening accuracy: peaks within about 1e-3 relative of ACCURATE (the worst case is a
-late peak near 50 s; the optimiser uses rtol 3e-7 for 3e-4)."""
+LIVE = IntegratorOptions(method="dopri5", rtol=1e-8, atol=1e-10)
+"""Default of :class:`Simulator` (many short advances, as sim_node makes: DOPRI5's 7
+stages per step cost less than DOP853's 12 when a control period bounds the step)."""
+
+FAST = IntegratorOptions(method="dop853", rtol=1e-6, atol=1e-8)
+"""Screening accuracy (default of :func:`simulate_batch`): joint peaks within 6e-5
+relative of rtol 1e-11 over 128 stiffness sets of the optimiser's box."""
 
 
 def zero_state(batch: int | None = None) -> NDArray[np.float64]:
@@ -361,7 +371,7 @@ class Simulator:
         damping: ArrayLike = DAMPING_TABLE3,
         *,
         mechanism: MechanismParameters = TABLE2,
-        options: IntegratorOptions = ACCURATE,
+        options: IntegratorOptions = LIVE,
         state0: ArrayLike | None = None,
         kind: int = KIND_MECHANISM,
         extra: ArrayLike = NO_EXTRA,
