@@ -15,16 +15,16 @@ Never run from tests. Prints, in one run:
    bounds: the same algorithm as ours). Every peer gets the batch path: its objective
    receives the whole population and makes one batch evaluation. Peers search the unit
    box mapped linearly onto the stiffness box.
-   [2a] peers on the plain batch path (``simulate_batch`` over the whole horizon for
-   every particle, what one writes around the model), ours on its staged objective:
-   the per-simulation ratio is what the optimiser's evaluation design buys.
-   [2b] every method on our staged objective, over ``--seeds`` seeds (default 3):
-   algorithm against algorithm at the same evaluation cost model; mean and median best
-   F_g, how often ours is at least as good, wall and CPU time per simulation.
-   Prints best fitness, wall time, simulations and time per simulation of each.
-3. The study (``dock study``): ``--study-runs`` runs (default 10) with the paper's rule,
-   re-checked accurately, timed and projected to 100 runs (``--study-runs 100`` runs
-   the real thing); goal: 100 runs under 30 minutes.
+   Every method gets the same objective, over ``--seeds`` seeds (default 3, the
+   repeats whose spread is printed): [2a] the plain objective (``simulate_batch`` over
+   the whole horizon for every particle), [2b] our staged objective (a particle past
+   a limited amplitude is dropped at the next stage end). Algorithm against algorithm
+   at the same evaluation cost; mean and median best F_g, how often ours is at least
+   as good, wall and CPU time per simulation, and the per-seed ratios' median and
+   min..max.
+3. The study (``dock study``): ``--study-runs`` runs (default 100, the paper's study)
+   with the paper's rule, re-checked accurately, timed as a whole (no projection);
+   goal: 100 runs under 30 minutes.
 
 Ratios > 1 mean ours is faster (time) or better (peer fitness / our fitness). Wall
 times depend on what else runs on the machine; the CPU time of this process per
@@ -171,14 +171,15 @@ def _unit_objective(problem: StiffnessProblem, objective: StiffnessObjective
     return f
 
 
-def ours(problem: StiffnessProblem, settings: PSOSettings) -> Row:
-    objective = problem.objective()
+def ours(problem: StiffnessProblem, settings: PSOSettings, staged: bool) -> Row:
+    objective = problem.objective() if staged else problem.objective(stage_ends=None)
 
     def run() -> tuple[float, np.ndarray]:
         r = optimize_stiffness(problem, settings, objective=objective)
         return r.fitness, r.stiffness
 
-    return _timed("ours: PSO eq. (22), staged batch", objective, run)
+    return _timed(f"ours: PSO eq. (22), {'staged' if staged else 'plain'} batch", objective,
+                  run)  # fmt: skip
 
 
 def scipy_de(problem: StiffnessProblem, swarm: int, iterations: int, seed: int,
@@ -232,15 +233,6 @@ def _print_row(row: Row, tag: str = "") -> None:
           flush=True)  # fmt: skip
 
 
-def _print_ratios(rows: list[Row]) -> None:
-    base = rows[0]
-    print("    ratios peer / ours (> 1: ours faster or better): wall per simulation, F_g")
-    for row in rows[1:]:
-        fit_ratio = row.fitness / base.fitness if math.isfinite(row.fitness) else math.inf
-        print(f"      vs {row.name:45s} time/sim {row.per_sim_ms / base.per_sim_ms:5.2f}"
-              f"   F_g {fit_ratio:6.4f}   equal sims {row.simulations == base.simulations}")
-
-
 def _fmt_k(k: np.ndarray) -> str:
     if not np.all(np.isfinite(k)):
         return "none"
@@ -259,8 +251,8 @@ def main() -> int:
     ap.add_argument("--skip-service", action="store_true")
     ap.add_argument("--skip-peers", action="store_true")
     ap.add_argument("--seeds", type=int, default=3,
-                    help="seeds of the staged-objective comparison [2b] (0 skips it)")
-    ap.add_argument("--study-runs", type=int, default=10,
+                    help="seeds (repeats) of the peer comparisons [2a], [2b] (0 skips them)")
+    ap.add_argument("--study-runs", type=int, default=100,
                     help="runs of the study section (0 skips it; 100 = the paper's study)")
     args = ap.parse_args()
 
@@ -295,44 +287,50 @@ def main() -> int:
                   f"K = {_fmt_k(r['stiffness'])}; goal < 60 s: ratio 60/wall = "
                   f"{60.0 / wall:.2f}", flush=True)
 
-    rows: list[Row] = []
-    seed_rows: dict[str, list[Row]] = {}
-    if not args.skip_peers:
-        print(f"\n[2a] peers at equal simulations on the plain batch path: {budget} each "
-              f"(swarm {args.swarm} × {args.iterations} iterations, all iterations, seed "
-              f"{args.seed})", flush=True)  # fmt: skip
-        runs: list[Callable[[], Row]] = [
-            lambda: ours(problem, settings_all),
-            lambda: scipy_de(problem, args.swarm, args.iterations, args.seed, False),
-            lambda: pyswarms_pso(problem, args.swarm, args.iterations, args.seed, False),
-        ]
-        for run in runs:
-            rows.append(run())
-            _print_row(rows[-1])
-        _print_ratios(rows)
-        if args.seeds > 0:
-            seeds = list(range(args.seed, args.seed + args.seeds))
-            print(f"\n[2b] the same on our staged objective for every method, seeds {seeds} "
-                  "(algorithm against algorithm, same evaluation cost model)", flush=True)
+    ratios: list[str] = []
+    if not args.skip_peers and args.seeds > 0:
+        seeds = list(range(args.seed, args.seed + args.seeds))
+        for staged in (False, True):
+            kind = "staged" if staged else "plain"
+            what = ("early drop of particles past a limit" if staged
+                    else "whole horizon for every particle")  # fmt: skip
+            print(f"\n[2{'b' if staged else 'a'}] every method on the {kind} objective "
+                  f"({what}), "
+                  f"{budget} simulations each (swarm {args.swarm} × {args.iterations} "
+                  f"iterations), seeds {seeds}", flush=True)  # fmt: skip
+            seed_rows: dict[str, list[Row]] = {}
             for seed in seeds:
                 for name, run in (
-                    ("ours", lambda s=seed: ours(problem, replace(settings_all, seed=s))),
-                    ("DE", lambda s=seed: scipy_de(problem, args.swarm, args.iterations, s,
-                                                   True)),
-                    ("pyswarms", lambda s=seed: pyswarms_pso(problem, args.swarm,
-                                                             args.iterations, s, True)),
+                    ("ours", lambda s=seed, g=staged: ours(
+                        problem, replace(settings_all, seed=s), g)),
+                    ("DE", lambda s=seed, g=staged: scipy_de(
+                        problem, args.swarm, args.iterations, s, g)),
+                    ("pyswarms", lambda s=seed, g=staged: pyswarms_pso(
+                        problem, args.swarm, args.iterations, s, g)),
                 ):  # fmt: skip
                     row = run()
                     seed_rows.setdefault(name, []).append(row)
                     _print_row(row, f"seed {seed}")
-            print("    over the seeds (mean F_g, median F_g, wins of ours, wall/sim, CPU/sim):")
             base = seed_rows["ours"]
+            print("    over the seeds (mean F_g, median F_g, wins of ours, wall/sim, CPU/sim):")
             for name, rs in seed_rows.items():
                 wins = sum(o.fitness <= r.fitness for o, r in zip(base, rs, strict=True))
                 print(f"      {name:9s} mean {np.mean([r.fitness for r in rs]):.5f}  median "
                       f"{np.median([r.fitness for r in rs]):.5f}  ours ≤ it in {wins}/{len(rs)}"
                       f"  {np.mean([r.per_sim_ms for r in rs]):6.2f} ms/sim wall  "
                       f"{np.mean([r.cpu_per_sim_ms for r in rs]):6.2f} ms/sim CPU")
+            for name, rs in seed_rows.items():
+                if name == "ours":
+                    continue
+                wall = [r.per_sim_ms / o.per_sim_ms for o, r in zip(base, rs, strict=True)]
+                cpu = [r.cpu_per_sim_ms / o.cpu_per_sim_ms for o, r in zip(base, rs, strict=True)]
+                wins = sum(o.fitness <= r.fitness for o, r in zip(base, rs, strict=True))
+                ratios.append(
+                    f"{kind} objective, {name} / ours over {len(rs)} seeds: per-simulation "
+                    f"wall {np.median(wall):.2f}x (spread {min(wall):.2f}..{max(wall):.2f}), "
+                    f"CPU {np.median(cpu):.2f}x ({min(cpu):.2f}..{max(cpu):.2f}); mean F_g "
+                    f"ours {np.mean([o.fitness for o in base]):.5f} vs "
+                    f"{np.mean([r.fitness for r in rs]):.5f}; ours ≤ it in {wins}/{len(rs)}")
 
     study_line = ""
     if args.study_runs > 0:
@@ -360,31 +358,17 @@ def main() -> int:
             print(f"    min fitness run {best.run}: F_g {best.result.fitness:.4f}, K = "
                   f"{_fmt_k(best.result.stiffness)}, peaks [deg, mm] "
                   f"{np.round(displacement_to_paper(best.result.peaks), 2).tolist()}")
-        projected = wall * 100.0 / n
-        study_line = (f"{'actual' if n == 100 else 'projected'} 100-run study: "
-                      f"{projected:.0f} s ({projected / 60:.1f} min); goal < 30 min: "
-                      f"1800/time = {1800.0 / projected:.2f}")  # fmt: skip
+        study_line = (f"{n}-run study (paper rule), measured: {wall:.0f} s "
+                      f"({wall / 60:.1f} min) incl. re-checks"
+                      + (f"; goal < 30 min: 1800/time = {1800.0 / wall:.2f}" if n == 100
+                         else ""))  # fmt: skip
         print(f"    {study_line}", flush=True)
 
     print("\nsummary (ratios > 1: ours faster / better)")
     for label, wall, _ in service:
         print(f"  one call, {label}: {wall:.1f} s (goal < 60 s: 60/wall = {60 / wall:.2f})")
-    for row in rows[1:]:
-        print(f"  per simulation, {row.name} / ours: wall "
-              f"{row.per_sim_ms / rows[0].per_sim_ms:.2f}, CPU "
-              f"{row.cpu_per_sim_ms / rows[0].cpu_per_sim_ms:.2f}; F_g ours "
-              f"{rows[0].fitness:.5f} vs {row.fitness:.5f}")
-    if seed_rows:
-        base = seed_rows["ours"]
-        for name, rs in seed_rows.items():
-            if name == "ours":
-                continue
-            t = np.mean([r.per_sim_ms for r in rs]) / np.mean([o.per_sim_ms for o in base])
-            c = (np.mean([r.cpu_per_sim_ms for r in rs])
-                 / np.mean([o.cpu_per_sim_ms for o in base]))  # fmt: skip
-            f = np.mean([r.fitness for r in rs]) / np.mean([o.fitness for o in base])
-            print(f"  staged objective, {name} / ours over {len(rs)} seeds: per simulation "
-                  f"wall {t:.2f}, CPU {c:.2f}; mean F_g {f:.4f}")
+    for line in ratios:
+        print(f"  {line}")
     if study_line:
         print(f"  {study_line}")
     return 0

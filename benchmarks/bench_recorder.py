@@ -4,14 +4,17 @@
    ``--step-s`` seconds on a fresh topic); the highest rate at which every message
    reaches the bag is the recorder's sustained loss-free throughput. The peer is a
    plain rclpy subscriber (raw=True, SingleThreadedExecutor) that only counts messages:
-   the ceiling of rclpy + the middleware on this machine. Done for one JointState topic
+   the ceiling of rclpy + the middleware on this machine. It batches like the recorder:
+   each callback also takes up to 255 more waiting messages straight from the
+   subscription handle (the recorder's DRAIN_MAX = 256). Done for one JointState topic
    and for a set of 10 topics (the rate is the total over the set).
 2. CPU share at the suite's default load (8 topics at 100 Hz, like sim_node): user+system
    CPU time of the recorder process over the window, per wall second, and the same for
    the counting peer.
 
 Usage: ``python benchmarks/bench_recorder.py [--quick]`` (with scripts/env.sh sourced).
-Prints a table and the ratios recorder / peer. Never run by the tests.
+Prints a table and the ratios recorder / peer, each as the median and min..max over
+``--repeat`` repeats (default 3). Never run by the tests.
 """
 
 from __future__ import annotations
@@ -104,12 +107,22 @@ topics = sys.argv[1].split(",")
 rclpy.init()
 node = Node("bench_peer")
 counts = dict.fromkeys(topics, 0)
+DRAIN_MAX = 256  # the recorder's batching (dock_tools.recorder_node.DRAIN_MAX)
+subs = {}
 def make(topic):
     def cb(data):
-        counts[topic] += 1
+        taken = 1
+        sub = subs[topic]
+        with sub.handle:
+            while taken < DRAIN_MAX:
+                if sub.handle.take_message(JointState, True) is None:
+                    break
+                taken += 1
+        counts[topic] += taken
     return cb
 for t in topics:
-    node.create_subscription(JointState, t, make(t), QoSProfile(depth=1000), raw=True)
+    subs[t] = node.create_subscription(JointState, t, make(t), QoSProfile(depth=1000),
+                                       raw=True)
 print("PEER_READY", flush=True)
 try:
     rclpy.spin(node)
@@ -250,36 +263,63 @@ def _lossy_steps(results: dict[int, tuple[int, int, float]]) -> str:
     return ", ".join(lossy) or "none"
 
 
+def _spread(values: list[float]) -> str:
+    return f"{sorted(values)[len(values) // 2]:.2f} (spread {min(values):.2f}..{max(values):.2f})"
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     parser.add_argument("--quick", action="store_true", help="fewer rates, shorter steps")
+    parser.add_argument("--repeat", type=int, default=3, help="repeats of every measurement")
     args = parser.parse_args()
     rates = RATES[::2] if args.quick else RATES
     step_s = 1.0 if args.quick else 2.0
     domain = 150 + os.getpid() % 60
+    summary = []
     with tempfile.TemporaryDirectory(prefix="bench_recorder_") as tmp:
         work = Path(tmp)
-        print(f"recorder_node benchmark (ROS_DOMAIN_ID={domain}, {os.cpu_count()} cores)")
+        print(f"recorder_node benchmark (ROS_DOMAIN_ID={domain}, {os.cpu_count()} cores, "
+              f"load average {os.getloadavg()[0]:.2f} at start, {args.repeat} repeats)")
         for n_topics in (1, 10):
             label = "1 JointState topic" if n_topics == 1 else f"{n_topics} JointState topics"
-            rec = _throughput("recorder", n_topics, rates, step_s, work, domain)
-            peer = _throughput("peer", n_topics, rates, step_s, work, domain)
-            print(f"\nthroughput, {label} (rate = total messages/s, {step_s:g} s per step)")
-            print(f"  {'rate':>7} {'sent':>7} {'achieved':>9} {'recorder':>9} {'peer':>9}")
-            for rate in rates:
-                s, g, hz = rec[rate]
-                print(f"  {rate:>7} {s:>7} {hz:>9.0f} {g:>9} {peer[rate][1]:>9}")
-            r_max, p_max = _max_loss_free(rec), _max_loss_free(peer)
-            ratio = r_max / p_max if p_max else float("nan")
-            print(f"  loss-free up to: recorder {r_max} msg/s, counting peer {p_max} msg/s, "
-                  f"ratio {ratio:.2f} (the publisher tops out near the last rates)")
-            print(f"  steps with loss: recorder {_lossy_steps(rec)}; peer {_lossy_steps(peer)}")
+            ratios, maxima = [], []
+            for rep in range(args.repeat):
+                rec = _throughput("recorder", n_topics, rates, step_s, work, domain)
+                peer = _throughput("peer", n_topics, rates, step_s, work, domain)
+                print(f"\nthroughput, {label}, repeat {rep + 1} (rate = total messages/s, "
+                      f"{step_s:g} s per step)")
+                print(f"  {'rate':>7} {'sent':>7} {'achieved':>9} {'recorder':>9} {'peer':>9}")
+                for rate in rates:
+                    s, g, hz = rec[rate]
+                    print(f"  {rate:>7} {s:>7} {hz:>9.0f} {g:>9} {peer[rate][1]:>9}")
+                r_max, p_max = _max_loss_free(rec), _max_loss_free(peer)
+                ratio = r_max / p_max if p_max else float("nan")
+                ratios.append(ratio)
+                maxima.append((r_max, p_max))
+                print(f"  loss-free up to: recorder {r_max} msg/s, batching counting peer "
+                      f"{p_max} msg/s, ratio {ratio:.2f} (the publisher tops out near the "
+                      f"last rates)")
+                print(f"  steps with loss: recorder {_lossy_steps(rec)}; peer "
+                      f"{_lossy_steps(peer)}")
+            summary.append(f"loss-free throughput, {label}: recorder "
+                           f"{[m[0] for m in maxima]} msg/s, peer {[m[1] for m in maxima]} "
+                           f"msg/s; ratio recorder / peer {_spread(ratios)}")
         duration = 6.0 if args.quick else 12.0
-        rec_cpu = _cpu_share("recorder", 8, 100.0, duration, work, domain)
-        peer_cpu = _cpu_share("peer", 8, 100.0, duration, work, domain)
-        print("\nCPU share at the default load (8 topics x 100 Hz = 800 msg/s)")
-        print(f"  recorder {100 * rec_cpu:.1f} % of one core, counting peer "
-              f"{100 * peer_cpu:.1f} %, ratio {rec_cpu / peer_cpu:.2f}")
+        cpu = []
+        for _ in range(args.repeat):
+            rec_cpu = _cpu_share("recorder", 8, 100.0, duration, work, domain)
+            peer_cpu = _cpu_share("peer", 8, 100.0, duration, work, domain)
+            cpu.append((rec_cpu, peer_cpu))
+            print(f"\nCPU share at the default load (8 topics x 100 Hz = 800 msg/s): "
+                  f"recorder {100 * rec_cpu:.1f} % of one core, batching counting peer "
+                  f"{100 * peer_cpu:.1f} %, ratio {rec_cpu / peer_cpu:.2f}")
+        summary.append(f"CPU at 8 topics x 100 Hz: recorder "
+                       f"{[round(100 * c[0], 1) for c in cpu]} %, peer "
+                       f"{[round(100 * c[1], 1) for c in cpu]} % of a core; ratio recorder / "
+                       f"peer {_spread([c[0] / c[1] for c in cpu])} (> 1: recorder costs more)")
+    print(f"\nsummary (load average {os.getloadavg()[0]:.2f} at the end)")
+    for line in summary:
+        print(f"  {line}")
     return 0
 
 
