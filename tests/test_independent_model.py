@@ -21,9 +21,12 @@ from dock_sim.simulation import simulate
 sys.path.insert(0, str(Path(__file__).parent))
 from reference import mujoco_dock  # noqa: E402  (the test folder is not a package)
 
-# Largest differences measured over 50 s (see README): about 9e-5 deg and 5e-5 mm.
-TOL_ANGLE = np.deg2rad(1e-3)  # rad
-TOL_LENGTH = 1e-6  # m
+# Largest differences measured over 50 s (ACCURATE = DOP853 rtol 1e-9 against MuJoCo
+# RK4 at 1 ms, min/max-fitness sets): 1.3e-6 deg, 2.2e-9 m, 6.7e-8 in the speeds. The
+# bounds keep a margin of about 8x over that (MuJoCo's 1 ms step dominates the error).
+TOL_ANGLE = np.deg2rad(1e-5)  # rad
+TOL_LENGTH = 2e-8  # m
+TOL_SPEED = 5e-7  # rad/s | m/s
 
 
 @pytest.mark.parametrize("name", ["min_fitness", "max_fitness"])
@@ -37,7 +40,7 @@ def test_section51_trajectories_agree_over_50s(name):
     assert dx[:, [0, 1, 2, 3, 4, 5]].max() < TOL_ANGLE, np.degrees(dx[:, :6].max(axis=0))
     assert dx[:, [6, 7, 8, 9]].max() < TOL_LENGTH, dx[:, 6:].max(axis=0)
     dy = np.abs(ours.y[:n] - ref["y"][:n])
-    assert dy.max() < 1e-5
+    assert dy.max() < TOL_SPEED
 
 
 @pytest.mark.parametrize("axis", ["fx", "mz"])
