@@ -5,11 +5,20 @@ and the ``CONTACT`` statement's friction model):
 
 * ``STEP(x, x0, h0, x1, h1)``: h0 for x ≤ x0, h1 for x ≥ x1, and in between the
   cubic h0 + (h1 − h0)·Δ²·(3 − 2Δ) with Δ = (x − x0)/(x1 − x0).
-* ``IMPACT``: with penetration δ = x1 − x > 0 and penetration rate δ̇ = −ẋ,
-  F = k·δ^e + STEP(δ, 0, 0, d, c_max)·δ̇, and F = 0 when δ ≤ 0. The damping
-  reaches c_max at penetration d, so the force is continuous at first touch.
-  Adams lets the damping term make F negative while the bodies separate; here F
-  is clamped at 0 (a contact never pulls the bodies together).
+* ``IMPACT(x, ẋ, x1, k, e, c_max, d)``: with the distance x and its free length x1,
+  F = max(0, k·(x1 − x)^e − STEP(x, x1 − d, c_max, x1, 0)·ẋ) for x < x1 and F = 0
+  for x ≥ x1. Written with the penetration δ = x1 − x > 0 and its rate δ̇ = −ẋ the
+  same force is F = max(0, k·δ^e + STEP(δ, 0, 0, d, c_max)·δ̇): the cubic STEP is
+  symmetric, STEP(x1 − δ, x1 − d, c_max, x1, 0) = STEP(δ, 0, 0, d, c_max). The
+  damping is zero at first touch (the force is continuous there), reaches c_max at
+  penetration d, and the max(0, ·) of Adams' definition means the damping term never
+  pulls while the bodies separate. δ̇ is the rate of penetration along the plate
+  normal: the relative velocity of the two contact points projected on the normal,
+  which equals −d/dt[(c − p)·n] exactly for a sphere on a plane (the rotation of n
+  is included because the plate point is taken at the foot of the probe centre).
+* The normal force is F above; the friction force is tangential, so the magnitude
+  of the whole contact force is F·√(1 + μ²) (:func:`normal_component` recovers F
+  from the force vector).
 * Friction coefficient against the slip speed v = |v_t| (stiction transition
   velocity v_s, friction transition velocity v_t):
   μ = STEP(v, −v_s, −μ_s, v_s, μ_s) for v ≤ v_s (zero at v = 0, μ_s at v_s),
@@ -78,7 +87,7 @@ def step(x: float, x0: float, h0: float, x1: float, h1: float) -> float:
 def impact_force(
     depth: float, rate: float, k: float, e: float, cmax: float, dpen: float
 ) -> float:
-    """Normal force [N] for penetration depth [m] and penetration rate [m/s] (≥ 0)."""
+    """IMPACT normal force [N] (≥ 0) for penetration depth δ [m] and its rate δ̇ [m/s]."""
     if depth <= 0.0:
         return 0.0
     f = k * depth**e + step(depth, 0.0, 0.0, dpen, cmax) * rate
@@ -150,3 +159,19 @@ def sphere_plate_contact(
         if speed > 0.0:
             force_on_sphere[i] -= mu * fn * vt[i] / speed
     return depth
+
+
+def normal_component(
+    force_on_sphere: np.ndarray, centre: np.ndarray, point: np.ndarray
+) -> np.ndarray:
+    """IMPACT normal force F [N] of contact forces on the probe, shape (..., 3) → (...).
+
+    The plate normal at a contact is the unit vector from the contact point (the
+    foot of the probe centre on the plate) to the probe centre, so F = force · n.
+    Where there is no contact (zero force) the result is 0.
+    """
+    force_on_sphere = np.asarray(force_on_sphere, dtype=float)
+    arm = np.asarray(centre, dtype=float) - np.asarray(point, dtype=float)
+    length = np.linalg.norm(arm, axis=-1)
+    fn = np.einsum("...i,...i->...", force_on_sphere, arm)
+    return np.divide(fn, length, out=np.zeros_like(fn), where=length > 0)

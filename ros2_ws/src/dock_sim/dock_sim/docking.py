@@ -36,7 +36,7 @@ from numpy.typing import NDArray
 
 from dock_sim import parameters as P
 from dock_sim.attitude import quat_to_matrix
-from dock_sim.contact import TABLE8, ContactParameters
+from dock_sim.contact import TABLE8, ContactParameters, normal_component
 from dock_sim.docking_model import N_EXTRA, N_STATE_DOCKING, contact_state
 from dock_sim.integrator import KIND_DOCKING
 from dock_sim.kane_model import (
@@ -131,8 +131,10 @@ class DockingRun:
     Attributes:
         t: (S,) sample times [s]; state: (S, 37).
         depth: (S,) penetration [m] (≤ 0 means apart); force: (S, 3) contact force
-            on the target [N] (the plate gets the opposite); torque: (S, 3) moment of
-            the force on the plate about the tip of segment 5 [N·m].
+            on the target [N] (the plate gets the opposite): normal (IMPACT) plus
+            friction; torque: (S, 3) moment of the force on the plate about the tip
+            of segment 5 [N·m]; normal: (S,) the normal (IMPACT) part of force [N].
+        refined: per episode (start, end, peak |force|, peak |torque|, peak normal).
     """
 
     mode: str
@@ -148,7 +150,8 @@ class DockingRun:
     message: str
     scenario: DockingScenario
     mechanism: P.MechanismParameters
-    refined: list[tuple[float, float, float, float]] = field(default_factory=list)
+    normal: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    refined: list[tuple[float, float, float, float, float]] = field(default_factory=list)
 
     @property
     def joints(self) -> NDArray[np.float64]:
@@ -205,13 +208,15 @@ class DockingRun:
         every episode (1 µs samples) when available, else from the samples.
         """
         if self.refined:
-            episodes = [(a, b) for a, b, _, _ in self.refined]
-            fpeak = max(f for _, _, f, _ in self.refined)
-            tpeak = max(m for _, _, _, m in self.refined)
+            episodes = [(r[0], r[1]) for r in self.refined]
+            fpeak = max(r[2] for r in self.refined)
+            tpeak = max(r[3] for r in self.refined)
+            npeak = max(r[4] for r in self.refined)
         else:
             episodes = self.contact_episodes()
             fpeak = float(np.linalg.norm(self.force, axis=1).max())
             tpeak = float(np.linalg.norm(self.torque, axis=1).max())
+            npeak = float(self.normal.max()) if self.normal.size else 0.0
         duration = float(sum(b - a for a, b in episodes))
         base_v = self.state[:, 17:20]
         base_w = self.state[:, 11:14]
@@ -225,7 +230,9 @@ class DockingRun:
             "contact_episodes": len(episodes),
             "first_contact_s": float(episodes[0][0]) if episodes else None,
             "contact_span_s": float(episodes[-1][1] - episodes[0][0]) if episodes else 0.0,
+            # |normal + friction| and the normal (IMPACT) part alone
             "peak_contact_force_n": float(fpeak),
+            "peak_normal_force_n": float(npeak),
             "peak_contact_torque_nm": float(tpeak),
             # across the first contact episode: a sudden change (rigid) or none (soft)
             "base_velocity_jump_m_s": self._change(base_v, episodes),
@@ -306,7 +313,8 @@ def simulate_docking(
     run = DockingRun(mode=mode, t=ts, state=states, depth=depth, force=force, torque=torque,
                      stiffness=sim.stiffness, damping=sim.damping, peaks=sim.peaks.copy(),
                      status=sim.status, message=sim.message, scenario=scenario,
-                     mechanism=mechanism)
+                     mechanism=mechanism,
+                     normal=_normal_force(states, force, point, scenario))
     if refine_dt > 0 and sim.ok:
         run.refined = [_refine(run, a, b, refine_dt, options, h_max, extra)
                        for a, b in run.contact_episodes()]
@@ -319,7 +327,8 @@ def _refine(
 ) -> tuple[float, float, float, float]:
     """Re-integrate one contact episode from the sample before it with dt samples.
 
-    Returns (start, end, peak force [N], peak torque about the tip [N·m]).
+    Returns (start, end, peak |force| [N], peak torque about the tip [N·m], peak normal
+    force [N]).
     """
     i0 = max(int(np.searchsorted(run.t, start)) - 1, 0)
     i1 = min(int(np.searchsorted(run.t, end)), len(run.t) - 1)
@@ -334,8 +343,18 @@ def _refine(
                                            run.stiffness, run.damping)
     on = np.nonzero(np.linalg.norm(force, axis=1) > 0)[0]
     if on.size == 0:
-        return start, end, 0.0, 0.0
+        return start, end, 0.0, 0.0, 0.0
     tip = tip_positions(np.ascontiguousarray(states[:, :23]), m.d, m.r)
     torque = np.cross(point - tip, -force)
+    normal = _normal_force(states, force, point, run.scenario)
     return (float(ts[on[0]]), float(ts[on[-1]] + dt), float(np.linalg.norm(force, axis=1).max()),
-            float(np.linalg.norm(torque, axis=1).max()))
+            float(np.linalg.norm(torque, axis=1).max()), float(normal.max()))
+
+
+def _normal_force(
+    states: NDArray[np.float64], force: NDArray[np.float64], point: NDArray[np.float64],
+    scenario: DockingScenario,
+) -> NDArray[np.float64]:
+    """(S,) normal (IMPACT) part of the contact force on the target [N]."""
+    centre = states[:, 23:26] + quat_to_matrix(states[:, 26:30]) @ scenario.probe_offset
+    return normal_component(force, centre, point)

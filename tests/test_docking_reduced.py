@@ -1,0 +1,176 @@
+"""The rigid Section 6 contact against an independent reduction of it (issue 16).
+
+With every joint locked the chaser (base + four segments, Table 2) is one free rigid
+body, and the target (Table 7) another. Over the 0.9 ms of the first contact their
+configuration hardly changes (the contact point slides 0.4 mm of its 5.3 m lever arm,
+the chaser turns by about 1e-6 rad), so the relative velocity u of the two contact
+points obeys u̇ = W·F with a constant 3×3 mobility (Delassus) matrix W written here
+from the composite inertia of the locked chaser and the lever arms of the contact
+point, and the penetration obeys δ̇ = −u·n. Without friction this is one normal
+coordinate with the effective mass m_eff = 1 / (nᵀ W n).
+
+Nothing of dock_sim's model is used to build the reference: the geometry comes from
+Table 2 and the README's docking scenario, and the contact law is MSC Adams'
+IMPACT in its own distance form, F = max(0, k·(x1 − x)^e − STEP(x, x1 − d, c_max,
+x1, 0)·ẋ) for x < x1 (x the distance of the probe centre from the plate, x1 the
+probe radius), with the Adams contact friction law; the reference is integrated
+with scipy's solve_ivp at tight tolerances with events for the end of the force.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.optimize import minimize_scalar
+
+from dock_sim.contact import ContactParameters
+from dock_sim.docking import DockingScenario, simulate_docking
+
+# Table 2: segment masses [kg], principal inertias [kg·m²] (frames aligned in the zero
+# state), d_k and r_k along the common +Z axis [m]. Segment 1's frame is at the base
+# origin, segments 2..4 start at the gyro point (d_1), segment 5 at the slide (d_4).
+MASS = np.array([200.0, 1.9, 1.7, 1.7, 8.0])
+INERTIA = np.array([[55.0, 55.0, 50.0], [0.03, 0.005, 0.03], [0.015, 0.01, 0.005],
+                    [0.02, 0.02, 0.004], [0.5, 0.5, 0.25]])
+GYRO, SLIDE, TIP = 6.71, 6.71 + 0.21, 6.71 + 0.21 + 0.22
+CENTROID_Z = np.array([1.51, GYRO, GYRO, GYRO + 0.21, SLIDE + 0.13])
+
+# Table 7 and the README's scenario: 2 kg target, 50,000 kg·mm² on each axis, probe of
+# radius 50 mm at its centroid, starting at tip + 200 mm per axis with −500 mm/s and
+# +30 deg/s per axis; the plate normal is +Z. Contact starts when the probe centre is
+# 50 mm above the plate: after 0.3 s, 50 mm off the plate centre along X and Y.
+TARGET_MASS, TARGET_INERTIA, PROBE = 2.0, 0.05, 0.05
+SPEED, SPIN = 0.5, math.radians(30.0)
+T_CONTACT = (0.2 - PROBE) / SPEED
+OFFSET = 0.2 - SPEED * T_CONTACT
+
+# Table 8 (N, mm, s → SI)
+K, E, CMAX, DMAX = 1e5 * 1000.0**2.2, 2.2, 1e4, 1e-4
+MU_S, MU_D, V_S, V_T = 0.3, 0.1, 0.1, 1.0
+
+
+def _skew(a: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def mobility() -> np.ndarray:
+    """W: relative acceleration of the contact points per unit force on the target."""
+    total = MASS.sum()
+    zc = (MASS @ CENTROID_Z) / total
+    arm2 = (CENTROID_Z - zc) ** 2
+    i_chaser = np.diag([INERTIA[:, 0].sum() + MASS @ arm2, INERTIA[:, 1].sum() + MASS @ arm2,
+                        INERTIA[:, 2].sum()])
+    r_chaser = np.array([OFFSET, OFFSET, TIP - zc])  # contact point from the chaser centroid
+    r_target = np.array([0.0, 0.0, -PROBE])  # from the target centroid (probe centre)
+    w = np.eye(3) * (1.0 / TARGET_MASS + 1.0 / total)
+    for r, inertia in ((r_chaser, i_chaser), (r_target, np.eye(3) * TARGET_INERTIA)):
+        s = _skew(r)
+        w -= s @ np.linalg.inv(inertia) @ s
+    return w
+
+
+def adams_step(x: float, x0: float, h0: float, x1: float, h1: float) -> float:
+    if x <= x0:
+        return h0
+    if x >= x1:
+        return h1
+    a = (x - x0) / (x1 - x0)
+    return h0 + (h1 - h0) * a * a * (3.0 - 2.0 * a)
+
+
+def adams_impact(x: float, xdot: float, x1: float) -> float:
+    if x >= x1:
+        return 0.0
+    return max(0.0, K * (x1 - x) ** E - adams_step(x, x1 - DMAX, CMAX, x1, 0.0) * xdot)
+
+
+def adams_mu(v: float) -> float:
+    if v <= V_S:
+        return adams_step(v, -V_S, -MU_S, V_S, MU_S)
+    return adams_step(v, V_S, MU_S, V_T, MU_D)
+
+
+def reference(friction: bool) -> dict[str, float]:
+    """Peak normal force, peak |force| and time with normal force > 0 of the reduction."""
+    w = mobility()
+    if not friction:
+        w = np.diag([0.0, 0.0, w[2, 2]])  # the normal coordinate alone: 1 / m_eff
+    n = np.array([0.0, 0.0, 1.0])
+    # target velocity at the contact point (spin about its centroid), the chaser at rest
+    u0 = np.full(3, -SPEED) + np.cross(np.full(3, SPIN), np.array([0.0, 0.0, -PROBE]))
+
+    def forces(y: np.ndarray) -> tuple[float, float, np.ndarray]:
+        x, u = y[0], y[1:]
+        fn = adams_impact(x, u @ n, PROBE)
+        ut = u - (u @ n) * n
+        speed = float(np.linalg.norm(ut))
+        mu = adams_mu(speed) if friction and speed > 0 else 0.0
+        f = fn * n - (mu * fn * ut / speed if mu else 0.0)
+        return fn, mu, f
+
+    def rhs(_t: float, y: np.ndarray) -> np.ndarray:
+        return np.concatenate([[y[3]], w @ forces(y)[2]])
+
+    def released(_t: float, y: np.ndarray) -> float:  # the normal force reaches zero
+        return K * max(PROBE - y[0], 0.0) ** E - adams_step(y[0], PROBE - DMAX, CMAX, PROBE,
+                                                             0.0) * y[3]
+
+    released.terminal, released.direction = True, -1
+    sol = solve_ivp(rhs, (0.0, 5e-3), np.concatenate([[PROBE], u0]), method="DOP853",
+                    rtol=1e-12, atol=1e-15, max_step=2e-6, events=released, dense_output=True)
+    assert sol.status == 1 and sol.t_events[0].size == 1
+    end = float(sol.t_events[0][0])
+
+    def peak(which: int) -> float:
+        def value(t: float) -> float:
+            fn, mu, _ = forces(sol.sol(t))
+            return fn * (math.sqrt(1 + mu * mu) if which else 1.0)
+
+        grid = np.linspace(0.0, end, 4001)
+        i = int(np.argmax([value(t) for t in grid]))
+        best = minimize_scalar(lambda t: -value(t), bounds=(grid[max(i - 1, 0)], grid[i + 1]),
+                               method="bounded", options={"xatol": 1e-13})
+        return -float(best.fun)
+
+    return {"normal": peak(0), "total": peak(1), "duration": end}
+
+
+FRICTIONLESS = DockingScenario(contact=ContactParameters(mu_static=0.0, mu_dynamic=0.0))
+
+
+def _ours(scenario: DockingScenario) -> dict[str, object]:
+    # 10 ns samples over the episode: duration and peak resolved far below 1e-4
+    return simulate_docking("rigid", T_CONTACT + 0.01, scenario=scenario,
+                            refine_dt=1e-8).summary()
+
+
+def test_effective_mass_of_the_locked_chaser():
+    """The issue's value, and the chaser's share: mostly the 213.3 kg translation."""
+    m_eff = 1.0 / mobility()[2, 2]
+    assert m_eff == pytest.approx(1.98137, abs=1e-5)
+    assert 1.0 / (1.0 / TARGET_MASS + 1.0 / MASS.sum()) == pytest.approx(m_eff, rel=1e-4)
+
+
+def test_frictionless_rigid_contact_is_the_one_coordinate_impact():
+    ref = reference(friction=False)
+    ours = _ours(FRICTIONLESS)
+    assert ours["contact_episodes"] == 1
+    assert ours["first_contact_s"] == pytest.approx(T_CONTACT, abs=2e-8)
+    assert ours["peak_normal_force_n"] == pytest.approx(ref["normal"], rel=1e-4)
+    assert ours["peak_contact_force_n"] == ours["peak_normal_force_n"]
+    assert ours["contact_duration_s"] == pytest.approx(ref["duration"], rel=1e-4)
+
+
+def test_table8_rigid_contact_with_friction():
+    """With friction: the normal peak moves by about 1e-4 (friction turns the chaser a
+    little), and the contact force's magnitude is the normal force times √(1 + μ²),
+    about 1.2 % more: the 3413 N the README quoted was that magnitude."""
+    ref = reference(friction=True)
+    ours = _ours(DockingScenario())
+    assert ours["peak_normal_force_n"] == pytest.approx(ref["normal"], rel=1e-4)
+    assert ours["peak_contact_force_n"] == pytest.approx(ref["total"], rel=1e-4)
+    assert ours["contact_duration_s"] == pytest.approx(ref["duration"], rel=1e-4)
+    assert ref["total"] / ref["normal"] > 1.01
