@@ -1,10 +1,12 @@
 """controller_node: semi-active control of the four MR dampers and the clutch/brake locks.
 
-A thin rclpy shell around three pure modules: :mod:`dock_controller.rate_estimator`
-(joint rates from the quantised sensors), :mod:`dock_controller.control_laws`
-(passive presets and semi-active laws) and :mod:`dock_controller.capture_sequence`
-(STANDBY → BUFFERING → STABILISING → LOCKING → CAPTURED, RELEASED on request,
-FAILSAFE on sensor loss). It uses the sensor topics alone, SI units and radians:
+A thin rclpy host of :class:`dock_controller.controller_core.ControllerCore`, the
+controller that :mod:`dock_controller.closed_loop` also runs offline. The core combines
+:mod:`dock_controller.rate_estimator` (joint rates from the quantised sensors),
+:mod:`dock_controller.control_laws` (passive presets and semi-active laws) and
+:mod:`dock_controller.capture_sequence` (STANDBY → BUFFERING → STABILISING → LOCKING →
+CAPTURED, RELEASED on request, FAILSAFE on sensor loss). It uses the sensor topics
+alone, SI units and radians:
 
 * subscribes the Gyro-X/Y/Z encoders (dock_msgs/EncoderReading) and the Slide-Z
   displacement sensor (dock_msgs/LinearDisplacement); while the mode is skyhook,
@@ -27,6 +29,12 @@ FAILSAFE on sensor loss). It uses the sensor topics alone, SI units and radians:
   none), with the phase, mode, command and estimates as key/values;
 * serves std_srvs/Trigger ``/dock/release_locks`` (RELEASED: clutches and brake
   released).
+
+``step_mode: lockstep`` (next to a sim_node in lock-step, with ``use_sim_time``): all
+six inputs are subscribed from the start (reliable), and once every input of one stamp
+has arrived the node answers it with one DamperCommand whose ``sensor_stamp`` and
+header stamp are that stamp; no timers command, and ``sensor_timeout`` counts simulated
+time between samples (a paused simulation is not a sensor failure).
 
 Every parameter is declared once in :data:`PARAMETERS` with description, range and
 check; invalid values are refused with the reason, at start-up (exit code 2) and at
@@ -59,17 +67,9 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
-from dock_controller.capture_sequence import CaptureSequence, Phase, SequenceParameters
-from dock_controller.control_laws import (
-    BASE_RATE_MODES,
-    CRITICAL_DAMPING,
-    MODES,
-    PASSIVE_MODES,
-    LawParameters,
-    carrier_rates,
-    command,
-)
-from dock_controller.rate_estimator import DEFAULT_RESOLUTION, RateEstimator, SampleHistory
+from dock_controller.capture_sequence import Phase, SequenceParameters
+from dock_controller.control_laws import CRITICAL_DAMPING, MODES, LawParameters
+from dock_controller.controller_core import ControllerCore, CoreCommand, sequence_parameters
 from dock_msgs.msg import DamperCommand, DamperState, EncoderReading, LinearDisplacement
 from dock_sim import topics
 from dock_sim.parameters import MR_DAMPING_MAX, MR_DAMPING_OFF, STIFFNESS_TABLE6
@@ -85,8 +85,8 @@ controller that falls behind must act on fresh data, not work through a backlog 
 at real_time_factor 5). Lost samples are what the rate estimator's stamps handle."""
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 DIAGNOSTICS_PERIOD_S = 1.0
-#: A gap longer than this many nominal sensor periods restarts a joint's rate filter.
-MAX_GAP_PERIODS = 10.0
+LOCKSTEP_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+"""Lock-step inputs: reliable, every sample is answered (the simulation waits for it)."""
 
 DEFAULT_MODE = "lyapunov"
 _SEQ = SequenceParameters()
@@ -231,6 +231,12 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               "Nominal interval of the joint sensor samples [s] (sim_node: 1/sensor_rate); "
               "sets the rate filter's process noise, and 10 periods are the longest gap the "
               "filter bridges.", _scalar(1e-4, 1.0), float_range=(1e-4, 1.0)),
+    ParamSpec("step_mode", "free",
+              "free: commands at 'rate' Hz on the node's clock; lockstep: one command per "
+              "sensor sample, sent once every input of a stamp (4 joint sensors, base "
+              "odometry, damper state) is in, for a sim_node with step_mode lockstep (use "
+              "with use_sim_time; sensor_timeout then counts simulated time). Fixed at "
+              "start-up.", _one_of(("free", "lockstep")), constraints="free | lockstep"),
     ParamSpec("measurement_noise_std", [0.0] * 4,
               f"Sensor noise besides quantisation, {ORDER}: [rad] x3, [m].",
               _vector(), constraints="4 finite values >= 0"),
@@ -255,36 +261,13 @@ def validate_parameters(changed: dict[str, Any], current: dict[str, Any]) -> str
     return None
 
 
-def sequence_parameters(values: dict[str, Any]) -> SequenceParameters:
-    return SequenceParameters(
-        collision_rate=np.array(values["collision_rate_threshold"], dtype=float),
-        buffer_time=float(values["buffer_time"]),
-        lock_rate=np.array(values["lock_rate_threshold"], dtype=float),
-        hold_time=float(values["hold_time"]),
-        lock_engage_time=float(values["lock_engage_time"]),
-        auto_lock=bool(values["auto_lock"]),
-        sensor_timeout=float(values["sensor_timeout"]),
-        failsafe_damping=np.array(values["failsafe_damping"], dtype=float),
-    )
-
-
-def law_parameters(values: dict[str, Any]) -> LawParameters:
-    return LawParameters(
-        passive_damping=np.array(values["passive_damping"], dtype=float),
-        skyhook_gain=np.array(values["skyhook_gain"], dtype=float),
-        groundhook_gain=np.array(values["groundhook_gain"], dtype=float),
-        lyapunov_zeta=float(values["lyapunov_zeta"]),
-        stiffness=np.array(values["stiffness"], dtype=float),
-    )
-
-
 def _stamp(msg: Any) -> float:
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
 
 # --------------------------------------------------------------------------- node
 class ControllerNode(Node):
-    """Commands the MR dampers and locks from the joint sensors (module docstring)."""
+    """Hosts :class:`ControllerCore` on the sensor topics (module docstring)."""
 
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
@@ -295,26 +278,29 @@ class ControllerNode(Node):
         if problem is not None:
             raise ValueError(f"invalid parameter {problem}")
 
+        self._lockstep = self._p["step_mode"] == "lockstep"
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._law = law_parameters(self._p)
-        self._seq = CaptureSequence(sequence_parameters(self._p), wall=self._wall())
-        self._make_estimator()
-        self._arrival = np.full(4, -math.inf)  # steady time of each sensor's latest sample
-        self._omega = SampleHistory()  # base angular rate (base_link axes) by stamp
-        self._omega_arrival = -math.inf
-        self._lock_feedback: np.ndarray | None = None
-        self._feedback_arrival = -math.inf
-        self._last: Any = None  # last command published
+        self._core = ControllerCore(self._p, now=0.0 if self._lockstep else self._wall())
+        # lock-step: newest stamp [ns] of each input (4 joints, base odometry, damper
+        # state) and the stamp last answered
+        self._stamps = [-1] * 6
+        self._answered = -1
 
         self._pub_cmd = self.create_publisher(DamperCommand, topics.DAMPER_COMMAND, COMMAND_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
+        qos = LOCKSTEP_QOS if self._lockstep else SENSOR_QOS
         for i, name in enumerate(topics.ENCODERS):
             self.create_subscription(EncoderReading, name,
-                                     lambda m, i=i: self._on_encoder(i, m), SENSOR_QOS)
+                                     lambda m, i=i: self._on_encoder(i, m), qos)
         self.create_subscription(LinearDisplacement, topics.SLIDE_DISPLACEMENT,
-                                 self._on_displacement, SENSOR_QOS)
-        self._sub_odom: Any = None  # only while a law uses the base rate
-        self._sub_state: Any = None  # only while LOCKING or CAPTURED
+                                 self._on_displacement, qos)
+        self._sub_odom: Any = None  # free: only while a law uses the base rate
+        self._sub_state: Any = None  # free: only while LOCKING or CAPTURED
+        if self._lockstep:  # every input of every tick, from the start
+            self._sub_odom = self.create_subscription(Odometry, topics.BASE_ODOM,
+                                                      self._on_odometry, qos)
+            self._sub_state = self.create_subscription(DamperState, topics.DAMPER_STATE,
+                                                       self._on_damper_state, qos)
         self._update_subscriptions()
         self.create_service(Trigger, RELEASE_LOCKS, self._on_release)
 
@@ -324,9 +310,11 @@ class ControllerNode(Node):
         self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics, clock=self._steady)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
+        pace = ("lockstep: one command per sensor sample" if self._lockstep
+                else f"{self._p['rate']:g} Hz")
         self.get_logger().info(
-            f"controller_node ready: mode {self._p['mode']}, {self._p['rate']:g} Hz, phase "
-            f"{self._seq.phase.value}; release service {RELEASE_LOCKS}")
+            f"controller_node ready: mode {self._p['mode']}, {pace}, phase "
+            f"{self._core.phase.value}; release service {RELEASE_LOCKS}")
 
     # ----------------------------------------------------------------- set-up helpers
     @staticmethod
@@ -334,137 +322,143 @@ class ControllerNode(Node):
         """Steady clock [s] (CLOCK_MONOTONIC, as the steady timers; cheaper than Clock.now)."""
         return time.monotonic()
 
+    def _now(self, stamp: float) -> float:
+        """The core's freshness clock: sensor stamps in lock-step, else the steady clock."""
+        return stamp if self._lockstep else self._wall()
+
     def _update_subscriptions(self) -> None:
-        """Subscribe the base odometry and the lock feedback only while they are used (each
-        arrives at the sensor rate: 6 topics instead of 4 would cost a third more CPU)."""
-        want_odom = bool(self._p["use_base_rate"]) and self._p["mode"] in BASE_RATE_MODES
+        """Free mode: subscribe the base odometry and the lock feedback only while they
+        are used (each arrives at the sensor rate: 6 topics instead of 4 would cost a
+        third more CPU). Lock-step keeps all of them (one sample set per command)."""
+        if self._lockstep:
+            return
+        want_odom = self._core.uses_base_rate
         if want_odom and self._sub_odom is None:
             self._sub_odom = self.create_subscription(Odometry, topics.BASE_ODOM,
                                                       self._on_odometry, SENSOR_QOS)
         elif not want_odom and self._sub_odom is not None:
             self.destroy_subscription(self._sub_odom)
             self._sub_odom = None
-            self._omega.clear()
-        want_state = self._seq.phase in (Phase.LOCKING, Phase.CAPTURED)
+            self._core.omega.clear()
+        want_state = self._core.wants_lock_feedback
         if want_state and self._sub_state is None:
             self._sub_state = self.create_subscription(DamperState, topics.DAMPER_STATE,
                                                        self._on_damper_state, SENSOR_QOS)
         elif not want_state and self._sub_state is not None:
             self.destroy_subscription(self._sub_state)
-            self._sub_state, self._lock_feedback = None, None
-
-    def _make_estimator(self) -> None:
-        period = float(self._p["sensor_period"])
-        self._est = RateEstimator(
-            resolution=DEFAULT_RESOLUTION, bandwidth_hz=float(self._p["rate_filter_bandwidth"]),
-            noise_std=np.array(self._p["measurement_noise_std"], dtype=float),
-            nominal_dt=period, max_gap=MAX_GAP_PERIODS * period)
-        self._rate_delay = float(np.mean(self._est.rate_delay))
+            self._sub_state = None
+            self._core.clear_lock_feedback()
 
     def _schedule(self) -> None:
         for timer in (self._control_timer, self._watchdog_timer):
             if timer is not None:
                 self.destroy_timer(timer)
+        self._control_timer = self._watchdog_timer = None
+        if self._lockstep:  # the samples drive the ticks
+            return
         period = 1.0 / float(self._p["rate"])
         self._control_timer = self.create_timer(period, self._on_control)
         self._watchdog_timer = self.create_timer(period, self._on_watchdog, clock=self._steady)
 
     # ----------------------------------------------------------------- sensors
-    def _sample(self, i: int, msg: Any, value: float, resolution: float) -> None:
-        if resolution > 0.0 and math.isfinite(resolution):
-            self._est.set_resolution(i, resolution)
-        self._est.update_one(i, _stamp(msg), value)
-        self._arrival[i] = self._wall()
+    def _input(self, k: int, msg: Any) -> float:
+        t = _stamp(msg)
+        if self._lockstep:
+            self._stamps[k] = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        return t
 
     def _on_encoder(self, i: int, msg: EncoderReading) -> None:
+        t = self._input(i, msg)
         cpr = msg.counts_per_revolution
-        self._sample(i, msg, msg.angle, 2.0 * math.pi / cpr if cpr > 0 else 0.0)
+        self._core.joint_sample(i, t, msg.angle, 2.0 * math.pi / cpr if cpr > 0 else 0.0,
+                                self._now(t))
+        self._lockstep_answer()
 
     def _on_displacement(self, msg: LinearDisplacement) -> None:
-        self._sample(3, msg, msg.displacement, msg.resolution)
+        t = self._input(3, msg)
+        self._core.joint_sample(3, t, msg.displacement, msg.resolution, self._now(t))
+        self._lockstep_answer()
 
     def _on_odometry(self, msg: Odometry) -> None:
+        t = self._input(4, msg)
         w = msg.twist.twist.angular
-        self._omega.push(_stamp(msg), (w.x, w.y, w.z))
-        self._omega_arrival = self._wall()
+        self._core.base_rate_sample(t, (w.x, w.y, w.z), self._now(t))
+        self._lockstep_answer()
 
     def _on_damper_state(self, msg: DamperState) -> None:
-        if len(msg.lock_state) == 4:
-            self._lock_feedback = np.array(msg.lock_state) == DamperState.LOCK_ENGAGED
-            self._feedback_arrival = self._wall()
-
-    def _fresh(self, arrival: float) -> bool:
-        return self._wall() - arrival <= float(self._p["sensor_timeout"])
+        t = self._input(5, msg)
+        self._core.lock_state_sample(msg.lock_state, self._now(t))
+        self._lockstep_answer()
 
     # ----------------------------------------------------------------- control
-    def _base_rate(self, t: float | None = None) -> np.ndarray | None:
-        """Base angular rate at time t (default: latest), None if not used or stale.
-
-        Read at the joint rate estimate's delay behind t, so that the carrier rate and
-        the joint rate refer to the same instant (their ratio is what skyhook and
-        groundhook use)."""
-        if not (self._p["use_base_rate"] and len(self._omega)
-                and self._fresh(self._omega_arrival)):
-            return None
-        if t is None:
-            return self._omega.at(self._omega.latest_stamp)
-        return self._omega.at(t - float(self._rate_delay))
-
-    def _law_now(self) -> tuple[float, np.ndarray, np.ndarray] | None:
-        """(t, joint rates, law output) at the newest sample, or None before every joint
-        has been measured."""
-        if not np.all(np.isfinite(self._est.stamp)):
-            return None
-        t = float(np.max(self._est.stamp))
-        q, qd = self._est.predict(t)
-        carrier = carrier_rates(q, qd, self._base_rate(t))
-        return t, qd, command(self._p["mode"], q, qd, carrier, self._law)
+    def _lockstep_answer(self) -> None:
+        """Lock-step: once every input of one stamp is in, answer it with one command."""
+        if not self._lockstep:
+            return
+        s = self._stamps[0]
+        if s < 0 or s == self._answered or any(v != s for v in self._stamps):
+            return
+        self._answered = s
+        t = s * 1e-9
+        before = self._core.phase
+        self._core.watchdog(t)
+        cmd = self._core.tick(t)
+        if cmd is None:  # FAILSAFE: a sensor missed more than sensor_timeout of sim time
+            cmd = self._core.failsafe_command()
+        self._publish(cmd, stamp=s)
+        if self._core.phase is not before:
+            self._phase_changed(before)
 
     def _on_control(self) -> None:
-        now = self._law_now()
-        if self._seq.phase is Phase.FAILSAFE or now is None:
+        before = self._core.phase
+        cmd = self._core.tick(self._wall())
+        if cmd is None:
             return  # the watchdog commands the fail-safe state; nothing measured yet
-        t, qd, law = now
-        feedback = self._lock_feedback if self._fresh(self._feedback_arrival) else None
-        before = self._seq.phase
-        cmd = self._seq.step(t, qd, law, passive=self._p["mode"] in PASSIVE_MODES,
-                             locks_engaged=feedback)
         self._publish(cmd)
         if cmd.phase is not before:
             self._phase_changed(before)
 
     def _on_watchdog(self) -> None:
-        before = self._seq.phase
-        if self._seq.watchdog(self._wall(), self._arrival):
+        before = self._core.phase
+        if self._core.watchdog(self._wall()):
             self._phase_changed(before)
-        if self._seq.phase is Phase.FAILSAFE:
-            self._publish(self._seq.command(MR_DAMPING_OFF))
+        if self._core.phase is Phase.FAILSAFE:
+            self._publish(self._core.failsafe_command())
 
-    def _publish(self, cmd: Any) -> None:
+    def _publish(self, cmd: CoreCommand, stamp: int | None = None) -> None:
+        """DamperCommand; ``sensor_stamp`` = the sample answered. In lock-step the header
+        stamp is that sample's stamp too (the simulation waits at that instant)."""
         msg = DamperCommand(damping=cmd.damping.tolist(), lock=list(cmd.lock))
-        msg.header.stamp = self.get_clock().now().to_msg()
+        if cmd.sensor_stamp is not None:
+            ns = round(cmd.sensor_stamp * 1e9) if stamp is None else stamp
+            msg.sensor_stamp.sec, msg.sensor_stamp.nanosec = divmod(ns, 1_000_000_000)
+        if stamp is not None:
+            msg.header.stamp = msg.sensor_stamp
+        else:
+            msg.header.stamp = self.get_clock().now().to_msg()
         self._pub_cmd.publish(msg)
-        self._last = cmd
 
     def _phase_changed(self, before: Phase) -> None:
-        ph, reason = self._seq.phase, self._seq.reason
+        seq = self._core.sequence
+        ph, reason = seq.phase, seq.reason
         text = f"{before.value} -> {ph.value}: {reason}"
         self._update_subscriptions()
         if ph is Phase.FAILSAFE:
             self.get_logger().warning(
-                f"{text}; commanding failsafe_damping [{_fmt(self._seq.params.failsafe_damping)}]"
-                f" with the locks held as they were {list(self._seq.locks)}")
+                f"{text}; commanding failsafe_damping [{_fmt(seq.params.failsafe_damping)}]"
+                f" with the locks held as they were {list(seq.locks)}")
         else:
             self.get_logger().info(text)
         self._publish_diagnostics()
 
     # ----------------------------------------------------------------- diagnostics
     def _publish_diagnostics(self) -> None:
-        seq, mode = self._seq, self._p["mode"]
+        core, mode = self._core, self._p["mode"]
+        seq = core.sequence
+        now = self._answered * 1e-9 if self._lockstep else self._wall()
         status = DiagnosticStatus(name=f"{NODE_NAME}: capture sequence",
                                   hardware_id="dock_controller")
-        base_missing = (mode in BASE_RATE_MODES and self._p["use_base_rate"]
-                        and self._base_rate() is None)
+        base_missing = core.uses_base_rate and core.base_rate(now) is None
         if seq.phase is Phase.FAILSAFE:
             status.level = DiagnosticStatus.WARN
             status.message = (f"FAILSAFE: {seq.reason}; failsafe_damping, locks held "
@@ -476,22 +470,23 @@ class ControllerNode(Node):
         else:
             status.level = DiagnosticStatus.OK
             status.message = f"{seq.phase.value}: {seq.reason}"
-        q, qd = self._est.predict()
-        last = self._last
-        age = seq.sensor_age(self._wall(), self._arrival)
+        q, qd = core.estimator.predict()
+        last = core.last
+        age = core.sensor_age(now)
         status.values = [KeyValue(key=k, value=v) for k, v in (
             ("phase", seq.phase.value),
             ("mode", mode),
+            ("step_mode", self._p["step_mode"]),
             ("damping", _fmt(last.damping) if last is not None else ""),
             ("lock", " ".join(str(b).lower() for b in last.lock) if last is not None else ""),
             ("joint_positions", _fmt(q)),
             ("joint_rates", _fmt(qd)),
             ("sensor_age_s", _fmt(np.minimum(age, 1e9))),
             ("base_rate", "unused" if self._sub_odom is None else
-             "fresh" if self._base_rate() is not None else "missing"),
-            ("lock_feedback", "not monitored" if self._sub_state is None else
-             "none" if self._lock_feedback is None else
-             " ".join(str(bool(b)).lower() for b in self._lock_feedback)),
+             "fresh" if core.base_rate(now) is not None else "missing"),
+            ("lock_feedback", "not monitored" if not core.wants_lock_feedback else
+             "none" if core._lock_feedback is None else
+             " ".join(str(bool(b)).lower() for b in core._lock_feedback)),
             ("transitions", str(len(seq.transitions))),
         )]
         msg = DiagnosticArray(status=[status])
@@ -500,13 +495,12 @@ class ControllerNode(Node):
 
     # ----------------------------------------------------------------- services
     def _on_release(self, request: Trigger.Request, response: Trigger.Response) -> Any:
-        before = self._seq.phase
-        response.success, response.message = self._seq.request_release()
-        now = self._law_now()
-        if now is not None or self._seq.phase is Phase.FAILSAFE:  # the locks open now
-            law = now[2] if now is not None else MR_DAMPING_OFF
-            self._publish(self._seq.command(law, passive=self._p["mode"] in PASSIVE_MODES))
-        if self._seq.phase is not before:
+        before = self._core.phase
+        now = self._answered * 1e-9 if self._lockstep else self._wall()
+        response.success, response.message, cmd = self._core.release(now)
+        if cmd is not None:  # the locks open now
+            self._publish(cmd)
+        if self._core.phase is not before:
             self._phase_changed(before)
         self.get_logger().info(f"release_locks: {response.message}")
         return response
@@ -514,28 +508,25 @@ class ControllerNode(Node):
     # ----------------------------------------------------------------- parameters
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         problem = validate_parameters({p.name: p.value for p in params}, self._p)
+        if problem is None and any(p.name == "step_mode" and p.value != self._p["step_mode"]
+                                   for p in params):
+            problem = "step_mode: fixed at start-up (restart the node to change it)"
         if problem is not None:
             self.get_logger().warning(f"parameter change refused: {problem}")
             return SetParametersResult(successful=False, reason=problem)
         return SetParametersResult(successful=True)
 
     def _on_parameters_set(self, params: list[Parameter]) -> None:
-        changed = {p.name for p in params if p.name in PARAMETER_SPECS}
-        for p in params:
-            if p.name in PARAMETER_SPECS:
-                self._p[p.name] = p.value
+        changed = {p.name: p.value for p in params if p.name in PARAMETER_SPECS}
         if not changed:
             return
-        self._law = law_parameters(self._p)
-        self._seq.params = sequence_parameters(self._p)
-        if changed & {"rate_filter_bandwidth", "sensor_period", "measurement_noise_std"}:
-            self._make_estimator()
-        if changed & {"mode", "use_base_rate"}:
+        self._p.update(changed)
+        self._core.configure(changed)
+        if changed.keys() & {"mode", "use_base_rate"}:
             self._update_subscriptions()
         if "rate" in changed:
             self._schedule()
         self.get_logger().info(f"parameters applied: {sorted(changed)} (mode {self._p['mode']})")
-
 
 def _ignore_signal(signum: int, frame: object) -> None:
     """Python-level SIGINT handler: nothing to do, rclpy has shut the context down."""

@@ -13,3 +13,8 @@ float64[] damping
 # true = engage, false = release.
 # Empty = leave the locks as they are; otherwise exactly 4 values.
 bool[] lock
+
+# Stamp of the sensor sample this command answers (the newest joint sample it was
+# computed from); zero when it answers none (e.g. the fail-safe command). A sim_node
+# in step_mode lockstep advances once the command for its current stamp has arrived.
+builtin_interfaces/Time sensor_stamp

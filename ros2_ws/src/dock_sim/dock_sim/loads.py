@@ -124,3 +124,24 @@ class LoadSchedule:
         """∫ wrench dt over all segments (6,): linear impulse [N·s] and ∫M dt [N·m·s]."""
         dt = (self.t1 - self.t0)[:, None]
         return np.sum(0.5 * (self.w0 + self.w1) * dt, axis=0)
+
+
+def mean_wrench(load: LoadSchedule, a: float, b: float) -> NDArray[np.float64] | None:
+    """Mean of the piecewise-linear load over [a, b] (6,), or None where it is zero.
+
+    Overlaps shorter than 1e-9 of the interval are ignored: they come from rounding
+    (a pulse that ends at start + duration, one ulp past the tick k·dt).
+    """
+    if load.t0.size == 0 or b <= load.t0[0] or a >= load.t1[-1] or b <= a:
+        return None
+    lo = np.maximum(load.t0, a)
+    hi = np.minimum(load.t1, b)
+    keep = hi - lo > 1e-9 * (b - a)
+    if not keep.any():
+        return None
+    t0, span = load.t0[keep], (load.t1 - load.t0)[keep]
+    lo, hi = lo[keep], hi[keep]
+    slope = (load.w1 - load.w0)[keep] / span[:, None]
+    w_lo = load.w0[keep] + slope * (lo - t0)[:, None]
+    w_hi = load.w0[keep] + slope * (hi - t0)[:, None]
+    return np.sum(0.5 * (w_lo + w_hi) * (hi - lo)[:, None], axis=0) / (b - a)

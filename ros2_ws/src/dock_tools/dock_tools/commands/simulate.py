@@ -68,6 +68,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rtol", type=float, default=1e-8, help="dopri5 relative tolerance")
     p.add_argument("--atol", type=float, default=1e-10, help="dopri5 absolute tolerance")
     p.add_argument("--dt", type=float, default=1e-3, help="rk4 step [s]")
+    from dock_tools.commands import simulate_loop
+
+    simulate_loop.add_arguments(p)  # --controller MODE: the closed loop offline
 
 
 def _fail(message: str) -> int:
@@ -76,6 +79,10 @@ def _fail(message: str) -> int:
 
 
 def main(args: argparse.Namespace) -> int:
+    if args.controller is not None:
+        from dock_tools.commands import simulate_loop
+
+        return simulate_loop.main(args)
     if args.scenario == "docking":
         return _docking(args)
     if args.stiffness is not None:

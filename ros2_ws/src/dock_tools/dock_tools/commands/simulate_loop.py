@@ -1,0 +1,179 @@
+"""``dock simulate --controller MODE``: the closed loop offline (dock_controller.closed_loop).
+
+The controller core of controller_node runs in process against the simulator and
+the sensor models (quantised, noisy when asked, seeded), one command per sensor
+period as in a lock-step node run. Prints one JSON line with the ``dock evaluate``
+metrics (SI; ``paper_units`` for deg, mm). ``--set NAME=VALUE`` takes
+controller_node's parameters (listed with units by ``dock simulate --help``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import json
+import math
+import sys
+import textwrap
+from typing import Any
+
+import yaml
+
+
+def _specs() -> tuple[Any, ...]:
+    from dock_controller.controller_node import PARAMETERS
+
+    return PARAMETERS
+
+
+#: Parameters of controller_node that a host sets, not a user of the offline loop.
+HOST_ONLY = ("rate", "step_mode")
+
+
+def parameter_help() -> str:
+    """The epilog of ``dock simulate --help``: every control parameter, units, default."""
+    lines = ["controller parameters for --set NAME=VALUE (SI units; vectors in the order "
+             "Gyro-X, Gyro-Y, Gyro-Z, Slide-Z, e.g. --set hold_time=0.2 --set "
+             "lock_rate_threshold=[0.05,0.05,0.05,0.01]):"]
+    for p in _specs():
+        if p.name in HOST_ONLY:
+            continue
+        default = p.default if not isinstance(p.default, list) else (
+            "[" + ", ".join(f"{v:.4g}" for v in p.default) + "]")
+        lines.append(f"  {p.name} (default {default})")
+        lines.extend(textwrap.wrap(p.description, 88, initial_indent="      ",
+                                   subsequent_indent="      "))
+    return "\n".join(lines)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The closed-loop options of ``dock simulate`` (called from commands.simulate)."""
+    g = p.add_argument_group("closed loop (--controller)")
+    g.add_argument("--controller", metavar="MODE", default=None,
+                   help="run the closed loop offline with this controller mode: "
+                        "passive_damping1, passive_damping2, passive, skyhook, "
+                        "skyhook_on_off, groundhook, balance, lyapunov (scenario pulse_6d "
+                        "or docking; default duration 10 s)")
+    g.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="a controller parameter (see the list below), repeatable")
+    g.add_argument("--noise-seed", type=int, default=0,
+                   help="seed of the sensor noise generators (default 0)")
+    g.add_argument("--encoder-noise-std", type=float, default=0.0,
+                   help="encoder noise before quantisation [rad] (default 0)")
+    g.add_argument("--displacement-noise-std", type=float, default=0.0,
+                   help="Slide-Z sensor noise before quantisation [m] (default 0)")
+    g.add_argument("--encoder-counts-per-revolution", type=int, default=None,
+                   help="gyro encoder resolution [counts/rev] (default 2^17)")
+    g.add_argument("--sensor-rate", type=float, default=100.0,
+                   help="sensor and control rate [Hz] (default 100)")
+    p.formatter_class = argparse.RawDescriptionHelpFormatter
+    p.epilog = parameter_help()
+
+
+class InputError(ValueError):
+    """Bad command-line input; the text names the field."""
+
+
+def _value(spec: Any, text: str) -> Any:
+    """The typed value of ``--set NAME=TEXT`` for a parameter of the given spec."""
+    name, default = spec.name, spec.default
+    text = text.strip()
+    try:
+        if isinstance(default, bool):
+            v = yaml.safe_load(text)
+            if not isinstance(v, bool):
+                raise InputError(f"{name}: must be true or false, got {text!r}")
+            return v
+        if isinstance(default, list):
+            items = [x for x in text.strip("[]").replace(",", " ").split() if x]
+            return [float(x) for x in items]
+        if isinstance(default, float):
+            return float(text)
+        if isinstance(default, int):
+            return int(text)
+        return text
+    except ValueError as err:
+        if isinstance(err, InputError):
+            raise
+        raise InputError(f"{name}: not a number in {text!r}") from None
+
+
+def controller_settings(mode: str, items: list[str]) -> tuple[dict[str, Any], list[str]]:
+    """Every controller setting (defaults + ``--set``), validated; (values, the items)."""
+    from dock_controller.control_laws import MODES
+    from dock_controller.controller_node import PARAMETER_SPECS, validate_parameters
+
+    if mode not in MODES:
+        raise InputError(f"--controller: unknown mode {mode!r}; expected one of "
+                         f"{', '.join(MODES)}")
+    values = {p.name: p.default for p in _specs()}
+    changed: dict[str, Any] = {"mode": mode}
+    for item in items:
+        if "=" not in item:
+            raise InputError(f"--set: needs NAME=VALUE, got {item!r}")
+        name, text = item.split("=", 1)
+        name = name.strip()
+        spec = PARAMETER_SPECS.get(name)
+        if spec is None or name in HOST_ONLY:
+            close = difflib.get_close_matches(name, list(PARAMETER_SPECS), n=1)
+            hint = f" (did you mean {close[0]}?)" if close else ""
+            raise InputError(f"--set: unknown controller parameter {name!r}{hint}; "
+                             "see dock simulate --help")
+        if name == "mode":
+            raise InputError("--set: give the mode with --controller")
+        changed[name] = _value(spec, text)
+    problem = validate_parameters(changed, values)
+    if problem is not None:
+        raise InputError(problem)
+    values.update(changed)
+    return values, items
+
+
+def main(args: argparse.Namespace) -> int:
+    from dock_controller import closed_loop
+
+    try:
+        if args.scenario not in closed_loop.SCENARIOS:
+            raise InputError(f"--scenario: {args.scenario!r} has no closed loop; use "
+                             f"{' or '.join(closed_loop.SCENARIOS)}")
+        values, items = controller_settings(args.controller, args.set)
+        duration = 10.0 if args.duration is None else args.duration
+        if not (math.isfinite(duration) and duration > 0):
+            raise InputError(f"--duration: must be finite and > 0, got {duration}")
+        plant_kw: dict[str, Any] = {
+            "scenario": args.scenario, "sensor_rate": args.sensor_rate,
+            "encoder_noise_std": args.encoder_noise_std,
+            "displacement_noise_std": args.displacement_noise_std,
+            "noise_seed": args.noise_seed, "rtol": args.rtol}
+        if args.encoder_counts_per_revolution is not None:
+            plant_kw["encoder_counts_per_revolution"] = args.encoder_counts_per_revolution
+        if args.scenario == "docking":
+            plant_kw["docking_mode"] = "damping1"
+        try:
+            plant = closed_loop.PlantSettings(**plant_kw)
+            result = closed_loop.run(args.controller, values, duration, plant)
+        except ValueError as err:
+            raise InputError(str(err)) from None
+    except InputError as err:
+        print(f"dock simulate: error: {err}", file=sys.stderr)
+        return 2
+    summary = closed_loop.evaluate(result, duration)
+    summary.update(mode=args.controller, scenario=args.scenario, parameters=items,
+                   noise_seed=args.noise_seed, encoder_noise_std=args.encoder_noise_std,
+                   displacement_noise_std=args.displacement_noise_std)
+    if args.output:
+        _write_csv(args.output, result)
+        summary["output"] = args.output
+    print(json.dumps(summary, default=str))
+    return 0 if result.status == "ok" else 1
+
+
+def _write_csv(path: str, result: Any) -> None:
+    import numpy as np
+
+    s = result.state
+    header = ["t", "x4", "x5", "x6", "x10", "y4", "y5", "y6", "y10", "c_x", "c_y", "c_z",
+              "c_s", "lock_x", "lock_y", "lock_z", "lock_s"]
+    data = np.column_stack([result.t, s[:, [4, 5, 6, 10]], s[:, [14, 15, 16, 20]],
+                            result.damping, result.lock.astype(int)])
+    np.savetxt(path, data, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
