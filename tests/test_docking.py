@@ -9,7 +9,7 @@ import pytest
 from dock_sim import parameters as P
 from dock_sim.contact import TABLE8, ContactParameters, friction_coefficient, impact_force, step
 from dock_sim.docking import DockingScenario, simulate_docking
-from dock_sim.metrics import capture_time, settling_time
+from dock_sim.response_times import rest_time, settling_time
 from dock_sim.simulation import IntegratorOptions
 from dock_sim.units import MM
 
@@ -125,16 +125,16 @@ def test_contact_metrics_converge_with_the_step():
     assert coarse["peak_x10"] == pytest.approx(fine["peak_x10"], rel=1e-4)
 
 
-def test_settling_and_capture_time_definitions():
+def test_settling_and_rest_time_definitions():
     t = np.linspace(0, 10, 10001)
     x = np.exp(-t) * np.cos(2 * np.pi * t)
     ts = settling_time(t, x)
     assert np.abs(x[t > ts]).max() <= 0.02 and abs(x[t <= ts][-1]) > 0.02
     rates = np.zeros((t.size, 4))
     rates[t < 3.0, 3] = 0.01  # slide moving at 10 mm/s until 3 s
-    assert capture_time(t, rates) == pytest.approx(3.0, abs=1e-3)
+    assert rest_time(t, rates) == pytest.approx(3.0, abs=1e-3)
     rates[-1, 0] = 1.0
-    assert capture_time(t, rates) is None
+    assert rest_time(t, rates) is None
 
 
 def test_bad_scenarios_are_refused():

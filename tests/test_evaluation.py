@@ -50,20 +50,27 @@ def test_peaks_settling_and_capture_of_a_decaying_oscillation() -> None:
     expected = math.log(peaks[0] / 0.5 / 0.02) / zeta_w
     for s in settle:
         assert s == pytest.approx(expected, abs=0.6)
-    tc, off = ev.capture(t, q, qd)
-    # slowest limit: Gyro-Z rate 0.8·2π·e^{-0.5t} < 1 deg/s → t ≈ 2·ln(0.8·2π/DEG)
-    assert tc == pytest.approx(2 * math.log(0.8 * w / DEG), abs=0.6)
-    assert np.all(np.abs(off) < np.abs(peaks))
+    # the rest time (JSON only): slowest limit Gyro-Z, 0.8·2π·e^{-0.5t} < 1 deg/s
+    from dock_sim.response_times import rest_time
+
+    assert rest_time(t, qd) == pytest.approx(2 * math.log(0.8 * w / DEG), abs=0.6)
+    # capture: all four locks engaged from 5 s on (DamperState at 100 Hz); the offsets the
+    # locks hold are the joints then
+    ds_t = np.arange(0.0, 20.0, 0.01)
+    locks = np.where(ds_t[:, None] < 4.9, 0, np.where(ds_t[:, None] < 5.0 - 1e-9, 1, 2))
+    tc, off = ev.capture(ds_t, np.broadcast_to(locks, (ds_t.size, 4)), t, q, 0.0)
+    assert tc == pytest.approx(5.0)
+    np.testing.assert_allclose(off, q[np.searchsorted(t, 5.0 - 1e-9)])
 
 
-def test_capture_none_while_moving_and_settled_none_at_the_end() -> None:
+def test_capture_none_while_a_lock_slips_and_settled_none_at_the_end() -> None:
     t = np.linspace(0, 5, 501)
     q = np.stack([np.sin(3 * t)] * 4, axis=1)
-    qd = np.stack([3 * np.cos(3 * t)] * 4, axis=1)
-    assert ev.capture(t, q, qd) == (None, None)
-    assert ev._settled(ev.settling_times(t, q)[0], t) is None  # undamped: never settles
+    slipping = np.tile([2, 2, 3, 2], (t.size, 1))  # one lock never holds
+    assert ev.capture(t, slipping, t, q, 0.0) == (None, None)
+    assert ev.settling_times(t, q)[0] is None  # undamped: never settles
     pulse = np.stack([np.where(t < 1.0, np.sin(math.pi * t), 0.0)] * 4, axis=1)
-    assert ev._settled(ev.settling_times(t, pulse)[0], t) == pytest.approx(0.99, abs=0.011)
+    assert ev.settling_times(t, pulse)[0] == pytest.approx(0.99, abs=0.011)
 
 
 def test_peak_velocity_change_and_angular_acceleration() -> None:
@@ -143,6 +150,19 @@ def test_end_to_end_damping1_vs_skyhook(tmp_path) -> None:  # noqa: ANN001
     assert runs["skyhook"]["late_motion"] < runs["passive_damping1"]["late_motion"]
     assert (out / "evaluation.md").is_file()
     assert (out / "bags" / "skyhook" / "metadata.yaml").is_file()
+    # dock report on a bag the real recorder wrote agrees with dock evaluate's analysis
+    # (t = 0 at the scenario start for both; the pulse acts from that instant on)
+    from dock_sim.units import JOINT_NAMES, displacement_to_paper
+
+    bag = out / "bags" / "skyhook"
+    rep = subprocess.run([sys.executable, "-m", "dock_tools.cli", "report", str(bag)],
+                         capture_output=True, text=True, timeout=120)
+    assert rep.returncode == 0, rep.stdout + rep.stderr
+    summary = json.loads((bag / "report" / "summary.json").read_text())
+    assert summary["time_origin_abs_s"] == pytest.approx(runs["skyhook"]["collision_time_s"])
+    peaks = displacement_to_paper(runs["skyhook"]["peaks"])
+    for j, name in enumerate(JOINT_NAMES):
+        assert summary["joints"][name]["peak"] == pytest.approx(peaks[j], rel=1e-9), name
 
 
 def test_ros_value_makes_numeric_lists_uniform() -> None:

@@ -1,16 +1,16 @@
-"""``dock report``: the analysis functions on hand-made signals, and the command end to end.
+"""``dock report`` end to end, and its agreement with ``dock evaluate``'s analysis.
 
-- Peaks, settling times (the paper's reading: the last time |x| exceeds 2 % of its peak)
-  and contact episodes are checked against signals whose answers are known in closed
-  form: an exponential, an exponentially decaying sine (crossing found by root finding),
-  a Gaussian bump, a pulse train with a dropped message. The odometry rotation is
-  checked against scipy's rotations. None of this needs rclpy (checked too).
-- End to end: a bag written with the project's writer (known joint bumps, a rotated base
-  with a known twist, two contact episodes, a clutch engaging and releasing, a docking
-  ScenarioEvent) goes through ``dock report`` as a subprocess; the PNGs must be valid
-  images and the JSON summary must give the known peaks, settling times, velocities,
-  contact duration and lock events. The same bag through the sensor topics alone gives
-  the same peaks.
+The analysis modules are unit-tested on hand-made signals in tests/unit/ (test_signals,
+test_episodes, test_response_times, test_summary, test_figures). Here:
+
+- A bag written with the project's writer (known joint bumps, a rotated base with a known
+  twist, two contact episodes, a clutch engaging and releasing, a docking ScenarioEvent)
+  goes through ``dock report`` as a subprocess; the PNGs must be valid images and the JSON
+  summary must give the known peaks, settling times, velocities, contact duration and lock
+  events. The same bag through the sensor topics alone gives the same peaks.
+- ``dock report`` and ``dock evaluate``'s analysis (:func:`dock_tools.evaluation.load_run`,
+  :func:`~dock_tools.evaluation.evaluate_run`) on one bag give the same peaks, settling
+  times and capture time, each equal to the closed-form answer the bag was made with.
 """
 
 from __future__ import annotations
@@ -23,200 +23,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.optimize import brentq
-from scipy.spatial.transform import Rotation
 
-from dock_sim.units import DEG, MM
-from dock_tools.report import (
-    JointSeries,
-    Run,
-    break_gaps,
-    contact_episodes,
-    contact_summary,
-    find_gaps,
-    lock_events,
-    peak,
-    quat_rotate,
-    settling_time,
-    summarize_joints,
-)
-
-# --------------------------------------------------------------------------- peaks
-
-
-def test_peak_is_largest_magnitude_with_sign_and_time() -> None:
-    t = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
-    x = np.array([0.0, 1.0, -3.0, 2.0, np.nan])
-    p = peak(t, x)
-    assert (p.value, p.time, p.signed) == (3.0, 2.0, -3.0)
-    later = peak(t, x, t_from=2.5)
-    assert (later.value, later.time, later.signed) == (2.0, 3.0, 2.0)
-    assert peak(t, x, t_from=10.0) is None
-    with pytest.raises(ValueError):
-        peak(t, x[:3])
-
-
-# ------------------------------------------------------------------------ settling
-
-
-def test_settling_time_of_an_exponential_is_tau_ln_50() -> None:
-    tau = 0.8
-    t = np.arange(0.0, 10.0, 1e-3)
-    ts = settling_time(t, 3.0 * np.exp(-t / tau))
-    assert ts == pytest.approx(tau * math.log(50.0), abs=1e-5)
-    # the fraction is a parameter: 5 % → tau ln 20
-    assert settling_time(t, np.exp(-t / tau), fraction=0.05) == pytest.approx(
-        tau * math.log(20.0), abs=1e-5)
-
-
-def test_settling_time_of_a_decaying_sine() -> None:
-    a, w = 0.5, 2.0 * math.pi  # envelope e^{-0.5 t}, 1 Hz
-
-    def x(t):
-        return np.exp(-a * t) * np.sin(w * t)
-
-    t_peak = math.atan2(w, a) / w  # first maximum: tan(w t) = w / a
-    p = float(x(t_peak))
-    band = 0.02 * p
-    t_env = math.log(1.0 / band) / a  # envelope e^{-a t} = band: |x| ≤ band after it
-    # The true answer: the last root of |x| = band, on the last lobe that leaves the band.
-    lobe = math.floor(t_env * w / math.pi)  # lobes are [k π/w, (k+1) π/w]
-    hi = (lobe + 1) * math.pi / w
-    t_max = (math.atan2(w, a) + lobe * math.pi) / w  # the lobe's extremum
-    if abs(float(x(t_max))) <= band:  # the last lobe stays inside: use the one before
-        hi -= math.pi / w
-        t_max -= math.pi / w
-    exact = brentq(lambda s: abs(float(x(s))) - band, t_max, hi, xtol=1e-12)
-    t = np.arange(0.0, 15.0, 1e-3)
-    ts = settling_time(t, x(t))
-    assert ts == pytest.approx(exact, abs=1e-4)
-    assert t_env - math.pi / w < ts <= t_env
-    assert np.all(np.abs(x(t[t > ts + 1e-3])) <= band)
-    # reading the peak from t_from on gives the same answer here (the peak is after 0)
-    assert settling_time(t, x(t), t_from=0.0) == pytest.approx(exact, abs=1e-4)
-
-
-def test_settling_time_edge_cases() -> None:
-    t = np.arange(0.0, 10.0, 0.01)
-    assert settling_time(t, np.sin(2 * np.pi * t) + 0.5) is None  # never settles
-    assert settling_time(t, np.zeros_like(t)) == 0.0  # identically at the reference
-    step = np.where(t < 9.5, 1.0, 0.0)  # leaves the band 0.5 s before the end
-    assert settling_time(t, step) == pytest.approx(9.5, abs=0.011)
-    assert settling_time(t, step, hold=1.0) is None  # ... which is within hold of it
-    assert settling_time(t, np.full_like(t, 2.0), reference=2.0) == 0.0
-    assert settling_time([], []) is None
-    with pytest.raises(ValueError):
-        settling_time(t, step, fraction=0.0)
-
-
-# ------------------------------------------------------------------------- contact
-
-
-def _pulse_train() -> tuple[np.ndarray, np.ndarray]:
-    """100 Hz stamps at the end of each step; 3 pulses: 5, 1 and 20 samples long."""
-    t = 0.01 * np.arange(1, 1001)
-    w = np.zeros((t.size, 6))
-    w[99:104, 0] = 7.0  # stamps 1.00..1.04: covers 0.99..1.04 → 0.05 s
-    w[299, 4] = -3.0  # stamp 3.00: covers 2.99..3.00 → 0.01 s
-    w[499:519, 2] = 50.0  # stamps 5.00..5.19: covers 4.99..5.19 → 0.20 s
-    w[499:519, 3] = 2.0
-    return t, w
-
-
-def test_contact_episodes_of_a_pulse_train() -> None:
-    t, w = _pulse_train()
-    eps = contact_episodes(t, w)
-    assert [e.samples for e in eps] == [5, 1, 20]
-    assert [e.start for e in eps] == pytest.approx([0.99, 2.99, 4.99])
-    assert [e.end for e in eps] == pytest.approx([1.04, 3.00, 5.19])
-    assert [e.duration for e in eps] == pytest.approx([0.05, 0.01, 0.20])
-    assert eps[0].impulse[0] == pytest.approx(7.0 * 0.05)
-    assert eps[1].impulse[4] == pytest.approx(-3.0 * 0.01)
-    assert eps[2].peak_force == pytest.approx(50.0) and eps[2].peak_torque == 2.0
-    s = contact_summary(eps)
-    assert s["present"] and s["episodes"] == 3
-    assert s["total_duration_s"] == pytest.approx(0.26)
-    assert s["first_start_s"] == pytest.approx(0.99)
-    assert s["last_end_s"] == pytest.approx(5.19)
-    assert s["span_s"] == pytest.approx(4.20)
-
-
-def test_contact_episodes_dropped_message_noise_and_nothing() -> None:
-    t, w = _pulse_train()
-    keep = np.ones(t.size, dtype=bool)
-    keep[509] = False  # one message lost in the middle of the long contact
-    eps = contact_episodes(t[keep], w[keep])
-    assert [e.samples for e in eps] == [5, 1, 19]
-    assert eps[2].duration == pytest.approx(0.20)  # the episode still spans 4.99..5.19
-    # a lost message just before an episode does not stretch it
-    keep[:] = True
-    keep[298] = False
-    assert contact_episodes(t[keep], w[keep])[1].duration == pytest.approx(0.01)
-    noisy = w + 1e-12
-    assert len(contact_episodes(t, noisy)) == 3  # below the threshold
-    none = contact_summary(contact_episodes(t, np.zeros_like(w)))
-    assert not none["present"] and none["episodes"] == 0 and none["total_duration_s"] == 0
-    assert contact_episodes([], np.zeros((0, 6))) == []
-
-
-# -------------------------------------------------------------- rotation, locks, gaps
-
-
-def test_quat_rotate_matches_scipy_and_turns_x_into_y_about_z() -> None:
-    q = np.array([math.cos(math.pi / 4), 0.0, 0.0, math.sin(math.pi / 4)])
-    assert quat_rotate(q, [1.0, 0.0, 0.0]) == pytest.approx([0.0, 1.0, 0.0], abs=1e-15)
-    rng = np.random.default_rng(3)
-    qs = rng.normal(size=(50, 4)) * 3.0  # not normalised on purpose
-    vs = rng.normal(size=(50, 3))
-    ref = Rotation.from_quat(qs[:, [1, 2, 3, 0]]).apply(vs)  # scipy: (x, y, z, w)
-    assert quat_rotate(qs, vs) == pytest.approx(ref, abs=1e-12)
-
-
-def test_lock_events_lists_every_change() -> None:
-    t = np.arange(6.0)
-    s = np.array([[0, 0], [1, 0], [2, 0], [2, np.nan], [2, 3], [0, 3]], dtype=float)
-    ev = [(e.time, e.joint, e.before, e.after)
-          for e in lock_events(t, s, ("gyro_x", "slide_z"))]
-    assert ev == [(1.0, "gyro_x", "released", "engaging"),
-                  (2.0, "gyro_x", "engaging", "engaged"),
-                  (4.0, "slide_z", "released", "slipping"),
-                  (5.0, "gyro_x", "engaged", "released")]
-
-
-def test_gaps_are_found_and_broken() -> None:
-    t = np.concatenate([np.arange(0, 100) * 0.01, 2.0 + np.arange(0, 100) * 0.01])
-    assert find_gaps(t) == [pytest.approx((0.99, 2.0))]
-    tb, yb = break_gaps(t, np.ones((t.size, 2)))
-    assert tb.size == t.size + 1 and np.isnan(yb[100]).all() and np.all(np.diff(tb) > 0)
-    assert find_gaps(np.arange(10.0)) == []
-
-
-def test_joint_summary_against_table1() -> None:
-    t = np.arange(-1.0, 5.0, 0.01)
-    bump = np.exp(-(((t - 1.0) / 0.2) ** 2))
-    joints = {  # gyro_x between control (50) and limited (70); gyro_z above limited
-        "gyro_x": JointSeries("gyro_x", t, 60.0 * DEG * bump, "/joint_states"),
-        "gyro_z": JointSeries("gyro_z", t, -95.0 * DEG * bump, "/joint_states"),
-        "slide_z": JointSeries("slide_z", t, 5.0 * MM * bump, "/joint_states"),
-    }
-    run = Run(bag=Path("x"), time_base="", origin=0.0, origin_label="", joints=joints)
-    s = summarize_joints(run)
-    assert s["gyro_x"]["peak"] == pytest.approx(60.0) and s["gyro_x"]["unit"] == "deg"
-    assert s["gyro_x"]["band"] == "between control and limited amplitude"
-    assert s["gyro_x"]["meets_control_amplitude"] and s["gyro_x"]["within_limited_amplitude"]
-    assert s["gyro_z"]["peak_signed"] == pytest.approx(-95.0)
-    assert s["gyro_z"]["band"] == "above limited amplitude"
-    assert s["slide_z"]["peak"] == pytest.approx(5.0) and s["slide_z"]["unit"] == "mm"
-    assert s["slide_z"]["band"] == "below control amplitude"
-    assert s["slide_z"]["peak_over_control"] == pytest.approx(5.0 / 17.0)
-    # |x| > 2 % of the peak while |t − 1| < 0.2 √ln 50
-    assert s["gyro_x"]["settling_time_s"] == pytest.approx(1.0 + 0.2 * math.sqrt(math.log(50)),
-                                                           abs=2e-3)
-    assert s["gyro_y"]["peak"] is None and s["gyro_y"]["source"] is None
+from dock_sim.units import DEG, MM, displacement_to_paper
 
 
 def test_analysis_imports_no_rclpy() -> None:
-    code = ("import sys, dock_tools.report as r; r.settling_time([0, 1], [1, 0]); "
+    code = ("import sys, dock_tools.report, dock_tools.analysis.summary, "
+            "dock_tools.analysis.markdown, dock_tools.figures.joints, dock_tools.figures.base, "
+            "dock_tools.figures.contact, dock_tools.figures.dampers, "
+            "dock_tools.figures.tradeoff, dock_tools.evaluation as ev; "
+            "from dock_tools.analysis.signals import settling_time; "
+            "settling_time([0, 1], [1, 0]); "
             "assert 'rclpy' not in sys.modules, 'rclpy imported'")
     subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
 
@@ -247,11 +64,27 @@ def _load(tau: float) -> tuple[float, ...]:
     return (0.0,) * 6
 
 
+def _joint_rate_si(tau: float) -> dict[str, float]:
+    """d/dτ of :func:`_joint_si`."""
+    x = _joint_si(tau)
+    return {n: v * -2.0 * (tau - BUMP_AT) / BUMP_WIDTH**2 for n, v in x.items()}
+
+
 def _lock_gyro_x(tau: float) -> int:
     return 0 if tau < 3.0 else 1 if tau < 3.1 else 2 if tau < 6.0 else 0
 
 
-def _write_test_bag(path: Path) -> None:
+#: Lock states (Gyro-X, Gyro-Y, Gyro-Z, Slide-Z) at τ: the Gyro-X clutch engaging at 3 s and
+#: releasing at 6 s; none; all four engaging at 3 s and engaged from 3.1 s on (captured).
+LOCKS = {
+    "gyro_x": lambda tau: [_lock_gyro_x(tau), 0, 0, 0],
+    "none": lambda tau: [0, 0, 0, 0],
+    "captured": lambda tau: [0 if tau < 3.0 else 1 if tau < 3.1 else 2] * 4,
+}
+CAPTURED_AT = 3.1
+
+
+def _write_test_bag(path: Path, locks: str = "gyro_x") -> None:
     """A synthetic run: the topics of sim_node (and a controller), with known answers."""
     from builtin_interfaces.msg import Time
     from geometry_msgs.msg import WrenchStamped
@@ -298,11 +131,12 @@ def _write_test_bag(path: Path) -> None:
         for k in range(int(4.0 * RATE), int(T_END * RATE) + 1):
             t = k / RATE
             tau = round(t - T_SCENARIO, 9)
-            x = _joint_si(tau)
+            x, xd = _joint_si(tau), _joint_rate_si(tau)
             if k == int(T_SCENARIO * RATE):
                 put("/dock/scenario", t, event)
-            js = JointState(name=["slide_z", "gyro_z", "gyro_y", "gyro_x"],  # any order
-                            position=[x["slide_z"], x["gyro_z"], x["gyro_y"], x["gyro_x"]])
+            order = ["slide_z", "gyro_z", "gyro_y", "gyro_x"]  # any order
+            js = JointState(name=order, position=[x[n] for n in order],
+                            velocity=[xd[n] for n in order])
             js.header.stamp = stamp(t)
             put("/joint_states", t, js)
             for name in ("gyro_x", "gyro_y", "gyro_z"):
@@ -329,7 +163,7 @@ def _write_test_bag(path: Path) -> None:
             put("/dock/load", t, load)
             ds = DamperState(joint_names=["gyro_x", "gyro_y", "gyro_z", "slide_z"],
                              commanded_damping=b, damping=b, coil_current=[0.0] * 4,
-                             effort=[0.0] * 4, lock_state=[_lock_gyro_x(tau), 0, 0, 0],
+                             effort=[0.0] * 4, lock_state=LOCKS[locks](tau),
                              lock_effort=[0.0] * 4, dissipated_energy=0.001 * max(tau, 0))
             ds.header.stamp = stamp(t)
             put("/dock/damper_state", t, ds)
@@ -427,3 +261,46 @@ def test_report_from_sensor_topics_and_errors(report_bag: Path, tmp_path: Path) 
                            str(tmp_path / "missing")], capture_output=True, text=True,
                           timeout=60)
     assert proc.returncode == 2 and "no such bag" in proc.stderr
+
+
+# ------------------------------------------------- dock report and dock evaluate agree
+@pytest.mark.parametrize("locks", ["none", "captured"])
+def test_report_and_evaluate_agree_on_one_bag(locks: str, tmp_path: Path) -> None:
+    """The same bag through ``dock report`` (a subprocess) and through ``dock evaluate``'s
+    analysis gives the same peaks, settling times (one definition) and capture time (one
+    definition), each the closed-form answer the bag was made with."""
+    from dock_tools import evaluation as ev
+
+    bag = tmp_path / f"run-{locks}"
+    _write_test_bag(bag, locks=locks)
+    proc = subprocess.run([sys.executable, "-m", "dock_tools.cli", "report", str(bag)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    report = json.loads((bag / "report" / "summary.json").read_text())
+    # dock evaluate: the scenario start it got from /dock/start_scenario, the horizon
+    # up to the end of the record
+    r = ev.evaluate_run(ev.load_run(bag, T_SCENARIO), T_END - T_SCENARIO)
+    assert r["collision_time_s"] == pytest.approx(report["time_origin_abs_s"]) == T_SCENARIO
+    paper = displacement_to_paper(r["peaks"])
+    for j, name in enumerate(PEAKS):
+        assert paper[j] == pytest.approx(report["joints"][name]["peak"], rel=1e-12), name
+        assert paper[j] == pytest.approx(abs(PEAKS[name]), rel=1e-9), name
+    captured = report["dampers"]["state"]["captured_s"]
+    if locks == "none":
+        assert not r["locked"] and r["capture_s"] is None and captured is None
+        for j, name in enumerate(PEAKS):
+            ts = report["joints"][name]["settling_time_s"]
+            assert r["settling_s"][j] == pytest.approx(ts, abs=1e-12), name
+            assert ts == pytest.approx(SETTLING, abs=2e-3), name
+    else:  # locks engaged: the joints are held, dock evaluate reports "locked"
+        assert r["locked"] and r["settling_s"] is None
+        assert r["capture_s"] == pytest.approx(captured, abs=1e-12)
+        assert captured == pytest.approx(CAPTURED_AT, abs=1e-9)
+        assert "captured) at t = 3.100 s" in (bag / "report" / "summary.md").read_text()
+
+
+def test_capture_time_counts_the_message_constant() -> None:
+    from dock_msgs.msg import DamperState
+    from dock_sim.response_times import LOCK_ENGAGED
+
+    assert DamperState.LOCK_ENGAGED == LOCK_ENGAGED

@@ -15,10 +15,9 @@ within a relative tolerance of ``VERIFY_RTOL`` = 1e-3 (the optimiser's integrati
 rtol 3e-7, agrees with ACCURATE to 3e-4 at worst and 1e-5 typically).
 
 :func:`write_report` writes ``study.csv`` (one row per run), ``summary.json``, and the
-figures: ``fig09_fitness.png`` and ``fig10_stiffness.png`` (like the paper's Figs. 9 and
-10), and ``fig11_gyro_x.png`` .. ``fig14_slide_z.png``: the joint histories of the
-runs with the minimum and the maximum fitness, re-simulated accurately (Figs. 11 to 14).
-Plots use the paper's units (deg, mm, N·mm/deg, N/mm); the CSV has both.
+figures it is given (``dock study`` passes :func:`dock_tools.figures.study.write_figures`:
+Figs. 9 to 14, the joint histories of the runs with the minimum and the maximum fitness
+re-simulated by :func:`resimulate`). The CSV has SI and the paper's units.
 """
 
 from __future__ import annotations
@@ -35,7 +34,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dock_controller.fitness import (
-    JOINT_LABELS,
     StiffnessObjective,
     StiffnessProblem,
     StiffnessResult,
@@ -44,7 +42,6 @@ from dock_controller.fitness import (
     is_feasible,
 )
 from dock_controller.pso import PSOSettings
-from dock_sim import parameters as P
 from dock_sim.simulation import ACCURATE, Trajectory, simulate
 from dock_sim.units import displacement_to_paper, stiffness_to_paper
 
@@ -254,105 +251,6 @@ def write_csv(study: Study, path: Path) -> None:
             w.writerow(row)
 
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def plot_fitness(study: Study, path: Path) -> None:
-    """Fig. 9: the fitness of every run, min and max marked, the criterion F_g = 1."""
-    plt = _pyplot()
-    runs = np.array([r.run for r in study.runs])
-    fit = np.array([r.result.fitness if r.result.success else np.nan for r in study.runs])
-    fig, ax = plt.subplots(figsize=(9, 4.5))
-    ax.plot(runs, fit, "-o", ms=3, lw=1, color="tab:blue", label="best F_g of the run")
-    best, worst = study.best(), study.worst()
-    if worst is not None:
-        ax.plot(worst.run, worst.result.fitness, "v", ms=10, color="tab:red",
-                label=f"max fitness: run {worst.run}, F_g = {worst.result.fitness:.4f}")
-    if best is not None:
-        ax.plot(best.run, best.result.fitness, "^", ms=10, color="tab:green",
-                label=f"min fitness: run {best.run}, F_g = {best.result.fitness:.4f}")
-    ax.axhline(1.0, ls="--", color="k", lw=1, label="criterion F_g = 1")
-    ax.set_xlabel("run (seed = first seed + run − 1)")
-    ax.set_ylabel("fitness F_g, eq. (21) [–]")
-    ax.set_title(f"Fig. 9: fitness values of {len(study.runs)} PSO runs")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
-def plot_stiffness(study: Study, path: Path) -> None:
-    """Fig. 10: the optimised stiffness of every run, one panel per joint (paper units)."""
-    plt = _pyplot()
-    runs = np.array([r.run for r in study.runs])
-    k = np.array([stiffness_to_paper(r.result.stiffness) if r.result.success
-                  else np.full(4, np.nan) for r in study.runs])  # fmt: skip
-    lo = stiffness_to_paper(study.problem.lower)
-    hi = stiffness_to_paper(study.problem.upper)
-    best, worst = study.best(), study.worst()
-    fig, axes = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
-    for i, ax in enumerate(axes):
-        ax.plot(runs, k[:, i], "-o", ms=3, lw=1, label=f"{JOINT_LABELS[i]} stiffness")
-        if best is not None:
-            ax.plot(best.run, k[best.run - 1, i], "^", ms=9, color="tab:green",
-                    label="min fitness run")
-        if worst is not None:
-            ax.plot(worst.run, k[worst.run - 1, i], "v", ms=9, color="tab:red",
-                    label="max fitness run")
-        ax.axhline(lo[i], ls=":", color="gray", lw=1, label="search bounds")
-        ax.axhline(hi[i], ls=":", color="gray", lw=1)
-        ax.set_ylabel(f"{JOINT_LABELS[i]} [{PAPER_STIFFNESS_LABELS[i]}]")
-        ax.grid(alpha=0.3)
-        ax.legend(loc="upper right", fontsize=7)
-    axes[-1].set_xlabel("run")
-    axes[0].set_title(f"Fig. 10: torsion/linear spring stiffness of {len(study.runs)} runs")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
-FIGURE_NAMES = ("fig11_gyro_x.png", "fig12_gyro_y.png", "fig13_gyro_z.png", "fig14_slide_z.png")
-
-
-def plot_joint_histories(best: Trajectory, worst: Trajectory, out_dir: Path,
-                         labels: tuple[str, str] = ("min fitness", "max fitness")) -> list[Path]:
-    """Figs. 11 to 14: each joint's displacement under the min and max fitness stiffness."""
-    plt = _pyplot()
-    paths = []
-    limited = displacement_to_paper(P.LIMITED_AMPLITUDE)
-    control = displacement_to_paper(P.CONTROL_AMPLITUDE)
-    for i, name in enumerate(FIGURE_NAMES):
-        fig, ax = plt.subplots(figsize=(9, 4))
-        for traj, label, color in ((best, labels[0], "tab:green"),
-                                   (worst, labels[1], "tab:red")):  # fmt: skip
-            y = displacement_to_paper(traj.joints)[:, i]
-            ax.plot(traj.t, y, lw=0.8, color=color, label=label)
-        ax.axhline(limited[i], ls="--", color="k", lw=0.8, label="± limited amplitude")
-        ax.axhline(-limited[i], ls="--", color="k", lw=0.8)
-        ax.axhline(control[i], ls=":", color="gray", lw=0.8, label="± control amplitude")
-        ax.axhline(-control[i], ls=":", color="gray", lw=0.8)
-        unit = PAPER_DISPLACEMENT_LABELS[i]
-        ax.set_xlabel("time t [s]")
-        ax.set_ylabel(f"{JOINT_LABELS[i]} displacement [{unit}]")
-        ax.set_title(f"Fig. {11 + i}: {JOINT_LABELS[i]} joint vibration displacement "
-                     "under min and max fitness")  # fmt: skip
-        ax.grid(alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8)
-        fig.tight_layout()
-        path = out_dir / name
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-        paths.append(path)
-    return paths
-
-
 def _result_dict(run: StudyRun | None) -> dict[str, object] | None:
     if run is None:
         return None
@@ -405,28 +303,19 @@ def summary(study: Study, files: dict[str, str] | None = None) -> dict[str, obje
     }
 
 
-def write_report(study: Study, out_dir: Path, plots: bool = True) -> dict[str, object]:
-    """CSV, figures and summary.json in ``out_dir``; returns the summary."""
+def write_report(study: Study, out_dir: Path,
+                 figures: Callable[[Study, Path], dict[str, str]] | None = None
+                 ) -> dict[str, object]:
+    """CSV, the figures (``figures(study, out_dir)`` → name → file, e.g.
+    :func:`dock_tools.figures.study.write_figures`; none if None) and summary.json in
+    ``out_dir``; returns the summary."""
     out_dir.mkdir(parents=True, exist_ok=True)
     files: dict[str, str] = {}
     csv_path = out_dir / "study.csv"
     write_csv(study, csv_path)
     files["csv"] = str(csv_path)
-    best, worst = study.best(), study.worst()
-    if plots and best is not None and worst is not None:
-        plot_fitness(study, out_dir / "fig09_fitness.png")
-        plot_stiffness(study, out_dir / "fig10_stiffness.png")
-        files["fig09"] = str(out_dir / "fig09_fitness.png")
-        files["fig10"] = str(out_dir / "fig10_stiffness.png")
-        traj_best = resimulate(best.result.stiffness, study.problem, sample=0.01)
-        traj_worst = resimulate(worst.result.stiffness, study.problem, sample=0.01)
-        paths = plot_joint_histories(
-            traj_best, traj_worst, out_dir,
-            (f"min fitness (run {best.run}, F_g = {best.result.fitness:.4f})",
-             f"max fitness (run {worst.run}, F_g = {worst.result.fitness:.4f})"),
-        )  # fmt: skip
-        for i, p in enumerate(paths):
-            files[f"fig{11 + i}"] = str(p)
+    if figures is not None:
+        files.update(figures(study, out_dir))
     result = summary(study, files)
     with open(out_dir / "summary.json", "w") as fh:
         json.dump(result, fh, indent=2)

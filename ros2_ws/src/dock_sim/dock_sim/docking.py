@@ -45,7 +45,7 @@ from dock_sim.kane_model import (
     make_workspace,
     tip_positions,
 )
-from dock_sim.metrics import capture_time, settling_time
+from dock_sim.response_times import rest_time, settling_time
 from dock_sim.simulation import ACCURATE, IntegratorOptions, Simulator, zero_state
 
 Mode = Literal["rigid", "damping1", "damping2"]
@@ -241,11 +241,10 @@ class DockingRun:
         }
         for i, name in enumerate(joint_names):
             out[f"peak_{name}"] = float(self.peaks[i])
-            ts = settling_time(self.t, self.joints[:, i])
-            # still outside the 2 % band at the end of the run: not settled (None)
-            out[f"settling_{name}_s"] = None if ts is not None and ts >= self.t[-1] else ts
+            out[f"settling_{name}_s"] = settling_time(self.t, self.joints[:, i])
         out["exceeds_limited_amplitude"] = bool(np.any(self.peaks > P.LIMITED_AMPLITUDE))
-        out["capture_time_s"] = capture_time(self.t, self.state[:, [14, 15, 16, 20]])
+        # no capture sequence offline: when the joints come to rest (not a capture time)
+        out["rest_time_s"] = rest_time(self.t, self.state[:, [14, 15, 16, 20]])
         return out
 
 

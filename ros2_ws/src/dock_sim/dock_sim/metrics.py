@@ -1,8 +1,8 @@
-"""Capture metrics: settling, capture time and the base's motion relative to the whole.
+"""The base's motion relative to the whole mechanism after a collision.
 
-* settling time as the paper reads it: the last time |x| exceeds 2 % of its peak;
-* capture time: from the collision until every gyro joint rate stays below 1 deg/s and
-  the slide rate below 1 mm/s for good (internal motion stopped);
+Settling, rest and capture times are defined once, in :mod:`dock_sim.response_times`;
+the settling of the base's relative motion below uses that definition.
+
 * base relative motion: after a collision the system keeps its angular momentum, so
   the base never stops; what settles is the difference between the base's angular
   velocity and ω_rigid = I_sys⁻¹·H, the angular velocity the whole system would have
@@ -18,35 +18,7 @@ from numpy.typing import NDArray
 
 from dock_sim.kane_model import make_workspace, segment_kinematics
 from dock_sim.parameters import TABLE2, MechanismParameters
-
-
-def settling_time(t: NDArray[np.float64], x: NDArray[np.float64], fraction: float = 0.02
-                  ) -> float | None:
-    """The last time |x| exceeds ``fraction`` of its peak [s] (None if x ≡ 0)."""
-    a = np.abs(np.asarray(x, dtype=float))
-    peak = a.max() if a.size else 0.0
-    if peak == 0.0:
-        return None
-    above = np.nonzero(a > fraction * peak)[0]
-    return float(t[above[-1]])
-
-
-def capture_time(
-    t: NDArray[np.float64],
-    rates: NDArray[np.float64],
-    gyro_limit: float = np.deg2rad(1.0),
-    slide_limit: float = 1e-3,
-) -> float | None:
-    """First time after which every gyro rate (S, 3 of rates (S, 4)) stays below 1 deg/s
-    and the slide rate below 1 mm/s for good; None if motion lasts to the end."""
-    limits = np.array([gyro_limit, gyro_limit, gyro_limit, slide_limit])
-    moving = np.any(np.abs(rates) >= limits, axis=1)
-    idx = np.nonzero(moving)[0]
-    if idx.size == 0:
-        return float(t[0])
-    if idx[-1] == len(t) - 1:
-        return None
-    return float(t[idx[-1] + 1])
+from dock_sim.response_times import SETTLING_FRACTION, SETTLING_HOLD_S, settling_time
 
 
 @njit(cache=True)
@@ -107,11 +79,11 @@ def rigid_body_rate(states: NDArray[np.float64], mechanism: MechanismParameters 
 
 
 def base_relative_settling(
-    t: NDArray[np.float64], states: NDArray[np.float64], fraction: float = 0.02,
-    mechanism: MechanismParameters = TABLE2,
+    t: NDArray[np.float64], states: NDArray[np.float64], fraction: float = SETTLING_FRACTION,
+    mechanism: MechanismParameters = TABLE2, hold: float = SETTLING_HOLD_S,
 ) -> tuple[float | None, NDArray[np.float64]]:
-    """Time after which |ω_base − ω_rigid| stays below ``fraction`` of its peak, and
-    that difference (S,) [rad/s]."""
+    """The settling time (:func:`dock_sim.response_times.settling_time`) of
+    |ω_base − ω_rigid|, None if not settled, and that difference (S,) [rad/s]."""
     diff = np.linalg.norm(np.asarray(states)[:, 11:14] - rigid_body_rate(states, mechanism),
                           axis=1)
-    return settling_time(t, diff, fraction), diff
+    return settling_time(t, diff, fraction, hold=hold), diff

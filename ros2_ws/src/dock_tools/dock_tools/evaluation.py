@@ -7,9 +7,15 @@ scenario's start). The paper's units (deg, mm, deg/s, mm/s) appear only in
 :func:`to_paper` and the table.
 
 * joint peaks |x4|, |x5|, |x6|, |x10| against Table 1 (control, limited amplitude);
-* settling time per joint (last time |x| exceeds 2 % of its peak), only when no lock
-  engaged during the run (otherwise the joints were held, "locked");
-* capture time (:func:`dock_sim.metrics.capture_time`) and the joint offsets then;
+* settling time per joint (:func:`dock_sim.response_times.settling_time`, the one
+  definition ``dock report`` uses too: the last time |x| falls through 2 % of its peak,
+  interpolated, None if not settled), only when no lock engaged during the run
+  (otherwise the joints were held, "locked");
+* capture time (:func:`dock_sim.response_times.capture_time`): the first
+  ``/dock/damper_state`` from which all four clutches/brake report engaged to the end of
+  the run, the lock feedback the controller's LOCKING → CAPTURED transition waits for;
+  the joint offsets the locks then hold; and the rest time (every joint rate below
+  1 deg/s, 1 mm/s for good; JSON only);
 * base disturbance: peak |ω_base|, peak |v_base(t) − v_base(t_c)| (world frame), and
   the time after which |ω_base − ω_rigid| stays below 2 % of its peak;
 * energy taken by the dampers and by the locks (last ``/dock/damper_state``);
@@ -28,14 +34,21 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dock_sim.parameters import CONTROL_AMPLITUDE, LIMITED_AMPLITUDE
+from dock_sim.response_times import (
+    SETTLING_FRACTION,
+    SETTLING_HOLD_S,
+    capture_time,
+    rest_time,
+    settling_time,
+)
 from dock_sim.units import DEG, JOINT_NAMES, MM, displacement_to_paper
+from dock_tools.analysis.signals import quat_rotate
 
 Array = NDArray[np.float64]
 
 #: Windows of the lock-jolt comparison [s].
 COLLISION_WINDOW_S = 0.1
 LOCK_WINDOW_S = 0.3
-SETTLING_FRACTION = 0.02
 
 
 # ------------------------------------------------------------------ data of one run
@@ -61,52 +74,40 @@ class RunData:
     phases: list[tuple[float, str]] = field(default_factory=list)  #: controller phases
 
 
-def _stamp(msg: Any) -> float:
-    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-
-
 def load_run(bag: str | Path, start_time: float) -> RunData:
-    """Read one evaluation bag into :class:`RunData` (imports rclpy serialisation)."""
-    from rclpy.serialization import deserialize_message
-
+    """Read one evaluation bag into :class:`RunData` (through
+    :class:`dock_tools.bag.decoded.DecodedBag`, which imports rclpy's serialisation)."""
     from dock_sim import topics
-    from dock_tools.bag.reader import BagReader
-    from dock_tools.bag.schema import import_message_class
+    from dock_tools.bag.decoded import DecodedBag
 
-    reader = BagReader(bag)
-    wanted = [topics.JOINT_STATES, topics.BASE_ODOM, topics.DAMPER_STATE, topics.LOAD,
-              topics.DIAGNOSTICS]
-    present = [t for t in wanted if t in reader.topics]
     js: dict[float, tuple[list[float], list[float]]] = {}
     od: dict[float, list[float]] = {}
     ds: list[tuple[float, list[int], float, float]] = []
     ld: list[tuple[float, list[float]]] = []
     phases: list[tuple[float, str]] = []
-    classes: dict[str, type] = {}
-    for m in reader.messages(present):
-        cls = classes.get(m.type) or classes.setdefault(m.type, import_message_class(m.type))
-        msg = deserialize_message(m.data, cls)
+    for m in DecodedBag(bag).messages([topics.JOINT_STATES, topics.BASE_ODOM,
+                                       topics.DAMPER_STATE, topics.LOAD, topics.DIAGNOSTICS]):
+        msg = m.msg
         if m.topic == topics.JOINT_STATES:
             order = [list(msg.name).index(n) for n in JOINT_NAMES]
-            js[_stamp(msg)] = ([msg.position[i] for i in order],
-                               [msg.velocity[i] for i in order])
+            js[m.stamp] = ([msg.position[i] for i in order], [msg.velocity[i] for i in order])
         elif m.topic == topics.BASE_ODOM:
             p, o, tw = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist
-            od[_stamp(msg)] = [o.w, o.x, o.y, o.z, p.x, p.y, p.z, tw.linear.x, tw.linear.y,
-                               tw.linear.z, tw.angular.x, tw.angular.y, tw.angular.z]
+            od[m.stamp] = [o.w, o.x, o.y, o.z, p.x, p.y, p.z, tw.linear.x, tw.linear.y,
+                           tw.linear.z, tw.angular.x, tw.angular.y, tw.angular.z]
         elif m.topic == topics.DAMPER_STATE:
             locks = list(msg.lock_state) or [0, 0, 0, 0]
-            ds.append((_stamp(msg), [int(v) for v in locks], msg.dissipated_energy,
+            ds.append((m.stamp, [int(v) for v in locks], msg.dissipated_energy,
                        msg.lock_energy))
         elif m.topic == topics.LOAD:
             f = msg.wrench.force
-            ld.append((_stamp(msg), [f.x, f.y, f.z]))
+            ld.append((m.stamp, [f.x, f.y, f.z]))
         elif m.topic == topics.DIAGNOSTICS:
             for st in msg.status:
                 if st.name.startswith("controller_node"):
                     kv = {k.key: k.value for k in st.values}
                     if "phase" in kv and (not phases or phases[-1][1] != kv["phase"]):
-                        phases.append((_stamp(msg), kv["phase"]))
+                        phases.append((m.stamp, kv["phase"]))
     jt = np.array(sorted(js))
     ot = np.array(sorted(od))
     jq = np.array([js[t][0] for t in jt]).reshape(-1, 4)
@@ -126,15 +127,6 @@ def load_run(bag: str | Path, start_time: float) -> RunData:
 
 
 # ------------------------------------------------------------------ pure helpers
-def quat_rotate(quat: Array, v: Array) -> Array:
-    """Rotate body vectors v (S, 3) by unit quaternions (S, 4) w, x, y, z: R(q)·v."""
-    q = np.asarray(quat, dtype=float)
-    v = np.asarray(v, dtype=float)
-    w, u = q[:, :1], q[:, 1:4]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
-
-
 def match_stamps(ta: Array, tb: Array, tol: float = 1e-6) -> tuple[NDArray[np.int64],
                                                                     NDArray[np.int64]]:
     """Indices (ia, ib) of the samples of two sorted stamp arrays that coincide."""
@@ -185,25 +177,23 @@ def joint_peaks(q: Array) -> Array:
     return np.abs(q).max(axis=0) if len(q) else np.full(4, math.nan)
 
 
-def settling_times(t: Array, q: Array, fraction: float = SETTLING_FRACTION
-                   ) -> list[float | None]:
-    """Per joint: the last time |x| exceeds ``fraction`` of its peak (None if x ≡ 0)."""
-    from dock_sim.metrics import settling_time
-
-    return [settling_time(t, q[:, j], fraction) for j in range(q.shape[1])]
+def settling_times(t: Array, q: Array, fraction: float = SETTLING_FRACTION,
+                   hold: float = SETTLING_HOLD_S) -> list[float | None]:
+    """Per joint: :func:`dock_sim.response_times.settling_time` (None = not settled)."""
+    return [settling_time(t, q[:, j], fraction, hold=hold) for j in range(q.shape[1])]
 
 
-def capture(t: Array, q: Array, qd: Array) -> tuple[float | None, Array | None]:
-    """Capture time (every gyro rate < 1 deg/s and slide rate < 1 mm/s for good) and the
-    joint offsets at that time; (None, None) if the joints still move at the end."""
-    from dock_sim.metrics import capture_time
-
-    if len(t) == 0:
-        return None, None
-    tc = capture_time(t, qd)
+def capture(ds_t: Array, lock_state: NDArray[np.int64], t: Array, q: Array, after: float
+            ) -> tuple[float | None, Array | None]:
+    """Capture time (:func:`dock_sim.response_times.capture_time`: the first DamperState
+    at or after ``after`` from which all four locks stay engaged) and the joint offsets
+    then (the first joint sample at or after it); (None, None) if not captured."""
+    tc = capture_time(ds_t, lock_state, t_from=after - 1e-9)
     if tc is None:
         return None, None
-    k = int(np.searchsorted(t, tc))
+    if len(t) == 0:
+        return tc, None
+    k = int(np.searchsorted(t, tc - 1e-9))
     return tc, np.asarray(q[min(k, len(t) - 1)], dtype=float)
 
 
@@ -255,11 +245,6 @@ def window_motion(t: Array, q: Array, t0: float, t1: float) -> float:
     return float(np.sqrt(np.mean((q[sel] / LIMITED_AMPLITUDE) ** 2)))
 
 
-def _settled(ts: float | None, t: Array) -> float | None:
-    """A settling time at the last sample means "not settled within the run": None."""
-    return None if ts is None or (len(t) and ts >= t[-1]) else ts
-
-
 def _opt(x: float | None) -> float | None:
     return None if x is None or not math.isfinite(x) else float(x)
 
@@ -274,9 +259,10 @@ def evaluate_run(run: RunData, duration: float, with_rigid_rate: bool = True) ->
     peaks = joint_peaks(q)
     lock_t = first_lock_time(run.ds_t, run.lock_state, run.start_time)
     locked = lock_t is not None and lock_t <= t_end
-    # a joint still above 2 % at the last sample has not settled within the run: None
-    settle = None if locked else [_settled(s, t) for s in settling_times(t, q)]
-    t_cap, offsets = capture(t, q, qd)
+    # None per joint: not settled within the run (response_times.settling_time)
+    settle = None if locked else settling_times(t, q)
+    d_sel = run.ds_t <= t_end
+    t_cap, offsets = capture(run.ds_t[d_sel] - tc, run.lock_state[d_sel], t, q, 0.0)
 
     om = (run.odom_t >= tc - 0.05) & (run.odom_t <= t_end)
     ot = run.odom_t[om]
@@ -297,11 +283,10 @@ def evaluate_run(run: RunData, duration: float, with_rigid_rate: bool = True) ->
             o_idx = np.nonzero(om)[0][after][ia]
             states = mechanism_states(run.quat[o_idx], run.pos[o_idx], run.v_body[o_idx],
                                       run.w_body[o_idx], q[ib], qd[ib])
-            ts, diff = base_relative_settling(t[ib], states, SETTLING_FRACTION)
-            rel_settle, rel_peak = _settled(ts, t[ib]), float(diff.max())
+            rel_settle, diff = base_relative_settling(t[ib], states, SETTLING_FRACTION)
+            rel_peak = float(diff.max())
     jolt = lock_jolt(ot, w_world, tc, lock_t)
 
-    d_sel = run.ds_t <= t_end
     total = float(run.dissipated[d_sel][-1]) if np.any(d_sel) else math.nan
     lock_e = float(run.lock_energy[d_sel][-1]) if np.any(d_sel) else math.nan
     l_sel = (run.load_t >= run.start_time - 1e-9) & (run.load_t <= t_end)
@@ -318,6 +303,7 @@ def evaluate_run(run: RunData, duration: float, with_rigid_rate: bool = True) ->
         "first_lock_s": None if lock_t is None else lock_t - tc,
         "settling_s": settle,
         "capture_s": _opt(t_cap),
+        "rest_s": _opt(rest_time(t, qd)),
         "capture_offsets": None if offsets is None else offsets.tolist(),
         "base_peak_rate": _opt(peak_w),
         "base_peak_dv": _opt(dv),
@@ -415,48 +401,11 @@ def markdown_table(results: dict[str, dict[str, Any]], docking: bool = False) ->
     lines.append(f"Table 1: control amplitude {'/'.join(f'{v:g}' for v in ctl)}, limited "
                  f"amplitude {'/'.join(f'{v:g}' for v in lim)} (deg ×3, mm); a peak marked "
                  "! exceeds the control amplitude, !! the limited amplitude. Times are "
-                 "after the collision. Jolt ratio: peak base angular acceleration in the "
+                 "after the collision. Capture: the first DamperState from which all four "
+                 "locks report engaged (the controller's LOCKING → CAPTURED). Jolt ratio: "
+                 "peak base angular acceleration in the "
                  f"{LOCK_WINDOW_S:g} s after the first lock engages / in the "
                  f"{COLLISION_WINDOW_S:g} s after the collision (goal ≤ 1). Data: share "
                  "of the /joint_states samples the bag holds, longest gap, controller "
                  "FAILSAFE entries (sensor timeouts) after the collision.")
     return "\n".join(lines)
-
-
-# ------------------------------------------------------------------ trade-off plot
-def plot_tradeoff(path: str | Path, results: dict[str, dict[str, Any]], parameter: str,
-                  scenario: str, duration: float) -> None:
-    """Capture time against peak base angular rate (and, for docking, peak contact
-    force), one labelled point per run; uncaptured runs drawn hollow at the horizon."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    docking = scenario == "docking"
-    fig, axes = plt.subplots(1, 2 if docking else 1, figsize=(12 if docking else 8, 5.5),
-                             squeeze=False)
-    panels = [("base_peak_rate", 1 / DEG, "peak base angular rate [deg/s]")]
-    if docking:
-        panels.append(("peak_contact_force", 1.0, "peak contact force [N]"))
-    for ax, (key, scale, xlabel) in zip(axes[0], panels, strict=True):
-        for label, r in results.items():
-            x = r.get(key)
-            if x is None:
-                continue
-            captured = r["capture_s"] is not None
-            y = r["capture_s"] if captured else r["simulated_s"]
-            ax.plot(x * scale, y, "o", ms=8, mfc="C0" if captured else "none", mec="C0")
-            text = label.split(f"{parameter}=", 1)[-1]
-            ax.annotate(text if captured else text + " (not captured)", (x * scale, y),
-                        textcoords="offset points", xytext=(6, 6), fontsize=8)
-        ax.set_xlabel(xlabel)
-        ax.set_ylabel("capture time after the collision [s]")
-        ax.grid(True, alpha=0.3)
-        ax.set_title(f"capture time vs {xlabel.split(' [')[0]}")
-    mode = next(iter(results.values()))["mode"] if results else ""
-    fig.suptitle(f"Trade-off over {parameter} ({mode}, {scenario}, {duration:g} s simulated)\n"
-                 "hollow marker: not captured within the run", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)

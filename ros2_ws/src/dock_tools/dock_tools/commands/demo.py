@@ -102,19 +102,14 @@ class _Listener:
     def load_bag(self, bag: Path) -> None:
         """Replace the live samples by the recorded ones (the recorder loses nothing;
         a Python subscriber at many times real time may)."""
-        from rclpy.serialization import deserialize_message
-
-        from dock_tools.bag.reader import BagReader
-        from dock_tools.bag.schema import import_message_class
+        from dock_tools.bag.decoded import DecodedBag
 
         names = {name: j for j, name in enumerate(topics.ENCODERS)}
         names[topics.SLIDE_DISPLACEMENT] = 3
         self.samples = {j: [] for j in range(4)}
-        for m in BagReader(bag).messages(list(names)):
-            msg = deserialize_message(m.data, import_message_class(m.type))
-            t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        for m in DecodedBag(bag).messages(list(names)):
             j = names[m.topic]
-            self.samples[j].append((t, msg.displacement if j == 3 else msg.angle))
+            self.samples[j].append((m.stamp, m.msg.displacement if j == 3 else m.msg.angle))
 
     def series(self, t0: float) -> tuple[np.ndarray, np.ndarray]:
         """(S,) times since t0 and (S, 4) joint readings on the common stamps."""
@@ -228,7 +223,7 @@ def main(args: argparse.Namespace) -> int:
         "bag": str(run_dir) if record else None,
     }
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    from dock_tools.plots import plot_joints
+    from dock_tools.figures.joints import plot_joints
 
     plot_joints(run_dir / "joints.png",
                 {"sensors (sim_node topics)": (t, measured), "offline model": (model.t,

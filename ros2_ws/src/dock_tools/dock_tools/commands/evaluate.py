@@ -282,7 +282,9 @@ def main(args: argparse.Namespace) -> int:
     (out / "evaluation.json").write_text(json.dumps(doc, indent=2, default=_json) + "\n")
     print("\n" + text)
     if args.sweep and results:
-        ev.plot_tradeoff(out / "tradeoff.png", results, args.sweep[0], args.scenario,
+        from dock_tools.figures.tradeoff import plot_tradeoff
+
+        plot_tradeoff(out / "tradeoff.png", results, args.sweep[0], args.scenario,
                       args.duration)
         print(f"trade-off plot: {out / 'tradeoff.png'}")
     print(f"written: {out / 'evaluation.md'}, {out / 'evaluation.json'}; bags in "

@@ -93,7 +93,9 @@ def main(args: argparse.Namespace) -> int:
         print(f"dock study: re-checking {len(study.found())} optima by accurate simulation",
               file=sys.stderr)
         verify_study(study)
-    result = write_report(study, args.out, plots=not args.no_plots)
+    from dock_tools.figures.study import write_figures
+
+    result = write_report(study, args.out, figures=None if args.no_plots else write_figures)
     total = time.monotonic() - started
     result["total_wall_s"] = total
     with open(args.out / "summary.json", "w") as fh:
