@@ -42,6 +42,7 @@ EXPECTED_MESSAGES = {
         "header": "std_msgs/Header",
         "damping": F64_SEQ,
         "lock": "sequence<boolean>",
+        "sensor_stamp": "builtin_interfaces/Time",
     },
     "DamperState": {
         "header": "std_msgs/Header",
