@@ -185,7 +185,7 @@ def _throughput(kind: str, n_topics: int, rates: tuple[int, ...], step_s: float,
     env = _env(domain)
     prefix = f"/bench/{kind}{n_topics}"
     topics = _topics(prefix, rates, n_topics)
-    bag = work / f"bag_{kind}_{n_topics}"
+    bag = work / f"bag_{kind}_{n_topics}_{time.monotonic_ns()}"  # a fresh bag per repeat
     if kind == "recorder":
         sub = _start([sys.executable, "-m", "dock_tools.recorder_node", "--ros-args",
                       "-p", f"output:={bag}", "-p", "discovery_period:=0.1",
@@ -225,8 +225,9 @@ def _cpu_share(kind: str, n_topics: int, rate: float, duration: float, work: Pat
     topics = [f"/bench/load_{j}" for j in range(n_topics)]
     log = work / f"cpu_{kind}.log"
     if kind == "recorder":
+        bag = work / f"bag_cpu_{time.monotonic_ns()}"
         sub = _start([sys.executable, "-m", "dock_tools.recorder_node", "--ros-args",
-                      "-p", f"output:={work / 'bag_cpu'}", "-p", "discovery_period:=0.2",
+                      "-p", f"output:={bag}", "-p", "discovery_period:=0.2",
                       "-p", "topics:=[" + ",".join(topics) + "]"], env, log)
         _wait_text(log, "recording to", sub, 60)
     else:
@@ -274,7 +275,9 @@ def main() -> int:
     args = parser.parse_args()
     rates = RATES[::2] if args.quick else RATES
     step_s = 1.0 if args.quick else 2.0
-    domain = 150 + os.getpid() % 60
+    # the caller's isolated domain when it has one (DOCK_TEST_ROS_DOMAIN_ID), else a
+    # pid-derived one
+    domain = int(os.environ.get("DOCK_TEST_ROS_DOMAIN_ID", 150 + os.getpid() % 60))
     summary = []
     with tempfile.TemporaryDirectory(prefix="bench_recorder_") as tmp:
         work = Path(tmp)

@@ -63,8 +63,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sample", type=float, default=0.01, metavar="SECONDS",
                    help="output sample interval [s] (default 0.01)")
     p.add_argument("--output", metavar="FILE.csv", help="write t,x1..x10,y1..y10 (SI) here")
-    p.add_argument("--method", choices=["dopri5", "rk4"], default="dopri5",
-                   help="dopri5: adaptive with error control; rk4: fixed step --dt")
+    p.add_argument("--method", choices=["dop853", "dopri5", "rk4"], default="dopri5",
+                   help="dop853 | dopri5: adaptive with error control; rk4: fixed step --dt")
     p.add_argument("--rtol", type=float, default=1e-8, help="dopri5 relative tolerance")
     p.add_argument("--atol", type=float, default=1e-10, help="dopri5 absolute tolerance")
     p.add_argument("--dt", type=float, default=1e-3, help="rk4 step [s]")
