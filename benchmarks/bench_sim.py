@@ -129,7 +129,7 @@ def main() -> int:
     print(f"\n1. one {HORIZON:g} s simulation of the Section 5.1 case, sampled every "
           f"{SAMPLE * 1e3:g} ms, one thread each")
     ours: dict[str, Callable[[], object]] = {}
-    for method, rtols in (("dop853", (1e-6, 1e-7, 1e-8)), ("dopri5", (1e-7, 1e-8))):
+    for method, rtols in (("dop853", (1e-6, 3e-7, 1e-7, 1e-8)), ("dopri5", (1e-7, 1e-8))):
         for rtol in rtols:
             opt = IntegratorOptions(method=method, rtol=rtol, atol=rtol * 1e-2)
             ours[f"{method} rtol {rtol:g}"] = (
@@ -161,7 +161,7 @@ def main() -> int:
           f"{HORIZON:g} s, peaks only, both cores")
     ref_b = simulate_batch(ks, B, None, HORIZON, options=REFERENCE).peaks
     ours = {}
-    for method, rtols in (("dop853", (1e-6, 1e-7, 1e-8)), ("dopri5", (1e-8,))):
+    for method, rtols in (("dop853", (3e-6, 2e-6, 1e-6, 1e-7)), ("dopri5", (1e-8,))):
         for rtol in rtols:
             opt = IntegratorOptions(method=method, rtol=rtol, atol=rtol * 1e-2)
             ours[f"{method} rtol {rtol:g}"] = (

@@ -312,6 +312,8 @@ def test_energy_decays_with_table3_damping() -> None:
 
 # (load component, the joint the paper says moves: 0 Gyro-X, 1 Gyro-Y, 2 Gyro-Z, 3 Slide-Z)
 FIG16_CASES = [("Fx", 1), ("Fy", 0), ("Fz", 3), ("Mx", 0), ("My", 1), ("Mz", 2)]
+#: Slide-Z peak / tip arc (d4 + d5)·peak|x_main| at 100 N or 100 N·m, Table 6 stiffness, 10 s.
+FIG16_COUPLING_100 = {"Fx": 0.0211, "Fy": 0.0051, "Mx": 0.0227, "My": 0.0807}
 
 
 def _unidirectional_peaks(component: str, magnitude: float) -> np.ndarray:
@@ -351,7 +353,9 @@ def test_fig16_unidirectional_pulse_moves_only_the_named_joint(component: str, m
     assert peaks[10.0][3] / peaks[1.0][3] == pytest.approx(100.0, rel=0.02)
     coupling = {a: p[3] / (GYRO_TO_TIP * p[main]) for a, p in peaks.items()}
     assert coupling[1.0] < 0.002
-    assert coupling[100.0] < 0.1
+    # the measured ratio at 100 N / 100 N·m (the Kane model prints the same figures:
+    # benchmarks/bench_reference.py), not merely a band
+    assert coupling[100.0] == pytest.approx(FIG16_COUPLING_100[component], rel=0.02)
 
 
 # ------------------------------------------------------------------------------------------
