@@ -3,7 +3,7 @@
 #   make demo    run the main job (./dock demo)
 #   make test    the whole test suite with real rclpy + Fast DDS
 #                (PYTEST_ARGS="tests/test_install.py -x" replaces the default "tests")
-#   make lint    ruff check
+#   make lint    ruff check, and ruff format --check of the files already formatted
 #   make bench   benchmarks/run_all.py
 SHELL := /bin/bash
 .SHELLFLAGS := -euo pipefail -c
@@ -11,6 +11,16 @@ ROOT := $(abspath $(dir $(lastword $(MAKEFILE_LIST))))
 SETUP := bash $(ROOT)/scripts/setup.sh
 ENV := cd $(ROOT) && source scripts/env.sh
 LINT_PATHS := $(wildcard $(addprefix $(ROOT)/,ros2_ws/src tests benchmarks))
+# Files in `ruff format` style (pyproject.toml [tool.ruff.format]); the rest of the tree
+# is formatted in one pass later, and then this list becomes $(LINT_PATHS).
+FORMAT_PATHS := $(wildcard $(addprefix $(ROOT)/,\
+  ros2_ws/src/dock_common \
+  ros2_ws/src/dock_sim/dock_sim/scenarios.py ros2_ws/src/dock_sim/dock_sim/tick_wrench.py \
+  ros2_ws/src/dock_sim/dock_sim/docking_session.py ros2_ws/src/dock_sim/dock_sim/sim_settings.py \
+  tests/conftest.py tests/graph/conftest.py tests/graph/probe.py \
+  tests/unit/test_params.py tests/unit/test_scenarios.py tests/unit/test_tick_wrench.py \
+  tests/unit/test_docking_session.py tests/unit/test_sim_settings.py \
+  tests/unit/test_pure_imports.py tests/graph/test_dock_common_node.py))
 PYTEST_ARGS ?=
 
 .PHONY: setup demo test lint bench
@@ -28,7 +38,7 @@ test: setup
 	exit "$$rc"
 
 lint: setup
-	@$(ENV) && ruff check $(LINT_PATHS)
+	@$(ENV) && ruff check $(LINT_PATHS) && ruff format --check $(FORMAT_PATHS)
 
 bench: setup
 	@$(ENV) && if [ -f benchmarks/run_all.py ]; then python benchmarks/run_all.py; \

@@ -5,15 +5,18 @@
   The values go into os.environ, so every spawned process inherits them.
 - ``spawn`` starts a real process in its own session (process group) with its
   output in files, and on teardown stops the whole group: SIGINT, up to 10 s
-  of grace, then SIGKILL. No process outlives its test.
+  of grace, then SIGKILL (dock_common.proc, as the CLI commands do). No process
+  outlives its test.
+
+Layout: tests/unit holds the pure tests (no rclpy imported), tests/graph the tests with
+real nodes (their ``probe`` fixture is in tests/graph/conftest.py), tests/reference
+the independent MuJoCo model.
 """
 
 from __future__ import annotations
 
 import os
 import re
-import signal
-import subprocess
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -21,7 +24,8 @@ from pathlib import Path
 
 import pytest
 
-STOP_GRACE_S = 10.0
+from dock_common import proc as process_group
+from dock_common.proc import STOP_GRACE_S
 
 
 def _run_domain_id() -> int:
@@ -59,11 +63,9 @@ class SpawnedProcess:
         name = re.sub(r"[^A-Za-z0-9_.-]+", "_", Path(str(cmd[0])).name)[:40] or "proc"
         self.stdout_path = log_dir / f"spawn{index:02d}_{name}.stdout"
         self.stderr_path = log_dir / f"spawn{index:02d}_{name}.stderr"
-        popen_kwargs.setdefault("stdin", subprocess.DEVNULL)
-        with open(self.stdout_path, "wb") as out, open(self.stderr_path, "wb") as err:
-            self.popen = subprocess.Popen(
-                self.cmd, stdout=out, stderr=err, start_new_session=True, **popen_kwargs
-            )
+        self.popen = process_group.start(
+            self.cmd, self.stdout_path, stderr_log=self.stderr_path, **popen_kwargs
+        )
 
     @property
     def pid(self) -> int:
@@ -107,27 +109,10 @@ class SpawnedProcess:
         return f"--- stdout ---\n{self.stdout()}\n--- stderr ---\n{self.stderr()}"
 
     def stop(self, grace: float = STOP_GRACE_S) -> int | None:
-        """SIGINT to the process group, up to ``grace`` s, then SIGKILL; returns the exit code."""
-        if self.popen.poll() is None:
-            _signal_group(self.popen.pid, signal.SIGINT)
-            try:
-                self.popen.wait(timeout=grace)
-            except subprocess.TimeoutExpired:
-                pass
-        # Anything left in the group (the process itself or its children) is killed.
-        _signal_group(self.popen.pid, signal.SIGKILL)
-        try:
-            self.popen.wait(timeout=grace)
-        except subprocess.TimeoutExpired:
-            pass
+        """SIGINT to the process group, up to ``grace`` s, then SIGKILL to what is left
+        of the group; returns the exit code."""
+        process_group.stop(self.popen, grace)
         return self.popen.returncode
-
-
-def _signal_group(pgid: int, sig: int) -> None:
-    try:
-        os.killpg(pgid, sig)
-    except (ProcessLookupError, PermissionError):
-        pass
 
 
 @pytest.fixture

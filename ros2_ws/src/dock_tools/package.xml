@@ -7,6 +7,7 @@
   <maintainer email="dock@example.com">dock maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>dock_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>dock_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

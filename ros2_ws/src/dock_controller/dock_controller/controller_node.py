@@ -39,26 +39,24 @@ Run: ``ros2 run dock_controller controller_node --ros-args -p use_sim_time:=true
 from __future__ import annotations
 
 import math
-import signal
 import sys
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
-from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
+from dock_common import topics
+from dock_common.node import DockNode
+from dock_common.node import main as run_node
+from dock_common.paper_tables import MR_DAMPING_MAX, MR_DAMPING_OFF, STIFFNESS_TABLE6
+from dock_common.params import ParameterSet, custom, one_of, param, scalar, vector
+from dock_common.stamps import seconds
 from dock_controller.capture_sequence import CaptureSequence, Phase, SequenceParameters
 from dock_controller.control_laws import (
     BASE_RATE_MODES,
@@ -71,12 +69,10 @@ from dock_controller.control_laws import (
 )
 from dock_controller.rate_estimator import DEFAULT_RESOLUTION, RateEstimator, SampleHistory
 from dock_msgs.msg import DamperCommand, DamperState, EncoderReading, LinearDisplacement
-from dock_sim import topics
-from dock_sim.parameters import MR_DAMPING_MAX, MR_DAMPING_OFF, STIFFNESS_TABLE6
 
 NODE_NAME = "controller_node"
 RELEASE_LOCKS = topics.RELEASE_LOCKS
-"""std_srvs/srv/Trigger: release the clutches and the brake (to move into topics.py)."""
+"""std_srvs/srv/Trigger: release the clutches and the brake."""
 
 SENSOR_QOS = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
 """Sensor subscriptions keep only the newest samples (ROS sensor-data profile): a
@@ -94,26 +90,8 @@ _LAW = LawParameters()
 
 
 # --------------------------------------------------------------------------- parameters
-Check = Callable[[Any], str | None]
-
-
-def _vector(lo: float = 0.0, hi: float = math.inf, *, strict: bool = False) -> Check:
-    def check(value: Any) -> str | None:
-        v = list(value)
-        if len(v) != 4:
-            return f"needs exactly 4 values (Gyro-X, Gyro-Y, Gyro-Z, Slide-Z), got {len(v)}"
-        if not all(math.isfinite(x) for x in v):
-            return f"values must be finite, got {v}"
-        if any(x < lo or (strict and x == lo) or x > hi for x in v):
-            return f"values must be {'>' if strict else '>='} {lo:g}" + (
-                f" and <= {hi:g}" if math.isfinite(hi) else "") + f", got {v}"
-        return None
-
-    return check
-
-
 def _in_mr_range(value: Any) -> str | None:
-    problem = _vector()(value)
+    problem = _FOUR(value)
     if problem is not None:
         return problem
     v = np.asarray(value, dtype=float)
@@ -121,21 +99,6 @@ def _in_mr_range(value: Any) -> str | None:
         return (f"values must lie in the MR dampers' range [{_fmt(MR_DAMPING_OFF)}] .. "
                 f"[{_fmt(MR_DAMPING_MAX)}], got {v.tolist()}")
     return None
-
-
-def _scalar(lo: float, hi: float, *, strict_lo: bool = False) -> Check:
-    def check(value: Any) -> str | None:
-        ok = math.isfinite(value) and (value > lo if strict_lo else value >= lo) and value <= hi
-        return None if ok else f"must be in {'(' if strict_lo else '['}{lo:g}, {hi:g}], got {value}"
-
-    return check
-
-
-def _one_of(choices: tuple[str, ...]) -> Check:
-    def check(value: Any) -> str | None:
-        return None if value in choices else f"must be one of {list(choices)}, got {value!r}"
-
-    return check
 
 
 def _fmt(v: Any) -> str:
@@ -146,158 +109,139 @@ def _floats(v: Any) -> list[float]:
     return [float(x) for x in np.asarray(v, dtype=float).reshape(-1)]
 
 
-@dataclass(frozen=True)
-class ParamSpec:
-    """One node parameter: declared once with default, description, range and check."""
-
-    name: str
-    default: Any
-    description: str
-    check: Check | None = None
-    float_range: tuple[float, float] | None = None
-    constraints: str = ""
-
-    def descriptor(self) -> ParameterDescriptor:
-        d = ParameterDescriptor(description=self.description,
-                                additional_constraints=self.constraints)
-        if self.float_range is not None:
-            d.floating_point_range = [FloatingPointRange(
-                from_value=self.float_range[0], to_value=self.float_range[1])]
-        return d
-
-
 ORDER = "order Gyro-X, Gyro-Y, Gyro-Z, Slide-Z"
 MR = "4 values inside [MR_DAMPING_OFF, MR_DAMPING_MAX]"
 
-PARAMETERS: tuple[ParamSpec, ...] = (
-    ParamSpec("mode", DEFAULT_MODE,
-              "Law used in STABILISING: passive_damping1 | passive_damping2 (Table 9) | passive "
-              "(passive_damping) | skyhook | skyhook_on_off (Karnopp 1974) | groundhook "
-              "(Valasek 1997) | balance (Rakheja & Sankar 1985) | lyapunov (Leitmann 1994).",
-              _one_of(MODES), constraints="one of " + ", ".join(MODES)),
-    ParamSpec("rate", 100.0, "Command rate [Hz] on the node's clock (simulated time with "
-              "use_sim_time).", _scalar(1.0, 2000.0), float_range=(1.0, 2000.0)),
-    ParamSpec("stiffness", _floats(STIFFNESS_TABLE6),
-              f"Joint springs K of the linearised model, {ORDER}: [N*m/rad] x3, [N/m]. "
-              "Default Table 6.", _vector(strict=True), constraints="4 finite values > 0"),
-    ParamSpec("passive_damping", _floats(CRITICAL_DAMPING),
-              f"Coefficients of mode 'passive', {ORDER}: [N*m*s/rad] x3, [N*s/m]. Default: "
-              "critical damping of the linearised joints.", _in_mr_range, constraints=MR),
-    ParamSpec("skyhook_gain", _floats(_LAW.skyhook_gain),
-              f"Skyhook gain c_sky, {ORDER}: [N*m*s/rad] x3, [N*s/m]. Default: critical damping.",
-              _vector(), constraints="4 finite values >= 0"),
-    ParamSpec("groundhook_gain", _floats(_LAW.groundhook_gain),
-              f"Groundhook gain c_g, {ORDER}: [N*m*s/rad] x3, [N*s/m]. Default: 25 x critical "
-              "(the base turns back at about 4 % of the Gyro-X/Y rates).",
-              _vector(), constraints="4 finite values >= 0"),
-    ParamSpec("lyapunov_zeta", _LAW.lyapunov_zeta,
-              "Nominal damping ratio of the linearised joint model that sets the Lyapunov "
-              "matrix P (dimensionless).", _scalar(0.0, 1000.0, strict_lo=True),
-              float_range=(0.0, 1000.0)),
-    ParamSpec("collision_rate_threshold", _floats(_SEQ.collision_rate),
-              f"A joint rate above this starts BUFFERING (collision detected), {ORDER}: "
-              "[rad/s] x3, [m/s].", _vector(strict=True), constraints="4 finite values > 0"),
-    ParamSpec("lock_rate_threshold", _floats(_SEQ.lock_rate),
-              f"Every joint rate below this for hold_time starts LOCKING, {ORDER}: [rad/s] x3, "
-              "[m/s]; below collision_rate_threshold.", _vector(strict=True),
-              constraints="4 finite values > 0, below collision_rate_threshold"),
-    ParamSpec("buffer_time", _SEQ.buffer_time,
-              "Time in BUFFERING (off-state damping during the collision) [s].",
-              _scalar(0.0, 10.0), float_range=(0.0, 10.0)),
-    ParamSpec("hold_time", _SEQ.hold_time,
-              "How long every joint rate must stay below lock_rate_threshold before LOCKING "
-              "(and before RELEASED returns to STANDBY) [s].", _scalar(0.0, 60.0),
-              float_range=(0.0, 60.0)),
-    ParamSpec("lock_engage_time", _SEQ.lock_engage_time,
-              "LOCKING -> CAPTURED after this time [s] unless DamperState reports the locks "
-              "engaged earlier.", _scalar(0.0, 10.0), float_range=(0.0, 10.0)),
-    ParamSpec("auto_lock", True,
-              "Engage the clutches and the brake once the joints are at rest (false: stay in "
-              "STABILISING)."),
-    ParamSpec("sensor_timeout", _SEQ.sensor_timeout,
-              "FAILSAFE when a joint sensor has been silent this long [s] (steady clock).",
-              _scalar(0.01, 60.0), float_range=(0.01, 60.0)),
-    ParamSpec("failsafe_damping", _floats(_SEQ.failsafe_damping),
-              f"Damping commanded in FAILSAFE (locks are kept as they were), {ORDER}: "
-              "[N*m*s/rad] x3, [N*s/m]. Default: critical damping of the linearised joints.",
-              _in_mr_range, constraints=MR),
-    ParamSpec("use_base_rate", True,
-              f"Use the base angular rate from {topics.BASE_ODOM} (twist.angular) in the "
-              "skyhook and groundhook laws (false: taken as zero)."),
-    ParamSpec("rate_filter_bandwidth", 10.0,
-              "Bandwidth of the joint rate estimator (Kalman filter) [Hz].",
-              _scalar(0.1, 1000.0), float_range=(0.1, 1000.0)),
-    ParamSpec("sensor_period", 0.01,
-              "Nominal interval of the joint sensor samples [s] (sim_node: 1/sensor_rate); "
-              "sets the rate filter's process noise, and 10 periods are the longest gap the "
-              "filter bridges.", _scalar(1e-4, 1.0), float_range=(1e-4, 1.0)),
-    ParamSpec("measurement_noise_std", [0.0] * 4,
-              f"Sensor noise besides quantisation, {ORDER}: [rad] x3, [m].",
-              _vector(), constraints="4 finite values >= 0"),
-)
-PARAMETER_SPECS: dict[str, ParamSpec] = {p.name: p for p in PARAMETERS}
+LABELS = "Gyro-X, Gyro-Y, Gyro-Z, Slide-Z"
+_FOUR = vector(4, lo=0.0, labels=LABELS)
+_POSITIVE4 = vector(4, lo=0.0, strict_lo=True, labels=LABELS)
 
 
-def validate_parameters(changed: dict[str, Any], current: dict[str, Any]) -> str | None:
-    """Why the changed values cannot be applied on top of current, or None."""
-    for name, value in changed.items():
-        spec = PARAMETER_SPECS.get(name)
-        if spec is None or spec.check is None:
-            continue
-        problem = spec.check(value)
-        if problem is not None:
-            return f"{name}: {problem}"
-    merged = {**current, **changed}
+@dataclass(frozen=True)
+class ControllerSettings:
+    """Every controller_node parameter (SI units, radians)."""
+
+    mode: str = param(
+        DEFAULT_MODE,
+        "Law used in STABILISING: passive_damping1 | passive_damping2 (Table 9) | passive "
+        "(passive_damping) | skyhook | skyhook_on_off (Karnopp 1974) | groundhook "
+        "(Valasek 1997) | balance (Rakheja & Sankar 1985) | lyapunov (Leitmann 1994).",
+        one_of(*MODES))
+    rate: float = param(
+        100.0, "Command rate [Hz] on the node's clock (simulated time with use_sim_time).",
+        scalar(1.0, 2000.0))
+    stiffness: tuple[float, ...] = param(
+        _floats(STIFFNESS_TABLE6),
+        f"Joint springs K of the linearised model, {ORDER}: [N*m/rad] x3, [N/m]. "
+        "Default Table 6.", _POSITIVE4)
+    passive_damping: tuple[float, ...] = param(
+        _floats(CRITICAL_DAMPING),
+        f"Coefficients of mode 'passive', {ORDER}: [N*m*s/rad] x3, [N*s/m]. Default: "
+        "critical damping of the linearised joints.", custom(_in_mr_range, MR))
+    skyhook_gain: tuple[float, ...] = param(
+        _floats(_LAW.skyhook_gain),
+        f"Skyhook gain c_sky, {ORDER}: [N*m*s/rad] x3, [N*s/m]. Default: critical damping.",
+        _FOUR)
+    groundhook_gain: tuple[float, ...] = param(
+        _floats(_LAW.groundhook_gain),
+        f"Groundhook gain c_g, {ORDER}: [N*m*s/rad] x3, [N*s/m]. Default: 25 x critical "
+        "(the base turns back at about 4 % of the Gyro-X/Y rates).", _FOUR)
+    lyapunov_zeta: float = param(
+        _LAW.lyapunov_zeta,
+        "Nominal damping ratio of the linearised joint model that sets the Lyapunov "
+        "matrix P (dimensionless).", scalar(0.0, 1000.0, strict_lo=True))
+    collision_rate_threshold: tuple[float, ...] = param(
+        _floats(_SEQ.collision_rate),
+        f"A joint rate above this starts BUFFERING (collision detected), {ORDER}: "
+        "[rad/s] x3, [m/s].", _POSITIVE4)
+    lock_rate_threshold: tuple[float, ...] = param(
+        _floats(_SEQ.lock_rate),
+        f"Every joint rate below this for hold_time starts LOCKING, {ORDER}: [rad/s] x3, "
+        "[m/s]; below collision_rate_threshold.",
+        vector(4, lo=0.0, strict_lo=True, labels=LABELS,
+               constraints="4 finite values > 0, below collision_rate_threshold"))
+    buffer_time: float = param(
+        _SEQ.buffer_time, "Time in BUFFERING (off-state damping during the collision) [s].",
+        scalar(0.0, 10.0))
+    hold_time: float = param(
+        _SEQ.hold_time,
+        "How long every joint rate must stay below lock_rate_threshold before LOCKING "
+        "(and before RELEASED returns to STANDBY) [s].", scalar(0.0, 60.0))
+    lock_engage_time: float = param(
+        _SEQ.lock_engage_time,
+        "LOCKING -> CAPTURED after this time [s] unless DamperState reports the locks "
+        "engaged earlier.", scalar(0.0, 10.0))
+    auto_lock: bool = param(
+        True, "Engage the clutches and the brake once the joints are at rest (false: stay in "
+        "STABILISING).")
+    sensor_timeout: float = param(
+        _SEQ.sensor_timeout,
+        "FAILSAFE when a joint sensor has been silent this long [s] (steady clock).",
+        scalar(0.01, 60.0))
+    failsafe_damping: tuple[float, ...] = param(
+        _floats(_SEQ.failsafe_damping),
+        f"Damping commanded in FAILSAFE (locks are kept as they were), {ORDER}: "
+        "[N*m*s/rad] x3, [N*s/m]. Default: critical damping of the linearised joints.",
+        custom(_in_mr_range, MR))
+    use_base_rate: bool = param(
+        True, f"Use the base angular rate from {topics.BASE_ODOM} (twist.angular) in the "
+        "skyhook and groundhook laws (false: taken as zero).")
+    rate_filter_bandwidth: float = param(
+        10.0, "Bandwidth of the joint rate estimator (Kalman filter) [Hz].",
+        scalar(0.1, 1000.0))
+    sensor_period: float = param(
+        0.01,
+        "Nominal interval of the joint sensor samples [s] (sim_node: 1/sensor_rate); "
+        "sets the rate filter's process noise, and 10 periods are the longest gap the "
+        "filter bridges.", scalar(1e-4, 1.0))
+    measurement_noise_std: tuple[float, ...] = param(
+        [0.0] * 4, f"Sensor noise besides quantisation, {ORDER}: [rad] x3, [m].", _FOUR)
+
+
+def _check_thresholds(settings: ControllerSettings) -> str | None:
     try:
-        sequence_parameters(merged)
+        sequence_parameters(settings)
     except ValueError as err:
         return f"lock_rate_threshold/collision_rate_threshold: {err}"
     return None
 
 
-def sequence_parameters(values: dict[str, Any]) -> SequenceParameters:
+def sequence_parameters(p: ControllerSettings) -> SequenceParameters:
     return SequenceParameters(
-        collision_rate=np.array(values["collision_rate_threshold"], dtype=float),
-        buffer_time=float(values["buffer_time"]),
-        lock_rate=np.array(values["lock_rate_threshold"], dtype=float),
-        hold_time=float(values["hold_time"]),
-        lock_engage_time=float(values["lock_engage_time"]),
-        auto_lock=bool(values["auto_lock"]),
-        sensor_timeout=float(values["sensor_timeout"]),
-        failsafe_damping=np.array(values["failsafe_damping"], dtype=float),
+        collision_rate=np.array(p.collision_rate_threshold, dtype=float),
+        buffer_time=float(p.buffer_time),
+        lock_rate=np.array(p.lock_rate_threshold, dtype=float),
+        hold_time=float(p.hold_time),
+        lock_engage_time=float(p.lock_engage_time),
+        auto_lock=bool(p.auto_lock),
+        sensor_timeout=float(p.sensor_timeout),
+        failsafe_damping=np.array(p.failsafe_damping, dtype=float),
     )
 
 
-def law_parameters(values: dict[str, Any]) -> LawParameters:
+def law_parameters(p: ControllerSettings) -> LawParameters:
     return LawParameters(
-        passive_damping=np.array(values["passive_damping"], dtype=float),
-        skyhook_gain=np.array(values["skyhook_gain"], dtype=float),
-        groundhook_gain=np.array(values["groundhook_gain"], dtype=float),
-        lyapunov_zeta=float(values["lyapunov_zeta"]),
-        stiffness=np.array(values["stiffness"], dtype=float),
+        passive_damping=np.array(p.passive_damping, dtype=float),
+        skyhook_gain=np.array(p.skyhook_gain, dtype=float),
+        groundhook_gain=np.array(p.groundhook_gain, dtype=float),
+        lyapunov_zeta=float(p.lyapunov_zeta),
+        stiffness=np.array(p.stiffness, dtype=float),
     )
 
 
-def _stamp(msg: Any) -> float:
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+PARAMETERS: ParameterSet[ControllerSettings] = ParameterSet(
+    ControllerSettings, node=NODE_NAME, check=_check_thresholds)
 
 
 # --------------------------------------------------------------------------- node
-class ControllerNode(Node):
+class ControllerNode(DockNode[ControllerSettings]):
     """Commands the MR dampers and locks from the joint sensors (module docstring)."""
 
     def __init__(self) -> None:
-        super().__init__(NODE_NAME)
-        for p in PARAMETERS:
-            self.declare_parameter(p.name, p.default, p.descriptor())
-        self._p: dict[str, Any] = {p.name: self.get_parameter(p.name).value for p in PARAMETERS}
-        problem = validate_parameters(self._p, {})
-        if problem is not None:
-            raise ValueError(f"invalid parameter {problem}")
-
+        super().__init__(NODE_NAME, PARAMETERS)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._law = law_parameters(self._p)
-        self._seq = CaptureSequence(sequence_parameters(self._p), wall=self._wall())
+        self._law = law_parameters(self.settings)
+        self._seq = CaptureSequence(sequence_parameters(self.settings), wall=self._wall())
         self._make_estimator()
         self._arrival = np.full(4, -math.inf)  # steady time of each sensor's latest sample
         self._omega = SampleHistory()  # base angular rate (base_link axes) by stamp
@@ -322,10 +266,8 @@ class ControllerNode(Node):
         self._watchdog_timer = None
         self._schedule()
         self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics, clock=self._steady)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.add_post_set_parameters_callback(self._on_parameters_set)
         self.get_logger().info(
-            f"controller_node ready: mode {self._p['mode']}, {self._p['rate']:g} Hz, phase "
+            f"controller_node ready: mode {self.settings.mode}, {self.settings.rate:g} Hz, phase "
             f"{self._seq.phase.value}; release service {RELEASE_LOCKS}")
 
     # ----------------------------------------------------------------- set-up helpers
@@ -337,7 +279,7 @@ class ControllerNode(Node):
     def _update_subscriptions(self) -> None:
         """Subscribe the base odometry and the lock feedback only while they are used (each
         arrives at the sensor rate: 6 topics instead of 4 would cost a third more CPU)."""
-        want_odom = bool(self._p["use_base_rate"]) and self._p["mode"] in BASE_RATE_MODES
+        want_odom = bool(self.settings.use_base_rate) and self.settings.mode in BASE_RATE_MODES
         if want_odom and self._sub_odom is None:
             self._sub_odom = self.create_subscription(Odometry, topics.BASE_ODOM,
                                                       self._on_odometry, SENSOR_QOS)
@@ -354,10 +296,10 @@ class ControllerNode(Node):
             self._sub_state, self._lock_feedback = None, None
 
     def _make_estimator(self) -> None:
-        period = float(self._p["sensor_period"])
+        period = float(self.settings.sensor_period)
         self._est = RateEstimator(
-            resolution=DEFAULT_RESOLUTION, bandwidth_hz=float(self._p["rate_filter_bandwidth"]),
-            noise_std=np.array(self._p["measurement_noise_std"], dtype=float),
+            resolution=DEFAULT_RESOLUTION, bandwidth_hz=float(self.settings.rate_filter_bandwidth),
+            noise_std=np.array(self.settings.measurement_noise_std, dtype=float),
             nominal_dt=period, max_gap=MAX_GAP_PERIODS * period)
         self._rate_delay = float(np.mean(self._est.rate_delay))
 
@@ -365,7 +307,7 @@ class ControllerNode(Node):
         for timer in (self._control_timer, self._watchdog_timer):
             if timer is not None:
                 self.destroy_timer(timer)
-        period = 1.0 / float(self._p["rate"])
+        period = 1.0 / float(self.settings.rate)
         self._control_timer = self.create_timer(period, self._on_control)
         self._watchdog_timer = self.create_timer(period, self._on_watchdog, clock=self._steady)
 
@@ -373,7 +315,7 @@ class ControllerNode(Node):
     def _sample(self, i: int, msg: Any, value: float, resolution: float) -> None:
         if resolution > 0.0 and math.isfinite(resolution):
             self._est.set_resolution(i, resolution)
-        self._est.update_one(i, _stamp(msg), value)
+        self._est.update_one(i, seconds(msg), value)
         self._arrival[i] = self._wall()
 
     def _on_encoder(self, i: int, msg: EncoderReading) -> None:
@@ -385,7 +327,7 @@ class ControllerNode(Node):
 
     def _on_odometry(self, msg: Odometry) -> None:
         w = msg.twist.twist.angular
-        self._omega.push(_stamp(msg), (w.x, w.y, w.z))
+        self._omega.push(seconds(msg), (w.x, w.y, w.z))
         self._omega_arrival = self._wall()
 
     def _on_damper_state(self, msg: DamperState) -> None:
@@ -394,7 +336,7 @@ class ControllerNode(Node):
             self._feedback_arrival = self._wall()
 
     def _fresh(self, arrival: float) -> bool:
-        return self._wall() - arrival <= float(self._p["sensor_timeout"])
+        return self._wall() - arrival <= float(self.settings.sensor_timeout)
 
     # ----------------------------------------------------------------- control
     def _base_rate(self, t: float | None = None) -> np.ndarray | None:
@@ -403,7 +345,7 @@ class ControllerNode(Node):
         Read at the joint rate estimate's delay behind t, so that the carrier rate and
         the joint rate refer to the same instant (their ratio is what skyhook and
         groundhook use)."""
-        if not (self._p["use_base_rate"] and len(self._omega)
+        if not (self.settings.use_base_rate and len(self._omega)
                 and self._fresh(self._omega_arrival)):
             return None
         if t is None:
@@ -418,7 +360,7 @@ class ControllerNode(Node):
         t = float(np.max(self._est.stamp))
         q, qd = self._est.predict(t)
         carrier = carrier_rates(q, qd, self._base_rate(t))
-        return t, qd, command(self._p["mode"], q, qd, carrier, self._law)
+        return t, qd, command(self.settings.mode, q, qd, carrier, self._law)
 
     def _on_control(self) -> None:
         now = self._law_now()
@@ -427,7 +369,7 @@ class ControllerNode(Node):
         t, qd, law = now
         feedback = self._lock_feedback if self._fresh(self._feedback_arrival) else None
         before = self._seq.phase
-        cmd = self._seq.step(t, qd, law, passive=self._p["mode"] in PASSIVE_MODES,
+        cmd = self._seq.step(t, qd, law, passive=self.settings.mode in PASSIVE_MODES,
                              locks_engaged=feedback)
         self._publish(cmd)
         if cmd.phase is not before:
@@ -460,10 +402,10 @@ class ControllerNode(Node):
 
     # ----------------------------------------------------------------- diagnostics
     def _publish_diagnostics(self) -> None:
-        seq, mode = self._seq, self._p["mode"]
+        seq, mode = self._seq, self.settings.mode
         status = DiagnosticStatus(name=f"{NODE_NAME}: capture sequence",
                                   hardware_id="dock_controller")
-        base_missing = (mode in BASE_RATE_MODES and self._p["use_base_rate"]
+        base_missing = (mode in BASE_RATE_MODES and self.settings.use_base_rate
                         and self._base_rate() is None)
         if seq.phase is Phase.FAILSAFE:
             status.level = DiagnosticStatus.WARN
@@ -505,65 +447,29 @@ class ControllerNode(Node):
         now = self._law_now()
         if now is not None or self._seq.phase is Phase.FAILSAFE:  # the locks open now
             law = now[2] if now is not None else MR_DAMPING_OFF
-            self._publish(self._seq.command(law, passive=self._p["mode"] in PASSIVE_MODES))
+            self._publish(self._seq.command(law, passive=self.settings.mode in PASSIVE_MODES))
         if self._seq.phase is not before:
             self._phase_changed(before)
         self.get_logger().info(f"release_locks: {response.message}")
         return response
 
     # ----------------------------------------------------------------- parameters
-    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        problem = validate_parameters({p.name: p.value for p in params}, self._p)
-        if problem is not None:
-            self.get_logger().warning(f"parameter change refused: {problem}")
-            return SetParametersResult(successful=False, reason=problem)
-        return SetParametersResult(successful=True)
-
-    def _on_parameters_set(self, params: list[Parameter]) -> None:
-        changed = {p.name for p in params if p.name in PARAMETER_SPECS}
-        for p in params:
-            if p.name in PARAMETER_SPECS:
-                self._p[p.name] = p.value
-        if not changed:
-            return
-        self._law = law_parameters(self._p)
-        self._seq.params = sequence_parameters(self._p)
+    def on_parameters_changed(self, changed: frozenset[str], before: ControllerSettings) -> None:
+        self._law = law_parameters(self.settings)
+        self._seq.params = sequence_parameters(self.settings)
         if changed & {"rate_filter_bandwidth", "sensor_period", "measurement_noise_std"}:
             self._make_estimator()
         if changed & {"mode", "use_base_rate"}:
             self._update_subscriptions()
         if "rate" in changed:
             self._schedule()
-        self.get_logger().info(f"parameters applied: {sorted(changed)} (mode {self._p['mode']})")
-
-
-def _ignore_signal(signum: int, frame: object) -> None:
-    """Python-level SIGINT handler: nothing to do, rclpy has shut the context down."""
+        self.get_logger().info(f"parameters applied: {sorted(changed)} (mode {self.settings.mode})")
 
 
 def main(args: list[str] | None = None) -> int:
-    """Entry point: init, spin, clean exit on Ctrl-C or SIGTERM (exit code 0)."""
-    argv = sys.argv if args is None else args
-    signal.signal(signal.SIGINT, _ignore_signal)
-    rclpy.init(args=argv)
-    node = None
-    code = 0
-    try:
-        node = ControllerNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, ParameterException) as err:  # invalid start-up parameters
-        print(f"{NODE_NAME}: {err}", file=sys.stderr)
-        code = 2
-    except Exception:
-        if rclpy.ok():  # a signal can interrupt a publish: that is a clean exit
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    """Entry point: init, spin, clean exit on Ctrl-C or SIGTERM (exit code 0); exit code 2
+    for invalid parameters."""
+    return run_node(ControllerNode, args, name=NODE_NAME, parameters=PARAMETERS)
 
 
 if __name__ == "__main__":

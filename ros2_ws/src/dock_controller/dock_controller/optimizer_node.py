@@ -33,7 +33,6 @@ sim_node client have MutuallyExclusive groups of their own.
 
 from __future__ import annotations
 
-import math
 import sys
 import threading
 from collections.abc import Callable
@@ -41,23 +40,19 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import rclpy
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    SetParametersResult,
-)
 from rcl_interfaces.srv import SetParameters
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
-from rclpy.node import Node
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_services_default
 from rclpy.service_introspection import ServiceIntrospectionState
 from std_srvs.srv import Trigger
 
+from dock_common import topics
+from dock_common.node import DockNode
+from dock_common.node import main as run_node
+from dock_common.params import ParameterSet, integer, one_of, param, scalar, vector
 from dock_controller.fitness import (
     DEFAULT_FEASIBILITY_MARGIN,
     DEFAULT_STAGE_ENDS,
@@ -74,7 +69,6 @@ from dock_controller.fitness import (
 from dock_controller.pso import DEFAULT_VELOCITY_CLAMP, IterationReport
 from dock_msgs.msg import OptimizationProgress
 from dock_msgs.srv import OptimizeStiffness
-from dock_sim import topics
 
 NODE_NAME = "optimizer_node"
 CANCEL_SERVICE = topics.OPTIMIZE_STIFFNESS_CANCEL
@@ -82,85 +76,54 @@ CANCEL_SERVICE = topics.OPTIMIZE_STIFFNESS_CANCEL
 
 
 @dataclass(frozen=True)
-class ParamSpec:
-    """One node parameter, declared once with default, description and range."""
+class OptimizerSettings:
+    """Every optimizer_node parameter: limits on requests and the search's fixed settings."""
 
-    name: str
-    default: Any
-    description: str
-    float_range: tuple[float, float] | None = None
-    int_range: tuple[int, int] | None = None
-    choices: tuple[str, ...] = ()
+    max_swarm_size: int = param(
+        MAX_SWARM_SIZE, "Largest swarm_size a request may ask for (larger ones are refused).",
+        integer(1, 100_000))
+    max_iterations_limit: int = param(
+        MAX_ITERATIONS, "Largest max_iterations a request may ask for.", integer(1, 1_000_000))
+    max_horizon: float = param(
+        MAX_HORIZON, "Longest simulated horizon a request may ask for [s].",
+        scalar(0.01, 36_000.0))
+    velocity_clamp: float = param(
+        DEFAULT_VELOCITY_CLAMP,
+        "PSO velocity limit as a fraction of (upper_bound - lower_bound).", scalar(1e-3, 1.0))
+    feasibility_margin: float = param(
+        DEFAULT_FEASIBILITY_MARGIN,
+        "Relative safety margin below the Table 1 limited amplitudes (0.001 = 0.1 %).",
+        scalar(0.0, 0.1))
+    stage_ends: tuple[float, ...] = param(
+        list(DEFAULT_STAGE_ENDS),
+        "Times [s] at which particles that already exceeded a limited amplitude are "
+        "dropped from the rest of the horizon (empty: one stage).",
+        vector(None, lo=0.0, strict_lo=True, constraints="positive finite times [s]"))
+    convergence_check: str = param(
+        "refuse",
+        "What to do when c1, c2, inertia_min, inertia_max violate eq. (23): "
+        "'refuse' the request or 'warn' in the response message and run.",
+        one_of("refuse", "warn"))
+    sim_node: str = param(
+        "/sim_node",
+        "Fully qualified name of the sim_node that apply_to_sim updates "
+        "(its <name>/set_parameters service).")
+    apply_timeout: float = param(
+        3.0, "How long apply_to_sim waits for the sim_node to answer [s].", scalar(0.1, 60.0))
 
-    def descriptor(self) -> ParameterDescriptor:
-        d = ParameterDescriptor(description=self.description)
-        if self.float_range is not None:
-            d.floating_point_range = [FloatingPointRange(
-                from_value=self.float_range[0], to_value=self.float_range[1])]
-        if self.int_range is not None:
-            d.integer_range = [IntegerRange(
-                from_value=self.int_range[0], to_value=self.int_range[1], step=1)]
-        if self.choices:
-            d.additional_constraints = "one of " + ", ".join(self.choices)
-        return d
 
-    def check(self, value: Any) -> str | None:
-        """Why ``value`` is refused, or None."""
-        if self.choices and value not in self.choices:
-            return f"{self.name} must be one of {list(self.choices)}, got {value!r}"
-        if self.name == "stage_ends":
-            if any(not (math.isfinite(v) and v > 0) for v in value):
-                return "stage_ends must be positive finite times [s]"
-        return None
-
-
-PARAMETERS: tuple[ParamSpec, ...] = (
-    ParamSpec("max_swarm_size", MAX_SWARM_SIZE,
-              "Largest swarm_size a request may ask for (larger ones are refused).",
-              int_range=(1, 100_000)),
-    ParamSpec("max_iterations_limit", MAX_ITERATIONS,
-              "Largest max_iterations a request may ask for.", int_range=(1, 1_000_000)),
-    ParamSpec("max_horizon", MAX_HORIZON,
-              "Longest simulated horizon a request may ask for [s].",
-              float_range=(0.01, 36_000.0)),
-    ParamSpec("velocity_clamp", DEFAULT_VELOCITY_CLAMP,
-              "PSO velocity limit as a fraction of (upper_bound - lower_bound).",
-              float_range=(1e-3, 1.0)),
-    ParamSpec("feasibility_margin", DEFAULT_FEASIBILITY_MARGIN,
-              "Relative safety margin below the Table 1 limited amplitudes (0.001 = 0.1 %).",
-              float_range=(0.0, 0.1)),
-    ParamSpec("stage_ends", list(DEFAULT_STAGE_ENDS),
-              "Times [s] at which particles that already exceeded a limited amplitude are "
-              "dropped from the rest of the horizon (empty: one stage)."),
-    ParamSpec("convergence_check", "refuse",
-              "What to do when c1, c2, inertia_min, inertia_max violate eq. (23): "
-              "'refuse' the request or 'warn' in the response message and run.",
-              choices=("refuse", "warn")),
-    ParamSpec("sim_node", "/sim_node",
-              "Fully qualified name of the sim_node that apply_to_sim updates "
-              "(its <name>/set_parameters service)."),
-    ParamSpec("apply_timeout", 3.0,
-              "How long apply_to_sim waits for the sim_node to answer [s].",
-              float_range=(0.1, 60.0)),
-)
+PARAMETERS: ParameterSet[OptimizerSettings] = ParameterSet(OptimizerSettings, node=NODE_NAME)
 
 
 def _floats(values: Any) -> list[float]:
     return [float(v) for v in np.asarray(values, dtype=float).reshape(-1)]
 
 
-class OptimizerNode(Node):
+class OptimizerNode(DockNode[OptimizerSettings]):
     """Serves /optimize_stiffness; the search itself is dock_controller.fitness."""
 
     def __init__(self) -> None:
-        super().__init__(NODE_NAME)
-        for spec in PARAMETERS:
-            self.declare_parameter(spec.name, spec.default, spec.descriptor())
-        for spec in PARAMETERS:
-            problem = spec.check(self.get_parameter(spec.name).value)
-            if problem is not None:
-                raise ValueError(problem)
-        self.add_on_set_parameters_callback(self._check_parameters)
+        super().__init__(NODE_NAME, PARAMETERS)
 
         self._busy = threading.Lock()
         self._cancel = threading.Event()
@@ -185,19 +148,6 @@ class OptimizerNode(Node):
             f"ready: {topics.OPTIMIZE_STIFFNESS}, {CANCEL_SERVICE}, "
             f"progress on {topics.OPTIMIZATION_PROGRESS}")
 
-    # ------------------------------------------------------------------ parameters
-    def _param(self, name: str) -> Any:
-        return self.get_parameter(name).value
-
-    def _check_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        specs = {s.name: s for s in PARAMETERS}
-        for p in params:
-            spec = specs.get(p.name)
-            problem = None if spec is None else spec.check(p.value)
-            if problem is not None:
-                return SetParametersResult(successful=False, reason=problem)
-        return SetParametersResult(successful=True)
-
     def _warm_up(self) -> None:
         """Load the compiled integrator (numba cache) before the first request."""
         objective = StiffnessObjective(CollisionCase(horizon=0.05), stage_ends=(0.02,))
@@ -213,7 +163,7 @@ class OptimizerNode(Node):
         response.success = True
         response.message = (f"cancel requested at iteration {self._running.get('iteration', 0)}"
                             f"/{self._running.get('max_iterations', 0)}; the optimisation stops "
-                            "after its current iteration")  # fmt: skip
+                            "after its current iteration")
         return response
 
     def _on_optimize(
@@ -242,7 +192,7 @@ class OptimizerNode(Node):
     def _optimize(
         self, request: OptimizeStiffness.Request, response: OptimizeStiffness.Response
     ) -> OptimizeStiffness.Response:
-        strict = self._param("convergence_check") == "refuse"
+        strict = self.settings.convergence_check == "refuse"
         try:
             problem, settings, report = problem_from_fields(
                 swarm_size=request.swarm_size,
@@ -261,11 +211,11 @@ class OptimizerNode(Node):
                 force=_floats(request.force),
                 torque=_floats(request.torque),
                 pulse=request.pulse,
-                velocity_clamp=self._param("velocity_clamp"),
-                feasibility_margin=self._param("feasibility_margin"),
-                max_swarm_size=self._param("max_swarm_size"),
-                max_iteration_limit=self._param("max_iterations_limit"),
-                max_horizon=self._param("max_horizon"),
+                velocity_clamp=self.settings.velocity_clamp,
+                feasibility_margin=self.settings.feasibility_margin,
+                max_swarm_size=self.settings.max_swarm_size,
+                max_iteration_limit=self.settings.max_iterations_limit,
+                max_horizon=self.settings.max_horizon,
                 require_convergence=strict,
             )
         except ValueError as err:
@@ -274,14 +224,14 @@ class OptimizerNode(Node):
             self.get_logger().warning(response.message)
             return response
         self._running["max_iterations"] = settings.max_iterations
-        objective = problem.objective(stage_ends=tuple(self._param("stage_ends")))
+        objective = problem.objective(stage_ends=tuple(self.settings.stage_ends))
         self.get_logger().info(
             f"optimising: swarm {settings.swarm_size}, up to {settings.max_iterations} "
             f"iterations, horizon {problem.case.horizon:g} s, seed {settings.seed}, "
             f"{'all iterations' if settings.stop_below is None else 'stop at F_g < 1'}")
         result = optimize_stiffness(problem, settings, self._progress_callback(),
                                     cancel=self._cancel, objective=objective,
-                                    require_convergence=False)  # fmt: skip
+                                    require_convergence=False)
         message = result.message
         if not report.ok:
             message += f"; warning: {report}"
@@ -301,7 +251,7 @@ class OptimizerNode(Node):
             msg.simulations = report.evaluations
             msg.best_fitness = float(report.best_value)
             msg.best_stiffness = ([] if report.best_position is None
-                                  else _floats(report.best_position))  # fmt: skip
+                                  else _floats(report.best_position))
             msg.feasible_fraction = float(report.feasible_fraction)
             self._progress_pub.publish(msg)
 
@@ -311,13 +261,13 @@ class OptimizerNode(Node):
         """Set the optimum on sim_node; returns a sentence for the response message."""
         if not result.success:
             return "stiffness not applied to sim_node (no optimum)"
-        name = str(self._param("sim_node")).rstrip("/") or "/sim_node"
+        name = str(self.settings.sim_node).rstrip("/") or "/sim_node"
         service = f"{name}/set_parameters"
-        timeout = float(self._param("apply_timeout"))
+        timeout = float(self.settings.apply_timeout)
         client = self._sim_clients.get(service)
         if client is None:
             client = self.create_client(SetParameters, service,
-                                        callback_group=self._client_group)  # fmt: skip
+                                        callback_group=self._client_group)
             self._sim_clients[service] = client
         if not client.wait_for_service(timeout_sec=timeout):
             return f"apply_to_sim failed: no sim_node answered on {service} within {timeout:g} s"
@@ -336,7 +286,7 @@ class OptimizerNode(Node):
 
 
 def _fill_response(response: OptimizeStiffness.Response, result: StiffnessResult,
-                   message: str) -> None:  # fmt: skip
+                   message: str) -> None:
     response.success = bool(result.success)
     response.message = message
     response.stiffness = _floats(result.stiffness)
@@ -349,26 +299,11 @@ def _fill_response(response: OptimizeStiffness.Response, result: StiffnessResult
 
 
 def main(args: list[str] | None = None) -> int:
-    """Entry point: init, spin a MultiThreadedExecutor, clean exit on Ctrl-C or SIGTERM."""
-    rclpy.init(args=sys.argv if args is None else args)
-    node = None
-    code = 0
-    try:
-        node = OptimizerNode()
-        executor = MultiThreadedExecutor(num_threads=4)
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as err:  # invalid start-up parameters
-        print(f"{NODE_NAME}: {err}", file=sys.stderr)
-        code = 2
-    finally:
-        if node is not None:
-            node._cancel.set()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    """Entry point: init, spin a MultiThreadedExecutor, clean exit on Ctrl-C or SIGTERM;
+    exit code 2 for invalid parameters."""
+    return run_node(OptimizerNode, args, name=NODE_NAME, parameters=PARAMETERS,
+                    executor=lambda: MultiThreadedExecutor(num_threads=4),
+                    on_exit=lambda node: node._cancel.set())
 
 
 if __name__ == "__main__":

@@ -22,20 +22,18 @@ import os
 import re
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import rclpy
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from dock_sim import topics as dock_topics
+from dock_common import topics as dock_topics
+from dock_common.node import DockNode
+from dock_common.node import main as run_node
+from dock_common.params import ParameterSet, one_of, param, positive
 from dock_tools.bag.schema import DefinitionNotFoundError, import_message_class, message_definition
 from dock_tools.bag.writer import DEFAULT_FLUSH_INTERVAL_S, BagWriter, qos_profile
 
@@ -56,36 +54,36 @@ def default_bag_path(now: float | None = None) -> Path:
 
 
 @dataclass(frozen=True)
-class _Param:
-    name: str
-    default: Any
-    description: str
-    check: Callable[[Any], str | None] = lambda _v: None
+class RecorderSettings:
+    """Every recorder_node parameter (read-only: fixed when the bag is opened)."""
+
+    output: str = param("", "bag folder to create; '' = bags/<YYYYmmdd-HHMMSS>", read_only=True)
+    topics: tuple[str, ...] = param(
+        [""], "topics to record; empty = every topic in the graph (minus exclude)",
+        read_only=True)
+    exclude: tuple[str, ...] = param(
+        list(DEFAULT_EXCLUDE),
+        "regular expressions of topics not to record when recording every topic ([''] = none)",
+        read_only=True)
+    services: tuple[str, ...] = param(
+        list(DEFAULT_SERVICES),
+        "services whose introspection events (<service>/_service_event) are recorded "
+        "([''] = none)", read_only=True)
+    discovery_period: float = param(
+        0.2, "how often the graph is polled for new topics [s]", positive(), read_only=True)
+    flush_interval: float = param(
+        DEFAULT_FLUSH_INTERVAL_S,
+        "longest time a message stays in memory before it is on disk [s]", positive(),
+        read_only=True)
+    queue_depth: int = param(
+        1000, "subscription history depth (KEEP_LAST) per topic", positive(), read_only=True)
+    compression: str = param(
+        "none", "MCAP chunk compression: none, zstd, lz4", one_of("none", "zstd", "lz4"),
+        read_only=True)
 
 
-def _positive(value: Any) -> str | None:
-    return None if value > 0 else "must be > 0"
-
-
-def _compression(value: Any) -> str | None:
-    return None if value in ("none", "zstd", "lz4") else "must be one of none, zstd, lz4"
-
-
-#: Every parameter of the node, declared once (type from the default).
-PARAMETERS: tuple[_Param, ...] = (
-    _Param("output", "", "bag folder to create; '' = bags/<YYYYmmdd-HHMMSS>"),
-    _Param("topics", [""], "topics to record; empty = every topic in the graph (minus exclude)"),
-    _Param("exclude", list(DEFAULT_EXCLUDE), "regular expressions of topics not to record when "
-           "recording every topic ([''] = none)"),
-    _Param("services", list(DEFAULT_SERVICES), "services whose introspection events "
-           "(<service>/_service_event) are recorded ([''] = none)"),
-    _Param("discovery_period", 0.2, "how often the graph is polled for new topics [s]",
-           _positive),
-    _Param("flush_interval", DEFAULT_FLUSH_INTERVAL_S,
-           "longest time a message stays in memory before it is on disk [s]", _positive),
-    _Param("queue_depth", 1000, "subscription history depth (KEEP_LAST) per topic", _positive),
-    _Param("compression", "none", "MCAP chunk compression: none, zstd, lz4", _compression),
-)
+#: Every parameter of the node, declared once.
+PARAMETERS: ParameterSet[RecorderSettings] = ParameterSet(RecorderSettings, node=NODE_NAME)
 
 
 @dataclass
@@ -109,51 +107,31 @@ class RecorderStats:
         return sum(self.counts.values())
 
 
-class RecorderNode(Node):
+class RecorderNode(DockNode[RecorderSettings]):
     """Records the graph's topics into one bag; see the module docstring."""
 
     def __init__(self, **node_kwargs: Any) -> None:
-        super().__init__(NODE_NAME, **node_kwargs)
-        for p in PARAMETERS:
-            self.declare_parameter(p.name, p.default, ParameterDescriptor(
-                description=p.description, read_only=True,
-                type=_param_type(p.default)))
-        self.add_on_set_parameters_callback(self._refuse_invalid)
-        for p in PARAMETERS:
-            problem = p.check(self.get_parameter(p.name).value)
-            if problem:
-                raise ValueError(f"parameter {p.name}: {problem}")
-
-        param = self.get_parameter
-        output = param("output").value or str(default_bag_path())
-        self.topics = [t for t in param("topics").value if t]
-        self.exclude = [re.compile(x) for x in param("exclude").value if x]
-        services = [s for s in param("services").value if s]
+        super().__init__(NODE_NAME, PARAMETERS, **node_kwargs)
+        p = self.settings
+        output = p.output or str(default_bag_path())
+        self.topics = [t for t in p.topics if t]
+        self.exclude = [re.compile(x) for x in p.exclude if x]
+        services = [s for s in p.services if s]
         self.service_topics = {s.rstrip("/") + SERVICE_EVENT_SUFFIX for s in services}
-        self.depth = int(param("queue_depth").value)
+        self.depth = int(p.queue_depth)
         self.writer = BagWriter(
             output,
-            flush_interval=float(param("flush_interval").value),
-            compression=str(param("compression").value),
+            flush_interval=float(p.flush_interval),
+            compression=str(p.compression),
         )
         self.writer.open()
         self._recorded: dict[str, _Recorded] = {}
         self._refused: set[str] = set()
         self.get_logger().info(f"recording to {self.writer.path}")
         self._discover()
-        self.create_timer(float(param("discovery_period").value), self._discover)
+        self.create_timer(float(p.discovery_period), self._discover)
         # Flushes are triggered by writes; this timer bounds the age of data when idle.
         self.create_timer(min(0.25, self.writer.flush_interval / 4), self.writer.maybe_flush)
-
-    # -- parameters ---------------------------------------------------------
-    def _refuse_invalid(self, params: list[Parameter]) -> SetParametersResult:
-        checks = {p.name: p for p in PARAMETERS}
-        for item in params:
-            spec = checks.get(item.name)
-            problem = spec.check(item.value) if spec else None
-            if problem:
-                return SetParametersResult(successful=False, reason=f"{item.name}: {problem}")
-        return SetParametersResult(successful=True)
 
     # -- discovery ----------------------------------------------------------
     def wanted(self, topic: str) -> bool:
@@ -281,18 +259,6 @@ class RecorderNode(Node):
         return RecorderStats({t: r.count for t, r in self._recorded.items()})
 
 
-def _param_type(default: Any) -> int:
-    if isinstance(default, bool):
-        return ParameterType.PARAMETER_BOOL
-    if isinstance(default, int):
-        return ParameterType.PARAMETER_INTEGER
-    if isinstance(default, float):
-        return ParameterType.PARAMETER_DOUBLE
-    if isinstance(default, list):
-        return ParameterType.PARAMETER_STRING_ARRAY
-    return ParameterType.PARAMETER_STRING
-
-
 def _policy(value: Any) -> str:
     return getattr(value, "name", str(value)).lower()
 
@@ -312,35 +278,29 @@ def _qos_dict(qos: QoSProfile) -> dict[str, Any]:
     )
 
 
+def _summarise(node: RecorderNode) -> None:
+    """Close the bag and print what was recorded (before the node is destroyed)."""
+    stats = node.close()
+    print(f"recorded {stats.total} messages on {len(stats.counts)} topics to {node.writer.path}",
+          flush=True)
+    for topic, count in sorted(stats.counts.items()):
+        print(f"  {topic}: {count}", flush=True)
+
+
 def run(parameter_overrides: Sequence[Parameter] = (), args: list[str] | None = None) -> int:
-    """Init rclpy, record until SIGINT/SIGTERM, close the bag, print a summary; exit code."""
-    rclpy.init(args=args)
-    node: RecorderNode | None = None
-    try:
-        try:
-            node = RecorderNode(parameter_overrides=list(parameter_overrides))
-        except (ValueError, OSError, RuntimeError, ParameterException, re.error) as exc:
-            print(f"recorder_node: {exc}", file=sys.stderr)
-            return 2
-        # SingleThreadedExecutor: rclpy 7.1's experimental EventsExecutor busy-loops here and
-        # ignores shutdown (no timer fires, SIGINT/SIGTERM are not honoured).
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        try:
-            executor.spin()
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-    finally:
-        if node is not None:
-            stats = node.close()
-            print(f"recorded {stats.total} messages on {len(stats.counts)} topics "
-                  f"to {node.writer.path}", flush=True)
-            for topic, count in sorted(stats.counts.items()):
-                print(f"  {topic}: {count}", flush=True)
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    """Init rclpy, record until SIGINT/SIGTERM, close the bag, print a summary; exit code.
+
+    SingleThreadedExecutor: rclpy 7.1's experimental EventsExecutor busy-loops here and
+    ignores shutdown (no timer fires, SIGINT/SIGTERM are not honoured).
+    """
+    return run_node(
+        lambda: RecorderNode(parameter_overrides=list(parameter_overrides)),
+        args,
+        name="recorder_node",
+        parameters=PARAMETERS,
+        startup_errors=(OSError, RuntimeError, re.error),
+        on_exit=_summarise,
+    )
 
 
 def main(args: list[str] | None = None) -> int:

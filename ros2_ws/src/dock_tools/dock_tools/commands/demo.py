@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -22,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dock_common import proc as process_group
 from dock_sim import parameters as P
 from dock_sim import topics
 from dock_sim.simulation import simulate
@@ -54,17 +54,7 @@ def _repo_root() -> Path:
 
 
 def _stop(proc: subprocess.Popen, grace: float = 10.0) -> None:
-    if proc.poll() is not None:
-        return
-    try:
-        os.killpg(proc.pid, signal.SIGINT)
-        proc.wait(timeout=grace)
-    except (subprocess.TimeoutExpired, ProcessLookupError):
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        proc.wait()
+    process_group.stop(proc, grace)
 
 
 def _recorder_available() -> bool:
@@ -144,9 +134,7 @@ def main(args: argparse.Namespace) -> int:
     logs.mkdir(parents=True, exist_ok=True)
 
     def start(cmd: list[str], log: str) -> subprocess.Popen:
-        with open(logs / f"{log}.log", "wb") as out:
-            return subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT,
-                                    stdin=subprocess.DEVNULL, start_new_session=True)
+        return process_group.start(cmd, logs / f"{log}.log")
 
     sim = start([sys.executable, "-m", "dock_sim.sim_node", "--ros-args",
                  "-p", f"real_time_factor:={args.real_time_factor}",

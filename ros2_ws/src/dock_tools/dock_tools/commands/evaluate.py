@@ -24,12 +24,13 @@ import math
 import os
 import re
 import shutil
-import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 from typing import Any
+
+from dock_common import proc as process_group
 
 PASSIVE_DEFAULT = ("passive_damping1", "passive_damping2")
 SEMI_ACTIVE = ("skyhook", "skyhook_on_off", "groundhook", "balance", "lyapunov")
@@ -63,23 +64,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _stop(procs: list[subprocess.Popen], grace: float = 10.0) -> None:
-    """SIGINT to every process group, then SIGKILL to those still alive after grace."""
-    for proc in procs:
-        if proc.poll() is None:
-            try:
-                os.killpg(proc.pid, signal.SIGINT)
-            except ProcessLookupError:
-                pass
-    end = time.monotonic() + grace
-    for proc in procs:
-        try:
-            proc.wait(timeout=max(end - time.monotonic(), 0.1))
-        except subprocess.TimeoutExpired:
-            try:
-                os.killpg(proc.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
-            proc.wait()
+    """SIGINT to every process group, then SIGKILL to what is left after grace."""
+    process_group.stop(procs, grace)
 
 
 def ros_value(text: str) -> str:
@@ -121,9 +107,7 @@ def run_once(node: Any, label: str, mode: str, params: list[str], args: argparse
     logs.mkdir(parents=True, exist_ok=True)
 
     def start(cmd: list[str], name: str) -> subprocess.Popen:
-        with open(logs / f"{name}.log", "wb") as log:
-            return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
-                                    stdin=subprocess.DEVNULL, start_new_session=True)
+        return process_group.start(cmd, logs / f"{name}.log")
 
     py = sys.executable
     ctl_args = ["-p", "use_sim_time:=true", "-p", f"mode:={mode}"]

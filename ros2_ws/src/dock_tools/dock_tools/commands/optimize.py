@@ -28,7 +28,6 @@ import argparse
 import json
 import math
 import os
-import signal
 import subprocess
 import sys
 import tempfile
@@ -37,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from dock_common import proc as process_group
 from dock_sim.units import (
     damping_from_paper,
     displacement_to_paper,
@@ -166,30 +166,12 @@ class ProgressBar:
 
 def _start_node(log_dir: str) -> tuple[subprocess.Popen, str]:
     log_path = os.path.join(log_dir, "optimizer_node.log")
-    with open(log_path, "wb") as log:
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "dock_controller.optimizer_node"],
-            stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
-            start_new_session=True,
-        )
+    proc = process_group.start([sys.executable, "-m", "dock_controller.optimizer_node"], log_path)
     return proc, log_path
 
 
 def _stop_node(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        try:
-            os.killpg(proc.pid, signal.SIGINT)
-            proc.wait(timeout=10)
-        except (ProcessLookupError, subprocess.TimeoutExpired):
-            pass
-    try:
-        os.killpg(proc.pid, signal.SIGKILL)
-    except (ProcessLookupError, PermissionError):
-        pass
-    try:
-        proc.wait(timeout=5)
-    except subprocess.TimeoutExpired:
-        pass
+    process_group.stop(proc, grace=10.0)
 
 
 def response_json(resp: Any) -> dict[str, Any]:

@@ -13,6 +13,8 @@ import math
 import numpy as np
 import pytest
 
+from dock_common import paper_tables as P
+from dock_common.units import DEG, MM, stiffness_from_paper
 from dock_controller.fitness import (
     DEFAULT_LOWER_BOUND,
     DEFAULT_UPPER_BOUND,
@@ -27,9 +29,7 @@ from dock_controller.fitness import (
 )
 from dock_controller.pso import PSOSettings
 from dock_controller.study import run_study, verify
-from dock_sim import parameters as P
 from dock_sim.simulation import ACCURATE, simulate
-from dock_sim.units import DEG, MM, stiffness_from_paper
 
 CONTROL_DEG_MM = np.array([50.0, 20.0, 70.0, 17.0])  # Table 1, control amplitude
 LIMITED_DEG_MM = np.array([70.0, 30.0, 90.0, 25.0])  # Table 1, limited amplitude

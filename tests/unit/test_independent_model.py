@@ -14,11 +14,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dock_sim import parameters as P
+from dock_common import paper_tables as P
 from dock_sim.loads import LoadSchedule
 from dock_sim.simulation import simulate
 
-sys.path.insert(0, str(Path(__file__).parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from reference import mujoco_dock  # noqa: E402  (the test folder is not a package)
 
 # Largest differences measured over 50 s (see README): about 9e-5 deg and 5e-5 mm.

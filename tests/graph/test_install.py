@@ -325,6 +325,7 @@ def test_start_scenario_service_crosses_processes(tmp_path, spawn, python_exe, r
 @pytest.mark.parametrize(
     ("package", "executables"),
     [
+        ("dock_common", []),
         ("dock_sim", ["sim_node"]),
         ("dock_controller", ["controller_node", "optimizer_node"]),
         ("dock_tools", ["dock"]),

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dock_sim import parameters as P
+from dock_common import paper_tables as P
 from dock_sim.attitude import (
     euler_rates_to_omega,
     euler_xyz,

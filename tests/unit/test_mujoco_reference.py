@@ -18,7 +18,7 @@ import mujoco
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from reference.mujoco_dock import (  # noqa: E402
     DAMPING_TABLE3,

@@ -1,7 +1,7 @@
 """sim_node with real rclpy and Fast DDS: the node runs as a real process.
 
-What is checked, against independent expectations:
-- the default parameter file is the paper's values (parameters.py) and is current;
+What is checked, against independent expectations (the parameter file, scenario
+parsing and load averaging are checked without rclpy in tests/unit):
 - the Section 5.1 collision, started through the StartScenario service, produces
   encoder and Slide-Z readings equal to the offline model (``simulate``, same
   stiffness and damping, load shifted to the reported start time), quantised with
@@ -17,27 +17,23 @@ What is checked, against independent expectations:
 from __future__ import annotations
 
 import math
-import time
-from collections import defaultdict
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
-import rclpy
-import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3, WrenchStamped
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import SetParametersResult
-from rcl_interfaces.srv import SetParameters
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.parameter import Parameter
+from probe import Probe
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from dock_common import paper_tables as P
+from dock_common import topics
+from dock_common.stamps import seconds
 from dock_msgs.msg import (
     DamperCommand,
     DamperState,
@@ -45,22 +41,11 @@ from dock_msgs.msg import (
     LinearDisplacement,
     ScenarioEvent,
 )
-from dock_msgs.srv import StartScenario
-from dock_sim import parameters as P
-from dock_sim import topics
 from dock_sim.attitude import quat_to_matrix
 from dock_sim.loads import LoadSchedule
-from dock_sim.sim_node import (
-    PARAMETERS,
-    ScenarioError,
-    default_parameters,
-    mean_wrench,
-    parameters_yaml,
-    scenario_spec,
-)
 from dock_sim.simulation import simulate
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PARAMS_FILE = ROOT / "ros2_ws/src/dock_sim/config/sim_node.yaml"
 INSTALLED_EXE = ROOT / "ros2_ws/install/dock_sim/lib/dock_sim/sim_node"
 RATE = 100.0  # default sensor_rate [Hz]
@@ -73,132 +58,9 @@ LATCHED = QoSProfile(
 )
 
 
-# ------------------------------------------------------------------ pure checks (no ROS graph)
-def test_params_file_is_the_papers_defaults_and_current() -> None:
-    loaded = yaml.safe_load(PARAMS_FILE.read_text())["sim_node"]["ros__parameters"]
-    assert loaded == default_parameters()
-    assert PARAMS_FILE.read_text() == parameters_yaml(), "regenerate with --print-params-yaml"
-    # independent of the node module: straight from parameters.py (Tables 2, 3, 6)
-    np.testing.assert_array_equal(loaded["stiffness"], P.STIFFNESS_TABLE6)
-    np.testing.assert_array_equal(loaded["damping"], P.DAMPING_TABLE3)
-    np.testing.assert_array_equal(loaded["mass"], P.TABLE2.mass)
-    np.testing.assert_array_equal(np.reshape(loaded["inertia"], (5, 3)), P.TABLE2.inertia)
-    np.testing.assert_array_equal(loaded["d"], P.TABLE2.d[:, 2])
-    np.testing.assert_array_equal(loaded["r"], P.TABLE2.r[:, 2])
-    assert loaded["stiffness"][3] == pytest.approx(850.0)  # Table 6: 0.85 N/mm
-    assert loaded["encoder_counts_per_revolution"] == 2**17
-    assert loaded["displacement_resolution"] == 1e-6
-    assert {p.name for p in PARAMETERS} == set(loaded)
-    assert all(p.description for p in PARAMETERS)
-
-
-def test_scenario_requests_map_to_the_papers_loads() -> None:
-    pulse = scenario_spec("pulse_6d")
-    assert pulse.force == (100.0, 100.0, 100.0) and pulse.torque == (100.0, 100.0, 100.0)
-    assert pulse.duration == 0.01
-    assert scenario_spec("pulse_6d", magnitude=-20.0).torque == (-20.0, -20.0, -20.0)
-    uni = scenario_spec("unidirectional", axis="my", magnitude=50.0, duration=0.02)
-    assert uni.force == (0.0, 0.0, 0.0) and uni.torque == (0.0, 50.0, 0.0)
-    assert uni.duration == 0.02
-    assert scenario_spec("unidirectional", axis="fx").force == (100.0, 0.0, 0.0)
-    custom = scenario_spec("custom", force=(1.0, 0.0, 0.0), torque=(0.0, 0.0, 3.0))
-    assert custom.force == (1.0, 0.0, 0.0) and custom.torque == (0.0, 0.0, 3.0)
-    assert scenario_spec("custom").force == (100.0, 100.0, 100.0)
-    for kwargs, field in [
-        ({"scenario": "warp"}, "scenario"),
-        ({"scenario": "docking", "mode": "soft"}, "mode"),
-        ({"scenario": "unidirectional"}, "axis"),
-        ({"scenario": "unidirectional", "axis": "fq"}, "axis"),
-        ({"scenario": "pulse_6d", "duration": -1.0}, "duration"),
-        ({"scenario": "pulse_6d", "magnitude": math.nan}, "magnitude"),
-        ({"scenario": "pulse_6d", "force": (1.0, 0.0, 0.0)}, "force"),
-        ({"scenario": "custom", "torque": (math.inf, 0.0, 0.0)}, "torque"),
-    ]:
-        with pytest.raises(ScenarioError, match=field):
-            scenario_spec(**kwargs)
-
-
-def test_mean_wrench_keeps_the_impulse() -> None:
-    load = LoadSchedule.pulse(duration=0.013, start=0.004)
-    edges = np.arange(0.0, 0.05, 0.01)
-    means = [mean_wrench(load, a, a + 0.01) for a in edges]
-    total = sum(0.01 * m for m in means if m is not None)
-    np.testing.assert_allclose(total, load.impulse(), rtol=1e-12)
-    np.testing.assert_allclose(means[0], np.full(6, 60.0), rtol=1e-12)  # 0.006 s of 0.01
-    assert means[3] is None and means[4] is None
-    # a pulse ending one rounding error past a tick does not leak into the next step
-    start = 5 * 0.01
-    pulse = LoadSchedule.pulse(start=start)
-    assert pulse.t1[0] > 6 * 0.01  # start + 0.01 rounds above the tick 6·0.01
-    assert mean_wrench(pulse, 6 * 0.01, 7 * 0.01) is None
-    np.testing.assert_allclose(mean_wrench(pulse, start, 6 * 0.01), 100.0, rtol=1e-12)
-
-
-# ------------------------------------------------------------------ helpers for the ROS tests
+# ------------------------------------------------------------------ helpers
 def _t(msg: Any) -> float:
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-
-
-class Probe:
-    """A test-side node in its own context, spun by hand while waiting."""
-
-    def __init__(self) -> None:
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx)
-        self.node = rclpy.create_node("sim_node_test_probe", context=self.ctx)
-        self.executor = SingleThreadedExecutor(context=self.ctx)
-        self.executor.add_node(self.node)
-        self.msgs: dict[str, list[Any]] = defaultdict(list)
-
-    def listen(self, msg_type: type, topic: str, qos: QoSProfile = QOS) -> list[Any]:
-        self.node.create_subscription(msg_type, topic, self.msgs[topic].append, qos)
-        return self.msgs[topic]
-
-    def spin_until(self, cond: Callable[[], bool], timeout: float, what: str) -> None:
-        deadline = time.monotonic() + timeout
-        while not cond():
-            if time.monotonic() > deadline:
-                raise AssertionError(f"timed out after {timeout} s waiting for {what}")
-            self.executor.spin_once(timeout_sec=0.01)
-
-    def call(self, client: Any, request: Any, timeout: float = 10.0) -> Any:
-        assert client.wait_for_service(timeout_sec=20.0), f"{client.srv_name} not available"
-        future = client.call_async(request)
-        self.spin_until(future.done, timeout, f"a response from {client.srv_name}")
-        return future.result()
-
-    def set_parameter(self, name: str, value: Any) -> SetParametersResult:
-        client = self._param_client()
-        req = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
-        return self.call(client, req).results[0]
-
-    def _param_client(self) -> Any:
-        if not hasattr(self, "_pclient"):
-            self._pclient = self.node.create_client(SetParameters, "/sim_node/set_parameters")
-        return self._pclient
-
-    def scenario(self, **fields: Any) -> StartScenario.Response:
-        if not hasattr(self, "_sclient"):
-            self._sclient = self.node.create_client(StartScenario, topics.START_SCENARIO)
-        return self.call(self._sclient, StartScenario.Request(**fields))
-
-    def wait_sim_time(self, clock: list[Clock], t: float, timeout: float) -> None:
-        def reached() -> bool:
-            return bool(clock) and clock[-1].clock.sec + clock[-1].clock.nanosec * 1e-9 >= t
-
-        self.spin_until(reached, timeout, f"simulated time {t:.2f} s")
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.ctx)
-
-
-@pytest.fixture
-def probe() -> Any:
-    p = Probe()
-    yield p
-    p.close()
+    return seconds(msg)
 
 
 def _sim_node_cmd(python_exe: str, *params: str, installed: bool = False) -> list[str]:

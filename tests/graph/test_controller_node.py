@@ -19,80 +19,62 @@ from __future__ import annotations
 import math
 import signal
 import time
-from collections import defaultdict
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import SetParametersResult
-from rcl_interfaces.srv import SetParameters
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from probe import QOS, Probe
 from std_srvs.srv import Trigger
 
+from dock_common import paper_tables as P
+from dock_common import topics
+from dock_common.stamps import seconds
 from dock_controller import control_laws as CL
 from dock_msgs.msg import DamperCommand, EncoderReading, LinearDisplacement
 from dock_msgs.srv import StartScenario
-from dock_sim import parameters as P
-from dock_sim import topics
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 INSTALLED_EXE = ROOT / "ros2_ws/install/dock_controller/lib/dock_controller/controller_node"
 RELEASE = "/dock/release_locks"
-QOS = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
 ENC_RES = 2 * math.pi / 2**17
 SLIDE_RES = 1e-6
 SENSOR_PERIOD = 0.01
 
 
 def _stamp(msg: Any) -> float:
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    return seconds(msg)
 
 
-class Probe:
-    """A test-side node in its own context: publishes sensors, listens, calls services."""
+class ControllerProbe:
+    """The shared probe plus what the controller needs: sensor publishers, the commands
+    and diagnostics it answers with, and its parameters as the default target."""
 
-    def __init__(self) -> None:
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx)
-        self.node = rclpy.create_node("controller_node_test_probe", context=self.ctx)
-        self.executor = SingleThreadedExecutor(context=self.ctx)
-        self.executor.add_node(self.node)
-        self.msgs: dict[str, list[Any]] = defaultdict(list)
-        self.enc = [self.node.create_publisher(EncoderReading, name, QOS)
-                    for name in topics.ENCODERS]
-        self.disp = self.node.create_publisher(LinearDisplacement, topics.SLIDE_DISPLACEMENT, QOS)
-        self.odom = self.node.create_publisher(Odometry, topics.BASE_ODOM, QOS)
-        self.commands = self.listen(DamperCommand, topics.DAMPER_COMMAND)
+    def __init__(self, probe: Probe) -> None:
+        self.probe = probe
+        node = probe.node
+        probe.target_node = "/controller_node"
+        probe.describe_state = lambda: f"last phase {self.phase()}"
+        self.enc = [node.create_publisher(EncoderReading, name, QOS) for name in topics.ENCODERS]
+        self.disp = node.create_publisher(LinearDisplacement, topics.SLIDE_DISPLACEMENT, QOS)
+        self.odom = node.create_publisher(Odometry, topics.BASE_ODOM, QOS)
+        self.commands = probe.listen(DamperCommand, topics.DAMPER_COMMAND, QOS)
         self.diags: list[DiagnosticStatus] = []
-        self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag, QOS)
-        self._clients: dict[str, Any] = {}
+        node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag, QOS)
+
+    def __getattr__(self, name: str) -> Any:  # everything else: the shared probe
+        return getattr(self.probe, name)
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
         self.diags.extend(s for s in msg.status if s.name.startswith("controller_node"))
-
-    def listen(self, msg_type: type, topic: str) -> list[Any]:
-        self.node.create_subscription(msg_type, topic, self.msgs[topic].append, QOS)
-        return self.msgs[topic]
 
     def phase(self) -> str | None:
         if not self.diags:
             return None
         return {kv.key: kv.value for kv in self.diags[-1].values}["phase"]
-
-    def spin_until(self, cond: Callable[[], bool], timeout: float, what: str) -> None:
-        deadline = time.monotonic() + timeout
-        while not cond():
-            if time.monotonic() > deadline:
-                raise AssertionError(f"timed out after {timeout} s waiting for {what}; "
-                                     f"last phase {self.phase()}")
-            self.executor.spin_once(timeout_sec=0.01)
 
     def publish_sensors(self, t: float, q: np.ndarray, omega: np.ndarray | None = None) -> None:
         """One sample of every sensor, stamped t (system time), quantised as sim_node does."""
@@ -125,33 +107,13 @@ class Probe:
             self.publish_sensors(time.time(), q, omega if with_odom else None)
             next_t += SENSOR_PERIOD
             while time.monotonic() < next_t:
-                self.executor.spin_once(timeout_sec=max(0.0, next_t - time.monotonic()))
-
-    def call(self, srv_type: type, name: str, request: Any, timeout: float = 10.0) -> Any:
-        if name not in self._clients:
-            self._clients[name] = self.node.create_client(srv_type, name)
-        client = self._clients[name]
-        assert client.wait_for_service(timeout_sec=20.0), f"{name} not available"
-        future = client.call_async(request)
-        self.spin_until(future.done, timeout, f"a response from {name}")
-        return future.result()
-
-    def set_parameter(self, name: str, value: Any,
-                      node: str = "/controller_node") -> SetParametersResult:
-        req = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
-        return self.call(SetParameters, f"{node}/set_parameters", req).results[0]
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.ctx)
+                self.probe.executor.spin_once(timeout_sec=max(0.0, next_t - time.monotonic()))
 
 
 @pytest.fixture
-def probe() -> Any:
-    p = Probe()
-    yield p
-    p.close()
+def probe(probe: Probe) -> ControllerProbe:
+    """The shared probe (graph/conftest.py), with sensor publishers and listeners."""
+    return ControllerProbe(probe)
 
 
 def _controller(python_exe: str, *params: str, installed: bool = False) -> list[str]:
@@ -187,7 +149,7 @@ def _motion(t: float) -> tuple[np.ndarray, np.ndarray]:
 
 # ------------------------------------------------------------------ tests
 def test_every_mode_commands_from_sensor_messages(
-    spawn: Any, python_exe: str, probe: Probe
+    spawn: Any, python_exe: str, probe: ControllerProbe
 ) -> None:
     # a long sensor timeout: a test loop stalled by a loaded machine must not look like
     # sensor loss here (the fail-safe has its own test)
@@ -241,7 +203,7 @@ def test_every_mode_commands_from_sensor_messages(
 
 
 def test_capture_failsafe_release_refusals_and_clean_exit(
-    spawn: Any, python_exe: str, probe: Probe
+    spawn: Any, python_exe: str, probe: ControllerProbe
 ) -> None:
     # invalid start-up parameters: exit code 2 with the reason
     bad = spawn(_controller(python_exe, "lock_rate_threshold:=[1.0, 1.0, 1.0, 1.0]"))
@@ -328,8 +290,9 @@ def _rms_after(encoders: list[list[Any]], start: float) -> np.ndarray:
     return np.array(out)
 
 
-def _collision_run(probe: Probe, encoders: list[list[Any]], mode: str) -> tuple[np.ndarray,
-                                                                                 float]:
+def _collision_run(
+    probe: ControllerProbe, encoders: list[list[Any]], mode: str
+) -> tuple[np.ndarray, float]:
     """Mode set, sim reset, locks released, STANDBY, Section 5.1 pulse, 8 s recorded.
 
     Returns the RMS over 3..8 s after the collision and the simulated seconds per wall
@@ -352,7 +315,7 @@ def _collision_run(probe: Probe, encoders: list[list[Any]], mode: str) -> tuple[
 
 
 def test_closed_loop_decays_faster_than_damping1(
-    spawn: Any, python_exe: str, probe: Probe
+    spawn: Any, python_exe: str, probe: ControllerProbe
 ) -> None:
     spawn([python_exe, "-m", "dock_sim.sim_node", "--ros-args", "-p", "real_time_factor:=5.0"])
     controller = spawn(_controller(python_exe, "mode:=passive_damping1"))

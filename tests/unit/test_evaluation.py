@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-from dock_sim.units import DEG
+from dock_common.units import DEG
 from dock_tools import evaluation as ev
 
 

@@ -18,9 +18,9 @@ import rclpy
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 
+from dock_common import topics
 from dock_msgs.msg import DamperCommand
 from dock_msgs.srv import StartScenario
-from dock_sim import topics
 from dock_tools.bag.reader import BagReader
 
 PY = sys.executable

@@ -26,7 +26,7 @@ import pytest
 from scipy.optimize import brentq
 from scipy.spatial.transform import Rotation
 
-from dock_sim.units import DEG, MM
+from dock_common.units import DEG, MM
 from dock_tools.report import (
     JointSeries,
     Run,

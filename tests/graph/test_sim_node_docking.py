@@ -19,33 +19,26 @@ What is checked, against the offline reference ``dock_sim.docking.simulate_docki
 from __future__ import annotations
 
 import math
-import time
 import warnings
-from collections import defaultdict
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
-import rclpy
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
-from rcl_interfaces.srv import GetParameters
-from rclpy.executors import SingleThreadedExecutor
+from probe import Probe
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from dock_common import paper_tables as P
+from dock_common import topics
+from dock_common.stamps import seconds
 from dock_msgs.msg import DamperState, EncoderReading, LinearDisplacement, ScenarioEvent
-from dock_msgs.srv import StartScenario
-from dock_sim import parameters as P
-from dock_sim import topics
 from dock_sim.attitude import quat_to_matrix
 from dock_sim.docking import MODES, DockingRun, simulate_docking
-from dock_sim.sim_node import ScenarioError, scenario_spec
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PARAMS_FILE = ROOT / "ros2_ws/src/dock_sim/config/sim_node.yaml"
-TARGET_ODOM = getattr(topics, "TARGET_ODOM", "/dock/target/odom")
 RATE = 100.0  # default sensor_rate [Hz]
 HORIZON = 1.5  # simulated seconds compared after each start
 ENCODER_RES = 2 * math.pi / 2**17  # default 17-bit encoders [rad]
@@ -67,107 +60,42 @@ LATCHED = QoSProfile(
 )
 
 
-# ------------------------------------------------------------------ pure checks (no ROS graph)
-def test_docking_requests_name_the_mode_and_refuse_load_fields() -> None:
-    assert scenario_spec("docking").mode == "damping2"  # empty → Table 9 Damping 2
-    rigid = scenario_spec("docking", mode="rigid")
-    assert rigid.docking and rigid.mode == "rigid" and rigid.force == (0.0, 0.0, 0.0)
-    assert not scenario_spec("pulse_6d").docking
-    for kwargs, word in [
-        ({"scenario": "docking", "mode": "soft"}, "mode"),
-        ({"scenario": "pulse_6d", "mode": "rigid"}, "mode"),
-        ({"scenario": "docking", "axis": "fx"}, "axis"),
-        ({"scenario": "docking", "magnitude": 5.0}, "magnitude"),
-        ({"scenario": "docking", "force": (1.0, 0.0, 0.0)}, "force"),
-        ({"scenario": "docking", "duration": 1.0}, "duration"),
-    ]:
-        with pytest.raises(ScenarioError, match=word):
-            scenario_spec(**kwargs)
-
-
 # ------------------------------------------------------------------ ROS helpers
+# (the docking request parsing is checked without rclpy in tests/unit/test_scenarios.py)
 def _t(msg: Any) -> float:
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    return seconds(msg)
 
 
-class Probe:
-    """A test-side node in its own context, spun by hand while waiting."""
-
-    def __init__(self) -> None:
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx)
-        self.node = rclpy.create_node("sim_node_docking_probe", context=self.ctx,
-                                      start_parameter_services=False)
-        self.executor = SingleThreadedExecutor(context=self.ctx)
-        self.executor.add_node(self.node)
-        self.msgs: dict[str, list[Any]] = defaultdict(list)
-        self._clients: dict[str, Any] = {}
-        self._subs: list[Any] = []
-
-    def listen(self, msg_type: type, topic: str, qos: QoSProfile = QOS) -> list[Any]:
-        """A fresh list of what arrives on topic from now on."""
-        self.msgs[topic] = received = []
-        self._subs.append(self.node.create_subscription(msg_type, topic, received.append, qos))
-        return received
-
-    def listen_sensors(self, extra: tuple[tuple[str, type], ...] = ()) -> dict[str, list[Any]]:
-        """Drop the earlier sensor subscriptions, subscribe afresh, wait for data."""
-        for sub in self._subs:
-            self.node.destroy_subscription(sub)
-        self._subs = []
-        got = {topic: self.listen(msg_type, topic) for topic, msg_type in SENSORS + extra}
-        self.spin_until(lambda: all(got[topic] for topic, _ in SENSORS), 90.0,
-                        "the sensor topics of sim_node")
-        return got
-
-    def collect_until(self, got: dict[str, list[Any]], t: float, timeout: float = 20.0) -> None:
-        """Spin until every list has a message stamped after t."""
-        self.spin_until(lambda: all(v and _t(v[-1]) > t for v in got.values()), timeout,
-                        f"messages after t = {t:.2f} s on {sorted(got)}")
-
-    def spin_until(self, cond: Callable[[], bool], timeout: float, what: str) -> None:
-        deadline = time.monotonic() + timeout
-        while not cond():
-            if time.monotonic() > deadline:
-                raise AssertionError(f"timed out after {timeout} s waiting for {what}")
-            self.executor.spin_once(timeout_sec=0.01)
-
-    def call(self, srv_type: type, name: str, request: Any, timeout: float = 30.0) -> Any:
-        if name not in self._clients:
-            self._clients[name] = self.node.create_client(srv_type, name)
-        client = self._clients[name]
-        assert client.wait_for_service(timeout_sec=20.0), f"{name} not available"
-        future = client.call_async(request)
-        self.spin_until(future.done, timeout, f"a response from {name}")
-        return future.result()
-
-    def scenario(self, **fields: Any) -> StartScenario.Response:
-        return self.call(StartScenario, topics.START_SCENARIO, StartScenario.Request(**fields))
-
-    def joint_parameters(self) -> dict[str, list[float]]:
-        req = GetParameters.Request(names=["stiffness", "damping"])
-        for _ in range(2):  # a read may be repeated: a response lost on a busy machine
-            try:
-                resp = self.call(GetParameters, "/sim_node/get_parameters", req, timeout=10.0)
-                break
-            except AssertionError:
-                warnings.warn("no response from /sim_node/get_parameters; asking again",
-                              stacklevel=2)
-        else:
-            resp = self.call(GetParameters, "/sim_node/get_parameters", req, timeout=10.0)
-        return {n: list(v.double_array_value) for n, v in zip(req.names, resp.values, strict=True)}
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.ctx)
+def _listen_sensors(
+    probe: Probe, extra: tuple[tuple[str, type], ...] = ()
+) -> dict[str, list[Any]]:
+    """Drop the earlier sensor subscriptions, subscribe afresh, wait for data."""
+    probe.drop_subscriptions()
+    got = {topic: probe.listen(msg_type, topic, QOS) for topic, msg_type in SENSORS + extra}
+    probe.spin_until(lambda: all(got[topic] for topic, _ in SENSORS), 90.0,
+                     "the sensor topics of sim_node")
+    return got
 
 
-@pytest.fixture
-def probe() -> Any:
-    p = Probe()
-    yield p
-    p.close()
+def _collect_until(probe: Probe, got: dict[str, list[Any]], t: float,
+                   timeout: float = 20.0) -> None:
+    """Spin until every list has a message stamped after t."""
+    probe.spin_until(lambda: all(v and _t(v[-1]) > t for v in got.values()), timeout,
+                     f"messages after t = {t:.2f} s on {sorted(got)}")
+
+
+def _joint_parameters(probe: Probe) -> dict[str, list[float]]:
+    names = ["stiffness", "damping"]
+    for _ in range(2):  # a read may be repeated: a response lost on a busy machine
+        try:
+            values = probe.get_parameters(names)
+            break
+        except AssertionError:
+            warnings.warn("no response from /sim_node/get_parameters; asking again",
+                          stacklevel=2)
+    else:
+        values = probe.get_parameters(names)
+    return {n: list(v) for n, v in values.items()}
 
 
 @pytest.fixture(scope="module")
@@ -198,13 +126,13 @@ def _docking_run(probe: Probe, mode: str) -> tuple[float, dict[str, list[Any]]]:
     """
     n = round(HORIZON * RATE)
     for attempt in range(1, ATTEMPTS + 1):
-        streams = probe.listen_sensors(((TARGET_ODOM, Odometry),))
+        streams = _listen_sensors(probe, ((topics.TARGET_ODOM, Odometry),))
         resp = probe.scenario(scenario="docking", mode=mode)  # reset implied
         assert resp.success, resp.message
         assert "stiffness" in resp.message and "damping" in resp.message
         start = resp.start_time
         assert abs(start * RATE - round(start * RATE)) < 1e-6  # a tick boundary
-        probe.collect_until(streams, start + HORIZON)
+        _collect_until(probe, streams, start + HORIZON)
 
         def complete(streams: dict[str, list[Any]] = streams, start: float = start) -> bool:
             return all(len(_window(v, start)) == n for v in streams.values())
@@ -227,10 +155,10 @@ def test_docking_run_on_real_topics(
                   str(PARAMS_FILE), "-p", "real_time_factor:=0.0"])
     events: list[Any] = []
     probe.node.create_subscription(ScenarioEvent, topics.SCENARIO_EVENT, events.append, LATCHED)
-    streams = probe.listen_sensors(((TARGET_ODOM, Odometry),))
+    streams = _listen_sensors(probe, ((topics.TARGET_ODOM, Odometry),))
     probe.spin_until(lambda: len(streams[topics.LOAD]) > 20, 10.0, "20 ticks")
-    assert not streams[TARGET_ODOM], "target odometry outside a docking run"
-    defaults = probe.joint_parameters()
+    assert not streams[topics.TARGET_ODOM], "target odometry outside a docking run"
+    defaults = _joint_parameters(probe)
     np.testing.assert_array_equal(defaults["damping"], P.DAMPING_TABLE3)
 
     # ---- requests refused with the field named
@@ -248,11 +176,11 @@ def test_docking_run_on_real_topics(
         start, streams = _docking_run(probe, mode)
         enc = [streams[topic] for topic in topics.ENCODERS]
         disp, load, damper, target = (streams[topic] for topic in (
-            topics.SLIDE_DISPLACEMENT, topics.LOAD, topics.DAMPER_STATE, TARGET_ODOM))
+            topics.SLIDE_DISPLACEMENT, topics.LOAD, topics.DAMPER_STATE, topics.TARGET_ODOM))
         ticks = range(1, round(HORIZON * RATE) + 1)
 
         # the mode's stiffness/damping are the node's parameters for the run
-        params = probe.joint_parameters()
+        params = _joint_parameters(probe)
         np.testing.assert_array_equal(params["stiffness"], k_mode)
         np.testing.assert_array_equal(params["damping"], b_mode)
         assert events and events[-1].scenario == "docking" and events[-1].start_time == start
@@ -326,13 +254,13 @@ def test_docking_run_on_real_topics(
     # ---- a pulse needs a reset during the run; with one, the mechanism-only model is back
     resp = probe.scenario(scenario="pulse_6d")
     assert not resp.success and resp.message.startswith("reset"), resp.message
-    streams = probe.listen_sensors(((TARGET_ODOM, Odometry),))
+    streams = _listen_sensors(probe, ((topics.TARGET_ODOM, Odometry),))
     resp = probe.scenario(scenario="pulse_6d", reset=True)
     assert resp.success, resp.message
     start = resp.start_time
-    damper, target = streams[topics.DAMPER_STATE], streams[TARGET_ODOM]
-    probe.collect_until({topics.DAMPER_STATE: damper}, start + 0.1)
-    assert probe.joint_parameters() == defaults
+    damper, target = streams[topics.DAMPER_STATE], streams[topics.TARGET_ODOM]
+    _collect_until(probe, {topics.DAMPER_STATE: damper}, start + 0.1)
+    assert _joint_parameters(probe) == defaults
     after = [m for m in damper if _t(m) > start]
     assert all(list(m.lock_state) == [DamperState.LOCK_RELEASED] * 4 for m in after)
     np.testing.assert_array_equal(after[-1].damping, P.DAMPING_TABLE3)

@@ -17,46 +17,34 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 import pytest
-import rclpy
+from probe import Probe
 from rcl_interfaces.srv import GetParameters
-from rclpy.executors import SingleThreadedExecutor
 from std_srvs.srv import Trigger
 
+from dock_common import topics
 from dock_controller.fitness import DEFAULT_LOWER_BOUND, DEFAULT_UPPER_BOUND, fitness_from_peaks
 from dock_controller.optimizer_node import CANCEL_SERVICE
 from dock_msgs.msg import OptimizationProgress
 from dock_msgs.srv import OptimizeStiffness
-from dock_sim import topics
 
 SMALL = {"swarm_size": 6, "max_iterations": 3, "horizon": 5.0, "run_all_iterations": True}
 
 
-class Probe:
-    """A test-side node in its own context, spun by hand while waiting."""
+class OptimizerProbe:
+    """The shared probe plus the optimizer's clients and its progress topic."""
 
-    def __init__(self) -> None:
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx)
-        self.node = rclpy.create_node("optimizer_node_test_probe", context=self.ctx)
-        self.executor = SingleThreadedExecutor(context=self.ctx)
-        self.executor.add_node(self.node)
-        self.progress: list[OptimizationProgress] = []
-        self.node.create_subscription(OptimizationProgress, topics.OPTIMIZATION_PROGRESS,
-                                      self.progress.append, 50)
-        self.optimize = self.node.create_client(OptimizeStiffness, topics.OPTIMIZE_STIFFNESS)
-        self.cancel = self.node.create_client(Trigger, CANCEL_SERVICE)
+    def __init__(self, probe: Probe) -> None:
+        self.probe = probe
+        self.progress = probe.listen(OptimizationProgress, topics.OPTIMIZATION_PROGRESS, 50)
+        self.optimize = probe.client(OptimizeStiffness, topics.OPTIMIZE_STIFFNESS)
+        self.cancel = probe.client(Trigger, CANCEL_SERVICE)
 
-    def spin_until(self, cond: Callable[[], bool], timeout: float, what: str) -> None:
-        deadline = time.monotonic() + timeout
-        while not cond():
-            if time.monotonic() > deadline:
-                raise AssertionError(f"timed out after {timeout} s waiting for {what}")
-            self.executor.spin_once(timeout_sec=0.01)
+    def __getattr__(self, name: str) -> Any:  # everything else: the shared probe
+        return getattr(self.probe, name)
 
     def wait_for_node(self, proc: Any, timeout: float = 60.0) -> None:
         deadline = time.monotonic() + timeout
@@ -65,27 +53,18 @@ class Probe:
             assert time.monotonic() < deadline, f"no /optimize_stiffness\n{proc.describe()}"
         assert self.cancel.wait_for_service(timeout_sec=10.0)
 
-    def call_async(self, client: Any, request: Any) -> Any:
-        return client.call_async(request)
-
     def result(self, future: Any, timeout: float = 60.0) -> Any:
-        self.spin_until(future.done, timeout, "a service response")
+        self.probe.spin_until(future.done, timeout, "a service response")
         return future.result()
 
     def request(self, timeout: float = 60.0, **fields: Any) -> OptimizeStiffness.Response:
         return self.result(self.optimize.call_async(OptimizeStiffness.Request(**fields)), timeout)
 
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.ctx)
-
 
 @pytest.fixture
-def probe() -> Any:
-    p = Probe()
-    yield p
-    p.close()
+def probe(probe: Probe) -> OptimizerProbe:
+    """The shared probe (graph/conftest.py), with the optimizer's clients."""
+    return OptimizerProbe(probe)
 
 
 def _node_cmd(python_exe: str, *params: str) -> list[str]:
@@ -108,7 +87,7 @@ def _check_consistent(resp: OptimizeStiffness.Response, swarm: int, iterations: 
 
 
 def test_small_request_bad_requests_and_apply_without_sim(
-    spawn: Any, python_exe: str, probe: Probe
+    spawn: Any, python_exe: str, probe: OptimizerProbe
 ) -> None:
     proc = spawn(_node_cmd(python_exe, "apply_timeout:=0.5"))
     probe.wait_for_node(proc)
@@ -148,7 +127,7 @@ def test_small_request_bad_requests_and_apply_without_sim(
 
 
 def test_second_request_is_refused_and_cancel_stops_the_first(
-    spawn: Any, python_exe: str, probe: Probe
+    spawn: Any, python_exe: str, probe: OptimizerProbe
 ) -> None:
     proc = spawn(_node_cmd(python_exe))
     probe.wait_for_node(proc)
@@ -172,7 +151,7 @@ def test_second_request_is_refused_and_cancel_stops_the_first(
 
 
 def test_apply_to_sim_sets_the_sim_nodes_stiffness(
-    spawn: Any, python_exe: str, probe: Probe
+    spawn: Any, python_exe: str, probe: OptimizerProbe
 ) -> None:
     sim = spawn([python_exe, "-m", "dock_sim.sim_node", "--ros-args",
                  "-p", "real_time_factor:=1.0"])

@@ -12,6 +12,7 @@ import math
 import numpy as np
 import pytest
 
+from dock_common import paper_tables as P
 from dock_controller import control_laws as CL
 from dock_controller.capture_sequence import (
     ENGAGED_LOCKS,
@@ -21,7 +22,6 @@ from dock_controller.capture_sequence import (
     SequenceParameters,
 )
 from dock_controller.rate_estimator import RateEstimator, SampleHistory
-from dock_sim import parameters as P
 from dock_sim.loads import LoadSchedule
 from dock_sim.simulation import simulate
 

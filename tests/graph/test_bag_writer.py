@@ -33,7 +33,7 @@ from dock_tools.bag.schema import import_message_class, message_definition
 def _testdata() -> Path:
     """shared/testdata/rosbag2: $DOCK_SHARED, else shared/ beside the checkout (as in CI)."""
     candidates = [Path(os.environ["DOCK_SHARED"])] if os.environ.get("DOCK_SHARED") else []
-    candidates += [Path(__file__).resolve().parents[2] / "shared"]
+    candidates += [Path(__file__).resolve().parents[3] / "shared"]
     for shared in candidates:
         if (shared / "testdata" / "rosbag2").is_dir():
             return shared / "testdata" / "rosbag2"

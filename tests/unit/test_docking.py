@@ -6,12 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dock_sim import parameters as P
+from dock_common import paper_tables as P
+from dock_common.units import MM
 from dock_sim.contact import TABLE8, ContactParameters, friction_coefficient, impact_force, step
 from dock_sim.docking import DockingScenario, simulate_docking
 from dock_sim.metrics import capture_time, settling_time
 from dock_sim.simulation import IntegratorOptions
-from dock_sim.units import MM
 
 C = TABLE8
 

@@ -1,0 +1,167 @@
+"""The rclpy side of the shared layer: a node base that owns its parameters, and ``main``.
+
+:class:`DockNode` declares every parameter of a :class:`dock_common.params.ParameterSet`
+with a ParameterDescriptor (description, constraints, float/integer range, read-only),
+refuses invalid start-up values (:class:`InvalidParameters`, which :func:`main` turns
+into exit code 2 with the reason on stderr), refuses invalid changes at run time
+(``SetParametersResult(successful=False, reason="name: why")``, logged as a warning)
+and keeps ``self.settings``, the typed frozen settings object, current; after an
+accepted change it calls :meth:`DockNode.on_parameters_changed` with the names that
+changed.
+
+:func:`main` is every node's entry point: rclpy init, spin (single- or multi-threaded),
+a clean exit on Ctrl-C or SIGTERM (exit code 0, no traceback), exit code 2 for invalid
+start-up parameters, and ``--print-params-yaml`` for the node's default parameter file.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any, Generic, TypeVar
+
+import rclpy
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.exceptions import ParameterException
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from dock_common.params import ParameterSet, ParamSpec
+
+S = TypeVar("S")
+N = TypeVar("N", bound=Node)
+
+
+class InvalidParameters(ValueError):
+    """A start-up parameter value that the node refuses; the text names the parameter."""
+
+
+def descriptor(spec: ParamSpec) -> ParameterDescriptor:
+    """The ParameterDescriptor of one parameter (type from its default, rule's range)."""
+    d = ParameterDescriptor(
+        description=spec.description,
+        additional_constraints=spec.constraints,
+        read_only=spec.read_only,
+        type=Parameter.Type.from_parameter_value(spec.default).value,
+    )
+    rule = spec.rule
+    if rule is not None and rule.float_range is not None:
+        lo, hi = rule.float_range
+        d.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi)]
+    if rule is not None and rule.int_range is not None:
+        lo, hi = rule.int_range
+        d.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=1)]
+    return d
+
+
+class DockNode(Node, Generic[S]):
+    """An rclpy node whose parameters are a ParameterSet; ``self.settings`` holds them.
+
+    Subclasses pass their node name and ParameterSet, then create their publishers,
+    subscriptions, services and timers; they override :meth:`on_parameters_changed`
+    to act on accepted run-time changes.
+    """
+
+    def __init__(self, node_name: str, parameters: ParameterSet[S], **node_kwargs: Any) -> None:
+        super().__init__(node_name, **node_kwargs)
+        self.parameter_set = parameters
+        for spec in parameters:
+            self.declare_parameter(spec.name, spec.default, descriptor(spec))
+        values = {spec.name: self.get_parameter(spec.name).value for spec in parameters}
+        problem = parameters.validate(values)
+        if problem is not None:
+            raise InvalidParameters(f"invalid parameter {problem}")
+        self.settings: S = parameters.settings(values)
+        self.add_on_set_parameters_callback(self._refuse_invalid)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+
+    def on_parameters_changed(self, changed: frozenset[str], before: S) -> None:
+        """Called after an accepted change; ``self.settings`` already holds the new values."""
+
+    def set_own_parameters(self, values: dict[str, Any]) -> bool:
+        """Set some of the node's parameters at once (visible to ``ros2 param``; the
+        change goes through the same checks and on_parameters_changed); logs a refusal."""
+        result = self.set_parameters_atomically([Parameter(k, value=v) for k, v in values.items()])
+        if not result.successful:
+            self.get_logger().error(f"could not set parameters {sorted(values)}: {result.reason}")
+        return bool(result.successful)
+
+    def _refuse_invalid(self, params: list[Parameter]) -> SetParametersResult:
+        problem = self.parameter_set.validate({p.name: p.value for p in params}, self.settings)
+        if problem is not None:
+            self.get_logger().warning(f"parameter change refused: {problem}")
+            return SetParametersResult(successful=False, reason=problem)
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, params: list[Parameter]) -> None:
+        changed = {p.name: p.value for p in params if p.name in self.parameter_set}
+        if not changed:
+            return
+        before = self.settings
+        self.settings = self.parameter_set.replace(before, changed)
+        self.on_parameters_changed(frozenset(changed), before)
+
+
+def _ignore_signal(signum: int, frame: object) -> None:
+    """Python-level SIGINT handler: nothing to do, rclpy has shut the context down."""
+
+
+def main(
+    make_node: Callable[[], N],
+    args: Sequence[str] | None = None,
+    *,
+    name: str,
+    parameters: ParameterSet[Any] | None = None,
+    executor: Callable[[], Executor] = SingleThreadedExecutor,
+    startup_errors: tuple[type[BaseException], ...] = (),
+    on_exit: Callable[[N], None] | None = None,
+) -> int:
+    """Run a node until Ctrl-C or SIGTERM; the exit code (0, or 2 for bad parameters).
+
+    ``make_node`` builds the node after rclpy.init; :class:`InvalidParameters`,
+    rclpy's ParameterException (a value outside a descriptor's range, from a params
+    file) and ``startup_errors`` raised there print ``"<name>: <reason>"`` on stderr
+    and give exit code 2. ``on_exit(node)`` runs before the node is destroyed (close a
+    file, stop a worker). With ``parameters``, ``--print-params-yaml`` prints the
+    default parameter file and exits.
+    """
+    argv = list(sys.argv if args is None else args)
+    if parameters is not None and "--print-params-yaml" in argv:
+        sys.stdout.write(parameters.yaml())
+        return 0
+    # rclpy's own SIGINT/SIGTERM handler shuts the context down and spin() returns; the
+    # Python-level handler it chains to must not raise KeyboardInterrupt as well, which
+    # could land anywhere (even in a destructor, printing a traceback) on exit.
+    signal.signal(signal.SIGINT, _ignore_signal)
+    rclpy.init(args=argv)
+    node: N | None = None
+    try:
+        try:
+            node = make_node()
+        except (InvalidParameters, ParameterException, *startup_errors) as err:
+            print(f"{name}: {err}", file=sys.stderr)
+            return 2
+        spinner = executor()
+        spinner.add_node(node)
+        spinner.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        # A signal shuts the context down at once, possibly in the middle of a publish,
+        # which then fails: that is a clean exit, anything else is a real error.
+        if rclpy.ok():
+            raise
+    finally:
+        if node is not None:
+            if on_exit is not None:
+                on_exit(node)
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

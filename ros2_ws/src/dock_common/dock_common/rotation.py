@@ -1,0 +1,43 @@
+"""Rotation of vectors by unit quaternions q = (w, x, y, z) (the one place it is written).
+
+q maps body axes to the inertial frame (A, e.g. A_1 of the base, eq. 2): ``to_world``
+is A·v and ``to_body`` is Aᵀ·v, with v' = v + 2w(u×v) + 2u×(u×v), u = (x, y, z). The
+scalar forms take plain floats (cheaper than numpy for one 3-vector, as a node
+publishing every tick needs); :func:`rotate` is the vectorised A·v for arrays.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+
+def to_body(q: Sequence[float], v: Sequence[float]) -> tuple[float, float, float]:
+    """Aᵀ·v: an inertial vector in body axes (q is normalised first)."""
+    w, x, y, z = q
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / n, x / n, y / n, z / n
+    vx, vy, vz = v
+    cx, cy, cz = y * vz - z * vy, z * vx - x * vz, x * vy - y * vx  # u × v
+    dx, dy, dz = y * cz - z * cy, z * cx - x * cz, x * cy - y * cx  # u × (u × v)
+    return (vx - 2.0 * (w * cx - dx), vy - 2.0 * (w * cy - dy), vz - 2.0 * (w * cz - dz))
+
+
+def to_world(q: Sequence[float], v: Sequence[float]) -> tuple[float, float, float]:
+    """A·v: a body-axes vector in the inertial frame."""
+    w, x, y, z = q
+    return to_body((w, -x, -y, -z), v)
+
+
+def rotate(q: ArrayLike, v: ArrayLike) -> NDArray[np.float64]:
+    """A·v for quaternions q (..., 4) and vectors v (..., 3), broadcast; q normalised."""
+    q = np.asarray(q, dtype=float)
+    v = np.asarray(v, dtype=float)
+    norm = np.linalg.norm(q, axis=-1, keepdims=True)
+    q = q / np.where(norm > 0, norm, 1.0)
+    w, u = q[..., :1], q[..., 1:]
+    c = np.cross(u, v)
+    return v + 2.0 * w * c + 2.0 * np.cross(u, c)

@@ -1,0 +1,19 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>dock_common</name>
+  <version>0.1.0</version>
+  <description>Shared layer of the dock suite: topic names, units, the paper's tables, one declarative parameter engine (descriptors, validation, YAML, typed settings), the node entry point, stamps, quaternion rotation and process-group control.</description>
+  <maintainer email="dock@example.com">dock maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,90 @@
+"""The state of a Section 6 docking run inside sim_node (pure, no rclpy).
+
+A docking request switches sim_node to the coupled mechanism + target model with the
+mode's stiffness (Table 6), damping (Table 9) and locks, and writes those values into
+its ``stiffness`` and ``damping`` parameters; when the run ends, the values from before
+the run come back unless the parameters were changed meanwhile. :class:`DockingSession`
+holds what that needs and says it in words.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from dock_common import topics
+from dock_common.units import JOINT_NAMES
+from dock_sim.docking import MODES, DockingScenario
+
+#: Largest integration step of the docking model [s] (as dock_sim.docking.simulate_docking):
+#: the stiff contact must not be stepped over.
+DOCKING_H_MAX = 1e-3
+JOINT_PARAMETERS = ("stiffness", "damping")
+_TABLE9 = {"rigid": "Damping 1", "damping1": "Damping 1", "damping2": "Damping 2"}
+
+
+def floats(values: Any) -> list[float]:
+    """Any array-like as a flat list of floats (the form of a double-array parameter)."""
+    return [float(x) for x in np.asarray(values, dtype=float).reshape(-1)]
+
+
+@dataclass(frozen=True)
+class DockingSession:
+    """The docking run in progress (node side)."""
+
+    mode: str
+    locks: tuple[bool, ...]  # Gyro-X, Gyro-Y, Gyro-Z, Slide-Z held
+    scenario: DockingScenario
+    saved: dict[str, list[float]]  # stiffness/damping parameters from before the run
+    applied: dict[str, list[float]]  # the mode's values written into them
+
+    @classmethod
+    def begin(
+        cls,
+        mode: str,
+        current: Mapping[str, Sequence[float]],
+        previous: DockingSession | None = None,
+    ) -> DockingSession:
+        """A run in ``mode`` (a key of dock_sim.docking.MODES); ``current``: the stiffness
+        and damping parameters now. A run that replaces a run keeps the first one's
+        saved values (those from before any docking)."""
+        stiffness, damping, lock = MODES[mode]
+        locks = tuple(bool(v) for v in np.broadcast_to(lock, (4,)))
+        saved = (
+            previous.saved
+            if previous is not None
+            else {name: floats(current[name]) for name in JOINT_PARAMETERS}
+        )
+        applied = {"stiffness": floats(stiffness), "damping": floats(damping)}
+        return cls(mode, locks, DockingScenario(), saved, applied)
+
+    @property
+    def rigid(self) -> bool:
+        """Joints held by ideal locks (the paper's rigid condition): no MR devices."""
+        return any(self.locks)
+
+    def to_restore(self, current: Mapping[str, Sequence[float]]) -> dict[str, list[float]]:
+        """The saved parameters to write back at the end of the run: those still at the
+        mode's values (a parameter changed during the run is left as it is)."""
+        return {
+            name: value
+            for name, value in self.saved.items()
+            if floats(current[name]) == self.applied[name]
+        }
+
+    def describe(self, start: float) -> str:
+        """The StartScenario response message of the run started at ``start`` [s]."""
+        sc = self.scenario
+        held = [name for name, h in zip(JOINT_NAMES, self.locks, strict=True) if h]
+        return (
+            f"docking ({self.mode}, Section 6): target {sc.target_mass:g} kg from "
+            f"{floats(sc.target_offset)} m off the tip at {floats(sc.target_velocity)} m/s, "
+            f"{floats(sc.target_angular_velocity)} rad/s, from t = {start:.6g} s; "
+            f"parameters set for the run: stiffness = {self.applied['stiffness']} (Table 6), "
+            f"damping = {self.applied['damping']} (Table 9 {_TABLE9[self.mode]}), restored at "
+            f"the next reset; joints held: {held or 'none'}; contact wrench on {topics.LOAD}, "
+            f"target odometry on {topics.TARGET_ODOM}"
+        )

@@ -1,0 +1,181 @@
+"""sim_node's parameters, declared once (pure, no rclpy): defaults from the paper's tables.
+
+:data:`PARAMETERS` gives the descriptors, the checks, the typed :class:`SimSettings`
+the node reads and the default parameter file ``config/sim_node.yaml``
+(``python -m dock_sim.sim_node --print-params-yaml``); :func:`mechanism` and
+:func:`integrator_options` turn settings into the Simulator's inputs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dock_common.paper_tables import DAMPING_TABLE3, STIFFNESS_TABLE6, TABLE2, MechanismParameters
+from dock_common.params import ParameterSet, custom, integer, one_of, param, scalar, vector
+from dock_sim.docking_session import floats
+from dock_sim.scenarios import check_autostart
+from dock_sim.sensors import COUNTS_PER_REVOLUTION_DEFAULT, DISPLACEMENT_RESOLUTION_DEFAULT
+from dock_sim.simulation import IntegratorOptions
+
+NODE_NAME = "sim_node"
+#: Integration steps allowed per tick; beyond it the integrator stops with an error
+#: rather than block the node (a physical setting needs a few steps per 10 ms).
+MAX_STEPS_PER_TICK = 100_000
+JOINT_ORDER = "order Gyro-X, Gyro-Y, Gyro-Z, Slide-Z"
+MECHANISM_PARAMETERS = frozenset({"mass", "inertia", "d", "r"})
+INTEGRATOR_PARAMETERS = frozenset({"integrator", "rtol", "rk4_dt"})
+SENSOR_PARAMETERS = frozenset(
+    {
+        "encoder_counts_per_revolution",
+        "displacement_resolution",
+        "encoder_noise_std",
+        "displacement_noise_std",
+        "noise_seed",
+    }
+)
+_OPTIONS = IntegratorOptions()
+_U32 = 2**32 - 1
+
+
+@dataclass(frozen=True)
+class SimSettings:
+    """Every sim_node parameter (SI units, radians; REP 103)."""
+
+    stiffness: tuple[float, ...] = param(
+        floats(STIFFNESS_TABLE6),
+        f"Joint stiffness K, {JOINT_ORDER}: [N*m/rad] x3, [N/m]. Default Table 6.",
+        vector(4, lo=0.0, constraints="4 finite values >= 0"),
+    )
+    damping: tuple[float, ...] = param(
+        floats(DAMPING_TABLE3),
+        f"Joint viscous damping B, {JOINT_ORDER}: [N*m*s/rad] x3, [N*s/m]. "
+        "Default Table 3. A DamperCommand overrides it until the next change.",
+        vector(4, lo=0.0, constraints="4 finite values >= 0"),
+    )
+    mass: tuple[float, ...] = param(
+        floats(TABLE2.mass),
+        "Table 2 segment masses m_1..m_5 [kg] (base, gyro frame 2, gyro frame 3, "
+        "sliding frame 1, sliding frame 2).",
+        vector(5, constraints="5 finite values > 0"),
+    )
+    inertia: tuple[float, ...] = param(
+        floats(TABLE2.inertia),
+        "Table 2 principal inertias about each centroid in frame k [kg*m^2], "
+        "row-major (5 segments x (Ixx, Iyy, Izz)).",
+        vector(15, constraints="15 finite values > 0"),
+    )
+    d: tuple[float, ...] = param(
+        floats(TABLE2.d[:, 2]),
+        "Table 2 distal joint position d_k along the local +Z axis of frame k [m].",
+        vector(5, constraints="5 finite values; d_2 = d_3 = 0"),
+    )
+    r: tuple[float, ...] = param(
+        floats(TABLE2.r[:, 2]),
+        "Table 2 centroid position r_k along the local +Z axis of frame k [m].",
+        vector(5, constraints="5 finite values"),
+    )
+    sensor_rate: float = param(
+        100.0,
+        "Tick rate [Hz] in simulated time: each tick advances the model by "
+        "1/sensor_rate and publishes every sensor once.",
+        scalar(1.0, 10_000.0),
+    )
+    real_time_factor: float = param(
+        1.0,
+        "Simulated seconds per wall-clock second: 1 = real time, 0 = as fast as possible.",
+        scalar(0.0, 1000.0),
+    )
+    encoder_counts_per_revolution: int = param(
+        COUNTS_PER_REVOLUTION_DEFAULT,
+        "Gyro joint encoder resolution [counts per revolution] (default 17 bit).",
+        integer(4, _U32),
+    )
+    displacement_resolution: float = param(
+        DISPLACEMENT_RESOLUTION_DEFAULT,
+        "Slide-Z linear displacement sensor resolution [m per count] (default 1 um).",
+        scalar(1e-9, 1e-2),
+    )
+    encoder_noise_std: float = param(
+        0.0,
+        "Standard deviation of the Gaussian encoder noise [rad], added before "
+        "quantisation (0 = ideal).",
+        scalar(0.0, 1.0),
+    )
+    displacement_noise_std: float = param(
+        0.0,
+        "Standard deviation of the Gaussian displacement noise [m], added before "
+        "quantisation (0 = ideal).",
+        scalar(0.0, 0.1),
+    )
+    noise_seed: int = param(
+        0, "Seed of the sensor noise generators (same seed, same noise).", integer(0, _U32)
+    )
+    integrator: str = param(
+        _OPTIONS.method,
+        "'dopri5' (adaptive Dormand-Prince 5(4), tolerance rtol, atol = rtol/100) or "
+        "'rk4' (fixed step rk4_dt).",
+        custom(one_of("dopri5", "rk4").check, "'dopri5' | 'rk4'"),
+    )
+    rtol: float = param(
+        _OPTIONS.rtol, "Relative tolerance of dopri5 (atol = rtol/100).", scalar(1e-13, 1e-2)
+    )
+    rk4_dt: float = param(
+        _OPTIONS.dt, "Step of the fixed-step rk4 integrator [s].", scalar(1e-7, 0.1)
+    )
+    autostart_scenario: str = param(
+        "",
+        "Scenario started at t = 0 (demos): '' (none), 'pulse_6d', 'custom' "
+        "(= the Section 5.1 pulse) or 'unidirectional:<axis>' with axis fx..mz.",
+        custom(check_autostart, "'' | pulse_6d | custom | unidirectional:<axis>"),
+    )
+
+
+def mechanism(settings: SimSettings) -> MechanismParameters:
+    """Table 2 from the settings (MechanismParameters checks the values: ValueError)."""
+
+    def z(v: tuple[float, ...]) -> NDArray[np.float64]:
+        out = np.zeros((5, 3))
+        out[:, 2] = list(v)
+        return out
+
+    return MechanismParameters(
+        mass=np.array(settings.mass, dtype=float),
+        inertia=np.array(settings.inertia, dtype=float).reshape(5, 3),
+        d=z(settings.d),
+        r=z(settings.r),
+    )
+
+
+def integrator_options(settings: SimSettings) -> IntegratorOptions:
+    """The Simulator's integrator options (atol = rtol/100; steps bounded per tick)."""
+    rtol = float(settings.rtol)
+    return IntegratorOptions(
+        method=settings.integrator,
+        rtol=rtol,
+        atol=rtol * 1e-2,
+        dt=float(settings.rk4_dt),
+        max_steps=MAX_STEPS_PER_TICK,
+    )
+
+
+def _check_mechanism(settings: SimSettings) -> str | None:
+    try:
+        mechanism(settings)
+    except ValueError as err:
+        return f"Table 2 parameters (mass, inertia, d, r): {err}"
+    return None
+
+
+PARAMETERS: ParameterSet[SimSettings] = ParameterSet(
+    SimSettings,
+    node=NODE_NAME,
+    check=_check_mechanism,
+    yaml_header=(
+        "sim_node parameters: the paper's defaults (SI units, radians; REP 103).",
+        "Generated by `python -m dock_sim.sim_node --print-params-yaml` from",
+        "dock_common/paper_tables.py; tests/unit/test_sim_settings.py checks that it is current.",
+    ),
+)

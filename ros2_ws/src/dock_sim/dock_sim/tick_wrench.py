@@ -1,0 +1,82 @@
+"""The wrench sim_node publishes on /dock/load for one tick [a, b] (pure, no rclpy).
+
+Both are means over the tick that ends at the message's stamp, so that Σ wrench·dt over
+the messages equals the impulse applied (a 0.01 s pulse and 0.01 s ticks would
+otherwise fall between two samples):
+
+* :func:`mean_wrench`: the mean of the piecewise-linear external load (Sections 5.1,
+  5.2);
+* :func:`contact_wrench`: during a Section 6 docking run, the contact wrench on the
+  docking plate from the target's momentum change over the step (the contact is the
+  only load on the target): force = −m_t·Δv_t/dt; torque = −ΔH_Q/dt about Q, the tip
+  of segment 5 at mid-step (the mean of its positions at both ends).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dock_common.paper_tables import MechanismParameters
+from dock_common.rotation import to_body, to_world
+from dock_sim.docking import DockingScenario
+from dock_sim.kane_model import tip_positions
+from dock_sim.loads import LoadSchedule
+
+
+def mean_wrench(load: LoadSchedule, a: float, b: float) -> NDArray[np.float64] | None:
+    """Mean of the piecewise-linear load over [a, b] (6,), or None where it is zero.
+
+    Overlaps shorter than 1e-9 of the interval are ignored: they come from rounding
+    (a pulse that ends at start + duration, one ulp past the tick k·dt).
+    """
+    if load.t0.size == 0 or b <= load.t0[0] or a >= load.t1[-1] or b <= a:
+        return None
+    lo = np.maximum(load.t0, a)
+    hi = np.minimum(load.t1, b)
+    keep = hi - lo > 1e-9 * (b - a)
+    if not keep.any():
+        return None
+    t0, span = load.t0[keep], (load.t1 - load.t0)[keep]
+    lo, hi = lo[keep], hi[keep]
+    slope = (load.w1 - load.w0)[keep] / span[:, None]
+    w_lo = load.w0[keep] + slope * (lo - t0)[:, None]
+    w_hi = load.w0[keep] + slope * (hi - t0)[:, None]
+    return np.sum(0.5 * (w_lo + w_hi) * (hi - lo)[:, None], axis=0) / (b - a)
+
+
+def target_momenta(
+    state: NDArray[np.float64], scenario: DockingScenario, about: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Linear momentum (3,) and angular momentum about the fixed point ``about`` (3,) of
+    the docking target in a (37,) state (layout of dock_sim.docking_model), inertial."""
+    q = state[26:30].tolist()
+    w_body = to_body(q, state[33:36].tolist())
+    h_c = np.array(to_world(q, (scenario.target_inertia * w_body).tolist()))
+    p = scenario.target_mass * state[30:33]
+    return p, h_c + np.cross(state[23:26] - about, p)
+
+
+def contact_wrench(
+    s0: NDArray[np.float64],
+    s1: NDArray[np.float64],
+    dt: float,
+    scenario: DockingScenario,
+    mechanism: MechanismParameters,
+) -> NDArray[np.float64] | None:
+    """Mean contact wrench on the docking plate over a step from state s0 to s1 (37,).
+
+    (6,) force [N] and torque [N·m] about Q, the tip of segment 5 at mid-step (mean of
+    its positions at both ends), inertial; None when there was no contact in the step
+    (the target's velocity did not change). From the target's momentum change: the
+    contact is the only load on the target, so force·dt is the contact impulse on the
+    plate exactly and torque·dt the angular impulse about Q.
+    """
+    if np.array_equal(s0[30:33], s1[30:33]):
+        return None
+    pair = np.ascontiguousarray(np.stack((s0[:23], s1[:23])))
+    tips = tip_positions(pair, mechanism.d, mechanism.r)
+    q = 0.5 * (tips[0] + tips[1])
+    p0, h0 = target_momenta(s0, scenario, q)
+    p1, h1 = target_momenta(s1, scenario, q)
+    return np.concatenate((-(p1 - p0) / dt, -(h1 - h0) / dt))

@@ -1,0 +1,42 @@
+"""The pure layer imports no rclpy: dock_common's pure modules, the cores of dock_sim and
+dock_controller, and every test module in tests/unit (imported in a fresh interpreter)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+UNIT = Path(__file__).resolve().parent
+PURE_MODULES = (
+    "dock_common.topics",
+    "dock_common.units",
+    "dock_common.paper_tables",
+    "dock_common.params",
+    "dock_common.rotation",
+    "dock_common.proc",
+    "dock_sim.scenarios",
+    "dock_sim.tick_wrench",
+    "dock_sim.docking_session",
+    "dock_sim.sim_settings",
+    "dock_controller.capture_sequence",
+    "dock_controller.control_laws",
+    "dock_controller.rate_estimator",
+    "dock_controller.pso",
+)
+
+
+def test_pure_modules_and_unit_tests_import_no_rclpy() -> None:
+    tests = sorted(p.stem for p in UNIT.glob("test_*.py"))
+    code = "\n".join(
+        [
+            "import importlib, sys",
+            f"sys.path.insert(0, {str(UNIT.parent)!r})",
+            f"sys.path.insert(0, {str(UNIT)!r})",
+            f"for name in {list(PURE_MODULES) + tests!r}:",
+            "    importlib.import_module(name)",
+            "    assert 'rclpy' not in sys.modules, f'{name} imports rclpy'",
+        ]
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
