@@ -20,7 +20,9 @@ FORMAT_PATHS := $(wildcard $(addprefix $(ROOT)/,\
   tests/conftest.py tests/graph/conftest.py tests/graph/probe.py \
   tests/unit/test_params.py tests/unit/test_scenarios.py tests/unit/test_tick_wrench.py \
   tests/unit/test_docking_session.py tests/unit/test_sim_settings.py \
-  tests/unit/test_pure_imports.py tests/graph/test_dock_common_node.py))
+  tests/unit/test_pure_imports.py tests/graph/test_dock_common_node.py \
+  ros2_ws/src/dock_sim/dock_sim/sim_messages.py tests/unit/test_sim_messages.py \
+  ros2_ws/src/dock_controller/dock_controller/controller_settings.py))
 PYTEST_ARGS ?=
 
 .PHONY: setup demo test lint bench

@@ -10,9 +10,11 @@ from __future__ import annotations
 import numpy as np
 
 from dock_common.paper_tables import TABLE2
+from dock_sim import layout as L
 from dock_sim.docking import DockingScenario
 from dock_sim.kane_model import tip_positions
 from dock_sim.loads import LoadSchedule
+from dock_sim.packed import body_of
 from dock_sim.tick_wrench import contact_wrench, mean_wrench
 
 
@@ -38,13 +40,13 @@ def test_contact_wrench_is_the_targets_momentum_change() -> None:
     assert contact_wrench(s0, s0.copy(), 1e-3, scenario, TABLE2) is None  # no contact
     dv, dw, dt = np.array([0.02, -0.01, 0.05]), np.array([0.001, 0.002, -0.003]), 1e-3
     s1 = s0.copy()
-    s1[30:33] += dv
-    s1[33:36] += dw
+    s1[L.TARGET_VEL] += dv
+    s1[L.TARGET_OMEGA] += dw
     w = contact_wrench(s0, s1, dt, scenario, TABLE2)
     assert w is not None
     m, inertia = scenario.target_mass, scenario.target_inertia
-    q = tip_positions(np.ascontiguousarray(s0[None, :23]), TABLE2.d, TABLE2.r)[0]
-    c = s0[23:26]
+    q = tip_positions(np.ascontiguousarray(s0[None, L.MECHANISM]), body_of(TABLE2))[0]
+    c = s0[L.TARGET_POS]
     np.testing.assert_allclose(w[:3], -m * dv / dt, rtol=1e-12)
     expected = -(inertia * dw + np.cross(c - q, m * dv)) / dt
     np.testing.assert_allclose(w[3:], expected, rtol=1e-9, atol=1e-9)

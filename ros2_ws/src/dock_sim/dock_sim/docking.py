@@ -36,7 +36,7 @@ from numpy.typing import NDArray
 
 from dock_sim import parameters as P
 from dock_sim.attitude import quat_to_matrix
-from dock_sim.contact import TABLE8, ContactParameters
+from dock_sim.contact import TABLE8, ContactParameters, normal_component
 from dock_sim.docking_model import N_EXTRA, N_STATE_DOCKING, contact_state
 from dock_sim.integrator import KIND_DOCKING
 from dock_sim.kane_model import (
@@ -45,7 +45,8 @@ from dock_sim.kane_model import (
     make_workspace,
     tip_positions,
 )
-from dock_sim.metrics import capture_time, settling_time
+from dock_sim.packed import body_of
+from dock_sim.response_times import rest_time, settling_time
 from dock_sim.simulation import ACCURATE, IntegratorOptions, Simulator, zero_state
 
 Mode = Literal["rigid", "damping1", "damping2"]
@@ -100,7 +101,7 @@ class DockingScenario:
         """Mechanism at rest in the zero state; the target at tip + offset."""
         s = np.zeros(N_STATE_DOCKING)
         s[:23] = zero_state()
-        tip = tip_positions(zero_state()[None], mechanism.d, mechanism.r)[0]
+        tip = tip_positions(zero_state()[None], body_of(mechanism))[0]
         s[23:26] = tip + self.target_offset
         s[26] = 1.0
         s[30:33] = self.target_velocity
@@ -109,7 +110,7 @@ class DockingScenario:
 
 
 @njit(cache=True)
-def _contact_history(states, extra, mass, inertia, d, r, stiffness, damping):  # noqa: ANN001, ANN202
+def _contact_history(states, extra, body, stiffness, damping):  # noqa: ANN001, ANN202
     ws = make_workspace()
     n = states.shape[0]
     depth = np.empty(n)
@@ -117,7 +118,7 @@ def _contact_history(states, extra, mass, inertia, d, r, stiffness, damping):  #
     point = np.empty((n, 3))
     wrench = np.zeros(6)
     for i in range(n):
-        generalised_forces(states[i], wrench, mass, inertia, d, r, stiffness, damping, ws)
+        generalised_forces(states[i], wrench, body, stiffness, damping, ws)
         depth[i] = contact_state(states[i], extra, ws, force[i], point[i])
         if depth[i] <= 0.0:
             force[i, :] = 0.0
@@ -131,8 +132,10 @@ class DockingRun:
     Attributes:
         t: (S,) sample times [s]; state: (S, 37).
         depth: (S,) penetration [m] (≤ 0 means apart); force: (S, 3) contact force
-            on the target [N] (the plate gets the opposite); torque: (S, 3) moment of
-            the force on the plate about the tip of segment 5 [N·m].
+            on the target [N] (the plate gets the opposite): normal (IMPACT) plus
+            friction; torque: (S, 3) moment of the force on the plate about the tip
+            of segment 5 [N·m]; normal: (S,) the normal (IMPACT) part of force [N].
+        refined: per episode (start, end, peak |force|, peak |torque|, peak normal).
     """
 
     mode: str
@@ -148,7 +151,8 @@ class DockingRun:
     message: str
     scenario: DockingScenario
     mechanism: P.MechanismParameters
-    refined: list[tuple[float, float, float, float]] = field(default_factory=list)
+    normal: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    refined: list[tuple[float, float, float, float, float]] = field(default_factory=list)
 
     @property
     def joints(self) -> NDArray[np.float64]:
@@ -158,8 +162,8 @@ class DockingRun:
         """Total linear (S, 3) and angular momentum about the origin (S, 3) of base,
         mechanism and target."""
         m = self.mechanism
-        inv = invariants_many(np.ascontiguousarray(self.state[:, :23]), m.mass, m.inertia,
-                              m.d, m.r, self.stiffness)
+        inv = invariants_many(np.ascontiguousarray(self.state[:, :23]), body_of(m),
+                              self.stiffness)
         mt = self.scenario.target_mass
         p_t = mt * self.state[:, 30:33]
         R = quat_to_matrix(self.state[:, 26:30])
@@ -172,8 +176,8 @@ class DockingRun:
         """Kinetic + spring energy of mechanism and target (S,) [J], plus (``elastic``)
         the contact's elastic energy k·δ^(e+1)/(e+1)."""
         m = self.mechanism
-        inv = invariants_many(np.ascontiguousarray(self.state[:, :23]), m.mass, m.inertia,
-                              m.d, m.r, self.stiffness)
+        inv = invariants_many(np.ascontiguousarray(self.state[:, :23]), body_of(m),
+                              self.stiffness)
         R = quat_to_matrix(self.state[:, 26:30])
         w_body = np.einsum("sji,sj->si", R, self.state[:, 33:36])
         kin_t = 0.5 * self.scenario.target_mass * np.sum(self.state[:, 30:33] ** 2, axis=1)
@@ -205,13 +209,15 @@ class DockingRun:
         every episode (1 µs samples) when available, else from the samples.
         """
         if self.refined:
-            episodes = [(a, b) for a, b, _, _ in self.refined]
-            fpeak = max(f for _, _, f, _ in self.refined)
-            tpeak = max(m for _, _, _, m in self.refined)
+            episodes = [(r[0], r[1]) for r in self.refined]
+            fpeak = max(r[2] for r in self.refined)
+            tpeak = max(r[3] for r in self.refined)
+            npeak = max(r[4] for r in self.refined)
         else:
             episodes = self.contact_episodes()
             fpeak = float(np.linalg.norm(self.force, axis=1).max())
             tpeak = float(np.linalg.norm(self.torque, axis=1).max())
+            npeak = float(self.normal.max()) if self.normal.size else 0.0
         duration = float(sum(b - a for a, b in episodes))
         base_v = self.state[:, 17:20]
         base_w = self.state[:, 11:14]
@@ -225,7 +231,9 @@ class DockingRun:
             "contact_episodes": len(episodes),
             "first_contact_s": float(episodes[0][0]) if episodes else None,
             "contact_span_s": float(episodes[-1][1] - episodes[0][0]) if episodes else 0.0,
+            # |normal + friction| and the normal (IMPACT) part alone
             "peak_contact_force_n": float(fpeak),
+            "peak_normal_force_n": float(npeak),
             "peak_contact_torque_nm": float(tpeak),
             # across the first contact episode: a sudden change (rigid) or none (soft)
             "base_velocity_jump_m_s": self._change(base_v, episodes),
@@ -241,11 +249,10 @@ class DockingRun:
         }
         for i, name in enumerate(joint_names):
             out[f"peak_{name}"] = float(self.peaks[i])
-            ts = settling_time(self.t, self.joints[:, i])
-            # still outside the 2 % band at the end of the run: not settled (None)
-            out[f"settling_{name}_s"] = None if ts is not None and ts >= self.t[-1] else ts
+            out[f"settling_{name}_s"] = settling_time(self.t, self.joints[:, i])
         out["exceeds_limited_amplitude"] = bool(np.any(self.peaks > P.LIMITED_AMPLITUDE))
-        out["capture_time_s"] = capture_time(self.t, self.state[:, [14, 15, 16, 20]])
+        # no capture sequence offline: when the joints come to rest (not a capture time)
+        out["rest_time_s"] = rest_time(self.t, self.state[:, [14, 15, 16, 20]])
         return out
 
 
@@ -299,14 +306,15 @@ def simulate_docking(
     ]))
     states = sim.advance(duration, sample_times=ts)
     m = mechanism
-    depth, force, point = _contact_history(states, extra, m.mass, m.inertia, m.d, m.r,
-                                           sim.stiffness, sim.damping)
-    tip = tip_positions(np.ascontiguousarray(states[:, :23]), m.d, m.r)
+    depth, force, point = _contact_history(states, extra, body_of(m), sim.stiffness,
+                                           sim.damping)
+    tip = tip_positions(np.ascontiguousarray(states[:, :23]), body_of(m))
     torque = np.cross(point - tip, -force)
     run = DockingRun(mode=mode, t=ts, state=states, depth=depth, force=force, torque=torque,
                      stiffness=sim.stiffness, damping=sim.damping, peaks=sim.peaks.copy(),
                      status=sim.status, message=sim.message, scenario=scenario,
-                     mechanism=mechanism)
+                     mechanism=mechanism,
+                     normal=_normal_force(states, force, point, scenario))
     if refine_dt > 0 and sim.ok:
         run.refined = [_refine(run, a, b, refine_dt, options, h_max, extra)
                        for a, b in run.contact_episodes()]
@@ -319,7 +327,8 @@ def _refine(
 ) -> tuple[float, float, float, float]:
     """Re-integrate one contact episode from the sample before it with dt samples.
 
-    Returns (start, end, peak force [N], peak torque about the tip [N·m]).
+    Returns (start, end, peak |force| [N], peak torque about the tip [N·m], peak normal
+    force [N]).
     """
     i0 = max(int(np.searchsorted(run.t, start)) - 1, 0)
     i1 = min(int(np.searchsorted(run.t, end)), len(run.t) - 1)
@@ -330,12 +339,22 @@ def _refine(
     ts = np.arange(run.t[i0], run.t[i1] + 0.5 * dt, dt)
     states = sim.advance(float(ts[-1]), sample_times=ts)
     m = run.mechanism
-    depth, force, point = _contact_history(states, extra, m.mass, m.inertia, m.d, m.r,
-                                           run.stiffness, run.damping)
+    depth, force, point = _contact_history(states, extra, body_of(m), run.stiffness,
+                                           run.damping)
     on = np.nonzero(np.linalg.norm(force, axis=1) > 0)[0]
     if on.size == 0:
-        return start, end, 0.0, 0.0
-    tip = tip_positions(np.ascontiguousarray(states[:, :23]), m.d, m.r)
+        return start, end, 0.0, 0.0, 0.0
+    tip = tip_positions(np.ascontiguousarray(states[:, :23]), body_of(m))
     torque = np.cross(point - tip, -force)
+    normal = _normal_force(states, force, point, run.scenario)
     return (float(ts[on[0]]), float(ts[on[-1]] + dt), float(np.linalg.norm(force, axis=1).max()),
-            float(np.linalg.norm(torque, axis=1).max()))
+            float(np.linalg.norm(torque, axis=1).max()), float(normal.max()))
+
+
+def _normal_force(
+    states: NDArray[np.float64], force: NDArray[np.float64], point: NDArray[np.float64],
+    scenario: DockingScenario,
+) -> NDArray[np.float64]:
+    """(S,) normal (IMPACT) part of the contact force on the target [N]."""
+    centre = states[:, 23:26] + quat_to_matrix(states[:, 26:30]) @ scenario.probe_offset
+    return normal_component(force, centre, point)

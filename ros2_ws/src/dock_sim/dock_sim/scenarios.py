@@ -182,3 +182,24 @@ def check_autostart(value: Any) -> str | None:
     except ScenarioError as err:
         return str(err)
     return None
+
+
+def request_spec(request: Any) -> ScenarioSpec | None:
+    """The collision of a StartScenario request (dock_msgs/srv/StartScenario fields), or
+    None for a reset alone (empty ``scenario`` with ``reset``).
+
+    Raises:
+        ScenarioError: naming the offending field.
+    """
+    if request.scenario == "" and request.reset:
+        return None
+    f, m = request.force, request.torque
+    return scenario_spec(
+        request.scenario,
+        request.axis,
+        request.magnitude,
+        (f.x, f.y, f.z),
+        (m.x, m.y, m.z),
+        request.duration,
+        mode=request.mode,
+    )

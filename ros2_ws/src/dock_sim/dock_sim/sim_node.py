@@ -10,53 +10,35 @@ and :mod:`dock_sim.sensors` (Section 2). Every tick advances the model by
   displacement sensor (dock_msgs/LinearDisplacement), quantised and optionally noisy;
 * ``/joint_states`` (sensor_msgs/JointState): ground-truth x4, x5, x6, x10 and their
   rates y4, y5, y6, y10;
-* the base odometry (nav_msgs/Odometry): pose of the base frame origin (x7..x9) and
-  the base attitude in frame "world"; twist (REP 105 / nav_msgs convention) in the
-  child frame "base_link": linear = A_1ᵀ·(y7, y8, y9), the velocity of the base frame
-  origin, and angular = A_1ᵀ·(y1, y2, y3), the base angular velocity, both resolved
-  in base_link axes. Covariances are zero: this is ground truth;
-* ``/dock/load`` (geometry_msgs/WrenchStamped, frame "world"): the external load on
-  segment 5, averaged over the step that ends at the stamp (a 0.01 s pulse and
-  0.01 s ticks would otherwise fall between two samples; the average keeps the
-  impulse: Σ wrench·dt over the messages equals the applied impulse). During a
-  docking run: the contact wrench on the plate, see below;
+* the base odometry (nav_msgs/Odometry), ground truth: pose of the base frame origin
+  (x7..x9) and attitude in "world"; twist in the child frame "base_link" (REP 105):
+  A_1ᵀ·(y7, y8, y9) and A_1ᵀ·(y1, y2, y3) (dock_sim.sim_messages);
+* ``/dock/load`` (geometry_msgs/WrenchStamped, "world"): the load on segment 5, the mean
+  over the tick that ends at the stamp, so Σ wrench·dt is the applied impulse
+  (dock_sim.tick_wrench); during a docking run the contact wrench on the plate;
 * ``/dock/damper_state`` (dock_msgs/DamperState): the MR dampers and locks of
-  dock_sim.devices: commanded and reached coefficients (15 ms lag, saturation),
-  coil currents, damper efforts, lock states (released, engaging, engaged,
-  slipping), lock torques/forces and the energy dissipated since the scenario
-  started. DamperCommands go to these devices; the ``damping`` parameter is a
-  command too. In the rigid docking mode the joints are held by ideal locks
-  (the paper's rigid condition), reported engaged, and commands are ignored;
-* ``/dock/target/odom`` (nav_msgs/Odometry, docking runs only): the target's centroid
-  and attitude in "world", twist in the child frame "target" (its body axes), the
-  same conventions as the base odometry;
+  dock_sim.devices (commanded and reached coefficients, coil currents, efforts, lock
+  states and efforts, energy dissipated since the scenario started). DamperCommands and
+  the ``damping`` parameter command them; in the rigid docking mode ideal locks hold
+  the joints (reported engaged) and commands are ignored;
+* ``/dock/target/odom`` (nav_msgs/Odometry, docking runs only): the target, as the base;
 * ``/diagnostics`` (diagnostic_msgs/DiagnosticArray, about 1 Hz wall time): OK;
   WARN near the x2 = ±90° Euler singularity (reporting only: the model integrates
   a quaternion); ERROR with the integrator's message when it stopped. The node
   stays alive; a StartScenario request with ``reset`` true recovers.
 
 Docking (Section 6, ``StartScenario`` scenario "docking", field ``mode``): "rigid",
-"damping1" or "damping2" (Table 9; empty = "damping2"). The request always resets:
-the mechanism at rest in the zero state and the target (Table 7) 200 mm off the tip
-on every axis, at the current simulated time (``start_time``); the node's Simulator
-switches to the coupled mechanism + target model (dock_sim.docking, maximum step
-1 ms) with the mode's stiffness (Table 6) and damping, holding every joint in
-"rigid". The mode's values are written to the ``stiffness`` and ``damping``
-parameters (visible with ``ros2 param get``); when the node returns to the
-mechanism-only model (any later StartScenario with reset, or "" + reset) the values
-from before the run come back, unless the parameters were changed meanwhile. A pulse
-scenario without reset is refused during a docking run. ``/dock/load`` then carries
-the contact wrench on the docking plate (the reaction of the force on the target),
-*the mean over the step that ends at the stamp*, like the pulse load, and obtained
-from the target's momentum change over the step (the contact is the only load on
-the target), so Σ force·dt over the messages equals the contact impulse exactly:
-force = −m_t·Δv_t/dt; torque = −ΔH_Q/dt, the mean moment of that force about Q, the
-tip of segment 5 at the middle of the step (the mean of its positions at both ends;
-H_Q the target's angular momentum about Q). It differs from the mean moment about
-the moving tip by at most max|tip − Q| over the step times the mean |force| (about
-|Δtip|/2·|force|). Messages between contacts are exact zeros. The 1 ms maximum step
-applies to "dopri5"; with "rk4" choose ``rk4_dt`` well below the contact's time scale
-(about 1e-5 s).
+"damping1" or "damping2" (Table 9; empty = "damping2"). The request always resets: the
+mechanism at rest in the zero state and the target (Table 7) 200 mm off the tip on every
+axis, at the current simulated time (``start_time``); the node switches to the coupled
+mechanism + target model (dock_sim.docking, maximum step 1 ms; with "rk4" choose
+``rk4_dt`` well below the contact's time scale, about 1e-5 s) with the mode's stiffness
+(Table 6) and damping, holding every joint in "rigid". The mode's values are written to
+the ``stiffness`` and ``damping`` parameters and restored when the run ends
+(dock_sim.docking_session). A pulse scenario without reset is refused during a docking
+run. ``/dock/load`` then carries the contact wrench on the docking plate, the mean over
+the step from the target's momentum change (dock_sim.tick_wrench), exact zeros between
+contacts.
 
 Pacing: ``real_time_factor`` 1 runs at wall-clock pace, k > 0 k times faster,
 0 as fast as possible. The ticks are paced on the steady clock, so the node is
@@ -70,15 +52,12 @@ prints the default parameter file (config/sim_node.yaml is that output).
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
-from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from numpy.typing import NDArray
@@ -91,10 +70,7 @@ from sensor_msgs.msg import JointState
 from dock_common import topics
 from dock_common.node import DockNode
 from dock_common.node import main as run_node
-from dock_common.params import vector
-from dock_common.rotation import to_body
 from dock_common.stamps import to_time
-from dock_common.units import JOINT_NAMES
 from dock_msgs.msg import (
     DamperCommand,
     DamperState,
@@ -103,13 +79,16 @@ from dock_msgs.msg import (
     ScenarioEvent,
 )
 from dock_msgs.srv import StartScenario
+from dock_sim import layout as L
 from dock_sim.devices import DeviceSimulator
 from dock_sim.docking_session import DOCKING_H_MAX, DockingSession
-from dock_sim.integrator import EULER_WARN_SIN, KIND_DOCKING
+from dock_sim.integrator import KIND_DOCKING
 from dock_sim.kane_model import tip_positions
 from dock_sim.loads import LoadSchedule
-from dock_sim.scenarios import ScenarioError, ScenarioSpec, autostart_spec, scenario_spec
+from dock_sim.packed import body_of
+from dock_sim.scenarios import ScenarioError, ScenarioSpec, autostart_spec, request_spec
 from dock_sim.sensors import Encoder, LinearDisplacementSensor
+from dock_sim.sim_messages import TickMessages, diagnostic_status, set_vector3
 from dock_sim.sim_settings import (
     INTEGRATOR_PARAMETERS,
     MECHANISM_PARAMETERS,
@@ -117,6 +96,7 @@ from dock_sim.sim_settings import (
     PARAMETERS,
     SENSOR_PARAMETERS,
     SimSettings,
+    damper_command_problem,
     integrator_options,
     mechanism,
 )
@@ -140,11 +120,6 @@ STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 EVENT_QOS = QoSProfile(
     depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
 )
-_DAMPING_COMMAND = vector(4, lo=0.0)
-
-
-def _set_vector3(v: Any, values: Sequence[float]) -> None:
-    v.x, v.y, v.z = float(values[0]), float(values[1]), float(values[2])
 
 
 def _warm_up(sim: Simulator) -> None:
@@ -152,7 +127,7 @@ def _warm_up(sim: Simulator) -> None:
     probe = Simulator(sim.stiffness, sim.damping, mechanism=sim.mechanism, options=sim.options)
     probe.load = LoadSchedule.pulse(duration=1e-3)
     probe.advance(2e-3)
-    tip_positions(np.ascontiguousarray(probe.state[None]), sim.mechanism.d, sim.mechanism.r)
+    tip_positions(np.ascontiguousarray(probe.state[None]), body_of(sim.mechanism))
 
 
 # --------------------------------------------------------------------------- node
@@ -175,20 +150,19 @@ class SimNode(DockNode[SimSettings]):
         self._lock_logged = False
         self._max_sin_x2 = 0.0  # max |sin x2| since the last diagnostics report
         self._docking: DockingSession | None = None  # set while the docking model runs
-        self._build_messages()
+        self._msgs = TickMessages()
 
-        self._pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, SENSOR_QOS)
-        self._pub_enc = [self.create_publisher(EncoderReading, name, SENSOR_QOS)
-                         for name in topics.ENCODERS]
-        self._pub_disp = self.create_publisher(LinearDisplacement, topics.SLIDE_DISPLACEMENT,
-                                               SENSOR_QOS)
-        self._pub_joints = self.create_publisher(JointState, topics.JOINT_STATES, SENSOR_QOS)
-        self._pub_odom = self.create_publisher(Odometry, topics.BASE_ODOM, SENSOR_QOS)
-        self._pub_target = self.create_publisher(Odometry, topics.TARGET_ODOM, SENSOR_QOS)
-        self._pub_load = self.create_publisher(WrenchStamped, topics.LOAD, SENSOR_QOS)
-        self._pub_damper = self.create_publisher(DamperState, topics.DAMPER_STATE, SENSOR_QOS)
-        self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STATE_QOS)
-        self._pub_event = self.create_publisher(ScenarioEvent, topics.SCENARIO_EVENT, EVENT_QOS)
+        pub = self.create_publisher
+        self._pub_clock = pub(ClockMsg, topics.CLOCK, SENSOR_QOS)
+        self._pub_enc = [pub(EncoderReading, name, SENSOR_QOS) for name in topics.ENCODERS]
+        self._pub_disp = pub(LinearDisplacement, topics.SLIDE_DISPLACEMENT, SENSOR_QOS)
+        self._pub_joints = pub(JointState, topics.JOINT_STATES, SENSOR_QOS)
+        self._pub_odom = pub(Odometry, topics.BASE_ODOM, SENSOR_QOS)
+        self._pub_target = pub(Odometry, topics.TARGET_ODOM, SENSOR_QOS)
+        self._pub_load = pub(WrenchStamped, topics.LOAD, SENSOR_QOS)
+        self._pub_damper = pub(DamperState, topics.DAMPER_STATE, SENSOR_QOS)
+        self._pub_diag = pub(DiagnosticArray, topics.DIAGNOSTICS, STATE_QOS)
+        self._pub_event = pub(ScenarioEvent, topics.SCENARIO_EVENT, EVENT_QOS)
         self.create_subscription(DamperCommand, topics.DAMPER_COMMAND, self._on_damper_command,
                                  STATE_QOS)
         srv = self.create_service(StartScenario, topics.START_SCENARIO, self._on_start_scenario)
@@ -224,31 +198,6 @@ class SimNode(DockNode[SimSettings]):
                                 seed=seeds[0])
         self._slide = LinearDisplacementSensor(p.displacement_resolution,
                                                p.displacement_noise_std, seed=seeds[1])
-
-    def _build_messages(self) -> None:
-        """Message objects reused every tick (publish serialises them at once)."""
-        self._msg_clock = ClockMsg()
-        self._msg_enc = []
-        for name, frame in zip(JOINT_NAMES[:3], topics.JOINT_FRAMES[:3], strict=True):
-            m = EncoderReading(joint_name=name)
-            m.header.frame_id = frame
-            self._msg_enc.append(m)
-        self._msg_disp = LinearDisplacement(joint_name=JOINT_NAMES[3])
-        self._msg_disp.header.frame_id = topics.JOINT_FRAMES[3]
-        self._msg_joints = JointState(name=list(JOINT_NAMES))
-        self._msg_odom = Odometry(child_frame_id=topics.FRAME_BASE)
-        self._msg_odom.header.frame_id = topics.FRAME_INERTIAL
-        self._msg_target = Odometry(child_frame_id=topics.FRAME_TARGET)
-        self._msg_target.header.frame_id = topics.FRAME_INERTIAL
-        self._msg_load = WrenchStamped()
-        self._msg_load.header.frame_id = topics.FRAME_INERTIAL
-        self._msg_damper = DamperState(
-            joint_names=list(JOINT_NAMES),
-            coil_current=[0.0] * 4,
-            lock_state=[DamperState.LOCK_RELEASED] * 4,
-            lock_effort=[0.0] * 4,
-        )
-        self._load_active = False
 
     def _schedule_ticks(self) -> None:
         """(Re)create the tick timer for the current sensor_rate and real_time_factor."""
@@ -314,107 +263,26 @@ class SimNode(DockNode[SimSettings]):
 
     def _publish(self, t_prev: float, t: float, s_prev: NDArray[np.float64] | None) -> None:
         """Every topic of one tick; s_prev: the state at t_prev (docking runs only)."""
-        s = self._sim.state
+        s, m = self._sim.state, self._msgs
         stamp = to_time(t)
-        self._msg_clock.clock = stamp
-        self._pub_clock.publish(self._msg_clock)
-
-        counts, angles = self._encoder.measure(s[4:7])
-        cpr = self._encoder.counts_per_revolution
-        for msg, pub, c, a in zip(self._msg_enc, self._pub_enc, counts.tolist(),
-                                  angles.tolist(), strict=True):
-            msg.header.stamp = stamp
-            msg.counts = c
-            msg.counts_per_revolution = cpr
-            msg.angle = a
+        m.fill_sensors(s, stamp, self._encoder, self._slide)
+        self._pub_clock.publish(m.clock)
+        for pub, msg in zip(self._pub_enc, m.encoders, strict=True):
             pub.publish(msg)
-        c, x = self._slide.measure(s[10])
-        disp = self._msg_disp
-        disp.header.stamp = stamp
-        disp.counts = int(c)
-        disp.resolution = self._slide.resolution
-        disp.displacement = float(x)
-        self._pub_disp.publish(disp)
-
-        pos = [float(s[4]), float(s[5]), float(s[6]), float(s[10])]
-        vel = [float(s[14]), float(s[15]), float(s[16]), float(s[20])]
-        js = self._msg_joints
-        js.header.stamp = stamp
-        js.position = pos
-        js.velocity = vel
-        self._pub_joints.publish(js)
-
-        self._publish_odometry(s, stamp)
-        if self._docking is not None:
-            self._publish_target(s, stamp)
-        self._publish_load(t_prev, t, stamp, s_prev)
-
-        ds = self._msg_damper
-        ds.header.stamp = stamp
-        if self._dev is not None:
-            rep = self._dev.report()
-            ds.commanded_damping = rep["commanded_damping"].tolist()
-            ds.damping = rep["damping"].tolist()
-            ds.coil_current = rep["coil_current"].tolist()
-            ds.effort = rep["effort"].tolist()
-            ds.lock_state = [int(v) for v in rep["lock_state"]]
-            ds.lock_effort = rep["lock_effort"].tolist()
-            ds.dissipated_energy = float(rep["dissipated_energy"]) - self._energy_offset
-            ds.lock_energy = float(rep["lock_energy"])
-        else:  # ideal locks of the rigid docking mode; viscous damping
-            b = self._sim.damping
-            ds.commanded_damping = b.tolist()
-            ds.damping = ds.commanded_damping
-            ds.effort = [-float(b[i]) * vel[i] for i in range(4)]
-            ds.dissipated_energy = float(s[21]) - self._energy_offset
-        self._pub_damper.publish(ds)
-
-    def _publish_odometry(self, s: NDArray[np.float64], stamp: Time) -> None:
-        odom = self._msg_odom
-        odom.header.stamp = stamp
-        pose = odom.pose.pose
-        pose.position.x, pose.position.y, pose.position.z = float(s[7]), float(s[8]), float(s[9])
-        w, x, y, z = s[0:4].tolist()
-        # sin x2 = A_1[0, 2] (eq. 2): tracked every tick so that the 1 Hz diagnostics
-        # report a pass near the x2 = ±90° singularity however short it was
-        sin_x2 = abs(2.0 * (x * z + w * y))
-        if sin_x2 > self._max_sin_x2:
-            self._max_sin_x2 = sin_x2
-        q = pose.orientation
-        q.w, q.x, q.y, q.z = w, x, y, z
-        v = to_body((w, x, y, z), s[17:20].tolist())  # y7..y9, inertial → base_link
-        _set_vector3(odom.twist.twist.linear, v)
-        _set_vector3(odom.twist.twist.angular, to_body((w, x, y, z), s[11:14].tolist()))
-        self._pub_odom.publish(odom)
-
-    def _publish_target(self, s: NDArray[np.float64], stamp: Time) -> None:
-        odom = self._msg_target
-        odom.header.stamp = stamp
-        pose = odom.pose.pose
-        _set_vector3(pose.position, s[23:26].tolist())
-        q = s[26:30].tolist()
-        o = pose.orientation
-        o.w, o.x, o.y, o.z = q
-        _set_vector3(odom.twist.twist.linear, to_body(q, s[30:33].tolist()))
-        _set_vector3(odom.twist.twist.angular, to_body(q, s[33:36].tolist()))
-        self._pub_target.publish(odom)
-
-    def _publish_load(
-        self, t_prev: float, t: float, stamp: Time, s_prev: NDArray[np.float64] | None
-    ) -> None:
+        self._pub_disp.publish(m.displacement)
+        self._pub_joints.publish(m.joints)
+        self._max_sin_x2 = max(self._max_sin_x2, m.fill_odometry(s, stamp))
+        self._pub_odom.publish(m.odom)
         if self._docking is not None and s_prev is not None:
-            w = contact_wrench(s_prev, self._sim.state, t - t_prev, self._docking.scenario,
-                               self._sim.mechanism)
+            m.fill_target(s, stamp)
+            self._pub_target.publish(m.target)
+            w = contact_wrench(s_prev, s, t - t_prev, self._docking.scenario, self._sim.mechanism)
         else:
             w = mean_wrench(self._sim.load, t_prev, t)
-        msg = self._msg_load
-        msg.header.stamp = stamp
-        if w is not None or self._load_active:
-            values = (0.0,) * 6 if w is None else w
-            _set_vector3(msg.wrench.force, values[0:3])
-            _set_vector3(msg.wrench.torque, values[3:6])
-            self._load_active = w is not None
-        self._pub_load.publish(msg)
+        m.fill_load(w, stamp)
+        self._pub_load.publish(m.load)
+        m.fill_damper_state(s, stamp, self._dev, self._sim, self._energy_offset)
+        self._pub_damper.publish(m.damper)
 
     # ----------------------------------------------------------------- diagnostics
     def _publish_diagnostics(self) -> None:
@@ -423,38 +291,9 @@ class SimNode(DockNode[SimSettings]):
         measured_rtf = (self._t - sim0) / max(now - wall0, 1e-9)
         self._diag_t = (now, self._t)
         max_sin_x2, self._max_sin_x2 = self._max_sin_x2, 0.0
-        sim = self._sim
-        status = DiagnosticStatus(name=f"{NODE_NAME}: Kane model integrator",
-                                  hardware_id="dock_sim")
-        x = sim.x
-        if not sim.ok:
-            status.level = DiagnosticStatus.ERROR
-            status.message = (f"integrator stopped at t = {sim.t:.6g} s: {sim.message}; "
-                              "send StartScenario with reset = true")
-        elif sim.euler_singular or max_sin_x2 > EULER_WARN_SIN:
-            status.level = DiagnosticStatus.WARN
-            peak = math.degrees(math.asin(min(1.0, max(max_sin_x2, abs(math.sin(x[1]))))))
-            status.message = (f"base Euler angle |x2| reached {peak:.1f} deg since the last "
-                              "report: near the +-90 deg singularity x1 and x3 are ill-defined "
-                              "(physics unaffected: the model integrates a quaternion)")
-        else:
-            status.level = DiagnosticStatus.OK
-            status.message = "running"
-        status.values = [
-            KeyValue(key=k, value=v)
-            for k, v in (
-                ("sim_time_s", f"{self._t:.6f}"),
-                ("real_time_factor_measured", f"{measured_rtf:.3f}"),
-                ("integrator", self.settings.integrator),
-                ("integrator_status", sim.message),
-                ("steps", str(sim.steps)),
-                ("base_euler_x1_x2_x3_deg", " ".join(f"{math.degrees(v):.3f}" for v in x[:3])),
-                ("damping", " ".join(f"{v:.6g}" for v in sim.damping)),
-                ("stiffness", " ".join(f"{v:.6g}" for v in sim.stiffness)),
-                ("model", "mechanism" if self._docking is None
-                 else f"docking ({self._docking.mode})"),
-            )
-        ]
+        model = "mechanism" if self._docking is None else f"docking ({self._docking.mode})"
+        status = diagnostic_status(f"{NODE_NAME}: Kane model integrator", self._sim, self._t,
+                                   measured_rtf, max_sin_x2, self.settings.integrator, model)
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = to_time(self._t)
         self._pub_diag.publish(msg)
@@ -484,11 +323,7 @@ class SimNode(DockNode[SimSettings]):
     # ----------------------------------------------------------------- commands
     def _on_damper_command(self, msg: DamperCommand) -> None:
         damping = list(msg.damping)
-        problem = _DAMPING_COMMAND(damping)
-        if problem is None and len(msg.lock) not in (0, 4):
-            problem = f"lock: needs 0 or 4 values, got {len(msg.lock)}"
-        elif problem is not None:
-            problem = f"damping: {problem}"
+        problem = damper_command_problem(damping, msg.lock)
         if problem is not None:
             self.get_logger().warning(f"DamperCommand refused ({problem}); damping unchanged")
             return
@@ -505,15 +340,7 @@ class SimNode(DockNode[SimSettings]):
     ) -> StartScenario.Response:
         response.start_time = self._t
         try:
-            if request.scenario == "" and request.reset:
-                spec = None  # reset only
-            else:
-                spec = scenario_spec(
-                    request.scenario, request.axis, request.magnitude,
-                    (request.force.x, request.force.y, request.force.z),
-                    (request.torque.x, request.torque.y, request.torque.z),
-                    request.duration, mode=request.mode,
-                )
+            spec = request_spec(request)  # None: reset only
         except ScenarioError as err:
             response.success, response.message = False, str(err)
             self.get_logger().warning(f"StartScenario refused: {err}")
@@ -594,8 +421,7 @@ class SimNode(DockNode[SimSettings]):
         self.set_own_parameters(applied)
         self._energy_offset = 0.0
         self._failure_logged = False
-        self._msg_damper.lock_state = [
-            DamperState.LOCK_ENGAGED if held else DamperState.LOCK_RELEASED for held in run.locks]
+        self._msgs.set_locks(run.locks)
         self._schedule_ticks()
         event = ScenarioEvent(scenario="docking", start_time=start, duration=0.0)
         event.header.stamp = to_time(start)
@@ -614,7 +440,7 @@ class SimNode(DockNode[SimSettings]):
         self._attach_devices(p.damping)
         if restore:
             self.set_own_parameters(restore)
-        self._msg_damper.lock_state = [DamperState.LOCK_RELEASED] * 4
+        self._msgs.set_locks((False,) * 4)
         self.get_logger().info(
             f"docking run ({run.mode}) ended: mechanism-only model"
             + (f", parameters {sorted(restore)} restored" if restore else ""))
@@ -623,12 +449,12 @@ class SimNode(DockNode[SimSettings]):
         """Apply the load from the current tick boundary on (the next step); start time."""
         start = self._t
         self._sim.load = spec.schedule(start)  # replaces any load still pending
-        self._energy_offset = float(self._sim.state[21])
+        self._energy_offset = float(self._sim.state[L.I_DISSIPATED])
         event = ScenarioEvent(scenario=spec.name, start_time=start, duration=spec.duration)
         event.header.stamp = to_time(start)
         event.header.frame_id = topics.FRAME_INERTIAL
-        _set_vector3(event.force, spec.force)
-        _set_vector3(event.torque, spec.torque)
+        set_vector3(event.force, spec.force)
+        set_vector3(event.torque, spec.torque)
         self._pub_event.publish(event)
         return start
 

@@ -8,6 +8,7 @@ the node reads and the default parameter file ``config/sim_node.yaml``
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -179,3 +180,17 @@ PARAMETERS: ParameterSet[SimSettings] = ParameterSet(
         "dock_common/paper_tables.py; tests/unit/test_sim_settings.py checks that it is current.",
     ),
 )
+
+
+_DAMPING_COMMAND = vector(4, lo=0.0)
+
+
+def damper_command_problem(damping: Sequence[float], lock: Sequence[bool]) -> str | None:
+    """Why a DamperCommand is refused ("field: reason"), or None: 4 finite coefficients
+    >= 0 and 0 or 4 lock flags."""
+    problem = _DAMPING_COMMAND(list(damping))
+    if problem is not None:
+        return f"damping: {problem}"
+    if len(lock) not in (0, 4):
+        return f"lock: needs 0 or 4 values, got {len(lock)}"
+    return None

@@ -19,9 +19,11 @@ from numpy.typing import NDArray
 
 from dock_common.paper_tables import MechanismParameters
 from dock_common.rotation import to_body, to_world
+from dock_sim import layout as L
 from dock_sim.docking import DockingScenario
 from dock_sim.kane_model import tip_positions
 from dock_sim.loads import LoadSchedule
+from dock_sim.packed import body_of
 
 
 def mean_wrench(load: LoadSchedule, a: float, b: float) -> NDArray[np.float64] | None:
@@ -50,11 +52,11 @@ def target_momenta(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Linear momentum (3,) and angular momentum about the fixed point ``about`` (3,) of
     the docking target in a (37,) state (layout of dock_sim.docking_model), inertial."""
-    q = state[26:30].tolist()
-    w_body = to_body(q, state[33:36].tolist())
+    q = state[L.TARGET_QUAT].tolist()
+    w_body = to_body(q, state[L.TARGET_OMEGA].tolist())
     h_c = np.array(to_world(q, (scenario.target_inertia * w_body).tolist()))
-    p = scenario.target_mass * state[30:33]
-    return p, h_c + np.cross(state[23:26] - about, p)
+    p = scenario.target_mass * state[L.TARGET_VEL]
+    return p, h_c + np.cross(state[L.TARGET_POS] - about, p)
 
 
 def contact_wrench(
@@ -72,10 +74,10 @@ def contact_wrench(
     contact is the only load on the target, so force·dt is the contact impulse on the
     plate exactly and torque·dt the angular impulse about Q.
     """
-    if np.array_equal(s0[30:33], s1[30:33]):
+    if np.array_equal(s0[L.TARGET_VEL], s1[L.TARGET_VEL]):
         return None
-    pair = np.ascontiguousarray(np.stack((s0[:23], s1[:23])))
-    tips = tip_positions(pair, mechanism.d, mechanism.r)
+    pair = np.ascontiguousarray(np.stack((s0[L.MECHANISM], s1[L.MECHANISM])))
+    tips = tip_positions(pair, body_of(mechanism))
     q = 0.5 * (tips[0] + tips[1])
     p0, h0 = target_momenta(s0, scenario, q)
     p1, h1 = target_momenta(s1, scenario, q)
