@@ -12,6 +12,8 @@ import os
 import signal
 import sys
 import time
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import rclpy
@@ -28,11 +30,11 @@ SENSORS = [*topics.ENCODERS, topics.SLIDE_DISPLACEMENT, topics.BASE_ODOM, topics
            topics.CLOCK]
 
 
-def _stamp(msg) -> float:  # noqa: ANN001
+def _stamp(msg: Any) -> float:
     return round(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec, 6)
 
 
-def _spin_until(node, cond, timeout: float, what: str) -> None:  # noqa: ANN001
+def _spin_until(node: Any, cond: Callable[[], bool], timeout: float, what: str) -> None:
     end = time.monotonic() + timeout
     while not cond():
         assert time.monotonic() < end, f"timed out waiting for {what}"

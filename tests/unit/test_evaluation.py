@@ -7,6 +7,7 @@ import json
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -133,7 +134,7 @@ def test_markdown_table_marks_amplitudes() -> None:
     assert "60.0!/10.0/10.0/30.0!!" in text and "> 10.0" in text and "1.0/>10/2.0/3.0" in text
 
 
-def test_end_to_end_damping1_vs_skyhook(tmp_path) -> None:  # noqa: ANN001
+def test_end_to_end_damping1_vs_skyhook(tmp_path: Path) -> None:
     """Two modes through the real processes: finite peaks, and over 2..4 s the skyhook
     joints move less than Damping 1's."""
     out = tmp_path / "eval"

@@ -8,6 +8,7 @@ stopping rule, and that an infeasible particle (non-finite value) is never retur
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -128,7 +129,7 @@ def test_papers_stopping_rule_and_run_all_iterations() -> None:
 def test_callback_sees_every_iteration_and_can_cancel() -> None:
     reports = []
 
-    def callback(report):  # noqa: ANN001, ANN202
+    def callback(report: Any) -> bool:
         reports.append(report)
         return report.iteration < 3
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -135,7 +136,7 @@ def test_encoder_noise_in_counts_matches_rad() -> None:
         lambda: LinearDisplacementSensor(noise_unit="rad"),
     ],
 )
-def test_invalid_configuration_is_refused(make) -> None:  # noqa: ANN001
+def test_invalid_configuration_is_refused(make: Any) -> None:
     with pytest.raises(ValueError):
         make()
 

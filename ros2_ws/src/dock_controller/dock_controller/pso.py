@@ -371,7 +371,7 @@ class ParticleSwarm:
         r1 = self.rng.random(shape)
         r2 = self.rng.random(shape)
         v = (self.inertia * self.v + s.c1 * r1 * (self.p - self.z)
-             + s.c2 * r2 * (self.g[None, :] - self.z))  # fmt: skip
+             + s.c2 * r2 * (self.g[None, :] - self.z))
         v = np.clip(v, -self.v_max, self.v_max)
         z = self.z + v
         outside = (z < self.lower) | (z > self.upper)

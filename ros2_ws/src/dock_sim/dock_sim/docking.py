@@ -110,7 +110,7 @@ class DockingScenario:
 
 
 @njit(cache=True)
-def _contact_history(states, extra, body, stiffness, damping):  # noqa: ANN001, ANN202
+def _contact_history(states, extra, body, stiffness, damping):
     ws = make_workspace()
     n = states.shape[0]
     depth = np.empty(n)

@@ -99,7 +99,7 @@ def contact_state(
     return sphere_plate_contact(centre, extra[E_PROBE_RADIUS], plate, normal,
                                 extra[E_PLATE_RADIUS], v_target, v_plate,
                                 extra[E_CONTACT:E_CONTACT + N_CONTACT], force_on_target,
-                                point)  # fmt: skip
+                                point)
 
 
 @njit(cache=True)

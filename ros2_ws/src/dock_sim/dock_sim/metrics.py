@@ -23,7 +23,7 @@ from dock_sim.response_times import SETTLING_FRACTION, SETTLING_HOLD_S, settling
 
 
 @njit(cache=True)
-def _rigid_rates(states, body):  # noqa: ANN001, ANN202
+def _rigid_rates(states, body):
     n = states.shape[0]
     out = np.empty((n, 3))
     mass, inertia = body.mass, body.inertia

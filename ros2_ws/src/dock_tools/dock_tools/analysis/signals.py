@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from dock_common.rotation import rotate
 from dock_sim.response_times import SETTLING_FRACTION, SETTLING_HOLD_S, settling_time
 from dock_sim.units import JOINT_NAMES
 from dock_tools.analysis.labels import LOCK_NAMES
@@ -98,20 +99,10 @@ def break_gaps(t: ArrayLike, y: ArrayLike, factor: float = GAP_FACTOR
 
 
 
-def quat_rotate(q: ArrayLike, v: ArrayLike) -> FloatArray:
-    """R(q)·v for unit quaternions q = (w, x, y, z) (..., 4) and vectors v (..., 3).
-
-    With q the base orientation of the odometry (base_link → inertial), this turns a
-    twist given in base_link axes into inertial axes (the inverse of sim_node's A_1ᵀ).
-    Quaternions are normalised first.
-    """
-    q = np.asarray(q, dtype=float)
-    v = np.asarray(v, dtype=float)
-    norm = np.linalg.norm(q, axis=-1, keepdims=True)
-    q = q / np.where(norm > 0, norm, 1.0)
-    w, u = q[..., :1], q[..., 1:]
-    c = np.cross(u, v)
-    return v + 2.0 * w * c + 2.0 * np.cross(u, c)
+#: R(q)·v for unit quaternions q = (w, x, y, z) (..., 4) and vectors v (..., 3): with q the
+#: base orientation of the odometry, a twist in base_link axes in inertial axes (the
+#: inverse of sim_node's A_1ᵀ). The one implementation is dock_common.rotation.rotate.
+quat_rotate = rotate
 
 
 

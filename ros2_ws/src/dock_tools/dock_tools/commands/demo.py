@@ -16,8 +16,10 @@ import os
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from datetime import datetime
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -66,7 +68,7 @@ def _recorder_available() -> bool:
 class _Listener:
     """Collects the sensor topics of one run (what a controller would see)."""
 
-    def __init__(self, node) -> None:  # noqa: ANN001 - rclpy.node.Node
+    def __init__(self, node: Any) -> None:  # an rclpy Node
         from rosgraph_msgs.msg import Clock
 
         from dock_msgs.msg import EncoderReading, LinearDisplacement
@@ -79,14 +81,14 @@ class _Listener:
                                  self._encoder(3, field="displacement"), 1000)
         node.create_subscription(Clock, topics.CLOCK, self._on_clock, 100)
 
-    def _encoder(self, j: int, field: str = "angle"):  # noqa: ANN202
-        def callback(msg) -> None:  # noqa: ANN001
+    def _encoder(self, j: int, field: str = "angle") -> Callable[[Any], None]:
+        def callback(msg: Any) -> None:
             t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
             self.samples[j].append((t, getattr(msg, field)))
 
         return callback
 
-    def _on_clock(self, msg) -> None:  # noqa: ANN001
+    def _on_clock(self, msg: Any) -> None:
         self.clock = msg.clock.sec + 1e-9 * msg.clock.nanosec
 
     def load_bag(self, bag: Path) -> None:

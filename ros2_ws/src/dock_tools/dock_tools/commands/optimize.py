@@ -142,13 +142,13 @@ class ProgressBar:
         self.drawn = False
 
     def update(self, iteration: int, total: int, fitness: float, simulations: int,
-               feasible: float) -> None:  # fmt: skip
+               feasible: float) -> None:
         frac = 0.0 if total <= 0 else min(1.0, iteration / total)
         fill = int(round(frac * self.width))
         fit = f"{fitness:.4f}" if math.isfinite(fitness) else "none"
         line = (f"[{'#' * fill}{'.' * (self.width - fill)}] {iteration}/{total} "
                 f"F_g={fit} sims={simulations} feasible={feasible:.0%} "
-                f"{time.monotonic() - self.started:.0f}s")  # fmt: skip
+                f"{time.monotonic() - self.started:.0f}s")
         if self.tty:
             self.stream.write("\r" + line + "\x1b[K")
             self.drawn = True
@@ -238,7 +238,7 @@ def main(args: argparse.Namespace) -> int:
         node.create_subscription(
             OptimizationProgress, topics.OPTIMIZATION_PROGRESS,
             lambda m: bar.update(m.iteration, m.max_iterations, m.best_fitness,
-                                 m.simulations, m.feasible_fraction), 10)  # fmt: skip
+                                 m.simulations, m.feasible_fraction), 10)
         client = node.create_client(OptimizeStiffness, topics.OPTIMIZE_STIFFNESS)
         cancel = node.create_client(Trigger, CANCEL_SERVICE)
         if not client.wait_for_service(timeout_sec=max(args.wait, 0.0)):

@@ -67,7 +67,7 @@ def main(args: argparse.Namespace) -> int:
             weights=args.weights, c1=args.c1, c2=args.c2, inertia_min=args.inertia_min,
             inertia_max=args.inertia_max, seed=args.seed,
             run_all_iterations=args.run_all, damping=damping,
-        )  # fmt: skip
+        )
     except ValueError as err:
         return _fail(str(err))
 
@@ -75,16 +75,16 @@ def main(args: argparse.Namespace) -> int:
 
     def progress(iteration: int, active: int, sims: int, elapsed: float) -> None:
         line = (f"iteration {iteration}/{settings.max_iterations}: {active} of {args.runs} "
-                f"runs active, {sims} simulations, {elapsed:.0f} s")  # fmt: skip
+                f"runs active, {sims} simulations, {elapsed:.0f} s")
         print(("\r" + line + "\x1b[K") if tty else line, end="" if tty else "\n",
-              file=sys.stderr, flush=True)  # fmt: skip
+              file=sys.stderr, flush=True)
 
     print(f"dock study: {args.runs} runs, seeds {args.seed}..{args.seed + args.runs - 1}, "
           f"swarm {settings.swarm_size}, up to {settings.max_iterations} iterations, "
           f"horizon {problem.case.horizon:g} s, box [N·mm/deg, N/mm] "
           f"{np.round(stiffness_to_paper(problem.lower), 4).tolist()} .. "
           f"{np.round(stiffness_to_paper(problem.upper), 4).tolist()}",
-          file=sys.stderr)  # fmt: skip
+          file=sys.stderr)
     started = time.monotonic()
     study = run_study(args.runs, args.seed, problem, settings, progress=progress)
     if tty:

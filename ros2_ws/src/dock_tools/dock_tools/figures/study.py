@@ -53,7 +53,7 @@ def plot_stiffness(study: Study, path: Path) -> None:
     plt = pyplot()
     runs = np.array([r.run for r in study.runs])
     k = np.array([stiffness_to_paper(r.result.stiffness) if r.result.success
-                  else np.full(4, np.nan) for r in study.runs])  # fmt: skip
+                  else np.full(4, np.nan) for r in study.runs])
     lo = stiffness_to_paper(study.problem.lower)
     hi = stiffness_to_paper(study.problem.upper)
     best, worst = study.best(), study.worst()
@@ -90,7 +90,7 @@ def plot_joint_histories(best: Trajectory, worst: Trajectory, out_dir: Path,
     for i, name in enumerate(FIGURE_NAMES):
         fig, ax = plt.subplots(figsize=(9, 4))
         for traj, label, color in ((best, labels[0], "tab:green"),
-                                   (worst, labels[1], "tab:red")):  # fmt: skip
+                                   (worst, labels[1], "tab:red")):
             y = displacement_to_paper(traj.joints)[:, i]
             ax.plot(traj.t, y, lw=0.8, color=color, label=label)
         ax.axhline(limited[i], ls="--", color="k", lw=0.8, label="± limited amplitude")
@@ -101,7 +101,7 @@ def plot_joint_histories(best: Trajectory, worst: Trajectory, out_dir: Path,
         ax.set_xlabel("time t [s]")
         ax.set_ylabel(f"{JOINT_LABELS[i]} displacement [{unit}]")
         ax.set_title(f"Fig. {11 + i}: {JOINT_LABELS[i]} joint vibration displacement "
-                     "under min and max fitness")  # fmt: skip
+                     "under min and max fitness")
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize=8)
         fig.tight_layout()
@@ -126,7 +126,7 @@ def write_figures(study: Study, out_dir: Path) -> dict[str, str]:
         traj_best, traj_worst, out_dir,
         (f"min fitness (run {best.run}, F_g = {best.result.fitness:.4f})",
          f"max fitness (run {worst.run}, F_g = {worst.result.fitness:.4f})"),
-    )  # fmt: skip
+    )
     for i, p in enumerate(paths):
         files[f"fig{11 + i}"] = str(p)
     return files
