@@ -8,11 +8,12 @@ derives x1..x3 here; near x2 = ±90° the split between x1 and x3 is ill-defined
 
 from __future__ import annotations
 
-import math
-from collections.abc import Sequence
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+# A_1ᵀ·v and A·v for one vector (used by the closed loop): dock_common.rotation's.
+from dock_common.rotation import to_body as to_body
+from dock_common.rotation import to_world as to_world
 
 #: |x2| beyond which x1 and x3 are reported as near-singular [rad] (85°).
 EULER_SINGULAR_MARGIN: float = float(np.deg2rad(85.0))
@@ -123,24 +124,3 @@ def omega_to_euler_rates(x: ArrayLike, omega: ArrayLike) -> NDArray[np.float64]:
         raise ValueError("eq. (5) is singular at x2 = ±90°")
     H = np.array([[c2, s1 * s2, -c1 * s2], [0.0, c1 * c2, s1 * c2], [0.0, -s1, c1]]) / c2
     return H @ np.asarray(omega, dtype=float)
-
-
-def to_body(q: Sequence[float], v: Sequence[float]) -> tuple[float, float, float]:
-    """A_1ᵀ·v: an inertial vector in base_link axes, A_1 the rotation of quaternion q.
-
-    q = (w, x, y, z) maps base_link to the inertial frame; plain floats (cheaper than
-    numpy for one 3-vector). v' = v − 2w(u×v) + 2u×(u×v) with u = (x, y, z), |q| = 1.
-    """
-    w, x, y, z = q
-    n = math.sqrt(w * w + x * x + y * y + z * z)
-    w, x, y, z = w / n, x / n, y / n, z / n
-    vx, vy, vz = v
-    cx, cy, cz = y * vz - z * vy, z * vx - x * vz, x * vy - y * vx  # u × v
-    dx, dy, dz = y * cz - z * cy, z * cx - x * cz, x * cy - y * cx  # u × (u × v)
-    return (vx - 2.0 * (w * cx - dx), vy - 2.0 * (w * cy - dy), vz - 2.0 * (w * cz - dz))
-
-
-def to_world(q: Sequence[float], v: Sequence[float]) -> tuple[float, float, float]:
-    """A·v: a body-axes vector in the inertial frame, A the rotation of quaternion q."""
-    w, x, y, z = q
-    return to_body((w, -x, -y, -z), v)
