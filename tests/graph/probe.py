@@ -8,8 +8,10 @@ overrides the ``probe`` fixture by requesting it and adding to it.
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import rclpy
@@ -22,6 +24,17 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from dock_common import topics
 from dock_common.stamps import seconds
 from dock_msgs.srv import StartScenario
+
+
+def rosbag2_testdata() -> Path:
+    """shared/testdata/rosbag2: $DOCK_SHARED, else shared/ beside the checkout (as in CI)."""
+    candidates = [Path(os.environ["DOCK_SHARED"])] if os.environ.get("DOCK_SHARED") else []
+    candidates += [Path(__file__).resolve().parents[3] / "shared"]
+    for shared in candidates:
+        if (shared / "testdata" / "rosbag2").is_dir():
+            return shared / "testdata" / "rosbag2"
+    raise RuntimeError(f"shared/testdata/rosbag2 not found in any of {candidates}")
+
 
 #: Deep enough that a test reading after the fact loses nothing.
 QOS = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)

@@ -11,7 +11,6 @@
 
 from __future__ import annotations
 
-import os
 import shutil
 from pathlib import Path
 
@@ -21,6 +20,7 @@ import yaml
 from mcap.reader import make_reader
 from mcap_ros2._dynamic import generate_dynamic
 from mcap_ros2.decoder import DecoderFactory
+from probe import rosbag2_testdata
 from rclpy.serialization import deserialize_message
 from rosbags.rosbag2 import Reader as RosbagsReader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
@@ -29,18 +29,7 @@ from rosbags.typesys.msg import normalize_msgtype
 from dock_tools.bag import BagError, BagReader, BagWriter, qos_profile, repair_bag
 from dock_tools.bag.schema import import_message_class, message_definition
 
-
-def _testdata() -> Path:
-    """shared/testdata/rosbag2: $DOCK_SHARED, else shared/ beside the checkout (as in CI)."""
-    candidates = [Path(os.environ["DOCK_SHARED"])] if os.environ.get("DOCK_SHARED") else []
-    candidates += [Path(__file__).resolve().parents[3] / "shared"]
-    for shared in candidates:
-        if (shared / "testdata" / "rosbag2").is_dir():
-            return shared / "testdata" / "rosbag2"
-    raise RuntimeError(f"shared/testdata/rosbag2 not found in any of {candidates}")
-
-
-TESTDATA = _testdata()
+TESTDATA = rosbag2_testdata()
 
 N = 50
 T0 = 1_700_000_000_000_000_000

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rclpy
+from probe import rosbag2_testdata
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -32,18 +33,7 @@ from dock_tools.bag import BagReader, BagWriter
 from dock_tools.bag.schema import import_message_class, message_definition
 from dock_tools.player import PlayOptions, play
 
-
-def _testdata() -> Path:
-    """shared/testdata/rosbag2: $DOCK_SHARED, else shared/ beside the checkout (as in CI)."""
-    candidates = [Path(os.environ["DOCK_SHARED"])] if os.environ.get("DOCK_SHARED") else []
-    candidates += [Path(__file__).resolve().parents[3] / "shared"]
-    for shared in candidates:
-        if (shared / "testdata" / "rosbag2").is_dir():
-            return shared / "testdata" / "rosbag2"
-    raise RuntimeError(f"shared/testdata/rosbag2 not found in any of {candidates}")
-
-
-TESTDATA = _testdata()
+TESTDATA = rosbag2_testdata()
 
 T0 = 1_750_000_000_000_000_000
 STEP_NS = 10_000_000  # 100 Hz
