@@ -4,8 +4,8 @@ Both are means over the tick that ends at the message's stamp, so that Σ wrench
 the messages equals the impulse applied (a 0.01 s pulse and 0.01 s ticks would
 otherwise fall between two samples):
 
-* :func:`mean_wrench`: the mean of the piecewise-linear external load (Sections 5.1,
-  5.2);
+* :func:`mean_wrench` (dock_sim.loads's, re-exported): the mean of the piecewise-linear
+  external load (Sections 5.1, 5.2);
 * :func:`contact_wrench`: during a Section 6 docking run, the contact wrench on the
   docking plate from the target's momentum change over the step (the contact is the
   only load on the target): force = −m_t·Δv_t/dt; torque = −ΔH_Q/dt about Q, the tip
@@ -22,29 +22,8 @@ from dock_common.rotation import to_body, to_world
 from dock_sim import layout as L
 from dock_sim.docking import DockingScenario
 from dock_sim.kane_model import tip_positions
-from dock_sim.loads import LoadSchedule
+from dock_sim.loads import mean_wrench as mean_wrench
 from dock_sim.packed import body_of
-
-
-def mean_wrench(load: LoadSchedule, a: float, b: float) -> NDArray[np.float64] | None:
-    """Mean of the piecewise-linear load over [a, b] (6,), or None where it is zero.
-
-    Overlaps shorter than 1e-9 of the interval are ignored: they come from rounding
-    (a pulse that ends at start + duration, one ulp past the tick k·dt).
-    """
-    if load.t0.size == 0 or b <= load.t0[0] or a >= load.t1[-1] or b <= a:
-        return None
-    lo = np.maximum(load.t0, a)
-    hi = np.minimum(load.t1, b)
-    keep = hi - lo > 1e-9 * (b - a)
-    if not keep.any():
-        return None
-    t0, span = load.t0[keep], (load.t1 - load.t0)[keep]
-    lo, hi = lo[keep], hi[keep]
-    slope = (load.w1 - load.w0)[keep] / span[:, None]
-    w_lo = load.w0[keep] + slope * (lo - t0)[:, None]
-    w_hi = load.w0[keep] + slope * (hi - t0)[:, None]
-    return np.sum(0.5 * (w_lo + w_hi) * (hi - lo)[:, None], axis=0) / (b - a)
 
 
 def target_momenta(
