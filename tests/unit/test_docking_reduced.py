@@ -56,20 +56,22 @@ def _skew(a: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
 
 
-def mobility() -> np.ndarray:
-    """W: relative acceleration of the contact points per unit force on the target."""
+def locked_chaser_mobility() -> np.ndarray:
+    """Acceleration of the chaser's contact point per unit force on it, joints locked."""
     total = MASS.sum()
     zc = (MASS @ CENTROID_Z) / total
     arm2 = (CENTROID_Z - zc) ** 2
     i_chaser = np.diag([INERTIA[:, 0].sum() + MASS @ arm2, INERTIA[:, 1].sum() + MASS @ arm2,
                         INERTIA[:, 2].sum()])
     r_chaser = np.array([OFFSET, OFFSET, TIP - zc])  # contact point from the chaser centroid
-    r_target = np.array([0.0, 0.0, -PROBE])  # from the target centroid (probe centre)
-    w = np.eye(3) * (1.0 / TARGET_MASS + 1.0 / total)
-    for r, inertia in ((r_chaser, i_chaser), (r_target, np.eye(3) * TARGET_INERTIA)):
-        s = _skew(r)
-        w -= s @ np.linalg.inv(inertia) @ s
-    return w
+    s = _skew(r_chaser)
+    return np.eye(3) / total - s @ np.linalg.inv(i_chaser) @ s
+
+
+def mobility(chaser: np.ndarray) -> np.ndarray:
+    """W: relative acceleration of the contact points per unit force on the target."""
+    s = _skew(np.array([0.0, 0.0, -PROBE]))  # from the target centroid (probe centre)
+    return np.eye(3) / TARGET_MASS - s @ s / TARGET_INERTIA + chaser
 
 
 def adams_step(x: float, x0: float, h0: float, x1: float, h1: float) -> float:
@@ -93,9 +95,9 @@ def adams_mu(v: float) -> float:
     return adams_step(v, V_S, MU_S, V_T, MU_D)
 
 
-def reference(friction: bool) -> dict[str, float]:
+def reference(chaser: np.ndarray, friction: bool) -> dict[str, float]:
     """Peak normal force, peak |force| and time with normal force > 0 of the reduction."""
-    w = mobility()
+    w = mobility(chaser)
     if not friction:
         w = np.diag([0.0, 0.0, w[2, 2]])  # the normal coordinate alone: 1 / m_eff
     n = np.array([0.0, 0.0, 1.0])
@@ -141,36 +143,39 @@ def reference(friction: bool) -> dict[str, float]:
 FRICTIONLESS = DockingScenario(contact=ContactParameters(mu_static=0.0, mu_dynamic=0.0))
 
 
-def _ours(scenario: DockingScenario) -> dict[str, object]:
-    # 10 ns samples over the episode: duration and peak resolved far below 1e-4
-    return simulate_docking("rigid", T_CONTACT + 0.01, scenario=scenario,
-                            refine_dt=1e-8).summary()
+def _ours(scenario: DockingScenario, mode: str = "rigid") -> dict[str, float]:
+    """Our first contact episode, re-integrated with 10 ns samples (duration and peak
+    resolved far below 1e-4)."""
+    run = simulate_docking(mode, T_CONTACT + 0.01, scenario=scenario, refine_dt=1e-8)
+    start, end, total, _, normal = run.refined[0]
+    return {"first": start, "duration": end - start, "total": total, "normal": normal,
+            "episodes": len(run.refined)}
 
 
 def test_effective_mass_of_the_locked_chaser():
     """The issue's value, and the chaser's share: mostly the 213.3 kg translation."""
-    m_eff = 1.0 / mobility()[2, 2]
+    m_eff = 1.0 / mobility(locked_chaser_mobility())[2, 2]
     assert m_eff == pytest.approx(1.98137, abs=1e-5)
     assert 1.0 / (1.0 / TARGET_MASS + 1.0 / MASS.sum()) == pytest.approx(m_eff, rel=1e-4)
 
 
 def test_frictionless_rigid_contact_is_the_one_coordinate_impact():
-    ref = reference(friction=False)
+    ref = reference(locked_chaser_mobility(), friction=False)
     ours = _ours(FRICTIONLESS)
-    assert ours["contact_episodes"] == 1
-    assert ours["first_contact_s"] == pytest.approx(T_CONTACT, abs=2e-8)
-    assert ours["peak_normal_force_n"] == pytest.approx(ref["normal"], rel=1e-4)
-    assert ours["peak_contact_force_n"] == ours["peak_normal_force_n"]
-    assert ours["contact_duration_s"] == pytest.approx(ref["duration"], rel=1e-4)
+    assert ours["episodes"] == 1
+    assert ours["first"] == pytest.approx(T_CONTACT, abs=2e-8)
+    assert ours["normal"] == pytest.approx(ref["normal"], rel=1e-4)
+    assert ours["total"] == ours["normal"]
+    assert ours["duration"] == pytest.approx(ref["duration"], rel=1e-4)
 
 
 def test_table8_rigid_contact_with_friction():
     """With friction: the normal peak moves by about 1e-4 (friction turns the chaser a
     little), and the contact force's magnitude is the normal force times √(1 + μ²),
     about 1.2 % more: the 3413 N the README quoted was that magnitude."""
-    ref = reference(friction=True)
+    ref = reference(locked_chaser_mobility(), friction=True)
     ours = _ours(DockingScenario())
-    assert ours["peak_normal_force_n"] == pytest.approx(ref["normal"], rel=1e-4)
-    assert ours["peak_contact_force_n"] == pytest.approx(ref["total"], rel=1e-4)
-    assert ours["contact_duration_s"] == pytest.approx(ref["duration"], rel=1e-4)
+    assert ours["normal"] == pytest.approx(ref["normal"], rel=1e-4)
+    assert ours["total"] == pytest.approx(ref["total"], rel=1e-4)
+    assert ours["duration"] == pytest.approx(ref["duration"], rel=1e-4)
     assert ref["total"] / ref["normal"] > 1.01
