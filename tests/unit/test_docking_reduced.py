@@ -15,12 +15,21 @@ IMPACT in its own distance form, F = max(0, k·(x1 − x)^e − STEP(x, x1 − d
 x1, 0)·ẋ) for x < x1 (x the distance of the probe centre from the plate, x1 the
 probe radius), with the Adams contact friction law; the reference is integrated
 with scipy's solve_ivp at tight tolerances with events for the end of the force.
+
+With the joints free (``damping1``, ``damping2``) the chaser is the MuJoCo reference
+model of tests/reference/mujoco_dock.py (its own Table 2, springs and dampers, no
+code shared with dock_sim), integrated through the first contact with the same
+contact law applied to its segment 5, the target a free body beside it.
 """
 
 from __future__ import annotations
 
 import math
+import sys
+from collections.abc import Callable
+from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -28,6 +37,17 @@ from scipy.optimize import minimize_scalar
 
 from dock_sim.contact import ContactParameters
 from dock_sim.docking import DockingScenario, simulate_docking
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from reference.mujoco_dock import (  # noqa: E402
+    DAMPING_TABLE3,
+    STIFFNESS_TABLE6,
+    build_model,
+    joint_coefficients_si,
+)
+
+DAMPING_2 = joint_coefficients_si([17.5, 17.5, 17.5], 0.01)  # Table 9, Damping 2 (as README)
 
 # Table 2: segment masses [kg], principal inertias [kg·m²] (frames aligned in the zero
 # state), d_k and r_k along the common +Z axis [m]. Segment 1's frame is at the base
@@ -95,6 +115,15 @@ def adams_mu(v: float) -> float:
     return adams_step(v, V_S, MU_S, V_T, MU_D)
 
 
+def _peak(value: Callable[[float], float], end: float) -> float:
+    """Largest value(t) on [0, end]: a grid, then a bounded search around its best point."""
+    grid = np.linspace(0.0, end, 801)
+    i = int(np.argmax([value(t) for t in grid]))
+    best = minimize_scalar(lambda t: -value(t), bounds=(grid[max(i - 1, 0)], grid[i + 1]),
+                           method="bounded", options={"xatol": 1e-13})
+    return -float(best.fun)
+
+
 def reference(chaser: np.ndarray, friction: bool) -> dict[str, float]:
     """Peak normal force, peak |force| and time with normal force > 0 of the reduction."""
     w = mobility(chaser)
@@ -126,18 +155,12 @@ def reference(chaser: np.ndarray, friction: bool) -> dict[str, float]:
     assert sol.status == 1 and sol.t_events[0].size == 1
     end = float(sol.t_events[0][0])
 
-    def peak(which: int) -> float:
-        def value(t: float) -> float:
-            fn, mu, _ = forces(sol.sol(t))
-            return fn * (math.sqrt(1 + mu * mu) if which else 1.0)
+    def total(t: float) -> float:
+        fn, mu, _ = forces(sol.sol(t))
+        return fn * math.sqrt(1 + mu * mu)
 
-        grid = np.linspace(0.0, end, 4001)
-        i = int(np.argmax([value(t) for t in grid]))
-        best = minimize_scalar(lambda t: -value(t), bounds=(grid[max(i - 1, 0)], grid[i + 1]),
-                               method="bounded", options={"xatol": 1e-13})
-        return -float(best.fun)
-
-    return {"normal": peak(0), "total": peak(1), "duration": end}
+    return {"normal": _peak(lambda t: forces(sol.sol(t))[0], end), "total": _peak(total, end),
+            "duration": end}
 
 
 FRICTIONLESS = DockingScenario(contact=ContactParameters(mu_static=0.0, mu_dynamic=0.0))
@@ -179,3 +202,75 @@ def test_table8_rigid_contact_with_friction():
     assert ours["total"] == pytest.approx(ref["total"], rel=1e-4)
     assert ours["duration"] == pytest.approx(ref["duration"], rel=1e-4)
     assert ref["total"] / ref["normal"] > 1.01
+
+
+def mujoco_reference(damping: np.ndarray) -> dict[str, float]:
+    """The first contact with free joints: MuJoCo chaser (nonlinear) + free target."""
+    model = build_model(STIFFNESS_TABLE6, damping, 1e-3)
+    data = mujoco.MjData(model)
+    nq, nv = model.nq, model.nv
+    seg5, tip = model.body("seg5").id, model.site("tip").id
+    mujoco.mj_forward(model, data)
+    centre0 = data.site_xpos[tip] + np.array([OFFSET, OFFSET, PROBE])
+    jac = np.zeros((3, nv))
+
+    def contact(y: np.ndarray) -> tuple[float, float, float, np.ndarray, np.ndarray]:
+        """(x, ẋ, normal force, force on the target, contact point); sets data's state."""
+        data.qpos[:], data.qvel[:] = y[:nq], y[nq:nq + nv]
+        centre, v, w = y[nq + nv:nq + nv + 3], y[nq + nv + 3:nq + nv + 6], y[nq + nv + 6:]
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        n = data.site_xmat[tip].reshape(3, 3)[:, 2]
+        x = float((centre - data.site_xpos[tip]) @ n)
+        point = centre - x * n
+        mujoco.mj_jac(model, data, jac, None, point, seg5)
+        u = v + np.cross(w, point - centre) - jac @ data.qvel
+        xdot = float(u @ n)
+        fn = adams_impact(x, xdot, PROBE)
+        ut = u - xdot * n
+        speed = float(np.linalg.norm(ut))
+        return x, xdot, fn, fn * n - adams_mu(speed) * fn * ut / speed, point
+
+    def rhs(_t: float, y: np.ndarray) -> np.ndarray:
+        _, _, _, f, point = contact(y)
+        data.xfrc_applied[:] = 0.0  # the plate's share, at segment 5's centroid
+        data.xfrc_applied[seg5, :3] = -f
+        data.xfrc_applied[seg5, 3:] = np.cross(point - data.xipos[seg5], -f)
+        mujoco.mj_forward(model, data)
+        qdot = np.empty(nq)
+        qdot[:3] = y[nq:nq + 3]
+        mujoco.mju_derivQuat(qdot[3:7], y[3:7], y[nq + 3:nq + 6])  # body-frame ω
+        qdot[7:] = y[nq + 6:nq + nv]
+        centre = y[nq + nv:nq + nv + 3]
+        torque = np.cross(point - centre, f)
+        return np.concatenate([qdot, data.qacc, y[nq + nv + 3:nq + nv + 6], f / TARGET_MASS,
+                               torque / TARGET_INERTIA])
+
+    def released(_t: float, y: np.ndarray) -> float:
+        x, xdot, _, _, _ = contact(y)
+        return K * max(PROBE - x, 0.0) ** E - adams_step(x, PROBE - DMAX, CMAX, PROBE, 0.0) * xdot
+
+    released.terminal, released.direction = True, -1
+    y0 = np.concatenate([data.qpos, data.qvel, centre0, np.full(3, -SPEED), np.full(3, SPIN)])
+    sol = solve_ivp(rhs, (0.0, 5e-3), y0, method="DOP853", rtol=1e-12, atol=1e-15,
+                    max_step=1e-5, events=released, dense_output=True)
+    assert sol.status == 1 and sol.t_events[0].size == 1
+    end = float(sol.t_events[0][0])
+
+    def total(t: float) -> float:
+        return float(np.linalg.norm(contact(sol.sol(t))[3]))
+
+    return {"normal": _peak(lambda t: contact(sol.sol(t))[2], end), "total": _peak(total, end),
+            "duration": end}
+
+
+@pytest.mark.parametrize(("mode", "damping"), [("damping1", DAMPING_TABLE3),
+                                               ("damping2", DAMPING_2)])
+def test_first_contact_with_free_joints_against_mujoco(mode, damping):
+    """The README's damping rows: the free joints make the chaser lighter at the tip
+    (normal effective mass about 1.59 kg), the first peak lower than rigid."""
+    ref = mujoco_reference(damping)
+    ours = _ours(DockingScenario(), mode)
+    assert ours["normal"] == pytest.approx(ref["normal"], rel=1e-4)
+    assert ours["total"] == pytest.approx(ref["total"], rel=1e-4)
+    assert ours["duration"] == pytest.approx(ref["duration"], rel=1e-4)
