@@ -1,4 +1,4 @@
-"""The rigid Section 6 contact against an independent reduction of it (issue 16).
+"""The Section 6 first contact against independent reductions of it (issue 16).
 
 With every joint locked the chaser (base + four segments, Table 2) is one free rigid
 body, and the target (Table 7) another. Over the 0.9 ms of the first contact their
@@ -47,7 +47,8 @@ from reference.mujoco_dock import (  # noqa: E402
     joint_coefficients_si,
 )
 
-DAMPING_2 = joint_coefficients_si([17.5, 17.5, 17.5], 0.01)  # Table 9, Damping 2 (as README)
+# Table 9, Damping 2, the gyro unit read as N·mm·s/deg (DESIGN.md, misprints)
+DAMPING_2 = joint_coefficients_si([17.5, 17.5, 17.5], 0.01)
 
 # Table 2: segment masses [kg], principal inertias [kg·m²] (frames aligned in the zero
 # state), d_k and r_k along the common +Z axis [m]. Segment 1's frame is at the base
@@ -176,9 +177,20 @@ def _ours(scenario: DockingScenario, mode: str = "rigid") -> dict[str, float]:
 
 
 def test_effective_mass_of_the_locked_chaser():
-    """The issue's value, and the chaser's share: mostly the 213.3 kg translation."""
+    """The issue's value, and the chaser's share: mostly the 213.3 kg translation; the
+    hand-written mobility equals the MuJoCo model's with only its free joint moving."""
     m_eff = 1.0 / mobility(locked_chaser_mobility())[2, 2]
     assert m_eff == pytest.approx(1.98137, abs=1e-5)
+    model = build_model(STIFFNESS_TABLE6, DAMPING_TABLE3, 1e-3)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    jac = np.zeros((3, model.nv))
+    point = data.site_xpos[model.site("tip").id] + np.array([OFFSET, OFFSET, 0.0])
+    mujoco.mj_jac(model, data, jac, None, point, model.body("seg5").id)
+    mass = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, mass)
+    base = jac[:, :6] @ np.linalg.solve(mass[:6, :6], jac[:, :6].T)
+    np.testing.assert_allclose(base, locked_chaser_mobility(), rtol=1e-12, atol=1e-15)
     assert 1.0 / (1.0 / TARGET_MASS + 1.0 / MASS.sum()) == pytest.approx(m_eff, rel=1e-4)
 
 
