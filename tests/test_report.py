@@ -32,7 +32,7 @@ def test_analysis_imports_no_rclpy() -> None:
             "dock_tools.analysis.markdown, dock_tools.figures.joints, dock_tools.figures.base, "
             "dock_tools.figures.contact, dock_tools.figures.dampers, "
             "dock_tools.figures.tradeoff, dock_tools.evaluation as ev; "
-            "from dock_tools.analysis.signals import settling_time; "
+            "from dock_sim.response_times import settling_time; "
             "settling_time([0, 1], [1, 0]); "
             "assert 'rclpy' not in sys.modules, 'rclpy imported'")
     subprocess.run([sys.executable, "-c", code], check=True, timeout=60)

@@ -82,3 +82,23 @@ def test_figures_import_no_rclpy() -> None:
             "dock_tools.figures.tradeoff, dock_tools.figures.study; "
             "assert 'rclpy' not in sys.modules, 'rclpy imported'")
     subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
+
+
+def test_study_figures_and_report(tmp_path: Path) -> None:
+    """A tiny study (2 runs, 4 particles, 3 iterations, 5 s): write_report with the study
+    figures writes Figs. 9 to 14 and lists them in summary.json; without, the CSV only."""
+    from dock_controller.fitness import problem_from_fields
+    from dock_controller.study import run_study, write_report
+    from dock_tools.figures.study import FIGURE_NAMES, write_figures
+
+    problem, settings, _ = problem_from_fields(swarm_size=4, max_iterations=3, horizon=5.0,
+                                               seed=1)
+    study = run_study(2, 1, problem, settings)
+    result = write_report(study, tmp_path / "plots", figures=write_figures)
+    names = ["fig09_fitness.png", "fig10_stiffness.png", *FIGURE_NAMES]
+    assert [Path(result["files"][k]).name for k in result["files"] if k != "csv"] == names
+    for name in names:
+        _check_png(tmp_path / "plots" / name, 300, 600)
+    write_report(study, tmp_path / "csv-only")
+    assert sorted(p.name for p in (tmp_path / "csv-only").iterdir()) == ["study.csv",
+                                                                        "summary.json"]

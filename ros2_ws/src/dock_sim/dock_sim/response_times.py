@@ -14,8 +14,11 @@ Pure numpy, no rclpy; every command that prints one of these times calls this mo
   the Slide-Z rate below 1 mm/s (internal motion stopped), for runs without a capture sequence.
 * **Capture time** (:func:`capture_time`): the stamp of the first ``DamperState`` from which on
   all four clutches/brake report ``LOCK_ENGAGED`` to the end of the record. That report is what
-  the controller's LOCKING → CAPTURED transition waits for (dock_controller.capture_sequence);
-  the controller enters CAPTURED on its next cycle (≤ 1/rate later, 10 ms at 100 Hz).
+  the controller's LOCKING → CAPTURED transition waits for (dock_controller.capture_sequence),
+  stamped by sim_node in simulated time. The controller enters CAPTURED when it has received
+  it: one cycle later (10 ms at 100 Hz) on an idle machine, and the phase on /diagnostics can
+  lag by a few tenths of a second of simulated time on a loaded one, so the lock state, not
+  the diagnostics stamp, is the recorded capture.
 """
 
 from __future__ import annotations

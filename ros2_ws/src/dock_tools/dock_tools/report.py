@@ -16,10 +16,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from dock_sim.response_times import SETTLING_FRACTION, SETTLING_HOLD_S
 from dock_tools.analysis.episodes import CONTACT_THRESHOLD
 from dock_tools.analysis.markdown import summary_markdown
 from dock_tools.analysis.run import ReportError, Run
-from dock_tools.analysis.signals import SETTLING_FRACTION, SETTLING_HOLD_S
 from dock_tools.analysis.summary import jsonable, summarize
 
 __all__ = ["CONTACT_THRESHOLD", "OUTPUTS", "SETTLING_FRACTION", "SETTLING_HOLD_S",

@@ -1,8 +1,6 @@
-"""Signals of a run: peaks, settling, sample gaps, odometry rotation, lock events (pure numpy).
+"""Signals of a run: peaks, sample gaps, odometry rotation, lock events (pure numpy).
 
-Settling time has one definition in the suite, :func:`dock_sim.response_times.settling_time`
-(the paper's reading: the last time |x| falls through 2 % of its peak, interpolated; None =
-not settled); it is re-exported here with its constants for the report's callers.
+Settling, rest and capture times are defined once, in :mod:`dock_sim.response_times`.
 """
 
 from __future__ import annotations
@@ -13,13 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dock_sim.response_times import SETTLING_FRACTION, SETTLING_HOLD_S, settling_time
 from dock_sim.units import JOINT_NAMES
 from dock_tools.analysis.labels import LOCK_NAMES
-
-__all__ = ["GAP_FACTOR", "SETTLING_FRACTION", "SETTLING_HOLD_S", "LockEvent", "Peak",
-           "break_gaps", "find_gaps", "lock_events", "lock_name", "nominal_period", "peak",
-           "quat_rotate", "settling_time"]
 
 FloatArray = NDArray[np.float64]
 

@@ -13,7 +13,12 @@ from typing import Any
 import numpy as np
 
 from dock_sim.parameters import CONTROL_AMPLITUDE, LIMITED_AMPLITUDE
-from dock_sim.response_times import capture_time
+from dock_sim.response_times import (
+    SETTLING_FRACTION,
+    SETTLING_HOLD_S,
+    capture_time,
+    settling_time,
+)
 from dock_sim.units import DEG, JOINT_NAMES, MM, damping_to_paper
 from dock_tools.analysis.episodes import CONTACT_THRESHOLD, contact_episodes, contact_summary
 from dock_tools.analysis.labels import (
@@ -24,15 +29,7 @@ from dock_tools.analysis.labels import (
     WRENCH_LABELS,
 )
 from dock_tools.analysis.run import Run
-from dock_tools.analysis.signals import (
-    SETTLING_FRACTION,
-    SETTLING_HOLD_S,
-    lock_events,
-    lock_name,
-    nominal_period,
-    peak,
-    settling_time,
-)
+from dock_tools.analysis.signals import lock_events, lock_name, nominal_period, peak
 
 
 def _f(value: Any) -> Any:
