@@ -5,7 +5,8 @@ velocity in the inertial frame (Fig. 20), the contact wrench when there is one
 (Fig. 19) and the MR dampers and clutch/brake locks; the summary gives the peaks
 against Table 1, settling times and the contact duration. Written to
 ``<BAG>/report/`` unless ``--output`` says otherwise. The work is done by
-:mod:`dock_tools.report`.
+:func:`dock_tools.report.make_report`; every file besides the summaries comes from one entry
+of :data:`dock_tools.report.OUTPUTS` (add an output there).
 """
 
 from __future__ import annotations
