@@ -257,9 +257,18 @@ def test_capture_failsafe_release_refusals_and_clean_exit(
     assert 0.2 < delay < 1.0, delay
     status = probe.diags[-1]
     assert status.level == DiagnosticStatus.WARN and "FAILSAFE" in status.message
-    n = len(probe.commands)
-    probe.spin_until(lambda: len(probe.commands) > n + 10, 3.0, "fail-safe commands")
-    for c in probe.commands[n:]:
+    # Commands published before the phase change may still be delivered after the
+    # diagnostics (two topics, no order between them): judge those stamped after it.
+    def ns(stamp: Any) -> int:
+        return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+    entered = ns(status.header.stamp)
+
+    def failsafe_commands() -> list[Any]:
+        return [c for c in probe.commands if ns(c.header.stamp) > entered]
+
+    probe.spin_until(lambda: len(failsafe_commands()) > 10, 3.0, "fail-safe commands")
+    for c in failsafe_commands():
         assert list(c.lock) == [True] * 4
         np.testing.assert_allclose(c.damping, CL.CRITICAL_DAMPING)
     # sensors back: resumes CAPTURED, OK
