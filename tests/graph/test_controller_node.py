@@ -63,13 +63,16 @@ class ControllerProbe:
         self.odom = node.create_publisher(Odometry, topics.BASE_ODOM, QOS)
         self.commands = probe.listen(DamperCommand, topics.DAMPER_COMMAND, QOS)
         self.diags: list[DiagnosticStatus] = []
+        self.diag_stamps: list[Any] = []  # header stamp of the array each status came in
         node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag, QOS)
 
     def __getattr__(self, name: str) -> Any:  # everything else: the shared probe
         return getattr(self.probe, name)
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
-        self.diags.extend(s for s in msg.status if s.name.startswith("controller_node"))
+        mine = [s for s in msg.status if s.name.startswith("controller_node")]
+        self.diags.extend(mine)
+        self.diag_stamps.extend(msg.header.stamp for _ in mine)
 
     def phase(self) -> str | None:
         if not self.diags:
@@ -262,7 +265,7 @@ def test_capture_failsafe_release_refusals_and_clean_exit(
     def ns(stamp: Any) -> int:
         return stamp.sec * 1_000_000_000 + stamp.nanosec
 
-    entered = ns(status.header.stamp)
+    entered = ns(probe.diag_stamps[-1])
 
     def failsafe_commands() -> list[Any]:
         return [c for c in probe.commands if ns(c.header.stamp) > entered]
