@@ -164,7 +164,21 @@ src_hash() {
       | LC_ALL=C sort -z | xargs -0 -r sha256sum
   } | sha256_of_stdin
 }
-build_hash="$(src_hash)"
+# tf2_msgs (the type of /tf) is not on PyPI: ros2_ws/interfaces/tf2_msgs is built only
+# where no tf2_msgs is installed, so a full ROS 2 install keeps its own.
+extra_pkgs=()
+tf2_installed() {
+  local p
+  for p in "$VENV" ${AMENT_PREFIX_PATH//:/ }; do
+    [ "$p" = "$WS/install" ] || [ "$p" = "$WS/install/tf2_msgs" ] && continue
+    [ -e "$p/share/ament_index/resource_index/packages/tf2_msgs" ] && return 0
+  done
+  return 1
+}
+tf2_installed || extra_pkgs+=("$WS/interfaces/tf2_msgs")
+build_hash="$( { src_hash; echo "extra=${extra_pkgs[*]:-}"; \
+  find "$WS/interfaces" -type f -print0 | LC_ALL=C sort -z | xargs -0 -r sha256sum; } \
+  | sha256_of_stdin)"
 if [ "$(cat "$BUILD_STAMP" 2>/dev/null)" = "$build_hash" ]; then
   note "build: up to date (ros2_ws/src unchanged)"
 else
@@ -192,7 +206,7 @@ else
     PATH="$VENV/bin:$PATH" VIRTUAL_ENV="$VENV" \
     AMENT_PREFIX_PATH="$VENV" CMAKE_PREFIX_PATH="$VENV" COLCON_LOG_PATH="$WS/log" \
     "$VENV/bin/colcon" build --symlink-install \
-    --base-paths "$WS/src" --build-base "$WS/build" --install-base "$WS/install" \
+    --base-paths "$WS/src" ${extra_pkgs[@]+"${extra_pkgs[@]}"} --build-base "$WS/build" --install-base "$WS/install" \
     --event-handlers console_cohesion+ \
     --cmake-args -DPython3_EXECUTABLE="$PY" -DBUILD_TESTING=OFF
   echo "$build_hash" >"$BUILD_STAMP"
