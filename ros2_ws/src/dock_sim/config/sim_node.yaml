@@ -43,6 +43,8 @@ sim_node:
     rtol: 1.0e-08
     # Step of the fixed-step rk4 integrator [s].
     rk4_dt: 0.001
+    # Rate [Hz] of simulated time of /dock/markers and /tf (0 = off).
+    marker_rate: 30.0
     # Scenario started at t = 0 (demos): '' (none), 'pulse_6d', 'custom' (= the Section 5.1
     # pulse) or 'unidirectional:<axis>' with axis fx..mz.
     autostart_scenario: ''

@@ -162,7 +162,8 @@ def centroids(state: NDArray[np.float64],
 
 @dataclass(frozen=True)
 class Contact:
-    """The docking contact at one instant: depth [m] (≤ 0: apart), point and force."""
+    """A load on the plate: depth [m] (≤ 0: apart; NaN: not from the contact model),
+    point of application and force on the plate (zero: none)."""
 
     depth: float
     point: NDArray[np.float64]  # inertial [m]
@@ -170,7 +171,7 @@ class Contact:
 
     @property
     def active(self) -> bool:
-        return self.depth > 0.0 and bool(np.any(self.force_on_plate != 0.0))
+        return bool(np.any(self.force_on_plate != 0.0))
 
 
 def contact(state: NDArray[np.float64], extra: NDArray[np.float64],

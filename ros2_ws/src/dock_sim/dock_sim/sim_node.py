@@ -134,6 +134,7 @@ from dock_sim.sensors import (
 )
 from dock_sim.simulation import IntegratorOptions, Simulator
 from dock_sim.units import JOINT_NAMES
+from dock_sim.viz_publisher import MARKER_RATE_DEFAULT, VizPublisher
 
 NODE_NAME = "sim_node"
 
@@ -307,6 +308,9 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("rk4_dt", _DEFAULT_OPTIONS.dt,
               "Step of the fixed-step rk4 integrator [s].",
               _scalar(1e-7, 0.1), float_range=(1e-7, 0.1)),
+    ParamSpec("marker_rate", MARKER_RATE_DEFAULT,
+              "Rate [Hz] of simulated time of /dock/markers and /tf (0 = off).",
+              _scalar(0.0, 1000.0), float_range=(0.0, 1000.0)),
     ParamSpec("autostart_scenario", "",
               "Scenario started at t = 0 (demos): '' (none), 'pulse_6d', 'custom' "
               "(= the Section 5.1 pulse) or 'unidirectional:<axis>' with axis fx..mz.",
@@ -678,6 +682,7 @@ class SimNode(Node):
         self._pub_damper = self.create_publisher(DamperState, topics.DAMPER_STATE, SENSOR_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STATE_QOS)
         self._pub_event = self.create_publisher(ScenarioEvent, topics.SCENARIO_EVENT, EVENT_QOS)
+        self._viz = VizPublisher(self, self._sim.mechanism)  # markers, TF, URDF
         self.create_subscription(DamperCommand, topics.DAMPER_COMMAND, self._on_damper_command,
                                  STATE_QOS)
         srv = self.create_service(StartScenario, topics.START_SCENARIO, self._on_start_scenario)
@@ -852,6 +857,10 @@ class SimNode(Node):
             ds.effort = [-float(b[i]) * vel[i] for i in range(4)]
             ds.dissipated_energy = float(s[21]) - self._energy_offset
         self._pub_damper.publish(ds)
+        self._viz.publish(t, s, self._sim.mechanism, rate=self._p["marker_rate"],
+                          scenario=self._docking.scenario if self._docking else None,
+                          damping=ds.damping, lock_state=ds.lock_state,
+                          load_force=self._msg_load.wrench.force)
 
     def _publish_odometry(self, s: NDArray[np.float64], stamp: Time) -> None:
         odom = self._msg_odom

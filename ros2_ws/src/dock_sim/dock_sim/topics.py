@@ -23,6 +23,10 @@ DAMPER_STATE = "/dock/damper_state"  # dock_msgs/DamperState
 SCENARIO_EVENT = "/dock/scenario"  # dock_msgs/ScenarioEvent
 DIAGNOSTICS = "/diagnostics"  # diagnostic_msgs/DiagnosticArray
 OPTIMIZATION_PROGRESS = "/optimize_stiffness/progress"  # dock_msgs/OptimizationProgress
+MARKERS = "/dock/markers"  # visualization_msgs/MarkerArray, 3-D scene in "world"
+ROBOT_DESCRIPTION = "/robot_description"  # std_msgs/String, URDF (transient local)
+TF = "/tf"  # tf2_msgs/TFMessage, moving frames (absolute, as every TF tool expects)
+TF_STATIC = "/tf_static"  # tf2_msgs/TFMessage, fixed offsets (transient local)
 
 START_SCENARIO = "/dock/start_scenario"  # dock_msgs/srv/StartScenario
 RELEASE_LOCKS = "/dock/release_locks"  # std_srvs/srv/Trigger (controller_node)
