@@ -63,6 +63,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sample", type=float, default=0.01, metavar="SECONDS",
                    help="output sample interval [s] (default 0.01)")
     p.add_argument("--output", metavar="FILE.csv", help="write t,x1..x10,y1..y10 (SI) here")
+    p.add_argument("--animate", metavar="FILE.gif",
+                   help="docking: write the 3-D motion here (.gif, or .mp4 where ffmpeg is "
+                        "installed) and FILE_film_strip.png beside it")
     p.add_argument("--method", choices=["dopri5", "rk4"], default="dopri5",
                    help="dopri5: adaptive with error control; rk4: fixed step --dt")
     p.add_argument("--rtol", type=float, default=1e-8, help="dopri5 relative tolerance")
@@ -78,6 +81,8 @@ def _fail(message: str) -> int:
 def main(args: argparse.Namespace) -> int:
     if args.scenario == "docking":
         return _docking(args)
+    if args.animate:
+        return _fail("--animate needs --scenario docking")
     if args.stiffness is not None:
         k = np.array(args.stiffness)
         k = stiffness_from_paper(k) if args.paper_units else k
@@ -137,6 +142,12 @@ def _docking(args: argparse.Namespace) -> int:
     except ValueError as exc:
         return _fail(str(exc))
     summary = run.summary()
+    if args.animate:
+        from dock_tools.animation import AnimationError, animate_docking_run
+        try:
+            summary["animation"] = [str(p) for p in animate_docking_run(run, args.animate)]
+        except AnimationError as exc:
+            return _fail(str(exc))
     summary["stiffness"] = run.stiffness.tolist()
     summary["damping"] = run.damping.tolist()
     if args.output:
