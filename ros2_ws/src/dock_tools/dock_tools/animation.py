@@ -157,7 +157,8 @@ def frames_from_bag(bag: str | Path, fps: float = FPS_DEFAULT,
     origin = float(t_m[0]) if t_origin is None else float(t_origin)
     out: list[Frame] = []
     last = -1
-    for tf in frame_times(float(t_m[0]), float(t_m[-1]), fps):
+    first = float(t_m[0]) if t_origin is None else max(float(t_m[0]), float(t_origin))
+    for tf in frame_times(first, float(t_m[-1]), fps):
         i = int(np.searchsorted(t_m, tf + 1e-9)) - 1
         i = max(i, 0)
         specs = list(arrays[i][1])
@@ -271,7 +272,7 @@ class _View:
                     art.set_data_3d(seg[:, 0], seg[:, 1], seg[:, 2])
                     art.set_color(colour[:3])
             elif s.kind == M.SPHERE:
-                size = (self._width(s.scale[0]) * 1.3) ** 2
+                size = (s.scale[0] / (2.0 * self.half) * self.px_per_m * 1.2) ** 2
                 p = s.position
                 if art is None:
                     art = self.ax.scatter([p[0]], [p[1]], [p[2]], s=size, color=colour[:3],
