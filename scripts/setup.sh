@@ -169,7 +169,7 @@ src_hash() {
 extra_pkgs=()
 tf2_installed() {
   local p
-  for p in "$VENV" ${AMENT_PREFIX_PATH//:/ }; do
+  for p in "$VENV" ${AMENT_PREFIX_PATH:+${AMENT_PREFIX_PATH//:/ }}; do
     [ "$p" = "$WS/install" ] || [ "$p" = "$WS/install/tf2_msgs" ] && continue
     [ -e "$p/share/ament_index/resource_index/packages/tf2_msgs" ] && return 0
   done

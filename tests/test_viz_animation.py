@@ -19,6 +19,7 @@ from dock_sim import markers as M
 from dock_sim import topics
 from dock_sim.docking import simulate_docking
 from dock_sim.kane_model import tip_positions
+from dock_sim.packed import body_of
 from dock_sim.parameters import TABLE2
 from dock_sim.viz_publisher import _stamp, marker_msg
 from dock_tools import animation as A
@@ -80,7 +81,7 @@ def test_animation_from_a_bag_of_markers(run, tmp_path: Path) -> None:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         decoded = [msg for _, _, _, msg in reader.iter_decoded_messages(topics=[topics.MARKERS])]
     assert len(decoded) == len(sample)
-    tips = tip_positions(np.ascontiguousarray(run.state[sample, :23]), TABLE2.d, TABLE2.r)
+    tips = tip_positions(np.ascontiguousarray(run.state[sample, :23]), body_of(TABLE2))
     for arr, tip in zip(decoded, tips, strict=True):
         plate = next(m for m in arr.markers if m.ns == "plate")
         p = plate.pose.position

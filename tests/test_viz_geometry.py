@@ -13,6 +13,7 @@ from dock_sim import topics
 from dock_sim.attitude import quat_to_matrix, rot_x, rot_y, rot_z
 from dock_sim.docking import DockingScenario, simulate_docking
 from dock_sim.kane_model import tip_positions
+from dock_sim.packed import body_of
 from dock_sim.parameters import LIMITED_AMPLITUDE, TABLE2
 from dock_sim.units import JOINT_NAMES
 from dock_sim.urdf import robot_description
@@ -45,7 +46,7 @@ def _marker(markers: list[M.MarkerSpec], ns: str, id_: int) -> M.MarkerSpec:
 
 def test_plate_and_target_markers_sit_on_the_model_tip_and_target_centroid(docking_run):
     states = docking_run.state
-    tips = tip_positions(np.ascontiguousarray(states[:, :23]), TABLE2.d, TABLE2.r)
+    tips = tip_positions(np.ascontiguousarray(states[:, :23]), body_of(TABLE2))
     for i in range(0, len(states), 97):
         ms = M.scene_markers(states[i])
         plate = _marker(ms, "plate", 0)

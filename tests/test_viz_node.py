@@ -34,6 +34,7 @@ from dock_sim import topics
 from dock_sim.attitude import quat_to_matrix
 from dock_sim.docking import DockingScenario
 from dock_sim.kane_model import tip_positions
+from dock_sim.packed import body_of
 from dock_sim.parameters import TABLE2
 from dock_sim.units import JOINT_NAMES
 
@@ -142,7 +143,7 @@ def test_tf_and_markers_follow_the_model(spawn: Any, python_exe: str) -> None:
                                        err_msg=name)
             np.testing.assert_allclose(tree[name].rotation, pose.rotation, atol=1e-9, rtol=0,
                                        err_msg=name)
-        tip = tip_positions(np.ascontiguousarray(s[None, :23]), TABLE2.d, TABLE2.r)[0]
+        tip = tip_positions(np.ascontiguousarray(s[None, :23]), body_of(TABLE2))[0]
         np.testing.assert_allclose(tree[G.FRAME_PLATE].position, tip, atol=1e-9, rtol=0)
         # the markers of the same tick: plate on the tip, target cube on the centroid
         ms = {(m.ns, m.id): m for m in markers[t].markers if m.action == Marker.ADD}

@@ -36,6 +36,7 @@ from dock_sim import topics
 from dock_sim.attitude import quat_to_matrix, rot_x, rot_y, rot_z
 from dock_sim.docking_model import N_STATE_DOCKING, contact_state
 from dock_sim.kane_model import N_STATE, make_workspace, segment_kinematics
+from dock_sim.packed import Workspace, body_of
 from dock_sim.parameters import TABLE2, MechanismParameters
 
 FRAME_PLATE = "docking_plate"  # the docking plate at the tip of segment 5
@@ -102,12 +103,11 @@ def _mechanism_state(state: NDArray[np.float64]) -> NDArray[np.float64]:
     return s
 
 
-def _kinematics(state: NDArray[np.float64], mechanism: MechanismParameters) -> tuple:
-    """The model's workspace after :func:`segment_kinematics` (rotations A_k, positions)."""
+def _kinematics(state: NDArray[np.float64], mechanism: MechanismParameters) -> Workspace:
+    """The model's workspace after :func:`segment_kinematics` (ws.rot: A_k; ws.pos:
+    centroids and tip relative to the base frame origin)."""
     ws = make_workspace()
-    _, _, rot, W, V, Vtip, pos, alpha_b, acc_b, omega, rho, vec, _, _, _ = ws
-    segment_kinematics(state, mechanism.d, mechanism.r, rot, W, V, Vtip, pos, alpha_b, acc_b,
-                       omega, rho, vec)
+    segment_kinematics(state, body_of(mechanism), ws)
     return ws
 
 
@@ -130,7 +130,7 @@ def world_poses(
     full = np.asarray(state, dtype=float)
     s = _mechanism_state(full)
     ws = _kinematics(s, mechanism)
-    rot, pos = ws[2], ws[6]
+    rot, pos = ws.rot, ws.pos
     origin = s[7:10]
     g = origin + rot[0] @ mechanism.d[0]
     slide = mechanism.d[3].copy()
@@ -157,7 +157,7 @@ def centroids(state: NDArray[np.float64],
     """(5, 3) world positions of the five segment centroids (eq. 9) [m]."""
     s = _mechanism_state(state)
     ws = _kinematics(s, mechanism)
-    return s[7:10] + ws[6][:5]
+    return s[7:10] + ws.pos[:5]
 
 
 @dataclass(frozen=True)

@@ -159,8 +159,9 @@ def frames_from_bag(bag: str | Path, fps: float = FPS_DEFAULT,
     last = -1
     first = float(t_m[0]) if t_origin is None else max(float(t_m[0]), float(t_origin))
     for tf in frame_times(first, float(t_m[-1]), fps):
-        i = int(np.searchsorted(t_m, tf + 1e-9)) - 1
-        i = max(i, 0)
+        i = min(int(np.searchsorted(t_m, tf - 1e-9)), len(t_m) - 1)  # first at or after tf
+        if i > 0 and tf - t_m[i - 1] < t_m[i] - tf:
+            i -= 1  # the nearest array
         specs = list(arrays[i][1])
         # a contact shown by any array since the previous frame is kept (held) in this one
         if not any(s.ns == "contact" for s in specs):
@@ -446,6 +447,42 @@ def film_strip(frames: Sequence[Frame], path: str | Path, title: str = "",
     fig.savefig(out)
     plt.close(fig)
     return out
+
+
+_REPORT_FRAMES: dict[tuple[str, float], list[Frame]] = {}
+
+
+def _report_frames(run: Any, summary: dict[str, Any]) -> list[Frame] | None:
+    """The frames of a report's run (cached for its two outputs); None when the bag has no
+    /dock/markers (older bags, marker_rate 0): the report then has no animation."""
+    key = (str(run.bag), float(run.origin))
+    if key not in _REPORT_FRAMES:
+        origin = run.origin if run.time_base.startswith("header") else None
+        try:
+            _REPORT_FRAMES.clear()
+            _REPORT_FRAMES[key] = frames_from_bag(run.bag, FPS_DEFAULT, origin)
+        except AnimationError:  # no /dock/markers: like any figure without its data
+            _REPORT_FRAMES[key] = []
+    return _REPORT_FRAMES[key] or None
+
+
+def _report_title(run: Any) -> str:
+    name = Path(run.bag).name
+    return f"{name}: {run.scenarios[0].name}" if run.scenarios else name
+
+
+def report_animation(run: Any, summary: dict[str, Any], out: Path) -> Path | None:
+    """``animation.gif`` of a report (dock_tools.report.OUTPUTS); t = 0 as the report's."""
+    frames = _report_frames(run, summary)
+    return None if frames is None else render_animation(frames, out / "animation.gif",
+                                                        _report_title(run))
+
+
+def report_film_strip(run: Any, summary: dict[str, Any], out: Path) -> Path | None:
+    """``film_strip.png`` of a report (dock_tools.report.OUTPUTS)."""
+    frames = _report_frames(run, summary)
+    return None if frames is None else film_strip(frames, out / "film_strip.png",
+                                                  _report_title(run))
 
 
 def animate_bag(bag: str | Path, output: str | Path, fps: float = FPS_DEFAULT

@@ -55,10 +55,22 @@ def _dampers(run: Run, summary: dict[str, Any], out: Path) -> Path | None:
     return plot_dampers(out / "dampers.png", run)
 
 
+def _animation(run: Run, summary: dict[str, Any], out: Path) -> Path | None:
+    from dock_tools.animation import report_animation
+
+    return report_animation(run, summary, out)
+
+
+def _film_strip(run: Run, summary: dict[str, Any], out: Path) -> Path | None:
+    from dock_tools.animation import report_film_strip
+
+    return report_film_strip(run, summary, out)
+
+
 #: Everything a report writes besides summary.md and summary.json, in this order; each
 #: output's file is listed under "figures" in the summary. A new output (an animation, ...)
 #: is one more entry here.
-OUTPUTS: list[OutputWriter] = [_joints, _base, _contact, _dampers]
+OUTPUTS: list[OutputWriter] = [_joints, _base, _contact, _dampers, _animation, _film_strip]
 
 
 @dataclass
@@ -95,7 +107,8 @@ def make_report(
     """Read ``bag``, write the outputs, summary.md and summary.json into ``output``.
 
     Figures (each only when the bag has its data): joints.png, base_velocity.png,
-    contact_wrench.png (only if the wrench is non-zero somewhere), dampers.png.
+    contact_wrench.png (only if the wrench is non-zero somewhere), dampers.png,
+    animation.gif and film_strip.png (from /dock/markers, :mod:`dock_tools.animation`).
     """
     from dock_tools.bag.run_reader import read_run
 

@@ -35,9 +35,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--settling-hold", type=float, default=SETTLING_HOLD_S, metavar="S",
                         help="a joint still leaving the band within S seconds of the end of "
                              "the record is reported as not settled (default 1)")
-    parser.add_argument("--no-animation", action="store_true",
-                        help="skip animation.gif and film_strip.png (the 3-D motion from "
-                             "/dock/markers)")
     parser.add_argument("--contact-threshold", type=float, default=CONTACT_THRESHOLD,
                         metavar="W",
                         help="largest |force| [N] or |torque| [N·m] component counted as no "
@@ -60,15 +57,8 @@ def main(args: argparse.Namespace) -> int:
     except (BagError, ReportError) as exc:
         print(f"dock report: error: {exc}", file=sys.stderr)
         return 2
-    animation = []
-    if not args.no_animation:  # the 3-D motion from /dock/markers (dock_tools.animation)
-        from dock_tools.animation import AnimationError, animate_bag
-        try:
-            animation = animate_bag(args.bag, files.output)
-        except AnimationError as exc:
-            files.summary["warnings"].append(f"no animation: {exc}")
     for warning in files.summary["warnings"]:
         print(f"dock report: warning: {warning}", file=sys.stderr)
-    for path in [*files.paths, *animation]:
+    for path in files.paths:
         print(path)
     return 0
