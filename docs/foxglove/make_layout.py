@@ -6,7 +6,7 @@ A 3-D panel on /dock/markers with TF and the URDF from /robot_description, plots
 the four joints (/joint_states) against their Table 1 control and limited amplitudes
 (horizontal reference lines, SI: rad, m), the MR damper coefficients and the lock
 states (/dock/damper_state). Topic names and amplitudes come from dock_sim, so the
-layout follows them; tests/test_viz_layout.py checks that the file is current.
+layout follows them; tests/unit/test_viz_layout.py checks that the file is current.
 """
 
 from __future__ import annotations

@@ -50,6 +50,7 @@ Rgba = tuple[float, float, float, float]
 ARROW, CUBE, SPHERE, CYLINDER, TEXT = "arrow", "cube", "sphere", "cylinder", "text"
 MARKER_TYPE = {ARROW: 0, CUBE: 1, SPHERE: 2, CYLINDER: 3, TEXT: 9}
 
+MARKER_RATE_DEFAULT = 30.0  # [Hz] of simulated time (sim_node's marker_rate)
 FORCE_SCALE = 1e-4  # [m/N]: 3 kN is a 0.3 m arrow
 AXIS_LENGTH = 0.16  # [m]
 AXIS_DIAMETER = 0.025

@@ -37,7 +37,7 @@ from dock_sim.docking import DockingScenario
 from dock_sim.parameters import MechanismParameters
 from dock_sim.urdf import robot_description
 
-MARKER_RATE_DEFAULT = 30.0  # [Hz] of simulated time
+MARKER_RATE_DEFAULT = M.MARKER_RATE_DEFAULT
 STREAM_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
