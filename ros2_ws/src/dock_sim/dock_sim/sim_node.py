@@ -89,7 +89,6 @@ from dock_sim.packed import body_of
 from dock_sim.scenarios import ScenarioError, ScenarioSpec, autostart_spec, request_spec
 from dock_sim.sensors import Encoder, LinearDisplacementSensor
 from dock_sim.sim_messages import TickMessages, diagnostic_status, set_vector3
-from dock_sim.viz_publisher import VizPublisher
 from dock_sim.sim_settings import (
     INTEGRATOR_PARAMETERS,
     MECHANISM_PARAMETERS,
@@ -103,6 +102,7 @@ from dock_sim.sim_settings import (
 )
 from dock_sim.simulation import Simulator
 from dock_sim.tick_wrench import contact_wrench, mean_wrench
+from dock_sim.viz_publisher import VizPublisher
 
 #: With real_time_factor 0, ticks run back to back for this long [s] of wall time
 #: before control returns to the executor (services and subscriptions).

@@ -160,8 +160,6 @@ def frames_from_bag(bag: str | Path, fps: float = FPS_DEFAULT,
     first = float(t_m[0]) if t_origin is None else max(float(t_m[0]), float(t_origin))
     for tf in frame_times(first, float(t_m[-1]), fps):
         i = min(int(np.searchsorted(t_m, tf - 1e-9)), len(t_m) - 1)  # first at or after tf
-        if i > 0 and tf - t_m[i - 1] < t_m[i] - tf:
-            i -= 1  # the nearest array
         specs = list(arrays[i][1])
         # a contact shown by any array since the previous frame is kept (held) in this one
         if not any(s.ns == "contact" for s in specs):
