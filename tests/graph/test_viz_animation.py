@@ -12,16 +12,18 @@ from mcap_ros2.decoder import DecoderFactory
 from PIL import Image
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
+from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import MarkerArray
 
 from dock_msgs.msg import DamperState
+from dock_sim import geometry as G
 from dock_sim import markers as M
 from dock_sim import topics
 from dock_sim.docking import simulate_docking
 from dock_sim.kane_model import tip_positions
 from dock_sim.packed import body_of
 from dock_sim.parameters import TABLE2
-from dock_sim.viz_publisher import _stamp, marker_msg
+from dock_sim.viz_publisher import _stamp, marker_msg, transform_msg
 from dock_tools import animation as A
 from dock_tools.bag import BagWriter
 
@@ -64,6 +66,7 @@ def test_animation_from_a_bag_of_markers(run, tmp_path: Path) -> None:
         ch_m = w.add_topic(topics.MARKERS, "visualization_msgs/msg/MarkerArray")
         ch_d = w.add_topic(topics.DAMPER_STATE, "dock_msgs/msg/DamperState")
         ch_j = w.add_topic(topics.JOINT_STATES, "sensor_msgs/msg/JointState")
+        ch_tf = w.add_topic(topics.TF, "tf2_msgs/msg/TFMessage")  # the locally built type
         for i in sample:
             t = float(run.t[i])
             stamp = _stamp(t)
@@ -74,13 +77,21 @@ def test_animation_from_a_bag_of_markers(run, tmp_path: Path) -> None:
             js = JointState(position=[float(v) for v in run.state[i, [4, 5, 6, 10]]])
             js.header.stamp = stamp
             ns = round(t * 1e9)
-            for ch, msg in ((ch_m, arr), (ch_d, ds), (ch_j, js)):
+            tf = TFMessage(transforms=[transform_msg(tr, stamp)
+                                       for tr in G.tf_transforms(run.state[i])])
+            for ch, msg in ((ch_m, arr), (ch_d, ds), (ch_j, js), (ch_tf, tf)):
                 w.write(ch, ns, serialize_message(msg))
     # an independent reader decodes the MarkerArray schema the writer stored
     with open(w.storage_path, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         decoded = [msg for _, _, _, msg in reader.iter_decoded_messages(topics=[topics.MARKERS])]
     assert len(decoded) == len(sample)
+    with open(w.storage_path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        tfs = [msg for _, _, _, msg in reader.iter_decoded_messages(topics=[topics.TF])]
+    assert len(tfs) == len(sample)
+    assert [t.child_frame_id for t in tfs[-1].transforms] == [
+        e.child for e in G.tf_transforms(run.state[sample[-1]])]
     tips = tip_positions(np.ascontiguousarray(run.state[sample, :23]), body_of(TABLE2))
     for arr, tip in zip(decoded, tips, strict=True):
         plate = next(m for m in arr.markers if m.ns == "plate")
