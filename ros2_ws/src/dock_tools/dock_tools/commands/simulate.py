@@ -141,6 +141,8 @@ def _docking(args: argparse.Namespace) -> int:
     if args.damping is not None:
         b = np.array(args.damping)
         b = damping_from_paper(b) if args.paper_units else b
+    if args.animate and not args.animate.lower().endswith((".gif", ".mp4")):
+        return _fail(f"--animate {args.animate}: the animation must be a .gif or .mp4 file")
     try:
         options = IntegratorOptions(method=args.method, rtol=args.rtol, atol=args.atol,
                                     dt=args.dt)
