@@ -66,8 +66,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--animate", metavar="FILE.gif",
                    help="docking: write the 3-D motion here (.gif, or .mp4 where ffmpeg is "
                         "installed) and FILE_film_strip.png beside it")
-    p.add_argument("--method", choices=["dopri5", "rk4"], default="dopri5",
-                   help="dopri5: adaptive with error control; rk4: fixed step --dt")
+    p.add_argument("--method", choices=["dop853", "dopri5", "rk4"], default="dopri5",
+                   help="dop853 | dopri5: adaptive with error control; rk4: fixed step --dt")
     p.add_argument("--rtol", type=float, default=1e-8, help="dopri5 relative tolerance")
     p.add_argument("--atol", type=float, default=1e-10, help="dopri5 absolute tolerance")
     p.add_argument("--dt", type=float, default=1e-3, help="rk4 step [s]")
