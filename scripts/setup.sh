@@ -11,6 +11,9 @@
 #                interpreter's include folders (they name the wheel builder's paths)
 #   4. build     colcon build --symlink-install of ros2_ws when a hash of ros2_ws/src
 #                changed since the last successful build (stamp: ros2_ws/install/.dock-build.sha256)
+#   5. compile   the numba kernels into their on-disk cache
+#   6. ros2      .venv/bin/ros2, the suite's own subset of ros2cli (dock_tools.ros2), unless
+#                an upstream ros2cli is importable (a full ROS 2 install keeps its own)
 #
 # Output: one line per phase on stderr; everything else goes to .venv/setup.log
 # (latest run only), whose path and last lines are printed on failure.
@@ -217,6 +220,35 @@ else
   log_cmd bash -c "source '$ROOT/scripts/env.sh' && python -m dock_sim.warmup"
   echo "$kernel_hash" >"$KERNEL_STAMP"
   say "compile: done in $((SECONDS - t0)) s"
+fi
+
+# ---------------------------------------------------------------- 6. ros2
+# The pip wheels have no ros2cli: the suite's own `ros2` (dock_tools.ros2) goes into the
+# venv, as a small wrapper marked as ours, only where no upstream ros2cli is importable;
+# where one is, a wrapper of ours is removed so that the upstream command is found.
+phase="ros2"
+ROS2_BIN="$VENV/bin/ros2"
+ROS2_MARK="# dock-suite ros2 wrapper"
+if "$PY" -c 'import importlib.util as u, sys; sys.exit(u.find_spec("ros2cli") is None)' 2>/dev/null; then
+  if grep -qsF "$ROS2_MARK" "$ROS2_BIN"; then rm -f "$ROS2_BIN"; fi
+  note "ros2: upstream ros2cli is importable; using it"
+elif [ -e "$ROS2_BIN" ] && ! grep -qsF "$ROS2_MARK" "$ROS2_BIN"; then
+  note "ros2: $ROS2_BIN is not ours; left alone"
+else
+  ros2_text="#!/usr/bin/env bash
+$ROS2_MARK, written by scripts/setup.sh: the dock suite's own subset of
+# ros2cli (python -m dock_tools.ros2); 'ros2 --help' lists the verbs.
+if [ \"\${DOCK_ROOT:-}\" != '$ROOT' ]; then
+  . '$ROOT/scripts/env.sh' || exit 1
+fi
+exec '$PY' -m dock_tools.ros2 \"\$@\""
+  if [ "$(cat "$ROS2_BIN" 2>/dev/null)" = "$ros2_text" ]; then
+    note "ros2: $ROS2_BIN up to date"
+  else
+    printf '%s\n' "$ros2_text" >"$ROS2_BIN"
+    chmod 755 "$ROS2_BIN"
+    say "ros2: installed $ROS2_BIN (the suite's subset of ros2cli)"
+  fi
 fi
 
 phase="done"
