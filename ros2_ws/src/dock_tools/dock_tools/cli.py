@@ -46,6 +46,12 @@ def main(argv: list[str] | None = None) -> int:
     command = next((a for a in argv if not a.startswith("-")), None)
     if command is not None and command not in COMMANDS:
         build_parser().error(f"unknown command {command!r}; see 'dock --help'")
+    if command == "sim":
+        # `dock sim --ros-args ...` as `ros2 run dock_sim sim_node --ros-args ...`: everything
+        # after "sim" goes to the node (argparse would take --ros-args for an option of ours).
+        at = argv.index("sim") + 1
+        if at < len(argv) and argv[at] not in ("--", "-h", "--help"):
+            argv = [*argv[:at], "--", *argv[at:]]
     parser = build_parser(command)
     args = parser.parse_args(argv)
     if args.command is None:

@@ -1,7 +1,7 @@
 """``dock sim``: run sim_node, the same executable as ``ros2 run dock_sim sim_node``.
 
-Arguments after ``--`` go to the node unchanged, e.g.
-``dock sim -- --ros-args -p real_time_factor:=0.0``.
+Every argument after ``sim`` goes to the node unchanged, as with ``ros2 run``, e.g.
+``dock sim --ros-args -p real_time_factor:=0.0`` (a leading ``--`` is accepted too).
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ import sys
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("ros_args", nargs=argparse.REMAINDER,
-                   help="arguments for the node after --, e.g. "
-                        "dock sim -- --ros-args -p sensor_rate:=200.0")
+                   help="arguments for the node, e.g. "
+                        "dock sim --ros-args -p sensor_rate:=200.0")
 
 
 def main(args: argparse.Namespace) -> int:
