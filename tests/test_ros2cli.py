@@ -156,11 +156,12 @@ def test_readme_quick_start_and_record_replay(spawn: Any, tmp_path: Path) -> Non
     assert reading["joint_name"] == "gyro_x" and reading["counts_per_revolution"] == 131072
     assert isinstance(reading["angle"], float)
 
-    _other_verbs_on_the_live_graph()
-
-    # Ctrl-C in the shells: the recorder closes the bag cleanly
+    # Ctrl-C in the shells: the recorder (last started) first, so that the bag holds the
+    # quick start only; the other verbs meanwhile on the nodes still running
     for proc in reversed(background):
         assert proc.stop() == 0, proc.describe()
+        if "bag" in proc.cmd:
+            _other_verbs_on_the_live_graph()
     bag = tmp_path / "bags/mine"
     messages = read_bag(bag)
     counts = Counter({topic: len(msgs) for topic, msgs in messages.items()})
@@ -209,32 +210,50 @@ def _wait_for_subscription(topic: str) -> None:
 
 
 def _other_verbs_on_the_live_graph() -> None:
-    nodes = ros2("node", "list").stdout.split()
-    assert {"/sim_node", "/optimizer_node", "/dock_recorder"} <= set(nodes)
-    info = ros2("node", "info", "/sim_node").stdout
+    """The list/info/param verbs, run side by side (each is mostly waiting on discovery)."""
+    calls = {
+        "nodes": ["node", "list"],
+        "info": ["node", "info", "/sim_node"],
+        "topics": ["topic", "list", "-t"],
+        "topic_info": ["topic", "info", "/joint_states"],
+        "services": ["service", "list"],
+        "service_type": ["service", "type", "/optimize_stiffness"],
+        "params": ["param", "list", "/sim_node"],
+        "describe": ["param", "describe", "/sim_node", "sensor_rate"],
+        "dump": ["param", "dump", "/sim_node"],
+        "refused": ["param", "set", "/sim_node", "sensor_rate", "-5.0"],
+    }
+    procs = {key: subprocess.Popen(["ros2", *args], stdout=subprocess.PIPE,
+                                   stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL)
+             for key, args in calls.items()}
+    out: dict[str, tuple[int, str, str]] = {}
+    for key, proc in procs.items():
+        stdout, stderr = proc.communicate(timeout=90)
+        out[key] = (proc.returncode, stdout, stderr)
+        if key != "refused":
+            assert proc.returncode == 0, (calls[key], stdout, stderr)
+
+    assert {"/sim_node", "/optimizer_node"} <= set(out["nodes"][1].split())
+    info = out["info"][1]
     assert info.startswith("/sim_node\n  Subscribers:\n")
     assert "    /dock/damper_command: dock_msgs/msg/DamperCommand" in info
     assert "    /joint_states: sensor_msgs/msg/JointState" in info
     assert "    /dock/start_scenario: dock_msgs/srv/StartScenario" in info
-    topics = ros2("topic", "list", "-t").stdout.splitlines()
-    assert "/joint_states [sensor_msgs/msg/JointState]" in topics
-    assert ros2("topic", "info", "/joint_states").stdout.startswith(
+    assert "/joint_states [sensor_msgs/msg/JointState]" in out["topics"][1].splitlines()
+    assert out["topic_info"][1].startswith(
         "Type: sensor_msgs/msg/JointState\nPublisher count: 1\nSubscription count: ")
-    services = ros2("service", "list").stdout.split()
+    services = out["services"][1].split()
     assert "/dock/start_scenario" in services and "/optimize_stiffness" in services
-    assert ros2("service", "type", "/optimize_stiffness").stdout.strip() == \
-        "dock_msgs/srv/OptimizeStiffness"
-    names = ros2("param", "list", "/sim_node").stdout.split()
+    assert out["service_type"][1].strip() == "dock_msgs/srv/OptimizeStiffness"
+    names = out["params"][1].split()
     assert "real_time_factor" in names and "stiffness" in names
-    described = ros2("param", "describe", "/sim_node", "sensor_rate").stdout
-    assert described.startswith("Parameter name: sensor_rate\n  Type: double\n")
-    dumped = yaml.safe_load(ros2("param", "dump", "/sim_node").stdout)
-    params = dumped["/sim_node"]["ros__parameters"]
+    assert out["describe"][1].startswith("Parameter name: sensor_rate\n  Type: double\n")
+    params = yaml.safe_load(out["dump"][1])["/sim_node"]["ros__parameters"]
     assert params["real_time_factor"] == 2.0 and len(params["stiffness"]) == 4
     # a refused value: the node's reason, on stderr, exit 1
-    refused = ros2("param", "set", "/sim_node", "sensor_rate", "-5.0", check=False)
-    assert refused.returncode == 1 and refused.stderr.startswith("Setting parameter failed")
-    # hz: the 100 Hz sensor rate at twice real time is about 200 Hz of wall clock
+    code, _stdout, stderr = out["refused"]
+    assert code == 1 and stderr.startswith("Setting parameter failed"), stderr
+    # hz: a rate, then the min/max line, as upstream prints them
     hz = subprocess.Popen(["ros2", "topic", "hz", "/dock/encoders/gyro_x"],
                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                           start_new_session=True)
@@ -275,3 +294,15 @@ def test_bad_input_is_one_line_on_stderr(args: list[str], needle: str) -> None:
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_dock_sim_takes_ros_args_without_double_dash() -> None:
+    """``./dock sim --ros-args ...`` reaches the node as ``ros2 run`` would pass it."""
+    for argv in (["sim", "--ros-args", "-p", "sensor_rate:=-1.0"],
+                 ["sim", "--", "--ros-args", "-p", "sensor_rate:=-1.0"]):
+        proc = subprocess.run([sys.executable, "-m", "dock_tools.cli", *argv],
+                              capture_output=True, text=True, timeout=60,
+                              stdin=subprocess.DEVNULL)
+        # the node itself refused the value it was given: the argument got through
+        assert proc.returncode != 0
+        assert "sensor_rate" in proc.stderr and "Traceback" not in proc.stderr
