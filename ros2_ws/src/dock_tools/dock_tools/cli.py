@@ -15,6 +15,8 @@ import sys
 #: name → (module, one-line help). The order is the order of ``dock --help``.
 COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("dock_tools.commands.demo", "run the main job: sim_node + Section 5.1 collision"),
+    "up": ("dock_tools.commands.up", "sim, controller, optimizer and recorder together; "
+           "Ctrl-C stops all"),
     "sim": ("dock_tools.commands.sim", "run sim_node (= ros2 run dock_sim sim_node)"),
     "simulate": ("dock_tools.commands.simulate", "one offline scenario, no ROS graph"),
     "tables": ("dock_tools.commands.tables", "the paper's Table 5 beside ours"),

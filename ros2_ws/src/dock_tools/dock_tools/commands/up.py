@@ -1,0 +1,204 @@
+"""``dock up``: the whole suite in one command, stopped together on Ctrl-C.
+
+Starts, as their own processes and in this order, the recorder (``recorder_node``),
+``sim_node``, ``controller_node`` and ``optimizer_node`` — the installed executables that
+``ros2 run`` starts — each optional (``--no-record``, ``--no-sim``, ...), all in one
+namespace (``-n /chaser`` = ``--ros-args -r __ns:=/chaser``), each with its parameter
+YAML (default: the one its package installs, ``share/<pkg>/config/<node>.yaml``, where
+there is one) plus any ``--params-file`` given for all of them. Prints where the bag goes.
+
+Ctrl-C in the terminal reaches every process of the group: the nodes shut down and the
+recorder closes its bag. A SIGTERM (or a SIGINT sent to this process alone) is passed on
+to the nodes. Anything still running after the grace period is killed. If one component
+exits by itself, the others are stopped too and the exit code is 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+#: After a Ctrl-C to the group: how long the nodes get to stop by themselves [s].
+SELF_STOP_S = 5.0
+#: After the SIGINT passed on: how long before SIGKILL [s].
+KILL_AFTER_S = 10.0
+
+
+@dataclass(frozen=True)
+class Component:
+    key: str  #: the option name (--no-KEY, --KEY-params)
+    package: str
+    executable: str
+    help: str
+
+
+COMPONENTS = (
+    Component("record", "dock_tools", "recorder_node", "the bag recorder (every topic)"),
+    Component("sim", "dock_sim", "sim_node", "the simulation"),
+    Component("controller", "dock_controller", "controller_node",
+              "MR damper and lock control"),
+    Component("optimizer", "dock_controller", "optimizer_node", "the PSO stiffness service"),
+)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    for c in COMPONENTS:
+        parser.add_argument(f"--no-{c.key}", action="store_true", help=f"without {c.help}")
+    for c in COMPONENTS:
+        if c.key != "record":
+            parser.add_argument(f"--{c.key}-params", metavar="YAML", default=None,
+                                help=f"parameter file of {c.executable} (default: the "
+                                     "installed one, if any)")
+    parser.add_argument("--params-file", action="append", default=[], metavar="YAML",
+                        help="a parameter file for every node (after its own; repeatable; "
+                             "'/**:' entries apply to all)")
+    parser.add_argument("-n", "--namespace", default="", metavar="NS",
+                        help="namespace of every node, e.g. /chaser")
+    parser.add_argument("-o", "--output", metavar="BAG",
+                        help="bag folder to create (default: bags/<YYYYmmdd-HHMMSS>)")
+
+
+def installed_params(package: str, executable: str) -> Path | None:
+    """``share/<pkg>/config/<executable>.yaml`` of the installed package, if it exists."""
+    from ament_index_python.packages import get_package_share_directory
+
+    path = Path(get_package_share_directory(package)) / "config" / f"{executable}.yaml"
+    return path if path.is_file() else None
+
+
+def commands(args: argparse.Namespace, bag: Path | None) -> list[tuple[str, list[str], str]]:
+    """(name, argv, what it gets) of every component to start, in start order.
+
+    Raises:
+        ValueError: a missing parameter file, an invalid namespace, a missing executable.
+    """
+    from rclpy.validate_namespace import validate_namespace
+
+    from dock_tools.ros2.cli import CliError
+    from dock_tools.ros2.pkg import executables_of
+
+    namespace = args.namespace.strip()
+    if namespace:
+        namespace = "/" + namespace.lstrip("/")
+        try:
+            validate_namespace(namespace)
+        except Exception as exc:  # rclpy's InvalidNamespaceException
+            reason = str(exc).splitlines()[0].rstrip(":")
+            raise ValueError(f"--namespace {args.namespace!r}: {reason}") from None
+    for extra in args.params_file:
+        if not Path(extra).is_file():
+            raise ValueError(f"--params-file {extra}: no such file")
+    out = []
+    for c in COMPONENTS:
+        if getattr(args, f"no_{c.key}"):
+            continue
+        try:
+            exe = executables_of(c.package).get(c.executable)
+        except CliError as exc:
+            raise ValueError(str(exc)) from None
+        if exe is None:
+            raise ValueError(f"{c.package} has no executable {c.executable} (run "
+                             "bash scripts/setup.sh)")
+        ros_args = ["--ros-args"]
+        notes = []
+        if namespace:
+            ros_args += ["-r", f"__ns:={namespace}"]
+        if c.key == "record":
+            ros_args += ["-p", f"output:={bag}"]
+            notes.append(f"bag {bag}")
+        else:
+            own = getattr(args, f"{c.key}_params")
+            path = Path(own) if own else installed_params(c.package, c.executable)
+            if own and not path.is_file():
+                raise ValueError(f"--{c.key}-params {own}: no such file")
+            if path is not None:
+                ros_args += ["--params-file", str(path)]
+                notes.append(f"parameters {path}")
+        for extra in args.params_file:
+            ros_args += ["--params-file", str(extra)]
+            notes.append(f"parameters {extra}")
+        out.append((c.executable, [exe, *ros_args], ", ".join(notes) or "defaults"))
+    if not out:
+        raise ValueError("nothing to start (every component is switched off)")
+    return out
+
+
+def main(args: argparse.Namespace) -> int:
+    from dock_tools import recorder_node
+
+    bag = None
+    if not args.no_record:
+        bag = Path(args.output) if args.output else recorder_node.default_bag_path()
+        if bag.exists():
+            print(f"dock up: {bag} exists already; choose another name with -o", file=sys.stderr)
+            return 2
+    try:
+        planned = commands(args, bag)
+    except ValueError as exc:
+        print(f"dock up: {exc}", file=sys.stderr)
+        return 2
+
+    stop_requested: list[int] = []
+
+    def on_signal(signum: int, _frame: object) -> None:
+        stop_requested.append(signum)
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    ns = args.namespace or "/"
+    print(f"dock up: namespace {ns}" + (f"; recording to {bag}" if bag else "; not recording"),
+          flush=True)
+    running: list[tuple[str, subprocess.Popen]] = []
+    failed = ""
+    try:
+        for name, argv, notes in planned:
+            print(f"dock up: starting {name} ({notes})", flush=True)
+            running.append((name, subprocess.Popen(argv, stdin=subprocess.DEVNULL)))
+        print("dock up: running; Ctrl-C stops everything", flush=True)
+        while not stop_requested:
+            ended = [(n, p) for n, p in running if p.poll() is not None]
+            if ended:
+                name, proc = ended[0]
+                failed = f"{name} exited with code {proc.returncode}"
+                print(f"dock up: {failed}; stopping the others", file=sys.stderr, flush=True)
+                break
+            time.sleep(0.2)
+    finally:
+        _stop_all(running, stop_requested[0] if stop_requested else signal.SIGTERM)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    for name, proc in running:
+        print(f"dock up: {name} stopped (exit code {proc.returncode})", flush=True)
+    if bag is not None:
+        print(f"dock up: bag {bag}", flush=True)
+    return 1 if failed else 0
+
+
+def _stop_all(running: list[tuple[str, subprocess.Popen]], cause: int) -> None:
+    """Stop the components: after a group Ctrl-C they stop by themselves; otherwise (or if
+    they do not) SIGINT each; SIGKILL what is left after the grace period."""
+    if cause == signal.SIGINT:
+        _wait_all(running, SELF_STOP_S)
+    for _name, proc in running:
+        if proc.poll() is None:
+            os.kill(proc.pid, signal.SIGINT)
+    _wait_all(running, KILL_AFTER_S)
+    for name, proc in running:
+        if proc.poll() is None:
+            print(f"dock up: {name} did not stop; killing it", file=sys.stderr, flush=True)
+            proc.kill()
+            proc.wait()
+
+
+def _wait_all(running: list[tuple[str, subprocess.Popen]], timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    for _name, proc in running:
+        try:
+            proc.wait(timeout=max(0.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            pass
