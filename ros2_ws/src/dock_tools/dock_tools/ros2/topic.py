@@ -136,25 +136,26 @@ def _hz(node, args: argparse.Namespace) -> int:  # noqa: ANN001
 
     full, cls = _message_class(node, args)
     stamps: deque[float] = deque(maxlen=max(2, args.window))
-    _subscribe(node, full, cls, lambda _msg: stamps.append(time.monotonic()), args.timeout)
+    received = [0]
+
+    def on_message(_msg) -> None:  # noqa: ANN001
+        stamps.append(time.monotonic())
+        received[0] += 1
+
+    _subscribe(node, full, cls, on_message, args.timeout)
     next_print = time.monotonic() + 1.0
-    printed_count = -1
-    total = 0
-
-    def count() -> int:
-        return total + len(stamps)
-
+    printed_at = 0
     while rclpy.ok(context=node.context):
         rclpy.spin_once(node, timeout_sec=0.05)
         if time.monotonic() < next_print:
             continue
         next_print += 1.0
-        if len(stamps) < 2 or count() == printed_count:
-            if len(stamps) < 2:
-                continue
+        if len(stamps) < 2:
+            continue
+        if received[0] == printed_at:
             print("no new messages", flush=True)
             continue
-        printed_count = count()
+        printed_at = received[0]
         times = list(stamps)
         gaps = [b - a for a, b in zip(times, times[1:], strict=False)]
         mean = sum(gaps) / len(gaps)
