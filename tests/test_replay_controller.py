@@ -73,7 +73,7 @@ def test_replayed_run_reproduces_the_controller_commands(spawn, tmp_path):
         assert rec.popen.wait(timeout=20) == 0, rec.stderr()
 
         recorded = {}
-        for m in BagReader(bag).messages([topics.DAMPER_COMMAND]):
+        for m in BagReader(bag).messages([topics.absolute(topics.DAMPER_COMMAND)]):
             msg = deserialize_message(m.data, DamperCommand)
             recorded[_stamp(msg)] = msg
         window = [t for t in recorded if start - 0.5 <= t <= start + 2.5]
@@ -85,7 +85,7 @@ def test_replayed_run_reproduces_the_controller_commands(spawn, tmp_path):
         _spin_until(node, lambda: node.count_publishers(topics.DAMPER_COMMAND) >= 1, 30.0,
                     "the second controller")
         play = spawn([PY, "-m", "dock_tools.cli", "replay", str(bag), "--wait", "20",
-                      "--topics", *SENSORS])
+                      "--topics", *(topics.absolute(t) for t in SENSORS)])
         end = time.monotonic() + 90.0
         while play.poll() is None and time.monotonic() < end:
             rclpy.spin_once(node, timeout_sec=0.05)

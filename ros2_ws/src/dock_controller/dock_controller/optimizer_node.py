@@ -136,9 +136,9 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               "What to do when c1, c2, inertia_min, inertia_max violate eq. (23): "
               "'refuse' the request or 'warn' in the response message and run.",
               choices=("refuse", "warn")),
-    ParamSpec("sim_node", "/sim_node",
-              "Fully qualified name of the sim_node that apply_to_sim updates "
-              "(its <name>/set_parameters service)."),
+    ParamSpec("sim_node", "sim_node",
+              "Name of the sim_node that apply_to_sim updates (its <name>/set_parameters "
+              "service); relative names are in this node's namespace."),
     ParamSpec("apply_timeout", 3.0,
               "How long apply_to_sim waits for the sim_node to answer [s].",
               float_range=(0.1, 60.0)),
@@ -311,8 +311,8 @@ class OptimizerNode(Node):
         """Set the optimum on sim_node; returns a sentence for the response message."""
         if not result.success:
             return "stiffness not applied to sim_node (no optimum)"
-        name = str(self._param("sim_node")).rstrip("/") or "/sim_node"
-        service = f"{name}/set_parameters"
+        name = str(self._param("sim_node")).rstrip("/") or "sim_node"
+        service = self.resolve_service_name(f"{name}/set_parameters")
         timeout = float(self._param("apply_timeout"))
         client = self._sim_clients.get(service)
         if client is None:

@@ -85,24 +85,27 @@ def load_run(bag: str | Path, start_time: float) -> RunData:
     ds: list[tuple[float, list[int], float, float]] = []
     ld: list[tuple[float, list[float]]] = []
     phases: list[tuple[float, str]] = []
-    for m in DecodedBag(bag).messages([topics.JOINT_STATES, topics.BASE_ODOM,
-                                       topics.DAMPER_STATE, topics.LOAD, topics.DIAGNOSTICS]):
+    joint_states, base_odom, damper_state, load, diagnostics = (topics.absolute(n) for n in (
+        topics.JOINT_STATES, topics.BASE_ODOM, topics.DAMPER_STATE, topics.LOAD,
+        topics.DIAGNOSTICS))
+    for m in DecodedBag(bag).messages([joint_states, base_odom, damper_state, load,
+                                       diagnostics]):
         msg = m.msg
-        if m.topic == topics.JOINT_STATES:
+        if m.topic == joint_states:
             order = [list(msg.name).index(n) for n in JOINT_NAMES]
             js[m.stamp] = ([msg.position[i] for i in order], [msg.velocity[i] for i in order])
-        elif m.topic == topics.BASE_ODOM:
+        elif m.topic == base_odom:
             p, o, tw = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist
             od[m.stamp] = [o.w, o.x, o.y, o.z, p.x, p.y, p.z, tw.linear.x, tw.linear.y,
                            tw.linear.z, tw.angular.x, tw.angular.y, tw.angular.z]
-        elif m.topic == topics.DAMPER_STATE:
+        elif m.topic == damper_state:
             locks = list(msg.lock_state) or [0, 0, 0, 0]
             ds.append((m.stamp, [int(v) for v in locks], msg.dissipated_energy,
                        msg.lock_energy))
-        elif m.topic == topics.LOAD:
+        elif m.topic == load:
             f = msg.wrench.force
             ld.append((m.stamp, [f.x, f.y, f.z]))
-        elif m.topic == topics.DIAGNOSTICS:
+        elif m.topic == diagnostics:
             for st in msg.status:
                 if st.name.startswith("controller_node"):
                     kv = {k.key: k.value for k in st.values}

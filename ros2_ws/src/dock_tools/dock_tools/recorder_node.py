@@ -126,10 +126,12 @@ class RecorderNode(Node):
 
         param = self.get_parameter
         output = param("output").value or str(default_bag_path())
-        self.topics = [t for t in param("topics").value if t]
+        # Relative names (the suite's, or the user's) are this node's namespace's.
+        self.topics = [self.resolve_topic_name(t) for t in param("topics").value if t]
         self.exclude = [re.compile(x) for x in param("exclude").value if x]
         services = [s for s in param("services").value if s]
-        self.service_topics = {s.rstrip("/") + SERVICE_EVENT_SUFFIX for s in services}
+        self.service_topics = {self.resolve_topic_name(s.rstrip("/") + SERVICE_EVENT_SUFFIX)
+                               for s in services}
         self.depth = int(param("queue_depth").value)
         self.writer = BagWriter(
             output,
@@ -162,8 +164,7 @@ class RecorderNode(Node):
             return True
         if self.topics:
             return topic in self.topics
-        if topic.endswith(SERVICE_EVENT_SUFFIX):
-            return True  # every service event when recording everything
+        # every topic not excluded, service events included
         return not any(x.fullmatch(topic) for x in self.exclude)
 
     def _discover(self) -> None:

@@ -39,7 +39,7 @@ class BaseOdometry:
     w_body: FloatArray  #: (N, 3) [rad/s], base_link axes
     frame_id: str = topics.FRAME_INERTIAL
     child_frame_id: str = topics.FRAME_BASE
-    topic: str = topics.BASE_ODOM
+    topic: str = topics.absolute(topics.BASE_ODOM)
 
     @property
     def v_inertial(self) -> FloatArray:
@@ -59,7 +59,7 @@ class LoadSeries:
     t: FloatArray
     wrench: FloatArray
     frame_id: str = topics.FRAME_INERTIAL
-    topic: str = topics.LOAD
+    topic: str = topics.absolute(topics.LOAD)
 
 
 @dataclass
@@ -160,7 +160,7 @@ def note_gaps(run: Run) -> None:
         if obj is not None:
             series[obj.topic] = obj.t
     if run.damper_state is not None:
-        series[topics.DAMPER_STATE] = run.damper_state.t
+        series[topics.absolute(topics.DAMPER_STATE)] = run.damper_state.t
     for topic, t in series.items():
         gaps = find_gaps(t)
         if gaps:

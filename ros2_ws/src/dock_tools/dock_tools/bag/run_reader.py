@@ -47,12 +47,12 @@ TYPE_SCENARIO = "dock_msgs/msg/ScenarioEvent"
 #: role → (preferred topic, type). A role whose topic is missing falls back to the one
 #: topic of that type in the bag, if there is exactly one.
 ROLES: dict[str, tuple[str, str]] = {
-    "joint_states": (topics.JOINT_STATES, TYPE_JOINT_STATE),
-    "odom": (topics.BASE_ODOM, TYPE_ODOM),
-    "load": (topics.LOAD, TYPE_WRENCH),
-    "damper_state": (topics.DAMPER_STATE, TYPE_DAMPER_STATE),
-    "damper_command": (topics.DAMPER_COMMAND, TYPE_DAMPER_COMMAND),
-    "scenario": (topics.SCENARIO_EVENT, TYPE_SCENARIO),
+    "joint_states": (topics.absolute(topics.JOINT_STATES), TYPE_JOINT_STATE),
+    "odom": (topics.absolute(topics.BASE_ODOM), TYPE_ODOM),
+    "load": (topics.absolute(topics.LOAD), TYPE_WRENCH),
+    "damper_state": (topics.absolute(topics.DAMPER_STATE), TYPE_DAMPER_STATE),
+    "damper_command": (topics.absolute(topics.DAMPER_COMMAND), TYPE_DAMPER_COMMAND),
+    "scenario": (topics.absolute(topics.SCENARIO_EVENT), TYPE_SCENARIO),
 }
 
 
@@ -242,8 +242,8 @@ def build_series(run: Run, samples: dict[str, _Samples], chosen: dict[str, str],
         x = np.array(rows, dtype=float).reshape(-1, 4)
         for j, name in enumerate(JOINT_NAMES):
             if np.isfinite(x[:, j]).any():
-                run.joints[name] = JointSeries(name, t, x[:, j], topics.JOINT_STATES)
-        run.joint_source = topics.JOINT_STATES
+                run.joints[name] = JointSeries(name, t, x[:, j], topic_of["joint_states"])
+        run.joint_source = topic_of["joint_states"]
     else:
         _joints_from_sensors(run, samples, ordered)
     if not run.joints:
@@ -297,7 +297,8 @@ def read_run(
     bag_topics = {name: info.type for name, info in bag.reader.topics.items()}
     chosen = select_topics(bag_topics, joints_from)
     if joints_from == "joint_states" and "joint_states" not in chosen.values():
-        raise ReportError(f"{bag.path} has no {topics.JOINT_STATES} (JointState) topic")
+        raise ReportError(
+            f"{bag.path} has no {topics.absolute(topics.JOINT_STATES)} (JointState) topic")
     if not chosen:
         have = ", ".join(f"{n} ({t})" for n, t in sorted(bag_topics.items())) or "(none)"
         raise ReportError(

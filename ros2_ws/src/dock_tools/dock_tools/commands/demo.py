@@ -104,8 +104,8 @@ class _Listener:
         a Python subscriber at many times real time may)."""
         from dock_tools.bag.decoded import DecodedBag
 
-        names = {name: j for j, name in enumerate(topics.ENCODERS)}
-        names[topics.SLIDE_DISPLACEMENT] = 3
+        names = {topics.absolute(name): j for j, name in enumerate(topics.ENCODERS)}
+        names[topics.absolute(topics.SLIDE_DISPLACEMENT)] = 3
         self.samples = {j: [] for j in range(4)}
         for m in DecodedBag(bag).messages(list(names)):
             j = names[m.topic]

@@ -108,10 +108,15 @@ def commands(args: argparse.Namespace, bag: Path | None) -> list[tuple[str, list
         ros_args = ["--ros-args"]
         notes = []
         if namespace:
-            ros_args += ["-r", f"__ns:={namespace}"]
+            # the suite's names are relative: the namespace moves all of them; its own
+            # simulated clock is <ns>/clock, which use_sim_time nodes then follow
+            ros_args += ["-r", f"__ns:={namespace}", "-r", f"/clock:={namespace}/clock"]
         if c.key == "record":
             ros_args += ["-p", f"output:={bag}"]
             notes.append(f"bag {bag}")
+            if namespace:  # every topic of this namespace, none of the others'
+                ros_args += ["-p", f"exclude:=['(?!{namespace}/).*']"]
+                notes.append(f"topics under {namespace}/")
         else:
             own = getattr(args, f"{c.key}_params")
             path = Path(own) if own else installed_params(c.package, c.executable)

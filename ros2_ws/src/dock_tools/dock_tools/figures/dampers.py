@@ -63,7 +63,7 @@ def plot_dampers(path: str | Path, run: Run) -> Path | None:
         for ax in (ax_b, ax_e, ax_l):
             ax.grid(alpha=0.3)
             mark_scenarios(ax, run, label=first and ax is ax_b)
-            shade_gaps(ax, run, topics.DAMPER_STATE, label=first and ax is ax_b)
+            shade_gaps(ax, run, topics.absolute(topics.DAMPER_STATE), label=first and ax is ax_b)
         for ax in (ax_b, ax_e):
             ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 4), useOffset=False)
     fig.suptitle(f"MR dampers and clutch/brake locks — {run.bag.name}")
