@@ -306,3 +306,18 @@ def test_dock_sim_takes_ros_args_without_double_dash() -> None:
         # the node itself refused the value it was given: the argument got through
         assert proc.returncode != 0
         assert "sensor_rate" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_an_importable_upstream_ros2cli_takes_over(tmp_path: Path) -> None:
+    """Where ros2cli is importable (a full ROS 2 install), ``ros2`` runs upstream's main."""
+    fake = tmp_path / "ros2cli"
+    fake.mkdir()
+    (fake / "__init__.py").write_text("")
+    (fake / "cli.py").write_text("def main():\n    print('upstream ros2cli')\n    return 0\n")
+    env = dict(os.environ, PYTHONPATH=f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
+    proc = subprocess.run([sys.executable, "-m", "dock_tools.ros2", "--help"], env=env,
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0 and proc.stdout.strip() == "upstream ros2cli", proc
+    # and setup.sh's install step asks the same question of the same interpreter
+    setup = (ROOT / "scripts/setup.sh").read_text()
+    assert 'find_spec("ros2cli")' in setup
