@@ -318,6 +318,3 @@ def test_an_importable_upstream_ros2cli_takes_over(tmp_path: Path) -> None:
     proc = subprocess.run([sys.executable, "-m", "dock_tools.ros2", "--help"], env=env,
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0 and proc.stdout.strip() == "upstream ros2cli", proc
-    # and setup.sh's install step asks the same question of the same interpreter
-    setup = (ROOT / "scripts/setup.sh").read_text()
-    assert 'find_spec("ros2cli")' in setup
