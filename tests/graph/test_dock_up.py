@@ -47,7 +47,7 @@ def test_dock_up_starts_all_records_and_stops_on_ctrl_c(spawn: Any, tmp_path: Pa
     assert NODES <= seen, (seen, up.describe())
     # every node has said it is ready (their logs come through dock up's stderr)
     up.wait_for_output(r"sim_node ready", timeout=120, stream="stderr")
-    up.wait_for_output(r"ready: /optimize_stiffness", timeout=120, stream="stderr")
+    up.wait_for_output(r"ready: /?optimize_stiffness", timeout=120, stream="stderr")
     time.sleep(2.0)  # a moment of running (the recorder polls the graph every 0.2 s)
     assert up.stop() == 0, up.describe()
     out = up.stdout()

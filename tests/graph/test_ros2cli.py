@@ -35,7 +35,7 @@ MARK = "<!-- tests/graph/test_ros2cli.py runs this block as written -->"
 #: Commands that run until Ctrl-C, and what each prints when it is up.
 BACKGROUND = {
     "ros2 run dock_sim sim_node": r"sim_node ready",
-    "ros2 run dock_controller optimizer_node": r"ready: /optimize_stiffness",
+    "ros2 run dock_controller optimizer_node": r"ready: /?optimize_stiffness",
     "ros2 bag record": r"recording to",
 }
 
