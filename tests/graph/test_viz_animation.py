@@ -15,10 +15,10 @@ from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import MarkerArray
 
+from dock_common import topics
 from dock_msgs.msg import DamperState
 from dock_sim import geometry as G
 from dock_sim import markers as M
-from dock_sim import topics
 from dock_sim.docking import simulate_docking
 from dock_sim.kane_model import tip_positions
 from dock_sim.packed import body_of
@@ -63,9 +63,10 @@ def test_animation_from_a_bag_of_markers(run, tmp_path: Path) -> None:
     bag = tmp_path / "bag"
     sample = np.arange(0, len(run.t), 300)  # every 30 ms, 0 .. 0.6 s
     with BagWriter(bag) as w:
-        ch_m = w.add_topic(topics.MARKERS, "visualization_msgs/msg/MarkerArray")
-        ch_d = w.add_topic(topics.DAMPER_STATE, "dock_msgs/msg/DamperState")
-        ch_j = w.add_topic(topics.JOINT_STATES, "sensor_msgs/msg/JointState")
+        markers = topics.absolute(topics.MARKERS)
+        ch_m = w.add_topic(markers, "visualization_msgs/msg/MarkerArray")
+        ch_d = w.add_topic(topics.absolute(topics.DAMPER_STATE), "dock_msgs/msg/DamperState")
+        ch_j = w.add_topic(topics.absolute(topics.JOINT_STATES), "sensor_msgs/msg/JointState")
         ch_tf = w.add_topic(topics.TF, "tf2_msgs/msg/TFMessage")  # the locally built type
         for i in sample:
             t = float(run.t[i])
@@ -84,7 +85,7 @@ def test_animation_from_a_bag_of_markers(run, tmp_path: Path) -> None:
     # an independent reader decodes the MarkerArray schema the writer stored
     with open(w.storage_path, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
-        decoded = [msg for _, _, _, msg in reader.iter_decoded_messages(topics=[topics.MARKERS])]
+        decoded = [msg for _, _, _, msg in reader.iter_decoded_messages(topics=[markers])]
     assert len(decoded) == len(sample)
     with open(w.storage_path, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])

@@ -30,4 +30,4 @@ def test_rigid_mode_holds_every_joint_and_a_second_run_keeps_the_first_saved_val
     np.testing.assert_array_equal(rigid.applied["damping"], P.DAMPING_1)
     text = rigid.describe(1.5)
     assert "docking (rigid, Section 6)" in text and "Table 9 Damping 1" in text
-    assert "from t = 1.5 s" in text and "/dock/target/odom" in text
+    assert "from t = 1.5 s" in text and "dock/target/odom" in text

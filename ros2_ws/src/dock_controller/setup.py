@@ -1,3 +1,5 @@
+from glob import glob
+
 from setuptools import find_packages, setup
 
 PACKAGE = "dock_controller"
@@ -5,6 +7,8 @@ PACKAGE = "dock_controller"
 data_files = [
     ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
     ("share/" + PACKAGE, ["package.xml"]),
+    # Parameter files (controller_node.yaml, generated from its parameter declarations).
+    ("share/" + PACKAGE + "/config", sorted(glob("config/*.yaml"))),
 ]
 
 setup(

@@ -117,18 +117,18 @@ def frames_from_bag(bag: str | Path, fps: float = FPS_DEFAULT,
     from sensor_msgs.msg import JointState
     from visualization_msgs.msg import MarkerArray
 
+    from dock_common import topics
     from dock_msgs.msg import DamperState
-    from dock_sim import topics
     from dock_tools.bag import BagReader
 
     reader = BagReader(bag)
-    if topics.MARKERS not in reader.topics:
-        raise AnimationError(f"{bag} has no {topics.MARKERS} (recorded before sim_node "
+    markers, damper, joint_states = (topics.absolute(n) for n in (
+        topics.MARKERS, topics.DAMPER_STATE, topics.JOINT_STATES))
+    if markers not in reader.topics:
+        raise AnimationError(f"{bag} has no {markers} (recorded before sim_node "
                              "published markers, or with marker_rate 0)")
-    wanted = [n for n in (topics.MARKERS, topics.DAMPER_STATE, topics.JOINT_STATES)
-              if n in reader.topics]
-    classes = {topics.MARKERS: MarkerArray, topics.DAMPER_STATE: DamperState,
-               topics.JOINT_STATES: JointState}
+    wanted = [n for n in (markers, damper, joint_states) if n in reader.topics]
+    classes = {markers: MarkerArray, damper: DamperState, joint_states: JointState}
 
     def stamp(h: Any) -> float:
         return h.stamp.sec + h.stamp.nanosec * 1e-9
@@ -138,16 +138,16 @@ def frames_from_bag(bag: str | Path, fps: float = FPS_DEFAULT,
     joints: list[tuple[float, NDArray[np.float64]]] = []
     for msg in reader.messages(wanted):
         m = deserialize_message(msg.data, classes[msg.topic])
-        if msg.topic == topics.MARKERS:
+        if msg.topic == markers:
             if m.markers:
                 specs = [s for s in (_spec_of(x) for x in m.markers) if s is not None]
                 arrays.append((stamp(m.markers[0].header), specs))
-        elif msg.topic == topics.DAMPER_STATE:
+        elif msg.topic == damper:
             locks.append((stamp(m.header), [int(v) for v in m.lock_state]))
         elif len(m.position) >= 4:
             joints.append((stamp(m.header), np.array(m.position[:4], dtype=float)))
     if not arrays:
-        raise AnimationError(f"{bag}: {topics.MARKERS} holds no markers")
+        raise AnimationError(f"{bag}: {markers} holds no markers")
     arrays.sort(key=lambda a: a[0])
     locks.sort(key=lambda a: a[0])
     joints.sort(key=lambda a: a[0])
@@ -494,15 +494,16 @@ def animate_bag(bag: str | Path, output: str | Path, fps: float = FPS_DEFAULT
     """
     from rclpy.serialization import deserialize_message
 
+    from dock_common import topics
     from dock_msgs.msg import ScenarioEvent
-    from dock_sim import topics
     from dock_tools.bag import BagReader
 
     reader = BagReader(bag)
     origin = None
     title = Path(bag).name
-    if topics.SCENARIO_EVENT in reader.topics:
-        for msg in reader.messages([topics.SCENARIO_EVENT]):
+    event = topics.absolute(topics.SCENARIO_EVENT)
+    if event in reader.topics:
+        for msg in reader.messages([event]):
             ev = deserialize_message(msg.data, ScenarioEvent)
             origin, title = ev.start_time, f"{Path(bag).name}: {ev.scenario}"
             break

@@ -15,6 +15,8 @@ import sys
 #: name → (module, one-line help). The order is the order of ``dock --help``.
 COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("dock_tools.commands.demo", "run the main job: sim_node + Section 5.1 collision"),
+    "up": ("dock_tools.commands.up", "sim, controller, optimizer and recorder together; "
+           "Ctrl-C stops all"),
     "sim": ("dock_tools.commands.sim", "run sim_node (= ros2 run dock_sim sim_node)"),
     "simulate": ("dock_tools.commands.simulate", "one offline scenario, no ROS graph"),
     "tables": ("dock_tools.commands.tables", "the paper's Table 5 beside ours"),
@@ -46,6 +48,12 @@ def main(argv: list[str] | None = None) -> int:
     command = next((a for a in argv if not a.startswith("-")), None)
     if command is not None and command not in COMMANDS:
         build_parser().error(f"unknown command {command!r}; see 'dock --help'")
+    if command == "sim":
+        # `dock sim --ros-args ...` as `ros2 run dock_sim sim_node --ros-args ...`: everything
+        # after "sim" goes to the node (argparse would take --ros-args for an option of ours).
+        at = argv.index("sim") + 1
+        if at < len(argv) and argv[at] not in ("--", "-h", "--help"):
+            argv = [*argv[:at], "--", *argv[at:]]
     parser = build_parser(command)
     args = parser.parse_args(argv)
     if args.command is None:
