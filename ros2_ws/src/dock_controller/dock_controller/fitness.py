@@ -68,6 +68,7 @@ from dock_controller.pso import (
     PSOSettings,
 )
 from dock_sim import parameters as P
+from dock_sim.limits import check_joints, check_load, fastest_time_scale
 from dock_sim.loads import LoadSchedule
 from dock_sim.simulation import IntegratorOptions, simulate_batch
 from dock_sim.units import stiffness_from_paper
@@ -98,6 +99,25 @@ WEIGHT_SUM_TOLERANCE = 1e-6
 
 MAX_SWARM_SIZE = 1000
 MAX_ITERATIONS = 10_000
+MAX_PSO_COEFFICIENT = 10.0
+"""Largest c1, c2, inertia_min, inertia_max a request may give (eq. 23 needs far less)."""
+MAX_ESTIMATED_STEPS = 1.5e9
+"""Largest estimated integrator work of one request (see :func:`estimated_steps`): 10 ×
+the paper's default search (swarm 30, 100 iterations, 50 s: 1.5e8)."""
+NOMINAL_STEP = 1e-3
+"""Step [s] :func:`estimated_steps` assumes for smooth motion (the springs of Table 6)."""
+
+
+class Cancelled(Exception):
+    """Raised by :meth:`StiffnessObjective.evaluate` when its ``cancel`` event is set."""
+
+
+def estimated_steps(swarm_size: int, max_iterations: int, horizon: float,
+                    time_scale: float) -> float:  # fmt: skip
+    """Integrator steps a search may take, at most: swarm × iterations × horizon divided
+    by the step, NOMINAL_STEP or the fastest joint time scale when that is shorter
+    (stiff springs or dampers, :func:`dock_sim.limits.fastest_time_scale`)."""
+    return swarm_size * max_iterations * horizon / min(NOMINAL_STEP, time_scale)
 MAX_HORIZON = 600.0
 """Request limits: larger values are refused (they would tie the optimiser up for hours)."""
 
@@ -243,8 +263,14 @@ class StiffnessObjective:
     def __call__(self, stiffness: ArrayLike) -> NDArray[np.float64]:
         return self.evaluate(stiffness).fitness
 
-    def evaluate(self, stiffness: ArrayLike) -> Evaluation:
-        """Simulate every row of (P, 4) stiffness [N·m/rad ×3, N/m] over the horizon."""
+    def evaluate(self, stiffness: ArrayLike, cancel: threading.Event | None = None,
+                 chunk: int = 4) -> Evaluation:  # fmt: skip
+        """Simulate every row of (P, 4) stiffness [N·m/rad ×3, N/m] over the horizon.
+
+        With ``cancel``, the particles of each stage are integrated ``chunk`` at a time
+        (each particle's integration is independent, so the results are the same) and
+        :class:`Cancelled` is raised as soon as the event is set between two chunks.
+        """
         k = np.array(stiffness, dtype=float, ndmin=2)
         if k.ndim != 2 or k.shape[1] != 4:
             raise ValueError(f"stiffness must have shape (P, 4), got {k.shape}")
@@ -262,20 +288,30 @@ class StiffnessObjective:
             if alive.size == 0:
                 break
             m = alive.size
-            # Per-system (m, 4) arrays: a fresh writable array keeps simulate_batch on its
-            # already compiled signature even for m = 1.
-            result = simulate_batch(
-                k[alive], np.tile(self.case.damping, (m, 1)),
-                load=self._load if stage == 0 else LoadSchedule.none(),
-                duration=t_end - t, options=self.options, state0=state,
-            )  # fmt: skip
+            step = m if cancel is None else max(1, int(chunk))
+            parts = []
+            for lo in range(0, m, step):
+                if cancel is not None and cancel.is_set():
+                    raise Cancelled
+                rows = alive[lo:lo + step]
+                # Per-system (m, 4) arrays: a fresh writable array keeps simulate_batch on
+                # its already compiled signature even for m = 1.
+                parts.append(simulate_batch(
+                    k[rows], np.tile(self.case.damping, (rows.size, 1)),
+                    load=self._load if stage == 0 else LoadSchedule.none(),
+                    duration=t_end - t, options=self.options,
+                    state0=None if state is None else state[lo:lo + step],
+                ))  # fmt: skip
             self.simulated_time += m * (t_end - t)
-            peaks[alive] = np.maximum(peaks[alive], result.peaks)
-            ok = result.status == 0
-            status[alive[~ok]] = result.status[~ok]
-            keep = ok & np.all(result.peaks <= limit, axis=1)
+            result_peaks = np.concatenate([r.peaks for r in parts])
+            result_status = np.concatenate([r.status for r in parts])
+            final_state = np.concatenate([r.final_state for r in parts])
+            peaks[alive] = np.maximum(peaks[alive], result_peaks)
+            ok = result_status == 0
+            status[alive[~ok]] = result_status[~ok]
+            keep = ok & np.all(result_peaks <= limit, axis=1)
             alive = alive[keep]
-            state = result.final_state[keep]
+            state = final_state[keep]
             t = t_end
         complete[alive] = True
         self.simulations += n
@@ -326,12 +362,15 @@ class StiffnessProblem:
                                   **kwargs)  # type: ignore[arg-type]  # fmt: skip
 
 
-def _or_default(name: str, value: float, default: float) -> float:
+def _or_default(name: str, value: float, default: float,
+                maximum: float = math.inf) -> float:  # fmt: skip
     value = float(value)
     if math.isnan(value) or math.isinf(value):
         raise ValueError(f"{name}: must be finite, got {value}")
     if value < 0:
         raise ValueError(f"{name}: must be positive (0 means the default), got {value}")
+    if value > maximum:
+        raise ValueError(f"{name}: {value:g} is above the limit {maximum:g}")
     return default if value == 0.0 else value
 
 
@@ -375,13 +414,18 @@ def problem_from_fields(
     max_swarm_size: int = MAX_SWARM_SIZE,
     max_iteration_limit: int = MAX_ITERATIONS,
     max_horizon: float = MAX_HORIZON,
+    max_estimated_steps: float = MAX_ESTIMATED_STEPS,
     require_convergence: bool = True,
 ) -> tuple[StiffnessProblem, PSOSettings, ConvergenceReport]:
     """The fields of dock_msgs/srv/OptimizeStiffness → problem and PSO settings.
 
     Empty arrays and zero numbers take the paper's defaults. Raises ValueError whose
     message starts with the name of the offending field. Returns the eq. (23) report
-    (a warning when ``require_convergence`` is False and it failed).
+    (a warning when ``require_convergence`` is False and it failed). Refused besides:
+    loads beyond :mod:`dock_sim.limits` (force, torque, pulse), springs or dampers
+    faster than its MIN_TIME_SCALE (upper_bound, damping), c1, c2, inertia_min,
+    inertia_max above MAX_PSO_COEFFICIENT, and a request whose
+    :func:`estimated_steps` exceed ``max_estimated_steps``.
     """
     n_swarm = _count_or_default("swarm_size", swarm_size, DEFAULT_SWARM_SIZE, max_swarm_size)
     n_iter = _count_or_default("max_iterations", max_iterations, DEFAULT_MAX_ITERATIONS,
@@ -396,17 +440,33 @@ def problem_from_fields(
         pulse=_or_default("pulse", pulse, P.PULSE_DURATION),
         horizon=horizon_s,
     )
+    problem_text = check_load(case.force, case.torque, case.pulse)
+    if problem_text is not None:
+        raise ValueError(problem_text.replace("duration:", "pulse:", 1))
     lower = _array_or_default("lower_bound", lower_bound, 4, DEFAULT_LOWER_BOUND)
     upper = _array_or_default("upper_bound", upper_bound, 4, DEFAULT_UPPER_BOUND)
     a = _array_or_default("weights", weights, 4, DEFAULT_WEIGHTS)
     problem = StiffnessProblem(case, lower, upper, a, feasibility_margin)
+    for problem_text in (check_joints("damping", case.damping, stiffness=problem.lower),
+                         check_joints("upper_bound", problem.upper, damping=case.damping)):
+        if problem_text is not None:
+            raise ValueError(problem_text)
+    steps = estimated_steps(n_swarm, n_iter, horizon_s,
+                            fastest_time_scale(problem.upper, case.damping))
+    if steps > max_estimated_steps:
+        raise ValueError(
+            f"swarm_size, max_iterations, horizon: {n_swarm} x {n_iter} x {horizon_s:g} s "
+            f"is about {steps:.2g} integrator steps, above the limit "
+            f"{max_estimated_steps:.2g} (the paper's search is 1.5e8)"
+        )
+    pso_max = MAX_PSO_COEFFICIENT
     settings = PSOSettings(
         swarm_size=n_swarm,
         max_iterations=n_iter,
-        c1=_or_default("c1", c1, DEFAULT_C1),
-        c2=_or_default("c2", c2, DEFAULT_C2),
-        inertia_min=_or_default("inertia_min", inertia_min, DEFAULT_INERTIA_MIN),
-        inertia_max=_or_default("inertia_max", inertia_max, DEFAULT_INERTIA_MAX),
+        c1=_or_default("c1", c1, DEFAULT_C1, pso_max),
+        c2=_or_default("c2", c2, DEFAULT_C2, pso_max),
+        inertia_min=_or_default("inertia_min", inertia_min, DEFAULT_INERTIA_MIN, pso_max),
+        inertia_max=_or_default("inertia_max", inertia_max, DEFAULT_INERTIA_MAX, pso_max),
         velocity_clamp=velocity_clamp,
         stop_below=None if run_all_iterations else DEFAULT_STOP_BELOW,
         seed=int(seed),
@@ -559,8 +619,9 @@ def optimize_stiffness(
     """Run the PSO of Section 4.3 on ``problem`` (default: Section 5.1, default box).
 
     ``callback(report)`` runs after every iteration (return False to cancel); setting
-    ``cancel`` stops the search after the current iteration. Both return the best so
-    far with success False.
+    ``cancel`` stops the search within one chunk of particles (the iteration under way
+    is dropped; see :meth:`StiffnessObjective.evaluate`). Both return the best so far
+    with success False.
     """
     problem = StiffnessProblem() if problem is None else problem
     settings = PSOSettings() if settings is None else settings
@@ -568,7 +629,12 @@ def optimize_stiffness(
     search = StiffnessSearch(problem, settings, require_convergence=require_convergence)
     while not search.done:
         z = search.ask()
-        report = search.tell(z, objective.evaluate(z))
+        try:
+            evaluation = objective.evaluate(z, cancel=cancel)
+        except Cancelled:
+            search.cancel()
+            break
+        report = search.tell(z, evaluation)
         stop = callback is not None and callback(report) is False
         if stop or (cancel is not None and cancel.is_set()):
             search.cancel()

@@ -12,7 +12,8 @@ Interfaces (SI units and radians):
   while one is running is refused at once (success false, message starting with
   "busy"), it is not queued.
 * service ``/optimize_stiffness/cancel`` (std_srvs/srv/Trigger): asks the running
-  optimisation to stop after its current iteration; its response then carries the best
+  optimisation to stop within about a second (between two chunks of particles of
+  the iteration under way, which is dropped); its response then carries the best
   so far with success false and a message starting with "cancelled".
 * topic ``/optimize_stiffness/progress`` (dock_msgs/msg/OptimizationProgress): one
   message per PSO iteration.
@@ -51,17 +52,21 @@ from rcl_interfaces.msg import (
 from rcl_interfaces.srv import SetParameters
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidNamespaceException, InvalidNodeNameException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_services_default
 from rclpy.service_introspection import ServiceIntrospectionState
+from rclpy.validate_namespace import validate_namespace
+from rclpy.validate_node_name import validate_node_name
 from std_srvs.srv import Trigger
 
 from dock_controller.fitness import (
     DEFAULT_FEASIBILITY_MARGIN,
     DEFAULT_STAGE_ENDS,
     DEFAULT_UPPER_BOUND,
+    MAX_ESTIMATED_STEPS,
     MAX_HORIZON,
     MAX_ITERATIONS,
     MAX_SWARM_SIZE,
@@ -78,7 +83,7 @@ from dock_sim import topics
 
 NODE_NAME = "optimizer_node"
 CANCEL_SERVICE = topics.OPTIMIZE_STIFFNESS_CANCEL
-"""std_srvs/srv/Trigger: stop the running optimisation after its current iteration."""
+"""std_srvs/srv/Trigger: stop the running optimisation (within a chunk of particles)."""
 
 
 @dataclass(frozen=True)
@@ -108,6 +113,8 @@ class ParamSpec:
         """Why ``value`` is refused, or None."""
         if self.choices and value not in self.choices:
             return f"{self.name} must be one of {list(self.choices)}, got {value!r}"
+        if self.name == "sim_node":
+            return check_node_name(value)
         if self.name == "stage_ends":
             if any(not (math.isfinite(v) and v > 0) for v in value):
                 return "stage_ends must be positive finite times [s]"
@@ -123,6 +130,11 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("max_horizon", MAX_HORIZON,
               "Longest simulated horizon a request may ask for [s].",
               float_range=(0.01, 36_000.0)),
+    ParamSpec("max_estimated_steps", MAX_ESTIMATED_STEPS,
+              "Largest estimated integrator work of a request: swarm x iterations x "
+              "horizon / min(1 ms, fastest joint time scale); larger ones are refused "
+              "(default 1.5e9, 10 x the paper's search).",
+              float_range=(1.0, 1e15)),
     ParamSpec("velocity_clamp", DEFAULT_VELOCITY_CLAMP,
               "PSO velocity limit as a fraction of (upper_bound - lower_bound).",
               float_range=(1e-3, 1.0)),
@@ -143,6 +155,21 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               "How long apply_to_sim waits for the sim_node to answer [s].",
               float_range=(0.1, 60.0)),
 )
+
+
+def check_node_name(value: Any) -> str | None:
+    """Why ``value`` is not a fully qualified node name like '/sim_node' or '/ns/sim', or
+    None (rclpy's own rules for namespaces and node names)."""
+    text = str(value)
+    if not text.startswith("/") or text == "/":
+        return f"sim_node must be a fully qualified node name like '/sim_node', got {text!r}"
+    namespace, _, name = text.rstrip("/").rpartition("/")
+    try:
+        validate_namespace(namespace or "/")
+        validate_node_name(name)
+    except (InvalidNamespaceException, InvalidNodeNameException) as err:
+        return f"sim_node: {text!r} is not a valid node name: {str(err).splitlines()[0]}"
+    return None
 
 
 def _floats(values: Any) -> list[float]:
@@ -213,7 +240,7 @@ class OptimizerNode(Node):
         response.success = True
         response.message = (f"cancel requested at iteration {self._running.get('iteration', 0)}"
                             f"/{self._running.get('max_iterations', 0)}; the optimisation stops "
-                            "after its current iteration")  # fmt: skip
+                            "within the current chunk of particles")  # fmt: skip
         return response
 
     def _on_optimize(
@@ -266,6 +293,7 @@ class OptimizerNode(Node):
                 max_swarm_size=self._param("max_swarm_size"),
                 max_iteration_limit=self._param("max_iterations_limit"),
                 max_horizon=self._param("max_horizon"),
+                max_estimated_steps=self._param("max_estimated_steps"),
                 require_convergence=strict,
             )
         except ValueError as err:
@@ -286,7 +314,10 @@ class OptimizerNode(Node):
         if not report.ok:
             message += f"; warning: {report}"
         if request.apply_to_sim:
-            message += "; " + self._apply_to_sim(result)
+            try:
+                message += "; " + self._apply_to_sim(result)
+            except Exception as err:  # the result is returned whatever happened here
+                message += f"; apply_to_sim failed: {err}"
         self.get_logger().info(message)
         _fill_response(response, result, message)
         return response

@@ -116,6 +116,7 @@ from dock_sim.devices import DeviceSimulator
 from dock_sim.docking import MODES, DockingScenario
 from dock_sim.integrator import EULER_WARN_SIN, KIND_DOCKING
 from dock_sim.kane_model import tip_positions
+from dock_sim.limits import check_joints, check_load
 from dock_sim.loads import AXES, LoadSchedule
 from dock_sim.packed import body_of
 from dock_sim.parameters import (
@@ -371,6 +372,10 @@ def validate_parameters(changed: dict[str, Any], current: dict[str, Any]) -> str
             _mechanism(merged)
         except ValueError as err:
             return f"Table 2 parameters (mass, inertia, d, r): {err}"
+    if "stiffness" in changed or "damping" in changed:  # dock_sim.limits.MIN_TIME_SCALE
+        name = "stiffness" if "stiffness" in changed else "damping"
+        return check_joints(name, merged[name], stiffness=merged["stiffness"],
+                            damping=merged["damping"], mechanism=_mechanism(merged))
     return None
 
 
@@ -420,6 +425,13 @@ class ScenarioSpec:
     torque: tuple[float, float, float]
     duration: float
     mode: str = ""  # docking only: a key of dock_sim.docking.MODES
+
+    def __post_init__(self) -> None:
+        problem = None if self.docking else check_load(self.force, self.torque, self.duration)
+        if problem is not None and self.name != "custom" and not problem.startswith("duration"):
+            problem = f"magnitude: gives {problem}"  # pulse_6d, unidirectional
+        if problem is not None:
+            raise ScenarioError(problem)
 
     @property
     def docking(self) -> bool:

@@ -158,8 +158,10 @@ def _wait_for_subscribers(publishers: Iterable[Any], timeout: float) -> bool:
 
 
 def play(options: PlayOptions) -> int:
-    """Play a bag (rclpy init to shutdown); returns the exit code (0, 1 nothing to play, 2 bad
-    input). Stops early on SIGINT/SIGTERM."""
+    """Play a bag (rclpy init to shutdown); returns the exit code: 0 played every message,
+    1 nothing to play, 2 bad input or no message could be read, 3 the bag is damaged and
+    only part of it was played (the WARN line gives the counts). Stops early on
+    SIGINT/SIGTERM."""
     log = options.log
     if options.rate <= 0:
         log(f"dock replay: --rate must be > 0, got {options.rate}")
@@ -176,6 +178,7 @@ def play(options: PlayOptions) -> int:
     rclpy.init()
     result = PlayResult()
     node = None
+    code = 0
     try:
         node = PlayerNode(reader, topics, options.clock_hz is not None, result, log)
         publishers, clock_pub = node.publishers_by_topic, node.clock_publisher
@@ -194,13 +197,23 @@ def play(options: PlayOptions) -> int:
                 "playing anyway")
         if options.start_paused > 0:
             time.sleep(options.start_paused)
+        interrupted = False
         try:
             _play_loop(reader, publishers, clock_pub, options, result)
         except KeyboardInterrupt:
             log("stopped (Ctrl-C)")
+            interrupted = True
         log(f"played {result.published} messages"
             + (f" in {result.loops} loops" if options.loop else "")
             + (f", {result.clock_messages} /clock messages" if clock_pub is not None else ""))
+        short = "" if interrupted or not rclpy.ok() else reader.shortfall(
+            list(publishers) if clock_pub is None else None)
+        if short and result.published == 0 and count > 0:
+            code = 2
+            log(f"dock replay: error: no message could be read: {short}")
+        elif short:
+            code = 3
+            log(f"WARN dock replay: the bag is damaged, only part was played: {short}")
     finally:
         if node is not None:
             # Give reliable late readers a moment to get the last samples before teardown.
@@ -208,7 +221,7 @@ def play(options: PlayOptions) -> int:
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
-    return 0
+    return code
 
 
 def _play_loop(reader: BagReader, publishers: dict[str, Any], clock_pub: Any,

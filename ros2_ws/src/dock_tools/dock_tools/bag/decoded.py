@@ -59,6 +59,7 @@ class DecodedBag:
     def __init__(self, path: str | os.PathLike[str]) -> None:
         self.reader = BagReader(path)
         self._classes: dict[str, type] = {}
+        self.undecodable: dict[str, int] = {}  #: topic → messages whose CDR did not decode
 
     @property
     def path(self) -> Path:
@@ -93,7 +94,24 @@ class DecodedBag:
 
         present = self.reader.topics
         selected = None if topics is None else [t for t in topics if t in present]
+        self.undecodable = {}
         for m in self.reader.messages(selected):
             type_name = norm_type(m.type)
-            yield DecodedMessage(m.topic, type_name, m.timestamp_ns,
-                                 deserialize_message(m.data, self.message_class(m.type)))
+            cls = self.message_class(m.type)
+            try:
+                decoded = deserialize_message(m.data, cls)
+            except Exception:  # noqa: BLE001 (rclpy's RMWError on damaged bytes): count, skip
+                self.undecodable[m.topic] = self.undecodable.get(m.topic, 0) + 1
+                continue
+            yield DecodedMessage(m.topic, type_name, m.timestamp_ns, decoded)
+
+    def damage(self, topics: Iterable[str] | None = None) -> str:
+        """After a full pass of :meth:`messages`: "" if every listed message was read and
+        decoded, else one sentence with the counts."""
+        parts = [self.reader.shortfall(topics)]
+        if self.undecodable:
+            n = sum(self.undecodable.values())
+            parts.append(f"{n} damaged messages could not be decoded and were skipped ("
+                         + ", ".join(f"{t}: {c}" for t, c in sorted(self.undecodable.items()))
+                         + ")")
+        return "; ".join(p for p in parts if p)

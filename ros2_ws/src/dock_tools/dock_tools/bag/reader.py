@@ -11,7 +11,9 @@ chunk; :func:`scan_mcap` is that salvaging scan, shared with
 from __future__ import annotations
 
 import heapq
+import io
 import os
+import struct
 import time
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
@@ -19,7 +21,9 @@ from pathlib import Path
 from typing import IO, Any, NamedTuple
 
 import yaml
+from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
+from mcap.opcode import Opcode
 from mcap.reader import SeekingReader
 from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Metadata, Schema
 from mcap.stream_reader import MAGIC_SIZE, StreamReader, breakup_chunk
@@ -65,6 +69,7 @@ class ScanResult:
     complete: bool = False  #: the footer was reached
     error: str = ""  #: why the scan stopped early ("" if it did not)
     good_bytes: int = 0  #: file offset after the last record read whole
+    damaged_chunks: int = 0  #: chunks skipped because their CRC or content was wrong
 
 
 def scan_mcap(
@@ -77,15 +82,18 @@ def scan_mcap(
     metadata records seen are collected in ``result`` too.
     """
     result = result if result is not None else ScanResult()
+    _known_channels(stream, result)
     reader = StreamReader(stream, emit_chunks=True, validate_crcs=False)
     try:
         for record in reader.records:
             if isinstance(record, Chunk):
                 try:
                     inner = breakup_chunk(record, validate_crc=validate_crcs)
-                except Exception as exc:  # noqa: BLE001 (any damage: stop at this chunk)
-                    result.error = f"damaged chunk at offset {result.good_bytes}: {exc}"
-                    return
+                except Exception as exc:  # noqa: BLE001 (a damaged chunk: skip it, go on)
+                    result.error = f"damaged chunk at offset {result.good_bytes} skipped: {exc}"
+                    result.damaged_chunks += 1
+                    result.good_bytes = stream.tell()
+                    continue
                 for item in inner:
                     yield from _take(item, result)
             else:
@@ -100,10 +108,62 @@ def scan_mcap(
         if stream.tell() == result.good_bytes:
             result.error = "no summary: the writer stopped after its last complete record"
         else:
+            stream.seek(result.good_bytes)
+            tail = stream.read()
+            salvaged = 0
+            for record in _partial_chunk_records(tail):
+                if isinstance(record, Message):
+                    salvaged += 1
+                yield from _take(record, result)
             result.error = (
-                f"the last {stream.tell() - result.good_bytes} bytes are an incomplete record "
-                f"({type(exc).__name__}), dropped"
+                f"the last {len(tail)} bytes are an incomplete record "
+                f"({type(exc).__name__})"
+                + (f"; {salvaged} messages recovered from it" if salvaged else ", dropped")
             )
+
+
+def _known_channels(stream: IO[bytes], result: ScanResult) -> None:
+    """Schemas and channels from the file's summary, if it has an intact one: messages in
+    chunks after a damaged first chunk (which declared the channels) stay readable."""
+    start = stream.tell()
+    try:
+        summary = SeekingReader(stream).get_summary()
+        if summary is not None:
+            result.schemas.update(summary.schemas)
+            result.channels.update(summary.channels)
+    except Exception:  # noqa: BLE001 (no or damaged summary: the scan finds them itself)
+        pass
+    stream.seek(start)
+
+
+def _partial_chunk_records(data: bytes) -> Iterator[Any]:
+    """The whole records inside a cut, uncompressed chunk (``data`` starts at its opcode):
+    what the writer had put in the chunk before it was killed."""
+    head = 1 + 8 + 8 + 8 + 8 + 4  # opcode, length, start, end, uncompressed size, crc
+    if len(data) < head + 4 or data[0] != Opcode.CHUNK:
+        return
+    (n,) = struct.unpack_from("<I", data, head)
+    compression = data[head + 4:head + 4 + n]
+    pos = head + 4 + n + 8  # records length (u64) follows the compression string
+    if compression != b"" or pos > len(data):
+        return
+    while pos + 9 <= len(data):
+        opcode = data[pos]
+        (length,) = struct.unpack_from("<Q", data, pos + 1)
+        end = pos + 9 + length
+        if end > len(data):
+            return
+        stream = ReadDataStream(io.BytesIO(data[pos + 9:end]))
+        try:
+            if opcode == Opcode.MESSAGE:
+                yield Message.read(stream, length)
+            elif opcode == Opcode.CHANNEL:
+                yield Channel.read(stream)
+            elif opcode == Opcode.SCHEMA:
+                yield Schema.read(stream)
+        except Exception:  # noqa: BLE001 (a damaged record: stop here)
+            return
+        pos = end
 
 
 def _take(record: Any, result: ScanResult) -> Iterator[tuple[Channel, Message]]:
@@ -151,14 +211,40 @@ def load_metadata(bag_dir: Path) -> dict[str, Any]:
     try:
         doc = yaml.safe_load(path.read_text(encoding="utf-8"))
         info = doc["rosbag2_bagfile_information"]
-        if not isinstance(info, dict):
-            raise TypeError("rosbag2_bagfile_information is not a mapping")
-    except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
+        _check_metadata(info)
+    except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError) as exc:
+        # ValueError: UnicodeDecodeError of a file of random bytes
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise BagError(
-            f"{path} is not a rosbag2 metadata file ({exc}); rebuild it with: "
+            f"{path} is not a rosbag2 metadata file ({reason}); rebuild it with: "
             f"dock bag repair {bag_dir}"
         ) from exc
     return info
+
+
+def _check_metadata(info: Any) -> None:
+    """TypeError naming the key when ``info`` does not have rosbag2's shape."""
+    if not isinstance(info, dict):
+        raise TypeError("rosbag2_bagfile_information is not a mapping")
+    files = info.get("relative_file_paths")
+    if files is not None and not (isinstance(files, list)
+                                  and all(isinstance(f, str) for f in files)):  # fmt: skip
+        raise TypeError(f"relative_file_paths must be a list of file names, got {files!r}")
+    topics = info.get("topics_with_message_count")
+    if topics is None:
+        return
+    if not isinstance(topics, list):
+        raise TypeError(f"topics_with_message_count must be a list, got {topics!r}")
+    for item in topics:
+        meta = item.get("topic_metadata") if isinstance(item, dict) else None
+        if not (isinstance(meta, dict) and isinstance(meta.get("name"), str)
+                and isinstance(meta.get("type", ""), str)
+                and isinstance(item.get("message_count", 0), int)):  # fmt: skip
+            raise TypeError(f"topics_with_message_count: malformed entry {item!r}")
+    for key in ("starting_time", "duration"):
+        value = info.get(key)
+        if value is not None and not isinstance(value, dict):
+            raise TypeError(f"{key} must be a mapping, got {value!r}")
 
 
 class BagReader:
@@ -193,6 +279,8 @@ class BagReader:
             if not self.files:
                 raise BagError(f"{self.path}: metadata.yaml lists no storage files")
         self.complete = all(has_summary(f) for f in self.files)
+        self.problems: list[str] = []  #: damage met while reading, one sentence each
+        self.messages_read = 0  #: messages yielded by the last full pass of messages()
         custom = self.metadata.get("custom_data") or {}
         self.provisional = isinstance(custom, dict) and PROVISIONAL_KEY in custom
         self.topics: dict[str, TopicInfo] = {}
@@ -255,6 +343,26 @@ class BagReader:
     def message_count(self) -> int:
         return sum(t.message_count for t in self.topics.values())
 
+    def listed_count(self, topics: Iterable[str] | None = None) -> int | None:
+        """Messages metadata.yaml lists (for ``topics``, if given); None for a bare file."""
+        if not self.metadata:
+            return None
+        wanted = set(self.topics) if topics is None else set(topics)
+        return sum(t.message_count for n, t in self.topics.items() if n in wanted)
+
+    def shortfall(self, topics: Iterable[str] | None = None) -> str:
+        """After a full pass of :meth:`messages`: "" when every listed message was read,
+        else one sentence with the counts and the damage met."""
+        listed = self.listed_count(topics)
+        damage = "; ".join(dict.fromkeys(self.problems))
+        if listed is not None and self.messages_read < listed:
+            return (f"read {self.messages_read} of the {listed} messages metadata.yaml lists"
+                    + (f" ({damage})" if damage else "")
+                    + f"; try: dock bag repair {self.path}")
+        if damage:
+            return f"read {self.messages_read} messages; damage: {damage}"
+        return ""
+
     @property
     def start_ns(self) -> int | None:
         """Start time [ns] from metadata.yaml (None for a bare or empty file)."""
@@ -288,19 +396,26 @@ class BagReader:
             BagError: ``topics`` names a topic the bag does not have.
         """
         selected = set(self.check_topics(topics)) if topics is not None else None
+        self.problems = []
+        count = 0
         for path in self.files:
-            yield from self._file_messages(path, selected)
+            for msg in self._file_messages(path, selected):
+                count += 1
+                yield msg
+        self.messages_read = count
 
     def _file_messages(self, path: Path, selected: set[str] | None) -> Iterator[BagMessage]:
         types = {name: t.type for name, t in self.topics.items()}
+        seen: set[tuple[str, int, int]] = set()
         if has_summary(path):
             try:
                 with open(path, "rb") as f:
-                    reader = SeekingReader(f)
+                    reader = SeekingReader(f, validate_crcs=True)  # damage is found, not read
                     for schema, channel, msg in reader.iter_messages(
                         topics=list(selected) if selected is not None else None,
                         log_time_order=True,
                     ):
+                        seen.add((channel.topic, msg.log_time, msg.sequence))
                         yield BagMessage(
                             channel.topic,
                             types.get(channel.topic) or (schema.name if schema else ""),
@@ -308,10 +423,12 @@ class BagReader:
                             msg.data,
                         )
                 return
-            except (McapError, OSError, ValueError):
-                pass  # a damaged summary: fall back to the salvaging scan below
+            except Exception as exc:  # noqa: BLE001 (McapError, struct.error, zlib, ...)
+                # a damaged file: fall back to the salvaging scan below, without repeats
+                self.problems.append(f"{path.name} damaged ({type(exc).__name__})")
         # No summary: a recording cut short. Stream it; order messages by time within a
         # window (chunks are written in time order, messages within one nearly so).
+        result = ScanResult()
         with open(path, "rb") as f:
             yield from _time_ordered(
                 (
@@ -321,11 +438,16 @@ class BagReader:
                         msg.log_time,
                         msg.data,
                     )
-                    for channel, msg in scan_mcap(f)
-                    if selected is None or channel.topic in selected
+                    for channel, msg in scan_mcap(f, result)
+                    if (selected is None or channel.topic in selected)
+                    and (channel.topic, msg.log_time, msg.sequence) not in seen
                 ),
                 window=4096,
             )
+        if result.damaged_chunks or (result.error and not result.complete and seen):
+            self.problems.append(f"{path.name}: {result.error}")
+        elif not result.complete and result.good_bytes == 0:
+            self.problems.append(f"{path.name} holds no readable MCAP data ({result.error})")
 
 
 def _time_ordered(messages: Iterable[BagMessage], window: int) -> Iterator[BagMessage]:
@@ -374,4 +496,12 @@ def describe_bag(path: str | os.PathLike[str]) -> str:
             "WARNING: this recording was not closed cleanly (the recorder was killed, or is "
             f"still running); counts may be short. Repair it with: dock bag repair {reader.path}"
         )
+    if not reader.complete:  # read what a cut or damaged file really holds
+        for _ in reader.messages():
+            pass
+        short = reader.shortfall()
+        if short:
+            if reader.messages_read == 0 and (reader.listed_count() or 0) > 0:
+                raise BagError(f"{reader.path}: no message can be read: {short}")
+            lines.append(f"WARNING: {short}")
     return "\n".join(lines)

@@ -5,9 +5,11 @@ and footer, and a metadata.yaml that is missing or provisional. rosbag2's own to
 (and ``rosbags``) need both complete. :func:`repair_bag`:
 
 1. finds the storage files (from metadata.yaml, else every ``*.mcap`` in the folder);
-2. copies every message of every complete chunk of a file without footer into a new,
-   complete MCAP file (same schemas, channels, times, bytes) and keeps the original
-   beside it as ``<file>.orig`` — nothing written before the kill is discarded;
+2. copies every message of every complete chunk of a file without footer, and every
+   whole record of the (uncompressed) chunk the kill cut, into a new, complete MCAP
+   file (same schemas, channels, times, bytes) and keeps the original beside it as
+   ``<file>.orig`` — nothing written before the kill is discarded; a chunk whose CRC
+   fails is skipped and the chunks after it are kept;
 3. rebuilds metadata.yaml from what the files really hold (topics, types, offered QoS
    and type hashes from the MCAP channels, counts, start and duration), keeping topics
    that the old metadata listed but that have no message yet.

@@ -304,12 +304,17 @@ def read_run(
             f"{bag.path} has none of the topics a report uses (joint states, encoders, "
             f"odometry, load, dampers); its topics are: {have}")
     samples = collect(bag, chosen)
+    damage = bag.damage(list(chosen))
+    if damage and not any(s.rows for s in samples.values()):
+        raise ReportError(f"{bag.path}: no message could be read: {damage}")
     run = Run(bag=bag.path, time_base="", origin=0.0, origin_label="", complete=bag.complete,
               topics_used={n: bag_topics[n] for n in chosen})
     if not run.complete:
         run.warnings.append(
             "the recording was not closed cleanly; the report covers what was saved "
             f"(repair it with: dock bag repair {bag.path})")
+    if damage:
+        run.warnings.append(f"the bag is damaged: {damage}")
     use_header, warnings = choose_time_base(samples, chosen)
     run.warnings += warnings
     run.time_base = "header stamps (simulated time)" if use_header else "bag receive time"

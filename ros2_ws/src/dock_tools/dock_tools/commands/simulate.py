@@ -23,6 +23,12 @@ from dock_sim.units import (
     displacement_to_paper,
     stiffness_from_paper,
 )
+from dock_tools.commands.simulate_checks import (
+    allow_negative_numbers,
+    check_pulse,
+    check_run,
+    quiet_numpy,
+)
 
 STIFFNESS_SETS = {
     "table6": P.STIFFNESS_TABLE6,
@@ -36,16 +42,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", default="pulse_6d", choices=["pulse_6d", "unidirectional",
                    "docking"], help="pulse_6d: Section 5.1 (F and M on all axes); "
                    "unidirectional: Section 5.2 (one axis, see --axis)")
-    p.add_argument("--mode", choices=["rigid", "damping1", "damping2"], default="damping2",
-                   help="docking: rigid (every joint locked), damping1 or damping2 (Table 9)")
-    p.add_argument("--axis", choices=sorted(AXES), default="fx",
-                   help="unidirectional pulse axis (Section 5.2, Fig. 15)")
-    p.add_argument("--magnitude", type=float, default=P.UNIDIRECTIONAL_MAGNITUDE,
+    allow_negative_numbers(p)  # --torque -1e12 0 0 is three numbers
+    p.add_argument("--mode", choices=["rigid", "damping1", "damping2"], default=None,
+                   help="docking: rigid (every joint locked), damping1 or damping2 (Table 9; "
+                        "default damping2)")
+    p.add_argument("--axis", choices=sorted(AXES), default=None,
+                   help="unidirectional pulse axis (Section 5.2, Fig. 15; default fx)")
+    p.add_argument("--magnitude", type=float, default=None,
                    help="unidirectional pulse magnitude [N or N·m] (default 100)")
     p.add_argument("--stiffness", type=float, nargs=4, metavar=("KX", "KY", "KZ", "KS"),
                    help="joint stiffness [N·m/rad ×3, N/m] (default: Table 6)")
-    p.add_argument("--stiffness-set", choices=sorted(STIFFNESS_SETS), default="table6",
-                   help="named stiffness set when --stiffness is not given")
+    p.add_argument("--stiffness-set", choices=sorted(STIFFNESS_SETS), default=None,
+                   help="named stiffness set when --stiffness is not given (default table6)")
     p.add_argument("--damping", type=float, nargs=4, metavar=("CX", "CY", "CZ", "CS"),
                    help="joint damping [N·m·s/rad ×3, N·s/m] (default: Table 3)")
     p.add_argument("--damping-set", choices=sorted(DAMPING_SETS), default="table3",
@@ -53,21 +61,28 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--paper-units", action="store_true",
                    help="read --stiffness in N·mm/deg, N/mm and --damping in N·mm·s/deg, N·s/mm")
     p.add_argument("--force", type=float, nargs=3, metavar=("FX", "FY", "FZ"),
-                   default=list(P.PULSE_FORCE), help="pulse force at the tip [N], inertial")
+                   default=None, help="pulse force at the tip [N], inertial (default 100 "
+                   "each; within +-1e4 N)")
     p.add_argument("--torque", type=float, nargs=3, metavar=("MX", "MY", "MZ"),
-                   default=list(P.PULSE_TORQUE), help="pulse torque on segment 5 [N·m]")
-    p.add_argument("--pulse", type=float, default=P.PULSE_DURATION, metavar="SECONDS",
-                   help="pulse duration [s] (default 0.01)")
+                   default=None, help="pulse torque on segment 5 [N·m] (default 100 each; "
+                   "within +-1e4 N·m)")
+    p.add_argument("--pulse", type=float, default=None, metavar="SECONDS",
+                   help="pulse duration [s] (default 0.01; 1e-5 to 3600)")
     p.add_argument("--duration", type=float, default=None, metavar="SECONDS",
-                   help="simulated time [s] (default 50; docking: 10 as in Section 6)")
+                   help="simulated time [s] (default 50; docking: 10 as in Section 6; at "
+                        "most 3600)")
     p.add_argument("--sample", type=float, default=0.01, metavar="SECONDS",
-                   help="output sample interval [s] (default 0.01)")
-    p.add_argument("--output", metavar="FILE.csv", help="write t,x1..x10,y1..y10 (SI) here")
+                   help="output sample interval [s] (default 0.01; at most 1e6 samples)")
+    p.add_argument("--output", metavar="FILE.csv", help="write t,x1..x10,y1..y10 (SI) here "
+                   "(its folder must exist)")
     p.add_argument("--method", choices=["dopri5", "rk4"], default="dopri5",
                    help="dopri5: adaptive with error control; rk4: fixed step --dt")
     p.add_argument("--rtol", type=float, default=1e-8, help="dopri5 relative tolerance")
     p.add_argument("--atol", type=float, default=1e-10, help="dopri5 absolute tolerance")
-    p.add_argument("--dt", type=float, default=1e-3, help="rk4 step [s]")
+    p.add_argument("--dt", type=float, default=1e-3,
+                   help="rk4 step [s]; refused above the fastest joint time scale / pi "
+                        "(natural period or damping time), warned above / 20; docking: at "
+                        "most 1e-3")
     from dock_tools.commands import simulate_loop
 
     simulate_loop.add_arguments(p)  # --controller MODE: the closed loop offline
@@ -89,27 +104,43 @@ def main(args: argparse.Namespace) -> int:
         k = np.array(args.stiffness)
         k = stiffness_from_paper(k) if args.paper_units else k
     else:
-        k = STIFFNESS_SETS[args.stiffness_set]
+        k = STIFFNESS_SETS[args.stiffness_set or "table6"]
     if args.damping is not None:
         b = np.array(args.damping)
         b = damping_from_paper(b) if args.paper_units else b
     else:
         b = DAMPING_SETS[args.damping_set]
+    duration = P.HORIZON_SECTION_51 if args.duration is None else args.duration
+    refused, warnings = check_run(args, k, b, duration)
+    force = list(P.PULSE_FORCE) if args.force is None else args.force
+    torque = list(P.PULSE_TORQUE) if args.torque is None else args.torque
+    pulse = P.PULSE_DURATION if args.pulse is None else args.pulse
+    magnitude = P.UNIDIRECTIONAL_MAGNITUDE if args.magnitude is None else args.magnitude
+    if args.scenario == "unidirectional":
+        refused = refused or check_pulse([magnitude, 0, 0], [0, 0, 0], pulse)
+    else:
+        refused = refused or check_pulse(force, torque, pulse)
+    if refused:
+        return _fail(refused)
+    for warning in warnings:
+        print(f"dock simulate: warning: {warning}", file=sys.stderr)
     try:
         if args.scenario == "unidirectional":
-            load = LoadSchedule.unidirectional(args.axis, args.magnitude, args.pulse)
+            load = LoadSchedule.unidirectional(args.axis or "fx", magnitude, pulse)
         else:
-            load = LoadSchedule.pulse(args.force, args.torque, args.pulse)
+            load = LoadSchedule.pulse(force, torque, pulse)
         options = IntegratorOptions(method=args.method, rtol=args.rtol, atol=args.atol,
                                     dt=args.dt)
         if np.any(k <= 0):
             raise ValueError("stiffness must be positive")
-        duration = P.HORIZON_SECTION_51 if args.duration is None else args.duration
-        traj = simulate(k, b, load, duration, sample=args.sample, options=options)
+        with quiet_numpy():  # a failed integration is reported in status and message
+            traj = simulate(k, b, load, duration, sample=args.sample, options=options)
     except ValueError as exc:
         return _fail(str(exc))
-    summary = traj.summary()
-    summary["scenario"] = args.scenario
+    with quiet_numpy():
+        summary = traj.summary()
+    given_load = args.force is not None or args.torque is not None
+    summary["scenario"] = "custom" if args.scenario == "pulse_6d" and given_load else args.scenario
     summary["stiffness"] = k.tolist()
     summary["damping"] = b.tolist()
     summary["peaks_paper_units"] = dict(
@@ -132,15 +163,24 @@ def _docking(args: argparse.Namespace) -> int:
     if args.stiffness is not None:
         k = np.array(args.stiffness)
         k = stiffness_from_paper(k) if args.paper_units else k
+    elif args.stiffness_set is not None:
+        k = STIFFNESS_SETS[args.stiffness_set]
     b = None
     if args.damping is not None:
         b = np.array(args.damping)
         b = damping_from_paper(b) if args.paper_units else b
+    duration = 10.0 if args.duration is None else args.duration
+    refused, warnings = check_run(args, k, b, duration)
+    if refused:
+        return _fail(refused)
+    for warning in warnings:
+        print(f"dock simulate: warning: {warning}", file=sys.stderr)
     try:
         options = IntegratorOptions(method=args.method, rtol=args.rtol, atol=args.atol,
                                     dt=args.dt)
-        run = simulate_docking(args.mode, 10.0 if args.duration is None else args.duration,
-                               stiffness=k, damping=b, options=options, sample=args.sample)
+        with quiet_numpy():  # a failed integration is reported in status and message
+            run = simulate_docking(args.mode or "damping2", duration, stiffness=k, damping=b,
+                                   options=options, sample=args.sample)
     except ValueError as exc:
         return _fail(str(exc))
     summary = run.summary()
