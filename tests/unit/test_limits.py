@@ -30,7 +30,8 @@ from dock_sim.limits import (
     joint_inertias,
     joint_time_scales,
 )
-from dock_sim.sim_node import ScenarioError, scenario_spec, validate_parameters
+from dock_sim.scenarios import ScenarioError, scenario_spec
+from dock_sim.sim_settings import PARAMETERS
 
 
 def test_slide_inertia_is_the_reduced_mass() -> None:
@@ -78,14 +79,12 @@ def test_absurd_scenarios_are_refused(fields: dict, word: str) -> None:
 
 
 def test_sim_node_refuses_stiffness_1e300() -> None:
-    current = {"stiffness": list(P.STIFFNESS_TABLE6), "damping": list(P.DAMPING_TABLE3),
-               "mass": list(P.TABLE2.mass), "inertia": list(P.TABLE2.inertia.reshape(-1)),
-               "d": list(P.TABLE2.d[:, 2]), "r": list(P.TABLE2.r[:, 2])}
-    reason = validate_parameters({"stiffness": [1e300, 1.0, 1.0, 1.0]}, current)
-    assert reason is not None and reason.startswith("stiffness:"), reason
-    reason = validate_parameters({"damping": [1e12] * 4}, current)
-    assert reason is not None and reason.startswith("damping:"), reason
-    assert validate_parameters({"stiffness": [2.0, 10.0, 5.0, 900.0]}, current) is None
+    current = PARAMETERS.settings()
+    reason = PARAMETERS.validate({"stiffness": [1e300, 1.0, 1.0, 1.0]}, current)
+    assert reason is not None and "stiffness" in reason and "time scale" in reason, reason
+    reason = PARAMETERS.validate({"damping": [1e12] * 4}, current)
+    assert reason is not None and "damping" in reason, reason
+    assert PARAMETERS.validate({"stiffness": [2.0, 10.0, 5.0, 900.0]}, current) is None
 
 
 @pytest.mark.parametrize("fields, word", [

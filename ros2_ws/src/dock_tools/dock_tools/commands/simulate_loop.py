@@ -21,7 +21,7 @@ import yaml
 
 
 def _specs() -> tuple[Any, ...]:
-    from dock_controller.controller_node import PARAMETERS
+    from dock_controller.controller_settings import PARAMETERS
 
     return PARAMETERS
 
@@ -101,7 +101,7 @@ def _value(spec: Any, text: str) -> Any:
 def controller_settings(mode: str, items: list[str]) -> tuple[dict[str, Any], list[str]]:
     """Every controller setting (defaults + ``--set``), validated; (values, the items)."""
     from dock_controller.control_laws import MODES
-    from dock_controller.controller_node import PARAMETER_SPECS, validate_parameters
+    from dock_controller.controller_settings import PARAMETERS
 
     if mode not in MODES:
         raise InputError(f"--controller: unknown mode {mode!r}; expected one of "
@@ -113,16 +113,16 @@ def controller_settings(mode: str, items: list[str]) -> tuple[dict[str, Any], li
             raise InputError(f"--set: needs NAME=VALUE, got {item!r}")
         name, text = item.split("=", 1)
         name = name.strip()
-        spec = PARAMETER_SPECS.get(name)
+        spec = PARAMETERS.by_name.get(name)
         if spec is None or name in HOST_ONLY:
-            close = difflib.get_close_matches(name, list(PARAMETER_SPECS), n=1)
+            close = difflib.get_close_matches(name, list(PARAMETERS.by_name), n=1)
             hint = f" (did you mean {close[0]}?)" if close else ""
             raise InputError(f"--set: unknown controller parameter {name!r}{hint}; "
                              "see dock simulate --help")
         if name == "mode":
             raise InputError("--set: give the mode with --controller")
         changed[name] = _value(spec, text)
-    problem = validate_parameters(changed, values)
+    problem = PARAMETERS.validate(changed, PARAMETERS.settings(values))
     if problem is not None:
         raise InputError(problem)
     values.update(changed)
