@@ -17,7 +17,7 @@ from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
 from dock_controller.optimizer_node import CANCEL_SERVICE
-from dock_msgs.msg import OptimizationProgress
+from dock_msgs.msg import DamperCommand, OptimizationProgress
 from dock_msgs.srv import OptimizeStiffness, StartScenario
 from dock_sim import topics
 
@@ -96,6 +96,14 @@ def test_sim_node_refuses_absurd_scenarios_and_stiffness(
     assert not answer.successful and answer.reason.startswith("stiffness"), answer.reason
     answer = _set(probe, params, "damping", [1e12, 1e12, 1e12, 1e12])
     assert not answer.successful and answer.reason.startswith("damping"), answer.reason
+    # a flood of refused DamperCommands is logged with a throttle, not line by line
+    pub = probe.node.create_publisher(DamperCommand, topics.DAMPER_COMMAND, 100)
+    probe.spin_until(lambda: pub.get_subscription_count() > 0, 20.0, "sim_node's subscription")
+    for _ in range(2000):
+        pub.publish(DamperCommand(damping=[0.5, -1.0, 0.5, 50.0]))
+    probe.spin_until(lambda: "refused so far" in proc.stderr(), 20.0, "the refusal log")
+    time.sleep(1.0)
+    assert 1 <= proc.stderr().count("DamperCommand refused") <= 5, proc.stderr()
     # still alive and serving
     assert proc.poll() is None, proc.describe()
     r = probe.call(start, StartScenario.Request(scenario="pulse_6d"))

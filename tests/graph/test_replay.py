@@ -3,8 +3,8 @@
 The test process subscribes (raw, and to /clock with use_sim_time) while a player
 process replays a bag: every message arrives byte-identical and in order per topic,
 /clock follows the bag's timestamps, --rate scales the timing, --loop repeats until
-SIGINT. A bag written by rosbag2 itself plays too (its test_msgs topics are skipped
-with a clear message when test_msgs is not installed).
+SIGINT. A bag written by rosbag2 itself plays too, its test_msgs topics included
+(ros-jazzy-test-msgs is in requirements.txt): what arrives equals the bag's messages.
 """
 
 from __future__ import annotations
@@ -195,16 +195,20 @@ def test_replay_of_a_rosbag2_recording(spawn, python_exe, listener) -> None:
     player.wait_for_output(r"played \d+ messages", timeout=30)
     assert player.popen.wait(timeout=10) == 0, player.describe()
     out = player.stdout()
-    if not HAVE_TEST_MSGS:
-        assert "skipping /test_topic1 [test_msgs/msg/Strings]" in out
-        assert "pip install ros-jazzy-test-msgs" in out
+    assert HAVE_TEST_MSGS, "ros-jazzy-test-msgs (requirements.txt) is not installed"
+    assert "skipping /test_topic1" not in out
     assert "skipping /events/write_split" in out  # rosbag2_interfaces is not installed either
     _settle(listener, 1, timeout=1.0)
     start = reader.start_ns
     assert listener.clock[0] == start and listener.clock[-1] == start + reader.duration_ns
-    if HAVE_TEST_MSGS:
-        expected = [m.data for m in reader.messages(["/test_topic1"])]
-        assert listener.received["/test_topic1"] == expected
+    # the contents, decoded (the CDR bytes may differ in trailing alignment padding)
+    from rclpy.serialization import deserialize_message
+    from test_msgs.msg import Strings
+
+    expected = [deserialize_message(m.data, Strings) for m in reader.messages(["/test_topic1"])]
+    got = [deserialize_message(d, Strings) for d in listener.received["/test_topic1"]]
+    assert expected and got == expected
+    assert expected[0].string_value_default1 == "Hello world!"  # rosbag2's test data
 
 
 def test_clear_errors(tmp_path: Path) -> None:

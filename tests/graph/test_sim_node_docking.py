@@ -43,7 +43,6 @@ RATE = 100.0  # default sensor_rate [Hz]
 HORIZON = 1.5  # simulated seconds compared after each start
 ENCODER_RES = 2 * math.pi / 2**17  # default 17-bit encoders [rad]
 SLIDE_RES = 1e-6  # default Slide-Z resolution [m]
-ATTEMPTS = 3  # docking runs tried until one arrives complete (see _docking_run)
 
 # With real_time_factor 0 the node publishes thousands of ticks per second, more than a
 # Python reader takes: the probe subscribes right before each run (no backlog ahead of
@@ -105,9 +104,17 @@ def reference() -> dict[str, DockingRun]:
 
 
 def _window(msgs: list[Any], start: float) -> dict[int, Any]:
-    """Messages with start < stamp <= start + HORIZON, keyed by tick since the start."""
-    return {round((_t(m) - start) * RATE): m for m in msgs
-            if start < _t(m) <= start + HORIZON + 1e-9}
+    """Messages of ticks 1..HORIZON·RATE after the start, keyed by that tick.
+
+    Judged by tick index, not by comparing stamps in seconds: the tick at the start
+    itself is stamped start ± 1 ns (stamps are integer nanoseconds), and a test of
+    ``start < stamp`` let it in as a 151st sample of 150 on every topic published
+    before the run (all but the target's odometry), which used to be reported as
+    "samples lost" and the run repeated.
+    """
+    n = round(HORIZON * RATE)
+    ticks = ((round((_t(m) - start) * RATE), m) for m in msgs)
+    return {k: m for k, m in ticks if 1 <= k <= n}
 
 
 def _ref_index(run: DockingRun, k: int) -> int:
@@ -119,31 +126,33 @@ def _ref_index(run: DockingRun, k: int) -> int:
 def _docking_run(probe: Probe, mode: str) -> tuple[float, dict[str, list[Any]]]:
     """Start a docking run; its start time and what arrived on the sensor topics.
 
-    Reliable keep-last topics can still lose samples when a reader falls far behind
-    a node running as fast as possible on a busy machine (the writer drops what it
-    cannot repair in time). The run is deterministic, so an incomplete capture is
-    repeated (a warning says so) rather than judged.
+    The target odometry is published only during a docking run, and with
+    real_time_factor 0 the whole 1.5 s window is published within a fraction of a
+    second: a subscription that discovery has not yet matched with sim_node's writer
+    when the run starts misses every sample of it (volatile topics keep nothing for
+    late joiners). So every fresh subscription, the target's too, must see its writer
+    before the run starts; then the capture must be complete the first time.
     """
     n = round(HORIZON * RATE)
-    for attempt in range(1, ATTEMPTS + 1):
-        streams = _listen_sensors(probe, ((topics.TARGET_ODOM, Odometry),))
-        resp = probe.scenario(scenario="docking", mode=mode)  # reset implied
-        assert resp.success, resp.message
-        assert "stiffness" in resp.message and "damping" in resp.message
-        start = resp.start_time
-        assert abs(start * RATE - round(start * RATE)) < 1e-6  # a tick boundary
-        _collect_until(probe, streams, start + HORIZON)
+    streams = _listen_sensors(probe, ((topics.TARGET_ODOM, Odometry),))
+    subs = list(probe._subs)
+    probe.spin_until(lambda: all(sub.get_publisher_count() > 0 for sub in subs), 30.0,
+                     "every sensor subscription matched with sim_node's writers")
+    resp = probe.scenario(scenario="docking", mode=mode)  # reset implied
+    assert resp.success, resp.message
+    assert "stiffness" in resp.message and "damping" in resp.message
+    start = resp.start_time
+    assert abs(start * RATE - round(start * RATE)) < 1e-6  # a tick boundary
+    _collect_until(probe, streams, start + HORIZON)
 
-        def complete(streams: dict[str, list[Any]] = streams, start: float = start) -> bool:
-            return all(len(_window(v, start)) == n for v in streams.values())
+    def counts() -> dict[str, int]:
+        return {k: len(_window(v, start)) for k, v in streams.items()}
 
-        try:  # a gap may still be repaired (reliable retransmission)
-            probe.spin_until(complete, 3.0, "a complete capture")
-            return start, streams
-        except AssertionError:
-            counts = {k: len(_window(v, start)) for k, v in streams.items()}
-            warnings.warn(f"{mode} run {attempt}: samples lost in transport {counts} of {n}; "
-                          "repeating the run", stacklevel=2)
+    try:  # a gap may still be repaired (reliable retransmission) for a moment
+        probe.spin_until(lambda: all(c == n for c in counts().values()), 5.0,
+                         f"a complete {mode} capture of {n} ticks per topic")
+    except AssertionError as err:
+        raise AssertionError(f"{err}; got {counts()}") from None
     return start, streams
 
 

@@ -148,6 +148,7 @@ class SimNode(DockNode[SimSettings]):
         self._energy_offset = 0.0
         self._failure_logged = False
         self._lock_logged = False
+        self._refused_commands = 0  # DamperCommands refused since start
         self._max_sin_x2 = 0.0  # max |sin x2| since the last diagnostics report
         self._docking: DockingSession | None = None  # set while the docking model runs
         self._msgs = TickMessages()
@@ -325,7 +326,10 @@ class SimNode(DockNode[SimSettings]):
         damping = list(msg.damping)
         problem = damper_command_problem(damping, msg.lock)
         if problem is not None:
-            self.get_logger().warning(f"DamperCommand refused ({problem}); damping unchanged")
+            self._refused_commands += 1  # a flood is logged at most once a second
+            self.get_logger().warning(
+                f"DamperCommand refused ({problem}); damping unchanged "
+                f"({self._refused_commands} refused so far)", throttle_duration_sec=1.0)
             return
         if self._dev is None:  # rigid docking mode: ideal locks, commands do not apply
             if not self._lock_logged:

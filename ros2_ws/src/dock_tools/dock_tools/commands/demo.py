@@ -233,5 +233,11 @@ def _print_table(sensor: np.ndarray, model: np.ndarray) -> None:
                strict=True)
     print(f"\n{'joint':8} {'sensor peak':>12} {'model peak':>11} {'control':>8} "
           f"{'limited':>8}  unit")
+    over = False
     for name, s, m, c, lim, unit in rows:
-        print(f"{name:8} {s:12.2f} {m:11.2f} {c:8.1f} {lim:8.1f}  {unit}")
+        mark = "  * beyond the limited amplitude" if max(s, m) > lim else ""
+        over = over or bool(mark)
+        print(f"{name:8} {s:12.2f} {m:11.2f} {c:8.1f} {lim:8.1f}  {unit}{mark}")
+    if over:
+        print("* this stiffness lets the joint move past its limited amplitude (Table 1): "
+              "the mechanism would hit its stop.")
