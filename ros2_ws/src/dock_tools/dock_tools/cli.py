@@ -23,7 +23,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "bag": ("dock_tools.commands.bag", "inspect or repair a recorded bag"),
     "report": ("dock_tools.commands.report", "plots and a summary from a bag"),
     "optimize": ("dock_tools.commands.optimize", "call /optimize_stiffness with a progress bar"),
-    "study": ("dock_tools.commands.study", "the paper's 100-run PSO study (Figs. 9, 10)"),
+    "study": ("dock_tools.commands.study", "the paper's 100-run PSO study (Figs. 9 to 14)"),
     "evaluate": ("dock_tools.commands.evaluate", "controller modes through the real nodes: peaks, capture, base motion"),  # noqa: E501
 }
 
