@@ -56,6 +56,9 @@ def main(argv: list[str] | None = None) -> int:
         return int(module.main(args) or 0)
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # output piped into head, less, ...: stop quietly
+        sys.stderr.close()
+        return 141
 
 
 if __name__ == "__main__":

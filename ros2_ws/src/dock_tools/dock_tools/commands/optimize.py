@@ -131,15 +131,17 @@ def build_request(args: argparse.Namespace) -> Any:
 
 
 class ProgressBar:
-    """A one-line text bar on stderr (redrawn in place on a terminal, every 10 % otherwise)."""
+    """A one-line text bar on stderr: redrawn in place on a terminal, one line per
+    iteration otherwise (logs, pipes). The search may stop long before its iteration
+    limit (the paper's rule: at the first F_g < 1); :meth:`close` then says so."""
 
     def __init__(self, stream: Any = sys.stderr, width: int = 30) -> None:
         self.stream = stream
         self.width = width
         self.tty = bool(getattr(stream, "isatty", lambda: False)())
-        self._last_decile = -1
         self.started = time.monotonic()
         self.drawn = False
+        self.last: tuple[int, int] = (0, 0)
 
     def update(self, iteration: int, total: int, fitness: float, simulations: int,
                feasible: float) -> None:
@@ -149,19 +151,23 @@ class ProgressBar:
         line = (f"[{'#' * fill}{'.' * (self.width - fill)}] {iteration}/{total} "
                 f"F_g={fit} sims={simulations} feasible={feasible:.0%} "
                 f"{time.monotonic() - self.started:.0f}s")
+        self.last = (iteration, total)
         if self.tty:
             self.stream.write("\r" + line + "\x1b[K")
             self.drawn = True
-        elif int(frac * 10) != self._last_decile:
-            self._last_decile = int(frac * 10)
+        else:
             self.stream.write(line + "\n")
         self.stream.flush()
 
     def close(self) -> None:
         if self.tty and self.drawn:
             self.stream.write("\n")
-            self.stream.flush()
             self.drawn = False
+        iteration, total = self.last
+        if 0 < iteration < total:
+            self.stream.write(f"stopped after iteration {iteration} of {total}\n")
+            self.last = (0, 0)
+        self.stream.flush()
 
 
 def _start_node(log_dir: str) -> tuple[subprocess.Popen, str]:
