@@ -218,12 +218,17 @@ def main(args: argparse.Namespace) -> int:
     plot_joints(run_dir / "joints.png",
                 {"sensors (sim_node topics)": (t, measured), "offline model": (model.t,
                                                                                model.joints)},
-                f"Section 5.1 collision, {args.stiffness_set} stiffness, Table 3 damping")
+                f"Section 5.1 collision, {SET_TITLES[args.stiffness_set]} stiffness, "
+                "Table 3 damping")
     _print_table(sensor_peaks, model.peaks)
     print(f"\n{t.size} sensor samples over {args.duration:g} s simulated in {wall:.1f} s wall.")
     print(f"Run data: {run_dir}/ ({'rosbag2 MCAP bag, ' if record else ''}"
           "summary.json, joints.png)")
     return 0
+
+
+SET_TITLES = {"table6": "Table 6", "min_fitness": "Table 4 min-fitness",
+              "max_fitness": "Table 4 max-fitness"}  # figure titles, not option keys
 
 
 def _print_table(sensor: np.ndarray, model: np.ndarray) -> None:

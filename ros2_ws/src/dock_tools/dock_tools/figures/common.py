@@ -84,3 +84,30 @@ def finish(fig: Any, path: str | Path, axes: Iterable[Any], ncol: int) -> Path:
         fig.legend(handles, labels, loc="outside lower center", ncol=ncol, fontsize=9,
                    frameon=False)
     return save(fig, path)
+
+
+def draw_signal(ax: Any, t: FloatArray, y: FloatArray, *, max_cycles: int = 40,
+                **style: Any) -> None:
+    """``ax.plot(t, y)``, or, for a signal with more than ``max_cycles`` oscillations
+    over the plot (a 50 s Slide-Z record: a solid block as a line), its envelope: the
+    band between the lines through its local minima and through its local maxima,
+    filled and labelled as an envelope."""
+    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    keep = np.isfinite(y)
+    t, y = t[keep], y[keep]
+    inner = np.arange(1, y.size - 1)
+    top = inner[(y[inner] >= y[inner - 1]) & (y[inner] > y[inner + 1])]
+    bottom = inner[(y[inner] <= y[inner - 1]) & (y[inner] < y[inner + 1])]
+    if min(top.size, bottom.size) <= max_cycles:
+        ax.plot(t, y, **style)
+        return
+    ends = [0, y.size - 1]
+    top, bottom = np.union1d(top, ends), np.union1d(bottom, ends)
+    upper = np.interp(t, t[top], y[top])
+    lower = np.interp(t, t[bottom], y[bottom])
+    (line,) = ax.plot([], [], **style)  # the colour the line would have had
+    label = style.get("label")
+    ax.fill_between(t, lower, upper, color=line.get_color(), alpha=0.45, lw=0,
+                    label=None if label is None else f"{label} (envelope of "
+                    f"{top.size - 2} oscillations)")
+    line.set_label(None)

@@ -20,6 +20,7 @@ from dock_tools.analysis.run import Run
 from dock_tools.analysis.signals import break_gaps
 from dock_tools.figures.common import (
     crop,
+    draw_signal,
     finish,
     mark_scenarios,
     pyplot,
@@ -73,8 +74,14 @@ def plot_joints_report(path: str | Path, run: Run, summary: dict[str, Any]) -> P
             title += (f": peak {info['peak']:.1f} {unit} at {info['peak_time_s']:.2f} s, "
                       + (f"settled at {ts:.2f} s" if ts is not None else "not settled"))
         ax.set_title(title, fontsize=11)
-        top = 1.12 * max(limited, info["peak"] or 0.0)
-        ax.set_ylim(-top, top)
+        peak = info["peak"] or 0.0
+        if 0.0 < peak < 0.2 * limited:  # a small motion: scaled to it, not to the limits
+            ax.set_ylim(-1.25 * peak, 1.25 * peak)
+            ax.set_title(title + f"\n(limited amplitude ±{limited:g} {unit} off scale)",
+                         fontsize=10)
+        else:
+            top = 1.12 * max(limited, peak)
+            ax.set_ylim(-top, top)
     for ax in axes[1]:
         ax.set_xlabel(time_label(run))
     fig.suptitle(f"Joint vibration displacements from {run.joint_source} — {run.bag.name}")
@@ -102,7 +109,7 @@ def plot_joints(
     for j, ax in enumerate(axes.flat):
         for i, (label, (t, joints)) in enumerate(series.items()):
             style = {"lw": 2.2, "alpha": 0.55} if i == 0 else {"lw": 0.9, "ls": "--"}
-            ax.plot(t, displacement_to_paper(joints)[:, j], label=label, **style)
+            draw_signal(ax, t, displacement_to_paper(joints)[:, j], label=label, **style)
         for level, style, name in ((control[j], ":", "control amplitude"),
                                    (limited[j], "--", "limited amplitude")):
             ax.axhline(level, color="grey", ls=style, lw=0.8, label=f"±{name} (Table 1)")

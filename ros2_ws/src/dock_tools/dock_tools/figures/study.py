@@ -10,6 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from matplotlib.ticker import MaxNLocator
 
 from dock_controller.fitness import JOINT_LABELS
 from dock_controller.study import (
@@ -21,7 +22,7 @@ from dock_controller.study import (
 from dock_sim import parameters as P
 from dock_sim.simulation import Trajectory
 from dock_sim.units import displacement_to_paper, stiffness_to_paper
-from dock_tools.figures.common import pyplot, save
+from dock_tools.figures.common import draw_signal, pyplot, save
 
 
 def plot_fitness(study: Study, path: Path) -> None:
@@ -43,7 +44,8 @@ def plot_fitness(study: Study, path: Path) -> None:
     ax.set_ylabel("fitness F_g, eq. (21) [–]")
     ax.set_title(f"Fig. 9: fitness values of {len(study.runs)} PSO runs")
     ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     fig.tight_layout()
     save(fig, path, dpi=120)
 
@@ -57,7 +59,7 @@ def plot_stiffness(study: Study, path: Path) -> None:
     lo = stiffness_to_paper(study.problem.lower)
     hi = stiffness_to_paper(study.problem.upper)
     best, worst = study.best(), study.worst()
-    fig, axes = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
+    fig, axes = plt.subplots(4, 1, figsize=(11, 9), sharex=True)
     for i, ax in enumerate(axes):
         ax.plot(runs, k[:, i], "-o", ms=3, lw=1, label=f"{JOINT_LABELS[i]} stiffness")
         if best is not None:
@@ -70,7 +72,8 @@ def plot_stiffness(study: Study, path: Path) -> None:
         ax.axhline(hi[i], ls=":", color="gray", lw=1)
         ax.set_ylabel(f"{JOINT_LABELS[i]} [{PAPER_STIFFNESS_LABELS[i]}]")
         ax.grid(alpha=0.3)
-        ax.legend(loc="upper right", fontsize=7)
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)  # not over runs
     axes[-1].set_xlabel("run")
     axes[0].set_title(f"Fig. 10: torsion/linear spring stiffness of {len(study.runs)} runs")
     fig.tight_layout()
@@ -92,7 +95,7 @@ def plot_joint_histories(best: Trajectory, worst: Trajectory, out_dir: Path,
         for traj, label, color in ((best, labels[0], "tab:green"),
                                    (worst, labels[1], "tab:red")):
             y = displacement_to_paper(traj.joints)[:, i]
-            ax.plot(traj.t, y, lw=0.8, color=color, label=label)
+            draw_signal(ax, traj.t, y, lw=0.8, color=color, label=label)
         ax.axhline(limited[i], ls="--", color="k", lw=0.8, label="± limited amplitude")
         ax.axhline(-limited[i], ls="--", color="k", lw=0.8)
         ax.axhline(control[i], ls=":", color="gray", lw=0.8, label="± control amplitude")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +29,7 @@ def plot_tradeoff(path: str | Path, results: dict[str, dict[str, Any]], paramete
             captured = r["capture_s"] is not None
             y = r["capture_s"] if captured else r["simulated_s"]
             ax.plot(x * scale, y, "o", ms=8, mfc="C0" if captured else "none", mec="C0")
-            text = label.split(f"{parameter}=", 1)[-1]
+            text = _short(label.split(f"{parameter}=", 1)[-1])
             ax.annotate(text if captured else text + " (not captured)", (x * scale, y),
                         textcoords="offset points", xytext=(6, 6), fontsize=8)
         ax.set_xlabel(xlabel)
@@ -40,3 +41,9 @@ def plot_tradeoff(path: str | Path, results: dict[str, dict[str, Any]], paramete
                  "hollow marker: not captured within the run", fontsize=10)
     fig.tight_layout()
     save(fig, path, dpi=120)
+
+
+def _short(text: str) -> str:
+    """A point's label with its numbers rounded to 3 significant digits."""
+    return re.sub(r"-?\d+\.\d+(?:[eE][-+]?\d+)?|-?\d+[eE][-+]?\d+",
+                  lambda m: f"{float(m.group()):.3g}", text).replace(" ", "")
