@@ -11,6 +11,9 @@ import argparse
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.epilog = ("exit status: 0 every message played; 1 nothing to play; 2 bad input, "
+                     "or no message could be read; 3 the bag is damaged and only part of it "
+                     "was played (a WARN line gives the counts)")
     parser.add_argument("bag", metavar="BAG", help="bag folder (metadata.yaml + .mcap) or .mcap")
     parser.add_argument("--rate", type=float, default=1.0, metavar="R",
                         help="playback speed factor (default 1; 2 = twice as fast)")
