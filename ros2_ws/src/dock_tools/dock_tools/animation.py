@@ -319,10 +319,9 @@ class _Scene:
 
     def __init__(self, first: Frame, title: str, size: tuple[float, float] = (8.0, 4.2),
                  dpi: int = 80) -> None:
-        import matplotlib
+        from dock_tools.figures.common import pyplot
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        plt = pyplot()
 
         self.fig = plt.figure(figsize=size, dpi=dpi)
         gyro = _gyro_point(first.markers)
@@ -376,9 +375,9 @@ def render_animation(frames: Sequence[Frame], path: str | Path, title: str = "",
     anim = animation.FuncAnimation(scene.fig, lambda i: scene.draw(frames[i]),
                                    frames=len(frames), blit=False, repeat=False)
     anim.save(str(out), writer=writer)
-    import matplotlib.pyplot as plt
+    from dock_tools.figures.common import pyplot
 
-    plt.close(scene.fig)
+    pyplot().close(scene.fig)
     return out
 
 
@@ -412,10 +411,9 @@ def key_moments(frames: Sequence[Frame]) -> list[tuple[str, int]]:
 def film_strip(frames: Sequence[Frame], path: str | Path, title: str = "",
                dpi: int = 90) -> Path:
     """One PNG with the wrist close-up at each key moment (:func:`key_moments`)."""
-    import matplotlib
+    from dock_tools.figures.common import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     if not frames:
         raise AnimationError("no frames for the film strip")
