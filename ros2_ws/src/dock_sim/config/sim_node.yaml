@@ -43,6 +43,14 @@ sim_node:
     rtol: 1.0e-08
     # Step of the fixed-step rk4 integrator [s].
     rk4_dt: 0.001
+    # free: ticks paced by real_time_factor, commands applied when they arrive; lockstep: each
+    # tick waits for the DamperCommand that answers the samples just published (its
+    # sensor_stamp), so a closed-loop run is the same whatever the load; the simulation starts
+    # with the first scenario. Fixed at start-up.
+    step_mode: 'free'
+    # lockstep: wall seconds to wait for the command of a tick; then the tick goes ahead with
+    # the last command held and a WARN on /diagnostics.
+    lockstep_timeout: 1.0
     # Scenario started at t = 0 (demos): '' (none), 'pulse_6d', 'custom' (= the Section 5.1
     # pulse) or 'unidirectional:<axis>' with axis fx..mz.
     autostart_scenario: ''

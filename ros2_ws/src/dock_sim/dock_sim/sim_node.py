@@ -62,6 +62,15 @@ Pacing: ``real_time_factor`` 1 runs at wall-clock pace, k > 0 k times faster,
 0 as fast as possible. The ticks are paced on the steady clock, so the node is
 not affected by ``use_sim_time`` (it is the clock source itself).
 
+Lock-step (``step_mode: lockstep``, dock_sim.lockstep): the simulation starts with the
+first scenario (or ``autostart_scenario``) at the current time, and every tick waits
+for the DamperCommand whose ``sensor_stamp`` is the stamp of the samples it just
+published (controller_node with ``step_mode: lockstep``); commands for other stamps are
+not applied. ``real_time_factor`` is then an upper bound on the pace. A silent
+controller does not freeze the run: after ``lockstep_timeout`` wall seconds the tick
+goes ahead with the last command held, with a warning in the log and a WARN on
+``/diagnostics`` (and at every report while the silence lasts).
+
 Run: ``ros2 run dock_sim sim_node --ros-args --params-file config/sim_node.yaml``,
 here ``ros2_ws/install/dock_sim/lib/dock_sim/sim_node`` or
 ``python -m dock_sim.sim_node``. ``python -m dock_sim.sim_node --print-params-yaml``
@@ -111,11 +120,14 @@ from dock_msgs.msg import (
 )
 from dock_msgs.srv import StartScenario
 from dock_sim import topics
+from dock_sim.attitude import to_body as _to_body
+from dock_sim.attitude import to_world as _to_world
 from dock_sim.devices import DeviceSimulator
 from dock_sim.docking import MODES, DockingScenario
 from dock_sim.integrator import EULER_WARN_SIN, KIND_DOCKING
 from dock_sim.kane_model import tip_positions
-from dock_sim.loads import AXES, LoadSchedule
+from dock_sim.loads import AXES, LoadSchedule, mean_wrench
+from dock_sim.lockstep import LockStep, Verdict, stamp_ns
 from dock_sim.parameters import (
     DAMPING_TABLE3,
     PULSE_DURATION,
@@ -307,6 +319,16 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("rk4_dt", _DEFAULT_OPTIONS.dt,
               "Step of the fixed-step rk4 integrator [s].",
               _scalar(1e-7, 0.1), float_range=(1e-7, 0.1)),
+    ParamSpec("step_mode", "free",
+              "free: ticks paced by real_time_factor, commands applied when they arrive; "
+              "lockstep: each tick waits for the DamperCommand that answers the samples just "
+              "published (its sensor_stamp), so a closed-loop run is the same whatever the "
+              "load; the simulation starts with the first scenario. Fixed at start-up.",
+              _one_of("free", "lockstep"), constraints="'free' | 'lockstep'"),
+    ParamSpec("lockstep_timeout", 1.0,
+              "lockstep: wall seconds to wait for the command of a tick; then the tick goes "
+              "ahead with the last command held and a WARN on /diagnostics.",
+              _scalar(1e-3, 3600.0), float_range=(1e-3, 3600.0)),
     ParamSpec("autostart_scenario", "",
               "Scenario started at t = 0 (demos): '' (none), 'pulse_6d', 'custom' "
               "(= the Section 5.1 pulse) or 'unidirectional:<axis>' with axis fx..mz.",
@@ -535,48 +557,6 @@ def stamp_of(t: float) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-def mean_wrench(load: LoadSchedule, a: float, b: float) -> NDArray[np.float64] | None:
-    """Mean of the piecewise-linear load over [a, b] (6,), or None where it is zero.
-
-    Overlaps shorter than 1e-9 of the interval are ignored: they come from rounding
-    (a pulse that ends at start + duration, one ulp past the tick k·dt).
-    """
-    if load.t0.size == 0 or b <= load.t0[0] or a >= load.t1[-1] or b <= a:
-        return None
-    lo = np.maximum(load.t0, a)
-    hi = np.minimum(load.t1, b)
-    keep = hi - lo > 1e-9 * (b - a)
-    if not keep.any():
-        return None
-    t0, span = load.t0[keep], (load.t1 - load.t0)[keep]
-    lo, hi = lo[keep], hi[keep]
-    slope = (load.w1 - load.w0)[keep] / span[:, None]
-    w_lo = load.w0[keep] + slope * (lo - t0)[:, None]
-    w_hi = load.w0[keep] + slope * (hi - t0)[:, None]
-    return np.sum(0.5 * (w_lo + w_hi) * (hi - lo)[:, None], axis=0) / (b - a)
-
-
-def _to_body(q: Sequence[float], v: Sequence[float]) -> tuple[float, float, float]:
-    """A_1ᵀ·v: an inertial vector in base_link axes, A_1 the rotation of quaternion q.
-
-    q = (w, x, y, z) maps base_link to the inertial frame; plain floats (cheaper than
-    numpy for one 3-vector). v' = v − 2w(u×v) + 2u×(u×v) with u = (x, y, z), |q| = 1.
-    """
-    w, x, y, z = q
-    n = math.sqrt(w * w + x * x + y * y + z * z)
-    w, x, y, z = w / n, x / n, y / n, z / n
-    vx, vy, vz = v
-    cx, cy, cz = y * vz - z * vy, z * vx - x * vz, x * vy - y * vx  # u × v
-    dx, dy, dz = y * cz - z * cy, z * cx - x * cz, x * cy - y * cx  # u × (u × v)
-    return (vx - 2.0 * (w * cx - dx), vy - 2.0 * (w * cy - dy), vz - 2.0 * (w * cz - dz))
-
-
-def _to_world(q: Sequence[float], v: Sequence[float]) -> tuple[float, float, float]:
-    """A·v: a body-axes vector in the inertial frame, A the rotation of quaternion q."""
-    w, x, y, z = q
-    return _to_body((w, -x, -y, -z), v)
-
-
 def _set_vector3(v: Any, values: Sequence[float]) -> None:
     v.x, v.y, v.z = float(values[0]), float(values[1]), float(values[2])
 
@@ -664,6 +644,10 @@ class SimNode(Node):
         self._lock_logged = False
         self._max_sin_x2 = 0.0  # max |sin x2| since the last diagnostics report
         self._docking: _DockingRun | None = None  # set while the docking model runs
+        self._lockstep = self._p["step_mode"] == "lockstep"
+        self._gate = LockStep(float(self._p["lockstep_timeout"]))
+        self._running = not self._lockstep  # lockstep: from the first scenario on
+        self._last_step_wall = -math.inf
         self._build_messages()
 
         self._pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, SENSOR_QOS)
@@ -743,6 +727,9 @@ class SimNode(Node):
         # rtf 0: always ready; otherwise one tick per period, at most 1 kHz of callbacks
         # (the anchor logic in _on_tick runs as many ticks as are due)
         period = 0.0 if rtf == 0 else max(self._dt / rtf, MIN_TIMER_PERIOD_S)
+        if self._lockstep:  # commands drive the ticks; the timer paces and times out
+            wait = min(0.1 * self._gate.timeout, 0.01)
+            period = max(min(period, wait) if rtf > 0 else wait, MIN_TIMER_PERIOD_S)
         self._anchor: tuple[float, float] | None = None  # (wall, sim) set at the next tick
         self._behind_warned = 0.0
         self._tick_timer = self.create_timer(period, self._on_tick, clock=self._steady)
@@ -750,6 +737,9 @@ class SimNode(Node):
     # ----------------------------------------------------------------- ticking
     def _on_tick(self) -> None:
         if not self._sim.ok:
+            return
+        if self._lockstep:
+            self._lockstep_tick()
             return
         rtf = self._p["real_time_factor"]
         if rtf == 0:
@@ -773,6 +763,34 @@ class SimNode(Node):
                 self._behind_warned = now
                 self.get_logger().warning(
                     f"cannot keep up with real_time_factor {rtf:g}; running slower")
+
+    def _lockstep_tick(self) -> None:
+        """lockstep: advance one tick once the command for the current samples is in
+        (or the wait timed out), no faster than real_time_factor allows."""
+        if not (self._running and self._sim.ok):
+            return
+        now = time.monotonic()
+        verdict = self._gate.verdict(now)
+        if verdict is Verdict.WAIT:
+            return
+        if verdict is Verdict.TIMEOUT:
+            self._lockstep_timed_out()
+        rtf = self._p["real_time_factor"]
+        if rtf > 0 and now - self._last_step_wall < self._dt / rtf:
+            return
+        self._last_step_wall = now
+        if self._step():
+            ns = round(self._t * 1e9)
+            self._gate.published(ns, time.monotonic())
+
+    def _lockstep_timed_out(self) -> None:
+        gate = self._gate
+        if gate.consecutive_timeouts == 1:  # the first of a silence: say it at once
+            self.get_logger().warning(
+                f"lockstep: no DamperCommand for t = {self._t:.6f} s within "
+                f"{gate.timeout:g} s; advancing with the last command held "
+                f"({gate.timeouts} timeouts so far)")
+            self._publish_diagnostics()
 
     def _step(self) -> bool:
         """Advance one tick and publish it; False when the integrator stopped."""
@@ -915,6 +933,12 @@ class SimNode(Node):
             status.level = DiagnosticStatus.ERROR
             status.message = (f"integrator stopped at t = {sim.t:.6g} s: {sim.message}; "
                               "send StartScenario with reset = true")
+        elif self._lockstep and self._gate.consecutive_timeouts:
+            status.level = DiagnosticStatus.WARN
+            status.message = (f"lockstep: no DamperCommand within lockstep_timeout "
+                              f"{self._gate.timeout:g} s for the last "
+                              f"{self._gate.consecutive_timeouts} ticks; advancing with the "
+                              "last command held")
         elif sim.euler_singular or max_sin_x2 > EULER_WARN_SIN:
             status.level = DiagnosticStatus.WARN
             peak = math.degrees(math.asin(min(1.0, max(max_sin_x2, abs(math.sin(x[1]))))))
@@ -937,6 +961,9 @@ class SimNode(Node):
                 ("stiffness", " ".join(f"{v:.6g}" for v in sim.stiffness)),
                 ("model", "mechanism" if self._docking is None
                  else f"docking ({self._docking.mode})"),
+                ("step_mode", self._p["step_mode"]),
+                ("lockstep_timeouts", str(self._gate.timeouts)),
+                ("lockstep_ignored_commands", str(self._gate.ignored)),
             )
         ]
         msg = DiagnosticArray(status=[status])
@@ -987,6 +1014,14 @@ class SimNode(Node):
         if problem is not None:
             self.get_logger().warning(f"DamperCommand refused ({problem}); damping unchanged")
             return
+        if self._lockstep and not self._gate.command(
+                stamp_ns(msg.sensor_stamp.sec, msg.sensor_stamp.nanosec)):
+            return  # answers another stamp: applying it would depend on timing
+        self._apply_command(msg, damping)
+        if self._lockstep:
+            self._lockstep_tick()
+
+    def _apply_command(self, msg: DamperCommand, damping: list[float]) -> None:
         if self._dev is None:  # rigid docking mode: ideal locks, commands do not apply
             if not self._lock_logged:
                 self._lock_logged = True
@@ -1090,6 +1125,7 @@ class SimNode(Node):
             "stiffness": _floats(self._p["stiffness"]), "damping": _floats(self._p["damping"])}
         applied = {"stiffness": _floats(stiffness), "damping": _floats(damping)}
         start = self._t
+        self._begin()
         state0 = scenario.initial_state(mechanism)
         self._sim = Simulator(stiffness, damping, mechanism=mechanism, options=_options(self._p),
                               state0=state0, kind=KIND_DOCKING,
@@ -1144,8 +1180,14 @@ class SimNode(Node):
             f"docking run ({run.mode}) ended: mechanism-only model"
             + (f", parameters {sorted(restore)} restored" if restore else ""))
 
+    def _begin(self) -> None:
+        """A scenario starts: lockstep runs from here, its first tick not yet awaited."""
+        self._running = True
+        self._gate.awaited = None
+
     def _start(self, spec: ScenarioSpec) -> float:
         """Apply the load from the current tick boundary on (the next step); start time."""
+        self._begin()
         start = self._t
         self._sim.load = spec.schedule(start)  # replaces any load still pending
         self._energy_offset = float(self._sim.state[21])

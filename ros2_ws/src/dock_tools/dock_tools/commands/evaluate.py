@@ -1,13 +1,20 @@
 """``dock evaluate``: every controller mode through the real nodes, one collision each.
 
 Per mode (or per value of ``--sweep``) it starts three real processes, sim_node
-(``real_time_factor``), controller_node (``use_sim_time``, ``mode``, ``--set``
+(``step_mode`` lockstep, ``real_time_factor``, ``--sim-set`` parameters),
+controller_node (``use_sim_time``, ``step_mode`` lockstep, ``mode``, ``--set``
 parameters) and the recorder (``dock record -o <output>/bags/<run>``); waits for
-the scenario service, the first DamperCommand and the recorder's subscriptions;
-triggers the scenario (``pulse_6d`` with reset, Section 5.1; or ``docking`` in mode
-``damping1``, Section 6, where the controller's commands drive the MR dampers and
-locks); follows ``/clock`` to start + ``--duration``; stops the processes (SIGINT,
-then SIGKILL) and analyses the bag with :mod:`dock_tools.evaluation`.
+the scenario service and for every subscription of the controller and the recorder;
+triggers the scenario at simulated time 0 (``pulse_6d`` with reset, Section 5.1;
+or ``docking`` in mode ``damping1``, Section 6, where the controller's commands drive
+the MR dampers and locks); follows ``/clock`` to start + ``--duration``; stops the
+processes (SIGINT, then SIGKILL) and analyses the bag with :mod:`dock_tools.evaluation`.
+
+Lock-step (the default, dock_sim.lockstep) makes every run reproducible: the
+simulation advances a sensor period only once the controller answered the samples,
+so two runs give the same bag up to the run's end (message data and stamps) and the
+same table to the last digit, whatever the machine load. ``--step-mode free`` runs
+the two processes against each other in wall time as before (results then vary).
 
 Writes ``<output>/evaluation.md`` and ``evaluation.json`` (default output
 ``out/evaluate/<scenario>/``; with ``--sweep`` also ``tradeoff.png``), keeps the bags
@@ -37,6 +44,9 @@ DEFAULT_MODES = PASSIVE_DEFAULT + SEMI_ACTIVE
 ALL_MODES = PASSIVE_DEFAULT + ("passive",) + SEMI_ACTIVE
 #: Wall time the recorder gets to write what is in flight once sim_node stopped [s].
 DRAIN_S = 1.5
+#: sim_node's lockstep_timeout here: a live controller on a loaded machine must never
+#: be skipped (a timeout makes the run depend on timing; counted and reported).
+LOCKSTEP_TIMEOUT_S = 10.0
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -48,8 +58,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "every semi-active mode; with --sweep: skyhook)")
     p.add_argument("--duration", type=float, default=10.0,
                    help="simulated seconds after the scenario start (default 10)")
-    p.add_argument("--real-time-factor", type=float, default=5.0,
-                   help="sim_node pace (default 5)")
+    p.add_argument("--real-time-factor", type=float, default=0.0,
+                   help="sim_node pace; with lockstep an upper bound (default 0: as fast "
+                        "as the closed loop runs)")
+    p.add_argument("--step-mode", choices=("lockstep", "free"), default="lockstep",
+                   help="lockstep (default): reproducible; free: sim_node and "
+                        "controller_node race in wall time")
+    p.add_argument("--sim-set", action="append", default=[], metavar="NAME=VALUE",
+                   help="extra sim_node parameter (ROS syntax), repeatable, e.g. "
+                        "--sim-set encoder_noise_std=1e-5 --sim-set noise_seed=3")
     p.add_argument("--output", default=None,
                    help="output folder (default out/evaluate/<scenario>)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
@@ -126,10 +143,17 @@ def run_once(node: Any, label: str, mode: str, params: list[str], args: argparse
                                     stdin=subprocess.DEVNULL, start_new_session=True)
 
     py = sys.executable
-    ctl_args = ["-p", "use_sim_time:=true", "-p", f"mode:={mode}"]
+    step = getattr(args, "step_mode", "lockstep")
+    lockstep = step == "lockstep"
+    ctl_args = ["-p", "use_sim_time:=true", "-p", f"mode:={mode}", "-p", f"step_mode:={step}"]
     for item in params:
         name, value = item.split("=", 1)
         ctl_args += ["-p", f"{name}:={ros_value(value)}"]
+    sim_args = ["-p", f"real_time_factor:={args.real_time_factor}", "-p",
+                f"step_mode:={step}", "-p", f"lockstep_timeout:={LOCKSTEP_TIMEOUT_S}"]
+    for item in getattr(args, "sim_set", []):
+        name, value = item.split("=", 1)
+        sim_args += ["-p", f"{name}:={ros_value(value)}"]
     procs: list[subprocess.Popen] = []
     clock = [-math.inf]
     commands = [0]
@@ -137,8 +161,8 @@ def run_once(node: Any, label: str, mode: str, params: list[str], args: argparse
     wall0 = time.monotonic()
     deadline = wall0 + args.timeout
     try:
-        procs.append(start([py, "-m", "dock_sim.sim_node", "--ros-args", "-p",
-                            f"real_time_factor:={args.real_time_factor}"], "sim_node"))
+        procs.append(start([py, "-m", "dock_sim.sim_node", "--ros-args", *sim_args],
+                           "sim_node"))
         procs.append(start([py, "-m", "dock_controller.controller_node", "--ros-args",
                             *ctl_args], "controller_node"))
         procs.append(start([py, "-m", "dock_tools.cli", "record", "-o", str(bag)], "recorder"))
@@ -164,17 +188,22 @@ def run_once(node: Any, label: str, mode: str, params: list[str], args: argparse
         client = node.create_client(StartScenario, topics.START_SCENARIO)
         while not client.wait_for_service(timeout_sec=0.2):
             check("waiting for /dock/start_scenario")
-        while commands[0] == 0:
+        # lock-step: the simulation waits for the scenario, the controller for samples
+        while commands[0] == 0 and not lockstep:
             rclpy.spin_once(node, timeout_sec=0.1)
             check("waiting for the first DamperCommand")
         node.destroy_subscription(cmd_sub)
         subs.remove(cmd_sub)
-        # controller_node + recorder on the encoders; the recorder alone on /joint_states
+        # controller_node + recorder on the encoders (lock-step: on the odometry and the
+        # damper state too); the recorder alone on /joint_states
+        both = 2 if lockstep else 1
         while (node.count_subscribers(topics.ENCODER_GYRO_X) < 2
                or node.count_subscribers(topics.JOINT_STATES) < 1
-               or node.count_subscribers(topics.BASE_ODOM) < 1):
+               or node.count_subscribers(topics.BASE_ODOM) < both
+               or node.count_subscribers(topics.DAMPER_STATE) < both
+               or node.count_publishers(topics.DAMPER_COMMAND) < 1):
             rclpy.spin_once(node, timeout_sec=0.1)
-            check("waiting for the recorder to subscribe")
+            check("waiting for the controller and the recorder to subscribe")
         time.sleep(1.0)  # it discovers the remaining topics on its next poll
         if args.scenario == "docking":
             request = StartScenario.Request(scenario="docking", mode="damping1")
@@ -218,10 +247,12 @@ def _labels(args: argparse.Namespace) -> list[tuple[str, str, list[str]]]:
 
 
 def main(args: argparse.Namespace) -> int:
-    for item in args.set:
-        if "=" not in item:
-            print(f"dock evaluate: --set needs NAME=VALUE, got {item!r}", file=sys.stderr)
-            return 2
+    for flag, items in (("--set", args.set), ("--sim-set", args.sim_set)):
+        for item in items:
+            if "=" not in item:
+                print(f"dock evaluate: {flag} needs NAME=VALUE, got {item!r}",
+                      file=sys.stderr)
+                return 2
     runs = _labels(args)
     root = Path(os.environ.get("DOCK_ROOT") or Path.cwd())
     out = Path(args.output) if args.output else root / "out" / "evaluate" / args.scenario
@@ -254,8 +285,13 @@ def main(args: argparse.Namespace) -> int:
             r.update(mode=mode, parameters=params, bag=str(bag),
                      wall_s=round(time.monotonic() - wall, 2),
                      achieved_real_time_factor=round(args.duration / sim_wall, 2)
-                     if sim_wall > 0 else None, paper_units=ev.to_paper(r))
+                     if sim_wall > 0 else None, paper_units=ev.to_paper(r),
+                     lockstep_timeouts=_lockstep_timeouts(out / "logs" / bag.name))
             results[label] = r
+            if r["lockstep_timeouts"]:
+                print(f"[{label}] WARNING: {r['lockstep_timeouts']} lock-step timeouts "
+                      "(the controller did not answer in time): not reproducible",
+                      file=sys.stderr, flush=True)
             print(f"[{label}] done in {r['wall_s']:.1f} s wall "
                   f"(x{r['achieved_real_time_factor']} real time), {r['samples']} samples",
                   flush=True)
@@ -267,16 +303,24 @@ def main(args: argparse.Namespace) -> int:
         rclpy.try_shutdown()
 
     table = ev.markdown_table(results, docking=args.scenario == "docking")
-    title = (f"# dock evaluate: {args.scenario}, {args.duration:g} s simulated, "
-             f"real_time_factor {args.real_time_factor:g}\n")
+    pace = ("lock-step (reproducible)" if args.step_mode == "lockstep"
+            else f"free, real_time_factor {args.real_time_factor:g}")
+    title = f"# dock evaluate: {args.scenario}, {args.duration:g} s simulated, {pace}\n"
     if args.set:
         title += f"\nController parameters: {' '.join(args.set)}\n"
+    if args.sim_set:
+        title += f"\nsim_node parameters: {' '.join(args.sim_set)}\n"
     text = title + "\n" + table + "\n"
+    late = {k: r["lockstep_timeouts"] for k, r in results.items() if r["lockstep_timeouts"]}
+    if late:
+        text += ("\nNot reproducible (lock-step timeouts): "
+                 + ", ".join(f"{k} ×{n}" for k, n in late.items()) + "\n")
     if failed:
         text += "\nFailed runs:\n" + "".join(f"- {k}: {v}\n" for k, v in failed.items())
     (out / "evaluation.md").write_text(text)
     doc = {"scenario": args.scenario, "duration_s": args.duration,
-           "real_time_factor": args.real_time_factor, "units": "SI (rad, m, s, J, N)",
+           "real_time_factor": args.real_time_factor, "step_mode": args.step_mode,
+           "sim_parameters": args.sim_set, "units": "SI (rad, m, s, J, N)",
            "sweep": args.sweep, "runs": results, "failed": failed,
            "wall_s": round(time.monotonic() - total, 2)}
     (out / "evaluation.json").write_text(json.dumps(doc, indent=2, default=_json) + "\n")
@@ -288,6 +332,14 @@ def main(args: argparse.Namespace) -> int:
     print(f"written: {out / 'evaluation.md'}, {out / 'evaluation.json'}; bags in "
           f"{out / 'bags'}; total {doc['wall_s']:.1f} s wall")
     return 1 if failed else 0
+
+
+def _lockstep_timeouts(logs: Path) -> int:
+    """Silences of the controller that sim_node logged (each breaks reproducibility)."""
+    log = logs / "sim_node.log"
+    if not log.exists():
+        return 0
+    return log.read_text(errors="replace").count("lockstep: no DamperCommand")
 
 
 def _json(x: Any) -> Any:
