@@ -20,6 +20,7 @@ import pytest
 
 from dock_controller import closed_loop
 from dock_controller.controller_node import PARAMETERS
+from dock_sim import layout as L
 
 FAST_CAPTURE = ["collision_rate_threshold=[0.5,0.5,0.5,0.1]", "hold_time=0.05",
                 "lock_rate_threshold=[0.05,0.05,0.05,0.01]"]
@@ -53,7 +54,7 @@ def test_energy_bounded_by_the_pulse_work_and_the_capture_holds() -> None:
     assert r["locked"] and r["capture_s"] is not None and r["capture_s"] < 3.0
     # energy balance: the dampers and locks cannot take more than the pulse put in
     # (the load's work, integrated by the model beside the state)
-    work = float(result.state[-1, 22])
+    work = float(result.state[-1, L.I_WORK])
     assert 0.0 < r["energy_total_j"] <= work * (1 + 1e-6)
     assert result.lock[-1].all() and (result.lock_state[-1] == 2).all()
 

@@ -171,9 +171,11 @@ def main(args: argparse.Namespace) -> int:
 def _write_csv(path: str, result: Any) -> None:
     import numpy as np
 
+    from dock_sim import layout as L
+
     s = result.state
     header = ["t", "x4", "x5", "x6", "x10", "y4", "y5", "y6", "y10", "c_x", "c_y", "c_z",
               "c_s", "lock_x", "lock_y", "lock_z", "lock_s"]
-    data = np.column_stack([result.t, s[:, [4, 5, 6, 10]], s[:, [14, 15, 16, 20]],
+    data = np.column_stack([result.t, s[:, L.JOINT_X], s[:, L.JOINT_Y],
                             result.damping, result.lock.astype(int)])
     np.savetxt(path, data, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
