@@ -101,3 +101,13 @@ def test_bad_input_is_one_line_naming_the_field(args: list[str], field: str) -> 
     assert "Traceback" not in out.stderr
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and field in lines[0], out.stderr
+
+
+def test_run_many_gives_what_run_gives() -> None:
+    plant = closed_loop.PlantSettings(encoder_noise_std=1e-5, noise_seed=2)
+    jobs = [closed_loop.Job(mode, _values(), 0.5, plant) for mode in ("skyhook", "balance")]
+    many = closed_loop.run_many(jobs, processes=2)
+    for job, (result, metrics) in zip(jobs, many, strict=True):
+        alone = closed_loop.run(job.mode, job.controller, job.duration, job.plant)
+        np.testing.assert_array_equal(result.damping, alone.damping)
+        assert metrics is not None and metrics["samples"] == 50

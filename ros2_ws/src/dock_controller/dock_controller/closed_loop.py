@@ -21,13 +21,15 @@ dampers starting at sim_node's default damping) and ``docking`` (Section 6 in mo
 
 API: :class:`PlantSettings` (the sim_node side), :func:`run` → :class:`LoopResult`
 (arrays by tick), :meth:`LoopResult.run_data` → dock_tools' RunData for the
-``dock evaluate`` metrics (:func:`evaluate`).
+``dock evaluate`` metrics (:func:`evaluate`); :func:`run_many` runs a list of
+:class:`Job` on worker processes (one per core by default), for searches and
+robustness studies.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -258,3 +260,33 @@ def evaluate(result: LoopResult, duration: float) -> dict[str, Any]:
     r["paper_units"] = ev.to_paper(r)
     r["integrator_status"] = result.status
     return r
+
+
+@dataclass(frozen=True)
+class Job:
+    """One closed-loop run for :func:`run_many`."""
+
+    mode: str
+    controller: Mapping[str, Any]
+    duration: float
+    plant: PlantSettings = field(default_factory=PlantSettings)
+    metrics: bool = True  #: also compute the dock evaluate metrics (in the worker)
+
+
+def _run_job(job: Job) -> tuple[LoopResult, dict[str, Any] | None]:
+    result = run(job.mode, job.controller, job.duration, job.plant)
+    return result, evaluate(result, job.duration) if job.metrics else None
+
+
+def run_many(jobs: Sequence[Job], processes: int | None = None
+             ) -> list[tuple[LoopResult, dict[str, Any] | None]]:
+    """Run every job, in order of the list, on ``processes`` worker processes (default:
+    one per core; 1: in this process). Returns (result, metrics or None) per job."""
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    n = processes or os.cpu_count() or 1
+    if n <= 1 or len(jobs) <= 1:
+        return [_run_job(job) for job in jobs]
+    with ProcessPoolExecutor(max_workers=min(n, len(jobs))) as pool:
+        return list(pool.map(_run_job, jobs))

@@ -47,6 +47,8 @@ DRAIN_S = 1.5
 #: sim_node's lockstep_timeout here: a live controller on a loaded machine must never
 #: be skipped (a timeout makes the run depend on timing; counted and reported).
 LOCKSTEP_TIMEOUT_S = 10.0
+#: Lock-step: wall time the recorder gets to catch up while sim_node waits [s].
+LOCKSTEP_DRAIN_S = 3.0
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -225,11 +227,21 @@ def run_once(node: Any, label: str, mode: str, params: list[str], args: argparse
     finally:
         for s in subs:
             node.destroy_subscription(s)
-        # sim_node and controller first; the recorder gets what is still in flight
-        _stop(procs[:2])
-        if len(procs) > 2:
-            time.sleep(DRAIN_S)
-        _stop(procs[2:])
+        if lockstep:
+            # the controller first: sim_node then waits at its next tick, alive, so the
+            # recorder receives every sample up to there (an exiting publisher takes
+            # the samples not yet delivered with it); then the recorder, then sim_node
+            _stop(procs[1:2])
+            if len(procs) > 2:
+                time.sleep(LOCKSTEP_DRAIN_S)
+            _stop(procs[2:])
+            _stop(procs[:1])
+        else:
+            # sim_node and controller first; the recorder gets what is still in flight
+            _stop(procs[:2])
+            if len(procs) > 2:
+                time.sleep(DRAIN_S)
+            _stop(procs[2:])
     return bag, t0, sim_wall
 
 
