@@ -194,6 +194,11 @@ class ControllerCore:
             self._lock_feedback = codes == LOCK_ENGAGED
             self._feedback_arrival = now
 
+    @property
+    def lock_feedback(self) -> NDArray[np.bool_] | None:
+        """The latest lock feedback (True = engaged), None if none."""
+        return self._lock_feedback
+
     def clear_lock_feedback(self) -> None:
         """Forget the lock feedback (a host that stopped receiving it)."""
         self._lock_feedback = None

@@ -485,8 +485,8 @@ class ControllerNode(Node):
             ("base_rate", "unused" if self._sub_odom is None else
              "fresh" if core.base_rate(now) is not None else "missing"),
             ("lock_feedback", "not monitored" if not core.wants_lock_feedback else
-             "none" if core._lock_feedback is None else
-             " ".join(str(bool(b)).lower() for b in core._lock_feedback)),
+             "none" if core.lock_feedback is None else
+             " ".join(str(bool(b)).lower() for b in core.lock_feedback)),
             ("transitions", str(len(seq.transitions))),
         )]
         msg = DiagnosticArray(status=[status])

@@ -136,7 +136,12 @@ def main(args: argparse.Namespace) -> int:
         if args.scenario not in closed_loop.SCENARIOS:
             raise InputError(f"--scenario: {args.scenario!r} has no closed loop; use "
                              f"{' or '.join(closed_loop.SCENARIOS)}")
-        values, items = controller_settings(args.controller, args.set)
+        given = [item.split("=", 1)[0].strip() for item in args.set]
+        if not (math.isfinite(args.sensor_rate) and args.sensor_rate > 0):
+            raise InputError(f"--sensor-rate: must be finite and > 0, got {args.sensor_rate}")
+        defaults = [] if "sensor_period" in given else [f"sensor_period={1 / args.sensor_rate}"]
+        values, _ = controller_settings(args.controller, defaults + args.set)
+        items = list(args.set)
         duration = 10.0 if args.duration is None else args.duration
         if not (math.isfinite(duration) and duration > 0):
             raise InputError(f"--duration: must be finite and > 0, got {duration}")
