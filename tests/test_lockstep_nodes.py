@@ -6,8 +6,8 @@
   the closed loop drives, and the two printed tables are identical;
 - the offline loop (dock_controller.closed_loop) with the same settings gives the same
   command sequence as the node run (from its bag) and the same capture time;
-- a controller that falls silent: sim_node goes on after lockstep_timeout with the
-  last command held and says so with a WARN on /diagnostics.
+- a controller that falls silent: sim_node goes on after lockstep_timeout (changed at
+  run time) with the last command held and says so with a WARN on /diagnostics.
 """
 
 from __future__ import annotations
@@ -26,7 +26,9 @@ import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from mcap.reader import make_reader
+from rcl_interfaces.srv import SetParameters
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
@@ -161,6 +163,14 @@ class Probe:
         self.spin_until(future.done, 30.0, "StartScenario")
         return future.result()
 
+    def set_sim_parameter(self, name: str, value: float) -> bool:
+        client = self.node.create_client(SetParameters, "/sim_node/set_parameters")
+        assert client.wait_for_service(timeout_sec=30.0)
+        future = client.call_async(SetParameters.Request(
+            parameters=[Parameter(name, value=value).to_parameter_msg()]))
+        self.spin_until(future.done, 30.0, f"setting {name}")
+        return bool(future.result().results[0].successful)
+
     def close(self) -> None:
         self.executor.shutdown()
         self.node.destroy_node()
@@ -171,7 +181,7 @@ def test_silent_controller_times_out_holds_the_last_command_and_warns(
         spawn: Callable[..., Any]) -> None:
     py = sys.executable
     sim = spawn([py, "-m", "dock_sim.sim_node", "--ros-args", "-p", "step_mode:=lockstep",
-                 "-p", "lockstep_timeout:=1.5", "-p", "real_time_factor:=0.0"])
+                 "-p", "lockstep_timeout:=10.0", "-p", "real_time_factor:=0.0"])
     ctl = spawn([py, "-m", "dock_controller.controller_node", "--ros-args", "-p",
                  "use_sim_time:=true", "-p", "step_mode:=lockstep", "-p",
                  "mode:=skyhook_on_off"])
@@ -187,13 +197,16 @@ def test_silent_controller_times_out_holds_the_last_command_and_warns(
         assert probe.start().success
         probe.spin_until(lambda: probe.clock >= 0.5, 60.0, "0.5 s of simulated time")
         assert not probe.warnings
-        ctl.popen.send_signal(signal.SIGKILL)  # the controller falls silent
+        # a live controller on a loaded machine was never skipped (10 s); now a short
+        # timeout (set at run time), and the controller falls silent
+        assert probe.set_sim_parameter("lockstep_timeout", 0.5)
+        ctl.popen.send_signal(signal.SIGKILL)
         ctl.popen.wait(timeout=10)
         time.sleep(0.2)
         probe.executor.spin_once(timeout_sec=0.05)
         last = probe.commands[-1]
         t_silent = probe.clock
-        probe.spin_until(lambda: probe.clock >= t_silent + 0.03, 15.0,
+        probe.spin_until(lambda: probe.clock >= t_silent + 0.03, 20.0,
                          "ticks after the controller fell silent")
         probe.spin_until(lambda: any("lockstep" in w for w in probe.warnings), 5.0,
                          "the WARN on /diagnostics")

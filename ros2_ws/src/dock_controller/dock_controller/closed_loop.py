@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from dock_controller.controller_core import ControllerCore
+from dock_controller.controller_core import ControllerCore, stamp_seconds
 from dock_sim import layout as L
 from dock_sim.attitude import to_body
 from dock_sim.devices import DeviceSimulator
@@ -212,9 +212,10 @@ def run(mode: str, controller: Mapping[str, Any], duration: float,
     k_done = 0
     for k in range(n):
         t_prev = k * dt
-        t = (k + 1) * dt
+        t_sim = (k + 1) * dt
+        t = stamp_seconds(round(t_sim * 1e9))  # the stamp as the node's messages carry it
         v_target = sim.state[L.TARGET_VEL].copy() if docking is not None else None
-        dev.advance(t)
+        dev.advance(t_sim)
         if not sim.ok:
             break
         s = sim.state
@@ -243,7 +244,7 @@ def run(mode: str, controller: Mapping[str, Any], duration: float,
         if docking is not None:  # contact force on the plate: -m_t·Δv_t/dt
             out_f[k] = -docking.target_mass * (s[L.TARGET_VEL] - v_target) / dt
         else:
-            w = mean_wrench(load, t_prev, t)
+            w = mean_wrench(load, t_prev, t_sim)
             out_f[k] = 0.0 if w is None else w[:3]
         k_done = k + 1
     sl = slice(0, k_done)

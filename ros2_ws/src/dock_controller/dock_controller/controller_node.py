@@ -64,12 +64,17 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
 from dock_controller.capture_sequence import Phase, SequenceParameters
 from dock_controller.control_laws import CRITICAL_DAMPING, MODES, LawParameters
-from dock_controller.controller_core import ControllerCore, CoreCommand, sequence_parameters
+from dock_controller.controller_core import (
+    ControllerCore,
+    CoreCommand,
+    sequence_parameters,
+    stamp_seconds,
+)
 from dock_msgs.msg import DamperCommand, DamperState, EncoderReading, LinearDisplacement
 from dock_sim import topics
 from dock_sim.parameters import MR_DAMPING_MAX, MR_DAMPING_OFF, STIFFNESS_TABLE6
@@ -85,8 +90,11 @@ controller that falls behind must act on fresh data, not work through a backlog 
 at real_time_factor 5). Lost samples are what the rate estimator's stamps handle."""
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 DIAGNOSTICS_PERIOD_S = 1.0
-LOCKSTEP_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-"""Lock-step inputs: reliable, every sample is answered (the simulation waits for it)."""
+LOCKSTEP_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""Lock-step inputs: reliable, every sample is answered (the simulation waits for it);
+transient local like sim_node's lock-step publishers, so that samples sent just before
+the match still arrive (needs a sim_node in step_mode lockstep)."""
 
 DEFAULT_MODE = "lyapunov"
 _SEQ = SequenceParameters()
@@ -399,7 +407,7 @@ class ControllerNode(Node):
         if s < 0 or s == self._answered or any(v != s for v in self._stamps):
             return
         self._answered = s
-        t = s * 1e-9
+        t = stamp_seconds(s)
         before = self._core.phase
         self._core.watchdog(t)
         cmd = self._core.tick(t)
@@ -455,7 +463,7 @@ class ControllerNode(Node):
     def _publish_diagnostics(self) -> None:
         core, mode = self._core, self._p["mode"]
         seq = core.sequence
-        now = self._answered * 1e-9 if self._lockstep else self._wall()
+        now = stamp_seconds(self._answered) if self._lockstep else self._wall()
         status = DiagnosticStatus(name=f"{NODE_NAME}: capture sequence",
                                   hardware_id="dock_controller")
         base_missing = core.uses_base_rate and core.base_rate(now) is None
@@ -496,7 +504,7 @@ class ControllerNode(Node):
     # ----------------------------------------------------------------- services
     def _on_release(self, request: Trigger.Request, response: Trigger.Response) -> Any:
         before = self._core.phase
-        now = self._answered * 1e-9 if self._lockstep else self._wall()
+        now = stamp_seconds(self._answered) if self._lockstep else self._wall()
         response.success, response.message, cmd = self._core.release(now)
         if cmd is not None:  # the locks open now
             self._publish(cmd)

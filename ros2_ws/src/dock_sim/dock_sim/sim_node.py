@@ -167,6 +167,10 @@ DIAGNOSTICS_PERIOD_S = 1.0
 MIN_TIMER_PERIOD_S = 1e-3
 
 SENSOR_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+#: lockstep: the samples of a tick also reach a reader matched just after they went out
+#: (the controller waits for every one of them; a lost first sample would stall the tick)
+LOCKSTEP_SENSOR_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
 STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 EVENT_QOS = QoSProfile(
     depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
@@ -652,16 +656,17 @@ class SimNode(Node):
         self._last_step_wall = -math.inf
         self._build_messages()
 
-        self._pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, SENSOR_QOS)
-        self._pub_enc = [self.create_publisher(EncoderReading, name, SENSOR_QOS)
+        qos = LOCKSTEP_SENSOR_QOS if self._lockstep else SENSOR_QOS
+        self._pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, qos)
+        self._pub_enc = [self.create_publisher(EncoderReading, name, qos)
                          for name in topics.ENCODERS]
         self._pub_disp = self.create_publisher(LinearDisplacement, topics.SLIDE_DISPLACEMENT,
-                                               SENSOR_QOS)
-        self._pub_joints = self.create_publisher(JointState, topics.JOINT_STATES, SENSOR_QOS)
-        self._pub_odom = self.create_publisher(Odometry, topics.BASE_ODOM, SENSOR_QOS)
-        self._pub_target = self.create_publisher(Odometry, TARGET_ODOM, SENSOR_QOS)
-        self._pub_load = self.create_publisher(WrenchStamped, topics.LOAD, SENSOR_QOS)
-        self._pub_damper = self.create_publisher(DamperState, topics.DAMPER_STATE, SENSOR_QOS)
+                                               qos)
+        self._pub_joints = self.create_publisher(JointState, topics.JOINT_STATES, qos)
+        self._pub_odom = self.create_publisher(Odometry, topics.BASE_ODOM, qos)
+        self._pub_target = self.create_publisher(Odometry, TARGET_ODOM, qos)
+        self._pub_load = self.create_publisher(WrenchStamped, topics.LOAD, qos)
+        self._pub_damper = self.create_publisher(DamperState, topics.DAMPER_STATE, qos)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STATE_QOS)
         self._pub_event = self.create_publisher(ScenarioEvent, topics.SCENARIO_EVENT, EVENT_QOS)
         self.create_subscription(DamperCommand, topics.DAMPER_COMMAND, self._on_damper_command,
@@ -975,6 +980,9 @@ class SimNode(Node):
     # ----------------------------------------------------------------- parameters
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         problem = validate_parameters({p.name: p.value for p in params}, self._p)
+        if problem is None and any(p.name == "step_mode" and p.value != self._p["step_mode"]
+                                   for p in params):
+            problem = "step_mode: fixed at start-up (restart the node to change it)"
         if problem is not None:
             self.get_logger().warning(f"parameter change refused: {problem}")
             return SetParametersResult(successful=False, reason=problem)
@@ -985,6 +993,9 @@ class SimNode(Node):
         for p in params:
             if p.name in PARAMETER_SPECS:
                 self._p[p.name] = p.value
+        if "lockstep_timeout" in changed:
+            self._gate.timeout = float(self._p["lockstep_timeout"])
+            self._schedule_ticks()
         if "stiffness" in changed:
             self._sim.set_stiffness(self._p["stiffness"])
         if "damping" in changed:
