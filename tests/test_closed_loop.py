@@ -80,7 +80,7 @@ def test_help_lists_every_controller_parameter_with_units() -> None:
     out = _dock("--help")
     assert out.returncode == 0
     for p in PARAMETERS:
-        if p.name not in ("rate", "step_mode"):
+        if p.name not in ("rate", "step_mode", "mode"):
             assert f"  {p.name} (default" in out.stdout, p.name
     assert "[rad/s] x3, [m/s]" in out.stdout and "[s]" in out.stdout
 

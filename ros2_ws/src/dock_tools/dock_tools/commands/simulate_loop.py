@@ -26,8 +26,9 @@ def _specs() -> tuple[Any, ...]:
     return PARAMETERS
 
 
-#: Parameters of controller_node that a host sets, not a user of the offline loop.
-HOST_ONLY = ("rate", "step_mode")
+#: Parameters of controller_node that a host sets, not a user of the offline loop
+#: (the mode is --controller).
+HOST_ONLY = ("rate", "step_mode", "mode")
 
 
 def parameter_help() -> str:
@@ -56,15 +57,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "or docking; default duration 10 s)")
     g.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="a controller parameter (see the list below), repeatable")
-    g.add_argument("--noise-seed", type=int, default=0,
+    g.add_argument("--noise-seed", type=int, default=0, metavar="SEED",
                    help="seed of the sensor noise generators (default 0)")
-    g.add_argument("--encoder-noise-std", type=float, default=0.0,
+    g.add_argument("--encoder-noise-std", type=float, default=0.0, metavar="RAD",
                    help="encoder noise before quantisation [rad] (default 0)")
-    g.add_argument("--displacement-noise-std", type=float, default=0.0,
+    g.add_argument("--displacement-noise-std", type=float, default=0.0, metavar="M",
                    help="Slide-Z sensor noise before quantisation [m] (default 0)")
-    g.add_argument("--encoder-counts-per-revolution", type=int, default=None,
+    g.add_argument("--encoder-counts-per-revolution", type=int, default=None, metavar="N",
                    help="gyro encoder resolution [counts/rev] (default 2^17)")
-    g.add_argument("--sensor-rate", type=float, default=100.0,
+    g.add_argument("--sensor-rate", type=float, default=100.0, metavar="HZ",
                    help="sensor and control rate [Hz] (default 100)")
     p.formatter_class = argparse.RawDescriptionHelpFormatter
     p.epilog = parameter_help()
@@ -114,13 +115,13 @@ def controller_settings(mode: str, items: list[str]) -> tuple[dict[str, Any], li
         name, text = item.split("=", 1)
         name = name.strip()
         spec = PARAMETER_SPECS.get(name)
+        if name == "mode":
+            raise InputError("--set: give the mode with --controller")
         if spec is None or name in HOST_ONLY:
             close = difflib.get_close_matches(name, list(PARAMETER_SPECS), n=1)
             hint = f" (did you mean {close[0]}?)" if close else ""
             raise InputError(f"--set: unknown controller parameter {name!r}{hint}; "
                              "see dock simulate --help")
-        if name == "mode":
-            raise InputError("--set: give the mode with --controller")
         changed[name] = _value(spec, text)
     problem = validate_parameters(changed, values)
     if problem is not None:
