@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 
 from dock_controller import closed_loop
-from dock_controller.controller_node import PARAMETERS
+from dock_controller.controller_settings import PARAMETERS
 
 
 def offline(duration: float) -> float:

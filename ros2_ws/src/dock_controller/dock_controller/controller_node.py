@@ -47,41 +47,33 @@ Run: ``ros2 run dock_controller controller_node --ros-args -p use_sim_time:=true
 from __future__ import annotations
 
 import math
-import signal
 import sys
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
-from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
-from dock_controller.capture_sequence import Phase, SequenceParameters
-from dock_controller.control_laws import CRITICAL_DAMPING, MODES, LawParameters
-from dock_controller.controller_core import (
-    ControllerCore,
-    CoreCommand,
-    sequence_parameters,
-    stamp_seconds,
+from dock_common import topics
+from dock_common.node import DockNode
+from dock_common.node import main as run_node
+from dock_common.stamps import seconds
+from dock_controller.capture_sequence import Phase
+from dock_controller.controller_core import ControllerCore, CoreCommand, stamp_seconds
+from dock_controller.controller_settings import (
+    NODE_NAME,
+    PARAMETERS,
+    ControllerSettings,
+    format_values,
 )
 from dock_msgs.msg import DamperCommand, DamperState, EncoderReading, LinearDisplacement
-from dock_sim import topics
-from dock_sim.parameters import MR_DAMPING_MAX, MR_DAMPING_OFF, STIFFNESS_TABLE6
 
-NODE_NAME = "controller_node"
 RELEASE_LOCKS = topics.RELEASE_LOCKS
-"""std_srvs/srv/Trigger: release the clutches and the brake (to move into topics.py)."""
+"""std_srvs/srv/Trigger: release the clutches and the brake."""
 
 SENSOR_QOS = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
 """Sensor subscriptions keep only the newest samples (ROS sensor-data profile): a
@@ -96,199 +88,16 @@ LOCKSTEP_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
 transient local like sim_node's lock-step publishers, so that samples sent just before
 the match still arrive (needs a sim_node in step_mode lockstep)."""
 
-DEFAULT_MODE = "lyapunov"
-_SEQ = SequenceParameters()
-_LAW = LawParameters()
-
-
-# --------------------------------------------------------------------------- parameters
-Check = Callable[[Any], str | None]
-
-
-def _vector(lo: float = 0.0, hi: float = math.inf, *, strict: bool = False) -> Check:
-    def check(value: Any) -> str | None:
-        v = list(value)
-        if len(v) != 4:
-            return f"needs exactly 4 values (Gyro-X, Gyro-Y, Gyro-Z, Slide-Z), got {len(v)}"
-        if not all(math.isfinite(x) for x in v):
-            return f"values must be finite, got {v}"
-        if any(x < lo or (strict and x == lo) or x > hi for x in v):
-            return f"values must be {'>' if strict else '>='} {lo:g}" + (
-                f" and <= {hi:g}" if math.isfinite(hi) else "") + f", got {v}"
-        return None
-
-    return check
-
-
-def _in_mr_range(value: Any) -> str | None:
-    problem = _vector()(value)
-    if problem is not None:
-        return problem
-    v = np.asarray(value, dtype=float)
-    if np.any(v < MR_DAMPING_OFF * (1 - 1e-12)) or np.any(v > MR_DAMPING_MAX * (1 + 1e-12)):
-        return (f"values must lie in the MR dampers' range [{_fmt(MR_DAMPING_OFF)}] .. "
-                f"[{_fmt(MR_DAMPING_MAX)}], got {v.tolist()}")
-    return None
-
-
-def _scalar(lo: float, hi: float, *, strict_lo: bool = False) -> Check:
-    def check(value: Any) -> str | None:
-        ok = math.isfinite(value) and (value > lo if strict_lo else value >= lo) and value <= hi
-        return None if ok else f"must be in {'(' if strict_lo else '['}{lo:g}, {hi:g}], got {value}"
-
-    return check
-
-
-def _one_of(choices: tuple[str, ...]) -> Check:
-    def check(value: Any) -> str | None:
-        return None if value in choices else f"must be one of {list(choices)}, got {value!r}"
-
-    return check
-
-
-def _fmt(v: Any) -> str:
-    return " ".join(f"{x:.6g}" for x in np.asarray(v, dtype=float).reshape(-1))
-
-
-def _floats(v: Any) -> list[float]:
-    return [float(x) for x in np.asarray(v, dtype=float).reshape(-1)]
-
-
-@dataclass(frozen=True)
-class ParamSpec:
-    """One node parameter: declared once with default, description, range and check."""
-
-    name: str
-    default: Any
-    description: str
-    check: Check | None = None
-    float_range: tuple[float, float] | None = None
-    constraints: str = ""
-
-    def descriptor(self) -> ParameterDescriptor:
-        d = ParameterDescriptor(description=self.description,
-                                additional_constraints=self.constraints)
-        if self.float_range is not None:
-            d.floating_point_range = [FloatingPointRange(
-                from_value=self.float_range[0], to_value=self.float_range[1])]
-        return d
-
-
-ORDER = "order Gyro-X, Gyro-Y, Gyro-Z, Slide-Z"
-MR = "4 values inside [MR_DAMPING_OFF, MR_DAMPING_MAX]"
-
-PARAMETERS: tuple[ParamSpec, ...] = (
-    ParamSpec("mode", DEFAULT_MODE,
-              "Law used in STABILISING: passive_damping1 | passive_damping2 (Table 9) | passive "
-              "(passive_damping) | skyhook | skyhook_on_off (Karnopp 1974) | groundhook "
-              "(Valasek 1997) | balance (Rakheja & Sankar 1985) | lyapunov (Leitmann 1994).",
-              _one_of(MODES), constraints="one of " + ", ".join(MODES)),
-    ParamSpec("rate", 100.0, "Command rate [Hz] on the node's clock (simulated time with "
-              "use_sim_time).", _scalar(1.0, 2000.0), float_range=(1.0, 2000.0)),
-    ParamSpec("stiffness", _floats(STIFFNESS_TABLE6),
-              f"Joint springs K of the linearised model, {ORDER}: [N*m/rad] x3, [N/m]. "
-              "Default Table 6.", _vector(strict=True), constraints="4 finite values > 0"),
-    ParamSpec("passive_damping", _floats(CRITICAL_DAMPING),
-              f"Coefficients of mode 'passive', {ORDER}: [N*m*s/rad] x3, [N*s/m]. Default: "
-              "critical damping of the linearised joints.", _in_mr_range, constraints=MR),
-    ParamSpec("skyhook_gain", _floats(_LAW.skyhook_gain),
-              f"Skyhook gain c_sky, {ORDER}: [N*m*s/rad] x3, [N*s/m]. Default: critical damping.",
-              _vector(), constraints="4 finite values >= 0"),
-    ParamSpec("groundhook_gain", _floats(_LAW.groundhook_gain),
-              f"Groundhook gain c_g, {ORDER}: [N*m*s/rad] x3, [N*s/m]. Default: 25 x critical "
-              "(the base turns back at about 4 % of the Gyro-X/Y rates).",
-              _vector(), constraints="4 finite values >= 0"),
-    ParamSpec("lyapunov_zeta", _LAW.lyapunov_zeta,
-              "Nominal damping ratio of the linearised joint model that sets the Lyapunov "
-              "matrix P (dimensionless).", _scalar(0.0, 1000.0, strict_lo=True),
-              float_range=(0.0, 1000.0)),
-    ParamSpec("collision_rate_threshold", _floats(_SEQ.collision_rate),
-              f"A joint rate above this starts BUFFERING (collision detected), {ORDER}: "
-              "[rad/s] x3, [m/s].", _vector(strict=True), constraints="4 finite values > 0"),
-    ParamSpec("lock_rate_threshold", _floats(_SEQ.lock_rate),
-              f"Every joint rate below this for hold_time starts LOCKING, {ORDER}: [rad/s] x3, "
-              "[m/s]; below collision_rate_threshold.", _vector(strict=True),
-              constraints="4 finite values > 0, below collision_rate_threshold"),
-    ParamSpec("buffer_time", _SEQ.buffer_time,
-              "Time in BUFFERING (off-state damping during the collision) [s].",
-              _scalar(0.0, 10.0), float_range=(0.0, 10.0)),
-    ParamSpec("hold_time", _SEQ.hold_time,
-              "How long every joint rate must stay below lock_rate_threshold before LOCKING "
-              "(and before RELEASED returns to STANDBY) [s].", _scalar(0.0, 60.0),
-              float_range=(0.0, 60.0)),
-    ParamSpec("lock_engage_time", _SEQ.lock_engage_time,
-              "LOCKING -> CAPTURED after this time [s] unless DamperState reports the locks "
-              "engaged earlier.", _scalar(0.0, 10.0), float_range=(0.0, 10.0)),
-    ParamSpec("auto_lock", True,
-              "Engage the clutches and the brake once the joints are at rest (false: stay in "
-              "STABILISING)."),
-    ParamSpec("sensor_timeout", _SEQ.sensor_timeout,
-              "FAILSAFE when a joint sensor has been silent this long [s] (steady clock).",
-              _scalar(0.01, 60.0), float_range=(0.01, 60.0)),
-    ParamSpec("failsafe_damping", _floats(_SEQ.failsafe_damping),
-              f"Damping commanded in FAILSAFE (locks are kept as they were), {ORDER}: "
-              "[N*m*s/rad] x3, [N*s/m]. Default: critical damping of the linearised joints.",
-              _in_mr_range, constraints=MR),
-    ParamSpec("use_base_rate", True,
-              f"Use the base angular rate from {topics.BASE_ODOM} (twist.angular) in the "
-              "skyhook and groundhook laws (false: taken as zero)."),
-    ParamSpec("rate_filter_bandwidth", 10.0,
-              "Bandwidth of the joint rate estimator (Kalman filter) [Hz].",
-              _scalar(0.1, 1000.0), float_range=(0.1, 1000.0)),
-    ParamSpec("sensor_period", 0.01,
-              "Nominal interval of the joint sensor samples [s] (sim_node: 1/sensor_rate); "
-              "sets the rate filter's process noise, and 10 periods are the longest gap the "
-              "filter bridges.", _scalar(1e-4, 1.0), float_range=(1e-4, 1.0)),
-    ParamSpec("step_mode", "free",
-              "free: commands at 'rate' Hz on the node's clock; lockstep: one command per "
-              "sensor sample, sent once every input of a stamp (4 joint sensors, base "
-              "odometry, damper state) is in, for a sim_node with step_mode lockstep (use "
-              "with use_sim_time; sensor_timeout then counts simulated time). Fixed at "
-              "start-up.", _one_of(("free", "lockstep")), constraints="free | lockstep"),
-    ParamSpec("measurement_noise_std", [0.0] * 4,
-              f"Sensor noise besides quantisation, {ORDER}: [rad] x3, [m].",
-              _vector(), constraints="4 finite values >= 0"),
-)
-PARAMETER_SPECS: dict[str, ParamSpec] = {p.name: p for p in PARAMETERS}
-
-
-def validate_parameters(changed: dict[str, Any], current: dict[str, Any]) -> str | None:
-    """Why the changed values cannot be applied on top of current, or None."""
-    for name, value in changed.items():
-        spec = PARAMETER_SPECS.get(name)
-        if spec is None or spec.check is None:
-            continue
-        problem = spec.check(value)
-        if problem is not None:
-            return f"{name}: {problem}"
-    merged = {**current, **changed}
-    try:
-        sequence_parameters(merged)
-    except ValueError as err:
-        return f"lock_rate_threshold/collision_rate_threshold: {err}"
-    return None
-
-
-def _stamp(msg: Any) -> float:
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-
-
 # --------------------------------------------------------------------------- node
-class ControllerNode(Node):
+class ControllerNode(DockNode[ControllerSettings]):
     """Hosts :class:`ControllerCore` on the sensor topics (module docstring)."""
 
     def __init__(self) -> None:
-        super().__init__(NODE_NAME)
-        for p in PARAMETERS:
-            self.declare_parameter(p.name, p.default, p.descriptor())
-        self._p: dict[str, Any] = {p.name: self.get_parameter(p.name).value for p in PARAMETERS}
-        problem = validate_parameters(self._p, {})
-        if problem is not None:
-            raise ValueError(f"invalid parameter {problem}")
-
-        self._lockstep = self._p["step_mode"] == "lockstep"
+        super().__init__(NODE_NAME, PARAMETERS)
+        self._lockstep = self.settings.step_mode == "lockstep"
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._core = ControllerCore(self._p, now=0.0 if self._lockstep else self._wall())
+        self._core = ControllerCore(PARAMETERS.values(self.settings),
+                                    now=0.0 if self._lockstep else self._wall())
         # lock-step: newest stamp [ns] of each input (4 joints, base odometry, damper
         # state) and the stamp last answered
         self._stamps = [-1] * 6
@@ -316,12 +125,10 @@ class ControllerNode(Node):
         self._watchdog_timer = None
         self._schedule()
         self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics, clock=self._steady)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.add_post_set_parameters_callback(self._on_parameters_set)
         pace = ("lockstep: one command per sensor sample" if self._lockstep
-                else f"{self._p['rate']:g} Hz")
+                else f"{self.settings.rate:g} Hz")
         self.get_logger().info(
-            f"controller_node ready: mode {self._p['mode']}, {pace}, phase "
+            f"controller_node ready: mode {self.settings.mode}, {pace}, phase "
             f"{self._core.phase.value}; release service {RELEASE_LOCKS}")
 
     # ----------------------------------------------------------------- set-up helpers
@@ -364,13 +171,13 @@ class ControllerNode(Node):
         self._control_timer = self._watchdog_timer = None
         if self._lockstep:  # the samples drive the ticks
             return
-        period = 1.0 / float(self._p["rate"])
+        period = 1.0 / float(self.settings.rate)
         self._control_timer = self.create_timer(period, self._on_control)
         self._watchdog_timer = self.create_timer(period, self._on_watchdog, clock=self._steady)
 
     # ----------------------------------------------------------------- sensors
     def _input(self, k: int, msg: Any) -> float:
-        t = _stamp(msg)
+        t = seconds(msg)
         if self._lockstep:
             self._stamps[k] = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         return t
@@ -453,7 +260,8 @@ class ControllerNode(Node):
         self._update_subscriptions()
         if ph is Phase.FAILSAFE:
             self.get_logger().warning(
-                f"{text}; commanding failsafe_damping [{_fmt(seq.params.failsafe_damping)}]"
+                f"{text}; commanding failsafe_damping "
+                f"[{format_values(seq.params.failsafe_damping)}]"
                 f" with the locks held as they were {list(seq.locks)}")
         else:
             self.get_logger().info(text)
@@ -461,7 +269,7 @@ class ControllerNode(Node):
 
     # ----------------------------------------------------------------- diagnostics
     def _publish_diagnostics(self) -> None:
-        core, mode = self._core, self._p["mode"]
+        core, mode = self._core, self.settings.mode
         seq = core.sequence
         now = stamp_seconds(self._answered) if self._lockstep else self._wall()
         status = DiagnosticStatus(name=f"{NODE_NAME}: capture sequence",
@@ -484,12 +292,12 @@ class ControllerNode(Node):
         status.values = [KeyValue(key=k, value=v) for k, v in (
             ("phase", seq.phase.value),
             ("mode", mode),
-            ("step_mode", self._p["step_mode"]),
-            ("damping", _fmt(last.damping) if last is not None else ""),
+            ("step_mode", self.settings.step_mode),
+            ("damping", format_values(last.damping) if last is not None else ""),
             ("lock", " ".join(str(b).lower() for b in last.lock) if last is not None else ""),
-            ("joint_positions", _fmt(q)),
-            ("joint_rates", _fmt(qd)),
-            ("sensor_age_s", _fmt(np.minimum(age, 1e9))),
+            ("joint_positions", format_values(q)),
+            ("joint_rates", format_values(qd)),
+            ("sensor_age_s", format_values(np.minimum(age, 1e9))),
             ("base_rate", "unused" if self._sub_odom is None else
              "fresh" if core.base_rate(now) is not None else "missing"),
             ("lock_feedback", "not monitored" if not core.wants_lock_feedback else
@@ -514,55 +322,19 @@ class ControllerNode(Node):
         return response
 
     # ----------------------------------------------------------------- parameters
-    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        problem = validate_parameters({p.name: p.value for p in params}, self._p)
-        if problem is None and any(p.name == "step_mode" and p.value != self._p["step_mode"]
-                                   for p in params):
-            problem = "step_mode: fixed at start-up (restart the node to change it)"
-        if problem is not None:
-            self.get_logger().warning(f"parameter change refused: {problem}")
-            return SetParametersResult(successful=False, reason=problem)
-        return SetParametersResult(successful=True)
-
-    def _on_parameters_set(self, params: list[Parameter]) -> None:
-        changed = {p.name: p.value for p in params if p.name in PARAMETER_SPECS}
-        if not changed:
-            return
-        self._p.update(changed)
-        self._core.configure(changed)
-        if changed.keys() & {"mode", "use_base_rate"}:
+    def on_parameters_changed(self, changed: frozenset[str], before: ControllerSettings) -> None:
+        self._core.configure({name: getattr(self.settings, name) for name in changed})
+        if changed & {"mode", "use_base_rate"}:
             self._update_subscriptions()
         if "rate" in changed:
             self._schedule()
-        self.get_logger().info(f"parameters applied: {sorted(changed)} (mode {self._p['mode']})")
-
-def _ignore_signal(signum: int, frame: object) -> None:
-    """Python-level SIGINT handler: nothing to do, rclpy has shut the context down."""
+        self.get_logger().info(f"parameters applied: {sorted(changed)} (mode {self.settings.mode})")
 
 
 def main(args: list[str] | None = None) -> int:
-    """Entry point: init, spin, clean exit on Ctrl-C or SIGTERM (exit code 0)."""
-    argv = sys.argv if args is None else args
-    signal.signal(signal.SIGINT, _ignore_signal)
-    rclpy.init(args=argv)
-    node = None
-    code = 0
-    try:
-        node = ControllerNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, ParameterException) as err:  # invalid start-up parameters
-        print(f"{NODE_NAME}: {err}", file=sys.stderr)
-        code = 2
-    except Exception:
-        if rclpy.ok():  # a signal can interrupt a publish: that is a clean exit
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    """Entry point: init, spin, clean exit on Ctrl-C or SIGTERM (exit code 0); exit code 2
+    for invalid parameters."""
+    return run_node(ControllerNode, args, name=NODE_NAME, parameters=PARAMETERS)
 
 
 if __name__ == "__main__":
