@@ -23,21 +23,16 @@ from typing import Any
 
 import numpy as np
 import pytest
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from mcap.reader import make_reader
-from rcl_interfaces.srv import SetParameters
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 
+from dock_common import topics
+from dock_common.stamps import seconds
 from dock_controller import closed_loop
 from dock_controller.controller_settings import PARAMETERS
 from dock_msgs.msg import DamperCommand, DamperState
-from dock_msgs.srv import StartScenario
-from dock_common import topics
 
 DURATION = 2.5
 CONTROLLER = ["collision_rate_threshold=[0.5,0.5,0.5,0.1]", "hold_time=0.05",
@@ -122,100 +117,52 @@ def test_offline_loop_gives_the_node_run_commands_and_capture(two_runs: list[Pat
     np.testing.assert_allclose(node["peaks"], off["peaks"], rtol=1e-7)
 
 
-QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-
-
-class Probe:
-    def __init__(self) -> None:
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx)
-        self.node = rclpy.create_node("lockstep_test_probe", context=self.ctx)
-        self.executor = SingleThreadedExecutor(context=self.ctx)
-        self.executor.add_node(self.node)
-        self.clock = 0.0
-        self.commands: list[DamperCommand] = []
-        self.states: list[DamperState] = []
-        self.warnings: list[str] = []
-        self.node.create_subscription(Clock, topics.CLOCK, self._on_clock, QOS)
-        self.node.create_subscription(DamperCommand, topics.DAMPER_COMMAND,
-                                      self.commands.append, QOS)
-        self.node.create_subscription(DamperState, topics.DAMPER_STATE, self.states.append, QOS)
-        self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag, QOS)
-
-    def _on_clock(self, msg: Clock) -> None:
-        self.clock = msg.clock.sec + 1e-9 * msg.clock.nanosec
-
-    def _on_diag(self, msg: DiagnosticArray) -> None:
-        self.warnings += [s.message for s in msg.status
-                          if s.name.startswith("sim_node") and s.level == DiagnosticStatus.WARN]
-
-    def spin_until(self, cond: Callable[[], bool], timeout: float, what: str) -> None:
-        end = time.monotonic() + timeout
-        while not cond():
-            if time.monotonic() > end:
-                raise AssertionError(f"timed out waiting for {what}")
-            self.executor.spin_once(timeout_sec=0.05)
-
-    def start(self) -> Any:
-        client = self.node.create_client(StartScenario, topics.START_SCENARIO)
-        assert client.wait_for_service(timeout_sec=30.0)
-        future = client.call_async(StartScenario.Request(scenario="pulse_6d", reset=True))
-        self.spin_until(future.done, 30.0, "StartScenario")
-        return future.result()
-
-    def set_sim_parameter(self, name: str, value: float) -> bool:
-        client = self.node.create_client(SetParameters, "/sim_node/set_parameters")
-        assert client.wait_for_service(timeout_sec=30.0)
-        future = client.call_async(SetParameters.Request(
-            parameters=[Parameter(name, value=value).to_parameter_msg()]))
-        self.spin_until(future.done, 30.0, f"setting {name}")
-        return bool(future.result().results[0].successful)
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.ctx)
-
-
 def test_silent_controller_times_out_holds_the_last_command_and_warns(
-        spawn: Callable[..., Any]) -> None:
+        spawn: Callable[..., Any], probe: Any) -> None:
     py = sys.executable
     sim = spawn([py, "-m", "dock_sim.sim_node", "--ros-args", "-p", "step_mode:=lockstep",
                  "-p", "lockstep_timeout:=10.0", "-p", "real_time_factor:=0.0"])
     ctl = spawn([py, "-m", "dock_controller.controller_node", "--ros-args", "-p",
                  "use_sim_time:=true", "-p", "step_mode:=lockstep", "-p",
                  "mode:=skyhook_on_off"])
-    probe = Probe()
-    try:
-        sim.wait_for_output("sim_node ready", 60.0, stream="stderr")
-        ctl.wait_for_output("controller_node ready", 60.0, stream="stderr")
-        probe.spin_until(lambda: probe.node.count_subscribers(topics.DAMPER_STATE) >= 2
-                         and probe.node.count_publishers(topics.DAMPER_COMMAND) >= 1,
-                         30.0, "the controller's subscriptions")
-        time.sleep(0.5)
-        assert probe.clock == 0.0  # lock-step holds until the scenario starts
-        assert probe.start().success
-        probe.spin_until(lambda: probe.clock >= 0.5, 60.0, "0.5 s of simulated time")
-        assert not probe.warnings
-        # a live controller on a loaded machine was never skipped (10 s); now a short
-        # timeout (set at run time), and the controller falls silent
-        assert probe.set_sim_parameter("lockstep_timeout", 0.5)
-        ctl.popen.send_signal(signal.SIGKILL)
-        ctl.popen.wait(timeout=10)
-        time.sleep(0.2)
-        probe.executor.spin_once(timeout_sec=0.05)
-        last = probe.commands[-1]
-        t_silent = probe.clock
-        probe.spin_until(lambda: probe.clock >= t_silent + 0.03, 20.0,
-                         "ticks after the controller fell silent")
-        probe.spin_until(lambda: any("lockstep" in w for w in probe.warnings), 5.0,
-                         "the WARN on /diagnostics")
-        held = [s for s in probe.states
-                if s.header.stamp.sec + 1e-9 * s.header.stamp.nanosec > t_silent + 0.015]
-        assert held
-        for s in held:
-            np.testing.assert_array_equal(s.commanded_damping, last.damping)
-        assert "last command held" in next(w for w in probe.warnings if "lockstep" in w)
-        assert "lockstep: no DamperCommand" in sim.stderr()
-    finally:
-        probe.close()
+    clock = probe.listen(Clock, topics.CLOCK)
+    commands = probe.listen(DamperCommand, topics.DAMPER_COMMAND)
+    states = probe.listen(DamperState, topics.DAMPER_STATE)
+    diags = probe.listen(DiagnosticArray, topics.DIAGNOSTICS)
+
+    def warnings() -> list[str]:
+        return [st.message for d in diags for st in d.status
+                if st.name.startswith("sim_node") and st.level == DiagnosticStatus.WARN]
+
+    def now() -> float:
+        return seconds(clock[-1].clock) if clock else 0.0
+
+    sim.wait_for_output("sim_node ready", 60.0, stream="stderr")
+    ctl.wait_for_output("controller_node ready", 60.0, stream="stderr")
+    probe.spin_until(lambda: probe.node.count_subscribers(topics.DAMPER_STATE) >= 2
+                     and probe.node.count_publishers(topics.DAMPER_COMMAND) >= 1,
+                     30.0, "the controller's subscriptions")
+    time.sleep(0.5)
+    probe.executor.spin_once(timeout_sec=0.05)
+    assert not clock  # lock-step holds until the scenario starts
+    assert probe.scenario(scenario="pulse_6d", reset=True).success
+    probe.wait_sim_time(clock, 0.5, 60.0)
+    assert not warnings()
+    # a live controller on a loaded machine was never skipped (10 s); now a short
+    # timeout (set at run time), and the controller falls silent
+    assert probe.set_parameter("lockstep_timeout", 0.5).successful
+    ctl.popen.send_signal(signal.SIGKILL)
+    ctl.popen.wait(timeout=10)
+    time.sleep(0.2)
+    probe.executor.spin_once(timeout_sec=0.05)
+    last = commands[-1]
+    t_silent = now()
+    probe.wait_sim_time(clock, t_silent + 0.03, 20.0)
+    probe.spin_until(lambda: any("lockstep" in w for w in warnings()), 5.0,
+                     "the WARN on /diagnostics")
+    held = [st for st in states if seconds(st) > t_silent + 0.015]
+    assert held
+    for st in held:
+        np.testing.assert_array_equal(st.commanded_damping, last.damping)
+    assert "last command held" in next(w for w in warnings() if "lockstep" in w)
+    assert "lockstep: no DamperCommand" in sim.stderr()
