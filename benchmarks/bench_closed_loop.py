@@ -12,7 +12,7 @@ at sim_node's tolerance, ``--duration`` simulated seconds (default 5).
    timed from the scenario start until /clock passes the duration (what
    ``dock evaluate`` does, with its recorder).
 
-Both give the same commands (tests/test_lockstep_nodes.py); this prints the pace of
+Both give the same commands (tests/graph/test_lockstep_nodes.py); this prints the pace of
 each, median and range over ``--repeat`` runs, and the ratio. Never run from tests.
 """
 
