@@ -12,7 +12,8 @@ Interfaces (SI units and radians):
   while one is running is refused at once (success false, message starting with
   "busy"), it is not queued.
 * service ``/optimize_stiffness/cancel`` (std_srvs/srv/Trigger): asks the running
-  optimisation to stop after its current iteration; its response then carries the best
+  optimisation to stop within about a second (between two chunks of particles of the
+  iteration under way, which is dropped); its response then carries the best
   so far with success false and a message starting with "cancelled".
 * topic ``/optimize_stiffness/progress`` (dock_msgs/msg/OptimizationProgress): one
   message per PSO iteration.
@@ -43,20 +44,24 @@ import numpy as np
 from rcl_interfaces.srv import SetParameters
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidNamespaceException, InvalidNodeNameException
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_services_default
 from rclpy.service_introspection import ServiceIntrospectionState
+from rclpy.validate_namespace import validate_namespace
+from rclpy.validate_node_name import validate_node_name
 from std_srvs.srv import Trigger
 
 from dock_common import topics
 from dock_common.node import DockNode
 from dock_common.node import main as run_node
-from dock_common.params import ParameterSet, integer, one_of, param, scalar, vector
+from dock_common.params import ParameterSet, custom, integer, one_of, param, scalar, vector
 from dock_controller.fitness import (
     DEFAULT_FEASIBILITY_MARGIN,
     DEFAULT_STAGE_ENDS,
     DEFAULT_UPPER_BOUND,
+    MAX_ESTIMATED_STEPS,
     MAX_HORIZON,
     MAX_ITERATIONS,
     MAX_SWARM_SIZE,
@@ -72,7 +77,7 @@ from dock_msgs.srv import OptimizeStiffness
 
 NODE_NAME = "optimizer_node"
 CANCEL_SERVICE = topics.OPTIMIZE_STIFFNESS_CANCEL
-"""std_srvs/srv/Trigger: stop the running optimisation after its current iteration."""
+"""std_srvs/srv/Trigger: stop the running optimisation (within a chunk of particles)."""
 
 
 @dataclass(frozen=True)
@@ -105,14 +110,37 @@ class OptimizerSettings:
         "'refuse' the request or 'warn' in the response message and run.",
         one_of("refuse", "warn"))
     sim_node: str = param(
-        "/sim_node",
-        "Fully qualified name of the sim_node that apply_to_sim updates "
-        "(its <name>/set_parameters service).")
+        "sim_node",
+        "Name of the sim_node that apply_to_sim updates (its <name>/set_parameters "
+        "service); relative names are in this node's namespace.",
+        custom(lambda v: check_node_name(v), "a node name like sim_node or /ns/sim_node"))
+    max_estimated_steps: float = param(
+        MAX_ESTIMATED_STEPS,
+        "Largest estimated integrator work of a request: swarm x iterations x horizon / "
+        "min(1 ms, fastest joint time scale); larger ones are refused (default 1.5e9, "
+        "10 x the paper's search).", scalar(1.0, 1e15))
     apply_timeout: float = param(
         3.0, "How long apply_to_sim waits for the sim_node to answer [s].", scalar(0.1, 60.0))
 
 
 PARAMETERS: ParameterSet[OptimizerSettings] = ParameterSet(OptimizerSettings, node=NODE_NAME)
+
+
+def check_node_name(value: Any) -> str | None:
+    """Why ``value`` is not a node name like 'sim_node', '/sim_node' or '/ns/sim', or None
+    (rclpy's own rules for namespaces and node names; a relative name is resolved in the
+    optimizer's namespace)."""
+    text = str(value)
+    path = text.rstrip("/") if text.startswith("/") else text
+    if not path.lstrip("/"):
+        return f"must be a node name like 'sim_node' or '/sim_node', got {text!r}"
+    namespace, _, name = path.rpartition("/")
+    try:
+        validate_namespace("/" + namespace.lstrip("/") if namespace else "/")
+        validate_node_name(name)
+    except (InvalidNamespaceException, InvalidNodeNameException) as err:
+        return f"{text!r} is not a valid node name: {str(err).splitlines()[0]}"
+    return None
 
 
 def _floats(values: Any) -> list[float]:
@@ -163,7 +191,7 @@ class OptimizerNode(DockNode[OptimizerSettings]):
         response.success = True
         response.message = (f"cancel requested at iteration {self._running.get('iteration', 0)}"
                             f"/{self._running.get('max_iterations', 0)}; the optimisation stops "
-                            "after its current iteration")
+                            "within the current chunk of particles")
         return response
 
     def _on_optimize(
@@ -216,6 +244,7 @@ class OptimizerNode(DockNode[OptimizerSettings]):
                 max_swarm_size=self.settings.max_swarm_size,
                 max_iteration_limit=self.settings.max_iterations_limit,
                 max_horizon=self.settings.max_horizon,
+                max_estimated_steps=self.settings.max_estimated_steps,
                 require_convergence=strict,
             )
         except ValueError as err:
@@ -236,7 +265,10 @@ class OptimizerNode(DockNode[OptimizerSettings]):
         if not report.ok:
             message += f"; warning: {report}"
         if request.apply_to_sim:
-            message += "; " + self._apply_to_sim(result)
+            try:
+                message += "; " + self._apply_to_sim(result)
+            except Exception as err:  # the result is returned whatever happened here
+                message += f"; apply_to_sim failed: {err}"
         self.get_logger().info(message)
         _fill_response(response, result, message)
         return response
@@ -261,8 +293,8 @@ class OptimizerNode(DockNode[OptimizerSettings]):
         """Set the optimum on sim_node; returns a sentence for the response message."""
         if not result.success:
             return "stiffness not applied to sim_node (no optimum)"
-        name = str(self.settings.sim_node).rstrip("/") or "/sim_node"
-        service = f"{name}/set_parameters"
+        name = str(self.settings.sim_node).rstrip("/") or "sim_node"
+        service = self.resolve_service_name(f"{name}/set_parameters")
         timeout = float(self.settings.apply_timeout)
         client = self._sim_clients.get(service)
         if client is None:

@@ -51,6 +51,8 @@ sim_node:
     # lockstep: wall seconds to wait for the command of a tick; then the tick goes ahead with
     # the last command held and a WARN on /diagnostics.
     lockstep_timeout: 1.0
+    # Rate [Hz] of simulated time of /dock/markers and /tf (0 = off).
+    marker_rate: 30.0
     # Scenario started at t = 0 (demos): '' (none), 'pulse_6d', 'custom' (= the Section 5.1
     # pulse) or 'unidirectional:<axis>' with axis fx..mz.
     autostart_scenario: ''

@@ -20,6 +20,7 @@ from dock_common.paper_tables import (
     UNIDIRECTIONAL_MAGNITUDE,
 )
 from dock_sim.docking import MODES
+from dock_sim.limits import check_load
 from dock_sim.loads import AXES, LoadSchedule
 
 SCENARIOS = ("pulse_6d", "unidirectional", "custom", "docking")
@@ -41,6 +42,15 @@ class ScenarioSpec:
     torque: tuple[float, float, float]
     duration: float
     mode: str = ""  # docking only: a key of dock_sim.docking.MODES
+
+    def __post_init__(self) -> None:
+        """The load limits of :mod:`dock_sim.limits` (finite, within 10 kN / 10 kN·m,
+        10 µs to 1 h); a pulse_6d or unidirectional load names its ``magnitude``."""
+        problem = None if self.docking else check_load(self.force, self.torque, self.duration)
+        if problem is not None and self.name != "custom" and not problem.startswith("duration"):
+            problem = f"magnitude: gives {problem}"
+        if problem is not None:
+            raise ScenarioError(problem)
 
     @property
     def docking(self) -> bool:

@@ -113,6 +113,7 @@ from dock_sim.sim_settings import (
 )
 from dock_sim.simulation import Simulator
 from dock_sim.tick_wrench import contact_wrench, mean_wrench
+from dock_sim.viz_publisher import VizPublisher
 
 #: With real_time_factor 0, ticks run back to back for this long [s] of wall time
 #: before control returns to the executor (services and subscriptions).
@@ -163,6 +164,7 @@ class SimNode(DockNode[SimSettings]):
         self._energy_offset = 0.0
         self._failure_logged = False
         self._lock_logged = False
+        self._refused_commands = 0  # DamperCommands refused since start
         self._max_sin_x2 = 0.0  # max |sin x2| since the last diagnostics report
         self._docking: DockingSession | None = None  # set while the docking model runs
         self._msgs = TickMessages()
@@ -183,6 +185,7 @@ class SimNode(DockNode[SimSettings]):
         self._pub_damper = pub(DamperState, topics.DAMPER_STATE, qos)
         self._pub_diag = pub(DiagnosticArray, topics.DIAGNOSTICS, STATE_QOS)
         self._pub_event = pub(ScenarioEvent, topics.SCENARIO_EVENT, EVENT_QOS)
+        self._viz = VizPublisher(self, self._sim.mechanism)  # markers, TF, URDF
         self.create_subscription(DamperCommand, topics.DAMPER_COMMAND, self._on_damper_command,
                                  STATE_QOS)
         srv = self.create_service(StartScenario, topics.START_SCENARIO, self._on_start_scenario)
@@ -336,6 +339,10 @@ class SimNode(DockNode[SimSettings]):
         self._pub_load.publish(m.load)
         m.fill_damper_state(s, stamp, self._dev, self._sim, self._energy_offset)
         self._pub_damper.publish(m.damper)
+        self._viz.publish(t, s, self._sim.mechanism, rate=self.settings.marker_rate,
+                          scenario=self._docking.scenario if self._docking else None,
+                          damping=m.damper.damping, lock_state=m.damper.lock_state,
+                          load_force=m.load.wrench.force)
 
     # ----------------------------------------------------------------- diagnostics
     def _publish_diagnostics(self) -> None:
@@ -391,7 +398,10 @@ class SimNode(DockNode[SimSettings]):
         damping = list(msg.damping)
         problem = damper_command_problem(damping, msg.lock)
         if problem is not None:
-            self.get_logger().warning(f"DamperCommand refused ({problem}); damping unchanged")
+            self._refused_commands += 1  # a flood is logged at most once a second
+            self.get_logger().warning(
+                f"DamperCommand refused ({problem}); damping unchanged "
+                f"({self._refused_commands} refused so far)", throttle_duration_sec=1.0)
             return
         if self._lockstep and not self._gate.command(
                 stamp_ns(msg.sensor_stamp.sec, msg.sensor_stamp.nanosec)):

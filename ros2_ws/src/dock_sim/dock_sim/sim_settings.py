@@ -17,6 +17,8 @@ from numpy.typing import NDArray
 from dock_common.paper_tables import DAMPING_TABLE3, STIFFNESS_TABLE6, TABLE2, MechanismParameters
 from dock_common.params import ParameterSet, custom, integer, one_of, param, scalar, vector
 from dock_sim.docking_session import floats
+from dock_sim.limits import check_joints
+from dock_sim.markers import MARKER_RATE_DEFAULT
 from dock_sim.scenarios import check_autostart
 from dock_sim.sensors import COUNTS_PER_REVOLUTION_DEFAULT, DISPLACEMENT_RESOLUTION_DEFAULT
 from dock_sim.simulation import IntegratorOptions
@@ -141,6 +143,11 @@ class SimSettings:
         "ahead with the last command held and a WARN on /diagnostics.",
         scalar(1e-3, 3600.0),
     )
+    marker_rate: float = param(
+        MARKER_RATE_DEFAULT,
+        "Rate [Hz] of simulated time of /dock/markers and /tf (0 = off).",
+        scalar(0.0, 1000.0),
+    )
     autostart_scenario: str = param(
         "",
         "Scenario started at t = 0 (demos): '' (none), 'pulse_6d', 'custom' "
@@ -179,10 +186,12 @@ def integrator_options(settings: SimSettings) -> IntegratorOptions:
 
 def _check_mechanism(settings: SimSettings) -> str | None:
     try:
-        mechanism(settings)
+        body = mechanism(settings)
     except ValueError as err:
         return f"Table 2 parameters (mass, inertia, d, r): {err}"
-    return None
+    # springs and dampers slow enough to integrate (dock_sim.limits.MIN_TIME_SCALE)
+    return (check_joints("stiffness", settings.stiffness, damping=(0.0,) * 4, mechanism=body)
+            or check_joints("damping", settings.damping, stiffness=(0.0,) * 4, mechanism=body))
 
 
 PARAMETERS: ParameterSet[SimSettings] = ParameterSet(
