@@ -73,8 +73,10 @@ def _bag_messages(out: Path) -> dict[str, list[bytes]]:
     for path in sorted(bag.glob("*.mcap")):
         with open(path, "rb") as f:
             for _, channel, message in make_reader(f).iter_messages(log_time_order=False):
-                if channel.topic in msgs:
-                    msgs[channel.topic].append(message.data)
+                name = next((t for t in msgs if t.lstrip("/") == channel.topic.lstrip("/")),
+                            None)  # topic names may be relative (resolved to /name)
+                if name is not None:
+                    msgs[name].append(message.data)
     return msgs
 
 
