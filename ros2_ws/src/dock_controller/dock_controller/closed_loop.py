@@ -21,20 +21,23 @@ dampers starting at sim_node's default damping) and ``docking`` (Section 6 in mo
 
 API: :class:`PlantSettings` (the sim_node side), :func:`run` → :class:`LoopResult`
 (arrays by tick), :meth:`LoopResult.run_data` → dock_tools' RunData for the
-``dock evaluate`` metrics (:func:`evaluate`).
+``dock evaluate`` metrics (:func:`evaluate`); :func:`run_many` runs a list of
+:class:`Job` on worker processes (one per core by default), for searches and
+robustness studies.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from dock_controller.controller_core import ControllerCore
+from dock_controller.controller_core import ControllerCore, stamp_seconds
+from dock_sim import layout as L
 from dock_sim.attitude import to_body
 from dock_sim.devices import DeviceSimulator
 from dock_sim.docking import MODES as DOCKING_MODES
@@ -140,14 +143,14 @@ class LoopResult:
         from dock_tools.evaluation import RunData
 
         s = self.state
-        w = np.array([to_body(q, v) for q, v in zip(s[:, 0:4].tolist(), s[:, 11:14].tolist(),
+        quat = s[:, L.QUAT].tolist()
+        w = np.array([to_body(q, v) for q, v in zip(quat, s[:, L.BASE_OMEGA].tolist(),
                                                        strict=True)]).reshape(-1, 3)
-        v = np.array([to_body(q, v) for q, v in zip(s[:, 0:4].tolist(), s[:, 17:20].tolist(),
+        v = np.array([to_body(q, v) for q, v in zip(quat, s[:, L.BASE_VEL].tolist(),
                                                        strict=True)]).reshape(-1, 3)
-        joints = [4, 5, 6, 10]
-        rates = [14, 15, 16, 20]
-        return RunData(start_time=0.0, js_t=self.t, q=s[:, joints], qd=s[:, rates],
-                       odom_t=self.t, quat=s[:, 0:4], pos=s[:, 7:10], v_body=v, w_body=w,
+        return RunData(start_time=0.0, js_t=self.t, q=s[:, L.JOINT_X], qd=s[:, L.JOINT_Y],
+                       odom_t=self.t, quat=s[:, L.QUAT], pos=s[:, L.BASE_POS], v_body=v,
+                       w_body=w,
                        ds_t=self.t, lock_state=self.lock_state, dissipated=self.dissipated,
                        lock_energy=self.lock_energy, load_t=self.t, force=self.force,
                        phases=list(self.phases))
@@ -209,16 +212,17 @@ def run(mode: str, controller: Mapping[str, Any], duration: float,
     k_done = 0
     for k in range(n):
         t_prev = k * dt
-        t = (k + 1) * dt
-        v_target = sim.state[30:33].copy() if docking is not None else None
-        dev.advance(t)
+        t_sim = (k + 1) * dt
+        t = stamp_seconds(round(t_sim * 1e9))  # the stamp as the node's messages carry it
+        v_target = sim.state[L.TARGET_VEL].copy() if docking is not None else None
+        dev.advance(t_sim)
         if not sim.ok:
             break
         s = sim.state
         # --- what sim_node publishes for stamp t
-        _, angles = encoder.measure(s[4:7])
-        _, x = slide.measure(s[10])
-        omega = to_body(s[0:4].tolist(), s[11:14].tolist())
+        _, angles = encoder.measure(s[L.GYRO])
+        _, x = slide.measure(s[L.I_SLIDE])
+        omega = to_body(s[L.QUAT].tolist(), s[L.BASE_OMEGA].tolist())
         codes = dev.lock_state()
         rep = dev.report()
         # --- what controller_node does with the samples of stamp t
@@ -238,9 +242,9 @@ def run(mode: str, controller: Mapping[str, Any], duration: float,
         out_c[k], out_l[k], out_ls[k] = cmd.damping, cmd.lock, codes
         out_e[k] = float(rep["dissipated_energy"]), float(rep["lock_energy"])
         if docking is not None:  # contact force on the plate: -m_t·Δv_t/dt
-            out_f[k] = -docking.target_mass * (s[30:33] - v_target) / dt
+            out_f[k] = -docking.target_mass * (s[L.TARGET_VEL] - v_target) / dt
         else:
-            w = mean_wrench(load, t_prev, t)
+            w = mean_wrench(load, t_prev, t_sim)
             out_f[k] = 0.0 if w is None else w[:3]
         k_done = k + 1
     sl = slice(0, k_done)
@@ -257,3 +261,33 @@ def evaluate(result: LoopResult, duration: float) -> dict[str, Any]:
     r["paper_units"] = ev.to_paper(r)
     r["integrator_status"] = result.status
     return r
+
+
+@dataclass(frozen=True)
+class Job:
+    """One closed-loop run for :func:`run_many`."""
+
+    mode: str
+    controller: Mapping[str, Any]
+    duration: float
+    plant: PlantSettings = field(default_factory=PlantSettings)
+    metrics: bool = True  #: also compute the dock evaluate metrics (in the worker)
+
+
+def _run_job(job: Job) -> tuple[LoopResult, dict[str, Any] | None]:
+    result = run(job.mode, job.controller, job.duration, job.plant)
+    return result, evaluate(result, job.duration) if job.metrics else None
+
+
+def run_many(jobs: Sequence[Job], processes: int | None = None
+             ) -> list[tuple[LoopResult, dict[str, Any] | None]]:
+    """Run every job, in order of the list, on ``processes`` worker processes (default:
+    one per core; 1: in this process). Returns (result, metrics or None) per job."""
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    n = processes or os.cpu_count() or 1
+    if n <= 1 or len(jobs) <= 1:
+        return [_run_job(job) for job in jobs]
+    with ProcessPoolExecutor(max_workers=min(n, len(jobs))) as pool:
+        return list(pool.map(_run_job, jobs))

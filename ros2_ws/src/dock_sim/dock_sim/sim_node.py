@@ -44,6 +44,16 @@ Pacing: ``real_time_factor`` 1 runs at wall-clock pace, k > 0 k times faster,
 0 as fast as possible. The ticks are paced on the steady clock, so the node is
 not affected by ``use_sim_time`` (it is the clock source itself).
 
+Lock-step (``step_mode: lockstep``, dock_sim.lockstep): the simulation starts with the
+first scenario (or ``autostart_scenario``) at the current time, and every tick waits
+for the DamperCommand whose ``sensor_stamp`` is the stamp of the samples it just
+published (controller_node with ``step_mode: lockstep``); commands for other stamps are
+not applied, and the sensor topics are transient local (a reader matched just after a
+tick still gets its samples). ``real_time_factor`` is then an upper bound on the pace. A
+silent controller does not freeze the run: after ``lockstep_timeout`` wall seconds the
+tick goes ahead with the last command held, with a warning in the log and a WARN on
+``/diagnostics`` (and at every report while the silence lasts).
+
 Run: ``ros2 run dock_sim sim_node --ros-args --params-file config/sim_node.yaml``,
 here ``ros2_ws/install/dock_sim/lib/dock_sim/sim_node`` or
 ``python -m dock_sim.sim_node``. ``python -m dock_sim.sim_node --print-params-yaml``
@@ -57,7 +67,7 @@ import time
 from collections.abc import Sequence
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from numpy.typing import NDArray
@@ -85,6 +95,7 @@ from dock_sim.docking_session import DOCKING_H_MAX, DockingSession
 from dock_sim.integrator import KIND_DOCKING
 from dock_sim.kane_model import tip_positions
 from dock_sim.loads import LoadSchedule
+from dock_sim.lockstep import LockStep, Verdict, stamp_ns
 from dock_sim.packed import body_of
 from dock_sim.scenarios import ScenarioError, ScenarioSpec, autostart_spec, request_spec
 from dock_sim.sensors import Encoder, LinearDisplacementSensor
@@ -117,6 +128,10 @@ DIAGNOSTICS_PERIOD_S = 1.0
 MIN_TIMER_PERIOD_S = 1e-3
 
 SENSOR_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+#: lockstep: the samples of a tick also reach a reader matched just after they went out
+#: (the controller waits for every one of them; a lost first sample would stall the tick)
+LOCKSTEP_SENSOR_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
 STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 EVENT_QOS = QoSProfile(
     depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
@@ -153,16 +168,21 @@ class SimNode(DockNode[SimSettings]):
         self._max_sin_x2 = 0.0  # max |sin x2| since the last diagnostics report
         self._docking: DockingSession | None = None  # set while the docking model runs
         self._msgs = TickMessages()
+        self._lockstep = p.step_mode == "lockstep"
+        self._gate = LockStep(float(p.lockstep_timeout))
+        self._running = not self._lockstep  # lockstep: from the first scenario on
+        self._last_step_wall = -float("inf")
 
         pub = self.create_publisher
-        self._pub_clock = pub(ClockMsg, topics.CLOCK, SENSOR_QOS)
-        self._pub_enc = [pub(EncoderReading, name, SENSOR_QOS) for name in topics.ENCODERS]
-        self._pub_disp = pub(LinearDisplacement, topics.SLIDE_DISPLACEMENT, SENSOR_QOS)
-        self._pub_joints = pub(JointState, topics.JOINT_STATES, SENSOR_QOS)
-        self._pub_odom = pub(Odometry, topics.BASE_ODOM, SENSOR_QOS)
-        self._pub_target = pub(Odometry, topics.TARGET_ODOM, SENSOR_QOS)
-        self._pub_load = pub(WrenchStamped, topics.LOAD, SENSOR_QOS)
-        self._pub_damper = pub(DamperState, topics.DAMPER_STATE, SENSOR_QOS)
+        qos = LOCKSTEP_SENSOR_QOS if self._lockstep else SENSOR_QOS
+        self._pub_clock = pub(ClockMsg, topics.CLOCK, qos)
+        self._pub_enc = [pub(EncoderReading, name, qos) for name in topics.ENCODERS]
+        self._pub_disp = pub(LinearDisplacement, topics.SLIDE_DISPLACEMENT, qos)
+        self._pub_joints = pub(JointState, topics.JOINT_STATES, qos)
+        self._pub_odom = pub(Odometry, topics.BASE_ODOM, qos)
+        self._pub_target = pub(Odometry, topics.TARGET_ODOM, qos)
+        self._pub_load = pub(WrenchStamped, topics.LOAD, qos)
+        self._pub_damper = pub(DamperState, topics.DAMPER_STATE, qos)
         self._pub_diag = pub(DiagnosticArray, topics.DIAGNOSTICS, STATE_QOS)
         self._pub_event = pub(ScenarioEvent, topics.SCENARIO_EVENT, EVENT_QOS)
         self._viz = VizPublisher(self, self._sim.mechanism)  # markers, TF, URDF
@@ -211,6 +231,9 @@ class SimNode(DockNode[SimSettings]):
         # rtf 0: always ready; otherwise one tick per period, at most 1 kHz of callbacks
         # (the anchor logic in _on_tick runs as many ticks as are due)
         period = 0.0 if rtf == 0 else max(self._dt / rtf, MIN_TIMER_PERIOD_S)
+        if self._lockstep:  # commands drive the ticks; the timer paces and times out
+            wait = min(0.1 * self._gate.timeout, 0.01)
+            period = max(min(period, wait) if rtf > 0 else wait, MIN_TIMER_PERIOD_S)
         self._anchor: tuple[float, float] | None = None  # (wall, sim) set at the next tick
         self._behind_warned = 0.0
         self._tick_timer = self.create_timer(period, self._on_tick, clock=self._steady)
@@ -218,6 +241,9 @@ class SimNode(DockNode[SimSettings]):
     # ----------------------------------------------------------------- ticking
     def _on_tick(self) -> None:
         if not self._sim.ok:
+            return
+        if self._lockstep:
+            self._lockstep_tick()
             return
         rtf = self.settings.real_time_factor
         if rtf == 0:
@@ -241,6 +267,33 @@ class SimNode(DockNode[SimSettings]):
                 self._behind_warned = now
                 self.get_logger().warning(
                     f"cannot keep up with real_time_factor {rtf:g}; running slower")
+
+    def _lockstep_tick(self) -> None:
+        """lockstep: advance one tick once the command for the current samples is in
+        (or the wait timed out), no faster than real_time_factor allows."""
+        if not (self._running and self._sim.ok):
+            return
+        now = time.monotonic()
+        verdict = self._gate.verdict(now)
+        if verdict is Verdict.WAIT:
+            return
+        if verdict is Verdict.TIMEOUT:
+            self._lockstep_timed_out()
+        rtf = self.settings.real_time_factor
+        if rtf > 0 and now - self._last_step_wall < self._dt / rtf:
+            return
+        self._last_step_wall = now
+        if self._step():
+            self._gate.published(round(self._t * 1e9), time.monotonic())
+
+    def _lockstep_timed_out(self) -> None:
+        gate = self._gate
+        if gate.consecutive_timeouts == 1:  # the first of a silence: say it at once
+            self.get_logger().warning(
+                f"lockstep: no DamperCommand for t = {self._t:.6f} s within "
+                f"{gate.timeout:g} s; advancing with the last command held "
+                f"({gate.timeouts} timeouts so far)")
+            self._publish_diagnostics()
 
     def _step(self) -> bool:
         """Advance one tick and publish it; False when the integrator stopped."""
@@ -301,6 +354,16 @@ class SimNode(DockNode[SimSettings]):
         model = "mechanism" if self._docking is None else f"docking ({self._docking.mode})"
         status = diagnostic_status(f"{NODE_NAME}: Kane model integrator", self._sim, self._t,
                                    measured_rtf, max_sin_x2, self.settings.integrator, model)
+        gate = self._gate
+        if self._lockstep and gate.consecutive_timeouts and status.level != status.ERROR:
+            status.level = status.WARN
+            status.message = (f"lockstep: no DamperCommand within lockstep_timeout "
+                              f"{gate.timeout:g} s for the last {gate.consecutive_timeouts} "
+                              "ticks; advancing with the last command held")
+        status.values += [KeyValue(key=k, value=v) for k, v in (
+            ("step_mode", self.settings.step_mode),
+            ("lockstep_timeouts", str(gate.timeouts)),
+            ("lockstep_ignored_commands", str(gate.ignored)))]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = to_time(self._t)
         self._pub_diag.publish(msg)
@@ -308,6 +371,9 @@ class SimNode(DockNode[SimSettings]):
     # ----------------------------------------------------------------- parameters
     def on_parameters_changed(self, changed: frozenset[str], before: SimSettings) -> None:
         p = self.settings
+        if "lockstep_timeout" in changed:
+            self._gate.timeout = float(p.lockstep_timeout)
+            self._schedule_ticks()
         if "stiffness" in changed:
             self._sim.set_stiffness(p.stiffness)
         if "damping" in changed:
@@ -337,6 +403,14 @@ class SimNode(DockNode[SimSettings]):
                 f"DamperCommand refused ({problem}); damping unchanged "
                 f"({self._refused_commands} refused so far)", throttle_duration_sec=1.0)
             return
+        if self._lockstep and not self._gate.command(
+                stamp_ns(msg.sensor_stamp.sec, msg.sensor_stamp.nanosec)):
+            return  # answers another stamp: applying it would depend on timing
+        self._apply_command(msg, damping)
+        if self._lockstep:
+            self._lockstep_tick()
+
+    def _apply_command(self, msg: DamperCommand, damping: list[float]) -> None:
         if self._dev is None:  # rigid docking mode: ideal locks, commands do not apply
             if not self._lock_logged:
                 self._lock_logged = True
@@ -418,6 +492,7 @@ class SimNode(DockNode[SimSettings]):
                                    self._docking)
         scenario, applied = run.scenario, run.applied
         start = self._t
+        self._begin()
         state0 = scenario.initial_state(mechanism(p))
         self._sim = Simulator(applied["stiffness"], applied["damping"], mechanism=mechanism(p),
                               options=integrator_options(p), state0=state0, kind=KIND_DOCKING,
@@ -455,8 +530,14 @@ class SimNode(DockNode[SimSettings]):
             f"docking run ({run.mode}) ended: mechanism-only model"
             + (f", parameters {sorted(restore)} restored" if restore else ""))
 
+    def _begin(self) -> None:
+        """A scenario starts: lockstep runs from here, its first tick not yet awaited."""
+        self._running = True
+        self._gate.awaited = None
+
     def _start(self, spec: ScenarioSpec) -> float:
         """Apply the load from the current tick boundary on (the next step); start time."""
+        self._begin()
         start = self._t
         self._sim.load = spec.schedule(start)  # replaces any load still pending
         self._energy_offset = float(self._sim.state[L.I_DISSIPATED])

@@ -128,6 +128,21 @@ class SimSettings:
     rk4_dt: float = param(
         _OPTIONS.dt, "Step of the fixed-step rk4 integrator [s].", scalar(1e-7, 0.1)
     )
+    step_mode: str = param(
+        "free",
+        "free: ticks paced by real_time_factor, commands applied when they arrive; "
+        "lockstep: each tick waits for the DamperCommand that answers the samples just "
+        "published (its sensor_stamp), so a closed-loop run is the same whatever the "
+        "load; the simulation starts with the first scenario. Fixed at start-up.",
+        custom(one_of("free", "lockstep").check, "'free' | 'lockstep'"),
+        read_only=True,
+    )
+    lockstep_timeout: float = param(
+        1.0,
+        "lockstep: wall seconds to wait for the command of a tick; then the tick goes "
+        "ahead with the last command held and a WARN on /diagnostics.",
+        scalar(1e-3, 3600.0),
+    )
     marker_rate: float = param(
         MARKER_RATE_DEFAULT,
         "Rate [Hz] of simulated time of /dock/markers and /tf (0 = off).",

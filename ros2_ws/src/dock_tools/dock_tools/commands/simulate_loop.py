@@ -26,8 +26,9 @@ def _specs() -> tuple[Any, ...]:
     return PARAMETERS
 
 
-#: Parameters of controller_node that a host sets, not a user of the offline loop.
-HOST_ONLY = ("rate", "step_mode")
+#: Parameters of controller_node that a host sets, not a user of the offline loop
+#: (the mode is --controller).
+HOST_ONLY = ("rate", "step_mode", "mode")
 
 
 def parameter_help() -> str:
@@ -56,15 +57,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "or docking; default duration 10 s)")
     g.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="a controller parameter (see the list below), repeatable")
-    g.add_argument("--noise-seed", type=int, default=0,
+    g.add_argument("--noise-seed", type=int, default=0, metavar="SEED",
                    help="seed of the sensor noise generators (default 0)")
-    g.add_argument("--encoder-noise-std", type=float, default=0.0,
+    g.add_argument("--encoder-noise-std", type=float, default=0.0, metavar="RAD",
                    help="encoder noise before quantisation [rad] (default 0)")
-    g.add_argument("--displacement-noise-std", type=float, default=0.0,
+    g.add_argument("--displacement-noise-std", type=float, default=0.0, metavar="M",
                    help="Slide-Z sensor noise before quantisation [m] (default 0)")
-    g.add_argument("--encoder-counts-per-revolution", type=int, default=None,
+    g.add_argument("--encoder-counts-per-revolution", type=int, default=None, metavar="N",
                    help="gyro encoder resolution [counts/rev] (default 2^17)")
-    g.add_argument("--sensor-rate", type=float, default=100.0,
+    g.add_argument("--sensor-rate", type=float, default=100.0, metavar="HZ",
                    help="sensor and control rate [Hz] (default 100)")
     p.formatter_class = argparse.RawDescriptionHelpFormatter
     p.epilog = parameter_help()
@@ -114,13 +115,13 @@ def controller_settings(mode: str, items: list[str]) -> tuple[dict[str, Any], li
         name, text = item.split("=", 1)
         name = name.strip()
         spec = PARAMETERS.by_name.get(name)
+        if name == "mode":
+            raise InputError("--set: give the mode with --controller")
         if spec is None or name in HOST_ONLY:
             close = difflib.get_close_matches(name, list(PARAMETERS.by_name), n=1)
             hint = f" (did you mean {close[0]}?)" if close else ""
             raise InputError(f"--set: unknown controller parameter {name!r}{hint}; "
                              "see dock simulate --help")
-        if name == "mode":
-            raise InputError("--set: give the mode with --controller")
         changed[name] = _value(spec, text)
     problem = PARAMETERS.validate(changed, PARAMETERS.settings(values))
     if problem is not None:
@@ -136,7 +137,12 @@ def main(args: argparse.Namespace) -> int:
         if args.scenario not in closed_loop.SCENARIOS:
             raise InputError(f"--scenario: {args.scenario!r} has no closed loop; use "
                              f"{' or '.join(closed_loop.SCENARIOS)}")
-        values, items = controller_settings(args.controller, args.set)
+        given = [item.split("=", 1)[0].strip() for item in args.set]
+        if not (math.isfinite(args.sensor_rate) and args.sensor_rate > 0):
+            raise InputError(f"--sensor-rate: must be finite and > 0, got {args.sensor_rate}")
+        defaults = [] if "sensor_period" in given else [f"sensor_period={1 / args.sensor_rate}"]
+        values, _ = controller_settings(args.controller, defaults + args.set)
+        items = list(args.set)
         duration = 10.0 if args.duration is None else args.duration
         if not (math.isfinite(duration) and duration > 0):
             raise InputError(f"--duration: must be finite and > 0, got {duration}")
@@ -171,9 +177,11 @@ def main(args: argparse.Namespace) -> int:
 def _write_csv(path: str, result: Any) -> None:
     import numpy as np
 
+    from dock_sim import layout as L
+
     s = result.state
     header = ["t", "x4", "x5", "x6", "x10", "y4", "y5", "y6", "y10", "c_x", "c_y", "c_z",
               "c_s", "lock_x", "lock_y", "lock_z", "lock_s"]
-    data = np.column_stack([result.t, s[:, [4, 5, 6, 10]], s[:, [14, 15, 16, 20]],
+    data = np.column_stack([result.t, s[:, L.JOINT_X], s[:, L.JOINT_Y],
                             result.damping, result.lock.astype(int)])
     np.savetxt(path, data, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
