@@ -68,6 +68,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rtol", type=float, default=1e-8, help="dopri5 relative tolerance")
     p.add_argument("--atol", type=float, default=1e-10, help="dopri5 absolute tolerance")
     p.add_argument("--dt", type=float, default=1e-3, help="rk4 step [s]")
+    p.add_argument("--campaign", metavar="DIR", help="re-run one case of a dock campaign "
+                   "folder (with --case; every other option comes from its config.yaml)")
+    p.add_argument("--case", type=int, metavar="ID", help="case id for --campaign")
 
 
 def _fail(message: str) -> int:
@@ -76,6 +79,10 @@ def _fail(message: str) -> int:
 
 
 def main(args: argparse.Namespace) -> int:
+    if args.campaign is not None or args.case is not None:
+        from dock_tools.campaign.rerun import simulate_case
+
+        return simulate_case(args.campaign, args.case, args.output)
     if args.scenario == "docking":
         return _docking(args)
     if args.stiffness is not None:

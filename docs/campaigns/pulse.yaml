@@ -1,0 +1,34 @@
+# dock campaign docs/campaigns/pulse.yaml
+#
+# Monte Carlo campaign of the Section 5 collision pulse (dock_sim.simulation.simulate,
+# the `dock simulate` path): a force at the tip of segment 5 and a torque on it, with
+# dispersed magnitudes, directions and duration. SI units and radians.
+scenario: pulse
+description: >
+  Section 5.1 pulse (nominal F = M = [100, 100, 100] N, N m for 0.01 s) with dispersed
+  magnitude and direction, Table 3 or Damping 2 damping, Table 6 springs.
+cases: 1000
+seed: 7
+duration_s: 10.0       # Section 5.2 horizon; the Section 5.1 peak search uses 50 s
+sample_s: 0.01
+rtol: 1.0e-8
+atol: 1.0e-10
+worst_cases: 10
+
+dispersions:
+  mode: {choice: [table3, damping2]}          # damping sets (Tables 3, 9)
+  pulse_force_n: {uniform: [50.0, 200.0]}     # nominal 173.2 = |[100, 100, 100]|
+  force_direction: {cone_rad: 0.5}            # about [1, 1, 1]/sqrt(3)
+  pulse_torque_nm: {uniform: [50.0, 200.0]}
+  torque_direction: {cone_rad: 0.5}
+  pulse_duration_s: {uniform: [0.005, 0.02]}
+  spring_tolerance: {uniform: [-0.1, 0.1]}
+  damper_tolerance: {uniform: [-0.1, 0.1]}
+
+criteria:
+  joint_limit_fraction: 1.0     # Table 1 limited amplitudes
+  capture_within_s: 8.0         # from the pulse
+  peak_base_rate_rad_s: 0.1     # 5.7 deg/s
+
+plots:
+  - [pulse_duration_s, pulse_force_n]

@@ -1,0 +1,252 @@
+"""One campaign case through the suite's offline simulation, and its success criteria.
+
+No second simulator: a docking case is :func:`dock_sim.docking.simulate_docking` (the
+``dock simulate --scenario docking`` path) with a :class:`~dock_sim.docking.
+DockingScenario` built from the case's inputs; a pulse case is
+:func:`dock_sim.simulation.simulate` with a :class:`~dock_sim.loads.LoadSchedule`
+pulse (``dock simulate``'s path). Metrics come from the suite's definitions: joint
+peaks tracked by the integrator, ``DockingRun.summary()`` (contact episodes, refined
+peak contact force, capture time) and :func:`dock_sim.metrics.capture_time`.
+
+Docking geometry of a case: the plate lies in the inertial XY plane at rest (normal +Z,
+centre at the tip of segment 5). The probe's centre reaches
+``tip + ρ·[cos ψ, sin ψ, 0] + r_probe·[0, 0, 1]`` at ``approach_time_s`` on a straight
+line at the case's velocity, so the first contact is at lateral offset ρ
+(``lateral_offset_m``) in direction ψ (``lateral_offset_azimuth_rad``); the nominal
+inputs give exactly the default :class:`DockingScenario` (start at tip + 200 mm per
+axis, −500 mm/s per axis, first contact 71 mm off centre at 0.3 s).
+
+Criteria and margins (relative, > 0 passes; ``margin_min`` the smallest):
+
+* joint limit: ``min_j (f·L_j − peak_j) / (f·L_j)``, L the Table 1 limited amplitude,
+  f ``joint_limit_fraction``;
+* capture: ``(T − t_c) / T`` with t_c the suite's capture time counted from the first
+  contact (docking) or the pulse (pulse). Not captured within the run (or no contact):
+  fails, and the margin is the bound ``(T − t_run) / T`` with t_run the time simulated
+  after the collision;
+* base rate: ``(B − max_t |ω_base|) / B`` (ω_base = y1..y3, inertial);
+* contact force (docking): ``(F − peak) / F``, peak from the 1 µs re-integration.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from dock_sim import parameters as P
+from dock_tools.campaign.config import JOINTS, CampaignConfig, direction, draw_case
+
+STIFFNESS = {"table6": P.STIFFNESS_TABLE6, "min_fitness": P.STIFFNESS_MIN_FITNESS,
+             "max_fitness": P.STIFFNESS_MAX_FITNESS}
+PULSE_DAMPING = {"table3": P.DAMPING_TABLE3, "damping1": P.DAMPING_1,
+                 "damping2": P.DAMPING_2}
+PEAK_NAMES = ("peak_x4_rad", "peak_x5_rad", "peak_x6_rad", "peak_x10_m")
+CRITERIA = (("joint_limit", "joint_limit_fraction"), ("capture", "capture_within_s"),
+            ("base_rate", "peak_base_rate_rad_s"), ("contact_force", "peak_contact_force_n"))
+PROBE_NORMAL = np.array([0.0, 0.0, 1.0])
+
+
+def result_columns(scenario: str) -> list[str]:
+    """Result columns of the table, after the inputs (fixed per scenario)."""
+    cols = ["status"]
+    if scenario == "docking":
+        cols += ["first_contact_s", "contact_episodes", "contact_duration_s",
+                 "peak_contact_force_n"]
+    cols += [*PEAK_NAMES, "capture_time_s", "peak_base_rate_rad_s"]
+    names = [c for c, _ in CRITERIA if scenario == "docking" or c != "contact_force"]
+    cols += [f"margin_{c}" for c in names] + ["margin_min"]
+    cols += [f"pass_{c}" for c in names] + ["pass"]
+    return cols
+
+
+def closed_loop_available() -> bool:
+    """True once dock_controller has the in-process closed loop (controller modes)."""
+    try:
+        import dock_controller.closed_loop  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _nan_row(scenario: str, status: str) -> dict[str, Any]:
+    row: dict[str, Any] = {c: math.nan for c in result_columns(scenario)}
+    row["status"] = status
+    for c in row:
+        if c.startswith("pass"):
+            row[c] = False
+    return row
+
+
+def _joint_vector(base: np.ndarray, inputs: dict[str, Any], stem: str) -> np.ndarray:
+    return base * (1.0 + np.array([inputs[f"{stem}_{j}"] for j in JOINTS]))
+
+
+def docking_scenario(config: CampaignConfig, inputs: dict[str, Any]):  # noqa: ANN201
+    """The DockingScenario of a case (see the module docstring for the geometry)."""
+    from dock_sim.docking import DockingScenario
+
+    base = DockingScenario()
+    v = inputs["approach_speed_m_s"] * direction(config.axis("approach_direction"),
+                                                 inputs["approach_off_axis_rad"],
+                                                 inputs["approach_azimuth_rad"])
+    w = inputs["target_rate_rad_s"] * direction(config.axis("target_rate_direction"),
+                                                inputs["target_rate_off_axis_rad"],
+                                                inputs["target_rate_azimuth_rad"])
+    rho, psi = inputs["lateral_offset_m"], inputs["lateral_offset_azimuth_rad"]
+    centre = (np.array([rho * math.cos(psi), rho * math.sin(psi), 0.0])
+              + base.probe_radius * PROBE_NORMAL)
+    offset = centre - v * config.settings["approach_time_s"]
+    return DockingScenario(target_mass=inputs["target_mass_kg"],
+                           target_inertia=np.full(3, inputs["target_inertia_kg_m2"]),
+                           target_offset=offset, target_velocity=v,
+                           target_angular_velocity=w)
+
+
+def _criteria(config: CampaignConfig, row: dict[str, Any], t_after: float) -> None:
+    """Margins and pass flags of every criterion into ``row`` (see module docstring)."""
+    crit = config.criteria
+    margins: dict[str, float] = {}
+    passes: dict[str, bool] = {}
+    f = crit.get("joint_limit_fraction")
+    if f is not None:
+        limit = f * P.LIMITED_AMPLITUDE
+        peaks = np.array([row[c] for c in PEAK_NAMES])
+        margins["joint_limit"] = float(np.min((limit - peaks) / limit))
+        passes["joint_limit"] = margins["joint_limit"] > 0
+    T = crit.get("capture_within_s")
+    if T is not None:
+        tc = row["capture_time_s"]
+        if tc is None:
+            margins["capture"] = float((T - t_after) / T)
+            passes["capture"] = False
+        else:
+            margins["capture"] = float((T - tc) / T)
+            passes["capture"] = tc <= T
+    B = crit.get("peak_base_rate_rad_s")
+    if B is not None:
+        margins["base_rate"] = float((B - row["peak_base_rate_rad_s"]) / B)
+        passes["base_rate"] = margins["base_rate"] > 0
+    F = crit.get("peak_contact_force_n")
+    if F is not None and "peak_contact_force_n" in row:
+        margins["contact_force"] = float((F - row["peak_contact_force_n"]) / F)
+        passes["contact_force"] = margins["contact_force"] > 0
+    for name, _ in CRITERIA:
+        if name != "contact_force" or config.scenario == "docking":
+            row[f"margin_{name}"] = margins.get(name, math.nan)
+            row[f"pass_{name}"] = passes.get(name, True)
+    row["margin_min"] = min(margins.values()) if margins else math.nan
+    row["pass"] = row["status"] == "ok" and all(passes.values())
+
+
+def _options(config: CampaignConfig):  # noqa: ANN202
+    from dock_sim.simulation import IntegratorOptions
+
+    return IntegratorOptions(rtol=config.settings["rtol"], atol=config.settings["atol"])
+
+
+def _run_docking(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, Any]:
+    from dock_sim.docking import MODES, simulate_docking
+
+    s = config.settings
+    mode = inputs["mode"]
+    if mode not in MODES:
+        raise ValueError(f"mode {mode!r} needs the in-process closed loop")
+    _, b0, _ = MODES[mode]
+    k = _joint_vector(STIFFNESS[inputs["stiffness_set"]], inputs, "spring_tolerance")
+    b = _joint_vector(b0, inputs, "damper_tolerance")
+    run = simulate_docking(mode, s["duration_s"], scenario=docking_scenario(config, inputs),
+                           stiffness=k, damping=b, options=_options(config),
+                           sample=s["sample_s"], refine_dt=s["refine_dt_s"])
+    summary = run.summary()
+    row: dict[str, Any] = {"status": "ok" if run.status == 0 else str(summary["status"])}
+    first = summary["first_contact_s"]
+    row["first_contact_s"] = math.nan if first is None else float(first)
+    row["contact_episodes"] = int(summary["contact_episodes"])
+    row["contact_duration_s"] = float(summary["contact_duration_s"])
+    row["peak_contact_force_n"] = float(summary["peak_contact_force_n"])
+    for name, key in zip(PEAK_NAMES, ("peak_x4", "peak_x5", "peak_x6", "peak_x10"),
+                         strict=True):
+        row[name] = float(summary[key])
+    tc = summary["capture_time_s"]
+    # the suite's capture time counts from the run's start; the criterion from contact
+    row["capture_time_s"] = (None if tc is None or first is None
+                             else max(float(tc) - float(first), 0.0))
+    row["peak_base_rate_rad_s"] = float(np.linalg.norm(run.state[:, 11:14], axis=1).max())
+    t_after = float(run.t[-1]) - (float(first) if first is not None else 0.0)
+    _criteria(config, row, t_after)
+    return row
+
+
+def _run_pulse(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, Any]:
+    from dock_sim.loads import LoadSchedule
+    from dock_sim.metrics import capture_time
+    from dock_sim.simulation import JOINT_Y, simulate
+
+    s = config.settings
+    force = inputs["pulse_force_n"] * direction(config.axis("force_direction"),
+                                                inputs["force_off_axis_rad"],
+                                                inputs["force_azimuth_rad"])
+    torque = inputs["pulse_torque_nm"] * direction(config.axis("torque_direction"),
+                                                   inputs["torque_off_axis_rad"],
+                                                   inputs["torque_azimuth_rad"])
+    load = LoadSchedule.pulse(force, torque, inputs["pulse_duration_s"])
+    k = _joint_vector(STIFFNESS[inputs["stiffness_set"]], inputs, "spring_tolerance")
+    b = _joint_vector(PULSE_DAMPING[inputs["mode"]], inputs, "damper_tolerance")
+    traj = simulate(k, b, load, s["duration_s"], sample=s["sample_s"],
+                    options=_options(config))
+    row: dict[str, Any] = {"status": "ok" if traj.ok else traj.message}
+    for i, name in enumerate(PEAK_NAMES):
+        row[name] = float(traj.peaks[i])
+    tc = capture_time(traj.t, traj.state[:, JOINT_Y])
+    row["capture_time_s"] = None if tc is None else float(tc)
+    row["peak_base_rate_rad_s"] = float(np.linalg.norm(traj.state[:, 11:14], axis=1).max())
+    _criteria(config, row, float(traj.t[-1]))
+    return row
+
+
+def run_case(config: CampaignConfig, case_id: int) -> dict[str, Any]:
+    """Inputs and results of one case (a flat, JSON-ready row, no timing in it).
+
+    A simulation that fails (a ValueError or RuntimeError from the model) gives a row
+    with its status text, NaN results and pass = False, so a campaign goes on.
+    """
+    inputs = draw_case(config, case_id)
+    try:
+        if config.scenario == "docking":
+            results = _run_docking(config, inputs)
+        else:
+            results = _run_pulse(config, inputs)
+    except (ValueError, RuntimeError, FloatingPointError) as err:
+        results = _nan_row(config.scenario, f"error: {err}")
+    return {**inputs, **results}
+
+
+def run_cases(raw: dict[str, Any], case_ids: list[int]) -> list[dict[str, Any]]:
+    """Worker entry point: the rows of ``case_ids`` with their wall time (``wall_s``,
+    kept out of the table). ``raw`` is the normalised config mapping (small, picklable)."""
+    from dock_tools.campaign.config import parse_config
+
+    config = _cached_config(raw, parse_config)
+    out = []
+    for cid in case_ids:
+        t0 = time.perf_counter()
+        row = run_case(config, int(cid))
+        row["wall_s"] = time.perf_counter() - t0
+        out.append(row)
+    return out
+
+
+_CACHE: dict[str, CampaignConfig] = {}
+
+
+def _cached_config(raw: dict[str, Any], parse) -> CampaignConfig:  # noqa: ANN001
+    import json
+
+    key = json.dumps(raw, sort_keys=True)
+    if key not in _CACHE:
+        _CACHE.clear()
+        _CACHE[key] = parse(raw)
+    return _CACHE[key]

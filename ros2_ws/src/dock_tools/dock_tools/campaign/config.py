@@ -1,0 +1,568 @@
+"""Campaign config: what is dispersed, how, and what counts as a successful capture.
+
+A config is a YAML mapping (examples with every key documented: ``docs/campaigns/``)::
+
+    scenario: docking          # docking (Section 6) or pulse (Section 5)
+    cases: 1000                # N (default 1000)
+    seed: 2026                 # campaign seed (default 0)
+    duration_s: 10.0           # simulated time of each case
+    dispersions:               # any input of the scenario's catalogue (INPUTS below)
+      approach_speed_m_s: {uniform: [0.2, 1.5]}
+      mode: {choice: [damping1, damping2]}
+    criteria:                  # success criteria (null switches one off)
+      capture_within_s: 8.0
+    plots: [[target_mass_kg, target_rate_rad_s]]
+
+Every input of the scenario is recorded for every case, at its nominal value (the
+paper's, ``DockingScenario``'s or the Section 5.1 load) unless the config disperses it.
+A dispersion is a number (fixed), ``{uniform: [lo, hi]}``, ``{normal: [mean, std]}``,
+``{truncnormal: [mean, std, lo, hi]}`` or ``{choice: [a, b, ...]}`` (optional
+``weights``); a direction is ``{cone_rad: c}`` (uniform on the spherical cap of
+half-angle c about the nominal axis, or about ``axis: [x, y, z]``).
+
+Each case draws its inputs from its own generator, ``SeedSequence(seed,
+spawn_key=(case_id, k))`` for the k-th input of the catalogue, so a case's inputs do
+not depend on the order in which cases run, on the number of workers, or on which
+other inputs the config disperses. SI units and radians throughout (names carry them).
+
+:func:`load_config` checks the whole file (unknown keys, types, NaN, negative counts,
+empty ranges, values outside an input's physical range) and raises
+:class:`ConfigError` naming the key, before any case runs.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from dock_sim import parameters as P
+
+SCENARIOS = ("docking", "pulse")
+MAX_CASES = 100_000_000
+
+#: Damping sets of dock simulate's pulse scenario and of the docking modes (Table 3, 9).
+PULSE_MODES = ("table3", "damping1", "damping2")
+DOCKING_PASSIVE_MODES = ("rigid", "damping1", "damping2")
+STIFFNESS_SETS = ("table6", "min_fitness", "max_fitness")
+JOINTS = ("gyro_x", "gyro_y", "gyro_z", "slide_z")
+
+
+class ConfigError(ValueError):
+    """A campaign config that cannot run; the message names the key."""
+
+
+def controller_modes() -> tuple[str, ...]:
+    """The controller laws (dock_controller.control_laws) a campaign could run in closed
+    loop; empty if dock_controller is not importable."""
+    try:
+        from dock_controller.control_laws import MODES, PASSIVE_MODES
+    except ImportError:
+        return ()
+    return tuple(m for m in MODES if m not in PASSIVE_MODES)
+
+
+@dataclass(frozen=True)
+class Input:
+    """One input of a scenario: its name (with its SI unit), nominal value and kind.
+
+    kind: ``real`` (a number, ``low``/``high`` its physical range), ``choice`` (one of
+    ``choices``), ``direction`` (a unit vector about ``axis``, recorded as off-axis
+    angle and azimuth), ``tolerance`` (a relative deviation drawn per joint) or
+    ``seed`` (an integer, by default drawn per case).
+    """
+
+    name: str
+    kind: str
+    nominal: Any = None
+    low: float = -math.inf
+    high: float = math.inf
+    low_open: bool = False
+    choices: tuple[str, ...] = ()
+    axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    doc: str = ""
+
+    def columns(self) -> list[str]:
+        """The table columns this input fills."""
+        if self.kind == "direction":
+            stem = self.name.removesuffix("_direction")
+            return [f"{stem}_off_axis_rad", f"{stem}_azimuth_rad"]
+        if self.kind == "tolerance":
+            return [f"{self.name}_{j}" for j in JOINTS]
+        return [self.name]
+
+
+_TARGET_SPEED = float(np.linalg.norm(P.TARGET_SPEED))
+_TARGET_RATE = float(np.linalg.norm(P.TARGET_ANGULAR_SPEED))
+_PULSE_F = float(np.linalg.norm(P.PULSE_FORCE))
+_PULSE_M = float(np.linalg.norm(P.PULSE_TORQUE))
+_COMMON_TAIL = (
+    Input("spring_tolerance", "tolerance", 0.0, low=-1.0, low_open=True,
+          doc="relative deviation of each joint spring from its set (k·(1 + δ))"),
+    Input("damper_tolerance", "tolerance", 0.0, low=-1.0,
+          doc="relative deviation of each joint damper from its set (c·(1 + δ))"),
+    Input("sensor_noise_seed", "seed", None,
+          doc="seed of the sensor noise (used by controller modes; passive modes read "
+              "no sensor)"),
+)
+
+#: The inputs of each scenario, in a fixed order (their index k seeds their stream).
+INPUTS: dict[str, tuple[Input, ...]] = {
+    "docking": (
+        Input("mode", "choice", "damping2",
+              choices=DOCKING_PASSIVE_MODES,
+              doc="rigid (all joints locked), damping1, damping2 (Table 9)"),
+        Input("stiffness_set", "choice", "table6", choices=STIFFNESS_SETS,
+              doc="joint springs: Table 6 or Table 4's sets"),
+        Input("target_mass_kg", "real", P.TARGET_MASS, low=0.0, low_open=True,
+              doc="target mass (Table 7: 2 kg)"),
+        Input("target_inertia_kg_m2", "real", float(P.TARGET_INERTIA[0]), low=0.0,
+              low_open=True, doc="target principal inertia, all three axes (Table 7)"),
+        Input("approach_speed_m_s", "real", _TARGET_SPEED, low=0.0, low_open=True,
+              doc="target speed towards the plate"),
+        Input("approach_direction", "direction", axis=(-1.0, -1.0, -1.0),
+              doc="direction of the target's velocity (nominal −[1, 1, 1]/√3)"),
+        Input("target_rate_rad_s", "real", _TARGET_RATE, low=0.0,
+              doc="magnitude of the target's angular velocity"),
+        Input("target_rate_direction", "direction", axis=(1.0, 1.0, 1.0),
+              doc="axis of the target's angular velocity (nominal [1, 1, 1]/√3)"),
+        Input("lateral_offset_m", "real", float(np.hypot(0.05, 0.05)), low=0.0,
+              doc="distance of the first contact from the plate's centre"),
+        Input("lateral_offset_azimuth_rad", "real", math.pi / 4,
+              doc="direction of that offset on the plate, from the plate's x axis"),
+        *_COMMON_TAIL,
+    ),
+    "pulse": (
+        Input("mode", "choice", "table3", choices=PULSE_MODES,
+              doc="damping set: table3, damping1, damping2 (Tables 3, 9)"),
+        Input("stiffness_set", "choice", "table6", choices=STIFFNESS_SETS,
+              doc="joint springs: Table 6 or Table 4's sets"),
+        Input("pulse_force_n", "real", _PULSE_F, low=0.0,
+              doc="magnitude of the pulse force at the tip (Section 5.1: |[100]·3|)"),
+        Input("force_direction", "direction", axis=(1.0, 1.0, 1.0),
+              doc="direction of the pulse force (nominal [1, 1, 1]/√3, inertial)"),
+        Input("pulse_torque_nm", "real", _PULSE_M, low=0.0,
+              doc="magnitude of the pulse torque on segment 5"),
+        Input("torque_direction", "direction", axis=(1.0, 1.0, 1.0),
+              doc="direction of the pulse torque (nominal [1, 1, 1]/√3, inertial)"),
+        Input("pulse_duration_s", "real", P.PULSE_DURATION, low=0.0, low_open=True,
+              doc="pulse duration (Section 5.1: 0.01 s)"),
+        *_COMMON_TAIL,
+    ),
+}
+
+#: Default success criteria; ``null`` in the config switches one off.
+CRITERIA_DEFAULTS: dict[str, dict[str, float | None]] = {
+    "docking": {"joint_limit_fraction": 1.0, "capture_within_s": 8.0,
+                "peak_base_rate_rad_s": 0.05, "peak_contact_force_n": 5000.0},
+    "pulse": {"joint_limit_fraction": 1.0, "capture_within_s": 8.0,
+              "peak_base_rate_rad_s": 0.10},
+}
+
+#: Top-level keys with their defaults per scenario (None: required or scenario-set).
+TOP_DEFAULTS: dict[str, dict[str, Any]] = {
+    "docking": {"cases": 1000, "seed": 0, "duration_s": 10.0, "sample_s": 0.01,
+                "approach_time_s": 0.3, "rtol": 1e-8, "atol": 1e-10,
+                "refine_dt_s": 1e-6, "worst_cases": 10},
+    "pulse": {"cases": 1000, "seed": 0, "duration_s": 10.0, "sample_s": 0.01,
+              "rtol": 1e-8, "atol": 1e-10, "worst_cases": 10},
+}
+DEFAULT_PLOTS = {"docking": [["approach_speed_m_s", "lateral_offset_m"]],
+                 "pulse": [["pulse_force_n", "pulse_torque_nm"]]}
+ALWAYS_KEYS = ("scenario", "description", "dispersions", "criteria", "plots")
+
+
+@dataclass(frozen=True)
+class Dispersion:
+    """How one input varies: ``kind`` fixed, uniform, normal, truncnormal, choice, cone."""
+
+    kind: str
+    params: tuple[Any, ...]
+    weights: tuple[float, ...] | None = None
+    axis: tuple[float, float, float] | None = None
+
+    def support(self) -> tuple[float, float]:
+        """Smallest and largest value the draw can take (reals only)."""
+        if self.kind == "fixed":
+            return float(self.params[0]), float(self.params[0])
+        if self.kind == "uniform":
+            return float(self.params[0]), float(self.params[1])
+        if self.kind == "truncnormal":
+            return float(self.params[2]), float(self.params[3])
+        return -math.inf, math.inf
+
+
+@dataclass(frozen=True)
+class CampaignConfig:
+    """A checked campaign config (``raw``: the normalised mapping, defaults filled in)."""
+
+    scenario: str
+    cases: int
+    seed: int
+    settings: dict[str, Any]
+    dispersions: dict[str, Dispersion]
+    criteria: dict[str, float | None]
+    plots: list[list[str]]
+    raw: dict[str, Any] = field(repr=False)
+
+    @property
+    def inputs(self) -> tuple[Input, ...]:
+        return INPUTS[self.scenario]
+
+    def input_columns(self) -> list[str]:
+        return [c for inp in self.inputs for c in inp.columns()]
+
+    def axis(self, name: str) -> tuple[float, float, float]:
+        """The axis about which direction input ``name`` is drawn."""
+        d = self.dispersions.get(name)
+        if d is not None and d.axis is not None:
+            return d.axis
+        return next(inp.axis for inp in self.inputs if inp.name == name)
+
+
+# ------------------------------------------------------------------ checking
+_SCIENTIFIC = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")
+
+
+def _number(key: str, value: Any, *, integer: bool = False) -> float:
+    if isinstance(value, str) and _SCIENTIFIC.fullmatch(value.strip()):
+        value = float(value)  # YAML 1.1 reads 1e-8 (no dot) as text
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        kind = "an integer" if integer else "a number"
+        raise ConfigError(f"{key}: must be {kind}, got {value!r}")
+    if not math.isfinite(value):
+        raise ConfigError(f"{key}: must be finite, got {value!r}")
+    if integer and value != int(value):
+        raise ConfigError(f"{key}: must be an integer, got {value!r}")
+    return int(value) if integer else float(value)
+
+
+def _numbers(key: str, value: Any, n: int) -> list[float]:
+    if not isinstance(value, list | tuple) or len(value) != n:
+        raise ConfigError(f"{key}: must be a list of {n} numbers, got {value!r}")
+    return [_number(f"{key}[{i}]", v) for i, v in enumerate(value)]
+
+
+def _in_range(key: str, inp: Input, lo: float, hi: float) -> None:
+    bad_low = lo <= inp.low if inp.low_open else lo < inp.low
+    if bad_low or hi > inp.high:
+        sign = ">" if inp.low_open else "≥"
+        raise ConfigError(f"{key}: values must be {sign} {inp.low:g}"
+                          + (f" and ≤ {inp.high:g}" if math.isfinite(inp.high) else "")
+                          + f" (range drawn: [{lo:g}, {hi:g}])")
+
+
+def _dispersion(key: str, inp: Input, spec: Any) -> Dispersion:
+    """Parse the spec of one input (see the module docstring)."""
+    if inp.kind == "seed":
+        if spec == "per_case":
+            return Dispersion("per_case", ())
+        v = _number(key, spec, integer=True)
+        if v < 0:
+            raise ConfigError(f"{key}: must be ≥ 0 or 'per_case', got {spec!r}")
+        return Dispersion("fixed", (v,))
+    if inp.kind == "choice":
+        if isinstance(spec, str):
+            spec = {"choice": [spec]}
+        if not isinstance(spec, Mapping) or set(spec) - {"choice", "weights"} \
+                or "choice" not in spec:
+            raise ConfigError(f"{key}: must be a name or {{choice: [...]}} "
+                              f"(one of {list(inp.choices)}), got {spec!r}")
+        values = spec["choice"]
+        if not isinstance(values, list) or not values:
+            raise ConfigError(f"{key}.choice: must be a non-empty list, got {values!r}")
+        for i, v in enumerate(values):
+            _check_choice(f"{key}.choice[{i}]", inp, v)
+        return Dispersion("choice", tuple(values), _weights(key, spec, len(values)))
+    if inp.kind == "direction":
+        if not isinstance(spec, Mapping) or set(spec) - {"cone_rad", "axis"} \
+                or "cone_rad" not in spec:
+            raise ConfigError(f"{key}: must be {{cone_rad: HALF_ANGLE}} (optional axis: "
+                              f"[x, y, z]), got {spec!r}")
+        cone = _number(f"{key}.cone_rad", spec["cone_rad"])
+        if not 0.0 <= cone <= math.pi:
+            raise ConfigError(f"{key}.cone_rad: must be in [0, π], got {cone!r}")
+        axis = inp.axis
+        if "axis" in spec:
+            axis = tuple(_numbers(f"{key}.axis", spec["axis"], 3))
+            if np.linalg.norm(axis) == 0.0:
+                raise ConfigError(f"{key}.axis: must not be the zero vector")
+        return Dispersion("cone", (cone,), axis=axis)  # type: ignore[arg-type]
+    # real or tolerance
+    if not isinstance(spec, Mapping):
+        v = _number(key, spec)
+        _in_range(key, inp, v, v)
+        return Dispersion("fixed", (v,))
+    if len(spec) != 1:
+        raise ConfigError(f"{key}: must have exactly one of uniform, normal, truncnormal, "
+                          f"choice, got {sorted(spec)}")
+    (kind, value), = spec.items()
+    sub = f"{key}.{kind}"
+    if kind == "uniform":
+        lo, hi = _numbers(sub, value, 2)
+        if not lo < hi:
+            raise ConfigError(f"{sub}: empty range [{lo:g}, {hi:g}] (need low < high)")
+        d = Dispersion("uniform", (lo, hi))
+    elif kind == "normal":
+        mean, std = _numbers(sub, value, 2)
+        if not std > 0:
+            raise ConfigError(f"{sub}: std must be > 0, got {std:g}")
+        if math.isfinite(inp.low) or math.isfinite(inp.high):
+            raise ConfigError(f"{sub}: {key} is bounded (≥ {inp.low:g}); use truncnormal: "
+                              "[mean, std, low, high]")
+        d = Dispersion("normal", (mean, std))
+    elif kind == "truncnormal":
+        mean, std, lo, hi = _numbers(sub, value, 4)
+        if not std > 0:
+            raise ConfigError(f"{sub}: std must be > 0, got {std:g}")
+        if not lo < hi:
+            raise ConfigError(f"{sub}: empty range [{lo:g}, {hi:g}] (need low < high)")
+        d = Dispersion("truncnormal", (mean, std, lo, hi))
+    elif kind == "choice":
+        if not isinstance(value, list) or not value:
+            raise ConfigError(f"{sub}: must be a non-empty list of numbers, got {value!r}")
+        vals = tuple(_number(f"{sub}[{i}]", v) for i, v in enumerate(value))
+        d = Dispersion("choice", vals)
+        _in_range(key, inp, min(vals), max(vals))
+        return d
+    else:
+        raise ConfigError(f"{key}: unknown distribution {kind!r} (uniform, normal, "
+                          "truncnormal, choice)")
+    _in_range(key, inp, *d.support())
+    return d
+
+
+def _weights(key: str, spec: Mapping[str, Any], n: int) -> tuple[float, ...] | None:
+    if "weights" not in spec:
+        return None
+    w = _numbers(f"{key}.weights", spec["weights"], n)
+    if any(x < 0 for x in w) or sum(w) <= 0:
+        raise ConfigError(f"{key}.weights: must be ≥ 0 with a positive sum, got {w}")
+    return tuple(x / sum(w) for x in w)
+
+
+def _check_choice(key: str, inp: Input, value: Any) -> None:
+    if value in inp.choices:
+        return
+    if inp.name == "mode" and value in controller_modes():
+        from dock_tools.campaign.cases import closed_loop_available
+
+        if inp.choices == PULSE_MODES or not closed_loop_available():
+            raise ConfigError(
+                f"{key}: controller mode {value!r} needs the in-process closed loop "
+                "(dock_controller.closed_loop), which this checkout does not have; "
+                f"passive modes: {list(inp.choices)}")
+        return
+    raise ConfigError(f"{key}: unknown {inp.name} {value!r}; expected one of "
+                      f"{list(inp.choices) + list(controller_modes())}")
+
+
+def parse_config(data: Any, source: str = "config") -> CampaignConfig:
+    """Check a config mapping (see the module docstring); ConfigError names the key."""
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{source}: must be a YAML mapping, got {type(data).__name__}")
+    scenario = data.get("scenario")
+    if scenario not in SCENARIOS:
+        raise ConfigError(f"scenario: must be one of {list(SCENARIOS)}, got {scenario!r}")
+    defaults = TOP_DEFAULTS[scenario]
+    unknown = sorted(set(data) - set(defaults) - set(ALWAYS_KEYS))
+    if unknown:
+        raise ConfigError(f"{unknown[0]}: unknown key for scenario {scenario!r} "
+                          f"(known: {sorted(set(defaults) | set(ALWAYS_KEYS))})")
+    settings: dict[str, Any] = {}
+    for key, default in defaults.items():
+        value = data.get(key, default)
+        integer = key in ("cases", "seed", "worst_cases")
+        settings[key] = _number(key, value, integer=integer)
+    if not 1 <= settings["cases"] <= MAX_CASES:
+        raise ConfigError(f"cases: must be in [1, {MAX_CASES}], got {settings['cases']}")
+    if settings["seed"] < 0:
+        raise ConfigError(f"seed: must be ≥ 0, got {settings['seed']}")
+    if settings.get("refine_dt_s", 0.0) < 0:
+        raise ConfigError(f"refine_dt_s: must be ≥ 0 (0: off), got {settings['refine_dt_s']}")
+    if settings["worst_cases"] < 0:
+        raise ConfigError(f"worst_cases: must be ≥ 0, got {settings['worst_cases']}")
+    for key in ("duration_s", "sample_s", "rtol", "atol", "approach_time_s"):
+        if key in settings and not settings[key] > 0:
+            raise ConfigError(f"{key}: must be > 0, got {settings[key]}")
+    if settings["sample_s"] > settings["duration_s"]:
+        raise ConfigError("sample_s: must not exceed duration_s")
+
+    inputs = {inp.name: inp for inp in INPUTS[scenario]}
+    disp_in = data.get("dispersions") or {}
+    if not isinstance(disp_in, Mapping):
+        raise ConfigError("dispersions: must be a mapping of input name → distribution")
+    dispersions: dict[str, Dispersion] = {}
+    for name, spec in disp_in.items():
+        if name not in inputs:
+            raise ConfigError(f"dispersions.{name}: unknown input for scenario {scenario!r} "
+                              f"(known: {sorted(inputs)})")
+        dispersions[name] = _dispersion(f"dispersions.{name}", inputs[name], spec)
+    if scenario == "docking":
+        _check_docking_geometry(dispersions, inputs)
+
+    crit_in = data.get("criteria") or {}
+    if not isinstance(crit_in, Mapping):
+        raise ConfigError("criteria: must be a mapping")
+    criteria = dict(CRITERIA_DEFAULTS[scenario])
+    for key, value in crit_in.items():
+        if key not in criteria:
+            raise ConfigError(f"criteria.{key}: unknown criterion for scenario {scenario!r} "
+                              f"(known: {sorted(criteria)})")
+        if value is not None:
+            value = _number(f"criteria.{key}", value)
+            if not value > 0:
+                raise ConfigError(f"criteria.{key}: must be > 0 (or null), got {value:g}")
+        criteria[key] = value
+    cap = criteria.get("capture_within_s")
+    if cap is not None and cap > settings["duration_s"]:
+        raise ConfigError(f"criteria.capture_within_s: {cap:g} s exceeds duration_s "
+                          f"{settings['duration_s']:g} s: the run could not tell")
+
+    columns = [c for inp in INPUTS[scenario] for c in inp.columns()]
+    plots_in = data.get("plots")
+    plots = [list(p) for p in DEFAULT_PLOTS[scenario]]
+    if plots_in is not None:
+        if not isinstance(plots_in, list):
+            raise ConfigError("plots: must be a list of [x, y] input column pairs")
+        for i, pair in enumerate(plots_in):
+            if (not isinstance(pair, list | tuple) or len(pair) != 2
+                    or not all(isinstance(c, str) for c in pair)):
+                raise ConfigError(f"plots[{i}]: must be a pair [x, y], got {pair!r}")
+            for c in pair:
+                if c not in columns:
+                    raise ConfigError(f"plots[{i}]: unknown input column {c!r} (known: "
+                                      f"{columns})")
+            if list(pair) not in plots:
+                plots.append(list(pair))
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise ConfigError("description: must be text")
+
+    raw: dict[str, Any] = {"scenario": scenario, "description": description, **settings,
+                           "dispersions": {k: _to_plain(v) for k, v in disp_in.items()},
+                           "criteria": criteria, "plots": plots}
+    return CampaignConfig(scenario=scenario, cases=settings["cases"], seed=settings["seed"],
+                          settings=settings, dispersions=dispersions, criteria=criteria,
+                          plots=plots, raw=raw)
+
+
+def _check_docking_geometry(dispersions: dict[str, Dispersion],
+                            inputs: dict[str, Input]) -> None:
+    """The approach must move the probe towards the plate (plate normal +Z at rest)."""
+    d = dispersions.get("approach_direction")
+    axis = np.asarray(d.axis if d else inputs["approach_direction"].axis, dtype=float)
+    cone = float(d.params[0]) if d else 0.0
+    from_down = math.acos(float(np.clip(-axis[2] / np.linalg.norm(axis), -1.0, 1.0)))
+    if from_down + cone >= math.pi / 2:
+        raise ConfigError(
+            "dispersions.approach_direction: the cone reaches directions that do not "
+            f"approach the plate (axis {math.degrees(from_down):.1f}° from −Z plus cone "
+            f"{math.degrees(cone):.1f}° must stay below 90°)")
+
+
+def _to_plain(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return {str(k): _to_plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_to_plain(v) for v in value]
+    return value
+
+
+def load_config(path: str | Path) -> CampaignConfig:
+    """Read and check a YAML config file; ConfigError (naming the key) if it is bad."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise ConfigError(f"{path}: cannot read ({err.strerror})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise ConfigError(f"{path}: not valid YAML ({err})") from None
+    return parse_config(data, str(path))
+
+
+def dump_config(config: CampaignConfig) -> str:
+    """The normalised config as YAML (what a campaign folder keeps)."""
+    return yaml.safe_dump(config.raw, sort_keys=False, allow_unicode=True)
+
+
+# ------------------------------------------------------------------ drawing
+def _rng(seed: int, case_id: int, k: int) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(case_id, k)))
+
+
+def _draw_real(d: Dispersion, rng: np.random.Generator) -> float:
+    if d.kind == "fixed":
+        return float(d.params[0])
+    if d.kind == "uniform":
+        return float(rng.uniform(d.params[0], d.params[1]))
+    if d.kind == "normal":
+        return float(rng.normal(d.params[0], d.params[1]))
+    if d.kind == "truncnormal":
+        from scipy.stats import truncnorm
+
+        mean, std, lo, hi = d.params
+        return float(truncnorm.ppf(rng.uniform(), (lo - mean) / std, (hi - mean) / std,
+                                   loc=mean, scale=std))
+    if d.kind == "choice":
+        return float(d.params[int(rng.choice(len(d.params), p=d.weights))])
+    raise AssertionError(d.kind)
+
+
+def _basis(axis: tuple[float, float, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    a = np.asarray(axis, dtype=float)
+    a = a / np.linalg.norm(a)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = np.cross(a, helper)
+    e1 /= np.linalg.norm(e1)
+    return a, e1, np.cross(a, e1)
+
+
+def direction(axis: tuple[float, float, float], off_axis: float, azimuth: float
+              ) -> np.ndarray:
+    """Unit vector ``off_axis`` [rad] from ``axis``, at ``azimuth`` [rad] about it."""
+    a, e1, e2 = _basis(axis)
+    return (math.cos(off_axis) * a
+            + math.sin(off_axis) * (math.cos(azimuth) * e1 + math.sin(azimuth) * e2))
+
+
+def draw_case(config: CampaignConfig, case_id: int) -> dict[str, Any]:
+    """The inputs of case ``case_id`` (a flat mapping column → value), from
+    SeedSequence(seed, spawn_key=(case_id, k)) for the k-th input."""
+    if not 0 <= case_id < config.cases:
+        raise ValueError(f"case id must be in [0, {config.cases}), got {case_id}")
+    out: dict[str, Any] = {"case_id": int(case_id)}
+    for k, inp in enumerate(config.inputs):
+        d = config.dispersions.get(inp.name)
+        rng = _rng(config.seed, case_id, k)
+        if inp.kind == "choice":
+            values = d.params if d else (inp.nominal,)
+            w = d.weights if d else None
+            out[inp.name] = values[int(rng.choice(len(values), p=w))]
+        elif inp.kind == "seed":
+            fixed = d is not None and d.kind == "fixed"
+            out[inp.name] = int(d.params[0]) if fixed else int(rng.integers(0, 2**31 - 1))
+        elif inp.kind == "direction":
+            theta = phi = 0.0
+            if d is not None:
+                cone = float(d.params[0])
+                # uniform on the cap: cos θ uniform in [cos c, 1]
+                theta = math.acos(1.0 - rng.uniform() * (1.0 - math.cos(cone)))
+                phi = float(rng.uniform(0.0, 2.0 * math.pi))
+            c_theta, c_phi = inp.columns()
+            out[c_theta] = theta
+            out[c_phi] = phi
+        elif inp.kind == "tolerance":
+            for col in inp.columns():
+                out[col] = _draw_real(d, rng) if d else float(inp.nominal)
+        else:
+            out[inp.name] = _draw_real(d, rng) if d else float(inp.nominal)
+    return out
