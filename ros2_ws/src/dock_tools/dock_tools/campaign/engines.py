@@ -30,6 +30,11 @@ def _warm() -> None:
     import dock_sim.simulation  # noqa: F401
 
 
+def echo(raw: dict[str, Any], case_ids: list[int]) -> Rows:
+    """A task that does no work: what an engine costs per task (benchmarks)."""
+    return [{"case_id": c} for c in case_ids]
+
+
 class LocalEngine:
     """A pool of ``workers`` processes on this machine (spawned, each single-threaded)."""
 

@@ -1,0 +1,103 @@
+"""Benchmark: dock campaign throughput on 1 and 2 workers, and each engine's overhead.
+
+Run: ``source scripts/env.sh && python benchmarks/bench_campaign.py [--cases 24]``.
+
+1. Per-case cost: the same ``--cases`` docking cases of ``docs/campaigns/docking.yaml``
+   (ids 0 .. N−1) run serially in this process (no engine), CPU and wall time per case.
+2. Throughput: the same cases through the local process pool and a Dask LocalCluster,
+   each with 1 and 2 workers, after a warm-up (kernels loaded in every worker), cases
+   per wall second; the result rows are checked equal to the serial ones.
+3. Overhead: ``--tasks`` tasks that do nothing (``engines.echo``) through each engine
+   with 2 workers: wall time per task = what the engine adds per case (chunk 1).
+4. Sizing on paper for a C-core cluster: N × cost / C + (N / chunk) × overhead (one
+   scheduler pays the per-task overhead for all cores).
+
+Every timing is the best of ``--repeat`` runs. Prints the load average before and
+after (the machine is shared; throughput scales with the cores actually free).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+from pathlib import Path
+
+from dock_tools.campaign.cases import run_case, run_cases
+from dock_tools.campaign.config import load_config, parse_config
+from dock_tools.campaign.engines import DaskEngine, LocalEngine, echo
+from dock_tools.campaign.run import chunks
+from dock_tools.campaign.store import same_row, table_row
+
+CONFIG = Path(__file__).resolve().parents[1] / "docs" / "campaigns" / "docking.yaml"
+
+
+def _through(engine, raw, ids: list[int], fn=run_cases) -> tuple[float, list]:  # noqa: ANN001
+    t = time.perf_counter()
+    rows = [r for batch in engine.map(fn, raw, chunks(ids, 1)) for r in batch]
+    return time.perf_counter() - t, rows
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", type=int, default=24)
+    ap.add_argument("--tasks", type=int, default=400)
+    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--cores", type=int, default=100, help="cluster size of the sizing")
+    args = ap.parse_args()
+    print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    config = load_config(CONFIG)
+    config = parse_config({**config.raw, "cases": max(args.cases, 1)})
+    ids = list(range(args.cases))
+    run_case(config, 0)  # compile / load the kernels here
+    cpu, wall, serial = [], [], []
+    for cid in ids:
+        c0, w0 = time.process_time(), time.perf_counter()
+        serial.append(table_row(config, run_case(config, cid)))
+        cpu.append(time.process_time() - c0)
+        wall.append(time.perf_counter() - w0)
+    cost = statistics.mean(cpu)
+    print(f"{config.scenario} case ({config.settings['duration_s']:g} s simulated, rtol "
+          f"{config.settings['rtol']:g}, refine {config.settings['refine_dt_s']:g} s), "
+          f"serial in-process over {args.cases} cases: CPU {cost:.3f} s/case (min "
+          f"{min(cpu):.3f}, max {max(cpu):.3f}), wall {statistics.mean(wall):.3f} s/case")
+
+    overhead = {}
+    for name, make in (("local pool", LocalEngine), ("dask LocalCluster",
+                                                      lambda n: DaskEngine(None, n))):
+        for workers in (1, 2):
+            engine = make(workers)
+            try:
+                _through(engine, config.raw, ids[: 2 * workers])  # warm every worker
+                best, rows = min((_through(engine, config.raw, ids)
+                                  for _ in range(args.repeat)), key=lambda x: x[0])
+                rows = sorted(rows, key=lambda r: r["case_id"])
+                same = all(same_row(table_row(config, r), s)
+                           for r, s in zip(rows, serial, strict=True))
+                print(f"{name}, {workers} worker(s): {args.cases / best:.3f} cases/s "
+                      f"(best of {args.repeat}, {best:.1f} s; rows equal to serial: {same})")
+                if workers == 2:
+                    _through(engine, config.raw, list(range(50)), echo)
+                    t = min(_through(engine, config.raw, list(range(args.tasks)), echo)[0]
+                            for _ in range(args.repeat))
+                    overhead[name] = t / args.tasks
+                    print(f"{name}, 2 workers: overhead {1e3 * overhead[name]:.2f} ms per "
+                          f"task ({args.tasks} empty tasks, best of {args.repeat})")
+            finally:
+                engine.close()
+    # The engine's per-task cost is paid by one scheduler, not shared by the cores
+    # (taken whole, as measured with 2 workers: conservative); chunking divides it.
+    for name, o in overhead.items():
+        for chunk in (1, 20):
+            for n in (10**5, 10**6):
+                hours = (n * cost / args.cores + n / chunk * o) / 3600
+                print(f"sizing ({name} overhead, chunk {chunk}): {n:.0e} cases on "
+                      f"{args.cores} cores = {n:.0e} x {cost:.3f} s / {args.cores} + "
+                      f"{n // chunk:.0e} tasks x {o * 1e3:.2f} ms = {hours:.2f} h")
+    print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
