@@ -146,6 +146,7 @@ def test_first_contact_lands_at_the_drawn_offset() -> None:
     """The simulation's own contact detection puts the first touch where the case aims."""
     from dock_sim.docking import simulate_docking
     from dock_sim.kane_model import tip_positions
+    from dock_sim.packed import body_of
     from dock_tools.campaign.cases import docking_scenario
 
     config = parse_config({**DOCKING_SHORT, "dispersions": {
@@ -158,8 +159,7 @@ def test_first_contact_lands_at_the_drawn_offset() -> None:
     assert on.size, "the probe must reach the plate"
     first = on[0]
     assert abs(run.t[first] - 0.05) < 2e-4  # approach_time_s, 0.1 ms samples
-    tip = tip_positions(np.ascontiguousarray(run.state[:, :23]), run.mechanism.d,
-                        run.mechanism.r)
+    tip = tip_positions(np.ascontiguousarray(run.state[:, :23]), body_of(run.mechanism))
     centre = run.state[first, 23:26] - tip[first]
     assert math.hypot(centre[0], centre[1]) == pytest.approx(0.11, abs=1e-4)
     assert math.atan2(centre[1], centre[0]) == pytest.approx(2.0, abs=1e-3)

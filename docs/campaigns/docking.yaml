@@ -42,7 +42,7 @@ dispersions:
 # Success criteria (null switches one off). Margins are relative: (limit - value)/limit.
 criteria:
   joint_limit_fraction: 1.0     # no joint past this fraction of its Table 1 limited amplitude
-  capture_within_s: 8.0         # internal motion stopped (dock_sim.metrics.capture_time) within T of the first contact
+  capture_within_s: 8.0         # joints at rest (dock_sim.response_times.rest_time) within T of the first contact
   peak_base_rate_rad_s: 0.004   # max |base angular velocity| over the run (0.23 deg/s)
   peak_contact_force_n: 4000.0  # refined peak contact force
 

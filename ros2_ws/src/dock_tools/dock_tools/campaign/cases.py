@@ -6,7 +6,7 @@ DockingScenario` built from the case's inputs; a pulse case is
 :func:`dock_sim.simulation.simulate` with a :class:`~dock_sim.loads.LoadSchedule`
 pulse (``dock simulate``'s path). Metrics come from the suite's definitions: joint
 peaks tracked by the integrator, ``DockingRun.summary()`` (contact episodes, refined
-peak contact force, capture time) and :func:`dock_sim.metrics.capture_time`.
+peak contact force, rest time) and :mod:`dock_sim.response_times`.
 
 Docking geometry of a case: the plate lies in the inertial XY plane at rest (normal +Z,
 centre at the tip of segment 5). The probe's centre reaches
@@ -20,8 +20,12 @@ Criteria and margins (relative, > 0 passes; ``margin_min`` the smallest):
 
 * joint limit: ``min_j (f·L_j − peak_j) / (f·L_j)``, L the Table 1 limited amplitude,
   f ``joint_limit_fraction``;
-* capture: ``(T − t_c) / T`` with t_c the suite's capture time counted from the first
-  contact (docking) or the pulse (pulse). Not captured within the run (or no contact):
+* capture: ``(T − t_c) / T`` with t_c (column ``capture_time_s``) counted from the first
+  contact (docking) or the pulse (pulse). A passive mode has no capture sequence, so
+  t_c is the joints' rest time (:func:`dock_sim.response_times.rest_time`: every gyro
+  rate below 1 deg/s and the slide below 1 mm/s from then on); a controller mode's is
+  its capture time (all locks engaged, :func:`~dock_sim.response_times.capture_time`).
+  Not captured within the run (or no contact):
   fails, and the margin is the bound ``(T − t_run) / T`` with t_run the time simulated
   after the collision;
 * base rate: ``(B − max_t |ω_base|) / B`` (ω_base = y1..y3, inertial);
@@ -170,8 +174,9 @@ def _run_docking(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, An
     for name, key in zip(PEAK_NAMES, ("peak_x4", "peak_x5", "peak_x6", "peak_x10"),
                          strict=True):
         row[name] = float(summary[key])
-    tc = summary["capture_time_s"]
-    # the suite's capture time counts from the run's start; the criterion from contact
+    tc = summary["rest_time_s"]
+    # no capture sequence in a passive run: the joints' rest time stands for the capture;
+    # it counts from the run's start, the criterion from the first contact
     row["capture_time_s"] = (None if tc is None or first is None
                              else max(float(tc) - float(first), 0.0))
     row["peak_base_rate_rad_s"] = float(np.linalg.norm(run.state[:, 11:14], axis=1).max())
@@ -182,7 +187,7 @@ def _run_docking(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, An
 
 def _run_pulse(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, Any]:
     from dock_sim.loads import LoadSchedule
-    from dock_sim.metrics import capture_time
+    from dock_sim.response_times import rest_time
     from dock_sim.simulation import JOINT_Y, simulate
 
     s = config.settings
@@ -200,7 +205,7 @@ def _run_pulse(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, Any]
     row: dict[str, Any] = {"status": "ok" if traj.ok else traj.message}
     for i, name in enumerate(PEAK_NAMES):
         row[name] = float(traj.peaks[i])
-    tc = capture_time(traj.t, traj.state[:, JOINT_Y])
+    tc = rest_time(traj.t, traj.state[:, JOINT_Y])
     row["capture_time_s"] = None if tc is None else float(tc)
     row["peak_base_rate_rad_s"] = float(np.linalg.norm(traj.state[:, 11:14], axis=1).max())
     _criteria(config, row, float(traj.t[-1]))

@@ -71,6 +71,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--campaign", metavar="DIR", help="re-run one case of a dock campaign "
                    "folder (with --case; every other option comes from its config.yaml)")
     p.add_argument("--case", type=int, metavar="ID", help="case id for --campaign")
+    from dock_tools.commands import simulate_loop
+
+    simulate_loop.add_arguments(p)  # --controller MODE: the closed loop offline
 
 
 def _fail(message: str) -> int:
@@ -83,6 +86,10 @@ def main(args: argparse.Namespace) -> int:
         from dock_tools.campaign.rerun import simulate_case
 
         return simulate_case(args.campaign, args.case, args.output)
+    if args.controller is not None:
+        from dock_tools.commands import simulate_loop
+
+        return simulate_loop.main(args)
     if args.scenario == "docking":
         return _docking(args)
     if args.stiffness is not None:
