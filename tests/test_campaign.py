@@ -244,3 +244,24 @@ def test_killed_campaign_resumes_and_loses_nothing(tmp_path: Path, spawn) -> Non
     res = _dock("simulate", "--campaign", str(out), "--case", str(done[-1]))
     assert res.returncode == 0, res.stderr
     assert json.loads(res.stdout)["matches_campaign_table"] is True
+
+
+def test_controller_mode_case_is_dock_simulate_controller() -> None:
+    """A controller-mode case with nominal inputs is ``dock simulate --controller``'s run."""
+    config = parse_config({"scenario": "docking", "cases": 1, "duration_s": 3.0,
+                           "criteria": {"capture_within_s": 2.5},
+                           "dispersions": {"mode": "skyhook_on_off", "sensor_noise_seed": 0}})
+    from dock_tools.campaign.cases import run_case
+
+    row = run_case(config, 0)
+    res = _dock("simulate", "--scenario", "docking", "--controller", "skyhook_on_off",
+                "--duration", "3.0")
+    assert res.returncode == 0, res.stderr
+    ref = json.loads(res.stdout.strip().splitlines()[-1])
+    assert row["status"] == "ok"
+    assert row["capture_time_s"] == ref["capture_s"]
+    # the case builds the default geometry from offset and speed (equal to a few ulp)
+    assert row["peak_base_rate_rad_s"] == pytest.approx(ref["base_peak_rate"], rel=1e-9)
+    assert [row[c] for c in ("peak_x4_rad", "peak_x5_rad", "peak_x6_rad", "peak_x10_m")] \
+        == pytest.approx(ref["peaks"], rel=1e-9)
+    assert row["pass_capture"] is True

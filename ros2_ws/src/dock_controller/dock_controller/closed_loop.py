@@ -90,6 +90,8 @@ class PlantSettings:
     stiffness: tuple[float, ...] = tuple(float(v) for v in STIFFNESS_TABLE6)
     damping: tuple[float, ...] = tuple(float(v) for v in DAMPING_TABLE3)
     rtol: float = _OPT.rtol
+    #: docking geometry and target (None: the default DockingScenario; dock campaign)
+    docking_scenario: DockingScenario | None = None
 
     def __post_init__(self) -> None:
         if self.scenario not in SCENARIOS:
@@ -159,7 +161,7 @@ def _plant(settings: PlantSettings) -> tuple[Simulator, DeviceSimulator, LoadSch
     options = settings.options()
     if settings.scenario == "docking":
         stiffness, damping, _ = DOCKING_MODES[settings.docking_mode]
-        scenario = DockingScenario()
+        scenario = settings.docking_scenario or DockingScenario()
         state0 = scenario.initial_state(TABLE2)
         sim = Simulator(stiffness, damping, mechanism=TABLE2, options=options, state0=state0,
                         kind=KIND_DOCKING, extra=scenario.extra(np.zeros(4, dtype=bool)),

@@ -67,12 +67,13 @@ def result_columns(scenario: str) -> list[str]:
 
 
 def closed_loop_available() -> bool:
-    """True once dock_controller has the in-process closed loop (controller modes)."""
+    """True when dock_controller's in-process closed loop takes a docking scenario (the
+    hook controller modes run through)."""
     try:
-        import dock_controller.closed_loop  # noqa: F401
+        from dock_controller.closed_loop import PlantSettings
     except ImportError:
         return False
-    return True
+    return "docking_scenario" in getattr(PlantSettings, "__dataclass_fields__", {})
 
 
 def _nan_row(scenario: str, status: str) -> dict[str, Any]:
@@ -157,7 +158,7 @@ def _run_docking(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, An
     s = config.settings
     mode = inputs["mode"]
     if mode not in MODES:
-        raise ValueError(f"mode {mode!r} needs the in-process closed loop")
+        return _run_controller(config, inputs)
     _, b0, _ = MODES[mode]
     k = _joint_vector(STIFFNESS[inputs["stiffness_set"]], inputs, "spring_tolerance")
     b = _joint_vector(b0, inputs, "damper_tolerance")
@@ -182,6 +183,36 @@ def _run_docking(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, An
     row["peak_base_rate_rad_s"] = float(np.linalg.norm(run.state[:, 11:14], axis=1).max())
     t_after = float(run.t[-1]) - (float(first) if first is not None else 0.0)
     _criteria(config, row, t_after)
+    return row
+
+
+def _run_controller(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, Any]:
+    """A controller mode: dock_controller.closed_loop (the controller core, sensor models
+    and MR devices in one process, as ``dock simulate --controller``), metrics from
+    dock_tools.evaluation (``dock evaluate``'s). The springs are Table 6 and the dampers
+    start at Damping 1 as in ``dock simulate --controller`` (the spring, damper tolerance
+    and stiffness-set inputs are recorded but not applied); the peak contact force is
+    the mean over each 10 ms control period, as a bag holds it (no contact episodes)."""
+    from dock_controller import closed_loop
+    from dock_tools.commands.simulate_loop import controller_settings
+
+    s = config.settings
+    values, _ = controller_settings(inputs["mode"], [])
+    plant = closed_loop.PlantSettings(scenario="docking", docking_mode="damping1",
+                                      noise_seed=int(inputs["sensor_noise_seed"]),
+                                      rtol=s["rtol"],
+                                      docking_scenario=docking_scenario(config, inputs))
+    result = closed_loop.run(inputs["mode"], values, s["duration_s"], plant)
+    r = closed_loop.evaluate(result, s["duration_s"])
+    row: dict[str, Any] = {"status": "ok" if result.status == "ok" else result.status,
+                           "first_contact_s": float(r["collision_time_s"]),
+                           "contact_episodes": math.nan, "contact_duration_s": math.nan,
+                           "peak_contact_force_n": float(r["peak_contact_force"])}
+    for name, v in zip(PEAK_NAMES, r["peaks"], strict=True):
+        row[name] = float(v)
+    row["capture_time_s"] = None if r["capture_s"] is None else float(r["capture_s"])
+    row["peak_base_rate_rad_s"] = float(r["base_peak_rate"])
+    _criteria(config, row, float(r["simulated_s"]))
     return row
 
 

@@ -353,11 +353,14 @@ def _check_choice(key: str, inp: Input, value: Any) -> None:
     if inp.name == "mode" and value in controller_modes():
         from dock_tools.campaign.cases import closed_loop_available
 
-        if inp.choices == PULSE_MODES or not closed_loop_available():
+        if inp.choices == PULSE_MODES:
+            raise ConfigError(f"{key}: controller mode {value!r} runs in docking campaigns "
+                              f"only; pulse modes: {list(inp.choices)}")
+        if not closed_loop_available():
             raise ConfigError(
                 f"{key}: controller mode {value!r} needs the in-process closed loop "
-                "(dock_controller.closed_loop), which this checkout does not have; "
-                f"passive modes: {list(inp.choices)}")
+                "(dock_controller.closed_loop with a docking_scenario), which this checkout "
+                f"does not have; passive modes: {list(inp.choices)}")
         return
     raise ConfigError(f"{key}: unknown {inp.name} {value!r}; expected one of "
                       f"{list(inp.choices) + list(controller_modes())}")
