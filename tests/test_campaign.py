@@ -265,3 +265,19 @@ def test_controller_mode_case_is_dock_simulate_controller() -> None:
     assert [row[c] for c in ("peak_x4_rad", "peak_x5_rad", "peak_x6_rad", "peak_x10_m")] \
         == pytest.approx(ref["peaks"], rel=1e-9)
     assert row["pass_capture"] is True
+
+
+def test_study_on_dask_equals_the_lockstep_study(tmp_path: Path) -> None:
+    """dock study --engine dask: the same runs as the in-process lockstep study."""
+    common = ["study", "--runs", "3", "--seed", "4", "--swarm-size", "6", "--iterations",
+              "3", "--horizon", "2", "--run-all", "--no-plots", "--no-check"]
+    tables = {}
+    for name, extra in (("inprocess", []), ("dask", ["--engine", "dask"])):
+        res = _dock(*common, "--out", str(tmp_path / name), *extra)
+        assert res.returncode in (0, 1), res.stderr
+        rows = (tmp_path / name / "study.csv").read_text().splitlines()
+        cols = rows[0].split(",")
+        keep = [i for i, c in enumerate(cols) if c != "finished_s"]  # wall time
+        tables[name] = [[r.split(",")[i] for i in keep] for r in rows]
+    assert len(tables["dask"]) == 4
+    assert tables["dask"] == tables["inprocess"]

@@ -42,6 +42,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-plots", action="store_true", help="write the CSV and summary only")
     p.add_argument("--no-check", action="store_true", help="skip the accurate re-checks")
     p.add_argument("--json", action="store_true", help="print summary.json's content on stdout")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run the runs on this Dask cluster "
+                   "(tcp://host:8786), as dock campaign does")
+    p.add_argument("--engine", choices=["inprocess", "local", "dask"], default="inprocess",
+                   help="inprocess: all runs in lockstep here (default); local: a process "
+                   "pool; dask: a Dask LocalCluster (or --scheduler)")
+    p.add_argument("--workers", type=int, default=2, help="pool / LocalCluster workers")
 
 
 def _fail(message: str) -> int:
@@ -86,7 +92,27 @@ def main(args: argparse.Namespace) -> int:
           f"{np.round(stiffness_to_paper(problem.upper), 4).tolist()}",
           file=sys.stderr)  # fmt: skip
     started = time.monotonic()
-    study = run_study(args.runs, args.seed, problem, settings, progress=progress)
+    if args.engine == "inprocess" and args.scheduler is None:
+        study = run_study(args.runs, args.seed, problem, settings, progress=progress)
+    else:  # dock_tools.campaign: the same runs, groups of seeds on the engine's workers
+        from dock_tools.campaign.engines import make_engine
+        from dock_tools.campaign.study_engine import run_study_on
+
+        try:
+            engine = make_engine(args.engine, args.workers, args.scheduler)
+        except (OSError, TimeoutError, ValueError) as err:
+            return _fail(f"cannot start the engine: {err}")
+        print(f"dock study: on {engine.describe()}", file=sys.stderr)
+
+        def done(n: int, total: int, elapsed: float) -> None:
+            line = f"{n} of {total} runs done, {elapsed:.0f} s"
+            print(("\r" + line + "\x1b[K") if tty else line, end="" if tty else "\n",
+                  file=sys.stderr, flush=True)  # fmt: skip
+
+        try:
+            study = run_study_on(engine, args.runs, args.seed, problem, settings, done)
+        finally:
+            engine.close()
     if tty:
         print(file=sys.stderr)
     if not args.no_check:
