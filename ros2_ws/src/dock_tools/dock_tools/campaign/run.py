@@ -25,12 +25,13 @@ def dispersed_columns(config: CampaignConfig) -> list[str]:
 
 
 def run_campaign(config: CampaignConfig, out_dir: str | Path, engine: Any, *,
-                 chunk: int = 1, progress: bool = True, plots: bool = True
-                 ) -> dict[str, Any]:
+                 chunk: int = 1, progress: bool = True, plots: bool = True,
+                 run: bool = True) -> dict[str, Any]:
     """Run every case of ``config`` not yet in ``out_dir``; write table and report.
 
     Finished cases are appended (fsync'd) to ``out_dir/cases.jsonl`` as they arrive; a
-    second call with the same folder and config skips them (resume).
+    second call with the same folder and config skips them (resume). ``run=False``
+    (``engine`` may be None) writes table and report of the cases done so far.
     """
     from tqdm import tqdm
 
@@ -40,14 +41,14 @@ def run_campaign(config: CampaignConfig, out_dir: str | Path, engine: Any, *,
     store.open(config)
     rows = store.load()
     resumed = len(rows)
-    todo = [i for i in range(config.cases) if i not in rows]
+    todo = [i for i in range(config.cases) if i not in rows] if run else []
     started = time.monotonic()
     bar = tqdm(total=config.cases, initial=resumed, unit="case", desc="dock campaign",
                file=sys.stderr, disable=not progress, dynamic_ncols=True,
                mininterval=0.5 if sys.stderr.isatty() else 10.0, smoothing=0.1)
     wall = 0.0
     try:
-        for batch in engine.map(run_cases, config.raw, chunks(todo, chunk)):
+        for batch in engine.map(run_cases, config.raw, chunks(todo, chunk)) if todo else []:
             store.append(batch)
             for r in batch:
                 rows[int(r["case_id"])] = r
@@ -57,9 +58,10 @@ def run_campaign(config: CampaignConfig, out_dir: str | Path, engine: Any, *,
         bar.close()
     elapsed = time.monotonic() - started
     ran = len(todo)
-    info = {"engine": engine.describe(), "resumed_cases": resumed, "ran_cases": ran,
-            "wall_s": elapsed, "cases_per_s": ran / elapsed if ran and elapsed > 0 else None,
-            "mean_case_cpu_s": wall / ran if ran else None, "chunk": chunk}
+    info = {"engine": engine.describe() if engine else None, "resumed_cases": resumed,
+            "ran_cases": ran, "wall_s": elapsed,
+            "cases_per_s": ran / elapsed if ran and elapsed > 0 else None,
+            "mean_case_wall_s": wall / ran if ran else None, "chunk": chunk}
     store.write_table(config, rows)
     return write_report(config, rows, store.dir, dispersed_columns(config) or
                         table_columns(config)[1:], plots=plots, run_info=info)

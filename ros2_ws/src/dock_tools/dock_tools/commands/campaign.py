@@ -44,6 +44,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-plots", action="store_true", help="skip the envelope PNGs")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print summary.json on stdout")
+    p.add_argument("--report-only", action="store_true",
+                   help="run nothing: table and report of the cases --out holds so far")
 
 
 def _fail(message: str) -> int:
@@ -77,15 +79,20 @@ def main(args: argparse.Namespace) -> int:
     except OSError as err:
         return _fail(f"{out}: {err.strerror}")
     try:
-        engine = make_engine(args.engine, args.workers, args.scheduler)
+        engine = None if args.report_only else make_engine(args.engine, args.workers,
+                                                           args.scheduler)
     except (OSError, TimeoutError, ValueError) as err:
         return _fail(f"cannot start the {args.engine if not args.scheduler else 'dask'} "
                      f"engine: {err}")
+    where = engine.describe() if engine else "report only"
     print(f"dock campaign: {config.scenario}, {config.cases} cases, seed {config.seed}, "
-          f"{engine.describe()} -> {out}/", file=sys.stderr)
+          f"{where} -> {out}/", file=sys.stderr)
+    if args.report_only and not CampaignStore(out).load():
+        return _fail(f"{out}: no finished case to report")
     try:
         summary = run_campaign(config, out, engine, chunk=args.chunk,
-                               progress=not args.no_progress, plots=not args.no_plots)
+                               progress=not args.no_progress, plots=not args.no_plots,
+                               run=not args.report_only)
     except KeyboardInterrupt:
         done = len(CampaignStore(out).load())
         print(f"\ndock campaign: interrupted with {done} of {config.cases} cases kept in "
@@ -93,7 +100,8 @@ def main(args: argparse.Namespace) -> int:
         return 130
     finally:
         try:
-            engine.close()
+            if engine is not None:
+                engine.close()
         except Exception:  # noqa: BLE001 (closing a broken cluster must not mask the result)
             pass
     if args.json:
@@ -102,6 +110,9 @@ def main(args: argparse.Namespace) -> int:
         s = summary["success"]
         lo, hi = s["wilson95"]
         run = summary["run"]
+        if summary["cases_done"] < config.cases:
+            print(f"partial: {summary['cases_done']} of {config.cases} cases done (run "
+                  "without --report-only to finish)")
         print(f"{s['passed']} of {s['cases']} cases passed: {100 * s['rate']:.1f} % "
               f"(95 % Wilson interval {100 * lo:.1f} % to {100 * hi:.1f} %); "
               f"{summary['errors']} simulation errors")
