@@ -8,7 +8,8 @@ Run: ``source scripts/env.sh && python benchmarks/bench_campaign.py [--cases 24]
    each with 1 and 2 workers, after a warm-up (kernels loaded in every worker), cases
    per wall second; the result rows are checked equal to the serial ones.
 3. Overhead: ``--tasks`` tasks that do nothing (``engines.echo``) through each engine
-   with 2 workers: wall time per task = what the engine adds per case (chunk 1).
+   with 2 workers: the CPU time all its processes spend per task (what the engine adds
+   per case at chunk 1, independent of the machine's load), and the wall time per task.
 4. Sizing on paper for a C-core cluster: N × cost / C + (N / chunk) × overhead (one
    scheduler pays the per-task overhead for all cores).
 
@@ -33,6 +34,22 @@ from dock_tools.campaign.store import same_row, table_row
 CONFIG = Path(__file__).resolve().parents[1] / "docs" / "campaigns" / "docking.yaml"
 
 
+def _cpu_tree() -> float:
+    """CPU seconds used so far by this process and every process under it (the Dask
+    scheduler runs in this one, the workers and the pool below it)."""
+    import psutil
+
+    me = psutil.Process()
+    total = 0.0
+    for p in [me, *me.children(recursive=True)]:
+        try:
+            t = p.cpu_times()
+            total += t.user + t.system
+        except psutil.Error:
+            pass
+    return total
+
+
 def _through(engine, raw, ids: list[int], fn=run_cases) -> tuple[float, list]:  # noqa: ANN001
     t = time.perf_counter()
     rows = [r for batch in engine.map(fn, raw, chunks(ids, 1)) for r in batch]
@@ -45,6 +62,8 @@ def main() -> int:
     ap.add_argument("--tasks", type=int, default=400)
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--cores", type=int, default=100, help="cluster size of the sizing")
+    ap.add_argument("--overhead-only", action="store_true",
+                    help="measure the engines' per-task overhead only (part 3)")
     args = ap.parse_args()
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     config = load_config(CONFIG)
@@ -69,21 +88,32 @@ def main() -> int:
         for workers in (1, 2):
             engine = make(workers)
             try:
+                if args.overhead_only and workers == 1:
+                    continue
                 _through(engine, config.raw, ids[: 2 * workers])  # warm every worker
-                best, rows = min((_through(engine, config.raw, ids)
+                best, rows = min((_through(engine, config.raw, ids[: 2 * workers]
+                                           if args.overhead_only else ids)
                                   for _ in range(args.repeat)), key=lambda x: x[0])
                 rows = sorted(rows, key=lambda r: r["case_id"])
                 same = all(same_row(table_row(config, r), s)
-                           for r, s in zip(rows, serial, strict=True))
-                print(f"{name}, {workers} worker(s): {args.cases / best:.3f} cases/s "
-                      f"(best of {args.repeat}, {best:.1f} s; rows equal to serial: {same})")
+                           for r, s in zip(rows, serial, strict=False))
+                if not args.overhead_only:
+                    print(f"{name}, {workers} worker(s): {args.cases / best:.3f} cases/s "
+                          f"(best of {args.repeat}, {best:.1f} s; rows equal to serial: "
+                          f"{same})")
                 if workers == 2:
                     _through(engine, config.raw, list(range(50)), echo)
-                    t = min(_through(engine, config.raw, list(range(args.tasks)), echo)[0]
-                            for _ in range(args.repeat))
-                    overhead[name] = t / args.tasks
-                    print(f"{name}, 2 workers: overhead {1e3 * overhead[name]:.2f} ms per "
-                          f"task ({args.tasks} empty tasks, best of {args.repeat})")
+                    walls, cpus = [], []
+                    for _ in range(args.repeat):
+                        c0 = _cpu_tree()
+                        walls.append(_through(engine, config.raw, list(range(args.tasks)),
+                                              echo)[0])
+                        cpus.append(_cpu_tree() - c0)
+                    overhead[name] = min(cpus) / args.tasks
+                    print(f"{name}, 2 workers: overhead {1e3 * overhead[name]:.2f} ms CPU per "
+                          f"task (client, scheduler and workers together; wall "
+                          f"{1e3 * min(walls) / args.tasks:.2f} ms per task at this load; "
+                          f"{args.tasks} empty tasks, best of {args.repeat})")
             finally:
                 engine.close()
     # The engine's per-task cost is paid by one scheduler, not shared by the cores

@@ -97,7 +97,9 @@ class DaskEngine:
             window: int | None = None) -> Iterator[Rows]:
         from distributed import as_completed
 
-        window = window or 4 * self.workers
+        # each task crosses client, scheduler and worker: keep enough in flight to hide
+        # those round trips (a few ms idle, far more on a loaded host)
+        window = window or max(64, 16 * self.workers)
         it = iter(chunks)
         first = []
         for chunk in it:
