@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dock_sim.units import DEG, MM
+from dock_common.units import DEG, MM
 from dock_tools.analysis.markdown import summary_markdown
 from dock_tools.analysis.run import (
     BaseOdometry,
