@@ -180,7 +180,9 @@ def _run_docking(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, An
     # it counts from the run's start, the criterion from the first contact
     row["capture_time_s"] = (None if tc is None or first is None
                              else max(float(tc) - float(first), 0.0))
-    row["peak_base_rate_rad_s"] = float(np.linalg.norm(run.state[:, 11:14], axis=1).max())
+    from dock_sim.layout import BASE_OMEGA
+
+    row["peak_base_rate_rad_s"] = float(np.linalg.norm(run.state[:, BASE_OMEGA], axis=1).max())
     t_after = float(run.t[-1]) - (float(first) if first is not None else 0.0)
     _criteria(config, row, t_after)
     return row
@@ -217,9 +219,10 @@ def _run_controller(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str,
 
 
 def _run_pulse(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, Any]:
+    from dock_sim.layout import BASE_OMEGA, JOINT_Y
     from dock_sim.loads import LoadSchedule
     from dock_sim.response_times import rest_time
-    from dock_sim.simulation import JOINT_Y, simulate
+    from dock_sim.simulation import simulate
 
     s = config.settings
     force = inputs["pulse_force_n"] * direction(config.axis("force_direction"),
@@ -238,7 +241,7 @@ def _run_pulse(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, Any]
         row[name] = float(traj.peaks[i])
     tc = rest_time(traj.t, traj.state[:, JOINT_Y])
     row["capture_time_s"] = None if tc is None else float(tc)
-    row["peak_base_rate_rad_s"] = float(np.linalg.norm(traj.state[:, 11:14], axis=1).max())
+    row["peak_base_rate_rad_s"] = float(np.linalg.norm(traj.state[:, BASE_OMEGA], axis=1).max())
     _criteria(config, row, float(traj.t[-1]))
     return row
 

@@ -23,7 +23,7 @@ import yaml
 from dock_tools.campaign.config import ConfigError, draw_case, parse_config
 from dock_tools.campaign.store import TABLE_FILE
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DOCK = [sys.executable, "-m", "dock_tools.cli"]
 
 PULSE = {
