@@ -105,9 +105,9 @@ class OptimizerSettings:
         "'refuse' the request or 'warn' in the response message and run.",
         one_of("refuse", "warn"))
     sim_node: str = param(
-        "/sim_node",
-        "Fully qualified name of the sim_node that apply_to_sim updates "
-        "(its <name>/set_parameters service).")
+        "sim_node",
+        "Name of the sim_node that apply_to_sim updates (its <name>/set_parameters "
+        "service); relative names are in this node's namespace.")
     apply_timeout: float = param(
         3.0, "How long apply_to_sim waits for the sim_node to answer [s].", scalar(0.1, 60.0))
 
@@ -261,8 +261,8 @@ class OptimizerNode(DockNode[OptimizerSettings]):
         """Set the optimum on sim_node; returns a sentence for the response message."""
         if not result.success:
             return "stiffness not applied to sim_node (no optimum)"
-        name = str(self.settings.sim_node).rstrip("/") or "/sim_node"
-        service = f"{name}/set_parameters"
+        name = str(self.settings.sim_node).rstrip("/") or "sim_node"
+        service = self.resolve_service_name(f"{name}/set_parameters")
         timeout = float(self.settings.apply_timeout)
         client = self._sim_clients.get(service)
         if client is None:

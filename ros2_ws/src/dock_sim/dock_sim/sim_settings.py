@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 from dock_common.paper_tables import DAMPING_TABLE3, STIFFNESS_TABLE6, TABLE2, MechanismParameters
 from dock_common.params import ParameterSet, custom, integer, one_of, param, scalar, vector
 from dock_sim.docking_session import floats
+from dock_sim.markers import MARKER_RATE_DEFAULT
 from dock_sim.scenarios import check_autostart
 from dock_sim.sensors import COUNTS_PER_REVOLUTION_DEFAULT, DISPLACEMENT_RESOLUTION_DEFAULT
 from dock_sim.simulation import IntegratorOptions
@@ -125,6 +126,11 @@ class SimSettings:
     )
     rk4_dt: float = param(
         _OPTIONS.dt, "Step of the fixed-step rk4 integrator [s].", scalar(1e-7, 0.1)
+    )
+    marker_rate: float = param(
+        MARKER_RATE_DEFAULT,
+        "Rate [Hz] of simulated time of /dock/markers and /tf (0 = off).",
+        scalar(0.0, 1000.0),
     )
     autostart_scenario: str = param(
         "",
