@@ -86,6 +86,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="rk4 step [s]; refused above the fastest joint time scale / pi "
                         "(natural period or damping time), warned above / 20; docking: at "
                         "most 1e-3")
+    p.add_argument("--campaign", metavar="DIR", help="re-run one case of a dock campaign "
+                   "folder (with --case; every other option comes from its config.yaml)")
+    p.add_argument("--case", type=int, metavar="ID", help="case id for --campaign")
     from dock_tools.commands import simulate_loop
 
     simulate_loop.add_arguments(p)  # --controller MODE: the closed loop offline
@@ -97,6 +100,10 @@ def _fail(message: str) -> int:
 
 
 def main(args: argparse.Namespace) -> int:
+    if args.campaign is not None or args.case is not None:
+        from dock_tools.campaign.rerun import simulate_case
+
+        return simulate_case(args.campaign, args.case, args.output)
     if args.controller is not None:
         from dock_tools.commands import simulate_loop
 
