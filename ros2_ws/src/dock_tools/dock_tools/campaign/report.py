@@ -156,11 +156,11 @@ def markdown(summary: dict[str, Any], rows: dict[int, dict[str, Any]],
 def plot_envelope(path: Path, rows: dict[int, dict[str, Any]], x: str, y: str,
                   title: str) -> Path:
     """Two panels over inputs x and y: pass/fail, and the smallest margin (colour)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.colors import TwoSlopeNorm
+
+    from dock_tools.figures.common import pyplot
+
+    plt = pyplot()
 
     ordered = [rows[c] for c in sorted(rows)]
     xs = np.array([r[x] for r in ordered], dtype=float)
