@@ -117,3 +117,28 @@ def test_section_51_pulse_captured_within_2_s_near_the_spring_zero() -> None:
     held = sim.state[pos]
     assert np.all(np.abs(held) <= sw.params.offset_tolerance)
     assert np.all(sim.state[rate] == 0.0)  # stuck for good
+
+
+def test_capture_sequence_with_the_swing_strategy() -> None:
+    from dock_controller.capture_sequence import CaptureSequence, Phase, SequenceParameters
+
+    with pytest.raises(ValueError, match="lock_strategy"):
+        SequenceParameters(lock_strategy="magic")
+    seq = CaptureSequence(SequenceParameters(lock_strategy="swing"), wall=0.0)
+    law = np.zeros(4)
+    free, zero = [False] * 4, [0.0] * 4
+    seq.step(0.0, [0.3] * 4, law, locks_engaged=free, q=zero)
+    assert seq.phase is Phase.BUFFERING
+    c = seq.step(0.06, [0.3] * 4, law, locks_engaged=free, q=[0.01] * 4)
+    assert seq.phase is Phase.STABILISING and c.lock == (True,) * 4  # braking
+    np.testing.assert_array_equal(c.damping, seq.params.swing.brake_damping)
+    c = seq.step(0.3, [0.0] * 4, law, locks_engaged=[True] * 4, q=[0.2, 0.0, 0.0, 0.0])
+    assert c.lock == (False, True, True, True) and seq.phase is Phase.STABILISING
+    qe = float(seq.params.swing.engage_offset([0.2, 0, 0, 0])[0])
+    c = seq.step(1.0, [-0.3, 0, 0, 0], law, locks_engaged=[False, True, True, True],
+                 q=[qe, 0, 0, 0])
+    assert c.lock == (True,) * 4
+    c = seq.step(1.1, [0.2, 0, 0, 0], law, locks_engaged=[True] * 4, q=[0.001, 0, 0, 0])
+    assert seq.phase is Phase.CAPTURED  # a decaying rate estimate is no slip
+    c = seq.step(1.2, [0.0] * 4, law, locks_engaged=[True, False, True, True], q=zero)
+    assert seq.phase is Phase.STABILISING  # the lock feedback says one slipped

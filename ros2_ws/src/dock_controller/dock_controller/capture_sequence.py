@@ -16,7 +16,11 @@ the target is acquired):
     passes its 17 mm control amplitude), so use about 0.2 s only for contacts as
     long as Section 6's (0.18 s with the mechanism).
 ``STABILISING``
-    The selected law (:mod:`dock_controller.control_laws`) damps the joints.
+    The selected law (:mod:`dock_controller.control_laws`) damps the joints. With
+    ``lock_strategy = "swing"`` the joints are instead captured one by one by
+    :mod:`dock_controller.swing_capture`: each lock is engaged at the moment of the
+    swing at which its slip stops the joint at the spring's zero, the MR damper
+    braking while the lock does; CAPTURED once every joint is held (lock feedback).
 ``LOCKING``
     Entered when every joint rate has stayed below ``lock_rate`` for ``hold_time``
     (and ``auto_lock`` is on): the clutches and the brake are commanded engaged and
@@ -63,6 +67,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dock_controller.control_laws import CRITICAL_DAMPING, clip_damping
+from dock_controller.swing_capture import SwingCapture, SwingParameters
 from dock_sim.parameters import MR_DAMPING_MAX, MR_DAMPING_OFF
 
 Vec = NDArray[np.float64]
@@ -81,6 +86,7 @@ class Phase(enum.Enum):
 
 
 LOCKED_PHASES = frozenset({Phase.LOCKING, Phase.CAPTURED})
+LOCK_STRATEGIES = ("rate", "swing")
 
 
 @dataclass(frozen=True)
@@ -98,6 +104,10 @@ class SequenceParameters:
         auto_lock: False: stay in STABILISING (no locking).
         sensor_timeout: FAILSAFE when a joint sensor is silent this long [s].
         failsafe_damping: (4,) damping commanded in FAILSAFE.
+        lock_strategy: ``"rate"`` (LOCKING once every joint is slow, all locks at
+            once) or ``"swing"`` (each lock timed on its joint's swing, see
+            :mod:`dock_controller.swing_capture`).
+        swing: settings of the swing strategy.
     """
 
     collision_rate: Vec = field(default_factory=lambda: np.array([0.05, 0.05, 0.05, 0.01]))
@@ -108,6 +118,8 @@ class SequenceParameters:
     auto_lock: bool = True
     sensor_timeout: float = 0.25
     failsafe_damping: Vec = field(default_factory=lambda: CRITICAL_DAMPING.copy())
+    lock_strategy: str = "rate"
+    swing: SwingParameters = field(default_factory=SwingParameters)
 
     def __post_init__(self) -> None:
         for name in ("collision_rate", "lock_rate", "failsafe_damping"):
@@ -123,6 +135,9 @@ class SequenceParameters:
                 raise ValueError(f"{name} must be finite and >= 0, got {v}")
         if not (math.isfinite(self.sensor_timeout) and self.sensor_timeout > 0.0):
             raise ValueError(f"sensor_timeout must be positive, got {self.sensor_timeout}")
+        if self.lock_strategy not in LOCK_STRATEGIES:
+            raise ValueError(f"lock_strategy must be one of {', '.join(LOCK_STRATEGIES)}, "
+                             f"got {self.lock_strategy!r}")
 
 
 @dataclass(frozen=True)
@@ -163,6 +178,7 @@ class CaptureSequence:
         self._quiet_since: float | None = None  # t since which all rates are below lock_rate
         self._t: float | None = None
         self._start_wall = float(wall)
+        self.swing = SwingCapture(self.params.swing)
         self.transitions: list[tuple[Phase, Phase, str]] = []
 
     # ------------------------------------------------------------------ inputs
@@ -175,6 +191,16 @@ class CaptureSequence:
             self._locks = ENGAGED_LOCKS
         elif phase is not Phase.FAILSAFE:
             self._locks = RELEASED_LOCKS
+        if phase is Phase.STABILISING and self._swinging:
+            if self.swing.phase.max() == 0:  # first STABILISING after a collision
+                self.swing.start()
+            self._locks = self.swing.locks
+        elif phase in (Phase.STANDBY, Phase.RELEASED):
+            self.swing.reset()
+
+    @property
+    def _swinging(self) -> bool:
+        return self.params.lock_strategy == "swing"
 
     @property
     def locks(self) -> tuple[bool, bool, bool, bool]:
@@ -189,6 +215,7 @@ class CaptureSequence:
         *,
         passive: bool = False,
         locks_engaged: ArrayLike | None = None,
+        q: ArrayLike | None = None,
     ) -> Command:
         """Advance the sequence to time ``t`` and return the command.
 
@@ -199,8 +226,11 @@ class CaptureSequence:
             passive: the selected law is a passive preset (it is used in STANDBY and
                 BUFFERING too: a passive damper does not switch).
             locks_engaged: (4,) lock feedback (True = holding), or None if unknown.
+            q: (4,) joint position estimates [rad ×3, m]; the ``swing`` strategy needs
+                them and the lock feedback in STABILISING.
         """
         t = float(t)
+        qd_signed = qd
         qd = np.abs(np.asarray(qd, dtype=float))
         p = self.params
         if self._t is not None and t < self._t:  # time ran backwards: restart the timers
@@ -222,6 +252,14 @@ class CaptureSequence:
             self._enter(Phase.BUFFERING, t, "joint motion above collision_rate: collision")
         elif ph is Phase.BUFFERING and t - self._since >= p.buffer_time:
             self._enter(Phase.STABILISING, t, f"buffered for {p.buffer_time:g} s")
+        elif ph is Phase.STABILISING and self._swinging:
+            if q is None or locks_engaged is None:
+                raise ValueError("the swing lock strategy needs q and locks_engaged")
+            self.swing.step(t, q, np.asarray(qd_signed, dtype=float), locks_engaged)
+            self._locks = self.swing.locks
+            if p.auto_lock and self.swing.done:
+                self._enter(Phase.CAPTURED, t, "every joint held at its spring's zero "
+                            "(swing-timed locks, feedback)")
         elif ph is Phase.STABILISING and p.auto_lock and held:
             self._enter(Phase.LOCKING, t, f"joints below lock_rate for {p.hold_time:g} s")
         elif ph is Phase.LOCKING:
@@ -231,6 +269,12 @@ class CaptureSequence:
             if confirmed or (locks_engaged is None and t - self._since >= p.lock_engage_time):
                 self._enter(Phase.CAPTURED, t, "locks engaged (feedback)" if confirmed else
                             f"locks engaged ({p.lock_engage_time:g} s engage time)")
+        elif ph is Phase.CAPTURED and self._swinging:
+            # the joints were stopped by the locks, so the rate estimates still decay
+            # for a while: a slip shows in the lock feedback first
+            if locks_engaged is not None and not bool(np.all(locks_engaged)):
+                self._enter(Phase.STABILISING, t, "a lock slipped while captured: "
+                            "swing capture of the joint resumed")
         elif ph is Phase.CAPTURED and moving:
             self._enter(Phase.STABILISING, t, "joint motion above collision_rate while "
                         "captured: a lock slipped; locks released, law damping")
@@ -247,6 +291,8 @@ class CaptureSequence:
             damping = MR_DAMPING_MAX
         elif ph in (Phase.STANDBY, Phase.BUFFERING) and not passive:
             damping = MR_DAMPING_OFF
+        elif ph is Phase.STABILISING and self._swinging:
+            damping = self.swing.damping
         else:
             damping = law_damping
         return Command(clip_damping(damping), self._locks, ph)
