@@ -11,6 +11,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+# A_1ᵀ·v and A·v for one vector (used by the closed loop): dock_common.rotation's.
+from dock_common.rotation import to_body as to_body
+from dock_common.rotation import to_world as to_world
+
 #: |x2| beyond which x1 and x3 are reported as near-singular [rad] (85°).
 EULER_SINGULAR_MARGIN: float = float(np.deg2rad(85.0))
 

@@ -13,15 +13,17 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from datetime import datetime
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from dock_common import proc as process_group
 from dock_sim import parameters as P
 from dock_sim import topics
 from dock_sim.simulation import simulate
@@ -54,17 +56,7 @@ def _repo_root() -> Path:
 
 
 def _stop(proc: subprocess.Popen, grace: float = 10.0) -> None:
-    if proc.poll() is not None:
-        return
-    try:
-        os.killpg(proc.pid, signal.SIGINT)
-        proc.wait(timeout=grace)
-    except (subprocess.TimeoutExpired, ProcessLookupError):
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        proc.wait()
+    process_group.stop(proc, grace)
 
 
 def _recorder_available() -> bool:
@@ -76,7 +68,7 @@ def _recorder_available() -> bool:
 class _Listener:
     """Collects the sensor topics of one run (what a controller would see)."""
 
-    def __init__(self, node) -> None:  # noqa: ANN001 - rclpy.node.Node
+    def __init__(self, node: Any) -> None:  # an rclpy Node
         from rosgraph_msgs.msg import Clock
 
         from dock_msgs.msg import EncoderReading, LinearDisplacement
@@ -89,32 +81,27 @@ class _Listener:
                                  self._encoder(3, field="displacement"), 1000)
         node.create_subscription(Clock, topics.CLOCK, self._on_clock, 100)
 
-    def _encoder(self, j: int, field: str = "angle"):  # noqa: ANN202
-        def callback(msg) -> None:  # noqa: ANN001
+    def _encoder(self, j: int, field: str = "angle") -> Callable[[Any], None]:
+        def callback(msg: Any) -> None:
             t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
             self.samples[j].append((t, getattr(msg, field)))
 
         return callback
 
-    def _on_clock(self, msg) -> None:  # noqa: ANN001
+    def _on_clock(self, msg: Any) -> None:
         self.clock = msg.clock.sec + 1e-9 * msg.clock.nanosec
 
     def load_bag(self, bag: Path) -> None:
         """Replace the live samples by the recorded ones (the recorder loses nothing;
         a Python subscriber at many times real time may)."""
-        from rclpy.serialization import deserialize_message
-
-        from dock_tools.bag.reader import BagReader
-        from dock_tools.bag.schema import import_message_class
+        from dock_tools.bag.decoded import DecodedBag
 
         names = {name: j for j, name in enumerate(topics.ENCODERS)}
         names[topics.SLIDE_DISPLACEMENT] = 3
         self.samples = {j: [] for j in range(4)}
-        for m in BagReader(bag).messages(list(names)):
-            msg = deserialize_message(m.data, import_message_class(m.type))
-            t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        for m in DecodedBag(bag).messages(list(names)):
             j = names[m.topic]
-            self.samples[j].append((t, msg.displacement if j == 3 else msg.angle))
+            self.samples[j].append((m.stamp, m.msg.displacement if j == 3 else m.msg.angle))
 
     def series(self, t0: float) -> tuple[np.ndarray, np.ndarray]:
         """(S,) times since t0 and (S, 4) joint readings on the common stamps."""
@@ -144,9 +131,7 @@ def main(args: argparse.Namespace) -> int:
     logs.mkdir(parents=True, exist_ok=True)
 
     def start(cmd: list[str], log: str) -> subprocess.Popen:
-        with open(logs / f"{log}.log", "wb") as out:
-            return subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT,
-                                    stdin=subprocess.DEVNULL, start_new_session=True)
+        return process_group.start(cmd, logs / f"{log}.log")
 
     sim = start([sys.executable, "-m", "dock_sim.sim_node", "--ros-args",
                  "-p", f"real_time_factor:={args.real_time_factor}",
@@ -228,7 +213,7 @@ def main(args: argparse.Namespace) -> int:
         "bag": str(run_dir) if record else None,
     }
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    from dock_tools.plots import plot_joints
+    from dock_tools.figures.joints import plot_joints
 
     plot_joints(run_dir / "joints.png",
                 {"sensors (sim_node topics)": (t, measured), "offline model": (model.t,
