@@ -253,9 +253,12 @@ class CaptureSequence:
         elif ph is Phase.BUFFERING and t - self._since >= p.buffer_time:
             self._enter(Phase.STABILISING, t, f"buffered for {p.buffer_time:g} s")
         elif ph is Phase.STABILISING and self._swinging:
-            if q is None or locks_engaged is None:
-                raise ValueError("the swing lock strategy needs q and locks_engaged")
-            self.swing.step(t, q, np.asarray(qd_signed, dtype=float), locks_engaged)
+            if q is None:
+                raise ValueError("the swing lock strategy needs the joint positions q")
+            # without (fresh) lock feedback no joint counts as held: braking and final
+            # locks stay engaged until the feedback confirms them
+            stuck = np.zeros(4, bool) if locks_engaged is None else locks_engaged
+            self.swing.step(t, q, np.asarray(qd_signed, dtype=float), stuck)
             self._locks = self.swing.locks
             if p.auto_lock and self.swing.done:
                 self._enter(Phase.CAPTURED, t, "every joint held at its spring's zero "

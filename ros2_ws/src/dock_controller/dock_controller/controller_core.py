@@ -52,6 +52,7 @@ from dock_controller.control_laws import (
     command,
 )
 from dock_controller.rate_estimator import DEFAULT_RESOLUTION, RateEstimator, SampleHistory
+from dock_controller.swing_capture import SwingParameters
 from dock_sim.parameters import MR_DAMPING_OFF
 
 Vec = NDArray[np.float64]
@@ -77,6 +78,24 @@ def sequence_parameters(values: Mapping[str, Any]) -> SequenceParameters:
         auto_lock=bool(values["auto_lock"]),
         sensor_timeout=float(values["sensor_timeout"]),
         failsafe_damping=np.array(values["failsafe_damping"], dtype=float),
+        lock_strategy=str(values.get("lock_strategy", "rate")),
+        swing=swing_parameters(values),
+    )
+
+
+def swing_parameters(values: Mapping[str, Any]) -> SwingParameters:
+    """The swing-timed capture's parameters from the controller settings."""
+    default = SwingParameters()
+
+    def get(name: str, fallback: Any) -> Any:
+        return np.array(values[name], dtype=float) if name in values else fallback
+
+    return SwingParameters(
+        stiffness=get("stiffness", default.stiffness),
+        slip_torque=get("lock_slip_torque", default.slip_torque),
+        brake_damping=get("swing_brake_damping", default.brake_damping),
+        lead_time=float(values.get("swing_lead_time", default.lead_time)),
+        offset_tolerance=get("swing_offset_tolerance", default.offset_tolerance),
     )
 
 
@@ -167,7 +186,9 @@ class ControllerCore:
     @property
     def wants_lock_feedback(self) -> bool:
         """The lock feedback (DamperState) is used in this phase."""
-        return self.sequence.phase in LOCKED_PHASES
+        swinging = self.sequence.params.lock_strategy == "swing" and self.sequence.phase in (
+            Phase.BUFFERING, Phase.STABILISING)
+        return swinging or self.sequence.phase in LOCKED_PHASES
 
     @property
     def phase(self) -> Phase:
@@ -218,13 +239,18 @@ class ControllerCore:
     def law_now(self, now: float) -> tuple[float, Vec, Vec] | None:
         """(t, joint rates, law output) at the newest sample, or None before every
         joint has been measured."""
+        state = self._estimates(now)
+        return None if state is None else (state[0], state[2], state[3])
+
+    def _estimates(self, now: float) -> tuple[float, Vec, Vec, Vec] | None:
+        """(t, joint positions, joint rates, law output) at the newest sample."""
         est = self.estimator
         if not np.all(np.isfinite(est.stamp)):
             return None
         t = float(np.max(est.stamp))
         q, qd = est.predict(t)
         carrier = carrier_rates(q, qd, self.base_rate(now, t))
-        return t, qd, command(self.mode, q, qd, carrier, self.law)
+        return t, q, qd, command(self.mode, q, qd, carrier, self.law)
 
     def _out(self, cmd: Command, stamp: float | None) -> CoreCommand:
         self.last = CoreCommand(cmd.damping, cmd.lock, cmd.phase, stamp)
@@ -233,14 +259,15 @@ class ControllerCore:
     def tick(self, now: float) -> CoreCommand | None:
         """The control tick: the command for the newest samples, or None (nothing
         measured yet, or FAILSAFE: then :meth:`failsafe_command` is what to send)."""
-        state = self.law_now(now)
+        state = self._estimates(now)
         if self.sequence.phase is Phase.FAILSAFE or state is None:
             return None
-        t, qd, law = state
+        t, q, qd, law = state
         feedback = (self._lock_feedback if self.wants_lock_feedback
                     and self.fresh(self._feedback_arrival, now) else None)
         before = self.sequence.phase
-        cmd = self.sequence.step(t, qd, law, passive=self.passive, locks_engaged=feedback)
+        cmd = self.sequence.step(t, qd, law, passive=self.passive, locks_engaged=feedback,
+                                 q=q)
         if self.sequence.phase is not before and not self.wants_lock_feedback:
             self._lock_feedback = None
         return self._out(cmd, t)

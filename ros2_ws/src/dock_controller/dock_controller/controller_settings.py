@@ -20,11 +20,13 @@ from dock_common.params import ParameterSet, custom, one_of, param, scalar, vect
 from dock_controller.capture_sequence import SequenceParameters
 from dock_controller.control_laws import CRITICAL_DAMPING, MODES, LawParameters
 from dock_controller.controller_core import sequence_parameters
+from dock_controller.swing_capture import SwingParameters
 
 NODE_NAME = "controller_node"
 DEFAULT_MODE = "lyapunov"
 _SEQ = SequenceParameters()
 _LAW = LawParameters()
+_SWING = SwingParameters()
 
 
 def _in_mr_range(value: Any) -> str | None:
@@ -134,6 +136,39 @@ class ControllerSettings:
         "LOCKING -> CAPTURED after this time [s] unless DamperState reports the locks "
         "engaged earlier.",
         scalar(0.0, 10.0),
+    )
+    lock_strategy: str = param(
+        _SEQ.lock_strategy,
+        "How the locks are engaged: rate (LOCKING once every joint rate stays below "
+        "lock_rate_threshold for hold_time, all locks at once) | swing (each lock "
+        "engaged at the point of its joint's swing where its slip stops the joint at the "
+        "spring's zero; the MR damper brakes while the lock does; see "
+        "dock_controller.swing_capture).",
+        one_of("rate", "swing"),
+    )
+    lock_slip_torque: tuple[float, ...] = param(
+        _floats(_SWING.slip_torque),
+        f"swing: the locks' slipping (kinetic) torque / force, {ORDER}: [N*m] x3, [N]. "
+        "Default: rating x kinetic ratio of the clutches and the brake (5 N*m, 100 N x 0.8).",
+        _POSITIVE4,
+    )
+    swing_brake_damping: tuple[float, ...] = param(
+        _floats(_SWING.brake_damping),
+        f"swing: MR coefficients while a lock brakes a joint, {ORDER}: [N*m*s/rad] x3, "
+        "[N*s/m]. Default: the MR maximum.",
+        custom(_in_mr_range, MR),
+    )
+    swing_lead_time: float = param(
+        _SWING.lead_time,
+        "swing: the final lock is engaged this much early (the lock's capacity ramp and "
+        "the rate estimate's delay) [s].",
+        scalar(0.0, 1.0),
+    )
+    swing_offset_tolerance: tuple[float, ...] = param(
+        _floats(_SWING.offset_tolerance),
+        f"swing: a joint held within this of its spring's zero is captured, {ORDER}: "
+        "[rad] x3, [m].",
+        _POSITIVE4,
     )
     auto_lock: bool = param(
         True,

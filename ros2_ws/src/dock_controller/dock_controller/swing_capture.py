@@ -49,7 +49,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dock_sim.parameters import (
+from dock_common.paper_tables import (
     LOCK_HOLDING,
     LOCK_KINETIC_RATIO,
     MR_DAMPING_MAX,
