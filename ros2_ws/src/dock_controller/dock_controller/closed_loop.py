@@ -36,7 +36,7 @@ from numpy.typing import NDArray
 
 from dock_controller.controller_core import ControllerCore
 from dock_sim.attitude import to_body
-from dock_sim.devices import DeviceSimulator
+from dock_sim.devices import DeviceParameters, DeviceSimulator
 from dock_sim.docking import MODES as DOCKING_MODES
 from dock_sim.docking import DockingScenario
 from dock_sim.integrator import KIND_DOCKING
@@ -77,6 +77,10 @@ class PlantSettings:
         stiffness: (4,) joint springs [N·m/rad ×3, N/m] (pulse; docking: Table 6).
         damping: (4,) dampers' coefficients before the first command (pulse).
         rtol: dopri5 relative tolerance (atol = rtol / 100), as sim_node.
+        stiffness_scale: (4,) the plant's springs are these times the nominal ones
+            (robustness studies: the controller still believes the nominal values).
+        damper_scale: (4,) the plant's MR dampers give these times the commanded
+            coefficient (their off-state and maximum scaled alike).
     """
 
     scenario: str = "pulse_6d"
@@ -90,6 +94,8 @@ class PlantSettings:
     stiffness: tuple[float, ...] = tuple(float(v) for v in STIFFNESS_TABLE6)
     damping: tuple[float, ...] = tuple(float(v) for v in DAMPING_TABLE3)
     rtol: float = _OPT.rtol
+    stiffness_scale: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0)
+    damper_scale: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0)
 
     def __post_init__(self) -> None:
         if self.scenario not in SCENARIOS:
@@ -106,6 +112,10 @@ class PlantSettings:
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name}: must be finite and >= 0, got {v}")
+        for name in ("stiffness_scale", "damper_scale"):
+            v = np.asarray(getattr(self, name), dtype=float)
+            if v.shape != (4,) or not np.all(np.isfinite(v)) or np.any(v <= 0):
+                raise ValueError(f"{name}: must be 4 finite values > 0, got {v.tolist()}")
 
     def options(self) -> IntegratorOptions:
         return IntegratorOptions(method=_OPT.method, rtol=self.rtol, atol=self.rtol * 1e-2,
@@ -157,22 +167,30 @@ def _plant(settings: PlantSettings) -> tuple[Simulator, DeviceSimulator, LoadSch
                                               DockingScenario | None]:
     """The plant at t = 0 as sim_node has it once the scenario started at t = 0."""
     options = settings.options()
+    k_scale = np.asarray(settings.stiffness_scale, dtype=float)
+    c_scale = np.asarray(settings.damper_scale, dtype=float)
+    devices = DeviceParameters()
+    devices = DeviceParameters(damping_off=devices.damping_off * c_scale,
+                               damping_max=devices.damping_max * c_scale)
     if settings.scenario == "docking":
         stiffness, damping, _ = DOCKING_MODES[settings.docking_mode]
+        stiffness, damping = np.asarray(stiffness) * k_scale, np.asarray(damping) * c_scale
         scenario = DockingScenario()
         state0 = scenario.initial_state(TABLE2)
         sim = Simulator(stiffness, damping, mechanism=TABLE2, options=options, state0=state0,
                         kind=KIND_DOCKING, extra=scenario.extra(np.zeros(4, dtype=bool)),
                         h_max=DOCKING_H_MAX)
         sim.reset(state0, t=0.0)
-        dev = DeviceSimulator(sim, base_extra=scenario.extra(False))
+        dev = DeviceSimulator(sim, devices, base_extra=scenario.extra(False))
         dev.dampers.set_now(damping, 0.0)
         dev.command()
         return sim, dev, LoadSchedule.none(), scenario
-    sim = Simulator(settings.stiffness, settings.damping, mechanism=TABLE2, options=options)
+    damping = np.asarray(settings.damping) * c_scale
+    sim = Simulator(np.asarray(settings.stiffness) * k_scale, damping, mechanism=TABLE2,
+                    options=options)
     sim.reset(t=0.0)
-    dev = DeviceSimulator(sim)
-    dev.dampers.set_now(settings.damping, 0.0)
+    dev = DeviceSimulator(sim, devices)
+    dev.dampers.set_now(damping, 0.0)
     dev.command()
     load = LoadSchedule.pulse(start=0.0)
     sim.load = load
@@ -195,6 +213,7 @@ def run(mode: str, controller: Mapping[str, Any], duration: float,
     core = ControllerCore({**controller, "mode": mode}, now=0.0)
     sim, dev, load, docking = _plant(plant)
     encoder, slide = plant.sensors()
+    c_scale = np.asarray(plant.damper_scale, dtype=float)
     enc_res = 2.0 * math.pi / encoder.counts_per_revolution
     dt = 1.0 / plant.sensor_rate
     n = int(round(duration * plant.sensor_rate))
@@ -233,7 +252,7 @@ def run(mode: str, controller: Mapping[str, Any], duration: float,
         if core.phase is not before or not phases:
             phases.append((t, core.phase.value))
         # --- sim_node applies the command: it acts from t on
-        dev.command(damping=cmd.damping.tolist(), lock=list(cmd.lock))
+        dev.command(damping=(cmd.damping * c_scale).tolist(), lock=list(cmd.lock))
         out_t[k], out_s[k] = t, s
         out_c[k], out_l[k], out_ls[k] = cmd.damping, cmd.lock, codes
         out_e[k] = float(rep["dissipated_energy"]), float(rep["lock_energy"])

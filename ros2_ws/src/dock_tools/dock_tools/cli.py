@@ -24,6 +24,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "report": ("dock_tools.commands.report", "plots and a summary from a bag"),
     "optimize": ("dock_tools.commands.optimize", "call /optimize_stiffness with a progress bar"),
     "study": ("dock_tools.commands.study", "the paper's 100-run PSO study (Figs. 9, 10)"),
+    "tune": ("dock_tools.commands.tune", "Pareto front of a controller mode's capture settings (offline closed loop)"),  # noqa: E501
     "evaluate": ("dock_tools.commands.evaluate", "controller modes through the real nodes: peaks, capture, base motion"),  # noqa: E501
 }
 

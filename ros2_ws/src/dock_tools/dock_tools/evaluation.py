@@ -20,7 +20,10 @@ scenario's start). The paper's units (deg, mm, deg/s, mm/s) appear only in
   the time after which |ω_base − ω_rigid| stays below 2 % of its peak;
 * energy taken by the dampers and by the locks (last ``/dock/damper_state``);
 * lock jolt: the largest base angular acceleration in the 0.3 s after the first lock
-  leaves LOCK_RELEASED, divided by the largest in the 0.1 s after the collision.
+  leaves LOCK_RELEASED, divided by the largest in the 0.1 s after the collision. When
+  the first lock engages inside that 0.1 s (the swing capture brakes 0.08 s after the
+  collision) both windows hold the same peak and the ratio reads 1.0 whatever the lock
+  did; ``jolt_ratio_before_lock`` then divides by the peak before the first lock.
 """
 
 from __future__ import annotations
@@ -225,10 +228,16 @@ def lock_jolt(t: Array, w_world: Array, t_collision: float, t_lock: float | None
     ta, acc = angular_acceleration(t, w_world)
     coll = window_peak(ta, acc, t_collision, COLLISION_WINDOW_S)
     if t_lock is None or t_lock < t_collision:
-        return {"collision_peak": coll, "lock_peak": None, "ratio": None}
+        return {"collision_peak": coll, "lock_peak": None, "ratio": None,
+                "collision_peak_before_lock": coll, "ratio_before_lock": None}
     lock = window_peak(ta, acc, t_lock, LOCK_WINDOW_S)
     ratio = lock / coll if coll > 0 and math.isfinite(lock) else None
-    return {"collision_peak": coll, "lock_peak": lock, "ratio": ratio}
+    # a lock engaged inside the collision window (swing capture) sets its own reference:
+    # compare with the collision's peak before the first lock instead
+    pre = window_peak(ta, acc, t_collision, min(COLLISION_WINDOW_S, t_lock - t_collision))
+    pre_ratio = lock / pre if pre > 0 and math.isfinite(lock) else None
+    return {"collision_peak": coll, "lock_peak": lock, "ratio": ratio,
+            "collision_peak_before_lock": pre, "ratio_before_lock": pre_ratio}
 
 
 def first_lock_time(t: Array, lock_state: NDArray[np.int64], after: float) -> float | None:
@@ -315,6 +324,7 @@ def evaluate_run(run: RunData, duration: float, with_rigid_rate: bool = True) ->
         "jolt_collision": _opt(jolt["collision_peak"]),
         "jolt_lock": _opt(jolt["lock_peak"]),
         "jolt_ratio": _opt(jolt["ratio"]),
+        "jolt_ratio_before_lock": _opt(jolt["ratio_before_lock"]),
         "peak_contact_force": _opt(force_peak),
         "late_motion": _opt(window_motion(t, q, duration / 2, duration)),
         "phases": [(p_t - tc, name) for p_t, name in run.phases if p_t <= t_end],

@@ -1,0 +1,254 @@
+"""Tuning the capture: scenarios, objectives and a Pareto search over the closed loop.
+
+Pure (no rclpy). Every evaluation is a run of :mod:`dock_controller.closed_loop` (the
+controller core of controller_node against the simulator and the quantised, seeded,
+noisy sensors), judged with the ``dock evaluate`` metrics (dock_tools.evaluation).
+
+Cases: the Section 5.1 pulse (Table 6 springs, MR dampers starting at Table 9
+Damping 1) and the Section 6 docking (mode ``damping1``), each with sensor noise and
+17-bit quantisation, seeded (:func:`cases`).
+
+Goal (issue 9): captured (every joint rate below 1 deg/s and 1 mm/s and every lock
+engaged, both for good) within 2 s on the pulse and 1 s on the docking, held offsets
+at most 2 deg and 1 mm. Objectives of one setting, each the worst over the cases
+(:func:`objectives`, all minimised):
+
+* ``capture``: capture time / the case's goal time (≤ 1 meets the goal; a run that is
+  not captured counts as its duration / goal + 1);
+* ``offset``: the largest held offset / its goal (2 deg, 1 mm) (not captured: the
+  joints' last positions);
+* ``base_rate``: peak |ω_base| [rad/s];
+* ``jolt``: the lock jolt against the collision's peak before the first lock
+  (``jolt_ratio_before_lock``; 0 when no lock engaged).
+
+Search (:func:`search`): optuna's NSGA-II sampler, seeded, one generation
+(``population`` settings) asked at a time and all its cases run in a process pool,
+then told; the Pareto front is optuna's (``study.best_trials``). Search spaces per
+locking strategy: :data:`SPACES`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from dock_common.paper_tables import MR_DAMPING_MAX, MR_DAMPING_OFF
+from dock_controller import closed_loop
+from dock_controller.controller_settings import PARAMETERS
+
+#: Goal times [s] and durations of the runs [s] per scenario.
+GOAL_TIME = {"pulse_6d": 2.0, "docking": 1.0}
+DURATION = {"pulse_6d": 4.0, "docking": 3.0}
+#: Held-offset goal: 2 deg on the gyros, 1 mm on Slide-Z [rad ×3, m].
+OFFSET_GOAL = np.array([math.radians(2.0)] * 3 + [1e-3])
+#: Sensor noise of the cases: about one count rms on each sensor [rad], [m].
+ENCODER_NOISE_STD = 5e-5
+DISPLACEMENT_NOISE_STD = 1e-6
+OBJECTIVES = ("capture", "offset", "base_rate", "jolt")
+
+
+@dataclass(frozen=True)
+class Case:
+    """One scenario run: the plant and its duration [s]."""
+
+    name: str
+    plant: closed_loop.PlantSettings
+    duration: float
+
+    @property
+    def goal_time(self) -> float:
+        return GOAL_TIME[self.plant.scenario]
+
+
+def cases(noise_seed: int = 0, scenarios: Sequence[str] = ("pulse_6d", "docking"),
+          **plant: Any) -> list[Case]:
+    """The tuning cases: each scenario with noise, quantisation and ``noise_seed``."""
+    out = []
+    for sc in scenarios:
+        kw = {"encoder_noise_std": ENCODER_NOISE_STD,
+              "displacement_noise_std": DISPLACEMENT_NOISE_STD, **plant}
+        out.append(Case(sc, closed_loop.PlantSettings(scenario=sc, noise_seed=noise_seed,
+                                                       **kw), DURATION[sc]))
+    return out
+
+
+# ------------------------------------------------------------------ one evaluation
+@dataclass(frozen=True)
+class Outcome:
+    """The metrics of one case that the goal and the objectives need (SI)."""
+
+    case: str
+    captured: bool
+    capture_s: float | None  #: max(locks engaged for good, rates at rest for good)
+    offsets: tuple[float, ...]  #: held offsets (or the last positions) [rad ×3, m]
+    peaks_over_limited: bool  #: any joint past Table 1's limited amplitude
+    peaks: tuple[float, ...]
+    base_peak_rate: float  #: [rad/s]
+    jolt_ratio: float | None  #: dock_tools.evaluation's jolt_ratio
+    jolt_ratio_before_lock: float | None
+    energy_j: float | None
+    first_lock_s: float | None
+    status: str
+    metrics: dict[str, Any] = field(default_factory=dict, compare=False)
+
+
+def outcome(case: Case, metrics: Mapping[str, Any], last_q: Sequence[float]) -> Outcome:
+    """The :class:`Outcome` of ``dock evaluate`` metrics of a run of ``case``."""
+    cap, rest = metrics["capture_s"], metrics["rest_s"]
+    captured = cap is not None and rest is not None
+    offsets = metrics["capture_offsets"] if metrics["capture_offsets"] is not None else last_q
+    return Outcome(
+        case=case.name, captured=captured, capture_s=max(cap, rest) if captured else None,
+        offsets=tuple(float(v) for v in offsets),
+        peaks_over_limited=bool(any(metrics["above_limited_amplitude"])),
+        peaks=tuple(metrics["peaks"]), base_peak_rate=float(metrics["base_peak_rate"]),
+        jolt_ratio=metrics["jolt_ratio"], jolt_ratio_before_lock=metrics["jolt_ratio_before_lock"],
+        energy_j=metrics["energy_total_j"], first_lock_s=metrics["first_lock_s"],
+        status=metrics["integrator_status"], metrics=dict(metrics))
+
+
+def run_case(job: tuple[str, Mapping[str, Any], Case]) -> Outcome:
+    """One closed-loop run and its outcome (a process-pool task)."""
+    mode, settings, case = job
+    result = closed_loop.run(mode, settings, case.duration, case.plant)
+    metrics = closed_loop.evaluate(result, case.duration)
+    last = result.state[-1, [4, 5, 6, 10]] if len(result.t) else np.zeros(4)
+    return outcome(case, metrics, last.tolist())
+
+
+def run_all(jobs: Sequence[tuple[str, Mapping[str, Any], Case]],
+            processes: int | None = None) -> list[Outcome]:
+    """Every job, in order, on ``processes`` workers (default: one per core)."""
+    n = processes or os.cpu_count() or 1
+    if n <= 1 or len(jobs) <= 1:
+        return [run_case(j) for j in jobs]
+    with ProcessPoolExecutor(max_workers=min(n, len(jobs))) as pool:
+        return list(pool.map(run_case, jobs))
+
+
+def objectives(outcomes: Sequence[Outcome], case_list: Sequence[Case]) -> tuple[float, ...]:
+    """(capture, offset, base_rate, jolt) of one setting: worst over the cases."""
+    cap, off, rate, jolt = [], [], [], []
+    for o, c in zip(outcomes, case_list, strict=True):
+        t = o.capture_s if o.captured else c.duration + c.goal_time
+        cap.append(t / c.goal_time)
+        off.append(float(np.max(np.abs(o.offsets) / OFFSET_GOAL)))
+        rate.append(o.base_peak_rate)
+        jolt.append(o.jolt_ratio_before_lock or 0.0)
+    return max(cap), max(off), max(rate), max(jolt)
+
+
+# ------------------------------------------------------------------ search spaces
+@dataclass(frozen=True)
+class Dimension:
+    """One searched quantity: its range and how it sets the controller's parameters."""
+
+    name: str
+    low: float
+    high: float
+    unit: str
+    apply: Callable[[float, dict[str, Any]], None]
+    log: bool = False
+
+
+def _brake_scale(s: float, v: dict[str, Any]) -> None:
+    v["swing_brake_damping"] = (MR_DAMPING_OFF + s * (MR_DAMPING_MAX - MR_DAMPING_OFF)).tolist()
+
+
+def _set(name: str) -> Callable[[float, dict[str, Any]], None]:
+    def apply(x: float, v: dict[str, Any]) -> None:
+        v[name] = float(x)
+    return apply
+
+
+def _lock_rate_scale(s: float, v: dict[str, Any]) -> None:
+    v["lock_rate_threshold"] = [s * float(x) for x in PARAMETERS.by_name[
+        "lock_rate_threshold"].default]
+
+
+SPACES: dict[str, tuple[Dimension, ...]] = {
+    "swing": (
+        Dimension("swing_brake_scale", 0.05, 1.0, "of the MR range", _brake_scale),
+        Dimension("swing_lead_time", 0.0, 0.08, "s", _set("swing_lead_time")),
+        Dimension("buffer_time", 0.0, 0.2, "s", _set("buffer_time")),
+    ),
+    "rate": (
+        Dimension("lock_rate_scale", 0.25, 1.0, "of the default threshold",
+                  _lock_rate_scale, log=True),
+        Dimension("hold_time", 0.0, 0.5, "s", _set("hold_time")),
+        Dimension("buffer_time", 0.0, 0.3, "s", _set("buffer_time")),
+    ),
+}
+"""Searched dimensions per ``lock_strategy``. swing_brake_scale sets
+swing_brake_damping = off + s·(max − off) on every joint; lock_rate_scale multiplies
+the default lock_rate_threshold (which must stay below collision_rate_threshold)."""
+
+
+def settings_of(base: Mapping[str, Any], strategy: str, x: Mapping[str, float]
+                ) -> dict[str, Any]:
+    """The controller settings of point ``x`` of ``SPACES[strategy]``, validated."""
+    v = {**base, "lock_strategy": strategy}
+    changed: dict[str, Any] = {"lock_strategy": strategy}
+    for d in SPACES[strategy]:
+        before = dict(v)
+        d.apply(float(x[d.name]), v)
+        changed.update({k: v[k] for k in v if before.get(k) != v[k]})
+    problem = PARAMETERS.validate(changed, PARAMETERS.settings(base))
+    if problem is not None:
+        raise ValueError(problem)
+    return v
+
+
+# ------------------------------------------------------------------ the search
+@dataclass
+class Trial:
+    """One searched setting, its outcomes per case and objectives."""
+
+    number: int
+    x: dict[str, float]
+    outcomes: list[Outcome]
+    values: tuple[float, ...]
+    front: bool = False
+
+
+def search(mode: str, base: Mapping[str, Any], strategy: str, trials: int,
+           population: int, seed: int, case_list: Sequence[Case],
+           processes: int | None = None,
+           progress: Callable[[int, int], None] | None = None) -> list[Trial]:
+    """NSGA-II over ``SPACES[strategy]``: ``trials`` settings (``population`` per
+    generation), every case of each; returns all trials, the front marked."""
+    import optuna
+
+    if strategy not in SPACES:
+        raise ValueError(f"strategy: unknown {strategy!r}; expected one of {list(SPACES)}")
+    if trials < 1 or population < 2:
+        raise ValueError("trials must be >= 1 and population >= 2")
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    sampler = optuna.samplers.NSGAIISampler(population_size=population, seed=seed)
+    study = optuna.create_study(directions=["minimize"] * len(OBJECTIVES), sampler=sampler)
+    dims = {d.name: optuna.distributions.FloatDistribution(d.low, d.high, log=d.log)
+            for d in SPACES[strategy]}
+    out: list[Trial] = []
+    while len(out) < trials:
+        batch = [study.ask(dims) for _ in range(min(population, trials - len(out)))]
+        points = [dict(t.params) for t in batch]
+        jobs = [(mode, settings_of(base, strategy, p), c) for p in points for c in case_list]
+        res = run_all(jobs, processes)
+        n = len(case_list)
+        for i, (ot, p) in enumerate(zip(batch, points, strict=True)):
+            outs = res[i * n:(i + 1) * n]
+            values = objectives(outs, case_list)
+            study.tell(ot, list(values))
+            out.append(Trial(ot.number, p, outs, values))
+        if progress is not None:
+            progress(len(out), trials)
+    best = {t.number for t in study.best_trials}
+    for t in out:
+        t.front = t.number in best
+    return out
