@@ -23,7 +23,8 @@ at most 2 deg and 1 mm. Objectives of one setting, each the worst over the cases
 
 Search (:func:`search`): optuna's NSGA-II sampler, seeded, one generation
 (``population`` settings) asked at a time and all its cases run in a process pool,
-then told; the Pareto front is optuna's (``study.best_trials``). Search spaces per
+then told; trial 0 is the starting setting; a point the sampler repeats is not run
+again. The Pareto front is optuna's (``study.best_trials``). Search spaces per
 locking strategy: :data:`SPACES`.
 """
 
@@ -154,6 +155,7 @@ class Dimension:
     high: float
     unit: str
     apply: Callable[[float, dict[str, Any]], None]
+    current: Callable[[Mapping[str, Any]], float]  #: the value a setting has
     log: bool = False
 
 
@@ -161,10 +163,24 @@ def _brake_scale(s: float, v: dict[str, Any]) -> None:
     v["swing_brake_damping"] = (MR_DAMPING_OFF + s * (MR_DAMPING_MAX - MR_DAMPING_OFF)).tolist()
 
 
+def _brake_scale_of(v: Mapping[str, Any]) -> float:
+    c = np.asarray(v["swing_brake_damping"], dtype=float)
+    return float(np.mean((c - MR_DAMPING_OFF) / (MR_DAMPING_MAX - MR_DAMPING_OFF)))
+
+
 def _set(name: str) -> Callable[[float, dict[str, Any]], None]:
     def apply(x: float, v: dict[str, Any]) -> None:
         v[name] = float(x)
     return apply
+
+
+def _get(name: str) -> Callable[[Mapping[str, Any]], float]:
+    return lambda v: float(v[name])
+
+
+def _lock_rate_scale_of(v: Mapping[str, Any]) -> float:
+    default = np.asarray(PARAMETERS.by_name["lock_rate_threshold"].default, dtype=float)
+    return float(np.mean(np.asarray(v["lock_rate_threshold"], dtype=float) / default))
 
 
 def _lock_rate_scale(s: float, v: dict[str, Any]) -> None:
@@ -174,15 +190,17 @@ def _lock_rate_scale(s: float, v: dict[str, Any]) -> None:
 
 SPACES: dict[str, tuple[Dimension, ...]] = {
     "swing": (
-        Dimension("swing_brake_scale", 0.05, 1.0, "of the MR range", _brake_scale),
-        Dimension("swing_lead_time", 0.0, 0.08, "s", _set("swing_lead_time")),
-        Dimension("buffer_time", 0.0, 0.2, "s", _set("buffer_time")),
+        Dimension("swing_brake_scale", 0.05, 1.0, "of the MR range", _brake_scale,
+                  _brake_scale_of),
+        Dimension("swing_lead_time", 0.0, 0.08, "s", _set("swing_lead_time"),
+                  _get("swing_lead_time")),
+        Dimension("buffer_time", 0.0, 0.2, "s", _set("buffer_time"), _get("buffer_time")),
     ),
     "rate": (
         Dimension("lock_rate_scale", 0.25, 1.0, "of the default threshold",
-                  _lock_rate_scale, log=True),
-        Dimension("hold_time", 0.0, 0.5, "s", _set("hold_time")),
-        Dimension("buffer_time", 0.0, 0.3, "s", _set("buffer_time")),
+                  _lock_rate_scale, _lock_rate_scale_of, log=True),
+        Dimension("hold_time", 0.0, 0.5, "s", _set("hold_time"), _get("hold_time")),
+        Dimension("buffer_time", 0.0, 0.3, "s", _set("buffer_time"), _get("buffer_time")),
     ),
 }
 """Searched dimensions per ``lock_strategy``. swing_brake_scale sets
@@ -234,15 +252,24 @@ def search(mode: str, base: Mapping[str, Any], strategy: str, trials: int,
     study = optuna.create_study(directions=["minimize"] * len(OBJECTIVES), sampler=sampler)
     dims = {d.name: optuna.distributions.FloatDistribution(d.low, d.high, log=d.log)
             for d in SPACES[strategy]}
+    # trial 0 is the setting the search starts from (``base``), inside the bounds
+    study.enqueue_trial({d.name: min(max(d.current(base), d.low), d.high)
+                         for d in SPACES[strategy]})
     out: list[Trial] = []
+    seen: dict[tuple[float, ...], list[Outcome]] = {}  # NSGA-II repeats points
+    n = len(case_list)
     while len(out) < trials:
         batch = [study.ask(dims) for _ in range(min(population, trials - len(out)))]
-        points = [dict(t.params) for t in batch]
-        jobs = [(mode, settings_of(base, strategy, p), c) for p in points for c in case_list]
+        points = [{d: float(t.params[d]) for d in dims} for t in batch]
+        new = list(dict.fromkeys(tuple(p.values()) for p in points
+                                 if tuple(p.values()) not in seen))
+        jobs = [(mode, settings_of(base, strategy, dict(zip(dims, key, strict=True))), c)
+                for key in new for c in case_list]
         res = run_all(jobs, processes)
-        n = len(case_list)
-        for i, (ot, p) in enumerate(zip(batch, points, strict=True)):
-            outs = res[i * n:(i + 1) * n]
+        for i, key in enumerate(new):
+            seen[key] = res[i * n:(i + 1) * n]
+        for ot, p in zip(batch, points, strict=True):
+            outs = seen[tuple(p.values())]
             values = objectives(outs, case_list)
             study.tell(ot, list(values))
             out.append(Trial(ot.number, p, outs, values))

@@ -158,13 +158,18 @@ def main(args: argparse.Namespace) -> int:
     dims = [d.name for d in tuning.SPACES[args.strategy]]
     names = [c.name for c in case_list]
     write_csv(out / "trials.csv", trials, dims, names, args.strategy, base)
-    front = sorted((t for t in trials if t.front), key=lambda t: t.values)
+    unique: dict[tuple[float, ...], Any] = {}  # a repeated point: its first trial
+    for t in trials:
+        if t.front:
+            unique.setdefault(tuple(t.x.values()), t)
+    front = sorted(unique.values(), key=lambda t: t.values)
     write_csv(out / "pareto.csv", front, dims, names, args.strategy, base)
     title = (f"dock tune --controller {args.controller} --strategy {args.strategy} "
              f"--trials {args.trials} --population {args.population} --seed {args.seed} "
              f"--noise-seed {args.noise_seed}")
     plot(out / "pareto.png", trials, title)
-    print(f"# {title}: {len(front)} of {len(trials)} settings on the Pareto front")
+    print(f"# {title}: {len(front)} distinct settings of {len(trials)} trials on the Pareto "
+          "front (trial 0: the starting setting)")
     print(f"| trial | {' | '.join(dims)} | {' | '.join(tuning.OBJECTIVES)} |")
     print("|" + "---:|" * (1 + len(dims) + len(tuning.OBJECTIVES)))
     for t in front:
