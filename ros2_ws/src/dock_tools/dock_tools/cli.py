@@ -15,6 +15,8 @@ import sys
 #: name → (module, one-line help). The order is the order of ``dock --help``.
 COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("dock_tools.commands.demo", "run the main job: sim_node + Section 5.1 collision"),
+    "up": ("dock_tools.commands.up", "sim, controller, optimizer and recorder together; "
+           "Ctrl-C stops all"),
     "sim": ("dock_tools.commands.sim", "run sim_node (= ros2 run dock_sim sim_node)"),
     "simulate": ("dock_tools.commands.simulate", "one offline scenario, no ROS graph"),
     "tables": ("dock_tools.commands.tables", "the paper's Table 5 beside ours"),
@@ -23,7 +25,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "bag": ("dock_tools.commands.bag", "inspect or repair a recorded bag"),
     "report": ("dock_tools.commands.report", "plots and a summary from a bag"),
     "optimize": ("dock_tools.commands.optimize", "call /optimize_stiffness with a progress bar"),
-    "study": ("dock_tools.commands.study", "the paper's 100-run PSO study (Figs. 9, 10)"),
+    "study": ("dock_tools.commands.study", "the paper's 100-run PSO study (Figs. 9 to 14)"),
     "tune": ("dock_tools.commands.tune", "Pareto front of a controller mode's capture settings (offline closed loop)"),  # noqa: E501
     "evaluate": ("dock_tools.commands.evaluate", "controller modes through the real nodes: peaks, capture, base motion"),  # noqa: E501
 }
@@ -47,6 +49,12 @@ def main(argv: list[str] | None = None) -> int:
     command = next((a for a in argv if not a.startswith("-")), None)
     if command is not None and command not in COMMANDS:
         build_parser().error(f"unknown command {command!r}; see 'dock --help'")
+    if command == "sim":
+        # `dock sim --ros-args ...` as `ros2 run dock_sim sim_node --ros-args ...`: everything
+        # after "sim" goes to the node (argparse would take --ros-args for an option of ours).
+        at = argv.index("sim") + 1
+        if at < len(argv) and argv[at] not in ("--", "-h", "--help"):
+            argv = [*argv[:at], "--", *argv[at:]]
     parser = build_parser(command)
     args = parser.parse_args(argv)
     if args.command is None:
@@ -57,6 +65,9 @@ def main(argv: list[str] | None = None) -> int:
         return int(module.main(args) or 0)
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # output piped into head, less, ...: stop quietly
+        sys.stderr.close()
+        return 141
 
 
 if __name__ == "__main__":

@@ -114,10 +114,12 @@ class RecorderNode(DockNode[RecorderSettings]):
         super().__init__(NODE_NAME, PARAMETERS, **node_kwargs)
         p = self.settings
         output = p.output or str(default_bag_path())
-        self.topics = [t for t in p.topics if t]
+        # Relative names (the suite's, or the user's) are this node's namespace's.
+        self.topics = [self.resolve_topic_name(t) for t in p.topics if t]
         self.exclude = [re.compile(x) for x in p.exclude if x]
         services = [s for s in p.services if s]
-        self.service_topics = {s.rstrip("/") + SERVICE_EVENT_SUFFIX for s in services}
+        self.service_topics = {self.resolve_topic_name(s.rstrip("/") + SERVICE_EVENT_SUFFIX)
+                               for s in services}
         self.depth = int(p.queue_depth)
         self.writer = BagWriter(
             output,
@@ -140,8 +142,7 @@ class RecorderNode(DockNode[RecorderSettings]):
             return True
         if self.topics:
             return topic in self.topics
-        if topic.endswith(SERVICE_EVENT_SUFFIX):
-            return True  # every service event when recording everything
+        # every topic not excluded, service events included
         return not any(x.fullmatch(topic) for x in self.exclude)
 
     def _discover(self) -> None:

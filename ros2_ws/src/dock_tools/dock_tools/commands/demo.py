@@ -96,8 +96,8 @@ class _Listener:
         a Python subscriber at many times real time may)."""
         from dock_tools.bag.decoded import DecodedBag
 
-        names = {name: j for j, name in enumerate(topics.ENCODERS)}
-        names[topics.SLIDE_DISPLACEMENT] = 3
+        names = {topics.absolute(name): j for j, name in enumerate(topics.ENCODERS)}
+        names[topics.absolute(topics.SLIDE_DISPLACEMENT)] = 3
         self.samples = {j: [] for j in range(4)}
         for m in DecodedBag(bag).messages(list(names)):
             j = names[m.topic]
@@ -218,12 +218,17 @@ def main(args: argparse.Namespace) -> int:
     plot_joints(run_dir / "joints.png",
                 {"sensors (sim_node topics)": (t, measured), "offline model": (model.t,
                                                                                model.joints)},
-                f"Section 5.1 collision, {args.stiffness_set} stiffness, Table 3 damping")
+                f"Section 5.1 collision, {SET_TITLES[args.stiffness_set]} stiffness, "
+                "Table 3 damping")
     _print_table(sensor_peaks, model.peaks)
     print(f"\n{t.size} sensor samples over {args.duration:g} s simulated in {wall:.1f} s wall.")
     print(f"Run data: {run_dir}/ ({'rosbag2 MCAP bag, ' if record else ''}"
           "summary.json, joints.png)")
     return 0
+
+
+SET_TITLES = {"table6": "Table 6", "min_fitness": "Table 4 min-fitness",
+              "max_fitness": "Table 4 max-fitness"}  # figure titles, not option keys
 
 
 def _print_table(sensor: np.ndarray, model: np.ndarray) -> None:
@@ -233,5 +238,11 @@ def _print_table(sensor: np.ndarray, model: np.ndarray) -> None:
                strict=True)
     print(f"\n{'joint':8} {'sensor peak':>12} {'model peak':>11} {'control':>8} "
           f"{'limited':>8}  unit")
+    over = False
     for name, s, m, c, lim, unit in rows:
-        print(f"{name:8} {s:12.2f} {m:11.2f} {c:8.1f} {lim:8.1f}  {unit}")
+        mark = "  * beyond the limited amplitude" if max(s, m) > lim else ""
+        over = over or bool(mark)
+        print(f"{name:8} {s:12.2f} {m:11.2f} {c:8.1f} {lim:8.1f}  {unit}{mark}")
+    if over:
+        print("* this stiffness lets the joint move past its limited amplitude (Table 1): "
+              "the mechanism would hit its stop.")
