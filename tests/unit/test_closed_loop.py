@@ -20,6 +20,7 @@ import pytest
 
 from dock_controller import closed_loop
 from dock_controller.controller_settings import PARAMETERS
+from dock_sim import layout as L
 
 FAST_CAPTURE = ["collision_rate_threshold=[0.5,0.5,0.5,0.1]", "hold_time=0.05",
                 "lock_rate_threshold=[0.05,0.05,0.05,0.01]"]
@@ -53,7 +54,7 @@ def test_energy_bounded_by_the_pulse_work_and_the_capture_holds() -> None:
     assert r["locked"] and r["capture_s"] is not None and r["capture_s"] < 3.0
     # energy balance: the dampers and locks cannot take more than the pulse put in
     # (the load's work, integrated by the model beside the state)
-    work = float(result.state[-1, 22])
+    work = float(result.state[-1, L.I_WORK])
     assert 0.0 < r["energy_total_j"] <= work * (1 + 1e-6)
     assert result.lock[-1].all() and (result.lock_state[-1] == 2).all()
 
@@ -79,7 +80,7 @@ def test_help_lists_every_controller_parameter_with_units() -> None:
     out = _dock("--help")
     assert out.returncode == 0
     for p in PARAMETERS:
-        if p.name not in ("rate", "step_mode"):
+        if p.name not in ("rate", "step_mode", "mode"):
             assert f"  {p.name} (default" in out.stdout, p.name
     assert "[rad/s] x3, [m/s]" in out.stdout and "[s]" in out.stdout
 
@@ -100,3 +101,13 @@ def test_bad_input_is_one_line_naming_the_field(args: list[str], field: str) -> 
     assert "Traceback" not in out.stderr
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and field in lines[0], out.stderr
+
+
+def test_run_many_gives_what_run_gives() -> None:
+    plant = closed_loop.PlantSettings(encoder_noise_std=1e-5, noise_seed=2)
+    jobs = [closed_loop.Job(mode, _values(), 0.5, plant) for mode in ("skyhook", "balance")]
+    many = closed_loop.run_many(jobs, processes=2)
+    for job, (result, metrics) in zip(jobs, many, strict=True):
+        alone = closed_loop.run(job.mode, job.controller, job.duration, job.plant)
+        np.testing.assert_array_equal(result.damping, alone.damping)
+        assert metrics is not None and metrics["samples"] == 50

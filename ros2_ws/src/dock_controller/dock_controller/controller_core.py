@@ -67,6 +67,13 @@ ESTIMATOR_SETTINGS = frozenset({"rate_filter_bandwidth", "sensor_period",
                                 "measurement_noise_std"})
 
 
+def stamp_seconds(ns: int) -> float:
+    """A stamp [s] as a ROS host reads it from builtin_interfaces/Time (sec + nanosec·1e-9):
+    both hosts use this, so that their timers compare the same floats."""
+    sec, nanosec = divmod(int(ns), 1_000_000_000)
+    return sec + nanosec * 1e-9
+
+
 def sequence_parameters(values: Mapping[str, Any]) -> SequenceParameters:
     """The capture sequence's parameters from the controller settings."""
     return SequenceParameters(
@@ -214,6 +221,11 @@ class ControllerCore:
         if codes.size == 4:
             self._lock_feedback = codes == LOCK_ENGAGED
             self._feedback_arrival = now
+
+    @property
+    def lock_feedback(self) -> NDArray[np.bool_] | None:
+        """The latest lock feedback (True = engaged), None if none."""
+        return self._lock_feedback
 
     def clear_lock_feedback(self) -> None:
         """Forget the lock feedback (a host that stopped receiving it)."""

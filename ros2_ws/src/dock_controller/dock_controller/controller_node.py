@@ -55,7 +55,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
 from dock_common import topics
@@ -63,7 +63,7 @@ from dock_common.node import DockNode
 from dock_common.node import main as run_node
 from dock_common.stamps import seconds
 from dock_controller.capture_sequence import Phase
-from dock_controller.controller_core import ControllerCore, CoreCommand
+from dock_controller.controller_core import ControllerCore, CoreCommand, stamp_seconds
 from dock_controller.controller_settings import (
     NODE_NAME,
     PARAMETERS,
@@ -82,8 +82,11 @@ controller that falls behind must act on fresh data, not work through a backlog 
 at real_time_factor 5). Lost samples are what the rate estimator's stamps handle."""
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 DIAGNOSTICS_PERIOD_S = 1.0
-LOCKSTEP_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-"""Lock-step inputs: reliable, every sample is answered (the simulation waits for it)."""
+LOCKSTEP_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""Lock-step inputs: reliable, every sample is answered (the simulation waits for it);
+transient local like sim_node's lock-step publishers, so that samples sent just before
+the match still arrive (needs a sim_node in step_mode lockstep)."""
 
 # --------------------------------------------------------------------------- node
 class ControllerNode(DockNode[ControllerSettings]):
@@ -211,7 +214,7 @@ class ControllerNode(DockNode[ControllerSettings]):
         if s < 0 or s == self._answered or any(v != s for v in self._stamps):
             return
         self._answered = s
-        t = s * 1e-9
+        t = stamp_seconds(s)
         before = self._core.phase
         self._core.watchdog(t)
         cmd = self._core.tick(t)
@@ -268,7 +271,7 @@ class ControllerNode(DockNode[ControllerSettings]):
     def _publish_diagnostics(self) -> None:
         core, mode = self._core, self.settings.mode
         seq = core.sequence
-        now = self._answered * 1e-9 if self._lockstep else self._wall()
+        now = stamp_seconds(self._answered) if self._lockstep else self._wall()
         status = DiagnosticStatus(name=f"{NODE_NAME}: capture sequence",
                                   hardware_id="dock_controller")
         base_missing = core.uses_base_rate and core.base_rate(now) is None
@@ -298,8 +301,8 @@ class ControllerNode(DockNode[ControllerSettings]):
             ("base_rate", "unused" if self._sub_odom is None else
              "fresh" if core.base_rate(now) is not None else "missing"),
             ("lock_feedback", "not monitored" if not core.wants_lock_feedback else
-             "none" if core._lock_feedback is None else
-             " ".join(str(bool(b)).lower() for b in core._lock_feedback)),
+             "none" if core.lock_feedback is None else
+             " ".join(str(bool(b)).lower() for b in core.lock_feedback)),
             ("transitions", str(len(seq.transitions))),
         )]
         msg = DiagnosticArray(status=[status])
@@ -309,7 +312,7 @@ class ControllerNode(DockNode[ControllerSettings]):
     # ----------------------------------------------------------------- services
     def _on_release(self, request: Trigger.Request, response: Trigger.Response) -> Any:
         before = self._core.phase
-        now = self._answered * 1e-9 if self._lockstep else self._wall()
+        now = stamp_seconds(self._answered) if self._lockstep else self._wall()
         response.success, response.message, cmd = self._core.release(now)
         if cmd is not None:  # the locks open now
             self._publish(cmd)
