@@ -31,9 +31,7 @@ locking strategy: :data:`SPACES`.
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -42,6 +40,7 @@ import numpy as np
 from dock_common.paper_tables import MR_DAMPING_MAX, MR_DAMPING_OFF
 from dock_controller import closed_loop
 from dock_controller.controller_settings import PARAMETERS
+from dock_sim import layout as L
 
 #: Goal times [s] and durations of the runs [s] per scenario.
 GOAL_TIME = {"pulse_6d": 2.0, "docking": 1.0}
@@ -114,23 +113,17 @@ def outcome(case: Case, metrics: Mapping[str, Any], last_q: Sequence[float]) -> 
         status=metrics["integrator_status"], metrics=dict(metrics))
 
 
-def run_case(job: tuple[str, Mapping[str, Any], Case]) -> Outcome:
-    """One closed-loop run and its outcome (a process-pool task)."""
-    mode, settings, case = job
-    result = closed_loop.run(mode, settings, case.duration, case.plant)
-    metrics = closed_loop.evaluate(result, case.duration)
-    last = result.state[-1, [4, 5, 6, 10]] if len(result.t) else np.zeros(4)
-    return outcome(case, metrics, last.tolist())
-
-
 def run_all(jobs: Sequence[tuple[str, Mapping[str, Any], Case]],
             processes: int | None = None) -> list[Outcome]:
-    """Every job, in order, on ``processes`` workers (default: one per core)."""
-    n = processes or os.cpu_count() or 1
-    if n <= 1 or len(jobs) <= 1:
-        return [run_case(j) for j in jobs]
-    with ProcessPoolExecutor(max_workers=min(n, len(jobs))) as pool:
-        return list(pool.map(run_case, jobs))
+    """Every job (mode, settings, case), in order, on ``processes`` workers (default:
+    one per core): :func:`dock_controller.closed_loop.run_many`."""
+    runs = closed_loop.run_many([closed_loop.Job(mode, settings, c.duration, c.plant)
+                                 for mode, settings, c in jobs], processes)
+    out = []
+    for (_, _, case), (result, metrics) in zip(jobs, runs, strict=True):
+        last = result.state[-1, L.JOINT_X] if len(result.t) else np.zeros(4)
+        out.append(outcome(case, metrics, last.tolist()))
+    return out
 
 
 def objectives(outcomes: Sequence[Outcome], case_list: Sequence[Case]) -> tuple[float, ...]:
