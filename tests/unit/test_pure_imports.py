@@ -24,6 +24,7 @@ PURE_MODULES = (
     "dock_controller.controller_settings",
     "dock_controller.controller_core",
     "dock_controller.closed_loop",
+    "dock_controller.tuning",
     "dock_controller.control_laws",
     "dock_controller.rate_estimator",
     "dock_controller.pso",
