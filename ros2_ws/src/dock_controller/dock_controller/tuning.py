@@ -15,11 +15,11 @@ at most 2 deg and 1 mm. Objectives of one setting, each the worst over the cases
 
 * ``capture``: capture time / the case's goal time (≤ 1 meets the goal; a run that is
   not captured counts as its duration / goal + 1);
-* ``offset``: the largest held offset / its goal (2 deg, 1 mm) (not captured: the
-  joints' last positions);
+* ``offset``: the largest held offset / its goal (2 deg, 1 mm) (:data:`NOT_CAPTURED`
+  when a case is not captured);
 * ``base_rate``: peak |ω_base| [rad/s];
 * ``jolt``: the lock jolt against the collision's peak before the first lock
-  (``jolt_ratio_before_lock``; 0 when no lock engaged).
+  (``jolt_ratio_before_lock``; :data:`NOT_CAPTURED` when a case is not captured).
 
 Search (:func:`search`): optuna's NSGA-II sampler, seeded, one generation
 (``population`` settings) asked at a time and all its cases run in a process pool,
@@ -51,6 +51,9 @@ OFFSET_GOAL = np.array([math.radians(2.0)] * 3 + [1e-3])
 ENCODER_NOISE_STD = 5e-5
 DISPLACEMENT_NOISE_STD = 1e-6
 OBJECTIVES = ("capture", "offset", "base_rate", "jolt")
+#: The offset and jolt objectives of a case left uncaptured (no lock, or not for
+#: good): such a setting holds nothing and has no lock jolt, but is no choice either.
+NOT_CAPTURED = 1000.0
 
 
 @dataclass(frozen=True)
@@ -132,9 +135,10 @@ def objectives(outcomes: Sequence[Outcome], case_list: Sequence[Case]) -> tuple[
     for o, c in zip(outcomes, case_list, strict=True):
         t = o.capture_s if o.captured else c.duration + c.goal_time
         cap.append(t / c.goal_time)
-        off.append(float(np.max(np.abs(o.offsets) / OFFSET_GOAL)))
+        off.append(float(np.max(np.abs(o.offsets) / OFFSET_GOAL)) if o.captured
+                   else NOT_CAPTURED)
         rate.append(o.base_peak_rate)
-        jolt.append(o.jolt_ratio_before_lock or 0.0)
+        jolt.append((o.jolt_ratio_before_lock or 0.0) if o.captured else NOT_CAPTURED)
     return max(cap), max(off), max(rate), max(jolt)
 
 
