@@ -111,9 +111,9 @@ def plot(path: Path, trials: list[Any], title: str) -> None:
     front = [t for t in trials if t.front]
     rest = [t for t in trials if not t.front]
     fig, axes = plt.subplots(1, 2, figsize=(8.0, 3.4), dpi=80)
-    for ax, (i, j, xl, yl) in zip(axes, [(0, 1, "capture time / goal", "held offset / goal"),
-                                         (2, 3, "peak base rate [rad/s]", "lock jolt")],
-                                  strict=True):
+    panels = [(0, 1, "capture time / goal", "held offset / goal"),
+              (2, 3, "peak base rate [rad/s]", "jolt / collision before lock")]
+    for ax, (i, j, xl, yl) in zip(axes, panels, strict=True):
         ax.scatter([t.values[i] for t in rest], [t.values[j] for t in rest], s=12,
                    c="0.75", label="dominated")
         sc = ax.scatter([t.values[i] for t in front], [t.values[j] for t in front], s=28,
