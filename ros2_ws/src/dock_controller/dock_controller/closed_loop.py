@@ -99,6 +99,8 @@ class PlantSettings:
     rtol: float = _OPT.rtol
     stiffness_scale: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0)
     damper_scale: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0)
+    #: docking geometry and target (None: the default DockingScenario; dock campaign)
+    docking_scenario: DockingScenario | None = None
 
     def __post_init__(self) -> None:
         if self.scenario not in SCENARIOS:
@@ -178,7 +180,7 @@ def _plant(settings: PlantSettings) -> tuple[Simulator, DeviceSimulator, LoadSch
     if settings.scenario == "docking":
         stiffness, damping, _ = DOCKING_MODES[settings.docking_mode]
         stiffness, damping = np.asarray(stiffness) * k_scale, np.asarray(damping) * c_scale
-        scenario = DockingScenario()
+        scenario = settings.docking_scenario or DockingScenario()
         state0 = scenario.initial_state(TABLE2)
         sim = Simulator(stiffness, damping, mechanism=TABLE2, options=options, state0=state0,
                         kind=KIND_DOCKING, extra=scenario.extra(np.zeros(4, dtype=bool)),
