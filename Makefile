@@ -10,19 +10,9 @@ SHELL := /bin/bash
 ROOT := $(abspath $(dir $(lastword $(MAKEFILE_LIST))))
 SETUP := bash $(ROOT)/scripts/setup.sh
 ENV := cd $(ROOT) && source scripts/env.sh
-LINT_PATHS := $(wildcard $(addprefix $(ROOT)/,ros2_ws/src tests benchmarks))
-# Files in `ruff format` style (pyproject.toml [tool.ruff.format]); the rest of the tree
-# is formatted in one pass later, and then this list becomes $(LINT_PATHS).
-FORMAT_PATHS := $(wildcard $(addprefix $(ROOT)/,\
-  ros2_ws/src/dock_common \
-  ros2_ws/src/dock_sim/dock_sim/scenarios.py ros2_ws/src/dock_sim/dock_sim/tick_wrench.py \
-  ros2_ws/src/dock_sim/dock_sim/docking_session.py ros2_ws/src/dock_sim/dock_sim/sim_settings.py \
-  tests/conftest.py tests/graph/conftest.py tests/graph/probe.py \
-  tests/unit/test_params.py tests/unit/test_scenarios.py tests/unit/test_tick_wrench.py \
-  tests/unit/test_docking_session.py tests/unit/test_sim_settings.py \
-  tests/unit/test_pure_imports.py tests/graph/test_dock_common_node.py \
-  ros2_ws/src/dock_sim/dock_sim/sim_messages.py tests/unit/test_sim_messages.py \
-  ros2_ws/src/dock_controller/dock_controller/controller_settings.py))
+LINT_PATHS := $(wildcard $(addprefix $(ROOT)/,ros2_ws/src tests benchmarks docs))
+# The whole tree is in `ruff format` style (pyproject.toml [tool.ruff.format]).
+FORMAT_PATHS := $(LINT_PATHS)
 PYTEST_ARGS ?=
 
 .PHONY: setup demo test lint bench

@@ -62,8 +62,11 @@ def main() -> int:
     ap.add_argument("--tasks", type=int, default=400)
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--cores", type=int, default=100, help="cluster size of the sizing")
-    ap.add_argument("--overhead-only", action="store_true",
-                    help="measure the engines' per-task overhead only (part 3)")
+    ap.add_argument(
+        "--overhead-only",
+        action="store_true",
+        help="measure the engines' per-task overhead only (part 3)",
+    )
     args = ap.parse_args()
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     config = load_config(CONFIG)
@@ -77,43 +80,57 @@ def main() -> int:
         cpu.append(time.process_time() - c0)
         wall.append(time.perf_counter() - w0)
     cost = statistics.mean(cpu)
-    print(f"{config.scenario} case ({config.settings['duration_s']:g} s simulated, rtol "
-          f"{config.settings['rtol']:g}, refine {config.settings['refine_dt_s']:g} s), "
-          f"serial in-process over {args.cases} cases: CPU {cost:.3f} s/case (min "
-          f"{min(cpu):.3f}, max {max(cpu):.3f}), wall {statistics.mean(wall):.3f} s/case")
+    print(
+        f"{config.scenario} case ({config.settings['duration_s']:g} s simulated, rtol "
+        f"{config.settings['rtol']:g}, refine {config.settings['refine_dt_s']:g} s), "
+        f"serial in-process over {args.cases} cases: CPU {cost:.3f} s/case (min "
+        f"{min(cpu):.3f}, max {max(cpu):.3f}), wall {statistics.mean(wall):.3f} s/case"
+    )
 
     overhead = {}
-    for name, make in (("local pool", LocalEngine), ("dask LocalCluster",
-                                                      lambda n: DaskEngine(None, n))):
+    for name, make in (
+        ("local pool", LocalEngine),
+        ("dask LocalCluster", lambda n: DaskEngine(None, n)),
+    ):
         for workers in (1, 2):
             engine = make(workers)
             try:
                 if args.overhead_only and workers == 1:
                     continue
                 _through(engine, config.raw, ids[: 2 * workers])  # warm every worker
-                best, rows = min((_through(engine, config.raw, ids[: 2 * workers]
-                                           if args.overhead_only else ids)
-                                  for _ in range(args.repeat)), key=lambda x: x[0])
+                best, rows = min(
+                    (
+                        _through(
+                            engine, config.raw, ids[: 2 * workers] if args.overhead_only else ids
+                        )
+                        for _ in range(args.repeat)
+                    ),
+                    key=lambda x: x[0],
+                )
                 rows = sorted(rows, key=lambda r: r["case_id"])
-                same = all(same_row(table_row(config, r), s)
-                           for r, s in zip(rows, serial, strict=False))
+                same = all(
+                    same_row(table_row(config, r), s) for r, s in zip(rows, serial, strict=False)
+                )
                 if not args.overhead_only:
-                    print(f"{name}, {workers} worker(s): {args.cases / best:.3f} cases/s "
-                          f"(best of {args.repeat}, {best:.1f} s; rows equal to serial: "
-                          f"{same})")
+                    print(
+                        f"{name}, {workers} worker(s): {args.cases / best:.3f} cases/s "
+                        f"(best of {args.repeat}, {best:.1f} s; rows equal to serial: "
+                        f"{same})"
+                    )
                 if workers == 2:
                     _through(engine, config.raw, list(range(50)), echo)
                     walls, cpus = [], []
                     for _ in range(args.repeat):
                         c0 = _cpu_tree()
-                        walls.append(_through(engine, config.raw, list(range(args.tasks)),
-                                              echo)[0])
+                        walls.append(_through(engine, config.raw, list(range(args.tasks)), echo)[0])
                         cpus.append(_cpu_tree() - c0)
                     overhead[name] = min(cpus) / args.tasks
-                    print(f"{name}, 2 workers: overhead {1e3 * overhead[name]:.2f} ms CPU per "
-                          f"task (client, scheduler and workers together; wall "
-                          f"{1e3 * min(walls) / args.tasks:.2f} ms per task at this load; "
-                          f"{args.tasks} empty tasks, best of {args.repeat})")
+                    print(
+                        f"{name}, 2 workers: overhead {1e3 * overhead[name]:.2f} ms CPU per "
+                        f"task (client, scheduler and workers together; wall "
+                        f"{1e3 * min(walls) / args.tasks:.2f} ms per task at this load; "
+                        f"{args.tasks} empty tasks, best of {args.repeat})"
+                    )
             finally:
                 engine.close()
     # The engine's per-task cost is paid by one scheduler, not shared by the cores
@@ -122,9 +139,11 @@ def main() -> int:
         for chunk in (1, 20):
             for n in (10**5, 10**6):
                 hours = (n * cost / args.cores + n / chunk * o) / 3600
-                print(f"sizing ({name} overhead, chunk {chunk}): {n:.0e} cases on "
-                      f"{args.cores} cores = {n:.0e} x {cost:.3f} s / {args.cores} + "
-                      f"{n // chunk:.0e} tasks x {o * 1e3:.2f} ms = {hours:.2f} h")
+                print(
+                    f"sizing ({name} overhead, chunk {chunk}): {n:.0e} cases on "
+                    f"{args.cores} cores = {n:.0e} x {cost:.3f} s / {args.cores} + "
+                    f"{n // chunk:.0e} tasks x {o * 1e3:.2f} ms = {hours:.2f} h"
+                )
     print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     return 0
 

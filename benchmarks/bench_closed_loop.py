@@ -44,8 +44,14 @@ def nodes(duration: float, out: Path) -> float:
 
     from dock_tools.commands import evaluate
 
-    args = argparse.Namespace(scenario="pulse_6d", duration=duration, real_time_factor=0.0,
-                              step_mode="lockstep", sim_set=[], timeout=300.0)
+    args = argparse.Namespace(
+        scenario="pulse_6d",
+        duration=duration,
+        real_time_factor=0.0,
+        step_mode="lockstep",
+        sim_set=[],
+        timeout=300.0,
+    )
     rclpy.init()
     node = rclpy.create_node("bench_closed_loop")
     try:
@@ -57,8 +63,10 @@ def nodes(duration: float, out: Path) -> float:
 
 
 def _fmt(values: list[float]) -> str:
-    return (f"{statistics.median(values):8.2f} (range {min(values):.2f} to "
-            f"{max(values):.2f}, {len(values)} runs)")
+    return (
+        f"{statistics.median(values):8.2f} (range {min(values):.2f} to "
+        f"{max(values):.2f}, {len(values)} runs)"
+    )
 
 
 def main() -> int:
@@ -72,14 +80,15 @@ def main() -> int:
     off = [offline(a.duration) for _ in range(a.repeat)]
     with tempfile.TemporaryDirectory() as tmp:
         pair = [nodes(a.duration, Path(tmp)) for _ in range(a.repeat)]
-    print(f"load average at the end: {os.getloadavg()[0]:.2f} (1 min), "
-          f"{os.cpu_count()} cores")
+    print(f"load average at the end: {os.getloadavg()[0]:.2f} (1 min), {os.cpu_count()} cores")
     print(f"closed loop, Section 5.1 pulse, lyapunov, {a.duration:g} s simulated, 100 Hz")
     print(f"offline loop (one process)      {_fmt(off)} simulated s per wall s")
     print(f"lock-step sim_node + controller {_fmt(pair)} simulated s per wall s")
     ratios = [o / n for o in off for n in pair]
-    print(f"offline / node pair: {statistics.median(ratios):.1f}x (range {min(ratios):.1f} "
-          f"to {max(ratios):.1f} over all pairs of runs)")
+    print(
+        f"offline / node pair: {statistics.median(ratios):.1f}x (range {min(ratios):.1f} "
+        f"to {max(ratios):.1f} over all pairs of runs)"
+    )
     return 0
 
 

@@ -93,7 +93,8 @@ def _warm_up() -> None:
     obj = StiffnessObjective(CollisionCase(horizon=0.05), stage_ends=(0.02,))
     obj.evaluate(np.tile(StiffnessProblem().upper, (2, 1)))
     StiffnessObjective(CollisionCase(horizon=0.05), stage_ends=None).evaluate(
-        np.tile(StiffnessProblem().upper, (3, 1)))
+        np.tile(StiffnessProblem().upper, (3, 1))
+    )
 
 
 # ------------------------------------------------------------------ 1. the service
@@ -109,10 +110,20 @@ def service_calls(swarm: int, iterations: int, horizon: float, seed: int,
             problem, settings, _ = problem_from_fields(**fields, run_all_iterations=run_all)
             t = time.perf_counter()
             r = optimize_stiffness(problem, settings)
-            out.append((label + " [in-process core]", time.perf_counter() - t,
-                        {"fitness": r.fitness, "iterations": r.iterations,
-                         "simulations": r.simulations, "wall_time": r.wall_time,
-                         "criterion_met": r.criterion_met, "stiffness": r.stiffness}))
+            out.append(
+                (
+                    label + " [in-process core]",
+                    time.perf_counter() - t,
+                    {
+                        "fitness": r.fitness,
+                        "iterations": r.iterations,
+                        "simulations": r.simulations,
+                        "wall_time": r.wall_time,
+                        "criterion_met": r.criterion_met,
+                        "stiffness": r.stiffness,
+                    },
+                )
+            )
         return out
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -120,9 +131,13 @@ def service_calls(swarm: int, iterations: int, horizon: float, seed: int,
     from dock_msgs.srv import OptimizeStiffness
     from dock_sim import topics
 
-    proc = subprocess.Popen([sys.executable, "-m", "dock_controller.optimizer_node"],
-                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, start_new_session=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "dock_controller.optimizer_node"],
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     node = rclpy.create_node("bench_optimizer_client", context=ctx)
@@ -241,8 +256,9 @@ def _fmt_k(k: np.ndarray) -> str:
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--swarm", type=int, default=30)
     ap.add_argument("--iterations", type=int, default=100)
     ap.add_argument("--horizon", type=float, default=50.0)
@@ -250,14 +266,25 @@ def main() -> int:
     ap.add_argument("--no-ros", action="store_true", help="section 1 in-process, no ROS")
     ap.add_argument("--skip-service", action="store_true")
     ap.add_argument("--skip-peers", action="store_true")
-    ap.add_argument("--seeds", type=int, default=3,
-                    help="seeds (repeats) of the peer comparisons [2a], [2b] (0 skips them)")
-    ap.add_argument("--study-runs", type=int, default=100,
-                    help="runs of the study section (0 skips it; 100 = the paper's study)")
+    ap.add_argument(
+        "--seeds",
+        type=int,
+        default=3,
+        help="seeds (repeats) of the peer comparisons [2a], [2b] (0 skips them)",
+    )
+    ap.add_argument(
+        "--study-runs",
+        type=int,
+        default=100,
+        help="runs of the study section (0 skips it; 100 = the paper's study)",
+    )
     args = ap.parse_args()
 
-    print(f"bench_optimizer: {os.cpu_count()} cores, load average "
-          f"{', '.join(f'{x:.2f}' for x in os.getloadavg())} at start", flush=True)
+    print(
+        f"bench_optimizer: {os.cpu_count()} cores, load average "
+        f"{', '.join(f'{x:.2f}' for x in os.getloadavg())} at start",
+        flush=True,
+    )
     print("warming up (numba cache) ...", flush=True)
     _warm_up()
     problem, settings_all, _ = problem_from_fields(
@@ -281,11 +308,14 @@ def main() -> int:
                 use_ros = False
         service = service_calls(args.swarm, args.iterations, args.horizon, args.seed, use_ros)
         for label, wall, r in service:
-            print(f"    {label}: {wall:.1f} s wall (optimiser {r['wall_time']:.1f} s), "
-                  f"F_g = {r['fitness']:.4f}, criterion met {r['criterion_met']}, "
-                  f"{r['iterations']} iterations, {r['simulations']} simulations, "
-                  f"K = {_fmt_k(r['stiffness'])}; goal < 60 s: ratio 60/wall = "
-                  f"{60.0 / wall:.2f}", flush=True)
+            print(
+                f"    {label}: {wall:.1f} s wall (optimiser {r['wall_time']:.1f} s), "
+                f"F_g = {r['fitness']:.4f}, criterion met {r['criterion_met']}, "
+                f"{r['iterations']} iterations, {r['simulations']} simulations, "
+                f"K = {_fmt_k(r['stiffness'])}; goal < 60 s: ratio 60/wall = "
+                f"{60.0 / wall:.2f}",
+                flush=True,
+            )
 
     ratios: list[str] = []
     if not args.skip_peers and args.seeds > 0:
@@ -315,10 +345,12 @@ def main() -> int:
             print("    over the seeds (mean F_g, median F_g, wins of ours, wall/sim, CPU/sim):")
             for name, rs in seed_rows.items():
                 wins = sum(o.fitness <= r.fitness for o, r in zip(base, rs, strict=True))
-                print(f"      {name:9s} mean {np.mean([r.fitness for r in rs]):.5f}  median "
-                      f"{np.median([r.fitness for r in rs]):.5f}  ours ≤ it in {wins}/{len(rs)}"
-                      f"  {np.mean([r.per_sim_ms for r in rs]):6.2f} ms/sim wall  "
-                      f"{np.mean([r.cpu_per_sim_ms for r in rs]):6.2f} ms/sim CPU")
+                print(
+                    f"      {name:9s} mean {np.mean([r.fitness for r in rs]):.5f}  median "
+                    f"{np.median([r.fitness for r in rs]):.5f}  ours ≤ it in {wins}/{len(rs)}"
+                    f"  {np.mean([r.per_sim_ms for r in rs]):6.2f} ms/sim wall  "
+                    f"{np.mean([r.cpu_per_sim_ms for r in rs]):6.2f} ms/sim CPU"
+                )
             for name, rs in seed_rows.items():
                 if name == "ours":
                     continue
@@ -330,13 +362,17 @@ def main() -> int:
                     f"wall {np.median(wall):.2f}x (spread {min(wall):.2f}..{max(wall):.2f}), "
                     f"CPU {np.median(cpu):.2f}x ({min(cpu):.2f}..{max(cpu):.2f}); mean F_g "
                     f"ours {np.mean([o.fitness for o in base]):.5f} vs "
-                    f"{np.mean([r.fitness for r in rs]):.5f}; ours ≤ it in {wins}/{len(rs)}")
+                    f"{np.mean([r.fitness for r in rs]):.5f}; ours ≤ it in {wins}/{len(rs)}"
+                )
 
     study_line = ""
     if args.study_runs > 0:
         n = args.study_runs
-        print(f"\n[3] study: {n} runs, paper rule (stop at F_g < 1), swarm {args.swarm}, up "
-              f"to {args.iterations} iterations, horizon {args.horizon:g} s", flush=True)
+        print(
+            f"\n[3] study: {n} runs, paper rule (stop at F_g < 1), swarm {args.swarm}, up "
+            f"to {args.iterations} iterations, horizon {args.horizon:g} s",
+            flush=True,
+        )
         settings_rule = replace(settings_all, stop_below=1.0)
         t = time.perf_counter()
         study = run_study(n, args.seed, problem, settings_rule)
@@ -348,16 +384,24 @@ def main() -> int:
         met = sum(r.result.criterion_met for r in study.runs)
         iters = [r.result.iterations for r in study.runs]
         best = study.best()
-        print(f"    {n} runs: {wall:.1f} s (optimisation {study.wall_time:.1f} s, "
-              f"{study.simulations} simulations; re-checks {study.verify_time:.1f} s)")
-        print(f"    F_g < 1 in {met}/{n} runs; F_g min {min(fits):.4f} max {max(fits):.4f}; "
-              f"iterations mean {np.mean(iters):.1f} max {max(iters)}")
-        print(f"    re-check (accurate simulate, rel. tol. 1e-3): {ok}/{len(checked)} ok, max "
-              f"peak error {max((v.peaks_rel_err for v in checked), default=math.nan):.2e}")
+        print(
+            f"    {n} runs: {wall:.1f} s (optimisation {study.wall_time:.1f} s, "
+            f"{study.simulations} simulations; re-checks {study.verify_time:.1f} s)"
+        )
+        print(
+            f"    F_g < 1 in {met}/{n} runs; F_g min {min(fits):.4f} max {max(fits):.4f}; "
+            f"iterations mean {np.mean(iters):.1f} max {max(iters)}"
+        )
+        print(
+            f"    re-check (accurate simulate, rel. tol. 1e-3): {ok}/{len(checked)} ok, max "
+            f"peak error {max((v.peaks_rel_err for v in checked), default=math.nan):.2e}"
+        )
         if best is not None:
-            print(f"    min fitness run {best.run}: F_g {best.result.fitness:.4f}, K = "
-                  f"{_fmt_k(best.result.stiffness)}, peaks [deg, mm] "
-                  f"{np.round(displacement_to_paper(best.result.peaks), 2).tolist()}")
+            print(
+                f"    min fitness run {best.run}: F_g {best.result.fitness:.4f}, K = "
+                f"{_fmt_k(best.result.stiffness)}, peaks [deg, mm] "
+                f"{np.round(displacement_to_paper(best.result.peaks), 2).tolist()}"
+            )
         study_line = (f"{n}-run study (paper rule), measured: {wall:.0f} s "
                       f"({wall / 60:.1f} min) incl. re-checks"
                       + (f"; goal < 30 min: 1800/time = {1800.0 / wall:.2f}" if n == 100

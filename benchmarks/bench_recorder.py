@@ -31,7 +31,7 @@ from pathlib import Path
 
 RATES = (1000, 2000, 3000, 4000, 5000, 6000, 8000, 10000, 12000, 16000)
 
-PUBLISHER = r'''
+PUBLISHER = r"""
 import json, sys, time
 import rclpy
 from rclpy.node import Node
@@ -65,9 +65,9 @@ for k, rate in enumerate(rates):
     sent[rate] = {"sent": n, "achieved_hz": n / elapsed, "topics": [p.topic_name for p in pubs]}
     time.sleep(1.0)  # let the subscriber drain before the next step
 print("RESULT " + json.dumps(sent), flush=True)
-'''
+"""
 
-LOAD_PUBLISHER = r'''
+LOAD_PUBLISHER = r"""
 import sys, time
 import rclpy
 from rclpy.node import Node
@@ -94,9 +94,9 @@ while time.perf_counter() - t0 < duration:
     time.sleep(max(0.0, t0 + i / rate - time.perf_counter()))
 print("LOAD_END", flush=True)
 time.sleep(0.5)
-'''
+"""
 
-PEER = r'''
+PEER = r"""
 import json, signal, sys, threading
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -129,7 +129,7 @@ try:
 except (KeyboardInterrupt, ExternalShutdownException):
     pass
 print("COUNTS " + json.dumps(counts), flush=True)
-'''
+"""
 
 
 def _env(domain: int) -> dict[str, str]:
@@ -143,8 +143,9 @@ def _env(domain: int) -> dict[str, str]:
 
 def _start(cmd: list[str], env: dict[str, str], log: Path) -> subprocess.Popen:
     out = open(log, "w")  # noqa: SIM115 (kept open for the child's lifetime)
-    return subprocess.Popen(cmd, env=env, stdout=out, stderr=subprocess.STDOUT,
-                            start_new_session=True)
+    return subprocess.Popen(
+        cmd, env=env, stdout=out, stderr=subprocess.STDOUT, start_new_session=True
+    )
 
 
 def _wait_text(log: Path, text: str, proc: subprocess.Popen, timeout: float) -> str:
@@ -179,26 +180,51 @@ def _topics(prefix: str, rates: tuple[int, ...], n_topics: int) -> list[str]:
     return [f"{prefix}/r{k}_t{j}" for k in range(len(rates)) for j in range(n_topics)]
 
 
-def _throughput(kind: str, n_topics: int, rates: tuple[int, ...], step_s: float, work: Path,
-                domain: int) -> dict[int, tuple[int, int, float]]:
+def _throughput(
+    kind: str, n_topics: int, rates: tuple[int, ...], step_s: float, work: Path, domain: int
+) -> dict[int, tuple[int, int, float]]:
     """rate → (sent, received, achieved publish rate) for 'recorder' or 'peer'."""
     env = _env(domain)
     prefix = f"/bench/{kind}{n_topics}"
     topics = _topics(prefix, rates, n_topics)
     bag = work / f"bag_{kind}_{n_topics}_{time.monotonic_ns()}"  # a fresh bag per repeat
     if kind == "recorder":
-        sub = _start([sys.executable, "-m", "dock_tools.recorder_node", "--ros-args",
-                      "-p", f"output:={bag}", "-p", "discovery_period:=0.1",
-                      "-p", "topics:=[" + ",".join(topics) + "]"],
-                     env, work / f"{kind}{n_topics}.log")
+        sub = _start(
+            [
+                sys.executable,
+                "-m",
+                "dock_tools.recorder_node",
+                "--ros-args",
+                "-p",
+                f"output:={bag}",
+                "-p",
+                "discovery_period:=0.1",
+                "-p",
+                "topics:=[" + ",".join(topics) + "]",
+            ],
+            env,
+            work / f"{kind}{n_topics}.log",
+        )
         _wait_text(work / f"{kind}{n_topics}.log", "recording to", sub, 60)
     else:
-        sub = _start([sys.executable, "-c", PEER, ",".join(topics)], env,
-                     work / f"{kind}{n_topics}.log")
+        sub = _start(
+            [sys.executable, "-c", PEER, ",".join(topics)], env, work / f"{kind}{n_topics}.log"
+        )
         _wait_text(work / f"{kind}{n_topics}.log", "PEER_READY", sub, 60)
     pub_log = work / f"pub_{kind}{n_topics}.log"
-    pub = _start([sys.executable, "-c", PUBLISHER, ",".join(map(str, rates)), str(n_topics),
-                  str(step_s), prefix], env, pub_log)
+    pub = _start(
+        [
+            sys.executable,
+            "-c",
+            PUBLISHER,
+            ",".join(map(str, rates)),
+            str(n_topics),
+            str(step_s),
+            prefix,
+        ],
+        env,
+        pub_log,
+    )
     text = _wait_text(pub_log, "RESULT ", pub, 60 + len(rates) * (step_s + 3) * 3)
     sent = json.loads(text.split("RESULT ", 1)[1].splitlines()[0])
     pub.wait(timeout=30)
@@ -218,24 +244,41 @@ def _throughput(kind: str, n_topics: int, rates: tuple[int, ...], step_s: float,
     return out
 
 
-def _cpu_share(kind: str, n_topics: int, rate: float, duration: float, work: Path,
-               domain: int) -> float:
+def _cpu_share(
+    kind: str, n_topics: int, rate: float, duration: float, work: Path, domain: int
+) -> float:
     """CPU seconds per wall second of the recorder / peer under the default load."""
     env = _env(domain)
     topics = [f"/bench/load_{j}" for j in range(n_topics)]
     log = work / f"cpu_{kind}.log"
     if kind == "recorder":
         bag = work / f"bag_cpu_{time.monotonic_ns()}"
-        sub = _start([sys.executable, "-m", "dock_tools.recorder_node", "--ros-args",
-                      "-p", f"output:={bag}", "-p", "discovery_period:=0.2",
-                      "-p", "topics:=[" + ",".join(topics) + "]"], env, log)
+        sub = _start(
+            [
+                sys.executable,
+                "-m",
+                "dock_tools.recorder_node",
+                "--ros-args",
+                "-p",
+                f"output:={bag}",
+                "-p",
+                "discovery_period:=0.2",
+                "-p",
+                "topics:=[" + ",".join(topics) + "]",
+            ],
+            env,
+            log,
+        )
         _wait_text(log, "recording to", sub, 60)
     else:
         sub = _start([sys.executable, "-c", PEER, ",".join(topics)], env, log)
         _wait_text(log, "PEER_READY", sub, 60)
     pub_log = work / f"load_{kind}.log"
-    pub = _start([sys.executable, "-c", LOAD_PUBLISHER, str(n_topics), str(rate),
-                  str(duration)], env, pub_log)
+    pub = _start(
+        [sys.executable, "-c", LOAD_PUBLISHER, str(n_topics), str(rate), str(duration)],
+        env,
+        pub_log,
+    )
     _wait_text(pub_log, "LOAD_START", pub, 60)
     time.sleep(1.0)  # past discovery and the first flush
     c0, t0 = _cpu_seconds(sub.pid), time.monotonic()
@@ -259,8 +302,11 @@ def _max_loss_free(results: dict[int, tuple[int, int, float]]) -> int:
 
 
 def _lossy_steps(results: dict[int, tuple[int, int, float]]) -> str:
-    lossy = [f"{rate} ({sent - got} lost)" for rate, (sent, got, _) in sorted(results.items())
-             if got != sent]
+    lossy = [
+        f"{rate} ({sent - got} lost)"
+        for rate, (sent, got, _) in sorted(results.items())
+        if got != sent
+    ]
     return ", ".join(lossy) or "none"
 
 
@@ -281,16 +327,20 @@ def main() -> int:
     summary = []
     with tempfile.TemporaryDirectory(prefix="bench_recorder_") as tmp:
         work = Path(tmp)
-        print(f"recorder_node benchmark (ROS_DOMAIN_ID={domain}, {os.cpu_count()} cores, "
-              f"load average {os.getloadavg()[0]:.2f} at start, {args.repeat} repeats)")
+        print(
+            f"recorder_node benchmark (ROS_DOMAIN_ID={domain}, {os.cpu_count()} cores, "
+            f"load average {os.getloadavg()[0]:.2f} at start, {args.repeat} repeats)"
+        )
         for n_topics in (1, 10):
             label = "1 JointState topic" if n_topics == 1 else f"{n_topics} JointState topics"
             ratios, maxima = [], []
             for rep in range(args.repeat):
                 rec = _throughput("recorder", n_topics, rates, step_s, work, domain)
                 peer = _throughput("peer", n_topics, rates, step_s, work, domain)
-                print(f"\nthroughput, {label}, repeat {rep + 1} (rate = total messages/s, "
-                      f"{step_s:g} s per step)")
+                print(
+                    f"\nthroughput, {label}, repeat {rep + 1} (rate = total messages/s, "
+                    f"{step_s:g} s per step)"
+                )
                 print(f"  {'rate':>7} {'sent':>7} {'achieved':>9} {'recorder':>9} {'peer':>9}")
                 for rate in rates:
                     s, g, hz = rec[rate]
@@ -299,27 +349,34 @@ def main() -> int:
                 ratio = r_max / p_max if p_max else float("nan")
                 ratios.append(ratio)
                 maxima.append((r_max, p_max))
-                print(f"  loss-free up to: recorder {r_max} msg/s, batching counting peer "
-                      f"{p_max} msg/s, ratio {ratio:.2f} (the publisher tops out near the "
-                      f"last rates)")
-                print(f"  steps with loss: recorder {_lossy_steps(rec)}; peer "
-                      f"{_lossy_steps(peer)}")
-            summary.append(f"loss-free throughput, {label}: recorder "
-                           f"{[m[0] for m in maxima]} msg/s, peer {[m[1] for m in maxima]} "
-                           f"msg/s; ratio recorder / peer {_spread(ratios)}")
+                print(
+                    f"  loss-free up to: recorder {r_max} msg/s, batching counting peer "
+                    f"{p_max} msg/s, ratio {ratio:.2f} (the publisher tops out near the "
+                    f"last rates)"
+                )
+                print(f"  steps with loss: recorder {_lossy_steps(rec)}; peer {_lossy_steps(peer)}")
+            summary.append(
+                f"loss-free throughput, {label}: recorder "
+                f"{[m[0] for m in maxima]} msg/s, peer {[m[1] for m in maxima]} "
+                f"msg/s; ratio recorder / peer {_spread(ratios)}"
+            )
         duration = 6.0 if args.quick else 12.0
         cpu = []
         for _ in range(args.repeat):
             rec_cpu = _cpu_share("recorder", 8, 100.0, duration, work, domain)
             peer_cpu = _cpu_share("peer", 8, 100.0, duration, work, domain)
             cpu.append((rec_cpu, peer_cpu))
-            print(f"\nCPU share at the default load (8 topics x 100 Hz = 800 msg/s): "
-                  f"recorder {100 * rec_cpu:.1f} % of one core, batching counting peer "
-                  f"{100 * peer_cpu:.1f} %, ratio {rec_cpu / peer_cpu:.2f}")
-        summary.append(f"CPU at 8 topics x 100 Hz: recorder "
-                       f"{[round(100 * c[0], 1) for c in cpu]} %, peer "
-                       f"{[round(100 * c[1], 1) for c in cpu]} % of a core; ratio recorder / "
-                       f"peer {_spread([c[0] / c[1] for c in cpu])} (> 1: recorder costs more)")
+            print(
+                f"\nCPU share at the default load (8 topics x 100 Hz = 800 msg/s): "
+                f"recorder {100 * rec_cpu:.1f} % of one core, batching counting peer "
+                f"{100 * peer_cpu:.1f} %, ratio {rec_cpu / peer_cpu:.2f}"
+            )
+        summary.append(
+            f"CPU at 8 topics x 100 Hz: recorder "
+            f"{[round(100 * c[0], 1) for c in cpu]} %, peer "
+            f"{[round(100 * c[1], 1) for c in cpu]} % of a core; ratio recorder / "
+            f"peer {_spread([c[0] / c[1] for c in cpu])} (> 1: recorder costs more)"
+        )
     print(f"\nsummary (load average {os.getloadavg()[0]:.2f} at the end)")
     for line in summary:
         print(f"  {line}")

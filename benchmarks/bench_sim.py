@@ -68,18 +68,23 @@ def compare(label: str, ours: dict[str, Callable[[], object]],
     times: dict[str, list[float]] = {}
     errors: dict[str, float] = {}
     settings = [("kane", s, f) for s, f in ours.items()] + [
-        ("mujoco", s, f) for s, f in peer.items()]
+        ("mujoco", s, f) for s, f in peer.items()
+    ]
     for _ in range(repeat):
         for engine, s, f in settings:
             t, out = timed(f)
             times.setdefault(f"{engine}|{s}", []).append(t)
             errors.setdefault(f"{engine}|{s}", error(out))
-    print(f"{'engine':8} {'setting':26} {'best [s]':>9} {'median':>8} {'sim s/wall s':>12} "
-          f"{'max error':>10}")
+    print(
+        f"{'engine':8} {'setting':26} {'best [s]':>9} {'median':>8} {'sim s/wall s':>12} "
+        f"{'max error':>10}"
+    )
     for key, ts in times.items():
         engine, s = key.split("|")
-        print(f"{engine:8} {s:26} {min(ts):9.4f} {np.median(ts):8.4f} {work / min(ts):12.0f} "
-              f"{errors[key]:10.2e}{'' if errors[key] <= bar else '  (fails the bar)'}")
+        print(
+            f"{engine:8} {s:26} {min(ts):9.4f} {np.median(ts):8.4f} {work / min(ts):12.0f} "
+            f"{errors[key]:10.2e}{'' if errors[key] <= bar else '  (fails the bar)'}"
+        )
     best = {}
     for engine in ("kane", "mujoco"):
         ok = [k for k in times if k.startswith(engine) and errors[k] <= bar]
@@ -94,23 +99,33 @@ def compare(label: str, ours: dict[str, Callable[[], object]],
            "kane": best["kane"].split("|")[1], "mujoco": best["mujoco"].split("|")[1],
            "t_kane": min(tk), "t_mujoco": min(tm), "err_kane": errors[best["kane"]],
            "err_mujoco": errors[best["mujoco"]]}  # fmt: skip
-    print(f"{label}: mujoco {res['mujoco']} {min(tm):.4f} s / kane {res['kane']} "
-          f"{min(tk):.4f} s = {ratio:.2f}x (per-repeat {min(per):.2f}..{max(per):.2f}, "
-          f"{repeat} repeats)")
+    print(
+        f"{label}: mujoco {res['mujoco']} {min(tm):.4f} s / kane {res['kane']} "
+        f"{min(tk):.4f} s = {ratio:.2f}x (per-repeat {min(per):.2f}..{max(per):.2f}, "
+        f"{repeat} repeats)"
+    )
     return res
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--batch", type=int, default=32)
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--bar", type=float, default=1e-3,
-                    help="accuracy bar: largest joint error [deg or mm] over 50 s")
+    ap.add_argument(
+        "--bar",
+        type=float,
+        default=1e-3,
+        help="accuracy bar: largest joint error [deg or mm] over 50 s",
+    )
     args = ap.parse_args()
     load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
-    print(f"bench_sim: {os.cpu_count()} cores, numba threads {numba.get_num_threads()}, "
-          f"load average {load} at start", flush=True)
+    print(
+        f"bench_sim: {os.cpu_count()} cores, numba threads {numba.get_num_threads()}, "
+        f"load average {load} at start",
+        flush=True,
+    )
 
     print("warming up (numba compile is cached after the first run) ...", flush=True)
     for method in ("dop853", "dopri5"):
@@ -122,18 +137,23 @@ def main() -> int:
     check = RolloutPeer(K, B, 5e-4, nthread=1)
     mj_peaks, mj_joints = check.run(HORIZON, SAMPLE)
     check.close()
-    print(f"reference (Kane DOP853 rtol 1e-12) vs MuJoCo RK4 0.5 ms: joint samples differ "
-          f"by {joint_error(mj_joints[0], ref_joints):.2e}, peaks by "
-          f"{joint_error(mj_peaks[0], ref_peaks):.2e} (deg | mm)")
+    print(
+        f"reference (Kane DOP853 rtol 1e-12) vs MuJoCo RK4 0.5 ms: joint samples differ "
+        f"by {joint_error(mj_joints[0], ref_joints):.2e}, peaks by "
+        f"{joint_error(mj_peaks[0], ref_peaks):.2e} (deg | mm)"
+    )
 
-    print(f"\n1. one {HORIZON:g} s simulation of the Section 5.1 case, sampled every "
-          f"{SAMPLE * 1e3:g} ms, one thread each")
+    print(
+        f"\n1. one {HORIZON:g} s simulation of the Section 5.1 case, sampled every "
+        f"{SAMPLE * 1e3:g} ms, one thread each"
+    )
     ours: dict[str, Callable[[], object]] = {}
     for method, rtols in (("dop853", (1e-6, 3e-7, 1e-7, 1e-8)), ("dopri5", (1e-7, 1e-8))):
         for rtol in rtols:
             opt = IntegratorOptions(method=method, rtol=rtol, atol=rtol * 1e-2)
-            ours[f"{method} rtol {rtol:g}"] = (
-                lambda opt=opt: simulate(K, B, None, HORIZON, sample=SAMPLE, options=opt))
+            ours[f"{method} rtol {rtol:g}"] = lambda opt=opt: simulate(
+                K, B, None, HORIZON, sample=SAMPLE, options=opt
+            )
     peers: dict[str, Callable[[], object]] = {}
     singles = []
     for dt in (1e-2, 5e-3, 2.5e-3):
@@ -157,15 +177,18 @@ def main() -> int:
     n = args.batch
     rng = np.random.default_rng(0)
     ks = K * rng.uniform(0.6, 1.6, size=(n, 4))
-    print(f"\n2. batch of {n} stiffness sets (seed 0, K_min-fitness × U(0.6, 1.6)) × "
-          f"{HORIZON:g} s, peaks only, both cores")
+    print(
+        f"\n2. batch of {n} stiffness sets (seed 0, K_min-fitness × U(0.6, 1.6)) × "
+        f"{HORIZON:g} s, peaks only, both cores"
+    )
     ref_b = simulate_batch(ks, B, None, HORIZON, options=REFERENCE).peaks
     ours = {}
     for method, rtols in (("dop853", (3e-6, 2e-6, 1e-6, 1e-7)), ("dopri5", (1e-8,))):
         for rtol in rtols:
             opt = IntegratorOptions(method=method, rtol=rtol, atol=rtol * 1e-2)
-            ours[f"{method} rtol {rtol:g}"] = (
-                lambda opt=opt: simulate_batch(ks, B, None, HORIZON, options=opt))
+            ours[f"{method} rtol {rtol:g}"] = lambda opt=opt: simulate_batch(
+                ks, B, None, HORIZON, options=opt
+            )
     peers = {}
     batch_peers = []
     for dt in (1e-2, 5e-3, 2.5e-3):
@@ -190,10 +213,12 @@ def main() -> int:
             print(f"  {res['label']}: no comparison")
             continue
         verdict = "met" if r >= goal else f"NOT met (short by {goal / r:.2f}x)"
-        print(f"  {res['label']}: {r:.2f}x (spread {res['lo']:.2f}..{res['hi']:.2f}) — kane "
-              f"{res['kane']} {res['t_kane']:.4f} s, error {res['err_kane']:.1e}; mujoco "
-              f"{res['mujoco']} {res['t_mujoco']:.4f} s, error {res['err_mujoco']:.1e}; goal "
-              f"{goal:g}x {verdict}")
+        print(
+            f"  {res['label']}: {r:.2f}x (spread {res['lo']:.2f}..{res['hi']:.2f}) — kane "
+            f"{res['kane']} {res['t_kane']:.4f} s, error {res['err_kane']:.1e}; mujoco "
+            f"{res['mujoco']} {res['t_mujoco']:.4f} s, error {res['err_mujoco']:.1e}; goal "
+            f"{goal:g}x {verdict}"
+        )
     return 0
 
 

@@ -44,23 +44,33 @@ def _f(x: float | None, fmt: str = ".2f") -> str:
 def row(mode: str, strategy: str, o: tuning.Outcome, goal: float) -> str:
     off = np.abs(np.asarray(o.offsets))
     peak = float(np.max(np.asarray(o.peaks) / LIMITED_AMPLITUDE))
-    ok = (o.captured and o.capture_s <= goal and np.all(off <= tuning.OFFSET_GOAL)
-          and not o.peaks_over_limited)
+    ok = (
+        o.captured
+        and o.capture_s <= goal
+        and np.all(off <= tuning.OFFSET_GOAL)
+        and not o.peaks_over_limited
+    )
     cap = _f(o.capture_s) if o.captured else "not captured"
-    return (f"| {o.case} | {mode} | {strategy} | {cap} | {math.degrees(off[:3].max()):.2f} | "
-            f"{off[3] * 1e3:.3f} | {peak:.2f} | {math.degrees(o.base_peak_rate):.2f} | "
-            f"{_f(o.jolt_ratio)} | {_f(o.jolt_ratio_before_lock)} | {_f(o.energy_j, '.3f')} | "
-            f"{'yes' if ok else 'no'} |")
+    return (
+        f"| {o.case} | {mode} | {strategy} | {cap} | {math.degrees(off[:3].max()):.2f} | "
+        f"{off[3] * 1e3:.3f} | {peak:.2f} | {math.degrees(o.base_peak_rate):.2f} | "
+        f"{_f(o.jolt_ratio)} | {_f(o.jolt_ratio_before_lock)} | {_f(o.energy_j, '.3f')} | "
+        f"{'yes' if ok else 'no'} |"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--modes", nargs="+", default=list(MODES), choices=MODES)
-    p.add_argument("--strategies", nargs="+", default=["rate", "swing"],
-                   choices=["rate", "swing"])
+    p.add_argument("--strategies", nargs="+", default=["rate", "swing"], choices=["rate", "swing"])
     p.add_argument("--seed", type=int, default=0, help="sensor noise seed (default 0)")
-    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help="a controller parameter for every row (dock simulate --help)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a controller parameter for every row (dock simulate --help)",
+    )
     p.add_argument("--processes", type=int, default=None)
     args = p.parse_args(argv)
     from dock_tools.commands.simulate_loop import InputError, controller_settings
@@ -78,12 +88,16 @@ def main(argv: list[str] | None = None) -> int:
         print(f"capture_goal: error: {err}", file=sys.stderr)
         return 2
     outs = tuning.run_all(jobs, args.processes)
-    print(f"# capture goal: seed {args.seed}, encoder noise {tuning.ENCODER_NOISE_STD:g} rad, "
-          f"slide noise {tuning.DISPLACEMENT_NOISE_STD:g} m, 17-bit encoders, 1 um slide; "
-          f"durations {tuning.DURATION}; settings: defaults"
-          + (f" + {' '.join(args.set)}" if args.set else ""))
-    print("| case | mode | locking | captured [s] | held gyro [deg] | held slide [mm] | "
-          "peak/limit | base peak [deg/s] | jolt | jolt before lock | energy [J] | goal |")
+    print(
+        f"# capture goal: seed {args.seed}, encoder noise {tuning.ENCODER_NOISE_STD:g} rad, "
+        f"slide noise {tuning.DISPLACEMENT_NOISE_STD:g} m, 17-bit encoders, 1 um slide; "
+        f"durations {tuning.DURATION}; settings: defaults"
+        + (f" + {' '.join(args.set)}" if args.set else "")
+    )
+    print(
+        "| case | mode | locking | captured [s] | held gyro [deg] | held slide [mm] | "
+        "peak/limit | base peak [deg/s] | jolt | jolt before lock | energy [J] | goal |"
+    )
     print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|")
     for c in case_list:
         for (mode, strategy, cc), o in zip(labels, outs, strict=True):

@@ -30,8 +30,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--controller", default="lyapunov", metavar="MODE")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     p.add_argument("--seeds", type=int, default=20)
-    p.add_argument("--spread", type=float, default=0.1,
-                   help="relative spread of every spring and damper (default 0.1)")
+    p.add_argument(
+        "--spread",
+        type=float,
+        default=0.1,
+        help="relative spread of every spring and damper (default 0.1)",
+    )
     p.add_argument("--processes", type=int, default=None)
     args = p.parse_args(argv)
     from dock_tools.commands.simulate_loop import InputError, controller_settings
@@ -51,17 +55,25 @@ def main(argv: list[str] | None = None) -> int:
         k = tuple(float(v) for v in rng.uniform(1 - args.spread, 1 + args.spread, 4))
         c = tuple(float(v) for v in rng.uniform(1 - args.spread, 1 + args.spread, 4))
         for case in tuning.cases(noise_seed=s):
-            jobs.append((args.controller, values,
-                         replace(case, plant=replace(case.plant, stiffness_scale=k,
-                                                     damper_scale=c))))
+            jobs.append(
+                (
+                    args.controller,
+                    values,
+                    replace(case, plant=replace(case.plant, stiffness_scale=k, damper_scale=c)),
+                )
+            )
     outs = tuning.run_all(jobs, args.processes)
-    print(f"# capture robustness: --controller {args.controller} "
-          f"{' '.join('--set ' + s for s in args.set) or '(defaults)'}; seeds 0..{args.seeds - 1} "
-          f"(noise_seed = s, springs and dampers x U(1 -/+ {args.spread:g}) from "
-          f"default_rng(s)); encoder noise {tuning.ENCODER_NOISE_STD:g} rad, slide noise "
-          f"{tuning.DISPLACEMENT_NOISE_STD:g} m, 17-bit encoders")
-    print("| case | captured | goal met | capture median [s] | capture worst [s] | "
-          "held gyro median [deg] | worst | held slide median [mm] | worst |")
+    print(
+        f"# capture robustness: --controller {args.controller} "
+        f"{' '.join('--set ' + s for s in args.set) or '(defaults)'}; seeds 0..{args.seeds - 1} "
+        f"(noise_seed = s, springs and dampers x U(1 -/+ {args.spread:g}) from "
+        f"default_rng(s)); encoder noise {tuning.ENCODER_NOISE_STD:g} rad, slide noise "
+        f"{tuning.DISPLACEMENT_NOISE_STD:g} m, 17-bit encoders"
+    )
+    print(
+        "| case | captured | goal met | capture median [s] | capture worst [s] | "
+        "held gyro median [deg] | worst | held slide median [mm] | worst |"
+    )
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name in dict.fromkeys(o.case for o in outs):
         sel = [o for o in outs if o.case == name]
@@ -69,13 +81,19 @@ def main(argv: list[str] | None = None) -> int:
         caps = [o.capture_s if o.captured else math.inf for o in sel]
         gy = [math.degrees(max(abs(v) for v in o.offsets[:3])) for o in sel]
         sl = [abs(o.offsets[3]) * 1e3 for o in sel]
-        met = sum(1 for o, t in zip(sel, caps, strict=True)
-                  if t <= goal and np.all(np.abs(o.offsets) <= tuning.OFFSET_GOAL)
-                  and not o.peaks_over_limited)
+        met = sum(
+            1
+            for o, t in zip(sel, caps, strict=True)
+            if t <= goal
+            and np.all(np.abs(o.offsets) <= tuning.OFFSET_GOAL)
+            and not o.peaks_over_limited
+        )
         n_cap = sum(1 for o in sel if o.captured)
-        print(f"| {name} | {n_cap}/{len(sel)} | {met}/{len(sel)} | {np.median(caps):.2f} | "
-              f"{max(caps):.2f} | {np.median(gy):.3f} | {max(gy):.3f} | {np.median(sl):.4f} | "
-              f"{max(sl):.4f} |")
+        print(
+            f"| {name} | {n_cap}/{len(sel)} | {met}/{len(sel)} | {np.median(caps):.2f} | "
+            f"{max(caps):.2f} | {np.median(gy):.3f} | {max(gy):.3f} | {np.median(sl):.4f} | "
+            f"{max(sl):.4f} |"
+        )
     return 0
 
 

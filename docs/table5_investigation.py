@@ -92,11 +92,17 @@ def rows() -> list[Row]:
     return [
         ("0", "DESIGN.md reading (= project model)", {}),
         ("b1", "gyro damping 0.2 N·m·s/rad", {"damping": np.array([0.2, 0.2, 0.2, 0.01])}),
-        ("b2", "gyro damping 0.2 N·m·s/deg", {"damping": np.array(
-            [0.2 * 180 / np.pi] * 3 + [0.01])}),
+        (
+            "b2",
+            "gyro damping 0.2 N·m·s/deg",
+            {"damping": np.array([0.2 * 180 / np.pi] * 3 + [0.01])},
+        ),
         ("b3", "damping ≈ 0", {"damping": np.array([0.2e-3] * 3 + [1e-5])}),
-        ("b4", "stiffness read as N·mm/rad", {"stiffness_scale": np.array(
-            [np.pi / 180] * 3 + [1.0])}),
+        (
+            "b4",
+            "stiffness read as N·mm/rad",
+            {"stiffness_scale": np.array([np.pi / 180] * 3 + [1.0])},
+        ),
         ("b5", "d1, r1 in dm", {"mechanism": _base_geometry(m0, 0.671, 0.151)}),
         ("b6", "inertias of segments 2-5 ×0.1", {"mechanism": _scaled_inertia(m0, 0.1)}),
         ("b7", "inertias of segments 2-5 ×2", {"mechanism": _scaled_inertia(m0, 2.0)}),
@@ -106,13 +112,25 @@ def rows() -> list[Row]:
         ("d1", "peak = first local max of |x|", {"peak": "first"}),
         ("d2", "peak = half peak-to-peak over 10 s", {"peak": "p2p"}),
         ("e1", "base fixed (m1, I1 = 1e8)", {"mechanism": _fixed_base(m0)}),
-        ("e3", "base centroid at the gyro point (r1 = d1)",
-         {"mechanism": _base_geometry(m0, 6.71, 6.71)}),
+        (
+            "e3",
+            "base centroid at the gyro point (r1 = d1)",
+            {"mechanism": _base_geometry(m0, 6.71, 6.71)},
+        ),
         ("g2", "F = [100, -100, 100]", {"load": LoadSchedule.pulse(flip, M, TAU)}),
-        ("h", "g2 + base fixed", {"load": LoadSchedule.pulse(flip, M, TAU),
-                                  "mechanism": _fixed_base(m0)}),
-        ("h'", "g2 + d1, r1 in dm", {"load": LoadSchedule.pulse(flip, M, TAU),
-                                     "mechanism": _base_geometry(m0, 0.671, 0.151)}),
+        (
+            "h",
+            "g2 + base fixed",
+            {"load": LoadSchedule.pulse(flip, M, TAU), "mechanism": _fixed_base(m0)},
+        ),
+        (
+            "h'",
+            "g2 + d1, r1 in dm",
+            {
+                "load": LoadSchedule.pulse(flip, M, TAU),
+                "mechanism": _base_geometry(m0, 0.671, 0.151),
+            },
+        ),
     ]
 
 
@@ -122,8 +140,14 @@ def run_row(change: dict) -> np.ndarray:
     for i, k in enumerate(SETS):
         kk = k * change.get("stiffness_scale", 1.0)
         b = np.asarray(change.get("damping", P.DAMPING_TABLE3), dtype=float)  # SI
-        tr = simulate(kk, b, change.get("load"), HORIZON, sample=0.01,
-                      mechanism=change.get("mechanism", P.TABLE2))
+        tr = simulate(
+            kk,
+            b,
+            change.get("load"),
+            HORIZON,
+            sample=0.01,
+            mechanism=change.get("mechanism", P.TABLE2),
+        )
         joints = tr.state[:, JOINT_X]
         kind = change.get("peak")
         if kind == "first":
@@ -137,16 +161,23 @@ def run_row(change: dict) -> np.ndarray:
 
 
 def main() -> int:
-    print(f"{'#':4} {'hypothesis':42} {'min fitness X/Y/Z/slide':28} "
-          f"{'max fitness X/Y/Z/slide':28} dev mean / max")
-    print(f"{'—':4} {'paper Table 5':42} {' / '.join(f'{v:.1f}' for v in PAPER[0]):28} "
-          f"{' / '.join(f'{v:.1f}' for v in PAPER[1]):28}")
+    print(
+        f"{'#':4} {'hypothesis':42} {'min fitness X/Y/Z/slide':28} "
+        f"{'max fitness X/Y/Z/slide':28} dev mean / max"
+    )
+    print(
+        f"{'—':4} {'paper Table 5':42} {' / '.join(f'{v:.1f}' for v in PAPER[0]):28} "
+        f"{' / '.join(f'{v:.1f}' for v in PAPER[1]):28}"
+    )
     for tag, text, change in rows():
         peaks = run_row(change)
         dev = np.abs(peaks / PAPER - 1.0)
-        print(f"{tag:4} {text:42} {' / '.join(f'{v:.1f}' for v in peaks[0]):28} "
-              f"{' / '.join(f'{v:.1f}' for v in peaks[1]):28} "
-              f"{100 * dev.mean():.0f}% / {100 * dev.max():.0f}%", flush=True)
+        print(
+            f"{tag:4} {text:42} {' / '.join(f'{v:.1f}' for v in peaks[0]):28} "
+            f"{' / '.join(f'{v:.1f}' for v in peaks[1]):28} "
+            f"{100 * dev.mean():.0f}% / {100 * dev.max():.0f}%",
+            flush=True,
+        )
     return 0
 
 

@@ -31,8 +31,12 @@ def _abs(name: str) -> str:
 
 
 def _path(value: str, label: str, color: str | None = None) -> dict[str, Any]:
-    p: dict[str, Any] = {"value": value, "enabled": True, "timestampMethod": "headerStamp",
-                         "label": label}
+    p: dict[str, Any] = {
+        "value": value,
+        "enabled": True,
+        "timestampMethod": "headerStamp",
+        "label": label,
+    }
     if color:
         p["color"] = color
     return p
@@ -62,31 +66,57 @@ def layout() -> dict[str, Any]:
             "followTf": topics.FRAME_INERTIAL,
             "followMode": "follow-position",
             "scene": {"transforms": {"showLabel": False, "axisScale": 0.3}},
-            "cameraState": {"distance": 3.0, "perspective": True, "phi": 65.0,
-                            "thetaOffset": 45.0, "targetOffset": [0.0, 0.0, 6.8],
-                            "fovy": 45.0, "near": 0.01, "far": 5000.0},
+            "cameraState": {
+                "distance": 3.0,
+                "perspective": True,
+                "phi": 65.0,
+                "thetaOffset": 45.0,
+                "targetOffset": [0.0, 0.0, 6.8],
+                "fovy": 45.0,
+                "near": 0.01,
+                "far": 5000.0,
+            },
             "topics": {_abs(topics.MARKERS): {"visible": True}},
             "layers": {
-                "grid": {"layerId": "foxglove.Grid", "visible": True, "label": "Grid",
-                         "frameId": topics.FRAME_INERTIAL, "size": 10, "divisions": 10,
-                         "order": 1},
-                "urdf": {"layerId": "foxglove.Urdf", "visible": False,
-                         "label": "URDF (/robot_description)", "sourceType": "topic",
-                         "topic": _abs(topics.ROBOT_DESCRIPTION), "order": 2},
+                "grid": {
+                    "layerId": "foxglove.Grid",
+                    "visible": True,
+                    "label": "Grid",
+                    "frameId": topics.FRAME_INERTIAL,
+                    "size": 10,
+                    "divisions": 10,
+                    "order": 1,
+                },
+                "urdf": {
+                    "layerId": "foxglove.Urdf",
+                    "visible": False,
+                    "label": "URDF (/robot_description)",
+                    "sourceType": "topic",
+                    "topic": _abs(topics.ROBOT_DESCRIPTION),
+                    "order": 2,
+                },
             },
         },
         "Plot!damping": {
             "title": "MR damper coefficients reached [N*m*s/rad x3, N*s/m]",
-            "paths": [_path(f"{_abs(topics.DAMPER_STATE)}.damping[{j}]", JOINT_NAMES[j], COLOURS[j])
-                      for j in range(4)],
-            "showLegend": True, "legendDisplay": "floating", "isSynced": True,
+            "paths": [
+                _path(f"{_abs(topics.DAMPER_STATE)}.damping[{j}]", JOINT_NAMES[j], COLOURS[j])
+                for j in range(4)
+            ],
+            "showLegend": True,
+            "legendDisplay": "floating",
+            "isSynced": True,
             "xAxisVal": "timestamp",
         },
         "Plot!locks": {
             "title": "Lock states (0 released, 1 engaging, 2 engaged, 3 slipping)",
-            "paths": [_path(f"{_abs(topics.DAMPER_STATE)}.lock_state[{j}]", JOINT_NAMES[j],
-                            COLOURS[j]) for j in range(4)],
-            "showLegend": True, "legendDisplay": "floating", "isSynced": True,
+            "paths": [
+                _path(f"{_abs(topics.DAMPER_STATE)}.lock_state[{j}]", JOINT_NAMES[j], COLOURS[j])
+                for j in range(4)
+            ],
+            "showLegend": True,
+            "legendDisplay": "floating",
+            "isSynced": True,
             "xAxisVal": "timestamp",
         },
     }
@@ -101,17 +131,18 @@ def layout() -> dict[str, Any]:
         "second": {
             "first": row(f"Plot!{JOINT_NAMES[2]}", f"Plot!{JOINT_NAMES[3]}"),
             "second": row("Plot!damping", "Plot!locks"),
-            "direction": "column", "splitPercentage": 50,
+            "direction": "column",
+            "splitPercentage": 50,
         },
-        "direction": "column", "splitPercentage": 33,
+        "direction": "column",
+        "splitPercentage": 33,
     }
     return {
         "configById": config,
         "globalVariables": {},
         "userNodes": {},
         "playbackConfig": {"speed": 1.0},
-        "layout": {"first": "3D!dock", "second": plots, "direction": "row",
-                   "splitPercentage": 45},
+        "layout": {"first": "3D!dock", "second": plots, "direction": "row", "splitPercentage": 45},
     }
 
 

@@ -54,13 +54,19 @@ def _typestore():
 def _values(type_name: str, i: int) -> dict:
     """The field values of message ``i`` of a topic (what every reader must decode)."""
     if type_name.endswith("JointState"):
-        return {"sec": i, "name": ["gyro_x", "gyro_y", "gyro_z", "slide_z"],
-                "position": [0.1 * i, -0.2 * i, 0.3 * i, 1e-3 * i]}
+        return {
+            "sec": i,
+            "name": ["gyro_x", "gyro_y", "gyro_z", "slide_z"],
+            "position": [0.1 * i, -0.2 * i, 0.3 * i, 1e-3 * i],
+        }
     if type_name.endswith("EncoderReading"):
         return {"joint_name": "gyro_x", "counts": i - 25, "angle": (i - 25) * 2 * np.pi / 4096}
     if type_name.endswith("DamperState"):
-        return {"damping": [1.0 + i, 2.0, 3.0, 4.0], "lock_state": [i % 4, 0, 1, 2],
-                "dissipated_energy": 0.5 * i}
+        return {
+            "damping": [1.0 + i, 2.0, 3.0, 4.0],
+            "lock_state": [i % 4, 0, 1, 2],
+            "dissipated_energy": 0.5 * i,
+        }
     if type_name.endswith("StartScenario_Event"):
         return {"event_type": i % 4, "scenario": "pulse_6d", "magnitude": 100.0 + i}
     return {"sec": i // 10, "nanosec": (i % 10) * 100_000_000}
@@ -73,23 +79,46 @@ def _make(store, type_name: str, i: int):
     Time = T["builtin_interfaces/msg/Time"]
     Header = T["std_msgs/msg/Header"]
     if type_name.endswith("JointState"):
-        return T[ns](Header(Time(v["sec"], 0), "base_link"), v["name"],
-                     np.array(v["position"]), np.zeros(0), np.zeros(0))
+        return T[ns](
+            Header(Time(v["sec"], 0), "base_link"),
+            v["name"],
+            np.array(v["position"]),
+            np.zeros(0),
+            np.zeros(0),
+        )
     if type_name.endswith("EncoderReading"):
-        return T[ns](Header(Time(i, 0), "gyro_frame_2"), v["joint_name"], v["counts"], 4096,
-                     v["angle"])
+        return T[ns](
+            Header(Time(i, 0), "gyro_frame_2"), v["joint_name"], v["counts"], 4096, v["angle"]
+        )
     if type_name.endswith("DamperState"):
         z = np.zeros(4)
-        return T[ns](Header(Time(i, 0), ""), ["gyro_x", "gyro_y", "gyro_z", "slide_z"],
-                     z, np.array(v["damping"]), z, z, np.array(v["lock_state"], np.uint8), z,
-                     v["dissipated_energy"], 0.0)
+        return T[ns](
+            Header(Time(i, 0), ""),
+            ["gyro_x", "gyro_y", "gyro_z", "slide_z"],
+            z,
+            np.array(v["damping"]),
+            z,
+            z,
+            np.array(v["lock_state"], np.uint8),
+            z,
+            v["dissipated_energy"],
+            0.0,
+        )
     if type_name.endswith("StartScenario_Event"):
-        info = T["service_msgs/msg/ServiceEventInfo"](v["event_type"], Time(i, 5),
-                                                       np.arange(16, dtype=np.uint8), i)
+        info = T["service_msgs/msg/ServiceEventInfo"](
+            v["event_type"], Time(i, 5), np.arange(16, dtype=np.uint8), i
+        )
         vec = T["geometry_msgs/msg/Vector3"]
         req = T["dock_msgs/msg/StartScenario_Request"](
-            v["scenario"], "", "", v["magnitude"], vec(1.0, 2.0, 3.0), vec(0.0, 0.0, 0.5),
-            0.01, False)
+            v["scenario"],
+            "",
+            "",
+            v["magnitude"],
+            vec(1.0, 2.0, 3.0),
+            vec(0.0, 0.0, 0.5),
+            0.01,
+            False,
+        )
         return T[ns](info, [req], [])
     return T[ns](Time(v["sec"], v["nanosec"]))
 
@@ -125,15 +154,17 @@ def _write_bag(path: Path, store, **writer_kwargs) -> dict[str, list[bytes]]:
     with BagWriter(path, **writer_kwargs) as writer:
         ids = {
             topic: writer.add_topic(
-                topic, type_name,
+                topic,
+                type_name,
                 offered_qos_profiles=[best_effort] if topic == "/joint_states" else [qos_profile()],
             )
             for topic, type_name in TOPICS.items()
         }
         for i in range(N):
             for k, (topic, type_name) in enumerate(TOPICS.items()):
-                data = bytes(store.serialize_cdr(_make(store, type_name, i),
-                                                 normalize_msgtype(type_name)))
+                data = bytes(
+                    store.serialize_cdr(_make(store, type_name, i), normalize_msgtype(type_name))
+                )
                 writer.write(ids[topic], T0 + i * 10_000_000 + k, data, T0 + i * 10_000_000)
                 sent[topic].append(data)
     return sent
@@ -179,8 +210,9 @@ def test_two_independent_readers_agree(tmp_path: Path, store) -> None:
             fresh.register(get_types_from_msg(conn.msgdef.data, normalize_msgtype(conn.msgtype)))
         for conn, _t, data in reader.messages():
             i = len(got[conn.topic])
-            _check_decoded(conn.msgtype, i, fresh.deserialize_cdr(
-                data, normalize_msgtype(conn.msgtype)))
+            _check_decoded(
+                conn.msgtype, i, fresh.deserialize_cdr(data, normalize_msgtype(conn.msgtype))
+            )
             got[conn.topic].append(bytes(data))
     assert got == sent
 
@@ -218,8 +250,9 @@ def test_two_independent_readers_agree(tmp_path: Path, store) -> None:
     seen = dict.fromkeys(TOPICS, 0)
     for m in ours:
         assert m.type == TOPICS[m.topic]
-        _check_decoded(m.type, seen[m.topic], deserialize_message(
-            m.data, import_message_class(m.type)))
+        _check_decoded(
+            m.type, seen[m.topic], deserialize_message(m.data, import_message_class(m.type))
+        )
         assert m.data == sent[m.topic][seen[m.topic]]
         seen[m.topic] += 1
 
@@ -227,17 +260,23 @@ def test_two_independent_readers_agree(tmp_path: Path, store) -> None:
 def test_schema_of_service_event_is_the_generated_message() -> None:
     d = message_definition("dock_msgs/srv/OptimizeStiffness_Event")
     first = d.text.split("\n", 3)[:3]
-    assert first == ["service_msgs/ServiceEventInfo info",
-                     "dock_msgs/OptimizeStiffness_Request[<=1] request",
-                     "dock_msgs/OptimizeStiffness_Response[<=1] response"]
+    assert first == [
+        "service_msgs/ServiceEventInfo info",
+        "dock_msgs/OptimizeStiffness_Request[<=1] request",
+        "dock_msgs/OptimizeStiffness_Response[<=1] response",
+    ]
     headers = [line for line in d.text.splitlines() if line.startswith("MSG: ")]
-    assert headers == ["MSG: service_msgs/ServiceEventInfo", "MSG: builtin_interfaces/Time",
-                       "MSG: dock_msgs/OptimizeStiffness_Request",
-                       "MSG: dock_msgs/OptimizeStiffness_Response"]
+    assert headers == [
+        "MSG: service_msgs/ServiceEventInfo",
+        "MSG: builtin_interfaces/Time",
+        "MSG: dock_msgs/OptimizeStiffness_Request",
+        "MSG: dock_msgs/OptimizeStiffness_Response",
+    ]
     assert d.type_hash.startswith("RIHS01_")
     nested = message_definition("nav_msgs/msg/Odometry").text
-    assert nested.count("=" * 80 + "\nMSG: ") == len(set(
-        line for line in nested.splitlines() if line.startswith("MSG: ")))
+    assert nested.count("=" * 80 + "\nMSG: ") == len(
+        set(line for line in nested.splitlines() if line.startswith("MSG: "))
+    )
 
 
 @pytest.mark.parametrize("name", ["cdr_test", "bag_with_topics_and_service_events"])
@@ -246,17 +285,20 @@ def test_reads_rosbag2s_own_bags(name: str) -> None:
     info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     reader = BagReader(bag)
     assert reader.complete and not reader.provisional
-    expected = {t["topic_metadata"]["name"]: (t["topic_metadata"]["type"], t["message_count"])
-                for t in info["topics_with_message_count"]}
+    expected = {
+        t["topic_metadata"]["name"]: (t["topic_metadata"]["type"], t["message_count"])
+        for t in info["topics_with_message_count"]
+    }
     assert {n: (t.type, t.message_count) for n, t in reader.topics.items()} == expected
-    assert all(t.schema_encoding == "ros2msg" for t in reader.topics.values()
-               if t.message_count)
+    assert all(t.schema_encoding == "ros2msg" for t in reader.topics.values() if t.message_count)
     ours = list(reader.messages())
     assert len(ours) == info["message_count"]
     assert ours[0].timestamp_ns == info["starting_time"]["nanoseconds_since_epoch"]
     with open(reader.files[0], "rb") as f:
-        theirs = [(c.topic, s.name, m.log_time, m.data) for s, c, m in
-                  make_reader(f, validate_crcs=True).iter_messages(log_time_order=True)]
+        theirs = [
+            (c.topic, s.name, m.log_time, m.data)
+            for s, c, m in make_reader(f, validate_crcs=True).iter_messages(log_time_order=True)
+        ]
     assert [tuple(m) for m in ours] == theirs
     # QoS of every version is normalised to rosbag2 v9 names.
     for t in reader.topics.values():
@@ -271,8 +313,14 @@ def test_killed_writer_loses_at_most_the_flush_interval(tmp_path: Path, store) -
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert "dock_recording_state" in meta["custom_data"]  # provisional from the start
     cid = writer.add_topic("/clock", "rosgraph_msgs/msg/Clock")
-    data = [bytes(store.serialize_cdr(_make(store, "rosgraph_msgs/msg/Clock", i),
-                                      "rosgraph_msgs/msg/Clock")) for i in range(300)]
+    data = [
+        bytes(
+            store.serialize_cdr(
+                _make(store, "rosgraph_msgs/msg/Clock", i), "rosgraph_msgs/msg/Clock"
+            )
+        )
+        for i in range(300)
+    ]
     for i in range(300):
         now[0] = i * 0.01  # 100 Hz: flushes at t = 1.0 s and 2.0 s (messages 0..100, ..200)
         writer.write(cid, T0 + i * 10_000_000, data[i])

@@ -84,13 +84,21 @@ class ControllerProbe:
         sec, nsec = int(t), int(round((t - int(t)) * 1e9)) % 1_000_000_000
         for i, pub in enumerate(self.enc):
             counts = int(round(q[i] / ENC_RES))
-            msg = EncoderReading(joint_name=("gyro_x", "gyro_y", "gyro_z")[i], counts=counts,
-                                 counts_per_revolution=2**17, angle=counts * ENC_RES)
+            msg = EncoderReading(
+                joint_name=("gyro_x", "gyro_y", "gyro_z")[i],
+                counts=counts,
+                counts_per_revolution=2**17,
+                angle=counts * ENC_RES,
+            )
             msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
             pub.publish(msg)
         counts = int(round(q[3] / SLIDE_RES))
-        msg = LinearDisplacement(joint_name="slide_z", counts=counts, resolution=SLIDE_RES,
-                                 displacement=counts * SLIDE_RES)
+        msg = LinearDisplacement(
+            joint_name="slide_z",
+            counts=counts,
+            resolution=SLIDE_RES,
+            displacement=counts * SLIDE_RES,
+        )
         msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
         self.disp.publish(msg)
         if omega is not None:
@@ -100,8 +108,12 @@ class ControllerProbe:
             w.x, w.y, w.z = (float(v) for v in omega)
             self.odom.publish(odom)
 
-    def feed(self, duration: float, motion: Callable[[float], tuple[np.ndarray, np.ndarray]],
-             with_odom: bool = False) -> None:
+    def feed(
+        self,
+        duration: float,
+        motion: Callable[[float], tuple[np.ndarray, np.ndarray]],
+        with_odom: bool = False,
+    ) -> None:
         """Publish the sensors every 10 ms for ``duration`` s; motion(t) -> (q, omega)."""
         end = time.monotonic() + duration
         next_t = time.monotonic()
@@ -120,8 +132,9 @@ def probe(probe: Probe) -> ControllerProbe:
 
 
 def _controller(python_exe: str, *params: str, installed: bool = False) -> list[str]:
-    exe = [str(INSTALLED_EXE)] if installed else [python_exe, "-m",
-                                                  "dock_controller.controller_node"]
+    exe = (
+        [str(INSTALLED_EXE)] if installed else [python_exe, "-m", "dock_controller.controller_node"]
+    )
     args = ["--ros-args"]
     for p in params:
         args += ["-p", p]
@@ -156,8 +169,9 @@ def test_every_mode_commands_from_sensor_messages(
 ) -> None:
     # a long sensor timeout: a test loop stalled by a loaded machine must not look like
     # sensor loss here (the fail-safe has its own test)
-    node = spawn(_controller(python_exe, "mode:=passive_damping1", "auto_lock:=false",
-                             "sensor_timeout:=5.0"))
+    node = spawn(
+        _controller(python_exe, "mode:=passive_damping1", "auto_lock:=false", "sensor_timeout:=5.0")
+    )
     probe.spin_until(lambda: probe.phase() is not None, 20.0, "controller diagnostics")
     probe.feed(0.5, _motion, with_odom=True)
     probe.spin_until(lambda: probe.phase() == "STABILISING", 5.0, "STABILISING")
@@ -214,8 +228,7 @@ def test_capture_failsafe_release_refusals_and_clean_exit(
     assert "lock_rate" in bad.stderr()
 
     assert INSTALLED_EXE.exists(), "run scripts/setup.sh first"
-    node = spawn(_controller(python_exe, "mode:=lyapunov", "sensor_timeout:=0.25",
-                             installed=True))
+    node = spawn(_controller(python_exe, "mode:=lyapunov", "sensor_timeout:=0.25", installed=True))
     probe.spin_until(lambda: probe.phase() is not None, 20.0, "controller diagnostics")
     for name, value, words in [
         ("mode", "active", ["mode", "lyapunov"]),
@@ -260,6 +273,7 @@ def test_capture_failsafe_release_refusals_and_clean_exit(
     assert 0.2 < delay < 1.0, delay
     status = probe.diags[-1]
     assert status.level == DiagnosticStatus.WARN and "FAILSAFE" in status.message
+
     # Commands published before the phase change may still be delivered after the
     # diagnostics (two topics, no order between them): judge those stamped after it.
     def ns(stamp: Any) -> int:
@@ -295,8 +309,11 @@ def _rms_after(encoders: list[list[Any]], start: float) -> np.ndarray:
     """RMS of each joint reading with start + 3 <= stamp <= start + 8 (Gyro-X/Y/Z, Slide-Z)."""
     out = []
     for msgs in encoders:
-        values = [(m.angle if hasattr(m, "angle") else m.displacement)
-                  for m in msgs if start + 3.0 <= _stamp(m) <= start + 8.0]
+        values = [
+            (m.angle if hasattr(m, "angle") else m.displacement)
+            for m in msgs
+            if start + 3.0 <= _stamp(m) <= start + 8.0
+        ]
         assert len(values) > 450, len(values)  # 500 samples at 100 Hz
         out.append(math.sqrt(float(np.mean(np.square(values)))))
     return np.array(out)
@@ -310,19 +327,24 @@ def _collision_run(
     Returns the RMS over 3..8 s after the collision and the simulated seconds per wall
     second achieved (sim_node's real pace)."""
     assert probe.set_parameter("mode", mode).successful
-    assert probe.call(StartScenario, topics.START_SCENARIO,
-                      StartScenario.Request(scenario="", reset=True)).success
+    assert probe.call(
+        StartScenario, topics.START_SCENARIO, StartScenario.Request(scenario="", reset=True)
+    ).success
     assert probe.call(Trigger, RELEASE, Trigger.Request()).success
     probe.spin_until(lambda: probe.phase() == "STANDBY", 20.0, "STANDBY after the release")
     for msgs in encoders:
         msgs.clear()
-    resp = probe.call(StartScenario, topics.START_SCENARIO,
-                      StartScenario.Request(scenario="pulse_6d", reset=True))
+    resp = probe.call(
+        StartScenario, topics.START_SCENARIO, StartScenario.Request(scenario="pulse_6d", reset=True)
+    )
     assert resp.success, resp.message
     wall0, start = time.monotonic(), resp.start_time
     end = start + 8.0
-    probe.spin_until(lambda: all(m and _stamp(m[-1]) >= end for m in encoders), 30.0,
-                     "8 s of simulated time after the collision")
+    probe.spin_until(
+        lambda: all(m and _stamp(m[-1]) >= end for m in encoders),
+        30.0,
+        "8 s of simulated time after the collision",
+    )
     return _rms_after(encoders, start), 8.0 / (time.monotonic() - wall0)
 
 
@@ -333,11 +355,16 @@ def test_closed_loop_decays_faster_than_damping1(
     controller = spawn(_controller(python_exe, "mode:=passive_damping1"))
     encoders = [probe.listen(EncoderReading, name) for name in topics.ENCODERS]
     encoders.append(probe.listen(LinearDisplacement, topics.SLIDE_DISPLACEMENT))
-    probe.spin_until(lambda: probe.phase() == "STANDBY" and len(probe.commands) > 10, 30.0,
-                     "the controller in STANDBY with sim_node running")
+    probe.spin_until(
+        lambda: probe.phase() == "STANDBY" and len(probe.commands) > 10,
+        30.0,
+        "the controller in STANDBY with sim_node running",
+    )
     damping1, pace = _collision_run(probe, encoders, "passive_damping1")
-    print(f"\nRMS 3..8 s after the Section 5.1 collision [rad x3, m]: Damping 1 {damping1} "
-          f"(pace {pace:.2f}x)")
+    print(
+        f"\nRMS 3..8 s after the Section 5.1 collision [rad x3, m]: Damping 1 {damping1} "
+        f"(pace {pace:.2f}x)"
+    )
     # Damping 1 is the paper's lightly damped case: long oscillation
     assert np.all(damping1 > [0.2, 0.1, 0.4, 0.005])
     # The Lyapunov law: typically 1e-4..5e-3 of it (captured after about 4 s). On a

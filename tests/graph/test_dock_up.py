@@ -68,9 +68,13 @@ def test_dock_up_bad_input_is_one_line(tmp_path: Path) -> None:
         (["--namespace", "bad ns"], "--namespace"),
         (["--no-sim", "--no-controller", "--no-optimizer", "--no-record"], "nothing to start"),
     ):
-        proc = subprocess.run([sys.executable, "-m", "dock_tools.cli", "up", *argv],
-                              capture_output=True, text=True, timeout=60,
-                              stdin=subprocess.DEVNULL)
+        proc = subprocess.run(
+            [sys.executable, "-m", "dock_tools.cli", "up", *argv],
+            capture_output=True,
+            text=True,
+            timeout=60,
+            stdin=subprocess.DEVNULL,
+        )
         assert proc.returncode == 2, proc
         lines = proc.stderr.strip().splitlines()
         assert len(lines) == 1 and needle in lines[0] and "Traceback" not in proc.stderr

@@ -69,8 +69,11 @@ def good_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
         od = w.add_topic("/dock/base/odom", "nav_msgs/msg/Odometry")
         for k in range(N_EACH):
             t = k / RATE
-            msg = JointState(name=["gyro_x", "gyro_y", "gyro_z", "slide_z"],
-                             position=[0.1 * t, 0.0, 0.0, 0.001], velocity=[0.1, 0, 0, 0])
+            msg = JointState(
+                name=["gyro_x", "gyro_y", "gyro_z", "slide_z"],
+                position=[0.1 * t, 0.0, 0.0, 0.001],
+                velocity=[0.1, 0, 0, 0],
+            )
             msg.header.stamp.sec, msg.header.stamp.nanosec = int(t), round((t % 1) * 1e9)
             w.write(js, t0 + round(t * 1e9), serialize_message(msg))
             odom = Odometry(child_frame_id="base_link")
@@ -96,8 +99,11 @@ def test_damaged_metadata_every_tool_says_so_and_repair_fixes_it(
     if damage == "random_bytes":
         meta.write_bytes(random.Random(1).randbytes(600))
     else:
-        meta.write_text(meta.read_text().replace("relative_file_paths:",
-                                                 "relative_file_paths: 42\n  old_paths:"))
+        meta.write_text(
+            meta.read_text().replace(
+                "relative_file_paths:", "relative_file_paths: 42\n  old_paths:"
+            )
+        )
     assert "metadata" in _one_line_error(_dock("bag", "info", str(bag)))
     assert "metadata" in _one_line_error(_dock("report", str(bag), "-o", str(tmp_path / "r")))
     assert "metadata" in _one_line_error(_dock("replay", str(bag), "--wait", "0"))
@@ -153,18 +159,21 @@ def test_repair_of_a_cut_bag_keeps_what_was_written_before_the_cut(
     assert 0.7 * 2 * N_EACH <= n < 2 * N_EACH
 
 
-@pytest.mark.parametrize("args, word", [
-    (["--duration", "1e9"], "--duration"),
-    (["--sample", "1e-9", "--duration", "1"], "--sample"),
-    (["--output", "/nonexistent/dir/x.csv", "--duration", "1"], "--output"),
-    (["--output", ".", "--duration", "1"], "--output"),
-    (["--method", "rk4", "--dt", "1e9", "--duration", "1", "--sample", "0.5"], "--dt"),
-    (["--method", "rk4", "--dt", "10", "--duration", "1"], "--dt"),
-    (["--scenario", "docking", "--force", "1", "2", "3"], "--force"),
-    (["--torque", "-1e12", "0", "0", "--duration", "1"], "--torque"),
-    (["--mode", "rigid", "--duration", "1"], "--mode"),
-    (["--stiffness", "1e300", "1", "1", "1", "--duration", "1"], "--stiffness"),
-])
+@pytest.mark.parametrize(
+    "args, word",
+    [
+        (["--duration", "1e9"], "--duration"),
+        (["--sample", "1e-9", "--duration", "1"], "--sample"),
+        (["--output", "/nonexistent/dir/x.csv", "--duration", "1"], "--output"),
+        (["--output", ".", "--duration", "1"], "--output"),
+        (["--method", "rk4", "--dt", "1e9", "--duration", "1", "--sample", "0.5"], "--dt"),
+        (["--method", "rk4", "--dt", "10", "--duration", "1"], "--dt"),
+        (["--scenario", "docking", "--force", "1", "2", "3"], "--force"),
+        (["--torque", "-1e12", "0", "0", "--duration", "1"], "--torque"),
+        (["--mode", "rigid", "--duration", "1"], "--mode"),
+        (["--stiffness", "1e300", "1", "1", "1", "--duration", "1"], "--stiffness"),
+    ],
+)
 def test_simulate_refuses_up_front(args: list[str], word: str) -> None:
     r = _dock("simulate", *args, timeout=60.0)
     text = _one_line_error(r)
@@ -174,8 +183,21 @@ def test_simulate_refuses_up_front(args: list[str], word: str) -> None:
 def test_simulate_custom_force_run_is_labelled_custom() -> None:
     import json
 
-    r = _dock("simulate", "--force", "10", "0", "0", "--torque", "0", "0", "0",
-              "--duration", "0.5", "--sample", "0.1")
+    r = _dock(
+        "simulate",
+        "--force",
+        "10",
+        "0",
+        "0",
+        "--torque",
+        "0",
+        "0",
+        "0",
+        "--duration",
+        "0.5",
+        "--sample",
+        "0.1",
+    )
     _no_traceback(r)
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["scenario"] == "custom"

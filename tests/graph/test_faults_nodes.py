@@ -32,8 +32,9 @@ class Probe:
         self.executor = SingleThreadedExecutor(context=self.ctx)
         self.executor.add_node(self.node)
         self.progress: list[OptimizationProgress] = []
-        self.node.create_subscription(OptimizationProgress, topics.OPTIMIZATION_PROGRESS,
-                                      self.progress.append, 50)
+        self.node.create_subscription(
+            OptimizationProgress, topics.OPTIMIZATION_PROGRESS, self.progress.append, 50
+        )
 
     def spin_until(self, cond: Any, timeout: float, what: str) -> None:
         deadline = time.monotonic() + timeout
@@ -75,8 +76,9 @@ def _set(probe: Probe, client: Any, name: str, value: Any) -> Any:
 def test_sim_node_refuses_absurd_scenarios_and_stiffness(
     spawn: Any, python_exe: str, probe: Probe
 ) -> None:
-    proc = spawn([python_exe, "-m", "dock_sim.sim_node", "--ros-args",
-                  "-p", "real_time_factor:=0.0"])
+    proc = spawn(
+        [python_exe, "-m", "dock_sim.sim_node", "--ros-args", "-p", "real_time_factor:=0.0"]
+    )
     start = probe.client(StartScenario, topics.START_SCENARIO, proc)
     params = probe.client(SetParameters, "/sim_node/set_parameters", proc)
     for fields, word in [
@@ -123,8 +125,15 @@ def test_optimizer_refuses_absurd_requests_and_cancels_within_a_second(
         ({"c1": 1e300}, "c1"),
         ({"inertia_max": 1e300}, "inertia_max"),
         ({"damping": [1e12, 1e12, 1e12, 1e12]}, "damping"),
-        ({"swarm_size": 1000, "max_iterations": 10000, "horizon": 600.0,
-          "run_all_iterations": True}, "swarm_size"),
+        (
+            {
+                "swarm_size": 1000,
+                "max_iterations": 10000,
+                "horizon": 600.0,
+                "run_all_iterations": True,
+            },
+            "swarm_size",
+        ),
     ]:
         r = probe.call(optimize, OptimizeStiffness.Request(**{**SMALL, **fields}))
         assert not r.success and r.message.startswith(f"invalid request: {word}"), r.message
@@ -133,8 +142,11 @@ def test_optimizer_refuses_absurd_requests_and_cancels_within_a_second(
     assert _set(probe, params, "sim_node", "/ns/other_sim").successful
 
     # a paper-scale request, cancelled while it runs: the answer comes within 1.5 s
-    running = optimize.call_async(OptimizeStiffness.Request(
-        swarm_size=30, max_iterations=100, horizon=50.0, run_all_iterations=True))
+    running = optimize.call_async(
+        OptimizeStiffness.Request(
+            swarm_size=30, max_iterations=100, horizon=50.0, run_all_iterations=True
+        )
+    )
     probe.spin_until(lambda: len(probe.progress) >= 1, 120.0, "the first progress message")
     t0 = time.monotonic()
     assert probe.call(cancel, Trigger.Request()).success

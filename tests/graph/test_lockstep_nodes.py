@@ -35,20 +35,41 @@ from dock_controller.controller_settings import PARAMETERS
 from dock_msgs.msg import DamperCommand, DamperState
 
 DURATION = 2.5
-CONTROLLER = ["collision_rate_threshold=[0.5,0.5,0.5,0.1]", "hold_time=0.05",
-              "lock_rate_threshold=[0.05,0.05,0.05,0.01]"]
+CONTROLLER = [
+    "collision_rate_threshold=[0.5,0.5,0.5,0.1]",
+    "hold_time=0.05",
+    "lock_rate_threshold=[0.05,0.05,0.05,0.01]",
+]
 NOISE = {"encoder_noise_std": 2e-5, "displacement_noise_std": 2e-6, "noise_seed": 11}
 #: Topics the closed loop determines (wall-clock-paced ones, /diagnostics, /rosout,
 #: parameter events and service introspection, are not part of the comparison).
-LOOP_TOPICS = (topics.CLOCK, *topics.ENCODERS, topics.SLIDE_DISPLACEMENT, topics.JOINT_STATES,
-               topics.BASE_ODOM, topics.LOAD, topics.DAMPER_STATE, topics.DAMPER_COMMAND,
-               topics.SCENARIO_EVENT)
+LOOP_TOPICS = (
+    topics.CLOCK,
+    *topics.ENCODERS,
+    topics.SLIDE_DISPLACEMENT,
+    topics.JOINT_STATES,
+    topics.BASE_ODOM,
+    topics.LOAD,
+    topics.DAMPER_STATE,
+    topics.DAMPER_COMMAND,
+    topics.SCENARIO_EVENT,
+)
 TICKS = int(round(DURATION * 100))
 
 
 def _evaluate(out: Path) -> subprocess.CompletedProcess[str]:
-    args = [sys.executable, "-m", "dock_tools.cli", "evaluate", "--modes", "lyapunov",
-            "--duration", str(DURATION), "--output", str(out)]
+    args = [
+        sys.executable,
+        "-m",
+        "dock_tools.cli",
+        "evaluate",
+        "--modes",
+        "lyapunov",
+        "--duration",
+        str(DURATION),
+        "--output",
+        str(out),
+    ]
     for item in CONTROLLER:
         args += ["--set", item]
     for name, value in NOISE.items():
@@ -73,8 +94,9 @@ def _bag_messages(out: Path) -> dict[str, list[bytes]]:
     for path in sorted(bag.glob("*.mcap")):
         with open(path, "rb") as f:
             for _, channel, message in make_reader(f).iter_messages(log_time_order=False):
-                name = next((t for t in msgs if t.lstrip("/") == channel.topic.lstrip("/")),
-                            None)  # topic names may be relative (resolved to /name)
+                name = next(
+                    (t for t in msgs if t.lstrip("/") == channel.topic.lstrip("/")), None
+                )  # topic names may be relative (resolved to /name)
                 if name is not None:
                     msgs[name].append(message.data)
     return msgs
@@ -95,23 +117,30 @@ def test_two_lockstep_runs_give_the_same_bag_and_table(two_runs: list[Path]) -> 
 
 
 def test_offline_loop_gives_the_node_run_commands_and_capture(two_runs: list[Path]) -> None:
-    node_cmds = [deserialize_message(data, DamperCommand)
-                 for data in _bag_messages(two_runs[0])[topics.DAMPER_COMMAND]]
-    node_cmds = [m for m in node_cmds
-                 if m.sensor_stamp.sec + 1e-9 * m.sensor_stamp.nanosec <= DURATION + 1e-9]
+    node_cmds = [
+        deserialize_message(data, DamperCommand)
+        for data in _bag_messages(two_runs[0])[topics.DAMPER_COMMAND]
+    ]
+    node_cmds = [
+        m
+        for m in node_cmds
+        if m.sensor_stamp.sec + 1e-9 * m.sensor_stamp.nanosec <= DURATION + 1e-9
+    ]
     values = {p.name: p.default for p in PARAMETERS}
     for item in CONTROLLER:
         name, text = item.split("=")
-        values[name] = [float(v) for v in text.strip("[]").split(",")] if "[" in text \
-            else float(text)
+        values[name] = (
+            [float(v) for v in text.strip("[]").split(",")] if "[" in text else float(text)
+        )
     plant = closed_loop.PlantSettings(**NOISE)
     offline = closed_loop.run("lyapunov", values, DURATION, plant)
     assert len(node_cmds) == offline.t.size == TICKS
     stamps = np.array([m.sensor_stamp.sec + 1e-9 * m.sensor_stamp.nanosec for m in node_cmds])
     np.testing.assert_allclose(stamps, offline.t, rtol=0, atol=1e-9)
     np.testing.assert_array_equal(np.array([list(m.lock) for m in node_cmds]), offline.lock)
-    np.testing.assert_allclose(np.array([list(m.damping) for m in node_cmds]), offline.damping,
-                               rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(
+        np.array([list(m.damping) for m in node_cmds]), offline.damping, rtol=1e-9, atol=1e-12
+    )
     node = json.loads((two_runs[0] / "evaluation.json").read_text())["runs"]["lyapunov"]
     off = closed_loop.evaluate(offline, DURATION)
     assert node["capture_s"] is not None and off["capture_s"] is not None
@@ -120,30 +149,63 @@ def test_offline_loop_gives_the_node_run_commands_and_capture(two_runs: list[Pat
 
 
 def test_silent_controller_times_out_holds_the_last_command_and_warns(
-        spawn: Callable[..., Any], probe: Any) -> None:
+    spawn: Callable[..., Any], probe: Any
+) -> None:
     py = sys.executable
-    sim = spawn([py, "-m", "dock_sim.sim_node", "--ros-args", "-p", "step_mode:=lockstep",
-                 "-p", "lockstep_timeout:=10.0", "-p", "real_time_factor:=0.0"])
-    ctl = spawn([py, "-m", "dock_controller.controller_node", "--ros-args", "-p",
-                 "use_sim_time:=true", "-p", "step_mode:=lockstep", "-p",
-                 "mode:=skyhook_on_off"])
+    sim = spawn(
+        [
+            py,
+            "-m",
+            "dock_sim.sim_node",
+            "--ros-args",
+            "-p",
+            "step_mode:=lockstep",
+            "-p",
+            "lockstep_timeout:=10.0",
+            "-p",
+            "real_time_factor:=0.0",
+        ]
+    )
+    ctl = spawn(
+        [
+            py,
+            "-m",
+            "dock_controller.controller_node",
+            "--ros-args",
+            "-p",
+            "use_sim_time:=true",
+            "-p",
+            "step_mode:=lockstep",
+            "-p",
+            "mode:=skyhook_on_off",
+        ]
+    )
     clock = probe.listen(Clock, topics.CLOCK)
     commands = probe.listen(DamperCommand, topics.DAMPER_COMMAND)
     states = probe.listen(DamperState, topics.DAMPER_STATE)
     diags = probe.listen(DiagnosticArray, topics.DIAGNOSTICS)
 
     def warnings() -> list[str]:
-        return [st.message for d in diags for st in d.status
-                if st.name.startswith("sim_node") and st.level == DiagnosticStatus.WARN]
+        return [
+            st.message
+            for d in diags
+            for st in d.status
+            if st.name.startswith("sim_node") and st.level == DiagnosticStatus.WARN
+        ]
 
     def now() -> float:
         return seconds(clock[-1].clock) if clock else 0.0
 
     sim.wait_for_output("sim_node ready", 60.0, stream="stderr")
     ctl.wait_for_output("controller_node ready", 60.0, stream="stderr")
-    probe.spin_until(lambda: probe.node.count_subscribers(topics.DAMPER_STATE) >= 2
-                     and probe.node.count_publishers(topics.DAMPER_COMMAND) >= 1,
-                     30.0, "the controller's subscriptions")
+    probe.spin_until(
+        lambda: (
+            probe.node.count_subscribers(topics.DAMPER_STATE) >= 2
+            and probe.node.count_publishers(topics.DAMPER_COMMAND) >= 1
+        ),
+        30.0,
+        "the controller's subscriptions",
+    )
     time.sleep(0.5)
     probe.executor.spin_once(timeout_sec=0.05)
     assert not clock  # lock-step holds until the scenario starts
@@ -160,8 +222,9 @@ def test_silent_controller_times_out_holds_the_last_command_and_warns(
     last = commands[-1]
     t_silent = now()
     probe.wait_sim_time(clock, t_silent + 0.03, 20.0)
-    probe.spin_until(lambda: any("lockstep" in w for w in warnings()), 5.0,
-                     "the WARN on /diagnostics")
+    probe.spin_until(
+        lambda: any("lockstep" in w for w in warnings()), 5.0, "the WARN on /diagnostics"
+    )
     held = [st for st in states if seconds(st) > t_silent + 0.015]
     assert held
     for st in held:

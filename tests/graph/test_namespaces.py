@@ -40,8 +40,9 @@ def _wait_for_publishers(topics: list[str], timeout: float) -> list[str]:
 
 
 def _ros2(*args: str) -> str:
-    proc = subprocess.run(["ros2", *args], capture_output=True, text=True, timeout=90,
-                          stdin=subprocess.DEVNULL)
+    proc = subprocess.run(
+        ["ros2", *args], capture_output=True, text=True, timeout=90, stdin=subprocess.DEVNULL
+    )
     assert proc.returncode == 0, (args, proc.stdout, proc.stderr)
     return proc.stdout
 
@@ -49,12 +50,30 @@ def _ros2(*args: str) -> str:
 def test_two_namespaced_suites_on_one_domain(spawn: Any, tmp_path: Path) -> None:
     ups = {}
     for ns in SUITES:
-        ups[ns] = spawn([sys.executable, "-m", "dock_tools.cli", "up", "-n", ns,
-                         "--no-optimizer", "-o", str(tmp_path / ns.strip("/"))])
+        ups[ns] = spawn(
+            [
+                sys.executable,
+                "-m",
+                "dock_tools.cli",
+                "up",
+                "-n",
+                ns,
+                "--no-optimizer",
+                "-o",
+                str(tmp_path / ns.strip("/")),
+            ]
+        )
     for up in ups.values():
         up.wait_for_output(r"running; Ctrl-C stops everything", timeout=30)
-    relative = ("joint_states", "dock/encoders/gyro_x", "dock/damper_command", "clock",
-                "dock/damper_state", "diagnostics", "dock/base/odom")
+    relative = (
+        "joint_states",
+        "dock/encoders/gyro_x",
+        "dock/damper_command",
+        "clock",
+        "dock/damper_state",
+        "diagnostics",
+        "dock/base/odom",
+    )
     topic_names = _wait_for_publishers([f"{ns}/{t}" for ns in SUITES for t in relative], 120.0)
     # every name of a suite is under its namespace; none at the root
     for rel in relative:
@@ -64,8 +83,13 @@ def test_two_namespaced_suites_on_one_domain(spawn: Any, tmp_path: Path) -> None
     assert "    /chaser/dock/start_scenario: dock_msgs/srv/StartScenario" in info
     assert "    /peer/" not in info
     # a collision in /chaser only
-    out = _ros2("service", "call", "/chaser/dock/start_scenario",
-                "dock_msgs/srv/StartScenario", "{scenario: pulse_6d}")
+    out = _ros2(
+        "service",
+        "call",
+        "/chaser/dock/start_scenario",
+        "dock_msgs/srv/StartScenario",
+        "{scenario: pulse_6d}",
+    )
     assert "success=True" in out
     time.sleep(2.0)
     for up in ups.values():
@@ -76,15 +100,14 @@ def test_two_namespaced_suites_on_one_domain(spawn: Any, tmp_path: Path) -> None
         (mcap_file,) = sorted(bag.glob("*.mcap"))
         topics: dict[str, list[Any]] = {}
         with mcap_file.open("rb") as stream:
-            reader = make_reader(stream, decoder_factories=[DecoderFactory()],
-                                 validate_crcs=True)
+            reader = make_reader(stream, decoder_factories=[DecoderFactory()], validate_crcs=True)
             for _s, channel, message in reader.iter_messages():
                 topics.setdefault(channel.topic, []).append(message)
             decoded = {}
             stream.seek(0)
             for _s, channel, _m, msg in make_reader(
-                    stream, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
-                        topics=[f"{ns}/joint_states", f"{ns}/dock/scenario"]):
+                stream, decoder_factories=[DecoderFactory()]
+            ).iter_decoded_messages(topics=[f"{ns}/joint_states", f"{ns}/dock/scenario"]):
                 decoded.setdefault(channel.topic, []).append(msg)
         assert topics and all(t.startswith(f"{ns}/") for t in topics), sorted(topics)
         assert f"{ns}/dock/damper_command" in topics and f"{ns}/clock" in topics

@@ -108,8 +108,10 @@ def test_small_request_bad_requests_and_apply_without_sim(
         ({"swarm_size": 100_000}, "swarm_size"),
         ({"lower_bound": [1.0, 1.0, 1.0]}, "lower_bound"),
         ({"lower_bound": [0.0, 3.0, 0.6, 200.0]}, "lower_bound"),
-        ({"lower_bound": [9.0, 3.0, 0.6, 200.0], "upper_bound": [6.0, 23.0, 11.0, 2000.0]},
-         "lower_bound"),
+        (
+            {"lower_bound": [9.0, 3.0, 0.6, 200.0], "upper_bound": [6.0, 23.0, 11.0, 2000.0]},
+            "lower_bound",
+        ),
         ({"weights": [0.5, 0.5, 0.5, 0.5]}, "weights"),
         ({"damping": [0.1]}, "damping"),
         ({"inertia_max": 1.5}, "inertia_max"),
@@ -133,8 +135,11 @@ def test_second_request_is_refused_and_cancel_stops_the_first(
     probe.wait_for_node(proc)
     r = probe.result(probe.cancel.call_async(Trigger.Request()))
     assert not r.success and "no optimisation" in r.message
-    long = probe.optimize.call_async(OptimizeStiffness.Request(
-        swarm_size=30, max_iterations=200, horizon=10.0, run_all_iterations=True))
+    long = probe.optimize.call_async(
+        OptimizeStiffness.Request(
+            swarm_size=30, max_iterations=200, horizon=10.0, run_all_iterations=True
+        )
+    )
     probe.spin_until(lambda: len(probe.progress) >= 1, 30.0, "the first progress message")
     second = probe.request(**SMALL, timeout=10.0)
     assert not second.success and second.message.startswith("busy"), second.message
@@ -153,8 +158,9 @@ def test_second_request_is_refused_and_cancel_stops_the_first(
 def test_apply_to_sim_sets_the_sim_nodes_stiffness(
     spawn: Any, python_exe: str, probe: OptimizerProbe
 ) -> None:
-    sim = spawn([python_exe, "-m", "dock_sim.sim_node", "--ros-args",
-                 "-p", "real_time_factor:=1.0"])
+    sim = spawn(
+        [python_exe, "-m", "dock_sim.sim_node", "--ros-args", "-p", "real_time_factor:=1.0"]
+    )
     proc = spawn(_node_cmd(python_exe))
     probe.wait_for_node(proc)
     get = probe.node.create_client(GetParameters, "/sim_node/get_parameters")

@@ -113,8 +113,16 @@ def _publisher(tmp_path: Path) -> str:
 
 
 def _recorder(spawn, python_exe: str, bag: Path, *params: str):
-    cmd = [python_exe, "-m", "dock_tools.recorder_node", "--ros-args",
-           "-p", f"output:={bag}", "-p", "discovery_period:=0.1"]
+    cmd = [
+        python_exe,
+        "-m",
+        "dock_tools.recorder_node",
+        "--ros-args",
+        "-p",
+        f"output:={bag}",
+        "-p",
+        "discovery_period:=0.1",
+    ]
     for p in params:
         cmd += ["-p", p]
     rec = spawn(cmd)
@@ -192,9 +200,21 @@ def test_sigkill_then_repair_keeps_everything_up_to_the_last_flush(
     bag = tmp_path / "killed"
     flush_s = 0.5
     # Through the command line this time, with a chosen topic list.
-    rec = spawn([python_exe, "-m", "dock_tools.cli", "record", "-o", str(bag),
-                 "--flush-interval", str(flush_s),
-                 "--topics", "/joint_states", "/dock/encoders/gyro_x"])
+    rec = spawn(
+        [
+            python_exe,
+            "-m",
+            "dock_tools.cli",
+            "record",
+            "-o",
+            str(bag),
+            "--flush-interval",
+            str(flush_s),
+            "--topics",
+            "/joint_states",
+            "/dock/encoders/gyro_x",
+        ]
+    )
     rec.wait_for_output("recording to", timeout=30, stream="stderr")
     pub = spawn([python_exe, _publisher(tmp_path), "400", str(RATE_HZ), "-1", "0"])
     pub.wait_for_output(r"sent 200\b", timeout=60)
@@ -203,11 +223,19 @@ def test_sigkill_then_repair_keeps_everything_up_to_the_last_flush(
     rec.popen.wait(timeout=10)
     pub.wait_for_output(r"done \{", timeout=30)
 
-    bad = subprocess.run([python_exe, "-m", "dock_tools.cli", "bag", "info", str(bag)],
-                         capture_output=True, text=True, timeout=60)
+    bad = subprocess.run(
+        [python_exe, "-m", "dock_tools.cli", "bag", "info", str(bag)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert "dock bag repair" in bad.stdout  # the cut bag says how to mend it
-    done = subprocess.run([python_exe, "-m", "dock_tools.cli", "bag", "repair", str(bag)],
-                          capture_output=True, text=True, timeout=60)
+    done = subprocess.run(
+        [python_exe, "-m", "dock_tools.cli", "bag", "repair", str(bag)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert done.returncode == 0, done.stdout + done.stderr
     assert "rebuilt a complete MCAP file" in done.stdout
 
@@ -222,8 +250,10 @@ def test_sigkill_then_repair_keeps_everything_up_to_the_last_flush(
         _check_encoder(i, msg)
     # At most flush_interval of data (plus delivery and scheduling slack) is lost.
     lost_at_most = int(RATE_HZ * flush_s) + 25
-    assert len(joint_states) >= sent_before_kill - lost_at_most, (len(joint_states),
-                                                                  sent_before_kill)
+    assert len(joint_states) >= sent_before_kill - lost_at_most, (
+        len(joint_states),
+        sent_before_kill,
+    )
     assert len(joint_states) <= 400
     assert reader.topics["/joint_states"].message_count == len(joint_states)
 
@@ -232,13 +262,28 @@ def test_bad_parameters_and_existing_bag_are_refused(python_exe, tmp_path) -> No
     bag = tmp_path / "exists"
     bag.mkdir()
     (bag / "something").write_text("x")
-    out = subprocess.run([python_exe, "-m", "dock_tools.cli", "record", "-o", str(bag)],
-                         capture_output=True, text=True, timeout=60)
+    out = subprocess.run(
+        [python_exe, "-m", "dock_tools.cli", "record", "-o", str(bag)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert out.returncode == 2 and "exists already" in out.stdout
     out = subprocess.run(
-        [python_exe, "-m", "dock_tools.recorder_node", "--ros-args",
-         "-p", f"output:={tmp_path / 'x'}", "-p", "flush_interval:=-1.0"],
-        capture_output=True, text=True, timeout=60)
+        [
+            python_exe,
+            "-m",
+            "dock_tools.recorder_node",
+            "--ros-args",
+            "-p",
+            f"output:={tmp_path / 'x'}",
+            "-p",
+            "flush_interval:=-1.0",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert out.returncode == 2 and "flush_interval" in out.stderr
 
 

@@ -54,20 +54,26 @@ def _write_bag(path: Path, n: int) -> None:
         for i in range(n):
             t = T0 + i * STEP_NS
             msg = T["sensor_msgs/msg/JointState"](
-                Header(Time(i, 0), "base_link"), ["gyro_x"], np.array([0.01 * i]),
-                np.zeros(0), np.zeros(0))
+                Header(Time(i, 0), "base_link"),
+                ["gyro_x"],
+                np.array([0.01 * i]),
+                np.zeros(0),
+                np.zeros(0),
+            )
             w.write(js, t, bytes(store.serialize_cdr(msg, "sensor_msgs/msg/JointState")))
-            msg = T["dock_msgs/msg/EncoderReading"](Header(Time(i, 0), ""), "gyro_x", i, 4096,
-                                                    i * 1e-3)
+            msg = T["dock_msgs/msg/EncoderReading"](
+                Header(Time(i, 0), ""), "gyro_x", i, 4096, i * 1e-3
+            )
             data = store.serialize_cdr(msg, "dock_msgs/msg/EncoderReading")
             w.write(enc, t + 1000, bytes(data))
             if i == n // 2:
                 vec = T["geometry_msgs/msg/Vector3"]
                 req = T["dock_msgs/msg/StartScenario_Request"](
-                    "pulse_6d", "", "", 100.0, vec(0.0, 0.0, 1.0), vec(0.0, 0.0, 0.0), 0.01,
-                    False)
+                    "pulse_6d", "", "", 100.0, vec(0.0, 0.0, 1.0), vec(0.0, 0.0, 0.0), 0.01, False
+                )
                 info = T["service_msgs/msg/ServiceEventInfo"](
-                    1, Time(i, 0), np.zeros(16, np.uint8), 1)
+                    1, Time(i, 0), np.zeros(16, np.uint8), 1
+                )
                 name = normalize_msgtype("dock_msgs/srv/StartScenario_Event")
                 event = T[name](info, [req], [])
                 w.write(ev, t + 2000, bytes(store.serialize_cdr(event, name)))
@@ -79,19 +85,28 @@ class Listener:
     def __init__(self, topics: dict[str, str]) -> None:
         self.context = Context()
         rclpy.init(context=self.context)
-        self.node = Node("replay_listener", context=self.context,
-                         parameter_overrides=[Parameter("use_sim_time", value=True)])
+        self.node = Node(
+            "replay_listener",
+            context=self.context,
+            parameter_overrides=[Parameter("use_sim_time", value=True)],
+        )
         self.received: dict[str, list[bytes]] = {t: [] for t in topics}
         self.clock: list[int] = []
         self.lock = threading.Lock()
         for topic, type_name in topics.items():
             self.node.create_subscription(
-                import_message_class(type_name), topic,
-                lambda data, topic=topic: self._got(topic, data), QoSProfile(depth=1000),
-                raw=True)
+                import_message_class(type_name),
+                topic,
+                lambda data, topic=topic: self._got(topic, data),
+                QoSProfile(depth=1000),
+                raw=True,
+            )
         self.node.create_subscription(
-            Clock, "/clock", lambda m: self.clock.append(m.clock.sec * 10**9 + m.clock.nanosec),
-            QoSProfile(depth=1000))
+            Clock,
+            "/clock",
+            lambda m: self.clock.append(m.clock.sec * 10**9 + m.clock.nanosec),
+            QoSProfile(depth=1000),
+        )
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self.executor.spin, daemon=True)
@@ -125,9 +140,11 @@ HAVE_TEST_MSGS = _have("test_msgs/msg/Strings")
 
 @pytest.fixture
 def listener() -> Iterator[Listener]:
-    topics = {"/joint_states": "sensor_msgs/msg/JointState",
-              "/dock/encoders/gyro_x": "dock_msgs/msg/EncoderReading",
-              EVENT: "dock_msgs/srv/StartScenario_Event"}
+    topics = {
+        "/joint_states": "sensor_msgs/msg/JointState",
+        "/dock/encoders/gyro_x": "dock_msgs/msg/EncoderReading",
+        EVENT: "dock_msgs/srv/StartScenario_Event",
+    }
     if HAVE_TEST_MSGS:
         topics["/test_topic1"] = "test_msgs/msg/Strings"
     lst = Listener(topics)
@@ -148,8 +165,9 @@ def _settle(listener: Listener, expected: int, timeout: float = 5.0) -> None:
     time.sleep(0.2)
 
 
-def test_replay_is_byte_identical_in_order_with_clock(spawn, python_exe, tmp_path,
-                                                      listener) -> None:
+def test_replay_is_byte_identical_in_order_with_clock(
+    spawn, python_exe, tmp_path, listener
+) -> None:
     n = 100
     bag = tmp_path / "bag"
     _write_bag(bag, n)
@@ -176,8 +194,9 @@ def test_replay_is_byte_identical_in_order_with_clock(spawn, python_exe, tmp_pat
 def test_replay_loops_until_sigint(spawn, python_exe, tmp_path, listener) -> None:
     bag = tmp_path / "short"
     _write_bag(bag, 10)
-    player = _replay(spawn, python_exe, str(bag), "--loop", "--rate", "4",
-                     "--topics", "/joint_states")
+    player = _replay(
+        spawn, python_exe, str(bag), "--loop", "--rate", "4", "--topics", "/joint_states"
+    )
     player.wait_for_output("looping", timeout=30)
     _settle(listener, 35, timeout=15)
     os.killpg(player.pid, signal.SIGINT)

@@ -26,8 +26,13 @@ from dock_msgs.srv import StartScenario
 from dock_tools.bag.reader import BagReader
 
 PY = sys.executable
-SENSORS = [*topics.ENCODERS, topics.SLIDE_DISPLACEMENT, topics.BASE_ODOM, topics.DAMPER_STATE,
-           topics.CLOCK]
+SENSORS = [
+    *topics.ENCODERS,
+    topics.SLIDE_DISPLACEMENT,
+    topics.BASE_ODOM,
+    topics.DAMPER_STATE,
+    topics.CLOCK,
+]
 
 
 def _stamp(msg: Any) -> float:
@@ -43,8 +48,16 @@ def _spin_until(node: Any, cond: Callable[[], bool], timeout: float, what: str) 
 
 def test_replayed_run_reproduces_the_controller_commands(spawn, tmp_path):
     bag = tmp_path / "closed_loop"
-    controller = [PY, "-m", "dock_controller.controller_node", "--ros-args",
-                  "-p", "use_sim_time:=true", "-p", "mode:=lyapunov"]
+    controller = [
+        PY,
+        "-m",
+        "dock_controller.controller_node",
+        "--ros-args",
+        "-p",
+        "use_sim_time:=true",
+        "-p",
+        "mode:=lyapunov",
+    ]
     rclpy.init()
     node = rclpy.create_node("replay_probe")
     try:
@@ -52,17 +65,23 @@ def test_replayed_run_reproduces_the_controller_commands(spawn, tmp_path):
         clock = [0.0]
         node.create_subscription(DamperCommand, topics.DAMPER_COMMAND, commands.append, 1000)
         node.create_subscription(
-            Clock, topics.CLOCK,
-            lambda m: clock.__setitem__(0, m.clock.sec + 1e-9 * m.clock.nanosec), 100)
-        sim = spawn([PY, "-m", "dock_sim.sim_node", "--ros-args",
-                     "-p", "real_time_factor:=1.0"])
+            Clock,
+            topics.CLOCK,
+            lambda m: clock.__setitem__(0, m.clock.sec + 1e-9 * m.clock.nanosec),
+            100,
+        )
+        sim = spawn([PY, "-m", "dock_sim.sim_node", "--ros-args", "-p", "real_time_factor:=1.0"])
         ctl = spawn(controller)
         rec = spawn([PY, "-m", "dock_tools.cli", "record", "-o", str(bag)])
         client = node.create_client(StartScenario, topics.START_SCENARIO)
         _spin_until(node, lambda: client.service_is_ready(), 60.0, "sim_node")
         _spin_until(node, lambda: len(commands) > 5, 30.0, "controller commands")
-        _spin_until(node, lambda: node.count_subscribers(topics.ENCODER_GYRO_X) >= 2, 30.0,
-                    "the recorder and the controller")
+        _spin_until(
+            node,
+            lambda: node.count_subscribers(topics.ENCODER_GYRO_X) >= 2,
+            30.0,
+            "the recorder and the controller",
+        )
         time.sleep(1.5)
         future = client.call_async(StartScenario.Request(scenario="pulse_6d", reset=True))
         rclpy.spin_until_future_complete(node, future, timeout_sec=20.0)
@@ -84,10 +103,25 @@ def test_replayed_run_reproduces_the_controller_commands(spawn, tmp_path):
         # the replay: a fresh controller, the recorded sensors and /clock
         commands.clear()
         ctl2 = spawn(controller)
-        _spin_until(node, lambda: node.count_publishers(topics.DAMPER_COMMAND) >= 1, 30.0,
-                    "the second controller")
-        play = spawn([PY, "-m", "dock_tools.cli", "replay", str(bag), "--wait", "20",
-                      "--topics", *(topics.absolute(t) for t in SENSORS)])
+        _spin_until(
+            node,
+            lambda: node.count_publishers(topics.DAMPER_COMMAND) >= 1,
+            30.0,
+            "the second controller",
+        )
+        play = spawn(
+            [
+                PY,
+                "-m",
+                "dock_tools.cli",
+                "replay",
+                str(bag),
+                "--wait",
+                "20",
+                "--topics",
+                *(topics.absolute(t) for t in SENSORS),
+            ]
+        )
         end = time.monotonic() + 90.0
         while play.poll() is None and time.monotonic() < end:
             rclpy.spin_once(node, timeout_sec=0.05)
@@ -102,10 +136,15 @@ def test_replayed_run_reproduces_the_controller_commands(spawn, tmp_path):
     replayed = {_stamp(m): m for m in commands}
     common = [t for t in window if t in replayed]
     assert len(common) > 0.8 * len(window), (len(common), len(window))
-    same = [np.allclose(recorded[t].damping, replayed[t].damping, rtol=1e-6, atol=1e-9)
-            and list(recorded[t].lock) == list(replayed[t].lock) for t in common]
-    print(f"{np.mean(same):.2%} of {len(common)} recorded commands reproduced "
-          f"({len(window)} in the window)")
+    same = [
+        np.allclose(recorded[t].damping, replayed[t].damping, rtol=1e-6, atol=1e-9)
+        and list(recorded[t].lock) == list(replayed[t].lock)
+        for t in common
+    ]
+    print(
+        f"{np.mean(same):.2%} of {len(common)} recorded commands reproduced "
+        f"({len(window)} in the window)"
+    )
     # the rest differ where a sensor message and the timer tick swap order in the replay
     assert np.mean(same) > 0.8, f"{np.mean(same):.2%} of {len(common)} commands reproduced"
     # the collision really drove the controller away from its idle command

@@ -28,13 +28,15 @@ from dock_common.units import DEG, MM, displacement_to_paper
 
 
 def test_analysis_imports_no_rclpy() -> None:
-    code = ("import sys, dock_tools.report, dock_tools.analysis.summary, "
-            "dock_tools.analysis.markdown, dock_tools.figures.joints, dock_tools.figures.base, "
-            "dock_tools.figures.contact, dock_tools.figures.dampers, "
-            "dock_tools.figures.tradeoff, dock_tools.evaluation as ev; "
-            "from dock_sim.response_times import settling_time; "
-            "settling_time([0, 1], [1, 0]); "
-            "assert 'rclpy' not in sys.modules, 'rclpy imported'")
+    code = (
+        "import sys, dock_tools.report, dock_tools.analysis.summary, "
+        "dock_tools.analysis.markdown, dock_tools.figures.joints, dock_tools.figures.base, "
+        "dock_tools.figures.contact, dock_tools.figures.dampers, "
+        "dock_tools.figures.tradeoff, dock_tools.evaluation as ev; "
+        "from dock_sim.response_times import settling_time; "
+        "settling_time([0, 1], [1, 0]); "
+        "assert 'rclpy' not in sys.modules, 'rclpy imported'"
+    )
     subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
 
 
@@ -135,13 +137,15 @@ def _write_test_bag(path: Path, locks: str = "gyro_x") -> None:
             if k == int(T_SCENARIO * RATE):
                 put("/dock/scenario", t, event)
             order = ["slide_z", "gyro_z", "gyro_y", "gyro_x"]  # any order
-            js = JointState(name=order, position=[x[n] for n in order],
-                            velocity=[xd[n] for n in order])
+            js = JointState(
+                name=order, position=[x[n] for n in order], velocity=[xd[n] for n in order]
+            )
             js.header.stamp = stamp(t)
             put("/joint_states", t, js)
             for name in ("gyro_x", "gyro_y", "gyro_z"):
-                enc = EncoderReading(joint_name=name, counts=0, counts_per_revolution=131072,
-                                     angle=x[name])
+                enc = EncoderReading(
+                    joint_name=name, counts=0, counts_per_revolution=131072, angle=x[name]
+                )
                 enc.header.stamp = stamp(t)
                 put(f"/dock/encoders/{name}", t, enc)
             disp = LinearDisplacement(joint_name="slide_z", displacement=x["slide_z"])
@@ -161,15 +165,24 @@ def _write_test_bag(path: Path, locks: str = "gyro_x") -> None:
             f, m = load.wrench.force, load.wrench.torque
             f.x, f.y, f.z, m.x, m.y, m.z = _load(tau)
             put("/dock/load", t, load)
-            ds = DamperState(joint_names=["gyro_x", "gyro_y", "gyro_z", "slide_z"],
-                             commanded_damping=b, damping=b, coil_current=[0.0] * 4,
-                             effort=[0.0] * 4, lock_state=LOCKS[locks](tau),
-                             lock_effort=[0.0] * 4, dissipated_energy=0.001 * max(tau, 0))
+            ds = DamperState(
+                joint_names=["gyro_x", "gyro_y", "gyro_z", "slide_z"],
+                commanded_damping=b,
+                damping=b,
+                coil_current=[0.0] * 4,
+                effort=[0.0] * 4,
+                lock_state=LOCKS[locks](tau),
+                lock_effort=[0.0] * 4,
+                dissipated_energy=0.001 * max(tau, 0),
+            )
             ds.header.stamp = stamp(t)
             put("/dock/damper_state", t, ds)
             if k % 50 == 0:  # a controller at 2 Hz: engage the Gyro-X clutch at τ = 3 s
-                lock = [] if abs(tau - 3.0) > 1e-9 and abs(tau - 6.0) > 1e-9 else \
-                    [tau < 5.0, False, False, False]
+                lock = (
+                    []
+                    if abs(tau - 3.0) > 1e-9 and abs(tau - 6.0) > 1e-9
+                    else [tau < 5.0, False, False, False]
+                )
                 cmd = DamperCommand(damping=b, lock=lock)
                 cmd.header.stamp = stamp(t)
                 put("/dock/damper_command", t, cmd)
@@ -194,12 +207,21 @@ def _check_png(path: Path) -> None:
 def test_dock_report_end_to_end(report_bag: Path, tmp_path: Path) -> None:
     out = tmp_path / "out"
     proc = subprocess.run(
-        [sys.executable, "-m", "dock_tools.cli", "report", str(report_bag), "--output",
-         str(out)], capture_output=True, text=True, timeout=120)
+        [sys.executable, "-m", "dock_tools.cli", "report", str(report_bag), "--output", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     printed = [Path(line) for line in proc.stdout.split()]
-    names = ["joints.png", "base_velocity.png", "contact_wrench.png", "dampers.png",
-             "summary.md", "summary.json"]
+    names = [
+        "joints.png",
+        "base_velocity.png",
+        "contact_wrench.png",
+        "dampers.png",
+        "summary.md",
+        "summary.json",
+    ]
     assert printed == [out / n for n in names]
     for p in printed[:4]:
         _check_png(p)
@@ -213,8 +235,11 @@ def test_dock_report_end_to_end(report_bag: Path, tmp_path: Path) -> None:
         assert j["peak_time_s"] == pytest.approx(BUMP_AT), name
         assert j["settling_time_s"] == pytest.approx(SETTLING, abs=2e-3), name
     assert [s["joints"][n]["band"] for n in PEAKS] == [
-        "between control and limited amplitude", "below control amplitude",
-        "above limited amplitude", "between control and limited amplitude"]
+        "between control and limited amplitude",
+        "below control amplitude",
+        "above limited amplitude",
+        "between control and limited amplitude",
+    ]
     lin, ang = s["base"]["linear_velocity_mm_s"], s["base"]["angular_velocity_deg_s"]
     assert lin["Y"]["peak"] == pytest.approx(100.0) and lin["X"]["peak"] < 1e-9
     assert lin["Y"]["final"] == pytest.approx(100.0)
@@ -230,7 +255,8 @@ def test_dock_report_end_to_end(report_bag: Path, tmp_path: Path) -> None:
     assert [(e["time_s"], e["joint"], e["from"], e["to"]) for e in d["lock_events"]] == [
         (pytest.approx(3.0), "gyro_x", "released", "engaging"),
         (pytest.approx(3.1), "gyro_x", "engaging", "engaged"),
-        (pytest.approx(6.0), "gyro_x", "engaged", "released")]
+        (pytest.approx(6.0), "gyro_x", "engaged", "released"),
+    ]
     assert d["command"]["lock_commands"] == 2
     assert d["state"]["damping_max"][3] == pytest.approx(0.01 / 1000.0)  # N·s/mm
     md = (out / "summary.md").read_text()
@@ -240,8 +266,9 @@ def test_dock_report_end_to_end(report_bag: Path, tmp_path: Path) -> None:
 def test_report_from_sensor_topics_and_errors(report_bag: Path, tmp_path: Path) -> None:
     from dock_tools.report import ReportError, make_report
 
-    files = make_report(report_bag, tmp_path / "sensors", joints_from="sensors",
-                        time_origin="start")
+    files = make_report(
+        report_bag, tmp_path / "sensors", joints_from="sensors", time_origin="start"
+    )
     s = files.summary
     assert s["joint_source"].startswith("sensors (")
     assert s["time_origin"] == "first sample" and s["time_origin_abs_s"] == 4.0
@@ -257,9 +284,12 @@ def test_report_from_sensor_topics_and_errors(report_bag: Path, tmp_path: Path) 
         w.add_topic("/clock", "rosgraph_msgs/msg/Clock")
     with pytest.raises(ReportError, match="none of the topics"):
         make_report(empty)
-    proc = subprocess.run([sys.executable, "-m", "dock_tools.cli", "report",
-                           str(tmp_path / "missing")], capture_output=True, text=True,
-                          timeout=60)
+    proc = subprocess.run(
+        [sys.executable, "-m", "dock_tools.cli", "report", str(tmp_path / "missing")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert proc.returncode == 2 and "no such bag" in proc.stderr
 
 
@@ -273,8 +303,12 @@ def test_report_and_evaluate_agree_on_one_bag(locks: str, tmp_path: Path) -> Non
 
     bag = tmp_path / f"run-{locks}"
     _write_test_bag(bag, locks=locks)
-    proc = subprocess.run([sys.executable, "-m", "dock_tools.cli", "report", str(bag)],
-                          capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-m", "dock_tools.cli", "report", str(bag)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     report = json.loads((bag / "report" / "summary.json").read_text())
     # dock evaluate: the scenario start it got from /dock/start_scenario, the horizon

@@ -55,18 +55,31 @@ def readme_blocks() -> list[list[str]]:
     return blocks
 
 
-def ros2(*args: str, timeout: float = 60.0, cwd: Path | None = None,
-         check: bool = True) -> subprocess.CompletedProcess:
-    proc = subprocess.run(["ros2", *args], capture_output=True, text=True, timeout=timeout,
-                          cwd=cwd, stdin=subprocess.DEVNULL)
+def ros2(
+    *args: str, timeout: float = 60.0, cwd: Path | None = None, check: bool = True
+) -> subprocess.CompletedProcess:
+    proc = subprocess.run(
+        ["ros2", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=cwd,
+        stdin=subprocess.DEVNULL,
+    )
     if check:
         assert proc.returncode == 0, f"ros2 {' '.join(args)}\n{proc.stdout}\n{proc.stderr}"
     return proc
 
 
 def run_line(line: str, cwd: Path, timeout: float = 180.0) -> subprocess.CompletedProcess:
-    proc = subprocess.run(shlex.split(line), capture_output=True, text=True, cwd=cwd,
-                          timeout=timeout, stdin=subprocess.DEVNULL)
+    proc = subprocess.run(
+        shlex.split(line),
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=timeout,
+        stdin=subprocess.DEVNULL,
+    )
     assert proc.returncode == 0, f"{line}\n--- stdout\n{proc.stdout}\n--- stderr\n{proc.stderr}"
     assert "Traceback" not in proc.stderr, proc.stderr
     return proc
@@ -109,8 +122,10 @@ def test_ros2_is_the_suites_own_in_the_pip_install() -> None:
     assert "dock_controller optimizer_node" in controller
     # interface show: the installed definition, nested types expanded
     shown = ros2("interface", "show", "dock_msgs/srv/StartScenario").stdout
-    own = (Path(ros2("pkg", "prefix", "dock_msgs").stdout.strip())
-           / "share/dock_msgs/srv/StartScenario.srv").read_text()
+    own = (
+        Path(ros2("pkg", "prefix", "dock_msgs").stdout.strip())
+        / "share/dock_msgs/srv/StartScenario.srv"
+    ).read_text()
     assert shown.startswith(own.split("geometry_msgs/Vector3 force")[0])
     assert "geometry_msgs/Vector3 force\n\tfloat64 x\n\tfloat64 y\n\tfloat64 z\n" in shown
     assert "\n---\n" in shown
@@ -126,8 +141,9 @@ def test_readme_quick_start_and_record_replay(spawn: Any, tmp_path: Path) -> Non
         ready = next((p for prefix, p in BACKGROUND.items() if line.startswith(prefix)), None)
         if ready is not None:
             proc = spawn(shlex.split(line), cwd=tmp_path)
-            proc.wait_for_output(ready, timeout=120.0,
-                                 stream="stdout" if "bag record" in line else "stderr")
+            proc.wait_for_output(
+                ready, timeout=120.0, stream="stdout" if "bag record" in line else "stderr"
+            )
             background.append(proc)
         else:
             outputs[line] = run_line(line, tmp_path).stdout
@@ -140,8 +156,9 @@ def test_readme_quick_start_and_record_replay(spawn: Any, tmp_path: Path) -> Non
     # the scenario call: request and response printed as upstream does
     (scenario_line,) = [k for k in outputs if "/dock/start_scenario" in k]
     out = outputs[scenario_line]
-    assert "requester: making request: dock_msgs.srv.StartScenario_Request(scenario='pulse_6d'" \
-        in out
+    assert (
+        "requester: making request: dock_msgs.srv.StartScenario_Request(scenario='pulse_6d'" in out
+    )
     assert re.search(r"response:\ndock_msgs\.srv\.StartScenario_Response\(success=True", out)
     # the PSO call with every field at its default: the paper's stop rule met
     (optimize_line,) = [k for k in outputs if "/optimize_stiffness" in k]
@@ -165,8 +182,13 @@ def test_readme_quick_start_and_record_replay(spawn: Any, tmp_path: Path) -> Non
     bag = tmp_path / "bags/mine"
     messages = read_bag(bag)
     counts = Counter({topic: len(msgs) for topic, msgs in messages.items()})
-    for topic in ("/clock", "/joint_states", "/dock/encoders/gyro_x",
-                  "/dock/slide_z/displacement", "/optimize_stiffness/progress"):
+    for topic in (
+        "/clock",
+        "/joint_states",
+        "/dock/encoders/gyro_x",
+        "/dock/slide_z/displacement",
+        "/optimize_stiffness/progress",
+    ):
         assert counts[topic] > 0, counts
     (event,) = messages["/dock/scenario"]
     assert event.scenario == "pulse_6d"
@@ -176,8 +198,10 @@ def test_readme_quick_start_and_record_replay(spawn: Any, tmp_path: Path) -> Non
     assert "/rosout" not in counts and "/parameter_events" not in counts
 
     # the record/replay block; the replayed scenario event reaches a separate process
-    echo = spawn(["ros2", "topic", "echo", "/dock/scenario", "dock_msgs/msg/ScenarioEvent",
-                  "--once"], cwd=tmp_path)
+    echo = spawn(
+        ["ros2", "topic", "echo", "/dock/scenario", "dock_msgs/msg/ScenarioEvent", "--once"],
+        cwd=tmp_path,
+    )
     _wait_for_subscription("/dock/scenario")
     for line in record_replay:
         out = run_line(line, tmp_path).stdout
@@ -223,9 +247,16 @@ def _other_verbs_on_the_live_graph() -> None:
         "dump": ["param", "dump", "/sim_node"],
         "refused": ["param", "set", "/sim_node", "sensor_rate", "-5.0"],
     }
-    procs = {key: subprocess.Popen(["ros2", *args], stdout=subprocess.PIPE,
-                                   stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL)
-             for key, args in calls.items()}
+    procs = {
+        key: subprocess.Popen(
+            ["ros2", *args],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            stdin=subprocess.DEVNULL,
+        )
+        for key, args in calls.items()
+    }
     out: dict[str, tuple[int, str, str]] = {}
     for key, proc in procs.items():
         stdout, stderr = proc.communicate(timeout=90)
@@ -241,7 +272,8 @@ def _other_verbs_on_the_live_graph() -> None:
     assert "    /dock/start_scenario: dock_msgs/srv/StartScenario" in info
     assert "/joint_states [sensor_msgs/msg/JointState]" in out["topics"][1].splitlines()
     assert out["topic_info"][1].startswith(
-        "Type: sensor_msgs/msg/JointState\nPublisher count: 1\nSubscription count: ")
+        "Type: sensor_msgs/msg/JointState\nPublisher count: 1\nSubscription count: "
+    )
     services = out["services"][1].split()
     assert "/dock/start_scenario" in services and "/optimize_stiffness" in services
     assert out["service_type"][1].strip() == "dock_msgs/srv/OptimizeStiffness"
@@ -254,9 +286,13 @@ def _other_verbs_on_the_live_graph() -> None:
     code, _stdout, stderr = out["refused"]
     assert code == 1 and stderr.startswith("Setting parameter failed"), stderr
     # hz: a rate, then the min/max line, as upstream prints them
-    hz = subprocess.Popen(["ros2", "topic", "hz", "/dock/encoders/gyro_x"],
-                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                          start_new_session=True)
+    hz = subprocess.Popen(
+        ["ros2", "topic", "hz", "/dock/encoders/gyro_x"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     try:
         line = ""
         while "average rate" not in line:
@@ -269,25 +305,51 @@ def _other_verbs_on_the_live_graph() -> None:
         hz.wait(timeout=10)
 
 
-@pytest.mark.parametrize("args, needle", [
-    (["service", "call", "/dock/start_scenario", "dock_msgs/srv/NoSuch", "{}"], "unknown srv type"),
-    (["service", "call", "/dock/start_scenario", "dock_msgs/srv/StartScenario", "{scenario: "],
-     "malformed YAML"),
-    (["service", "call", "/dock/start_scenario", "dock_msgs/srv/StartScenario", "{speed: 1.0}"],
-     "unknown field 'speed'"),
-    (["service", "call", "/no_such_service", "std_srvs/srv/Trigger", "{}", "--wait", "1"],
-     "not available"),
-    (["topic", "pub", "--once", "/x", "dock_msgs/msg/DamperCommand", "{damping: [a]}"],
-     "damping[0]"),
-    (["param", "get", "/no_such_node", "x", "--timeout", "1"], "Node not found"),
-    (["node", "info", "/no_such_node", "--timeout", "1"], "Node not found"),
-    (["interface", "show", "dock_msgs/msg/Nope"], "unknown interface type"),
-    (["run", "dock_sim", "no_such_exe"], "No executable found"),
-    (["run", "no_such_pkg", "x"], "Package not found"),
-    (["bag", "play", "no/such/bag"], "no bag"),
-    (["bag", "info", "/"], "ros2 bag info"),
-    (["bag", "record"], "say what to record"),
-])
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (
+            ["service", "call", "/dock/start_scenario", "dock_msgs/srv/NoSuch", "{}"],
+            "unknown srv type",
+        ),
+        (
+            [
+                "service",
+                "call",
+                "/dock/start_scenario",
+                "dock_msgs/srv/StartScenario",
+                "{scenario: ",
+            ],
+            "malformed YAML",
+        ),
+        (
+            [
+                "service",
+                "call",
+                "/dock/start_scenario",
+                "dock_msgs/srv/StartScenario",
+                "{speed: 1.0}",
+            ],
+            "unknown field 'speed'",
+        ),
+        (
+            ["service", "call", "/no_such_service", "std_srvs/srv/Trigger", "{}", "--wait", "1"],
+            "not available",
+        ),
+        (
+            ["topic", "pub", "--once", "/x", "dock_msgs/msg/DamperCommand", "{damping: [a]}"],
+            "damping[0]",
+        ),
+        (["param", "get", "/no_such_node", "x", "--timeout", "1"], "Node not found"),
+        (["node", "info", "/no_such_node", "--timeout", "1"], "Node not found"),
+        (["interface", "show", "dock_msgs/msg/Nope"], "unknown interface type"),
+        (["run", "dock_sim", "no_such_exe"], "No executable found"),
+        (["run", "no_such_pkg", "x"], "Package not found"),
+        (["bag", "play", "no/such/bag"], "no bag"),
+        (["bag", "info", "/"], "ros2 bag info"),
+        (["bag", "record"], "say what to record"),
+    ],
+)
 def test_bad_input_is_one_line_on_stderr(args: list[str], needle: str) -> None:
     proc = ros2(*args, check=False, timeout=30)
     assert proc.returncode == 1, (proc.stdout, proc.stderr)
@@ -298,11 +360,17 @@ def test_bad_input_is_one_line_on_stderr(args: list[str], needle: str) -> None:
 
 def test_dock_sim_takes_ros_args_without_double_dash() -> None:
     """``./dock sim --ros-args ...`` reaches the node as ``ros2 run`` would pass it."""
-    for argv in (["sim", "--ros-args", "-p", "sensor_rate:=-1.0"],
-                 ["sim", "--", "--ros-args", "-p", "sensor_rate:=-1.0"]):
-        proc = subprocess.run([sys.executable, "-m", "dock_tools.cli", *argv],
-                              capture_output=True, text=True, timeout=60,
-                              stdin=subprocess.DEVNULL)
+    for argv in (
+        ["sim", "--ros-args", "-p", "sensor_rate:=-1.0"],
+        ["sim", "--", "--ros-args", "-p", "sensor_rate:=-1.0"],
+    ):
+        proc = subprocess.run(
+            [sys.executable, "-m", "dock_tools.cli", *argv],
+            capture_output=True,
+            text=True,
+            timeout=60,
+            stdin=subprocess.DEVNULL,
+        )
         # the node itself refused the value it was given: the argument got through
         assert proc.returncode != 0
         assert "sensor_rate" in proc.stderr and "Traceback" not in proc.stderr
@@ -315,6 +383,11 @@ def test_an_importable_upstream_ros2cli_takes_over(tmp_path: Path) -> None:
     (fake / "__init__.py").write_text("")
     (fake / "cli.py").write_text("def main():\n    print('upstream ros2cli')\n    return 0\n")
     env = dict(os.environ, PYTHONPATH=f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
-    proc = subprocess.run([sys.executable, "-m", "dock_tools.ros2", "--help"], env=env,
-                          capture_output=True, text=True, timeout=60)
+    proc = subprocess.run(
+        [sys.executable, "-m", "dock_tools.ros2", "--help"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert proc.returncode == 0 and proc.stdout.strip() == "upstream ros2cli", proc

@@ -78,8 +78,13 @@ def _by_tick(msgs: list[Any], t0: float, t1: float) -> dict[int, Any]:
 
 def _offline(start: float, horizon: float, damping: Any = P.DAMPING_TABLE3) -> Any:
     """The offline model: the Section 5.1 pulse at ``start``, zero state before it."""
-    return simulate(P.STIFFNESS_TABLE6, damping, LoadSchedule.pulse().shifted(start),
-                    duration=start + horizon + 0.05, sample=1.0 / RATE)
+    return simulate(
+        P.STIFFNESS_TABLE6,
+        damping,
+        LoadSchedule.pulse().shifted(start),
+        duration=start + horizon + 0.05,
+        sample=1.0 / RATE,
+    )
 
 
 # ------------------------------------------------------------------ ROS tests
@@ -169,8 +174,14 @@ def test_collision_matches_offline_model(spawn: Any, python_exe: str, probe: Pro
     got = _by_tick(load, start - 1.0 / RATE, start + HORIZON)
     first = got[k0]
     assert first.header.frame_id == "world"
-    w = [first.wrench.force.x, first.wrench.force.y, first.wrench.force.z,
-         first.wrench.torque.x, first.wrench.torque.y, first.wrench.torque.z]
+    w = [
+        first.wrench.force.x,
+        first.wrench.force.y,
+        first.wrench.force.z,
+        first.wrench.torque.x,
+        first.wrench.torque.y,
+        first.wrench.torque.z,
+    ]
     np.testing.assert_allclose(w, 100.0, rtol=1e-12)
     assert all(m.wrench.force.x == 0.0 for k, m in got.items() if k > k0)
 
@@ -191,9 +202,7 @@ def test_collision_matches_offline_model(spawn: Any, python_exe: str, probe: Pro
     assert "Traceback" not in node.stderr()
 
 
-def test_refusals_damper_commands_and_recovery(
-    spawn: Any, python_exe: str, probe: Probe
-) -> None:
+def test_refusals_damper_commands_and_recovery(spawn: Any, python_exe: str, probe: Probe) -> None:
     node = spawn(_sim_node_cmd(python_exe))
     clock = probe.listen(Clock, topics.CLOCK)
     damper = probe.listen(DamperState, topics.DAMPER_STATE)
@@ -256,8 +265,11 @@ def test_refusals_damper_commands_and_recovery(
     changed = [np.array(m.commanded_damping) for m in damper]
     assert all(np.allclose(c, P.DAMPING_TABLE3) or np.allclose(c, strong) for c in changed)
     # the MR dampers reach the command with their lag (15 ms), the current follows
-    probe.spin_until(lambda: np.allclose(damper[-1].damping, strong, rtol=1e-6), 10.0,
-                     "the MR coefficients reaching the command")
+    probe.spin_until(
+        lambda: np.allclose(damper[-1].damping, strong, rtol=1e-6),
+        10.0,
+        "the MR coefficients reaching the command",
+    )
     assert all(0.0 < i <= P.MR_CURRENT_MAX for i in damper[-1].coil_current)
     engaged = (DamperState.LOCK_ENGAGING, DamperState.LOCK_ENGAGED, DamperState.LOCK_SLIPPING)
     state = list(damper[-1].lock_state)

@@ -65,22 +65,25 @@ def _t(msg: Any) -> float:
     return seconds(msg)
 
 
-def _listen_sensors(
-    probe: Probe, extra: tuple[tuple[str, type], ...] = ()
-) -> dict[str, list[Any]]:
+def _listen_sensors(probe: Probe, extra: tuple[tuple[str, type], ...] = ()) -> dict[str, list[Any]]:
     """Drop the earlier sensor subscriptions, subscribe afresh, wait for data."""
     probe.drop_subscriptions()
     got = {topic: probe.listen(msg_type, topic, QOS) for topic, msg_type in SENSORS + extra}
-    probe.spin_until(lambda: all(got[topic] for topic, _ in SENSORS), 90.0,
-                     "the sensor topics of sim_node")
+    probe.spin_until(
+        lambda: all(got[topic] for topic, _ in SENSORS), 90.0, "the sensor topics of sim_node"
+    )
     return got
 
 
-def _collect_until(probe: Probe, got: dict[str, list[Any]], t: float,
-                   timeout: float = 20.0) -> None:
+def _collect_until(
+    probe: Probe, got: dict[str, list[Any]], t: float, timeout: float = 20.0
+) -> None:
     """Spin until every list has a message stamped after t."""
-    probe.spin_until(lambda: all(v and _t(v[-1]) > t for v in got.values()), timeout,
-                     f"messages after t = {t:.2f} s on {sorted(got)}")
+    probe.spin_until(
+        lambda: all(v and _t(v[-1]) > t for v in got.values()),
+        timeout,
+        f"messages after t = {t:.2f} s on {sorted(got)}",
+    )
 
 
 def _joint_parameters(probe: Probe) -> dict[str, list[float]]:
@@ -90,8 +93,7 @@ def _joint_parameters(probe: Probe) -> dict[str, list[float]]:
             values = probe.get_parameters(names)
             break
         except AssertionError:
-            warnings.warn("no response from /sim_node/get_parameters; asking again",
-                          stacklevel=2)
+            warnings.warn("no response from /sim_node/get_parameters; asking again", stacklevel=2)
     else:
         values = probe.get_parameters(names)
     return {n: list(v) for n, v in values.items()}
@@ -136,8 +138,11 @@ def _docking_run(probe: Probe, mode: str) -> tuple[float, dict[str, list[Any]]]:
     n = round(HORIZON * RATE)
     streams = _listen_sensors(probe, ((topics.TARGET_ODOM, Odometry),))
     subs = list(probe._subs)
-    probe.spin_until(lambda: all(sub.get_publisher_count() > 0 for sub in subs), 30.0,
-                     "every sensor subscription matched with sim_node's writers")
+    probe.spin_until(
+        lambda: all(sub.get_publisher_count() > 0 for sub in subs),
+        30.0,
+        "every sensor subscription matched with sim_node's writers",
+    )
     resp = probe.scenario(scenario="docking", mode=mode)  # reset implied
     assert resp.success, resp.message
     assert "stiffness" in resp.message and "damping" in resp.message
@@ -149,8 +154,11 @@ def _docking_run(probe: Probe, mode: str) -> tuple[float, dict[str, list[Any]]]:
         return {k: len(_window(v, start)) for k, v in streams.items()}
 
     try:  # a gap may still be repaired (reliable retransmission) for a moment
-        probe.spin_until(lambda: all(c == n for c in counts().values()), 5.0,
-                         f"a complete {mode} capture of {n} ticks per topic")
+        probe.spin_until(
+            lambda: all(c == n for c in counts().values()),
+            5.0,
+            f"a complete {mode} capture of {n} ticks per topic",
+        )
     except AssertionError as err:
         raise AssertionError(f"{err}; got {counts()}") from None
     return start, streams
@@ -160,8 +168,18 @@ def _docking_run(probe: Probe, mode: str) -> tuple[float, dict[str, list[Any]]]:
 def test_docking_run_on_real_topics(
     spawn: Any, python_exe: str, probe: Probe, reference: dict[str, DockingRun]
 ) -> None:
-    node = spawn([python_exe, "-m", "dock_sim.sim_node", "--ros-args", "--params-file",
-                  str(PARAMS_FILE), "-p", "real_time_factor:=0.0"])
+    node = spawn(
+        [
+            python_exe,
+            "-m",
+            "dock_sim.sim_node",
+            "--ros-args",
+            "--params-file",
+            str(PARAMS_FILE),
+            "-p",
+            "real_time_factor:=0.0",
+        ]
+    )
     events: list[Any] = []
     probe.node.create_subscription(ScenarioEvent, topics.SCENARIO_EVENT, events.append, LATCHED)
     streams = _listen_sensors(probe, ((topics.TARGET_ODOM, Odometry),))
@@ -184,8 +202,15 @@ def test_docking_run_on_real_topics(
         k_mode, b_mode, locked = MODES[mode]
         start, streams = _docking_run(probe, mode)
         enc = [streams[topic] for topic in topics.ENCODERS]
-        disp, load, damper, target = (streams[topic] for topic in (
-            topics.SLIDE_DISPLACEMENT, topics.LOAD, topics.DAMPER_STATE, topics.TARGET_ODOM))
+        disp, load, damper, target = (
+            streams[topic]
+            for topic in (
+                topics.SLIDE_DISPLACEMENT,
+                topics.LOAD,
+                topics.DAMPER_STATE,
+                topics.TARGET_ODOM,
+            )
+        )
         ticks = range(1, round(HORIZON * RATE) + 1)
 
         # the mode's stiffness/damping are the node's parameters for the run
@@ -214,7 +239,7 @@ def test_docking_run_on_real_topics(
         true = np.array([run.state[_ref_index(run, k), 10] for k in got])
         x = np.array([m.displacement for m in got.values()])
         assert np.max(np.abs(x - true)) <= SLIDE_RES + 1e-6, mode
-        assert (np.all(x == 0.0) if locked else np.max(np.abs(x)) > 1e-3), mode
+        assert np.all(x == 0.0) if locked else np.max(np.abs(x)) > 1e-3, mode
 
         # ---- the locks in DamperState
         d = [m for m in damper if start < _t(m) <= start + HORIZON][-1]
@@ -226,9 +251,19 @@ def test_docking_run_on_real_topics(
         got = _window(load, start)
         assert set(got) == set(ticks), f"{mode}: /dock/load ticks missing"
         assert next(iter(got.values())).header.frame_id == "world"
-        w = np.array([[m.wrench.force.x, m.wrench.force.y, m.wrench.force.z,
-                       m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z]
-                      for _, m in sorted(got.items())])
+        w = np.array(
+            [
+                [
+                    m.wrench.force.x,
+                    m.wrench.force.y,
+                    m.wrench.force.z,
+                    m.wrench.torque.x,
+                    m.wrench.torque.y,
+                    m.wrench.torque.z,
+                ]
+                for _, m in sorted(got.items())
+            ]
+        )
         on = np.nonzero(np.any(w != 0.0, axis=1))[0]
         assert on.size, f"{mode}: no contact wrench"
         first = (on[0] + 1) / RATE

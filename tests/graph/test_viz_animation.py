@@ -78,8 +78,9 @@ def test_animation_from_a_bag_of_markers(run, tmp_path: Path) -> None:
             js = JointState(position=[float(v) for v in run.state[i, [4, 5, 6, 10]]])
             js.header.stamp = stamp
             ns = round(t * 1e9)
-            tf = TFMessage(transforms=[transform_msg(tr, stamp)
-                                       for tr in G.tf_transforms(run.state[i])])
+            tf = TFMessage(
+                transforms=[transform_msg(tr, stamp) for tr in G.tf_transforms(run.state[i])]
+            )
             for ch, msg in ((ch_m, arr), (ch_d, ds), (ch_j, js), (ch_tf, tf)):
                 w.write(ch, ns, serialize_message(msg))
     # an independent reader decodes the MarkerArray schema the writer stored
@@ -92,7 +93,8 @@ def test_animation_from_a_bag_of_markers(run, tmp_path: Path) -> None:
         tfs = [msg for _, _, _, msg in reader.iter_decoded_messages(topics=[topics.TF])]
     assert len(tfs) == len(sample)
     assert [t.child_frame_id for t in tfs[-1].transforms] == [
-        e.child for e in G.tf_transforms(run.state[sample[-1]])]
+        e.child for e in G.tf_transforms(run.state[sample[-1]])
+    ]
     tips = tip_positions(np.ascontiguousarray(run.state[sample, :23]), body_of(TABLE2))
     for arr, tip in zip(decoded, tips, strict=True):
         plate = next(m for m in arr.markers if m.ns == "plate")

@@ -41,8 +41,9 @@ from dock_sim.units import JOINT_NAMES
 ROOT = Path(__file__).resolve().parents[2]
 PARAMS_FILE = ROOT / "ros2_ws/src/dock_sim/config/sim_node.yaml"
 QOS = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 HORIZON = 1.0  # simulated seconds of the docking run that are checked
 
 
@@ -56,8 +57,18 @@ def _pose(tr: Any) -> G.Pose:
 
 
 def test_tf_and_markers_follow_the_model(spawn: Any, python_exe: str) -> None:
-    node = spawn([python_exe, "-m", "dock_sim.sim_node", "--ros-args", "--params-file",
-                  str(PARAMS_FILE), "-p", "real_time_factor:=5.0"])
+    node = spawn(
+        [
+            python_exe,
+            "-m",
+            "dock_sim.sim_node",
+            "--ros-args",
+            "--params-file",
+            str(PARAMS_FILE),
+            "-p",
+            "real_time_factor:=5.0",
+        ]
+    )
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     probe = rclpy.create_node("viz_probe", context=ctx, start_parameter_services=False)
@@ -65,14 +76,16 @@ def test_tf_and_markers_follow_the_model(spawn: Any, python_exe: str) -> None:
     ex.add_node(probe)
     got: dict[str, list[Any]] = defaultdict(list)
     try:
-        for msg_type, topic, qos in ((TFMessage, topics.TF, QOS),
-                                     (TFMessage, topics.TF_STATIC, LATCHED),
-                                     (String, topics.ROBOT_DESCRIPTION, LATCHED),
-                                     (MarkerArray, topics.MARKERS, QOS),
-                                     (JointState, topics.JOINT_STATES, QOS),
-                                     (Odometry, topics.BASE_ODOM, QOS),
-                                     (Odometry, topics.TARGET_ODOM, QOS),
-                                     (WrenchStamped, topics.LOAD, QOS)):
+        for msg_type, topic, qos in (
+            (TFMessage, topics.TF, QOS),
+            (TFMessage, topics.TF_STATIC, LATCHED),
+            (String, topics.ROBOT_DESCRIPTION, LATCHED),
+            (MarkerArray, topics.MARKERS, QOS),
+            (JointState, topics.JOINT_STATES, QOS),
+            (Odometry, topics.BASE_ODOM, QOS),
+            (Odometry, topics.TARGET_ODOM, QOS),
+            (WrenchStamped, topics.LOAD, QOS),
+        ):
             probe.create_subscription(msg_type, topic, got[topic].append, qos)
 
         def spin_until(cond: Any, timeout: float, what: str) -> None:
@@ -82,8 +95,11 @@ def test_tf_and_markers_follow_the_model(spawn: Any, python_exe: str) -> None:
                 assert time.monotonic() < deadline, f"timed out waiting for {what}"
                 ex.spin_once(timeout_sec=0.02)
 
-        spin_until(lambda: got[topics.TF_STATIC] and got[topics.ROBOT_DESCRIPTION]
-                   and got[topics.MARKERS], 90.0, "the latched topics and markers")
+        spin_until(
+            lambda: got[topics.TF_STATIC] and got[topics.ROBOT_DESCRIPTION] and got[topics.MARKERS],
+            90.0,
+            "the latched topics and markers",
+        )
         client = probe.create_client(StartScenario, topics.START_SCENARIO)
         assert client.wait_for_service(timeout_sec=20.0)
         future = client.call_async(StartScenario.Request(scenario="docking", mode="damping2"))
@@ -92,10 +108,16 @@ def test_tf_and_markers_follow_the_model(spawn: Any, python_exe: str) -> None:
         assert resp.success, resp.message
         start = round(resp.start_time * 1e9)
         end = start + round(HORIZON * 1e9)
-        spin_until(lambda: got[topics.TARGET_ODOM]
-                   and _t(got[topics.TARGET_ODOM][-1].header) >= end
-                   and got[topics.TF] and _t(got[topics.TF][-1].transforms[0].header) >= end,
-                   60.0, f"{HORIZON} s of the docking run")
+        spin_until(
+            lambda: (
+                got[topics.TARGET_ODOM]
+                and _t(got[topics.TARGET_ODOM][-1].header) >= end
+                and got[topics.TF]
+                and _t(got[topics.TF][-1].transforms[0].header) >= end
+            ),
+            60.0,
+            f"{HORIZON} s of the docking run",
+        )
         ex.spin_once(timeout_sec=0.2)
     finally:
         ex.shutdown()
@@ -105,10 +127,14 @@ def test_tf_and_markers_follow_the_model(spawn: Any, python_exe: str) -> None:
     # ---- latched: the URDF names the joints of /joint_states; the static edges
     urdf = ET.fromstring(got[topics.ROBOT_DESCRIPTION][-1].data)
     assert [j.get("name") for j in urdf.findall("joint")][:4] == list(JOINT_NAMES)
-    static = [G.Transform(tr.header.frame_id, tr.child_frame_id, _pose(tr))
-              for tr in got[topics.TF_STATIC][-1].transforms]
+    static = [
+        G.Transform(tr.header.frame_id, tr.child_frame_id, _pose(tr))
+        for tr in got[topics.TF_STATIC][-1].transforms
+    ]
     assert {(s.parent, s.child) for s in static} == {
-        (topics.FRAME_SLIDING_2, G.FRAME_PLATE), (topics.FRAME_TARGET, G.FRAME_PROBE)}
+        (topics.FRAME_SLIDING_2, G.FRAME_PLATE),
+        (topics.FRAME_TARGET, G.FRAME_PROBE),
+    }
 
     joints = {_t(m.header): m for m in got[topics.JOINT_STATES]}
     base = {_t(m.header): m for m in got[topics.BASE_ODOM]}
@@ -132,17 +158,23 @@ def test_tf_and_markers_follow_the_model(spawn: Any, python_exe: str) -> None:
         s[23:26] = [tg.position.x, tg.position.y, tg.position.z]
         s[26:30] = [tg.orientation.w, tg.orientation.x, tg.orientation.y, tg.orientation.z]
         model = G.world_poses(s, TABLE2)
-        edges = [G.Transform(tr.header.frame_id, tr.child_frame_id, _pose(tr))
-                 for tr in msg.transforms]
-        assert {e.child for e in edges} == {topics.FRAME_BASE, *topics.JOINT_FRAMES,
-                                            topics.FRAME_TARGET}
+        edges = [
+            G.Transform(tr.header.frame_id, tr.child_frame_id, _pose(tr)) for tr in msg.transforms
+        ]
+        assert {e.child for e in edges} == {
+            topics.FRAME_BASE,
+            *topics.JOINT_FRAMES,
+            topics.FRAME_TARGET,
+        }
         tree = G.compose_tree(edges + static)
         assert set(tree) == {topics.FRAME_INERTIAL, *model}
         for name, pose in model.items():
-            np.testing.assert_allclose(tree[name].position, pose.position, atol=1e-9, rtol=0,
-                                       err_msg=name)
-            np.testing.assert_allclose(tree[name].rotation, pose.rotation, atol=1e-9, rtol=0,
-                                       err_msg=name)
+            np.testing.assert_allclose(
+                tree[name].position, pose.position, atol=1e-9, rtol=0, err_msg=name
+            )
+            np.testing.assert_allclose(
+                tree[name].rotation, pose.rotation, atol=1e-9, rtol=0, err_msg=name
+            )
         tip = tip_positions(np.ascontiguousarray(s[None, :23]), body_of(TABLE2))[0]
         np.testing.assert_allclose(tree[G.FRAME_PLATE].position, tip, atol=1e-9, rtol=0)
         # the markers of the same tick: plate on the tip, target cube on the centroid
@@ -159,8 +191,10 @@ def test_tf_and_markers_follow_the_model(spawn: Any, python_exe: str) -> None:
     assert np.all((gaps > 0.029) & (gaps < 0.041)), gaps
     # the contact arrow: the largest mean force on the plate (/dock/load) of the ticks
     # since the previous marker array (first contact ≈ 0.3 s after the start)
-    loads = {_t(m.header): np.array([m.wrench.force.x, m.wrench.force.y, m.wrench.force.z])
-             for m in got[topics.LOAD]}
+    loads = {
+        _t(m.header): np.array([m.wrench.force.x, m.wrench.force.y, m.wrench.force.z])
+        for m in got[topics.LOAD]
+    }
     shown = 0
     for t0, t1 in zip(stamps[:-1], stamps[1:], strict=True):
         window = [f for t, f in loads.items() if t0 < t <= t1]
@@ -170,7 +204,8 @@ def test_tf_and_markers_follow_the_model(spawn: Any, python_exe: str) -> None:
             assert not arrows
             continue
         a, b = arrows[0].points
-        np.testing.assert_allclose([b.x - a.x, b.y - a.y, b.z - a.z], M.FORCE_SCALE * peak,
-                                   rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(
+            [b.x - a.x, b.y - a.y, b.z - a.z], M.FORCE_SCALE * peak, rtol=1e-9, atol=1e-12
+        )
         shown += 1
     assert shown >= 2, "the contacts of the docking run show as arrows"

@@ -489,9 +489,7 @@ def simulate(
 
     def record(i: int) -> None:
         p, L, e = momentum_and_energy(model, data)  # forward stages at the current state
-        raw_qpos[i], raw_qvel[i], linear[i], angular[i], energy[i] = (
-            data.qpos, data.qvel, p, L, e
-        )
+        raw_qpos[i], raw_qvel[i], linear[i], angular[i], energy[i] = (data.qpos, data.qvel, p, L, e)
         tip[i] = data.site_xpos[tip_site]
 
     record(0)

@@ -27,8 +27,13 @@ ROOT = Path(__file__).resolve().parents[2]
 DOCK = [sys.executable, "-m", "dock_tools.cli"]
 
 PULSE = {
-    "scenario": "pulse", "cases": 40, "seed": 11, "duration_s": 1.5, "sample_s": 0.01,
-    "rtol": 1e-6, "atol": 1e-8,
+    "scenario": "pulse",
+    "cases": 40,
+    "seed": 11,
+    "duration_s": 1.5,
+    "sample_s": 0.01,
+    "rtol": 1e-6,
+    "atol": 1e-8,
     "dispersions": {
         "mode": {"choice": ["table3", "damping2"]},
         "pulse_force_n": {"uniform": [50.0, 400.0]},
@@ -40,10 +45,18 @@ PULSE = {
     "criteria": {"capture_within_s": None, "peak_base_rate_rad_s": 0.1},
 }
 DOCKING_SHORT = {
-    "scenario": "docking", "cases": 30, "seed": 5, "duration_s": 0.45, "rtol": 1e-6,
-    "atol": 1e-8, "refine_dt_s": 0.0, "approach_time_s": 0.05,
-    "dispersions": {"approach_speed_m_s": {"uniform": [0.3, 1.2]},
-                    "lateral_offset_m": {"uniform": [0.0, 0.12]}},
+    "scenario": "docking",
+    "cases": 30,
+    "seed": 5,
+    "duration_s": 0.45,
+    "rtol": 1e-6,
+    "atol": 1e-8,
+    "refine_dt_s": 0.0,
+    "approach_time_s": 0.05,
+    "dispersions": {
+        "approach_speed_m_s": {"uniform": [0.3, 1.2]},
+        "lateral_offset_m": {"uniform": [0.0, 0.12]},
+    },
     "criteria": {"capture_within_s": 0.4},
 }
 
@@ -55,31 +68,41 @@ def _write(tmp_path: Path, config: dict, name: str = "c.yaml") -> Path:
 
 
 def _dock(*args: str, timeout: float = 240) -> subprocess.CompletedProcess:
-    return subprocess.run([*DOCK, *args], capture_output=True, text=True, timeout=timeout,
-                          cwd=ROOT)
+    return subprocess.run([*DOCK, *args], capture_output=True, text=True, timeout=timeout, cwd=ROOT)
 
 
 # ------------------------------------------------------------------ config
-@pytest.mark.parametrize(("patch", "key"), [
-    ({"colour": "red"}, "colour"),
-    ({"cases": -5}, "cases"),
-    ({"cases": 0}, "cases"),
-    ({"dispersions": {"pulse_force_n": {"uniform": [200.0, 100.0]}}},
-     "dispersions.pulse_force_n.uniform"),
-    ({"dispersions": {"pulse_force_n": {"uniform": [100.0, 100.0]}}},
-     "dispersions.pulse_force_n.uniform"),
-    ({"dispersions": {"pulse_force_n": {"uniform": [float("nan"), 100.0]}}},
-     "dispersions.pulse_force_n.uniform[0]"),
-    ({"duration_s": float("nan")}, "duration_s"),
-    ({"dispersions": {"target_mass_kg": 3.0}}, "dispersions.target_mass_kg"),
-    ({"dispersions": {"pulse_duration_s": {"uniform": [-0.01, 0.02]}}},
-     "dispersions.pulse_duration_s"),
-    ({"dispersions": {"mode": {"choice": ["table3", "soft"]}}}, "dispersions.mode.choice[1]"),
-    ({"criteria": {"peak_contact_force_n": 100.0}}, "criteria.peak_contact_force_n"),
-    ({"criteria": {"capture_within_s": 20.0}}, "criteria.capture_within_s"),
-    ({"seed": 1.5}, "seed"),
-    ({"plots": [["pulse_force_n", "nothing"]]}, "plots[0]"),
-])
+@pytest.mark.parametrize(
+    ("patch", "key"),
+    [
+        ({"colour": "red"}, "colour"),
+        ({"cases": -5}, "cases"),
+        ({"cases": 0}, "cases"),
+        (
+            {"dispersions": {"pulse_force_n": {"uniform": [200.0, 100.0]}}},
+            "dispersions.pulse_force_n.uniform",
+        ),
+        (
+            {"dispersions": {"pulse_force_n": {"uniform": [100.0, 100.0]}}},
+            "dispersions.pulse_force_n.uniform",
+        ),
+        (
+            {"dispersions": {"pulse_force_n": {"uniform": [float("nan"), 100.0]}}},
+            "dispersions.pulse_force_n.uniform[0]",
+        ),
+        ({"duration_s": float("nan")}, "duration_s"),
+        ({"dispersions": {"target_mass_kg": 3.0}}, "dispersions.target_mass_kg"),
+        (
+            {"dispersions": {"pulse_duration_s": {"uniform": [-0.01, 0.02]}}},
+            "dispersions.pulse_duration_s",
+        ),
+        ({"dispersions": {"mode": {"choice": ["table3", "soft"]}}}, "dispersions.mode.choice[1]"),
+        ({"criteria": {"peak_contact_force_n": 100.0}}, "criteria.peak_contact_force_n"),
+        ({"criteria": {"capture_within_s": 20.0}}, "criteria.capture_within_s"),
+        ({"seed": 1.5}, "seed"),
+        ({"plots": [["pulse_force_n", "nothing"]]}, "plots[0]"),
+    ],
+)
 def test_bad_config_names_the_key(patch: dict, key: str) -> None:
     with pytest.raises(ConfigError) as err:
         parse_config({**PULSE, **patch})
@@ -117,12 +140,17 @@ def test_case_inputs_depend_only_on_seed_and_id() -> None:
     backward = [draw_case(config, i) for i in reversed(range(10))][::-1]
     assert forward == backward
     # dispersing one more input leaves every other input's draw unchanged
-    more = parse_config({**PULSE, "dispersions": {**PULSE["dispersions"],
-                                                  "damper_tolerance": {"uniform": [0, 0.1]}}})
+    more = parse_config(
+        {
+            **PULSE,
+            "dispersions": {**PULSE["dispersions"], "damper_tolerance": {"uniform": [0, 0.1]}},
+        }
+    )
     for i in range(10):
         a, b = draw_case(config, i), draw_case(more, i)
-        assert {k: v for k, v in a.items() if not k.startswith("damper")} == \
-               {k: v for k, v in b.items() if not k.startswith("damper")}
+        assert {k: v for k, v in a.items() if not k.startswith("damper")} == {
+            k: v for k, v in b.items() if not k.startswith("damper")
+        }
     # the cap draw stays inside the cone, and a different seed draws differently
     assert all(0 <= c["force_off_axis_rad"] <= 0.6 for c in forward)
     other = parse_config({**PULSE, "seed": 12})
@@ -149,12 +177,21 @@ def test_first_contact_lands_at_the_drawn_offset() -> None:
     from dock_sim.packed import body_of
     from dock_tools.campaign.cases import docking_scenario
 
-    config = parse_config({**DOCKING_SHORT, "dispersions": {
-        "lateral_offset_m": 0.11, "lateral_offset_azimuth_rad": 2.0,
-        "approach_speed_m_s": 0.4, "approach_direction": {"cone_rad": 0.3}}})
+    config = parse_config(
+        {
+            **DOCKING_SHORT,
+            "dispersions": {
+                "lateral_offset_m": 0.11,
+                "lateral_offset_azimuth_rad": 2.0,
+                "approach_speed_m_s": 0.4,
+                "approach_direction": {"cone_rad": 0.3},
+            },
+        }
+    )
     inputs = draw_case(config, 7)
-    run = simulate_docking("damping2", 0.1, scenario=docking_scenario(config, inputs),
-                           refine_dt=0.0)
+    run = simulate_docking(
+        "damping2", 0.1, scenario=docking_scenario(config, inputs), refine_dt=0.0
+    )
     on = np.nonzero(run.depth > 0)[0]
     assert on.size, "the probe must reach the plate"
     first = on[0]
@@ -181,13 +218,16 @@ def test_local_pool_and_dask_give_the_same_table(tmp_path: Path) -> None:
 
     config = parse_config(PULSE)
     tables = {}
-    for name, make, chunk in (("pool2", lambda: LocalEngine(2), 1),
-                              ("pool1", lambda: LocalEngine(1), 7),
-                              ("dask2", lambda: DaskEngine(None, 2), 3)):
+    for name, make, chunk in (
+        ("pool2", lambda: LocalEngine(2), 1),
+        ("pool1", lambda: LocalEngine(1), 7),
+        ("dask2", lambda: DaskEngine(None, 2), 3),
+    ):
         engine = make()
         try:
-            summary = run_campaign(config, tmp_path / name, engine, chunk=chunk,
-                                   progress=False, plots=name == "pool2")
+            summary = run_campaign(
+                config, tmp_path / name, engine, chunk=chunk, progress=False, plots=name == "pool2"
+            )
         finally:
             engine.close()
         assert summary["cases_done"] == 40
@@ -234,8 +274,9 @@ def test_killed_campaign_resumes_and_loses_nothing(tmp_path: Path, spawn) -> Non
 
     engine = LocalEngine(2)
     try:
-        run_campaign(parse_config(DOCKING_SHORT), tmp_path / "whole", engine,
-                     progress=False, plots=False)
+        run_campaign(
+            parse_config(DOCKING_SHORT), tmp_path / "whole", engine, progress=False, plots=False
+        )
     finally:
         engine.close()
     assert (out / TABLE_FILE).read_bytes() == (tmp_path / "whole" / TABLE_FILE).read_bytes()
@@ -248,29 +289,51 @@ def test_killed_campaign_resumes_and_loses_nothing(tmp_path: Path, spawn) -> Non
 
 def test_controller_mode_case_is_dock_simulate_controller() -> None:
     """A controller-mode case with nominal inputs is ``dock simulate --controller``'s run."""
-    config = parse_config({"scenario": "docking", "cases": 1, "duration_s": 3.0,
-                           "criteria": {"capture_within_s": 2.5},
-                           "dispersions": {"mode": "skyhook_on_off", "sensor_noise_seed": 0}})
+    config = parse_config(
+        {
+            "scenario": "docking",
+            "cases": 1,
+            "duration_s": 3.0,
+            "criteria": {"capture_within_s": 2.5},
+            "dispersions": {"mode": "skyhook_on_off", "sensor_noise_seed": 0},
+        }
+    )
     from dock_tools.campaign.cases import run_case
 
     row = run_case(config, 0)
-    res = _dock("simulate", "--scenario", "docking", "--controller", "skyhook_on_off",
-                "--duration", "3.0")
+    res = _dock(
+        "simulate", "--scenario", "docking", "--controller", "skyhook_on_off", "--duration", "3.0"
+    )
     assert res.returncode == 0, res.stderr
     ref = json.loads(res.stdout.strip().splitlines()[-1])
     assert row["status"] == "ok"
     assert row["capture_time_s"] == ref["capture_s"]
     # the case builds the default geometry from offset and speed (equal to a few ulp)
     assert row["peak_base_rate_rad_s"] == pytest.approx(ref["base_peak_rate"], rel=1e-9)
-    assert [row[c] for c in ("peak_x4_rad", "peak_x5_rad", "peak_x6_rad", "peak_x10_m")] \
-        == pytest.approx(ref["peaks"], rel=1e-9)
+    assert [
+        row[c] for c in ("peak_x4_rad", "peak_x5_rad", "peak_x6_rad", "peak_x10_m")
+    ] == pytest.approx(ref["peaks"], rel=1e-9)
     assert row["pass_capture"] is True
 
 
 def test_study_on_dask_equals_the_lockstep_study(tmp_path: Path) -> None:
     """dock study --engine dask: the same runs as the in-process lockstep study."""
-    common = ["study", "--runs", "3", "--seed", "4", "--swarm-size", "6", "--iterations",
-              "3", "--horizon", "2", "--run-all", "--no-plots", "--no-check"]
+    common = [
+        "study",
+        "--runs",
+        "3",
+        "--seed",
+        "4",
+        "--swarm-size",
+        "6",
+        "--iterations",
+        "3",
+        "--horizon",
+        "2",
+        "--run-all",
+        "--no-plots",
+        "--no-check",
+    ]
     tables = {}
     for name, extra in (("inprocess", []), ("dask", ["--engine", "dask"])):
         res = _dock(*common, "--out", str(tmp_path / name), *extra)

@@ -22,8 +22,11 @@ from dock_controller import closed_loop
 from dock_controller.controller_settings import PARAMETERS
 from dock_sim import layout as L
 
-FAST_CAPTURE = ["collision_rate_threshold=[0.5,0.5,0.5,0.1]", "hold_time=0.05",
-                "lock_rate_threshold=[0.05,0.05,0.05,0.01]"]
+FAST_CAPTURE = [
+    "collision_rate_threshold=[0.5,0.5,0.5,0.1]",
+    "hold_time=0.05",
+    "lock_rate_threshold=[0.05,0.05,0.05,0.01]",
+]
 
 
 def _values(**changes: object) -> dict[str, object]:
@@ -33,22 +36,27 @@ def _values(**changes: object) -> dict[str, object]:
 
 
 def test_seeded_noise_is_reproducible_and_the_seed_matters() -> None:
-    plant = closed_loop.PlantSettings(encoder_noise_std=2e-5, displacement_noise_std=2e-6,
-                                      noise_seed=7)
+    plant = closed_loop.PlantSettings(
+        encoder_noise_std=2e-5, displacement_noise_std=2e-6, noise_seed=7
+    )
     a = closed_loop.run("skyhook_on_off", _values(), 1.0, plant)
     b = closed_loop.run("skyhook_on_off", _values(), 1.0, plant)
     np.testing.assert_array_equal(a.damping, b.damping)
     np.testing.assert_array_equal(a.state, b.state)
-    other = closed_loop.PlantSettings(encoder_noise_std=2e-5, displacement_noise_std=2e-6,
-                                      noise_seed=8)
+    other = closed_loop.PlantSettings(
+        encoder_noise_std=2e-5, displacement_noise_std=2e-6, noise_seed=8
+    )
     c = closed_loop.run("skyhook_on_off", _values(), 1.0, other)
     assert not np.array_equal(a.damping, c.damping)
     assert a.t.size == 100 and a.t[-1] == pytest.approx(1.0)
 
 
 def test_energy_bounded_by_the_pulse_work_and_the_capture_holds() -> None:
-    values = _values(collision_rate_threshold=[0.5, 0.5, 0.5, 0.1], hold_time=0.05,
-                     lock_rate_threshold=[0.05, 0.05, 0.05, 0.01])
+    values = _values(
+        collision_rate_threshold=[0.5, 0.5, 0.5, 0.1],
+        hold_time=0.05,
+        lock_rate_threshold=[0.05, 0.05, 0.05, 0.01],
+    )
     result = closed_loop.run("lyapunov", values, 3.0)
     r = closed_loop.evaluate(result, 3.0)
     assert r["locked"] and r["capture_s"] is not None and r["capture_s"] < 3.0
@@ -60,18 +68,41 @@ def test_energy_bounded_by_the_pulse_work_and_the_capture_holds() -> None:
 
 
 def _dock(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "dock_tools.cli", "simulate", *args],
-                          capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "dock_tools.cli", "simulate", *args],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
 
 
 def test_cli_prints_the_evaluate_fields() -> None:
-    out = _dock("--controller", "lyapunov", "--duration", "2.5", "--encoder-noise-std",
-                "1e-5", "--noise-seed", "3", *sum((["--set", s] for s in FAST_CAPTURE), []))
+    out = _dock(
+        "--controller",
+        "lyapunov",
+        "--duration",
+        "2.5",
+        "--encoder-noise-std",
+        "1e-5",
+        "--noise-seed",
+        "3",
+        *sum((["--set", s] for s in FAST_CAPTURE), []),
+    )
     assert out.returncode == 0, out.stderr
     r = json.loads(out.stdout)
-    for key in ("capture_s", "base_relative_settling_s", "peaks", "capture_offsets",
-                "jolt_ratio", "energy_total_j", "energy_damper_j", "energy_lock_j",
-                "base_peak_rate", "first_lock_s", "paper_units"):
+    for key in (
+        "capture_s",
+        "base_relative_settling_s",
+        "peaks",
+        "capture_offsets",
+        "jolt_ratio",
+        "energy_total_j",
+        "energy_damper_j",
+        "energy_lock_j",
+        "base_peak_rate",
+        "first_lock_s",
+        "paper_units",
+    ):
         assert key in r
     assert r["capture_s"] is not None and r["mode"] == "lyapunov"
 
@@ -85,16 +116,21 @@ def test_help_lists_every_controller_parameter_with_units() -> None:
     assert "[rad/s] x3, [m/s]" in out.stdout and "[s]" in out.stdout
 
 
-@pytest.mark.parametrize(("args", "field"), [
-    (["--controller", "lyapunovv"], "--controller"),
-    (["--controller", "lyapunov", "--set", "hold_tim=0.1"], "hold_tim"),
-    (["--controller", "lyapunov", "--set", "hold_time=nan"], "hold_time"),
-    (["--controller", "skyhook", "--set", "lock_rate_threshold=[-0.1,0.01,0.01,0.001]"],
-     "lock_rate_threshold"),
-    (["--controller", "skyhook", "--set", "skyhook_gain=[1,2,nan,4]"], "skyhook_gain"),
-    (["--controller", "lyapunov", "--duration", "nan"], "--duration"),
-    (["--controller", "lyapunov", "--scenario", "unidirectional"], "--scenario"),
-])
+@pytest.mark.parametrize(
+    ("args", "field"),
+    [
+        (["--controller", "lyapunovv"], "--controller"),
+        (["--controller", "lyapunov", "--set", "hold_tim=0.1"], "hold_tim"),
+        (["--controller", "lyapunov", "--set", "hold_time=nan"], "hold_time"),
+        (
+            ["--controller", "skyhook", "--set", "lock_rate_threshold=[-0.1,0.01,0.01,0.001]"],
+            "lock_rate_threshold",
+        ),
+        (["--controller", "skyhook", "--set", "skyhook_gain=[1,2,nan,4]"], "skyhook_gain"),
+        (["--controller", "lyapunov", "--duration", "nan"], "--duration"),
+        (["--controller", "lyapunov", "--scenario", "unidirectional"], "--scenario"),
+    ],
+)
 def test_bad_input_is_one_line_naming_the_field(args: list[str], field: str) -> None:
     out = _dock(*args)
     assert out.returncode == 2

@@ -46,8 +46,13 @@ def test_linearised_inertia_hand_values_and_kane_model_frequencies() -> None:
     for joint, axis in enumerate(axes):
         w = np.zeros(6)
         w[axis] = 0.1
-        tr = simulate(P.STIFFNESS_TABLE6, np.zeros(4), LoadSchedule.pulse(w[:3], w[3:]),
-                      duration=8.0, sample=0.002)
+        tr = simulate(
+            P.STIFFNESS_TABLE6,
+            np.zeros(4),
+            LoadSchedule.pulse(w[:3], w[3:]),
+            duration=8.0,
+            sample=0.002,
+        )
         s = tr.state[25:, (4, 5, 6, 10)[joint]]
         k = np.flatnonzero(np.sign(s[:-1]) != np.sign(s[1:]))  # zero crossings
         tz = (k + s[k] / (s[k] - s[k + 1])) * 0.002
@@ -86,8 +91,9 @@ def test_skyhook_hand_cases() -> None:
     # v = carrier + qd = (0.6, -0.1, -0.1, 0.02); v·qd > 0 on joints 0, 1, 3
     c = CL.skyhook(qd, carrier, gain)
     np.testing.assert_allclose(c, [2.0 * 0.6 / 0.5, 2.0 * 0.1 / 0.2, OFF[2], 100.0])
-    np.testing.assert_array_equal(CL.skyhook(qd, carrier, gain, on_off=True),
-                                  [MAX[0], MAX[1], OFF[2], MAX[3]])
+    np.testing.assert_array_equal(
+        CL.skyhook(qd, carrier, gain, on_off=True), [MAX[0], MAX[1], OFF[2], MAX[3]]
+    )
     # a large ratio saturates at c_max
     assert CL.skyhook([1e-6] * 4, [1.0] * 4, [1.0] * 4)[0] == MAX[0]
 
@@ -109,8 +115,9 @@ def test_balance_and_lyapunov_hand_cases() -> None:
     q = np.array([1.0, 1.0, 1.0, -1.0])
     qd = np.array([-2.0, -0.5, 0.5, 0.5])
     # -2·(1-2) = 2 > 0: on | -0.5·0.5 < 0: off | 0.5·1.5 > 0: on | 0.5·(-0.5) < 0: off
-    np.testing.assert_array_equal(CL.lyapunov(q, qd, zeta=0.5, stiffness=k, inertia=m),
-                                  [MAX[0], OFF[1], MAX[2], OFF[3]])
+    np.testing.assert_array_equal(
+        CL.lyapunov(q, qd, zeta=0.5, stiffness=k, inertia=m), [MAX[0], OFF[1], MAX[2], OFF[3]]
+    )
     # P solves AᵀP + PA = -Q for A = [[0, 1], [-ω², -2ζω]], Q = diag(ω², 1)
     zeta = 0.7
     p12, p22 = CL.lyapunov_weights(zeta)
@@ -135,8 +142,7 @@ def test_carrier_rates_follow_the_joint_axes() -> None:
     np.testing.assert_allclose(CL.carrier_rates(np.zeros(4), np.zeros(4), None), np.zeros(4))
     # Gyro-X at 90°: the Gyro-Y axis is the base's Z axis, the Gyro-Z axis its -Y axis
     q = np.array([math.pi / 2, 0.0, 0.0, 0.0])
-    np.testing.assert_allclose(CL.carrier_rates(q, np.zeros(4), w), [0.1, 0.3, -0.2, 0],
-                               atol=1e-15)
+    np.testing.assert_allclose(CL.carrier_rates(q, np.zeros(4), w), [0.1, 0.3, -0.2, 0], atol=1e-15)
     # Gyro-Y at 90°: the Gyro-Z axis is the base's X axis, and Gyro-X turns about it too
     q = np.array([0.0, math.pi / 2, 0.0, 0.0])
     qd = np.array([0.7, 0.0, 0.0, 0.0])
@@ -220,8 +226,9 @@ def _seq(**kw: object) -> CaptureSequence:
     return CaptureSequence(SequenceParameters(**kw), wall=0.0)
 
 
-def _run(seq: CaptureSequence, t0: float, t1: float, rate: float,
-         law: np.ndarray | None = None) -> list:
+def _run(
+    seq: CaptureSequence, t0: float, t1: float, rate: float, law: np.ndarray | None = None
+) -> list:
     """Steps every 10 ms over [t0, t1) with every joint rate equal to ``rate``."""
     law = np.ones(4) if law is None else law
     out = []
@@ -270,8 +277,14 @@ def test_capture_sequence_transitions() -> None:
     seq.step(3.51, [0.0] * 4, law)
     assert seq.phase is Phase.STANDBY
     phases = [b for _, b, _ in seq.transitions]
-    assert phases == [Phase.BUFFERING, Phase.STABILISING, Phase.LOCKING, Phase.CAPTURED,
-                      Phase.RELEASED, Phase.STANDBY]
+    assert phases == [
+        Phase.BUFFERING,
+        Phase.STABILISING,
+        Phase.LOCKING,
+        Phase.CAPTURED,
+        Phase.RELEASED,
+        Phase.STANDBY,
+    ]
 
 
 def test_capture_sequence_options_feedback_and_slip() -> None:

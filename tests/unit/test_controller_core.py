@@ -74,8 +74,13 @@ def test_phases_commands_and_rate_estimate_on_a_known_motion() -> None:
             errors.append(np.abs(qd_est - motion(t - core.rate_delay)[1]) / (AMP * OMEGA))
         if cmd.phase is Phase.CAPTURED:
             break
-    assert seen == [Phase.STANDBY, Phase.BUFFERING, Phase.STABILISING, Phase.LOCKING,
-                    Phase.CAPTURED]
+    assert seen == [
+        Phase.STANDBY,
+        Phase.BUFFERING,
+        Phase.STABILISING,
+        Phase.LOCKING,
+        Phase.CAPTURED,
+    ]
     assert core.sequence.transitions[-1][2] == "locks engaged (feedback)"
     assert float(np.max(errors)) < 0.05
 

@@ -70,8 +70,7 @@ def _held(torque_z: float) -> DeviceSimulator:
     dev = DeviceSimulator(sim)
     dev.command(lock=[False, False, True, False], t=0.0)
     dev.advance(0.1)  # full capacity after the engage time; joint at rest → stuck
-    sim.load = LoadSchedule.pulse(force=[0, 0, 0], torque=[0, 0, torque_z], duration=1.0,
-                                  start=0.1)
+    sim.load = LoadSchedule.pulse(force=[0, 0, 0], torque=[0, 0, torque_z], duration=1.0, start=0.1)
     dev.advance(0.6)
     return dev
 

@@ -24,8 +24,14 @@ def test_table8_in_si():
 
 @pytest.mark.parametrize(
     ("x", "expected"),
-    [(-1.0, 2.0), (0.0, 2.0), (0.25, 2.0 + 3.0 * 0.25**2 * (3 - 0.5)), (0.5, 3.5), (1.0, 5.0),
-     (7.0, 5.0)],
+    [
+        (-1.0, 2.0),
+        (0.0, 2.0),
+        (0.25, 2.0 + 3.0 * 0.25**2 * (3 - 0.5)),
+        (0.5, 3.5),
+        (1.0, 5.0),
+        (7.0, 5.0),
+    ],
 )
 def test_step_is_the_adams_cubic(x, expected):
     assert step(x, 0.0, 2.0, 1.0, 5.0) == pytest.approx(expected)
@@ -91,10 +97,16 @@ def test_energy_balance(runs, mode):
 
 
 def test_bounce_without_damping_or_friction_conserves_energy():
-    elastic = DockingScenario(contact=ContactParameters(max_damping=0.0, mu_static=0.0,
-                                                       mu_dynamic=0.0))
-    run = simulate_docking("damping1", 1.0, scenario=elastic, damping=np.zeros(4),
-                           options=IntegratorOptions(rtol=1e-10, atol=1e-12))
+    elastic = DockingScenario(
+        contact=ContactParameters(max_damping=0.0, mu_static=0.0, mu_dynamic=0.0)
+    )
+    run = simulate_docking(
+        "damping1",
+        1.0,
+        scenario=elastic,
+        damping=np.zeros(4),
+        options=IntegratorOptions(rtol=1e-10, atol=1e-12),
+    )
     assert np.linalg.norm(run.force, axis=1).max() > 100.0
     energy = run.energy()
     assert np.abs(energy - energy[0]).max() / energy[0] < 1e-6
@@ -116,10 +128,15 @@ def test_mechanism_lengthens_the_contact_by_an_order_of_magnitude(runs):
 
 def test_contact_metrics_converge_with_the_step():
     coarse = simulate_docking("damping2", 1.0, h_max=1e-3, fine_dt=1e-4).summary()
-    fine = simulate_docking("damping2", 1.0, h_max=2.5e-4, fine_dt=5e-5, refine_dt=5e-7,
-                            options=IntegratorOptions(rtol=1e-10, atol=1e-12)).summary()
-    assert coarse["peak_contact_force_n"] == pytest.approx(fine["peak_contact_force_n"],
-                                                           rel=1e-3)
+    fine = simulate_docking(
+        "damping2",
+        1.0,
+        h_max=2.5e-4,
+        fine_dt=5e-5,
+        refine_dt=5e-7,
+        options=IntegratorOptions(rtol=1e-10, atol=1e-12),
+    ).summary()
+    assert coarse["peak_contact_force_n"] == pytest.approx(fine["peak_contact_force_n"], rel=1e-3)
     assert coarse["contact_episodes"] == fine["contact_episodes"]
     assert coarse["contact_duration_s"] == pytest.approx(fine["contact_duration_s"], abs=1e-5)
     assert coarse["peak_x10"] == pytest.approx(fine["peak_x10"], rel=1e-4)

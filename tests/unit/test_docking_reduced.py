@@ -54,8 +54,15 @@ DAMPING_2 = joint_coefficients_si([17.5, 17.5, 17.5], 0.01)
 # state), d_k and r_k along the common +Z axis [m]. Segment 1's frame is at the base
 # origin, segments 2..4 start at the gyro point (d_1), segment 5 at the slide (d_4).
 MASS = np.array([200.0, 1.9, 1.7, 1.7, 8.0])
-INERTIA = np.array([[55.0, 55.0, 50.0], [0.03, 0.005, 0.03], [0.015, 0.01, 0.005],
-                    [0.02, 0.02, 0.004], [0.5, 0.5, 0.25]])
+INERTIA = np.array(
+    [
+        [55.0, 55.0, 50.0],
+        [0.03, 0.005, 0.03],
+        [0.015, 0.01, 0.005],
+        [0.02, 0.02, 0.004],
+        [0.5, 0.5, 0.25],
+    ]
+)
 GYRO, SLIDE, TIP = 6.71, 6.71 + 0.21, 6.71 + 0.21 + 0.22
 CENTROID_Z = np.array([1.51, GYRO, GYRO, GYRO + 0.21, SLIDE + 0.13])
 
@@ -82,8 +89,9 @@ def locked_chaser_mobility() -> np.ndarray:
     total = MASS.sum()
     zc = (MASS @ CENTROID_Z) / total
     arm2 = (CENTROID_Z - zc) ** 2
-    i_chaser = np.diag([INERTIA[:, 0].sum() + MASS @ arm2, INERTIA[:, 1].sum() + MASS @ arm2,
-                        INERTIA[:, 2].sum()])
+    i_chaser = np.diag(
+        [INERTIA[:, 0].sum() + MASS @ arm2, INERTIA[:, 1].sum() + MASS @ arm2, INERTIA[:, 2].sum()]
+    )
     r_chaser = np.array([OFFSET, OFFSET, TIP - zc])  # contact point from the chaser centroid
     s = _skew(r_chaser)
     return np.eye(3) / total - s @ np.linalg.inv(i_chaser) @ s
@@ -120,8 +128,12 @@ def _peak(value: Callable[[float], float], end: float) -> float:
     """Largest value(t) on [0, end]: a grid, then a bounded search around its best point."""
     grid = np.linspace(0.0, end, 801)
     i = int(np.argmax([value(t) for t in grid]))
-    best = minimize_scalar(lambda t: -value(t), bounds=(grid[max(i - 1, 0)], grid[i + 1]),
-                           method="bounded", options={"xatol": 1e-13})
+    best = minimize_scalar(
+        lambda t: -value(t),
+        bounds=(grid[max(i - 1, 0)], grid[i + 1]),
+        method="bounded",
+        options={"xatol": 1e-13},
+    )
     return -float(best.fun)
 
 
@@ -147,12 +159,23 @@ def reference(chaser: np.ndarray, friction: bool) -> dict[str, float]:
         return np.concatenate([[y[3]], w @ forces(y)[2]])
 
     def released(_t: float, y: np.ndarray) -> float:  # the normal force reaches zero
-        return K * max(PROBE - y[0], 0.0) ** E - adams_step(y[0], PROBE - DMAX, CMAX, PROBE,
-                                                             0.0) * y[3]
+        return (
+            K * max(PROBE - y[0], 0.0) ** E
+            - adams_step(y[0], PROBE - DMAX, CMAX, PROBE, 0.0) * y[3]
+        )
 
     released.terminal, released.direction = True, -1
-    sol = solve_ivp(rhs, (0.0, 5e-3), np.concatenate([[PROBE], u0]), method="DOP853",
-                    rtol=1e-12, atol=1e-15, max_step=2e-6, events=released, dense_output=True)
+    sol = solve_ivp(
+        rhs,
+        (0.0, 5e-3),
+        np.concatenate([[PROBE], u0]),
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-15,
+        max_step=2e-6,
+        events=released,
+        dense_output=True,
+    )
     assert sol.status == 1 and sol.t_events[0].size == 1
     end = float(sol.t_events[0][0])
 
@@ -160,8 +183,11 @@ def reference(chaser: np.ndarray, friction: bool) -> dict[str, float]:
         fn, mu, _ = forces(sol.sol(t))
         return fn * math.sqrt(1 + mu * mu)
 
-    return {"normal": _peak(lambda t: forces(sol.sol(t))[0], end), "total": _peak(total, end),
-            "duration": end}
+    return {
+        "normal": _peak(lambda t: forces(sol.sol(t))[0], end),
+        "total": _peak(total, end),
+        "duration": end,
+    }
 
 
 FRICTIONLESS = DockingScenario(contact=ContactParameters(mu_static=0.0, mu_dynamic=0.0))
@@ -172,8 +198,13 @@ def _ours(scenario: DockingScenario, mode: str = "rigid") -> dict[str, float]:
     resolved far below 1e-4)."""
     run = simulate_docking(mode, T_CONTACT + 0.01, scenario=scenario, refine_dt=1e-8)
     start, end, total, _, normal = run.refined[0]
-    return {"first": start, "duration": end - start, "total": total, "normal": normal,
-            "episodes": len(run.refined)}
+    return {
+        "first": start,
+        "duration": end - start,
+        "total": total,
+        "normal": normal,
+        "episodes": len(run.refined),
+    }
 
 
 def test_effective_mass_of_the_locked_chaser():
@@ -228,8 +259,8 @@ def mujoco_reference(damping: np.ndarray) -> dict[str, float]:
 
     def contact(y: np.ndarray) -> tuple[float, float, float, np.ndarray, np.ndarray]:
         """(x, ẋ, normal force, force on the target, contact point); sets data's state."""
-        data.qpos[:], data.qvel[:] = y[:nq], y[nq:nq + nv]
-        centre, v, w = y[nq + nv:nq + nv + 3], y[nq + nv + 3:nq + nv + 6], y[nq + nv + 6:]
+        data.qpos[:], data.qvel[:] = y[:nq], y[nq : nq + nv]
+        centre, v, w = y[nq + nv : nq + nv + 3], y[nq + nv + 3 : nq + nv + 6], y[nq + nv + 6 :]
         mujoco.mj_kinematics(model, data)
         mujoco.mj_comPos(model, data)
         n = data.site_xmat[tip].reshape(3, 3)[:, 2]
@@ -250,13 +281,20 @@ def mujoco_reference(damping: np.ndarray) -> dict[str, float]:
         data.xfrc_applied[seg5, 3:] = np.cross(point - data.xipos[seg5], -f)
         mujoco.mj_forward(model, data)
         qdot = np.empty(nq)
-        qdot[:3] = y[nq:nq + 3]
-        mujoco.mju_derivQuat(qdot[3:7], y[3:7], y[nq + 3:nq + 6])  # body-frame ω
-        qdot[7:] = y[nq + 6:nq + nv]
-        centre = y[nq + nv:nq + nv + 3]
+        qdot[:3] = y[nq : nq + 3]
+        mujoco.mju_derivQuat(qdot[3:7], y[3:7], y[nq + 3 : nq + 6])  # body-frame ω
+        qdot[7:] = y[nq + 6 : nq + nv]
+        centre = y[nq + nv : nq + nv + 3]
         torque = np.cross(point - centre, f)
-        return np.concatenate([qdot, data.qacc, y[nq + nv + 3:nq + nv + 6], f / TARGET_MASS,
-                               torque / TARGET_INERTIA])
+        return np.concatenate(
+            [
+                qdot,
+                data.qacc,
+                y[nq + nv + 3 : nq + nv + 6],
+                f / TARGET_MASS,
+                torque / TARGET_INERTIA,
+            ]
+        )
 
     def released(_t: float, y: np.ndarray) -> float:
         x, xdot, _, _, _ = contact(y)
@@ -264,20 +302,33 @@ def mujoco_reference(damping: np.ndarray) -> dict[str, float]:
 
     released.terminal, released.direction = True, -1
     y0 = np.concatenate([data.qpos, data.qvel, centre0, np.full(3, -SPEED), np.full(3, SPIN)])
-    sol = solve_ivp(rhs, (0.0, 5e-3), y0, method="DOP853", rtol=1e-12, atol=1e-15,
-                    max_step=1e-5, events=released, dense_output=True)
+    sol = solve_ivp(
+        rhs,
+        (0.0, 5e-3),
+        y0,
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-15,
+        max_step=1e-5,
+        events=released,
+        dense_output=True,
+    )
     assert sol.status == 1 and sol.t_events[0].size == 1
     end = float(sol.t_events[0][0])
 
     def total(t: float) -> float:
         return float(np.linalg.norm(contact(sol.sol(t))[3]))
 
-    return {"normal": _peak(lambda t: contact(sol.sol(t))[2], end), "total": _peak(total, end),
-            "duration": end}
+    return {
+        "normal": _peak(lambda t: contact(sol.sol(t))[2], end),
+        "total": _peak(total, end),
+        "duration": end,
+    }
 
 
-@pytest.mark.parametrize(("mode", "damping"), [("damping1", DAMPING_TABLE3),
-                                               ("damping2", DAMPING_2)])
+@pytest.mark.parametrize(
+    ("mode", "damping"), [("damping1", DAMPING_TABLE3), ("damping2", DAMPING_2)]
+)
 def test_first_contact_with_free_joints_against_mujoco(mode, damping):
     """The README's damping rows: the free joints make the chaser lighter at the tip
     (normal effective mass about 1.59 kg), the first peak lower than rigid."""

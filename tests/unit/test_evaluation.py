@@ -17,8 +17,13 @@ from dock_tools import evaluation as ev
 
 
 def _rotz(angle: float) -> np.ndarray:
-    return np.array([[math.cos(angle), -math.sin(angle), 0.0],
-                     [math.sin(angle), math.cos(angle), 0.0], [0.0, 0.0, 1.0]])
+    return np.array(
+        [
+            [math.cos(angle), -math.sin(angle), 0.0],
+            [math.sin(angle), math.cos(angle), 0.0],
+            [0.0, 0.0, 1.0],
+        ]
+    )
 
 
 def test_quat_rotate_matches_rotation_matrix() -> None:
@@ -27,8 +32,9 @@ def test_quat_rotate_matches_rotation_matrix() -> None:
     v = np.array([[1.0, 2.0, 3.0], [0.0, -1.0, 0.5]])
     np.testing.assert_allclose(ev.quat_rotate(quat, v), v @ _rotz(a).T, atol=1e-12)
     # a norm is frame independent
-    np.testing.assert_allclose(np.linalg.norm(ev.quat_rotate(quat, v), axis=1),
-                               np.linalg.norm(v, axis=1))
+    np.testing.assert_allclose(
+        np.linalg.norm(ev.quat_rotate(quat, v), axis=1), np.linalg.norm(v, axis=1)
+    )
 
 
 def test_match_stamps_pairs_equal_stamps_only() -> None:
@@ -113,8 +119,9 @@ def test_mechanism_state_layout_and_rigid_rate_of_a_rigid_spin() -> None:
     n = 3
     quat = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
     w = np.tile([0.0, 0.0, 0.1], (n, 1))
-    s = ev.mechanism_states(quat, np.zeros((n, 3)), np.zeros((n, 3)), w,
-                            np.zeros((n, 4)), np.zeros((n, 4)))
+    s = ev.mechanism_states(
+        quat, np.zeros((n, 3)), np.zeros((n, 3)), w, np.zeros((n, 4)), np.zeros((n, 4))
+    )
     assert s.shape == (n, 23)
     np.testing.assert_allclose(s[:, 13], 0.1)
     from dock_sim.metrics import rigid_body_rate
@@ -123,13 +130,26 @@ def test_mechanism_state_layout_and_rigid_rate_of_a_rigid_spin() -> None:
 
 
 def test_markdown_table_marks_amplitudes() -> None:
-    r = {"peaks": [60 * DEG, 10 * DEG, 10 * DEG, 0.030], "above_control_amplitude":
-         [True, False, False, True], "above_limited_amplitude": [False, False, False, True],
-         "capture_offsets": None, "base_peak_rate": 0.05, "base_peak_dv": 0.08,
-         "locked": False, "settling_s": [1.0, None, 2.0, 3.0], "capture_s": None,
-         "simulated_s": 10.0, "base_relative_settling_s": None, "energy_damper_j": 1.0,
-         "energy_lock_j": 0.0, "first_lock_s": None, "jolt_ratio": None,
-         "data_coverage": 1.0, "largest_gap_s": 0.0, "failsafe_after_collision": 0}
+    r = {
+        "peaks": [60 * DEG, 10 * DEG, 10 * DEG, 0.030],
+        "above_control_amplitude": [True, False, False, True],
+        "above_limited_amplitude": [False, False, False, True],
+        "capture_offsets": None,
+        "base_peak_rate": 0.05,
+        "base_peak_dv": 0.08,
+        "locked": False,
+        "settling_s": [1.0, None, 2.0, 3.0],
+        "capture_s": None,
+        "simulated_s": 10.0,
+        "base_relative_settling_s": None,
+        "energy_damper_j": 1.0,
+        "energy_lock_j": 0.0,
+        "first_lock_s": None,
+        "jolt_ratio": None,
+        "data_coverage": 1.0,
+        "largest_gap_s": 0.0,
+        "failsafe_after_collision": 0,
+    }
     text = ev.markdown_table({"m": r})
     assert "60.0!/10.0/10.0/30.0!!" in text and "> 10.0" in text and "1.0/>10/2.0/3.0" in text
 
@@ -139,9 +159,23 @@ def test_end_to_end_damping1_vs_skyhook(tmp_path: Path) -> None:
     joints move less than Damping 1's."""
     out = tmp_path / "eval"
     proc = subprocess.run(
-        [sys.executable, "-m", "dock_tools.cli", "evaluate", "--modes", "passive_damping1",
-         "skyhook", "--duration", "4", "--output", str(out)],
-        capture_output=True, text=True, timeout=150)
+        [
+            sys.executable,
+            "-m",
+            "dock_tools.cli",
+            "evaluate",
+            "--modes",
+            "passive_damping1",
+            "skyhook",
+            "--duration",
+            "4",
+            "--output",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=150,
+    )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     doc = json.loads((out / "evaluation.json").read_text())
     runs = doc["runs"]
@@ -156,8 +190,12 @@ def test_end_to_end_damping1_vs_skyhook(tmp_path: Path) -> None:
     from dock_sim.units import JOINT_NAMES, displacement_to_paper
 
     bag = out / "bags" / "skyhook"
-    rep = subprocess.run([sys.executable, "-m", "dock_tools.cli", "report", str(bag)],
-                         capture_output=True, text=True, timeout=120)
+    rep = subprocess.run(
+        [sys.executable, "-m", "dock_tools.cli", "report", str(bag)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert rep.returncode == 0, rep.stdout + rep.stderr
     summary = json.loads((bag / "report" / "summary.json").read_text())
     assert summary["time_origin_abs_s"] == pytest.approx(runs["skyhook"]["collision_time_s"])

@@ -41,7 +41,8 @@ def test_eq21_against_hand_computed_values() -> None:
     peaks = np.array([25.0, 40.0, 70.0, 34.0]) * SI
     assert fitness_from_peaks(peaks) == pytest.approx((2 + 0.5 + 1 + 0.5) / 4)
     assert fitness_from_peaks(peaks, [0.1, 0.2, 0.3, 0.4]) == pytest.approx(
-        0.1 * 2 + 0.2 * 0.5 + 0.3 * 1 + 0.4 * 0.5)
+        0.1 * 2 + 0.2 * 0.5 + 0.3 * 1 + 0.4 * 0.5
+    )
     # peaks at the control amplitudes: F_g = 1 exactly (the criterion's edge)
     assert fitness_from_peaks(CONTROL_DEG_MM * SI) == pytest.approx(1.0)
     # peaks at the limited amplitudes: the best F_g any feasible particle can reach
@@ -53,8 +54,9 @@ def test_eq21_against_hand_computed_values() -> None:
     out = fitness_from_peaks(batch)
     assert out.shape == (3,) and out[2] == math.inf
     # a zero weight ignores that joint, even if it did not move
-    assert fitness_from_peaks([0.0, 40 * DEG, 70 * DEG, 34 * MM], [0, 0.5, 0.25, 0.25]) == \
-        pytest.approx(0.5 * 0.5 + 0.25 * 1 + 0.25 * 0.5)
+    assert fitness_from_peaks(
+        [0.0, 40 * DEG, 70 * DEG, 34 * MM], [0, 0.5, 0.25, 0.25]
+    ) == pytest.approx(0.5 * 0.5 + 0.25 * 1 + 0.25 * 0.5)
 
 
 def test_feasibility_against_the_limited_amplitudes() -> None:
@@ -73,8 +75,12 @@ def test_feasibility_against_the_limited_amplitudes() -> None:
 
 def test_weights_must_be_four_non_negative_values_summing_to_one() -> None:
     np.testing.assert_array_equal(check_weights([0.25] * 4), [0.25] * 4)
-    for bad in ([0.5, 0.5, 0.5, 0.5], [0.5, 0.5, 0.0], [1.5, -0.5, 0.0, 0.0],
-                [np.nan, 0.5, 0.25, 0.25]):
+    for bad in (
+        [0.5, 0.5, 0.5, 0.5],
+        [0.5, 0.5, 0.0],
+        [1.5, -0.5, 0.0, 0.0],
+        [np.nan, 0.5, 0.25, 0.25],
+    ):
         with pytest.raises(ValueError, match="weights"):
             check_weights(bad)
 
@@ -100,31 +106,36 @@ def test_request_fields_take_the_papers_defaults() -> None:
     assert every.stop_below is None and every.seed == 7 and every.swarm_size == 5
 
 
-@pytest.mark.parametrize("fields, name", [
-    ({"horizon": math.nan}, "horizon"),
-    ({"horizon": -1.0}, "horizon"),
-    ({"horizon": 1e6}, "horizon"),
-    ({"pulse": math.inf}, "pulse"),
-    ({"swarm_size": 100_000}, "swarm_size"),
-    ({"max_iterations": 10**7}, "max_iterations"),
-    ({"lower_bound": [1.0, 1.0, 1.0]}, "lower_bound"),
-    ({"upper_bound": [1.0, 1.0, 1.0, 1.0, 1.0]}, "upper_bound"),
-    ({"lower_bound": [0.0, 1.0, 1.0, 100.0]}, "lower_bound"),
-    ({"upper_bound": [-1.0, 20.0, 10.0, 2000.0]}, "upper_bound"),
-    ({"lower_bound": [9.0, 3.0, 0.6, 200.0], "upper_bound": [6.0, 23.0, 11.0, 2000.0]},
-     "lower_bound"),
-    ({"lower_bound": [math.nan, 3.0, 0.6, 200.0]}, "lower_bound"),
-    ({"weights": [0.3, 0.3, 0.3, 0.3]}, "weights"),
-    ({"weights": [1.0]}, "weights"),
-    ({"damping": [0.1, 0.1]}, "damping"),
-    ({"damping": [-0.1, 0.1, 0.1, 0.1]}, "damping"),
-    ({"force": [1.0, 2.0]}, "force"),
-    ({"torque": [math.nan, 0.0, 0.0]}, "torque"),
-    ({"c1": math.nan}, "c1"),
-    ({"c1": -2.0}, "c1"),
-    ({"inertia_max": 1.2}, "inertia_max"),
-    ({"inertia_min": 0.95}, "inertia_min"),
-])
+@pytest.mark.parametrize(
+    "fields, name",
+    [
+        ({"horizon": math.nan}, "horizon"),
+        ({"horizon": -1.0}, "horizon"),
+        ({"horizon": 1e6}, "horizon"),
+        ({"pulse": math.inf}, "pulse"),
+        ({"swarm_size": 100_000}, "swarm_size"),
+        ({"max_iterations": 10**7}, "max_iterations"),
+        ({"lower_bound": [1.0, 1.0, 1.0]}, "lower_bound"),
+        ({"upper_bound": [1.0, 1.0, 1.0, 1.0, 1.0]}, "upper_bound"),
+        ({"lower_bound": [0.0, 1.0, 1.0, 100.0]}, "lower_bound"),
+        ({"upper_bound": [-1.0, 20.0, 10.0, 2000.0]}, "upper_bound"),
+        (
+            {"lower_bound": [9.0, 3.0, 0.6, 200.0], "upper_bound": [6.0, 23.0, 11.0, 2000.0]},
+            "lower_bound",
+        ),
+        ({"lower_bound": [math.nan, 3.0, 0.6, 200.0]}, "lower_bound"),
+        ({"weights": [0.3, 0.3, 0.3, 0.3]}, "weights"),
+        ({"weights": [1.0]}, "weights"),
+        ({"damping": [0.1, 0.1]}, "damping"),
+        ({"damping": [-0.1, 0.1, 0.1, 0.1]}, "damping"),
+        ({"force": [1.0, 2.0]}, "force"),
+        ({"torque": [math.nan, 0.0, 0.0]}, "torque"),
+        ({"c1": math.nan}, "c1"),
+        ({"c1": -2.0}, "c1"),
+        ({"inertia_max": 1.2}, "inertia_max"),
+        ({"inertia_min": 0.95}, "inertia_min"),
+    ],
+)
 def test_bad_request_fields_are_refused_naming_the_field(fields: dict, name: str) -> None:
     with pytest.raises(ValueError, match=f"^{name}"):
         problem_from_fields(**fields)
@@ -139,12 +150,14 @@ def test_eq23_violation_can_be_downgraded_to_a_warning() -> None:
 
 SHORT = CollisionCase(horizon=4.0)
 # soft (exceeds the limits early), Table 6 and stiff stiffness sets
-K_SET = np.stack([
-    stiffness_from_paper([6.0, 55.0, 11.0, 0.25]),
-    P.STIFFNESS_TABLE6,
-    P.STIFFNESS_MIN_FITNESS,
-    stiffness_from_paper([90.0, 380.0, 190.0, 1.9]),
-])
+K_SET = np.stack(
+    [
+        stiffness_from_paper([6.0, 55.0, 11.0, 0.25]),
+        P.STIFFNESS_TABLE6,
+        P.STIFFNESS_MIN_FITNESS,
+        stiffness_from_paper([90.0, 380.0, 190.0, 1.9]),
+    ]
+)
 
 
 def test_staged_batch_evaluation_matches_a_single_stage_and_the_accurate_path() -> None:
@@ -160,8 +173,14 @@ def test_staged_batch_evaluation_matches_a_single_stage_and_the_accurate_path() 
     ok = a.feasible
     np.testing.assert_allclose(a.peaks[ok], b.peaks[ok], rtol=1e-4)
     for i in np.flatnonzero(ok):
-        ref = simulate(K_SET[i], SHORT.damping, SHORT.load(), duration=SHORT.horizon,
-                       sample=SHORT.horizon, options=ACCURATE)
+        ref = simulate(
+            K_SET[i],
+            SHORT.damping,
+            SHORT.load(),
+            duration=SHORT.horizon,
+            sample=SHORT.horizon,
+            options=ACCURATE,
+        )
         np.testing.assert_allclose(a.peaks[i], ref.peaks, rtol=1e-3)
         assert a.fitness[i] == pytest.approx(fitness_from_peaks(ref.peaks), rel=1e-3)
     # one particle alone and the same particle in a batch give the same numbers
@@ -185,8 +204,9 @@ def test_lockstep_study_equals_single_runs_and_passes_the_accurate_recheck() -> 
     assert [r.seed for r in study.runs] == [11, 12, 13]
     assert study.simulations == 3 * 5 * 3
     for run in study.runs:
-        alone = optimize_stiffness(problem, PSOSettings(swarm_size=5, max_iterations=3,
-                                                        stop_below=None, seed=run.seed))
+        alone = optimize_stiffness(
+            problem, PSOSettings(swarm_size=5, max_iterations=3, stop_below=None, seed=run.seed)
+        )
         np.testing.assert_array_equal(run.result.stiffness, alone.stiffness)
         np.testing.assert_array_equal(run.result.peaks, alone.peaks)
         assert run.result.fitness == alone.fitness

@@ -47,8 +47,15 @@ def test_section51_trajectories_agree_over_50s(name):
 def test_unidirectional_pulses_agree(axis):
     load = LoadSchedule.unidirectional(axis)
     w = load.w0[0]
-    ref = mujoco_dock.simulate(P.STIFFNESS_TABLE6, P.DAMPING_TABLE3, force=w[:3], torque=w[3:],
-                               duration=10.0, timestep=1e-3, sample=0.01)
+    ref = mujoco_dock.simulate(
+        P.STIFFNESS_TABLE6,
+        P.DAMPING_TABLE3,
+        force=w[:3],
+        torque=w[3:],
+        duration=10.0,
+        timestep=1e-3,
+        sample=0.01,
+    )
     ours = simulate(P.STIFFNESS_TABLE6, P.DAMPING_TABLE3, load, 10.0, sample=0.01)
     n = min(len(ref["t"]), len(ours.t))
     assert np.abs(ours.x[:n] - ref["x"][:n]).max() < TOL_ANGLE

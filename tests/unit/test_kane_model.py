@@ -149,8 +149,9 @@ def test_attitude_conventions():
     for _ in range(20):
         a = rng.uniform(-1.2, 1.2, 3)
         q = euler_xyz_to_quat(*a)
-        np.testing.assert_allclose(quat_to_matrix(q), rot_x(a[0]) @ rot_y(a[1]) @ rot_z(a[2]),
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            quat_to_matrix(q), rot_x(a[0]) @ rot_y(a[1]) @ rot_z(a[2]), atol=1e-12
+        )
         back, flag = euler_xyz(q[None], unwrap=False)
         np.testing.assert_allclose(back[0], a, atol=1e-12)
         assert not flag[0]

@@ -47,12 +47,15 @@ def test_papers_springs_and_dampers_are_far_from_the_limit() -> None:
     assert check_joints("stiffness", P.STIFFNESS_TABLE6, damping=P.DAMPING_TABLE3) is None
 
 
-@pytest.mark.parametrize("values, word", [
-    ([1e300, 1.0, 1.0, 1.0], "time scale"),
-    ([1.0, math.nan, 1.0, 1.0], "finite"),
-    ([1.0, -1.0, 1.0, 1.0], ">= 0"),
-    ([1.0, 1.0, 1.0], "4 values"),
-])
+@pytest.mark.parametrize(
+    "values, word",
+    [
+        ([1e300, 1.0, 1.0, 1.0], "time scale"),
+        ([1.0, math.nan, 1.0, 1.0], "finite"),
+        ([1.0, -1.0, 1.0, 1.0], ">= 0"),
+        ([1.0, 1.0, 1.0], "4 values"),
+    ],
+)
 def test_joint_values_refused_with_the_field(values: list[float], word: str) -> None:
     problem = check_joints("stiffness", values, damping=P.DAMPING_TABLE3)
     assert problem is not None and problem.startswith("stiffness:") and word in problem
@@ -65,14 +68,17 @@ def test_load_limits() -> None:
     assert "duration" in check_load((1, 0, 0), (0, 0, 0), 1e-17)
 
 
-@pytest.mark.parametrize("fields, word", [
-    ({"scenario": "pulse_6d", "duration": 1e-17}, "duration"),
-    ({"scenario": "pulse_6d", "duration": 1e-300}, "duration"),
-    ({"scenario": "pulse_6d", "magnitude": 1e300}, "magnitude"),
-    ({"scenario": "unidirectional", "axis": "fx", "magnitude": 1e300}, "magnitude"),
-    ({"scenario": "custom", "force": (-1e12, 0.0, 0.0)}, "force"),
-    ({"scenario": "custom", "torque": (0.0, 0.0, 1e300)}, "torque"),
-])
+@pytest.mark.parametrize(
+    "fields, word",
+    [
+        ({"scenario": "pulse_6d", "duration": 1e-17}, "duration"),
+        ({"scenario": "pulse_6d", "duration": 1e-300}, "duration"),
+        ({"scenario": "pulse_6d", "magnitude": 1e300}, "magnitude"),
+        ({"scenario": "unidirectional", "axis": "fx", "magnitude": 1e300}, "magnitude"),
+        ({"scenario": "custom", "force": (-1e12, 0.0, 0.0)}, "force"),
+        ({"scenario": "custom", "torque": (0.0, 0.0, 1e300)}, "torque"),
+    ],
+)
 def test_absurd_scenarios_are_refused(fields: dict, word: str) -> None:
     with pytest.raises(ScenarioError, match=f"^{word}:"):
         scenario_spec(**fields)
@@ -87,15 +93,18 @@ def test_sim_node_refuses_stiffness_1e300() -> None:
     assert PARAMETERS.validate({"stiffness": [2.0, 10.0, 5.0, 900.0]}, current) is None
 
 
-@pytest.mark.parametrize("fields, word", [
-    ({"c1": 1e300}, "c1"),
-    ({"inertia_max": 1e300}, "inertia_max"),
-    ({"damping": [1e12] * 4}, "damping"),
-    ({"upper_bound": [1e300, 20.0, 10.0, 2000.0]}, "upper_bound"),
-    ({"force": [1e300, 0.0, 0.0]}, "force"),
-    ({"pulse": 1e-17}, "pulse"),
-    ({"swarm_size": 1000, "max_iterations": 10000, "horizon": 600.0}, "swarm_size"),
-])
+@pytest.mark.parametrize(
+    "fields, word",
+    [
+        ({"c1": 1e300}, "c1"),
+        ({"inertia_max": 1e300}, "inertia_max"),
+        ({"damping": [1e12] * 4}, "damping"),
+        ({"upper_bound": [1e300, 20.0, 10.0, 2000.0]}, "upper_bound"),
+        ({"force": [1e300, 0.0, 0.0]}, "force"),
+        ({"pulse": 1e-17}, "pulse"),
+        ({"swarm_size": 1000, "max_iterations": 10000, "horizon": 600.0}, "swarm_size"),
+    ],
+)
 def test_optimizer_requests_refused_with_the_field(fields: dict, word: str) -> None:
     with pytest.raises(ValueError, match=f"^{word}"):
         problem_from_fields(**fields)
@@ -103,8 +112,7 @@ def test_optimizer_requests_refused_with_the_field(fields: dict, word: str) -> N
 
 def test_papers_default_request_is_accepted() -> None:
     problem_from_fields()
-    problem_from_fields(swarm_size=30, max_iterations=100, horizon=50.0,
-                        run_all_iterations=True)
+    problem_from_fields(swarm_size=30, max_iterations=100, horizon=50.0, run_all_iterations=True)
 
 
 def test_chunked_evaluation_equals_the_batch_and_stops_on_cancel() -> None:

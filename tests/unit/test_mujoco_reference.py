@@ -196,9 +196,7 @@ def test_euler_branch_is_continuous_through_the_singularity() -> None:
 
 def test_velocities_match_paper_eq5_and_finite_differences() -> None:
     """y1..y3 are inertial: eq. (5) maps them to the Euler rates seen in the samples."""
-    out = simulate(
-        STIFFNESS_MIN_FITNESS, DAMPING_TABLE3, duration=2.0, timestep=1e-3, sample=1e-3
-    )
+    out = simulate(STIFFNESS_MIN_FITNESS, DAMPING_TABLE3, duration=2.0, timestep=1e-3, sample=1e-3)
     x, y, t = out["x"], out["y"], out["t"]
     h = t[1] - t[0]
     i = slice(100, -100)
@@ -254,9 +252,7 @@ def test_momentum_and_energy_agree_with_per_body_sums() -> None:
 def _angular_impulse(force: np.ndarray, torque: np.ndarray) -> np.ndarray:
     """∫ (r_tip × F + M) dt over the pulse, from a fine tip trajectory (Simpson's rule)."""
     h = 1e-5
-    fine = simulate(
-        STIFFNESS_MIN_FITNESS, DAMPING_TABLE3, force, torque, PULSE, PULSE, h, h
-    )
+    fine = simulate(STIFFNESS_MIN_FITNESS, DAMPING_TABLE3, force, torque, PULSE, PULSE, h, h)
     w = np.ones(len(fine["t"]))
     w[1:-1:2], w[2:-1:2] = 4.0, 2.0
     tip_integral = h / 3.0 * (w[:, None] * fine["tip"]).sum(axis=0)
@@ -283,9 +279,7 @@ def test_xfrc_load_path_agrees_with_site_load() -> None:
     """xfrc_applied (lever arm per step) agrees with the exact tip load to O(dt)."""
     site = simulate(STIFFNESS_MIN_FITNESS, DAMPING_TABLE3, duration=2.0)
     xfrc = simulate(STIFFNESS_MIN_FITNESS, DAMPING_TABLE3, duration=2.0, load="xfrc")
-    np.testing.assert_allclose(
-        xfrc["linear_momentum"][1:], site["linear_momentum"][1:], rtol=1e-8
-    )
+    np.testing.assert_allclose(xfrc["linear_momentum"][1:], site["linear_momentum"][1:], rtol=1e-8)
     L_site = site["angular_momentum"][-1]
     rel = np.abs(xfrc["angular_momentum"][-1] - L_site).max() / np.linalg.norm(L_site)
     assert 1e-8 < rel < 2e-5  # a visible, first-order lever-arm error: why "site" is default
@@ -384,7 +378,11 @@ def test_rollout_peaks_match_single_simulations_and_backends() -> None:
     roll = rollout_peaks(k, DAMPING_TABLE3, duration=duration, timestep=dt, backend="rollout")
     np.testing.assert_allclose(batch, roll, rtol=1e-12, atol=0)
     single_thread = rollout_peaks(
-        k, np.tile(DAMPING_TABLE3, (3, 1)), duration=duration, timestep=dt, nthread=1,
+        k,
+        np.tile(DAMPING_TABLE3, (3, 1)),
+        duration=duration,
+        timestep=dt,
+        nthread=1,
         chunk_steps=7,
     )
     np.testing.assert_allclose(batch, single_thread, rtol=1e-12, atol=0)

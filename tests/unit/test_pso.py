@@ -54,8 +54,12 @@ def test_minimum_on_the_boundary_is_reached_and_bounds_hold() -> None:
         seen.append(z.copy())
         return f(z)
 
-    result = minimize(objective, LOWER, UPPER,
-                      PSOSettings(swarm_size=10, max_iterations=60, stop_below=None, seed=1))
+    result = minimize(
+        objective,
+        LOWER,
+        UPPER,
+        PSOSettings(swarm_size=10, max_iterations=60, stop_below=None, seed=1),
+    )
     allz = np.concatenate(seen)
     assert np.all(allz >= LOWER) and np.all(allz <= UPPER)
     np.testing.assert_allclose(result.best_position, UPPER, rtol=1e-6)
@@ -67,8 +71,12 @@ def test_fixed_seed_reproduces_a_run_exactly_and_seeds_differ() -> None:
     b = minimize(shifted_sphere, LOWER, UPPER, settings)
     np.testing.assert_array_equal(a.best_position, b.best_position)
     np.testing.assert_array_equal(a.history, b.history)
-    c = minimize(shifted_sphere, LOWER, UPPER, PSOSettings(swarm_size=8, max_iterations=25,
-                                                           stop_below=None, seed=43))
+    c = minimize(
+        shifted_sphere,
+        LOWER,
+        UPPER,
+        PSOSettings(swarm_size=8, max_iterations=25, stop_below=None, seed=43),
+    )
     assert not np.array_equal(a.history, c.history)
 
 
@@ -79,8 +87,7 @@ def test_whole_swarm_is_evaluated_in_one_call_per_iteration() -> None:
         calls.append(z.shape)
         return shifted_sphere(z)
 
-    minimize(objective, LOWER, UPPER, PSOSettings(swarm_size=7, max_iterations=5,
-                                                  stop_below=None))
+    minimize(objective, LOWER, UPPER, PSOSettings(swarm_size=7, max_iterations=5, stop_below=None))
     assert calls == [(7, 4)] * 5
 
 
@@ -92,9 +99,12 @@ def test_infeasible_particle_is_never_returned_as_the_optimum() -> None:
         return np.where((z[:, 0] < 3.0) & (z[:, 1] < 10.0), np.nan, f)
 
     for seed in range(5):
-        result = minimize(objective, LOWER, UPPER,
-                          PSOSettings(swarm_size=12, max_iterations=40, stop_below=None,
-                                      seed=seed))
+        result = minimize(
+            objective,
+            LOWER,
+            UPPER,
+            PSOSettings(swarm_size=12, max_iterations=40, stop_below=None, seed=seed),
+        )
         assert result.found
         assert result.best_position[0] >= 3.0
         assert math.isfinite(result.best_value)
@@ -103,8 +113,12 @@ def test_infeasible_particle_is_never_returned_as_the_optimum() -> None:
 
 
 def test_no_feasible_particle_returns_nothing() -> None:
-    result = minimize(lambda z: np.full(z.shape[0], np.inf), LOWER, UPPER,
-                      PSOSettings(swarm_size=5, max_iterations=4, stop_below=None))
+    result = minimize(
+        lambda z: np.full(z.shape[0], np.inf),
+        LOWER,
+        UPPER,
+        PSOSettings(swarm_size=5, max_iterations=4, stop_below=None),
+    )
     assert not result.found and result.best_position is None
     assert result.best_value == math.inf and not result.criterion_met
     assert result.iterations == 4
@@ -115,13 +129,21 @@ def test_papers_stopping_rule_and_run_all_iterations() -> None:
     def objective(z: np.ndarray) -> np.ndarray:
         return 2.0 - (z[:, 0] - LOWER[0]) / (UPPER[0] - LOWER[0]) * 1.5
 
-    stop = minimize(objective, LOWER, UPPER, PSOSettings(swarm_size=10, max_iterations=50,
-                                                         stop_below=1.0, seed=0))
+    stop = minimize(
+        objective,
+        LOWER,
+        UPPER,
+        PSOSettings(swarm_size=10, max_iterations=50, stop_below=1.0, seed=0),
+    )
     assert stop.criterion_met and stop.stop_reason == "criterion"
     assert stop.iterations < 50 and stop.best_value < 1.0
     assert stop.evaluations == 10 * stop.iterations
-    every = minimize(objective, LOWER, UPPER, PSOSettings(swarm_size=10, max_iterations=50,
-                                                          stop_below=None, seed=0))
+    every = minimize(
+        objective,
+        LOWER,
+        UPPER,
+        PSOSettings(swarm_size=10, max_iterations=50, stop_below=None, seed=0),
+    )
     assert every.iterations == 50 and every.best_value <= stop.best_value
     assert every.stop_reason == "max_iterations"
 
@@ -133,8 +155,13 @@ def test_callback_sees_every_iteration_and_can_cancel() -> None:
         reports.append(report)
         return report.iteration < 3
 
-    result = minimize(shifted_sphere, LOWER, UPPER,
-                      PSOSettings(swarm_size=6, max_iterations=20, stop_below=None), callback)
+    result = minimize(
+        shifted_sphere,
+        LOWER,
+        UPPER,
+        PSOSettings(swarm_size=6, max_iterations=20, stop_below=None),
+        callback,
+    )
     assert [r.iteration for r in reports] == [1, 2, 3]
     assert result.stop_reason == "cancelled" and result.iterations == 3
     assert reports[-1].evaluations == 18 and reports[-1].max_iterations == 20
@@ -161,8 +188,12 @@ def test_eq23_check_on_the_default_and_broken_parameters() -> None:
     # mean recurrence: (c1 + c2)/2 = 4 ≥ 2·(1 + 0.4)
     bad = check_convergence(4.0, 4.0, 0.4, 0.9)
     assert not bad.ok and any("diverges" in r for r in bad.reasons)
-    for args in [(2.0, 2.0, 0.0, 0.9), (2.0, 2.0, 0.8, 0.5), (-1.0, 2.0, 0.4, 0.9),
-                 (math.nan, 2.0, 0.4, 0.9)]:
+    for args in [
+        (2.0, 2.0, 0.0, 0.9),
+        (2.0, 2.0, 0.8, 0.5),
+        (-1.0, 2.0, 0.4, 0.9),
+        (math.nan, 2.0, 0.4, 0.9),
+    ]:
         assert not check_convergence(*args).ok
     with pytest.raises(ValueError, match="convergence"):
         PSOSettings(c1=1.0, c2=1.0).validate()
@@ -171,12 +202,15 @@ def test_eq23_check_on_the_default_and_broken_parameters() -> None:
         ParticleSwarm(LOWER, UPPER, PSOSettings(inertia_max=1.2))
 
 
-@pytest.mark.parametrize("kwargs, field", [
-    ({"swarm_size": 0}, "swarm_size"),
-    ({"max_iterations": 0}, "max_iterations"),
-    ({"velocity_clamp": 0.0}, "velocity_clamp"),
-    ({"velocity_clamp": 1.5}, "velocity_clamp"),
-])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"swarm_size": 0}, "swarm_size"),
+        ({"max_iterations": 0}, "max_iterations"),
+        ({"velocity_clamp": 0.0}, "velocity_clamp"),
+        ({"velocity_clamp": 1.5}, "velocity_clamp"),
+    ],
+)
 def test_invalid_settings_name_the_field(kwargs: dict, field: str) -> None:
     with pytest.raises(ValueError, match=field):
         PSOSettings(**kwargs).validate()

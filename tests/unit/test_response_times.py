@@ -20,7 +20,8 @@ def test_settling_time_of_an_exponential_is_tau_ln_50() -> None:
     assert ts == pytest.approx(tau * math.log(50.0), abs=1e-5)
     # the fraction is a parameter: 5 % → tau ln 20
     assert settling_time(t, np.exp(-t / tau), fraction=0.05) == pytest.approx(
-        tau * math.log(20.0), abs=1e-5)
+        tau * math.log(20.0), abs=1e-5
+    )
 
 
 def test_settling_time_of_a_decaying_sine() -> None:
@@ -87,13 +88,21 @@ def test_rest_time_of_a_slide_moving_until_3_s() -> None:
 def test_capture_time_is_all_four_locks_engaged_for_good() -> None:
     e = LOCK_ENGAGED
     t = np.arange(8.0)
-    locks = np.array([[0, 0, 0, 0], [1, 1, 0, 0], [e, e, 1, 1], [e, e, e, e],
-                      [e, 3, e, e],  # Gyro-Y slips: not captured for good yet
-                      [e, e, e, e], [e, e, e, e], [e, e, e, e]])
+    locks = np.array(
+        [
+            [0, 0, 0, 0],
+            [1, 1, 0, 0],
+            [e, e, 1, 1],
+            [e, e, e, e],
+            [e, 3, e, e],  # Gyro-Y slips: not captured for good yet
+            [e, e, e, e],
+            [e, e, e, e],
+            [e, e, e, e],
+        ]
+    )
     assert capture_time(t, locks) == 5.0
     assert capture_time(t[:5], locks[:5]) is None  # not all engaged at the last sample
     assert capture_time(t[:4], locks[:4]) == 3.0
     assert capture_time(t, np.full((8, 4), e)) == 0.0
     assert capture_time(t, np.full((8, 4), e), t_from=2.5) == 3.0  # before the collision
     assert capture_time([], np.zeros((0, 4))) is None
-

@@ -35,13 +35,16 @@ def test_interface_class_resolves_long_and_short_names() -> None:
     assert type_name_of(JointState()) == "sensor_msgs/msg/JointState"
 
 
-@pytest.mark.parametrize("name, kind", [
-    ("dock_msgs/srv/NoSuchThing", "srv"),
-    ("no_such_pkg/msg/X", "msg"),
-    ("not a type", "msg"),
-    ("dock_msgs/msg/DamperCommand", "srv"),  # a message where a service is wanted
-    ("dock_msgs/srv/StartScenario", "msg"),
-])
+@pytest.mark.parametrize(
+    "name, kind",
+    [
+        ("dock_msgs/srv/NoSuchThing", "srv"),
+        ("no_such_pkg/msg/X", "msg"),
+        ("not a type", "msg"),
+        ("dock_msgs/msg/DamperCommand", "srv"),  # a message where a service is wanted
+        ("dock_msgs/srv/StartScenario", "msg"),
+    ],
+)
 def test_interface_class_refuses_bad_names(name: str, kind: str) -> None:
     with pytest.raises(InterfaceTypeError):
         interface_class(name, kind)
@@ -54,30 +57,41 @@ def test_empty_request_keeps_every_default() -> None:
 
 
 def test_fields_nested_arrays_and_int_to_float() -> None:
-    request = set_message_fields(StartScenario.Request(), parse_yaml_values(
-        "{scenario: custom, magnitude: 50, force: {x: 1, y: 2.5}, duration: 0.02, reset: true}"))
+    request = set_message_fields(
+        StartScenario.Request(),
+        parse_yaml_values(
+            "{scenario: custom, magnitude: 50, force: {x: 1, y: 2.5}, duration: 0.02, reset: true}"
+        ),
+    )
     assert request.scenario == "custom"
     assert request.magnitude == 50.0 and isinstance(request.magnitude, float)
     assert request.force == Vector3(x=1.0, y=2.5, z=0.0)
     assert request.torque == Vector3()
     assert request.reset is True
-    cmd = set_message_fields(DamperCommand(), {"damping": [1, 2, 3, 4.5],
-                                               "lock": [True, False, True, False],
-                                               "header": {"frame_id": "base_link",
-                                                          "stamp": {"sec": 3}}})
+    cmd = set_message_fields(
+        DamperCommand(),
+        {
+            "damping": [1, 2, 3, 4.5],
+            "lock": [True, False, True, False],
+            "header": {"frame_id": "base_link", "stamp": {"sec": 3}},
+        },
+    )
     assert list(cmd.damping) == [1.0, 2.0, 3.0, 4.5]
     assert list(cmd.lock) == [True, False, True, False]
     assert cmd.header.frame_id == "base_link" and cmd.header.stamp.sec == 3
 
 
-@pytest.mark.parametrize("values, needle", [
-    ({"no_such_field": 1}, "no_such_field"),
-    ({"force": {"w": 1.0}}, "force.w"),
-    ({"magnitude": "large"}, "magnitude"),
-    ({"reset": 1}, "reset"),
-    ({"scenario": 5}, "scenario"),
-    ({"force": 3.0}, "force"),
-])
+@pytest.mark.parametrize(
+    "values, needle",
+    [
+        ({"no_such_field": 1}, "no_such_field"),
+        ({"force": {"w": 1.0}}, "force.w"),
+        ({"magnitude": "large"}, "magnitude"),
+        ({"reset": 1}, "reset"),
+        ({"scenario": 5}, "scenario"),
+        ({"force": 3.0}, "force"),
+    ],
+)
 def test_bad_values_name_the_field(values: dict, needle: str) -> None:
     with pytest.raises(MessageFieldError, match=needle.replace(".", r"\.")):
         set_message_fields(StartScenario.Request(), values)
@@ -101,8 +115,12 @@ def test_malformed_or_non_mapping_yaml(text: str) -> None:
 
 
 def test_to_yaml_round_trips_through_an_independent_parser() -> None:
-    msg = JointState(header=Header(frame_id="world"), name=["gyro_x", "slide_z"],
-                     position=[0.5, -1.25e-3], velocity=[float("nan"), 2.0])
+    msg = JointState(
+        header=Header(frame_id="world"),
+        name=["gyro_x", "slide_z"],
+        position=[0.5, -1.25e-3],
+        velocity=[float("nan"), 2.0],
+    )
     msg.header.stamp.sec = 12
     msg.header.stamp.nanosec = 500
     parsed = yaml.safe_load(message_to_yaml(msg))

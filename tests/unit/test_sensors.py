@@ -53,8 +53,17 @@ def test_single_turn_encoder_wraps_to_minus_pi_pi() -> None:
     n = 1024
     enc = Encoder(n, wrap=True)
     res = 2 * math.pi / n
-    angles = np.array([math.pi - 0.4 * res, math.pi, 3 * math.pi / 2, 2 * math.pi, -math.pi,
-                       -3 * math.pi / 2, 5 * math.pi + 0.1])
+    angles = np.array(
+        [
+            math.pi - 0.4 * res,
+            math.pi,
+            3 * math.pi / 2,
+            2 * math.pi,
+            -math.pi,
+            -3 * math.pi / 2,
+            5 * math.pi + 0.1,
+        ]
+    )
     counts, measured = enc.measure(angles)
     assert np.all(counts >= -n // 2) and np.all(counts < n // 2)
     # π is reported as -π (range [-π, π)), 3π/2 as -π/2, 2π as 0

@@ -37,12 +37,13 @@ def test_quat_rotate_matches_scipy_and_turns_x_into_y_about_z() -> None:
 def test_lock_events_lists_every_change() -> None:
     t = np.arange(6.0)
     s = np.array([[0, 0], [1, 0], [2, 0], [2, np.nan], [2, 3], [0, 3]], dtype=float)
-    ev = [(e.time, e.joint, e.before, e.after)
-          for e in lock_events(t, s, ("gyro_x", "slide_z"))]
-    assert ev == [(1.0, "gyro_x", "released", "engaging"),
-                  (2.0, "gyro_x", "engaging", "engaged"),
-                  (4.0, "slide_z", "released", "slipping"),
-                  (5.0, "gyro_x", "engaged", "released")]
+    ev = [(e.time, e.joint, e.before, e.after) for e in lock_events(t, s, ("gyro_x", "slide_z"))]
+    assert ev == [
+        (1.0, "gyro_x", "released", "engaging"),
+        (2.0, "gyro_x", "engaging", "engaged"),
+        (4.0, "slide_z", "released", "slipping"),
+        (5.0, "gyro_x", "engaged", "released"),
+    ]
 
 
 def test_gaps_are_found_and_broken() -> None:

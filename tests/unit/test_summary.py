@@ -44,8 +44,9 @@ def test_joint_summary_against_table1() -> None:
     assert s["slide_z"]["band"] == "below control amplitude"
     assert s["slide_z"]["peak_over_control"] == pytest.approx(5.0 / 17.0)
     # |x| > 2 % of the peak while |t − 1| < 0.2 √ln 50
-    assert s["gyro_x"]["settling_time_s"] == pytest.approx(1.0 + 0.2 * math.sqrt(math.log(50)),
-                                                           abs=2e-3)
+    assert s["gyro_x"]["settling_time_s"] == pytest.approx(
+        1.0 + 0.2 * math.sqrt(math.log(50)), abs=2e-3
+    )
     assert s["gyro_y"]["peak"] is None and s["gyro_y"]["source"] is None
 
 
@@ -64,14 +65,17 @@ def hand_made_run() -> Run:
     locks = np.where(t[:, None] < 3.0, 0, np.where(t[:, None] < 3.1, 1, 2)) * np.ones((1, 4))
     four = np.full((n, 4), 0.01)
     run = Run(
-        bag=Path("hand-made"), time_base="header stamps (simulated time)", origin=10.0,
+        bag=Path("hand-made"),
+        time_base="header stamps (simulated time)",
+        origin=10.0,
         origin_label="docking load start",
         joints={"gyro_x": JointSeries("gyro_x", t, 60.0 * DEG * bump, "/joint_states")},
         joint_source="/joint_states",
         base=BaseOdometry(t, np.zeros((n, 3)), q, v_body, np.zeros((n, 3))),
         load=LoadSeries(t[keep], wrench[keep]),
-        damper_state=DamperStates(t, four, four, four * 0, four * 0, locks, four * 0,
-                                  0.001 * np.maximum(t, 0.0)),
+        damper_state=DamperStates(
+            t, four, four, four * 0, four * 0, locks, four * 0, 0.001 * np.maximum(t, 0.0)
+        ),
         scenarios=[ScenarioInfo(0.0, "docking", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.01)],
     )
     note_gaps(run)
@@ -82,8 +86,7 @@ def test_summary_of_a_hand_made_run() -> None:
     s = summarize(hand_made_run())
     gx = s["joints"]["gyro_x"]
     assert gx["peak"] == pytest.approx(60.0) and gx["peak_time_s"] == pytest.approx(1.0)
-    assert gx["settling_time_s"] == pytest.approx(1.0 + 0.2 * math.sqrt(math.log(50)),
-                                                  abs=2e-3)
+    assert gx["settling_time_s"] == pytest.approx(1.0 + 0.2 * math.sqrt(math.log(50)), abs=2e-3)
     assert s["joints"]["gyro_y"]["peak"] is None
     lin = s["base"]["linear_velocity_mm_s"]
     assert lin["Y"]["peak"] == pytest.approx(100.0) and lin["X"]["peak"] < 1e-9

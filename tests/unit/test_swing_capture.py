@@ -135,8 +135,9 @@ def test_capture_sequence_with_the_swing_strategy() -> None:
     c = seq.step(0.3, [0.0] * 4, law, locks_engaged=[True] * 4, q=[0.2, 0.0, 0.0, 0.0])
     assert c.lock == (False, True, True, True) and seq.phase is Phase.STABILISING
     qe = float(seq.params.swing.engage_offset([0.2, 0, 0, 0])[0])
-    c = seq.step(1.0, [-0.3, 0, 0, 0], law, locks_engaged=[False, True, True, True],
-                 q=[qe, 0, 0, 0])
+    c = seq.step(
+        1.0, [-0.3, 0, 0, 0], law, locks_engaged=[False, True, True, True], q=[qe, 0, 0, 0]
+    )
     assert c.lock == (True,) * 4
     c = seq.step(1.1, [0.2, 0, 0, 0], law, locks_engaged=[True] * 4, q=[0.001, 0, 0, 0])
     assert seq.phase is Phase.CAPTURED  # a decaying rate estimate is no slip

@@ -47,8 +47,9 @@ def _capture_from_state(r: closed_loop.LoopResult) -> tuple[float, np.ndarray]:
 
 
 def test_swing_captures_the_pulse_within_2_s_nearly_unloaded() -> None:
-    plant = closed_loop.PlantSettings(scenario="pulse_6d", encoder_noise_std=5e-5,
-                                      displacement_noise_std=1e-6, noise_seed=3)
+    plant = closed_loop.PlantSettings(
+        scenario="pulse_6d", encoder_noise_std=5e-5, displacement_noise_std=1e-6, noise_seed=3
+    )
     r = closed_loop.run("lyapunov", _values(lock_strategy="swing"), 3.0, plant)
     assert r.status == "ok"
     t_cap, held = _capture_from_state(r)  # the pulse starts at t = 0
@@ -58,8 +59,7 @@ def test_swing_captures_the_pulse_within_2_s_nearly_unloaded() -> None:
 
 
 def _short_cases() -> list[tuning.Case]:
-    return [replace(c, duration=1.5) for c in tuning.cases(noise_seed=1,
-                                                            scenarios=("docking",))]
+    return [replace(c, duration=1.5) for c in tuning.cases(noise_seed=1, scenarios=("docking",))]
 
 
 def _dominates(a: tuple[float, ...], b: tuple[float, ...]) -> bool:
@@ -84,10 +84,12 @@ def test_plant_spread_reaches_the_plant() -> None:
     base = closed_loop.PlantSettings(scenario="pulse_6d")
     values = _values(auto_lock=False)
     nominal = closed_loop.run("passive_damping1", values, 0.3, base)
-    stiff = closed_loop.run("passive_damping1", values, 0.3,
-                            replace(base, stiffness_scale=(1.1,) * 4))
-    damped = closed_loop.run("passive_damping1", values, 0.3,
-                             replace(base, damper_scale=(1.1,) * 4))
+    stiff = closed_loop.run(
+        "passive_damping1", values, 0.3, replace(base, stiffness_scale=(1.1,) * 4)
+    )
+    damped = closed_loop.run(
+        "passive_damping1", values, 0.3, replace(base, damper_scale=(1.1,) * 4)
+    )
     # Gyro-Z, the largest swing: a stiffer spring stops it sooner
     assert np.abs(stiff.state[:, 6]).max() < np.abs(nominal.state[:, 6]).max()
     # the dampers' work c·q'^2 grows with their coefficient
@@ -96,17 +98,24 @@ def test_plant_spread_reaches_the_plant() -> None:
         closed_loop.PlantSettings(damper_scale=(1.0, 1.0, 0.0, 1.0))
 
 
-@pytest.mark.parametrize("argv, field", [
-    (["--strategy", "bogus"], "--strategy"),
-    (["--trials", "0"], "--trials"),
-    (["--population", "1"], "--population"),
-    (["--scenarios", "moon"], "--scenarios"),
-    (["--set", "lock_rate_threshold=[nan,0.01,0.01,0.01]"], "lock_rate_threshold"),
-    (["--controller", "nosuch"], "--controller"),
-])
+@pytest.mark.parametrize(
+    "argv, field",
+    [
+        (["--strategy", "bogus"], "--strategy"),
+        (["--trials", "0"], "--trials"),
+        (["--population", "1"], "--population"),
+        (["--scenarios", "moon"], "--scenarios"),
+        (["--set", "lock_rate_threshold=[nan,0.01,0.01,0.01]"], "lock_rate_threshold"),
+        (["--controller", "nosuch"], "--controller"),
+    ],
+)
 def test_tune_refuses_bad_input(argv: list[str], field: str) -> None:
-    p = subprocess.run([sys.executable, "-m", "dock_tools.cli", "tune", *argv],
-                       capture_output=True, text=True, timeout=60)
+    p = subprocess.run(
+        [sys.executable, "-m", "dock_tools.cli", "tune", *argv],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert p.returncode == 2
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and field in lines[0] and "Traceback" not in p.stderr
@@ -114,9 +123,25 @@ def test_tune_refuses_bad_input(argv: list[str], field: str) -> None:
 
 def test_tune_writes_front_csv_and_png(tmp_path) -> None:
     out = tmp_path / "tune"
-    p = subprocess.run([sys.executable, "-m", "dock_tools.cli", "tune", "--scenarios",
-                        "docking", "--trials", "2", "--population", "2", "--output", str(out)],
-                       capture_output=True, text=True, timeout=300)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "dock_tools.cli",
+            "tune",
+            "--scenarios",
+            "docking",
+            "--trials",
+            "2",
+            "--population",
+            "2",
+            "--output",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert p.returncode == 0, p.stderr
     rows = list(csv.DictReader((out / "pareto.csv").open()))
     assert rows and all(r["set"].startswith("lock_strategy=swing") for r in rows)

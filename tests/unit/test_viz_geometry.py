@@ -102,7 +102,9 @@ def test_base_box_has_the_table2_inertia():
     m = TABLE2.mass[0]
     np.testing.assert_allclose(
         [m * (b * b + c * c) / 12, m * (a * a + c * c) / 12, m * (a * a + b * b) / 12],
-        TABLE2.inertia[0], rtol=1e-12)
+        TABLE2.inertia[0],
+        rtol=1e-12,
+    )
 
 
 def test_contact_marker_shows_the_model_force(docking_run):
@@ -114,8 +116,9 @@ def test_contact_marker_shows_the_model_force(docking_run):
     np.testing.assert_allclose(c.force_on_plate, -run.force[i], rtol=1e-12, atol=1e-9)
     ms = M.scene_markers(run.state[i], contact=c)
     arrow = _marker(ms, "contact", 1)
-    np.testing.assert_allclose(arrow.points[1] - arrow.points[0],
-                               M.FORCE_SCALE * c.force_on_plate, atol=1e-12)
+    np.testing.assert_allclose(
+        arrow.points[1] - arrow.points[0], M.FORCE_SCALE * c.force_on_plate, atol=1e-12
+    )
     apart = G.contact(run.state[0], extra)
     assert not apart.active
     assert not [m for m in M.scene_markers(run.state[0], contact=apart) if m.ns == "contact"]
@@ -143,12 +146,16 @@ def _urdf_forward(root: ET.Element, x: dict[str, float]) -> dict[str, tuple]:
             p, R = poses[parent]
             xyz = np.array([float(v) for v in j.find("origin").get("xyz").split()])
             axis_el = j.find("axis")
-            axis = np.array([float(v) for v in axis_el.get("xyz").split()]) if axis_el is not None \
+            axis = (
+                np.array([float(v) for v in axis_el.get("xyz").split()])
+                if axis_el is not None
                 else np.zeros(3)
+            )
             q = x.get(j.get("name"), 0.0)
             if j.get("type") == "revolute":
-                k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]],
-                              [-axis[1], axis[0], 0]])
+                k = np.array(
+                    [[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]]
+                )
                 Rj = np.eye(3) + np.sin(q) * k + (1 - np.cos(q)) * k @ k  # Rodrigues
                 poses[child] = (p + R @ xyz, R @ Rj)
             elif j.get("type") == "prismatic":
@@ -165,8 +172,11 @@ def test_urdf_reproduces_the_model_kinematics():
     for j, name in enumerate(JOINT_NAMES):
         limit = root.find(f"joint[@name='{name}']/limit")
         assert float(limit.get("upper")) == pytest.approx(LIMITED_AMPLITUDE[j])
-    masses = [float(link.find("inertial/mass").get("value"))
-              for link in root.findall("link") if link.find("inertial") is not None]
+    masses = [
+        float(link.find("inertial/mass").get("value"))
+        for link in root.findall("link")
+        if link.find("inertial") is not None
+    ]
     np.testing.assert_allclose(masses, TABLE2.mass)
     for s in _random_states(10, seed=11):
         fk = _urdf_forward(root, dict(zip(JOINT_NAMES, s[[4, 5, 6, 10]], strict=True)))

@@ -18,10 +18,12 @@ from dock_sim.parameters import CONTROL_AMPLITUDE, LIMITED_AMPLITUDE
 ROOT = Path(__file__).resolve().parents[2]
 LAYOUT = ROOT / "docs/foxglove/dock_layout.json"
 #: What sim_node publishes that the layout may name, with the message class.
-PUBLISHED = {"/" + topics.JOINT_STATES.lstrip("/"): JointState,
-             "/" + topics.DAMPER_STATE.lstrip("/"): DamperState,
-             "/" + topics.MARKERS.lstrip("/"): MarkerArray,
-             "/" + topics.ROBOT_DESCRIPTION.lstrip("/"): None}
+PUBLISHED = {
+    "/" + topics.JOINT_STATES.lstrip("/"): JointState,
+    "/" + topics.DAMPER_STATE.lstrip("/"): DamperState,
+    "/" + topics.MARKERS.lstrip("/"): MarkerArray,
+    "/" + topics.ROBOT_DESCRIPTION.lstrip("/"): None,
+}
 
 
 def _generator():
@@ -34,8 +36,9 @@ def _generator():
 def test_layout_is_json_and_current() -> None:
     data = json.loads(LAYOUT.read_text(encoding="utf-8"))
     assert {"configById", "layout"} <= set(data)
-    assert LAYOUT.read_text(encoding="utf-8") == _generator().text(), \
+    assert LAYOUT.read_text(encoding="utf-8") == _generator().text(), (
         "regenerate with python docs/foxglove/make_layout.py"
+    )
 
     def leaves(node):
         if isinstance(node, str):
@@ -50,8 +53,9 @@ def test_layout_is_json_and_current() -> None:
 def test_layout_names_only_published_topics_and_fields() -> None:
     config = json.loads(LAYOUT.read_text(encoding="utf-8"))["configById"]
     three_d = config["3D!dock"]
-    named = set(three_d["topics"]) | {layer["topic"] for layer in three_d["layers"].values()
-                                      if "topic" in layer}
+    named = set(three_d["topics"]) | {
+        layer["topic"] for layer in three_d["layers"].values() if "topic" in layer
+    }
     references = []
     for key, panel in config.items():
         for path in panel.get("paths", []):

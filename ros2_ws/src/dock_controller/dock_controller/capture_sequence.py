@@ -136,8 +136,10 @@ class SequenceParameters:
         if not (math.isfinite(self.sensor_timeout) and self.sensor_timeout > 0.0):
             raise ValueError(f"sensor_timeout must be positive, got {self.sensor_timeout}")
         if self.lock_strategy not in LOCK_STRATEGIES:
-            raise ValueError(f"lock_strategy must be one of {', '.join(LOCK_STRATEGIES)}, "
-                             f"got {self.lock_strategy!r}")
+            raise ValueError(
+                f"lock_strategy must be one of {', '.join(LOCK_STRATEGIES)}, "
+                f"got {self.lock_strategy!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -261,8 +263,11 @@ class CaptureSequence:
             self.swing.step(t, q, np.asarray(qd_signed, dtype=float), stuck)
             self._locks = self.swing.locks
             if p.auto_lock and self.swing.done:
-                self._enter(Phase.CAPTURED, t, "every joint held at its spring's zero "
-                            "(swing-timed locks, feedback)")
+                self._enter(
+                    Phase.CAPTURED,
+                    t,
+                    "every joint held at its spring's zero (swing-timed locks, feedback)",
+                )
         elif ph is Phase.STABILISING and p.auto_lock and held:
             self._enter(Phase.LOCKING, t, f"joints below lock_rate for {p.hold_time:g} s")
         elif ph is Phase.LOCKING:
@@ -270,17 +275,29 @@ class CaptureSequence:
             # lock is no capture); without feedback, after the engage time
             confirmed = locks_engaged is not None and bool(np.all(locks_engaged))
             if confirmed or (locks_engaged is None and t - self._since >= p.lock_engage_time):
-                self._enter(Phase.CAPTURED, t, "locks engaged (feedback)" if confirmed else
-                            f"locks engaged ({p.lock_engage_time:g} s engage time)")
+                self._enter(
+                    Phase.CAPTURED,
+                    t,
+                    "locks engaged (feedback)"
+                    if confirmed
+                    else f"locks engaged ({p.lock_engage_time:g} s engage time)",
+                )
         elif ph is Phase.CAPTURED and self._swinging:
             # the joints were stopped by the locks, so the rate estimates still decay
             # for a while: a slip shows in the lock feedback first
             if locks_engaged is not None and not bool(np.all(locks_engaged)):
-                self._enter(Phase.STABILISING, t, "a lock slipped while captured: "
-                            "swing capture of the joint resumed")
+                self._enter(
+                    Phase.STABILISING,
+                    t,
+                    "a lock slipped while captured: swing capture of the joint resumed",
+                )
         elif ph is Phase.CAPTURED and moving:
-            self._enter(Phase.STABILISING, t, "joint motion above collision_rate while "
-                        "captured: a lock slipped; locks released, law damping")
+            self._enter(
+                Phase.STABILISING,
+                t,
+                "joint motion above collision_rate while "
+                "captured: a lock slipped; locks released, law damping",
+            )
         elif ph is Phase.RELEASED and held:
             self._enter(Phase.STANDBY, t, "released joints at rest: ready for a collision")
         return self.command(law_damping, passive=passive)
@@ -313,12 +330,19 @@ class CaptureSequence:
         age = float(wall) - last
         stale = age > self.params.sensor_timeout
         if self.phase is not Phase.FAILSAFE and np.any(stale):
-            names = ", ".join(n for n, s in zip(("gyro_x", "gyro_y", "gyro_z", "slide_z"),
-                                                stale.tolist(), strict=True) if s)
+            names = ", ".join(
+                n
+                for n, s in zip(
+                    ("gyro_x", "gyro_y", "gyro_z", "slide_z"), stale.tolist(), strict=True
+                )
+                if s
+            )
             self._resume = self.phase
-            self._enter(Phase.FAILSAFE, None,
-                        f"no sample from {names} for more than "
-                        f"{self.params.sensor_timeout:g} s")
+            self._enter(
+                Phase.FAILSAFE,
+                None,
+                f"no sample from {names} for more than {self.params.sensor_timeout:g} s",
+            )
             return True
         if self.phase is Phase.FAILSAFE and not np.any(stale):
             resume = {Phase.BUFFERING: Phase.STABILISING}.get(self._resume, self._resume)
@@ -343,7 +367,8 @@ class CaptureSequence:
         if before is Phase.FAILSAFE:
             self._locks = RELEASED_LOCKS
             self._resume = Phase.RELEASED
-            return True, ("locks released in FAILSAFE (sensors lost); RELEASED when the "
-                          "sensors return")
+            return True, (
+                "locks released in FAILSAFE (sensors lost); RELEASED when the sensors return"
+            )
         self._enter(Phase.RELEASED, self._t, f"release requested in {before.value}")
         return True, f"locks released ({before.value} -> RELEASED)"

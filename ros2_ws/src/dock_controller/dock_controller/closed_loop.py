@@ -104,11 +104,13 @@ class PlantSettings:
 
     def __post_init__(self) -> None:
         if self.scenario not in SCENARIOS:
-            raise ValueError(f"scenario: unknown {self.scenario!r}; expected one of "
-                             f"{list(SCENARIOS)}")
+            raise ValueError(
+                f"scenario: unknown {self.scenario!r}; expected one of {list(SCENARIOS)}"
+            )
         if self.docking_mode not in DOCKING_MODES or self.docking_mode == "rigid":
-            raise ValueError(f"docking_mode: must be 'damping1' or 'damping2', got "
-                             f"{self.docking_mode!r}")
+            raise ValueError(
+                f"docking_mode: must be 'damping1' or 'damping2', got {self.docking_mode!r}"
+            )
         for name in ("sensor_rate", "displacement_resolution", "rtol"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
@@ -123,16 +125,23 @@ class PlantSettings:
                 raise ValueError(f"{name}: must be 4 finite values > 0, got {v.tolist()}")
 
     def options(self) -> IntegratorOptions:
-        return IntegratorOptions(method=_OPT.method, rtol=self.rtol, atol=self.rtol * 1e-2,
-                                 dt=_OPT.dt, max_steps=MAX_STEPS_PER_TICK)
+        return IntegratorOptions(
+            method=_OPT.method,
+            rtol=self.rtol,
+            atol=self.rtol * 1e-2,
+            dt=_OPT.dt,
+            max_steps=MAX_STEPS_PER_TICK,
+        )
 
     def sensors(self) -> tuple[Encoder, LinearDisplacementSensor]:
         """The sensor models, seeded as sim_node seeds them."""
         seeds = np.random.SeedSequence(int(self.noise_seed)).spawn(2)
-        return (Encoder(self.encoder_counts_per_revolution, self.encoder_noise_std,
-                        seed=seeds[0]),
-                LinearDisplacementSensor(self.displacement_resolution,
-                                         self.displacement_noise_std, seed=seeds[1]))
+        return (
+            Encoder(self.encoder_counts_per_revolution, self.encoder_noise_std, seed=seeds[0]),
+            LinearDisplacementSensor(
+                self.displacement_resolution, self.displacement_noise_std, seed=seeds[1]
+            ),
+        )
 
 
 @dataclass
@@ -156,43 +165,67 @@ class LoopResult:
 
         s = self.state
         quat = s[:, L.QUAT].tolist()
-        w = np.array([to_body(q, v) for q, v in zip(quat, s[:, L.BASE_OMEGA].tolist(),
-                                                       strict=True)]).reshape(-1, 3)
-        v = np.array([to_body(q, v) for q, v in zip(quat, s[:, L.BASE_VEL].tolist(),
-                                                       strict=True)]).reshape(-1, 3)
-        return RunData(start_time=0.0, js_t=self.t, q=s[:, L.JOINT_X], qd=s[:, L.JOINT_Y],
-                       odom_t=self.t, quat=s[:, L.QUAT], pos=s[:, L.BASE_POS], v_body=v,
-                       w_body=w,
-                       ds_t=self.t, lock_state=self.lock_state, dissipated=self.dissipated,
-                       lock_energy=self.lock_energy, load_t=self.t, force=self.force,
-                       phases=list(self.phases))
+        w = np.array(
+            [to_body(q, v) for q, v in zip(quat, s[:, L.BASE_OMEGA].tolist(), strict=True)]
+        ).reshape(-1, 3)
+        v = np.array(
+            [to_body(q, v) for q, v in zip(quat, s[:, L.BASE_VEL].tolist(), strict=True)]
+        ).reshape(-1, 3)
+        return RunData(
+            start_time=0.0,
+            js_t=self.t,
+            q=s[:, L.JOINT_X],
+            qd=s[:, L.JOINT_Y],
+            odom_t=self.t,
+            quat=s[:, L.QUAT],
+            pos=s[:, L.BASE_POS],
+            v_body=v,
+            w_body=w,
+            ds_t=self.t,
+            lock_state=self.lock_state,
+            dissipated=self.dissipated,
+            lock_energy=self.lock_energy,
+            load_t=self.t,
+            force=self.force,
+            phases=list(self.phases),
+        )
 
 
-def _plant(settings: PlantSettings) -> tuple[Simulator, DeviceSimulator, LoadSchedule,
-                                              DockingScenario | None]:
+def _plant(
+    settings: PlantSettings,
+) -> tuple[Simulator, DeviceSimulator, LoadSchedule, DockingScenario | None]:
     """The plant at t = 0 as sim_node has it once the scenario started at t = 0."""
     options = settings.options()
     k_scale = np.asarray(settings.stiffness_scale, dtype=float)
     c_scale = np.asarray(settings.damper_scale, dtype=float)
     devices = DeviceParameters()
-    devices = DeviceParameters(damping_off=devices.damping_off * c_scale,
-                               damping_max=devices.damping_max * c_scale)
+    devices = DeviceParameters(
+        damping_off=devices.damping_off * c_scale, damping_max=devices.damping_max * c_scale
+    )
     if settings.scenario == "docking":
         stiffness, damping, _ = DOCKING_MODES[settings.docking_mode]
         stiffness, damping = np.asarray(stiffness) * k_scale, np.asarray(damping) * c_scale
         scenario = settings.docking_scenario or DockingScenario()
         state0 = scenario.initial_state(TABLE2)
-        sim = Simulator(stiffness, damping, mechanism=TABLE2, options=options, state0=state0,
-                        kind=KIND_DOCKING, extra=scenario.extra(np.zeros(4, dtype=bool)),
-                        h_max=DOCKING_H_MAX)
+        sim = Simulator(
+            stiffness,
+            damping,
+            mechanism=TABLE2,
+            options=options,
+            state0=state0,
+            kind=KIND_DOCKING,
+            extra=scenario.extra(np.zeros(4, dtype=bool)),
+            h_max=DOCKING_H_MAX,
+        )
         sim.reset(state0, t=0.0)
         dev = DeviceSimulator(sim, devices, base_extra=scenario.extra(False))
         dev.dampers.set_now(damping, 0.0)
         dev.command()
         return sim, dev, LoadSchedule.none(), scenario
     damping = np.asarray(settings.damping) * c_scale
-    sim = Simulator(np.asarray(settings.stiffness) * k_scale, damping, mechanism=TABLE2,
-                    options=options)
+    sim = Simulator(
+        np.asarray(settings.stiffness) * k_scale, damping, mechanism=TABLE2, options=options
+    )
     sim.reset(t=0.0)
     dev = DeviceSimulator(sim, devices)
     dev.dampers.set_now(damping, 0.0)
@@ -202,8 +235,9 @@ def _plant(settings: PlantSettings) -> tuple[Simulator, DeviceSimulator, LoadSch
     return sim, dev, load, None
 
 
-def run(mode: str, controller: Mapping[str, Any], duration: float,
-        plant: PlantSettings | None = None) -> LoopResult:
+def run(
+    mode: str, controller: Mapping[str, Any], duration: float, plant: PlantSettings | None = None
+) -> LoopResult:
     """One closed-loop run of ``duration`` simulated seconds.
 
     Args:
@@ -269,9 +303,18 @@ def run(mode: str, controller: Mapping[str, Any], duration: float,
             out_f[k] = 0.0 if w is None else w[:3]
         k_done = k + 1
     sl = slice(0, k_done)
-    return LoopResult(t=out_t[sl], state=out_s[sl], damping=out_c[sl], lock=out_l[sl],
-                      lock_state=out_ls[sl], dissipated=out_e[sl, 0], lock_energy=out_e[sl, 1],
-                      force=out_f[sl], phases=phases, status=sim.message)
+    return LoopResult(
+        t=out_t[sl],
+        state=out_s[sl],
+        damping=out_c[sl],
+        lock=out_l[sl],
+        lock_state=out_ls[sl],
+        dissipated=out_e[sl, 0],
+        lock_energy=out_e[sl, 1],
+        force=out_f[sl],
+        phases=phases,
+        status=sim.message,
+    )
 
 
 def evaluate(result: LoopResult, duration: float) -> dict[str, Any]:
@@ -300,8 +343,9 @@ def _run_job(job: Job) -> tuple[LoopResult, dict[str, Any] | None]:
     return result, evaluate(result, job.duration) if job.metrics else None
 
 
-def run_many(jobs: Sequence[Job], processes: int | None = None
-             ) -> list[tuple[LoopResult, dict[str, Any] | None]]:
+def run_many(
+    jobs: Sequence[Job], processes: int | None = None
+) -> list[tuple[LoopResult, dict[str, Any] | None]]:
     """Run every job, in order of the list, on ``processes`` worker processes (default:
     one per core; 1: in this process). Returns (result, metrics or None) per job."""
     import os

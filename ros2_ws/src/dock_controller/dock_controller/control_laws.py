@@ -106,14 +106,16 @@ JOINT_INERTIA: Vec = linearised_inertia()
 and 7.700 kg."""
 
 
-def natural_frequency(stiffness: ArrayLike = STIFFNESS_TABLE6,
-                      inertia: ArrayLike = JOINT_INERTIA) -> Vec:
+def natural_frequency(
+    stiffness: ArrayLike = STIFFNESS_TABLE6, inertia: ArrayLike = JOINT_INERTIA
+) -> Vec:
     """ω_i = sqrt(K_i / I_i) of the linearised joints [rad/s] (4,)."""
     return np.sqrt(np.asarray(stiffness, dtype=float) / np.asarray(inertia, dtype=float))
 
 
-def critical_damping(stiffness: ArrayLike = STIFFNESS_TABLE6,
-                     inertia: ArrayLike = JOINT_INERTIA) -> Vec:
+def critical_damping(
+    stiffness: ArrayLike = STIFFNESS_TABLE6, inertia: ArrayLike = JOINT_INERTIA
+) -> Vec:
     """2·sqrt(K_i·I_i) of the linearised joints (4,), [N·m·s/rad ×3, N·s/m]."""
     return 2.0 * np.sqrt(np.asarray(stiffness, dtype=float) * np.asarray(inertia, dtype=float))
 
@@ -224,8 +226,9 @@ def balance(q: ArrayLike, qd: ArrayLike) -> Vec:
     return np.where(q * qd > 0.0, MR_DAMPING_MAX, MR_DAMPING_OFF)
 
 
-def lyapunov_weights(zeta: float, stiffness: ArrayLike = STIFFNESS_TABLE6,
-                     inertia: ArrayLike = JOINT_INERTIA) -> tuple[Vec, Vec]:
+def lyapunov_weights(
+    zeta: float, stiffness: ArrayLike = STIFFNESS_TABLE6, inertia: ArrayLike = JOINT_INERTIA
+) -> tuple[Vec, Vec]:
     """(p12, p22) of P solving AᵀP + PA = -Q for each linearised joint (4,) each.
 
     A = [[0, 1], [-ω², -2ζω]] (joint with nominal damping ratio ζ), Q = diag(ω², 1)
@@ -238,9 +241,14 @@ def lyapunov_weights(zeta: float, stiffness: ArrayLike = STIFFNESS_TABLE6,
     return np.full(4, 0.5), 1.0 / (2.0 * zeta * omega)
 
 
-def lyapunov(q: ArrayLike, qd: ArrayLike, *, zeta: float,
-             stiffness: ArrayLike = STIFFNESS_TABLE6,
-             inertia: ArrayLike = JOINT_INERTIA) -> Vec:
+def lyapunov(
+    q: ArrayLike,
+    qd: ArrayLike,
+    *,
+    zeta: float,
+    stiffness: ArrayLike = STIFFNESS_TABLE6,
+    inertia: ArrayLike = JOINT_INERTIA,
+) -> Vec:
     """Lyapunov (maximum-decrease) law: Leitmann 1994, J. Intell. Mater. Syst. Struct.
     5(6):841-846; as used for MR dampers by Jansen & Dyke 2000, J. Eng. Mech.
     126(8):795-803 (v = V_max·H(-zᵀPB·f)).
@@ -292,8 +300,9 @@ LAWS: dict[str, Law] = {
     "skyhook_on_off": lambda q, qd, r, p: skyhook(qd, r, p.skyhook_gain, on_off=True),
     "groundhook": lambda q, qd, r, p: groundhook(qd, r, p.groundhook_gain),
     "balance": lambda q, qd, r, p: balance(q, qd),
-    "lyapunov": lambda q, qd, r, p: lyapunov(q, qd, zeta=p.lyapunov_zeta,
-                                             stiffness=p.stiffness, inertia=p.inertia),
+    "lyapunov": lambda q, qd, r, p: lyapunov(
+        q, qd, zeta=p.lyapunov_zeta, stiffness=p.stiffness, inertia=p.inertia
+    ),
 }
 """Mode name → law (q, qd, carrier, parameters) → (4,) coefficients."""
 
@@ -303,13 +312,20 @@ BASE_RATE_MODES: frozenset[str] = frozenset({"skyhook", "skyhook_on_off", "groun
 """Modes that use the carrier (base) rate."""
 
 
-def command(mode: str, q: ArrayLike, qd: ArrayLike, carrier: ArrayLike,
-            params: LawParameters | None = None) -> Vec:
+def command(
+    mode: str, q: ArrayLike, qd: ArrayLike, carrier: ArrayLike, params: LawParameters | None = None
+) -> Vec:
     """The law ``mode`` (one of :data:`MODES`) evaluated and clipped to the MR range (4,)."""
     try:
         law = LAWS[mode]
     except KeyError:
         raise ValueError(f"unknown mode {mode!r}; expected one of {list(MODES)}") from None
     p = LawParameters() if params is None else params
-    return clip_damping(law(np.asarray(q, dtype=float), np.asarray(qd, dtype=float),
-                            np.asarray(carrier, dtype=float), p))
+    return clip_damping(
+        law(
+            np.asarray(q, dtype=float),
+            np.asarray(qd, dtype=float),
+            np.asarray(carrier, dtype=float),
+            p,
+        )
+    )

@@ -63,8 +63,7 @@ MAX_GAP_PERIODS = 10.0
 LOCK_ENGAGED = 2
 
 #: Settings that rebuild the rate estimator when changed.
-ESTIMATOR_SETTINGS = frozenset({"rate_filter_bandwidth", "sensor_period",
-                                "measurement_noise_std"})
+ESTIMATOR_SETTINGS = frozenset({"rate_filter_bandwidth", "sensor_period", "measurement_noise_std"})
 
 
 def stamp_seconds(ns: int) -> float:
@@ -163,7 +162,9 @@ class ControllerCore:
             resolution=DEFAULT_RESOLUTION,
             bandwidth_hz=float(self.values["rate_filter_bandwidth"]),
             noise_std=np.array(self.values["measurement_noise_std"], dtype=float),
-            nominal_dt=period, max_gap=MAX_GAP_PERIODS * period)
+            nominal_dt=period,
+            max_gap=MAX_GAP_PERIODS * period,
+        )
         self.rate_delay = float(np.mean(self.estimator.rate_delay))
 
     def configure(self, changed: Mapping[str, Any]) -> None:
@@ -194,7 +195,9 @@ class ControllerCore:
     def wants_lock_feedback(self) -> bool:
         """The lock feedback (DamperState) is used in this phase."""
         swinging = self.sequence.params.lock_strategy == "swing" and self.sequence.phase in (
-            Phase.BUFFERING, Phase.STABILISING)
+            Phase.BUFFERING,
+            Phase.STABILISING,
+        )
         return swinging or self.sequence.phase in LOCKED_PHASES
 
     @property
@@ -202,8 +205,9 @@ class ControllerCore:
         return self.sequence.phase
 
     # ----------------------------------------------------------------- inputs
-    def joint_sample(self, joint: int, t: float, value: float, resolution: float,
-                     now: float) -> None:
+    def joint_sample(
+        self, joint: int, t: float, value: float, resolution: float, now: float
+    ) -> None:
         """One encoder angle [rad] or slide displacement [m] stamped t [s]."""
         if resolution > 0.0 and math.isfinite(resolution):
             self.estimator.set_resolution(joint, resolution)
@@ -241,8 +245,11 @@ class ControllerCore:
         Read at the joint rate estimate's delay behind t, so that the carrier rate and
         the joint rate refer to the same instant (their ratio is what skyhook and
         groundhook use)."""
-        if not (self.values["use_base_rate"] and len(self.omega)
-                and self.fresh(self._omega_arrival, now)):
+        if not (
+            self.values["use_base_rate"]
+            and len(self.omega)
+            and self.fresh(self._omega_arrival, now)
+        ):
             return None
         if t is None:
             return self.omega.at(self.omega.latest_stamp)
@@ -275,11 +282,13 @@ class ControllerCore:
         if self.sequence.phase is Phase.FAILSAFE or state is None:
             return None
         t, q, qd, law = state
-        feedback = (self._lock_feedback if self.wants_lock_feedback
-                    and self.fresh(self._feedback_arrival, now) else None)
+        feedback = (
+            self._lock_feedback
+            if self.wants_lock_feedback and self.fresh(self._feedback_arrival, now)
+            else None
+        )
         before = self.sequence.phase
-        cmd = self.sequence.step(t, qd, law, passive=self.passive, locks_engaged=feedback,
-                                 q=q)
+        cmd = self.sequence.step(t, qd, law, passive=self.passive, locks_engaged=feedback, q=q)
         if self.sequence.phase is not before and not self.wants_lock_feedback:
             self._lock_feedback = None
         return self._out(cmd, t)
@@ -302,6 +311,8 @@ class ControllerCore:
         out = None
         if state is not None or self.sequence.phase is Phase.FAILSAFE:  # locks open now
             law = state[2] if state is not None else MR_DAMPING_OFF
-            out = self._out(self.sequence.command(law, passive=self.passive),
-                            state[0] if state is not None else None)
+            out = self._out(
+                self.sequence.command(law, passive=self.passive),
+                state[0] if state is not None else None,
+            )
         return ok, message, out

@@ -82,11 +82,13 @@ controller that falls behind must act on fresh data, not work through a backlog 
 at real_time_factor 5). Lost samples are what the rate estimator's stamps handle."""
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 DIAGNOSTICS_PERIOD_S = 1.0
-LOCKSTEP_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LOCKSTEP_QOS = QoSProfile(
+    depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 """Lock-step inputs: reliable, every sample is answered (the simulation waits for it);
 transient local like sim_node's lock-step publishers, so that samples sent just before
 the match still arrive (needs a sim_node in step_mode lockstep)."""
+
 
 # --------------------------------------------------------------------------- node
 class ControllerNode(DockNode[ControllerSettings]):
@@ -96,8 +98,9 @@ class ControllerNode(DockNode[ControllerSettings]):
         super().__init__(NODE_NAME, PARAMETERS)
         self._lockstep = self.settings.step_mode == "lockstep"
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._core = ControllerCore(PARAMETERS.values(self.settings),
-                                    now=0.0 if self._lockstep else self._wall())
+        self._core = ControllerCore(
+            PARAMETERS.values(self.settings), now=0.0 if self._lockstep else self._wall()
+        )
         # lock-step: newest stamp [ns] of each input (4 joints, base odometry, damper
         # state) and the stamp last answered
         self._stamps = [-1] * 6
@@ -107,17 +110,21 @@ class ControllerNode(DockNode[ControllerSettings]):
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         qos = LOCKSTEP_QOS if self._lockstep else SENSOR_QOS
         for i, name in enumerate(topics.ENCODERS):
-            self.create_subscription(EncoderReading, name,
-                                     lambda m, i=i: self._on_encoder(i, m), qos)
-        self.create_subscription(LinearDisplacement, topics.SLIDE_DISPLACEMENT,
-                                 self._on_displacement, qos)
+            self.create_subscription(
+                EncoderReading, name, lambda m, i=i: self._on_encoder(i, m), qos
+            )
+        self.create_subscription(
+            LinearDisplacement, topics.SLIDE_DISPLACEMENT, self._on_displacement, qos
+        )
         self._sub_odom: Any = None  # free: only while a law uses the base rate
         self._sub_state: Any = None  # free: only while LOCKING or CAPTURED
         if self._lockstep:  # every input of every tick, from the start
-            self._sub_odom = self.create_subscription(Odometry, topics.BASE_ODOM,
-                                                      self._on_odometry, qos)
-            self._sub_state = self.create_subscription(DamperState, topics.DAMPER_STATE,
-                                                       self._on_damper_state, qos)
+            self._sub_odom = self.create_subscription(
+                Odometry, topics.BASE_ODOM, self._on_odometry, qos
+            )
+            self._sub_state = self.create_subscription(
+                DamperState, topics.DAMPER_STATE, self._on_damper_state, qos
+            )
         self._update_subscriptions()
         self.create_service(Trigger, RELEASE_LOCKS, self._on_release)
 
@@ -125,11 +132,15 @@ class ControllerNode(DockNode[ControllerSettings]):
         self._watchdog_timer = None
         self._schedule()
         self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics, clock=self._steady)
-        pace = ("lockstep: one command per sensor sample" if self._lockstep
-                else f"{self.settings.rate:g} Hz")
+        pace = (
+            "lockstep: one command per sensor sample"
+            if self._lockstep
+            else f"{self.settings.rate:g} Hz"
+        )
         self.get_logger().info(
             f"controller_node ready: mode {self.settings.mode}, {pace}, phase "
-            f"{self._core.phase.value}; release service {RELEASE_LOCKS}")
+            f"{self._core.phase.value}; release service {RELEASE_LOCKS}"
+        )
 
     # ----------------------------------------------------------------- set-up helpers
     @staticmethod
@@ -149,16 +160,18 @@ class ControllerNode(DockNode[ControllerSettings]):
             return
         want_odom = self._core.uses_base_rate
         if want_odom and self._sub_odom is None:
-            self._sub_odom = self.create_subscription(Odometry, topics.BASE_ODOM,
-                                                      self._on_odometry, SENSOR_QOS)
+            self._sub_odom = self.create_subscription(
+                Odometry, topics.BASE_ODOM, self._on_odometry, SENSOR_QOS
+            )
         elif not want_odom and self._sub_odom is not None:
             self.destroy_subscription(self._sub_odom)
             self._sub_odom = None
             self._core.omega.clear()
         want_state = self._core.wants_lock_feedback
         if want_state and self._sub_state is None:
-            self._sub_state = self.create_subscription(DamperState, topics.DAMPER_STATE,
-                                                       self._on_damper_state, SENSOR_QOS)
+            self._sub_state = self.create_subscription(
+                DamperState, topics.DAMPER_STATE, self._on_damper_state, SENSOR_QOS
+            )
         elif not want_state and self._sub_state is not None:
             self.destroy_subscription(self._sub_state)
             self._sub_state = None
@@ -185,8 +198,9 @@ class ControllerNode(DockNode[ControllerSettings]):
     def _on_encoder(self, i: int, msg: EncoderReading) -> None:
         t = self._input(i, msg)
         cpr = msg.counts_per_revolution
-        self._core.joint_sample(i, t, msg.angle, 2.0 * math.pi / cpr if cpr > 0 else 0.0,
-                                self._now(t))
+        self._core.joint_sample(
+            i, t, msg.angle, 2.0 * math.pi / cpr if cpr > 0 else 0.0, self._now(t)
+        )
         self._lockstep_answer()
 
     def _on_displacement(self, msg: LinearDisplacement) -> None:
@@ -262,7 +276,8 @@ class ControllerNode(DockNode[ControllerSettings]):
             self.get_logger().warning(
                 f"{text}; commanding failsafe_damping "
                 f"[{format_values(seq.params.failsafe_damping)}]"
-                f" with the locks held as they were {list(seq.locks)}")
+                f" with the locks held as they were {list(seq.locks)}"
+            )
         else:
             self.get_logger().info(text)
         self._publish_diagnostics()
@@ -272,39 +287,57 @@ class ControllerNode(DockNode[ControllerSettings]):
         core, mode = self._core, self.settings.mode
         seq = core.sequence
         now = stamp_seconds(self._answered) if self._lockstep else self._wall()
-        status = DiagnosticStatus(name=f"{NODE_NAME}: capture sequence",
-                                  hardware_id="dock_controller")
+        status = DiagnosticStatus(
+            name=f"{NODE_NAME}: capture sequence", hardware_id="dock_controller"
+        )
         base_missing = core.uses_base_rate and core.base_rate(now) is None
         if seq.phase is Phase.FAILSAFE:
             status.level = DiagnosticStatus.WARN
-            status.message = (f"FAILSAFE: {seq.reason}; failsafe_damping, locks held "
-                              f"{list(seq.locks)}")
+            status.message = (
+                f"FAILSAFE: {seq.reason}; failsafe_damping, locks held {list(seq.locks)}"
+            )
         elif base_missing:
             status.level = DiagnosticStatus.WARN
-            status.message = (f"{seq.phase.value}: mode {mode} without a base rate from "
-                              f"{topics.BASE_ODOM} (taken as zero)")
+            status.message = (
+                f"{seq.phase.value}: mode {mode} without a base rate from "
+                f"{topics.BASE_ODOM} (taken as zero)"
+            )
         else:
             status.level = DiagnosticStatus.OK
             status.message = f"{seq.phase.value}: {seq.reason}"
         q, qd = core.estimator.predict()
         last = core.last
         age = core.sensor_age(now)
-        status.values = [KeyValue(key=k, value=v) for k, v in (
-            ("phase", seq.phase.value),
-            ("mode", mode),
-            ("step_mode", self.settings.step_mode),
-            ("damping", format_values(last.damping) if last is not None else ""),
-            ("lock", " ".join(str(b).lower() for b in last.lock) if last is not None else ""),
-            ("joint_positions", format_values(q)),
-            ("joint_rates", format_values(qd)),
-            ("sensor_age_s", format_values(np.minimum(age, 1e9))),
-            ("base_rate", "unused" if self._sub_odom is None else
-             "fresh" if core.base_rate(now) is not None else "missing"),
-            ("lock_feedback", "not monitored" if not core.wants_lock_feedback else
-             "none" if core.lock_feedback is None else
-             " ".join(str(bool(b)).lower() for b in core.lock_feedback)),
-            ("transitions", str(len(seq.transitions))),
-        )]
+        status.values = [
+            KeyValue(key=k, value=v)
+            for k, v in (
+                ("phase", seq.phase.value),
+                ("mode", mode),
+                ("step_mode", self.settings.step_mode),
+                ("damping", format_values(last.damping) if last is not None else ""),
+                ("lock", " ".join(str(b).lower() for b in last.lock) if last is not None else ""),
+                ("joint_positions", format_values(q)),
+                ("joint_rates", format_values(qd)),
+                ("sensor_age_s", format_values(np.minimum(age, 1e9))),
+                (
+                    "base_rate",
+                    "unused"
+                    if self._sub_odom is None
+                    else "fresh"
+                    if core.base_rate(now) is not None
+                    else "missing",
+                ),
+                (
+                    "lock_feedback",
+                    "not monitored"
+                    if not core.wants_lock_feedback
+                    else "none"
+                    if core.lock_feedback is None
+                    else " ".join(str(bool(b)).lower() for b in core.lock_feedback),
+                ),
+                ("transitions", str(len(seq.transitions))),
+            )
+        ]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()
         self._pub_diag.publish(msg)

@@ -119,6 +119,8 @@ def estimated_steps(swarm_size: int, max_iterations: int, horizon: float,
     by the step, NOMINAL_STEP or the fastest joint time scale when that is shorter
     (stiff springs or dampers, :func:`dock_sim.limits.fastest_time_scale`)."""
     return swarm_size * max_iterations * horizon / min(NOMINAL_STEP, time_scale)
+
+
 MAX_HORIZON = 600.0
 """Request limits: larger values are refused (they would tie the optimiser up for hours)."""
 
@@ -253,8 +255,10 @@ class StiffnessObjective:
         self.feasibility_margin = float(feasibility_margin)
         self.options = options
         horizon = self.case.horizon
-        ends = [] if stage_ends is None else sorted(
-            {float(t) for t in stage_ends if self.case.pulse < t < horizon}
+        ends = (
+            []
+            if stage_ends is None
+            else sorted({float(t) for t in stage_ends if self.case.pulse < t < horizon})
         )
         self.stage_ends: tuple[float, ...] = (*ends, horizon)
         self._load = self.case.load()
@@ -294,7 +298,7 @@ class StiffnessObjective:
             for lo in range(0, m, step):
                 if cancel is not None and cancel.is_set():
                     raise Cancelled
-                rows = alive[lo:lo + step]
+                rows = alive[lo : lo + step]
                 # Per-system (m, 4) arrays: a fresh writable array keeps simulate_batch on
                 # its already compiled signature even for m = 1.
                 parts.append(simulate_batch(
@@ -375,8 +379,9 @@ def _or_default(name: str, value: float, default: float,
     return default if value == 0.0 else value
 
 
-def _array_or_default(name: str, value: ArrayLike | None, n: int,
-                      default: NDArray[np.float64]) -> NDArray[np.float64]:
+def _array_or_default(
+    name: str, value: ArrayLike | None, n: int, default: NDArray[np.float64]
+) -> NDArray[np.float64]:
     arr = np.asarray([] if value is None else value, dtype=float).reshape(-1)
     if arr.size == 0:
         return default.copy()
@@ -448,12 +453,15 @@ def problem_from_fields(
     upper = _array_or_default("upper_bound", upper_bound, 4, DEFAULT_UPPER_BOUND)
     a = _array_or_default("weights", weights, 4, DEFAULT_WEIGHTS)
     problem = StiffnessProblem(case, lower, upper, a, feasibility_margin)
-    for problem_text in (check_joints("damping", case.damping, stiffness=problem.lower),
-                         check_joints("upper_bound", problem.upper, damping=case.damping)):
+    for problem_text in (
+        check_joints("damping", case.damping, stiffness=problem.lower),
+        check_joints("upper_bound", problem.upper, damping=case.damping),
+    ):
         if problem_text is not None:
             raise ValueError(problem_text)
-    steps = estimated_steps(n_swarm, n_iter, horizon_s,
-                            fastest_time_scale(problem.upper, case.damping))
+    steps = estimated_steps(
+        n_swarm, n_iter, horizon_s, fastest_time_scale(problem.upper, case.damping)
+    )
     if steps > max_estimated_steps:
         raise ValueError(
             f"swarm_size, max_iterations, horizon: {n_swarm} x {n_iter} x {horizon_s:g} s "
@@ -519,6 +527,7 @@ class StiffnessResult:
 
     def to_json(self) -> dict[str, object]:
         """The ``dock optimize --json`` keys (SI)."""
+
         def num(x: float) -> float | None:
             return float(x) if math.isfinite(x) else None
 

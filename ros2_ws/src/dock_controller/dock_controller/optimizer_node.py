@@ -85,42 +85,54 @@ class OptimizerSettings:
     """Every optimizer_node parameter: limits on requests and the search's fixed settings."""
 
     max_swarm_size: int = param(
-        MAX_SWARM_SIZE, "Largest swarm_size a request may ask for (larger ones are refused).",
-        integer(1, 100_000))
+        MAX_SWARM_SIZE,
+        "Largest swarm_size a request may ask for (larger ones are refused).",
+        integer(1, 100_000),
+    )
     max_iterations_limit: int = param(
-        MAX_ITERATIONS, "Largest max_iterations a request may ask for.", integer(1, 1_000_000))
+        MAX_ITERATIONS, "Largest max_iterations a request may ask for.", integer(1, 1_000_000)
+    )
     max_horizon: float = param(
-        MAX_HORIZON, "Longest simulated horizon a request may ask for [s].",
-        scalar(0.01, 36_000.0))
+        MAX_HORIZON, "Longest simulated horizon a request may ask for [s].", scalar(0.01, 36_000.0)
+    )
     velocity_clamp: float = param(
         DEFAULT_VELOCITY_CLAMP,
-        "PSO velocity limit as a fraction of (upper_bound - lower_bound).", scalar(1e-3, 1.0))
+        "PSO velocity limit as a fraction of (upper_bound - lower_bound).",
+        scalar(1e-3, 1.0),
+    )
     feasibility_margin: float = param(
         DEFAULT_FEASIBILITY_MARGIN,
         "Relative safety margin below the Table 1 limited amplitudes (0.001 = 0.1 %).",
-        scalar(0.0, 0.1))
+        scalar(0.0, 0.1),
+    )
     stage_ends: tuple[float, ...] = param(
         list(DEFAULT_STAGE_ENDS),
         "Times [s] at which particles that already exceeded a limited amplitude are "
         "dropped from the rest of the horizon (empty: one stage).",
-        vector(None, lo=0.0, strict_lo=True, constraints="positive finite times [s]"))
+        vector(None, lo=0.0, strict_lo=True, constraints="positive finite times [s]"),
+    )
     convergence_check: str = param(
         "refuse",
         "What to do when c1, c2, inertia_min, inertia_max violate eq. (23): "
         "'refuse' the request or 'warn' in the response message and run.",
-        one_of("refuse", "warn"))
+        one_of("refuse", "warn"),
+    )
     sim_node: str = param(
         "sim_node",
         "Name of the sim_node that apply_to_sim updates (its <name>/set_parameters "
         "service); relative names are in this node's namespace.",
-        custom(lambda v: check_node_name(v), "a node name like sim_node or /ns/sim_node"))
+        custom(lambda v: check_node_name(v), "a node name like sim_node or /ns/sim_node"),
+    )
     max_estimated_steps: float = param(
         MAX_ESTIMATED_STEPS,
         "Largest estimated integrator work of a request: swarm x iterations x horizon / "
         "min(1 ms, fastest joint time scale); larger ones are refused (default 1.5e9, "
-        "10 x the paper's search).", scalar(1.0, 1e15))
+        "10 x the paper's search).",
+        scalar(1.0, 1e15),
+    )
     apply_timeout: float = param(
-        3.0, "How long apply_to_sim waits for the sim_node to answer [s].", scalar(0.1, 60.0))
+        3.0, "How long apply_to_sim waits for the sim_node to answer [s].", scalar(0.1, 60.0)
+    )
 
 
 PARAMETERS: ParameterSet[OptimizerSettings] = ParameterSet(OptimizerSettings, node=NODE_NAME)
@@ -159,22 +171,31 @@ class OptimizerNode(DockNode[OptimizerSettings]):
         self._wall_clock = Clock(clock_type=ClockType.SYSTEM_TIME)
 
         self._progress_pub = self.create_publisher(
-            OptimizationProgress, topics.OPTIMIZATION_PROGRESS, 10)
+            OptimizationProgress, topics.OPTIMIZATION_PROGRESS, 10
+        )
         self._optimize_srv = self.create_service(
-            OptimizeStiffness, topics.OPTIMIZE_STIFFNESS, self._on_optimize,
-            callback_group=ReentrantCallbackGroup())
+            OptimizeStiffness,
+            topics.OPTIMIZE_STIFFNESS,
+            self._on_optimize,
+            callback_group=ReentrantCallbackGroup(),
+        )
         # requests and responses on /optimize_stiffness/_service_event, for the recorder
         self._optimize_srv.configure_introspection(
-            self.get_clock(), qos_profile_services_default, ServiceIntrospectionState.CONTENTS)
+            self.get_clock(), qos_profile_services_default, ServiceIntrospectionState.CONTENTS
+        )
         self._cancel_srv = self.create_service(
-            Trigger, CANCEL_SERVICE, self._on_cancel,
-            callback_group=MutuallyExclusiveCallbackGroup())
+            Trigger,
+            CANCEL_SERVICE,
+            self._on_cancel,
+            callback_group=MutuallyExclusiveCallbackGroup(),
+        )
         self._client_group = MutuallyExclusiveCallbackGroup()
         self._sim_clients: dict[str, Any] = {}
         self._warm_up()
         self.get_logger().info(
             f"ready: {topics.OPTIMIZE_STIFFNESS}, {CANCEL_SERVICE}, "
-            f"progress on {topics.OPTIMIZATION_PROGRESS}")
+            f"progress on {topics.OPTIMIZATION_PROGRESS}"
+        )
 
     def _warm_up(self) -> None:
         """Load the compiled integrator (numba cache) before the first request."""
@@ -189,9 +210,11 @@ class OptimizerNode(DockNode[OptimizerSettings]):
             return response
         self._cancel.set()
         response.success = True
-        response.message = (f"cancel requested at iteration {self._running.get('iteration', 0)}"
-                            f"/{self._running.get('max_iterations', 0)}; the optimisation stops "
-                            "within the current chunk of particles")
+        response.message = (
+            f"cancel requested at iteration {self._running.get('iteration', 0)}"
+            f"/{self._running.get('max_iterations', 0)}; the optimisation stops "
+            "within the current chunk of particles"
+        )
         return response
 
     def _on_optimize(
@@ -202,7 +225,8 @@ class OptimizerNode(DockNode[OptimizerSettings]):
             response.message = (
                 f"busy: an optimisation is already running (iteration "
                 f"{self._running.get('iteration', 0)}/{self._running.get('max_iterations', 0)});"
-                f" wait for it or call {CANCEL_SERVICE}")
+                f" wait for it or call {CANCEL_SERVICE}"
+            )
             return response
         try:
             self._cancel.clear()
@@ -257,10 +281,16 @@ class OptimizerNode(DockNode[OptimizerSettings]):
         self.get_logger().info(
             f"optimising: swarm {settings.swarm_size}, up to {settings.max_iterations} "
             f"iterations, horizon {problem.case.horizon:g} s, seed {settings.seed}, "
-            f"{'all iterations' if settings.stop_below is None else 'stop at F_g < 1'}")
-        result = optimize_stiffness(problem, settings, self._progress_callback(),
-                                    cancel=self._cancel, objective=objective,
-                                    require_convergence=False)
+            f"{'all iterations' if settings.stop_below is None else 'stop at F_g < 1'}"
+        )
+        result = optimize_stiffness(
+            problem,
+            settings,
+            self._progress_callback(),
+            cancel=self._cancel,
+            objective=objective,
+            require_convergence=False,
+        )
         message = result.message
         if not report.ok:
             message += f"; warning: {report}"
@@ -282,8 +312,9 @@ class OptimizerNode(DockNode[OptimizerSettings]):
             msg.max_iterations = report.max_iterations
             msg.simulations = report.evaluations
             msg.best_fitness = float(report.best_value)
-            msg.best_stiffness = ([] if report.best_position is None
-                                  else _floats(report.best_position))
+            msg.best_stiffness = (
+                [] if report.best_position is None else _floats(report.best_position)
+            )
             msg.feasible_fraction = float(report.feasible_fraction)
             self._progress_pub.publish(msg)
 
@@ -298,14 +329,16 @@ class OptimizerNode(DockNode[OptimizerSettings]):
         timeout = float(self.settings.apply_timeout)
         client = self._sim_clients.get(service)
         if client is None:
-            client = self.create_client(SetParameters, service,
-                                        callback_group=self._client_group)
+            client = self.create_client(SetParameters, service, callback_group=self._client_group)
             self._sim_clients[service] = client
         if not client.wait_for_service(timeout_sec=timeout):
             return f"apply_to_sim failed: no sim_node answered on {service} within {timeout:g} s"
         request = SetParameters.Request()
-        request.parameters = [Parameter("stiffness", Parameter.Type.DOUBLE_ARRAY,
-                                        _floats(result.stiffness)).to_parameter_msg()]
+        request.parameters = [
+            Parameter(
+                "stiffness", Parameter.Type.DOUBLE_ARRAY, _floats(result.stiffness)
+            ).to_parameter_msg()
+        ]
         done = threading.Event()
         future = client.call_async(request)
         future.add_done_callback(lambda _f: done.set())
@@ -317,8 +350,9 @@ class OptimizerNode(DockNode[OptimizerSettings]):
         return f"stiffness applied to {name}"
 
 
-def _fill_response(response: OptimizeStiffness.Response, result: StiffnessResult,
-                   message: str) -> None:
+def _fill_response(
+    response: OptimizeStiffness.Response, result: StiffnessResult, message: str
+) -> None:
     response.success = bool(result.success)
     response.message = message
     response.stiffness = _floats(result.stiffness)
@@ -333,9 +367,14 @@ def _fill_response(response: OptimizeStiffness.Response, result: StiffnessResult
 def main(args: list[str] | None = None) -> int:
     """Entry point: init, spin a MultiThreadedExecutor, clean exit on Ctrl-C or SIGTERM;
     exit code 2 for invalid parameters."""
-    return run_node(OptimizerNode, args, name=NODE_NAME, parameters=PARAMETERS,
-                    executor=lambda: MultiThreadedExecutor(num_threads=4),
-                    on_exit=lambda node: node._cancel.set())
+    return run_node(
+        OptimizerNode,
+        args,
+        name=NODE_NAME,
+        parameters=PARAMETERS,
+        executor=lambda: MultiThreadedExecutor(num_threads=4),
+        on_exit=lambda node: node._cancel.set(),
+    )
 
 
 if __name__ == "__main__":

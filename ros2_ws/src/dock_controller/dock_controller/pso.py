@@ -366,12 +366,16 @@ class ParticleSwarm:
             self.z = self._uniform(shape)
             self.p = self.z.copy()
             return
-        self.inertia = inertia_weight(self.iteration, s.max_iterations, s.inertia_min,
-                                      s.inertia_max)
+        self.inertia = inertia_weight(
+            self.iteration, s.max_iterations, s.inertia_min, s.inertia_max
+        )
         r1 = self.rng.random(shape)
         r2 = self.rng.random(shape)
-        v = (self.inertia * self.v + s.c1 * r1 * (self.p - self.z)
-             + s.c2 * r2 * (self.g[None, :] - self.z))
+        v = (
+            self.inertia * self.v
+            + s.c1 * r1 * (self.p - self.z)
+            + s.c2 * r2 * (self.g[None, :] - self.z)
+        )
         v = np.clip(v, -self.v_max, self.v_max)
         z = self.z + v
         outside = (z < self.lower) | (z > self.upper)

@@ -55,8 +55,9 @@ from dock_sim.sensors import COUNTS_PER_REVOLUTION_DEFAULT, DISPLACEMENT_RESOLUT
 Vec = NDArray[np.float64]
 
 #: Default resolutions of the four sensors: 17-bit encoders [rad], 1 µm scale [m].
-DEFAULT_RESOLUTION: Vec = np.array([2.0 * math.pi / COUNTS_PER_REVOLUTION_DEFAULT] * 3
-                                   + [DISPLACEMENT_RESOLUTION_DEFAULT])
+DEFAULT_RESOLUTION: Vec = np.array(
+    [2.0 * math.pi / COUNTS_PER_REVOLUTION_DEFAULT] * 3 + [DISPLACEMENT_RESOLUTION_DEFAULT]
+)
 DEFAULT_BANDWIDTH_HZ: float = 10.0
 DEFAULT_NOMINAL_DT: float = 0.01  # sim_node's default sensor_rate 100 Hz
 DEFAULT_MAX_GAP: float = 0.1
@@ -87,12 +88,15 @@ class RateEstimator:
         self.n = res.size
         self._bandwidth = np.broadcast_to(np.asarray(bandwidth_hz, dtype=float), (self.n,))
         self._noise = np.broadcast_to(np.asarray(noise_std, dtype=float), (self.n,))
-        for name, value, positive in (("resolution", res, True),
-                                      ("bandwidth_hz", self._bandwidth, True),
-                                      ("noise_std", self._noise, False)):
+        for name, value, positive in (
+            ("resolution", res, True),
+            ("bandwidth_hz", self._bandwidth, True),
+            ("noise_std", self._noise, False),
+        ):
             if not np.all(np.isfinite(value)) or np.any(value <= 0 if positive else value < 0):
-                raise ValueError(f"{name} must be finite and {'> 0' if positive else '>= 0'}, "
-                                 f"got {value}")
+                raise ValueError(
+                    f"{name} must be finite and {'> 0' if positive else '>= 0'}, got {value}"
+                )
         for name, value in (("nominal_dt", nominal_dt), ("max_gap", max_gap)):
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name} must be positive and finite, got {value}")

@@ -303,9 +303,9 @@ def summary(study: Study, files: dict[str, str] | None = None) -> dict[str, obje
     }
 
 
-def write_report(study: Study, out_dir: Path,
-                 figures: Callable[[Study, Path], dict[str, str]] | None = None
-                 ) -> dict[str, object]:
+def write_report(
+    study: Study, out_dir: Path, figures: Callable[[Study, Path], dict[str, str]] | None = None
+) -> dict[str, object]:
     """CSV, the figures (``figures(study, out_dir)`` → name → file, e.g.
     :func:`dock_tools.figures.study.write_figures`; none if None) and summary.json in
     ``out_dir``; returns the summary."""

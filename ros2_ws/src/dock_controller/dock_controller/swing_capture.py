@@ -99,8 +99,13 @@ class SwingParameters:
     max_cycles: int = 4
 
     def __post_init__(self) -> None:
-        for name in ("stiffness", "slip_torque", "brake_damping", "return_damping",
-                     "offset_tolerance"):
+        for name in (
+            "stiffness",
+            "slip_torque",
+            "brake_damping",
+            "return_damping",
+            "offset_tolerance",
+        ):
             v = np.asarray(getattr(self, name), dtype=float)
             if v.shape != (4,) or not np.all(np.isfinite(v)) or np.any(v < 0):
                 raise ValueError(f"{name} must be 4 finite values >= 0, got {v.tolist()}")
@@ -138,8 +143,11 @@ class SwingCapture:
     @property
     def locks(self) -> tuple[bool, bool, bool, bool]:
         """Lock command per joint (True = engage)."""
-        on = (self.phase == JointPhase.BRAKE) | (self.phase == JointPhase.FINAL) | (
-            self.phase == JointPhase.HELD)
+        on = (
+            (self.phase == JointPhase.BRAKE)
+            | (self.phase == JointPhase.FINAL)
+            | (self.phase == JointPhase.HELD)
+        )
         return tuple(bool(v) for v in on)  # type: ignore[return-value]
 
     @property

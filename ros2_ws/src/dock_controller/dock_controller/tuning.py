@@ -69,15 +69,24 @@ class Case:
         return GOAL_TIME[self.plant.scenario]
 
 
-def cases(noise_seed: int = 0, scenarios: Sequence[str] = ("pulse_6d", "docking"),
-          **plant: Any) -> list[Case]:
+def cases(
+    noise_seed: int = 0, scenarios: Sequence[str] = ("pulse_6d", "docking"), **plant: Any
+) -> list[Case]:
     """The tuning cases: each scenario with noise, quantisation and ``noise_seed``."""
     out = []
     for sc in scenarios:
-        kw = {"encoder_noise_std": ENCODER_NOISE_STD,
-              "displacement_noise_std": DISPLACEMENT_NOISE_STD, **plant}
-        out.append(Case(sc, closed_loop.PlantSettings(scenario=sc, noise_seed=noise_seed,
-                                                       **kw), DURATION[sc]))
+        kw = {
+            "encoder_noise_std": ENCODER_NOISE_STD,
+            "displacement_noise_std": DISPLACEMENT_NOISE_STD,
+            **plant,
+        }
+        out.append(
+            Case(
+                sc,
+                closed_loop.PlantSettings(scenario=sc, noise_seed=noise_seed, **kw),
+                DURATION[sc],
+            )
+        )
     return out
 
 
@@ -107,21 +116,31 @@ def outcome(case: Case, metrics: Mapping[str, Any], last_q: Sequence[float]) -> 
     captured = cap is not None and rest is not None
     offsets = metrics["capture_offsets"] if metrics["capture_offsets"] is not None else last_q
     return Outcome(
-        case=case.name, captured=captured, capture_s=max(cap, rest) if captured else None,
+        case=case.name,
+        captured=captured,
+        capture_s=max(cap, rest) if captured else None,
         offsets=tuple(float(v) for v in offsets),
         peaks_over_limited=bool(any(metrics["above_limited_amplitude"])),
-        peaks=tuple(metrics["peaks"]), base_peak_rate=float(metrics["base_peak_rate"]),
-        jolt_ratio=metrics["jolt_ratio"], jolt_ratio_before_lock=metrics["jolt_ratio_before_lock"],
-        energy_j=metrics["energy_total_j"], first_lock_s=metrics["first_lock_s"],
-        status=metrics["integrator_status"], metrics=dict(metrics))
+        peaks=tuple(metrics["peaks"]),
+        base_peak_rate=float(metrics["base_peak_rate"]),
+        jolt_ratio=metrics["jolt_ratio"],
+        jolt_ratio_before_lock=metrics["jolt_ratio_before_lock"],
+        energy_j=metrics["energy_total_j"],
+        first_lock_s=metrics["first_lock_s"],
+        status=metrics["integrator_status"],
+        metrics=dict(metrics),
+    )
 
 
-def run_all(jobs: Sequence[tuple[str, Mapping[str, Any], Case]],
-            processes: int | None = None) -> list[Outcome]:
+def run_all(
+    jobs: Sequence[tuple[str, Mapping[str, Any], Case]], processes: int | None = None
+) -> list[Outcome]:
     """Every job (mode, settings, case), in order, on ``processes`` workers (default:
     one per core): :func:`dock_controller.closed_loop.run_many`."""
-    runs = closed_loop.run_many([closed_loop.Job(mode, settings, c.duration, c.plant)
-                                 for mode, settings, c in jobs], processes)
+    runs = closed_loop.run_many(
+        [closed_loop.Job(mode, settings, c.duration, c.plant) for mode, settings, c in jobs],
+        processes,
+    )
     out = []
     for (_, _, case), (result, metrics) in zip(jobs, runs, strict=True):
         last = result.state[-1, L.JOINT_X] if len(result.t) else np.zeros(4)
@@ -135,8 +154,7 @@ def objectives(outcomes: Sequence[Outcome], case_list: Sequence[Case]) -> tuple[
     for o, c in zip(outcomes, case_list, strict=True):
         t = o.capture_s if o.captured else c.duration + c.goal_time
         cap.append(t / c.goal_time)
-        off.append(float(np.max(np.abs(o.offsets) / OFFSET_GOAL)) if o.captured
-                   else NOT_CAPTURED)
+        off.append(float(np.max(np.abs(o.offsets) / OFFSET_GOAL)) if o.captured else NOT_CAPTURED)
         rate.append(o.base_peak_rate)
         jolt.append((o.jolt_ratio_before_lock or 0.0) if o.captured else NOT_CAPTURED)
     return max(cap), max(off), max(rate), max(jolt)
@@ -168,6 +186,7 @@ def _brake_scale_of(v: Mapping[str, Any]) -> float:
 def _set(name: str) -> Callable[[float, dict[str, Any]], None]:
     def apply(x: float, v: dict[str, Any]) -> None:
         v[name] = float(x)
+
     return apply
 
 
@@ -181,21 +200,29 @@ def _lock_rate_scale_of(v: Mapping[str, Any]) -> float:
 
 
 def _lock_rate_scale(s: float, v: dict[str, Any]) -> None:
-    v["lock_rate_threshold"] = [s * float(x) for x in PARAMETERS.by_name[
-        "lock_rate_threshold"].default]
+    v["lock_rate_threshold"] = [
+        s * float(x) for x in PARAMETERS.by_name["lock_rate_threshold"].default
+    ]
 
 
 SPACES: dict[str, tuple[Dimension, ...]] = {
     "swing": (
-        Dimension("swing_brake_scale", 0.05, 1.0, "of the MR range", _brake_scale,
-                  _brake_scale_of),
-        Dimension("swing_lead_time", 0.0, 0.08, "s", _set("swing_lead_time"),
-                  _get("swing_lead_time")),
+        Dimension("swing_brake_scale", 0.05, 1.0, "of the MR range", _brake_scale, _brake_scale_of),
+        Dimension(
+            "swing_lead_time", 0.0, 0.08, "s", _set("swing_lead_time"), _get("swing_lead_time")
+        ),
         Dimension("buffer_time", 0.0, 0.2, "s", _set("buffer_time"), _get("buffer_time")),
     ),
     "rate": (
-        Dimension("lock_rate_scale", 0.25, 1.0, "of the default threshold",
-                  _lock_rate_scale, _lock_rate_scale_of, log=True),
+        Dimension(
+            "lock_rate_scale",
+            0.25,
+            1.0,
+            "of the default threshold",
+            _lock_rate_scale,
+            _lock_rate_scale_of,
+            log=True,
+        ),
         Dimension("hold_time", 0.0, 0.5, "s", _set("hold_time"), _get("hold_time")),
         Dimension("buffer_time", 0.0, 0.3, "s", _set("buffer_time"), _get("buffer_time")),
     ),
@@ -205,8 +232,7 @@ swing_brake_damping = off + s·(max − off) on every joint; lock_rate_scale mul
 the default lock_rate_threshold (which must stay below collision_rate_threshold)."""
 
 
-def settings_of(base: Mapping[str, Any], strategy: str, x: Mapping[str, float]
-                ) -> dict[str, Any]:
+def settings_of(base: Mapping[str, Any], strategy: str, x: Mapping[str, float]) -> dict[str, Any]:
     """The controller settings of point ``x`` of ``SPACES[strategy]``, validated."""
     v = {**base, "lock_strategy": strategy}
     changed: dict[str, Any] = {"lock_strategy": strategy}
@@ -232,10 +258,17 @@ class Trial:
     front: bool = False
 
 
-def search(mode: str, base: Mapping[str, Any], strategy: str, trials: int,
-           population: int, seed: int, case_list: Sequence[Case],
-           processes: int | None = None,
-           progress: Callable[[int, int], None] | None = None) -> list[Trial]:
+def search(
+    mode: str,
+    base: Mapping[str, Any],
+    strategy: str,
+    trials: int,
+    population: int,
+    seed: int,
+    case_list: Sequence[Case],
+    processes: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[Trial]:
     """NSGA-II over ``SPACES[strategy]``: ``trials`` settings (``population`` per
     generation), every case of each; returns all trials, the front marked."""
     import optuna
@@ -247,24 +280,31 @@ def search(mode: str, base: Mapping[str, Any], strategy: str, trials: int,
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     sampler = optuna.samplers.NSGAIISampler(population_size=population, seed=seed)
     study = optuna.create_study(directions=["minimize"] * len(OBJECTIVES), sampler=sampler)
-    dims = {d.name: optuna.distributions.FloatDistribution(d.low, d.high, log=d.log)
-            for d in SPACES[strategy]}
+    dims = {
+        d.name: optuna.distributions.FloatDistribution(d.low, d.high, log=d.log)
+        for d in SPACES[strategy]
+    }
     # trial 0 is the setting the search starts from (``base``), inside the bounds
-    study.enqueue_trial({d.name: min(max(d.current(base), d.low), d.high)
-                         for d in SPACES[strategy]})
+    study.enqueue_trial(
+        {d.name: min(max(d.current(base), d.low), d.high) for d in SPACES[strategy]}
+    )
     out: list[Trial] = []
     seen: dict[tuple[float, ...], list[Outcome]] = {}  # NSGA-II repeats points
     n = len(case_list)
     while len(out) < trials:
         batch = [study.ask(dims) for _ in range(min(population, trials - len(out)))]
         points = [{d: float(t.params[d]) for d in dims} for t in batch]
-        new = list(dict.fromkeys(tuple(p.values()) for p in points
-                                 if tuple(p.values()) not in seen))
-        jobs = [(mode, settings_of(base, strategy, dict(zip(dims, key, strict=True))), c)
-                for key in new for c in case_list]
+        new = list(
+            dict.fromkeys(tuple(p.values()) for p in points if tuple(p.values()) not in seen)
+        )
+        jobs = [
+            (mode, settings_of(base, strategy, dict(zip(dims, key, strict=True))), c)
+            for key in new
+            for c in case_list
+        ]
         res = run_all(jobs, processes)
         for i, key in enumerate(new):
-            seen[key] = res[i * n:(i + 1) * n]
+            seen[key] = res[i * n : (i + 1) * n]
         for ot, p in zip(batch, points, strict=True):
             outs = seen[tuple(p.values())]
             values = objectives(outs, case_list)

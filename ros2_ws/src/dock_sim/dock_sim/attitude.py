@@ -54,6 +54,7 @@ def quat_to_matrix(q: ArrayLike) -> NDArray[np.float64]:
 
 def euler_xyz_to_quat(x1: float, x2: float, x3: float) -> NDArray[np.float64]:
     """Quaternion (w, x, y, z) of Rot(X,x1)·Rot(Y,x2)·Rot(Z,x3)."""
+
     def axis_quat(axis: int, a: float) -> NDArray[np.float64]:
         q = np.zeros(4)
         q[0] = np.cos(a / 2)

@@ -64,9 +64,18 @@ class ContactParameters:
             raise ValueError("friction transition velocity must exceed the stiction velocity")
 
     def as_array(self) -> np.ndarray:
-        return np.array([self.stiffness, self.exponent, self.max_damping, self.penetration,
-                         self.mu_static, self.mu_dynamic, self.stiction_velocity,
-                         self.friction_velocity])
+        return np.array(
+            [
+                self.stiffness,
+                self.exponent,
+                self.max_damping,
+                self.penetration,
+                self.mu_static,
+                self.mu_dynamic,
+                self.stiction_velocity,
+                self.friction_velocity,
+            ]
+        )
 
 
 TABLE8 = ContactParameters()
@@ -84,9 +93,7 @@ def step(x: float, x0: float, h0: float, x1: float, h1: float) -> float:
 
 
 @njit(cache=True)
-def impact_force(
-    depth: float, rate: float, k: float, e: float, cmax: float, dpen: float
-) -> float:
+def impact_force(depth: float, rate: float, k: float, e: float, cmax: float, dpen: float) -> float:
     """IMPACT normal force [N] (≥ 0) for penetration depth δ [m] and its rate δ̇ [m/s]."""
     if depth <= 0.0:
         return 0.0
@@ -95,9 +102,7 @@ def impact_force(
 
 
 @njit(cache=True)
-def friction_coefficient(
-    speed: float, mu_s: float, mu_d: float, v_s: float, v_t: float
-) -> float:
+def friction_coefficient(speed: float, mu_s: float, mu_d: float, v_s: float, v_t: float) -> float:
     """Adams contact friction coefficient at slip speed |v_t| [m/s]."""
     if speed <= v_s:
         return step(speed, -v_s, -mu_s, v_s, mu_s)

@@ -120,8 +120,9 @@ class MRDampers:
 
     def block(self) -> NDArray[np.float64]:
         """c0, c_target, τ, t0 part of the kernel's device block (13,)."""
-        return np.concatenate([self._start, self._target,
-                               np.full(4, self.params.time_constant), [self._t]])
+        return np.concatenate(
+            [self._start, self._target, np.full(4, self.params.time_constant), [self._t]]
+        )
 
 
 class DeviceSimulator:
@@ -132,8 +133,12 @@ class DeviceSimulator:
     vector (docking: DockingScenario.extra, whose lock flags the devices then own).
     """
 
-    def __init__(self, sim: Simulator, params: DeviceParameters | None = None,
-                 base_extra: ArrayLike | None = None) -> None:
+    def __init__(
+        self,
+        sim: Simulator,
+        params: DeviceParameters | None = None,
+        base_extra: ArrayLike | None = None,
+    ) -> None:
         self.sim = sim
         self.params = params or DeviceParameters()
         self.dampers = MRDampers(self.params, sim.t)
@@ -149,8 +154,12 @@ class DeviceSimulator:
         self._apply_block()
 
     # ------------------------------------------------------------ commands
-    def command(self, damping: ArrayLike | None = None, lock: ArrayLike | None = None,
-                t: float | None = None) -> None:
+    def command(
+        self,
+        damping: ArrayLike | None = None,
+        lock: ArrayLike | None = None,
+        t: float | None = None,
+    ) -> None:
         """Apply a damper command (4 coefficients) and/or lock engagement (4 bools)."""
         t = self.sim.t if t is None else float(t)
         if damping is not None:
@@ -189,8 +198,9 @@ class DeviceSimulator:
         t = self.sim.t if t is None else t
         cap = self.capacity(t + 0.5 * self.params.step)
         self._slip = np.where(self.engaged & ~self.stuck, self.params.kinetic_ratio * cap, 0.0)
-        block = np.concatenate([self.stuck.astype(float), self._slip, self.dampers.block(),
-                                self.params.stick_velocity])
+        block = np.concatenate(
+            [self.stuck.astype(float), self._slip, self.dampers.block(), self.params.stick_velocity]
+        )
         assert block.size == DEVICE_BLOCK
         self.sim.extra = np.concatenate([self._base, block])
 
@@ -199,10 +209,15 @@ class DeviceSimulator:
         m = s.mechanism
         extra = s.extra.copy()
         off = 17 if s.kind == KIND_DOCKING else 0
-        extra[off:off + 4] = stuck.astype(float)
-        extra[off + 4:off + 8] = 0.0
-        return lock_reactions(Model(body_of(m), s.kind, extra), Joints(s.stiffness, s.damping),
-                              s.t, s.state, s.load.at(s.t))
+        extra[off : off + 4] = stuck.astype(float)
+        extra[off + 4 : off + 8] = 0.0
+        return lock_reactions(
+            Model(body_of(m), s.kind, extra),
+            Joints(s.stiffness, s.damping),
+            s.t,
+            s.state,
+            s.load.at(s.t),
+        )
 
     def _stick(self, j: int) -> None:
         """Hold joint j: remove its rate with a momentum-conserving impulse.
@@ -225,8 +240,7 @@ class DeviceSimulator:
         y[dofs] = 0.0
         s.state[11:21] = y
 
-    def advance(self, t_end: float, sample_times: ArrayLike | None = None
-                ) -> NDArray[np.float64]:
+    def advance(self, t_end: float, sample_times: ArrayLike | None = None) -> NDArray[np.float64]:
         """Integrate to t_end in device steps; returns states at sample_times."""
         s = self.sim
         ts = np.empty(0) if sample_times is None else np.asarray(sample_times, dtype=float)
@@ -239,7 +253,7 @@ class DeviceSimulator:
             x0 = s.state[_POS].copy()
             rate0 = s.state[_RATE].copy()
             got = s.advance(t1, sample_times=inside)
-            out[filled:filled + got.shape[0]] = got
+            out[filled : filled + got.shape[0]] = got
             filled += got.shape[0]
             if not s.ok:
                 break
@@ -252,8 +266,9 @@ class DeviceSimulator:
         cap = self.capacity()
         slipping = self.engaged & ~self.stuck
         if slipping.any():
-            candidates = slipping & ((np.abs(rate) < self.params.stick_velocity)
-                                     | (np.sign(rate) != np.sign(rate0)))
+            candidates = slipping & (
+                (np.abs(rate) < self.params.stick_velocity) | (np.sign(rate) != np.sign(rate0))
+            )
             for j in np.nonzero(candidates)[0]:
                 trial = self.stuck.copy()
                 trial[j] = True
@@ -268,8 +283,9 @@ class DeviceSimulator:
         else:
             self.lock_effort = np.zeros(4)
         ramp = np.clip(rate / self.params.stick_velocity, -1.0, 1.0)
-        self.lock_effort = np.where(self.engaged & ~self.stuck, -self._slip * ramp,
-                                    self.lock_effort)
+        self.lock_effort = np.where(
+            self.engaged & ~self.stuck, -self._slip * ramp, self.lock_effort
+        )
 
     # ------------------------------------------------------------ reporting
     def damper_effort(self) -> NDArray[np.float64]:

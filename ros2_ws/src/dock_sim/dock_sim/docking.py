@@ -74,8 +74,13 @@ class DockingScenario:
     contact: ContactParameters = TABLE8
 
     def __post_init__(self) -> None:
-        for name in ("target_inertia", "target_offset", "target_velocity",
-                     "target_angular_velocity", "probe_offset"):
+        for name in (
+            "target_inertia",
+            "target_offset",
+            "target_velocity",
+            "target_angular_velocity",
+            "probe_offset",
+        ):
             v = np.asarray(getattr(self, name), dtype=float)
             if v.shape != (3,) or not np.all(np.isfinite(v)):
                 raise ValueError(f"{name} must be 3 finite values")
@@ -162,8 +167,7 @@ class DockingRun:
         """Total linear (S, 3) and angular momentum about the origin (S, 3) of base,
         mechanism and target."""
         m = self.mechanism
-        inv = invariants_many(np.ascontiguousarray(self.state[:, :23]), body_of(m),
-                              self.stiffness)
+        inv = invariants_many(np.ascontiguousarray(self.state[:, :23]), body_of(m), self.stiffness)
         mt = self.scenario.target_mass
         p_t = mt * self.state[:, 30:33]
         R = quat_to_matrix(self.state[:, 26:30])
@@ -176,15 +180,17 @@ class DockingRun:
         """Kinetic + spring energy of mechanism and target (S,) [J], plus (``elastic``)
         the contact's elastic energy k·δ^(e+1)/(e+1)."""
         m = self.mechanism
-        inv = invariants_many(np.ascontiguousarray(self.state[:, :23]), body_of(m),
-                              self.stiffness)
+        inv = invariants_many(np.ascontiguousarray(self.state[:, :23]), body_of(m), self.stiffness)
         R = quat_to_matrix(self.state[:, 26:30])
         w_body = np.einsum("sji,sj->si", R, self.state[:, 33:36])
         kin_t = 0.5 * self.scenario.target_mass * np.sum(self.state[:, 30:33] ** 2, axis=1)
         kin_t += 0.5 * np.sum(self.scenario.target_inertia * w_body**2, axis=1)
         c = self.scenario.contact
-        stored = np.where(self.depth > 0, c.stiffness * np.clip(self.depth, 0, None)
-                          ** (c.exponent + 1) / (c.exponent + 1), 0.0)
+        stored = np.where(
+            self.depth > 0,
+            c.stiffness * np.clip(self.depth, 0, None) ** (c.exponent + 1) / (c.exponent + 1),
+            0.0,
+        )
         return inv[:, 6] + inv[:, 7] + kin_t + (stored if elastic else 0.0)
 
     def contact_episodes(self) -> list[tuple[float, float]]:
@@ -241,10 +247,14 @@ class DockingRun:
             # largest deviation from the initial velocity while contacts last (+50 ms)
             "base_velocity_change_max_m_s": float(
                 np.linalg.norm(base_v[window] - base_v[0], axis=1).max()
-            ) if window.any() else 0.0,
+            )
+            if window.any()
+            else 0.0,
             "base_angular_velocity_change_max_rad_s": float(
                 np.linalg.norm(base_w[window] - base_w[0], axis=1).max()
-            ) if window.any() else 0.0,
+            )
+            if window.any()
+            else 0.0,
             "peak_units": "rad (x4, x5, x6), m (x10)",
         }
         for i, name in enumerate(joint_names):
@@ -297,33 +307,58 @@ def simulate_docking(
     k = k0 if stiffness is None else np.asarray(stiffness, dtype=float)
     b = b0 if damping is None else np.asarray(damping, dtype=float)
     extra = scenario.extra(locked)
-    sim = Simulator(k, b, mechanism=mechanism, options=options,
-                    state0=scenario.initial_state(mechanism), kind=KIND_DOCKING, extra=extra,
-                    h_max=h_max)
+    sim = Simulator(
+        k,
+        b,
+        mechanism=mechanism,
+        options=options,
+        state0=scenario.initial_state(mechanism),
+        kind=KIND_DOCKING,
+        extra=extra,
+        h_max=h_max,
+    )
     fine_end = min(fine_until, duration)
-    ts = np.unique(np.concatenate([
-        np.arange(0.0, fine_end, fine_dt), np.arange(fine_end, duration, sample), [duration]
-    ]))
+    ts = np.unique(
+        np.concatenate(
+            [np.arange(0.0, fine_end, fine_dt), np.arange(fine_end, duration, sample), [duration]]
+        )
+    )
     states = sim.advance(duration, sample_times=ts)
     m = mechanism
-    depth, force, point = _contact_history(states, extra, body_of(m), sim.stiffness,
-                                           sim.damping)
+    depth, force, point = _contact_history(states, extra, body_of(m), sim.stiffness, sim.damping)
     tip = tip_positions(np.ascontiguousarray(states[:, :23]), body_of(m))
     torque = np.cross(point - tip, -force)
-    run = DockingRun(mode=mode, t=ts, state=states, depth=depth, force=force, torque=torque,
-                     stiffness=sim.stiffness, damping=sim.damping, peaks=sim.peaks.copy(),
-                     status=sim.status, message=sim.message, scenario=scenario,
-                     mechanism=mechanism,
-                     normal=_normal_force(states, force, point, scenario))
+    run = DockingRun(
+        mode=mode,
+        t=ts,
+        state=states,
+        depth=depth,
+        force=force,
+        torque=torque,
+        stiffness=sim.stiffness,
+        damping=sim.damping,
+        peaks=sim.peaks.copy(),
+        status=sim.status,
+        message=sim.message,
+        scenario=scenario,
+        mechanism=mechanism,
+        normal=_normal_force(states, force, point, scenario),
+    )
     if refine_dt > 0 and sim.ok:
-        run.refined = [_refine(run, a, b, refine_dt, options, h_max, extra)
-                       for a, b in run.contact_episodes()]
+        run.refined = [
+            _refine(run, a, b, refine_dt, options, h_max, extra) for a, b in run.contact_episodes()
+        ]
     return run
 
 
 def _refine(
-    run: DockingRun, start: float, end: float, dt: float, options: IntegratorOptions,
-    h_max: float, extra: NDArray[np.float64],
+    run: DockingRun,
+    start: float,
+    end: float,
+    dt: float,
+    options: IntegratorOptions,
+    h_max: float,
+    extra: NDArray[np.float64],
 ) -> tuple[float, float, float, float]:
     """Re-integrate one contact episode from the sample before it with dt samples.
 
@@ -332,27 +367,40 @@ def _refine(
     """
     i0 = max(int(np.searchsorted(run.t, start)) - 1, 0)
     i1 = min(int(np.searchsorted(run.t, end)), len(run.t) - 1)
-    sim = Simulator(run.stiffness, run.damping, mechanism=run.mechanism, options=options,
-                    kind=KIND_DOCKING, extra=extra, h_max=min(h_max, dt * 10),
-                    state0=run.state[i0])
+    sim = Simulator(
+        run.stiffness,
+        run.damping,
+        mechanism=run.mechanism,
+        options=options,
+        kind=KIND_DOCKING,
+        extra=extra,
+        h_max=min(h_max, dt * 10),
+        state0=run.state[i0],
+    )
     sim.reset(run.state[i0], t=float(run.t[i0]))
     ts = np.arange(run.t[i0], run.t[i1] + 0.5 * dt, dt)
     states = sim.advance(float(ts[-1]), sample_times=ts)
     m = run.mechanism
-    depth, force, point = _contact_history(states, extra, body_of(m), run.stiffness,
-                                           run.damping)
+    depth, force, point = _contact_history(states, extra, body_of(m), run.stiffness, run.damping)
     on = np.nonzero(np.linalg.norm(force, axis=1) > 0)[0]
     if on.size == 0:
         return start, end, 0.0, 0.0, 0.0
     tip = tip_positions(np.ascontiguousarray(states[:, :23]), body_of(m))
     torque = np.cross(point - tip, -force)
     normal = _normal_force(states, force, point, run.scenario)
-    return (float(ts[on[0]]), float(ts[on[-1]] + dt), float(np.linalg.norm(force, axis=1).max()),
-            float(np.linalg.norm(torque, axis=1).max()), float(normal.max()))
+    return (
+        float(ts[on[0]]),
+        float(ts[on[-1]] + dt),
+        float(np.linalg.norm(force, axis=1).max()),
+        float(np.linalg.norm(torque, axis=1).max()),
+        float(normal.max()),
+    )
 
 
 def _normal_force(
-    states: NDArray[np.float64], force: NDArray[np.float64], point: NDArray[np.float64],
+    states: NDArray[np.float64],
+    force: NDArray[np.float64],
+    point: NDArray[np.float64],
     scenario: DockingScenario,
 ) -> NDArray[np.float64]:
     """(S,) normal (IMPACT) part of the contact force on the target [N]."""

@@ -62,11 +62,11 @@ def contact_state(
 
     ws must hold the mechanism's current kinematics (after generalised_forces).
     """
-    s = state[I_BASE_POS:I_BASE_POS + 3]
+    s = state[I_BASE_POS : I_BASE_POS + 3]
     pos = ws.pos
     rot = ws.rot
     Rt = np.empty((3, 3))
-    quat_to_rot(state[I_TARGET_QUAT:I_TARGET_QUAT + 4], Rt)
+    quat_to_rot(state[I_TARGET_QUAT : I_TARGET_QUAT + 4], Rt)
     centre = np.empty(3)
     for i in range(3):
         centre[i] = state[I_TARGET_POS + i]
@@ -88,7 +88,7 @@ def contact_state(
         rel[i] = point[i] - s[i]
     v_plate = np.empty(3)
     point_velocity(state, rel, ws, v_plate)
-    w = state[I_TARGET_OMEGA:I_TARGET_OMEGA + 3]
+    w = state[I_TARGET_OMEGA : I_TARGET_OMEGA + 3]
     p = I_TARGET_POS
     arm0, arm1, arm2 = point[0] - state[p], point[1] - state[p + 1], point[2] - state[p + 2]
     c0, c1, c2 = _cross(w[0], w[1], w[2], arm0, arm1, arm2)
@@ -96,10 +96,18 @@ def contact_state(
     v_target[0] = state[I_TARGET_VEL] + c0
     v_target[1] = state[I_TARGET_VEL + 1] + c1
     v_target[2] = state[I_TARGET_VEL + 2] + c2
-    return sphere_plate_contact(centre, extra[E_PROBE_RADIUS], plate, normal,
-                                extra[E_PLATE_RADIUS], v_target, v_plate,
-                                extra[E_CONTACT:E_CONTACT + N_CONTACT], force_on_target,
-                                point)
+    return sphere_plate_contact(
+        centre,
+        extra[E_PROBE_RADIUS],
+        plate,
+        normal,
+        extra[E_PLATE_RADIUS],
+        v_target,
+        v_plate,
+        extra[E_CONTACT : E_CONTACT + N_CONTACT],
+        force_on_target,
+        point,
+    )
 
 
 @njit(cache=True)
@@ -118,7 +126,7 @@ def docking_derivative(
     force = np.empty(3)
     point = np.empty(3)
     depth = contact_state(state, extra, ws, force, point)
-    s = state[I_BASE_POS:I_BASE_POS + 3]
+    s = state[I_BASE_POS : I_BASE_POS + 3]
     tp, tv, tw = I_TARGET_POS, I_TARGET_VEL, I_TARGET_OMEGA
     contact_power = 0.0
     if depth > 0.0:
@@ -130,7 +138,7 @@ def docking_derivative(
         # relative velocity at the point: power of the pair = F_target · (v_t − v_p)
         v_plate = np.empty(3)
         point_velocity(state, rel, ws, v_plate)
-        w = state[tw:tw + 3]
+        w = state[tw : tw + 3]
         arm0, arm1, arm2 = point[0] - state[tp], point[1] - state[tp + 1], point[2] - state[tp + 2]
         c0, c1, c2 = _cross(w[0], w[1], w[2], arm0, arm1, arm2)
         contact_power = (
@@ -157,7 +165,7 @@ def docking_derivative(
     out[q + 2] = 0.5 * (qw * wy + wz * qx - wx * qz)
     out[q + 3] = 0.5 * (qw * wz + wx * qy - wy * qx)
     Rt = np.empty((3, 3))
-    quat_to_rot(state[q:q + 4], Rt)
+    quat_to_rot(state[q : q + 4], Rt)
     torque = np.zeros(3)
     if depth > 0.0:
         arm0, arm1, arm2 = point[0] - state[tp], point[1] - state[tp + 1], point[2] - state[tp + 2]

@@ -59,8 +59,7 @@ class Pose:
 
     def compose(self, child: Pose) -> Pose:
         """This pose followed by ``child`` (child expressed in this frame)."""
-        return Pose(self.position + self.rotation @ child.position,
-                    self.rotation @ child.rotation)
+        return Pose(self.position + self.rotation @ child.position, self.rotation @ child.rotation)
 
 
 @dataclass(frozen=True)
@@ -78,20 +77,24 @@ def matrix_to_quat(R: NDArray[np.float64]) -> NDArray[np.float64]:
     tr = R[0, 0] + R[1, 1] + R[2, 2]
     if tr > 0.0:
         s = 2.0 * np.sqrt(1.0 + tr)
-        q = np.array([0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s,
-                      (R[1, 0] - R[0, 1]) / s])
+        q = np.array(
+            [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+        )
     elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
         s = 2.0 * np.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
-        q = np.array([(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s,
-                      (R[0, 2] + R[2, 0]) / s])
+        q = np.array(
+            [(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s]
+        )
     elif R[1, 1] > R[2, 2]:
         s = 2.0 * np.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
-        q = np.array([(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s,
-                      (R[1, 2] + R[2, 1]) / s])
+        q = np.array(
+            [(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s]
+        )
     else:
         s = 2.0 * np.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
-        q = np.array([(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s,
-                      (R[1, 2] + R[2, 1]) / s, 0.25 * s])
+        q = np.array(
+            [(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s]
+        )
     q /= np.linalg.norm(q)
     return -q if q[0] < 0 else q
 
@@ -152,8 +155,9 @@ def world_poses(
     return out
 
 
-def centroids(state: NDArray[np.float64],
-              mechanism: MechanismParameters = TABLE2) -> NDArray[np.float64]:
+def centroids(
+    state: NDArray[np.float64], mechanism: MechanismParameters = TABLE2
+) -> NDArray[np.float64]:
     """(5, 3) world positions of the five segment centroids (eq. 9) [m]."""
     s = _mechanism_state(state)
     ws = _kinematics(s, mechanism)
@@ -174,8 +178,9 @@ class Contact:
         return bool(np.any(self.force_on_plate != 0.0))
 
 
-def contact(state: NDArray[np.float64], extra: NDArray[np.float64],
-            mechanism: MechanismParameters = TABLE2) -> Contact:
+def contact(
+    state: NDArray[np.float64], extra: NDArray[np.float64], mechanism: MechanismParameters = TABLE2
+) -> Contact:
     """The model's contact (dock_sim.docking_model.contact_state) of a docking state.
 
     ``extra``: DockingScenario.extra(...), the target/probe/plate/contact parameters.
@@ -186,8 +191,9 @@ def contact(state: NDArray[np.float64], extra: NDArray[np.float64],
     ws = _kinematics(_mechanism_state(full), mechanism)
     force = np.zeros(3)
     point = np.zeros(3)
-    depth = float(contact_state(full[:N_STATE_DOCKING], np.ascontiguousarray(extra), ws,
-                                force, point))
+    depth = float(
+        contact_state(full[:N_STATE_DOCKING], np.ascontiguousarray(extra), ws, force, point)
+    )
     if depth <= 0.0:
         force[:] = 0.0
     return Contact(depth, point, -force)
@@ -230,17 +236,24 @@ def tf_transforms(
     """The moving edges (``/tf``): world → base_link, the joints, world → target (docking)."""
     full = np.asarray(state, dtype=float)
     s = _mechanism_state(full)
-    out = [Transform(topics.FRAME_INERTIAL, topics.FRAME_BASE,
-                     Pose(s[7:10].copy(), quat_to_matrix(s[0:4])))]
+    out = [
+        Transform(
+            topics.FRAME_INERTIAL, topics.FRAME_BASE, Pose(s[7:10].copy(), quat_to_matrix(s[0:4]))
+        )
+    ]
     out += joint_transforms(s[[4, 5, 6, 10]], mechanism)
     if full.shape[0] >= N_STATE_DOCKING:
-        out.append(Transform(topics.FRAME_INERTIAL, topics.FRAME_TARGET,
-                             Pose(full[23:26].copy(), quat_to_matrix(full[26:30]))))
+        out.append(
+            Transform(
+                topics.FRAME_INERTIAL,
+                topics.FRAME_TARGET,
+                Pose(full[23:26].copy(), quat_to_matrix(full[26:30])),
+            )
+        )
     return out
 
 
-def compose_tree(transforms: list[Transform], root: str = topics.FRAME_INERTIAL
-                 ) -> dict[str, Pose]:
+def compose_tree(transforms: list[Transform], root: str = topics.FRAME_INERTIAL) -> dict[str, Pose]:
     """World pose of every frame reachable from ``root`` through ``transforms``."""
     poses = {root: Pose(np.zeros(3), np.eye(3))}
     pending = list(transforms)

@@ -152,7 +152,7 @@ def _rhs(model, joints, t, x, wrench, out, ws):  # noqa: ANN001, ANN202
     body = model.body
     offset = E_DEVICE_DOCKING if kind == KIND_DOCKING else 0
     if extra.shape[0] >= offset + DEVICE_BLOCK:
-        block = extra[offset:offset + DEVICE_BLOCK]
+        block = extra[offset : offset + DEVICE_BLOCK]
         c = np.empty(4)
         device_damping(block, t, c)
         if kind == KIND_DOCKING:
@@ -170,8 +170,9 @@ def _rhs(model, joints, t, x, wrench, out, ws):  # noqa: ANN001, ANN202
 
 
 @njit(cache=True)
-def lock_reactions(model: Model, joints: Joints, t: float, state: np.ndarray,
-                   wrench: np.ndarray) -> np.ndarray:
+def lock_reactions(
+    model: Model, joints: Joints, t: float, state: np.ndarray, wrench: np.ndarray
+) -> np.ndarray:
     """Torque/force (4,) each held joint's lock transmits at this state (0 if free).
 
     λ_j = (J ẏ)_j − f_j of the unconstrained row j, with every force of the model
@@ -260,8 +261,14 @@ def _dense_value(method, coef, x0i, s):  # noqa: ANN001, ANN202
     """Value at the fraction s ∈ [0, 1] of the last step of a component (see above)."""
     if method == METHOD_DOP853:
         r = 1.0 - s
-        return x0i + s * (coef[0] + r * (coef[1] + s * (coef[2] + r * (
-            coef[3] + s * (coef[4] + r * (coef[5] + s * coef[6]))))))
+        return x0i + s * (
+            coef[0]
+            + r
+            * (
+                coef[1]
+                + s * (coef[2] + r * (coef[3] + s * (coef[4] + r * (coef[5] + s * coef[6]))))
+            )
+        )
     return x0i + s * (coef[0] + s * (coef[1] + s * (coef[2] + s * coef[3])))
 
 
@@ -502,8 +509,9 @@ def integrate_one(
             else:
                 h_step = h
             err = 1e10
-            if _stages(model, joints, t, h_step, state, k, 1, n_k, A, C, seg, load, wrench,
-                       x_tmp, ws):
+            if _stages(
+                model, joints, t, h_step, state, k, 1, n_k, A, C, seg, load, wrench, x_tmp, ws
+            ):
                 # the last stage point is the new solution (FSAL)
                 x_new[:] = x_tmp
                 err = _error_norm(method, h_step, state, x_new, k, rtol, atol)
@@ -539,8 +547,23 @@ def integrate_one(
                     continue  # cannot reach the running peak
                 if not extra_done:
                     extra_done = True
-                    if not _stages(model, joints, t, h_step, state, k, 13, 16, A, C, seg,
-                                   load, wrench, x_tmp, ws):
+                    if not _stages(
+                        model,
+                        joints,
+                        t,
+                        h_step,
+                        state,
+                        k,
+                        13,
+                        16,
+                        A,
+                        C,
+                        seg,
+                        load,
+                        wrench,
+                        x_tmp,
+                        ws,
+                    ):
                         status = STATUS_SINGULAR_MASS_MATRIX
                         break
                 _dense_coefficients(method, h_step, state, x_new, k, ix, coef)
@@ -558,8 +581,23 @@ def integrate_one(
                 else:
                     if not extra_done:
                         extra_done = True
-                        if not _stages(model, joints, t, h_step, state, k, 13, 16, A, C,
-                                       seg, load, wrench, x_tmp, ws):
+                        if not _stages(
+                            model,
+                            joints,
+                            t,
+                            h_step,
+                            state,
+                            k,
+                            13,
+                            16,
+                            A,
+                            C,
+                            seg,
+                            load,
+                            wrench,
+                            x_tmp,
+                            ws,
+                        ):
                             status = STATUS_SINGULAR_MASS_MATRIX
                             break
                     if not dense_done:

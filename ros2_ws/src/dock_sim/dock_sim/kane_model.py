@@ -100,7 +100,7 @@ def segment_kinematics(state: np.ndarray, body: Body, ws: Workspace) -> None:
     d, r = body.d, body.r
     rot, W, V, Vtip, pos = ws.rot, ws.W, ws.V, ws.Vtip, ws.pos
     alpha_b, acc_b, omega, rho, vec = ws.alpha_b, ws.acc_b, ws.omega, ws.rho, ws.vec
-    quat_to_rot(state[I_QUAT:I_QUAT + 4], rot[0])
+    quat_to_rot(state[I_QUAT : I_QUAT + 4], rot[0])
     # eq. (2), (3): A2 = A1 Rot(X, x4), A3 = A2 Rot(Y, x5), A4 = A3 Rot(Z, x6), A5 = A4.
     c, s = np.cos(state[I_GYRO]), np.sin(state[I_GYRO])
     for i in range(3):
@@ -126,7 +126,7 @@ def segment_kinematics(state: np.ndarray, body: Body, ws: Workspace) -> None:
     a5 = rot[1, :, 1]
     a6 = rot[2, :, 2]
     u = rot[3, :, 2]
-    y = state[I_Y:I_Y + N_DOF]
+    y = state[I_Y : I_Y + N_DOF]
 
     # eq. (6) to (8): W_k, the angular velocities w_k and their ẏ = 0 accelerations.
     W[:] = 0.0
@@ -198,8 +198,10 @@ def segment_kinematics(state: np.ndarray, body: Body, ws: Workspace) -> None:
         Vk = V[k] if k < 5 else Vtip
         p = pos[k]
         for col in range(3):
-            e0, e1, e2 = (1.0 if col == 0 else 0.0), (1.0 if col == 1 else 0.0), (
-                1.0 if col == 2 else 0.0
+            e0, e1, e2 = (
+                (1.0 if col == 0 else 0.0),
+                (1.0 if col == 1 else 0.0),
+                (1.0 if col == 2 else 0.0),
             )
             v0, v1, v2 = _cross(e0, e1, e2, p[0], p[1], p[2])
             Vk[0, col], Vk[1, col], Vk[2, col] = v0, v1, v2
@@ -291,13 +293,15 @@ def _cholesky_solve(A: np.ndarray, b: np.ndarray) -> bool:
 #: Columns (generalised speeds) in which V_k and W_k of segment k can be non-zero, in
 #: increasing order (eq. 8, 12): y1..y3 and y7..y9 for every segment, the gyro rates
 #: y4..y6 of the joints proximal to it, y10 for segment 5.
-_ACTIVE = np.array([
-    [0, 1, 2, 6, 7, 8, 0, 0, 0, 0],
-    [0, 1, 2, 3, 6, 7, 8, 0, 0, 0],
-    [0, 1, 2, 3, 4, 6, 7, 8, 0, 0],
-    [0, 1, 2, 3, 4, 5, 6, 7, 8, 0],
-    [0, 1, 2, 3, 4, 5, 6, 7, 8, 9],
-])
+_ACTIVE = np.array(
+    [
+        [0, 1, 2, 6, 7, 8, 0, 0, 0, 0],
+        [0, 1, 2, 3, 6, 7, 8, 0, 0, 0],
+        [0, 1, 2, 3, 4, 6, 7, 8, 0, 0],
+        [0, 1, 2, 3, 4, 5, 6, 7, 8, 0],
+        [0, 1, 2, 3, 4, 5, 6, 7, 8, 9],
+    ]
+)
 _N_ACTIVE = np.array([6, 7, 8, 9, 10])
 
 
@@ -386,7 +390,7 @@ def generalised_forces(
     """
     mass_matrix_and_bias(state, body, ws)
     f, W, Vtip = ws.f, ws.W, ws.Vtip
-    y = state[I_Y:I_Y + N_DOF]
+    y = state[I_Y : I_Y + N_DOF]
     for col in range(10):
         f[col] = -f[col]
     dissipation = 0.0
@@ -416,7 +420,7 @@ def point_velocity(state: np.ndarray, point: np.ndarray, ws: Workspace, out: np.
     omega = ws.omega
     rot = ws.rot
     g = ws.vec[0]
-    y = state[I_Y:I_Y + N_DOF]
+    y = state[I_Y : I_Y + N_DOF]
     w1 = omega[0]
     w5 = omega[4]
     rel = np.empty(3)
@@ -500,7 +504,7 @@ def solve_accelerations(
                 for c in range(10):
                     acc += rows[j, c] * f[c]
                 lam[j] = acc
-    y = state[I_Y:I_Y + N_DOF]
+    y = state[I_Y : I_Y + N_DOF]
     # kinematics: q̇ = ½ (0, ω) ⊗ q with ω = y1..y3 in the inertial frame
     qw, qx, qy, qz = state[I_QUAT], state[I_QUAT + 1], state[I_QUAT + 2], state[I_QUAT + 3]
     wx, wy, wz = y[0], y[1], y[2]
@@ -521,6 +525,7 @@ def solve_accelerations(
 
 NO_LOCK = np.zeros(4, dtype=np.bool_)
 
+
 @njit(cache=True)
 def device_damping(block: np.ndarray, t: float, out: np.ndarray) -> None:
     """MR damper coefficients (4,) at time t from a device block (first-order lag)."""
@@ -535,7 +540,7 @@ def device_damping(block: np.ndarray, t: float, out: np.ndarray) -> None:
 def apply_slip(state: np.ndarray, block: np.ndarray, ws: Workspace) -> float:
     """Add the slipping locks' torques/forces −T·sign(ẋ) to f; returns their power loss."""
     f = ws.f
-    y = state[I_Y:I_Y + N_DOF]
+    y = state[I_Y : I_Y + N_DOF]
     loss = 0.0
     for j in range(4):
         torque = block[D_SLIP + j]
@@ -596,8 +601,8 @@ def invariants(state: np.ndarray, body: Body, stiffness: np.ndarray, out: np.nda
     mass_matrix_and_bias(state, body, ws)
     mass, inertia = body.mass, body.inertia
     rot, W, V, pos = ws.rot, ws.W, ws.V, ws.pos
-    y = state[I_Y:I_Y + N_DOF]
-    s = state[I_BASE_POS:I_BASE_POS + 3]
+    y = state[I_Y : I_Y + N_DOF]
+    s = state[I_BASE_POS : I_BASE_POS + 3]
     out[:] = 0.0
     for k in range(5):
         v = np.zeros(3)

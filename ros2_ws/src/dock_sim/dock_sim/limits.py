@@ -50,9 +50,7 @@ _JOINT_SPEEDS = (
 )
 
 
-def check_load(
-    force: Sequence[float], torque: Sequence[float], duration: float
-) -> str | None:
+def check_load(force: Sequence[float], torque: Sequence[float], duration: float) -> str | None:
     """Why a pulse of ``force`` [N], ``torque`` [N·m] for ``duration`` [s] is refused,
     as "<field>: <reason>", or None."""
     for name, values, limit, unit in (
@@ -87,6 +85,7 @@ def _joint_inertias(mass: tuple, inertia: tuple, d: tuple, r: tuple) -> tuple[fl
 
 def joint_inertias(mechanism: MechanismParameters = TABLE2) -> NDArray[np.float64]:
     """Effective inertia of each joint, 1/(J⁻¹)_ii at the initial state [kg·m² ×3, kg]."""
+
     def key(a: ArrayLike) -> tuple:
         return tuple(np.asarray(a, dtype=float).reshape(-1).tolist())
 
@@ -108,8 +107,12 @@ def joint_time_scales(
 
 
 def check_joints(
-    name: str, values: Sequence[float], *, stiffness: Sequence[float] | None = None,
-    damping: Sequence[float] | None = None, mechanism: MechanismParameters = TABLE2,
+    name: str,
+    values: Sequence[float],
+    *,
+    stiffness: Sequence[float] | None = None,
+    damping: Sequence[float] | None = None,
+    mechanism: MechanismParameters = TABLE2,
 ) -> str | None:
     """Why spring or damper ``values`` (field ``name``) are refused, or None.
 

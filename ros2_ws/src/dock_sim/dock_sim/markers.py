@@ -71,8 +71,12 @@ LOCK_COLOURS: dict[int, Rgba] = {
     LOCK_ENGAGED: (0.85, 0.1, 0.1, 1.0),
     LOCK_SLIPPING: (1.0, 0.5, 0.0, 1.0),
 }
-LOCK_NAMES = {LOCK_RELEASED: "released", LOCK_ENGAGING: "engaging",
-              LOCK_ENGAGED: "engaged", LOCK_SLIPPING: "slipping"}
+LOCK_NAMES = {
+    LOCK_RELEASED: "released",
+    LOCK_ENGAGING: "engaging",
+    LOCK_ENGAGED: "engaged",
+    LOCK_SLIPPING: "slipping",
+}
 DAMPER_OFF_COLOUR = np.array([0.55, 0.75, 1.0])
 DAMPER_MAX_COLOUR = np.array([0.35, 0.0, 0.55])
 BASE_COLOUR: Rgba = (0.75, 0.72, 0.6, 1.0)
@@ -127,8 +131,9 @@ def _quat_z_to(R: NDArray[np.float64], axis: int) -> NDArray[np.float64]:
     return matrix_to_quat(R[:, cols])
 
 
-def _along(p: NDArray[np.float64], q: NDArray[np.float64]) -> tuple[NDArray[np.float64],
-                                                                    NDArray[np.float64], float]:
+def _along(
+    p: NDArray[np.float64], q: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
     """Centre, orientation (local Z along q − p) and length of a cylinder from p to q."""
     v = q - p
     n = float(np.linalg.norm(v))
@@ -171,51 +176,119 @@ def scene_markers(
     gyro = poses[topics.FRAME_GYRO_2].position
     top = centroid + base.rotation @ np.array([0.0, 0.0, 0.5 * box[2]])
     c, q, n = _along(top, gyro)
-    out.append(MarkerSpec("base", 1, CYLINDER, c, q, (MAST_DIAMETER, MAST_DIAMETER, n),
-                          SEGMENT_COLOUR))
+    out.append(
+        MarkerSpec("base", 1, CYLINDER, c, q, (MAST_DIAMETER, MAST_DIAMETER, n), SEGMENT_COLOUR)
+    )
 
     # Gyro-X: X of frame 1; Gyro-Y: Y of frame 2; Gyro-Z: Z of frame 3; Slide-Z: Z of frame 4.
     axes = [(base, 0), (poses[topics.FRAME_GYRO_2], 1), (poses[topics.FRAME_GYRO_3], 2)]
     for j, (pose, axis) in enumerate(axes):
         q = _quat_z_to(pose.rotation, axis)
-        out.append(MarkerSpec("joints", j, CYLINDER, gyro.copy(), q,
-                              (AXIS_DIAMETER, AXIS_DIAMETER, AXIS_LENGTH),
-                              damper_colour(levels[j])))
+        out.append(
+            MarkerSpec(
+                "joints",
+                j,
+                CYLINDER,
+                gyro.copy(),
+                q,
+                (AXIS_DIAMETER, AXIS_DIAMETER, AXIS_LENGTH),
+                damper_colour(levels[j]),
+            )
+        )
         tip = gyro + 0.5 * (AXIS_LENGTH - COLLAR_LENGTH) * pose.rotation[:, axis]
-        out.append(MarkerSpec("locks", j, CYLINDER, tip, q,
-                              (COLLAR_DIAMETER, COLLAR_DIAMETER, COLLAR_LENGTH),
-                              LOCK_COLOURS.get(locks[j], LOCK_COLOURS[LOCK_RELEASED])))
+        out.append(
+            MarkerSpec(
+                "locks",
+                j,
+                CYLINDER,
+                tip,
+                q,
+                (COLLAR_DIAMETER, COLLAR_DIAMETER, COLLAR_LENGTH),
+                LOCK_COLOURS.get(locks[j], LOCK_COLOURS[LOCK_RELEASED]),
+            )
+        )
     s1 = poses[topics.FRAME_SLIDING_1]
     rail_end = gyro + s1.rotation @ mechanism.d[3]
     c, q, n = _along(gyro, rail_end)
-    out.append(MarkerSpec("joints", 3, CYLINDER, c, q, (RAIL_DIAMETER, RAIL_DIAMETER, n),
-                          damper_colour(levels[3])))
+    out.append(
+        MarkerSpec(
+            "joints", 3, CYLINDER, c, q, (RAIL_DIAMETER, RAIL_DIAMETER, n), damper_colour(levels[3])
+        )
+    )
     collar = rail_end - 0.5 * COLLAR_LENGTH * s1.rotation[:, 2]
-    out.append(MarkerSpec("locks", 3, CYLINDER, collar, q,
-                          (COLLAR_DIAMETER * 1.3, COLLAR_DIAMETER * 1.3, COLLAR_LENGTH),
-                          LOCK_COLOURS.get(locks[3], LOCK_COLOURS[LOCK_RELEASED])))
+    out.append(
+        MarkerSpec(
+            "locks",
+            3,
+            CYLINDER,
+            collar,
+            q,
+            (COLLAR_DIAMETER * 1.3, COLLAR_DIAMETER * 1.3, COLLAR_LENGTH),
+            LOCK_COLOURS.get(locks[3], LOCK_COLOURS[LOCK_RELEASED]),
+        )
+    )
 
     plate = poses[FRAME_PLATE]
     s2 = poses[topics.FRAME_SLIDING_2]
     c, q, n = _along(s2.position - ROD_INSET * s2.rotation[:, 2], plate.position)
-    out.append(MarkerSpec("segments", 5, CYLINDER, c, q, (ROD_DIAMETER, ROD_DIAMETER, n),
-                          SEGMENT_COLOUR))
-    out.append(MarkerSpec("plate", 0, CYLINDER, plate.position.copy(), plate.quaternion,
-                          (2 * plate_radius, 2 * plate_radius, PLATE_THICKNESS), PLATE_COLOUR))
+    out.append(
+        MarkerSpec("segments", 5, CYLINDER, c, q, (ROD_DIAMETER, ROD_DIAMETER, n), SEGMENT_COLOUR)
+    )
+    out.append(
+        MarkerSpec(
+            "plate",
+            0,
+            CYLINDER,
+            plate.position.copy(),
+            plate.quaternion,
+            (2 * plate_radius, 2 * plate_radius, PLATE_THICKNESS),
+            PLATE_COLOUR,
+        )
+    )
 
     if topics.FRAME_TARGET in poses:
         target: Pose = poses[topics.FRAME_TARGET]
         probe = poses[FRAME_PROBE]
-        out.append(MarkerSpec("target", 0, CUBE, target.position.copy(), target.quaternion,
-                              (TARGET_CUBE,) * 3, TARGET_COLOUR))
-        out.append(MarkerSpec("target", 1, SPHERE, probe.position.copy(),
-                              np.array([1.0, 0.0, 0.0, 0.0]), (2 * probe_radius,) * 3,
-                              PROBE_COLOUR))
+        out.append(
+            MarkerSpec(
+                "target",
+                0,
+                CUBE,
+                target.position.copy(),
+                target.quaternion,
+                (TARGET_CUBE,) * 3,
+                TARGET_COLOUR,
+            )
+        )
+        out.append(
+            MarkerSpec(
+                "target",
+                1,
+                SPHERE,
+                probe.position.copy(),
+                np.array([1.0, 0.0, 0.0, 0.0]),
+                (2 * probe_radius,) * 3,
+                PROBE_COLOUR,
+            )
+        )
     if contact is not None and contact.active:
         ident = np.array([1.0, 0.0, 0.0, 0.0])
-        out.append(MarkerSpec("contact", 0, SPHERE, contact.point.copy(), ident, (0.02,) * 3,
-                              CONTACT_COLOUR))
+        out.append(
+            MarkerSpec(
+                "contact", 0, SPHERE, contact.point.copy(), ident, (0.02,) * 3, CONTACT_COLOUR
+            )
+        )
         end = contact.point + FORCE_SCALE * contact.force_on_plate
-        out.append(MarkerSpec("contact", 1, ARROW, np.zeros(3), ident, (0.01, 0.025, 0.03),
-                              CONTACT_COLOUR, points=(contact.point.copy(), end)))
+        out.append(
+            MarkerSpec(
+                "contact",
+                1,
+                ARROW,
+                np.zeros(3),
+                ident,
+                (0.01, 0.025, 0.03),
+                CONTACT_COLOUR,
+                points=(contact.point.copy(), end),
+            )
+        )
     return out

@@ -73,8 +73,9 @@ def _rigid_rates(states, body):
     return out
 
 
-def rigid_body_rate(states: NDArray[np.float64], mechanism: MechanismParameters = TABLE2
-                    ) -> NDArray[np.float64]:
+def rigid_body_rate(
+    states: NDArray[np.float64], mechanism: MechanismParameters = TABLE2
+) -> NDArray[np.float64]:
     """ω_rigid = I_sys⁻¹·H (S, 3) for mechanism states (S, ≥23) [rad/s, inertial]."""
     m = mechanism
     s = np.ascontiguousarray(np.asarray(states, dtype=float)[:, :23])
@@ -82,11 +83,13 @@ def rigid_body_rate(states: NDArray[np.float64], mechanism: MechanismParameters 
 
 
 def base_relative_settling(
-    t: NDArray[np.float64], states: NDArray[np.float64], fraction: float = SETTLING_FRACTION,
-    mechanism: MechanismParameters = TABLE2, hold: float = SETTLING_HOLD_S,
+    t: NDArray[np.float64],
+    states: NDArray[np.float64],
+    fraction: float = SETTLING_FRACTION,
+    mechanism: MechanismParameters = TABLE2,
+    hold: float = SETTLING_HOLD_S,
 ) -> tuple[float | None, NDArray[np.float64]]:
     """The settling time (:func:`dock_sim.response_times.settling_time`) of
     |ω_base − ω_rigid|, None if not settled, and that difference (S,) [rad/s]."""
-    diff = np.linalg.norm(np.asarray(states)[:, 11:14] - rigid_body_rate(states, mechanism),
-                          axis=1)
+    diff = np.linalg.norm(np.asarray(states)[:, 11:14] - rigid_body_rate(states, mechanism), axis=1)
     return settling_time(t, diff, fraction, hold=hold), diff

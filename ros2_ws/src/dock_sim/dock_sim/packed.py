@@ -113,19 +113,41 @@ class Workspace(NamedTuple):
 def body_of(mechanism: MechanismParameters) -> Body:
     """The :class:`Body` of a :class:`MechanismParameters` (contiguous float64 arrays)."""
     c = np.ascontiguousarray
-    return Body(c(mechanism.mass, dtype=float), c(mechanism.inertia, dtype=float),
-                c(mechanism.d, dtype=float), c(mechanism.r, dtype=float))
+    return Body(
+        c(mechanism.mass, dtype=float),
+        c(mechanism.inertia, dtype=float),
+        c(mechanism.d, dtype=float),
+        c(mechanism.r, dtype=float),
+    )
 
 
 def load_of(schedule: object) -> Load:
     """The :class:`Load` of a :class:`dock_sim.loads.LoadSchedule`."""
     c = np.ascontiguousarray
-    return Load(c(schedule.t0, dtype=float), c(schedule.t1, dtype=float),  # type: ignore[attr-defined]
-                c(schedule.w0, dtype=float), c(schedule.w1, dtype=float))  # type: ignore[attr-defined]
+    return Load(
+        c(schedule.t0, dtype=float),
+        c(schedule.t1, dtype=float),  # type: ignore[attr-defined]
+        c(schedule.w0, dtype=float),
+        c(schedule.w1, dtype=float),
+    )  # type: ignore[attr-defined]
 
 
-def options(method: int, rtol: float, atol: float, dt: float, max_steps: int,
-            h_init: float = -1.0, h_max: float = np.inf) -> Options:
+def options(
+    method: int,
+    rtol: float,
+    atol: float,
+    dt: float,
+    max_steps: int,
+    h_init: float = -1.0,
+    h_max: float = np.inf,
+) -> Options:
     """An :class:`Options` with the field types fixed (one numba compilation)."""
-    return Options(int(method), float(rtol), float(atol), float(dt), float(h_init),
-                   int(max_steps), float(h_max))
+    return Options(
+        int(method),
+        float(rtol),
+        float(atol),
+        float(dt),
+        float(h_init),
+        int(max_steps),
+        float(h_max),
+    )

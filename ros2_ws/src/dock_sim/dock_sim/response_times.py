@@ -103,8 +103,11 @@ def rest_time(t: ArrayLike, rates: ArrayLike, limits: ArrayLike = REST_RATES) ->
     t = np.asarray(t, dtype=float).reshape(-1)
     if t.size == 0:
         return None
-    moving = np.any(np.abs(np.asarray(rates, dtype=float).reshape(t.size, -1))
-                    >= np.asarray(limits, dtype=float), axis=1)
+    moving = np.any(
+        np.abs(np.asarray(rates, dtype=float).reshape(t.size, -1))
+        >= np.asarray(limits, dtype=float),
+        axis=1,
+    )
     idx = np.flatnonzero(moving)
     if idx.size == 0:
         return float(t[0])
@@ -113,8 +116,7 @@ def rest_time(t: ArrayLike, rates: ArrayLike, limits: ArrayLike = REST_RATES) ->
     return float(t[idx[-1] + 1])
 
 
-def capture_time(t: ArrayLike, lock_state: ArrayLike, t_from: float | None = None
-                 ) -> float | None:
+def capture_time(t: ArrayLike, lock_state: ArrayLike, t_from: float | None = None) -> float | None:
     """Stamp of the first DamperState from which all locks stay ``LOCK_ENGAGED`` to the end.
 
     Args:

@@ -203,9 +203,7 @@ class LinearDisplacementSensor(_QuantisingSensor):
         """Raw counts of slide displacements [m] (any shape), noise included when enabled."""
         return self._quantise(self._noisy(displacement))
 
-    def measure(
-        self, displacement: ArrayLike
-    ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    def measure(self, displacement: ArrayLike) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
         """(counts, measured displacement [m]); displacement = counts · resolution."""
         c = self.counts(displacement)
         return c, self.value_of(c)

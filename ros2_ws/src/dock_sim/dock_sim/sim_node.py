@@ -130,8 +130,9 @@ MIN_TIMER_PERIOD_S = 1e-3
 SENSOR_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 #: lockstep: the samples of a tick also reach a reader matched just after they went out
 #: (the controller waits for every one of them; a lost first sample would stall the tick)
-LOCKSTEP_SENSOR_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LOCKSTEP_SENSOR_QOS = QoSProfile(
+    depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 EVENT_QOS = QoSProfile(
     depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
@@ -186,12 +187,14 @@ class SimNode(DockNode[SimSettings]):
         self._pub_diag = pub(DiagnosticArray, topics.DIAGNOSTICS, STATE_QOS)
         self._pub_event = pub(ScenarioEvent, topics.SCENARIO_EVENT, EVENT_QOS)
         self._viz = VizPublisher(self, self._sim.mechanism)  # markers, TF, URDF
-        self.create_subscription(DamperCommand, topics.DAMPER_COMMAND, self._on_damper_command,
-                                 STATE_QOS)
+        self.create_subscription(
+            DamperCommand, topics.DAMPER_COMMAND, self._on_damper_command, STATE_QOS
+        )
         srv = self.create_service(StartScenario, topics.START_SCENARIO, self._on_start_scenario)
         # requests and responses on /dock/start_scenario/_service_event, for the recorder
-        srv.configure_introspection(self.get_clock(), qos_profile_services_default,
-                                    ServiceIntrospectionState.CONTENTS)
+        srv.configure_introspection(
+            self.get_clock(), qos_profile_services_default, ServiceIntrospectionState.CONTENTS
+        )
 
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._tick_timer = None
@@ -205,22 +208,24 @@ class SimNode(DockNode[SimSettings]):
         self.get_logger().info(
             f"sim_node ready: {p.sensor_rate:g} Hz, real_time_factor "
             f"{rtf:g}{' (as fast as possible)' if rtf == 0 else ''}, "
-            f"integrator {p.integrator}")
+            f"integrator {p.integrator}"
+        )
 
     # ----------------------------------------------------------------- set-up helpers
     def _mechanism_only(self) -> Simulator:
         """The mechanism-only model with the current parameters."""
         p = self.settings
-        return Simulator(p.stiffness, p.damping, mechanism=mechanism(p),
-                         options=integrator_options(p))
+        return Simulator(
+            p.stiffness, p.damping, mechanism=mechanism(p), options=integrator_options(p)
+        )
 
     def _make_sensors(self) -> None:
         p = self.settings
         seeds = np.random.SeedSequence(int(p.noise_seed)).spawn(2)
-        self._encoder = Encoder(p.encoder_counts_per_revolution, p.encoder_noise_std,
-                                seed=seeds[0])
-        self._slide = LinearDisplacementSensor(p.displacement_resolution,
-                                               p.displacement_noise_std, seed=seeds[1])
+        self._encoder = Encoder(p.encoder_counts_per_revolution, p.encoder_noise_std, seed=seeds[0])
+        self._slide = LinearDisplacementSensor(
+            p.displacement_resolution, p.displacement_noise_std, seed=seeds[1]
+        )
 
     def _schedule_ticks(self) -> None:
         """(Re)create the tick timer for the current sensor_rate and real_time_factor."""
@@ -266,7 +271,8 @@ class SimNode(DockNode[SimSettings]):
             if now - self._behind_warned > 10.0:
                 self._behind_warned = now
                 self.get_logger().warning(
-                    f"cannot keep up with real_time_factor {rtf:g}; running slower")
+                    f"cannot keep up with real_time_factor {rtf:g}; running slower"
+                )
 
     def _lockstep_tick(self) -> None:
         """lockstep: advance one tick once the command for the current samples is in
@@ -292,7 +298,8 @@ class SimNode(DockNode[SimSettings]):
             self.get_logger().warning(
                 f"lockstep: no DamperCommand for t = {self._t:.6f} s within "
                 f"{gate.timeout:g} s; advancing with the last command held "
-                f"({gate.timeouts} timeouts so far)")
+                f"({gate.timeouts} timeouts so far)"
+            )
             self._publish_diagnostics()
 
     def _step(self) -> bool:
@@ -315,7 +322,8 @@ class SimNode(DockNode[SimSettings]):
             self._failure_logged = True
             self.get_logger().error(
                 f"integrator stopped at t = {self._sim.t:.6g} s: {self._sim.message}; "
-                "the state is frozen until a StartScenario request with reset = true")
+                "the state is frozen until a StartScenario request with reset = true"
+            )
 
     def _publish(self, t_prev: float, t: float, s_prev: NDArray[np.float64] | None) -> None:
         """Every topic of one tick; s_prev: the state at t_prev (docking runs only)."""
@@ -339,10 +347,16 @@ class SimNode(DockNode[SimSettings]):
         self._pub_load.publish(m.load)
         m.fill_damper_state(s, stamp, self._dev, self._sim, self._energy_offset)
         self._pub_damper.publish(m.damper)
-        self._viz.publish(t, s, self._sim.mechanism, rate=self.settings.marker_rate,
-                          scenario=self._docking.scenario if self._docking else None,
-                          damping=m.damper.damping, lock_state=m.damper.lock_state,
-                          load_force=m.load.wrench.force)
+        self._viz.publish(
+            t,
+            s,
+            self._sim.mechanism,
+            rate=self.settings.marker_rate,
+            scenario=self._docking.scenario if self._docking else None,
+            damping=m.damper.damping,
+            lock_state=m.damper.lock_state,
+            load_force=m.load.wrench.force,
+        )
 
     # ----------------------------------------------------------------- diagnostics
     def _publish_diagnostics(self) -> None:
@@ -352,18 +366,31 @@ class SimNode(DockNode[SimSettings]):
         self._diag_t = (now, self._t)
         max_sin_x2, self._max_sin_x2 = self._max_sin_x2, 0.0
         model = "mechanism" if self._docking is None else f"docking ({self._docking.mode})"
-        status = diagnostic_status(f"{NODE_NAME}: Kane model integrator", self._sim, self._t,
-                                   measured_rtf, max_sin_x2, self.settings.integrator, model)
+        status = diagnostic_status(
+            f"{NODE_NAME}: Kane model integrator",
+            self._sim,
+            self._t,
+            measured_rtf,
+            max_sin_x2,
+            self.settings.integrator,
+            model,
+        )
         gate = self._gate
         if self._lockstep and gate.consecutive_timeouts and status.level != status.ERROR:
             status.level = status.WARN
-            status.message = (f"lockstep: no DamperCommand within lockstep_timeout "
-                              f"{gate.timeout:g} s for the last {gate.consecutive_timeouts} "
-                              "ticks; advancing with the last command held")
-        status.values += [KeyValue(key=k, value=v) for k, v in (
-            ("step_mode", self.settings.step_mode),
-            ("lockstep_timeouts", str(gate.timeouts)),
-            ("lockstep_ignored_commands", str(gate.ignored)))]
+            status.message = (
+                f"lockstep: no DamperCommand within lockstep_timeout "
+                f"{gate.timeout:g} s for the last {gate.consecutive_timeouts} "
+                "ticks; advancing with the last command held"
+            )
+        status.values += [
+            KeyValue(key=k, value=v)
+            for k, v in (
+                ("step_mode", self.settings.step_mode),
+                ("lockstep_timeouts", str(gate.timeouts)),
+                ("lockstep_ignored_commands", str(gate.ignored)),
+            )
+        ]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = to_time(self._t)
         self._pub_diag.publish(msg)
@@ -401,10 +428,13 @@ class SimNode(DockNode[SimSettings]):
             self._refused_commands += 1  # a flood is logged at most once a second
             self.get_logger().warning(
                 f"DamperCommand refused ({problem}); damping unchanged "
-                f"({self._refused_commands} refused so far)", throttle_duration_sec=1.0)
+                f"({self._refused_commands} refused so far)",
+                throttle_duration_sec=1.0,
+            )
             return
         if self._lockstep and not self._gate.command(
-                stamp_ns(msg.sensor_stamp.sec, msg.sensor_stamp.nanosec)):
+            stamp_ns(msg.sensor_stamp.sec, msg.sensor_stamp.nanosec)
+        ):
             return  # answers another stamp: applying it would depend on timing
         self._apply_command(msg, damping)
         if self._lockstep:
@@ -414,8 +444,9 @@ class SimNode(DockNode[SimSettings]):
         if self._dev is None:  # rigid docking mode: ideal locks, commands do not apply
             if not self._lock_logged:
                 self._lock_logged = True
-                self.get_logger().info("DamperCommand ignored while the rigid docking mode "
-                                       "holds every joint")
+                self.get_logger().info(
+                    "DamperCommand ignored while the rigid docking mode holds every joint"
+                )
             return
         self._dev.command(damping=damping, lock=list(msg.lock) if len(msg.lock) else None)
 
@@ -439,14 +470,18 @@ class SimNode(DockNode[SimSettings]):
             self._reset()
         elif not self._sim.ok:
             response.success = False
-            response.message = (f"simulation stopped at t = {self._sim.t:.6g} s "
-                                f"({self._sim.message}); send reset = true to recover")
+            response.message = (
+                f"simulation stopped at t = {self._sim.t:.6g} s "
+                f"({self._sim.message}); send reset = true to recover"
+            )
             return response
         elif spec is not None and self._docking is not None:
             response.success = False
-            response.message = (f"reset: a docking run ({self._docking.mode}) is in progress; "
-                                f"{spec.name!r} needs reset = true (back to the mechanism-only "
-                                "model)")
+            response.message = (
+                f"reset: a docking run ({self._docking.mode}) is in progress; "
+                f"{spec.name!r} needs reset = true (back to the mechanism-only "
+                "model)"
+            )
             self.get_logger().warning(f"StartScenario refused: {response.message}")
             return response
         if spec is None:
@@ -475,8 +510,9 @@ class SimNode(DockNode[SimSettings]):
         self._schedule_ticks()
         self.get_logger().info(f"reset to the zero state at t = {self._t:.6g} s")
 
-    def _attach_devices(self, damping: Sequence[float],
-                        base_extra: NDArray[np.float64] | None = None) -> None:
+    def _attach_devices(
+        self, damping: Sequence[float], base_extra: NDArray[np.float64] | None = None
+    ) -> None:
         """Fresh MR dampers (at ``damping``, no transient) and released locks on the
         current Simulator (dock_sim.devices)."""
         self._dev = DeviceSimulator(self._sim, base_extra=base_extra)
@@ -488,15 +524,23 @@ class SimNode(DockNode[SimSettings]):
         at the current simulated time (a reset) with the mode's stiffness, damping and
         locks; returns the start time."""
         p = self.settings
-        run = DockingSession.begin(mode, {"stiffness": p.stiffness, "damping": p.damping},
-                                   self._docking)
+        run = DockingSession.begin(
+            mode, {"stiffness": p.stiffness, "damping": p.damping}, self._docking
+        )
         scenario, applied = run.scenario, run.applied
         start = self._t
         self._begin()
         state0 = scenario.initial_state(mechanism(p))
-        self._sim = Simulator(applied["stiffness"], applied["damping"], mechanism=mechanism(p),
-                              options=integrator_options(p), state0=state0, kind=KIND_DOCKING,
-                              extra=scenario.extra(np.array(run.locks)), h_max=DOCKING_H_MAX)
+        self._sim = Simulator(
+            applied["stiffness"],
+            applied["damping"],
+            mechanism=mechanism(p),
+            options=integrator_options(p),
+            state0=state0,
+            kind=KIND_DOCKING,
+            extra=scenario.extra(np.array(run.locks)),
+            h_max=DOCKING_H_MAX,
+        )
         self._sim.reset(state0, t=start)
         if run.rigid:
             self._dev = None  # "rigid": the paper's rigid condition, ideal locks
@@ -528,7 +572,8 @@ class SimNode(DockNode[SimSettings]):
         self._msgs.set_locks((False,) * 4)
         self.get_logger().info(
             f"docking run ({run.mode}) ended: mechanism-only model"
-            + (f", parameters {sorted(restore)} restored" if restore else ""))
+            + (f", parameters {sorted(restore)} restored" if restore else "")
+        )
 
     def _begin(self) -> None:
         """A scenario starts: lockstep runs from here, its first tick not yet awaited."""

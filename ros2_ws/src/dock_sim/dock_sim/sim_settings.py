@@ -190,8 +190,9 @@ def _check_mechanism(settings: SimSettings) -> str | None:
     except ValueError as err:
         return f"Table 2 parameters (mass, inertia, d, r): {err}"
     # springs and dampers slow enough to integrate (dock_sim.limits.MIN_TIME_SCALE)
-    return (check_joints("stiffness", settings.stiffness, damping=(0.0,) * 4, mechanism=body)
-            or check_joints("damping", settings.damping, stiffness=(0.0,) * 4, mechanism=body))
+    return check_joints(
+        "stiffness", settings.stiffness, damping=(0.0,) * 4, mechanism=body
+    ) or check_joints("damping", settings.damping, stiffness=(0.0,) * 4, mechanism=body)
 
 
 PARAMETERS: ParameterSet[SimSettings] = ParameterSet(

@@ -65,8 +65,9 @@ class IntegratorOptions:
 
     def __post_init__(self) -> None:
         if self.method not in METHOD_CODES:
-            raise ValueError(f"method must be one of {', '.join(METHOD_CODES)}, "
-                             f"got {self.method!r}")
+            raise ValueError(
+                f"method must be one of {', '.join(METHOD_CODES)}, got {self.method!r}"
+            )
         for name in ("rtol", "atol", "dt"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
@@ -301,8 +302,10 @@ def simulate_batch(
     k = _joint_vector("stiffness", k, batch)
     b = _joint_vector("damping", damping, batch)
     load = LoadSchedule.pulse() if load is None else load
-    states = zero_state(batch) if state0 is None else np.array(
-        np.broadcast_to(np.asarray(state0, dtype=float), (batch, N_STATE))
+    states = (
+        zero_state(batch)
+        if state0 is None
+        else np.array(np.broadcast_to(np.asarray(state0, dtype=float), (batch, N_STATE)))
     )
     ts = _sample_times(0.0, duration, sample)
     samples = np.zeros((batch, ts.size, N_STATE))
@@ -406,9 +409,7 @@ class Simulator:
     def set_damping(self, value: ArrayLike) -> None:
         self.damping = _joint_vector("damping", value, None)
 
-    def advance(
-        self, t_end: float, sample_times: ArrayLike | None = None
-    ) -> NDArray[np.float64]:
+    def advance(self, t_end: float, sample_times: ArrayLike | None = None) -> NDArray[np.float64]:
         """Integrate to t_end; returns states at sample_times (S, 23) (empty if none)."""
         if self.status != STATUS_OK:
             raise RuntimeError(

@@ -39,8 +39,9 @@ from dock_sim.urdf import robot_description
 
 MARKER_RATE_DEFAULT = M.MARKER_RATE_DEFAULT
 STREAM_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED_QOS = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 
 
 def _stamp(t: float) -> Time:
@@ -56,7 +57,10 @@ def transform_msg(tr: G.Transform, stamp: Time) -> TransformStamped:
     msg.child_frame_id = tr.child
     p = tr.pose.position
     msg.transform.translation.x, msg.transform.translation.y, msg.transform.translation.z = (
-        float(p[0]), float(p[1]), float(p[2]))
+        float(p[0]),
+        float(p[1]),
+        float(p[2]),
+    )
     w, x, y, z = (float(v) for v in tr.pose.quaternion)
     r = msg.transform.rotation
     r.w, r.x, r.y, r.z = w, x, y, z
@@ -91,16 +95,16 @@ class VizPublisher:
         self._pub_markers = node.create_publisher(MarkerArray, topics.MARKERS, STREAM_QOS)
         self._pub_tf = node.create_publisher(TFMessage, topics.TF, STREAM_QOS)
         self._pub_tf_static = node.create_publisher(TFMessage, topics.TF_STATIC, LATCHED_QOS)
-        self._pub_description = node.create_publisher(String, topics.ROBOT_DESCRIPTION,
-                                                      LATCHED_QOS)
+        self._pub_description = node.create_publisher(String, topics.ROBOT_DESCRIPTION, LATCHED_QOS)
         self._mechanism: MechanismParameters | None = None
         self._probe_offset: tuple[float, ...] | None = None
         self._next = -math.inf  # simulated time of the next marker array [s]
         self._held = G.Contact(math.nan, np.zeros(3), np.zeros(3))  # largest since the last
         self._latched(mechanism, None, 0.0)
 
-    def _latched(self, mechanism: MechanismParameters, scenario: DockingScenario | None,
-                 t: float) -> None:
+    def _latched(
+        self, mechanism: MechanismParameters, scenario: DockingScenario | None, t: float
+    ) -> None:
         """(Re)publish /robot_description and /tf_static when the geometry changed."""
         offset = tuple(scenario.probe_offset) if scenario is not None else (0.0, 0.0, 0.0)
         if mechanism is self._mechanism and offset == self._probe_offset:
@@ -111,8 +115,7 @@ class VizPublisher:
         self._mechanism, self._probe_offset = mechanism, offset
         stamp = _stamp(t)
         static = G.static_transforms(mechanism, np.array(offset))
-        self._pub_tf_static.publish(TFMessage(transforms=[transform_msg(s, stamp)
-                                                          for s in static]))
+        self._pub_tf_static.publish(TFMessage(transforms=[transform_msg(s, stamp) for s in static]))
 
     def publish(
         self,
@@ -139,12 +142,17 @@ class VizPublisher:
         if rate <= 0.0:
             return False
         if load_force is not None:
-            f = np.array([load_force.x, load_force.y, load_force.z]) \
-                if hasattr(load_force, "x") else np.asarray(load_force, dtype=float)
+            f = (
+                np.array([load_force.x, load_force.y, load_force.z])
+                if hasattr(load_force, "x")
+                else np.asarray(load_force, dtype=float)
+            )
             if np.linalg.norm(f) > np.linalg.norm(self._held.force_on_plate):
-                where = (G.contact(state, scenario.extra(False), mechanism).point
-                         if scenario is not None
-                         else G.world_poses(state, mechanism)[G.FRAME_PLATE].position)
+                where = (
+                    G.contact(state, scenario.extra(False), mechanism).point
+                    if scenario is not None
+                    else G.world_poses(state, mechanism)[G.FRAME_PLATE].position
+                )
                 self._held = G.Contact(math.nan, where, f)
         if t + 1e-12 < self._next:
             return False
@@ -157,16 +165,22 @@ class VizPublisher:
             s = s[:23]
         contact, self._held = self._held, G.Contact(math.nan, np.zeros(3), np.zeros(3))
         specs = M.scene_markers(
-            s, mechanism, damping=None if damping is None else np.asarray(damping, dtype=float),
-            lock_state=None if lock_state is None else list(lock_state), contact=contact,
+            s,
+            mechanism,
+            damping=None if damping is None else np.asarray(damping, dtype=float),
+            lock_state=None if lock_state is None else list(lock_state),
+            contact=contact,
             plate_radius=scenario.plate_radius if scenario else M.DEFAULT_PLATE_RADIUS,
             probe_radius=scenario.probe_radius if scenario else M.DEFAULT_PROBE_RADIUS,
-            probe_offset=scenario.probe_offset if scenario else None)
+            probe_offset=scenario.probe_offset if scenario else None,
+        )
         clear = Marker(action=Marker.DELETEALL)
         clear.header.stamp = stamp
         clear.header.frame_id = topics.FRAME_INERTIAL
-        self._pub_markers.publish(MarkerArray(markers=[clear] + [marker_msg(m, stamp)
-                                                                 for m in specs]))
-        self._pub_tf.publish(TFMessage(transforms=[transform_msg(tr, stamp)
-                                                   for tr in G.tf_transforms(s, mechanism)]))
+        self._pub_markers.publish(
+            MarkerArray(markers=[clear] + [marker_msg(m, stamp) for m in specs])
+        )
+        self._pub_tf.publish(
+            TFMessage(transforms=[transform_msg(tr, stamp) for tr in G.tf_transforms(s, mechanism)])
+        )
         return True

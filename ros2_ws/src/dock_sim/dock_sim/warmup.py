@@ -21,15 +21,25 @@ from dock_sim.simulation import IntegratorOptions, Simulator, simulate, simulate
 def main() -> int:
     t0 = time.perf_counter()
     for method in ("dop853", "dopri5", "rk4"):
-        tr = simulate(P.STIFFNESS_TABLE6, P.DAMPING_TABLE3, None, 0.05,
-                      options=IntegratorOptions(method=method))
+        tr = simulate(
+            P.STIFFNESS_TABLE6,
+            P.DAMPING_TABLE3,
+            None,
+            0.05,
+            options=IntegratorOptions(method=method),
+        )
         assert tr.ok, tr.message
         tr.invariants()
         tr.tip()
     res = simulate_batch(np.tile(P.STIFFNESS_TABLE6, (2, 1)), P.DAMPING_TABLE3, None, 0.05)
     assert np.all(res.status == STATUS_OK)
-    res = simulate_batch(np.tile(P.STIFFNESS_TABLE6, (2, 1)), P.DAMPING_TABLE3, None, 0.05,
-                         options=IntegratorOptions(method="dopri5"))
+    res = simulate_batch(
+        np.tile(P.STIFFNESS_TABLE6, (2, 1)),
+        P.DAMPING_TABLE3,
+        None,
+        0.05,
+        options=IntegratorOptions(method="dopri5"),
+    )
     assert np.all(res.status == STATUS_OK)
     run = simulate_docking("rigid", 0.31, fine_until=0.0, sample=0.01)
     assert run.status == STATUS_OK, run.message

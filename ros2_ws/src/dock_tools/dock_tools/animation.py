@@ -76,14 +76,21 @@ def frames_from_docking_run(run: Any, fps: float = FPS_DEFAULT) -> list[Frame]:
         i = min(int(np.searchsorted(run.t, tf - 1e-9)), len(run.t) - 1)
         held = None
         lo = min(prev + 1, i)  # the samples since the previous frame: lo..i
-        j = lo + int(np.argmax(force[lo:i + 1]))
+        j = lo + int(np.argmax(force[lo : i + 1]))
         if force[j] > 0.0:
             c = contact(run.state[j], extra, run.mechanism)
             held = Contact(math.nan, c.point, c.force_on_plate)
         prev = i
-        specs = M.scene_markers(run.state[i], run.mechanism, damping=run.damping,
-                                lock_state=locks, contact=held, plate_radius=sc.plate_radius,
-                                probe_radius=sc.probe_radius, probe_offset=sc.probe_offset)
+        specs = M.scene_markers(
+            run.state[i],
+            run.mechanism,
+            damping=run.damping,
+            lock_state=locks,
+            contact=held,
+            plate_radius=sc.plate_radius,
+            probe_radius=sc.probe_radius,
+            probe_offset=sc.probe_offset,
+        )
         out.append(Frame(float(run.t[i]), specs, list(locks), run.state[i, [4, 5, 6, 10]].copy()))
     return out
 
@@ -97,14 +104,22 @@ def _spec_of(m: Any) -> M.MarkerSpec | None:
     if kind is None:
         return None
     p, o = m.pose.position, m.pose.orientation
-    return M.MarkerSpec(m.ns, m.id, kind, np.array([p.x, p.y, p.z]),
-                        np.array([o.w, o.x, o.y, o.z]), (m.scale.x, m.scale.y, m.scale.z),
-                        (m.color.r, m.color.g, m.color.b, m.color.a),
-                        tuple(np.array([q.x, q.y, q.z]) for q in m.points), m.text)
+    return M.MarkerSpec(
+        m.ns,
+        m.id,
+        kind,
+        np.array([p.x, p.y, p.z]),
+        np.array([o.w, o.x, o.y, o.z]),
+        (m.scale.x, m.scale.y, m.scale.z),
+        (m.color.r, m.color.g, m.color.b, m.color.a),
+        tuple(np.array([q.x, q.y, q.z]) for q in m.points),
+        m.text,
+    )
 
 
-def frames_from_bag(bag: str | Path, fps: float = FPS_DEFAULT,
-                    t_origin: float | None = None) -> list[Frame]:
+def frames_from_bag(
+    bag: str | Path, fps: float = FPS_DEFAULT, t_origin: float | None = None
+) -> list[Frame]:
     """Frames from a bag's ``/dock/markers``, with lock states from ``/dock/damper_state``
     and joints from ``/joint_states`` (each the latest at or before the frame).
 
@@ -122,11 +137,14 @@ def frames_from_bag(bag: str | Path, fps: float = FPS_DEFAULT,
     from dock_tools.bag import BagReader
 
     reader = BagReader(bag)
-    markers, damper, joint_states = (topics.absolute(n) for n in (
-        topics.MARKERS, topics.DAMPER_STATE, topics.JOINT_STATES))
+    markers, damper, joint_states = (
+        topics.absolute(n) for n in (topics.MARKERS, topics.DAMPER_STATE, topics.JOINT_STATES)
+    )
     if markers not in reader.topics:
-        raise AnimationError(f"{bag} has no {markers} (recorded before sim_node "
-                             "published markers, or with marker_rate 0)")
+        raise AnimationError(
+            f"{bag} has no {markers} (recorded before sim_node "
+            "published markers, or with marker_rate 0)"
+        )
     wanted = [n for n in (markers, damper, joint_states) if n in reader.topics]
     classes = {markers: MarkerArray, damper: DamperState, joint_states: JointState}
 
@@ -170,8 +188,7 @@ def frames_from_bag(bag: str | Path, fps: float = FPS_DEFAULT,
                     break
         last = i
         lk = locks[max(int(np.searchsorted(t_l, tf + 1e-9)) - 1, 0)][1] if locks else [0] * 4
-        jt = joints[max(int(np.searchsorted(t_j, tf + 1e-9)) - 1, 0)][1] if joints \
-            else np.zeros(4)
+        jt = joints[max(int(np.searchsorted(t_j, tf + 1e-9)) - 1, 0)][1] if joints else np.zeros(4)
         out.append(Frame(float(t_m[i]) - origin, specs, lk, jt))
     return out
 
@@ -207,8 +224,9 @@ def _is_disc(spec: M.MarkerSpec) -> bool:
 class _View:
     """One 3-D axes whose artists are created once per marker and updated in place."""
 
-    def __init__(self, ax: Any, half_width: float, follow: bool, centre: NDArray[np.float64],
-                 px_per_m: float) -> None:
+    def __init__(
+        self, ax: Any, half_width: float, follow: bool, centre: NDArray[np.float64], px_per_m: float
+    ) -> None:
         from matplotlib.ticker import MaxNLocator
 
         self.ax = ax
@@ -249,24 +267,40 @@ class _View:
             colour = s.color
             if s.kind == M.CUBE:
                 if art is None:
-                    art = Poly3DCollection(_box_faces(s), facecolor=colour[:3],
-                                           edgecolor="k", linewidths=0.3, alpha=colour[3])
+                    art = Poly3DCollection(
+                        _box_faces(s),
+                        facecolor=colour[:3],
+                        edgecolor="k",
+                        linewidths=0.3,
+                        alpha=colour[3],
+                    )
                     self.ax.add_collection3d(art)
                 else:
                     art.set_verts(_box_faces(s))
                     art.set_facecolor(colour[:3])
             elif _is_disc(s):
                 if art is None:
-                    art = Poly3DCollection([_disc(s)], facecolor=colour[:3], edgecolor="k",
-                                           linewidths=0.3, alpha=colour[3])
+                    art = Poly3DCollection(
+                        [_disc(s)],
+                        facecolor=colour[:3],
+                        edgecolor="k",
+                        linewidths=0.3,
+                        alpha=colour[3],
+                    )
                     self.ax.add_collection3d(art)
                 else:
                     art.set_verts([_disc(s)])
             elif s.kind == M.CYLINDER:
                 seg = _segment(s)
                 if art is None:
-                    (art,) = self.ax.plot(seg[:, 0], seg[:, 1], seg[:, 2], color=colour[:3],
-                                          lw=self._width(s.scale[0]), solid_capstyle="butt")
+                    (art,) = self.ax.plot(
+                        seg[:, 0],
+                        seg[:, 1],
+                        seg[:, 2],
+                        color=colour[:3],
+                        lw=self._width(s.scale[0]),
+                        solid_capstyle="butt",
+                    )
                 else:
                     art.set_data_3d(seg[:, 0], seg[:, 1], seg[:, 2])
                     art.set_color(colour[:3])
@@ -274,16 +308,30 @@ class _View:
                 size = (s.scale[0] / (2.0 * self.half) * self.px_per_m * 1.2) ** 2
                 p = s.position
                 if art is None:
-                    art = self.ax.scatter([p[0]], [p[1]], [p[2]], s=size, color=colour[:3],
-                                          alpha=max(colour[3], 0.5), depthshade=False)
+                    art = self.ax.scatter(
+                        [p[0]],
+                        [p[1]],
+                        [p[2]],
+                        s=size,
+                        color=colour[:3],
+                        alpha=max(colour[3], 0.5),
+                        depthshade=False,
+                    )
                 else:
                     art._offsets3d = ([p[0]], [p[1]], [p[2]])
             elif s.kind == M.ARROW and len(s.points) == 2:
                 a, b = s.points
                 if art is None:
-                    (art,) = self.ax.plot([a[0], b[0]], [a[1], b[1]], [a[2], b[2]],
-                                          color=colour[:3], lw=2.2, marker=">", markevery=[1],
-                                          ms=5)
+                    (art,) = self.ax.plot(
+                        [a[0], b[0]],
+                        [a[1], b[1]],
+                        [a[2], b[2]],
+                        color=colour[:3],
+                        lw=2.2,
+                        marker=">",
+                        markevery=[1],
+                        ms=5,
+                    )
                 else:
                     art.set_data_3d([a[0], b[0]], [a[1], b[1]], [a[2], b[2]])
             else:
@@ -310,15 +358,17 @@ def _wrist_centre(specs: Sequence[M.MarkerSpec]) -> NDArray[np.float64]:
 
 
 def _lock_line(locks: Sequence[int]) -> str:
-    return "locks: " + ", ".join(f"{n} {M.LOCK_NAMES.get(int(v), str(v))}"
-                                 for n, v in zip(JOINT_LABELS, locks, strict=False))
+    return "locks: " + ", ".join(
+        f"{n} {M.LOCK_NAMES.get(int(v), str(v))}" for n, v in zip(JOINT_LABELS, locks, strict=False)
+    )
 
 
 class _Scene:
     """A figure with the two views and the text, ready to draw any frame."""
 
-    def __init__(self, first: Frame, title: str, size: tuple[float, float] = (8.0, 4.2),
-                 dpi: int = 80) -> None:
+    def __init__(
+        self, first: Frame, title: str, size: tuple[float, float] = (8.0, 4.2), dpi: int = 80
+    ) -> None:
         from dock_tools.figures.common import pyplot
 
         plt = pyplot()
@@ -329,10 +379,16 @@ class _Scene:
         whole_c = 0.5 * (gyro + base)
         whole_half = 0.6 * float(np.linalg.norm(gyro - base)) + 1.0
         px = size[1] * dpi * 0.5
-        self.whole = _View(self.fig.add_subplot(1, 2, 1, projection="3d"), whole_half, False,
-                           whole_c, px)
-        self.close = _View(self.fig.add_subplot(1, 2, 2, projection="3d"),
-                           CLOSE_UP_HALF_WIDTH, True, _wrist_centre(first.markers), px)
+        self.whole = _View(
+            self.fig.add_subplot(1, 2, 1, projection="3d"), whole_half, False, whole_c, px
+        )
+        self.close = _View(
+            self.fig.add_subplot(1, 2, 2, projection="3d"),
+            CLOSE_UP_HALF_WIDTH,
+            True,
+            _wrist_centre(first.markers),
+            px,
+        )
         self.whole.ax.set_title("whole system", fontsize=8)
         self.close.ax.set_title("wrist close-up (follows the gyro point)", fontsize=8)
         self.fig.subplots_adjust(left=0.0, right=1.0, bottom=0.08, top=0.86, wspace=0.02)
@@ -350,8 +406,9 @@ class _Scene:
         return []
 
 
-def render_animation(frames: Sequence[Frame], path: str | Path, title: str = "",
-                     fps: float = FPS_DEFAULT) -> Path:
+def render_animation(
+    frames: Sequence[Frame], path: str | Path, title: str = "", fps: float = FPS_DEFAULT
+) -> Path:
     """Write the frames as a GIF (Pillow) or, for a ``.mp4`` path, an MP4 (ffmpeg).
 
     Raises:
@@ -372,8 +429,9 @@ def render_animation(frames: Sequence[Frame], path: str | Path, title: str = "",
         raise AnimationError(f"{out.name}: the animation must be a .gif or .mp4 file")
     out.parent.mkdir(parents=True, exist_ok=True)
     scene = _Scene(frames[0], title)
-    anim = animation.FuncAnimation(scene.fig, lambda i: scene.draw(frames[i]),
-                                   frames=len(frames), blit=False, repeat=False)
+    anim = animation.FuncAnimation(
+        scene.fig, lambda i: scene.draw(frames[i]), frames=len(frames), blit=False, repeat=False
+    )
     anim.save(str(out), writer=writer)
     from dock_tools.figures.common import pyplot
 
@@ -393,8 +451,9 @@ def key_moments(frames: Sequence[Frame]) -> list[tuple[str, int]]:
     peak = int(np.argmax(ratio))
     if ratio[peak] > 0.0:
         out.append(("peak joint displacement", peak))
-    engaged = next((i for i, f in enumerate(frames)
-                    if all(v == LOCK_ENGAGED for v in f.locks)), None)
+    engaged = next(
+        (i for i, f in enumerate(frames) if all(v == LOCK_ENGAGED for v in f.locks)), None
+    )
     if engaged is not None and engaged > 0:
         out.append(("locks engaged", engaged))
     else:
@@ -408,8 +467,7 @@ def key_moments(frames: Sequence[Frame]) -> list[tuple[str, int]]:
     return unique
 
 
-def film_strip(frames: Sequence[Frame], path: str | Path, title: str = "",
-               dpi: int = 90) -> Path:
+def film_strip(frames: Sequence[Frame], path: str | Path, title: str = "", dpi: int = 90) -> Path:
     """One PNG with the wrist close-up at each key moment (:func:`key_moments`)."""
     from dock_tools.figures.common import pyplot
 
@@ -423,8 +481,13 @@ def film_strip(frames: Sequence[Frame], path: str | Path, title: str = "",
     for k, (label, i) in enumerate(moments):
         f = frames[i]
         centre = _wrist_centre(f.markers)
-        view = _View(fig.add_subplot(1, n, k + 1, projection="3d"), CLOSE_UP_HALF_WIDTH, True,
-                     centre, 3.1 * dpi * 0.6)
+        view = _View(
+            fig.add_subplot(1, n, k + 1, projection="3d"),
+            CLOSE_UP_HALF_WIDTH,
+            True,
+            centre,
+            3.1 * dpi * 0.6,
+        )
         view.update(f.markers, centre)
         view.ax.set_xlabel("")
         view.ax.set_ylabel("")
@@ -434,8 +497,15 @@ def film_strip(frames: Sequence[Frame], path: str | Path, title: str = "",
         view.ax.set_zticklabels([])
         view.ax.set_title(f"{label}\nt = {f.t:.3f} s", fontsize=8)
         locks = " ".join(M.LOCK_NAMES.get(int(v), "?")[0].upper() for v in f.locks)
-        view.ax.text2D(0.5, -0.02, f"locks X Y Z S: {locks}", transform=view.ax.transAxes,
-                       ha="center", fontsize=7, family="monospace")
+        view.ax.text2D(
+            0.5,
+            -0.02,
+            f"locks X Y Z S: {locks}",
+            transform=view.ax.transAxes,
+            ha="center",
+            fontsize=7,
+            family="monospace",
+        )
     fig.suptitle(title, fontsize=9)
     fig.subplots_adjust(left=0.0, right=1.0, bottom=0.04, top=0.8, wspace=0.0)
     out = Path(path)
@@ -470,19 +540,22 @@ def _report_title(run: Any) -> str:
 def report_animation(run: Any, summary: dict[str, Any], out: Path) -> Path | None:
     """``animation.gif`` of a report (dock_tools.report.OUTPUTS); t = 0 as the report's."""
     frames = _report_frames(run, summary)
-    return None if frames is None else render_animation(frames, out / "animation.gif",
-                                                        _report_title(run))
+    return (
+        None
+        if frames is None
+        else render_animation(frames, out / "animation.gif", _report_title(run))
+    )
 
 
 def report_film_strip(run: Any, summary: dict[str, Any], out: Path) -> Path | None:
     """``film_strip.png`` of a report (dock_tools.report.OUTPUTS)."""
     frames = _report_frames(run, summary)
-    return None if frames is None else film_strip(frames, out / "film_strip.png",
-                                                  _report_title(run))
+    return (
+        None if frames is None else film_strip(frames, out / "film_strip.png", _report_title(run))
+    )
 
 
-def animate_bag(bag: str | Path, output: str | Path, fps: float = FPS_DEFAULT
-                ) -> list[Path]:
+def animate_bag(bag: str | Path, output: str | Path, fps: float = FPS_DEFAULT) -> list[Path]:
     """``animation.gif`` and ``film_strip.png`` of a bag into ``output`` (dock report).
 
     t = 0 is the first scenario's start time (/dock/scenario) when the bag has one.
@@ -507,8 +580,10 @@ def animate_bag(bag: str | Path, output: str | Path, fps: float = FPS_DEFAULT
             break
     frames = frames_from_bag(bag, fps, origin)
     out = Path(output)
-    return [render_animation(frames, out / "animation.gif", title, fps),
-            film_strip(frames, out / "film_strip.png", title)]
+    return [
+        render_animation(frames, out / "animation.gif", title, fps),
+        film_strip(frames, out / "film_strip.png", title),
+    ]
 
 
 def animate_docking_run(run: Any, path: str | Path, fps: float = FPS_DEFAULT) -> list[Path]:
@@ -517,5 +592,7 @@ def animate_docking_run(run: Any, path: str | Path, fps: float = FPS_DEFAULT) ->
     frames = frames_from_docking_run(run, fps)
     out = Path(path)
     title = f"Section 6 docking, mode {run.mode} (offline model)"
-    return [render_animation(frames, out, title, fps),
-            film_strip(frames, out.with_name(f"{out.stem}_film_strip.png"), title)]
+    return [
+        render_animation(frames, out, title, fps),
+        film_strip(frames, out.with_name(f"{out.stem}_film_strip.png"), title),
+    ]

@@ -15,8 +15,10 @@ import sys
 #: name → (module, one-line help). The order is the order of ``dock --help``.
 COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("dock_tools.commands.demo", "run the main job: sim_node + Section 5.1 collision"),
-    "up": ("dock_tools.commands.up", "sim, controller, optimizer and recorder together; "
-           "Ctrl-C stops all"),
+    "up": (
+        "dock_tools.commands.up",
+        "sim, controller, optimizer and recorder together; Ctrl-C stops all",
+    ),
     "sim": ("dock_tools.commands.sim", "run sim_node (= ros2 run dock_sim sim_node)"),
     "simulate": ("dock_tools.commands.simulate", "one offline scenario, no ROS graph"),
     "tables": ("dock_tools.commands.tables", "the paper's Table 5 beside ours"),
@@ -26,9 +28,15 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "report": ("dock_tools.commands.report", "plots and a summary from a bag"),
     "optimize": ("dock_tools.commands.optimize", "call /optimize_stiffness with a progress bar"),
     "study": ("dock_tools.commands.study", "the paper's 100-run PSO study (Figs. 9 to 14)"),
-    "tune": ("dock_tools.commands.tune", "Pareto front of a controller mode's capture settings (offline closed loop)"),  # noqa: E501
+    "tune": (
+        "dock_tools.commands.tune",
+        "Pareto front of a controller mode's capture settings (offline closed loop)",
+    ),  # noqa: E501
     "campaign": ("dock_tools.commands.campaign", "Monte Carlo capture campaign from a YAML config"),  # noqa: E501
-    "evaluate": ("dock_tools.commands.evaluate", "controller modes through the real nodes: peaks, capture, base motion"),  # noqa: E501
+    "evaluate": (
+        "dock_tools.commands.evaluate",
+        "controller modes through the real nodes: peaks, capture, base motion",
+    ),  # noqa: E501
 }
 
 

@@ -88,23 +88,41 @@ def load_run(bag: str | Path, start_time: float) -> RunData:
     ds: list[tuple[float, list[int], float, float]] = []
     ld: list[tuple[float, list[float]]] = []
     phases: list[tuple[float, str]] = []
-    joint_states, base_odom, damper_state, load, diagnostics = (topics.absolute(n) for n in (
-        topics.JOINT_STATES, topics.BASE_ODOM, topics.DAMPER_STATE, topics.LOAD,
-        topics.DIAGNOSTICS))
-    for m in DecodedBag(bag).messages([joint_states, base_odom, damper_state, load,
-                                       diagnostics]):
+    joint_states, base_odom, damper_state, load, diagnostics = (
+        topics.absolute(n)
+        for n in (
+            topics.JOINT_STATES,
+            topics.BASE_ODOM,
+            topics.DAMPER_STATE,
+            topics.LOAD,
+            topics.DIAGNOSTICS,
+        )
+    )
+    for m in DecodedBag(bag).messages([joint_states, base_odom, damper_state, load, diagnostics]):
         msg = m.msg
         if m.topic == joint_states:
             order = [list(msg.name).index(n) for n in JOINT_NAMES]
             js[m.stamp] = ([msg.position[i] for i in order], [msg.velocity[i] for i in order])
         elif m.topic == base_odom:
             p, o, tw = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist
-            od[m.stamp] = [o.w, o.x, o.y, o.z, p.x, p.y, p.z, tw.linear.x, tw.linear.y,
-                           tw.linear.z, tw.angular.x, tw.angular.y, tw.angular.z]
+            od[m.stamp] = [
+                o.w,
+                o.x,
+                o.y,
+                o.z,
+                p.x,
+                p.y,
+                p.z,
+                tw.linear.x,
+                tw.linear.y,
+                tw.linear.z,
+                tw.angular.x,
+                tw.angular.y,
+                tw.angular.z,
+            ]
         elif m.topic == damper_state:
             locks = list(msg.lock_state) or [0, 0, 0, 0]
-            ds.append((m.stamp, [int(v) for v in locks], msg.dissipated_energy,
-                       msg.lock_energy))
+            ds.append((m.stamp, [int(v) for v in locks], msg.dissipated_energy, msg.lock_energy))
         elif m.topic == load:
             f = msg.wrench.force
             ld.append((m.stamp, [f.x, f.y, f.z]))
@@ -122,25 +140,34 @@ def load_run(bag: str | Path, start_time: float) -> RunData:
     ds.sort(key=lambda r: r[0])
     ld.sort(key=lambda r: r[0])
     return RunData(
-        start_time=float(start_time), js_t=jt, q=jq, qd=jv, odom_t=ot, quat=oa[:, 0:4],
-        pos=oa[:, 4:7], v_body=oa[:, 7:10], w_body=oa[:, 10:13],
+        start_time=float(start_time),
+        js_t=jt,
+        q=jq,
+        qd=jv,
+        odom_t=ot,
+        quat=oa[:, 0:4],
+        pos=oa[:, 4:7],
+        v_body=oa[:, 7:10],
+        w_body=oa[:, 10:13],
         ds_t=np.array([r[0] for r in ds]),
         lock_state=np.array([r[1] for r in ds], dtype=int).reshape(-1, 4),
-        dissipated=np.array([r[2] for r in ds]), lock_energy=np.array([r[3] for r in ds]),
+        dissipated=np.array([r[2] for r in ds]),
+        lock_energy=np.array([r[3] for r in ds]),
         load_t=np.array([r[0] for r in ld]),
-        force=np.array([r[1] for r in ld]).reshape(-1, 3), phases=phases,
+        force=np.array([r[1] for r in ld]).reshape(-1, 3),
+        phases=phases,
     )
 
 
 # ------------------------------------------------------------------ pure helpers
-def match_stamps(ta: Array, tb: Array, tol: float = 1e-6) -> tuple[NDArray[np.int64],
-                                                                    NDArray[np.int64]]:
+def match_stamps(
+    ta: Array, tb: Array, tol: float = 1e-6
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """Indices (ia, ib) of the samples of two sorted stamp arrays that coincide."""
     ta, tb = np.asarray(ta, dtype=float), np.asarray(tb, dtype=float)
     if ta.size == 0 or tb.size == 0:
         return np.zeros(0, int), np.zeros(0, int)
-    j = np.clip(np.searchsorted(tb, ta), 1, tb.size - 1) if tb.size > 1 else np.zeros(
-        ta.size, int)
+    j = np.clip(np.searchsorted(tb, ta), 1, tb.size - 1) if tb.size > 1 else np.zeros(ta.size, int)
     if tb.size > 1:
         left = np.abs(tb[j - 1] - ta) <= np.abs(tb[j] - ta)
         j = np.where(left, j - 1, j)
@@ -148,8 +175,9 @@ def match_stamps(ta: Array, tb: Array, tol: float = 1e-6) -> tuple[NDArray[np.in
     return np.nonzero(ok)[0], j[ok]
 
 
-def mechanism_states(quat: Array, pos: Array, v_body: Array, w_body: Array, q: Array,
-                     qd: Array) -> Array:
+def mechanism_states(
+    quat: Array, pos: Array, v_body: Array, w_body: Array, q: Array, qd: Array
+) -> Array:
     """The 23-value mechanism state (kane_model layout) of matched samples (S, 23)."""
     s = np.zeros((len(quat), 23))
     s[:, 0:4] = quat
@@ -183,14 +211,16 @@ def joint_peaks(q: Array) -> Array:
     return np.abs(q).max(axis=0) if len(q) else np.full(4, math.nan)
 
 
-def settling_times(t: Array, q: Array, fraction: float = SETTLING_FRACTION,
-                   hold: float = SETTLING_HOLD_S) -> list[float | None]:
+def settling_times(
+    t: Array, q: Array, fraction: float = SETTLING_FRACTION, hold: float = SETTLING_HOLD_S
+) -> list[float | None]:
     """Per joint: :func:`dock_sim.response_times.settling_time` (None = not settled)."""
     return [settling_time(t, q[:, j], fraction, hold=hold) for j in range(q.shape[1])]
 
 
-def capture(ds_t: Array, lock_state: NDArray[np.int64], t: Array, q: Array, after: float
-            ) -> tuple[float | None, Array | None]:
+def capture(
+    ds_t: Array, lock_state: NDArray[np.int64], t: Array, q: Array, after: float
+) -> tuple[float | None, Array | None]:
     """Capture time (:func:`dock_sim.response_times.capture_time`: the first DamperState
     at or after ``after`` from which all four locks stay engaged) and the joint offsets
     then (the first joint sample at or after it); (None, None) if not captured."""
@@ -225,22 +255,33 @@ def window_peak(t: Array, x: Array, t0: float, length: float) -> float:
     return float(np.max(x[sel])) if np.any(sel) else math.nan
 
 
-def lock_jolt(t: Array, w_world: Array, t_collision: float, t_lock: float | None
-              ) -> dict[str, float | None]:
+def lock_jolt(
+    t: Array, w_world: Array, t_collision: float, t_lock: float | None
+) -> dict[str, float | None]:
     """Peak base angular acceleration after the first lock vs. after the collision."""
     ta, acc = angular_acceleration(t, w_world)
     coll = window_peak(ta, acc, t_collision, COLLISION_WINDOW_S)
     if t_lock is None or t_lock < t_collision:
-        return {"collision_peak": coll, "lock_peak": None, "ratio": None,
-                "collision_peak_before_lock": coll, "ratio_before_lock": None}
+        return {
+            "collision_peak": coll,
+            "lock_peak": None,
+            "ratio": None,
+            "collision_peak_before_lock": coll,
+            "ratio_before_lock": None,
+        }
     lock = window_peak(ta, acc, t_lock, LOCK_WINDOW_S)
     ratio = lock / coll if coll > 0 and math.isfinite(lock) else None
     # a lock engaged inside the collision window (swing capture) sets its own reference:
     # compare with the collision's peak before the first lock instead
     pre = window_peak(ta, acc, t_collision, min(COLLISION_WINDOW_S, t_lock - t_collision))
     pre_ratio = lock / pre if pre > 0 and math.isfinite(lock) else None
-    return {"collision_peak": coll, "lock_peak": lock, "ratio": ratio,
-            "collision_peak_before_lock": pre, "ratio_before_lock": pre_ratio}
+    return {
+        "collision_peak": coll,
+        "lock_peak": lock,
+        "ratio": ratio,
+        "collision_peak_before_lock": pre,
+        "ratio_before_lock": pre_ratio,
+    }
 
 
 def first_lock_time(t: Array, lock_state: NDArray[np.int64], after: float) -> float | None:
@@ -293,8 +334,9 @@ def evaluate_run(run: RunData, duration: float, with_rigid_rate: bool = True) ->
             from dock_sim.metrics import base_relative_settling
 
             o_idx = np.nonzero(om)[0][after][ia]
-            states = mechanism_states(run.quat[o_idx], run.pos[o_idx], run.v_body[o_idx],
-                                      run.w_body[o_idx], q[ib], qd[ib])
+            states = mechanism_states(
+                run.quat[o_idx], run.pos[o_idx], run.v_body[o_idx], run.w_body[o_idx], q[ib], qd[ib]
+            )
             rel_settle, diff = base_relative_settling(t[ib], states, SETTLING_FRACTION)
             rel_peak = float(diff.max())
     jolt = lock_jolt(ot, w_world, tc, lock_t)
@@ -302,8 +344,9 @@ def evaluate_run(run: RunData, duration: float, with_rigid_rate: bool = True) ->
     total = float(run.dissipated[d_sel][-1]) if np.any(d_sel) else math.nan
     lock_e = float(run.lock_energy[d_sel][-1]) if np.any(d_sel) else math.nan
     l_sel = (run.load_t >= run.start_time - 1e-9) & (run.load_t <= t_end)
-    force_peak = (float(np.linalg.norm(run.force[l_sel], axis=1).max())
-                  if np.any(l_sel) else math.nan)
+    force_peak = (
+        float(np.linalg.norm(run.force[l_sel], axis=1).max()) if np.any(l_sel) else math.nan
+    )
     return {
         "collision_time_s": tc,
         "samples": int(t.size),
@@ -331,10 +374,14 @@ def evaluate_run(run: RunData, duration: float, with_rigid_rate: bool = True) ->
         "peak_contact_force": _opt(force_peak),
         "late_motion": _opt(window_motion(t, q, duration / 2, duration)),
         "phases": [(p_t - tc, name) for p_t, name in run.phases if p_t <= t_end],
-        "failsafe_after_collision": sum(1 for p_t, name in run.phases
-                                        if tc <= p_t <= t_end and name == "FAILSAFE"),
-        **coverage(run.js_t[(run.js_t >= run.start_time - 1e-9) & (run.js_t <= t_end)],
-                   run.start_time, run.start_time + duration),
+        "failsafe_after_collision": sum(
+            1 for p_t, name in run.phases if tc <= p_t <= t_end and name == "FAILSAFE"
+        ),
+        **coverage(
+            run.js_t[(run.js_t >= run.start_time - 1e-9) & (run.js_t <= t_end)],
+            run.start_time,
+            run.start_time + duration,
+        ),
     }
 
 
@@ -347,8 +394,10 @@ def coverage(t: Array, t0: float, t1: float, period: float | None = None) -> dic
     period = period or float(np.median(np.diff(t)))
     expected = max((t1 - t0) / period, 1.0)
     gaps = np.diff(np.concatenate([[t0], t, [t1]]))
-    return {"data_coverage": float(min(t.size / expected, 1.0)),
-            "largest_gap_s": float(max(gaps.max() - period, 0.0))}
+    return {
+        "data_coverage": float(min(t.size / expected, 1.0)),
+        "largest_gap_s": float(max(gaps.max() - period, 0.0)),
+    }
 
 
 # ------------------------------------------------------------------ table
@@ -363,9 +412,11 @@ def to_paper(result: dict[str, Any]) -> dict[str, Any]:
     return {
         "peaks": peaks.tolist(),
         "capture_offsets": None if off is None else displacement_to_paper(off).tolist(),
-        "base_peak_rate_deg_s": None if result["base_peak_rate"] is None
+        "base_peak_rate_deg_s": None
+        if result["base_peak_rate"] is None
         else result["base_peak_rate"] / DEG,
-        "base_peak_dv_mm_s": None if result["base_peak_dv"] is None
+        "base_peak_dv_mm_s": None
+        if result["base_peak_dv"] is None
         else result["base_peak_dv"] / MM,
     }
 
@@ -383,42 +434,70 @@ def markdown_table(results: dict[str, dict[str, Any]], docking: bool = False) ->
     """One row per run (label → :func:`evaluate_run` result)."""
     ctl = displacement_to_paper(CONTROL_AMPLITUDE)
     lim = displacement_to_paper(LIMITED_AMPLITUDE)
-    head = ["run", "peak X/Y/Z [deg], S [mm]", "settling X/Y/Z/S [s]", "capture [s]",
-            "offsets at capture [deg, mm]", "ω_base peak [deg/s]", "Δv_base peak [mm/s]",
-            "base−rigid settle [s]", "E damper / lock [J]", "first lock [s]", "jolt ratio",
-            "data"]
+    head = [
+        "run",
+        "peak X/Y/Z [deg], S [mm]",
+        "settling X/Y/Z/S [s]",
+        "capture [s]",
+        "offsets at capture [deg, mm]",
+        "ω_base peak [deg/s]",
+        "Δv_base peak [mm/s]",
+        "base−rigid settle [s]",
+        "E damper / lock [J]",
+        "first lock [s]",
+        "jolt ratio",
+        "data",
+    ]
     if docking:
         head.append("peak contact [N]")
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for label, r in results.items():
         p = to_paper(r)
-        marks = ["!!" if a else "!" if c else "" for c, a in
-                 zip(r["above_control_amplitude"], r["above_limited_amplitude"], strict=True)]
+        marks = [
+            "!!" if a else "!" if c else ""
+            for c, a in zip(r["above_control_amplitude"], r["above_limited_amplitude"], strict=True)
+        ]
         peaks = "/".join(f"{v:.1f}{m}" for v, m in zip(p["peaks"], marks, strict=True))
         end = f">{r['simulated_s']:.0f}"
-        settle = ("locked" if r["locked"] else
-                  "/".join(end if s is None else f"{s:.1f}" for s in r["settling_s"]))
-        off = ("–" if p["capture_offsets"] is None else
-               "/".join(f"{v:.1f}" for v in p["capture_offsets"]))
+        settle = (
+            "locked"
+            if r["locked"]
+            else "/".join(end if s is None else f"{s:.1f}" for s in r["settling_s"])
+        )
+        off = (
+            "–"
+            if p["capture_offsets"] is None
+            else "/".join(f"{v:.1f}" for v in p["capture_offsets"])
+        )
         cap = _f(r["capture_s"]) if r["capture_s"] is not None else f"> {r['simulated_s']:.1f}"
-        row = [label, peaks, settle, cap, off, _f(p["base_peak_rate_deg_s"]),
-               _f(p["base_peak_dv_mm_s"], ".1f"),
-               end if r["base_relative_settling_s"] is None
-               else _f(r["base_relative_settling_s"]),
-               f"{_f(r['energy_damper_j'])} / {_f(r['energy_lock_j'])}",
-               _f(r["first_lock_s"]), _f(r["jolt_ratio"], ".2g"), _data_note(r)]
+        row = [
+            label,
+            peaks,
+            settle,
+            cap,
+            off,
+            _f(p["base_peak_rate_deg_s"]),
+            _f(p["base_peak_dv_mm_s"], ".1f"),
+            end if r["base_relative_settling_s"] is None else _f(r["base_relative_settling_s"]),
+            f"{_f(r['energy_damper_j'])} / {_f(r['energy_lock_j'])}",
+            _f(r["first_lock_s"]),
+            _f(r["jolt_ratio"], ".2g"),
+            _data_note(r),
+        ]
         if docking:
             row.append(_f(r["peak_contact_force"], ".0f"))
         lines.append("| " + " | ".join(row) + " |")
     lines.append("")
-    lines.append(f"Table 1: control amplitude {'/'.join(f'{v:g}' for v in ctl)}, limited "
-                 f"amplitude {'/'.join(f'{v:g}' for v in lim)} (deg ×3, mm); a peak marked "
-                 "! exceeds the control amplitude, !! the limited amplitude. Times are "
-                 "after the collision. Capture: the first DamperState from which all four "
-                 "locks report engaged (the controller's LOCKING → CAPTURED). Jolt ratio: "
-                 "peak base angular acceleration in the "
-                 f"{LOCK_WINDOW_S:g} s after the first lock engages / in the "
-                 f"{COLLISION_WINDOW_S:g} s after the collision (goal ≤ 1). Data: share "
-                 "of the /joint_states samples the bag holds, longest gap, controller "
-                 "FAILSAFE entries (sensor timeouts) after the collision.")
+    lines.append(
+        f"Table 1: control amplitude {'/'.join(f'{v:g}' for v in ctl)}, limited "
+        f"amplitude {'/'.join(f'{v:g}' for v in lim)} (deg ×3, mm); a peak marked "
+        "! exceeds the control amplitude, !! the limited amplitude. Times are "
+        "after the collision. Capture: the first DamperState from which all four "
+        "locks report engaged (the controller's LOCKING → CAPTURED). Jolt ratio: "
+        "peak base angular acceleration in the "
+        f"{LOCK_WINDOW_S:g} s after the first lock engages / in the "
+        f"{COLLISION_WINDOW_S:g} s after the collision (goal ≤ 1). Data: share "
+        "of the /joint_states samples the bag holds, longest gap, controller "
+        "FAILSAFE entries (sensor timeouts) after the collision."
+    )
     return "\n".join(lines)

@@ -110,8 +110,14 @@ def _qos_for(info: TopicInfo) -> QoSProfile:
 class PlayerNode(Node):
     """Publishers for a bag's playable topics (and /clock); the play loop drives them."""
 
-    def __init__(self, reader: BagReader, topics: Sequence[str], clock: bool,
-                 result: PlayResult, log: Callable[[str], None]) -> None:
+    def __init__(
+        self,
+        reader: BagReader,
+        topics: Sequence[str],
+        clock: bool,
+        result: PlayResult,
+        log: Callable[[str], None],
+    ) -> None:
         super().__init__("dock_player")
         self.publishers_by_topic: dict[str, Any] = {}
         for name in topics:
@@ -123,7 +129,8 @@ class PlayerNode(Node):
         self.clock_publisher = None
         if clock:
             self.clock_publisher = self.create_publisher(
-                Clock, CLOCK_TOPIC, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+                Clock, CLOCK_TOPIC, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+            )
 
     def _add_publisher(self, name: str, info: TopicInfo, clock: bool) -> str:
         """Create the topic's publisher; return why it cannot be played ("" if it can)."""
@@ -173,8 +180,10 @@ def play(options: PlayOptions) -> int:
         log(f"dock replay: {exc}")
         return 2
     if not reader.complete:
-        log(f"warning: {reader.path} was not closed cleanly; playing what it holds "
-            f"(repair it with: dock bag repair {reader.path})")
+        log(
+            f"warning: {reader.path} was not closed cleanly; playing what it holds "
+            f"(repair it with: dock bag repair {reader.path})"
+        )
     rclpy.init()
     result = PlayResult()
     node = None
@@ -186,15 +195,20 @@ def play(options: PlayOptions) -> int:
             log("dock replay: nothing to play (every topic was skipped)")
             return 1
         count = sum(reader.topics[t].message_count for t in publishers)
-        log(f"playing {count} messages on {len(publishers)} topics from {reader.path} "
-            f"at rate {options.rate:g}" + (" (looping)" if options.loop else "")
-            + (f" with /clock at {options.clock_hz:g} Hz" if clock_pub is not None else ""))
+        log(
+            f"playing {count} messages on {len(publishers)} topics from {reader.path} "
+            f"at rate {options.rate:g}"
+            + (" (looping)" if options.loop else "")
+            + (f" with /clock at {options.clock_hz:g} Hz" if clock_pub is not None else "")
+        )
         if not _wait_for_subscribers(
             list(publishers.values()) + ([clock_pub] if clock_pub is not None else []),
             options.wait_for_subscribers,
         ):
-            log(f"not every topic has a subscriber after {options.wait_for_subscribers:g} s; "
-                "playing anyway")
+            log(
+                f"not every topic has a subscriber after {options.wait_for_subscribers:g} s; "
+                "playing anyway"
+            )
         if options.start_paused > 0:
             time.sleep(options.start_paused)
         interrupted = False
@@ -203,11 +217,16 @@ def play(options: PlayOptions) -> int:
         except KeyboardInterrupt:
             log("stopped (Ctrl-C)")
             interrupted = True
-        log(f"played {result.published} messages"
+        log(
+            f"played {result.published} messages"
             + (f" in {result.loops} loops" if options.loop else "")
-            + (f", {result.clock_messages} /clock messages" if clock_pub is not None else ""))
-        short = "" if interrupted or not rclpy.ok() else reader.shortfall(
-            list(publishers) if clock_pub is None else None)
+            + (f", {result.clock_messages} /clock messages" if clock_pub is not None else "")
+        )
+        short = (
+            ""
+            if interrupted or not rclpy.ok()
+            else reader.shortfall(list(publishers) if clock_pub is None else None)
+        )
         if short and result.published == 0 and count > 0:
             code = 2
             log(f"dock replay: error: no message could be read: {short}")
@@ -224,8 +243,13 @@ def play(options: PlayOptions) -> int:
     return code
 
 
-def _play_loop(reader: BagReader, publishers: dict[str, Any], clock_pub: Any,
-               options: PlayOptions, result: PlayResult) -> None:
+def _play_loop(
+    reader: BagReader,
+    publishers: dict[str, Any],
+    clock_pub: Any,
+    options: PlayOptions,
+    result: PlayResult,
+) -> None:
     period = 1.0 / options.clock_hz if options.clock_hz else 0.0
     clock_msg = Clock()
 
@@ -252,8 +276,7 @@ def _play_loop(reader: BagReader, publishers: dict[str, Any], clock_pub: Any,
             while rclpy.ok():
                 now = time.monotonic()
                 if clock_pub is not None and now >= next_clock:
-                    publish_clock(min(bag_time_at(now, start, t0, options.rate),
-                                      msg.timestamp_ns))
+                    publish_clock(min(bag_time_at(now, start, t0, options.rate), msg.timestamp_ns))
                     next_clock += period * max(1, int((now - next_clock) / period) + 1)
                 if now >= deadline:
                     break

@@ -59,27 +59,36 @@ class RecorderSettings:
 
     output: str = param("", "bag folder to create; '' = bags/<YYYYmmdd-HHMMSS>", read_only=True)
     topics: tuple[str, ...] = param(
-        [""], "topics to record; empty = every topic in the graph (minus exclude)",
-        read_only=True)
+        [""], "topics to record; empty = every topic in the graph (minus exclude)", read_only=True
+    )
     exclude: tuple[str, ...] = param(
         list(DEFAULT_EXCLUDE),
         "regular expressions of topics not to record when recording every topic ([''] = none)",
-        read_only=True)
+        read_only=True,
+    )
     services: tuple[str, ...] = param(
         list(DEFAULT_SERVICES),
-        "services whose introspection events (<service>/_service_event) are recorded "
-        "([''] = none)", read_only=True)
+        "services whose introspection events (<service>/_service_event) are recorded ([''] = none)",
+        read_only=True,
+    )
     discovery_period: float = param(
-        0.2, "how often the graph is polled for new topics [s]", positive(), read_only=True)
+        0.2, "how often the graph is polled for new topics [s]", positive(), read_only=True
+    )
     flush_interval: float = param(
         DEFAULT_FLUSH_INTERVAL_S,
-        "longest time a message stays in memory before it is on disk [s]", positive(),
-        read_only=True)
+        "longest time a message stays in memory before it is on disk [s]",
+        positive(),
+        read_only=True,
+    )
     queue_depth: int = param(
-        1000, "subscription history depth (KEEP_LAST) per topic", positive(), read_only=True)
+        1000, "subscription history depth (KEEP_LAST) per topic", positive(), read_only=True
+    )
     compression: str = param(
-        "none", "MCAP chunk compression: none, zstd, lz4", one_of("none", "zstd", "lz4"),
-        read_only=True)
+        "none",
+        "MCAP chunk compression: none, zstd, lz4",
+        one_of("none", "zstd", "lz4"),
+        read_only=True,
+    )
 
 
 #: Every parameter of the node, declared once.
@@ -118,8 +127,9 @@ class RecorderNode(DockNode[RecorderSettings]):
         self.topics = [self.resolve_topic_name(t) for t in p.topics if t]
         self.exclude = [re.compile(x) for x in p.exclude if x]
         services = [s for s in p.services if s]
-        self.service_topics = {self.resolve_topic_name(s.rstrip("/") + SERVICE_EVENT_SUFFIX)
-                               for s in services}
+        self.service_topics = {
+            self.resolve_topic_name(s.rstrip("/") + SERVICE_EVENT_SUFFIX) for s in services
+        }
         self.depth = int(p.queue_depth)
         self.writer = BagWriter(
             output,
@@ -166,7 +176,8 @@ class RecorderNode(DockNode[RecorderSettings]):
         type_name = types[0]
         if len(types) > 1:
             self.get_logger().warning(
-                f"{topic} has several types {list(types)}; recording {type_name} only")
+                f"{topic} has several types {list(types)}; recording {type_name} only"
+            )
         try:
             msg_class = import_message_class(type_name)
             definition = message_definition(type_name)
@@ -174,25 +185,28 @@ class RecorderNode(DockNode[RecorderSettings]):
             self._refused.add(topic)
             self.get_logger().error(f"not recording {topic} [{type_name}]: {exc}")
             return
-        type_hash = next((str(i.topic_type_hash) for i in infos
-                          if i.topic_type_hash.version > 0), "")
+        type_hash = next(
+            (str(i.topic_type_hash) for i in infos if i.topic_type_hash.version > 0), ""
+        )
         channel_id = self.writer.add_topic(
-            topic, type_name,
+            topic,
+            type_name,
             offered_qos_profiles=[_qos_dict(i.qos_profile) for i in infos],
-            definition=definition, type_hash=type_hash or None,
+            definition=definition,
+            type_hash=type_hash or None,
         )
         recorded = _Recorded(channel_id, type_name, self._qos_for(infos), len(infos))
         recorded.subscription = self._subscribe(topic, msg_class, recorded)
         self._recorded[topic] = recorded
         self.get_logger().info(
             f"subscribed to {topic} [{type_name}] "
-            f"({_policy(recorded.qos.reliability)}, {_policy(recorded.qos.durability)})")
+            f"({_policy(recorded.qos.reliability)}, {_policy(recorded.qos.durability)})"
+        )
 
     def _qos_for(self, infos: Sequence[Any]) -> QoSProfile:
         """The strictest QoS that every offering publisher matches (rosbag2's rule)."""
         reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
-        latched = all(
-            i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+        latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
         return QoSProfile(
             history=HistoryPolicy.KEEP_LAST,
             depth=self.depth,
@@ -224,8 +238,7 @@ class RecorderNode(DockNode[RecorderSettings]):
                             break
                         data, info = more
                         received = info.get("received_timestamp") or time.time_ns()
-                        write(channel_id, received, data,
-                              info.get("source_timestamp") or received)
+                        write(channel_id, received, data, info.get("source_timestamp") or received)
                         taken += 1
             recorded.count += taken
 
@@ -240,18 +253,22 @@ class RecorderNode(DockNode[RecorderSettings]):
             return
         qos = self._qos_for(self._offered(topic))
         looser = (
-            (recorded.qos.reliability == ReliabilityPolicy.RELIABLE
-             and qos.reliability == ReliabilityPolicy.BEST_EFFORT)
-            or (recorded.qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
-                and qos.durability == DurabilityPolicy.VOLATILE))
+            recorded.qos.reliability == ReliabilityPolicy.RELIABLE
+            and qos.reliability == ReliabilityPolicy.BEST_EFFORT
+        ) or (
+            recorded.qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
+            and qos.durability == DurabilityPolicy.VOLATILE
+        )
         if looser and recorded.subscription is not None:
             self.get_logger().warning(
                 f"a new publisher of {topic} offers {_policy(qos.reliability)}/"
-                f"{_policy(qos.durability)}; re-subscribing to match it")
+                f"{_policy(qos.durability)}; re-subscribing to match it"
+            )
             self.destroy_subscription(recorded.subscription)
             recorded.qos = qos
             recorded.subscription = self._subscribe(
-                topic, import_message_class(recorded.type_name), recorded)
+                topic, import_message_class(recorded.type_name), recorded
+            )
 
     # -- closing ------------------------------------------------------------
     def close(self) -> RecorderStats:
@@ -282,8 +299,10 @@ def _qos_dict(qos: QoSProfile) -> dict[str, Any]:
 def _summarise(node: RecorderNode) -> None:
     """Close the bag and print what was recorded (before the node is destroyed)."""
     stats = node.close()
-    print(f"recorded {stats.total} messages on {len(stats.counts)} topics to {node.writer.path}",
-          flush=True)
+    print(
+        f"recorded {stats.total} messages on {len(stats.counts)} topics to {node.writer.path}",
+        flush=True,
+    )
     for topic, count in sorted(stats.counts.items()):
         print(f"  {topic}: {count}", flush=True)
 

@@ -22,8 +22,16 @@ from dock_tools.analysis.markdown import summary_markdown
 from dock_tools.analysis.run import ReportError, Run
 from dock_tools.analysis.summary import jsonable, summarize
 
-__all__ = ["CONTACT_THRESHOLD", "OUTPUTS", "SETTLING_FRACTION", "SETTLING_HOLD_S",
-           "ReportError", "ReportFiles", "default_output", "make_report"]
+__all__ = [
+    "CONTACT_THRESHOLD",
+    "OUTPUTS",
+    "SETTLING_FRACTION",
+    "SETTLING_HOLD_S",
+    "ReportError",
+    "ReportFiles",
+    "default_output",
+    "make_report",
+]
 
 #: An output of a report: (run, its summary, the output folder) → the file written, or None
 #: when the run has nothing to show for it.
@@ -121,6 +129,5 @@ def make_report(
     md = out / "summary.md"
     md.write_text(summary_markdown(summary, summary["figures"]), encoding="utf-8")
     js = out / "summary.json"
-    js.write_text(json.dumps(jsonable(summary), indent=2, allow_nan=False) + "\n",
-                  encoding="utf-8")
+    js.write_text(json.dumps(jsonable(summary), indent=2, allow_nan=False) + "\n", encoding="utf-8")
     return ReportFiles(out, figures, md, js, summary)

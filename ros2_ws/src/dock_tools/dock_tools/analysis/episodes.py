@@ -35,7 +35,6 @@ class Episode:
         return self.end - self.start
 
 
-
 def contact_episodes(
     t: ArrayLike,
     wrench: ArrayLike,
@@ -74,8 +73,11 @@ def contact_episodes(
             i += 1
             continue
         j = i
-        while j + 1 < n and active[j + 1] and (
-                dt_nominal <= 0 or gaps[j + 1] <= GAP_FACTOR * dt_nominal):
+        while (
+            j + 1 < n
+            and active[j + 1]
+            and (dt_nominal <= 0 or gaps[j + 1] <= GAP_FACTOR * dt_nominal)
+        ):
             j += 1
         seg = slice(i, j + 1)
         ws, dts = w[seg], cover[seg]
@@ -84,11 +86,16 @@ def contact_episodes(
         impulse = np.zeros(6)
         k = min(6, ws.shape[1])
         impulse[:k] = (ws[:, :k] * dts[:, None]).sum(axis=0)
-        episodes.append(Episode(
-            start=float(t[i] - cover[i]), end=float(t[j]), samples=j - i + 1,
-            peak_force=float(force.max()), peak_torque=float(torque.max()),
-            impulse=tuple(float(v) for v in impulse),  # type: ignore[arg-type]
-        ))
+        episodes.append(
+            Episode(
+                start=float(t[i] - cover[i]),
+                end=float(t[j]),
+                samples=j - i + 1,
+                peak_force=float(force.max()),
+                peak_torque=float(torque.max()),
+                impulse=tuple(float(v) for v in impulse),  # type: ignore[arg-type]
+            )
+        )
         i = j + 1
     return episodes
 
@@ -96,8 +103,14 @@ def contact_episodes(
 def contact_summary(episodes: Sequence[Episode]) -> dict[str, Any]:
     """Total contact time, number of episodes and first-to-last span of ``episodes`` [s]."""
     if not episodes:
-        return {"present": False, "total_duration_s": 0.0, "episodes": 0,
-                "first_start_s": None, "last_end_s": None, "span_s": 0.0}
+        return {
+            "present": False,
+            "total_duration_s": 0.0,
+            "episodes": 0,
+            "first_start_s": None,
+            "last_end_s": None,
+            "span_s": 0.0,
+        }
     return {
         "present": True,
         "total_duration_s": float(sum(e.duration for e in episodes)),
@@ -106,4 +119,3 @@ def contact_summary(episodes: Sequence[Episode]) -> dict[str, Any]:
         "last_end_s": episodes[-1].end,
         "span_s": episodes[-1].end - episodes[0].start,
     }
-

@@ -11,8 +11,12 @@ from dock_sim.units import DEG, MM
 JOINT_LABELS = {"gyro_x": "Gyro-X", "gyro_y": "Gyro-Y", "gyro_z": "Gyro-Z", "slide_z": "Slide-Z"}
 JOINT_SYMBOLS = {"gyro_x": "x4", "gyro_y": "x5", "gyro_z": "x6", "slide_z": "x10"}
 #: SI → paper unit factor and unit name of each joint's displacement.
-JOINT_PAPER_UNIT = {"gyro_x": (1 / DEG, "deg"), "gyro_y": (1 / DEG, "deg"),
-                    "gyro_z": (1 / DEG, "deg"), "slide_z": (1 / MM, "mm")}
+JOINT_PAPER_UNIT = {
+    "gyro_x": (1 / DEG, "deg"),
+    "gyro_y": (1 / DEG, "deg"),
+    "gyro_z": (1 / DEG, "deg"),
+    "slide_z": (1 / MM, "mm"),
+}
 DAMPING_UNITS = ("N·mm·s/deg", "N·mm·s/deg", "N·mm·s/deg", "N·s/mm")
 EFFORT_UNITS = ("N·m", "N·m", "N·m", "N")
 LOCK_NAMES = ("released", "engaging", "engaged", "slipping")  # DamperState.LOCK_* values

@@ -130,7 +130,6 @@ class ReportError(RuntimeError):
     """The bag has nothing a report can use; the message says what it has."""
 
 
-
 def note_late_start(run: Run) -> None:
     """Warn when a series begins after the scenario's load start (the recorder was late)."""
     if not run.scenarios:
@@ -148,7 +147,8 @@ def note_late_start(run: Run) -> None:
         run.warnings.append(
             f"the recording begins after the {run.scenarios[0].name} load start (t = {t0:g} s) "
             f"on {', '.join(late)}: the start of the response is missing, so peaks may be "
-            "underestimated and a short contact may not be seen at all")
+            "underestimated and a short contact may not be seen at all"
+        )
 
 
 def note_gaps(run: Run) -> None:
@@ -177,5 +177,5 @@ def note_gaps(run: Run) -> None:
         + (f" to {max(missing):.2f}" if max(missing) - min(missing) >= 0.005 else "")
         + f" s in all (longest {longest[1] - longest[0]:.2f} s after t = {longest[0]:.2f} s; "
         "see 'gaps' in summary.json); the plots show them as breaks, and a peak or a "
-        "settling time may be missed there")
-
+        "settling time may be missed there"
+    )

@@ -52,7 +52,6 @@ def peak(t: ArrayLike, x: ArrayLike, t_from: float | None = None) -> Peak | None
     return Peak(float(abs(x[i])), float(t[i]), float(x[i]))
 
 
-
 def nominal_period(t: ArrayLike) -> float:
     """The median sample spacing of ``t`` [s] (0 for fewer than two samples)."""
     t = np.asarray(t, dtype=float).reshape(-1)
@@ -63,8 +62,9 @@ def nominal_period(t: ArrayLike) -> float:
     return float(np.median(d)) if d.size else 0.0
 
 
-def find_gaps(t: ArrayLike, factor: float = GAP_FACTOR, period: float | None = None
-              ) -> list[tuple[float, float]]:
+def find_gaps(
+    t: ArrayLike, factor: float = GAP_FACTOR, period: float | None = None
+) -> list[tuple[float, float]]:
     """Stretches without samples: (last time before, first time after) for every spacing
     longer than ``factor`` × ``period`` (default: the median spacing of ``t``)."""
     t = np.asarray(t, dtype=float).reshape(-1)
@@ -75,8 +75,9 @@ def find_gaps(t: ArrayLike, factor: float = GAP_FACTOR, period: float | None = N
     return [(float(t[i]), float(t[i + 1])) for i in idx]
 
 
-def break_gaps(t: ArrayLike, y: ArrayLike, factor: float = GAP_FACTOR
-               ) -> tuple[FloatArray, FloatArray]:
+def break_gaps(
+    t: ArrayLike, y: ArrayLike, factor: float = GAP_FACTOR
+) -> tuple[FloatArray, FloatArray]:
     """``t``, ``y`` with a NaN row inserted in every gap of :func:`find_gaps`, so that a
     line plot shows missing data as a break rather than a straight line across it."""
     t = np.asarray(t, dtype=float).reshape(-1)
@@ -91,12 +92,10 @@ def break_gaps(t: ArrayLike, y: ArrayLike, factor: float = GAP_FACTOR
     return (np.insert(t, idx, 0.5 * (t[idx - 1] + t[idx])), np.insert(y, idx, nan_row, axis=0))
 
 
-
 #: R(q)·v for unit quaternions q = (w, x, y, z) (..., 4) and vectors v (..., 3): with q the
 #: base orientation of the odometry, a twist in base_link axes in inertial axes (the
 #: inverse of sim_node's A_1ᵀ). The one implementation is dock_common.rotation.rotate.
 quat_rotate = rotate
-
 
 
 @dataclass(frozen=True)
@@ -117,8 +116,9 @@ def lock_name(value: float) -> str:
     return LOCK_NAMES[k] if 0 <= k < len(LOCK_NAMES) else f"state {k}"
 
 
-def lock_events(t: ArrayLike, states: ArrayLike, joints: Sequence[str] = JOINT_NAMES
-                ) -> list[LockEvent]:
+def lock_events(
+    t: ArrayLike, states: ArrayLike, joints: Sequence[str] = JOINT_NAMES
+) -> list[LockEvent]:
     """Every change of the lock state (DamperState.LOCK_* values) of each joint, in time order.
 
     Args:
@@ -136,8 +136,8 @@ def lock_events(t: ArrayLike, states: ArrayLike, joints: Sequence[str] = JOINT_N
         known = np.flatnonzero(np.isfinite(col))
         for a, b in zip(known[:-1], known[1:], strict=True):
             if col[b] != col[a]:
-                events.append(LockEvent(float(t[b]), joints[j], lock_name(col[a]),
-                                        lock_name(col[b])))
+                events.append(
+                    LockEvent(float(t[b]), joints[j], lock_name(col[a]), lock_name(col[b]))
+                )
     events.sort(key=lambda e: (e.time, joints.index(e.joint) if e.joint in joints else 0))
     return events
-

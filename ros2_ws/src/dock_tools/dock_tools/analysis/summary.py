@@ -60,26 +60,42 @@ def summarize_joints(
         factor, unit = JOINT_PAPER_UNIT[name]
         control = float(CONTROL_AMPLITUDE[j] * factor)
         limited = float(LIMITED_AMPLITUDE[j] * factor)
-        entry: dict[str, Any] = {"label": JOINT_LABELS[name], "unit": unit,
-                                 "control_amplitude": control, "limited_amplitude": limited,
-                                 "source": series.source if series else None}
+        entry: dict[str, Any] = {
+            "label": JOINT_LABELS[name],
+            "unit": unit,
+            "control_amplitude": control,
+            "limited_amplitude": limited,
+            "source": series.source if series else None,
+        }
         pk = peak(series.t, series.x, t_from=0.0) if series else None
         if pk is None:
-            entry.update({"peak": None, "peak_time_s": None, "peak_signed": None,
-                          "peak_over_control": None, "band": None, "settling_time_s": None,
-                          "settled": None})
+            entry.update(
+                {
+                    "peak": None,
+                    "peak_time_s": None,
+                    "peak_signed": None,
+                    "peak_over_control": None,
+                    "band": None,
+                    "settling_time_s": None,
+                    "settled": None,
+                }
+            )
         else:
             ts = settling_time(series.t, series.x, fraction, t_from=0.0, hold=hold)
-            entry.update({
-                "peak": pk.value * factor, "peak_time_s": pk.time,
-                "peak_signed": pk.signed * factor,
-                "peak_over_control": pk.value * factor / control,
-                "meets_control_amplitude": bool(pk.value * factor >= control),
-                "within_limited_amplitude": bool(pk.value * factor <= limited),
-                "band": _band(pk.value * factor, control, limited),
-                "settling_time_s": ts, "settled": ts is not None,
-                "final": float(series.x[-1] * factor),
-            })
+            entry.update(
+                {
+                    "peak": pk.value * factor,
+                    "peak_time_s": pk.time,
+                    "peak_signed": pk.signed * factor,
+                    "peak_over_control": pk.value * factor / control,
+                    "meets_control_amplitude": bool(pk.value * factor >= control),
+                    "within_limited_amplitude": bool(pk.value * factor <= limited),
+                    "band": _band(pk.value * factor, control, limited),
+                    "settling_time_s": ts,
+                    "settled": ts is not None,
+                    "final": float(series.x[-1] * factor),
+                }
+            )
         out[name] = entry
     return out
 
@@ -92,16 +108,24 @@ def summarize_base(run: Run) -> dict[str, Any] | None:
     keep = base.t >= 0.0
     if not keep.any():
         keep = np.ones_like(base.t, dtype=bool)
-    out: dict[str, Any] = {"topic": base.topic, "frame": base.frame_id,
-                           "twist_frame": base.child_frame_id,
-                           "linear_velocity_mm_s": {}, "angular_velocity_deg_s": {}}
-    for key, data, factor in (("linear_velocity_mm_s", base.v_inertial, 1 / MM),
-                              ("angular_velocity_deg_s", base.w_inertial, 1 / DEG)):
+    out: dict[str, Any] = {
+        "topic": base.topic,
+        "frame": base.frame_id,
+        "twist_frame": base.child_frame_id,
+        "linear_velocity_mm_s": {},
+        "angular_velocity_deg_s": {},
+    }
+    for key, data, factor in (
+        ("linear_velocity_mm_s", base.v_inertial, 1 / MM),
+        ("angular_velocity_deg_s", base.w_inertial, 1 / DEG),
+    ):
         for k, axis in enumerate(AXES):
             pk = peak(base.t[keep], data[keep, k])
-            out[key][axis] = {"peak": pk.value * factor if pk else None,
-                              "peak_time_s": pk.time if pk else None,
-                              "final": float(data[keep, k][-1] * factor)}
+            out[key][axis] = {
+                "peak": pk.value * factor if pk else None,
+                "peak_time_s": pk.time if pk else None,
+                "final": float(data[keep, k][-1] * factor),
+            }
     return out
 
 
@@ -112,14 +136,26 @@ def summarize_contact(run: Run, threshold: float = CONTACT_THRESHOLD) -> dict[st
         return None
     episodes = contact_episodes(load.t, load.wrench, threshold)
     out = contact_summary(episodes)
-    out.update({
-        "topic": load.topic, "frame": load.frame_id, "threshold": threshold,
-        "sample_period_s": nominal_period(load.t),
-        "episode_list": [
-            {"start_s": e.start, "end_s": e.end, "duration_s": e.duration, "samples": e.samples,
-             "peak_force_N": e.peak_force, "peak_torque_Nm": e.peak_torque,
-             "impulse": list(e.impulse)} for e in episodes],
-    })
+    out.update(
+        {
+            "topic": load.topic,
+            "frame": load.frame_id,
+            "threshold": threshold,
+            "sample_period_s": nominal_period(load.t),
+            "episode_list": [
+                {
+                    "start_s": e.start,
+                    "end_s": e.end,
+                    "duration_s": e.duration,
+                    "samples": e.samples,
+                    "peak_force_N": e.peak_force,
+                    "peak_torque_Nm": e.peak_torque,
+                    "impulse": list(e.impulse),
+                }
+                for e in episodes
+            ],
+        }
+    )
     if load.wrench.size:
         peaks = np.max(np.abs(load.wrench), axis=0)
         out["peak_components"] = dict(zip(WRENCH_LABELS, (float(p) for p in peaks), strict=True))
@@ -146,12 +182,12 @@ def summarize_dampers(run: Run) -> dict[str, Any] | None:
             "dissipated_energy_J": _f(ds.dissipated_energy[-1]),
             "final_lock_state": [lock_name(v) for v in ds.lock_state[-1]],
             # the controller's LOCKING → CAPTURED (dock_sim.response_times.capture_time)
-            "captured_s": capture_time(ds.t, np.nan_to_num(ds.lock_state, nan=-1.0),
-                                       t_from=0.0),
+            "captured_s": capture_time(ds.t, np.nan_to_num(ds.lock_state, nan=-1.0), t_from=0.0),
         }
         out["lock_events"] = [
             {"time_s": e.time, "joint": e.joint, "from": e.before, "to": e.after}
-            for e in lock_events(ds.t, ds.lock_state)]
+            for e in lock_events(ds.t, ds.lock_state)
+        ]
     if dc is not None and dc.t.size:
         changes = np.any(np.isfinite(dc.lock), axis=1)
         out["command"] = {
@@ -179,13 +215,23 @@ def summarize(
         "time_origin_abs_s": run.origin,
         "record_end_s": run.end,
         "topics": run.topics_used,
-        "scenarios": [{"time_s": s.time, "scenario": s.name, "force_N": list(s.force),
-                       "torque_Nm": list(s.torque), "duration_s": s.duration}
-                      for s in run.scenarios],
+        "scenarios": [
+            {
+                "time_s": s.time,
+                "scenario": s.name,
+                "force_N": list(s.force),
+                "torque_Nm": list(s.torque),
+                "duration_s": s.duration,
+            }
+            for s in run.scenarios
+        ],
         "docking": docking,
-        "settling": {"fraction": fraction, "hold_s": hold,
-                     "rule": "last time |x| exceeds fraction × its peak (t ≥ 0); null = not "
-                             "settled (still outside the band within hold_s of the end)"},
+        "settling": {
+            "fraction": fraction,
+            "hold_s": hold,
+            "rule": "last time |x| exceeds fraction × its peak (t ≥ 0); null = not "
+            "settled (still outside the band within hold_s of the end)",
+        },
         "joints": summarize_joints(run, fraction, hold),
         "joint_source": run.joint_source,
         "base": summarize_base(run),
@@ -194,7 +240,6 @@ def summarize(
         "gaps": {topic: [list(g) for g in gaps] for topic, gaps in run.gaps.items()},
         "warnings": list(run.warnings),
     }
-
 
 
 def jsonable(value: Any) -> Any:

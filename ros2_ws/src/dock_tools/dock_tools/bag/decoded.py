@@ -111,7 +111,9 @@ class DecodedBag:
         parts = [self.reader.shortfall(topics)]
         if self.undecodable:
             n = sum(self.undecodable.values())
-            parts.append(f"{n} damaged messages could not be decoded and were skipped ("
-                         + ", ".join(f"{t}: {c}" for t, c in sorted(self.undecodable.items()))
-                         + ")")
+            parts.append(
+                f"{n} damaged messages could not be decoded and were skipped ("
+                + ", ".join(f"{t}: {c}" for t, c in sorted(self.undecodable.items()))
+                + ")"
+            )
         return "; ".join(p for p in parts if p)

@@ -143,7 +143,7 @@ def _partial_chunk_records(data: bytes) -> Iterator[Any]:
     if len(data) < head + 4 or data[0] != Opcode.CHUNK:
         return
     (n,) = struct.unpack_from("<I", data, head)
-    compression = data[head + 4:head + 4 + n]
+    compression = data[head + 4 : head + 4 + n]
     pos = head + 4 + n + 8  # records length (u64) follows the compression string
     if compression != b"" or pos > len(data):
         return
@@ -153,7 +153,7 @@ def _partial_chunk_records(data: bytes) -> Iterator[Any]:
         end = pos + 9 + length
         if end > len(data):
             return
-        stream = ReadDataStream(io.BytesIO(data[pos + 9:end]))
+        stream = ReadDataStream(io.BytesIO(data[pos + 9 : end]))
         try:
             if opcode == Opcode.MESSAGE:
                 yield Message.read(stream, length)
@@ -356,9 +356,11 @@ class BagReader:
         listed = self.listed_count(topics)
         damage = "; ".join(dict.fromkeys(self.problems))
         if listed is not None and self.messages_read < listed:
-            return (f"read {self.messages_read} of the {listed} messages metadata.yaml lists"
-                    + (f" ({damage})" if damage else "")
-                    + f"; try: dock bag repair {self.path}")
+            return (
+                f"read {self.messages_read} of the {listed} messages metadata.yaml lists"
+                + (f" ({damage})" if damage else "")
+                + f"; try: dock bag repair {self.path}"
+            )
         if damage:
             return f"read {self.messages_read} messages; damage: {damage}"
         return ""
@@ -383,9 +385,7 @@ class BagReader:
         unknown = [t for t in wanted if t not in self.topics]
         if unknown:
             have = ", ".join(sorted(self.topics)) or "(none)"
-            raise BagError(
-                f"{self.path} has no topic {', '.join(unknown)}; its topics are: {have}"
-            )
+            raise BagError(f"{self.path} has no topic {', '.join(unknown)}; its topics are: {have}")
         return wanted
 
     # -- messages -------------------------------------------------------------
@@ -474,8 +474,10 @@ def describe_bag(path: str | os.PathLike[str]) -> str:
     lines = [f"Files:             {', '.join(str(f.name) for f in reader.files)}"]
     size = sum(f.stat().st_size for f in reader.files)
     lines.append(f"Bag size:          {size / 1024:.1f} KiB")
-    lines.append(f"Storage id:        {meta.get('storage_identifier', 'mcap')}"
-                 f"   (metadata version {meta.get('version', '-')})")
+    lines.append(
+        f"Storage id:        {meta.get('storage_identifier', 'mcap')}"
+        f"   (metadata version {meta.get('version', '-')})"
+    )
     duration = reader.duration_ns / 1e9
     lines.append(f"Duration:          {duration:.3f} s")
     if reader.start_ns is not None:

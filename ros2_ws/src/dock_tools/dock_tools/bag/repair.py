@@ -104,8 +104,9 @@ def _topic_from_channel(channel: Channel, schema: Schema | None) -> TopicEntry:
     )
 
 
-def _rewrite(path: Path, report: FileRepair, file_entry: FileEntry,
-             topics: dict[str, TopicEntry]) -> None:
+def _rewrite(
+    path: Path, report: FileRepair, file_entry: FileEntry, topics: dict[str, TopicEntry]
+) -> None:
     """Copy the salvageable content of a cut MCAP file into a complete one."""
     tmp = path.with_name(path.name + ".repairing")
     result = ScanResult()
@@ -128,8 +129,9 @@ def _rewrite(path: Path, report: FileRepair, file_entry: FileEntry,
                     dict(channel.metadata),
                 )
                 topics.setdefault(channel.topic, _topic_from_channel(channel, schema))
-            writer.add_message(channel_ids[channel.id], msg.log_time, msg.data,
-                               msg.publish_time, msg.sequence)
+            writer.add_message(
+                channel_ids[channel.id], msg.log_time, msg.data, msg.publish_time, msg.sequence
+            )
             topics[channel.topic].message_count += 1
             file_entry.message_count += 1
             file_entry.add_time(msg.log_time)
@@ -151,8 +153,9 @@ def _rewrite(path: Path, report: FileRepair, file_entry: FileEntry,
     report.backup = backup.name
 
 
-def _count_complete(path: Path, report: FileRepair, file_entry: FileEntry,
-                    topics: dict[str, TopicEntry]) -> None:
+def _count_complete(
+    path: Path, report: FileRepair, file_entry: FileEntry, topics: dict[str, TopicEntry]
+) -> None:
     """Counts and times of a complete MCAP file from its summary (or a full scan)."""
     with open(path, "rb") as f:
         summary = SeekingReader(f).get_summary()
@@ -221,8 +224,12 @@ def repair_bag(path: str | os.PathLike[str]) -> RepairReport:
             )
     custom = dict((old or {}).get("custom_data") or {})
     custom.pop(PROVISIONAL_KEY, None)
-    info = build_metadata(files, topics.values(), custom_data=custom,
-                          ros_distro=str((old or {}).get("ros_distro") or "jazzy"))
+    info = build_metadata(
+        files,
+        topics.values(),
+        custom_data=custom,
+        ros_distro=str((old or {}).get("ros_distro") or "jazzy"),
+    )
     report.metadata_path = write_metadata_file(bag, info)
     report.topics = {t.name: t.message_count for t in topics.values()}
     return report

@@ -86,7 +86,6 @@ def select_topics(bag_topics: dict[str, str], joints_from: str = "auto") -> dict
     return chosen
 
 
-
 @dataclass
 class _Samples:
     """What one role collected: header stamps, receive times, decoded rows."""
@@ -120,26 +119,41 @@ def _row(role: str, topic: str, msg: Any) -> Any:
     if role == "odom":
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
         lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
-        return ((p.x, p.y, p.z), (q.w, q.x, q.y, q.z), (lin.x, lin.y, lin.z),
-                (ang.x, ang.y, ang.z), msg.header.frame_id, msg.child_frame_id)
+        return (
+            (p.x, p.y, p.z),
+            (q.w, q.x, q.y, q.z),
+            (lin.x, lin.y, lin.z),
+            (ang.x, ang.y, ang.z),
+            msg.header.frame_id,
+            msg.child_frame_id,
+        )
     if role == "load":
         f, m = msg.wrench.force, msg.wrench.torque
         return (f.x, f.y, f.z, m.x, m.y, m.z), msg.header.frame_id
     if role == "damper_state":
         names = list(msg.joint_names)
-        return (_by_joint(names, msg.commanded_damping), _by_joint(names, msg.damping),
-                _by_joint(names, msg.effort), _by_joint(names, msg.coil_current),
-                _by_joint(names, [float(v) for v in msg.lock_state]),
-                _by_joint(names, msg.lock_effort), float(msg.dissipated_energy))
+        return (
+            _by_joint(names, msg.commanded_damping),
+            _by_joint(names, msg.damping),
+            _by_joint(names, msg.effort),
+            _by_joint(names, msg.coil_current),
+            _by_joint(names, [float(v) for v in msg.lock_state]),
+            _by_joint(names, msg.lock_effort),
+            float(msg.dissipated_energy),
+        )
     if role == "damper_command":
         damping = [float(v) for v in msg.damping][:4]
         lock = [float(bool(v)) for v in msg.lock][:4]
-        return (damping + [math.nan] * (4 - len(damping)),
-                lock + [math.nan] * (4 - len(lock)))
+        return (damping + [math.nan] * (4 - len(damping)), lock + [math.nan] * (4 - len(lock)))
     if role == "scenario":
         f, m = msg.force, msg.torque
-        return (msg.scenario, (f.x, f.y, f.z), (m.x, m.y, m.z), float(msg.start_time),
-                float(msg.duration))
+        return (
+            msg.scenario,
+            (f.x, f.y, f.z),
+            (m.x, m.y, m.z),
+            float(msg.start_time),
+            float(msg.duration),
+        )
     raise ValueError(role)
 
 
@@ -157,8 +171,9 @@ def collect(bag: DecodedBag, chosen: dict[str, str]) -> dict[str, _Samples]:
     return samples
 
 
-def choose_time_base(samples: dict[str, _Samples], chosen: dict[str, str]
-                     ) -> tuple[bool, list[str]]:
+def choose_time_base(
+    samples: dict[str, _Samples], chosen: dict[str, str]
+) -> tuple[bool, list[str]]:
     """Whether the run uses header stamps (else receive times), and warnings.
 
     Header stamps if every series has them and they never go back (a sim_node reset
@@ -166,14 +181,19 @@ def choose_time_base(samples: dict[str, _Samples], chosen: dict[str, str]
     """
     series_keys = [k for k in samples if k != "scenario"]
     use_header = bool(series_keys) and all(
-        len(samples[k].header) and max(samples[k].header) > 0.0 for k in series_keys)
+        len(samples[k].header) and max(samples[k].header) > 0.0 for k in series_keys
+    )
     topic_of = {role: name for name, role in chosen.items()}
-    backwards = [topic_of.get(k, k.split(":", 1)[-1]) for k in series_keys
-                 if len(samples[k].header) > 1 and np.diff(samples[k].header).min() < -1e-6]
+    backwards = [
+        topic_of.get(k, k.split(":", 1)[-1])
+        for k in series_keys
+        if len(samples[k].header) > 1 and np.diff(samples[k].header).min() < -1e-6
+    ]
     if use_header and backwards:
         return False, [
             f"the header stamps go back in time on {', '.join(backwards)} (was sim_node "
-            "reset during the recording?): the report uses the bag's receive times instead"]
+            "reset during the recording?): the report uses the bag's receive times instead"
+        ]
     return use_header, []
 
 
@@ -181,11 +201,12 @@ def _times(s: _Samples, use_header: bool) -> FloatArray:
     return np.asarray(s.header if use_header else s.receive, dtype=float)
 
 
-def set_origin(run: Run, samples: dict[str, _Samples], use_header: bool, time_origin: str
-               ) -> None:
+def set_origin(run: Run, samples: dict[str, _Samples], use_header: bool, time_origin: str) -> None:
     """Set ``run.origin``/``origin_label`` and ``run.scenarios`` (times from the origin)."""
-    first = min((_times(samples[k], use_header)[0] for k in samples
-                 if k != "scenario" and samples[k].rows), default=0.0)
+    first = min(
+        (_times(samples[k], use_header)[0] for k in samples if k != "scenario" and samples[k].rows),
+        default=0.0,
+    )
     scen = samples.get("scenario")
     scen_times: list[float] = []
     if scen is not None:
@@ -201,8 +222,9 @@ def set_origin(run: Run, samples: dict[str, _Samples], use_header: bool, time_or
         run.origin_label = "first sample"
     if scen is not None:
         for start, row in zip(scen_times, scen.rows, strict=True):
-            run.scenarios.append(ScenarioInfo(start - run.origin, row[0], tuple(row[1]),
-                                              tuple(row[2]), row[4]))
+            run.scenarios.append(
+                ScenarioInfo(start - run.origin, row[0], tuple(row[1]), tuple(row[2]), row[4])
+            )
         run.scenarios.sort(key=lambda s: s.time)
 
 
@@ -217,14 +239,14 @@ def _joints_from_sensors(run: Run, samples: dict[str, _Samples], ordered: Any) -
         for name, idx in by_name.items():
             if name not in JOINT_NAMES or name in run.joints:
                 continue
-            run.joints[name] = JointSeries(name, t[idx], np.array([rows[i][1] for i in idx]),
-                                           topic)
+            run.joints[name] = JointSeries(name, t[idx], np.array([rows[i][1] for i in idx]), topic)
             sources.append(topic)
     run.joint_source = "sensors (" + ", ".join(sources) + ")" if sources else ""
 
 
-def build_series(run: Run, samples: dict[str, _Samples], chosen: dict[str, str],
-                 use_header: bool) -> None:
+def build_series(
+    run: Run, samples: dict[str, _Samples], chosen: dict[str, str], use_header: bool
+) -> None:
     """Fill the run's series from the samples (times from ``run.origin``, sorted)."""
     topic_of = {role: name for name, role in chosen.items()}
 
@@ -247,22 +269,30 @@ def build_series(run: Run, samples: dict[str, _Samples], chosen: dict[str, str],
     else:
         _joints_from_sensors(run, samples, ordered)
     if not run.joints:
-        run.warnings.append("no joint displacements in the bag (neither /joint_states nor "
-                            "the encoder and Slide-Z displacement topics)")
+        run.warnings.append(
+            "no joint displacements in the bag (neither /joint_states nor "
+            "the encoder and Slide-Z displacement topics)"
+        )
     if "odom" in samples:
         t, rows = ordered(samples["odom"])
         run.base = BaseOdometry(
-            t=t, position=array(rows, 0), orientation=array(rows, 1), v_body=array(rows, 2),
-            w_body=array(rows, 3), frame_id=rows[0][4] or topics.FRAME_INERTIAL,
-            child_frame_id=rows[0][5] or topics.FRAME_BASE, topic=topic_of["odom"])
+            t=t,
+            position=array(rows, 0),
+            orientation=array(rows, 1),
+            v_body=array(rows, 2),
+            w_body=array(rows, 3),
+            frame_id=rows[0][4] or topics.FRAME_INERTIAL,
+            child_frame_id=rows[0][5] or topics.FRAME_BASE,
+            topic=topic_of["odom"],
+        )
     if "load" in samples:
         t, rows = ordered(samples["load"])
-        run.load = LoadSeries(t, array(rows, 0, 6), rows[0][1] or topics.FRAME_INERTIAL,
-                              topic_of["load"])
+        run.load = LoadSeries(
+            t, array(rows, 0, 6), rows[0][1] or topics.FRAME_INERTIAL, topic_of["load"]
+        )
     if "damper_state" in samples:
         t, rows = ordered(samples["damper_state"])
-        run.damper_state = DamperStates(t, *(array(rows, k, 4) for k in range(6)),
-                                        array(rows, 6))
+        run.damper_state = DamperStates(t, *(array(rows, k, 4) for k in range(6)), array(rows, 6))
     if "damper_command" in samples:
         t, rows = ordered(samples["damper_command"])
         run.damper_command = DamperCommands(t, array(rows, 0, 4), array(rows, 1, 4))
@@ -298,22 +328,31 @@ def read_run(
     chosen = select_topics(bag_topics, joints_from)
     if joints_from == "joint_states" and "joint_states" not in chosen.values():
         raise ReportError(
-            f"{bag.path} has no {topics.absolute(topics.JOINT_STATES)} (JointState) topic")
+            f"{bag.path} has no {topics.absolute(topics.JOINT_STATES)} (JointState) topic"
+        )
     if not chosen:
         have = ", ".join(f"{n} ({t})" for n, t in sorted(bag_topics.items())) or "(none)"
         raise ReportError(
             f"{bag.path} has none of the topics a report uses (joint states, encoders, "
-            f"odometry, load, dampers); its topics are: {have}")
+            f"odometry, load, dampers); its topics are: {have}"
+        )
     samples = collect(bag, chosen)
     damage = bag.damage(list(chosen))
     if damage and not any(s.rows for s in samples.values()):
         raise ReportError(f"{bag.path}: no message could be read: {damage}")
-    run = Run(bag=bag.path, time_base="", origin=0.0, origin_label="", complete=bag.complete,
-              topics_used={n: bag_topics[n] for n in chosen})
+    run = Run(
+        bag=bag.path,
+        time_base="",
+        origin=0.0,
+        origin_label="",
+        complete=bag.complete,
+        topics_used={n: bag_topics[n] for n in chosen},
+    )
     if not run.complete:
         run.warnings.append(
             "the recording was not closed cleanly; the report covers what was saved "
-            f"(repair it with: dock bag repair {bag.path})")
+            f"(repair it with: dock bag repair {bag.path})"
+        )
     if damage:
         run.warnings.append(f"the bag is damaged: {damage}")
     use_header, warnings = choose_time_base(samples, chosen)

@@ -33,8 +33,21 @@ DELIMITER = "=" * 80
 
 PRIMITIVE_TYPES = frozenset(
     {
-        "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
-        "int32", "uint32", "int64", "uint64", "string", "wstring",
+        "bool",
+        "byte",
+        "char",
+        "float32",
+        "float64",
+        "int8",
+        "uint8",
+        "int16",
+        "uint16",
+        "int32",
+        "uint32",
+        "int64",
+        "uint64",
+        "string",
+        "wstring",
     }
 )
 
@@ -167,7 +180,7 @@ def dependencies(text: str, package: str, namespace: str = "msg") -> list[str]:
         match = _FIELD_TYPE.match(line)
         if not match:
             continue
-        rest = line[match.end(1):]
+        rest = line[match.end(1) :]
         if re.match(r"\s*(<=\d+)?(\[[^\]]*\])?\s*[A-Za-z_][A-Za-z0-9_]*\s*=", rest):
             continue  # a constant (only primitives can be constants; guard anyway)
         type_ = match.group(1)

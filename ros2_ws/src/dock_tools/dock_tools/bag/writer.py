@@ -70,14 +70,34 @@ class BagWriteError(RuntimeError):
 # --------------------------------------------------------------------------- QoS
 # Policy values as rmw numbers them; names as rosbag2 v9 (and rosbags) spell them.
 HISTORY = {0: "system_default", 1: "keep_last", 2: "keep_all", 3: "unknown"}
-RELIABILITY = {0: "system_default", 1: "reliable", 2: "best_effort", 3: "unknown",
-               4: "best_available"}
-DURABILITY = {0: "system_default", 1: "transient_local", 2: "volatile", 3: "unknown",
-              4: "best_available"}
-LIVELINESS = {0: "system_default", 1: "automatic", 2: "manual_by_node", 3: "manual_by_topic",
-              4: "unknown", 5: "best_available"}
-_POLICIES = {"history": HISTORY, "reliability": RELIABILITY, "durability": DURABILITY,
-             "liveliness": LIVELINESS}
+RELIABILITY = {
+    0: "system_default",
+    1: "reliable",
+    2: "best_effort",
+    3: "unknown",
+    4: "best_available",
+}
+DURABILITY = {
+    0: "system_default",
+    1: "transient_local",
+    2: "volatile",
+    3: "unknown",
+    4: "best_available",
+}
+LIVELINESS = {
+    0: "system_default",
+    1: "automatic",
+    2: "manual_by_node",
+    3: "manual_by_topic",
+    4: "unknown",
+    5: "best_available",
+}
+_POLICIES = {
+    "history": HISTORY,
+    "reliability": RELIABILITY,
+    "durability": DURABILITY,
+    "liveliness": LIVELINESS,
+}
 _DURATIONS = ("deadline", "lifespan", "liveliness_lease_duration")
 
 
@@ -167,8 +187,9 @@ def normalize_qos_profiles(value: Any) -> list[dict[str, Any]]:
 
 def dump_yaml(data: Any) -> str:
     """YAML in rosbag2's key order (no sorting), block style."""
-    return yaml.safe_dump(data, sort_keys=False, default_flow_style=False, allow_unicode=True,
-                          width=1_000_000)
+    return yaml.safe_dump(
+        data, sort_keys=False, default_flow_style=False, allow_unicode=True, width=1_000_000
+    )
 
 
 def qos_profiles_text(profiles: Sequence[Mapping[str, Any]]) -> str:
@@ -415,7 +436,8 @@ class BagWriter:
             schema_id = self._schemas.get(type_name)
             if schema_id is None:
                 schema_id = self._mcap.register_schema(
-                    name=type_name, encoding=definition.encoding,
+                    name=type_name,
+                    encoding=definition.encoding,
                     data=definition.text.encode("utf-8"),
                 )
                 self._schemas[type_name] = schema_id

@@ -43,13 +43,19 @@ import numpy as np
 from dock_sim import parameters as P
 from dock_tools.campaign.config import JOINTS, CampaignConfig, direction, draw_case
 
-STIFFNESS = {"table6": P.STIFFNESS_TABLE6, "min_fitness": P.STIFFNESS_MIN_FITNESS,
-             "max_fitness": P.STIFFNESS_MAX_FITNESS}
-PULSE_DAMPING = {"table3": P.DAMPING_TABLE3, "damping1": P.DAMPING_1,
-                 "damping2": P.DAMPING_2}
+STIFFNESS = {
+    "table6": P.STIFFNESS_TABLE6,
+    "min_fitness": P.STIFFNESS_MIN_FITNESS,
+    "max_fitness": P.STIFFNESS_MAX_FITNESS,
+}
+PULSE_DAMPING = {"table3": P.DAMPING_TABLE3, "damping1": P.DAMPING_1, "damping2": P.DAMPING_2}
 PEAK_NAMES = ("peak_x4_rad", "peak_x5_rad", "peak_x6_rad", "peak_x10_m")
-CRITERIA = (("joint_limit", "joint_limit_fraction"), ("capture", "capture_within_s"),
-            ("base_rate", "peak_base_rate_rad_s"), ("contact_force", "peak_contact_force_n"))
+CRITERIA = (
+    ("joint_limit", "joint_limit_fraction"),
+    ("capture", "capture_within_s"),
+    ("base_rate", "peak_base_rate_rad_s"),
+    ("contact_force", "peak_contact_force_n"),
+)
 PROBE_NORMAL = np.array([0.0, 0.0, 1.0])
 
 
@@ -57,8 +63,12 @@ def result_columns(scenario: str) -> list[str]:
     """Result columns of the table, after the inputs (fixed per scenario)."""
     cols = ["status"]
     if scenario == "docking":
-        cols += ["first_contact_s", "contact_episodes", "contact_duration_s",
-                 "peak_contact_force_n"]
+        cols += [
+            "first_contact_s",
+            "contact_episodes",
+            "contact_duration_s",
+            "peak_contact_force_n",
+        ]
     cols += [*PEAK_NAMES, "capture_time_s", "peak_base_rate_rad_s"]
     names = [c for c, _ in CRITERIA if scenario == "docking" or c != "contact_force"]
     cols += [f"margin_{c}" for c in names] + ["margin_min"]
@@ -94,20 +104,28 @@ def docking_scenario(config: CampaignConfig, inputs: dict[str, Any]):  # noqa: A
     from dock_sim.docking import DockingScenario
 
     base = DockingScenario()
-    v = inputs["approach_speed_m_s"] * direction(config.axis("approach_direction"),
-                                                 inputs["approach_off_axis_rad"],
-                                                 inputs["approach_azimuth_rad"])
-    w = inputs["target_rate_rad_s"] * direction(config.axis("target_rate_direction"),
-                                                inputs["target_rate_off_axis_rad"],
-                                                inputs["target_rate_azimuth_rad"])
+    v = inputs["approach_speed_m_s"] * direction(
+        config.axis("approach_direction"),
+        inputs["approach_off_axis_rad"],
+        inputs["approach_azimuth_rad"],
+    )
+    w = inputs["target_rate_rad_s"] * direction(
+        config.axis("target_rate_direction"),
+        inputs["target_rate_off_axis_rad"],
+        inputs["target_rate_azimuth_rad"],
+    )
     rho, psi = inputs["lateral_offset_m"], inputs["lateral_offset_azimuth_rad"]
-    centre = (np.array([rho * math.cos(psi), rho * math.sin(psi), 0.0])
-              + base.probe_radius * PROBE_NORMAL)
+    centre = (
+        np.array([rho * math.cos(psi), rho * math.sin(psi), 0.0]) + base.probe_radius * PROBE_NORMAL
+    )
     offset = centre - v * config.settings["approach_time_s"]
-    return DockingScenario(target_mass=inputs["target_mass_kg"],
-                           target_inertia=np.full(3, inputs["target_inertia_kg_m2"]),
-                           target_offset=offset, target_velocity=v,
-                           target_angular_velocity=w)
+    return DockingScenario(
+        target_mass=inputs["target_mass_kg"],
+        target_inertia=np.full(3, inputs["target_inertia_kg_m2"]),
+        target_offset=offset,
+        target_velocity=v,
+        target_angular_velocity=w,
+    )
 
 
 def _criteria(config: CampaignConfig, row: dict[str, Any], t_after: float) -> None:
@@ -162,9 +180,16 @@ def _run_docking(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, An
     _, b0, _ = MODES[mode]
     k = _joint_vector(STIFFNESS[inputs["stiffness_set"]], inputs, "spring_tolerance")
     b = _joint_vector(b0, inputs, "damper_tolerance")
-    run = simulate_docking(mode, s["duration_s"], scenario=docking_scenario(config, inputs),
-                           stiffness=k, damping=b, options=_options(config),
-                           sample=s["sample_s"], refine_dt=s["refine_dt_s"])
+    run = simulate_docking(
+        mode,
+        s["duration_s"],
+        scenario=docking_scenario(config, inputs),
+        stiffness=k,
+        damping=b,
+        options=_options(config),
+        sample=s["sample_s"],
+        refine_dt=s["refine_dt_s"],
+    )
     summary = run.summary()
     row: dict[str, Any] = {"status": "ok" if run.status == 0 else str(summary["status"])}
     first = summary["first_contact_s"]
@@ -172,14 +197,14 @@ def _run_docking(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, An
     row["contact_episodes"] = int(summary["contact_episodes"])
     row["contact_duration_s"] = float(summary["contact_duration_s"])
     row["peak_contact_force_n"] = float(summary["peak_contact_force_n"])
-    for name, key in zip(PEAK_NAMES, ("peak_x4", "peak_x5", "peak_x6", "peak_x10"),
-                         strict=True):
+    for name, key in zip(PEAK_NAMES, ("peak_x4", "peak_x5", "peak_x6", "peak_x10"), strict=True):
         row[name] = float(summary[key])
     tc = summary["rest_time_s"]
     # no capture sequence in a passive run: the joints' rest time stands for the capture;
     # it counts from the run's start, the criterion from the first contact
-    row["capture_time_s"] = (None if tc is None or first is None
-                             else max(float(tc) - float(first), 0.0))
+    row["capture_time_s"] = (
+        None if tc is None or first is None else max(float(tc) - float(first), 0.0)
+    )
     from dock_sim.layout import BASE_OMEGA
 
     row["peak_base_rate_rad_s"] = float(np.linalg.norm(run.state[:, BASE_OMEGA], axis=1).max())
@@ -200,16 +225,22 @@ def _run_controller(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str,
 
     s = config.settings
     values, _ = controller_settings(inputs["mode"], [])
-    plant = closed_loop.PlantSettings(scenario="docking", docking_mode="damping1",
-                                      noise_seed=int(inputs["sensor_noise_seed"]),
-                                      rtol=s["rtol"],
-                                      docking_scenario=docking_scenario(config, inputs))
+    plant = closed_loop.PlantSettings(
+        scenario="docking",
+        docking_mode="damping1",
+        noise_seed=int(inputs["sensor_noise_seed"]),
+        rtol=s["rtol"],
+        docking_scenario=docking_scenario(config, inputs),
+    )
     result = closed_loop.run(inputs["mode"], values, s["duration_s"], plant)
     r = closed_loop.evaluate(result, s["duration_s"])
-    row: dict[str, Any] = {"status": "ok" if result.status == "ok" else result.status,
-                           "first_contact_s": float(r["collision_time_s"]),
-                           "contact_episodes": math.nan, "contact_duration_s": math.nan,
-                           "peak_contact_force_n": float(r["peak_contact_force"])}
+    row: dict[str, Any] = {
+        "status": "ok" if result.status == "ok" else result.status,
+        "first_contact_s": float(r["collision_time_s"]),
+        "contact_episodes": math.nan,
+        "contact_duration_s": math.nan,
+        "peak_contact_force_n": float(r["peak_contact_force"]),
+    }
     for name, v in zip(PEAK_NAMES, r["peaks"], strict=True):
         row[name] = float(v)
     row["capture_time_s"] = None if r["capture_s"] is None else float(r["capture_s"])
@@ -225,17 +256,16 @@ def _run_pulse(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, Any]
     from dock_sim.simulation import simulate
 
     s = config.settings
-    force = inputs["pulse_force_n"] * direction(config.axis("force_direction"),
-                                                inputs["force_off_axis_rad"],
-                                                inputs["force_azimuth_rad"])
-    torque = inputs["pulse_torque_nm"] * direction(config.axis("torque_direction"),
-                                                   inputs["torque_off_axis_rad"],
-                                                   inputs["torque_azimuth_rad"])
+    force = inputs["pulse_force_n"] * direction(
+        config.axis("force_direction"), inputs["force_off_axis_rad"], inputs["force_azimuth_rad"]
+    )
+    torque = inputs["pulse_torque_nm"] * direction(
+        config.axis("torque_direction"), inputs["torque_off_axis_rad"], inputs["torque_azimuth_rad"]
+    )
     load = LoadSchedule.pulse(force, torque, inputs["pulse_duration_s"])
     k = _joint_vector(STIFFNESS[inputs["stiffness_set"]], inputs, "spring_tolerance")
     b = _joint_vector(PULSE_DAMPING[inputs["mode"]], inputs, "damper_tolerance")
-    traj = simulate(k, b, load, s["duration_s"], sample=s["sample_s"],
-                    options=_options(config))
+    traj = simulate(k, b, load, s["duration_s"], sample=s["sample_s"], options=_options(config))
     row: dict[str, Any] = {"status": "ok" if traj.ok else traj.message}
     for i, name in enumerate(PEAK_NAMES):
         row[name] = float(traj.peaks[i])

@@ -103,78 +103,195 @@ _TARGET_RATE = float(np.linalg.norm(P.TARGET_ANGULAR_SPEED))
 _PULSE_F = float(np.linalg.norm(P.PULSE_FORCE))
 _PULSE_M = float(np.linalg.norm(P.PULSE_TORQUE))
 _COMMON_TAIL = (
-    Input("spring_tolerance", "tolerance", 0.0, low=-1.0, low_open=True,
-          doc="relative deviation of each joint spring from its set (k·(1 + δ))"),
-    Input("damper_tolerance", "tolerance", 0.0, low=-1.0,
-          doc="relative deviation of each joint damper from its set (c·(1 + δ))"),
-    Input("sensor_noise_seed", "seed", None,
-          doc="seed of the sensor noise (used by controller modes; passive modes read "
-              "no sensor)"),
+    Input(
+        "spring_tolerance",
+        "tolerance",
+        0.0,
+        low=-1.0,
+        low_open=True,
+        doc="relative deviation of each joint spring from its set (k·(1 + δ))",
+    ),
+    Input(
+        "damper_tolerance",
+        "tolerance",
+        0.0,
+        low=-1.0,
+        doc="relative deviation of each joint damper from its set (c·(1 + δ))",
+    ),
+    Input(
+        "sensor_noise_seed",
+        "seed",
+        None,
+        doc="seed of the sensor noise (used by controller modes; passive modes read no sensor)",
+    ),
 )
 
 #: The inputs of each scenario, in a fixed order (their index k seeds their stream).
 INPUTS: dict[str, tuple[Input, ...]] = {
     "docking": (
-        Input("mode", "choice", "damping2",
-              choices=DOCKING_PASSIVE_MODES,
-              doc="rigid (all joints locked), damping1, damping2 (Table 9)"),
-        Input("stiffness_set", "choice", "table6", choices=STIFFNESS_SETS,
-              doc="joint springs: Table 6 or Table 4's sets"),
-        Input("target_mass_kg", "real", P.TARGET_MASS, low=0.0, low_open=True,
-              doc="target mass (Table 7: 2 kg)"),
-        Input("target_inertia_kg_m2", "real", float(P.TARGET_INERTIA[0]), low=0.0,
-              low_open=True, doc="target principal inertia, all three axes (Table 7)"),
-        Input("approach_speed_m_s", "real", _TARGET_SPEED, low=0.0, low_open=True,
-              doc="target speed towards the plate"),
-        Input("approach_direction", "direction", axis=(-1.0, -1.0, -1.0),
-              doc="direction of the target's velocity (nominal −[1, 1, 1]/√3)"),
-        Input("target_rate_rad_s", "real", _TARGET_RATE, low=0.0,
-              doc="magnitude of the target's angular velocity"),
-        Input("target_rate_direction", "direction", axis=(1.0, 1.0, 1.0),
-              doc="axis of the target's angular velocity (nominal [1, 1, 1]/√3)"),
-        Input("lateral_offset_m", "real", float(np.hypot(0.05, 0.05)), low=0.0,
-              doc="distance of the first contact from the plate's centre"),
-        Input("lateral_offset_azimuth_rad", "real", math.pi / 4,
-              doc="direction of that offset on the plate, from the plate's x axis"),
+        Input(
+            "mode",
+            "choice",
+            "damping2",
+            choices=DOCKING_PASSIVE_MODES,
+            doc="rigid (all joints locked), damping1, damping2 (Table 9)",
+        ),
+        Input(
+            "stiffness_set",
+            "choice",
+            "table6",
+            choices=STIFFNESS_SETS,
+            doc="joint springs: Table 6 or Table 4's sets",
+        ),
+        Input(
+            "target_mass_kg",
+            "real",
+            P.TARGET_MASS,
+            low=0.0,
+            low_open=True,
+            doc="target mass (Table 7: 2 kg)",
+        ),
+        Input(
+            "target_inertia_kg_m2",
+            "real",
+            float(P.TARGET_INERTIA[0]),
+            low=0.0,
+            low_open=True,
+            doc="target principal inertia, all three axes (Table 7)",
+        ),
+        Input(
+            "approach_speed_m_s",
+            "real",
+            _TARGET_SPEED,
+            low=0.0,
+            low_open=True,
+            doc="target speed towards the plate",
+        ),
+        Input(
+            "approach_direction",
+            "direction",
+            axis=(-1.0, -1.0, -1.0),
+            doc="direction of the target's velocity (nominal −[1, 1, 1]/√3)",
+        ),
+        Input(
+            "target_rate_rad_s",
+            "real",
+            _TARGET_RATE,
+            low=0.0,
+            doc="magnitude of the target's angular velocity",
+        ),
+        Input(
+            "target_rate_direction",
+            "direction",
+            axis=(1.0, 1.0, 1.0),
+            doc="axis of the target's angular velocity (nominal [1, 1, 1]/√3)",
+        ),
+        Input(
+            "lateral_offset_m",
+            "real",
+            float(np.hypot(0.05, 0.05)),
+            low=0.0,
+            doc="distance of the first contact from the plate's centre",
+        ),
+        Input(
+            "lateral_offset_azimuth_rad",
+            "real",
+            math.pi / 4,
+            doc="direction of that offset on the plate, from the plate's x axis",
+        ),
         *_COMMON_TAIL,
     ),
     "pulse": (
-        Input("mode", "choice", "table3", choices=PULSE_MODES,
-              doc="damping set: table3, damping1, damping2 (Tables 3, 9)"),
-        Input("stiffness_set", "choice", "table6", choices=STIFFNESS_SETS,
-              doc="joint springs: Table 6 or Table 4's sets"),
-        Input("pulse_force_n", "real", _PULSE_F, low=0.0,
-              doc="magnitude of the pulse force at the tip (Section 5.1: |[100]·3|)"),
-        Input("force_direction", "direction", axis=(1.0, 1.0, 1.0),
-              doc="direction of the pulse force (nominal [1, 1, 1]/√3, inertial)"),
-        Input("pulse_torque_nm", "real", _PULSE_M, low=0.0,
-              doc="magnitude of the pulse torque on segment 5"),
-        Input("torque_direction", "direction", axis=(1.0, 1.0, 1.0),
-              doc="direction of the pulse torque (nominal [1, 1, 1]/√3, inertial)"),
-        Input("pulse_duration_s", "real", P.PULSE_DURATION, low=0.0, low_open=True,
-              doc="pulse duration (Section 5.1: 0.01 s)"),
+        Input(
+            "mode",
+            "choice",
+            "table3",
+            choices=PULSE_MODES,
+            doc="damping set: table3, damping1, damping2 (Tables 3, 9)",
+        ),
+        Input(
+            "stiffness_set",
+            "choice",
+            "table6",
+            choices=STIFFNESS_SETS,
+            doc="joint springs: Table 6 or Table 4's sets",
+        ),
+        Input(
+            "pulse_force_n",
+            "real",
+            _PULSE_F,
+            low=0.0,
+            doc="magnitude of the pulse force at the tip (Section 5.1: |[100]·3|)",
+        ),
+        Input(
+            "force_direction",
+            "direction",
+            axis=(1.0, 1.0, 1.0),
+            doc="direction of the pulse force (nominal [1, 1, 1]/√3, inertial)",
+        ),
+        Input(
+            "pulse_torque_nm",
+            "real",
+            _PULSE_M,
+            low=0.0,
+            doc="magnitude of the pulse torque on segment 5",
+        ),
+        Input(
+            "torque_direction",
+            "direction",
+            axis=(1.0, 1.0, 1.0),
+            doc="direction of the pulse torque (nominal [1, 1, 1]/√3, inertial)",
+        ),
+        Input(
+            "pulse_duration_s",
+            "real",
+            P.PULSE_DURATION,
+            low=0.0,
+            low_open=True,
+            doc="pulse duration (Section 5.1: 0.01 s)",
+        ),
         *_COMMON_TAIL,
     ),
 }
 
 #: Default success criteria; ``null`` in the config switches one off.
 CRITERIA_DEFAULTS: dict[str, dict[str, float | None]] = {
-    "docking": {"joint_limit_fraction": 1.0, "capture_within_s": 8.0,
-                "peak_base_rate_rad_s": 0.05, "peak_contact_force_n": 5000.0},
-    "pulse": {"joint_limit_fraction": 1.0, "capture_within_s": 8.0,
-              "peak_base_rate_rad_s": 0.10},
+    "docking": {
+        "joint_limit_fraction": 1.0,
+        "capture_within_s": 8.0,
+        "peak_base_rate_rad_s": 0.05,
+        "peak_contact_force_n": 5000.0,
+    },
+    "pulse": {"joint_limit_fraction": 1.0, "capture_within_s": 8.0, "peak_base_rate_rad_s": 0.10},
 }
 
 #: Top-level keys with their defaults per scenario (None: required or scenario-set).
 TOP_DEFAULTS: dict[str, dict[str, Any]] = {
-    "docking": {"cases": 1000, "seed": 0, "duration_s": 10.0, "sample_s": 0.01,
-                "approach_time_s": 0.3, "rtol": 1e-8, "atol": 1e-10,
-                "refine_dt_s": 1e-6, "worst_cases": 10},
-    "pulse": {"cases": 1000, "seed": 0, "duration_s": 10.0, "sample_s": 0.01,
-              "rtol": 1e-8, "atol": 1e-10, "worst_cases": 10},
+    "docking": {
+        "cases": 1000,
+        "seed": 0,
+        "duration_s": 10.0,
+        "sample_s": 0.01,
+        "approach_time_s": 0.3,
+        "rtol": 1e-8,
+        "atol": 1e-10,
+        "refine_dt_s": 1e-6,
+        "worst_cases": 10,
+    },
+    "pulse": {
+        "cases": 1000,
+        "seed": 0,
+        "duration_s": 10.0,
+        "sample_s": 0.01,
+        "rtol": 1e-8,
+        "atol": 1e-10,
+        "worst_cases": 10,
+    },
 }
-DEFAULT_PLOTS = {"docking": [["approach_speed_m_s", "lateral_offset_m"]],
-                 "pulse": [["pulse_force_n", "pulse_torque_nm"]]}
+DEFAULT_PLOTS = {
+    "docking": [["approach_speed_m_s", "lateral_offset_m"]],
+    "pulse": [["pulse_force_n", "pulse_torque_nm"]],
+}
 ALWAYS_KEYS = ("scenario", "description", "dispersions", "criteria", "plots")
 
 
@@ -253,9 +370,11 @@ def _in_range(key: str, inp: Input, lo: float, hi: float) -> None:
     bad_low = lo <= inp.low if inp.low_open else lo < inp.low
     if bad_low or hi > inp.high:
         sign = ">" if inp.low_open else "≥"
-        raise ConfigError(f"{key}: values must be {sign} {inp.low:g}"
-                          + (f" and ≤ {inp.high:g}" if math.isfinite(inp.high) else "")
-                          + f" (range drawn: [{lo:g}, {hi:g}])")
+        raise ConfigError(
+            f"{key}: values must be {sign} {inp.low:g}"
+            + (f" and ≤ {inp.high:g}" if math.isfinite(inp.high) else "")
+            + f" (range drawn: [{lo:g}, {hi:g}])"
+        )
 
 
 def _dispersion(key: str, inp: Input, spec: Any) -> Dispersion:
@@ -270,10 +389,15 @@ def _dispersion(key: str, inp: Input, spec: Any) -> Dispersion:
     if inp.kind == "choice":
         if isinstance(spec, str):
             spec = {"choice": [spec]}
-        if not isinstance(spec, Mapping) or set(spec) - {"choice", "weights"} \
-                or "choice" not in spec:
-            raise ConfigError(f"{key}: must be a name or {{choice: [...]}} "
-                              f"(one of {list(inp.choices)}), got {spec!r}")
+        if (
+            not isinstance(spec, Mapping)
+            or set(spec) - {"choice", "weights"}
+            or "choice" not in spec
+        ):
+            raise ConfigError(
+                f"{key}: must be a name or {{choice: [...]}} "
+                f"(one of {list(inp.choices)}), got {spec!r}"
+            )
         values = spec["choice"]
         if not isinstance(values, list) or not values:
             raise ConfigError(f"{key}.choice: must be a non-empty list, got {values!r}")
@@ -281,10 +405,14 @@ def _dispersion(key: str, inp: Input, spec: Any) -> Dispersion:
             _check_choice(f"{key}.choice[{i}]", inp, v)
         return Dispersion("choice", tuple(values), _weights(key, spec, len(values)))
     if inp.kind == "direction":
-        if not isinstance(spec, Mapping) or set(spec) - {"cone_rad", "axis"} \
-                or "cone_rad" not in spec:
-            raise ConfigError(f"{key}: must be {{cone_rad: HALF_ANGLE}} (optional axis: "
-                              f"[x, y, z]), got {spec!r}")
+        if (
+            not isinstance(spec, Mapping)
+            or set(spec) - {"cone_rad", "axis"}
+            or "cone_rad" not in spec
+        ):
+            raise ConfigError(
+                f"{key}: must be {{cone_rad: HALF_ANGLE}} (optional axis: [x, y, z]), got {spec!r}"
+            )
         cone = _number(f"{key}.cone_rad", spec["cone_rad"])
         if not 0.0 <= cone <= math.pi:
             raise ConfigError(f"{key}.cone_rad: must be in [0, π], got {cone!r}")
@@ -300,9 +428,11 @@ def _dispersion(key: str, inp: Input, spec: Any) -> Dispersion:
         _in_range(key, inp, v, v)
         return Dispersion("fixed", (v,))
     if len(spec) != 1:
-        raise ConfigError(f"{key}: must have exactly one of uniform, normal, truncnormal, "
-                          f"choice, got {sorted(spec)}")
-    (kind, value), = spec.items()
+        raise ConfigError(
+            f"{key}: must have exactly one of uniform, normal, truncnormal, "
+            f"choice, got {sorted(spec)}"
+        )
+    ((kind, value),) = spec.items()
     sub = f"{key}.{kind}"
     if kind == "uniform":
         lo, hi = _numbers(sub, value, 2)
@@ -314,8 +444,9 @@ def _dispersion(key: str, inp: Input, spec: Any) -> Dispersion:
         if not std > 0:
             raise ConfigError(f"{sub}: std must be > 0, got {std:g}")
         if math.isfinite(inp.low) or math.isfinite(inp.high):
-            raise ConfigError(f"{sub}: {key} is bounded (≥ {inp.low:g}); use truncnormal: "
-                              "[mean, std, low, high]")
+            raise ConfigError(
+                f"{sub}: {key} is bounded (≥ {inp.low:g}); use truncnormal: [mean, std, low, high]"
+            )
         d = Dispersion("normal", (mean, std))
     elif kind == "truncnormal":
         mean, std, lo, hi = _numbers(sub, value, 4)
@@ -332,8 +463,9 @@ def _dispersion(key: str, inp: Input, spec: Any) -> Dispersion:
         _in_range(key, inp, min(vals), max(vals))
         return d
     else:
-        raise ConfigError(f"{key}: unknown distribution {kind!r} (uniform, normal, "
-                          "truncnormal, choice)")
+        raise ConfigError(
+            f"{key}: unknown distribution {kind!r} (uniform, normal, truncnormal, choice)"
+        )
     _in_range(key, inp, *d.support())
     return d
 
@@ -354,16 +486,21 @@ def _check_choice(key: str, inp: Input, value: Any) -> None:
         from dock_tools.campaign.cases import closed_loop_available
 
         if inp.choices == PULSE_MODES:
-            raise ConfigError(f"{key}: controller mode {value!r} runs in docking campaigns "
-                              f"only; pulse modes: {list(inp.choices)}")
+            raise ConfigError(
+                f"{key}: controller mode {value!r} runs in docking campaigns "
+                f"only; pulse modes: {list(inp.choices)}"
+            )
         if not closed_loop_available():
             raise ConfigError(
                 f"{key}: controller mode {value!r} needs the in-process closed loop "
                 "(dock_controller.closed_loop with a docking_scenario), which this checkout "
-                f"does not have; passive modes: {list(inp.choices)}")
+                f"does not have; passive modes: {list(inp.choices)}"
+            )
         return
-    raise ConfigError(f"{key}: unknown {inp.name} {value!r}; expected one of "
-                      f"{list(inp.choices) + list(controller_modes())}")
+    raise ConfigError(
+        f"{key}: unknown {inp.name} {value!r}; expected one of "
+        f"{list(inp.choices) + list(controller_modes())}"
+    )
 
 
 def parse_config(data: Any, source: str = "config") -> CampaignConfig:
@@ -376,8 +513,10 @@ def parse_config(data: Any, source: str = "config") -> CampaignConfig:
     defaults = TOP_DEFAULTS[scenario]
     unknown = sorted(set(data) - set(defaults) - set(ALWAYS_KEYS))
     if unknown:
-        raise ConfigError(f"{unknown[0]}: unknown key for scenario {scenario!r} "
-                          f"(known: {sorted(set(defaults) | set(ALWAYS_KEYS))})")
+        raise ConfigError(
+            f"{unknown[0]}: unknown key for scenario {scenario!r} "
+            f"(known: {sorted(set(defaults) | set(ALWAYS_KEYS))})"
+        )
     settings: dict[str, Any] = {}
     for key, default in defaults.items():
         value = data.get(key, default)
@@ -404,8 +543,10 @@ def parse_config(data: Any, source: str = "config") -> CampaignConfig:
     dispersions: dict[str, Dispersion] = {}
     for name, spec in disp_in.items():
         if name not in inputs:
-            raise ConfigError(f"dispersions.{name}: unknown input for scenario {scenario!r} "
-                              f"(known: {sorted(inputs)})")
+            raise ConfigError(
+                f"dispersions.{name}: unknown input for scenario {scenario!r} "
+                f"(known: {sorted(inputs)})"
+            )
         dispersions[name] = _dispersion(f"dispersions.{name}", inputs[name], spec)
     if scenario == "docking":
         _check_docking_geometry(dispersions, inputs)
@@ -416,8 +557,10 @@ def parse_config(data: Any, source: str = "config") -> CampaignConfig:
     criteria = dict(CRITERIA_DEFAULTS[scenario])
     for key, value in crit_in.items():
         if key not in criteria:
-            raise ConfigError(f"criteria.{key}: unknown criterion for scenario {scenario!r} "
-                              f"(known: {sorted(criteria)})")
+            raise ConfigError(
+                f"criteria.{key}: unknown criterion for scenario {scenario!r} "
+                f"(known: {sorted(criteria)})"
+            )
         if value is not None:
             value = _number(f"criteria.{key}", value)
             if not value > 0:
@@ -425,8 +568,10 @@ def parse_config(data: Any, source: str = "config") -> CampaignConfig:
         criteria[key] = value
     cap = criteria.get("capture_within_s")
     if cap is not None and cap > settings["duration_s"]:
-        raise ConfigError(f"criteria.capture_within_s: {cap:g} s exceeds duration_s "
-                          f"{settings['duration_s']:g} s: the run could not tell")
+        raise ConfigError(
+            f"criteria.capture_within_s: {cap:g} s exceeds duration_s "
+            f"{settings['duration_s']:g} s: the run could not tell"
+        )
 
     columns = [c for inp in INPUTS[scenario] for c in inp.columns()]
     plots_in = data.get("plots")
@@ -435,29 +580,42 @@ def parse_config(data: Any, source: str = "config") -> CampaignConfig:
         if not isinstance(plots_in, list):
             raise ConfigError("plots: must be a list of [x, y] input column pairs")
         for i, pair in enumerate(plots_in):
-            if (not isinstance(pair, list | tuple) or len(pair) != 2
-                    or not all(isinstance(c, str) for c in pair)):
+            if (
+                not isinstance(pair, list | tuple)
+                or len(pair) != 2
+                or not all(isinstance(c, str) for c in pair)
+            ):
                 raise ConfigError(f"plots[{i}]: must be a pair [x, y], got {pair!r}")
             for c in pair:
                 if c not in columns:
-                    raise ConfigError(f"plots[{i}]: unknown input column {c!r} (known: "
-                                      f"{columns})")
+                    raise ConfigError(f"plots[{i}]: unknown input column {c!r} (known: {columns})")
             if list(pair) not in plots:
                 plots.append(list(pair))
     description = data.get("description", "")
     if not isinstance(description, str):
         raise ConfigError("description: must be text")
 
-    raw: dict[str, Any] = {"scenario": scenario, "description": description, **settings,
-                           "dispersions": {k: _to_plain(v) for k, v in disp_in.items()},
-                           "criteria": criteria, "plots": plots}
-    return CampaignConfig(scenario=scenario, cases=settings["cases"], seed=settings["seed"],
-                          settings=settings, dispersions=dispersions, criteria=criteria,
-                          plots=plots, raw=raw)
+    raw: dict[str, Any] = {
+        "scenario": scenario,
+        "description": description,
+        **settings,
+        "dispersions": {k: _to_plain(v) for k, v in disp_in.items()},
+        "criteria": criteria,
+        "plots": plots,
+    }
+    return CampaignConfig(
+        scenario=scenario,
+        cases=settings["cases"],
+        seed=settings["seed"],
+        settings=settings,
+        dispersions=dispersions,
+        criteria=criteria,
+        plots=plots,
+        raw=raw,
+    )
 
 
-def _check_docking_geometry(dispersions: dict[str, Dispersion],
-                            inputs: dict[str, Input]) -> None:
+def _check_docking_geometry(dispersions: dict[str, Dispersion], inputs: dict[str, Input]) -> None:
     """The approach must move the probe towards the plate (plate normal +Z at rest)."""
     d = dispersions.get("approach_direction")
     axis = np.asarray(d.axis if d else inputs["approach_direction"].axis, dtype=float)
@@ -467,7 +625,8 @@ def _check_docking_geometry(dispersions: dict[str, Dispersion],
         raise ConfigError(
             "dispersions.approach_direction: the cone reaches directions that do not "
             f"approach the plate (axis {math.degrees(from_down):.1f}° from −Z plus cone "
-            f"{math.degrees(cone):.1f}° must stay below 90°)")
+            f"{math.degrees(cone):.1f}° must stay below 90°)"
+        )
 
 
 def _to_plain(value: Any) -> Any:
@@ -513,8 +672,9 @@ def _draw_real(d: Dispersion, rng: np.random.Generator) -> float:
         from scipy.stats import truncnorm
 
         mean, std, lo, hi = d.params
-        return float(truncnorm.ppf(rng.uniform(), (lo - mean) / std, (hi - mean) / std,
-                                   loc=mean, scale=std))
+        return float(
+            truncnorm.ppf(rng.uniform(), (lo - mean) / std, (hi - mean) / std, loc=mean, scale=std)
+        )
     if d.kind == "choice":
         return float(d.params[int(rng.choice(len(d.params), p=d.weights))])
     raise AssertionError(d.kind)
@@ -529,12 +689,12 @@ def _basis(axis: tuple[float, float, float]) -> tuple[np.ndarray, np.ndarray, np
     return a, e1, np.cross(a, e1)
 
 
-def direction(axis: tuple[float, float, float], off_axis: float, azimuth: float
-              ) -> np.ndarray:
+def direction(axis: tuple[float, float, float], off_axis: float, azimuth: float) -> np.ndarray:
     """Unit vector ``off_axis`` [rad] from ``axis``, at ``azimuth`` [rad] about it."""
     a, e1, e2 = _basis(axis)
-    return (math.cos(off_axis) * a
-            + math.sin(off_axis) * (math.cos(azimuth) * e1 + math.sin(azimuth) * e2))
+    return math.cos(off_axis) * a + math.sin(off_axis) * (
+        math.cos(azimuth) * e1 + math.sin(azimuth) * e2
+    )
 
 
 def draw_case(config: CampaignConfig, case_id: int) -> dict[str, Any]:

@@ -44,12 +44,13 @@ class LocalEngine:
         if workers < 1:
             raise ValueError("workers must be at least 1")
         self.workers = workers
-        self._pool = cf.ProcessPoolExecutor(max_workers=workers,
-                                            mp_context=mp.get_context("spawn"),
-                                            initializer=_warm)
+        self._pool = cf.ProcessPoolExecutor(
+            max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_warm
+        )
 
-    def map(self, fn: Task, raw: dict[str, Any], chunks: Iterable[list[int]],
-            window: int | None = None) -> Iterator[Rows]:
+    def map(
+        self, fn: Task, raw: dict[str, Any], chunks: Iterable[list[int]], window: int | None = None
+    ) -> Iterator[Rows]:
         window = window or 4 * self.workers
         it = iter(chunks)
         pending: set[cf.Future] = set()
@@ -83,9 +84,13 @@ class DaskEngine:
 
         self._cluster = None
         if address is None:
-            self._cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
-                                         processes=True, dashboard_address=None,
-                                         silence_logs=40)
+            self._cluster = LocalCluster(
+                n_workers=workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                silence_logs=40,
+            )
             self.client = Client(self._cluster)
         else:
             self.client = Client(address, timeout=30)
@@ -93,8 +98,9 @@ class DaskEngine:
         self.client.run(_warm)
         self.workers = max(sum(self.client.nthreads().values()), 1)
 
-    def map(self, fn: Task, raw: dict[str, Any], chunks: Iterable[list[int]],
-            window: int | None = None) -> Iterator[Rows]:
+    def map(
+        self, fn: Task, raw: dict[str, Any], chunks: Iterable[list[int]], window: int | None = None
+    ) -> Iterator[Rows]:
         from distributed import as_completed
 
         # each task crosses client, scheduler and worker: keep enough in flight to hide
@@ -125,8 +131,9 @@ class DaskEngine:
         return f"dask distributed ({where}), {self.workers} worker threads"
 
 
-def make_engine(engine: str = "local", workers: int = 2, scheduler: str | None = None
-                ) -> LocalEngine | DaskEngine:
+def make_engine(
+    engine: str = "local", workers: int = 2, scheduler: str | None = None
+) -> LocalEngine | DaskEngine:
     """``local`` (process pool) or ``dask`` (``scheduler`` address, else LocalCluster)."""
     if scheduler is not None or engine == "dask":
         return DaskEngine(scheduler, workers)

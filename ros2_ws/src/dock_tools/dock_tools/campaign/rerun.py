@@ -32,8 +32,7 @@ def simulate_case(campaign: str | None, case_id: int | None, output: str | None)
     if campaign is None or case_id is None:
         return _fail("--campaign DIR and --case ID go together")
     if output is not None:
-        return _fail("--output is not available with --campaign (the case's row is the "
-                     "output)")
+        return _fail("--output is not available with --campaign (the case's row is the output)")
     store = CampaignStore(campaign)
     try:
         raw = store.stored_config()
@@ -50,6 +49,7 @@ def simulate_case(campaign: str | None, case_id: int | None, output: str | None)
     row = table_row(config, run_case(config, case_id))
     stored = store.load().get(case_id)
     match = None if stored is None else same_row(row, table_row(config, stored))
-    print(json.dumps({**{k: _json_ready(v) for k, v in row.items()},
-                      "matches_campaign_table": match}))
+    print(
+        json.dumps({**{k: _json_ready(v) for k, v in row.items()}, "matches_campaign_table": match})
+    )
     return 0 if match is not False else 1

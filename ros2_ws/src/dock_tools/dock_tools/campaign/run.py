@@ -13,20 +13,26 @@ from dock_tools.campaign.store import CampaignStore, table_columns
 
 
 def chunks(ids: list[int], size: int) -> list[list[int]]:
-    return [ids[i:i + size] for i in range(0, len(ids), size)]
+    return [ids[i : i + size] for i in range(0, len(ids), size)]
 
 
 def dispersed_columns(config: CampaignConfig) -> list[str]:
     """Plotted inputs first, then the other dispersed ones (summary.md's worst cases)."""
     cols = [c for pair in config.plots for c in pair]
-    cols += [c for inp in config.inputs if inp.name in config.dispersions
-             for c in inp.columns()]
+    cols += [c for inp in config.inputs if inp.name in config.dispersions for c in inp.columns()]
     return list(dict.fromkeys(cols))
 
 
-def run_campaign(config: CampaignConfig, out_dir: str | Path, engine: Any, *,
-                 chunk: int = 1, progress: bool = True, plots: bool = True,
-                 run: bool = True) -> dict[str, Any]:
+def run_campaign(
+    config: CampaignConfig,
+    out_dir: str | Path,
+    engine: Any,
+    *,
+    chunk: int = 1,
+    progress: bool = True,
+    plots: bool = True,
+    run: bool = True,
+) -> dict[str, Any]:
     """Run every case of ``config`` not yet in ``out_dir``; write table and report.
 
     Finished cases are appended (fsync'd) to ``out_dir/cases.jsonl`` as they arrive; a
@@ -43,9 +49,17 @@ def run_campaign(config: CampaignConfig, out_dir: str | Path, engine: Any, *,
     resumed = len(rows)
     todo = [i for i in range(config.cases) if i not in rows] if run else []
     started = time.monotonic()
-    bar = tqdm(total=config.cases, initial=resumed, unit="case", desc="dock campaign",
-               file=sys.stderr, disable=not progress, dynamic_ncols=True,
-               mininterval=0.5 if sys.stderr.isatty() else 10.0, smoothing=0.1)
+    bar = tqdm(
+        total=config.cases,
+        initial=resumed,
+        unit="case",
+        desc="dock campaign",
+        file=sys.stderr,
+        disable=not progress,
+        dynamic_ncols=True,
+        mininterval=0.5 if sys.stderr.isatty() else 10.0,
+        smoothing=0.1,
+    )
     wall = 0.0
     try:
         for batch in engine.map(run_cases, config.raw, chunks(todo, chunk)) if todo else []:
@@ -58,10 +72,21 @@ def run_campaign(config: CampaignConfig, out_dir: str | Path, engine: Any, *,
         bar.close()
     elapsed = time.monotonic() - started
     ran = len(todo)
-    info = {"engine": engine.describe() if engine else None, "resumed_cases": resumed,
-            "ran_cases": ran, "wall_s": elapsed,
-            "cases_per_s": ran / elapsed if ran and elapsed > 0 else None,
-            "mean_case_wall_s": wall / ran if ran else None, "chunk": chunk}
+    info = {
+        "engine": engine.describe() if engine else None,
+        "resumed_cases": resumed,
+        "ran_cases": ran,
+        "wall_s": elapsed,
+        "cases_per_s": ran / elapsed if ran and elapsed > 0 else None,
+        "mean_case_wall_s": wall / ran if ran else None,
+        "chunk": chunk,
+    }
     store.write_table(config, rows)
-    return write_report(config, rows, store.dir, dispersed_columns(config) or
-                        table_columns(config)[1:], plots=plots, run_info=info)
+    return write_report(
+        config,
+        rows,
+        store.dir,
+        dispersed_columns(config) or table_columns(config)[1:],
+        plots=plots,
+        run_info=info,
+    )

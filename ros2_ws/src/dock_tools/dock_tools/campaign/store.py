@@ -65,8 +65,10 @@ class CampaignStore:
         if stored is not None:
             diff = _first_difference(stored, config.raw)
             if diff is not None:
-                raise ConfigError(f"{diff}: differs from the campaign already in {self.dir} "
-                                  "(resume needs the same config; choose another --out)")
+                raise ConfigError(
+                    f"{diff}: differs from the campaign already in {self.dir} "
+                    "(resume needs the same config; choose another --out)"
+                )
             return
         self.dir.mkdir(parents=True, exist_ok=True)
         tmp = self.dir / (CONFIG_FILE + ".tmp")

@@ -22,13 +22,21 @@ def _study_task(raw: dict[str, Any], seeds: list[int]) -> list[dict[str, Any]]:
 
     numba.set_num_threads(1)
     study = run_study(len(seeds), seeds[0], raw["problem"], raw["settings"])
-    return [{"case_id": r.seed, "run": r, "simulations": study.simulations if i == 0 else 0}
-            for i, r in enumerate(study.runs)]
+    return [
+        {"case_id": r.seed, "run": r, "simulations": study.simulations if i == 0 else 0}
+        for i, r in enumerate(study.runs)
+    ]
 
 
-def run_study_on(engine: Any, runs: int, first_seed: int, problem: Any, settings: Any,
-                 progress: Callable[[int, int, float], None] | None = None,
-                 group: int | None = None) -> Any:
+def run_study_on(
+    engine: Any,
+    runs: int,
+    first_seed: int,
+    problem: Any,
+    settings: Any,
+    progress: Callable[[int, int, float], None] | None = None,
+    group: int | None = None,
+) -> Any:
     """A :class:`dock_controller.study.Study` of ``runs`` runs, computed on ``engine``.
 
     ``group`` runs per task (default: runs spread over 4 tasks per worker).
@@ -39,7 +47,7 @@ def run_study_on(engine: Any, runs: int, first_seed: int, problem: Any, settings
 
     group = group or max(1, math.ceil(runs / (4 * engine.workers)))
     seeds = list(range(first_seed, first_seed + runs))
-    groups = [seeds[i:i + group] for i in range(0, runs, group)]
+    groups = [seeds[i : i + group] for i in range(0, runs, group)]
     started = time.monotonic()
     done: dict[int, Any] = {}
     simulations = 0
@@ -50,5 +58,10 @@ def run_study_on(engine: Any, runs: int, first_seed: int, problem: Any, settings
         if progress is not None:
             progress(len(done), runs, time.monotonic() - started)
     ordered = [replace(done[s], run=i + 1) for i, s in enumerate(seeds)]
-    return Study(ordered, problem, replace(settings, seed=first_seed),
-                 time.monotonic() - started, simulations)
+    return Study(
+        ordered,
+        problem,
+        replace(settings, seed=first_seed),
+        time.monotonic() - started,
+        simulations,
+    )

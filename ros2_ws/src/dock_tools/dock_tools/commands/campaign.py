@@ -26,26 +26,53 @@ from pathlib import Path
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("config", type=Path, metavar="CONFIG.yaml",
-                   help="campaign config (examples: docs/campaigns/*.yaml)")
-    p.add_argument("--out", type=Path, metavar="DIR",
-                   help="campaign folder (default out/campaigns/<config name>); an "
-                   "existing one with the same config resumes")
+    p.add_argument(
+        "config",
+        type=Path,
+        metavar="CONFIG.yaml",
+        help="campaign config (examples: docs/campaigns/*.yaml)",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        metavar="DIR",
+        help="campaign folder (default out/campaigns/<config name>); an "
+        "existing one with the same config resumes",
+    )
     p.add_argument("--cases", type=int, metavar="N", help="override the config's cases")
-    p.add_argument("--engine", choices=["local", "dask"], default="local",
-                   help="local: process pool (default); dask: Dask distributed "
-                   "(LocalCluster here unless --scheduler)")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="Dask scheduler address (tcp://host:8786): run on that cluster")
-    p.add_argument("--workers", type=int, default=2,
-                   help="local pool or LocalCluster worker processes (default 2)")
-    p.add_argument("--chunk", type=int, default=1, metavar="N",
-                   help="cases per task (default 1; larger cuts scheduling overhead)")
+    p.add_argument(
+        "--engine",
+        choices=["local", "dask"],
+        default="local",
+        help="local: process pool (default); dask: Dask distributed "
+        "(LocalCluster here unless --scheduler)",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="Dask scheduler address (tcp://host:8786): run on that cluster",
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=2,
+        help="local pool or LocalCluster worker processes (default 2)",
+    )
+    p.add_argument(
+        "--chunk",
+        type=int,
+        default=1,
+        metavar="N",
+        help="cases per task (default 1; larger cuts scheduling overhead)",
+    )
     p.add_argument("--no-plots", action="store_true", help="skip the envelope PNGs")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print summary.json on stdout")
-    p.add_argument("--report-only", action="store_true",
-                   help="run nothing: table and report of the cases --out holds so far")
+    p.add_argument(
+        "--report-only",
+        action="store_true",
+        help="run nothing: table and report of the cases --out holds so far",
+    )
 
 
 def _fail(message: str) -> int:
@@ -79,24 +106,38 @@ def main(args: argparse.Namespace) -> int:
     except OSError as err:
         return _fail(f"{out}: {err.strerror}")
     try:
-        engine = None if args.report_only else make_engine(args.engine, args.workers,
-                                                           args.scheduler)
+        engine = (
+            None if args.report_only else make_engine(args.engine, args.workers, args.scheduler)
+        )
     except (OSError, TimeoutError, ValueError) as err:
-        return _fail(f"cannot start the {args.engine if not args.scheduler else 'dask'} "
-                     f"engine: {err}")
+        return _fail(
+            f"cannot start the {args.engine if not args.scheduler else 'dask'} engine: {err}"
+        )
     where = engine.describe() if engine else "report only"
-    print(f"dock campaign: {config.scenario}, {config.cases} cases, seed {config.seed}, "
-          f"{where} -> {out}/", file=sys.stderr)
+    print(
+        f"dock campaign: {config.scenario}, {config.cases} cases, seed {config.seed}, "
+        f"{where} -> {out}/",
+        file=sys.stderr,
+    )
     if args.report_only and not CampaignStore(out).load():
         return _fail(f"{out}: no finished case to report")
     try:
-        summary = run_campaign(config, out, engine, chunk=args.chunk,
-                               progress=not args.no_progress, plots=not args.no_plots,
-                               run=not args.report_only)
+        summary = run_campaign(
+            config,
+            out,
+            engine,
+            chunk=args.chunk,
+            progress=not args.no_progress,
+            plots=not args.no_plots,
+            run=not args.report_only,
+        )
     except KeyboardInterrupt:
         done = len(CampaignStore(out).load())
-        print(f"\ndock campaign: interrupted with {done} of {config.cases} cases kept in "
-              f"{out}/cases.jsonl; run the same command to resume", file=sys.stderr)
+        print(
+            f"\ndock campaign: interrupted with {done} of {config.cases} cases kept in "
+            f"{out}/cases.jsonl; run the same command to resume",
+            file=sys.stderr,
+        )
         return 130
     finally:
         try:
@@ -111,22 +152,34 @@ def main(args: argparse.Namespace) -> int:
         lo, hi = s["wilson95"]
         run = summary["run"]
         if summary["cases_done"] < config.cases:
-            print(f"partial: {summary['cases_done']} of {config.cases} cases done (run "
-                  "without --report-only to finish)")
-        print(f"{s['passed']} of {s['cases']} cases passed: {100 * s['rate']:.1f} % "
-              f"(95 % Wilson interval {100 * lo:.1f} % to {100 * hi:.1f} %); "
-              f"{summary['errors']} simulation errors")
+            print(
+                f"partial: {summary['cases_done']} of {config.cases} cases done (run "
+                "without --report-only to finish)"
+            )
+        print(
+            f"{s['passed']} of {s['cases']} cases passed: {100 * s['rate']:.1f} % "
+            f"(95 % Wilson interval {100 * lo:.1f} % to {100 * hi:.1f} %); "
+            f"{summary['errors']} simulation errors"
+        )
         for name, c in summary["criteria"].items():
-            print(f"  {name:14s} {c['setting']} = {c['limit']:g}: {100 * c['rate']:.1f} % "
-                  f"pass, smallest margin {c['margin']['min']:.4g}" if c["margin"] else
-                  f"  {name}: no finite margin")
+            print(
+                f"  {name:14s} {c['setting']} = {c['limit']:g}: {100 * c['rate']:.1f} % "
+                f"pass, smallest margin {c['margin']['min']:.4g}"
+                if c["margin"]
+                else f"  {name}: no finite margin"
+            )
         if summary["worst_cases"]:
             w = summary["worst_cases"][0]
-            print(f"worst case {w['case_id']} (margin {w['margin_min']:.4g}, failed: "
-                  f"{', '.join(w['failed']) or 'none'}): {w['rerun']}")
+            print(
+                f"worst case {w['case_id']} (margin {w['margin_min']:.4g}, failed: "
+                f"{', '.join(w['failed']) or 'none'}): {w['rerun']}"
+            )
         rate = run["cases_per_s"]
-        print(f"ran {run['ran_cases']} cases ({run['resumed_cases']} resumed) in "
-              f"{run['wall_s']:.1f} s" + (f", {rate:.2f} cases/s" if rate else "")
-              + f"; wrote {out}/ (cases.csv, summary.json, summary.md"
-              + (", envelope PNGs)" if summary["images"] else ")"))
+        print(
+            f"ran {run['ran_cases']} cases ({run['resumed_cases']} resumed) in "
+            f"{run['wall_s']:.1f} s"
+            + (f", {rate:.2f} cases/s" if rate else "")
+            + f"; wrote {out}/ (cases.csv, summary.json, summary.md"
+            + (", envelope PNGs)" if summary["images"] else ")")
+        )
     return 0

@@ -37,13 +37,25 @@ STIFFNESS_SETS = {
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--duration", type=float, default=P.HORIZON_SECTION_51,
-                   help="simulated seconds after the collision (default 50)")
-    p.add_argument("--real-time-factor", type=float, default=5.0,
-                   help="sim_node pace: 1 = wall clock, 0 = as fast as possible; default 5, "
-                        "which the recorder keeps up with on 2 cores")
-    p.add_argument("--stiffness-set", choices=sorted(STIFFNESS_SETS), default="table6",
-                   help="spring set (Table 6 = the paper's optimum, or Table 4 rows)")
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=P.HORIZON_SECTION_51,
+        help="simulated seconds after the collision (default 50)",
+    )
+    p.add_argument(
+        "--real-time-factor",
+        type=float,
+        default=5.0,
+        help="sim_node pace: 1 = wall clock, 0 = as fast as possible; default 5, "
+        "which the recorder keeps up with on 2 cores",
+    )
+    p.add_argument(
+        "--stiffness-set",
+        choices=sorted(STIFFNESS_SETS),
+        default="table6",
+        help="spring set (Table 6 = the paper's optimum, or Table 4 rows)",
+    )
     p.add_argument("--name", help="run name under bags/ (default: demo-<timestamp>)")
     p.add_argument("--bags", default=None, help="folder for runs (default: <repo>/bags)")
     p.add_argument("--no-record", action="store_true", help="do not record a bag")
@@ -77,8 +89,12 @@ class _Listener:
         self.clock = 0.0
         for j, name in enumerate(topics.ENCODERS):
             node.create_subscription(EncoderReading, name, self._encoder(j), 1000)
-        node.create_subscription(LinearDisplacement, topics.SLIDE_DISPLACEMENT,
-                                 self._encoder(3, field="displacement"), 1000)
+        node.create_subscription(
+            LinearDisplacement,
+            topics.SLIDE_DISPLACEMENT,
+            self._encoder(3, field="displacement"),
+            1000,
+        )
         node.create_subscription(Clock, topics.CLOCK, self._on_clock, 100)
 
     def _encoder(self, j: int, field: str = "angle") -> Callable[[Any], None]:
@@ -122,8 +138,7 @@ def main(args: argparse.Namespace) -> int:
     name = args.name or datetime.now().strftime("demo-%Y%m%d-%H%M%S")
     run_dir = bags / name
     if run_dir.exists():
-        print(f"dock demo: error: {run_dir} exists already; choose another --name",
-              file=sys.stderr)
+        print(f"dock demo: error: {run_dir} exists already; choose another --name", file=sys.stderr)
         return 2
     bags.mkdir(parents=True, exist_ok=True)
     stiffness = STIFFNESS_SETS[args.stiffness_set]
@@ -133,14 +148,25 @@ def main(args: argparse.Namespace) -> int:
     def start(cmd: list[str], log: str) -> subprocess.Popen:
         return process_group.start(cmd, logs / f"{log}.log")
 
-    sim = start([sys.executable, "-m", "dock_sim.sim_node", "--ros-args",
-                 "-p", f"real_time_factor:={args.real_time_factor}",
-                 "-p", f"stiffness:={list(map(float, stiffness))}"], "sim_node")
+    sim = start(
+        [
+            sys.executable,
+            "-m",
+            "dock_sim.sim_node",
+            "--ros-args",
+            "-p",
+            f"real_time_factor:={args.real_time_factor}",
+            "-p",
+            f"stiffness:={list(map(float, stiffness))}",
+        ],
+        "sim_node",
+    )
     recorder = None
     record = not args.no_record and _recorder_available()
     if record:
-        recorder = start([sys.executable, "-m", "dock_tools.cli", "record", "-o", str(run_dir)],
-                         "recorder")
+        recorder = start(
+            [sys.executable, "-m", "dock_tools.cli", "record", "-o", str(run_dir)], "recorder"
+        )
     else:
         run_dir.mkdir(parents=True)
     rclpy.init()
@@ -151,15 +177,18 @@ def main(args: argparse.Namespace) -> int:
         client = node.create_client(StartScenario, topics.START_SCENARIO)
         while not client.wait_for_service(timeout_sec=0.5):
             if sim.poll() is not None or time.monotonic() > deadline:
-                print(f"dock demo: error: sim_node did not start; see {logs}/sim_node.log",
-                      file=sys.stderr)
+                print(
+                    f"dock demo: error: sim_node did not start; see {logs}/sim_node.log",
+                    file=sys.stderr,
+                )
                 return 1
         if recorder is not None:  # let the recorder subscribe before the collision
             while node.count_subscribers(topics.ENCODER_GYRO_X) < 2:
                 rclpy.spin_once(node, timeout_sec=0.1)
                 if recorder.poll() is not None or time.monotonic() > deadline:
-                    print(f"dock demo: warning: recorder not subscribed; see {logs}",
-                          file=sys.stderr)
+                    print(
+                        f"dock demo: warning: recorder not subscribed; see {logs}", file=sys.stderr
+                    )
                     break
             time.sleep(1.0)  # it discovers the remaining topics on its next poll
         request = StartScenario.Request(scenario="pulse_6d", reset=True)
@@ -171,14 +200,16 @@ def main(args: argparse.Namespace) -> int:
             print(f"dock demo: error: scenario refused: {reason}", file=sys.stderr)
             return 1
         t0 = response.start_time
-        print(f"Section 5.1 collision applied at t = {t0:.3f} s (simulated); "
-              f"integrating {args.duration:g} s ...", flush=True)
+        print(
+            f"Section 5.1 collision applied at t = {t0:.3f} s (simulated); "
+            f"integrating {args.duration:g} s ...",
+            flush=True,
+        )
         wall = time.monotonic()
         while listener.clock < t0 + args.duration:
             rclpy.spin_once(node, timeout_sec=0.1)
             if sim.poll() is not None or time.monotonic() > deadline:
-                print("dock demo: error: sim_node stopped or the run timed out",
-                      file=sys.stderr)
+                print("dock demo: error: sim_node stopped or the run timed out", file=sys.stderr)
                 return 1
         for _ in range(20):  # drain what is still in flight
             rclpy.spin_once(node, timeout_sec=0.02)
@@ -215,34 +246,46 @@ def main(args: argparse.Namespace) -> int:
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     from dock_tools.figures.joints import plot_joints
 
-    plot_joints(run_dir / "joints.png",
-                {"sensors (sim_node topics)": (t, measured), "offline model": (model.t,
-                                                                               model.joints)},
-                f"Section 5.1 collision, {SET_TITLES[args.stiffness_set]} stiffness, "
-                "Table 3 damping")
+    plot_joints(
+        run_dir / "joints.png",
+        {"sensors (sim_node topics)": (t, measured), "offline model": (model.t, model.joints)},
+        f"Section 5.1 collision, {SET_TITLES[args.stiffness_set]} stiffness, Table 3 damping",
+    )
     _print_table(sensor_peaks, model.peaks)
     print(f"\n{t.size} sensor samples over {args.duration:g} s simulated in {wall:.1f} s wall.")
-    print(f"Run data: {run_dir}/ ({'rosbag2 MCAP bag, ' if record else ''}"
-          "summary.json, joints.png)")
+    print(
+        f"Run data: {run_dir}/ ({'rosbag2 MCAP bag, ' if record else ''}summary.json, joints.png)"
+    )
     return 0
 
 
-SET_TITLES = {"table6": "Table 6", "min_fitness": "Table 4 min-fitness",
-              "max_fitness": "Table 4 max-fitness"}  # figure titles, not option keys
+SET_TITLES = {
+    "table6": "Table 6",
+    "min_fitness": "Table 4 min-fitness",
+    "max_fitness": "Table 4 max-fitness",
+}  # figure titles, not option keys
 
 
 def _print_table(sensor: np.ndarray, model: np.ndarray) -> None:
-    rows = zip(("Gyro-X", "Gyro-Y", "Gyro-Z", "Slide-Z"), displacement_to_paper(sensor),
-               displacement_to_paper(model), displacement_to_paper(P.CONTROL_AMPLITUDE),
-               displacement_to_paper(P.LIMITED_AMPLITUDE), ("deg",) * 3 + ("mm",),
-               strict=True)
-    print(f"\n{'joint':8} {'sensor peak':>12} {'model peak':>11} {'control':>8} "
-          f"{'limited':>8}  unit")
+    rows = zip(
+        ("Gyro-X", "Gyro-Y", "Gyro-Z", "Slide-Z"),
+        displacement_to_paper(sensor),
+        displacement_to_paper(model),
+        displacement_to_paper(P.CONTROL_AMPLITUDE),
+        displacement_to_paper(P.LIMITED_AMPLITUDE),
+        ("deg",) * 3 + ("mm",),
+        strict=True,
+    )
+    print(
+        f"\n{'joint':8} {'sensor peak':>12} {'model peak':>11} {'control':>8} {'limited':>8}  unit"
+    )
     over = False
     for name, s, m, c, lim, unit in rows:
         mark = "  * beyond the limited amplitude" if max(s, m) > lim else ""
         over = over or bool(mark)
         print(f"{name:8} {s:12.2f} {m:11.2f} {c:8.1f} {lim:8.1f}  {unit}{mark}")
     if over:
-        print("* this stiffness lets the joint move past its limited amplitude (Table 1): "
-              "the mechanism would hit its stop.")
+        print(
+            "* this stiffness lets the joint move past its limited amplitude (Table 1): "
+            "the mechanism would hit its stop."
+        )

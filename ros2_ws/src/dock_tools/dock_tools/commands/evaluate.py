@@ -53,33 +53,69 @@ LOCKSTEP_DRAIN_S = 3.0
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--scenario", choices=("pulse_6d", "docking"), default="pulse_6d",
-                   help="pulse_6d: Section 5.1 collision (reset); docking: Section 6 in "
-                        "mode damping1, dampers and locks driven by the controller")
-    p.add_argument("--modes", nargs="+", choices=ALL_MODES, default=None,
-                   help="controller modes (default: passive_damping1 passive_damping2 and "
-                        "every semi-active mode; with --sweep: skyhook)")
-    p.add_argument("--duration", type=float, default=10.0,
-                   help="simulated seconds after the scenario start (default 10)")
-    p.add_argument("--real-time-factor", type=float, default=0.0,
-                   help="sim_node pace; with lockstep an upper bound (default 0: as fast "
-                        "as the closed loop runs)")
-    p.add_argument("--step-mode", choices=("lockstep", "free"), default="lockstep",
-                   help="lockstep (default): reproducible; free: sim_node and "
-                        "controller_node race in wall time")
-    p.add_argument("--sim-set", action="append", default=[], metavar="NAME=VALUE",
-                   help="extra sim_node parameter (ROS syntax), repeatable, e.g. "
-                        "--sim-set encoder_noise_std=1e-5 --sim-set noise_seed=3")
-    p.add_argument("--output", default=None,
-                   help="output folder (default out/evaluate/<scenario>)")
-    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help="extra controller parameter (ROS syntax), repeatable")
-    p.add_argument("--sweep", nargs="+", metavar=("NAME", "VALUES"), default=None,
-                   help="one mode over several values of one controller parameter, e.g. "
-                        "--sweep skyhook_gain [1.6,4.0,0.8,80] [3.2,8.0,1.6,160]; "
-                        "writes tradeoff.png")
-    p.add_argument("--timeout", type=float, default=180.0,
-                   help="wall-clock limit per run [s] (default 180)")
+    p.add_argument(
+        "--scenario",
+        choices=("pulse_6d", "docking"),
+        default="pulse_6d",
+        help="pulse_6d: Section 5.1 collision (reset); docking: Section 6 in "
+        "mode damping1, dampers and locks driven by the controller",
+    )
+    p.add_argument(
+        "--modes",
+        nargs="+",
+        choices=ALL_MODES,
+        default=None,
+        help="controller modes (default: passive_damping1 passive_damping2 and "
+        "every semi-active mode; with --sweep: skyhook)",
+    )
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=10.0,
+        help="simulated seconds after the scenario start (default 10)",
+    )
+    p.add_argument(
+        "--real-time-factor",
+        type=float,
+        default=0.0,
+        help="sim_node pace; with lockstep an upper bound (default 0: as fast "
+        "as the closed loop runs)",
+    )
+    p.add_argument(
+        "--step-mode",
+        choices=("lockstep", "free"),
+        default="lockstep",
+        help="lockstep (default): reproducible; free: sim_node and "
+        "controller_node race in wall time",
+    )
+    p.add_argument(
+        "--sim-set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="extra sim_node parameter (ROS syntax), repeatable, e.g. "
+        "--sim-set encoder_noise_std=1e-5 --sim-set noise_seed=3",
+    )
+    p.add_argument("--output", default=None, help="output folder (default out/evaluate/<scenario>)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="extra controller parameter (ROS syntax), repeatable",
+    )
+    p.add_argument(
+        "--sweep",
+        nargs="+",
+        metavar=("NAME", "VALUES"),
+        default=None,
+        help="one mode over several values of one controller parameter, e.g. "
+        "--sweep skyhook_gain [1.6,4.0,0.8,80] [3.2,8.0,1.6,160]; "
+        "writes tradeoff.png",
+    )
+    p.add_argument(
+        "--timeout", type=float, default=180.0, help="wall-clock limit per run [s] (default 180)"
+    )
 
 
 def _stop(procs: list[subprocess.Popen], grace: float = 10.0) -> None:
@@ -96,9 +132,12 @@ def ros_value(text: str) -> str:
         value = yaml.safe_load(text)
     except yaml.YAMLError:
         return text
-    if (isinstance(value, list) and value
-            and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
-            and any(isinstance(v, float) for v in value)):
+    if (
+        isinstance(value, list)
+        and value
+        and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+        and any(isinstance(v, float) for v in value)
+    ):
         return "[" + ",".join(repr(float(v)) for v in value) + "]"
     return text
 
@@ -107,8 +146,9 @@ class RunFailed(RuntimeError):
     pass
 
 
-def run_once(node: Any, label: str, mode: str, params: list[str], args: argparse.Namespace,
-             out: Path) -> tuple[Path, float, float]:
+def run_once(
+    node: Any, label: str, mode: str, params: list[str], args: argparse.Namespace, out: Path
+) -> tuple[Path, float, float]:
     """One collision through the real nodes; returns (bag, scenario start, wall s)."""
     import rclpy
     from rosgraph_msgs.msg import Clock
@@ -135,8 +175,14 @@ def run_once(node: Any, label: str, mode: str, params: list[str], args: argparse
     for item in params:
         name, value = item.split("=", 1)
         ctl_args += ["-p", f"{name}:={ros_value(value)}"]
-    sim_args = ["-p", f"real_time_factor:={args.real_time_factor}", "-p",
-                f"step_mode:={step}", "-p", f"lockstep_timeout:={LOCKSTEP_TIMEOUT_S}"]
+    sim_args = [
+        "-p",
+        f"real_time_factor:={args.real_time_factor}",
+        "-p",
+        f"step_mode:={step}",
+        "-p",
+        f"lockstep_timeout:={LOCKSTEP_TIMEOUT_S}",
+    ]
     for item in getattr(args, "sim_set", []):
         name, value = item.split("=", 1)
         sim_args += ["-p", f"{name}:={ros_value(value)}"]
@@ -147,18 +193,22 @@ def run_once(node: Any, label: str, mode: str, params: list[str], args: argparse
     wall0 = time.monotonic()
     deadline = wall0 + args.timeout
     try:
-        procs.append(start([py, "-m", "dock_sim.sim_node", "--ros-args", *sim_args],
-                           "sim_node"))
-        procs.append(start([py, "-m", "dock_controller.controller_node", "--ros-args",
-                            *ctl_args], "controller_node"))
+        procs.append(start([py, "-m", "dock_sim.sim_node", "--ros-args", *sim_args], "sim_node"))
+        procs.append(
+            start(
+                [py, "-m", "dock_controller.controller_node", "--ros-args", *ctl_args],
+                "controller_node",
+            )
+        )
         procs.append(start([py, "-m", "dock_tools.cli", "record", "-o", str(bag)], "recorder"))
         names = ("sim_node", "controller_node", "recorder")
 
         def check(what: str) -> None:
             for proc, name in zip(procs, names, strict=True):
                 if proc.poll() is not None:
-                    raise RunFailed(f"{name} exited ({proc.returncode}) while {what}; "
-                                    f"see {logs}/{name}.log")
+                    raise RunFailed(
+                        f"{name} exited ({proc.returncode}) while {what}; see {logs}/{name}.log"
+                    )
             if time.monotonic() > deadline:
                 raise RunFailed(f"timed out while {what}; see {logs}")
 
@@ -183,11 +233,13 @@ def run_once(node: Any, label: str, mode: str, params: list[str], args: argparse
         # controller_node + recorder on the encoders (lock-step: on the odometry and the
         # damper state too); the recorder alone on /joint_states
         both = 2 if lockstep else 1
-        while (node.count_subscribers(topics.ENCODER_GYRO_X) < 2
-               or node.count_subscribers(topics.JOINT_STATES) < 1
-               or node.count_subscribers(topics.BASE_ODOM) < both
-               or node.count_subscribers(topics.DAMPER_STATE) < both
-               or node.count_publishers(topics.DAMPER_COMMAND) < 1):
+        while (
+            node.count_subscribers(topics.ENCODER_GYRO_X) < 2
+            or node.count_subscribers(topics.JOINT_STATES) < 1
+            or node.count_subscribers(topics.BASE_ODOM) < both
+            or node.count_subscribers(topics.DAMPER_STATE) < both
+            or node.count_publishers(topics.DAMPER_COMMAND) < 1
+        ):
             rclpy.spin_once(node, timeout_sec=0.1)
             check("waiting for the controller and the recorder to subscribe")
         time.sleep(1.0)  # it discovers the remaining topics on its next poll
@@ -199,8 +251,9 @@ def run_once(node: Any, label: str, mode: str, params: list[str], args: argparse
         rclpy.spin_until_future_complete(node, future, timeout_sec=30.0)
         response = future.result()
         if response is None or not response.success:
-            raise RunFailed("scenario refused: " + ("no answer" if response is None
-                                                    else response.message))
+            raise RunFailed(
+                "scenario refused: " + ("no answer" if response is None else response.message)
+            )
         t0 = response.start_time
         sim_wall = time.monotonic()
         while clock[0] < t0 + args.duration + 0.05:
@@ -246,8 +299,7 @@ def main(args: argparse.Namespace) -> int:
     for flag, items in (("--set", args.set), ("--sim-set", args.sim_set)):
         for item in items:
             if "=" not in item:
-                print(f"dock evaluate: {flag} needs NAME=VALUE, got {item!r}",
-                      file=sys.stderr)
+                print(f"dock evaluate: {flag} needs NAME=VALUE, got {item!r}", file=sys.stderr)
                 return 2
     runs = _labels(args)
     root = Path(os.environ.get("DOCK_ROOT") or Path.cwd())
@@ -278,19 +330,30 @@ def main(args: argparse.Namespace) -> int:
                 continue
             run = ev.load_run(bag, t0)
             r = ev.evaluate_run(run, args.duration)
-            r.update(mode=mode, parameters=params, bag=str(bag),
-                     wall_s=round(time.monotonic() - wall, 2),
-                     achieved_real_time_factor=round(args.duration / sim_wall, 2)
-                     if sim_wall > 0 else None, paper_units=ev.to_paper(r),
-                     lockstep_timeouts=_lockstep_timeouts(out / "logs" / bag.name))
+            r.update(
+                mode=mode,
+                parameters=params,
+                bag=str(bag),
+                wall_s=round(time.monotonic() - wall, 2),
+                achieved_real_time_factor=round(args.duration / sim_wall, 2)
+                if sim_wall > 0
+                else None,
+                paper_units=ev.to_paper(r),
+                lockstep_timeouts=_lockstep_timeouts(out / "logs" / bag.name),
+            )
             results[label] = r
             if r["lockstep_timeouts"]:
-                print(f"[{label}] WARNING: {r['lockstep_timeouts']} lock-step timeouts "
-                      "(the controller did not answer in time): not reproducible",
-                      file=sys.stderr, flush=True)
-            print(f"[{label}] done in {r['wall_s']:.1f} s wall "
-                  f"(x{r['achieved_real_time_factor']} real time), {r['samples']} samples",
-                  flush=True)
+                print(
+                    f"[{label}] WARNING: {r['lockstep_timeouts']} lock-step timeouts "
+                    "(the controller did not answer in time): not reproducible",
+                    file=sys.stderr,
+                    flush=True,
+                )
+            print(
+                f"[{label}] done in {r['wall_s']:.1f} s wall "
+                f"(x{r['achieved_real_time_factor']} real time), {r['samples']} samples",
+                flush=True,
+            )
     except KeyboardInterrupt:
         print("dock evaluate: interrupted", file=sys.stderr)
         return 130
@@ -299,8 +362,11 @@ def main(args: argparse.Namespace) -> int:
         rclpy.try_shutdown()
 
     table = ev.markdown_table(results, docking=args.scenario == "docking")
-    pace = ("lock-step (reproducible)" if args.step_mode == "lockstep"
-            else f"free, real_time_factor {args.real_time_factor:g}")
+    pace = (
+        "lock-step (reproducible)"
+        if args.step_mode == "lockstep"
+        else f"free, real_time_factor {args.real_time_factor:g}"
+    )
     title = f"# dock evaluate: {args.scenario}, {args.duration:g} s simulated, {pace}\n"
     if args.set:
         title += f"\nController parameters: {' '.join(args.set)}\n"
@@ -309,26 +375,37 @@ def main(args: argparse.Namespace) -> int:
     text = title + "\n" + table + "\n"
     late = {k: r["lockstep_timeouts"] for k, r in results.items() if r["lockstep_timeouts"]}
     if late:
-        text += ("\nNot reproducible (lock-step timeouts): "
-                 + ", ".join(f"{k} ×{n}" for k, n in late.items()) + "\n")
+        text += (
+            "\nNot reproducible (lock-step timeouts): "
+            + ", ".join(f"{k} ×{n}" for k, n in late.items())
+            + "\n"
+        )
     if failed:
         text += "\nFailed runs:\n" + "".join(f"- {k}: {v}\n" for k, v in failed.items())
     (out / "evaluation.md").write_text(text)
-    doc = {"scenario": args.scenario, "duration_s": args.duration,
-           "real_time_factor": args.real_time_factor, "step_mode": args.step_mode,
-           "sim_parameters": args.sim_set, "units": "SI (rad, m, s, J, N)",
-           "sweep": args.sweep, "runs": results, "failed": failed,
-           "wall_s": round(time.monotonic() - total, 2)}
+    doc = {
+        "scenario": args.scenario,
+        "duration_s": args.duration,
+        "real_time_factor": args.real_time_factor,
+        "step_mode": args.step_mode,
+        "sim_parameters": args.sim_set,
+        "units": "SI (rad, m, s, J, N)",
+        "sweep": args.sweep,
+        "runs": results,
+        "failed": failed,
+        "wall_s": round(time.monotonic() - total, 2),
+    }
     (out / "evaluation.json").write_text(json.dumps(doc, indent=2, default=_json) + "\n")
     print("\n" + text)
     if args.sweep and results:
         from dock_tools.figures.tradeoff import plot_tradeoff
 
-        plot_tradeoff(out / "tradeoff.png", results, args.sweep[0], args.scenario,
-                      args.duration)
+        plot_tradeoff(out / "tradeoff.png", results, args.sweep[0], args.scenario, args.duration)
         print(f"trade-off plot: {out / 'tradeoff.png'}")
-    print(f"written: {out / 'evaluation.md'}, {out / 'evaluation.json'}; bags in "
-          f"{out / 'bags'}; total {doc['wall_s']:.1f} s wall")
+    print(
+        f"written: {out / 'evaluation.md'}, {out / 'evaluation.json'}; bags in "
+        f"{out / 'bags'}; total {doc['wall_s']:.1f} s wall"
+    )
     return 1 if failed else 0
 
 

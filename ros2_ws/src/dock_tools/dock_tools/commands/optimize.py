@@ -52,43 +52,102 @@ def add_pso_arguments(p: argparse.ArgumentParser, run_all_help: str) -> None:
     """The PSO settings shared by ``dock optimize`` and ``dock study`` (0/empty = paper's)."""
     p.add_argument("--swarm-size", type=int, default=0, help="particles (default 30)")
     p.add_argument("--iterations", type=int, default=0, help="iteration limit (default 100)")
-    p.add_argument("--horizon", type=float, default=0.0, metavar="SECONDS",
-                   help="simulated time of every evaluation [s] (default 50)")
+    p.add_argument(
+        "--horizon",
+        type=float,
+        default=0.0,
+        metavar="SECONDS",
+        help="simulated time of every evaluation [s] (default 50)",
+    )
     p.add_argument("--run-all", action="store_true", help=run_all_help)
-    p.add_argument("--lower", type=float, nargs=4, metavar=("KX", "KY", "KZ", "KS"),
-                   help="lower stiffness bound (SI, or paper units with --paper-units)")
-    p.add_argument("--upper", type=float, nargs=4, metavar=("KX", "KY", "KZ", "KS"),
-                   help="upper stiffness bound (SI, or paper units with --paper-units)")
-    p.add_argument("--weights", type=float, nargs=4, metavar=("A1", "A2", "A3", "A4"),
-                   help="weights a_i of eq. (21), summing to 1 (default 0.25 each)")
+    p.add_argument(
+        "--lower",
+        type=float,
+        nargs=4,
+        metavar=("KX", "KY", "KZ", "KS"),
+        help="lower stiffness bound (SI, or paper units with --paper-units)",
+    )
+    p.add_argument(
+        "--upper",
+        type=float,
+        nargs=4,
+        metavar=("KX", "KY", "KZ", "KS"),
+        help="upper stiffness bound (SI, or paper units with --paper-units)",
+    )
+    p.add_argument(
+        "--weights",
+        type=float,
+        nargs=4,
+        metavar=("A1", "A2", "A3", "A4"),
+        help="weights a_i of eq. (21), summing to 1 (default 0.25 each)",
+    )
     p.add_argument("--c1", type=float, default=0.0, help="cognitive coefficient (default 2)")
     p.add_argument("--c2", type=float, default=0.0, help="social coefficient (default 2)")
     p.add_argument("--inertia-min", type=float, default=0.0, help="ω1 of eq. (22) (0.4)")
     p.add_argument("--inertia-max", type=float, default=0.0, help="ω2 of eq. (22) (0.9)")
-    p.add_argument("--damping", type=float, nargs=4, metavar=("CX", "CY", "CZ", "CS"),
-                   help="joint damping (SI, or paper units with --paper-units; default Table 3)")
-    p.add_argument("--paper-units", action="store_true",
-                   help="--lower/--upper in N·mm/deg ×3, N/mm; --damping in N·mm·s/deg ×3, N·s/mm")
+    p.add_argument(
+        "--damping",
+        type=float,
+        nargs=4,
+        metavar=("CX", "CY", "CZ", "CS"),
+        help="joint damping (SI, or paper units with --paper-units; default Table 3)",
+    )
+    p.add_argument(
+        "--paper-units",
+        action="store_true",
+        help="--lower/--upper in N·mm/deg ×3, N/mm; --damping in N·mm·s/deg ×3, N·s/mm",
+    )
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_pso_arguments(p, "run every iteration and return the best (default: stop at F_g < 1)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--force", type=float, nargs=3, metavar=("FX", "FY", "FZ"),
-                   help="pulse force [N], inertial frame (default 100 100 100)")
-    p.add_argument("--torque", type=float, nargs=3, metavar=("MX", "MY", "MZ"),
-                   help="pulse torque [N·m], inertial frame (default 100 100 100)")
-    p.add_argument("--pulse", type=float, default=0.0, metavar="SECONDS",
-                   help="pulse duration [s] (default 0.01)")
-    p.add_argument("--apply-to-sim", action="store_true",
-                   help="set the optimum on a running sim_node (its 'stiffness' parameter)")
+    p.add_argument(
+        "--force",
+        type=float,
+        nargs=3,
+        metavar=("FX", "FY", "FZ"),
+        help="pulse force [N], inertial frame (default 100 100 100)",
+    )
+    p.add_argument(
+        "--torque",
+        type=float,
+        nargs=3,
+        metavar=("MX", "MY", "MZ"),
+        help="pulse torque [N·m], inertial frame (default 100 100 100)",
+    )
+    p.add_argument(
+        "--pulse",
+        type=float,
+        default=0.0,
+        metavar="SECONDS",
+        help="pulse duration [s] (default 0.01)",
+    )
+    p.add_argument(
+        "--apply-to-sim",
+        action="store_true",
+        help="set the optimum on a running sim_node (its 'stiffness' parameter)",
+    )
     p.add_argument("--json", action="store_true", help="print the response as one JSON line")
-    p.add_argument("--wait", type=float, default=2.0, metavar="SECONDS",
-                   help="how long to look for a running optimizer_node (default 2 s)")
-    p.add_argument("--no-start", action="store_true",
-                   help="fail instead of starting an optimizer_node when none is running")
-    p.add_argument("--timeout", type=float, default=3600.0, metavar="SECONDS",
-                   help="give up waiting for the response after this long (default 1 h)")
+    p.add_argument(
+        "--wait",
+        type=float,
+        default=2.0,
+        metavar="SECONDS",
+        help="how long to look for a running optimizer_node (default 2 s)",
+    )
+    p.add_argument(
+        "--no-start",
+        action="store_true",
+        help="fail instead of starting an optimizer_node when none is running",
+    )
+    p.add_argument(
+        "--timeout",
+        type=float,
+        default=3600.0,
+        metavar="SECONDS",
+        help="give up waiting for the response after this long (default 1 h)",
+    )
 
 
 def _fail(message: str, code: int = 2) -> int:
@@ -143,14 +202,17 @@ class ProgressBar:
         self.drawn = False
         self.last: tuple[int, int] = (0, 0)
 
-    def update(self, iteration: int, total: int, fitness: float, simulations: int,
-               feasible: float) -> None:
+    def update(
+        self, iteration: int, total: int, fitness: float, simulations: int, feasible: float
+    ) -> None:
         frac = 0.0 if total <= 0 else min(1.0, iteration / total)
         fill = int(round(frac * self.width))
         fit = f"{fitness:.4f}" if math.isfinite(fitness) else "none"
-        line = (f"[{'#' * fill}{'.' * (self.width - fill)}] {iteration}/{total} "
-                f"F_g={fit} sims={simulations} feasible={feasible:.0%} "
-                f"{time.monotonic() - self.started:.0f}s")
+        line = (
+            f"[{'#' * fill}{'.' * (self.width - fill)}] {iteration}/{total} "
+            f"F_g={fit} sims={simulations} feasible={feasible:.0%} "
+            f"{time.monotonic() - self.started:.0f}s"
+        )
         self.last = (iteration, total)
         if self.tty:
             self.stream.write("\r" + line + "\x1b[K")
@@ -182,6 +244,7 @@ def _stop_node(proc: subprocess.Popen) -> None:
 
 def response_json(resp: Any) -> dict[str, Any]:
     """The --json keys of an OptimizeStiffness response (SI; NaN/inf → null)."""
+
     def num(x: float) -> float | None:
         return float(x) if math.isfinite(x) else None
 
@@ -209,11 +272,15 @@ def _print_human(resp: Any) -> None:
     units_p = ("deg", "deg", "deg", "mm")
     print(f"{'joint':8s} {'stiffness (SI)':>22s} {'stiffness (paper)':>22s} {'peak':>12s}")
     for i, label in enumerate(LABELS):
-        print(f"{label:8s} {resp.stiffness[i]:>13.6g} {units_k[i]:8s} "
-              f"{k_paper[i]:>13.5g} {units_kp[i]:8s} {peaks_paper[i]:>8.3f} {units_p[i]}")
-    print(f"F_g = {resp.fitness:.6g} (eq. 21; criterion F_g < 1 "
-          f"{'met' if resp.criterion_met else 'not met'}), {resp.iterations} iterations, "
-          f"{resp.simulations} simulations, {resp.wall_time:.1f} s")
+        print(
+            f"{label:8s} {resp.stiffness[i]:>13.6g} {units_k[i]:8s} "
+            f"{k_paper[i]:>13.5g} {units_kp[i]:8s} {peaks_paper[i]:>8.3f} {units_p[i]}"
+        )
+    print(
+        f"F_g = {resp.fitness:.6g} (eq. 21; criterion F_g < 1 "
+        f"{'met' if resp.criterion_met else 'not met'}), {resp.iterations} iterations, "
+        f"{resp.simulations} simulations, {resp.wall_time:.1f} s"
+    )
 
 
 def main(args: argparse.Namespace) -> int:
@@ -242,9 +309,13 @@ def main(args: argparse.Namespace) -> int:
     code = 0
     try:
         node.create_subscription(
-            OptimizationProgress, topics.OPTIMIZATION_PROGRESS,
-            lambda m: bar.update(m.iteration, m.max_iterations, m.best_fitness,
-                                 m.simulations, m.feasible_fraction), 10)
+            OptimizationProgress,
+            topics.OPTIMIZATION_PROGRESS,
+            lambda m: bar.update(
+                m.iteration, m.max_iterations, m.best_fitness, m.simulations, m.feasible_fraction
+            ),
+            10,
+        )
         client = node.create_client(OptimizeStiffness, topics.OPTIMIZE_STIFFNESS)
         cancel = node.create_client(Trigger, CANCEL_SERVICE)
         if not client.wait_for_service(timeout_sec=max(args.wait, 0.0)):

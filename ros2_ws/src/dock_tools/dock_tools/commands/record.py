@@ -13,21 +13,45 @@ from pathlib import Path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("-o", "--output", metavar="BAG",
-                        help="bag folder to create (default: bags/<YYYYmmdd-HHMMSS>)")
+    parser.add_argument(
+        "-o",
+        "--output",
+        metavar="BAG",
+        help="bag folder to create (default: bags/<YYYYmmdd-HHMMSS>)",
+    )
     which = parser.add_mutually_exclusive_group()
-    which.add_argument("--topics", nargs="+", metavar="TOPIC",
-                       help="record only these topics (plus the service events)")
-    which.add_argument("--all", action="store_true",
-                       help="record every topic in the graph, including ones that appear "
-                            "later (the default)")
-    parser.add_argument("--exclude", nargs="*", metavar="REGEX", default=None,
-                        help="with --all: topics not to record (default: /rosout "
-                             "/parameter_events; give no REGEX to record everything)")
-    parser.add_argument("--flush-interval", type=float, default=1.0, metavar="S",
-                        help="longest time [s] a message stays in memory (default 1)")
-    parser.add_argument("--compression", choices=("none", "zstd", "lz4"), default="none",
-                        help="MCAP chunk compression (default none, as rosbag2)")
+    which.add_argument(
+        "--topics",
+        nargs="+",
+        metavar="TOPIC",
+        help="record only these topics (plus the service events)",
+    )
+    which.add_argument(
+        "--all",
+        action="store_true",
+        help="record every topic in the graph, including ones that appear later (the default)",
+    )
+    parser.add_argument(
+        "--exclude",
+        nargs="*",
+        metavar="REGEX",
+        default=None,
+        help="with --all: topics not to record (default: /rosout "
+        "/parameter_events; give no REGEX to record everything)",
+    )
+    parser.add_argument(
+        "--flush-interval",
+        type=float,
+        default=1.0,
+        metavar="S",
+        help="longest time [s] a message stays in memory (default 1)",
+    )
+    parser.add_argument(
+        "--compression",
+        choices=("none", "zstd", "lz4"),
+        default="none",
+        help="MCAP chunk compression (default none, as rosbag2)",
+    )
 
 
 def main(args: argparse.Namespace) -> int:

@@ -19,26 +19,49 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from dock_tools.report import CONTACT_THRESHOLD, SETTLING_FRACTION, SETTLING_HOLD_S
 
     parser.add_argument("bag", metavar="BAG", help="bag folder (or a single .mcap file)")
-    parser.add_argument("-o", "--output", metavar="DIR",
-                        help="folder for the figures and summaries (default: BAG/report)")
-    parser.add_argument("--joints-from", choices=("auto", "joint_states", "sensors"),
-                        default="auto",
-                        help="joint displacements from /joint_states or from the encoder and "
-                             "Slide-Z displacement sensors (default auto: joint_states if "
-                             "recorded)")
-    parser.add_argument("--time-origin", choices=("scenario", "start"), default="scenario",
-                        help="t = 0 at the first collision scenario's load start (default; the "
-                             "first sample if there is none) or at the first sample")
-    parser.add_argument("--settling-fraction", type=float, default=SETTLING_FRACTION,
-                        metavar="F",
-                        help="settling band as a fraction of the peak (default 0.02 = 2 %%)")
-    parser.add_argument("--settling-hold", type=float, default=SETTLING_HOLD_S, metavar="S",
-                        help="a joint still leaving the band within S seconds of the end of "
-                             "the record is reported as not settled (default 1)")
-    parser.add_argument("--contact-threshold", type=float, default=CONTACT_THRESHOLD,
-                        metavar="W",
-                        help="largest |force| [N] or |torque| [N·m] component counted as no "
-                             "contact (default 1e-9)")
+    parser.add_argument(
+        "-o",
+        "--output",
+        metavar="DIR",
+        help="folder for the figures and summaries (default: BAG/report)",
+    )
+    parser.add_argument(
+        "--joints-from",
+        choices=("auto", "joint_states", "sensors"),
+        default="auto",
+        help="joint displacements from /joint_states or from the encoder and "
+        "Slide-Z displacement sensors (default auto: joint_states if "
+        "recorded)",
+    )
+    parser.add_argument(
+        "--time-origin",
+        choices=("scenario", "start"),
+        default="scenario",
+        help="t = 0 at the first collision scenario's load start (default; the "
+        "first sample if there is none) or at the first sample",
+    )
+    parser.add_argument(
+        "--settling-fraction",
+        type=float,
+        default=SETTLING_FRACTION,
+        metavar="F",
+        help="settling band as a fraction of the peak (default 0.02 = 2 %%)",
+    )
+    parser.add_argument(
+        "--settling-hold",
+        type=float,
+        default=SETTLING_HOLD_S,
+        metavar="S",
+        help="a joint still leaving the band within S seconds of the end of "
+        "the record is reported as not settled (default 1)",
+    )
+    parser.add_argument(
+        "--contact-threshold",
+        type=float,
+        default=CONTACT_THRESHOLD,
+        metavar="W",
+        help="largest |force| [N] or |torque| [N·m] component counted as no contact (default 1e-9)",
+    )
 
 
 def main(args: argparse.Namespace) -> int:
@@ -50,8 +73,12 @@ def main(args: argparse.Namespace) -> int:
         return 2
     try:
         files = make_report(
-            args.bag, args.output, joints_from=args.joints_from, time_origin=args.time_origin,
-            fraction=args.settling_fraction, hold=max(0.0, args.settling_hold),
+            args.bag,
+            args.output,
+            joints_from=args.joints_from,
+            time_origin=args.time_origin,
+            fraction=args.settling_fraction,
+            hold=max(0.0, args.settling_hold),
             threshold=args.contact_threshold,
         )
     except (BagError, ReportError) as exc:

@@ -11,9 +11,11 @@ import sys
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("ros_args", nargs=argparse.REMAINDER,
-                   help="arguments for the node, e.g. "
-                        "dock sim --ros-args -p sensor_rate:=200.0")
+    p.add_argument(
+        "ros_args",
+        nargs=argparse.REMAINDER,
+        help="arguments for the node, e.g. dock sim --ros-args -p sensor_rate:=200.0",
+    )
 
 
 def main(args: argparse.Namespace) -> int:

@@ -39,55 +39,134 @@ DAMPING_SETS = {"table3": P.DAMPING_TABLE3, "damping1": P.DAMPING_1, "damping2":
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--scenario", default="pulse_6d", choices=["pulse_6d", "unidirectional",
-                   "docking"], help="pulse_6d: Section 5.1 (F and M on all axes); "
-                   "unidirectional: Section 5.2 (one axis, see --axis)")
+    p.add_argument(
+        "--scenario",
+        default="pulse_6d",
+        choices=["pulse_6d", "unidirectional", "docking"],
+        help="pulse_6d: Section 5.1 (F and M on all axes); "
+        "unidirectional: Section 5.2 (one axis, see --axis)",
+    )
     allow_negative_numbers(p)  # --torque -1e12 0 0 is three numbers
-    p.add_argument("--mode", choices=["rigid", "damping1", "damping2"], default=None,
-                   help="docking: rigid (every joint locked), damping1 or damping2 (Table 9; "
-                        "default damping2)")
-    p.add_argument("--axis", choices=sorted(AXES), default=None,
-                   help="unidirectional pulse axis (Section 5.2, Fig. 15; default fx)")
-    p.add_argument("--magnitude", type=float, default=None,
-                   help="unidirectional pulse magnitude [N or N·m] (default 100)")
-    p.add_argument("--stiffness", type=float, nargs=4, metavar=("KX", "KY", "KZ", "KS"),
-                   help="joint stiffness [N·m/rad ×3, N/m] (default: Table 6)")
-    p.add_argument("--stiffness-set", choices=sorted(STIFFNESS_SETS), default=None,
-                   help="named stiffness set when --stiffness is not given (default table6)")
-    p.add_argument("--damping", type=float, nargs=4, metavar=("CX", "CY", "CZ", "CS"),
-                   help="joint damping [N·m·s/rad ×3, N·s/m] (default: Table 3)")
-    p.add_argument("--damping-set", choices=sorted(DAMPING_SETS), default="table3",
-                   help="named damping set when --damping is not given")
-    p.add_argument("--paper-units", action="store_true",
-                   help="read --stiffness in N·mm/deg, N/mm and --damping in N·mm·s/deg, N·s/mm")
-    p.add_argument("--force", type=float, nargs=3, metavar=("FX", "FY", "FZ"),
-                   default=None, help="pulse force at the tip [N], inertial (default 100 "
-                   "each; within +-1e4 N)")
-    p.add_argument("--torque", type=float, nargs=3, metavar=("MX", "MY", "MZ"),
-                   default=None, help="pulse torque on segment 5 [N·m] (default 100 each; "
-                   "within +-1e4 N·m)")
-    p.add_argument("--pulse", type=float, default=None, metavar="SECONDS",
-                   help="pulse duration [s] (default 0.01; 1e-5 to 3600)")
-    p.add_argument("--duration", type=float, default=None, metavar="SECONDS",
-                   help="simulated time [s] (default 50; docking: 10 as in Section 6; at "
-                        "most 3600)")
-    p.add_argument("--sample", type=float, default=0.01, metavar="SECONDS",
-                   help="output sample interval [s] (default 0.01; at most 1e6 samples)")
-    p.add_argument("--output", metavar="FILE.csv", help="write t,x1..x10,y1..y10 (SI) here "
-                   "(its folder must exist)")
-    p.add_argument("--animate", metavar="FILE.gif",
-                   help="docking: write the 3-D motion here (.gif, or .mp4 where ffmpeg is "
-                        "installed) and FILE_film_strip.png beside it")
-    p.add_argument("--method", choices=["dop853", "dopri5", "rk4"], default="dopri5",
-                   help="dop853 | dopri5: adaptive with error control; rk4: fixed step --dt")
+    p.add_argument(
+        "--mode",
+        choices=["rigid", "damping1", "damping2"],
+        default=None,
+        help="docking: rigid (every joint locked), damping1 or damping2 (Table 9; "
+        "default damping2)",
+    )
+    p.add_argument(
+        "--axis",
+        choices=sorted(AXES),
+        default=None,
+        help="unidirectional pulse axis (Section 5.2, Fig. 15; default fx)",
+    )
+    p.add_argument(
+        "--magnitude",
+        type=float,
+        default=None,
+        help="unidirectional pulse magnitude [N or N·m] (default 100)",
+    )
+    p.add_argument(
+        "--stiffness",
+        type=float,
+        nargs=4,
+        metavar=("KX", "KY", "KZ", "KS"),
+        help="joint stiffness [N·m/rad ×3, N/m] (default: Table 6)",
+    )
+    p.add_argument(
+        "--stiffness-set",
+        choices=sorted(STIFFNESS_SETS),
+        default=None,
+        help="named stiffness set when --stiffness is not given (default table6)",
+    )
+    p.add_argument(
+        "--damping",
+        type=float,
+        nargs=4,
+        metavar=("CX", "CY", "CZ", "CS"),
+        help="joint damping [N·m·s/rad ×3, N·s/m] (default: Table 3)",
+    )
+    p.add_argument(
+        "--damping-set",
+        choices=sorted(DAMPING_SETS),
+        default="table3",
+        help="named damping set when --damping is not given",
+    )
+    p.add_argument(
+        "--paper-units",
+        action="store_true",
+        help="read --stiffness in N·mm/deg, N/mm and --damping in N·mm·s/deg, N·s/mm",
+    )
+    p.add_argument(
+        "--force",
+        type=float,
+        nargs=3,
+        metavar=("FX", "FY", "FZ"),
+        default=None,
+        help="pulse force at the tip [N], inertial (default 100 each; within +-1e4 N)",
+    )
+    p.add_argument(
+        "--torque",
+        type=float,
+        nargs=3,
+        metavar=("MX", "MY", "MZ"),
+        default=None,
+        help="pulse torque on segment 5 [N·m] (default 100 each; within +-1e4 N·m)",
+    )
+    p.add_argument(
+        "--pulse",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="pulse duration [s] (default 0.01; 1e-5 to 3600)",
+    )
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="simulated time [s] (default 50; docking: 10 as in Section 6; at most 3600)",
+    )
+    p.add_argument(
+        "--sample",
+        type=float,
+        default=0.01,
+        metavar="SECONDS",
+        help="output sample interval [s] (default 0.01; at most 1e6 samples)",
+    )
+    p.add_argument(
+        "--output",
+        metavar="FILE.csv",
+        help="write t,x1..x10,y1..y10 (SI) here (its folder must exist)",
+    )
+    p.add_argument(
+        "--animate",
+        metavar="FILE.gif",
+        help="docking: write the 3-D motion here (.gif, or .mp4 where ffmpeg is "
+        "installed) and FILE_film_strip.png beside it",
+    )
+    p.add_argument(
+        "--method",
+        choices=["dop853", "dopri5", "rk4"],
+        default="dopri5",
+        help="dop853 | dopri5: adaptive with error control; rk4: fixed step --dt",
+    )
     p.add_argument("--rtol", type=float, default=1e-8, help="dopri5 relative tolerance")
     p.add_argument("--atol", type=float, default=1e-10, help="dopri5 absolute tolerance")
-    p.add_argument("--dt", type=float, default=1e-3,
-                   help="rk4 step [s]; refused above the fastest joint time scale / pi "
-                        "(natural period or damping time), warned above / 20; docking: at "
-                        "most 1e-3")
-    p.add_argument("--campaign", metavar="DIR", help="re-run one case of a dock campaign "
-                   "folder (with --case; every other option comes from its config.yaml)")
+    p.add_argument(
+        "--dt",
+        type=float,
+        default=1e-3,
+        help="rk4 step [s]; refused above the fastest joint time scale / pi "
+        "(natural period or damping time), warned above / 20; docking: at "
+        "most 1e-3",
+    )
+    p.add_argument(
+        "--campaign",
+        metavar="DIR",
+        help="re-run one case of a dock campaign "
+        "folder (with --case; every other option comes from its config.yaml)",
+    )
     p.add_argument("--case", type=int, metavar="ID", help="case id for --campaign")
     from dock_tools.commands import simulate_loop
 
@@ -141,8 +220,7 @@ def main(args: argparse.Namespace) -> int:
             load = LoadSchedule.unidirectional(args.axis or "fx", magnitude, pulse)
         else:
             load = LoadSchedule.pulse(force, torque, pulse)
-        options = IntegratorOptions(method=args.method, rtol=args.rtol, atol=args.atol,
-                                    dt=args.dt)
+        options = IntegratorOptions(method=args.method, rtol=args.rtol, atol=args.atol, dt=args.dt)
         if np.any(k <= 0):
             raise ValueError("stiffness must be positive")
         with quiet_numpy():  # a failed integration is reported in status and message
@@ -156,8 +234,11 @@ def main(args: argparse.Namespace) -> int:
     summary["stiffness"] = k.tolist()
     summary["damping"] = b.tolist()
     summary["peaks_paper_units"] = dict(
-        zip(("x4_deg", "x5_deg", "x6_deg", "x10_mm"),
-            displacement_to_paper(traj.peaks).round(4).tolist(), strict=True)
+        zip(
+            ("x4_deg", "x5_deg", "x6_deg", "x10_mm"),
+            displacement_to_paper(traj.peaks).round(4).tolist(),
+            strict=True,
+        )
     )
     summary["exceeds_limited_amplitude"] = bool(np.any(traj.peaks > P.LIMITED_AMPLITUDE))
     if args.output:
@@ -190,16 +271,22 @@ def _docking(args: argparse.Namespace) -> int:
     for warning in warnings:
         print(f"dock simulate: warning: {warning}", file=sys.stderr)
     try:
-        options = IntegratorOptions(method=args.method, rtol=args.rtol, atol=args.atol,
-                                    dt=args.dt)
+        options = IntegratorOptions(method=args.method, rtol=args.rtol, atol=args.atol, dt=args.dt)
         with quiet_numpy():  # a failed integration is reported in status and message
-            run = simulate_docking(args.mode or "damping2", duration, stiffness=k, damping=b,
-                                   options=options, sample=args.sample)
+            run = simulate_docking(
+                args.mode or "damping2",
+                duration,
+                stiffness=k,
+                damping=b,
+                options=options,
+                sample=args.sample,
+            )
     except ValueError as exc:
         return _fail(str(exc))
     summary = run.summary()
     if args.animate:
         from dock_tools.animation import AnimationError, animate_docking_run
+
         try:
             summary["animation"] = [str(p) for p in animate_docking_run(run, args.animate)]
         except AnimationError as exc:
@@ -210,17 +297,44 @@ def _docking(args: argparse.Namespace) -> int:
         from dock_sim.attitude import euler_xyz
 
         angles, _ = euler_xyz(run.state[:, 0:4])
-        header = (["t"] + [f"x{i}" for i in range(1, 11)] + [f"y{i}" for i in range(1, 11)]
-                  + ["target_x", "target_y", "target_z", "target_vx", "target_vy", "target_vz",
-                     "contact_fx", "contact_fy", "contact_fz", "contact_mx", "contact_my",
-                     "contact_mz"])
-        data = np.column_stack([run.t, angles, run.state[:, 4:11], run.state[:, 11:21],
-                                run.state[:, 23:26], run.state[:, 30:33], -run.force,
-                                run.torque])
-        np.savetxt(args.output, data, delimiter=",", header=",".join(header), comments="",
-                   fmt="%.10g")
+        header = (
+            ["t"]
+            + [f"x{i}" for i in range(1, 11)]
+            + [f"y{i}" for i in range(1, 11)]
+            + [
+                "target_x",
+                "target_y",
+                "target_z",
+                "target_vx",
+                "target_vy",
+                "target_vz",
+                "contact_fx",
+                "contact_fy",
+                "contact_fz",
+                "contact_mx",
+                "contact_my",
+                "contact_mz",
+            ]
+        )
+        data = np.column_stack(
+            [
+                run.t,
+                angles,
+                run.state[:, 4:11],
+                run.state[:, 11:21],
+                run.state[:, 23:26],
+                run.state[:, 30:33],
+                -run.force,
+                run.torque,
+            ]
+        )
+        np.savetxt(
+            args.output, data, delimiter=",", header=",".join(header), comments="", fmt="%.10g"
+        )
         summary["output"] = args.output
-        summary["output_columns"] = ("SI; contact force and torque act on the plate (tip of "
-                                     "segment 5), torque about the tip, inertial frame")
+        summary["output_columns"] = (
+            "SI; contact force and torque act on the plate (tip of "
+            "segment 5), torque about the tip, inertial frame"
+        )
     print(json.dumps(summary))
     return 0 if run.status == 0 else 1

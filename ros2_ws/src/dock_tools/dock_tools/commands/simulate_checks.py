@@ -58,8 +58,10 @@ def _output_problem(path: str) -> str | None:
 
 
 def check_run(
-    args: argparse.Namespace, stiffness: Sequence[float] | None,
-    damping: Sequence[float] | None, duration: float,
+    args: argparse.Namespace,
+    stiffness: Sequence[float] | None,
+    damping: Sequence[float] | None,
+    duration: float,
 ) -> tuple[str | None, list[str]]:
     """(the first reason to refuse the run or None, warnings) for ``dock simulate``.
 
@@ -82,8 +84,10 @@ def check_run(
         given = [name for name in ("force", "torque", "pulse", "axis", "magnitude")
                  if getattr(args, name, None) is not None]  # fmt: skip
         if given:
-            return (f"--{given[0]}: not used by --scenario docking (the load is the "
-                    "contact with the target)"), notes
+            return (
+                f"--{given[0]}: not used by --scenario docking (the load is the "
+                "contact with the target)"
+            ), notes
     else:
         if args.mode is not None:
             return (f"--mode: only used by --scenario docking, not {args.scenario}"), notes
@@ -95,8 +99,10 @@ def check_run(
             for name in ("force", "torque"):
                 if getattr(args, name, None) is not None:
                     return f"--{name}: not used by --scenario unidirectional", notes
-    for name, values, other in (("stiffness", stiffness, {"damping": damping}),
-                                ("damping", damping, {"stiffness": stiffness})):
+    for name, values, other in (
+        ("stiffness", stiffness, {"damping": damping}),
+        ("damping", damping, {"stiffness": stiffness}),
+    ):
         if values is not None:
             given = {k: v for k, v in other.items() if v is not None}
             if problem := check_joints(name, values, **given):
@@ -116,7 +122,8 @@ def check_run(
             if args.dt > fastest / RK4_DT_WARN_FRACTION:
                 notes.append(
                     f"--dt {args.dt:g} s is fewer than {RK4_DT_WARN_FRACTION:g} steps per "
-                    f"fastest joint time scale ({fastest:.3g} s): expect rk4 errors")
+                    f"fastest joint time scale ({fastest:.3g} s): expect rk4 errors"
+                )
     return None, notes
 
 

@@ -33,40 +33,80 @@ HOST_ONLY = ("rate", "step_mode", "mode")
 
 def parameter_help() -> str:
     """The epilog of ``dock simulate --help``: every control parameter, units, default."""
-    lines = ["controller parameters for --set NAME=VALUE (SI units; vectors in the order "
-             "Gyro-X, Gyro-Y, Gyro-Z, Slide-Z, e.g. --set hold_time=0.2 --set "
-             "lock_rate_threshold=[0.05,0.05,0.05,0.01]):"]
+    lines = [
+        "controller parameters for --set NAME=VALUE (SI units; vectors in the order "
+        "Gyro-X, Gyro-Y, Gyro-Z, Slide-Z, e.g. --set hold_time=0.2 --set "
+        "lock_rate_threshold=[0.05,0.05,0.05,0.01]):"
+    ]
     for p in _specs():
         if p.name in HOST_ONLY:
             continue
-        default = p.default if not isinstance(p.default, list) else (
-            "[" + ", ".join(f"{v:.4g}" for v in p.default) + "]")
+        default = (
+            p.default
+            if not isinstance(p.default, list)
+            else ("[" + ", ".join(f"{v:.4g}" for v in p.default) + "]")
+        )
         lines.append(f"  {p.name} (default {default})")
-        lines.extend(textwrap.wrap(p.description, 88, initial_indent="      ",
-                                   subsequent_indent="      "))
+        lines.extend(
+            textwrap.wrap(p.description, 88, initial_indent="      ", subsequent_indent="      ")
+        )
     return "\n".join(lines)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The closed-loop options of ``dock simulate`` (called from commands.simulate)."""
     g = p.add_argument_group("closed loop (--controller)")
-    g.add_argument("--controller", metavar="MODE", default=None,
-                   help="run the closed loop offline with this controller mode: "
-                        "passive_damping1, passive_damping2, passive, skyhook, "
-                        "skyhook_on_off, groundhook, balance, lyapunov (scenario pulse_6d "
-                        "or docking; default duration 10 s)")
-    g.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help="a controller parameter (see the list below), repeatable")
-    g.add_argument("--noise-seed", type=int, default=0, metavar="SEED",
-                   help="seed of the sensor noise generators (default 0)")
-    g.add_argument("--encoder-noise-std", type=float, default=0.0, metavar="RAD",
-                   help="encoder noise before quantisation [rad] (default 0)")
-    g.add_argument("--displacement-noise-std", type=float, default=0.0, metavar="M",
-                   help="Slide-Z sensor noise before quantisation [m] (default 0)")
-    g.add_argument("--encoder-counts-per-revolution", type=int, default=None, metavar="N",
-                   help="gyro encoder resolution [counts/rev] (default 2^17)")
-    g.add_argument("--sensor-rate", type=float, default=100.0, metavar="HZ",
-                   help="sensor and control rate [Hz] (default 100)")
+    g.add_argument(
+        "--controller",
+        metavar="MODE",
+        default=None,
+        help="run the closed loop offline with this controller mode: "
+        "passive_damping1, passive_damping2, passive, skyhook, "
+        "skyhook_on_off, groundhook, balance, lyapunov (scenario pulse_6d "
+        "or docking; default duration 10 s)",
+    )
+    g.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a controller parameter (see the list below), repeatable",
+    )
+    g.add_argument(
+        "--noise-seed",
+        type=int,
+        default=0,
+        metavar="SEED",
+        help="seed of the sensor noise generators (default 0)",
+    )
+    g.add_argument(
+        "--encoder-noise-std",
+        type=float,
+        default=0.0,
+        metavar="RAD",
+        help="encoder noise before quantisation [rad] (default 0)",
+    )
+    g.add_argument(
+        "--displacement-noise-std",
+        type=float,
+        default=0.0,
+        metavar="M",
+        help="Slide-Z sensor noise before quantisation [m] (default 0)",
+    )
+    g.add_argument(
+        "--encoder-counts-per-revolution",
+        type=int,
+        default=None,
+        metavar="N",
+        help="gyro encoder resolution [counts/rev] (default 2^17)",
+    )
+    g.add_argument(
+        "--sensor-rate",
+        type=float,
+        default=100.0,
+        metavar="HZ",
+        help="sensor and control rate [Hz] (default 100)",
+    )
     p.formatter_class = argparse.RawDescriptionHelpFormatter
     p.epilog = parameter_help()
 
@@ -105,8 +145,7 @@ def controller_settings(mode: str, items: list[str]) -> tuple[dict[str, Any], li
     from dock_controller.controller_settings import PARAMETERS
 
     if mode not in MODES:
-        raise InputError(f"--controller: unknown mode {mode!r}; expected one of "
-                         f"{', '.join(MODES)}")
+        raise InputError(f"--controller: unknown mode {mode!r}; expected one of {', '.join(MODES)}")
     values = {p.name: p.default for p in _specs()}
     changed: dict[str, Any] = {"mode": mode}
     for item in items:
@@ -120,8 +159,9 @@ def controller_settings(mode: str, items: list[str]) -> tuple[dict[str, Any], li
         if spec is None or name in HOST_ONLY:
             close = difflib.get_close_matches(name, list(PARAMETERS.by_name), n=1)
             hint = f" (did you mean {close[0]}?)" if close else ""
-            raise InputError(f"--set: unknown controller parameter {name!r}{hint}; "
-                             "see dock simulate --help")
+            raise InputError(
+                f"--set: unknown controller parameter {name!r}{hint}; see dock simulate --help"
+            )
         changed[name] = _value(spec, text)
     problem = PARAMETERS.validate(changed, PARAMETERS.settings(values))
     if problem is not None:
@@ -135,8 +175,10 @@ def main(args: argparse.Namespace) -> int:
 
     try:
         if args.scenario not in closed_loop.SCENARIOS:
-            raise InputError(f"--scenario: {args.scenario!r} has no closed loop; use "
-                             f"{' or '.join(closed_loop.SCENARIOS)}")
+            raise InputError(
+                f"--scenario: {args.scenario!r} has no closed loop; use "
+                f"{' or '.join(closed_loop.SCENARIOS)}"
+            )
         given = [item.split("=", 1)[0].strip() for item in args.set]
         if not (math.isfinite(args.sensor_rate) and args.sensor_rate > 0):
             raise InputError(f"--sensor-rate: must be finite and > 0, got {args.sensor_rate}")
@@ -147,10 +189,13 @@ def main(args: argparse.Namespace) -> int:
         if not (math.isfinite(duration) and duration > 0):
             raise InputError(f"--duration: must be finite and > 0, got {duration}")
         plant_kw: dict[str, Any] = {
-            "scenario": args.scenario, "sensor_rate": args.sensor_rate,
+            "scenario": args.scenario,
+            "sensor_rate": args.sensor_rate,
             "encoder_noise_std": args.encoder_noise_std,
             "displacement_noise_std": args.displacement_noise_std,
-            "noise_seed": args.noise_seed, "rtol": args.rtol}
+            "noise_seed": args.noise_seed,
+            "rtol": args.rtol,
+        }
         if args.encoder_counts_per_revolution is not None:
             plant_kw["encoder_counts_per_revolution"] = args.encoder_counts_per_revolution
         if args.scenario == "docking":
@@ -164,9 +209,14 @@ def main(args: argparse.Namespace) -> int:
         print(f"dock simulate: error: {err}", file=sys.stderr)
         return 2
     summary = closed_loop.evaluate(result, duration)
-    summary.update(mode=args.controller, scenario=args.scenario, parameters=items,
-                   noise_seed=args.noise_seed, encoder_noise_std=args.encoder_noise_std,
-                   displacement_noise_std=args.displacement_noise_std)
+    summary.update(
+        mode=args.controller,
+        scenario=args.scenario,
+        parameters=items,
+        noise_seed=args.noise_seed,
+        encoder_noise_std=args.encoder_noise_std,
+        displacement_noise_std=args.displacement_noise_std,
+    )
     if args.output:
         _write_csv(args.output, result)
         summary["output"] = args.output
@@ -180,8 +230,26 @@ def _write_csv(path: str, result: Any) -> None:
     from dock_sim import layout as L
 
     s = result.state
-    header = ["t", "x4", "x5", "x6", "x10", "y4", "y5", "y6", "y10", "c_x", "c_y", "c_z",
-              "c_s", "lock_x", "lock_y", "lock_z", "lock_s"]
-    data = np.column_stack([result.t, s[:, L.JOINT_X], s[:, L.JOINT_Y],
-                            result.damping, result.lock.astype(int)])
+    header = [
+        "t",
+        "x4",
+        "x5",
+        "x6",
+        "x10",
+        "y4",
+        "y5",
+        "y6",
+        "y10",
+        "c_x",
+        "c_y",
+        "c_z",
+        "c_s",
+        "lock_x",
+        "lock_y",
+        "lock_z",
+        "lock_s",
+    ]
+    data = np.column_stack(
+        [result.t, s[:, L.JOINT_X], s[:, L.JOINT_Y], result.damping, result.lock.astype(int)]
+    )
     np.savetxt(path, data, delimiter=",", header=",".join(header), comments="", fmt="%.10g")

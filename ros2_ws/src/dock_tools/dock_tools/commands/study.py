@@ -36,17 +36,29 @@ from dock_tools.commands.optimize import add_pso_arguments
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--runs", type=int, default=100, help="number of runs (default 100)")
     p.add_argument("--seed", type=int, default=1, help="seed of the first run (default 1)")
-    p.add_argument("--out", type=Path, default=Path("out/study"), metavar="DIR",
-                   help="output folder (default out/study)")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("out/study"),
+        metavar="DIR",
+        help="output folder (default out/study)",
+    )
     add_pso_arguments(p, "run every iteration of every run (default: stop at F_g < 1)")
     p.add_argument("--no-plots", action="store_true", help="write the CSV and summary only")
     p.add_argument("--no-check", action="store_true", help="skip the accurate re-checks")
     p.add_argument("--json", action="store_true", help="print summary.json's content on stdout")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="run the runs on this Dask cluster "
-                   "(tcp://host:8786), as dock campaign does")
-    p.add_argument("--engine", choices=["inprocess", "local", "dask"], default="inprocess",
-                   help="inprocess: all runs in lockstep here (default); local: a process "
-                   "pool; dask: a Dask LocalCluster (or --scheduler)")
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run the runs on this Dask cluster (tcp://host:8786), as dock campaign does",
+    )
+    p.add_argument(
+        "--engine",
+        choices=["inprocess", "local", "dask"],
+        default="inprocess",
+        help="inprocess: all runs in lockstep here (default); local: a process "
+        "pool; dask: a Dask LocalCluster (or --scheduler)",
+    )
     p.add_argument("--workers", type=int, default=2, help="pool / LocalCluster workers")
 
 
@@ -67,12 +79,19 @@ def main(args: argparse.Namespace) -> int:
         damping = damping_from_paper(args.damping) if args.paper_units else args.damping
     try:
         problem, settings, _ = problem_from_fields(
-            swarm_size=args.swarm_size, max_iterations=args.iterations, horizon=args.horizon,
+            swarm_size=args.swarm_size,
+            max_iterations=args.iterations,
+            horizon=args.horizon,
             lower_bound=None if args.lower is None else to_si(args.lower),
             upper_bound=None if args.upper is None else to_si(args.upper),
-            weights=args.weights, c1=args.c1, c2=args.c2, inertia_min=args.inertia_min,
-            inertia_max=args.inertia_max, seed=args.seed,
-            run_all_iterations=args.run_all, damping=damping,
+            weights=args.weights,
+            c1=args.c1,
+            c2=args.c2,
+            inertia_min=args.inertia_min,
+            inertia_max=args.inertia_max,
+            seed=args.seed,
+            run_all_iterations=args.run_all,
+            damping=damping,
         )
     except ValueError as err:
         return _fail(str(err))
@@ -80,17 +99,25 @@ def main(args: argparse.Namespace) -> int:
     tty = sys.stderr.isatty()
 
     def progress(iteration: int, active: int, sims: int, elapsed: float) -> None:
-        line = (f"iteration {iteration}/{settings.max_iterations}: {active} of {args.runs} "
-                f"runs active, {sims} simulations, {elapsed:.0f} s")
-        print(("\r" + line + "\x1b[K") if tty else line, end="" if tty else "\n",
-              file=sys.stderr, flush=True)
+        line = (
+            f"iteration {iteration}/{settings.max_iterations}: {active} of {args.runs} "
+            f"runs active, {sims} simulations, {elapsed:.0f} s"
+        )
+        print(
+            ("\r" + line + "\x1b[K") if tty else line,
+            end="" if tty else "\n",
+            file=sys.stderr,
+            flush=True,
+        )
 
-    print(f"dock study: {args.runs} runs, seeds {args.seed}..{args.seed + args.runs - 1}, "
-          f"swarm {settings.swarm_size}, up to {settings.max_iterations} iterations, "
-          f"horizon {problem.case.horizon:g} s, box [N·mm/deg, N/mm] "
-          f"{np.round(stiffness_to_paper(problem.lower), 4).tolist()} .. "
-          f"{np.round(stiffness_to_paper(problem.upper), 4).tolist()}",
-          file=sys.stderr)
+    print(
+        f"dock study: {args.runs} runs, seeds {args.seed}..{args.seed + args.runs - 1}, "
+        f"swarm {settings.swarm_size}, up to {settings.max_iterations} iterations, "
+        f"horizon {problem.case.horizon:g} s, box [N·mm/deg, N/mm] "
+        f"{np.round(stiffness_to_paper(problem.lower), 4).tolist()} .. "
+        f"{np.round(stiffness_to_paper(problem.upper), 4).tolist()}",
+        file=sys.stderr,
+    )
     started = time.monotonic()
     if args.engine == "inprocess" and args.scheduler is None:
         study = run_study(args.runs, args.seed, problem, settings, progress=progress)
@@ -116,8 +143,10 @@ def main(args: argparse.Namespace) -> int:
     if tty:
         print(file=sys.stderr)
     if not args.no_check:
-        print(f"dock study: re-checking {len(study.found())} optima by accurate simulation",
-              file=sys.stderr)
+        print(
+            f"dock study: re-checking {len(study.found())} optima by accurate simulation",
+            file=sys.stderr,
+        )
         verify_study(study)
     from dock_tools.figures.study import write_figures
 
@@ -129,18 +158,26 @@ def main(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result))
     else:
-        print(f"{args.runs} runs in {total:.1f} s (optimisation {study.wall_time:.1f} s, "
-              f"{study.simulations} simulations; re-checks {study.verify_time:.1f} s)")
-        print(f"optimum found in {result['runs_with_optimum']} runs, F_g < 1 in "
-              f"{result['runs_meeting_criterion']}; F_g min {result['fitness_min']}, "
-              f"max {result['fitness_max']}")
+        print(
+            f"{args.runs} runs in {total:.1f} s (optimisation {study.wall_time:.1f} s, "
+            f"{study.simulations} simulations; re-checks {study.verify_time:.1f} s)"
+        )
+        print(
+            f"optimum found in {result['runs_with_optimum']} runs, F_g < 1 in "
+            f"{result['runs_meeting_criterion']}; F_g min {result['fitness_min']}, "
+            f"max {result['fitness_max']}"
+        )
         if not args.no_check:
-            print(f"re-check (rel. tol. {result['check_tolerance_rel']:g}): "
-                  f"{result['checks_ok']}/{result['checked']} ok, max peak error "
-                  f"{result['check_max_peaks_rel_err']}, max fitness error "
-                  f"{result['check_max_fitness_rel_err']}")
-        print(f"wrote {args.out}/ (study.csv, summary.json"
-              f"{', fig09..fig14 PNGs' if not args.no_plots else ''})")
+            print(
+                f"re-check (rel. tol. {result['check_tolerance_rel']:g}): "
+                f"{result['checks_ok']}/{result['checked']} ok, max peak error "
+                f"{result['check_max_peaks_rel_err']}, max fitness error "
+                f"{result['check_max_fitness_rel_err']}"
+            )
+        print(
+            f"wrote {args.out}/ (study.csv, summary.json"
+            f"{', fig09..fig14 PNGs' if not args.no_plots else ''})"
+        )
     all_found = result["runs_with_optimum"] == args.runs
     checks_ok = args.no_check or result["checks_ok"] == result["checked"]
     return 0 if all_found and checks_ok else 1

@@ -44,16 +44,23 @@ def main(args: argparse.Namespace) -> int:
         print(json.dumps(results))
         return 0
     print("Table 5, vibration peaks within 50 s (Section 5.1 load, Table 3 damping)\n")
-    print("| stiffness (Table 4) | source | Gyro-X [deg] | Gyro-Y [deg] | Gyro-Z [deg] "
-          "| Slide-Z [mm] | F_g (eq. 21) | within limited amplitudes |")
+    print(
+        "| stiffness (Table 4) | source | Gyro-X [deg] | Gyro-Y [deg] | Gyro-Z [deg] "
+        "| Slide-Z [mm] | F_g (eq. 21) | within limited amplitudes |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     for name, r in results.items():
-        for src, key, fg in (("paper", "peaks_paper", "fitness_paper_peaks"),
-                             ("ours", "peaks_ours", "fitness_ours")):
+        for src, key, fg in (
+            ("paper", "peaks_paper", "fitness_paper_peaks"),
+            ("ours", "peaks_ours", "fitness_ours"),
+        ):
             cells = " | ".join(f"{v:.1f}" for v in r[key])
             limited = P.LIMITED_AMPLITUDE
-            ok = bool(np.all(P.PEAKS_TABLE5[name] <= limited)) if src == "paper" else r[
-                "within_limited"]
+            ok = (
+                bool(np.all(P.PEAKS_TABLE5[name] <= limited))
+                if src == "paper"
+                else r["within_limited"]
+            )
             verdict = "yes" if ok else "**no** (infeasible: F_g is not meaningful)"
             print(f"| {name.replace('_', ' ')} | {src} | {cells} | {r[fg]:.3f} | {verdict} |")
     return 0

@@ -19,29 +19,53 @@ import sys
 from pathlib import Path
 from typing import Any
 
-OBJECTIVE_HELP = ("objectives (worst over the cases, minimised): capture = capture time / "
-                  "goal (2 s pulse, 1 s docking), offset = held offset / goal (2 deg, 1 mm), "
-                  "base_rate = peak base angular rate [rad/s], jolt = lock jolt over the "
-                  "collision's peak before the first lock")
+OBJECTIVE_HELP = (
+    "objectives (worst over the cases, minimised): capture = capture time / "
+    "goal (2 s pulse, 1 s docking), offset = held offset / goal (2 deg, 1 mm), "
+    "base_rate = peak base angular rate [rad/s], jolt = lock jolt over the "
+    "collision's peak before the first lock"
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--controller", metavar="MODE", default="lyapunov",
-                   help="controller mode (default lyapunov)")
-    p.add_argument("--strategy", default="swing",
-                   help="lock_strategy whose settings are searched: swing | rate")
-    p.add_argument("--trials", type=int, default=24,
-                   help="settings evaluated (default 24: about 2-4 min on 2 cores)")
-    p.add_argument("--population", type=int, default=8,
-                   help="NSGA-II population per generation (default 8)")
+    p.add_argument(
+        "--controller",
+        metavar="MODE",
+        default="lyapunov",
+        help="controller mode (default lyapunov)",
+    )
+    p.add_argument(
+        "--strategy",
+        default="swing",
+        help="lock_strategy whose settings are searched: swing | rate",
+    )
+    p.add_argument(
+        "--trials",
+        type=int,
+        default=24,
+        help="settings evaluated (default 24: about 2-4 min on 2 cores)",
+    )
+    p.add_argument(
+        "--population", type=int, default=8, help="NSGA-II population per generation (default 8)"
+    )
     p.add_argument("--seed", type=int, default=0, help="sampler seed (default 0)")
     p.add_argument("--noise-seed", type=int, default=0, help="sensor noise seed (default 0)")
-    p.add_argument("--scenarios", nargs="+", default=["pulse_6d", "docking"],
-                   help="cases (default pulse_6d docking)")
-    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help="a fixed controller parameter (dock simulate --help), repeatable")
-    p.add_argument("--processes", type=int, default=None,
-                   help="worker processes (default: one per core)")
+    p.add_argument(
+        "--scenarios",
+        nargs="+",
+        default=["pulse_6d", "docking"],
+        help="cases (default pulse_6d docking)",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a fixed controller parameter (dock simulate --help), repeatable",
+    )
+    p.add_argument(
+        "--processes", type=int, default=None, help="worker processes (default: one per core)"
+    )
     p.add_argument("--output", default="tune_out", help="output directory (default tune_out)")
     p.epilog = OBJECTIVE_HELP
 
@@ -51,8 +75,9 @@ def _check(args: argparse.Namespace) -> None:
     from dock_tools.commands.simulate_loop import InputError
 
     if args.strategy not in tuning.SPACES:
-        raise InputError(f"--strategy: unknown {args.strategy!r}; expected one of "
-                         f"{', '.join(tuning.SPACES)}")
+        raise InputError(
+            f"--strategy: unknown {args.strategy!r}; expected one of {', '.join(tuning.SPACES)}"
+        )
     if args.trials < 1:
         raise InputError(f"--trials: must be >= 1, got {args.trials}")
     if args.population < 2:
@@ -77,29 +102,53 @@ def set_args(x: dict[str, float], strategy: str, base: dict[str, Any]) -> str:
     for k in sorted(v):
         if k != "lock_strategy" and v[k] != base.get(k):
             val = v[k]
-            text = ("[" + ",".join(f"{e:.6g}" for e in val) + "]" if isinstance(val, list)
-                    else f"{val:.6g}")
+            text = (
+                "[" + ",".join(f"{e:.6g}" for e in val) + "]"
+                if isinstance(val, list)
+                else f"{val:.6g}"
+            )
             out.append(f"{k}={text}")
     return " ".join(out)
 
 
-def write_csv(path: Path, trials: list[Any], dims: list[str], case_names: list[str],
-              strategy: str, base: dict[str, Any]) -> None:
+def write_csv(
+    path: Path,
+    trials: list[Any],
+    dims: list[str],
+    case_names: list[str],
+    strategy: str,
+    base: dict[str, Any],
+) -> None:
     from dock_controller import tuning
 
     with path.open("w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["trial", *dims, *tuning.OBJECTIVES,
-                    *[f"{c}_capture_s" for c in case_names],
-                    *[f"{c}_held_gyro_deg" for c in case_names],
-                    *[f"{c}_held_slide_mm" for c in case_names], "set"])
+        w.writerow(
+            [
+                "trial",
+                *dims,
+                *tuning.OBJECTIVES,
+                *[f"{c}_capture_s" for c in case_names],
+                *[f"{c}_held_gyro_deg" for c in case_names],
+                *[f"{c}_held_slide_mm" for c in case_names],
+                "set",
+            ]
+        )
         for t in trials:
             caps = ["" if o.capture_s is None else f"{o.capture_s:.3f}" for o in t.outcomes]
             gy = [f"{math.degrees(max(abs(v) for v in o.offsets[:3])):.4f}" for o in t.outcomes]
             sl = [f"{abs(o.offsets[3]) * 1e3:.4f}" for o in t.outcomes]
-            w.writerow([t.number, *[f"{t.x[d]:.6g}" for d in dims],
-                        *[f"{v:.6g}" for v in t.values], *caps, *gy, *sl,
-                        set_args(t.x, strategy, base)])
+            w.writerow(
+                [
+                    t.number,
+                    *[f"{t.x[d]:.6g}" for d in dims],
+                    *[f"{v:.6g}" for v in t.values],
+                    *caps,
+                    *gy,
+                    *sl,
+                    set_args(t.x, strategy, base),
+                ]
+            )
 
 
 def plot(path: Path, trials: list[Any], title: str) -> None:
@@ -111,16 +160,34 @@ def plot(path: Path, trials: list[Any], title: str) -> None:
     front = [t for t in trials if t.front]
     rest = [t for t in trials if not t.front]
     fig, axes = plt.subplots(1, 2, figsize=(8.0, 3.4), dpi=80)
-    panels = [(0, 1, "capture time / goal", "held offset / goal"),
-              (2, 3, "peak base rate [rad/s]", "jolt / collision before lock")]
+    panels = [
+        (0, 1, "capture time / goal", "held offset / goal"),
+        (2, 3, "peak base rate [rad/s]", "jolt / collision before lock"),
+    ]
     for ax, (i, j, xl, yl) in zip(axes, panels, strict=True):
-        ax.scatter([t.values[i] for t in rest], [t.values[j] for t in rest], s=12,
-                   c="0.75", label="dominated")
-        sc = ax.scatter([t.values[i] for t in front], [t.values[j] for t in front], s=28,
-                        c=[t.values[0] for t in front], cmap="viridis", label="Pareto front")
+        ax.scatter(
+            [t.values[i] for t in rest],
+            [t.values[j] for t in rest],
+            s=12,
+            c="0.75",
+            label="dominated",
+        )
+        sc = ax.scatter(
+            [t.values[i] for t in front],
+            [t.values[j] for t in front],
+            s=28,
+            c=[t.values[0] for t in front],
+            cmap="viridis",
+            label="Pareto front",
+        )
         for t in front:
-            ax.annotate(str(t.number), (t.values[i], t.values[j]), fontsize=7,
-                        xytext=(3, 3), textcoords="offset points")
+            ax.annotate(
+                str(t.number),
+                (t.values[i], t.values[j]),
+                fontsize=7,
+                xytext=(3, 3),
+                textcoords="offset points",
+            )
         if i == 0:
             ax.axvline(1.0, color="r", lw=0.8, ls="--")
             ax.axhline(1.0, color="r", lw=0.8, ls="--")
@@ -149,9 +216,17 @@ def main(args: argparse.Namespace) -> int:
         def progress(done: int, total: int) -> None:
             print(f"dock tune: {done}/{total} settings", file=sys.stderr, flush=True)
 
-        trials = tuning.search(args.controller, base, args.strategy, args.trials,
-                               args.population, args.seed, case_list, args.processes,
-                               progress)
+        trials = tuning.search(
+            args.controller,
+            base,
+            args.strategy,
+            args.trials,
+            args.population,
+            args.seed,
+            case_list,
+            args.processes,
+            progress,
+        )
     except (InputError, ValueError, OSError) as err:
         print(f"dock tune: error: {err}", file=sys.stderr)
         return 2
@@ -164,16 +239,25 @@ def main(args: argparse.Namespace) -> int:
             unique.setdefault(tuple(t.x.values()), t)
     front = sorted(unique.values(), key=lambda t: t.values)
     write_csv(out / "pareto.csv", front, dims, names, args.strategy, base)
-    title = (f"dock tune --controller {args.controller} --strategy {args.strategy} "
-             f"--trials {args.trials} --population {args.population} --seed {args.seed} "
-             f"--noise-seed {args.noise_seed}")
+    title = (
+        f"dock tune --controller {args.controller} --strategy {args.strategy} "
+        f"--trials {args.trials} --population {args.population} --seed {args.seed} "
+        f"--noise-seed {args.noise_seed}"
+    )
     plot(out / "pareto.png", trials, title)
-    print(f"# {title}: {len(front)} distinct settings of {len(trials)} trials on the Pareto "
-          "front (trial 0: the starting setting)")
+    print(
+        f"# {title}: {len(front)} distinct settings of {len(trials)} trials on the Pareto "
+        "front (trial 0: the starting setting)"
+    )
     print(f"| trial | {' | '.join(dims)} | {' | '.join(tuning.OBJECTIVES)} |")
     print("|" + "---:|" * (1 + len(dims) + len(tuning.OBJECTIVES)))
     for t in front:
-        print(f"| {t.number} | " + " | ".join(f"{t.x[d]:.4g}" for d in dims) + " | "
-              + " | ".join(f"{v:.3g}" for v in t.values) + " |")
+        print(
+            f"| {t.number} | "
+            + " | ".join(f"{t.x[d]:.4g}" for d in dims)
+            + " | "
+            + " | ".join(f"{v:.3g}" for v in t.values)
+            + " |"
+        )
     print(f"wrote {out / 'pareto.csv'}, {out / 'trials.csv'}, {out / 'pareto.png'}")
     return 0

@@ -41,8 +41,7 @@ class Component:
 COMPONENTS = (
     Component("record", "dock_tools", "recorder_node", "the bag recorder (every topic)"),
     Component("sim", "dock_sim", "sim_node", "the simulation"),
-    Component("controller", "dock_controller", "controller_node",
-              "MR damper and lock control"),
+    Component("controller", "dock_controller", "controller_node", "MR damper and lock control"),
     Component("optimizer", "dock_controller", "optimizer_node", "the PSO stiffness service"),
 )
 
@@ -52,16 +51,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         parser.add_argument(f"--no-{c.key}", action="store_true", help=f"without {c.help}")
     for c in COMPONENTS:
         if c.key != "record":
-            parser.add_argument(f"--{c.key}-params", metavar="YAML", default=None,
-                                help=f"parameter file of {c.executable} (default: the "
-                                     "installed one, if any)")
-    parser.add_argument("--params-file", action="append", default=[], metavar="YAML",
-                        help="a parameter file for every node (after its own; repeatable; "
-                             "'/**:' entries apply to all)")
-    parser.add_argument("-n", "--namespace", default="", metavar="NS",
-                        help="namespace of every node, e.g. /chaser")
-    parser.add_argument("-o", "--output", metavar="BAG",
-                        help="bag folder to create (default: bags/<YYYYmmdd-HHMMSS>)")
+            parser.add_argument(
+                f"--{c.key}-params",
+                metavar="YAML",
+                default=None,
+                help=f"parameter file of {c.executable} (default: the installed one, if any)",
+            )
+    parser.add_argument(
+        "--params-file",
+        action="append",
+        default=[],
+        metavar="YAML",
+        help="a parameter file for every node (after its own; repeatable; "
+        "'/**:' entries apply to all)",
+    )
+    parser.add_argument(
+        "-n", "--namespace", default="", metavar="NS", help="namespace of every node, e.g. /chaser"
+    )
+    parser.add_argument(
+        "-o",
+        "--output",
+        metavar="BAG",
+        help="bag folder to create (default: bags/<YYYYmmdd-HHMMSS>)",
+    )
 
 
 def installed_params(package: str, executable: str) -> Path | None:
@@ -103,8 +115,9 @@ def commands(args: argparse.Namespace, bag: Path | None) -> list[tuple[str, list
         except CliError as exc:
             raise ValueError(str(exc)) from None
         if exe is None:
-            raise ValueError(f"{c.package} has no executable {c.executable} (run "
-                             "bash scripts/setup.sh)")
+            raise ValueError(
+                f"{c.package} has no executable {c.executable} (run bash scripts/setup.sh)"
+            )
         ros_args = ["--ros-args"]
         notes = []
         if namespace:
@@ -156,8 +169,10 @@ def main(args: argparse.Namespace) -> int:
 
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     ns = args.namespace or "/"
-    print(f"dock up: namespace {ns}" + (f"; recording to {bag}" if bag else "; not recording"),
-          flush=True)
+    print(
+        f"dock up: namespace {ns}" + (f"; recording to {bag}" if bag else "; not recording"),
+        flush=True,
+    )
     running: list[tuple[str, subprocess.Popen]] = []
     failed = ""
     try:

@@ -23,13 +23,20 @@ def plot_base_velocity(path: str | Path, run: Run) -> Path | None:
     fig, axes = plt.subplots(2, 3, figsize=(13, 7), sharex=True, layout="constrained")
     frame = base.frame_id
     for k, axis in enumerate(AXES):
-        for row, data, kind, sym, unit in ((0, v, "line", "v", "mm/s"),
-                                           (1, w, "angle", "ω", "deg/s")):
+        for row, data, kind, sym, unit in (
+            (0, v, "line", "v", "mm/s"),
+            (1, w, "angle", "ω", "deg/s"),
+        ):
             ax = axes[row, k]
-            ax.plot(*break_gaps(t, data[:, k]), lw=1.2,
-                    color="tab:blue" if row == 0 else "tab:purple",
-                    label=("base frame origin velocity" if row == 0 else
-                           "base angular velocity") + f" ({frame} axes)" if k == 0 else None)
+            ax.plot(
+                *break_gaps(t, data[:, k]),
+                lw=1.2,
+                color="tab:blue" if row == 0 else "tab:purple",
+                label=("base frame origin velocity" if row == 0 else "base angular velocity")
+                + f" ({frame} axes)"
+                if k == 0
+                else None,
+            )
             ax.axhline(0.0, color="grey", lw=0.6)
             mark_scenarios(ax, run, label=row == 0 and k == 0)
             shade_gaps(ax, run, base.topic, label=row == 0 and k == 0)
@@ -39,7 +46,8 @@ def plot_base_velocity(path: str | Path, run: Run) -> Path | None:
             ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 4), useOffset=False)
     for ax in axes[1]:
         ax.set_xlabel(time_label(run))
-    fig.suptitle(f"Base velocity in the inertial frame (twist from {base.child_frame_id} "
-                 f"rotated by the pose) — {run.bag.name}")
+    fig.suptitle(
+        f"Base velocity in the inertial frame (twist from {base.child_frame_id} "
+        f"rotated by the pose) — {run.bag.name}"
+    )
     return finish(fig, path, (axes[0, 0], axes[1, 0]), ncol=4)
-

@@ -54,15 +54,27 @@ def crop(t: FloatArray, run: Run) -> NDArray[np.bool_]:
 def mark_scenarios(ax: Any, run: Run, label: bool) -> None:
     """A dash-dotted line at each scenario's load start."""
     for i, s in enumerate(run.scenarios):
-        ax.axvline(s.time, color="tab:red", lw=0.8, alpha=0.5, ls="-.",
-                   label=f"{s.name} start" if label and i == 0 else None)
+        ax.axvline(
+            s.time,
+            color="tab:red",
+            lw=0.8,
+            alpha=0.5,
+            ls="-.",
+            label=f"{s.name} start" if label and i == 0 else None,
+        )
 
 
 def shade_gaps(ax: Any, run: Run, topic: str, label: bool) -> None:
     """Grey bands where ``topic`` has no messages (``find_gaps``)."""
     for i, (a, b) in enumerate(run.gaps.get(topic, [])):
-        ax.axvspan(a, b, color="grey", alpha=0.12, lw=0,
-                   label="no data (messages lost)" if label and i == 0 else None)
+        ax.axvspan(
+            a,
+            b,
+            color="grey",
+            alpha=0.12,
+            lw=0,
+            label="no data (messages lost)" if label and i == 0 else None,
+        )
 
 
 def legend_entries(axes: Iterable[Any]) -> tuple[list[Any], list[str]]:
@@ -81,13 +93,15 @@ def finish(fig: Any, path: str | Path, axes: Iterable[Any], ncol: int) -> Path:
     """One legend below the panels from the entries of ``axes``, then :func:`save`."""
     handles, labels = legend_entries(axes)
     if handles:
-        fig.legend(handles, labels, loc="outside lower center", ncol=ncol, fontsize=9,
-                   frameon=False)
+        fig.legend(
+            handles, labels, loc="outside lower center", ncol=ncol, fontsize=9, frameon=False
+        )
     return save(fig, path)
 
 
-def draw_signal(ax: Any, t: FloatArray, y: FloatArray, *, max_cycles: int = 40,
-                **style: Any) -> None:
+def draw_signal(
+    ax: Any, t: FloatArray, y: FloatArray, *, max_cycles: int = 40, **style: Any
+) -> None:
     """``ax.plot(t, y)``, or, for a signal with more than ``max_cycles`` oscillations
     over the plot (a 50 s Slide-Z record: a solid block as a line), its envelope: the
     band between the lines through its local minima and through its local maxima,
@@ -107,7 +121,13 @@ def draw_signal(ax: Any, t: FloatArray, y: FloatArray, *, max_cycles: int = 40,
     lower = np.interp(t, t[bottom], y[bottom])
     (line,) = ax.plot([], [], **style)  # the colour the line would have had
     label = style.get("label")
-    ax.fill_between(t, lower, upper, color=line.get_color(), alpha=0.45, lw=0,
-                    label=None if label is None else f"{label} (envelope of "
-                    f"{top.size - 2} oscillations)")
+    ax.fill_between(
+        t,
+        lower,
+        upper,
+        color=line.get_color(),
+        alpha=0.45,
+        lw=0,
+        label=None if label is None else f"{label} (envelope of {top.size - 2} oscillations)",
+    )
     line.set_label(None)

@@ -11,8 +11,7 @@ from dock_tools.analysis.signals import break_gaps, nominal_period
 from dock_tools.figures.common import finish, pyplot, time_label
 
 
-def plot_contact(path: str | Path, run: Run, threshold: float = CONTACT_THRESHOLD
-                 ) -> Path | None:
+def plot_contact(path: str | Path, run: Run, threshold: float = CONTACT_THRESHOLD) -> Path | None:
     """Contact forces (N) and torques (N·m) around the contact, like Fig. 19.
 
     None when the bag has no load topic or the wrench is zero throughout.
@@ -35,14 +34,24 @@ def plot_contact(path: str | Path, run: Run, threshold: float = CONTACT_THRESHOL
         ax = axes[k // 3, k % 3]
         axis = AXES[k % 3]
         is_force = k < 3
-        ax.plot(*break_gaps(t, wr[:, k]), drawstyle="steps-pre", lw=1.3,
-                color="tab:blue" if is_force else "tab:purple",
-                label=("contact force" if is_force else "contact torque")
-                + " (mean over each step)" if k % 3 == 0 else None)
+        ax.plot(
+            *break_gaps(t, wr[:, k]),
+            drawstyle="steps-pre",
+            lw=1.3,
+            color="tab:blue" if is_force else "tab:purple",
+            label=("contact force" if is_force else "contact torque") + " (mean over each step)"
+            if k % 3 == 0
+            else None,
+        )
         for i, e in enumerate(episodes):
             if e.end >= lo and e.start <= hi:
-                ax.axvspan(e.start, e.end, color="tab:orange", alpha=0.15,
-                           label="contact episode" if k == 0 and i == 0 else None)
+                ax.axvspan(
+                    e.start,
+                    e.end,
+                    color="tab:orange",
+                    alpha=0.15,
+                    label="contact episode" if k == 0 and i == 0 else None,
+                )
         ax.axhline(0.0, color="grey", lw=0.6)
         ax.set_title(f"{axis}-{'line contact force' if is_force else 'angle contact torque'}")
         unit = "N" if is_force else "N·m"
@@ -52,7 +61,8 @@ def plot_contact(path: str | Path, run: Run, threshold: float = CONTACT_THRESHOL
     for ax in axes[1]:
         ax.set_xlabel(time_label(run))
     total = sum(e.duration for e in episodes)
-    fig.suptitle(f"Contact forces and torques on segment 5 ({load.topic}): "
-                 f"{total:.3g} s of contact in {len(episodes)} episode(s) — {run.bag.name}")
+    fig.suptitle(
+        f"Contact forces and torques on segment 5 ({load.topic}): "
+        f"{total:.3g} s of contact in {len(episodes)} episode(s) — {run.bag.name}"
+    )
     return finish(fig, path, (axes[0, 0], axes[1, 0]), ncol=3)
-

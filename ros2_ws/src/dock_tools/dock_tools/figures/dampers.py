@@ -27,31 +27,64 @@ def plot_dampers(path: str | Path, run: Run) -> Path | None:
         if ds is not None and ds.t.size:
             keep = crop(ds.t, run)
             t = ds.t[keep]
-            ax_b.plot(*break_gaps(t, damping_to_paper(ds.commanded[keep])[:, j]), lw=2.2,
-                      alpha=0.45, color="tab:blue",
-                      label="commanded (DamperState)" if first else None)
-            ax_b.plot(*break_gaps(t, damping_to_paper(ds.damping[keep])[:, j]), lw=1.0,
-                      color="tab:green",
-                      label="reached (DamperState)" if first else None)
-            ax_e.plot(*break_gaps(t, ds.effort[keep, j]), lw=1.0, color="tab:blue",
-                      label="damper effort" if first else None)
-            ax_e.plot(*break_gaps(t, ds.lock_effort[keep, j]), lw=1.0, color="tab:red", ls="--",
-                      label="lock effort" if first else None)
-            ax_l.plot(*break_gaps(t, ds.lock_state[keep, j]), drawstyle="steps-post", lw=1.3,
-                      color="tab:brown", label="lock state" if first else None)
+            ax_b.plot(
+                *break_gaps(t, damping_to_paper(ds.commanded[keep])[:, j]),
+                lw=2.2,
+                alpha=0.45,
+                color="tab:blue",
+                label="commanded (DamperState)" if first else None,
+            )
+            ax_b.plot(
+                *break_gaps(t, damping_to_paper(ds.damping[keep])[:, j]),
+                lw=1.0,
+                color="tab:green",
+                label="reached (DamperState)" if first else None,
+            )
+            ax_e.plot(
+                *break_gaps(t, ds.effort[keep, j]),
+                lw=1.0,
+                color="tab:blue",
+                label="damper effort" if first else None,
+            )
+            ax_e.plot(
+                *break_gaps(t, ds.lock_effort[keep, j]),
+                lw=1.0,
+                color="tab:red",
+                ls="--",
+                label="lock effort" if first else None,
+            )
+            ax_l.plot(
+                *break_gaps(t, ds.lock_state[keep, j]),
+                drawstyle="steps-post",
+                lw=1.3,
+                color="tab:brown",
+                label="lock state" if first else None,
+            )
             for e in lock_events(ds.t, ds.lock_state):
                 if e.joint == name:
                     ax_l.axvline(e.time, color="tab:brown", lw=0.6, alpha=0.4)
         if dc is not None and dc.t.size:
             keep = crop(dc.t, run)
-            ax_b.plot(dc.t[keep], damping_to_paper(dc.damping[keep])[:, j], ".", ms=3,
-                      color="tab:orange", label="DamperCommand" if first else None)
+            ax_b.plot(
+                dc.t[keep],
+                damping_to_paper(dc.damping[keep])[:, j],
+                ".",
+                ms=3,
+                color="tab:orange",
+                label="DamperCommand" if first else None,
+            )
             lock = dc.lock[keep, j]
             sel = np.isfinite(lock)
             if sel.any():
                 # Commands drawn on the state axis: engage → "engaged" level, release → 0.
-                ax_l.plot(dc.t[keep][sel], np.where(lock[sel] > 0.5, 2.0, 0.0), "v", ms=5,
-                          color="tab:orange", label="lock command" if first else None)
+                ax_l.plot(
+                    dc.t[keep][sel],
+                    np.where(lock[sel] > 0.5, 2.0, 0.0),
+                    "v",
+                    ms=5,
+                    color="tab:orange",
+                    label="lock command" if first else None,
+                )
         ax_b.set_title(f"{JOINT_LABELS[name]} damper")
         ax_b.set_ylabel(f"damping [{DAMPING_UNITS[j]}]")
         ax_e.set_ylabel(f"effort [{EFFORT_UNITS[j]}]")
@@ -68,4 +101,3 @@ def plot_dampers(path: str | Path, run: Run) -> Path | None:
             ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 4), useOffset=False)
     fig.suptitle(f"MR dampers and clutch/brake locks — {run.bag.name}")
     return finish(fig, path, axes[:, 0], ncol=7)
-

@@ -51,8 +51,13 @@ def plot_joints_report(path: str | Path, run: Run, summary: dict[str, Any]) -> P
         ax.set_ylabel(f"displacement [{unit}]")
         ax.grid(alpha=0.3)
         for level, ls, what in ((control, ":", "control"), (limited, "--", "limited")):
-            ax.axhline(level, color="grey", ls=ls, lw=1.0,
-                       label=f"±{what} amplitude (Table 1)" if j == 0 else None)
+            ax.axhline(
+                level,
+                color="grey",
+                ls=ls,
+                lw=1.0,
+                label=f"±{what} amplitude (Table 1)" if j == 0 else None,
+            )
             ax.axhline(-level, color="grey", ls=ls, lw=1.0)
         mark_scenarios(ax, run, label=j == 0)
         if series is None:
@@ -60,25 +65,41 @@ def plot_joints_report(path: str | Path, run: Run, summary: dict[str, Any]) -> P
             ax.set_ylim(-1.12 * limited, 1.12 * limited)
             continue
         keep = crop(series.t, run)
-        ax.plot(*break_gaps(series.t[keep], series.x[keep] * factor), lw=1.2,
-                color="tab:blue", label="displacement")
+        ax.plot(
+            *break_gaps(series.t[keep], series.x[keep] * factor),
+            lw=1.2,
+            color="tab:blue",
+            label="displacement",
+        )
         shade_gaps(ax, run, series.source, label=True)
         if info["peak"] is not None:
-            ax.plot(info["peak_time_s"], info["peak_signed"], "o", color="tab:orange", ms=6,
-                    label="peak")
+            ax.plot(
+                info["peak_time_s"],
+                info["peak_signed"],
+                "o",
+                color="tab:orange",
+                ms=6,
+                label="peak",
+            )
             ts = info["settling_time_s"]
             if ts is not None:
-                ax.axvline(ts, color="tab:green", lw=1.0, ls="--",
-                           label=f"settled ({100 * summary['settling']['fraction']:g} % of "
-                                 "peak)")
-            title += (f": peak {info['peak']:.1f} {unit} at {info['peak_time_s']:.2f} s, "
-                      + (f"settled at {ts:.2f} s" if ts is not None else "not settled"))
+                ax.axvline(
+                    ts,
+                    color="tab:green",
+                    lw=1.0,
+                    ls="--",
+                    label=f"settled ({100 * summary['settling']['fraction']:g} % of peak)",
+                )
+            title += f": peak {info['peak']:.1f} {unit} at {info['peak_time_s']:.2f} s, " + (
+                f"settled at {ts:.2f} s" if ts is not None else "not settled"
+            )
         ax.set_title(title, fontsize=11)
         peak = info["peak"] or 0.0
         if 0.0 < peak < 0.2 * limited:  # a small motion: scaled to it, not to the limits
             ax.set_ylim(-1.25 * peak, 1.25 * peak)
-            ax.set_title(title + f"\n(limited amplitude ±{limited:g} {unit} off scale)",
-                         fontsize=10)
+            ax.set_title(
+                title + f"\n(limited amplitude ±{limited:g} {unit} off scale)", fontsize=10
+            )
         else:
             top = 1.12 * max(limited, peak)
             ax.set_ylim(-top, top)
@@ -87,7 +108,6 @@ def plot_joints_report(path: str | Path, run: Run, summary: dict[str, Any]) -> P
     fig.suptitle(f"Joint vibration displacements from {run.joint_source} — {run.bag.name}")
     # Legend entries from every panel (the settled line may only exist on some).
     return finish(fig, path, axes.flat, ncol=6)
-
 
 
 def plot_joints(
@@ -110,8 +130,10 @@ def plot_joints(
         for i, (label, (t, joints)) in enumerate(series.items()):
             style = {"lw": 2.2, "alpha": 0.55} if i == 0 else {"lw": 0.9, "ls": "--"}
             draw_signal(ax, t, displacement_to_paper(joints)[:, j], label=label, **style)
-        for level, style, name in ((control[j], ":", "control amplitude"),
-                                   (limited[j], "--", "limited amplitude")):
+        for level, style, name in (
+            (control[j], ":", "control amplitude"),
+            (limited[j], "--", "limited amplitude"),
+        ):
             ax.axhline(level, color="grey", ls=style, lw=0.8, label=f"±{name} (Table 1)")
             ax.axhline(-level, color="grey", ls=style, lw=0.8)
         ax.set_title(TITLES[j])

@@ -34,11 +34,23 @@ def plot_fitness(study: Study, path: Path) -> None:
     ax.plot(runs, fit, "-o", ms=3, lw=1, color="tab:blue", label="best F_g of the run")
     best, worst = study.best(), study.worst()
     if worst is not None:
-        ax.plot(worst.run, worst.result.fitness, "v", ms=10, color="tab:red",
-                label=f"max fitness: run {worst.run}, F_g = {worst.result.fitness:.4f}")
+        ax.plot(
+            worst.run,
+            worst.result.fitness,
+            "v",
+            ms=10,
+            color="tab:red",
+            label=f"max fitness: run {worst.run}, F_g = {worst.result.fitness:.4f}",
+        )
     if best is not None:
-        ax.plot(best.run, best.result.fitness, "^", ms=10, color="tab:green",
-                label=f"min fitness: run {best.run}, F_g = {best.result.fitness:.4f}")
+        ax.plot(
+            best.run,
+            best.result.fitness,
+            "^",
+            ms=10,
+            color="tab:green",
+            label=f"min fitness: run {best.run}, F_g = {best.result.fitness:.4f}",
+        )
     ax.axhline(1.0, ls="--", color="k", lw=1, label="criterion F_g = 1")
     ax.set_xlabel("run (seed = first seed + run − 1)")
     ax.set_ylabel("fitness F_g, eq. (21) [–]")
@@ -54,8 +66,12 @@ def plot_stiffness(study: Study, path: Path) -> None:
     """Fig. 10: the optimised stiffness of every run, one panel per joint (paper units)."""
     plt = pyplot()
     runs = np.array([r.run for r in study.runs])
-    k = np.array([stiffness_to_paper(r.result.stiffness) if r.result.success
-                  else np.full(4, np.nan) for r in study.runs])
+    k = np.array(
+        [
+            stiffness_to_paper(r.result.stiffness) if r.result.success else np.full(4, np.nan)
+            for r in study.runs
+        ]
+    )
     lo = stiffness_to_paper(study.problem.lower)
     hi = stiffness_to_paper(study.problem.upper)
     best, worst = study.best(), study.worst()
@@ -63,11 +79,13 @@ def plot_stiffness(study: Study, path: Path) -> None:
     for i, ax in enumerate(axes):
         ax.plot(runs, k[:, i], "-o", ms=3, lw=1, label=f"{JOINT_LABELS[i]} stiffness")
         if best is not None:
-            ax.plot(best.run, k[best.run - 1, i], "^", ms=9, color="tab:green",
-                    label="min fitness run")
+            ax.plot(
+                best.run, k[best.run - 1, i], "^", ms=9, color="tab:green", label="min fitness run"
+            )
         if worst is not None:
-            ax.plot(worst.run, k[worst.run - 1, i], "v", ms=9, color="tab:red",
-                    label="max fitness run")
+            ax.plot(
+                worst.run, k[worst.run - 1, i], "v", ms=9, color="tab:red", label="max fitness run"
+            )
         ax.axhline(lo[i], ls=":", color="gray", lw=1, label="search bounds")
         ax.axhline(hi[i], ls=":", color="gray", lw=1)
         ax.set_ylabel(f"{JOINT_LABELS[i]} [{PAPER_STIFFNESS_LABELS[i]}]")
@@ -83,8 +101,12 @@ def plot_stiffness(study: Study, path: Path) -> None:
 FIGURE_NAMES = ("fig11_gyro_x.png", "fig12_gyro_y.png", "fig13_gyro_z.png", "fig14_slide_z.png")
 
 
-def plot_joint_histories(best: Trajectory, worst: Trajectory, out_dir: Path,
-                         labels: tuple[str, str] = ("min fitness", "max fitness")) -> list[Path]:
+def plot_joint_histories(
+    best: Trajectory,
+    worst: Trajectory,
+    out_dir: Path,
+    labels: tuple[str, str] = ("min fitness", "max fitness"),
+) -> list[Path]:
     """Figs. 11 to 14: each joint's displacement under the min and max fitness stiffness."""
     plt = pyplot()
     paths = []
@@ -92,8 +114,7 @@ def plot_joint_histories(best: Trajectory, worst: Trajectory, out_dir: Path,
     control = displacement_to_paper(P.CONTROL_AMPLITUDE)
     for i, name in enumerate(FIGURE_NAMES):
         fig, ax = plt.subplots(figsize=(9, 4))
-        for traj, label, color in ((best, labels[0], "tab:green"),
-                                   (worst, labels[1], "tab:red")):
+        for traj, label, color in ((best, labels[0], "tab:green"), (worst, labels[1], "tab:red")):
             y = displacement_to_paper(traj.joints)[:, i]
             draw_signal(ax, traj.t, y, lw=0.8, color=color, label=label)
         ax.axhline(limited[i], ls="--", color="k", lw=0.8, label="± limited amplitude")
@@ -103,8 +124,10 @@ def plot_joint_histories(best: Trajectory, worst: Trajectory, out_dir: Path,
         unit = PAPER_DISPLACEMENT_LABELS[i]
         ax.set_xlabel("time t [s]")
         ax.set_ylabel(f"{JOINT_LABELS[i]} displacement [{unit}]")
-        ax.set_title(f"Fig. {11 + i}: {JOINT_LABELS[i]} joint vibration displacement "
-                     "under min and max fitness")
+        ax.set_title(
+            f"Fig. {11 + i}: {JOINT_LABELS[i]} joint vibration displacement "
+            "under min and max fitness"
+        )
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize=8)
         fig.tight_layout()
@@ -126,9 +149,13 @@ def write_figures(study: Study, out_dir: Path) -> dict[str, str]:
     traj_best = resimulate(best.result.stiffness, study.problem, sample=0.01)
     traj_worst = resimulate(worst.result.stiffness, study.problem, sample=0.01)
     paths = plot_joint_histories(
-        traj_best, traj_worst, out_dir,
-        (f"min fitness (run {best.run}, F_g = {best.result.fitness:.4f})",
-         f"max fitness (run {worst.run}, F_g = {worst.result.fitness:.4f})"),
+        traj_best,
+        traj_worst,
+        out_dir,
+        (
+            f"min fitness (run {best.run}, F_g = {best.result.fitness:.4f})",
+            f"max fitness (run {worst.run}, F_g = {worst.result.fitness:.4f})",
+        ),
     )
     for i, p in enumerate(paths):
         files[f"fig{11 + i}"] = str(p)

@@ -29,40 +29,94 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     rec = sub.add_parser("record", help="record topics to a bag until Ctrl-C")
     rec.add_argument("topics_positional", nargs="*", metavar="TOPIC", help="topics to record")
-    rec.add_argument("--topics", nargs="+", default=[], metavar="TOPIC",
-                     help="topics to record (same as the positional TOPICs)")
-    rec.add_argument("-a", "--all", action="store_true",
-                     help="every topic of the graph (those that appear later too), except "
-                          "/rosout and /parameter_events unless --include-rosout")
-    rec.add_argument("-e", "--regex", metavar="REGEX", help="with no TOPIC: topics matching "
-                     "REGEX (every topic is discovered, then filtered)")
-    rec.add_argument("-x", "--exclude", nargs="+", default=None, metavar="REGEX",
-                     help="with -a: topics not to record")
-    rec.add_argument("--include-rosout", action="store_true",
-                     help="with -a: record /rosout and /parameter_events as well")
-    rec.add_argument("-o", "--output", metavar="BAG",
-                     help="bag folder to create (default: bags/<YYYYmmdd-HHMMSS> in the "
-                          "checkout)")
+    rec.add_argument(
+        "--topics",
+        nargs="+",
+        default=[],
+        metavar="TOPIC",
+        help="topics to record (same as the positional TOPICs)",
+    )
+    rec.add_argument(
+        "-a",
+        "--all",
+        action="store_true",
+        help="every topic of the graph (those that appear later too), except "
+        "/rosout and /parameter_events unless --include-rosout",
+    )
+    rec.add_argument(
+        "-e",
+        "--regex",
+        metavar="REGEX",
+        help="with no TOPIC: topics matching REGEX (every topic is discovered, then filtered)",
+    )
+    rec.add_argument(
+        "-x",
+        "--exclude",
+        nargs="+",
+        default=None,
+        metavar="REGEX",
+        help="with -a: topics not to record",
+    )
+    rec.add_argument(
+        "--include-rosout",
+        action="store_true",
+        help="with -a: record /rosout and /parameter_events as well",
+    )
+    rec.add_argument(
+        "-o",
+        "--output",
+        metavar="BAG",
+        help="bag folder to create (default: bags/<YYYYmmdd-HHMMSS> in the checkout)",
+    )
     rec.add_argument("-s", "--storage", type=_storage, default="mcap", metavar="mcap")
-    rec.add_argument("--compression-format", choices=("zstd", "lz4"), default=None,
-                     help="MCAP chunk compression (default none)")
-    rec.add_argument("--max-cache-size-seconds", "--flush-interval", dest="flush_interval",
-                     type=float, default=1.0, metavar="S",
-                     help="longest time a message stays in memory (default 1 s)")
+    rec.add_argument(
+        "--compression-format",
+        choices=("zstd", "lz4"),
+        default=None,
+        help="MCAP chunk compression (default none)",
+    )
+    rec.add_argument(
+        "--max-cache-size-seconds",
+        "--flush-interval",
+        dest="flush_interval",
+        type=float,
+        default=1.0,
+        metavar="S",
+        help="longest time a message stays in memory (default 1 s)",
+    )
 
     play = sub.add_parser("play", help="play a bag back on its topics")
     play.add_argument("bag", metavar="BAG", help="bag folder (metadata.yaml + .mcap) or .mcap")
-    play.add_argument("-r", "--rate", type=float, default=1.0, metavar="R",
-                      help="playback speed factor (default 1)")
+    play.add_argument(
+        "-r",
+        "--rate",
+        type=float,
+        default=1.0,
+        metavar="R",
+        help="playback speed factor (default 1)",
+    )
     play.add_argument("-l", "--loop", action="store_true", help="play again and again")
     play.add_argument("--topics", nargs="+", metavar="TOPIC", help="play only these topics")
-    play.add_argument("--clock", nargs="?", type=float, const=DEFAULT_CLOCK_HZ, default=None,
-                      metavar="HZ", help=f"publish /clock from the bag's timestamps at HZ "
-                                         f"(default {DEFAULT_CLOCK_HZ:g} Hz when given)")
-    play.add_argument("-d", "--delay", type=float, default=0.0, metavar="S",
-                      help="sleep S seconds before playing")
-    play.add_argument("--wait", type=float, default=3.0, metavar="S",
-                      help="wait up to S seconds for a subscriber on every topic (default 3)")
+    play.add_argument(
+        "--clock",
+        nargs="?",
+        type=float,
+        const=DEFAULT_CLOCK_HZ,
+        default=None,
+        metavar="HZ",
+        help=f"publish /clock from the bag's timestamps at HZ "
+        f"(default {DEFAULT_CLOCK_HZ:g} Hz when given)",
+    )
+    play.add_argument(
+        "-d", "--delay", type=float, default=0.0, metavar="S", help="sleep S seconds before playing"
+    )
+    play.add_argument(
+        "--wait",
+        type=float,
+        default=3.0,
+        metavar="S",
+        help="wait up to S seconds for a subscriber on every topic (default 3)",
+    )
     play.add_argument("-s", "--storage", type=_storage, default="mcap", metavar="mcap")
 
     info = sub.add_parser("info", help="files, duration, counts and topics of a bag")
@@ -83,8 +137,9 @@ def record_overrides(args: argparse.Namespace, output: Path) -> list:
 
     topics = [*args.topics_positional, *args.topics]
     if not (topics or args.all or args.regex):
-        raise CliError("ros2 bag record: say what to record: -a (every topic), TOPIC ..., "
-                       "or --regex REGEX")
+        raise CliError(
+            "ros2 bag record: say what to record: -a (every topic), TOPIC ..., or --regex REGEX"
+        )
     if topics and (args.all or args.regex):
         raise CliError("ros2 bag record: give either TOPICs or -a / --regex, not both")
     if args.flush_interval <= 0:
@@ -128,16 +183,24 @@ def _play(args: argparse.Namespace) -> int:
 
     def log(text: str) -> None:
         if text.startswith("dock replay: "):
-            print("ros2 bag play: " + text.removeprefix("dock replay: "), file=sys.stderr,
-                  flush=True)
+            print(
+                "ros2 bag play: " + text.removeprefix("dock replay: "), file=sys.stderr, flush=True
+            )
         else:
             print(text, flush=True)
 
-    return play(PlayOptions(
-        bag=args.bag, rate=args.rate, loop=args.loop, topics=args.topics,
-        clock_hz=args.clock, wait_for_subscribers=max(0.0, args.wait),
-        start_paused=max(0.0, args.delay), log=log,
-    ))
+    return play(
+        PlayOptions(
+            bag=args.bag,
+            rate=args.rate,
+            loop=args.loop,
+            topics=args.topics,
+            clock_hz=args.clock,
+            wait_for_subscribers=max(0.0, args.wait),
+            start_paused=max(0.0, args.delay),
+            log=log,
+        )
+    )
 
 
 def _info(args: argparse.Namespace) -> int:

@@ -15,22 +15,34 @@ import sys
 #: command → (module, one-line help, verbs). The order is the order of ``ros2 --help``.
 COMMANDS: dict[str, tuple[str, str, str]] = {
     "run": ("dock_tools.ros2.run", "run an executable of a package", "PKG EXE [args]"),
-    "pkg": ("dock_tools.ros2.pkg", "packages and their executables",
-            "executables [PKG] | list | prefix PKG"),
+    "pkg": (
+        "dock_tools.ros2.pkg",
+        "packages and their executables",
+        "executables [PKG] | list | prefix PKG",
+    ),
     "node": ("dock_tools.ros2.node", "nodes of the graph", "list | info NODE"),
-    "topic": ("dock_tools.ros2.topic", "topics of the graph",
-              "list [-t] | echo TOPIC [--once] | hz TOPIC | info TOPIC | "
-              "pub [--once] TOPIC TYPE 'YAML'"),
-    "service": ("dock_tools.ros2.service", "services of the graph",
-                "list [-t] | type SRV | call SRV TYPE 'YAML'"),
-    "param": ("dock_tools.ros2.param", "parameters of a node",
-              "list NODE | get NODE NAME | set NODE NAME VALUE | describe NODE NAME... | "
-              "dump NODE"),
-    "interface": ("dock_tools.ros2.interface", "message and service definitions",
-                  "show TYPE"),
-    "bag": ("dock_tools.ros2.bag", "record and play rosbag2 (MCAP) bags with the suite's "
-            "recorder and player", "record -a|TOPIC... [-o BAG] | play BAG [--rate R] [--loop] "
-            "[--topics T...] [--clock [HZ]] | info BAG | reindex BAG"),
+    "topic": (
+        "dock_tools.ros2.topic",
+        "topics of the graph",
+        "list [-t] | echo TOPIC [--once] | hz TOPIC | info TOPIC | pub [--once] TOPIC TYPE 'YAML'",
+    ),
+    "service": (
+        "dock_tools.ros2.service",
+        "services of the graph",
+        "list [-t] | type SRV | call SRV TYPE 'YAML'",
+    ),
+    "param": (
+        "dock_tools.ros2.param",
+        "parameters of a node",
+        "list NODE | get NODE NAME | set NODE NAME VALUE | describe NODE NAME... | dump NODE",
+    ),
+    "interface": ("dock_tools.ros2.interface", "message and service definitions", "show TYPE"),
+    "bag": (
+        "dock_tools.ros2.bag",
+        "record and play rosbag2 (MCAP) bags with the suite's recorder and player",
+        "record -a|TOPIC... [-o BAG] | play BAG [--rate R] [--loop] "
+        "[--topics T...] [--clock [HZ]] | info BAG | reindex BAG",
+    ),
 }
 
 DESCRIPTION = """\
@@ -49,7 +61,8 @@ class CliError(Exception):
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     """Top-level parser; fills in the verbs of ``command`` only (lazy import)."""
     parser = argparse.ArgumentParser(
-        prog="ros2", description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+        prog="ros2", description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (module, help_text, _verbs) in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
@@ -66,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
     if command == "run":
         # ros2 run passes everything after EXE to the executable, --ros-args included.
         module = importlib.import_module(COMMANDS["run"][0])
-        return _guarded(lambda: module.run_from_argv(argv[argv.index("run") + 1:]))
+        return _guarded(lambda: module.run_from_argv(argv[argv.index("run") + 1 :]))
     parser = build_parser(command)
     args = parser.parse_args(argv)
     if args.command is None:

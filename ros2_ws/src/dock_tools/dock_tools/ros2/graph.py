@@ -29,8 +29,9 @@ DEFAULT_WAIT_S = 10.0
 def cli_node() -> Iterator[Node]:
     """rclpy initialised (no ROS arguments) with one hidden node, torn down on exit."""
     rclpy.init(args=[])
-    node = rclpy.create_node(f"_ros2cli_{os.getpid()}",
-                             start_parameter_services=False, enable_rosout=False)
+    node = rclpy.create_node(
+        f"_ros2cli_{os.getpid()}", start_parameter_services=False, enable_rosout=False
+    )
     try:
         yield node
     finally:
@@ -77,9 +78,7 @@ def wait_until(predicate: Callable[[], T], timeout: float) -> T | None:
 
 def node_names(node: Node, include_hidden: bool = False) -> list[str]:
     """Full names of the other nodes in the graph, sorted."""
-    names = {
-        (ns.rstrip("/") + "/" + name) for name, ns in node.get_node_names_and_namespaces()
-    }
+    names = {(ns.rstrip("/") + "/" + name) for name, ns in node.get_node_names_and_namespaces()}
     names.discard(node.get_fully_qualified_name())
     return sorted(n for n in names if include_hidden or not is_hidden(n))
 
@@ -88,8 +87,10 @@ def require_node(node: Node, name: str, timeout: float) -> str:
     """The full name of a node that is in the graph (waits up to ``timeout``)."""
     full = absolute_name(name)
     if wait_until(lambda: full in node_names(node, include_hidden=True), timeout) is None:
-        raise CliError(f"Node not found: {full} (no such node in the graph after {timeout:g} s; "
-                       "see 'ros2 node list')")
+        raise CliError(
+            f"Node not found: {full} (no such node in the graph after {timeout:g} s; "
+            "see 'ros2 node list')"
+        )
     return full
 
 
@@ -102,8 +103,10 @@ def topic_types(node: Node, topic: str, timeout: float) -> list[str]:
 
     found = wait_until(types, timeout)
     if not found:
-        raise CliError(f"topic {full} does not appear in the graph within {timeout:g} s "
-                       "(see 'ros2 topic list')")
+        raise CliError(
+            f"topic {full} does not appear in the graph within {timeout:g} s "
+            "(see 'ros2 topic list')"
+        )
     return found
 
 
@@ -114,9 +117,7 @@ def qos_for_publishers(infos: list[Any], depth: int = 10) -> QoSProfile:
         qos.reliability = ReliabilityPolicy.RELIABLE
     else:
         qos.reliability = ReliabilityPolicy.BEST_EFFORT if infos else ReliabilityPolicy.RELIABLE
-    if infos and all(
-        i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos
-    ):
+    if infos and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos):
         qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
     else:
         qos.durability = DurabilityPolicy.VOLATILE

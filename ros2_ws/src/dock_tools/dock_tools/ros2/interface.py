@@ -14,8 +14,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
     show = sub.add_parser("show", help="the definition of a type (nested types indented)")
     show.add_argument("type_name", metavar="TYPE", help="e.g. dock_msgs/srv/StartScenario")
-    show.add_argument("--all-comments", action="store_true",
-                      help="keep the comments of nested types too")
+    show.add_argument(
+        "--all-comments", action="store_true", help="keep the comments of nested types too"
+    )
     show.add_argument("--no-comments", action="store_true", help="drop every comment")
 
 
@@ -28,8 +29,9 @@ def _strip_comments(text: str) -> list[str]:
     return lines
 
 
-def _expand(lines: list[str], package: str, depth: int, args: argparse.Namespace,
-            out: list[str]) -> None:
+def _expand(
+    lines: list[str], package: str, depth: int, args: argparse.Namespace, out: list[str]
+) -> None:
     from dock_tools.bag.schema import PRIMITIVE_TYPES, DefinitionNotFoundError, own_definition
 
     for line in lines:
@@ -69,8 +71,10 @@ def main(args: argparse.Namespace) -> int:
             path = package_share_dir(pkg) / "srv" / f"{name}.srv"
         text = path.read_text(encoding="utf-8")
     except (ValueError, DefinitionNotFoundError, OSError):
-        raise CliError(f"ros2 interface show: unknown interface type {args.type_name!r} "
-                       "(expected pkg/msg/Name or pkg/srv/Name of an installed package)") from None
+        raise CliError(
+            f"ros2 interface show: unknown interface type {args.type_name!r} "
+            "(expected pkg/msg/Name or pkg/srv/Name of an installed package)"
+        ) from None
     lines = _strip_comments(text) if args.no_comments else text.rstrip("\n").splitlines()
     out: list[str] = []
     _expand(lines, pkg, 0, args, out)

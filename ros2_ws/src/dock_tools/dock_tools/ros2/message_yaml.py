@@ -28,10 +28,14 @@ from rosidl_parser import definition as rosidl
 
 _FLOAT_TYPES = frozenset({"float", "double", "long double"})
 _INT_RANGES = {
-    "int8": (-(2**7), 2**7 - 1), "uint8": (0, 2**8 - 1),
-    "int16": (-(2**15), 2**15 - 1), "uint16": (0, 2**16 - 1),
-    "int32": (-(2**31), 2**31 - 1), "uint32": (0, 2**32 - 1),
-    "int64": (-(2**63), 2**63 - 1), "uint64": (0, 2**64 - 1),
+    "int8": (-(2**7), 2**7 - 1),
+    "uint8": (0, 2**8 - 1),
+    "int16": (-(2**15), 2**15 - 1),
+    "uint16": (0, 2**16 - 1),
+    "int32": (-(2**31), 2**31 - 1),
+    "uint32": (0, 2**32 - 1),
+    "int64": (-(2**63), 2**63 - 1),
+    "uint64": (0, 2**64 - 1),
 }
 _TYPE_NAME = re.compile(r"^([A-Za-z][A-Za-z0-9_]*)/(?:(msg|srv|action)/)?([A-Za-z][A-Za-z0-9_]*)$")
 
@@ -54,8 +58,7 @@ def interface_class(type_name: str, kind: str = "msg") -> type:
     """
     match = _TYPE_NAME.match(type_name.strip())
     if not match:
-        raise InterfaceTypeError(
-            f"invalid type name {type_name!r} (expected pkg/{kind}/Name)")
+        raise InterfaceTypeError(f"invalid type name {type_name!r} (expected pkg/{kind}/Name)")
     pkg, ns, name = match.groups()
     ns = ns or kind
     if ns != kind:
@@ -66,7 +69,8 @@ def interface_class(type_name: str, kind: str = "msg") -> type:
     except ImportError:
         raise InterfaceTypeError(
             f"unknown {ns} type {type_name!r}: package {pkg!r} has no Python module {pkg}.{ns} "
-            "(is it installed and its workspace sourced?)") from None
+            "(is it installed and its workspace sourced?)"
+        ) from None
     cls = getattr(module, name, None)
     if not isinstance(cls, type):
         raise InterfaceTypeError(f"unknown {ns} type {type_name!r}: {pkg}.{ns} has no {name}")
@@ -103,7 +107,8 @@ def parse_yaml_values(text: str | None) -> dict[str, Any]:
         return {}
     if not isinstance(values, dict):
         raise MessageFieldError(
-            f"the values must be a YAML mapping such as \"{{field: value}}\", got {text!r}")
+            f'the values must be a YAML mapping such as "{{field: value}}", got {text!r}'
+        )
     return values
 
 
@@ -131,6 +136,7 @@ def _type_text(slot: Any) -> str:
 
 
 # ------------------------------------------------------------------ message -> dict / YAML
+
 
 def _plain(value: Any, slot: Any, truncate: int | None) -> Any:
     if isinstance(slot, rosidl.NamespacedType):
@@ -178,17 +184,25 @@ _EchoDumper.add_representer(float, _represent_float)
 
 def message_to_yaml(msg: Any, truncate: int | None = 128) -> str:
     """The YAML text ``ros2 topic echo`` prints for one message (without the ``---``)."""
-    return yaml.dump(message_to_dict(msg, truncate), Dumper=_EchoDumper, sort_keys=False,
-                     default_flow_style=False, allow_unicode=True, width=10**9)
+    return yaml.dump(
+        message_to_dict(msg, truncate),
+        Dumper=_EchoDumper,
+        sort_keys=False,
+        default_flow_style=False,
+        allow_unicode=True,
+        width=10**9,
+    )
 
 
 # ------------------------------------------------------------------ dict -> message
 
+
 def _convert_basic(value: Any, slot: Any, where: str) -> Any:
     if isinstance(slot, rosidl.AbstractGenericString):
         if not isinstance(value, str):
-            raise MessageFieldError(f"field '{where}' is a string, got {value!r} "
-                                    "(quote it in the YAML)")
+            raise MessageFieldError(
+                f"field '{where}' is a string, got {value!r} (quote it in the YAML)"
+            )
         return value
     kind = slot.typename
     if kind == "boolean":
@@ -230,14 +244,17 @@ def _convert(value: Any, slot: Any, current: Any, where: str) -> Any:
         return nested
     if isinstance(slot, rosidl.AbstractNestedType):
         if not isinstance(value, (list, tuple)):
-            raise MessageFieldError(f"field '{where}' is an array ({_type_text(slot)}), "
-                                    f"got {value!r}")
+            raise MessageFieldError(
+                f"field '{where}' is an array ({_type_text(slot)}), got {value!r}"
+            )
         if isinstance(slot, rosidl.Array) and len(value) != slot.size:
-            raise MessageFieldError(f"field '{where}' needs exactly {slot.size} values, "
-                                    f"got {len(value)}")
+            raise MessageFieldError(
+                f"field '{where}' needs exactly {slot.size} values, got {len(value)}"
+            )
         if isinstance(slot, rosidl.BoundedSequence) and len(value) > slot.maximum_size:
-            raise MessageFieldError(f"field '{where}' takes at most {slot.maximum_size} values, "
-                                    f"got {len(value)}")
+            raise MessageFieldError(
+                f"field '{where}' takes at most {slot.maximum_size} values, got {len(value)}"
+            )
         inner = slot.value_type
         items = [_convert(v, inner, None, f"{where}[{i}]") for i, v in enumerate(value)]
         if isinstance(inner, rosidl.BasicType) and inner.typename == "octet":
@@ -259,15 +276,18 @@ def set_message_fields(msg: Any, values: Mapping[str, Any] | None, prefix: str =
         return msg
     where_msg = prefix or type_name_of(msg)
     if not isinstance(values, Mapping):
-        raise MessageFieldError(f"'{where_msg}' is a {type_name_of(msg)} message: give a "
-                                f"mapping of its fields, got {values!r}")
+        raise MessageFieldError(
+            f"'{where_msg}' is a {type_name_of(msg)} message: give a "
+            f"mapping of its fields, got {values!r}"
+        )
     fields = dict(_fields(msg))
     for name, value in values.items():
         where = f"{prefix}.{name}" if prefix else str(name)
         if name not in fields:
             known = ", ".join(fields) or "none"
             raise MessageFieldError(
-                f"unknown field '{where}' for {type_name_of(msg)} (its fields: {known})")
+                f"unknown field '{where}' for {type_name_of(msg)} (its fields: {known})"
+            )
         slot = fields[name]
         current = getattr(msg, name) if isinstance(slot, rosidl.NamespacedType) else None
         converted = _convert(value, slot, current, where)

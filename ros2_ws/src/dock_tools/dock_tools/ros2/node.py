@@ -12,14 +12,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     ls = sub.add_parser("list", help="nodes of the graph")
     ls.add_argument("-a", "--all", action="store_true", help="also hidden nodes")
     ls.add_argument("-c", "--count-nodes", action="store_true", help="print the count only")
-    ls.add_argument("--spin-time", type=float, default=DEFAULT_SPIN_TIME_S, metavar="S",
-                    help=f"longest time to watch discovery (default {DEFAULT_SPIN_TIME_S:g} s)")
+    ls.add_argument(
+        "--spin-time",
+        type=float,
+        default=DEFAULT_SPIN_TIME_S,
+        metavar="S",
+        help=f"longest time to watch discovery (default {DEFAULT_SPIN_TIME_S:g} s)",
+    )
     info = sub.add_parser("info", help="topics and services of a node")
     info.add_argument("node_name", metavar="NODE")
-    info.add_argument("--include-hidden", action="store_true",
-                      help="also hidden topics and services")
-    info.add_argument("--timeout", type=float, default=DEFAULT_WAIT_S, metavar="S",
-                      help=f"wait for the node this long (default {DEFAULT_WAIT_S:g} s)")
+    info.add_argument(
+        "--include-hidden", action="store_true", help="also hidden topics and services"
+    )
+    info.add_argument(
+        "--timeout",
+        type=float,
+        default=DEFAULT_WAIT_S,
+        metavar="S",
+        help=f"wait for the node this long (default {DEFAULT_WAIT_S:g} s)",
+    )
 
 
 def main(args: argparse.Namespace) -> int:
@@ -37,8 +48,11 @@ def main(args: argparse.Namespace) -> int:
         namespace, _, name = full.rpartition("/")
         namespace = namespace or "/"
         # Give discovery a moment to deliver the node's endpoints as well as its name.
-        settled(lambda: node.get_publisher_names_and_types_by_node(name, namespace),
-                min(args.timeout, 2.0), bool)
+        settled(
+            lambda: node.get_publisher_names_and_types_by_node(name, namespace),
+            min(args.timeout, 2.0),
+            bool,
+        )
         sections = (
             ("Subscribers", node.get_subscriber_names_and_types_by_node),
             ("Publishers", node.get_publisher_names_and_types_by_node),

@@ -37,9 +37,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     def verb(name: str, help_text: str) -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help_text)
         p.add_argument("node_name", metavar="NODE", help="node name, e.g. /dock_sim")
-        p.add_argument("--timeout", type=float, default=DEFAULT_WAIT_S, metavar="S",
-                       help=f"wait for the node and each answer this long (default "
-                            f"{DEFAULT_WAIT_S:g} s)")
+        p.add_argument(
+            "--timeout",
+            type=float,
+            default=DEFAULT_WAIT_S,
+            metavar="S",
+            help=f"wait for the node and each answer this long (default {DEFAULT_WAIT_S:g} s)",
+        )
         return p
 
     ls = verb("list", "names of the node's parameters")
@@ -54,8 +58,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     de = verb("describe", "type, description and constraints of parameters")
     de.add_argument("parameter_names", nargs="+", metavar="NAME")
     dump = verb("dump", "every parameter of the node as a parameter YAML file (to stdout)")
-    dump.add_argument("--output-dir", metavar="DIR", default=None,
-                      help="write DIR/<node>.yaml instead of printing")
+    dump.add_argument(
+        "--output-dir",
+        metavar="DIR",
+        default=None,
+        help="write DIR/<node>.yaml instead of printing",
+    )
 
 
 def main(args: argparse.Namespace) -> int:
@@ -67,10 +75,13 @@ def main(args: argparse.Namespace) -> int:
         full = require_node(node, args.node_name, args.timeout)
         client = AsyncParameterClient(node, full)
         if not client.wait_for_services(timeout_sec=args.timeout):
-            raise CliError(f"ros2 param {args.verb}: node {full} offers no parameter services "
-                           f"(waited {args.timeout:g} s)")
-        return {"list": _list, "get": _get, "set": _set, "describe": _describe,
-                "dump": _dump}[args.verb](node, client, full, args)
+            raise CliError(
+                f"ros2 param {args.verb}: node {full} offers no parameter services "
+                f"(waited {args.timeout:g} s)"
+            )
+        return {"list": _list, "get": _get, "set": _set, "describe": _describe, "dump": _dump}[
+            args.verb
+        ](node, client, full, args)
 
 
 def _answer(node, future, args: argparse.Namespace, full: str) -> Any:  # noqa: ANN001
@@ -98,8 +109,10 @@ def _list(node, client, full: str, args: argparse.Namespace) -> int:  # noqa: AN
 def _get(node, client, full: str, args: argparse.Namespace) -> int:  # noqa: ANN001
     values = _answer(node, client.get_parameters([args.parameter_name]), args, full).values
     if not values or values[0].type == ParameterType.PARAMETER_NOT_SET:
-        raise CliError(f"Parameter not set: {full} has no parameter {args.parameter_name!r} "
-                       f"(see 'ros2 param list {full}')")
+        raise CliError(
+            f"Parameter not set: {full} has no parameter {args.parameter_name!r} "
+            f"(see 'ros2 param list {full}')"
+        )
     value = array_to_list(parameter_value_to_python(values[0]))
     label = TYPES.get(values[0].type, ("", "Value is:"))[1]
     print(value if args.hide_type else f"{label} {value}")
@@ -107,8 +120,9 @@ def _get(node, client, full: str, args: argparse.Namespace) -> int:  # noqa: ANN
 
 
 def _set(node, client, full: str, args: argparse.Namespace) -> int:  # noqa: ANN001
-    parameter = ParameterMsg(name=args.parameter_name,
-                             value=get_parameter_value(string_value=args.value))
+    parameter = ParameterMsg(
+        name=args.parameter_name, value=get_parameter_value(string_value=args.value)
+    )
     results = _answer(node, client.set_parameters([parameter]), args, full).results
     result = results[0]
     if not result.successful:
@@ -123,8 +137,10 @@ def _describe(node, client, full: str, args: argparse.Namespace) -> int:  # noqa
     known = set(_names(node, client, full, args))
     missing = [n for n in args.parameter_names if n not in known]
     if missing:
-        raise CliError(f"ros2 param describe: {full} has no parameter {missing[0]!r} "
-                       f"(see 'ros2 param list {full}')")
+        raise CliError(
+            f"ros2 param describe: {full} has no parameter {missing[0]!r} "
+            f"(see 'ros2 param list {full}')"
+        )
     described = _answer(node, client.describe_parameters(args.parameter_names), args, full)
     for d in described.descriptors:
         print("Parameter name:", d.name)
@@ -155,8 +171,9 @@ def _dump(node, client, full: str, args: argparse.Namespace) -> int:  # noqa: AN
         for part in parents:
             branch = branch.setdefault(part, {})
         branch[leaf] = array_to_list(parameter_value_to_python(value))
-    text = yaml.safe_dump({full: {"ros__parameters": tree}}, sort_keys=False,
-                          default_flow_style=False)
+    text = yaml.safe_dump(
+        {full: {"ros__parameters": tree}}, sort_keys=False, default_flow_style=False
+    )
     if args.output_dir:
         from pathlib import Path
 

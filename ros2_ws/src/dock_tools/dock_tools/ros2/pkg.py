@@ -20,8 +20,10 @@ def package_prefix(package: str) -> str:
     try:
         return get_package_prefix(package)
     except (PackageNotFoundError, ValueError):
-        raise CliError(f"Package not found: {package!r} is in no prefix of AMENT_PREFIX_PATH "
-                       "(source scripts/env.sh; see 'ros2 pkg list')") from None
+        raise CliError(
+            f"Package not found: {package!r} is in no prefix of AMENT_PREFIX_PATH "
+            "(source scripts/env.sh; see 'ros2 pkg list')"
+        ) from None
 
 
 def executables_of(package: str) -> dict[str, str]:
@@ -30,8 +32,7 @@ def executables_of(package: str) -> dict[str, str]:
     if not folder.is_dir():
         return {}
     return {
-        p.name: str(p) for p in sorted(folder.iterdir())
-        if p.is_file() and os.access(p, os.X_OK)
+        p.name: str(p) for p in sorted(folder.iterdir()) if p.is_file() and os.access(p, os.X_OK)
     }
 
 

@@ -22,9 +22,11 @@ def run_from_argv(argv: list[str]) -> int:
         flag = argv.pop(0)
         if flag in ("-h", "--help"):
             print(USAGE)
-            print("\nRun the executable EXE of package PKG (found in <prefix>/lib/PKG via "
-                  "the ament index);\nevery later argument goes to it unchanged.\n"
-                  "  --prefix PREFIX  run it as PREFIX EXE ... (e.g. --prefix 'python -X dev')")
+            print(
+                "\nRun the executable EXE of package PKG (found in <prefix>/lib/PKG via "
+                "the ament index);\nevery later argument goes to it unchanged.\n"
+                "  --prefix PREFIX  run it as PREFIX EXE ... (e.g. --prefix 'python -X dev')"
+            )
             return 0
         if flag == "--prefix" and argv:
             prefix_cmd = argv.pop(0).split()
@@ -37,8 +39,9 @@ def run_from_argv(argv: list[str]) -> int:
     found = executables_of(package)
     if executable not in found:
         listed = ", ".join(sorted(found)) or "none"
-        raise CliError(f"No executable found: {package} has no executable {executable!r} "
-                       f"(it has: {listed})")
+        raise CliError(
+            f"No executable found: {package} has no executable {executable!r} (it has: {listed})"
+        )
     path = found[executable]
     cmd = [*prefix_cmd, path, *rest]
     os.execvp(cmd[0], cmd)

@@ -21,35 +21,69 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
     ls = sub.add_parser("list", help="services of the graph")
     ls.add_argument("-t", "--show-types", action="store_true", help="print each type too")
-    ls.add_argument("-a", "--include-hidden-services", action="store_true",
-                    help="also hidden services (a name part starting with '_')")
-    ls.add_argument("--spin-time", type=float, default=DEFAULT_SPIN_TIME_S, metavar="S",
-                    help=f"longest time to watch discovery (default {DEFAULT_SPIN_TIME_S:g} s)")
+    ls.add_argument(
+        "-a",
+        "--include-hidden-services",
+        action="store_true",
+        help="also hidden services (a name part starting with '_')",
+    )
+    ls.add_argument(
+        "--spin-time",
+        type=float,
+        default=DEFAULT_SPIN_TIME_S,
+        metavar="S",
+        help=f"longest time to watch discovery (default {DEFAULT_SPIN_TIME_S:g} s)",
+    )
     ty = sub.add_parser("type", help="the type of a service")
     ty.add_argument("service_name", metavar="SRV")
-    ty.add_argument("--timeout", type=float, default=DEFAULT_WAIT_S, metavar="S",
-                    help=f"wait for the service this long (default {DEFAULT_WAIT_S:g} s)")
-    call = sub.add_parser("call", help="call a service: the request in YAML, fields left out "
-                                       "keep their defaults")
+    ty.add_argument(
+        "--timeout",
+        type=float,
+        default=DEFAULT_WAIT_S,
+        metavar="S",
+        help=f"wait for the service this long (default {DEFAULT_WAIT_S:g} s)",
+    )
+    call = sub.add_parser(
+        "call", help="call a service: the request in YAML, fields left out keep their defaults"
+    )
     call.add_argument("service_name", metavar="SRV", help="e.g. /optimize_stiffness")
-    call.add_argument("service_type", metavar="TYPE",
-                      help="e.g. dock_msgs/srv/OptimizeStiffness")
-    call.add_argument("values", nargs="?", default="{}", metavar="YAML",
-                      help="request fields in YAML, e.g. \"{seed: 1}\" (default {})")
-    call.add_argument("-r", "--rate", type=float, metavar="HZ",
-                      help="repeat the call at this rate until Ctrl-C (default: once)")
-    call.add_argument("--wait", type=float, default=DEFAULT_WAIT_S, metavar="S",
-                      help=f"wait for the service to appear this long (default "
-                           f"{DEFAULT_WAIT_S:g} s)")
-    call.add_argument("--timeout", type=float, default=None, metavar="S",
-                      help="wait for the response this long (default: as long as it takes)")
+    call.add_argument("service_type", metavar="TYPE", help="e.g. dock_msgs/srv/OptimizeStiffness")
+    call.add_argument(
+        "values",
+        nargs="?",
+        default="{}",
+        metavar="YAML",
+        help='request fields in YAML, e.g. "{seed: 1}" (default {})',
+    )
+    call.add_argument(
+        "-r",
+        "--rate",
+        type=float,
+        metavar="HZ",
+        help="repeat the call at this rate until Ctrl-C (default: once)",
+    )
+    call.add_argument(
+        "--wait",
+        type=float,
+        default=DEFAULT_WAIT_S,
+        metavar="S",
+        help=f"wait for the service to appear this long (default {DEFAULT_WAIT_S:g} s)",
+    )
+    call.add_argument(
+        "--timeout",
+        type=float,
+        default=None,
+        metavar="S",
+        help="wait for the response this long (default: as long as it takes)",
+    )
 
 
 def _services(node, hidden: bool) -> list[tuple[str, list[str]]]:  # noqa: ANN001
     from .graph import is_hidden
 
-    return sorted((n, t) for n, t in node.get_service_names_and_types()
-                  if hidden or not is_hidden(n))
+    return sorted(
+        (n, t) for n, t in node.get_service_names_and_types() if hidden or not is_hidden(n)
+    )
 
 
 def main(args: argparse.Namespace) -> int:
@@ -59,16 +93,19 @@ def main(args: argparse.Namespace) -> int:
 
     with cli_node() as node:
         if args.verb == "list":
-            found = settled(lambda: _services(node, args.include_hidden_services),
-                            args.spin_time, bool)
+            found = settled(
+                lambda: _services(node, args.include_hidden_services), args.spin_time, bool
+            )
             for name, types in found:
                 print(f"{name} [{', '.join(types)}]" if args.show_types else name)
             return 0
         full = node.resolve_service_name(args.service_name)
         types = wait_until(lambda: dict(_services(node, True)).get(full), args.timeout)
         if not types:
-            raise CliError(f"service {full} not found in the graph within {args.timeout:g} s "
-                           "(see 'ros2 service list')")
+            raise CliError(
+                f"service {full} not found in the graph within {args.timeout:g} s "
+                "(see 'ros2 service list')"
+            )
         for t in types:
             print(t)
     return 0
@@ -93,16 +130,21 @@ def _call(args: argparse.Namespace) -> int:
             if not client.wait_for_service(timeout_sec=args.wait):
                 offered = dict(node.get_service_names_and_types()).get(full)
                 if offered and args.service_type not in offered:
-                    raise CliError(f"ros2 service call: {full} is a {', '.join(offered)} "
-                                   f"service, not {args.service_type}")
-                raise CliError(f"ros2 service call: service {full} not available after "
-                               f"{args.wait:g} s (see 'ros2 service list')")
+                    raise CliError(
+                        f"ros2 service call: {full} is a {', '.join(offered)} "
+                        f"service, not {args.service_type}"
+                    )
+                raise CliError(
+                    f"ros2 service call: service {full} not available after "
+                    f"{args.wait:g} s (see 'ros2 service list')"
+                )
         period = 1.0 / args.rate if args.rate else None
         while True:
             started = time.monotonic()
             print(f"requester: making request: {request!r}\n", flush=True)
-            response = spin_until_done(node, client.call_async(request), args.timeout,
-                                       f"ros2 service call {full}")
+            response = spin_until_done(
+                node, client.call_async(request), args.timeout, f"ros2 service call {full}"
+            )
             print(f"response:\n{response!r}\n", flush=True)
             if period is None:
                 break

@@ -24,49 +24,111 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
     ls = sub.add_parser("list", help="topics of the graph")
     ls.add_argument("-t", "--show-types", action="store_true", help="print each type too")
-    ls.add_argument("-a", "--include-hidden-topics", action="store_true",
-                    help="also hidden topics (a name part starting with '_')")
-    ls.add_argument("--spin-time", type=float, default=DEFAULT_SPIN_TIME_S, metavar="S",
-                    help=f"longest time to watch discovery (default {DEFAULT_SPIN_TIME_S:g} s)")
+    ls.add_argument(
+        "-a",
+        "--include-hidden-topics",
+        action="store_true",
+        help="also hidden topics (a name part starting with '_')",
+    )
+    ls.add_argument(
+        "--spin-time",
+        type=float,
+        default=DEFAULT_SPIN_TIME_S,
+        metavar="S",
+        help=f"longest time to watch discovery (default {DEFAULT_SPIN_TIME_S:g} s)",
+    )
 
     echo = sub.add_parser("echo", help="print the messages of a topic as YAML")
     echo.add_argument("topic_name", metavar="TOPIC")
-    echo.add_argument("message_type", nargs="?", metavar="TYPE",
-                      help="message type (default: the one the graph announces)")
+    echo.add_argument(
+        "message_type",
+        nargs="?",
+        metavar="TYPE",
+        help="message type (default: the one the graph announces)",
+    )
     echo.add_argument("--once", action="store_true", help="print one message and exit")
-    echo.add_argument("--truncate-length", "-l", type=int, default=128, metavar="N",
-                      help="arrays and strings longer than N end in '...' (default 128)")
+    echo.add_argument(
+        "--truncate-length",
+        "-l",
+        type=int,
+        default=128,
+        metavar="N",
+        help="arrays and strings longer than N end in '...' (default 128)",
+    )
     echo.add_argument("--full-length", "-f", action="store_true", help="never truncate")
-    echo.add_argument("--timeout", type=float, default=DEFAULT_WAIT_S, metavar="S",
-                      help=f"wait for the topic to appear this long (default {DEFAULT_WAIT_S:g} s)")
+    echo.add_argument(
+        "--timeout",
+        type=float,
+        default=DEFAULT_WAIT_S,
+        metavar="S",
+        help=f"wait for the topic to appear this long (default {DEFAULT_WAIT_S:g} s)",
+    )
 
     hz = sub.add_parser("hz", help="print the average publishing rate of a topic every second")
     hz.add_argument("topic_name", metavar="TOPIC")
-    hz.add_argument("-w", "--window", type=int, default=10000, metavar="N",
-                    help="messages in the rolling window (default 10000)")
-    hz.add_argument("--timeout", type=float, default=DEFAULT_WAIT_S, metavar="S",
-                    help=f"wait for the topic to appear this long (default {DEFAULT_WAIT_S:g} s)")
+    hz.add_argument(
+        "-w",
+        "--window",
+        type=int,
+        default=10000,
+        metavar="N",
+        help="messages in the rolling window (default 10000)",
+    )
+    hz.add_argument(
+        "--timeout",
+        type=float,
+        default=DEFAULT_WAIT_S,
+        metavar="S",
+        help=f"wait for the topic to appear this long (default {DEFAULT_WAIT_S:g} s)",
+    )
 
     info = sub.add_parser("info", help="type and publisher / subscription counts of a topic")
     info.add_argument("topic_name", metavar="TOPIC")
-    info.add_argument("--timeout", type=float, default=DEFAULT_WAIT_S, metavar="S",
-                      help=f"wait for the topic to appear this long (default {DEFAULT_WAIT_S:g} s)")
+    info.add_argument(
+        "--timeout",
+        type=float,
+        default=DEFAULT_WAIT_S,
+        metavar="S",
+        help=f"wait for the topic to appear this long (default {DEFAULT_WAIT_S:g} s)",
+    )
 
     pub = sub.add_parser("pub", help="publish a message given in YAML")
     pub.add_argument("topic_name", metavar="TOPIC")
     pub.add_argument("message_type", metavar="TYPE", help="e.g. dock_msgs/msg/DamperCommand")
-    pub.add_argument("values", nargs="?", default="{}", metavar="YAML",
-                     help="message fields in YAML (default {}: every field at its default)")
+    pub.add_argument(
+        "values",
+        nargs="?",
+        default="{}",
+        metavar="YAML",
+        help="message fields in YAML (default {}: every field at its default)",
+    )
     pub.add_argument("-1", "--once", action="store_true", help="publish one message and exit")
-    pub.add_argument("-t", "--times", type=int, default=0, metavar="N",
-                     help="publish N messages and exit (default: until Ctrl-C)")
-    pub.add_argument("-r", "--rate", type=float, default=1.0, metavar="HZ",
-                     help="publishing rate (default 1 Hz)")
-    pub.add_argument("-w", "--wait-matching-subscriptions", type=int, default=None, metavar="N",
-                     help="first wait for N matching subscriptions (default 1 with --once or "
-                          "--times, else 0)")
-    pub.add_argument("--keep-alive", type=float, default=0.1, metavar="S",
-                     help="stay this long after the last message (default 0.1 s)")
+    pub.add_argument(
+        "-t",
+        "--times",
+        type=int,
+        default=0,
+        metavar="N",
+        help="publish N messages and exit (default: until Ctrl-C)",
+    )
+    pub.add_argument(
+        "-r", "--rate", type=float, default=1.0, metavar="HZ", help="publishing rate (default 1 Hz)"
+    )
+    pub.add_argument(
+        "-w",
+        "--wait-matching-subscriptions",
+        type=int,
+        default=None,
+        metavar="N",
+        help="first wait for N matching subscriptions (default 1 with --once or --times, else 0)",
+    )
+    pub.add_argument(
+        "--keep-alive",
+        type=float,
+        default=0.1,
+        metavar="S",
+        help="stay this long after the last message (default 0.1 s)",
+    )
 
 
 def main(args: argparse.Namespace) -> int:
@@ -82,8 +144,11 @@ def _list(node, args: argparse.Namespace) -> int:  # noqa: ANN001
     from .graph import is_hidden, settled
 
     def read() -> list[tuple[str, list[str]]]:
-        return sorted((n, t) for n, t in node.get_topic_names_and_types()
-                      if args.include_hidden_topics or not is_hidden(n))
+        return sorted(
+            (n, t)
+            for n, t in node.get_topic_names_and_types()
+            if args.include_hidden_topics or not is_hidden(n)
+        )
 
     # /parameter_events and /rosout exist as soon as this node does: wait for more than those.
     for name, types in settled(read, args.spin_time, lambda found: len(found) > 2):
@@ -160,8 +225,11 @@ def _hz(node, args: argparse.Namespace) -> int:  # noqa: ANN001
         gaps = [b - a for a, b in zip(times, times[1:], strict=False)]
         mean = sum(gaps) / len(gaps)
         std = math.sqrt(sum((g - mean) ** 2 for g in gaps) / len(gaps))
-        print(f"average rate: {1.0 / mean:.3f}\n\tmin: {min(gaps):.3f}s max: {max(gaps):.3f}s "
-              f"std dev: {std:.5f}s window: {len(times)}", flush=True)
+        print(
+            f"average rate: {1.0 / mean:.3f}\n\tmin: {min(gaps):.3f}s max: {max(gaps):.3f}s "
+            f"std dev: {std:.5f}s window: {len(times)}",
+            flush=True,
+        )
     return 0
 
 
