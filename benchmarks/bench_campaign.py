@@ -50,7 +50,7 @@ def _cpu_tree() -> float:
     return total
 
 
-def _through(engine, raw, ids: list[int], fn=run_cases) -> tuple[float, list]:  # noqa: ANN001
+def _through(engine, raw, ids: list[int], fn=run_cases) -> tuple[float, list]:
     t = time.perf_counter()
     rows = [r for batch in engine.map(fn, raw, chunks(ids, 1)) for r in batch]
     return time.perf_counter() - t, rows

@@ -27,7 +27,7 @@ from dock_sim.simulation import simulate
 
 
 @njit
-def _derivative(n, state, body, k, b):  # noqa: ANN001, ANN202
+def _derivative(n, state, body, k, b):
     ws = make_workspace()
     out = np.empty(state.shape[0])
     wrench = np.zeros(6)
@@ -38,7 +38,7 @@ def _derivative(n, state, body, k, b):  # noqa: ANN001, ANN202
 
 
 @njit
-def _mass_matrix(n, state, body):  # noqa: ANN001, ANN202
+def _mass_matrix(n, state, body):
     ws = make_workspace()
     for _ in range(n):
         state[4] += 1e-12
@@ -47,7 +47,7 @@ def _mass_matrix(n, state, body):  # noqa: ANN001, ANN202
 
 
 @njit
-def _kinematics(n, state, body):  # noqa: ANN001, ANN202
+def _kinematics(n, state, body):
     ws = make_workspace()
     for _ in range(n):
         state[4] += 1e-12
@@ -56,7 +56,7 @@ def _kinematics(n, state, body):  # noqa: ANN001, ANN202
 
 
 @njit
-def _cholesky(n, state, body):  # noqa: ANN001, ANN202
+def _cholesky(n, state, body):
     ws = make_workspace()
     mass_matrix_and_bias(state, body, ws)
     J0, f0 = ws.J.copy(), ws.f.copy()

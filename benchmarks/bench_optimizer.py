@@ -77,8 +77,9 @@ class Row:
         return 1e3 * self.cpu / max(self.simulations, 1)
 
 
-def _timed(name: str, objective: StiffnessObjective, run: Callable[[], tuple[float, np.ndarray]]
-           ) -> Row:  # fmt: skip
+def _timed(
+    name: str, objective: StiffnessObjective, run: Callable[[], tuple[float, np.ndarray]]
+) -> Row:
     """Run ``run() -> (fitness, stiffness)`` and time it (wall and this process's CPU)."""
     t, c = time.perf_counter(), time.process_time()
     with warnings.catch_warnings(), np.errstate(invalid="ignore"):
@@ -98,15 +99,14 @@ def _warm_up() -> None:
 
 
 # ------------------------------------------------------------------ 1. the service
-def service_calls(swarm: int, iterations: int, horizon: float, seed: int,
-                  use_ros: bool) -> list[tuple[str, float, dict]]:  # fmt: skip
+def service_calls(
+    swarm: int, iterations: int, horizon: float, seed: int, use_ros: bool
+) -> list[tuple[str, float, dict]]:
     """[(label, client wall s, response dict)] for the paper rule and all iterations."""
-    fields = {"swarm_size": swarm, "max_iterations": iterations, "horizon": horizon,
-              "seed": seed}  # fmt: skip
+    fields = {"swarm_size": swarm, "max_iterations": iterations, "horizon": horizon, "seed": seed}
     out = []
     if not use_ros:
-        for label, run_all in (("paper rule (stop at F_g < 1)", False),
-                               ("all iterations", True)):  # fmt: skip
+        for label, run_all in (("paper rule (stop at F_g < 1)", False), ("all iterations", True)):
             problem, settings, _ = problem_from_fields(**fields, run_all_iterations=run_all)
             t = time.perf_counter()
             r = optimize_stiffness(problem, settings)
@@ -147,8 +147,7 @@ def service_calls(swarm: int, iterations: int, horizon: float, seed: int,
         client = node.create_client(OptimizeStiffness, topics.OPTIMIZE_STIFFNESS)
         if not client.wait_for_service(timeout_sec=120.0):
             raise RuntimeError("optimizer_node did not come up")
-        for label, run_all in (("paper rule (stop at F_g < 1)", False),
-                               ("all iterations", True)):  # fmt: skip
+        for label, run_all in (("paper rule (stop at F_g < 1)", False), ("all iterations", True)):
             req = OptimizeStiffness.Request(**fields, run_all_iterations=run_all)
             t = time.perf_counter()
             fut = client.call_async(req)
@@ -156,11 +155,20 @@ def service_calls(swarm: int, iterations: int, horizon: float, seed: int,
                 ex.spin_once(timeout_sec=0.05)
             wall = time.perf_counter() - t
             r = fut.result()
-            out.append((label + " [/optimize_stiffness]", wall,
-                        {"fitness": r.fitness, "iterations": r.iterations,
-                         "simulations": r.simulations, "wall_time": r.wall_time,
-                         "criterion_met": r.criterion_met,
-                         "stiffness": np.asarray(r.stiffness)}))  # fmt: skip
+            out.append(
+                (
+                    label + " [/optimize_stiffness]",
+                    wall,
+                    {
+                        "fitness": r.fitness,
+                        "iterations": r.iterations,
+                        "simulations": r.simulations,
+                        "wall_time": r.wall_time,
+                        "criterion_met": r.criterion_met,
+                        "stiffness": np.asarray(r.stiffness),
+                    },
+                )
+            )
     finally:
         ex.shutdown()
         node.destroy_node()
@@ -175,8 +183,9 @@ def service_calls(swarm: int, iterations: int, horizon: float, seed: int,
 
 
 # ------------------------------------------------------------------ 2. peers
-def _unit_objective(problem: StiffnessProblem, objective: StiffnessObjective
-                    ) -> Callable[[np.ndarray], np.ndarray]:  # fmt: skip
+def _unit_objective(
+    problem: StiffnessProblem, objective: StiffnessObjective
+) -> Callable[[np.ndarray], np.ndarray]:
     """(P, 4) points of the unit box → F_g of the mapped stiffness."""
     lo, span = problem.lower, problem.upper - problem.lower
 
@@ -193,12 +202,12 @@ def ours(problem: StiffnessProblem, settings: PSOSettings, staged: bool) -> Row:
         r = optimize_stiffness(problem, settings, objective=objective)
         return r.fitness, r.stiffness
 
-    return _timed(f"ours: PSO eq. (22), {'staged' if staged else 'plain'} batch", objective,
-                  run)  # fmt: skip
+    return _timed(f"ours: PSO eq. (22), {'staged' if staged else 'plain'} batch", objective, run)
 
 
-def scipy_de(problem: StiffnessProblem, swarm: int, iterations: int, seed: int,
-             staged: bool) -> Row:  # fmt: skip
+def scipy_de(
+    problem: StiffnessProblem, swarm: int, iterations: int, seed: int, staged: bool
+) -> Row:
     from scipy.optimize import differential_evolution
     from scipy.stats import qmc
 
@@ -208,17 +217,26 @@ def scipy_de(problem: StiffnessProblem, swarm: int, iterations: int, seed: int,
 
     def run() -> tuple[float, np.ndarray]:
         res = differential_evolution(
-            lambda x: f(np.asarray(x).T), [(0.0, 1.0)] * 4, init=init,
-            maxiter=iterations - 1, tol=0.0, atol=0.0, polish=False, seed=seed,
-            vectorized=True, updating="deferred")  # fmt: skip
+            lambda x: f(np.asarray(x).T),
+            [(0.0, 1.0)] * 4,
+            init=init,
+            maxiter=iterations - 1,
+            tol=0.0,
+            atol=0.0,
+            polish=False,
+            seed=seed,
+            vectorized=True,
+            updating="deferred",
+        )
         return res.fun, problem.lower + res.x * (problem.upper - problem.lower)
 
     name = f"scipy differential_evolution, {'staged' if staged else 'plain'} batch"
     return _timed(name, objective, run)
 
 
-def pyswarms_pso(problem: StiffnessProblem, swarm: int, iterations: int, seed: int,
-                 staged: bool) -> Row:  # fmt: skip
+def pyswarms_pso(
+    problem: StiffnessProblem, swarm: int, iterations: int, seed: int, staged: bool
+) -> Row:
     import logging
 
     import pyswarms as ps
@@ -230,9 +248,14 @@ def pyswarms_pso(problem: StiffnessProblem, swarm: int, iterations: int, seed: i
     def run() -> tuple[float, np.ndarray]:
         np.random.seed(seed)  # noqa: NPY002 (pyswarms draws from numpy's global generator)
         opt = ps.single.GlobalBestPSO(
-            n_particles=swarm, dimensions=4, options={"c1": 2.0, "c2": 2.0, "w": 0.9},
-            bounds=(np.zeros(4), np.ones(4)), velocity_clamp=(-0.2, 0.2),
-            bh_strategy="nearest", oh_strategy={"w": "lin_variation"})  # fmt: skip
+            n_particles=swarm,
+            dimensions=4,
+            options={"c1": 2.0, "c2": 2.0, "w": 0.9},
+            bounds=(np.zeros(4), np.ones(4)),
+            velocity_clamp=(-0.2, 0.2),
+            bh_strategy="nearest",
+            oh_strategy={"w": "lin_variation"},
+        )
         cost, pos = opt.optimize(f, iters=iterations, verbose=False)
         return cost, problem.lower + np.asarray(pos) * (problem.upper - problem.lower)
 
@@ -242,10 +265,12 @@ def pyswarms_pso(problem: StiffnessProblem, swarm: int, iterations: int, seed: i
 
 # ------------------------------------------------------------------ report
 def _print_row(row: Row, tag: str = "") -> None:
-    print(f"    {tag:8s}{row.name:47s} F_g = {row.fitness:.5f}  wall {row.wall:6.1f} s  "
-          f"{row.simulations} sims  {row.per_sim_ms:6.2f} ms/sim ({row.cpu_per_sim_ms:5.2f} "
-          f"CPU)  simulated {row.simulated_fraction:4.0%}  K = {_fmt_k(row.stiffness)}",
-          flush=True)  # fmt: skip
+    print(
+        f"    {tag:8s}{row.name:47s} F_g = {row.fitness:.5f}  wall {row.wall:6.1f} s  "
+        f"{row.simulations} sims  {row.per_sim_ms:6.2f} ms/sim ({row.cpu_per_sim_ms:5.2f} "
+        f"CPU)  simulated {row.simulated_fraction:4.0%}  K = {_fmt_k(row.stiffness)}",
+        flush=True,
+    )
 
 
 def _fmt_k(k: np.ndarray) -> str:
@@ -288,15 +313,21 @@ def main() -> int:
     print("warming up (numba cache) ...", flush=True)
     _warm_up()
     problem, settings_all, _ = problem_from_fields(
-        swarm_size=args.swarm, max_iterations=args.iterations, horizon=args.horizon,
-        seed=args.seed, run_all_iterations=True)  # fmt: skip
+        swarm_size=args.swarm,
+        max_iterations=args.iterations,
+        horizon=args.horizon,
+        seed=args.seed,
+        run_all_iterations=True,
+    )
     budget = args.swarm * args.iterations
 
     service: list[tuple[str, float, dict]] = []
     if not args.skip_service:
-        print(f"\n[1] one optimisation at paper scale: swarm {args.swarm}, up to "
-              f"{args.iterations} iterations, horizon {args.horizon:g} s, seed {args.seed}",
-              flush=True)  # fmt: skip
+        print(
+            f"\n[1] one optimisation at paper scale: swarm {args.swarm}, up to "
+            f"{args.iterations} iterations, horizon {args.horizon:g} s, seed {args.seed}",
+            flush=True,
+        )
         use_ros = not args.no_ros
         if use_ros:
             try:
@@ -322,22 +353,38 @@ def main() -> int:
         seeds = list(range(args.seed, args.seed + args.seeds))
         for staged in (False, True):
             kind = "staged" if staged else "plain"
-            what = ("early drop of particles past a limit" if staged
-                    else "whole horizon for every particle")  # fmt: skip
-            print(f"\n[2{'b' if staged else 'a'}] every method on the {kind} objective "
-                  f"({what}), "
-                  f"{budget} simulations each (swarm {args.swarm} × {args.iterations} "
-                  f"iterations), seeds {seeds}", flush=True)  # fmt: skip
+            what = (
+                "early drop of particles past a limit"
+                if staged
+                else "whole horizon for every particle"
+            )
+            print(
+                f"\n[2{'b' if staged else 'a'}] every method on the {kind} objective "
+                f"({what}), "
+                f"{budget} simulations each (swarm {args.swarm} × {args.iterations} "
+                f"iterations), seeds {seeds}",
+                flush=True,
+            )
             seed_rows: dict[str, list[Row]] = {}
             for seed in seeds:
                 for name, run in (
-                    ("ours", lambda s=seed, g=staged: ours(
-                        problem, replace(settings_all, seed=s), g)),
-                    ("DE", lambda s=seed, g=staged: scipy_de(
-                        problem, args.swarm, args.iterations, s, g)),
-                    ("pyswarms", lambda s=seed, g=staged: pyswarms_pso(
-                        problem, args.swarm, args.iterations, s, g)),
-                ):  # fmt: skip
+                    (
+                        "ours",
+                        lambda s=seed, g=staged: ours(problem, replace(settings_all, seed=s), g),
+                    ),
+                    (
+                        "DE",
+                        lambda s=seed, g=staged: scipy_de(
+                            problem, args.swarm, args.iterations, s, g
+                        ),
+                    ),
+                    (
+                        "pyswarms",
+                        lambda s=seed, g=staged: pyswarms_pso(
+                            problem, args.swarm, args.iterations, s, g
+                        ),
+                    ),
+                ):
                     row = run()
                     seed_rows.setdefault(name, []).append(row)
                     _print_row(row, f"seed {seed}")
@@ -402,10 +449,11 @@ def main() -> int:
                 f"{_fmt_k(best.result.stiffness)}, peaks [deg, mm] "
                 f"{np.round(displacement_to_paper(best.result.peaks), 2).tolist()}"
             )
-        study_line = (f"{n}-run study (paper rule), measured: {wall:.0f} s "
-                      f"({wall / 60:.1f} min) incl. re-checks"
-                      + (f"; goal < 30 min: 1800/time = {1800.0 / wall:.2f}" if n == 100
-                         else ""))  # fmt: skip
+        study_line = (
+            f"{n}-run study (paper rule), measured: {wall:.0f} s "
+            f"({wall / 60:.1f} min) incl. re-checks"
+            + (f"; goal < 30 min: 1800/time = {1800.0 / wall:.2f}" if n == 100 else "")
+        )
         print(f"    {study_line}", flush=True)
 
     print("\nsummary (ratios > 1: ours faster / better)")

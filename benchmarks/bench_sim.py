@@ -60,9 +60,15 @@ def timed(fn: Callable[[], object]) -> tuple[float, object]:
     return time.perf_counter() - t, out
 
 
-def compare(label: str, ours: dict[str, Callable[[], object]],
-            peer: dict[str, Callable[[], object]], error: Callable[[object], float],
-            repeat: int, bar: float, work: float) -> dict[str, object]:  # fmt: skip
+def compare(
+    label: str,
+    ours: dict[str, Callable[[], object]],
+    peer: dict[str, Callable[[], object]],
+    error: Callable[[object], float],
+    repeat: int,
+    bar: float,
+    work: float,
+) -> dict[str, object]:
     """Time every setting ``repeat`` times (interleaved); pick each engine's fastest
     setting within the bar; print the table and the ratio with its spread."""
     times: dict[str, list[float]] = {}
@@ -95,10 +101,18 @@ def compare(label: str, ours: dict[str, Callable[[], object]],
     tk, tm = times[best["kane"]], times[best["mujoco"]]
     per = [m / k for m, k in zip(tm, tk, strict=True)]
     ratio = min(tm) / min(tk)
-    res = {"label": label, "ratio": ratio, "lo": min(per), "hi": max(per),
-           "kane": best["kane"].split("|")[1], "mujoco": best["mujoco"].split("|")[1],
-           "t_kane": min(tk), "t_mujoco": min(tm), "err_kane": errors[best["kane"]],
-           "err_mujoco": errors[best["mujoco"]]}  # fmt: skip
+    res = {
+        "label": label,
+        "ratio": ratio,
+        "lo": min(per),
+        "hi": max(per),
+        "kane": best["kane"].split("|")[1],
+        "mujoco": best["mujoco"].split("|")[1],
+        "t_kane": min(tk),
+        "t_mujoco": min(tm),
+        "err_kane": errors[best["kane"]],
+        "err_mujoco": errors[best["mujoco"]],
+    }
     print(
         f"{label}: mujoco {res['mujoco']} {min(tm):.4f} s / kane {res['kane']} "
         f"{min(tk):.4f} s = {ratio:.2f}x (per-repeat {min(per):.2f}..{max(per):.2f}, "
@@ -164,12 +178,12 @@ def main() -> int:
     def single_error(out: object) -> float:
         if isinstance(out, tuple):  # MuJoCo: (peaks (1, 4), samples (1, S, 4))
             return max(joint_error(out[1][0], ref_joints), joint_error(out[0][0], ref_peaks))
-        return max(joint_error(out.state[:, JOINT_X], ref_joints),
-                   joint_error(out.peaks, ref_peaks))  # fmt: skip
+        return max(
+            joint_error(out.state[:, JOINT_X], ref_joints), joint_error(out.peaks, ref_peaks)
+        )
 
     numba.set_num_threads(1)
-    single = compare("one simulation", ours, peers, single_error, args.repeat, args.bar,
-                     HORIZON)  # fmt: skip
+    single = compare("one simulation", ours, peers, single_error, args.repeat, args.bar, HORIZON)
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     for p in singles:
         p.close()
@@ -200,8 +214,7 @@ def main() -> int:
         peaks = out[0] if isinstance(out, tuple) else out.peaks
         return joint_error(peaks, ref_b)
 
-    batch = compare(f"batch of {n}", ours, peers, batch_error, args.repeat, args.bar,
-                    n * HORIZON)  # fmt: skip
+    batch = compare(f"batch of {n}", ours, peers, batch_error, args.repeat, args.bar, n * HORIZON)
     for p in batch_peers:
         p.close()
 

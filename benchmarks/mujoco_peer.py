@@ -64,16 +64,23 @@ class RolloutPeer:
     integrates and returns what the Kane side returns.
     """
 
-    def __init__(self, stiffness: np.ndarray, damping: np.ndarray, timestep: float,
-                 nthread: int = 2, chunk_steps: int = 2000) -> None:  # fmt: skip
+    def __init__(
+        self,
+        stiffness: np.ndarray,
+        damping: np.ndarray,
+        timestep: float,
+        nthread: int = 2,
+        chunk_steps: int = 2000,
+    ) -> None:
         k = np.atleast_2d(np.asarray(stiffness, dtype=float))
         b = np.broadcast_to(np.asarray(damping, dtype=float), k.shape)
         self.dt = float(timestep)
         self.nthread = int(nthread)
         self.chunk = int(chunk_steps)
         wrench = np.concatenate([FORCE, TORQUE])
-        self.loaded = [build_model(k[i], b[i], self.dt, "RK4", load=wrench)
-                       for i in range(k.shape[0])]  # fmt: skip
+        self.loaded = [
+            build_model(k[i], b[i], self.dt, "RK4", load=wrench) for i in range(k.shape[0])
+        ]
         self.free = [build_model(k[i], b[i], self.dt, "RK4") for i in range(k.shape[0])]
         m = self.free[0]
         jnt = [m.joint(n).id for n in JOINT_NAMES]
@@ -92,8 +99,9 @@ class RolloutPeer:
     def close(self) -> None:
         self.pool.close()
 
-    def run(self, duration: float, sample: float | None = None
-            ) -> tuple[np.ndarray, np.ndarray | None]:  # fmt: skip
+    def run(
+        self, duration: float, sample: float | None = None
+    ) -> tuple[np.ndarray, np.ndarray | None]:
         """(B, 4) Hermite-interpolated joint peaks, and (B, S, 4) joint positions every
         ``sample`` seconds from t = 0 (None without sampling)."""
         n_total = int(round(duration / self.dt))
@@ -111,8 +119,7 @@ class RolloutPeer:
             loaded = done < n_pulse
             n = min(self.chunk, (n_pulse if loaded else n_total) - done)
             if loaded:
-                out, _ = self.pool.rollout(self.loaded, self.data_loaded, state, control,
-                                           nstep=n)  # fmt: skip
+                out, _ = self.pool.rollout(self.loaded, self.data_loaded, state, control, nstep=n)
             else:
                 out, _ = self.pool.rollout(self.free, self.data_free, state, nstep=n)
             q = np.concatenate([q_prev, out[:, :, self.qadr]], axis=1)

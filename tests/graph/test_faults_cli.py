@@ -30,8 +30,12 @@ N_EACH = int(SECONDS * RATE)
 
 
 def _dock(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "dock_tools.cli", *args], capture_output=True,
-                          text=True, timeout=timeout)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "dock_tools.cli", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 def _no_traceback(r: subprocess.CompletedProcess) -> None:

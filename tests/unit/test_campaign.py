@@ -239,7 +239,7 @@ def test_local_pool_and_dask_give_the_same_table(tmp_path: Path) -> None:
     assert (tmp_path / "pool2" / "envelope_pulse_force_n__pulse_torque_nm.png").stat().st_size
 
 
-def test_killed_campaign_resumes_and_loses_nothing(tmp_path: Path, spawn) -> None:  # noqa: ANN001
+def test_killed_campaign_resumes_and_loses_nothing(tmp_path: Path, spawn) -> None:
     path = _write(tmp_path, DOCKING_SHORT)
     out = tmp_path / "run"
     args = ["campaign", str(path), "--out", str(out), "--workers", "1", "--no-plots"]

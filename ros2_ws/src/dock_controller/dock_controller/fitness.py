@@ -113,8 +113,9 @@ class Cancelled(Exception):
     """Raised by :meth:`StiffnessObjective.evaluate` when its ``cancel`` event is set."""
 
 
-def estimated_steps(swarm_size: int, max_iterations: int, horizon: float,
-                    time_scale: float) -> float:  # fmt: skip
+def estimated_steps(
+    swarm_size: int, max_iterations: int, horizon: float, time_scale: float
+) -> float:
     """Integrator steps a search may take, at most: swarm × iterations × horizon divided
     by the step, NOMINAL_STEP or the fastest joint time scale when that is shorter
     (stiff springs or dampers, :func:`dock_sim.limits.fastest_time_scale`)."""
@@ -224,8 +225,13 @@ class Evaluation:
     status: NDArray[np.int64]
 
     def take(self, rows: slice | NDArray[np.intp]) -> Evaluation:
-        return Evaluation(self.peaks[rows], self.fitness[rows], self.feasible[rows],
-                          self.complete[rows], self.status[rows])  # fmt: skip
+        return Evaluation(
+            self.peaks[rows],
+            self.fitness[rows],
+            self.feasible[rows],
+            self.complete[rows],
+            self.status[rows],
+        )
 
 
 class StiffnessObjective:
@@ -268,8 +274,9 @@ class StiffnessObjective:
     def __call__(self, stiffness: ArrayLike) -> NDArray[np.float64]:
         return self.evaluate(stiffness).fitness
 
-    def evaluate(self, stiffness: ArrayLike, cancel: threading.Event | None = None,
-                 chunk: int = 4) -> Evaluation:  # fmt: skip
+    def evaluate(
+        self, stiffness: ArrayLike, cancel: threading.Event | None = None, chunk: int = 4
+    ) -> Evaluation:
         """Simulate every row of (P, 4) stiffness [N·m/rad ×3, N/m] over the horizon.
 
         With ``cancel``, the particles of each stage are integrated ``chunk`` at a time
@@ -301,12 +308,16 @@ class StiffnessObjective:
                 rows = alive[lo : lo + step]
                 # Per-system (m, 4) arrays: a fresh writable array keeps simulate_batch on
                 # its already compiled signature even for m = 1.
-                parts.append(simulate_batch(
-                    k[rows], np.tile(self.case.damping, (rows.size, 1)),
-                    load=self._load if stage == 0 else LoadSchedule.none(),
-                    duration=t_end - t, options=self.options,
-                    state0=None if state is None else state[lo:lo + step],
-                ))  # fmt: skip
+                parts.append(
+                    simulate_batch(
+                        k[rows],
+                        np.tile(self.case.damping, (rows.size, 1)),
+                        load=self._load if stage == 0 else LoadSchedule.none(),
+                        duration=t_end - t,
+                        options=self.options,
+                        state0=None if state is None else state[lo : lo + step],
+                    )
+                )
             self.simulated_time += m * (t_end - t)
             result_peaks = np.concatenate([r.peaks for r in parts])
             result_status = np.concatenate([r.status for r in parts])
@@ -321,8 +332,7 @@ class StiffnessObjective:
         complete[alive] = True
         self.simulations += n
         feasible = complete & is_feasible(peaks, self.limited, self.feasibility_margin)
-        fitness = np.where(feasible, fitness_from_peaks(peaks, self.weights, self.control),
-                           np.inf)  # fmt: skip
+        fitness = np.where(feasible, fitness_from_peaks(peaks, self.weights, self.control), np.inf)
         return Evaluation(peaks, fitness, feasible, complete, status)
 
 
@@ -362,13 +372,12 @@ class StiffnessProblem:
         object.__setattr__(self, "weights", check_weights(self.weights))
 
     def objective(self, **kwargs: object) -> StiffnessObjective:
-        return StiffnessObjective(self.case, self.weights,
-                                  feasibility_margin=self.feasibility_margin,
-                                  **kwargs)  # type: ignore[arg-type]  # fmt: skip
+        return StiffnessObjective(
+            self.case, self.weights, feasibility_margin=self.feasibility_margin, **kwargs
+        )  # type: ignore[arg-type]
 
 
-def _or_default(name: str, value: float, default: float,
-                maximum: float = math.inf) -> float:  # fmt: skip
+def _or_default(name: str, value: float, default: float, maximum: float = math.inf) -> float:
     value = float(value)
     if math.isnan(value) or math.isinf(value):
         raise ValueError(f"{name}: must be finite, got {value}")
@@ -434,8 +443,9 @@ def problem_from_fields(
     :func:`estimated_steps` exceed ``max_estimated_steps``.
     """
     n_swarm = _count_or_default("swarm_size", swarm_size, DEFAULT_SWARM_SIZE, max_swarm_size)
-    n_iter = _count_or_default("max_iterations", max_iterations, DEFAULT_MAX_ITERATIONS,
-                               max_iteration_limit)  # fmt: skip
+    n_iter = _count_or_default(
+        "max_iterations", max_iterations, DEFAULT_MAX_ITERATIONS, max_iteration_limit
+    )
     horizon_s = _or_default("horizon", horizon, P.HORIZON_SECTION_51)
     if horizon_s > max_horizon:
         raise ValueError(f"horizon: {horizon_s:g} s is above the limit {max_horizon:g} s")
@@ -488,8 +498,13 @@ def problem_from_fields(
     report = settings.validate(require_convergence=False)
     if require_convergence and not report.ok:
         first = report.reasons[0]
-        name = ("inertia_max" if "(23a)" in first else "c1, c2, inertia_max" if "(23b)" in first
-                else "c1, c2, inertia_min")  # fmt: skip
+        name = (
+            "inertia_max"
+            if "(23a)" in first
+            else "c1, c2, inertia_max"
+            if "(23b)" in first
+            else "c1, c2, inertia_min"
+        )
         raise ValueError(f"{name}: PSO parameters violate eq. (23): {report}")
     return problem, settings, report
 
@@ -551,12 +566,14 @@ class StiffnessSearch:
     them. Several searches can share one batch evaluation (see dock_controller.study).
     """
 
-    def __init__(self, problem: StiffnessProblem, settings: PSOSettings, *,
-                 require_convergence: bool = True) -> None:  # fmt: skip
+    def __init__(
+        self, problem: StiffnessProblem, settings: PSOSettings, *, require_convergence: bool = True
+    ) -> None:
         self.problem = problem
         self.settings = settings
-        self.swarm = ParticleSwarm(problem.lower, problem.upper, settings,
-                                   require_convergence=require_convergence)  # fmt: skip
+        self.swarm = ParticleSwarm(
+            problem.lower, problem.upper, settings, require_convergence=require_convergence
+        )
         self.best_peaks = np.full(4, np.nan)
         self.started = time.monotonic()
         self.finished: float | None = None
@@ -591,14 +608,18 @@ class StiffnessSearch:
         found = r.best_position is not None
         stiffness = r.best_position if found else np.full(4, np.nan)
         if not found:
-            message = (f"no feasible stiffness found in {r.iterations} iterations "
-                       f"({r.evaluations} simulations): every particle exceeded a "
-                       "limited amplitude (Table 1); widen the bounds towards stiffer "
-                       "springs")  # fmt: skip
+            message = (
+                f"no feasible stiffness found in {r.iterations} iterations "
+                f"({r.evaluations} simulations): every particle exceeded a "
+                "limited amplitude (Table 1); widen the bounds towards stiffer "
+                "springs"
+            )
         else:
             met = "F_g < 1 met" if r.best_value < 1.0 else "F_g < 1 not met"
-            message = (f"best F_g = {r.best_value:.6g} ({met}) after {r.iterations} "
-                       f"iterations, {r.evaluations} simulations, {wall:.1f} s")  # fmt: skip
+            message = (
+                f"best F_g = {r.best_value:.6g} ({met}) after {r.iterations} "
+                f"iterations, {r.evaluations} simulations, {wall:.1f} s"
+            )
         if r.stop_reason == "cancelled":
             message = f"cancelled after {r.iterations} iterations; {message}"
         return StiffnessResult(

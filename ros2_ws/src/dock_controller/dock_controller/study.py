@@ -142,8 +142,9 @@ def run_study(
     settings = PSOSettings() if settings is None else settings
     objective = problem.objective() if objective is None else objective
     start_sims = objective.simulations
-    searches = [StiffnessSearch(problem, replace(settings, seed=first_seed + i))
-                for i in range(runs)]  # fmt: skip
+    searches = [
+        StiffnessSearch(problem, replace(settings, seed=first_seed + i)) for i in range(runs)
+    ]
     started = time.monotonic()
     iteration = 0
     while True:
@@ -160,12 +161,21 @@ def run_study(
             offset += n
         iteration += 1
         if progress is not None:
-            progress(iteration, len(active), objective.simulations - start_sims,
-                     time.monotonic() - started)  # fmt: skip
+            progress(
+                iteration,
+                len(active),
+                objective.simulations - start_sims,
+                time.monotonic() - started,
+            )
     wall = time.monotonic() - started
     study_runs = [StudyRun(i + 1, first_seed + i, s.result()) for i, s in enumerate(searches)]
-    return Study(study_runs, problem, replace(settings, seed=first_seed), wall,
-                 objective.simulations - start_sims)  # fmt: skip
+    return Study(
+        study_runs,
+        problem,
+        replace(settings, seed=first_seed),
+        wall,
+        objective.simulations - start_sims,
+    )
 
 
 def resimulate(
@@ -173,9 +183,14 @@ def resimulate(
 ) -> Trajectory:
     """The accurate single-system simulation of ``stiffness`` (sample: output interval)."""
     case = problem.case
-    return simulate(stiffness, case.damping, case.load(), duration=case.horizon,
-                    sample=case.horizon if sample is None else sample,
-                    options=ACCURATE)  # fmt: skip
+    return simulate(
+        stiffness,
+        case.damping,
+        case.load(),
+        duration=case.horizon,
+        sample=case.horizon if sample is None else sample,
+        options=ACCURATE,
+    )
 
 
 def verify(
@@ -198,8 +213,9 @@ def verify(
     return Verification(peaks, fitness, feasible, peaks_err, fitness_err, ok)
 
 
-def verify_study(study: Study, rtol: float = VERIFY_RTOL,
-                 progress: Callable[[int, int], None] | None = None) -> None:  # fmt: skip
+def verify_study(
+    study: Study, rtol: float = VERIFY_RTOL, progress: Callable[[int, int], None] | None = None
+) -> None:
     """Fill ``verification`` of every run that found an optimum."""
     started = time.monotonic()
     found = study.found()
@@ -216,8 +232,16 @@ def _fmt(x: float) -> str:
 
 
 def csv_header() -> list[str]:
-    cols = ["run", "seed", "fitness", "criterion_met", "iterations", "simulations",
-            "stop_reason", "finished_s"]  # fmt: skip
+    cols = [
+        "run",
+        "seed",
+        "fitness",
+        "criterion_met",
+        "iterations",
+        "simulations",
+        "stop_reason",
+        "finished_s",
+    ]
     cols += [f"k_{j}_{u}" for j, u in zip(JOINT_KEYS, SI_STIFFNESS_UNITS, strict=True)]
     cols += [f"peak_{j}_{u}" for j, u in zip(JOINT_KEYS, SI_PEAK_UNITS, strict=True)]
     cols += [f"k_{j}_{u}" for j, u in zip(JOINT_KEYS, PAPER_STIFFNESS_UNITS, strict=True)]
@@ -235,8 +259,16 @@ def write_csv(study: Study, path: Path) -> None:
         w.writerow(csv_header())
         for run in study.runs:
             r = run.result
-            row = [run.run, run.seed, _fmt(r.fitness), int(r.criterion_met), r.iterations,
-                   r.simulations, r.stop_reason, f"{r.wall_time:.3f}"]  # fmt: skip
+            row = [
+                run.run,
+                run.seed,
+                _fmt(r.fitness),
+                int(r.criterion_met),
+                r.iterations,
+                r.simulations,
+                r.stop_reason,
+                f"{r.wall_time:.3f}",
+            ]
             row += [_fmt(v) for v in r.stiffness]
             row += [_fmt(v) for v in r.peaks]
             row += [_fmt(v) for v in stiffness_to_paper(r.stiffness)]
@@ -246,8 +278,7 @@ def write_csv(study: Study, path: Path) -> None:
                 row += [""] * 9
             else:
                 row += [_fmt(v.fitness)] + [_fmt(x) for x in v.peaks]
-                row += [_fmt(v.peaks_rel_err), _fmt(v.fitness_rel_err), int(v.feasible),
-                        int(v.ok)]  # fmt: skip
+                row += [_fmt(v.peaks_rel_err), _fmt(v.fitness_rel_err), int(v.feasible), int(v.ok)]
             w.writerow(row)
 
 
@@ -256,12 +287,16 @@ def _result_dict(run: StudyRun | None) -> dict[str, object] | None:
         return None
     r = run.result
     out: dict[str, object] = {
-        "run": run.run, "seed": run.seed, "fitness": r.fitness,
+        "run": run.run,
+        "seed": run.seed,
+        "fitness": r.fitness,
         "stiffness_si": r.stiffness.tolist(),
         "stiffness_paper": stiffness_to_paper(r.stiffness).tolist(),
-        "peaks_si": r.peaks.tolist(), "peaks_paper": displacement_to_paper(r.peaks).tolist(),
-        "iterations": r.iterations, "criterion_met": r.criterion_met,
-    }  # fmt: skip
+        "peaks_si": r.peaks.tolist(),
+        "peaks_paper": displacement_to_paper(r.peaks).tolist(),
+        "iterations": r.iterations,
+        "criterion_met": r.criterion_met,
+    }
     if run.verification is not None:
         out["check_peaks_paper"] = displacement_to_paper(run.verification.peaks).tolist()
         out["check_ok"] = run.verification.ok

@@ -101,7 +101,7 @@ EULER_WARN_SIN = float(np.sin(np.deg2rad(85.0)))
 
 
 @njit(cache=True, inline="always")
-def _load_at(t, seg, load, out):  # noqa: ANN001, ANN202
+def _load_at(t, seg, load, out):
     """Wrench of load segment ``seg`` at time t (zero if seg < 0)."""
     if seg < 0:
         out[:] = 0.0
@@ -113,7 +113,7 @@ def _load_at(t, seg, load, out):  # noqa: ANN001, ANN202
 
 
 @njit(cache=True)
-def _segment_of(tm, seg_t0, seg_t1):  # noqa: ANN001, ANN202
+def _segment_of(tm, seg_t0, seg_t1):
     """Index of the load segment containing time tm (interval midpoint), or -1."""
     for i in range(seg_t0.shape[0]):
         if seg_t0[i] <= tm < seg_t1[i]:
@@ -122,7 +122,7 @@ def _segment_of(tm, seg_t0, seg_t1):  # noqa: ANN001, ANN202
 
 
 @njit(cache=True)
-def _all_finite(x):  # noqa: ANN001, ANN202
+def _all_finite(x):
     for i in range(x.shape[0]):
         if not np.isfinite(x[i]):
             return False
@@ -130,7 +130,7 @@ def _all_finite(x):  # noqa: ANN001, ANN202
 
 
 @njit(cache=True)
-def _normalise_quaternions(x, kind):  # noqa: ANN001, ANN202
+def _normalise_quaternions(x, kind):
     for start in (I_QUAT, I_TARGET_QUAT):
         if start == I_TARGET_QUAT and kind != KIND_DOCKING:
             break
@@ -140,7 +140,7 @@ def _normalise_quaternions(x, kind):  # noqa: ANN001, ANN202
 
 
 @njit(cache=True)
-def _rhs(model, joints, t, x, wrench, out, ws):  # noqa: ANN001, ANN202
+def _rhs(model, joints, t, x, wrench, out, ws):
     """Derivative of the model selected by ``model.kind``: KIND_MECHANISM or KIND_DOCKING.
 
     With a device block in ``model.extra`` (:data:`dock_sim.layout.DEVICE_BLOCK` values,
@@ -164,8 +164,7 @@ def _rhs(model, joints, t, x, wrench, out, ws):  # noqa: ANN001, ANN202
             lock[j] = block[D_LOCK + j] > 0.5
         return solve_accelerations(x, lock, ws, out, dissipation, power)
     if kind == KIND_DOCKING:
-        return docking_derivative(x, wrench, body, joints.stiffness, joints.damping, extra,
-                                  out, ws)  # fmt: skip
+        return docking_derivative(x, wrench, body, joints.stiffness, joints.damping, extra, out, ws)
     return derivative(x, wrench, body, joints.stiffness, joints.damping, out, ws)
 
 
@@ -185,7 +184,7 @@ def lock_reactions(
 
 
 @njit(cache=True)
-def _stages(model, joints, t, h, x, k, first, last, A, C, seg, load, wrench, x_tmp, ws):  # noqa: ANN001, ANN202
+def _stages(model, joints, t, h, x, k, first, last, A, C, seg, load, wrench, x_tmp, ws):
     """Stage derivatives k[first..last-1] of an explicit RK step from (t, x); False if J
     is singular. On return x_tmp holds the last stage point."""
     n = x.shape[0]
@@ -203,7 +202,7 @@ def _stages(model, joints, t, h, x, k, first, last, A, C, seg, load, wrench, x_t
 
 
 @njit(cache=True)
-def _error_norm(method, h, x0, x1, k, rtol, atol):  # noqa: ANN001, ANN202
+def _error_norm(method, h, x0, x1, k, rtol, atol):
     """Scaled RMS norm of the embedded error estimate (≤ 1: accept)."""
     n = x0.shape[0]
     if method == METHOD_DOP853:
@@ -232,7 +231,7 @@ def _error_norm(method, h, x0, x1, k, rtol, atol):  # noqa: ANN001, ANN202
 
 
 @njit(cache=True)
-def _dense_coefficients(method, h, x0, x1, k, i, coef):  # noqa: ANN001, ANN202
+def _dense_coefficients(method, h, x0, x1, k, i, coef):
     """Dense-output coefficients of component i over the last step (into coef[0:7]).
 
     DOP853: the 7th-order interpolant of Hairer's DOP853 (k[13:16] must hold the three
@@ -257,7 +256,7 @@ def _dense_coefficients(method, h, x0, x1, k, i, coef):  # noqa: ANN001, ANN202
 
 
 @njit(cache=True, inline="always")
-def _dense_value(method, coef, x0i, s):  # noqa: ANN001, ANN202
+def _dense_value(method, coef, x0i, s):
     """Value at the fraction s ∈ [0, 1] of the last step of a component (see above)."""
     if method == METHOD_DOP853:
         r = 1.0 - s
@@ -273,7 +272,7 @@ def _dense_value(method, coef, x0i, s):  # noqa: ANN001, ANN202
 
 
 @njit(cache=True)
-def _dense_peak(method, coef, x0i):  # noqa: ANN001, ANN202
+def _dense_peak(method, coef, x0i):
     """(max |x(s)|, s) of a dense-output component over s ∈ [0, 1]: a 16-point scan,
     then golden-section refinement around the best point."""
     best, sb = -1.0, 0.0
@@ -306,7 +305,7 @@ def _dense_peak(method, coef, x0i):  # noqa: ANN001, ANN202
 
 
 @njit(cache=True)
-def _hermite_extremum(p0, p1, v0, v1):  # noqa: ANN001, ANN202
+def _hermite_extremum(p0, p1, v0, v1):
     """Largest |p(s)| at an interior stationary point s ∈ (0, 1) of the cubic Hermite
     interpolant with values p0, p1 and scaled slopes v0, v1 (−1 if there is none)."""
     c = 3.0 * (p1 - p0) - 2.0 * v0 - v1
@@ -334,7 +333,7 @@ def _hermite_extremum(p0, p1, v0, v1):  # noqa: ANN001, ANN202
 
 
 @njit(cache=True)
-def _track_peaks(t, h, x0, x1, peaks, peak_times):  # noqa: ANN001, ANN202
+def _track_peaks(t, h, x0, x1, peaks, peak_times):
     """Update joint peaks over one step [t, t+h] with a cubic Hermite interpolant (RK4)."""
     for j in range(4):
         p0 = x0[JOINT_X[j]]
@@ -657,8 +656,12 @@ def integrate_batch(
     peaks, peak_times, info = rec.peaks, rec.peak_times, rec.info
     for b in prange(states.shape[0]):
         status[b] = integrate_one(
-            states[b], t_start, t_end, Model(Body(mass, inertia, d, r), kind, extra),
-            Joints(stiffness[b], damping[b]), Load(t0, t1, w0, w1),
+            states[b],
+            t_start,
+            t_end,
+            Model(Body(mass, inertia, d, r), kind, extra),
+            Joints(stiffness[b], damping[b]),
+            Load(t0, t1, w0, w1),
             Options(method, rtol, atol, dt, -1.0, max_steps, h_max),
             Record(sample_times, samples[b], peaks[b], peak_times[b], info[b]),
-        )  # fmt: skip
+        )

@@ -79,7 +79,7 @@ def quat_to_rot(q: np.ndarray, out: np.ndarray) -> None:
 
 
 @njit(cache=True, inline="always")
-def _cross(a0, a1, a2, b0, b1, b2):  # noqa: ANN001, ANN202 - numba scalar helper
+def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 

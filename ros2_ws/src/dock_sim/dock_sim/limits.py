@@ -64,8 +64,7 @@ def check_load(force: Sequence[float], torque: Sequence[float], duration: float)
             return f"{name}: each component must be within +-{limit:g} {unit}, got {v}"
     d = float(duration)
     if not (math.isfinite(d) and MIN_PULSE_DURATION <= d <= MAX_PULSE_DURATION):
-        return (f"duration: must be in [{MIN_PULSE_DURATION:g}, {MAX_PULSE_DURATION:g}] s, "
-                f"got {d:g}")  # fmt: skip
+        return f"duration: must be in [{MIN_PULSE_DURATION:g}, {MAX_PULSE_DURATION:g}] s, got {d:g}"
     return None
 
 
@@ -89,8 +88,11 @@ def joint_inertias(mechanism: MechanismParameters = TABLE2) -> NDArray[np.float6
     def key(a: ArrayLike) -> tuple:
         return tuple(np.asarray(a, dtype=float).reshape(-1).tolist())
 
-    return np.array(_joint_inertias(key(mechanism.mass), key(mechanism.inertia),
-                                    key(mechanism.d), key(mechanism.r)))  # fmt: skip
+    return np.array(
+        _joint_inertias(
+            key(mechanism.mass), key(mechanism.inertia), key(mechanism.d), key(mechanism.r)
+        )
+    )
 
 
 def joint_time_scales(
@@ -132,9 +134,11 @@ def check_joints(
     scales = joint_time_scales(k, b, mechanism)
     i = int(np.argmin(scales))
     if scales[i] < MIN_TIME_SCALE:
-        return (f"{name}: {JOINT_NAMES[i]} {v[i]:.6g} gives a joint time scale of "
-                f"{scales[i]:.3g} s, below the limit {MIN_TIME_SCALE:g} s "
-                "(natural period 2*pi*sqrt(I/K) or damping time I/B)")  # fmt: skip
+        return (
+            f"{name}: {JOINT_NAMES[i]} {v[i]:.6g} gives a joint time scale of "
+            f"{scales[i]:.3g} s, below the limit {MIN_TIME_SCALE:g} s "
+            "(natural period 2*pi*sqrt(I/K) or damping time I/B)"
+        )
     return None
 
 

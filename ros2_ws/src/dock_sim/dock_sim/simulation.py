@@ -81,8 +81,9 @@ class IntegratorOptions:
 
     def packed(self, h_init: float = -1.0, h_max: float = np.inf) -> Options:
         """The kernel's :class:`dock_sim.packed.Options`."""
-        return options(self.method_code, self.rtol, self.atol, self.dt, self.max_steps,
-                       h_init, h_max)  # fmt: skip
+        return options(
+            self.method_code, self.rtol, self.atol, self.dt, self.max_steps, h_init, h_max
+        )
 
 
 ACCURATE = IntegratorOptions(method="dop853", rtol=1e-9, atol=1e-11)
@@ -314,10 +315,16 @@ def simulate_batch(
     info = np.zeros((batch, 4))
     status = np.zeros(batch, dtype=np.int64)
     integrate_batch(
-        states, 0.0, float(duration), Model(body_of(mechanism), KIND_MECHANISM, NO_EXTRA),
-        Joints(k, b), load_of(load), options.packed(),
-        Record(ts, samples, peaks, peak_times, info), status,
-    )  # fmt: skip
+        states,
+        0.0,
+        float(duration),
+        Model(body_of(mechanism), KIND_MECHANISM, NO_EXTRA),
+        Joints(k, b),
+        load_of(load),
+        options.packed(),
+        Record(ts, samples, peaks, peak_times, info),
+        status,
+    )
     return BatchResult(
         peaks=peaks,
         peak_times=peak_times,
@@ -422,11 +429,15 @@ class Simulator:
             return samples
         info = np.zeros(4)
         self.status = integrate_one(
-            self.state, self.t, float(t_end), self.model(),
-            Joints(self.stiffness, self.damping), load_of(self.load),
+            self.state,
+            self.t,
+            float(t_end),
+            self.model(),
+            Joints(self.stiffness, self.damping),
+            load_of(self.load),
             self.options.packed(self._h, self.h_max),
             Record(ts, samples, self.peaks, self.peak_times, info),
-        )  # fmt: skip
+        )
         self.steps += int(info[0])
         self._h = float(info[2])
         self.t = float(info[3])
@@ -434,8 +445,9 @@ class Simulator:
 
     def model(self) -> Model:
         """The kernel's packed model of this simulator (body, kind, extra)."""
-        return Model(body_of(self.mechanism), self.kind,
-                     np.ascontiguousarray(self.extra, dtype=float))  # fmt: skip
+        return Model(
+            body_of(self.mechanism), self.kind, np.ascontiguousarray(self.extra, dtype=float)
+        )
 
     @property
     def ok(self) -> bool:

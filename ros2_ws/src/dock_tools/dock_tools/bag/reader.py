@@ -227,8 +227,9 @@ def _check_metadata(info: Any) -> None:
     if not isinstance(info, dict):
         raise TypeError("rosbag2_bagfile_information is not a mapping")
     files = info.get("relative_file_paths")
-    if files is not None and not (isinstance(files, list)
-                                  and all(isinstance(f, str) for f in files)):  # fmt: skip
+    if files is not None and not (
+        isinstance(files, list) and all(isinstance(f, str) for f in files)
+    ):
         raise TypeError(f"relative_file_paths must be a list of file names, got {files!r}")
     topics = info.get("topics_with_message_count")
     if topics is None:
@@ -237,9 +238,12 @@ def _check_metadata(info: Any) -> None:
         raise TypeError(f"topics_with_message_count must be a list, got {topics!r}")
     for item in topics:
         meta = item.get("topic_metadata") if isinstance(item, dict) else None
-        if not (isinstance(meta, dict) and isinstance(meta.get("name"), str)
-                and isinstance(meta.get("type", ""), str)
-                and isinstance(item.get("message_count", 0), int)):  # fmt: skip
+        if not (
+            isinstance(meta, dict)
+            and isinstance(meta.get("name"), str)
+            and isinstance(meta.get("type", ""), str)
+            and isinstance(item.get("message_count", 0), int)
+        ):
             raise TypeError(f"topics_with_message_count: malformed entry {item!r}")
     for key in ("starting_time", "duration"):
         value = info.get(key)

@@ -99,7 +99,7 @@ def _joint_vector(base: np.ndarray, inputs: dict[str, Any], stem: str) -> np.nda
     return base * (1.0 + np.array([inputs[f"{stem}_{j}"] for j in JOINTS]))
 
 
-def docking_scenario(config: CampaignConfig, inputs: dict[str, Any]):  # noqa: ANN201
+def docking_scenario(config: CampaignConfig, inputs: dict[str, Any]):
     """The DockingScenario of a case (see the module docstring for the geometry)."""
     from dock_sim.docking import DockingScenario
 
@@ -164,7 +164,7 @@ def _criteria(config: CampaignConfig, row: dict[str, Any], t_after: float) -> No
     row["pass"] = row["status"] == "ok" and all(passes.values())
 
 
-def _options(config: CampaignConfig):  # noqa: ANN202
+def _options(config: CampaignConfig):
     from dock_sim.simulation import IntegratorOptions
 
     return IntegratorOptions(rtol=config.settings["rtol"], atol=config.settings["atol"])
@@ -311,7 +311,7 @@ def run_cases(raw: dict[str, Any], case_ids: list[int]) -> list[dict[str, Any]]:
 _CACHE: dict[str, CampaignConfig] = {}
 
 
-def _cached_config(raw: dict[str, Any], parse) -> CampaignConfig:  # noqa: ANN001
+def _cached_config(raw: dict[str, Any], parse) -> CampaignConfig:
     import json
 
     key = json.dumps(raw, sort_keys=True)

@@ -75,14 +75,19 @@ def check_run(
     if not (math.isfinite(args.sample) and args.sample > 0.0):
         return f"--sample: must be > 0 s, got {args.sample:g}", notes
     if duration / args.sample > MAX_SAMPLES:
-        return (f"--sample: {args.sample:g} s over {duration:g} s is "
-                f"{duration / args.sample:.3g} samples, above the limit {MAX_SAMPLES:g}; "
-                f"use --sample {duration / MAX_SAMPLES:.3g} or more"), notes  # fmt: skip
+        return (
+            f"--sample: {args.sample:g} s over {duration:g} s is "
+            f"{duration / args.sample:.3g} samples, above the limit {MAX_SAMPLES:g}; "
+            f"use --sample {duration / MAX_SAMPLES:.3g} or more"
+        ), notes
     if args.output and (problem := _output_problem(args.output)):
         return problem, notes
     if docking:
-        given = [name for name in ("force", "torque", "pulse", "axis", "magnitude")
-                 if getattr(args, name, None) is not None]  # fmt: skip
+        given = [
+            name
+            for name in ("force", "torque", "pulse", "axis", "magnitude")
+            if getattr(args, name, None) is not None
+        ]
         if given:
             return (
                 f"--{given[0]}: not used by --scenario docking (the load is the "
@@ -111,14 +116,18 @@ def check_run(
         if not (math.isfinite(args.dt) and args.dt > 0.0):
             return f"--dt: must be > 0 s, got {args.dt:g}", notes
         if docking and args.dt > DOCKING_MAX_STEP:
-            return (f"--dt: {args.dt:g} s is above the docking contact's maximum step "
-                    f"{DOCKING_MAX_STEP:g} s"), notes  # fmt: skip
+            return (
+                f"--dt: {args.dt:g} s is above the docking contact's maximum step "
+                f"{DOCKING_MAX_STEP:g} s"
+            ), notes
         if stiffness is not None and damping is not None:
             fastest = fastest_time_scale(stiffness, damping)
             if args.dt > fastest / RK4_DT_REFUSE_FRACTION:
-                return (f"--dt: {args.dt:g} s is too long for the fastest joint time scale "
-                        f"{fastest:.3g} s (rk4 needs dt <= {fastest / RK4_DT_REFUSE_FRACTION:.3g}"
-                        f" s; use --method dopri5 or a smaller --dt)"), notes  # fmt: skip
+                return (
+                    f"--dt: {args.dt:g} s is too long for the fastest joint time scale "
+                    f"{fastest:.3g} s (rk4 needs dt <= {fastest / RK4_DT_REFUSE_FRACTION:.3g}"
+                    f" s; use --method dopri5 or a smaller --dt)"
+                ), notes
             if args.dt > fastest / RK4_DT_WARN_FRACTION:
                 notes.append(
                     f"--dt {args.dt:g} s is fewer than {RK4_DT_WARN_FRACTION:g} steps per "

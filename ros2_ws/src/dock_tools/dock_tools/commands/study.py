@@ -133,8 +133,12 @@ def main(args: argparse.Namespace) -> int:
 
         def done(n: int, total: int, elapsed: float) -> None:
             line = f"{n} of {total} runs done, {elapsed:.0f} s"
-            print(("\r" + line + "\x1b[K") if tty else line, end="" if tty else "\n",
-                  file=sys.stderr, flush=True)  # fmt: skip
+            print(
+                ("\r" + line + "\x1b[K") if tty else line,
+                end="" if tty else "\n",
+                file=sys.stderr,
+                flush=True,
+            )
 
         try:
             study = run_study_on(engine, args.runs, args.seed, problem, settings, done)

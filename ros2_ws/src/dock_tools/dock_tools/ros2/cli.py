@@ -89,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     return _guarded(lambda: module.main(args))
 
 
-def _guarded(call) -> int:  # noqa: ANN001
+def _guarded(call) -> int:
     from rclpy.executors import ExternalShutdownException
 
     try:

@@ -84,18 +84,18 @@ def main(args: argparse.Namespace) -> int:
         ](node, client, full, args)
 
 
-def _answer(node, future, args: argparse.Namespace, full: str) -> Any:  # noqa: ANN001
+def _answer(node, future, args: argparse.Namespace, full: str) -> Any:
     from .graph import spin_until_done
 
     return spin_until_done(node, future, args.timeout, f"ros2 param {args.verb} {full}")
 
 
-def _names(node, client, full: str, args: argparse.Namespace) -> list[str]:  # noqa: ANN001
+def _names(node, client, full: str, args: argparse.Namespace) -> list[str]:
     prefixes = getattr(args, "param_prefixes", None) or None
     return sorted(_answer(node, client.list_parameters(prefixes), args, full).result.names)
 
 
-def _list(node, client, full: str, args: argparse.Namespace) -> int:  # noqa: ANN001
+def _list(node, client, full: str, args: argparse.Namespace) -> int:
     names = _names(node, client, full, args)
     types: dict[str, str] = {}
     if args.param_type and names:
@@ -106,7 +106,7 @@ def _list(node, client, full: str, args: argparse.Namespace) -> int:  # noqa: AN
     return 0
 
 
-def _get(node, client, full: str, args: argparse.Namespace) -> int:  # noqa: ANN001
+def _get(node, client, full: str, args: argparse.Namespace) -> int:
     values = _answer(node, client.get_parameters([args.parameter_name]), args, full).values
     if not values or values[0].type == ParameterType.PARAMETER_NOT_SET:
         raise CliError(
@@ -119,7 +119,7 @@ def _get(node, client, full: str, args: argparse.Namespace) -> int:  # noqa: ANN
     return 0
 
 
-def _set(node, client, full: str, args: argparse.Namespace) -> int:  # noqa: ANN001
+def _set(node, client, full: str, args: argparse.Namespace) -> int:
     parameter = ParameterMsg(
         name=args.parameter_name, value=get_parameter_value(string_value=args.value)
     )
@@ -133,7 +133,7 @@ def _set(node, client, full: str, args: argparse.Namespace) -> int:  # noqa: ANN
     return 0
 
 
-def _describe(node, client, full: str, args: argparse.Namespace) -> int:  # noqa: ANN001
+def _describe(node, client, full: str, args: argparse.Namespace) -> int:
     known = set(_names(node, client, full, args))
     missing = [n for n in args.parameter_names if n not in known]
     if missing:
@@ -161,7 +161,7 @@ def _describe(node, client, full: str, args: argparse.Namespace) -> int:  # noqa
     return 0
 
 
-def _dump(node, client, full: str, args: argparse.Namespace) -> int:  # noqa: ANN001
+def _dump(node, client, full: str, args: argparse.Namespace) -> int:
     names = _names(node, client, full, args)
     values = _answer(node, client.get_parameters(names), args, full).values if names else []
     tree: dict[str, Any] = {}

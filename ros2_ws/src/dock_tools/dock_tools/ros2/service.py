@@ -78,7 +78,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _services(node, hidden: bool) -> list[tuple[str, list[str]]]:  # noqa: ANN001
+def _services(node, hidden: bool) -> list[tuple[str, list[str]]]:
     from .graph import is_hidden
 
     return sorted(

@@ -140,7 +140,7 @@ def main(args: argparse.Namespace) -> int:
         return {"list": _list, "echo": _echo, "hz": _hz, "info": _info}[args.verb](node, args)
 
 
-def _list(node, args: argparse.Namespace) -> int:  # noqa: ANN001
+def _list(node, args: argparse.Namespace) -> int:
     from .graph import is_hidden, settled
 
     def read() -> list[tuple[str, list[str]]]:
@@ -156,7 +156,7 @@ def _list(node, args: argparse.Namespace) -> int:  # noqa: ANN001
     return 0
 
 
-def _message_class(node, args: argparse.Namespace) -> tuple[str, type]:  # noqa: ANN001
+def _message_class(node, args: argparse.Namespace) -> tuple[str, type]:
     from .graph import topic_types
 
     full = node.resolve_topic_name(args.topic_name)
@@ -170,19 +170,19 @@ def _message_class(node, args: argparse.Namespace) -> tuple[str, type]:  # noqa:
         raise CliError(f"ros2 topic {args.verb}: {exc}") from None
 
 
-def _subscribe(node, full: str, cls: type, callback, timeout: float):  # noqa: ANN001, ANN202
+def _subscribe(node, full: str, cls: type, callback, timeout: float):
     from .graph import qos_for_publishers, wait_until
 
     infos = wait_until(lambda: node.get_publishers_info_by_topic(full), min(timeout, 2.0)) or []
     return node.create_subscription(cls, full, callback, qos_for_publishers(infos))
 
 
-def _echo(node, args: argparse.Namespace) -> int:  # noqa: ANN001
+def _echo(node, args: argparse.Namespace) -> int:
     full, cls = _message_class(node, args)
     truncate = None if args.full_length else args.truncate_length
     received: list[int] = []
 
-    def on_message(msg) -> None:  # noqa: ANN001
+    def on_message(msg) -> None:
         if args.once and received:
             return
         received.append(1)
@@ -196,14 +196,14 @@ def _echo(node, args: argparse.Namespace) -> int:  # noqa: ANN001
     return 0
 
 
-def _hz(node, args: argparse.Namespace) -> int:  # noqa: ANN001
+def _hz(node, args: argparse.Namespace) -> int:
     import rclpy
 
     full, cls = _message_class(node, args)
     stamps: deque[float] = deque(maxlen=max(2, args.window))
     received = [0]
 
-    def on_message(_msg) -> None:  # noqa: ANN001
+    def on_message(_msg) -> None:
         stamps.append(time.monotonic())
         received[0] += 1
 
@@ -233,7 +233,7 @@ def _hz(node, args: argparse.Namespace) -> int:  # noqa: ANN001
     return 0
 
 
-def _info(node, args: argparse.Namespace) -> int:  # noqa: ANN001
+def _info(node, args: argparse.Namespace) -> int:
     from .graph import topic_types
 
     full = node.resolve_topic_name(args.topic_name)
