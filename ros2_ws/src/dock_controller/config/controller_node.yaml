@@ -38,6 +38,24 @@ controller_node:
     # LOCKING -> CAPTURED after this time [s] unless DamperState reports the locks engaged
     # earlier.
     lock_engage_time: 0.1
+    # How the locks are engaged: rate (LOCKING once every joint rate stays below
+    # lock_rate_threshold for hold_time, all locks at once) | swing (each lock engaged at the
+    # point of its joint's swing where its slip stops the joint at the spring's zero; the MR
+    # damper brakes while the lock does; see dock_controller.swing_capture).
+    lock_strategy: 'rate'
+    # swing: the locks' slipping (kinetic) torque / force, order Gyro-X, Gyro-Y, Gyro-Z,
+    # Slide-Z: [N*m] x3, [N]. Default: rating x kinetic ratio of the clutches and the brake (5
+    # N*m, 100 N x 0.8).
+    lock_slip_torque: [4.0, 4.0, 4.0, 80.0]
+    # swing: MR coefficients while a lock brakes a joint, order Gyro-X, Gyro-Y, Gyro-Z, Slide-Z:
+    # [N*m*s/rad] x3, [N*s/m]. Default: the MR maximum.
+    swing_brake_damping: [10.0, 10.0, 10.0, 200.0]
+    # swing: the final lock is engaged this much early (the lock's capacity ramp and the rate
+    # estimate's delay) [s].
+    swing_lead_time: 0.02
+    # swing: a joint held within this of its spring's zero is captured, order Gyro-X, Gyro-Y,
+    # Gyro-Z, Slide-Z: [rad] x3, [m].
+    swing_offset_tolerance: [0.017453292519943295, 0.017453292519943295, 0.017453292519943295, 0.0005]
     # Engage the clutches and the brake once the joints are at rest (false: stay in
     # STABILISING).
     auto_lock: true

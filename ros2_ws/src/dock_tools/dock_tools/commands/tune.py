@@ -152,11 +152,9 @@ def write_csv(
 
 
 def plot(path: Path, trials: list[Any], title: str) -> None:
-    import matplotlib
+    from dock_tools.figures.common import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     front = [t for t in trials if t.front]
     rest = [t for t in trials if not t.front]
     fig, axes = plt.subplots(1, 2, figsize=(8.0, 3.4), dpi=80)
