@@ -82,8 +82,11 @@ controller that falls behind must act on fresh data, not work through a backlog 
 at real_time_factor 5). Lost samples are what the rate estimator's stamps handle."""
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 DIAGNOSTICS_PERIOD_S = 1.0
+LOCKSTEP_DEPTH = 1000
 LOCKSTEP_QOS = QoSProfile(
-    depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+    depth=LOCKSTEP_DEPTH,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 """Lock-step inputs: reliable, every sample is answered (the simulation waits for it);
 transient local like sim_node's lock-step publishers, so that samples sent just before
@@ -106,7 +109,15 @@ class ControllerNode(DockNode[ControllerSettings]):
         self._stamps = [-1] * 6
         self._answered = -1
 
-        self._pub_cmd = self.create_publisher(DamperCommand, topics.DAMPER_COMMAND, COMMAND_QOS)
+        # lock-step: a deep reliable history, so that a reader that falls behind (the
+        # recorder) still gets every command; a KEEP_LAST 10 writer overwrote unacknowledged
+        # commands when the simulation ran ahead of the recorder
+        cmd_qos = (
+            QoSProfile(depth=LOCKSTEP_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+            if self._lockstep
+            else COMMAND_QOS
+        )
+        self._pub_cmd = self.create_publisher(DamperCommand, topics.DAMPER_COMMAND, cmd_qos)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         qos = LOCKSTEP_QOS if self._lockstep else SENSOR_QOS
         for i, name in enumerate(topics.ENCODERS):
