@@ -20,7 +20,7 @@ T = TypeVar("T")
 #: How long a list verb watches discovery before it prints (``--spin-time``) [s].
 DEFAULT_SPIN_TIME_S = 5.0
 #: A list is printed once it has not changed for this long [s].
-STABLE_S = 1.0
+STABLE_S = 2.0
 #: How long a verb waits for the node, topic or service it names (``--timeout``) [s].
 DEFAULT_WAIT_S = 10.0
 
