@@ -3,8 +3,9 @@
 Run: ``source scripts/env.sh && python benchmarks/bench_tolerance.py``. Joint peaks of
 128 stiffness sets (seed 3: 64 uniform in the default search box, 64 within ×0.8..1.25
 of the min-fitness set; Section 5.1 case, 50 s) at each candidate setting against
-DOP853 at rtol 1e-11: the largest and the 99th-percentile relative error, and the CPU
-time per simulation (both cores).
+DOP853 at rtol 1e-11: the largest and the 99th-percentile relative error, the CPU
+time per simulation (both cores), and the mean accepted and rejected steps and
+right-hand-side evaluations per simulation.
 """
 
 from __future__ import annotations
@@ -46,7 +47,8 @@ def main() -> int:
         print(
             f"{method} rtol {rtol:g} atol {rtol * 1e-2:g}: peak error max {rel.max():.2e} "
             f"relative, 99th percentile {np.quantile(rel, 0.99):.2e}; "
-            f"{1e3 * cpu / len(ks):.1f} ms CPU per simulation, {r.steps.mean():.0f} steps"
+            f"{1e3 * cpu / len(ks):.1f} ms CPU per simulation, {r.steps.mean():.0f} steps "
+            f"+ {r.rejected.mean():.0f} rejected, {r.evaluations.mean():.0f} evaluations"
         )
     return 0
 

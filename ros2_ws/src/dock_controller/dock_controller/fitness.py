@@ -26,8 +26,9 @@ Gyro-Y, Gyro-Z, Slide-Z and are SI: stiffness [N·m/rad ×3, N/m], peaks and amp
   integration failed, is dropped from the later stages: its result (infeasible) is
   already known, and that roughly halves the work in the part of the box next to the
   feasibility boundary, where the optimum lies. Peaks of the surviving particles are
-  the maximum over all stages (the states are carried over exactly; only the
-  integrator's step-size history restarts at a stage bound).
+  the maximum over all stages (the states and each system's step size are carried
+  over exactly; only the PI step-size controller's error history restarts at a stage
+  bound).
 
 Default search box (SI; the paper-unit equivalent in brackets). It brackets the
 stiffness reported for the paper's 100 runs (Table 4: Gyro-X 29.4 to 43.4, Gyro-Y 137
@@ -295,17 +296,18 @@ class StiffnessObjective:
         limit = self.limited * (1.0 - self.feasibility_margin)
         alive = np.arange(n)
         state: NDArray[np.float64] | None = None
+        step: NDArray[np.float64] | None = None  # each survivor's next step size [s]
         t = 0.0
         for stage, t_end in enumerate(self.stage_ends):
             if alive.size == 0:
                 break
             m = alive.size
-            step = m if cancel is None else max(1, int(chunk))
+            chunk_size = m if cancel is None else max(1, int(chunk))
             parts = []
-            for lo in range(0, m, step):
+            for lo in range(0, m, chunk_size):
                 if cancel is not None and cancel.is_set():
                     raise Cancelled
-                rows = alive[lo : lo + step]
+                rows = alive[lo : lo + chunk_size]
                 # Per-system (m, 4) arrays: a fresh writable array keeps simulate_batch on
                 # its already compiled signature even for m = 1.
                 parts.append(
@@ -315,19 +317,22 @@ class StiffnessObjective:
                         load=self._load if stage == 0 else LoadSchedule.none(),
                         duration=t_end - t,
                         options=self.options,
-                        state0=None if state is None else state[lo : lo + step],
+                        state0=None if state is None else state[lo : lo + chunk_size],
+                        step0=None if step is None else step[lo : lo + chunk_size],
                     )
                 )
             self.simulated_time += m * (t_end - t)
             result_peaks = np.concatenate([r.peaks for r in parts])
             result_status = np.concatenate([r.status for r in parts])
             final_state = np.concatenate([r.final_state for r in parts])
+            last_step = np.concatenate([r.last_step for r in parts])
             peaks[alive] = np.maximum(peaks[alive], result_peaks)
             ok = result_status == 0
             status[alive[~ok]] = result_status[~ok]
             keep = ok & np.all(result_peaks <= limit, axis=1)
             alive = alive[keep]
             state = final_state[keep]
+            step = last_step[keep]
             t = t_end
         complete[alive] = True
         self.simulations += n

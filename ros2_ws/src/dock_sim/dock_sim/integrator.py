@@ -31,6 +31,8 @@ each system with its own stiffness and damping: the shape of MuJoCo's
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit, prange
 from scipy.integrate._ivp import dop853_coefficients as _dop853
@@ -54,7 +56,7 @@ from dock_sim.layout import (
     JOINT_X,
     JOINT_Y,
 )
-from dock_sim.packed import Body, Joints, Load, Model, Options, Record
+from dock_sim.packed import Body, Joints, Load, Model, Options, Record, Workspace
 
 METHOD_DOPRI5 = 0
 METHOD_RK4 = 1
@@ -64,6 +66,32 @@ METHOD_DOP853 = 2
 #: peak is refined with the dense output (cheaper steps are bounded by the cubic
 #: Hermite estimate, whose error is far below 5 % at the accepted step sizes).
 PEAK_MARGIN = 0.05
+
+#: Step-size control of the adaptive pairs: Gustafsson's PI controller as in Hairer's
+#: DOPRI5 and DOP853 codes (Hairer, Nørsett & Wanner, Solving ODEs I, Section IV.2):
+#: on an accepted step h ← h·SAFETY·err^(−EXPO)·err_old^BETA within [FAC_MIN, FAC_MAX]
+#: (no growth right after a rejected step), on a rejected one h ← h·max(FAC_MIN,
+#: SAFETY·err^(−EXPO)). EXPO = 1/q − c·BETA with q the error estimate's order + 1
+#: (8 for DOP853, 5 for DOPRI5) and Hairer's c (0.2 for DOP853, 0.75 for DOPRI5).
+SAFETY = 0.9
+BETA_DOP853 = 0.04
+EXPO_DOP853 = 1.0 / 8.0 - 0.2 * BETA_DOP853
+FAC_MIN_DOP853 = 1.0 / 3.0
+FAC_MAX_DOP853 = 6.0
+BETA_DOPRI5 = 0.04
+EXPO_DOPRI5 = 0.2 - 0.75 * BETA_DOPRI5
+FAC_MIN_DOPRI5 = 0.2
+FAC_MAX_DOPRI5 = 10.0
+ERR_OLD_MIN = 1e-4  # the first step's err_old, and the smallest one (Hairer's facold)
+
+#: Indices of an integration's ``info`` record (see :func:`integrate_one`).
+INFO_ACCEPTED = 0
+INFO_REJECTED = 1
+INFO_STEP = 2
+INFO_TIME = 3
+INFO_EVALUATIONS = 4
+INFO_DENSE_STEPS = 5
+INFO_SIZE = 6
 
 KIND_MECHANISM = 0  # the 23-value state of dock_sim.kane_model
 KIND_DOCKING = 1  # the 37-value state of dock_sim.docking_model
@@ -94,6 +122,7 @@ _C8 = np.ascontiguousarray(_dop853.C[:16])
 _A8 = np.ascontiguousarray(_dop853.A[:16, :16])
 _E8_5 = np.ascontiguousarray(_dop853.E5)  # (13,)
 _E8_3 = np.ascontiguousarray(_dop853.E3)
+_E8_NONZERO = np.flatnonzero((_E8_5 != 0.0) | (_E8_3 != 0.0))  # stages in the estimate
 _D8 = np.ascontiguousarray(_dop853.D)  # (4, 16)
 
 #: sin(85°): beyond it the Euler angles x1..x3 are flagged as near-singular.
@@ -140,12 +169,13 @@ def _normalise_quaternions(x, kind):
 
 
 @njit(cache=True)
-def _rhs(model, joints, t, x, wrench, out, ws):
+def _rhs(model, joints, t, x, wrench, out, ws, damp, lock):
     """Derivative of the model selected by ``model.kind``: KIND_MECHANISM or KIND_DOCKING.
 
     With a device block in ``model.extra`` (:data:`dock_sim.layout.DEVICE_BLOCK` values,
     after the docking parameters for KIND_DOCKING) the MR damping follows its lag law
-    in time and the locks hold or slip (see dock_sim.devices).
+    in time and the locks hold or slip (see dock_sim.devices); ``damp`` (4,) float and
+    ``lock`` (4,) bool are their scratch, allocated once per integration.
     """
     kind = model.kind
     extra = model.extra
@@ -153,13 +183,11 @@ def _rhs(model, joints, t, x, wrench, out, ws):
     offset = E_DEVICE_DOCKING if kind == KIND_DOCKING else 0
     if extra.shape[0] >= offset + DEVICE_BLOCK:
         block = extra[offset : offset + DEVICE_BLOCK]
-        c = np.empty(4)
-        device_damping(block, t, c)
+        device_damping(block, t, damp)
         if kind == KIND_DOCKING:
-            return docking_derivative(x, wrench, body, joints.stiffness, c, extra, out, ws)
-        dissipation, power = generalised_forces(x, wrench, body, joints.stiffness, c, ws)
+            return docking_derivative(x, wrench, body, joints.stiffness, damp, extra, out, ws)
+        dissipation, power = generalised_forces(x, wrench, body, joints.stiffness, damp, ws)
         dissipation += apply_slip(x, block, ws)
-        lock = np.empty(4, dtype=np.bool_)
         for j in range(4):
             lock[j] = block[D_LOCK + j] > 0.5
         return solve_accelerations(x, lock, ws, out, dissipation, power)
@@ -179,26 +207,60 @@ def lock_reactions(
     """
     ws = make_workspace()
     out = np.empty(state.shape[0])
-    _rhs(model, joints, t, state, wrench, out, ws)
+    _rhs(model, joints, t, state, wrench, out, ws, np.empty(4), np.empty(4, dtype=np.bool_))
     return ws.lam.copy()
 
 
+class _Scratch(NamedTuple):
+    """Per-integration scratch: stage derivatives k (16, n), the stage point x_tmp (n,),
+    the wrench (6,), the right-hand side's workspace and the device scratch."""
+
+    k: np.ndarray
+    x_tmp: np.ndarray
+    wrench: np.ndarray
+    ws: Workspace
+    damp: np.ndarray
+    lock: np.ndarray
+
+
 @njit(cache=True)
-def _stages(model, joints, t, h, x, k, first, last, A, C, seg, load, wrench, x_tmp, ws):
+def _scratch(n):
+    return _Scratch(
+        np.empty((16, n)),
+        np.empty(n),
+        np.empty(6),
+        make_workspace(),
+        np.empty(4),
+        np.empty(4, dtype=np.bool_),
+    )
+
+
+@njit(cache=True)
+def _stages(model, joints, load, seg, t, h, x, first, last, A, C, sc):
     """Stage derivatives k[first..last-1] of an explicit RK step from (t, x); False if J
-    is singular. On return x_tmp holds the last stage point."""
+    is singular. On return sc.x_tmp holds the last stage point. Zero coefficients of A
+    are skipped (DOP853's rows are sparse)."""
     n = x.shape[0]
+    k, x_tmp = sc.k, sc.x_tmp
     for s in range(first, last):
         for i in range(n):
-            acc = 0.0
-            for j in range(s):
-                acc += A[s, j] * k[j, i]
-            x_tmp[i] = x[i] + h * acc
+            x_tmp[i] = x[i]
+        for j in range(s):
+            a = h * A[s, j]
+            if a != 0.0:
+                for i in range(n):
+                    x_tmp[i] += a * k[j, i]
         ts = t + C[s] * h
-        _load_at(ts, seg, load, wrench)
-        if not _rhs(model, joints, ts, x_tmp, wrench, k[s], ws):
+        _load_at(ts, seg, load, sc.wrench)
+        if not _rhs(model, joints, ts, x_tmp, sc.wrench, k[s], sc.ws, sc.damp, sc.lock):
             return False
     return True
+
+
+@njit(cache=True)
+def _dense_stages(model, joints, load, seg, t, h, x, sc):
+    """DOP853's three extra stages k[13:16] for its 7th-order interpolant."""
+    return _stages(model, joints, load, seg, t, h, x, 13, 16, _A8, _C8, sc)
 
 
 @njit(cache=True)
@@ -211,7 +273,7 @@ def _error_norm(method, h, x0, x1, k, rtol, atol):
         for i in range(n):
             e5 = 0.0
             e3 = 0.0
-            for j in range(13):
+            for j in _E8_NONZERO:
                 e5 += _E8_5[j] * k[j, i]
                 e3 += _E8_3[j] * k[j, i]
             sc = atol + rtol * max(abs(x0[i]), abs(x1[i]))
@@ -348,6 +410,80 @@ def _track_peaks(t, h, x0, x1, peaks, peak_times):
 
 
 @njit(cache=True)
+def _initial_step(state, f, rtol, atol):
+    """First step of an interval (Hairer's starting step heuristic, simplified)."""
+    n = state.shape[0]
+    d0 = 0.0
+    d1 = 0.0
+    for i in range(n):
+        sc = atol + rtol * abs(state[i])
+        d0 += (state[i] / sc) ** 2
+        d1 += (f[i] / sc) ** 2
+    d0 = np.sqrt(d0 / n)
+    d1 = np.sqrt(d1 / n)
+    h = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+    return min(h, 1e-3)
+
+
+@njit(cache=True)
+def _breakpoints(t_start, t_end, load, sample_times, with_samples):
+    """Sorted interval bounds: t_start, t_end, every load segment bound inside and, for
+    the fixed-step RK4 (``with_samples``), every sample time."""
+    seg_t0, seg_t1 = load.t0, load.t1
+    n_samples = sample_times.shape[0] if with_samples else 0
+    bp = np.empty(2 + 2 * seg_t0.shape[0] + n_samples)
+    bp[0] = t_start
+    bp[1] = t_end
+    m = 2
+    for i in range(seg_t0.shape[0]):
+        for tb in (seg_t0[i], seg_t1[i]):
+            if t_start < tb < t_end:
+                bp[m] = tb
+                m += 1
+    for i in range(n_samples):
+        if t_start < sample_times[i] < t_end:
+            bp[m] = sample_times[i]
+            m += 1
+    return np.unique(bp[:m])
+
+
+@njit(cache=True)
+def _rk4_interval(model, joints, load, seg, a, b, dt, limit, state, x_new, peaks, peak_times, sc):
+    """Fixed-step RK4 from a to b (equal steps of at most dt), at most ``limit`` steps;
+    (status, steps taken, step, time reached)."""
+    n = state.shape[0]
+    k, x_tmp = sc.k, sc.x_tmp
+    nsteps = max(1, int(np.ceil((b - a) / dt - 1e-9)))
+    hs = (b - a) / nsteps
+    t = a
+    for step in range(nsteps):
+        for stage in range(4):
+            cs = 0.0 if stage == 0 else (0.5 if stage < 3 else 1.0)
+            for i in range(n):
+                if stage == 0:
+                    x_tmp[i] = state[i]
+                elif stage < 3:
+                    x_tmp[i] = state[i] + 0.5 * hs * k[stage - 1, i]
+                else:
+                    x_tmp[i] = state[i] + hs * k[2, i]
+            ts = t + cs * hs
+            _load_at(ts, seg, load, sc.wrench)
+            if not _rhs(model, joints, ts, x_tmp, sc.wrench, k[stage], sc.ws, sc.damp, sc.lock):
+                return STATUS_SINGULAR_MASS_MATRIX, step, hs, t
+        for i in range(n):
+            x_new[i] = state[i] + hs / 6.0 * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
+        _normalise_quaternions(x_new, model.kind)
+        if not _all_finite(x_new):
+            return STATUS_NONFINITE, step, hs, t
+        _track_peaks(t, hs, state, x_new, peaks, peak_times)
+        state[:] = x_new
+        t += hs
+        if step + 1 >= limit:
+            return STATUS_MAX_STEPS, step + 1, hs, t
+    return STATUS_OK, nsteps, hs, t
+
+
+@njit(cache=True)
 def integrate_one(
     state: np.ndarray,
     t_start: float,
@@ -369,55 +505,38 @@ def integrate_one(
             (accepted + rejected steps) and largest step (np.inf for none).
         rec: sample_times (S,) increasing within [t_start, t_end]; samples (S, n) out,
             the state at each sample time; peaks, peak_times (4,) in/out running peaks
-            of |x4|, |x5|, |x6|, |x10|; info (4,) out: accepted steps, rejected steps,
-            last step size, time reached.
+            of |x4|, |x5|, |x6|, |x10|; info (INFO_SIZE,) out: accepted steps,
+            rejected steps, last step size, time reached, right-hand-side evaluations,
+            steps that used the dense output (see the INFO_* indices).
 
     Returns:
         A STATUS_* code.
     """
-    seg_t0, seg_t1 = load.t0, load.t1
     sample_times, samples = rec.sample_times, rec.samples
     peaks, peak_times, info = rec.peaks, rec.peak_times, rec.info
-    method, rtol, atol, dt = opts.method, opts.rtol, opts.atol, opts.dt
+    method, rtol, atol = opts.method, opts.rtol, opts.atol
     max_steps, h_max = opts.max_steps, opts.h_max
     kind = model.kind
     n = state.shape[0]
     n_samples = sample_times.shape[0]
-    # breakpoints: t_start, t_end, every load segment bound inside (and, for the
-    # fixed-step RK4, every sample time: the adaptive methods sample by dense output)
-    nb = 2 + 2 * seg_t0.shape[0] + (n_samples if method == METHOD_RK4 else 0)
-    bp = np.empty(nb)
-    bp[0] = t_start
-    bp[1] = t_end
-    m = 2
-    for i in range(seg_t0.shape[0]):
-        for tb in (seg_t0[i], seg_t1[i]):
-            if t_start < tb < t_end:
-                bp[m] = tb
-                m += 1
-    if method == METHOD_RK4:
-        for i in range(n_samples):
-            if t_start < sample_times[i] < t_end:
-                bp[m] = sample_times[i]
-                m += 1
-    bp = np.unique(bp[:m])
-
+    bp = _breakpoints(t_start, t_end, load, sample_times, method == METHOD_RK4)
     if method == METHOD_DOP853:
-        A, C, n_k, order = _A8, _C8, 13, 8.0
-        fac_max = 10.0
+        A, C, n_k = _A8, _C8, 13
+        beta, expo, fac_min, fac_max = BETA_DOP853, EXPO_DOP853, FAC_MIN_DOP853, FAC_MAX_DOP853
     else:
-        A, C, n_k, order = _A5, _C5, 7, 5.0
-        fac_max = 5.0
-    k = np.empty((16, n))
+        A, C, n_k = _A5, _C5, 7
+        beta, expo, fac_min, fac_max = BETA_DOPRI5, EXPO_DOPRI5, FAC_MIN_DOPRI5, FAC_MAX_DOPRI5
+    sc = _scratch(n)
+    k = sc.k
     x_new = np.empty(n)
-    x_tmp = np.empty(n)
     coef = np.empty(7)
     dense = np.empty((n, 7))  # every component's interpolant of the current step
-    wrench = np.empty(6)
-    ws = make_workspace()
     accepted = 0
     rejected = 0
+    evaluations = 0
+    dense_steps = 0
     h = opts.h_init
+    err_old = ERR_OLD_MIN  # the PI controller's previous error (Hairer's facold)
     status = STATUS_OK
     si = 0
     # samples at exactly t_start
@@ -426,49 +545,30 @@ def integrate_one(
         si += 1
     t = t_start
     if not _all_finite(state):
-        info[3] = t
+        info[INFO_TIME] = t
         return STATUS_NONFINITE
     for ib in range(bp.shape[0] - 1):
         a, b = bp[ib], bp[ib + 1]
-        seg = _segment_of(0.5 * (a + b), seg_t0, seg_t1)
+        seg = _segment_of(0.5 * (a + b), load.t0, load.t1)
         t = a
         if method == METHOD_RK4:
-            nsteps = int(np.ceil((b - a) / dt - 1e-9))
-            if nsteps < 1:
-                nsteps = 1
-            hs = (b - a) / nsteps
-            for _ in range(nsteps):
-                for stage in range(4):
-                    cs = 0.0 if stage == 0 else (0.5 if stage < 3 else 1.0)
-                    for i in range(n):
-                        if stage == 0:
-                            x_tmp[i] = state[i]
-                        elif stage < 3:
-                            x_tmp[i] = state[i] + 0.5 * hs * k[stage - 1, i]
-                        else:
-                            x_tmp[i] = state[i] + hs * k[2, i]
-                    _load_at(t + cs * hs, seg, load, wrench)
-                    if not _rhs(model, joints, t + cs * hs, x_tmp, wrench, k[stage], ws):
-                        status = STATUS_SINGULAR_MASS_MATRIX
-                        break
-                if status != 0:
-                    break
-                for i in range(n):
-                    x_new[i] = state[i] + hs / 6.0 * (
-                        k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i]
-                    )
-                _normalise_quaternions(x_new, kind)
-                if not _all_finite(x_new):
-                    status = STATUS_NONFINITE
-                    break
-                _track_peaks(t, hs, state, x_new, peaks, peak_times)
-                state[:] = x_new
-                t += hs
-                accepted += 1
-                if accepted >= max_steps:
-                    status = STATUS_MAX_STEPS
-                    break
-            h = hs
+            status, steps, h, t = _rk4_interval(
+                model,
+                joints,
+                load,
+                seg,
+                a,
+                b,
+                opts.dt,
+                max_steps - accepted,
+                state,
+                x_new,
+                peaks,
+                peak_times,
+                sc,
+            )
+            accepted += steps
+            evaluations += 4 * steps
             while si < n_samples and sample_times[si] <= t + 1e-12 * max(1.0, abs(t)):
                 samples[si, :] = state
                 si += 1
@@ -477,25 +577,17 @@ def integrate_one(
             continue
 
         # adaptive embedded pair (DOPRI5 or DOP853) with dense output
-        _load_at(a, seg, load, wrench)
-        if not _rhs(model, joints, a, state, wrench, k[0], ws):
+        _load_at(a, seg, load, sc.wrench)
+        evaluations += 1
+        if not _rhs(model, joints, a, state, sc.wrench, k[0], sc.ws, sc.damp, sc.lock):
             status = STATUS_SINGULAR_MASS_MATRIX
             break
         if h <= 0.0:
-            # Hairer's starting step heuristic (simplified)
-            d0 = 0.0
-            d1 = 0.0
-            for i in range(n):
-                sc = atol + rtol * abs(state[i])
-                d0 += (state[i] / sc) ** 2
-                d1 += (k[0, i] / sc) ** 2
-            d0 = np.sqrt(d0 / n)
-            d1 = np.sqrt(d1 / n)
-            h = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
-            h = min(h, 1e-3)
+            h = _initial_step(state, k[0], rtol, atol)
         if not (np.isfinite(h) and h > 0.0):
             status = STATUS_STEP_UNDERFLOW
             break
+        after_reject = False
         while t < b:
             if accepted + rejected >= max_steps:
                 status = STATUS_MAX_STEPS
@@ -508,17 +600,17 @@ def integrate_one(
             else:
                 h_step = h
             err = 1e10
-            if _stages(
-                model, joints, t, h_step, state, k, 1, n_k, A, C, seg, load, wrench, x_tmp, ws
-            ):
+            evaluations += n_k - 1
+            if _stages(model, joints, load, seg, t, h_step, state, 1, n_k, A, C, sc):
                 # the last stage point is the new solution (FSAL)
-                x_new[:] = x_tmp
+                x_new[:] = sc.x_tmp
                 err = _error_norm(method, h_step, state, x_new, k, rtol, atol)
                 if not np.isfinite(err):
                     err = 1e10
             if err > 1.0:
                 rejected += 1
-                h = h_step * max(0.2, 0.9 * err ** (-1.0 / order))
+                after_reject = True
+                h = h_step * max(fac_min, SAFETY * err ** (-expo))
                 if h < 1e-14 * max(1.0, abs(t)):
                     status = STATUS_STEP_UNDERFLOW
                     break
@@ -546,23 +638,9 @@ def integrate_one(
                     continue  # cannot reach the running peak
                 if not extra_done:
                     extra_done = True
-                    if not _stages(
-                        model,
-                        joints,
-                        t,
-                        h_step,
-                        state,
-                        k,
-                        13,
-                        16,
-                        A,
-                        C,
-                        seg,
-                        load,
-                        wrench,
-                        x_tmp,
-                        ws,
-                    ):
+                    dense_steps += 1
+                    evaluations += 3
+                    if not _dense_stages(model, joints, load, seg, t, h_step, state, sc):
                         status = STATUS_SINGULAR_MASS_MATRIX
                         break
                 _dense_coefficients(method, h_step, state, x_new, k, ix, coef)
@@ -580,23 +658,9 @@ def integrate_one(
                 else:
                     if not extra_done:
                         extra_done = True
-                        if not _stages(
-                            model,
-                            joints,
-                            t,
-                            h_step,
-                            state,
-                            k,
-                            13,
-                            16,
-                            A,
-                            C,
-                            seg,
-                            load,
-                            wrench,
-                            x_tmp,
-                            ws,
-                        ):
+                        dense_steps += 1
+                        evaluations += 3
+                        if not _dense_stages(model, joints, load, seg, t, h_step, state, sc):
                             status = STATUS_SINGULAR_MASS_MATRIX
                             break
                     if not dense_done:
@@ -614,15 +678,25 @@ def integrate_one(
             k[0, :] = k[n_k - 1, :]
             t = t_new
             accepted += 1
-            fac = fac_max if err == 0.0 else min(fac_max, max(0.2, 0.9 * err ** (-1.0 / order)))
+            # PI step-size control (see SAFETY); no growth right after a rejection
+            if err == 0.0:
+                fac = fac_max
+            else:
+                fac = min(fac_max, max(fac_min, SAFETY * err ** (-expo) * err_old**beta))
+            if after_reject:
+                fac = min(fac, 1.0)
+                after_reject = False
+            err_old = max(err, ERR_OLD_MIN)
             if not last or fac < 1.0:
                 h = h_step * fac
         if status != 0:
             break
-    info[0] = accepted
-    info[1] = rejected
-    info[2] = h
-    info[3] = t
+    info[INFO_ACCEPTED] = accepted
+    info[INFO_REJECTED] = rejected
+    info[INFO_STEP] = h
+    info[INFO_TIME] = t
+    info[INFO_EVALUATIONS] = evaluations
+    info[INFO_DENSE_STEPS] = dense_steps
     return status
 
 
@@ -641,8 +715,14 @@ def integrate_batch(
     """Integrate B systems in parallel; every array has the batch axis first.
 
     states (B, n) in/out; joints (B, 4) stiffness and damping; rec: sample_times (S,)
-    shared, samples (B, S, n) out, peaks and peak_times (B, 4) in/out, info (B, 4) out;
-    status (B,) out. opts.h_init is ignored (automatic first step).
+    shared, samples (B, S, n) out, peaks and peak_times (B, 4) in/out, info
+    (B, INFO_SIZE) out, and in: info[:, INFO_STEP] is each system's first step (≤ 0:
+    automatic; opts.h_init is ignored); status (B,) out.
+
+    Call it within ``numba.parallel_chunksize(1)`` (as simulate_batch does): the
+    systems are then handed to the threads one at a time, so a stiffer system that
+    needs more steps does not leave the other core idle (numba's default splits the
+    batch into one contiguous block per thread).
     """
     # numba's parallel loop takes arrays and scalars, not tuples of arrays: unpack the
     # packed model here and rebuild it per system inside the loop
@@ -662,6 +742,6 @@ def integrate_batch(
             Model(Body(mass, inertia, d, r), kind, extra),
             Joints(stiffness[b], damping[b]),
             Load(t0, t1, w0, w1),
-            Options(method, rtol, atol, dt, -1.0, max_steps, h_max),
+            Options(method, rtol, atol, dt, info[b, INFO_STEP], max_steps, h_max),
             Record(sample_times, samples[b], peaks[b], peak_times[b], info[b]),
         )

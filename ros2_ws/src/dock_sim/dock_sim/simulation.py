@@ -20,11 +20,19 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
+from numba import parallel_chunksize
 from numpy.typing import ArrayLike, NDArray
 
 from dock_sim import layout as L
 from dock_sim.attitude import euler_xyz
 from dock_sim.integrator import (
+    INFO_ACCEPTED,
+    INFO_DENSE_STEPS,
+    INFO_EVALUATIONS,
+    INFO_REJECTED,
+    INFO_SIZE,
+    INFO_STEP,
+    INFO_TIME,
     KIND_MECHANISM,
     METHOD_DOP853,
     METHOD_DOPRI5,
@@ -241,6 +249,10 @@ class BatchResult:
         final_state: (B, 23) states at the end of the horizon.
         steps, rejected: (B,) accepted and rejected steps.
         t: (S,) sample times and samples (B, S, 23) when sampling was requested.
+        evaluations: (B,) right-hand-side evaluations.
+        dense_steps: (B,) steps that computed DOP853's extra dense-output stages.
+        last_step: (B,) the step size each system would take next [s] (pass it as
+            ``step0`` to continue from final_state without restarting the step size).
     """
 
     peaks: NDArray[np.float64]
@@ -251,6 +263,9 @@ class BatchResult:
     rejected: NDArray[np.int64]
     t: NDArray[np.float64]
     samples: NDArray[np.float64] | None
+    evaluations: NDArray[np.int64]
+    dense_steps: NDArray[np.int64]
+    last_step: NDArray[np.float64]
 
     def messages(self) -> list[str]:
         return [STATUS_TEXT[int(s)] for s in self.status]
@@ -283,6 +298,7 @@ def simulate_batch(
     options: IntegratorOptions = FAST,
     sample: float | None = None,
     state0: ArrayLike | None = None,
+    step0: ArrayLike | None = None,
 ) -> BatchResult:
     """Integrate B parameter sets at once (both cores, no Python loop per system).
 
@@ -294,6 +310,8 @@ def simulate_batch(
         options: integrator settings (default :data:`FAST`).
         sample: output interval [s], or None for peaks only.
         state0: (23,) or (B, 23) initial states (default zero).
+        step0: (B,) first step of each system [s] (≤ 0 or None: automatic), e.g. the
+            ``last_step`` of the batch that ended at state0.
     """
     _check_duration(duration)
     k = np.asarray(stiffness, dtype=float)
@@ -312,28 +330,37 @@ def simulate_batch(
     samples = np.zeros((batch, ts.size, N_STATE))
     peaks = np.abs(states[:, JOINT_X])
     peak_times = np.zeros((batch, 4))
-    info = np.zeros((batch, 4))
+    info = np.zeros((batch, INFO_SIZE))
+    if step0 is not None:
+        h0 = np.asarray(step0, dtype=float)
+        if h0.shape != (batch,) or not np.all(np.isfinite(h0)):
+            raise ValueError(f"step0 must have {batch} finite values, got shape {h0.shape}")
+        info[:, INFO_STEP] = h0
     status = np.zeros(batch, dtype=np.int64)
-    integrate_batch(
-        states,
-        0.0,
-        float(duration),
-        Model(body_of(mechanism), KIND_MECHANISM, NO_EXTRA),
-        Joints(k, b),
-        load_of(load),
-        options.packed(),
-        Record(ts, samples, peaks, peak_times, info),
-        status,
-    )
+    with parallel_chunksize(1):  # one system at a time per thread (load balance)
+        integrate_batch(
+            states,
+            0.0,
+            float(duration),
+            Model(body_of(mechanism), KIND_MECHANISM, NO_EXTRA),
+            Joints(k, b),
+            load_of(load),
+            options.packed(),
+            Record(ts, samples, peaks, peak_times, info),
+            status,
+        )
     return BatchResult(
         peaks=peaks,
         peak_times=peak_times,
         status=status,
         final_state=states,
-        steps=info[:, 0].astype(np.int64),
-        rejected=info[:, 1].astype(np.int64),
+        steps=info[:, INFO_ACCEPTED].astype(np.int64),
+        rejected=info[:, INFO_REJECTED].astype(np.int64),
         t=ts,
         samples=samples if sample is not None else None,
+        evaluations=info[:, INFO_EVALUATIONS].astype(np.int64),
+        dense_steps=info[:, INFO_DENSE_STEPS].astype(np.int64),
+        last_step=info[:, INFO_STEP].copy(),
     )
 
 
@@ -427,7 +454,7 @@ class Simulator:
         if t_end <= self.t:
             samples[:] = self.state
             return samples
-        info = np.zeros(4)
+        info = np.zeros(INFO_SIZE)
         self.status = integrate_one(
             self.state,
             self.t,
@@ -438,9 +465,9 @@ class Simulator:
             self.options.packed(self._h, self.h_max),
             Record(ts, samples, self.peaks, self.peak_times, info),
         )
-        self.steps += int(info[0])
-        self._h = float(info[2])
-        self.t = float(info[3])
+        self.steps += int(info[INFO_ACCEPTED])
+        self._h = float(info[INFO_STEP])
+        self.t = float(info[INFO_TIME])
         return samples
 
     def model(self) -> Model:
