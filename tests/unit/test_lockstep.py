@@ -51,3 +51,54 @@ def test_timeout_must_be_positive_and_finite(bad: float) -> None:
 def test_stamp_ns_is_exact() -> None:
     assert stamp_ns(3, 10_000_000) == 3_010_000_000
     assert stamp_ns(0, 0) == 0
+
+
+# ---------------------------------------------------------------- the per-tick logic
+def test_lockstep_ticks_wait_for_a_scenario_then_for_each_stamps_command() -> None:
+    from dock_sim.lockstep import LockStepTicks
+
+    ticks = LockStepTicks(LockStep(timeout=0.5))
+    assert not ticks.decide(0.0, 0.0).advance  # no scenario yet: the run does not start
+    ticks.begin()
+    assert ticks.decide(0.1, 0.0).advance  # the first tick is not awaited
+    ticks.stepped(0.01, wall=0.1)
+    assert not ticks.decide(0.2, 0.01).advance  # waiting for the answer to t = 0.01 s
+    assert not ticks.command(stamp_ns(0, 20_000_000))  # another stamp: not applied
+    assert ticks.command(stamp_ns(0, 10_000_000))
+    d = ticks.decide(0.3, 0.01)
+    assert d.advance and d.warning is None and ticks.silence() is None
+    assert ticks.counters() == {"lockstep_timeouts": "0", "lockstep_ignored_commands": "1"}
+
+
+def test_a_silent_controller_is_warned_of_once_held_and_reported_until_it_answers() -> None:
+    from dock_sim.lockstep import LockStepTicks
+
+    ticks = LockStepTicks(LockStep(timeout=0.5), running=True)
+    ticks.stepped(0.01, wall=0.0)
+    d = ticks.decide(0.5, 0.01)
+    assert d.advance and d.warning is not None and "t = 0.010000 s" in d.warning
+    ticks.stepped(0.02, wall=0.5)
+    d = ticks.decide(1.0, 0.02)
+    assert d.advance and d.warning is None  # the same silence: said once
+    assert "for the last 2 ticks" in ticks.silence()
+    ticks.stepped(0.03, wall=1.0)
+    assert ticks.command(30_000_000)
+    assert ticks.decide(1.1, 0.03).advance and ticks.silence() is None  # answered again
+    assert ticks.counters()["lockstep_timeouts"] == "2"
+
+
+def test_lockstep_ticks_go_no_faster_than_the_minimum_interval() -> None:
+    """real_time_factor as an upper bound: an answered tick still waits for its slot,
+    and a timeout inside the slot is warned of at once though the step waits."""
+    from dock_sim.lockstep import LockStepTicks
+
+    ticks = LockStepTicks(LockStep(timeout=0.05), running=True)
+    assert ticks.decide(1.0, 0.0, min_interval=0.1).advance
+    ticks.stepped(0.01, wall=1.0)
+    assert ticks.command(10_000_000)
+    assert not ticks.decide(1.05, 0.01, min_interval=0.1).advance
+    assert ticks.decide(1.1, 0.01, min_interval=0.1).advance
+    ticks.stepped(0.02, wall=1.1)
+    d = ticks.decide(1.16, 0.02, min_interval=0.1)  # timed out (0.06 s), slot not yet
+    assert not d.advance and d.warning is not None
+    assert ticks.decide(1.25, 0.02, min_interval=0.1).advance

@@ -88,3 +88,75 @@ class LockStep:
         if self.awaited is None or self.answered:
             return 0.0
         return max(self.timeout - (wall - self.since), 0.0)
+
+
+@dataclass(frozen=True)
+class Decision:
+    """What a lock-step tick does now."""
+
+    advance: bool  #: advance one tick now
+    warning: str | None = None  #: the first timeout of a silence, to be said at once
+
+
+@dataclass
+class LockStepTicks:
+    """The per-tick logic of sim_node with ``step_mode: lockstep`` around the gate.
+
+    The simulation runs from the first scenario on (:meth:`begin`); each tick advances
+    once the command for the samples just published has arrived, or the wait timed
+    out (the last command is held: the devices keep it), and no sooner than
+    ``min_interval`` wall seconds after the previous step (real_time_factor as an
+    upper bound on the pace).
+    """
+
+    gate: LockStep
+    running: bool = False  #: a scenario has started
+    last_step_wall: float = -math.inf  #: wall time of the last step [s]
+
+    def begin(self) -> None:
+        """A scenario starts: run from here, its first tick not yet awaited."""
+        self.running = True
+        self.gate.awaited = None
+
+    def decide(self, wall: float, t: float, min_interval: float = 0.0) -> Decision:
+        """At wall time ``wall`` [s], with the samples of simulated time ``t`` [s] out:
+        advance? (A timeout is counted once, and warned of at the first of a silence.)"""
+        if not self.running:
+            return Decision(False)
+        verdict = self.gate.verdict(wall)
+        if verdict is Verdict.WAIT:
+            return Decision(False)
+        warning = None
+        if verdict is Verdict.TIMEOUT and self.gate.consecutive_timeouts == 1:
+            warning = (
+                f"lockstep: no DamperCommand for t = {t:.6f} s within "
+                f"{self.gate.timeout:g} s; advancing with the last command held "
+                f"({self.gate.timeouts} timeouts so far)"
+            )
+        if min_interval > 0 and wall - self.last_step_wall < min_interval:
+            return Decision(False, warning)
+        self.last_step_wall = wall
+        return Decision(True, warning)
+
+    def stepped(self, t: float, wall: float) -> None:
+        """The samples of simulated time ``t`` [s] went out at wall time ``wall``."""
+        self.gate.published(round(t * 1e9), wall)
+
+    def command(self, sensor_stamp: int) -> bool:
+        """A command answering ``sensor_stamp`` [ns]: True when it is to be applied."""
+        return self.gate.command(sensor_stamp)
+
+    def silence(self) -> str | None:
+        """The /diagnostics WARN message while the controller is silent, else None."""
+        n = self.gate.consecutive_timeouts
+        if not n:
+            return None
+        return (
+            f"lockstep: no DamperCommand within lockstep_timeout {self.gate.timeout:g} s "
+            f"for the last {n} ticks; advancing with the last command held"
+        )
+
+    def counters(self) -> dict[str, str]:
+        """The gate's counters as /diagnostics key/values."""
+        g = self.gate
+        return {"lockstep_timeouts": str(g.timeouts), "lockstep_ignored_commands": str(g.ignored)}

@@ -1,7 +1,8 @@
 """sim_node: integrates the Kane model in simulated time and publishes the sensors.
 
-A thin rclpy shell around :class:`dock_sim.simulation.Simulator` (paper Section 3)
-and :mod:`dock_sim.sensors` (Section 2). Every tick advances the model by
+A thin rclpy shell around :class:`dock_sim.sim_core.SimCore` (the Section 3 model, its
+devices, the tick clock and the docking run) and :mod:`dock_sim.sensors` (Section 2):
+parameters, publishers, timers and message conversion only. Every tick advances the model by
 1/``sensor_rate`` of simulated time and publishes, stamped with the simulated time
 (``use_sim_time``-friendly; the node itself is the ``/clock`` source):
 
@@ -40,8 +41,8 @@ run. ``/dock/load`` then carries the contact wrench on the docking plate, the me
 the step from the target's momentum change (dock_sim.tick_wrench), exact zeros between
 contacts.
 
-Pacing: ``real_time_factor`` 1 runs at wall-clock pace, k > 0 k times faster,
-0 as fast as possible. The ticks are paced on the steady clock, so the node is
+Pacing (dock_sim.pacing): ``real_time_factor`` 1 runs at wall-clock pace, k > 0 k times
+faster, 0 as fast as possible. The ticks are paced on the steady clock, so the node is
 not affected by ``use_sim_time`` (it is the clock source itself).
 
 Lock-step (``step_mode: lockstep``, dock_sim.lockstep): the simulation starts with the
@@ -64,13 +65,11 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Sequence
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
-from numpy.typing import NDArray
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_services_default
 from rclpy.service_introspection import ServiceIntrospectionState
@@ -89,16 +88,12 @@ from dock_msgs.msg import (
     ScenarioEvent,
 )
 from dock_msgs.srv import StartScenario
-from dock_sim import layout as L
-from dock_sim.devices import DeviceSimulator
-from dock_sim.docking_session import DOCKING_H_MAX, DockingSession
-from dock_sim.integrator import KIND_DOCKING
-from dock_sim.kane_model import tip_positions
-from dock_sim.loads import LoadSchedule
-from dock_sim.lockstep import LockStep, Verdict, stamp_ns
-from dock_sim.packed import body_of
+from dock_sim.docking_session import DockingSession
+from dock_sim.lockstep import LockStep, LockStepTicks, stamp_ns
+from dock_sim.pacing import RealTimePacer, timer_period
 from dock_sim.scenarios import ScenarioError, ScenarioSpec, autostart_spec, request_spec
 from dock_sim.sensors import Encoder, LinearDisplacementSensor
+from dock_sim.sim_core import SimCore, Tick
 from dock_sim.sim_messages import TickMessages, diagnostic_status, set_vector3
 from dock_sim.sim_settings import (
     INTEGRATOR_PARAMETERS,
@@ -111,21 +106,12 @@ from dock_sim.sim_settings import (
     integrator_options,
     mechanism,
 )
-from dock_sim.simulation import Simulator
-from dock_sim.tick_wrench import contact_wrench, mean_wrench
 from dock_sim.viz_publisher import VizPublisher
 
 #: With real_time_factor 0, ticks run back to back for this long [s] of wall time
 #: before control returns to the executor (services and subscriptions).
 FAST_BATCH_WALL_S = 0.005
-#: With real_time_factor > 0, at most this many ticks are caught up in one callback;
-#: beyond it the pace is re-anchored (the node cannot keep up) and a warning logged.
-#: Small, so that damper commands arriving meanwhile apply within 50 ms of sim time
-#: even when the machine is loaded (a closed loop degrades more from late commands
-#: than from a slower pace).
-MAX_CATCH_UP_TICKS = 5
 DIAGNOSTICS_PERIOD_S = 1.0
-MIN_TIMER_PERIOD_S = 1e-3
 
 SENSOR_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 #: lockstep: the samples of a tick also reach a reader matched just after they went out
@@ -140,14 +126,6 @@ EVENT_QOS = QoSProfile(
 )
 
 
-def _warm_up(sim: Simulator) -> None:
-    """Load the compiled integrator (numba cache) before the first paced tick."""
-    probe = Simulator(sim.stiffness, sim.damping, mechanism=sim.mechanism, options=sim.options)
-    probe.load = LoadSchedule.pulse(duration=1e-3)
-    probe.advance(2e-3)
-    tip_positions(np.ascontiguousarray(probe.state[None]), body_of(sim.mechanism))
-
-
 # --------------------------------------------------------------------------- node
 class SimNode(DockNode[SimSettings]):
     """Integrates the docking mechanism in simulated time and publishes its sensors."""
@@ -155,25 +133,17 @@ class SimNode(DockNode[SimSettings]):
     def __init__(self) -> None:
         super().__init__(NODE_NAME, PARAMETERS)
         p = self.settings
-        self._sim = self._mechanism_only()
-        _warm_up(self._sim)
-        self._dev: DeviceSimulator | None = None  # MR dampers and locks on the joints
-        self._attach_devices(p.damping)
+        self._core = SimCore(
+            p.stiffness, p.damping, mechanism(p), integrator_options(p), p.sensor_rate
+        )
         self._make_sensors()
-        self._t = 0.0  # simulated time of the last tick [s]
-        self._rate_epoch = 0.0  # simulated time of tick 0 at the current sensor_rate
-        self._tick = 0
-        self._energy_offset = 0.0
         self._failure_logged = False
         self._lock_logged = False
         self._refused_commands = 0  # DamperCommands refused since start
         self._max_sin_x2 = 0.0  # max |sin x2| since the last diagnostics report
-        self._docking: DockingSession | None = None  # set while the docking model runs
         self._msgs = TickMessages()
         self._lockstep = p.step_mode == "lockstep"
-        self._gate = LockStep(float(p.lockstep_timeout))
-        self._running = not self._lockstep  # lockstep: from the first scenario on
-        self._last_step_wall = -float("inf")
+        self._ls = LockStepTicks(LockStep(float(p.lockstep_timeout)), running=not self._lockstep)
 
         pub = self.create_publisher
         qos = LOCKSTEP_SENSOR_QOS if self._lockstep else SENSOR_QOS
@@ -187,7 +157,7 @@ class SimNode(DockNode[SimSettings]):
         self._pub_damper = pub(DamperState, topics.DAMPER_STATE, qos)
         self._pub_diag = pub(DiagnosticArray, topics.DIAGNOSTICS, STATE_QOS)
         self._pub_event = pub(ScenarioEvent, topics.SCENARIO_EVENT, EVENT_QOS)
-        self._viz = VizPublisher(self, self._sim.mechanism)  # markers, TF, URDF
+        self._viz = VizPublisher(self, self._core.sim.mechanism)  # markers, TF, URDF
         self.create_subscription(
             DamperCommand, topics.DAMPER_COMMAND, self._on_damper_command, STATE_QOS
         )
@@ -213,13 +183,6 @@ class SimNode(DockNode[SimSettings]):
         )
 
     # ----------------------------------------------------------------- set-up helpers
-    def _mechanism_only(self) -> Simulator:
-        """The mechanism-only model with the current parameters."""
-        p = self.settings
-        return Simulator(
-            p.stiffness, p.damping, mechanism=mechanism(p), options=integrator_options(p)
-        )
-
     def _make_sensors(self) -> None:
         p = self.settings
         seeds = np.random.SeedSequence(int(p.noise_seed)).spawn(2)
@@ -232,104 +195,64 @@ class SimNode(DockNode[SimSettings]):
         """(Re)create the tick timer for the current sensor_rate and real_time_factor."""
         if self._tick_timer is not None:
             self.destroy_timer(self._tick_timer)
-        rtf = self.settings.real_time_factor
-        self._dt = 1.0 / self.settings.sensor_rate
-        # rtf 0: always ready; otherwise one tick per period, at most 1 kHz of callbacks
-        # (the anchor logic in _on_tick runs as many ticks as are due)
-        period = 0.0 if rtf == 0 else max(self._dt / rtf, MIN_TIMER_PERIOD_S)
-        if self._lockstep:  # commands drive the ticks; the timer paces and times out
-            wait = min(0.1 * self._gate.timeout, 0.01)
-            period = max(min(period, wait) if rtf > 0 else wait, MIN_TIMER_PERIOD_S)
-        self._anchor: tuple[float, float] | None = None  # (wall, sim) set at the next tick
-        self._behind_warned = 0.0
+        rtf, dt = self.settings.real_time_factor, self._core.dt
+        timeout = self._ls.gate.timeout if self._lockstep else None
+        self._pacer = RealTimePacer(dt, rtf) if rtf > 0 else None  # anchored at the next tick
+        period = timer_period(dt, rtf, timeout)
         self._tick_timer = self.create_timer(period, self._on_tick, clock=self._steady)
 
     # ----------------------------------------------------------------- ticking
     def _on_tick(self) -> None:
-        if not self._sim.ok:
+        if not self._core.sim.ok:
             return
         if self._lockstep:
             self._lockstep_tick()
-            return
-        rtf = self.settings.real_time_factor
-        if rtf == 0:
+        elif self._pacer is None:  # real_time_factor 0: as fast as possible
             deadline = time.perf_counter() + FAST_BATCH_WALL_S
-            while self._step() and time.perf_counter() < deadline and self.context.ok():
+            while self._step() is not None and time.perf_counter() < deadline and self.context.ok():
                 pass
-            return
-        now = time.monotonic()
-        if self._anchor is None:
-            self._anchor = (now - self._dt / rtf, self._t)
-        wall0, sim0 = self._anchor
-        due = sim0 + (now - wall0) * rtf
-        n = 0
-        while self._t + 0.5 * self._dt <= due and n < MAX_CATCH_UP_TICKS:
-            if not self._step():
-                return
-            n += 1
-        if n == MAX_CATCH_UP_TICKS and self._t + self._dt <= due:
-            self._anchor = (now, self._t)
-            if now - self._behind_warned > 10.0:
-                self._behind_warned = now
-                self.get_logger().warning(
-                    f"cannot keep up with real_time_factor {rtf:g}; running slower"
-                )
+        else:
+            warning = self._pacer.run_due(time.monotonic(), self._core.t, self._step)
+            if warning:
+                self.get_logger().warning(warning)
 
     def _lockstep_tick(self) -> None:
         """lockstep: advance one tick once the command for the current samples is in
         (or the wait timed out), no faster than real_time_factor allows."""
-        if not (self._running and self._sim.ok):
+        if not self._core.sim.ok:
             return
-        now = time.monotonic()
-        verdict = self._gate.verdict(now)
-        if verdict is Verdict.WAIT:
-            return
-        if verdict is Verdict.TIMEOUT:
-            self._lockstep_timed_out()
         rtf = self.settings.real_time_factor
-        if rtf > 0 and now - self._last_step_wall < self._dt / rtf:
-            return
-        self._last_step_wall = now
-        if self._step():
-            self._gate.published(round(self._t * 1e9), time.monotonic())
-
-    def _lockstep_timed_out(self) -> None:
-        gate = self._gate
-        if gate.consecutive_timeouts == 1:  # the first of a silence: say it at once
-            self.get_logger().warning(
-                f"lockstep: no DamperCommand for t = {self._t:.6f} s within "
-                f"{gate.timeout:g} s; advancing with the last command held "
-                f"({gate.timeouts} timeouts so far)"
-            )
+        d = self._ls.decide(time.monotonic(), self._core.t, self._core.dt / rtf if rtf else 0.0)
+        if d.warning:  # the first of a silence: say it at once
+            self.get_logger().warning(d.warning)
             self._publish_diagnostics()
+        if d.advance and self._step() is not None:
+            self._ls.stepped(self._core.t, time.monotonic())
 
-    def _step(self) -> bool:
-        """Advance one tick and publish it; False when the integrator stopped."""
-        t_prev = self._t
-        t_next = self._rate_epoch + (self._tick + 1) * self._dt
-        s_prev = self._sim.state.copy() if self._docking is not None else None
-        (self._dev or self._sim).advance(t_next)
-        if not self._sim.ok:
+    def _step(self) -> float | None:
+        """Advance one tick and publish it: the new simulated time, None when the
+        integrator stopped."""
+        tick = self._core.step()
+        if tick is None:
             self._report_failure()
-            return False
-        self._tick += 1
-        self._t = t_next
-        self._publish(t_prev, t_next, s_prev)
-        return True
+            return None
+        self._publish(tick)
+        return tick.t
 
     def _report_failure(self) -> None:
         self._tick_timer.cancel()  # until a reset; diagnostics keep running
+        sim = self._core.sim
         if not self._failure_logged:
             self._failure_logged = True
             self.get_logger().error(
-                f"integrator stopped at t = {self._sim.t:.6g} s: {self._sim.message}; "
+                f"integrator stopped at t = {sim.t:.6g} s: {sim.message}; "
                 "the state is frozen until a StartScenario request with reset = true"
             )
 
-    def _publish(self, t_prev: float, t: float, s_prev: NDArray[np.float64] | None) -> None:
-        """Every topic of one tick; s_prev: the state at t_prev (docking runs only)."""
-        s, m = self._sim.state, self._msgs
-        stamp = to_time(t)
+    def _publish(self, tick: Tick) -> None:
+        """Every topic of one tick."""
+        core, m = self._core, self._msgs
+        s, stamp = core.sim.state, to_time(tick.t)
         m.fill_sensors(s, stamp, self._encoder, self._slide)
         self._pub_clock.publish(m.clock)
         for pub, msg in zip(self._pub_enc, m.encoders, strict=True):
@@ -338,22 +261,19 @@ class SimNode(DockNode[SimSettings]):
         self._pub_joints.publish(m.joints)
         self._max_sin_x2 = max(self._max_sin_x2, m.fill_odometry(s, stamp))
         self._pub_odom.publish(m.odom)
-        if self._docking is not None and s_prev is not None:
+        if core.docking is not None:
             m.fill_target(s, stamp)
             self._pub_target.publish(m.target)
-            w = contact_wrench(s_prev, s, t - t_prev, self._docking.scenario, self._sim.mechanism)
-        else:
-            w = mean_wrench(self._sim.load, t_prev, t)
-        m.fill_load(w, stamp)
+        m.fill_load(tick.wrench, stamp)
         self._pub_load.publish(m.load)
-        m.fill_damper_state(s, stamp, self._dev, self._sim, self._energy_offset)
+        m.fill_damper_state(s, stamp, core.dev, core.sim, core.energy_offset)
         self._pub_damper.publish(m.damper)
         self._viz.publish(
-            t,
+            tick.t,
             s,
-            self._sim.mechanism,
+            core.sim.mechanism,
             rate=self.settings.marker_rate,
-            scenario=self._docking.scenario if self._docking else None,
+            scenario=core.docking.scenario if core.docking else None,
             damping=m.damper.damping,
             lock_state=m.damper.lock_state,
             load_force=m.load.wrench.force,
@@ -361,63 +281,49 @@ class SimNode(DockNode[SimSettings]):
 
     # ----------------------------------------------------------------- diagnostics
     def _publish_diagnostics(self) -> None:
-        now = time.monotonic()
+        now, t, docking = time.monotonic(), self._core.t, self._core.docking
         wall0, sim0 = self._diag_t
-        measured_rtf = (self._t - sim0) / max(now - wall0, 1e-9)
-        self._diag_t = (now, self._t)
+        measured_rtf = (t - sim0) / max(now - wall0, 1e-9)
+        self._diag_t = (now, t)
         max_sin_x2, self._max_sin_x2 = self._max_sin_x2, 0.0
-        model = "mechanism" if self._docking is None else f"docking ({self._docking.mode})"
+        model = "mechanism" if docking is None else f"docking ({docking.mode})"
         status = diagnostic_status(
             f"{NODE_NAME}: Kane model integrator",
-            self._sim,
-            self._t,
+            self._core.sim,
+            t,
             measured_rtf,
             max_sin_x2,
             self.settings.integrator,
             model,
         )
-        gate = self._gate
-        if self._lockstep and gate.consecutive_timeouts and status.level != status.ERROR:
-            status.level = status.WARN
-            status.message = (
-                f"lockstep: no DamperCommand within lockstep_timeout "
-                f"{gate.timeout:g} s for the last {gate.consecutive_timeouts} "
-                "ticks; advancing with the last command held"
-            )
-        status.values += [
-            KeyValue(key=k, value=v)
-            for k, v in (
-                ("step_mode", self.settings.step_mode),
-                ("lockstep_timeouts", str(gate.timeouts)),
-                ("lockstep_ignored_commands", str(gate.ignored)),
-            )
-        ]
+        silence = self._ls.silence() if self._lockstep else None
+        if silence and status.level != status.ERROR:
+            status.level, status.message = status.WARN, silence
+        values = {"step_mode": self.settings.step_mode, **self._ls.counters()}
+        status.values += [KeyValue(key=k, value=v) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
-        msg.header.stamp = to_time(self._t)
+        msg.header.stamp = to_time(t)
         self._pub_diag.publish(msg)
 
     # ----------------------------------------------------------------- parameters
     def on_parameters_changed(self, changed: frozenset[str], before: SimSettings) -> None:
-        p = self.settings
+        p, core = self.settings, self._core
         if "lockstep_timeout" in changed:
-            self._gate.timeout = float(p.lockstep_timeout)
+            self._ls.gate.timeout = float(p.lockstep_timeout)
             self._schedule_ticks()
         if "stiffness" in changed:
-            self._sim.set_stiffness(p.stiffness)
+            core.set_stiffness(p.stiffness)
         if "damping" in changed:
-            if self._dev is not None:  # a new MR command: reached with the damper's lag
-                self._dev.command(damping=p.damping)
-            else:
-                self._sim.set_damping(p.damping)
+            core.set_damping(p.damping)
         if changed & MECHANISM_PARAMETERS:
-            self._sim.mechanism = mechanism(p)
+            core.sim.mechanism = mechanism(p)
         if changed & INTEGRATOR_PARAMETERS:
-            self._sim.options = integrator_options(p)
+            core.sim.options = integrator_options(p)
         if changed & SENSOR_PARAMETERS:
             self._make_sensors()
         if changed & {"sensor_rate", "real_time_factor"}:
             if "sensor_rate" in changed:
-                self._rate_epoch, self._tick = self._t, 0
+                core.set_rate(p.sensor_rate)
             self._schedule_ticks()
         self.get_logger().info(f"parameters applied from the next step: {sorted(changed)}")
 
@@ -433,28 +339,24 @@ class SimNode(DockNode[SimSettings]):
                 throttle_duration_sec=1.0,
             )
             return
-        if self._lockstep and not self._gate.command(
+        if self._lockstep and not self._ls.command(
             stamp_ns(msg.sensor_stamp.sec, msg.sensor_stamp.nanosec)
         ):
             return  # answers another stamp: applying it would depend on timing
-        self._apply_command(msg, damping)
+        lock = list(msg.lock) if len(msg.lock) else None
+        if not self._core.command(damping, lock) and not self._lock_logged:
+            self._lock_logged = True
+            self.get_logger().info(
+                "DamperCommand ignored while the rigid docking mode holds every joint"
+            )
         if self._lockstep:
             self._lockstep_tick()
-
-    def _apply_command(self, msg: DamperCommand, damping: list[float]) -> None:
-        if self._dev is None:  # rigid docking mode: ideal locks, commands do not apply
-            if not self._lock_logged:
-                self._lock_logged = True
-                self.get_logger().info(
-                    "DamperCommand ignored while the rigid docking mode holds every joint"
-                )
-            return
-        self._dev.command(damping=damping, lock=list(msg.lock) if len(msg.lock) else None)
 
     def _on_start_scenario(
         self, request: StartScenario.Request, response: StartScenario.Response
     ) -> StartScenario.Response:
-        response.start_time = self._t
+        core = self._core
+        response.start_time = core.t
         try:
             spec = request_spec(request)  # None: reset only
         except ScenarioError as err:
@@ -464,29 +366,29 @@ class SimNode(DockNode[SimSettings]):
         if spec is not None and spec.docking:  # reset implied
             response.start_time = self._start_docking(spec.mode)
             response.success = True
-            response.message = self._docking.describe(response.start_time)
+            response.message = core.docking.describe(response.start_time)
             self.get_logger().info(response.message)
             return response
         if request.reset:
             self._reset()
-        elif not self._sim.ok:
+        elif not core.sim.ok:
             response.success = False
             response.message = (
-                f"simulation stopped at t = {self._sim.t:.6g} s "
-                f"({self._sim.message}); send reset = true to recover"
+                f"simulation stopped at t = {core.sim.t:.6g} s "
+                f"({core.sim.message}); send reset = true to recover"
             )
             return response
-        elif spec is not None and self._docking is not None:
+        elif spec is not None and core.docking is not None:
             response.success = False
             response.message = (
-                f"reset: a docking run ({self._docking.mode}) is in progress; "
+                f"reset: a docking run ({core.docking.mode}) is in progress; "
                 f"{spec.name!r} needs reset = true (back to the mechanism-only "
                 "model)"
             )
             self.get_logger().warning(f"StartScenario refused: {response.message}")
             return response
         if spec is None:
-            response.success, response.message = True, f"reset at t = {self._t:.6g} s"
+            response.success, response.message = True, f"reset at t = {core.t:.6g} s"
             return response
         response.start_time = self._start(spec)
         response.success = True
@@ -497,103 +399,55 @@ class SimNode(DockNode[SimSettings]):
     def _reset(self) -> None:
         """Zero state at the current simulated time; clears an integrator failure.
 
-        Ends a docking run: back to the mechanism-only model.
+        Ends a docking run: back to the mechanism-only model, with the parameters the
+        run replaced restored (unless they were changed during the run).
         """
-        if self._docking is not None:
-            self._leave_docking()
-        self._sim.reset(t=self._t)
-        self._sim.load = LoadSchedule.none()
-        # the locks are released; the dampers keep the last command (no transient)
-        keep = self._dev.dampers.commanded if self._dev is not None else self.settings.damping
-        self._attach_devices(keep)
-        self._energy_offset = 0.0
+        if self._core.docking is not None:
+            p = self.settings
+            run, restore = self._core.leave_docking(
+                p.stiffness, p.damping, mechanism(p), integrator_options(p)
+            )
+            if restore:
+                self.set_own_parameters(restore)
+            self._msgs.set_locks((False,) * 4)
+            self.get_logger().info(
+                f"docking run ({run.mode}) ended: mechanism-only model"
+                + (f", parameters {sorted(restore)} restored" if restore else "")
+            )
+        self._core.reset(self.settings.damping)
         self._failure_logged = False
         self._schedule_ticks()
-        self.get_logger().info(f"reset to the zero state at t = {self._t:.6g} s")
-
-    def _attach_devices(
-        self, damping: Sequence[float], base_extra: NDArray[np.float64] | None = None
-    ) -> None:
-        """Fresh MR dampers (at ``damping``, no transient) and released locks on the
-        current Simulator (dock_sim.devices)."""
-        self._dev = DeviceSimulator(self._sim, base_extra=base_extra)
-        self._dev.dampers.set_now(damping, self._sim.t)
-        self._dev.command()
+        self.get_logger().info(f"reset to the zero state at t = {self._core.t:.6g} s")
 
     def _start_docking(self, mode: str) -> float:
-        """Switch to the coupled mechanism + target model in the Section 6 initial state
-        at the current simulated time (a reset) with the mode's stiffness, damping and
-        locks; returns the start time."""
-        p = self.settings
-        run = DockingSession.begin(
-            mode, {"stiffness": p.stiffness, "damping": p.damping}, self._docking
-        )
-        scenario, applied = run.scenario, run.applied
-        start = self._t
-        self._begin()
-        state0 = scenario.initial_state(mechanism(p))
-        self._sim = Simulator(
-            applied["stiffness"],
-            applied["damping"],
-            mechanism=mechanism(p),
-            options=integrator_options(p),
-            state0=state0,
-            kind=KIND_DOCKING,
-            extra=scenario.extra(np.array(run.locks)),
-            h_max=DOCKING_H_MAX,
-        )
-        self._sim.reset(state0, t=start)
-        if run.rigid:
-            self._dev = None  # "rigid": the paper's rigid condition, ideal locks
-        else:
-            self._attach_devices(applied["damping"], base_extra=scenario.extra(False))
-        self._docking = run
-        self.set_own_parameters(applied)
-        self._energy_offset = 0.0
+        """Switch to the Section 6 docking run in ``mode`` at the current simulated time
+        (a reset); the mode's values go into the stiffness and damping parameters."""
+        p, core = self.settings, self._core
+        current = {"stiffness": p.stiffness, "damping": p.damping}
+        run = DockingSession.begin(mode, current, core.docking)
+        self._ls.begin()
+        start = core.start_docking(run, mechanism(p), integrator_options(p))
+        self.set_own_parameters(run.applied)
         self._failure_logged = False
         self._msgs.set_locks(run.locks)
         self._schedule_ticks()
-        event = ScenarioEvent(scenario="docking", start_time=start, duration=0.0)
-        event.header.stamp = to_time(start)
-        event.header.frame_id = topics.FRAME_INERTIAL
-        self._pub_event.publish(event)
+        self._publish_event(ScenarioEvent(scenario="docking", start_time=start, duration=0.0))
         return start
-
-    def _leave_docking(self) -> None:
-        """Back to the mechanism-only model; restore the parameters the run replaced
-        (unless they were changed during the run)."""
-        run, self._docking = self._docking, None
-        assert run is not None
-        p = self.settings
-        restore = run.to_restore({"stiffness": p.stiffness, "damping": p.damping})
-        self._sim = self._mechanism_only()
-        self._attach_devices(p.damping)
-        if restore:
-            self.set_own_parameters(restore)
-        self._msgs.set_locks((False,) * 4)
-        self.get_logger().info(
-            f"docking run ({run.mode}) ended: mechanism-only model"
-            + (f", parameters {sorted(restore)} restored" if restore else "")
-        )
-
-    def _begin(self) -> None:
-        """A scenario starts: lockstep runs from here, its first tick not yet awaited."""
-        self._running = True
-        self._gate.awaited = None
 
     def _start(self, spec: ScenarioSpec) -> float:
         """Apply the load from the current tick boundary on (the next step); start time."""
-        self._begin()
-        start = self._t
-        self._sim.load = spec.schedule(start)  # replaces any load still pending
-        self._energy_offset = float(self._sim.state[L.I_DISSIPATED])
+        self._ls.begin()
+        start = self._core.start(spec)
         event = ScenarioEvent(scenario=spec.name, start_time=start, duration=spec.duration)
-        event.header.stamp = to_time(start)
-        event.header.frame_id = topics.FRAME_INERTIAL
         set_vector3(event.force, spec.force)
         set_vector3(event.torque, spec.torque)
-        self._pub_event.publish(event)
+        self._publish_event(event)
         return start
+
+    def _publish_event(self, event: ScenarioEvent) -> None:
+        event.header.stamp = to_time(event.start_time)
+        event.header.frame_id = topics.FRAME_INERTIAL
+        self._pub_event.publish(event)
 
 
 def main(args: list[str] | None = None) -> int:
