@@ -1,7 +1,7 @@
 # dock campaign docs/campaigns/docking.yaml
 #
 # Monte Carlo capture campaign of the Section 6 docking: the Table 7 target meets the
-# docking plate (dock_sim.docking, the `dock simulate --scenario docking` path).
+# docking plate (dock_sim.docking_experiment, the `dock simulate --scenario docking` path).
 # SI units and radians everywhere; every key is optional except `scenario`.
 # A key the scenario does not know is an error (named), checked before any case runs.
 scenario: docking

@@ -1,6 +1,6 @@
 """sim_node's Section 6 docking run, with real rclpy and Fast DDS (sim_node a real process).
 
-What is checked, against the offline reference ``dock_sim.docking.simulate_docking``
+What is checked, against the offline reference ``dock_sim.docking_experiment.simulate_docking``
 (same mode, run from t = 0; the node's run starts at the reported start_time):
 - StartScenario "docking" in modes "rigid" and "damping2": the encoder and Slide-Z
   readings equal the reference at the same times since the start, within the sensor
@@ -35,7 +35,7 @@ from dock_common import topics
 from dock_common.stamps import seconds
 from dock_msgs.msg import DamperState, EncoderReading, LinearDisplacement, ScenarioEvent
 from dock_sim.attitude import quat_to_matrix
-from dock_sim.docking import MODES, DockingRun, simulate_docking
+from dock_sim.docking_experiment import MODES, DockingRun, simulate_docking
 
 ROOT = Path(__file__).resolve().parents[2]
 PARAMS_FILE = ROOT / "ros2_ws/src/dock_sim/config/sim_node.yaml"

@@ -19,7 +19,7 @@ from dock_common import topics
 from dock_msgs.msg import DamperState
 from dock_sim import geometry as G
 from dock_sim import markers as M
-from dock_sim.docking import simulate_docking
+from dock_sim.docking_experiment import simulate_docking
 from dock_sim.kane_model import tip_positions
 from dock_sim.packed import body_of
 from dock_sim.parameters import TABLE2

@@ -159,7 +159,7 @@ def test_case_inputs_depend_only_on_seed_and_id() -> None:
 
 def test_nominal_docking_case_is_the_default_scenario() -> None:
     """With nothing dispersed the geometry is exactly DockingScenario()'s default."""
-    from dock_sim.docking import DockingScenario
+    from dock_sim.docking_experiment import DockingScenario
     from dock_tools.campaign.cases import docking_scenario
 
     config = parse_config({"scenario": "docking", "cases": 1})
@@ -172,7 +172,7 @@ def test_nominal_docking_case_is_the_default_scenario() -> None:
 
 def test_first_contact_lands_at_the_drawn_offset() -> None:
     """The simulation's own contact detection puts the first touch where the case aims."""
-    from dock_sim.docking import simulate_docking
+    from dock_sim.docking_experiment import simulate_docking
     from dock_sim.kane_model import tip_positions
     from dock_sim.packed import body_of
     from dock_tools.campaign.cases import docking_scenario

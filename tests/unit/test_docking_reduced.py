@@ -36,7 +36,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import minimize_scalar
 
 from dock_sim.contact import ContactParameters
-from dock_sim.docking import DockingScenario, simulate_docking
+from dock_sim.docking_experiment import DockingScenario, simulate_docking
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 

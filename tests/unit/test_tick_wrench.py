@@ -11,7 +11,7 @@ import numpy as np
 
 from dock_common.paper_tables import TABLE2
 from dock_sim import layout as L
-from dock_sim.docking import DockingScenario
+from dock_sim.docking_experiment import DockingScenario
 from dock_sim.kane_model import tip_positions
 from dock_sim.loads import LoadSchedule
 from dock_sim.packed import body_of

@@ -11,7 +11,7 @@ from dock_sim import geometry as G
 from dock_sim import markers as M
 from dock_sim import topics
 from dock_sim.attitude import quat_to_matrix, rot_x, rot_y, rot_z
-from dock_sim.docking import DockingScenario, simulate_docking
+from dock_sim.docking_experiment import DockingScenario, simulate_docking
 from dock_sim.kane_model import tip_positions
 from dock_sim.packed import body_of
 from dock_sim.parameters import LIMITED_AMPLITUDE, TABLE2

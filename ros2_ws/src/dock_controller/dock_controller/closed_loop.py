@@ -40,8 +40,8 @@ from dock_controller.controller_core import ControllerCore, stamp_seconds
 from dock_sim import layout as L
 from dock_sim.attitude import to_body
 from dock_sim.devices import DeviceParameters, DeviceSimulator
-from dock_sim.docking import MODES as DOCKING_MODES
-from dock_sim.docking import DockingScenario
+from dock_sim.docking_experiment import MODES as DOCKING_MODES
+from dock_sim.docking_experiment import DockingScenario
 from dock_sim.integrator import KIND_DOCKING
 from dock_sim.loads import LoadSchedule, mean_wrench
 from dock_sim.parameters import DAMPING_TABLE3, STIFFNESS_TABLE6, TABLE2
@@ -59,7 +59,7 @@ SCENARIOS = ("pulse_6d", "docking")
 #: sim_node's integrator defaults (atol = rtol / 100, at most 100 000 steps per tick).
 _OPT = IntegratorOptions()
 MAX_STEPS_PER_TICK = 100_000
-#: Largest step of the docking model [s] (as sim_node and dock_sim.docking).
+#: Largest step of the docking model [s] (as sim_node and dock_sim.docking_experiment).
 DOCKING_H_MAX = 1e-3
 
 

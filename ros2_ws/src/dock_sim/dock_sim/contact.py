@@ -132,7 +132,7 @@ def sphere_plate_contact(
         plate_radius: [m]; contact only while the probe's foot lies on the plate.
         v_sphere_at, v_plate_at: (3,) velocities of the two bodies at the contact
             point (caller evaluates them at ``point``, see the two-pass use in
-            :mod:`dock_sim.docking`).
+            :mod:`dock_sim.docking_experiment`).
         params: ContactParameters.as_array().
         force_on_sphere: (3,) out, contact force on the probe [N] (the plate gets −).
         point: (3,) out, the contact point (foot of the probe centre on the plate).

@@ -17,10 +17,10 @@ import numpy as np
 
 from dock_common import topics
 from dock_common.units import JOINT_NAMES
-from dock_sim.docking import MODES, DockingScenario
+from dock_sim.docking_experiment import MODES, DockingScenario
 
-#: Largest integration step of the docking model [s] (as dock_sim.docking.simulate_docking):
-#: the stiff contact must not be stepped over.
+#: Largest integration step of the docking model [s] (as
+#: dock_sim.docking_experiment.simulate_docking): the stiff contact must not be stepped over.
 DOCKING_H_MAX = 1e-3
 JOINT_PARAMETERS = ("stiffness", "damping")
 _TABLE9 = {"rigid": "Damping 1", "damping1": "Damping 1", "damping2": "Damping 2"}
@@ -48,8 +48,8 @@ class DockingSession:
         current: Mapping[str, Sequence[float]],
         previous: DockingSession | None = None,
     ) -> DockingSession:
-        """A run in ``mode`` (a key of dock_sim.docking.MODES); ``current``: the stiffness
-        and damping parameters now. A run that replaces a run keeps the first one's
+        """A run in ``mode`` (a key of dock_sim.docking_experiment.MODES); ``current``: the
+        stiffness and damping parameters now. A run that replaces a run keeps the first one's
         saved values (those from before any docking)."""
         stiffness, damping, lock = MODES[mode]
         locks = tuple(bool(v) for v in np.broadcast_to(lock, (4,)))

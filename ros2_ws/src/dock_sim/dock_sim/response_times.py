@@ -2,8 +2,8 @@
 
 Pure numpy, no rclpy; every command that prints one of these times calls this module:
 ``dock report`` and ``dock evaluate`` (:mod:`dock_tools.analysis`, :mod:`dock_tools.evaluation`),
-``dock simulate``'s docking summary (:mod:`dock_sim.docking`) and the base-relative settling of
-:mod:`dock_sim.metrics`.
+``dock simulate``'s docking summary (:mod:`dock_sim.docking_experiment`) and the base-relative
+settling of :mod:`dock_sim.metrics`.
 
 * **Settling time** (:func:`settling_time`, the paper's reading of Figs. 11 to 14): the instant
   |x − reference| falls through the band of :data:`SETTLING_FRACTION` (2 %) of its peak for

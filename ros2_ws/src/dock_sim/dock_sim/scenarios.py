@@ -19,7 +19,7 @@ from dock_common.paper_tables import (
     PULSE_TORQUE,
     UNIDIRECTIONAL_MAGNITUDE,
 )
-from dock_sim.docking import MODES
+from dock_sim.docking_experiment import MODES
 from dock_sim.limits import check_load
 from dock_sim.loads import AXES, LoadSchedule
 
@@ -41,7 +41,7 @@ class ScenarioSpec:
     force: tuple[float, float, float]
     torque: tuple[float, float, float]
     duration: float
-    mode: str = ""  # docking only: a key of dock_sim.docking.MODES
+    mode: str = ""  # docking only: a key of dock_sim.docking_experiment.MODES
 
     def __post_init__(self) -> None:
         """The load limits of :mod:`dock_sim.limits` (finite, within 10 kN / 10 kN·m,

@@ -32,7 +32,7 @@ Docking (Section 6, ``StartScenario`` scenario "docking", field ``mode``): "rigi
 "damping1" or "damping2" (Table 9; empty = "damping2"). The request always resets: the
 mechanism at rest in the zero state and the target (Table 7) 200 mm off the tip on every
 axis, at the current simulated time (``start_time``); the node switches to the coupled
-mechanism + target model (dock_sim.docking, maximum step 1 ms; with "rk4" choose
+mechanism + target model (dock_sim.docking_experiment, maximum step 1 ms; with "rk4" choose
 ``rk4_dt`` well below the contact's time scale, about 1e-5 s) with the mode's stiffness
 (Table 6) and damping, holding every joint in "rigid". The mode's values are written to
 the ``stiffness`` and ``damping`` parameters and restored when the run ends

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from dock_common.paper_tables import MechanismParameters
 from dock_common.rotation import to_body, to_world
 from dock_sim import layout as L
-from dock_sim.docking import DockingScenario
+from dock_sim.docking_experiment import DockingScenario
 from dock_sim.kane_model import tip_positions
 from dock_sim.loads import mean_wrench as mean_wrench
 from dock_sim.packed import body_of

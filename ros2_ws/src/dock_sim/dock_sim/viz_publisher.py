@@ -33,7 +33,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from dock_sim import geometry as G
 from dock_sim import markers as M
 from dock_sim import topics
-from dock_sim.docking import DockingScenario
+from dock_sim.docking_experiment import DockingScenario
 from dock_sim.parameters import MechanismParameters
 from dock_sim.urdf import robot_description
 

@@ -12,7 +12,7 @@ import numpy as np
 
 from dock_sim import parameters as P
 from dock_sim.devices import DeviceSimulator
-from dock_sim.docking import simulate_docking
+from dock_sim.docking_experiment import simulate_docking
 from dock_sim.integrator import STATUS_OK
 from dock_sim.loads import LoadSchedule
 from dock_sim.simulation import IntegratorOptions, Simulator, simulate, simulate_batch

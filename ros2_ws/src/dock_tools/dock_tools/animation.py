@@ -58,7 +58,7 @@ def frame_times(t0: float, t1: float, fps: float) -> NDArray[np.float64]:
 
 
 def frames_from_docking_run(run: Any, fps: float = FPS_DEFAULT) -> list[Frame]:
-    """Frames of a :class:`dock_sim.docking.DockingRun` (offline, the model's states).
+    """Frames of a :class:`dock_sim.docking_experiment.DockingRun` (offline, the model's states).
 
     The contact arrow of a frame is the largest contact force of the samples since the
     previous frame (as sim_node's markers), so millisecond contacts show.

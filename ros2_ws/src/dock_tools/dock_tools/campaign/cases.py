@@ -1,7 +1,7 @@
 """One campaign case through the suite's offline simulation, and its success criteria.
 
-No second simulator: a docking case is :func:`dock_sim.docking.simulate_docking` (the
-``dock simulate --scenario docking`` path) with a :class:`~dock_sim.docking.
+No second simulator: a docking case is :func:`dock_sim.docking_experiment.simulate_docking` (the
+``dock simulate --scenario docking`` path) with a :class:`~dock_sim.docking_experiment.
 DockingScenario` built from the case's inputs; a pulse case is
 :func:`dock_sim.simulation.simulate` with a :class:`~dock_sim.loads.LoadSchedule`
 pulse (``dock simulate``'s path). Metrics come from the suite's definitions: joint
@@ -101,7 +101,7 @@ def _joint_vector(base: np.ndarray, inputs: dict[str, Any], stem: str) -> np.nda
 
 def docking_scenario(config: CampaignConfig, inputs: dict[str, Any]):
     """The DockingScenario of a case (see the module docstring for the geometry)."""
-    from dock_sim.docking import DockingScenario
+    from dock_sim.docking_experiment import DockingScenario
 
     base = DockingScenario()
     v = inputs["approach_speed_m_s"] * direction(
@@ -171,7 +171,7 @@ def _options(config: CampaignConfig):
 
 
 def _run_docking(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, Any]:
-    from dock_sim.docking import MODES, simulate_docking
+    from dock_sim.docking_experiment import MODES, simulate_docking
 
     s = config.settings
     mode = inputs["mode"]

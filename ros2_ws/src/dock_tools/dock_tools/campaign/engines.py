@@ -26,7 +26,7 @@ Task = Callable[[dict[str, Any], list[int]], Rows]
 
 def _warm() -> None:
     """Load the compiled kernels once per worker (numba's on-disk cache)."""
-    import dock_sim.docking  # noqa: F401
+    import dock_sim.docking_experiment  # noqa: F401
     import dock_sim.simulation  # noqa: F401
 
 

@@ -249,8 +249,8 @@ def main(args: argparse.Namespace) -> int:
 
 
 def _docking(args: argparse.Namespace) -> int:
-    """Section 6: the free target against the docking plate (dock_sim.docking)."""
-    from dock_sim.docking import simulate_docking
+    """Section 6: the free target against the docking plate (dock_sim.docking_experiment)."""
+    from dock_sim.docking_experiment import simulate_docking
 
     k = None
     if args.stiffness is not None:

@@ -9,7 +9,7 @@ import pytest
 from dock_common import paper_tables as P
 from dock_common.units import MM
 from dock_sim.contact import TABLE8, ContactParameters, friction_coefficient, impact_force, step
-from dock_sim.docking import DockingScenario, simulate_docking
+from dock_sim.docking_experiment import DockingScenario, simulate_docking
 from dock_sim.response_times import rest_time, settling_time
 from dock_sim.simulation import IntegratorOptions
 
