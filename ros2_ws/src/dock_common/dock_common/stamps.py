@@ -16,6 +16,11 @@ def to_time(t: float) -> Time:
 
 
 def seconds(stamp: Any) -> float:
-    """A builtin_interfaces/Time, or a message with a header, in seconds."""
+    """A builtin_interfaces/Time, a message with a header, or a stamp in integer
+    nanoseconds, in seconds as a ROS host reads a stamp (sec + nanosec·1e-9): every
+    host uses this, so that their timers compare the same floats."""
+    if isinstance(stamp, int):
+        sec, nanosec = divmod(stamp, NS_PER_S)
+        return sec + nanosec * 1e-9
     t = stamp.header.stamp if hasattr(stamp, "header") else stamp
     return t.sec + t.nanosec * 1e-9

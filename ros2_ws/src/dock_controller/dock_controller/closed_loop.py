@@ -36,7 +36,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from dock_controller.controller_core import ControllerCore, stamp_seconds
+from dock_common.stamps import seconds
+from dock_controller.controller_core import ControllerCore
 from dock_sim import layout as L
 from dock_sim.attitude import to_body
 from dock_sim.devices import DeviceParameters, DeviceSimulator
@@ -268,7 +269,7 @@ def run(
     for k in range(n):
         t_prev = k * dt
         t_sim = (k + 1) * dt
-        t = stamp_seconds(round(t_sim * 1e9))  # the stamp as the node's messages carry it
+        t = seconds(round(t_sim * 1e9))  # the stamp as the node's messages carry it
         v_target = sim.state[L.TARGET_VEL].copy() if docking is not None else None
         dev.advance(t_sim)
         if not sim.ok:

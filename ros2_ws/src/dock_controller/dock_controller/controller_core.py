@@ -66,13 +66,6 @@ LOCK_ENGAGED = 2
 ESTIMATOR_SETTINGS = frozenset({"rate_filter_bandwidth", "sensor_period", "measurement_noise_std"})
 
 
-def stamp_seconds(ns: int) -> float:
-    """A stamp [s] as a ROS host reads it from builtin_interfaces/Time (sec + nanosec·1e-9):
-    both hosts use this, so that their timers compare the same floats."""
-    sec, nanosec = divmod(int(ns), 1_000_000_000)
-    return sec + nanosec * 1e-9
-
-
 def sequence_parameters(values: Mapping[str, Any]) -> SequenceParameters:
     """The capture sequence's parameters from the controller settings."""
     return SequenceParameters(

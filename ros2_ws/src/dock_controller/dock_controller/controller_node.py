@@ -63,7 +63,7 @@ from dock_common.node import DockNode
 from dock_common.node import main as run_node
 from dock_common.stamps import seconds
 from dock_controller.capture_sequence import Phase
-from dock_controller.controller_core import ControllerCore, CoreCommand, stamp_seconds
+from dock_controller.controller_core import ControllerCore, CoreCommand
 from dock_controller.controller_settings import (
     NODE_NAME,
     PARAMETERS,
@@ -239,7 +239,7 @@ class ControllerNode(DockNode[ControllerSettings]):
         if s < 0 or s == self._answered or any(v != s for v in self._stamps):
             return
         self._answered = s
-        t = stamp_seconds(s)
+        t = seconds(s)
         before = self._core.phase
         self._core.watchdog(t)
         cmd = self._core.tick(t)
@@ -297,7 +297,7 @@ class ControllerNode(DockNode[ControllerSettings]):
     def _publish_diagnostics(self) -> None:
         core, mode = self._core, self.settings.mode
         seq = core.sequence
-        now = stamp_seconds(self._answered) if self._lockstep else self._wall()
+        now = seconds(self._answered) if self._lockstep else self._wall()
         status = DiagnosticStatus(
             name=f"{NODE_NAME}: capture sequence", hardware_id="dock_controller"
         )
@@ -356,7 +356,7 @@ class ControllerNode(DockNode[ControllerSettings]):
     # ----------------------------------------------------------------- services
     def _on_release(self, request: Trigger.Request, response: Trigger.Response) -> Any:
         before = self._core.phase
-        now = stamp_seconds(self._answered) if self._lockstep else self._wall()
+        now = seconds(self._answered) if self._lockstep else self._wall()
         response.success, response.message, cmd = self._core.release(now)
         if cmd is not None:  # the locks open now
             self._publish(cmd)
