@@ -3,6 +3,8 @@ each tick, commands, resets and the Section 6 docking run (model switch and back
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -15,6 +17,7 @@ from dock_sim.sim_settings import SimSettings, integrator_options, mechanism
 from dock_sim.simulation import zero_state
 
 SETTINGS = SimSettings()
+SETTINGS_OPTS = integrator_options(SETTINGS)
 
 
 def _core(rate: float = 100.0) -> SimCore:
@@ -114,3 +117,30 @@ def test_rigid_docking_holds_the_joints_ignores_commands_and_leaving_restores_th
     assert ended is run and core.docking is None and restore == before
     core.reset(before["damping"])
     assert core.t == t and core.sim.state.shape == (L.N_STATE,) and core.dev is not None
+
+
+def test_a_stopped_integrator_freezes_the_run_refuses_scenarios_and_reset_recovers() -> None:
+    """An integrator that runs out of steps (max_steps 2 for a 0.1 s tick of a pulse):
+    the tick reports None, the time stays, a scenario without reset is refused naming
+    the remedy, and a reset brings back a model that ticks."""
+    p = SETTINGS
+    starved = dataclasses.replace(integrator_options(p), max_steps=2)
+    core = SimCore(p.stiffness, p.damping, mechanism(p), starved, 10.0)
+    assert core.refusal(scenario_spec("pulse_6d")) is None
+    core.start(scenario_spec("pulse_6d"))
+    assert core.step() is None and core.t == 0.0 and not core.sim.ok
+    problem = core.refusal(scenario_spec("pulse_6d"))
+    assert problem is not None and "send reset = true" in problem
+    core.sim.options = integrator_options(p)
+    core.reset(p.damping)
+    assert core.sim.ok and core.refusal(None) is None
+    assert core.step() is not None and core.t == pytest.approx(0.1)
+
+
+def test_a_pulse_is_refused_during_a_docking_run_until_a_reset() -> None:
+    core = _core()
+    now = {"stiffness": SETTINGS.stiffness, "damping": SETTINGS.damping}
+    core.start_docking(DockingSession.begin("damping1", now), mechanism(SETTINGS), SETTINGS_OPTS)
+    problem = core.refusal(scenario_spec("pulse_6d"))
+    assert problem is not None and "docking run (damping1)" in problem and "reset = true" in problem
+    assert core.refusal(None) is None  # a plain reset is always served

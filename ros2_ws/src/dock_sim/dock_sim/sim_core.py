@@ -145,6 +145,21 @@ class SimCore:
         self.energy_offset = float(self.sim.state[L.I_DISSIPATED])
         return self.t
 
+    def refusal(self, spec: ScenarioSpec | None) -> str | None:
+        """Why a StartScenario request without reset cannot be served now (``spec``
+        None: reset only), naming what to send instead; None when it can."""
+        if not self.sim.ok:
+            return (
+                f"simulation stopped at t = {self.sim.t:.6g} s ({self.sim.message}); "
+                "send reset = true to recover"
+            )
+        if spec is not None and self.docking is not None:
+            return (
+                f"reset: a docking run ({self.docking.mode}) is in progress; {spec.name!r} "
+                "needs reset = true (back to the mechanism-only model)"
+            )
+        return None
+
     def reset(self, damping: Sequence[float]) -> None:
         """The zero state at the current simulated time; clears an integrator failure.
         The locks are released; the dampers keep their last command (no transient),

@@ -371,21 +371,9 @@ class SimNode(DockNode[SimSettings]):
             return response
         if request.reset:
             self._reset()
-        elif not core.sim.ok:
-            response.success = False
-            response.message = (
-                f"simulation stopped at t = {core.sim.t:.6g} s "
-                f"({core.sim.message}); send reset = true to recover"
-            )
-            return response
-        elif spec is not None and core.docking is not None:
-            response.success = False
-            response.message = (
-                f"reset: a docking run ({core.docking.mode}) is in progress; "
-                f"{spec.name!r} needs reset = true (back to the mechanism-only "
-                "model)"
-            )
-            self.get_logger().warning(f"StartScenario refused: {response.message}")
+        elif (problem := core.refusal(spec)) is not None:
+            response.success, response.message = False, problem
+            self.get_logger().warning(f"StartScenario refused: {problem}")
             return response
         if spec is None:
             response.success, response.message = True, f"reset at t = {core.t:.6g} s"
