@@ -15,10 +15,11 @@ Gyro-Y, Gyro-Z, Slide-Z and are SI: stiffness [N·m/rad ×3, N/m], peaks and amp
   stay feasible when it is re-simulated at the ACCURATE tolerance.
 * Integration tolerance (:data:`OPTIMISER_OPTIONS`, DOP853 rtol 1e-6, atol 1e-8): over
   128 stiffness sets (64 uniform in the default box, 64 around the min-fitness set)
-  the peaks agree with DOP853 at rtol 1e-11 to 5.9e-5 relative at worst (1.9e-5 at the
-  99th percentile), well inside the feasibility margin; DOPRI5 at rtol 3e-7 (the
-  previous setting) was at 1.4e-4 and cost about twice the CPU. Reproduce with
-  ``python benchmarks/bench_tolerance.py``.
+  the peaks agree with DOP853 at rtol 1e-11 to 4.5e-5 relative at worst (1.5e-5 at the
+  99th percentile), well inside the feasibility margin, with 554 accepted and 31
+  rejected steps (7,086 right-hand-side evaluations) per 50 s simulation; DOPRI5 at
+  rtol 3e-7 (the previous setting) is at 9.9e-5 with 2.4 times the evaluations.
+  Reproduce with ``python benchmarks/bench_tolerance.py``.
 * Evaluation (:class:`StiffnessObjective`): the whole swarm goes through
   ``dock_sim.simulation.simulate_batch`` (compiled, parallel over systems on both
   cores). The horizon is integrated in stages (default ends 2, 5, 12, 25 s and the

@@ -12,7 +12,7 @@ through ``dock_sim.simulation.simulate`` (the single-system path at the ACCURATE
 tolerance, DOP853 rtol 1e-9, no staged horizon), which must give peaks below the limited
 amplitudes of Table 1 and peaks and fitness equal to what the optimiser reported
 within a relative tolerance of ``VERIFY_RTOL`` = 1e-3 (the optimiser's integration,
-DOP853 rtol 1e-6, agrees with rtol 1e-11 to 6e-5 at worst; benchmarks/bench_tolerance.py).
+DOP853 rtol 1e-6, agrees with rtol 1e-11 to 4.5e-5 at worst; benchmarks/bench_tolerance.py).
 
 :func:`write_report` writes ``study.csv`` (one row per run), ``summary.json``, and the
 figures it is given (``dock study`` passes :func:`dock_tools.figures.study.write_figures`:

@@ -4,10 +4,12 @@ Three methods, the user's choice:
 
 * ``METHOD_DOP853``: Hairer's explicit Runge–Kutta 8(5,3) pair (12 stages, FSAL)
   with its 7th-order dense output (3 more stages, computed only for a step that
-  needs it), error norm and step-size control as in Hairer's DOP853 / scipy's
-  ``DOP853`` (safety 0.9, growth in [0.2, 10]). Tableau from ``scipy.integrate``.
+  needs it), error norm as in Hairer's DOP853 / scipy's ``DOP853``, PI step-size
+  control as in Hairer's code (see :data:`SAFETY`; growth in [1/3, 6]). Tableau from
+  ``scipy.integrate``.
 * ``METHOD_DOPRI5``: Dormand–Prince 5(4) (7 stages, FSAL) with its free 4th-order
-  dense output, growth in [0.2, 5]. Tableau from scipy's ``RK45``.
+  dense output, PI step-size control, growth in [0.2, 10]. Tableau from scipy's
+  ``RK45``.
 * ``METHOD_RK4``: classical fixed-step Runge–Kutta 4 with step ``dt``.
 
 Local error per step is below ``atol + rtol·|x|`` per state component (scaled RMS);

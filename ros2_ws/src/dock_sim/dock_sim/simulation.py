@@ -104,7 +104,7 @@ LIVE = IntegratorOptions(method="dopri5", rtol=1e-8, atol=1e-10)
 stages per step cost less than DOP853's 12 when a control period bounds the step)."""
 
 FAST = IntegratorOptions(method="dop853", rtol=1e-6, atol=1e-8)
-"""Screening accuracy (default of :func:`simulate_batch`): joint peaks within 6e-5
+"""Screening accuracy (default of :func:`simulate_batch`): joint peaks within 4.5e-5
 relative of rtol 1e-11 over 128 stiffness sets of the optimiser's box."""
 
 
