@@ -243,7 +243,8 @@ def _stages(model, joints, load, seg, t, h, x, first, last, A, C, sc):
     is singular. On return sc.x_tmp holds the last stage point. Zero coefficients of A
     are skipped (DOP853's rows are sparse)."""
     n = x.shape[0]
-    k, x_tmp = sc.k, sc.x_tmp
+    # unpacked once per step: every tuple field read is a reference-count update
+    k, x_tmp, wrench, ws, damp, lock = sc.k, sc.x_tmp, sc.wrench, sc.ws, sc.damp, sc.lock
     for s in range(first, last):
         for i in range(n):
             x_tmp[i] = x[i]
@@ -253,8 +254,8 @@ def _stages(model, joints, load, seg, t, h, x, first, last, A, C, sc):
                 for i in range(n):
                     x_tmp[i] += a * k[j, i]
         ts = t + C[s] * h
-        _load_at(ts, seg, load, sc.wrench)
-        if not _rhs(model, joints, ts, x_tmp, sc.wrench, k[s], sc.ws, sc.damp, sc.lock):
+        _load_at(ts, seg, load, wrench)
+        if not _rhs(model, joints, ts, x_tmp, wrench, k[s], ws, damp, lock):
             return False
     return True
 
