@@ -9,8 +9,9 @@ break another.
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
+
+from dock_tools.lazy_commands import add_commands, parse_command
 
 #: name → (module, one-line help). The order is the order of ``dock --help``.
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -45,12 +46,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="dock", description="Bionic soft-docking mechanism suite (ROS 2 Jazzy)."
     )
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name, (module, help_text) in COMMANDS.items():
-        p = sub.add_parser(name, help=help_text, description=help_text)
-        if name == command:
-            importlib.import_module(module).add_arguments(p)
-    return parser
+    return add_commands(parser, COMMANDS, command)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -64,12 +60,10 @@ def main(argv: list[str] | None = None) -> int:
         at = argv.index("sim") + 1
         if at < len(argv) and argv[at] not in ("--", "-h", "--help"):
             argv = [*argv[:at], "--", *argv[at:]]
-    parser = build_parser(command)
-    args = parser.parse_args(argv)
-    if args.command is None:
-        parser.print_help()
+    parsed = parse_command(build_parser(command), COMMANDS, argv)
+    if parsed is None:
         return 0
-    module = importlib.import_module(COMMANDS[args.command][0])
+    module, args = parsed
     try:
         return int(module.main(args) or 0)
     except KeyboardInterrupt:

@@ -80,6 +80,20 @@ class PlayOptions:
     start_paused: float = 0.0  #: extra delay [s] before playing
     log: Callable[[str], None] = field(default=lambda text: print(text, flush=True))
 
+    @classmethod
+    def from_args(cls, args: Any, **more: Any) -> PlayOptions:
+        """The options of ``dock replay`` / ``ros2 bag play`` (negative waits count as 0)."""
+        return cls(
+            bag=args.bag,
+            rate=args.rate,
+            loop=args.loop,
+            topics=args.topics,
+            clock_hz=args.clock,
+            wait_for_subscribers=max(0.0, args.wait),
+            start_paused=max(0.0, args.delay),
+            **more,
+        )
+
 
 @dataclass
 class PlayResult:

@@ -57,14 +57,4 @@ def main(args: argparse.Namespace) -> int:
     if args.clock is not None and args.clock <= 0:
         print("dock replay: --clock HZ must be > 0")
         return 2
-    return play(
-        PlayOptions(
-            bag=args.bag,
-            rate=args.rate,
-            loop=args.loop,
-            topics=args.topics,
-            clock_hz=args.clock,
-            wait_for_subscribers=max(0.0, args.wait),
-            start_paused=max(0.0, args.delay),
-        )
-    )
+    return play(PlayOptions.from_args(args))

@@ -189,18 +189,7 @@ def _play(args: argparse.Namespace) -> int:
         else:
             print(text, flush=True)
 
-    return play(
-        PlayOptions(
-            bag=args.bag,
-            rate=args.rate,
-            loop=args.loop,
-            topics=args.topics,
-            clock_hz=args.clock,
-            wait_for_subscribers=max(0.0, args.wait),
-            start_paused=max(0.0, args.delay),
-            log=log,
-        )
-    )
+    return play(PlayOptions.from_args(args, log=log))
 
 
 def _info(args: argparse.Namespace) -> int:

@@ -12,6 +12,8 @@ import argparse
 import importlib
 import sys
 
+from dock_tools.lazy_commands import add_commands, parse_command
+
 #: command → (module, one-line help, verbs). The order is the order of ``ros2 --help``.
 COMMANDS: dict[str, tuple[str, str, str]] = {
     "run": ("dock_tools.ros2.run", "run an executable of a package", "PKG EXE [args]"),
@@ -63,12 +65,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ros2", description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name, (module, help_text, _verbs) in COMMANDS.items():
-        p = sub.add_parser(name, help=help_text, description=help_text)
-        if name == command:
-            importlib.import_module(module).add_arguments(p)
-    return parser
+    return add_commands(parser, COMMANDS, command)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -80,12 +77,10 @@ def main(argv: list[str] | None = None) -> int:
         # ros2 run passes everything after EXE to the executable, --ros-args included.
         module = importlib.import_module(COMMANDS["run"][0])
         return _guarded(lambda: module.run_from_argv(argv[argv.index("run") + 1 :]))
-    parser = build_parser(command)
-    args = parser.parse_args(argv)
-    if args.command is None:
-        parser.print_help()
+    parsed = parse_command(build_parser(command), COMMANDS, argv)
+    if parsed is None:
         return 0
-    module = importlib.import_module(COMMANDS[args.command][0])
+    module, args = parsed
     return _guarded(lambda: module.main(args))
 
 

@@ -17,12 +17,8 @@ from .cli import CliError
 
 T = TypeVar("T")
 
-#: How long a list verb watches discovery before it prints (``--spin-time``) [s].
-DEFAULT_SPIN_TIME_S = 5.0
 #: A list is printed once it has not changed for this long [s].
 STABLE_S = 2.0
-#: How long a verb waits for the node, topic or service it names (``--timeout``) [s].
-DEFAULT_WAIT_S = 10.0
 
 
 @contextmanager
@@ -62,6 +58,25 @@ def settled(read: Callable[[], T], spin_time: float, nonempty: Callable[[T], boo
         elif nonempty(now) and time.monotonic() - stable_since >= STABLE_S:
             break
     return last
+
+
+def print_list(
+    query: Callable[[], list[tuple[str, list[str]]]],
+    args: Any,
+    include_hidden: bool,
+    nonempty: Callable[[list], bool] = bool,
+) -> int:
+    """``ros2 topic|service list``: the settled (name, types) of ``query``, one per line.
+
+    Hidden names only with ``include_hidden``; types in brackets with ``args.show_types``.
+    """
+
+    def read() -> list[tuple[str, list[str]]]:
+        return sorted((n, t) for n, t in query() if include_hidden or not is_hidden(n))
+
+    for name, types in settled(read, args.spin_time, nonempty):
+        print(f"{name} [{', '.join(types)}]" if args.show_types else name)
+    return 0
 
 
 def wait_until(predicate: Callable[[], T], timeout: float) -> T | None:

@@ -6,31 +6,22 @@ import argparse
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from .graph import DEFAULT_SPIN_TIME_S, DEFAULT_WAIT_S
+    from .options import add_list_verb, add_wait_option
 
     sub = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
-    ls = sub.add_parser("list", help="nodes of the graph")
-    ls.add_argument("-a", "--all", action="store_true", help="also hidden nodes")
-    ls.add_argument("-c", "--count-nodes", action="store_true", help="print the count only")
-    ls.add_argument(
-        "--spin-time",
-        type=float,
-        default=DEFAULT_SPIN_TIME_S,
-        metavar="S",
-        help=f"longest time to watch discovery (default {DEFAULT_SPIN_TIME_S:g} s)",
+    add_list_verb(
+        sub,
+        "nodes",
+        ("--all", "also hidden nodes"),
+        show_types=False,
+        count=("-c", "--count-nodes", "print the count only"),
     )
     info = sub.add_parser("info", help="topics and services of a node")
     info.add_argument("node_name", metavar="NODE")
     info.add_argument(
         "--include-hidden", action="store_true", help="also hidden topics and services"
     )
-    info.add_argument(
-        "--timeout",
-        type=float,
-        default=DEFAULT_WAIT_S,
-        metavar="S",
-        help=f"wait for the node this long (default {DEFAULT_WAIT_S:g} s)",
-    )
+    add_wait_option(info, "the node")
 
 
 def main(args: argparse.Namespace) -> int:

@@ -30,20 +30,14 @@ TYPES: dict[int, tuple[str, str]] = {
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from .graph import DEFAULT_WAIT_S
+    from .options import add_wait_option
 
     sub = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
 
     def verb(name: str, help_text: str) -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help_text)
         p.add_argument("node_name", metavar="NODE", help="node name, e.g. /dock_sim")
-        p.add_argument(
-            "--timeout",
-            type=float,
-            default=DEFAULT_WAIT_S,
-            metavar="S",
-            help=f"wait for the node and each answer this long (default {DEFAULT_WAIT_S:g} s)",
-        )
+        add_wait_option(p, "the node and each answer")
         return p
 
     ls = verb("list", "names of the node's parameters")

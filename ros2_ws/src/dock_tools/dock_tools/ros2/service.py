@@ -16,33 +16,13 @@ from .message_yaml import (
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from .graph import DEFAULT_SPIN_TIME_S, DEFAULT_WAIT_S
+    from .options import add_list_verb, add_wait_option, hidden_help
 
     sub = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
-    ls = sub.add_parser("list", help="services of the graph")
-    ls.add_argument("-t", "--show-types", action="store_true", help="print each type too")
-    ls.add_argument(
-        "-a",
-        "--include-hidden-services",
-        action="store_true",
-        help="also hidden services (a name part starting with '_')",
-    )
-    ls.add_argument(
-        "--spin-time",
-        type=float,
-        default=DEFAULT_SPIN_TIME_S,
-        metavar="S",
-        help=f"longest time to watch discovery (default {DEFAULT_SPIN_TIME_S:g} s)",
-    )
+    add_list_verb(sub, "services", ("--include-hidden-services", hidden_help("services")))
     ty = sub.add_parser("type", help="the type of a service")
     ty.add_argument("service_name", metavar="SRV")
-    ty.add_argument(
-        "--timeout",
-        type=float,
-        default=DEFAULT_WAIT_S,
-        metavar="S",
-        help=f"wait for the service this long (default {DEFAULT_WAIT_S:g} s)",
-    )
+    add_wait_option(ty, "the service")
     call = sub.add_parser(
         "call", help="call a service: the request in YAML, fields left out keep their defaults"
     )
@@ -62,13 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="HZ",
         help="repeat the call at this rate until Ctrl-C (default: once)",
     )
-    call.add_argument(
-        "--wait",
-        type=float,
-        default=DEFAULT_WAIT_S,
-        metavar="S",
-        help=f"wait for the service to appear this long (default {DEFAULT_WAIT_S:g} s)",
-    )
+    add_wait_option(call, "the service to appear", "--wait")
     call.add_argument(
         "--timeout",
         type=float,
@@ -78,29 +52,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _services(node, hidden: bool) -> list[tuple[str, list[str]]]:
-    from .graph import is_hidden
-
-    return sorted(
-        (n, t) for n, t in node.get_service_names_and_types() if hidden or not is_hidden(n)
-    )
-
-
 def main(args: argparse.Namespace) -> int:
     if args.verb == "call":
         return _call(args)
-    from .graph import cli_node, settled, wait_until
+    from .graph import cli_node, print_list, wait_until
 
     with cli_node() as node:
         if args.verb == "list":
-            found = settled(
-                lambda: _services(node, args.include_hidden_services), args.spin_time, bool
-            )
-            for name, types in found:
-                print(f"{name} [{', '.join(types)}]" if args.show_types else name)
-            return 0
+            query = node.get_service_names_and_types
+            return print_list(query, args, args.include_hidden_services)
         full = node.resolve_service_name(args.service_name)
-        types = wait_until(lambda: dict(_services(node, True)).get(full), args.timeout)
+        types = wait_until(lambda: dict(node.get_service_names_and_types()).get(full), args.timeout)
         if not types:
             raise CliError(
                 f"service {full} not found in the graph within {args.timeout:g} s "

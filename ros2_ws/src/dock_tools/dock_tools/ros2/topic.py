@@ -19,24 +19,10 @@ from .message_yaml import (
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from .graph import DEFAULT_SPIN_TIME_S, DEFAULT_WAIT_S
+    from .options import add_list_verb, add_wait_option, hidden_help
 
     sub = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
-    ls = sub.add_parser("list", help="topics of the graph")
-    ls.add_argument("-t", "--show-types", action="store_true", help="print each type too")
-    ls.add_argument(
-        "-a",
-        "--include-hidden-topics",
-        action="store_true",
-        help="also hidden topics (a name part starting with '_')",
-    )
-    ls.add_argument(
-        "--spin-time",
-        type=float,
-        default=DEFAULT_SPIN_TIME_S,
-        metavar="S",
-        help=f"longest time to watch discovery (default {DEFAULT_SPIN_TIME_S:g} s)",
-    )
+    add_list_verb(sub, "topics", ("--include-hidden-topics", hidden_help("topics")))
 
     echo = sub.add_parser("echo", help="print the messages of a topic as YAML")
     echo.add_argument("topic_name", metavar="TOPIC")
@@ -56,13 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="arrays and strings longer than N end in '...' (default 128)",
     )
     echo.add_argument("--full-length", "-f", action="store_true", help="never truncate")
-    echo.add_argument(
-        "--timeout",
-        type=float,
-        default=DEFAULT_WAIT_S,
-        metavar="S",
-        help=f"wait for the topic to appear this long (default {DEFAULT_WAIT_S:g} s)",
-    )
+    add_wait_option(echo, "the topic to appear")
 
     hz = sub.add_parser("hz", help="print the average publishing rate of a topic every second")
     hz.add_argument("topic_name", metavar="TOPIC")
@@ -74,23 +54,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="N",
         help="messages in the rolling window (default 10000)",
     )
-    hz.add_argument(
-        "--timeout",
-        type=float,
-        default=DEFAULT_WAIT_S,
-        metavar="S",
-        help=f"wait for the topic to appear this long (default {DEFAULT_WAIT_S:g} s)",
-    )
+    add_wait_option(hz, "the topic to appear")
 
     info = sub.add_parser("info", help="type and publisher / subscription counts of a topic")
     info.add_argument("topic_name", metavar="TOPIC")
-    info.add_argument(
-        "--timeout",
-        type=float,
-        default=DEFAULT_WAIT_S,
-        metavar="S",
-        help=f"wait for the topic to appear this long (default {DEFAULT_WAIT_S:g} s)",
-    )
+    add_wait_option(info, "the topic to appear")
 
     pub = sub.add_parser("pub", help="publish a message given in YAML")
     pub.add_argument("topic_name", metavar="TOPIC")
@@ -141,19 +109,15 @@ def main(args: argparse.Namespace) -> int:
 
 
 def _list(node, args: argparse.Namespace) -> int:
-    from .graph import is_hidden, settled
-
-    def read() -> list[tuple[str, list[str]]]:
-        return sorted(
-            (n, t)
-            for n, t in node.get_topic_names_and_types()
-            if args.include_hidden_topics or not is_hidden(n)
-        )
+    from .graph import print_list
 
     # /parameter_events and /rosout exist as soon as this node does: wait for more than those.
-    for name, types in settled(read, args.spin_time, lambda found: len(found) > 2):
-        print(f"{name} [{', '.join(types)}]" if args.show_types else name)
-    return 0
+    return print_list(
+        node.get_topic_names_and_types,
+        args,
+        args.include_hidden_topics,
+        lambda found: len(found) > 2,
+    )
 
 
 def _message_class(node, args: argparse.Namespace) -> tuple[str, type]:
