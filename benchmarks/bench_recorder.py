@@ -22,12 +22,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import signal
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from dock_common.proc import node_command, start, stop
 
 RATES = (1000, 2000, 3000, 4000, 5000, 6000, 8000, 10000, 12000, 16000)
 
@@ -141,13 +142,6 @@ def _env(domain: int) -> dict[str, str]:
     return env
 
 
-def _start(cmd: list[str], env: dict[str, str], log: Path) -> subprocess.Popen:
-    out = open(log, "w")  # noqa: SIM115 (kept open for the child's lifetime)
-    return subprocess.Popen(
-        cmd, env=env, stdout=out, stderr=subprocess.STDOUT, start_new_session=True
-    )
-
-
 def _wait_text(log: Path, text: str, proc: subprocess.Popen, timeout: float) -> str:
     end = time.monotonic() + timeout
     while time.monotonic() < end:
@@ -160,16 +154,6 @@ def _wait_text(log: Path, text: str, proc: subprocess.Popen, timeout: float) -> 
     raise RuntimeError(f"{proc.args[:3]} did not print {text!r}:\n{log.read_text()[-2000:]}")
 
 
-def _stop(proc: subprocess.Popen, timeout: float = 20.0) -> None:
-    if proc.poll() is None:
-        os.killpg(proc.pid, signal.SIGINT)
-        try:
-            proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-
-
 def _cpu_seconds(pid: int) -> float:
     """utime + stime of a process [s], from /proc/<pid>/stat."""
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
@@ -178,6 +162,16 @@ def _cpu_seconds(pid: int) -> float:
 
 def _topics(prefix: str, rates: tuple[int, ...], n_topics: int) -> list[str]:
     return [f"{prefix}/r{k}_t{j}" for k in range(len(rates)) for j in range(n_topics)]
+
+
+def _recorder_command(bag: Path, discovery_period: float, topics: list[str]) -> list[str]:
+    """recorder_node writing ``bag`` from ``topics`` (no rosbag2 plugins, no ros2 CLI)."""
+    return node_command(
+        "dock_tools.recorder_node",
+        f"output:={bag}",
+        f"discovery_period:={discovery_period}",
+        "topics:=[" + ",".join(topics) + "]",
+    )
 
 
 def _throughput(
@@ -189,30 +183,15 @@ def _throughput(
     topics = _topics(prefix, rates, n_topics)
     bag = work / f"bag_{kind}_{n_topics}_{time.monotonic_ns()}"  # a fresh bag per repeat
     if kind == "recorder":
-        sub = _start(
-            [
-                sys.executable,
-                "-m",
-                "dock_tools.recorder_node",
-                "--ros-args",
-                "-p",
-                f"output:={bag}",
-                "-p",
-                "discovery_period:=0.1",
-                "-p",
-                "topics:=[" + ",".join(topics) + "]",
-            ],
-            env,
-            work / f"{kind}{n_topics}.log",
-        )
+        sub = start(_recorder_command(bag, 0.1, topics), work / f"{kind}{n_topics}.log", env=env)
         _wait_text(work / f"{kind}{n_topics}.log", "recording to", sub, 60)
     else:
-        sub = _start(
-            [sys.executable, "-c", PEER, ",".join(topics)], env, work / f"{kind}{n_topics}.log"
+        sub = start(
+            [sys.executable, "-c", PEER, ",".join(topics)], work / f"{kind}{n_topics}.log", env=env
         )
         _wait_text(work / f"{kind}{n_topics}.log", "PEER_READY", sub, 60)
     pub_log = work / f"pub_{kind}{n_topics}.log"
-    pub = _start(
+    pub = start(
         [
             sys.executable,
             "-c",
@@ -222,13 +201,13 @@ def _throughput(
             str(step_s),
             prefix,
         ],
-        env,
         pub_log,
+        env=env,
     )
     text = _wait_text(pub_log, "RESULT ", pub, 60 + len(rates) * (step_s + 3) * 3)
     sent = json.loads(text.split("RESULT ", 1)[1].splitlines()[0])
     pub.wait(timeout=30)
-    _stop(sub)
+    stop(sub, grace=20.0)
     if kind == "recorder":
         from dock_tools.bag import BagReader
 
@@ -253,31 +232,16 @@ def _cpu_share(
     log = work / f"cpu_{kind}.log"
     if kind == "recorder":
         bag = work / f"bag_cpu_{time.monotonic_ns()}"
-        sub = _start(
-            [
-                sys.executable,
-                "-m",
-                "dock_tools.recorder_node",
-                "--ros-args",
-                "-p",
-                f"output:={bag}",
-                "-p",
-                "discovery_period:=0.2",
-                "-p",
-                "topics:=[" + ",".join(topics) + "]",
-            ],
-            env,
-            log,
-        )
+        sub = start(_recorder_command(bag, 0.2, topics), log, env=env)
         _wait_text(log, "recording to", sub, 60)
     else:
-        sub = _start([sys.executable, "-c", PEER, ",".join(topics)], env, log)
+        sub = start([sys.executable, "-c", PEER, ",".join(topics)], log, env=env)
         _wait_text(log, "PEER_READY", sub, 60)
     pub_log = work / f"load_{kind}.log"
-    pub = _start(
+    pub = start(
         [sys.executable, "-c", LOAD_PUBLISHER, str(n_topics), str(rate), str(duration)],
-        env,
         pub_log,
+        env=env,
     )
     _wait_text(pub_log, "LOAD_START", pub, 60)
     time.sleep(1.0)  # past discovery and the first flush
@@ -285,7 +249,7 @@ def _cpu_share(
     time.sleep(duration - 2.0)
     c1, t1 = _cpu_seconds(sub.pid), time.monotonic()
     pub.wait(timeout=60)
-    _stop(sub)
+    stop(sub, grace=20.0)
     return (c1 - c0) / (t1 - t0)
 
 

@@ -1,7 +1,8 @@
 """The installation works: dock_msgs is generated and usable with real rclpy and Fast DDS.
 
 1. Every dock_msgs message and service exists with exactly the documented fields.
-2. EncoderReading messages published by a child process arrive in this process.
+2. EncoderReading messages published by a child process (run by dock_common.node.main) arrive
+   in this process.
 3. A StartScenario service served by a child process answers a client here.
 4. The ament_python packages are laid out as `ros2 run` expects.
 """
@@ -186,18 +187,18 @@ def write_child(tmp_path: Path, name: str, body: str) -> Path:
 ENCODER_PUBLISHER = """
     import math
     import os
+    import sys
 
     import rclpy
-    from rclpy.executors import ExternalShutdownException
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+    from dock_common.node import main
     from dock_msgs.msg import EncoderReading
 
     CPR = 4096
 
 
-    def main():
-        rclpy.init()
+    def make_node():
         node = rclpy.create_node("dock_test_encoder_publisher")
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         pub = node.create_publisher(EncoderReading, "/dock_test/encoder", qos)
@@ -218,17 +219,11 @@ ENCODER_PUBLISHER = """
 
         node.create_timer(0.05, tick)
         print("READY domain=%s" % os.environ.get("ROS_DOMAIN_ID"), flush=True)
-        try:
-            rclpy.spin(node)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-        finally:
-            node.destroy_node()
-            rclpy.try_shutdown()
+        return node
 
 
     if __name__ == "__main__":
-        main()
+        sys.exit(main(make_node, name="encoder_publisher"))
 """
 
 
@@ -261,9 +256,11 @@ def test_encoder_reading_crosses_processes(tmp_path, spawn, python_exe, ros_node
 
 
 SCENARIO_SERVER = """
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
+    import sys
 
+    import rclpy
+
+    from dock_common.node import main
     from dock_msgs.srv import StartScenario
 
 
@@ -277,22 +274,15 @@ SCENARIO_SERVER = """
         return response
 
 
-    def main():
-        rclpy.init()
+    def make_node():
         node = rclpy.create_node("dock_test_scenario_server")
         node.create_service(StartScenario, "/dock_test/start_scenario", handle)
         print("READY", flush=True)
-        try:
-            rclpy.spin(node)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-        finally:
-            node.destroy_node()
-            rclpy.try_shutdown()
+        return node
 
 
     if __name__ == "__main__":
-        main()
+        sys.exit(main(make_node, name="scenario_server"))
 """
 
 

@@ -23,6 +23,7 @@ from pathlib import Path
 import pytest
 from rclpy.serialization import deserialize_message
 
+from dock_common.proc import node_command
 from dock_tools.bag import BagReader
 from dock_tools.bag.schema import import_message_class
 
@@ -113,18 +114,13 @@ def _publisher(tmp_path: Path) -> str:
 
 
 def _recorder(spawn, python_exe: str, bag: Path, *params: str):
-    cmd = [
-        python_exe,
-        "-m",
+    cmd = node_command(
         "dock_tools.recorder_node",
-        "--ros-args",
-        "-p",
         f"output:={bag}",
-        "-p",
         "discovery_period:=0.1",
-    ]
-    for p in params:
-        cmd += ["-p", p]
+        *params,
+        python=python_exe,
+    )
     rec = spawn(cmd)
     rec.wait_for_output("recording to", timeout=30, stream="stderr")
     return rec
@@ -270,16 +266,12 @@ def test_bad_parameters_and_existing_bag_are_refused(python_exe, tmp_path) -> No
     )
     assert out.returncode == 2 and "exists already" in out.stdout
     out = subprocess.run(
-        [
-            python_exe,
-            "-m",
+        node_command(
             "dock_tools.recorder_node",
-            "--ros-args",
-            "-p",
             f"output:={tmp_path / 'x'}",
-            "-p",
             "flush_interval:=-1.0",
-        ],
+            python=python_exe,
+        ),
         capture_output=True,
         text=True,
         timeout=60,

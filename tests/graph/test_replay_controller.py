@@ -21,6 +21,7 @@ from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 
 from dock_common import topics
+from dock_common.proc import node_command
 from dock_msgs.msg import DamperCommand
 from dock_msgs.srv import StartScenario
 from dock_tools.bag.reader import BagReader
@@ -48,16 +49,9 @@ def _spin_until(node: Any, cond: Callable[[], bool], timeout: float, what: str) 
 
 def test_replayed_run_reproduces_the_controller_commands(spawn, tmp_path):
     bag = tmp_path / "closed_loop"
-    controller = [
-        PY,
-        "-m",
-        "dock_controller.controller_node",
-        "--ros-args",
-        "-p",
-        "use_sim_time:=true",
-        "-p",
-        "mode:=lyapunov",
-    ]
+    controller = node_command(
+        "dock_controller.controller_node", "use_sim_time:=true", "mode:=lyapunov", python=PY
+    )
     rclpy.init()
     node = rclpy.create_node("replay_probe")
     try:
@@ -70,7 +64,7 @@ def test_replayed_run_reproduces_the_controller_commands(spawn, tmp_path):
             lambda m: clock.__setitem__(0, m.clock.sec + 1e-9 * m.clock.nanosec),
             100,
         )
-        sim = spawn([PY, "-m", "dock_sim.sim_node", "--ros-args", "-p", "real_time_factor:=1.0"])
+        sim = spawn(node_command("dock_sim.sim_node", "real_time_factor:=1.0", python=PY))
         ctl = spawn(controller)
         rec = spawn([PY, "-m", "dock_tools.cli", "record", "-o", str(bag)])
         client = node.create_client(StartScenario, topics.START_SCENARIO)

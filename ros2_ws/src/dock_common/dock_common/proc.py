@@ -11,12 +11,31 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
+import sys
 import time
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
 STOP_GRACE_S = 10.0
+
+
+def node_command(
+    module: str,
+    *params: str,
+    params_file: str | os.PathLike[str] | None = None,
+    python: str = sys.executable,
+) -> list[str]:
+    """``python -m MODULE --ros-args [--params-file F] -p NAME:=VALUE ...``: a node's command.
+
+    ``params`` are ``NAME:=VALUE`` overrides, applied after ``params_file``.
+    """
+    cmd = [python, "-m", module, "--ros-args"]
+    if params_file is not None:
+        cmd += ["--params-file", str(params_file)]
+    for p in params:
+        cmd += ["-p", p]
+    return cmd
 
 
 def start(
