@@ -36,6 +36,12 @@ def rosbag2_testdata() -> Path:
     raise RuntimeError(f"shared/testdata/rosbag2 not found in any of {candidates}")
 
 
+def wrench_values(msg: Any) -> list[float]:
+    """Force x, y, z then torque x, y, z of a geometry_msgs/WrenchStamped."""
+    f, m = msg.wrench.force, msg.wrench.torque
+    return [f.x, f.y, f.z, m.x, m.y, m.z]
+
+
 #: Deep enough that a test reading after the fact loses nothing.
 QOS = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
 

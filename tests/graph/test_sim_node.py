@@ -26,7 +26,7 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3, WrenchStamped
 from nav_msgs.msg import Odometry
-from probe import Probe
+from probe import Probe, wrench_values
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -174,15 +174,7 @@ def test_collision_matches_offline_model(spawn: Any, python_exe: str, probe: Pro
     got = _by_tick(load, start - 1.0 / RATE, start + HORIZON)
     first = got[k0]
     assert first.header.frame_id == "world"
-    w = [
-        first.wrench.force.x,
-        first.wrench.force.y,
-        first.wrench.force.z,
-        first.wrench.torque.x,
-        first.wrench.torque.y,
-        first.wrench.torque.z,
-    ]
-    np.testing.assert_allclose(w, 100.0, rtol=1e-12)
+    np.testing.assert_allclose(wrench_values(first), 100.0, rtol=1e-12)
     assert all(m.wrench.force.x == 0.0 for k, m in got.items() if k > k0)
 
     # ---- damper state (viscous only for now) and the scenario event

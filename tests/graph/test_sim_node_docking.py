@@ -27,11 +27,12 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
-from probe import Probe
+from probe import Probe, wrench_values
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from dock_common import paper_tables as P
 from dock_common import topics
+from dock_common.proc import node_command
 from dock_common.stamps import seconds
 from dock_msgs.msg import DamperState, EncoderReading, LinearDisplacement, ScenarioEvent
 from dock_sim.attitude import quat_to_matrix
@@ -169,16 +170,12 @@ def test_docking_run_on_real_topics(
     spawn: Any, python_exe: str, probe: Probe, reference: dict[str, DockingRun]
 ) -> None:
     node = spawn(
-        [
-            python_exe,
-            "-m",
+        node_command(
             "dock_sim.sim_node",
-            "--ros-args",
-            "--params-file",
-            str(PARAMS_FILE),
-            "-p",
             "real_time_factor:=0.0",
-        ]
+            params_file=PARAMS_FILE,
+            python=python_exe,
+        )
     )
     events: list[Any] = []
     probe.node.create_subscription(ScenarioEvent, topics.SCENARIO_EVENT, events.append, LATCHED)
@@ -251,19 +248,7 @@ def test_docking_run_on_real_topics(
         got = _window(load, start)
         assert set(got) == set(ticks), f"{mode}: /dock/load ticks missing"
         assert next(iter(got.values())).header.frame_id == "world"
-        w = np.array(
-            [
-                [
-                    m.wrench.force.x,
-                    m.wrench.force.y,
-                    m.wrench.force.z,
-                    m.wrench.torque.x,
-                    m.wrench.torque.y,
-                    m.wrench.torque.z,
-                ]
-                for _, m in sorted(got.items())
-            ]
-        )
+        w = np.array([wrench_values(m) for _, m in sorted(got.items())])
         on = np.nonzero(np.any(w != 0.0, axis=1))[0]
         assert on.size, f"{mode}: no contact wrench"
         first = (on[0] + 1) / RATE

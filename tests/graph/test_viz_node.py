@@ -27,6 +27,7 @@ from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
+from dock_common.proc import node_command
 from dock_msgs.srv import StartScenario
 from dock_sim import geometry as G
 from dock_sim import markers as M
@@ -58,16 +59,12 @@ def _pose(tr: Any) -> G.Pose:
 
 def test_tf_and_markers_follow_the_model(spawn: Any, python_exe: str) -> None:
     node = spawn(
-        [
-            python_exe,
-            "-m",
+        node_command(
             "dock_sim.sim_node",
-            "--ros-args",
-            "--params-file",
-            str(PARAMS_FILE),
-            "-p",
             "real_time_factor:=5.0",
-        ]
+            params_file=PARAMS_FILE,
+            python=python_exe,
+        )
     )
     ctx = rclpy.Context()
     rclpy.init(context=ctx)

@@ -265,31 +265,17 @@ class _View:
             seen.add(key)
             art = self.artists.get(key)
             colour = s.color
-            if s.kind == M.CUBE:
+            if s.kind == M.CUBE or _is_disc(s):
+                verts = _box_faces(s) if s.kind == M.CUBE else [_disc(s)]
                 if art is None:
                     art = Poly3DCollection(
-                        _box_faces(s),
-                        facecolor=colour[:3],
-                        edgecolor="k",
-                        linewidths=0.3,
-                        alpha=colour[3],
+                        verts, facecolor=colour[:3], edgecolor="k", linewidths=0.3, alpha=colour[3]
                     )
                     self.ax.add_collection3d(art)
                 else:
-                    art.set_verts(_box_faces(s))
-                    art.set_facecolor(colour[:3])
-            elif _is_disc(s):
-                if art is None:
-                    art = Poly3DCollection(
-                        [_disc(s)],
-                        facecolor=colour[:3],
-                        edgecolor="k",
-                        linewidths=0.3,
-                        alpha=colour[3],
-                    )
-                    self.ax.add_collection3d(art)
-                else:
-                    art.set_verts([_disc(s)])
+                    art.set_verts(verts)
+                    if s.kind == M.CUBE:  # a cube's colour follows its state (locks)
+                        art.set_facecolor(colour[:3])
             elif s.kind == M.CYLINDER:
                 seg = _segment(s)
                 if art is None:

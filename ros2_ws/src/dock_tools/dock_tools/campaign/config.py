@@ -102,6 +102,13 @@ _TARGET_SPEED = float(np.linalg.norm(P.TARGET_SPEED))
 _TARGET_RATE = float(np.linalg.norm(P.TARGET_ANGULAR_SPEED))
 _PULSE_F = float(np.linalg.norm(P.PULSE_FORCE))
 _PULSE_M = float(np.linalg.norm(P.PULSE_TORQUE))
+_STIFFNESS_SET = Input(
+    "stiffness_set",
+    "choice",
+    "table6",
+    choices=STIFFNESS_SETS,
+    doc="joint springs: Table 6 or Table 4's sets",
+)
 _COMMON_TAIL = (
     Input(
         "spring_tolerance",
@@ -136,13 +143,7 @@ INPUTS: dict[str, tuple[Input, ...]] = {
             choices=DOCKING_PASSIVE_MODES,
             doc="rigid (all joints locked), damping1, damping2 (Table 9)",
         ),
-        Input(
-            "stiffness_set",
-            "choice",
-            "table6",
-            choices=STIFFNESS_SETS,
-            doc="joint springs: Table 6 or Table 4's sets",
-        ),
+        _STIFFNESS_SET,
         Input(
             "target_mass_kg",
             "real",
@@ -209,13 +210,7 @@ INPUTS: dict[str, tuple[Input, ...]] = {
             choices=PULSE_MODES,
             doc="damping set: table3, damping1, damping2 (Tables 3, 9)",
         ),
-        Input(
-            "stiffness_set",
-            "choice",
-            "table6",
-            choices=STIFFNESS_SETS,
-            doc="joint springs: Table 6 or Table 4's sets",
-        ),
+        _STIFFNESS_SET,
         Input(
             "pulse_force_n",
             "real",
@@ -287,6 +282,13 @@ TOP_DEFAULTS: dict[str, dict[str, Any]] = {
         "atol": 1e-10,
         "worst_cases": 10,
     },
+}
+#: Top-level settings that must be ≥ 0 or > 0 (with a note for the message), in check order.
+SETTING_SIGNS: dict[str, tuple[str, str]] = {
+    "seed": ("≥", ""),
+    "refine_dt_s": ("≥", " (0: off)"),
+    "worst_cases": ("≥", ""),
+    **{key: (">", "") for key in ("duration_s", "sample_s", "rtol", "atol", "approach_time_s")},
 }
 DEFAULT_PLOTS = {
     "docking": [["approach_speed_m_s", "lateral_offset_m"]],
@@ -377,6 +379,20 @@ def _in_range(key: str, inp: Input, lo: float, hi: float) -> None:
         )
 
 
+def _std(key: str, std: float) -> float:
+    """``std`` of a normal or truncnormal draw: > 0."""
+    if not std > 0:
+        raise ConfigError(f"{key}: std must be > 0, got {std:g}")
+    return std
+
+
+def _range(key: str, lo: float, hi: float) -> tuple[float, float]:
+    """``[lo, hi]`` of a uniform or truncnormal draw: not empty."""
+    if not lo < hi:
+        raise ConfigError(f"{key}: empty range [{lo:g}, {hi:g}] (need low < high)")
+    return lo, hi
+
+
 def _dispersion(key: str, inp: Input, spec: Any) -> Dispersion:
     """Parse the spec of one input (see the module docstring)."""
     if inp.kind == "seed":
@@ -436,13 +452,10 @@ def _dispersion(key: str, inp: Input, spec: Any) -> Dispersion:
     sub = f"{key}.{kind}"
     if kind == "uniform":
         lo, hi = _numbers(sub, value, 2)
-        if not lo < hi:
-            raise ConfigError(f"{sub}: empty range [{lo:g}, {hi:g}] (need low < high)")
-        d = Dispersion("uniform", (lo, hi))
+        d = Dispersion("uniform", _range(sub, lo, hi))
     elif kind == "normal":
         mean, std = _numbers(sub, value, 2)
-        if not std > 0:
-            raise ConfigError(f"{sub}: std must be > 0, got {std:g}")
+        _std(sub, std)
         if math.isfinite(inp.low) or math.isfinite(inp.high):
             raise ConfigError(
                 f"{sub}: {key} is bounded (≥ {inp.low:g}); use truncnormal: [mean, std, low, high]"
@@ -450,11 +463,7 @@ def _dispersion(key: str, inp: Input, spec: Any) -> Dispersion:
         d = Dispersion("normal", (mean, std))
     elif kind == "truncnormal":
         mean, std, lo, hi = _numbers(sub, value, 4)
-        if not std > 0:
-            raise ConfigError(f"{sub}: std must be > 0, got {std:g}")
-        if not lo < hi:
-            raise ConfigError(f"{sub}: empty range [{lo:g}, {hi:g}] (need low < high)")
-        d = Dispersion("truncnormal", (mean, std, lo, hi))
+        d = Dispersion("truncnormal", (mean, _std(sub, std), *_range(sub, lo, hi)))
     elif kind == "choice":
         if not isinstance(value, list) or not value:
             raise ConfigError(f"{sub}: must be a non-empty list of numbers, got {value!r}")
@@ -524,15 +533,10 @@ def parse_config(data: Any, source: str = "config") -> CampaignConfig:
         settings[key] = _number(key, value, integer=integer)
     if not 1 <= settings["cases"] <= MAX_CASES:
         raise ConfigError(f"cases: must be in [1, {MAX_CASES}], got {settings['cases']}")
-    if settings["seed"] < 0:
-        raise ConfigError(f"seed: must be ≥ 0, got {settings['seed']}")
-    if settings.get("refine_dt_s", 0.0) < 0:
-        raise ConfigError(f"refine_dt_s: must be ≥ 0 (0: off), got {settings['refine_dt_s']}")
-    if settings["worst_cases"] < 0:
-        raise ConfigError(f"worst_cases: must be ≥ 0, got {settings['worst_cases']}")
-    for key in ("duration_s", "sample_s", "rtol", "atol", "approach_time_s"):
-        if key in settings and not settings[key] > 0:
-            raise ConfigError(f"{key}: must be > 0, got {settings[key]}")
+    for key, (sign, note) in SETTING_SIGNS.items():
+        value = settings.get(key)
+        if value is not None and not (value > 0 if sign == ">" else value >= 0):
+            raise ConfigError(f"{key}: must be {sign} 0{note}, got {value}")
     if settings["sample_s"] > settings["duration_s"]:
         raise ConfigError("sample_s: must not exceed duration_s")
 

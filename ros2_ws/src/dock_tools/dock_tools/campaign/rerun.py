@@ -10,14 +10,10 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 from pathlib import Path
 from typing import Any
 
-
-def _fail(message: str) -> int:
-    print(f"dock simulate: error: {message}", file=sys.stderr)
-    return 2
+from dock_tools.commands.options import fail
 
 
 def _json_ready(v: Any) -> Any:
@@ -30,22 +26,24 @@ def simulate_case(campaign: str | None, case_id: int | None, output: str | None)
     from dock_tools.campaign.store import CampaignStore, same_row, table_row
 
     if campaign is None or case_id is None:
-        return _fail("--campaign DIR and --case ID go together")
+        return fail("simulate", "--campaign DIR and --case ID go together")
     if output is not None:
-        return _fail("--output is not available with --campaign (the case's row is the output)")
+        return fail(
+            "simulate", "--output is not available with --campaign (the case's row is the output)"
+        )
     store = CampaignStore(campaign)
     try:
         raw = store.stored_config()
     except (OSError, ValueError) as err:
-        return _fail(f"{campaign}: cannot read config.yaml ({err})")
+        return fail("simulate", f"{campaign}: cannot read config.yaml ({err})")
     if raw is None:
-        return _fail(f"{Path(campaign) / 'config.yaml'}: no campaign there")
+        return fail("simulate", f"{Path(campaign) / 'config.yaml'}: no campaign there")
     try:
         config = parse_config(raw, str(Path(campaign) / "config.yaml"))
     except ConfigError as err:
-        return _fail(str(err))
+        return fail("simulate", str(err))
     if not 0 <= case_id < config.cases:
-        return _fail(f"--case must be in [0, {config.cases}), got {case_id}")
+        return fail("simulate", f"--case must be in [0, {config.cases}), got {case_id}")
     row = table_row(config, run_case(config, case_id))
     stored = store.load().get(case_id)
     match = None if stored is None else same_row(row, table_row(config, stored))

@@ -24,6 +24,8 @@ import json
 import sys
 from pathlib import Path
 
+from dock_tools.commands.options import fail
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
@@ -75,11 +77,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _fail(message: str) -> int:
-    print(f"dock campaign: error: {message}", file=sys.stderr)
-    return 2
-
-
 def main(args: argparse.Namespace) -> int:
     from dock_tools.campaign.config import ConfigError, load_config, parse_config
 
@@ -88,11 +85,11 @@ def main(args: argparse.Namespace) -> int:
         if args.cases is not None:
             config = parse_config({**config.raw, "cases": args.cases}, str(args.config))
     except ConfigError as err:
-        return _fail(str(err))
+        return fail("campaign", str(err))
     if args.workers < 1:
-        return _fail("--workers must be at least 1")
+        return fail("campaign", "--workers must be at least 1")
     if args.chunk < 1:
-        return _fail("--chunk must be at least 1")
+        return fail("campaign", "--chunk must be at least 1")
     out = args.out or Path("out/campaigns") / args.config.stem
 
     from dock_tools.campaign.engines import make_engine
@@ -102,16 +99,17 @@ def main(args: argparse.Namespace) -> int:
     try:
         CampaignStore(out).open(config)  # a folder of another campaign: refuse early
     except ConfigError as err:
-        return _fail(str(err))
+        return fail("campaign", str(err))
     except OSError as err:
-        return _fail(f"{out}: {err.strerror}")
+        return fail("campaign", f"{out}: {err.strerror}")
     try:
         engine = (
             None if args.report_only else make_engine(args.engine, args.workers, args.scheduler)
         )
     except (OSError, TimeoutError, ValueError) as err:
-        return _fail(
-            f"cannot start the {args.engine if not args.scheduler else 'dask'} engine: {err}"
+        return fail(
+            "campaign",
+            f"cannot start the {args.engine if not args.scheduler else 'dask'} engine: {err}",
         )
     where = engine.describe() if engine else "report only"
     print(
@@ -120,7 +118,7 @@ def main(args: argparse.Namespace) -> int:
         file=sys.stderr,
     )
     if args.report_only and not CampaignStore(out).load():
-        return _fail(f"{out}: no finished case to report")
+        return fail("campaign", f"{out}: no finished case to report")
     try:
         summary = run_campaign(
             config,

@@ -43,6 +43,16 @@ from dock_sim.units import (
     stiffness_from_paper,
     stiffness_to_paper,
 )
+from dock_tools.commands.options import (
+    DAMPING,
+    FORCE,
+    STIFFNESS,
+    TORQUE,
+    WEIGHTS,
+    add_seconds,
+    add_vector,
+    fail,
+)
 
 LABELS = ("Gyro-X", "Gyro-Y", "Gyro-Z", "Slide-Z")
 START_TIMEOUT_S = 120.0  # a first start may compile the integrator (numba) for a minute
@@ -52,45 +62,24 @@ def add_pso_arguments(p: argparse.ArgumentParser, run_all_help: str) -> None:
     """The PSO settings shared by ``dock optimize`` and ``dock study`` (0/empty = paper's)."""
     p.add_argument("--swarm-size", type=int, default=0, help="particles (default 30)")
     p.add_argument("--iterations", type=int, default=0, help="iteration limit (default 100)")
-    p.add_argument(
-        "--horizon",
-        type=float,
-        default=0.0,
-        metavar="SECONDS",
-        help="simulated time of every evaluation [s] (default 50)",
-    )
+    add_seconds(p, "--horizon", 0.0, "simulated time of every evaluation [s] (default 50)")
     p.add_argument("--run-all", action="store_true", help=run_all_help)
-    p.add_argument(
-        "--lower",
-        type=float,
-        nargs=4,
-        metavar=("KX", "KY", "KZ", "KS"),
-        help="lower stiffness bound (SI, or paper units with --paper-units)",
+    add_vector(
+        p, "--lower", STIFFNESS, "lower stiffness bound (SI, or paper units with --paper-units)"
     )
-    p.add_argument(
-        "--upper",
-        type=float,
-        nargs=4,
-        metavar=("KX", "KY", "KZ", "KS"),
-        help="upper stiffness bound (SI, or paper units with --paper-units)",
+    add_vector(
+        p, "--upper", STIFFNESS, "upper stiffness bound (SI, or paper units with --paper-units)"
     )
-    p.add_argument(
-        "--weights",
-        type=float,
-        nargs=4,
-        metavar=("A1", "A2", "A3", "A4"),
-        help="weights a_i of eq. (21), summing to 1 (default 0.25 each)",
-    )
+    add_vector(p, "--weights", WEIGHTS, "weights a_i of eq. (21), summing to 1 (default 0.25 each)")
     p.add_argument("--c1", type=float, default=0.0, help="cognitive coefficient (default 2)")
     p.add_argument("--c2", type=float, default=0.0, help="social coefficient (default 2)")
     p.add_argument("--inertia-min", type=float, default=0.0, help="ω1 of eq. (22) (0.4)")
     p.add_argument("--inertia-max", type=float, default=0.0, help="ω2 of eq. (22) (0.9)")
-    p.add_argument(
+    add_vector(
+        p,
         "--damping",
-        type=float,
-        nargs=4,
-        metavar=("CX", "CY", "CZ", "CS"),
-        help="joint damping (SI, or paper units with --paper-units; default Table 3)",
+        DAMPING,
+        "joint damping (SI, or paper units with --paper-units; default Table 3)",
     )
     p.add_argument(
         "--paper-units",
@@ -102,57 +91,48 @@ def add_pso_arguments(p: argparse.ArgumentParser, run_all_help: str) -> None:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_pso_arguments(p, "run every iteration and return the best (default: stop at F_g < 1)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument(
-        "--force",
-        type=float,
-        nargs=3,
-        metavar=("FX", "FY", "FZ"),
-        help="pulse force [N], inertial frame (default 100 100 100)",
-    )
-    p.add_argument(
-        "--torque",
-        type=float,
-        nargs=3,
-        metavar=("MX", "MY", "MZ"),
-        help="pulse torque [N·m], inertial frame (default 100 100 100)",
-    )
-    p.add_argument(
-        "--pulse",
-        type=float,
-        default=0.0,
-        metavar="SECONDS",
-        help="pulse duration [s] (default 0.01)",
-    )
+    add_vector(p, "--force", FORCE, "pulse force [N], inertial frame (default 100 100 100)")
+    add_vector(p, "--torque", TORQUE, "pulse torque [N·m], inertial frame (default 100 100 100)")
+    add_seconds(p, "--pulse", 0.0, "pulse duration [s] (default 0.01)")
     p.add_argument(
         "--apply-to-sim",
         action="store_true",
         help="set the optimum on a running sim_node (its 'stiffness' parameter)",
     )
     p.add_argument("--json", action="store_true", help="print the response as one JSON line")
-    p.add_argument(
-        "--wait",
-        type=float,
-        default=2.0,
-        metavar="SECONDS",
-        help="how long to look for a running optimizer_node (default 2 s)",
-    )
+    add_seconds(p, "--wait", 2.0, "how long to look for a running optimizer_node (default 2 s)")
     p.add_argument(
         "--no-start",
         action="store_true",
         help="fail instead of starting an optimizer_node when none is running",
     )
-    p.add_argument(
-        "--timeout",
-        type=float,
-        default=3600.0,
-        metavar="SECONDS",
-        help="give up waiting for the response after this long (default 1 h)",
+    add_seconds(
+        p, "--timeout", 3600.0, "give up waiting for the response after this long (default 1 h)"
     )
 
 
-def _fail(message: str, code: int = 2) -> int:
-    print(f"dock optimize: error: {message}", file=sys.stderr)
-    return code
+def pso_fields(args: argparse.Namespace) -> dict[str, Any]:
+    """The OptimizeStiffness fields of the :func:`add_pso_arguments` options and ``--seed``
+    (SI; None where an option is not given)."""
+    to_si = stiffness_from_paper if args.paper_units else np.asarray
+    damping = None
+    if args.damping is not None:
+        damping = damping_from_paper(args.damping) if args.paper_units else np.asarray(args.damping)
+    return {
+        "swarm_size": args.swarm_size,
+        "max_iterations": args.iterations,
+        "horizon": args.horizon,
+        "seed": args.seed,
+        "run_all_iterations": args.run_all,
+        "lower_bound": None if args.lower is None else to_si(args.lower),
+        "upper_bound": None if args.upper is None else to_si(args.upper),
+        "weights": args.weights,
+        "damping": damping,
+        "c1": args.c1,
+        "c2": args.c2,
+        "inertia_min": args.inertia_min,
+        "inertia_max": args.inertia_max,
+    }
 
 
 def build_request(args: argparse.Namespace) -> Any:
@@ -163,28 +143,14 @@ def build_request(args: argparse.Namespace) -> Any:
     for name in ("swarm_size", "iterations", "seed"):
         if getattr(args, name) < 0 or getattr(args, name) > 2**32 - 1:
             raise ValueError(f"--{name.replace('_', '-')} must be in [0, 2^32 - 1]")
-    req.swarm_size = args.swarm_size
-    req.max_iterations = args.iterations
-    req.horizon = args.horizon
-    req.seed = args.seed
-    req.run_all_iterations = args.run_all
-    to_si = stiffness_from_paper if args.paper_units else np.asarray
-    if args.lower is not None:
-        req.lower_bound = [float(v) for v in to_si(args.lower)]
-    if args.upper is not None:
-        req.upper_bound = [float(v) for v in to_si(args.upper)]
-    if args.weights is not None:
-        req.weights = [float(v) for v in args.weights]
-    if args.damping is not None:
-        d = damping_from_paper(args.damping) if args.paper_units else np.asarray(args.damping)
-        req.damping = [float(v) for v in d]
+    for name, value in pso_fields(args).items():
+        if value is not None:
+            setattr(req, name, [float(v) for v in value] if np.ndim(value) else value)
     if args.force is not None:
         req.force = [float(v) for v in args.force]
     if args.torque is not None:
         req.torque = [float(v) for v in args.torque]
     req.pulse = args.pulse
-    req.c1, req.c2 = args.c1, args.c2
-    req.inertia_min, req.inertia_max = args.inertia_min, args.inertia_max
     req.apply_to_sim = args.apply_to_sim
     return req
 
@@ -287,7 +253,7 @@ def main(args: argparse.Namespace) -> int:
     try:
         request = build_request(args)
     except ValueError as err:
-        return _fail(str(err))
+        return fail("optimize", str(err))
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
@@ -320,7 +286,7 @@ def main(args: argparse.Namespace) -> int:
         cancel = node.create_client(Trigger, CANCEL_SERVICE)
         if not client.wait_for_service(timeout_sec=max(args.wait, 0.0)):
             if args.no_start:
-                return _fail(f"no optimizer_node answers on {topics.OPTIMIZE_STIFFNESS}")
+                return fail("optimize", f"no optimizer_node answers on {topics.OPTIMIZE_STIFFNESS}")
             print("dock optimize: no optimizer_node running; starting one", file=sys.stderr)
             child, log_path = _start_node(log_dir)
             deadline = time.monotonic() + START_TIMEOUT_S
@@ -328,7 +294,9 @@ def main(args: argparse.Namespace) -> int:
                 if child.poll() is not None or time.monotonic() > deadline:
                     with open(log_path, errors="replace") as fh:
                         log = fh.read()[-2000:]
-                    return _fail(f"the optimizer_node it started did not come up:\n{log}")
+                    return fail(
+                        "optimize", f"the optimizer_node it started did not come up:\n{log}"
+                    )
         future = client.call_async(request)
         deadline = time.monotonic() + args.timeout
         interrupted = False
@@ -343,7 +311,7 @@ def main(args: argparse.Namespace) -> int:
                 cancel.call_async(Trigger.Request())
                 deadline = time.monotonic() + 60.0
             if time.monotonic() > deadline:
-                return _fail("no response before --timeout")
+                return fail("optimize", "no response before --timeout")
         bar.close()
         resp = future.result()
         if args.json:

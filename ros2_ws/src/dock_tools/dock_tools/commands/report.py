@@ -14,6 +14,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from dock_tools.commands.options import fail
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from dock_tools.report import CONTACT_THRESHOLD, SETTLING_FRACTION, SETTLING_HOLD_S
@@ -69,8 +71,7 @@ def main(args: argparse.Namespace) -> int:
     from dock_tools.report import ReportError, make_report
 
     if not 0.0 < args.settling_fraction < 1.0:
-        print("dock report: error: --settling-fraction must be in (0, 1)", file=sys.stderr)
-        return 2
+        return fail("report", "--settling-fraction must be in (0, 1)")
     try:
         files = make_report(
             args.bag,
@@ -82,8 +83,7 @@ def main(args: argparse.Namespace) -> int:
             threshold=args.contact_threshold,
         )
     except (BagError, ReportError) as exc:
-        print(f"dock report: error: {exc}", file=sys.stderr)
-        return 2
+        return fail("report", str(exc))
     for warning in files.summary["warnings"]:
         print(f"dock report: warning: {warning}", file=sys.stderr)
     for path in files.paths:

@@ -23,6 +23,15 @@ from dock_sim.units import (
     displacement_to_paper,
     stiffness_from_paper,
 )
+from dock_tools.commands.options import (
+    DAMPING,
+    FORCE,
+    STIFFNESS,
+    TORQUE,
+    add_seconds,
+    add_vector,
+    fail,
+)
 from dock_tools.commands.simulate_checks import (
     allow_negative_numbers,
     check_pulse,
@@ -66,26 +75,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         help="unidirectional pulse magnitude [N or N·m] (default 100)",
     )
-    p.add_argument(
-        "--stiffness",
-        type=float,
-        nargs=4,
-        metavar=("KX", "KY", "KZ", "KS"),
-        help="joint stiffness [N·m/rad ×3, N/m] (default: Table 6)",
-    )
+    add_vector(p, "--stiffness", STIFFNESS, "joint stiffness [N·m/rad ×3, N/m] (default: Table 6)")
     p.add_argument(
         "--stiffness-set",
         choices=sorted(STIFFNESS_SETS),
         default=None,
         help="named stiffness set when --stiffness is not given (default table6)",
     )
-    p.add_argument(
-        "--damping",
-        type=float,
-        nargs=4,
-        metavar=("CX", "CY", "CZ", "CS"),
-        help="joint damping [N·m·s/rad ×3, N·s/m] (default: Table 3)",
-    )
+    add_vector(p, "--damping", DAMPING, "joint damping [N·m·s/rad ×3, N·s/m] (default: Table 3)")
     p.add_argument(
         "--damping-set",
         choices=sorted(DAMPING_SETS),
@@ -97,42 +94,27 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="read --stiffness in N·mm/deg, N/mm and --damping in N·mm·s/deg, N·s/mm",
     )
-    p.add_argument(
+    add_vector(
+        p,
         "--force",
-        type=float,
-        nargs=3,
-        metavar=("FX", "FY", "FZ"),
-        default=None,
-        help="pulse force at the tip [N], inertial (default 100 each; within +-1e4 N)",
+        FORCE,
+        "pulse force at the tip [N], inertial (default 100 each; within +-1e4 N)",
     )
-    p.add_argument(
+    add_vector(
+        p,
         "--torque",
-        type=float,
-        nargs=3,
-        metavar=("MX", "MY", "MZ"),
-        default=None,
-        help="pulse torque on segment 5 [N·m] (default 100 each; within +-1e4 N·m)",
+        TORQUE,
+        "pulse torque on segment 5 [N·m] (default 100 each; within +-1e4 N·m)",
     )
-    p.add_argument(
-        "--pulse",
-        type=float,
-        default=None,
-        metavar="SECONDS",
-        help="pulse duration [s] (default 0.01; 1e-5 to 3600)",
-    )
-    p.add_argument(
+    add_seconds(p, "--pulse", None, "pulse duration [s] (default 0.01; 1e-5 to 3600)")
+    add_seconds(
+        p,
         "--duration",
-        type=float,
-        default=None,
-        metavar="SECONDS",
-        help="simulated time [s] (default 50; docking: 10 as in Section 6; at most 3600)",
+        None,
+        "simulated time [s] (default 50; docking: 10 as in Section 6; at most 3600)",
     )
-    p.add_argument(
-        "--sample",
-        type=float,
-        default=0.01,
-        metavar="SECONDS",
-        help="output sample interval [s] (default 0.01; at most 1e6 samples)",
+    add_seconds(
+        p, "--sample", 0.01, "output sample interval [s] (default 0.01; at most 1e6 samples)"
     )
     p.add_argument(
         "--output",
@@ -173,11 +155,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     simulate_loop.add_arguments(p)  # --controller MODE: the closed loop offline
 
 
-def _fail(message: str) -> int:
-    print(f"dock simulate: error: {message}", file=sys.stderr)
-    return 2
-
-
 def main(args: argparse.Namespace) -> int:
     if args.campaign is not None or args.case is not None:
         from dock_tools.campaign.rerun import simulate_case
@@ -190,7 +167,7 @@ def main(args: argparse.Namespace) -> int:
     if args.scenario == "docking":
         return _docking(args)
     if args.animate:
-        return _fail("--animate needs --scenario docking")
+        return fail("simulate", "--animate needs --scenario docking")
     if args.stiffness is not None:
         k = np.array(args.stiffness)
         k = stiffness_from_paper(k) if args.paper_units else k
@@ -212,7 +189,7 @@ def main(args: argparse.Namespace) -> int:
     else:
         refused = refused or check_pulse(force, torque, pulse)
     if refused:
-        return _fail(refused)
+        return fail("simulate", refused)
     for warning in warnings:
         print(f"dock simulate: warning: {warning}", file=sys.stderr)
     try:
@@ -226,7 +203,7 @@ def main(args: argparse.Namespace) -> int:
         with quiet_numpy():  # a failed integration is reported in status and message
             traj = simulate(k, b, load, duration, sample=args.sample, options=options)
     except ValueError as exc:
-        return _fail(str(exc))
+        return fail("simulate", str(exc))
     with quiet_numpy():
         summary = traj.summary()
     given_load = args.force is not None or args.torque is not None
@@ -263,11 +240,13 @@ def _docking(args: argparse.Namespace) -> int:
         b = np.array(args.damping)
         b = damping_from_paper(b) if args.paper_units else b
     if args.animate and not args.animate.lower().endswith((".gif", ".mp4")):
-        return _fail(f"--animate {args.animate}: the animation must be a .gif or .mp4 file")
+        return fail(
+            "simulate", f"--animate {args.animate}: the animation must be a .gif or .mp4 file"
+        )
     duration = 10.0 if args.duration is None else args.duration
     refused, warnings = check_run(args, k, b, duration)
     if refused:
-        return _fail(refused)
+        return fail("simulate", refused)
     for warning in warnings:
         print(f"dock simulate: warning: {warning}", file=sys.stderr)
     try:
@@ -282,7 +261,7 @@ def _docking(args: argparse.Namespace) -> int:
                 sample=args.sample,
             )
     except ValueError as exc:
-        return _fail(str(exc))
+        return fail("simulate", str(exc))
     summary = run.summary()
     if args.animate:
         from dock_tools.animation import AnimationError, animate_docking_run
@@ -290,7 +269,7 @@ def _docking(args: argparse.Namespace) -> int:
         try:
             summary["animation"] = [str(p) for p in animate_docking_run(run, args.animate)]
         except AnimationError as exc:
-            return _fail(str(exc))
+            return fail("simulate", str(exc))
     summary["stiffness"] = run.stiffness.tolist()
     summary["damping"] = run.damping.tolist()
     if args.output:

@@ -13,11 +13,12 @@ import argparse
 import difflib
 import json
 import math
-import sys
 import textwrap
 from typing import Any
 
 import yaml
+
+from dock_tools.commands.options import fail
 
 
 def _specs() -> tuple[Any, ...]:
@@ -206,8 +207,7 @@ def main(args: argparse.Namespace) -> int:
         except ValueError as err:
             raise InputError(str(err)) from None
     except InputError as err:
-        print(f"dock simulate: error: {err}", file=sys.stderr)
-        return 2
+        return fail("simulate", str(err))
     summary = closed_loop.evaluate(result, duration)
     summary.update(
         mode=args.controller,

@@ -29,8 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
-from dock_sim.units import damping_from_paper, stiffness_from_paper, stiffness_to_paper
-from dock_tools.commands.optimize import add_pso_arguments
+from dock_sim.units import stiffness_to_paper
+from dock_tools.commands.optimize import add_pso_arguments, pso_fields
+from dock_tools.commands.options import fail
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -62,39 +63,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, default=2, help="pool / LocalCluster workers")
 
 
-def _fail(message: str) -> int:
-    print(f"dock study: error: {message}", file=sys.stderr)
-    return 2
-
-
 def main(args: argparse.Namespace) -> int:
     from dock_controller.fitness import problem_from_fields
     from dock_controller.study import run_study, verify_study, write_report
 
     if args.runs < 1 or args.runs > 100_000:
-        return _fail("--runs must be in [1, 100000]")
-    to_si = stiffness_from_paper if args.paper_units else np.asarray
-    damping = None
-    if args.damping is not None:
-        damping = damping_from_paper(args.damping) if args.paper_units else args.damping
+        return fail("study", "--runs must be in [1, 100000]")
     try:
-        problem, settings, _ = problem_from_fields(
-            swarm_size=args.swarm_size,
-            max_iterations=args.iterations,
-            horizon=args.horizon,
-            lower_bound=None if args.lower is None else to_si(args.lower),
-            upper_bound=None if args.upper is None else to_si(args.upper),
-            weights=args.weights,
-            c1=args.c1,
-            c2=args.c2,
-            inertia_min=args.inertia_min,
-            inertia_max=args.inertia_max,
-            seed=args.seed,
-            run_all_iterations=args.run_all,
-            damping=damping,
-        )
+        problem, settings, _ = problem_from_fields(**pso_fields(args))
     except ValueError as err:
-        return _fail(str(err))
+        return fail("study", str(err))
 
     tty = sys.stderr.isatty()
 
@@ -128,7 +106,7 @@ def main(args: argparse.Namespace) -> int:
         try:
             engine = make_engine(args.engine, args.workers, args.scheduler)
         except (OSError, TimeoutError, ValueError) as err:
-            return _fail(f"cannot start the engine: {err}")
+            return fail("study", f"cannot start the engine: {err}")
         print(f"dock study: on {engine.describe()}", file=sys.stderr)
 
         def done(n: int, total: int, elapsed: float) -> None:

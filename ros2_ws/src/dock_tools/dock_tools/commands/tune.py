@@ -19,6 +19,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from dock_tools.commands.options import fail
+
 OBJECTIVE_HELP = (
     "objectives (worst over the cases, minimised): capture = capture time / "
     "goal (2 s pulse, 1 s docking), offset = held offset / goal (2 deg, 1 mm), "
@@ -226,8 +228,7 @@ def main(args: argparse.Namespace) -> int:
             progress,
         )
     except (InputError, ValueError, OSError) as err:
-        print(f"dock tune: error: {err}", file=sys.stderr)
-        return 2
+        return fail("tune", str(err))
     dims = [d.name for d in tuning.SPACES[args.strategy]]
     names = [c.name for c in case_list]
     write_csv(out / "trials.csv", trials, dims, names, args.strategy, base)

@@ -27,39 +27,35 @@ def plot_dampers(path: str | Path, run: Run) -> Path | None:
         if ds is not None and ds.t.size:
             keep = crop(ds.t, run)
             t = ds.t[keep]
-            ax_b.plot(
-                *break_gaps(t, damping_to_paper(ds.commanded[keep])[:, j]),
-                lw=2.2,
-                alpha=0.45,
-                color="tab:blue",
-                label="commanded (DamperState)" if first else None,
+            lines = (
+                (
+                    ax_b,
+                    damping_to_paper(ds.commanded[keep])[:, j],
+                    "commanded (DamperState)",
+                    {"lw": 2.2, "alpha": 0.45, "color": "tab:blue"},
+                ),
+                (
+                    ax_b,
+                    damping_to_paper(ds.damping[keep])[:, j],
+                    "reached (DamperState)",
+                    {"lw": 1.0, "color": "tab:green"},
+                ),
+                (ax_e, ds.effort[keep, j], "damper effort", {"lw": 1.0, "color": "tab:blue"}),
+                (
+                    ax_e,
+                    ds.lock_effort[keep, j],
+                    "lock effort",
+                    {"lw": 1.0, "color": "tab:red", "ls": "--"},
+                ),
+                (
+                    ax_l,
+                    ds.lock_state[keep, j],
+                    "lock state",
+                    {"drawstyle": "steps-post", "lw": 1.3, "color": "tab:brown"},
+                ),
             )
-            ax_b.plot(
-                *break_gaps(t, damping_to_paper(ds.damping[keep])[:, j]),
-                lw=1.0,
-                color="tab:green",
-                label="reached (DamperState)" if first else None,
-            )
-            ax_e.plot(
-                *break_gaps(t, ds.effort[keep, j]),
-                lw=1.0,
-                color="tab:blue",
-                label="damper effort" if first else None,
-            )
-            ax_e.plot(
-                *break_gaps(t, ds.lock_effort[keep, j]),
-                lw=1.0,
-                color="tab:red",
-                ls="--",
-                label="lock effort" if first else None,
-            )
-            ax_l.plot(
-                *break_gaps(t, ds.lock_state[keep, j]),
-                drawstyle="steps-post",
-                lw=1.3,
-                color="tab:brown",
-                label="lock state" if first else None,
-            )
+            for ax, y, label, style in lines:
+                ax.plot(*break_gaps(t, y), label=label if first else None, **style)
             for e in lock_events(ds.t, ds.lock_state):
                 if e.joint == name:
                     ax_l.axvline(e.time, color="tab:brown", lw=0.6, alpha=0.4)

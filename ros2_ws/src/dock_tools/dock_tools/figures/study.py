@@ -33,24 +33,13 @@ def plot_fitness(study: Study, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(9, 4.5))
     ax.plot(runs, fit, "-o", ms=3, lw=1, color="tab:blue", label="best F_g of the run")
     best, worst = study.best(), study.worst()
-    if worst is not None:
-        ax.plot(
-            worst.run,
-            worst.result.fitness,
-            "v",
-            ms=10,
-            color="tab:red",
-            label=f"max fitness: run {worst.run}, F_g = {worst.result.fitness:.4f}",
-        )
-    if best is not None:
-        ax.plot(
-            best.run,
-            best.result.fitness,
-            "^",
-            ms=10,
-            color="tab:green",
-            label=f"min fitness: run {best.run}, F_g = {best.result.fitness:.4f}",
-        )
+    for run, marker, colour, which in (
+        (worst, "v", "tab:red", "max"),
+        (best, "^", "tab:green", "min"),
+    ):
+        if run is not None:
+            label = f"{which} fitness: run {run.run}, F_g = {run.result.fitness:.4f}"
+            ax.plot(run.run, run.result.fitness, marker, ms=10, color=colour, label=label)
     ax.axhline(1.0, ls="--", color="k", lw=1, label="criterion F_g = 1")
     ax.set_xlabel("run (seed = first seed + run − 1)")
     ax.set_ylabel("fitness F_g, eq. (21) [–]")

@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 from .cli import CliError
+from .options import add_verbs
 
 #: Upstream's default ``--clock`` rate when given without a value [Hz].
 DEFAULT_CLOCK_HZ = 40.0
@@ -25,7 +26,7 @@ def _storage(value: str) -> str:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    sub = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
+    sub = add_verbs(parser)
 
     rec = sub.add_parser("record", help="record topics to a bag until Ctrl-C")
     rec.add_argument("topics_positional", nargs="*", metavar="TOPIC", help="topics to record")

@@ -6,12 +6,13 @@ import argparse
 import re
 
 from .cli import CliError
+from .options import add_verbs
 
 _FIELD = re.compile(r"^(\s*)([A-Za-z][A-Za-z0-9_/]*)(<=\d+)?(\[[^\]]*\])?\s+[A-Za-z]")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    sub = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
+    sub = add_verbs(parser)
     show = sub.add_parser("show", help="the definition of a type (nested types indented)")
     show.add_argument("type_name", metavar="TYPE", help="e.g. dock_msgs/srv/StartScenario")
     show.add_argument(

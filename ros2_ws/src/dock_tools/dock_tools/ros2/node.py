@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import argparse
 
+from .options import add_list_verb, add_verbs, add_wait_option
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from .options import add_list_verb, add_wait_option
-
-    sub = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
+    sub = add_verbs(parser)
     add_list_verb(
         sub,
         "nodes",

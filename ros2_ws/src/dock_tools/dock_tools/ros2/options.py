@@ -10,6 +10,11 @@ DEFAULT_SPIN_TIME_S = 5.0
 DEFAULT_WAIT_S = 10.0
 
 
+def add_verbs(parser: argparse.ArgumentParser) -> argparse._SubParsersAction:
+    """The sub-parsers of a command's verbs; the verb chosen lands in ``args.verb``."""
+    return parser.add_subparsers(dest="verb", metavar="VERB", required=True)
+
+
 def add_list_verb(
     sub: argparse._SubParsersAction,
     things: str,

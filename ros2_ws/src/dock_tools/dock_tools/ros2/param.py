@@ -13,6 +13,7 @@ from rclpy.parameter import get_parameter_value, parameter_value_to_python
 
 from .cli import CliError
 from .message_yaml import array_to_list
+from .options import add_verbs, add_wait_option
 
 #: ParameterType → (``ros2 param describe`` name, ``ros2 param get`` label).
 TYPES: dict[int, tuple[str, str]] = {
@@ -30,9 +31,7 @@ TYPES: dict[int, tuple[str, str]] = {
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from .options import add_wait_option
-
-    sub = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
+    sub = add_verbs(parser)
 
     def verb(name: str, help_text: str) -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help_text)

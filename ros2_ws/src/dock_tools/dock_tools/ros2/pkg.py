@@ -13,6 +13,7 @@ from ament_index_python.packages import (
 )
 
 from .cli import CliError
+from .options import add_verbs
 
 
 def package_prefix(package: str) -> str:
@@ -37,7 +38,7 @@ def executables_of(package: str) -> dict[str, str]:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    sub = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
+    sub = add_verbs(parser)
     ex = sub.add_parser("executables", help="executables of one package (or of all)")
     ex.add_argument("package", nargs="?", metavar="PKG")
     ex.add_argument("--full-path", action="store_true", help="print the full paths")

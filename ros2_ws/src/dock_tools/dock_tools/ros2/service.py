@@ -13,12 +13,11 @@ from .message_yaml import (
     parse_yaml_values,
     set_message_fields,
 )
+from .options import add_list_verb, add_verbs, add_wait_option, hidden_help
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from .options import add_list_verb, add_wait_option, hidden_help
-
-    sub = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
+    sub = add_verbs(parser)
     add_list_verb(sub, "services", ("--include-hidden-services", hidden_help("services")))
     ty = sub.add_parser("type", help="the type of a service")
     ty.add_argument("service_name", metavar="SRV")
