@@ -8,7 +8,10 @@ overrides the ``probe`` fixture by requesting it and adding to it.
 
 from __future__ import annotations
 
+import json
 import os
+import subprocess
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -34,6 +37,18 @@ def rosbag2_testdata() -> Path:
         if (shared / "testdata" / "rosbag2").is_dir():
             return shared / "testdata" / "rosbag2"
     raise RuntimeError(f"shared/testdata/rosbag2 not found in any of {candidates}")
+
+
+def dock_report(bag: Path) -> dict[str, Any]:
+    """``dock report BAG`` in a child process (it must succeed); the summary.json it wrote."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "dock_tools.cli", "report", str(bag)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return json.loads((bag / "report" / "summary.json").read_text())
 
 
 def wrench_values(msg: Any) -> list[float]:

@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from probe import dock_report
 
 
 def test_end_to_end_damping1_vs_skyhook(tmp_path: Path) -> None:
@@ -49,14 +50,7 @@ def test_end_to_end_damping1_vs_skyhook(tmp_path: Path) -> None:
     from dock_sim.units import JOINT_NAMES, displacement_to_paper
 
     bag = out / "bags" / "skyhook"
-    rep = subprocess.run(
-        [sys.executable, "-m", "dock_tools.cli", "report", str(bag)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert rep.returncode == 0, rep.stdout + rep.stderr
-    summary = json.loads((bag / "report" / "summary.json").read_text())
+    summary = dock_report(bag)
     assert summary["time_origin_abs_s"] == pytest.approx(runs["skyhook"]["collision_time_s"])
     peaks = displacement_to_paper(runs["skyhook"]["peaks"])
     for j, name in enumerate(JOINT_NAMES):

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from probe import dock_report
 
 from dock_common.units import DEG, MM, displacement_to_paper
 
@@ -303,14 +304,7 @@ def test_report_and_evaluate_agree_on_one_bag(locks: str, tmp_path: Path) -> Non
 
     bag = tmp_path / f"run-{locks}"
     _write_test_bag(bag, locks=locks)
-    proc = subprocess.run(
-        [sys.executable, "-m", "dock_tools.cli", "report", str(bag)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    report = json.loads((bag / "report" / "summary.json").read_text())
+    report = dock_report(bag)
     # dock evaluate: the scenario start it got from /dock/start_scenario, the horizon
     # up to the end of the record
     r = ev.evaluate_run(ev.load_run(bag, T_SCENARIO), T_END - T_SCENARIO)
