@@ -103,6 +103,8 @@ def mobility(chaser: np.ndarray) -> np.ndarray:
     return np.eye(3) / TARGET_MASS - s @ s / TARGET_INERTIA + chaser
 
 
+# The contact law is written again here on purpose, from MSC Adams' definitions, as an
+# independent reference for dock_sim.contact (which must not be the code under test).
 def adams_step(x: float, x0: float, h0: float, x1: float, h1: float) -> float:
     if x <= x0:
         return h0
@@ -112,10 +114,15 @@ def adams_step(x: float, x0: float, h0: float, x1: float, h1: float) -> float:
     return h0 + (h1 - h0) * a * a * (3.0 - 2.0 * a)
 
 
+def adams_unclamped(x: float, xdot: float, x1: float) -> float:
+    """IMPACT's normal force before it is clamped at 0 (its fall through 0 ends a contact)."""
+    return K * max(x1 - x, 0.0) ** E - adams_step(x, x1 - DMAX, CMAX, x1, 0.0) * xdot
+
+
 def adams_impact(x: float, xdot: float, x1: float) -> float:
     if x >= x1:
         return 0.0
-    return max(0.0, K * (x1 - x) ** E - adams_step(x, x1 - DMAX, CMAX, x1, 0.0) * xdot)
+    return max(0.0, adams_unclamped(x, xdot, x1))
 
 
 def adams_mu(v: float) -> float:
@@ -135,6 +142,30 @@ def _peak(value: Callable[[float], float], end: float) -> float:
         options={"xatol": 1e-13},
     )
     return -float(best.fun)
+
+
+def _through_contact(
+    rhs: Callable[[float, np.ndarray], np.ndarray],
+    y0: np.ndarray,
+    released: Callable[[float, np.ndarray], float],
+    max_step: float,
+) -> tuple[Callable[[float], np.ndarray], float]:
+    """Dense solution of rhs from y0 at tight tolerances and the time of the end of the
+    contact (the one downward zero of ``released``)."""
+    released.terminal, released.direction = True, -1  # type: ignore[attr-defined]
+    sol = solve_ivp(
+        rhs,
+        (0.0, 5e-3),
+        y0,
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-15,
+        max_step=max_step,
+        events=released,
+        dense_output=True,
+    )
+    assert sol.status == 1 and sol.t_events[0].size == 1
+    return sol.sol, float(sol.t_events[0][0])
 
 
 def reference(chaser: np.ndarray, friction: bool) -> dict[str, float]:
@@ -159,32 +190,16 @@ def reference(chaser: np.ndarray, friction: bool) -> dict[str, float]:
         return np.concatenate([[y[3]], w @ forces(y)[2]])
 
     def released(_t: float, y: np.ndarray) -> float:  # the normal force reaches zero
-        return (
-            K * max(PROBE - y[0], 0.0) ** E
-            - adams_step(y[0], PROBE - DMAX, CMAX, PROBE, 0.0) * y[3]
-        )
+        return adams_unclamped(y[0], y[3], PROBE)
 
-    released.terminal, released.direction = True, -1
-    sol = solve_ivp(
-        rhs,
-        (0.0, 5e-3),
-        np.concatenate([[PROBE], u0]),
-        method="DOP853",
-        rtol=1e-12,
-        atol=1e-15,
-        max_step=2e-6,
-        events=released,
-        dense_output=True,
-    )
-    assert sol.status == 1 and sol.t_events[0].size == 1
-    end = float(sol.t_events[0][0])
+    sol, end = _through_contact(rhs, np.concatenate([[PROBE], u0]), released, 2e-6)
 
     def total(t: float) -> float:
-        fn, mu, _ = forces(sol.sol(t))
+        fn, mu, _ = forces(sol(t))
         return fn * math.sqrt(1 + mu * mu)
 
     return {
-        "normal": _peak(lambda t: forces(sol.sol(t))[0], end),
+        "normal": _peak(lambda t: forces(sol(t))[0], end),
         "total": _peak(total, end),
         "duration": end,
     }
@@ -298,29 +313,16 @@ def mujoco_reference(damping: np.ndarray) -> dict[str, float]:
 
     def released(_t: float, y: np.ndarray) -> float:
         x, xdot, _, _, _ = contact(y)
-        return K * max(PROBE - x, 0.0) ** E - adams_step(x, PROBE - DMAX, CMAX, PROBE, 0.0) * xdot
+        return adams_unclamped(x, xdot, PROBE)
 
-    released.terminal, released.direction = True, -1
     y0 = np.concatenate([data.qpos, data.qvel, centre0, np.full(3, -SPEED), np.full(3, SPIN)])
-    sol = solve_ivp(
-        rhs,
-        (0.0, 5e-3),
-        y0,
-        method="DOP853",
-        rtol=1e-12,
-        atol=1e-15,
-        max_step=1e-5,
-        events=released,
-        dense_output=True,
-    )
-    assert sol.status == 1 and sol.t_events[0].size == 1
-    end = float(sol.t_events[0][0])
+    sol, end = _through_contact(rhs, y0, released, 1e-5)
 
     def total(t: float) -> float:
-        return float(np.linalg.norm(contact(sol.sol(t))[3]))
+        return float(np.linalg.norm(contact(sol(t))[3]))
 
     return {
-        "normal": _peak(lambda t: contact(sol.sol(t))[2], end),
+        "normal": _peak(lambda t: contact(sol(t))[2], end),
         "total": _peak(total, end),
         "duration": end,
     }
