@@ -42,22 +42,41 @@ def _path(value: str, label: str, color: str | None = None) -> dict[str, Any]:
     return p
 
 
+def _plot(title: str, paths: list[dict[str, Any]]) -> dict[str, Any]:
+    """A synced time plot with a floating legend."""
+    return {
+        "title": title,
+        "paths": paths,
+        "showLegend": True,
+        "legendDisplay": "floating",
+        "isSynced": True,
+        "xAxisVal": "timestamp",
+    }
+
+
 def _joint_plot(j: int) -> dict[str, Any]:
     c, lim = float(CONTROL_AMPLITUDE[j]), float(LIMITED_AMPLITUDE[j])
-    return {
-        "title": f"{LABELS[j]}: joint vs Table 1 control / limited amplitude",
-        "paths": [
+    return _plot(
+        f"{LABELS[j]}: joint vs Table 1 control / limited amplitude",
+        [
             _path(f"{_abs(topics.JOINT_STATES)}.position[{j}]", JOINT_NAMES[j], COLOURS[j]),
             _path(f"{c:.6g}", "control amplitude", "#888888"),
             _path(f"{-c:.6g}", "-control amplitude", "#888888"),
             _path(f"{lim:.6g}", "limited amplitude", "#000000"),
             _path(f"{-lim:.6g}", "-limited amplitude", "#000000"),
         ],
-        "showLegend": True,
-        "legendDisplay": "floating",
-        "isSynced": True,
-        "xAxisVal": "timestamp",
-    }
+    )
+
+
+def _damper_plot(field: str, title: str) -> dict[str, Any]:
+    """One line a joint of a /dock/damper_state array."""
+    return _plot(
+        title,
+        [
+            _path(f"{_abs(topics.DAMPER_STATE)}.{field}[{j}]", JOINT_NAMES[j], COLOURS[j])
+            for j in range(4)
+        ],
+    )
 
 
 def layout() -> dict[str, Any]:
@@ -97,28 +116,12 @@ def layout() -> dict[str, Any]:
                 },
             },
         },
-        "Plot!damping": {
-            "title": "MR damper coefficients reached [N*m*s/rad x3, N*s/m]",
-            "paths": [
-                _path(f"{_abs(topics.DAMPER_STATE)}.damping[{j}]", JOINT_NAMES[j], COLOURS[j])
-                for j in range(4)
-            ],
-            "showLegend": True,
-            "legendDisplay": "floating",
-            "isSynced": True,
-            "xAxisVal": "timestamp",
-        },
-        "Plot!locks": {
-            "title": "Lock states (0 released, 1 engaging, 2 engaged, 3 slipping)",
-            "paths": [
-                _path(f"{_abs(topics.DAMPER_STATE)}.lock_state[{j}]", JOINT_NAMES[j], COLOURS[j])
-                for j in range(4)
-            ],
-            "showLegend": True,
-            "legendDisplay": "floating",
-            "isSynced": True,
-            "xAxisVal": "timestamp",
-        },
+        "Plot!damping": _damper_plot(
+            "damping", "MR damper coefficients reached [N*m*s/rad x3, N*s/m]"
+        ),
+        "Plot!locks": _damper_plot(
+            "lock_state", "Lock states (0 released, 1 engaging, 2 engaged, 3 slipping)"
+        ),
     }
     for j, name in enumerate(JOINT_NAMES):
         config[f"Plot!{name}"] = _joint_plot(j)
