@@ -159,6 +159,19 @@ def _floats(values: Any) -> list[float]:
     return [float(v) for v in np.asarray(values, dtype=float).reshape(-1)]
 
 
+def _request_fields(request: OptimizeStiffness.Request) -> dict[str, Any]:
+    """The fields of the request that define the search, by name, arrays as lists of
+    floats: the keywords of :func:`dock_controller.fitness.problem_from_fields`, which
+    bear the same names (``apply_to_sim`` is the node's own: where the result goes)."""
+    fields = {}
+    for name, kind in request.get_fields_and_field_types().items():
+        if name == "apply_to_sim":
+            continue
+        value = getattr(request, name)
+        fields[name] = _floats(value) if kind.startswith("sequence") else value
+    return fields
+
+
 class OptimizerNode(DockNode[OptimizerSettings]):
     """Serves /optimize_stiffness; the search itself is dock_controller.fitness."""
 
@@ -247,22 +260,7 @@ class OptimizerNode(DockNode[OptimizerSettings]):
         strict = self.settings.convergence_check == "refuse"
         try:
             problem, settings, report = problem_from_fields(
-                swarm_size=request.swarm_size,
-                max_iterations=request.max_iterations,
-                horizon=request.horizon,
-                lower_bound=_floats(request.lower_bound),
-                upper_bound=_floats(request.upper_bound),
-                weights=_floats(request.weights),
-                c1=request.c1,
-                c2=request.c2,
-                inertia_min=request.inertia_min,
-                inertia_max=request.inertia_max,
-                seed=request.seed,
-                run_all_iterations=request.run_all_iterations,
-                damping=_floats(request.damping),
-                force=_floats(request.force),
-                torque=_floats(request.torque),
-                pulse=request.pulse,
+                **_request_fields(request),
                 velocity_clamp=self.settings.velocity_clamp,
                 feasibility_margin=self.settings.feasibility_margin,
                 max_swarm_size=self.settings.max_swarm_size,
