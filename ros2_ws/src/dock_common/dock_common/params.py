@@ -34,6 +34,8 @@ from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
 
+import numpy as np
+
 Check = Callable[[Any], str | None]
 """A validator: the reason why a value is refused, or None."""
 
@@ -205,6 +207,11 @@ def _frozen(value: Any) -> Any:
     if isinstance(value, list | tuple) or (hasattr(value, "tolist") and not isinstance(value, str)):
         return tuple(value.tolist() if hasattr(value, "tolist") else value)
     return value
+
+
+def floats(values: Any) -> list[float]:
+    """Any array-like as a flat list of floats (the form of a double-array parameter)."""
+    return [float(x) for x in np.asarray(values, dtype=float).reshape(-1)]
 
 
 # --------------------------------------------------------------------------- the set

@@ -16,7 +16,7 @@ import numpy as np
 
 from dock_common import topics
 from dock_common.paper_tables import MR_DAMPING_MAX, MR_DAMPING_OFF, STIFFNESS_TABLE6
-from dock_common.params import ParameterSet, custom, one_of, param, scalar, vector
+from dock_common.params import ParameterSet, custom, floats, one_of, param, scalar, vector
 from dock_controller.capture_sequence import SequenceParameters
 from dock_controller.control_laws import CRITICAL_DAMPING, MODES, LawParameters
 from dock_controller.controller_core import sequence_parameters
@@ -46,10 +46,6 @@ def format_values(v: Any) -> str:
     return " ".join(f"{x:.6g}" for x in np.asarray(v, dtype=float).reshape(-1))
 
 
-def _floats(v: Any) -> list[float]:
-    return [float(x) for x in np.asarray(v, dtype=float).reshape(-1)]
-
-
 ORDER = "order Gyro-X, Gyro-Y, Gyro-Z, Slide-Z"
 MR = "4 values inside [MR_DAMPING_OFF, MR_DAMPING_MAX]"
 
@@ -75,23 +71,23 @@ class ControllerSettings:
         scalar(1.0, 2000.0),
     )
     stiffness: tuple[float, ...] = param(
-        _floats(STIFFNESS_TABLE6),
+        floats(STIFFNESS_TABLE6),
         f"Joint springs K of the linearised model, {ORDER}: [N*m/rad] x3, [N/m]. Default Table 6.",
         _POSITIVE4,
     )
     passive_damping: tuple[float, ...] = param(
-        _floats(CRITICAL_DAMPING),
+        floats(CRITICAL_DAMPING),
         f"Coefficients of mode 'passive', {ORDER}: [N*m*s/rad] x3, [N*s/m]. Default: "
         "critical damping of the linearised joints.",
         custom(_in_mr_range, MR),
     )
     skyhook_gain: tuple[float, ...] = param(
-        _floats(_LAW.skyhook_gain),
+        floats(_LAW.skyhook_gain),
         f"Skyhook gain c_sky, {ORDER}: [N*m*s/rad] x3, [N*s/m]. Default: critical damping.",
         _FOUR,
     )
     groundhook_gain: tuple[float, ...] = param(
-        _floats(_LAW.groundhook_gain),
+        floats(_LAW.groundhook_gain),
         f"Groundhook gain c_g, {ORDER}: [N*m*s/rad] x3, [N*s/m]. Default: 25 x critical "
         "(the base turns back at about 4 % of the Gyro-X/Y rates).",
         _FOUR,
@@ -103,13 +99,13 @@ class ControllerSettings:
         scalar(0.0, 1000.0, strict_lo=True),
     )
     collision_rate_threshold: tuple[float, ...] = param(
-        _floats(_SEQ.collision_rate),
+        floats(_SEQ.collision_rate),
         f"A joint rate above this starts BUFFERING (collision detected), {ORDER}: "
         "[rad/s] x3, [m/s].",
         _POSITIVE4,
     )
     lock_rate_threshold: tuple[float, ...] = param(
-        _floats(_SEQ.lock_rate),
+        floats(_SEQ.lock_rate),
         f"Every joint rate below this for hold_time starts LOCKING, {ORDER}: [rad/s] x3, "
         "[m/s]; below collision_rate_threshold.",
         vector(
@@ -147,13 +143,13 @@ class ControllerSettings:
         one_of("rate", "swing"),
     )
     lock_slip_torque: tuple[float, ...] = param(
-        _floats(_SWING.slip_torque),
+        floats(_SWING.slip_torque),
         f"swing: the locks' slipping (kinetic) torque / force, {ORDER}: [N*m] x3, [N]. "
         "Default: rating x kinetic ratio of the clutches and the brake (5 N*m, 100 N x 0.8).",
         _POSITIVE4,
     )
     swing_brake_damping: tuple[float, ...] = param(
-        _floats(_SWING.brake_damping),
+        floats(_SWING.brake_damping),
         f"swing: MR coefficients while a lock brakes a joint, {ORDER}: [N*m*s/rad] x3, "
         "[N*s/m]. Default: the MR maximum.",
         custom(_in_mr_range, MR),
@@ -165,7 +161,7 @@ class ControllerSettings:
         scalar(0.0, 1.0),
     )
     swing_offset_tolerance: tuple[float, ...] = param(
-        _floats(_SWING.offset_tolerance),
+        floats(_SWING.offset_tolerance),
         f"swing: a joint held within this of its spring's zero is captured, {ORDER}: "
         "[rad] x3, [m].",
         _POSITIVE4,
@@ -181,7 +177,7 @@ class ControllerSettings:
         scalar(0.01, 60.0),
     )
     failsafe_damping: tuple[float, ...] = param(
-        _floats(_SEQ.failsafe_damping),
+        floats(_SEQ.failsafe_damping),
         f"Damping commanded in FAILSAFE (locks are kept as they were), {ORDER}: "
         "[N*m*s/rad] x3, [N*s/m]. Default: critical damping of the linearised joints.",
         custom(_in_mr_range, MR),

@@ -56,7 +56,7 @@ from std_srvs.srv import Trigger
 from dock_common import topics
 from dock_common.node import DockNode
 from dock_common.node import main as run_node
-from dock_common.params import ParameterSet, custom, integer, one_of, param, scalar, vector
+from dock_common.params import ParameterSet, custom, floats, integer, one_of, param, scalar, vector
 from dock_controller.fitness import (
     DEFAULT_FEASIBILITY_MARGIN,
     DEFAULT_STAGE_ENDS,
@@ -155,10 +155,6 @@ def check_node_name(value: Any) -> str | None:
     return None
 
 
-def _floats(values: Any) -> list[float]:
-    return [float(v) for v in np.asarray(values, dtype=float).reshape(-1)]
-
-
 def _request_fields(request: OptimizeStiffness.Request) -> dict[str, Any]:
     """The fields of the request that define the search, by name, arrays as lists of
     floats: the keywords of :func:`dock_controller.fitness.problem_from_fields`, which
@@ -168,7 +164,7 @@ def _request_fields(request: OptimizeStiffness.Request) -> dict[str, Any]:
         if name == "apply_to_sim":
             continue
         value = getattr(request, name)
-        fields[name] = _floats(value) if kind.startswith("sequence") else value
+        fields[name] = floats(value) if kind.startswith("sequence") else value
     return fields
 
 
@@ -311,7 +307,7 @@ class OptimizerNode(DockNode[OptimizerSettings]):
             msg.simulations = report.evaluations
             msg.best_fitness = float(report.best_value)
             msg.best_stiffness = (
-                [] if report.best_position is None else _floats(report.best_position)
+                [] if report.best_position is None else floats(report.best_position)
             )
             msg.feasible_fraction = float(report.feasible_fraction)
             self._progress_pub.publish(msg)
@@ -334,7 +330,7 @@ class OptimizerNode(DockNode[OptimizerSettings]):
         request = SetParameters.Request()
         request.parameters = [
             Parameter(
-                "stiffness", Parameter.Type.DOUBLE_ARRAY, _floats(result.stiffness)
+                "stiffness", Parameter.Type.DOUBLE_ARRAY, floats(result.stiffness)
             ).to_parameter_msg()
         ]
         done = threading.Event()
@@ -353,9 +349,9 @@ def _fill_response(
 ) -> None:
     response.success = bool(result.success)
     response.message = message
-    response.stiffness = _floats(result.stiffness)
+    response.stiffness = floats(result.stiffness)
     response.fitness = float(result.fitness)
-    response.peaks = _floats(result.peaks)
+    response.peaks = floats(result.peaks)
     response.iterations = int(result.iterations)
     response.simulations = int(result.simulations)
     response.criterion_met = bool(result.criterion_met)

@@ -11,11 +11,11 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from dock_common import topics
+from dock_common.params import floats
 from dock_common.units import JOINT_NAMES
 from dock_sim.docking_experiment import MODES, DockingScenario
 
@@ -24,11 +24,6 @@ from dock_sim.docking_experiment import MODES, DockingScenario
 DOCKING_H_MAX = 1e-3
 JOINT_PARAMETERS = ("stiffness", "damping")
 _TABLE9 = {"rigid": "Damping 1", "damping1": "Damping 1", "damping2": "Damping 2"}
-
-
-def floats(values: Any) -> list[float]:
-    """Any array-like as a flat list of floats (the form of a double-array parameter)."""
-    return [float(x) for x in np.asarray(values, dtype=float).reshape(-1)]
 
 
 @dataclass(frozen=True)

@@ -15,8 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dock_common.paper_tables import DAMPING_TABLE3, STIFFNESS_TABLE6, TABLE2, MechanismParameters
-from dock_common.params import ParameterSet, custom, integer, one_of, param, scalar, vector
-from dock_sim.docking_session import floats
+from dock_common.params import ParameterSet, custom, floats, integer, one_of, param, scalar, vector
 from dock_sim.limits import check_joints
 from dock_sim.markers import MARKER_RATE_DEFAULT
 from dock_sim.scenarios import check_autostart
