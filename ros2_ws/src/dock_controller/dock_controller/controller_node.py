@@ -49,6 +49,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -56,6 +57,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
 from std_srvs.srv import Trigger
 
 from dock_common import topics
@@ -169,24 +171,35 @@ class ControllerNode(DockNode[ControllerSettings]):
         third more CPU). Lock-step keeps all of them (one sample set per command)."""
         if self._lockstep:
             return
-        want_odom = self._core.uses_base_rate
-        if want_odom and self._sub_odom is None:
-            self._sub_odom = self.create_subscription(
-                Odometry, topics.BASE_ODOM, self._on_odometry, SENSOR_QOS
-            )
-        elif not want_odom and self._sub_odom is not None:
-            self.destroy_subscription(self._sub_odom)
-            self._sub_odom = None
-            self._core.omega.clear()
-        want_state = self._core.wants_lock_feedback
-        if want_state and self._sub_state is None:
-            self._sub_state = self.create_subscription(
-                DamperState, topics.DAMPER_STATE, self._on_damper_state, SENSOR_QOS
-            )
-        elif not want_state and self._sub_state is not None:
-            self.destroy_subscription(self._sub_state)
-            self._sub_state = None
-            self._core.clear_lock_feedback()
+        self._sub_odom = self._subscribed_while(
+            self._core.uses_base_rate,
+            self._sub_odom,
+            (Odometry, topics.BASE_ODOM, self._on_odometry),
+            self._core.omega.clear,
+        )
+        self._sub_state = self._subscribed_while(
+            self._core.wants_lock_feedback,
+            self._sub_state,
+            (DamperState, topics.DAMPER_STATE, self._on_damper_state),
+            self._core.clear_lock_feedback,
+        )
+
+    def _subscribed_while(
+        self,
+        want: bool,
+        sub: Subscription | None,
+        what: tuple[type, str, Callable[[Any], None]],
+        on_drop: Callable[[], None],
+    ) -> Subscription | None:
+        """The subscription to (type, topic, callback) while ``want``: created when
+        missing, destroyed (then ``on_drop``, which forgets its samples) when not."""
+        if want and sub is None:
+            return self.create_subscription(*what, SENSOR_QOS)
+        if not want and sub is not None:
+            self.destroy_subscription(sub)
+            on_drop()
+            return None
+        return sub
 
     def _schedule(self) -> None:
         for timer in (self._control_timer, self._watchdog_timer):
