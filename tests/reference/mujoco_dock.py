@@ -322,7 +322,10 @@ def euler_xyz_from_matrix(R: np.ndarray, previous: np.ndarray | None = None) -> 
 
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) of quaternions (..., 4) in MuJoCo's (w, x, y, z) order."""
+    """Rotation matrices (..., 3, 3) of quaternions (..., 4) in MuJoCo's (w, x, y, z) order.
+
+    Written here again rather than imported from dock_sim.attitude: the reference shares
+    no code with the model it checks."""
     q = np.asarray(q, dtype=float)
     q = q / np.linalg.norm(q, axis=-1, keepdims=True)
     w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
