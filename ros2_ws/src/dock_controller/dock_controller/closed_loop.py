@@ -43,6 +43,7 @@ from dock_sim.attitude import to_body
 from dock_sim.devices import DeviceParameters, DeviceSimulator
 from dock_sim.docking_experiment import MODES as DOCKING_MODES
 from dock_sim.docking_experiment import DockingScenario
+from dock_sim.docking_session import DOCKING_H_MAX
 from dock_sim.integrator import KIND_DOCKING
 from dock_sim.loads import LoadSchedule, mean_wrench
 from dock_sim.parameters import DAMPING_TABLE3, STIFFNESS_TABLE6, TABLE2
@@ -52,16 +53,14 @@ from dock_sim.sensors import (
     Encoder,
     LinearDisplacementSensor,
 )
+from dock_sim.sim_settings import tick_options
 from dock_sim.simulation import IntegratorOptions, Simulator
 
 Array = NDArray[np.float64]
 
 SCENARIOS = ("pulse_6d", "docking")
-#: sim_node's integrator defaults (atol = rtol / 100, at most 100 000 steps per tick).
+#: sim_node's integrator defaults (method, rtol, rk4 step).
 _OPT = IntegratorOptions()
-MAX_STEPS_PER_TICK = 100_000
-#: Largest step of the docking model [s] (as sim_node and dock_sim.docking_experiment).
-DOCKING_H_MAX = 1e-3
 
 
 @dataclass(frozen=True)
@@ -126,13 +125,7 @@ class PlantSettings:
                 raise ValueError(f"{name}: must be 4 finite values > 0, got {v.tolist()}")
 
     def options(self) -> IntegratorOptions:
-        return IntegratorOptions(
-            method=_OPT.method,
-            rtol=self.rtol,
-            atol=self.rtol * 1e-2,
-            dt=_OPT.dt,
-            max_steps=MAX_STEPS_PER_TICK,
-        )
+        return tick_options(_OPT.method, self.rtol, _OPT.dt)
 
     def sensors(self) -> tuple[Encoder, LinearDisplacementSensor]:
         """The sensor models, seeded as sim_node seeds them."""

@@ -173,13 +173,15 @@ def mechanism(settings: SimSettings) -> MechanismParameters:
 
 def integrator_options(settings: SimSettings) -> IntegratorOptions:
     """The Simulator's integrator options (atol = rtol/100; steps bounded per tick)."""
-    rtol = float(settings.rtol)
+    return tick_options(settings.integrator, settings.rtol, settings.rk4_dt)
+
+
+def tick_options(method: str, rtol: float, dt: float) -> IntegratorOptions:
+    """sim_node's integrator options for ``method``: atol = rtol/100, at most
+    MAX_STEPS_PER_TICK steps per tick (also the offline closed loop's)."""
+    rtol = float(rtol)
     return IntegratorOptions(
-        method=settings.integrator,
-        rtol=rtol,
-        atol=rtol * 1e-2,
-        dt=float(settings.rk4_dt),
-        max_steps=MAX_STEPS_PER_TICK,
+        method=method, rtol=rtol, atol=rtol * 1e-2, dt=float(dt), max_steps=MAX_STEPS_PER_TICK
     )
 
 
