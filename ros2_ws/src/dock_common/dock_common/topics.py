@@ -41,6 +41,11 @@ RELEASE_LOCKS = "dock/release_locks"  # std_srvs/srv/Trigger (controller_node)
 OPTIMIZE_STIFFNESS = "optimize_stiffness"  # dock_msgs/srv/OptimizeStiffness
 OPTIMIZE_STIFFNESS_CANCEL = "optimize_stiffness/cancel"  # std_srvs/srv/Trigger
 
+#: History depth of the lock-step topics (sim_node's samples, the controller's commands):
+#: 3,000 ticks, 30 s of 100 Hz samples, three default ``dock evaluate`` runs (10 s), so a
+#: reader that falls behind (the recorder) loses no sample of a run however far it lags.
+LOCKSTEP_HISTORY_DEPTH = 3000
+
 # Frames (REP 103): the inertial frame OXYZ and the five segment frames O_k X_k Y_k Z_k.
 FRAME_INERTIAL = "world"
 FRAME_BASE = "base_link"  # segment 1: base with gyro frame 1

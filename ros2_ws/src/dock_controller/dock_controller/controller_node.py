@@ -82,7 +82,7 @@ controller that falls behind must act on fresh data, not work through a backlog 
 at real_time_factor 5). Lost samples are what the rate estimator's stamps handle."""
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 DIAGNOSTICS_PERIOD_S = 1.0
-LOCKSTEP_DEPTH = 1000
+LOCKSTEP_DEPTH = topics.LOCKSTEP_HISTORY_DEPTH
 LOCKSTEP_QOS = QoSProfile(
     depth=LOCKSTEP_DEPTH,
     reliability=ReliabilityPolicy.RELIABLE,
