@@ -205,3 +205,26 @@ def test_simulate_custom_force_run_is_labelled_custom() -> None:
     _no_traceback(r)
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["scenario"] == "custom"
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["--set", "nonsense:=1"], "controller_node has no parameter 'nonsense'"),
+        (["--set", "hold_time:=abc"], "hold_time must be in [0, 60], got abc"),
+        (["--set", "hold_time=-1"], "hold_time must be in [0, 60], got -1"),
+        (["--set", "hold_time"], "needs NAME=VALUE (or NAME:=VALUE)"),
+        (["--set", "collision_rate_threshold:=[1.0,2.0]"], "collision_rate_threshold needs"),
+        (["--sim-set", "noise_seed:=-3"], "noise_seed must be in"),
+        (["--sim-set", "bogus=3"], "sim_node has no parameter 'bogus'"),
+        (["--sweep", "hold_time", "0.1", "x"], "'hold_time=x': hold_time must be"),
+    ],
+)
+def test_evaluate_refuses_bad_parameters_in_one_line(argv: list[str], needle: str) -> None:
+    """Refused before any node starts: one line naming the item and the field, exit 2
+    (``NAME:=VALUE``, ROS's own syntax, is accepted: test_lockstep_nodes runs with it)."""
+    done = _dock("evaluate", "--modes", "skyhook", "--output", "/nonexistent/never", *argv)
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2, done
+    assert len(lines) == 1 and needle in lines[0], done.stderr
+    assert lines[0].startswith("dock evaluate: ") and "Traceback" not in done.stderr

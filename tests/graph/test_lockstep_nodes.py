@@ -4,6 +4,11 @@
   noise and quantisation on, seeded): the two bags, read with the independent ``mcap``
   reader, hold the same messages (serialised data, stamps included) on every topic
   the closed loop drives, and the two printed tables are identical;
+- neither run had a lock-step timeout (sim_node's own count on /diagnostics, in the
+  bag, and sim_node's log as dock evaluate reports it): a timeout means the sim went
+  on with a held command, and the run is no longer the deterministic one;
+- each bag holds every tick: /clock without a gap from the first tick to past the
+  evaluated window, every sensor topic once per tick, a command for every tick;
 - the offline loop (dock_controller.closed_loop) with the same settings gives the same
   command sequence as the node run (from its bag) and the same capture time;
 - a controller that falls silent: sim_node goes on after lockstep_timeout (changed at
@@ -33,11 +38,12 @@ from dock_common.stamps import seconds
 from dock_controller import closed_loop
 from dock_controller.controller_settings import PARAMETERS
 from dock_msgs.msg import DamperCommand, DamperState
+from dock_tools.commands.evaluate import split_item
 
 DURATION = 2.5
 CONTROLLER = [
     "collision_rate_threshold=[0.5,0.5,0.5,0.1]",
-    "hold_time=0.05",
+    "hold_time:=0.05",  # ROS syntax, accepted as well as NAME=VALUE
     "lock_rate_threshold=[0.05,0.05,0.05,0.01]",
 ]
 NOISE = {"encoder_noise_std": 2e-5, "displacement_noise_std": 2e-6, "noise_seed": 11}
@@ -55,6 +61,7 @@ LOOP_TOPICS = (
     topics.SCENARIO_EVENT,
 )
 TICKS = int(round(DURATION * 100))
+TICK_NS = 10_000_000  # sim_node's default sensor_rate, 100 Hz
 
 
 def _evaluate(out: Path) -> subprocess.CompletedProcess[str]:
@@ -88,9 +95,9 @@ def two_runs(tmp_path_factory: pytest.TempPathFactory) -> list[Path]:
     return outs
 
 
-def _bag_messages(out: Path) -> dict[str, list[bytes]]:
+def _bag_messages(out: Path, names: tuple[str, ...] = LOOP_TOPICS) -> dict[str, list[bytes]]:
     bag = out / "bags" / "lyapunov"
-    msgs: dict[str, list[bytes]] = {t: [] for t in LOOP_TOPICS}
+    msgs: dict[str, list[bytes]] = {t: [] for t in names}
     for path in sorted(bag.glob("*.mcap")):
         with open(path, "rb") as f:
             for _, channel, message in make_reader(f).iter_messages(log_time_order=False):
@@ -116,6 +123,48 @@ def test_two_lockstep_runs_give_the_same_bag_and_table(two_runs: list[Path]) -> 
     assert "lock-step" in tables[0]
 
 
+def _stamp_ns(stamp: Any) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def test_lockstep_runs_had_no_timeout_and_their_bags_hold_every_tick(
+    two_runs: list[Path],
+) -> None:
+    for out in two_runs:
+        run = json.loads((out / "evaluation.json").read_text())["runs"]["lyapunov"]
+        assert run["lockstep_timeouts"] == 0, out  # counted in sim_node's log
+        msgs = _bag_messages(out, (*LOOP_TOPICS, topics.DIAGNOSTICS))
+        sim = [
+            st
+            for data in msgs[topics.DIAGNOSTICS]
+            for st in deserialize_message(data, DiagnosticArray).status
+            if st.name.startswith("sim_node")
+        ]
+        assert sim, "no sim_node diagnostics in the bag"
+        for st in sim:  # the count is since the node started; the last one is after the run
+            values = {kv.key: kv.value for kv in st.values}
+            assert values["lockstep_timeouts"] == "0", (out, st.message)
+            assert st.level == DiagnosticStatus.OK or "lockstep" not in st.message, st.message
+        ticks = np.array(
+            [_stamp_ns(deserialize_message(d, Clock).clock) for d in msgs[topics.CLOCK]]
+        )
+        assert ticks[0] == TICK_NS and ticks[-1] >= TICKS * TICK_NS, ticks[[0, -1]]
+        np.testing.assert_array_equal(np.diff(ticks), TICK_NS)  # no tick missing or twice
+        for topic in LOOP_TOPICS:
+            if topic not in (topics.CLOCK, topics.DAMPER_COMMAND, topics.SCENARIO_EVENT):
+                assert len(msgs[topic]) == ticks.size, (topic, len(msgs[topic]), ticks.size)
+        commands = np.array(
+            [
+                _stamp_ns(deserialize_message(d, DamperCommand).sensor_stamp)
+                for d in msgs[topics.DAMPER_COMMAND]
+            ]
+        )
+        # the evaluator stops the controller once /clock passed the window, so the
+        # answers to the last ticks may be lost with it; the window's are all there
+        assert commands.size >= TICKS, commands.size
+        np.testing.assert_array_equal(commands, ticks[: commands.size])
+
+
 def test_offline_loop_gives_the_node_run_commands_and_capture(two_runs: list[Path]) -> None:
     node_cmds = [
         deserialize_message(data, DamperCommand)
@@ -128,7 +177,7 @@ def test_offline_loop_gives_the_node_run_commands_and_capture(two_runs: list[Pat
     ]
     values = {p.name: p.default for p in PARAMETERS}
     for item in CONTROLLER:
-        name, text = item.split("=")
+        name, text = split_item(item)
         values[name] = (
             [float(v) for v in text.strip("[]").split(",")] if "[" in text else float(text)
         )

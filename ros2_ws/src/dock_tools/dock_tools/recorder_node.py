@@ -11,7 +11,11 @@ A thin rclpy shell around :class:`dock_tools.bag.writer.BagWriter`:
 - requests a QoS every publisher is compatible with (reliable / transient local only
   if all publishers offer it, like rosbag2) and re-subscribes if a later publisher
   would not match; the offered profiles go to the bag's metadata;
-- closes the bag cleanly (complete MCAP, final metadata.yaml) on SIGINT and SIGTERM.
+- keeps a history at least as deep as the deepest publisher's (``queue_depth`` or
+  more): a recorder that falls behind a deep reliable writer, such as sim_node's
+  lock-step topics, then loses nothing in its own queue either;
+- on SIGINT and SIGTERM writes what is still queued in its subscriptions, then closes
+  the bag cleanly (complete MCAP, final metadata.yaml).
 
 Run: ``recorder_node --ros-args -p output:=bags/run1`` or ``dock record -o bags/run1``.
 """
@@ -81,7 +85,10 @@ class RecorderSettings:
         read_only=True,
     )
     queue_depth: int = param(
-        1000, "subscription history depth (KEEP_LAST) per topic", positive(), read_only=True
+        1000,
+        "subscription history depth (KEEP_LAST) per topic; deeper where a publisher's is",
+        positive(),
+        read_only=True,
     )
     compression: str = param(
         "none",
@@ -99,6 +106,7 @@ PARAMETERS: ParameterSet[RecorderSettings] = ParameterSet(RecorderSettings, node
 class _Recorded:
     channel_id: int
     type_name: str
+    msg_class: type
     qos: QoSProfile
     publishers: int
     subscription: Any = None
@@ -139,6 +147,7 @@ class RecorderNode(DockNode[RecorderSettings]):
         self.writer.open()
         self._recorded: dict[str, _Recorded] = {}
         self._refused: set[str] = set()
+        self._closed = False
         self.get_logger().info(f"recording to {self.writer.path}")
         self._discover()
         self.create_timer(float(p.discovery_period), self._discover)
@@ -195,7 +204,7 @@ class RecorderNode(DockNode[RecorderSettings]):
             definition=definition,
             type_hash=type_hash or None,
         )
-        recorded = _Recorded(channel_id, type_name, self._qos_for(infos), len(infos))
+        recorded = _Recorded(channel_id, type_name, msg_class, self._qos_for(infos), len(infos))
         recorded.subscription = self._subscribe(topic, msg_class, recorded)
         self._recorded[topic] = recorded
         self.get_logger().info(
@@ -207,9 +216,17 @@ class RecorderNode(DockNode[RecorderSettings]):
         """The strictest QoS that every offering publisher matches (rosbag2's rule)."""
         reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
         latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+        deepest = max(
+            (
+                i.qos_profile.depth
+                for i in infos
+                if i.qos_profile.history == HistoryPolicy.KEEP_LAST
+            ),
+            default=0,
+        )
         return QoSProfile(
             history=HistoryPolicy.KEEP_LAST,
-            depth=self.depth,
+            depth=max(self.depth, int(deepest)),
             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
         )
@@ -228,21 +245,28 @@ class RecorderNode(DockNode[RecorderSettings]):
         def on_message(data: bytes, info: dict[str, Any]) -> None:
             received = info.get("received_timestamp") or time.time_ns()
             write(channel_id, received, data, info.get("source_timestamp") or received)
-            taken = 1
-            sub = recorded.subscription
-            if sub is not None:
-                with sub.handle:
-                    while taken < DRAIN_MAX:
-                        more = sub.handle.take_message(msg_class, True)
-                        if more is None:
-                            break
-                        data, info = more
-                        received = info.get("received_timestamp") or time.time_ns()
-                        write(channel_id, received, data, info.get("source_timestamp") or received)
-                        taken += 1
-            recorded.count += taken
+            recorded.count += 1 + self._drain(recorded, DRAIN_MAX - 1)
 
         return self.create_subscription(msg_class, topic, on_message, recorded.qos, raw=True)
+
+    def _drain(self, recorded: _Recorded, most: int | None) -> int:
+        """Write up to ``most`` (None: all) messages waiting in the topic's queue."""
+        sub = recorded.subscription
+        taken = 0
+        if sub is None:
+            return 0
+        with sub.handle:
+            while most is None or taken < most:
+                more = sub.handle.take_message(recorded.msg_class, True)
+                if more is None:
+                    break
+                data, info = more
+                received = info.get("received_timestamp") or time.time_ns()
+                self.writer.write(
+                    recorded.channel_id, received, data, info.get("source_timestamp") or received
+                )
+                taken += 1
+        return taken
 
     def _check_publishers(self, topic: str, recorded: _Recorded) -> None:
         count = self.count_publishers(topic)
@@ -266,13 +290,22 @@ class RecorderNode(DockNode[RecorderSettings]):
             )
             self.destroy_subscription(recorded.subscription)
             recorded.qos = qos
-            recorded.subscription = self._subscribe(
-                topic, import_message_class(recorded.type_name), recorded
-            )
+            recorded.subscription = self._subscribe(topic, recorded.msg_class, recorded)
 
     # -- closing ------------------------------------------------------------
     def close(self) -> RecorderStats:
-        """Close the bag (idempotent) and return what was recorded."""
+        """Write what is still queued, close the bag (idempotent); what was recorded.
+
+        The executor stops at a signal with messages still in the subscriptions'
+        queues (a recorder that fell behind, on a loaded machine): they are taken here.
+        """
+        if not self._closed:
+            self._closed = True
+            for topic, recorded in self._recorded.items():
+                try:
+                    recorded.count += self._drain(recorded, None)
+                except Exception as exc:  # rclpy: a handle already torn down
+                    self.get_logger().warning(f"the queue of {topic} was not written: {exc}")
         self.writer.close()
         return RecorderStats({t: r.count for t, r in self._recorded.items()})
 

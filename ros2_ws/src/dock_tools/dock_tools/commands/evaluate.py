@@ -93,8 +93,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         action="append",
         default=[],
         metavar="NAME=VALUE",
-        help="extra sim_node parameter (ROS syntax), repeatable, e.g. "
-        "--sim-set encoder_noise_std=1e-5 --sim-set noise_seed=3",
+        help="extra sim_node parameter, repeatable, NAME=VALUE or NAME:=VALUE (the value "
+        "in ROS/YAML syntax), e.g. --sim-set encoder_noise_std=1e-5 --sim-set noise_seed=3",
     )
     p.add_argument("--output", default=None, help="output folder (default out/evaluate/<scenario>)")
     p.add_argument(
@@ -102,7 +102,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         action="append",
         default=[],
         metavar="NAME=VALUE",
-        help="extra controller parameter (ROS syntax), repeatable",
+        help="extra controller parameter, repeatable, NAME=VALUE or NAME:=VALUE (the value "
+        "in ROS/YAML syntax), e.g. --set hold_time=0.05",
     )
     p.add_argument(
         "--sweep",
@@ -173,7 +174,7 @@ def run_once(
     lockstep = step == "lockstep"
     ctl_args = ["-p", "use_sim_time:=true", "-p", f"mode:={mode}", "-p", f"step_mode:={step}"]
     for item in params:
-        name, value = item.split("=", 1)
+        name, value = split_item(item)
         ctl_args += ["-p", f"{name}:={ros_value(value)}"]
     sim_args = [
         "-p",
@@ -184,7 +185,7 @@ def run_once(
         f"lockstep_timeout:={LOCKSTEP_TIMEOUT_S}",
     ]
     for item in getattr(args, "sim_set", []):
-        name, value = item.split("=", 1)
+        name, value = split_item(item)
         sim_args += ["-p", f"{name}:={ros_value(value)}"]
     procs: list[subprocess.Popen] = []
     clock = [-math.inf]
@@ -286,22 +287,80 @@ def _labels(args: argparse.Namespace) -> list[tuple[str, str, list[str]]]:
     """(label, mode, controller parameters) of every run."""
     if args.sweep:
         if len(args.sweep) < 2:
-            raise SystemExit("dock evaluate: --sweep needs NAME and at least one VALUE")
+            raise ValueError("--sweep needs NAME and at least one VALUE")
         if args.modes and len(args.modes) != 1:
-            raise SystemExit("dock evaluate: --sweep runs one mode; give one --modes")
+            raise ValueError("--sweep runs one mode; give one --modes")
         mode = args.modes[0] if args.modes else "skyhook"
         name, values = args.sweep[0], args.sweep[1:]
         return [(f"{mode} {name}={v}", mode, [*args.set, f"{name}={v}"]) for v in values]
     return [(m, m, list(args.set)) for m in (args.modes or DEFAULT_MODES)]
 
 
+def split_item(item: str) -> tuple[str, str]:
+    """``NAME=VALUE`` or ROS's ``NAME:=VALUE`` → (name, value); ValueError without '='."""
+    name, sep, value = item.partition(":=") if ":=" in item else item.partition("=")
+    if not sep or not name.strip():
+        raise ValueError("needs NAME=VALUE (or NAME:=VALUE)")
+    return name.strip(), value.strip()
+
+
+def check_items(flag: str, items: list[str], parameters: Any, fixed: dict[str, Any]) -> str | None:
+    """Why the ``--set``/``--sim-set`` items cannot go to the node, as one line naming
+    the item and the field (unknown name, refused value), or None. ``fixed`` are the
+    values this command sets itself (the mode of the run, step_mode)."""
+    import yaml
+
+    changed = dict(fixed)
+    for item in items:
+        try:
+            name, text = split_item(item)
+        except ValueError as err:
+            return f"{flag} {item!r}: {err}"
+        if name not in parameters:
+            return f"{flag} {item!r}: {parameters.node} has no parameter {name!r}"
+        try:
+            changed[name] = _numbers(yaml.safe_load(ros_value(text)))
+        except yaml.YAMLError:
+            return f"{flag} {item!r}: {name}: the value is not a ROS parameter value"
+        refused = parameters.by_name[name].check(changed[name])
+        if refused is not None:
+            return f"{flag} {item!r}: {name} {refused}"
+    problem = parameters.validate(changed)
+    return None if problem is None else f"{flag}: {problem}"
+
+
+def _numbers(value: Any) -> Any:
+    """YAML 1.1 reads ``2e-5`` as a string, ROS's parameter parser as a double."""
+    if isinstance(value, list):
+        return [_numbers(v) for v in value]
+    if isinstance(value, str):
+        for kind in (int, float):
+            try:
+                return kind(value)
+            except ValueError:
+                pass
+    return value
+
+
 def main(args: argparse.Namespace) -> int:
-    for flag, items in (("--set", args.set), ("--sim-set", args.sim_set)):
-        for item in items:
-            if "=" not in item:
-                print(f"dock evaluate: {flag} needs NAME=VALUE, got {item!r}", file=sys.stderr)
-                return 2
-    runs = _labels(args)
+    from dock_controller.controller_settings import PARAMETERS as CONTROLLER
+    from dock_sim.sim_settings import PARAMETERS as SIM
+
+    try:
+        runs = _labels(args)
+    except ValueError as err:
+        print(f"dock evaluate: {err}", file=sys.stderr)
+        return 2
+    step = {"step_mode": args.step_mode}
+    problem = check_items("--sim-set", args.sim_set, SIM, step) or next(
+        filter(
+            None, (check_items("--set", p, CONTROLLER, {**step, "mode": m}) for _, m, p in runs)
+        ),
+        None,
+    )
+    if problem is not None:
+        print(f"dock evaluate: {problem}", file=sys.stderr)
+        return 2
     root = Path(os.environ.get("DOCK_ROOT") or Path.cwd())
     out = Path(args.output) if args.output else root / "out" / "evaluate" / args.scenario
     out.mkdir(parents=True, exist_ok=True)
