@@ -164,4 +164,9 @@ def main(
                 on_exit(node)
             node.destroy_node()
         rclpy.try_shutdown()
+        # Stopping already: a repeated Ctrl-C/SIGTERM (dock up's, after its grace) must not
+        # kill the interpreter's teardown, which resets Python-level handlers to the
+        # default (exit -2) but leaves SIG_IGN alone. SIGKILL still ends a hung exit.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
     return 0
