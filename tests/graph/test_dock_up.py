@@ -3,6 +3,12 @@
 Checked independently: the nodes are seen in the graph by a separate rclpy node, the
 controller's commands and the sim's sensors land in the bag (read with the mcap reader),
 and after one SIGINT to the process group every component has exited with code 0.
+
+On a loaded machine the recorder subscribes to sim_node's dozen topics over seconds
+(each new type's import and subscription; sim_node's own start-up competes for the
+CPU), so the moment of running starts once the recorder said it subscribed to the
+topics checked in the bag, not when sim_node is ready. A node still tearing down when
+``dock up`` repeats the SIGINT after its grace must still exit 0.
 """
 
 from __future__ import annotations
@@ -17,6 +23,8 @@ import rclpy
 from mcap.reader import make_reader
 
 NODES = {"/sim_node", "/controller_node", "/optimizer_node", "/dock_recorder"}
+#: Topics that must be in the bag: a sensor, the controller's command, the ground truth.
+CHECKED = ("/dock/encoders/gyro_x", "/dock/damper_command", "/joint_states")
 
 
 def _graph_nodes(timeout: float, wanted: set[str], topics: tuple[str, ...]) -> set[str]:
@@ -48,7 +56,9 @@ def test_dock_up_starts_all_records_and_stops_on_ctrl_c(spawn: Any, tmp_path: Pa
     # every node has said it is ready (their logs come through dock up's stderr)
     up.wait_for_output(r"sim_node ready", timeout=120, stream="stderr")
     up.wait_for_output(r"ready: /?optimize_stiffness", timeout=120, stream="stderr")
-    time.sleep(2.0)  # a moment of running (the recorder polls the graph every 0.2 s)
+    for topic in CHECKED:
+        up.wait_for_output(rf"subscribed to {topic} ", timeout=120, stream="stderr")
+    time.sleep(2.0)  # a moment of running, every checked topic subscribed
     assert up.stop() == 0, up.describe()
     out = up.stdout()
     for name in ("recorder_node", "sim_node", "controller_node", "optimizer_node"):
@@ -58,7 +68,7 @@ def test_dock_up_starts_all_records_and_stops_on_ctrl_c(spawn: Any, tmp_path: Pa
     with mcap_file.open("rb") as stream:
         for _schema, channel, _message in make_reader(stream, validate_crcs=True).iter_messages():
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
-    for topic in ("/dock/encoders/gyro_x", "/dock/damper_command", "/joint_states"):
+    for topic in CHECKED:
         assert counts.get(topic, 0) > 0, counts
 
 
