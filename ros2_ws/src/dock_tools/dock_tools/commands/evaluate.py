@@ -38,6 +38,22 @@ from pathlib import Path
 from typing import Any
 
 from dock_common import proc as process_group
+from dock_common import topics as suite_topics
+
+#: The recorder is subscribed to these before the scenario starts: what the analysis
+#: (dock_tools.evaluation) and the lock-step tests read, the closed loop's every topic.
+RECORDED = (
+    suite_topics.CLOCK,
+    *suite_topics.ENCODERS,
+    suite_topics.SLIDE_DISPLACEMENT,
+    suite_topics.JOINT_STATES,
+    suite_topics.BASE_ODOM,
+    suite_topics.LOAD,
+    suite_topics.DAMPER_STATE,
+    suite_topics.DAMPER_COMMAND,
+    suite_topics.SCENARIO_EVENT,
+    suite_topics.DIAGNOSTICS,
+)
 
 PASSIVE_DEFAULT = ("passive_damping1", "passive_damping2")
 SEMI_ACTIVE = ("skyhook", "skyhook_on_off", "groundhook", "balance", "lyapunov")
@@ -157,6 +173,7 @@ def run_once(
     from dock_msgs.msg import DamperCommand
     from dock_msgs.srv import StartScenario
     from dock_sim import topics
+    from dock_tools.recorder_node import NODE_NAME as RECORDER_NODE
 
     safe = re.sub(r"[^A-Za-z0-9_.=-]+", "_", label)
     bag = out / "bags" / safe
@@ -219,6 +236,11 @@ def run_once(
         def on_command(msg: Any) -> None:
             commands[0] += 1
 
+        def recording(topic: str) -> bool:
+            return any(
+                i.node_name == RECORDER_NODE for i in node.get_subscriptions_info_by_topic(topic)
+            )
+
         subs.append(node.create_subscription(Clock, topics.CLOCK, on_clock, 10))
         cmd_sub = node.create_subscription(DamperCommand, topics.DAMPER_COMMAND, on_command, 10)
         subs.append(cmd_sub)
@@ -231,19 +253,21 @@ def run_once(
             check("waiting for the first DamperCommand")
         node.destroy_subscription(cmd_sub)
         subs.remove(cmd_sub)
-        # controller_node + recorder on the encoders (lock-step: on the odometry and the
-        # damper state too); the recorder alone on /joint_states
+        # controller_node on the encoders (lock-step: on the odometry and the damper
+        # state too); the recorder on every topic the analysis reads, the controller's
+        # commands included (under load it subscribes one topic after another over
+        # seconds, and a volatile topic's samples before its match are not recorded)
         both = 2 if lockstep else 1
         while (
             node.count_subscribers(topics.ENCODER_GYRO_X) < 2
-            or node.count_subscribers(topics.JOINT_STATES) < 1
             or node.count_subscribers(topics.BASE_ODOM) < both
             or node.count_subscribers(topics.DAMPER_STATE) < both
             or node.count_publishers(topics.DAMPER_COMMAND) < 1
+            or not all(recording(t) for t in RECORDED)
         ):
             rclpy.spin_once(node, timeout_sec=0.1)
             check("waiting for the controller and the recorder to subscribe")
-        time.sleep(1.0)  # it discovers the remaining topics on its next poll
+        time.sleep(0.5)  # the matches with the publishers follow the subscriptions
         if args.scenario == "docking":
             request = StartScenario.Request(scenario="docking", mode="damping1")
         else:
