@@ -31,6 +31,7 @@ import math
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -66,6 +67,9 @@ DRAIN_S = 1.5
 LOCKSTEP_TIMEOUT_S = 10.0
 #: Lock-step: wall time the recorder gets to catch up while sim_node waits [s].
 LOCKSTEP_DRAIN_S = 3.0
+#: Lock-step: wall time the controller's commands get to reach the recorder while
+#: sim_node is frozen (more than the 3 s heartbeat period of a Fast DDS writer) [s].
+LOCKSTEP_COMMANDS_DRAIN_S = 4.0
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -138,6 +142,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def _stop(procs: list[subprocess.Popen], grace: float = 10.0) -> None:
     """SIGINT to every process group, then SIGKILL to what is left after grace."""
     process_group.stop(procs, grace)
+
+
+def _signal(proc: subprocess.Popen, signum: int) -> bool:
+    """Send ``signum`` to a process that is still running; whether it was sent."""
+    if proc.poll() is not None:
+        return False
+    try:
+        os.kill(proc.pid, signum)
+    except ProcessLookupError:
+        return False
+    return True
 
 
 def ros_value(text: str) -> str:
@@ -290,10 +305,21 @@ def run_once(
         for s in subs:
             node.destroy_subscription(s)
         if lockstep:
-            # the controller first: sim_node then waits at its next tick, alive, so the
-            # recorder receives every sample up to there (an exiting publisher takes
-            # the samples not yet delivered with it); then the recorder, then sim_node
-            _stop(procs[1:2])
+            # An exiting publisher takes the samples not yet delivered with it (under
+            # load the recorder lost the controller's last commands of the window). So
+            # sim_node is frozen first (SIGSTOP: no next tick) while the controller,
+            # alive, gets every command to the recorder (a lost one is repaired at the
+            # writer's next heartbeat, 3 s at most); then the controller stops, sim_node
+            # resumes and waits at its next tick, alive, while the recorder gets its
+            # samples; then the recorder, then sim_node.
+            frozen = len(procs) > 2 and _signal(procs[0], signal.SIGSTOP)
+            try:
+                if frozen:
+                    time.sleep(LOCKSTEP_COMMANDS_DRAIN_S)
+                _stop(procs[1:2])
+            finally:
+                if frozen:
+                    _signal(procs[0], signal.SIGCONT)
             if len(procs) > 2:
                 time.sleep(LOCKSTEP_DRAIN_S)
             _stop(procs[2:])
