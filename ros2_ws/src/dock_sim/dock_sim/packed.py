@@ -93,20 +93,17 @@ class Record(NamedTuple):
 class Workspace(NamedTuple):
     """Scratch of one derivative evaluation (built by ``kane_model.make_workspace``)."""
 
-    J: np.ndarray  # (10, 10) mass matrix, then its Cholesky factor
-    f: np.ndarray  # (10,) generalised forces minus bias, then ẏ
+    J: np.ndarray  # (10, 10) mass matrix J(x) of eq. (17)
+    f: np.ndarray  # (10,) generalised forces minus bias, f of eq. (17)
+    Jr: np.ndarray  # (7, 7) J with the base translation eliminated, then its Cholesky factor
+    fr: np.ndarray  # (7,) its right-hand side, then ẏ1..ẏ6, ẏ10
     rot: np.ndarray  # (5, 3, 3) A_k
-    W: np.ndarray  # (5, 3, 10) partial angular velocities (eq. 8)
-    V: np.ndarray  # (5, 3, 10) partial linear velocities of the centroids (eq. 12)
-    Vtip: np.ndarray  # (3, 10) partial linear velocity of the tip of segment 5
-    pos: np.ndarray  # (6, 3) centroids and tip relative to the base origin
-    alpha_b: np.ndarray  # (5, 3) angular accelerations at ẏ = 0
-    acc_b: np.ndarray  # (6, 3) accelerations at ẏ = 0
     omega: np.ndarray  # (5, 3) angular velocities
-    rho: np.ndarray  # (6, 3) positions relative to the gyro point
-    vec: np.ndarray  # (4, 3) gyro point, base centroid, slide and tip vectors
-    Iw: np.ndarray  # (3, 10) I⁰_k W_k
-    I0: np.ndarray  # (3, 3) I⁰_k
+    pos: np.ndarray  # (6, 3) centroids and tip relative to the base origin
+    gyro: np.ndarray  # (3,) the gyro point A_1 d_1 relative to the base origin
+    W: np.ndarray  # (5, 3, 10) partial angular velocities (eq. 8; segment_kinematics only)
+    V: np.ndarray  # (5, 3, 10) partial linear velocities of the centroids (eq. 12; idem)
+    Vtip: np.ndarray  # (3, 10) partial linear velocity of the tip of segment 5 (idem)
     lam: np.ndarray  # (4,) lock reactions (see kane_model.solve_accelerations)
 
 
