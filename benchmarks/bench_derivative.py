@@ -4,6 +4,11 @@ Run: ``source scripts/env.sh && python benchmarks/bench_derivative.py``. One thr
 each figure is the best of 3 loops of 200,000 evaluations at a state of the Section
 5.1 case at t = 5 s (CPU time of this process, so other load on the machine inflates
 it less than wall time would).
+
+The parts are timed as separate calls; inside ``derivative`` they are inlined into
+one function, so the parts add up to more than the whole. ``segment_kinematics``
+(the partial velocities V_k, W_k of eq. 8 and 12) is not on the right-hand side's
+path; analysis code (momenta, geometry) uses it.
 """
 
 from __future__ import annotations
@@ -16,11 +21,13 @@ from numba import njit
 
 from dock_sim import parameters as P
 from dock_sim.kane_model import (
-    _cholesky_solve,
+    NO_LOCK,
     derivative,
+    generalised_forces,
     make_workspace,
     mass_matrix_and_bias,
     segment_kinematics,
+    solve_accelerations,
 )
 from dock_sim.packed import body_of
 from dock_sim.simulation import simulate
@@ -47,26 +54,33 @@ def _mass_matrix(n, state, body):
 
 
 @njit
+def _forces(n, state, body, k, b):
+    ws = make_workspace()
+    wrench = np.zeros(6)
+    for _ in range(n):
+        state[4] += 1e-12
+        generalised_forces(state, wrench, body, k, b, ws)
+    return ws.f[0]
+
+
+@njit
+def _solve(n, state, body, k, b):
+    ws = make_workspace()
+    out = np.empty(state.shape[0])
+    generalised_forces(state, np.zeros(6), body, k, b, ws)
+    for _ in range(n):
+        ws.f[0] += 1e-12  # ws.J and ws.f are inputs only: the same system every time
+        solve_accelerations(state, NO_LOCK, ws, out, 0.0, 0.0)
+    return out[11]
+
+
+@njit
 def _kinematics(n, state, body):
     ws = make_workspace()
     for _ in range(n):
         state[4] += 1e-12
         segment_kinematics(state, body, ws)
     return ws.V[0, 0, 0]
-
-
-@njit
-def _cholesky(n, state, body):
-    ws = make_workspace()
-    mass_matrix_and_bias(state, body, ws)
-    J0, f0 = ws.J.copy(), ws.f.copy()
-    acc = 0.0
-    for _ in range(n):
-        ws.J[:] = J0
-        ws.f[:] = f0
-        _cholesky_solve(ws.J, ws.f)
-        acc += ws.f[0]
-    return acc
 
 
 def main() -> int:
@@ -76,10 +90,11 @@ def main() -> int:
     k, b = P.STIFFNESS_MIN_FITNESS.copy(), P.DAMPING_TABLE3.copy()
     n = 200_000
     for name, fn, args in (
-        ("derivative (J, f, Cholesky solve, kinematics)", _derivative, (state, body, k, b)),
-        ("  mass_matrix_and_bias (J and bias)", _mass_matrix, (state, body)),
-        ("    segment_kinematics (eq. 2-12)", _kinematics, (state, body)),
-        ("  10x10 Cholesky solve (+ copy of J, f)", _cholesky, (state, body)),
+        ("derivative (kinematics, J, f, solve)", _derivative, (state, body, k, b)),
+        ("  generalised_forces (J, f = Q - bias)", _forces, (state, body, k, b)),
+        ("    mass_matrix_and_bias (kinematics, J, bias)", _mass_matrix, (state, body)),
+        ("  solve_accelerations (7x7 Schur + Cholesky)", _solve, (state, body, k, b)),
+        ("segment_kinematics (analysis: + V_k, W_k)", _kinematics, (state, body)),
     ):
         fn(10, *args)
         best = np.inf

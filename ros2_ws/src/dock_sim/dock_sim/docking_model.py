@@ -18,12 +18,12 @@ from numba import njit
 from dock_sim.contact import sphere_plate_contact
 from dock_sim.kane_model import (
     _cross,
+    _forces,
+    _solve,
     add_point_force,
     apply_slip,
-    generalised_forces,
     point_velocity,
     quat_to_rot,
-    solve_accelerations,
 )
 from dock_sim.layout import (
     DEVICE_BLOCK,
@@ -110,7 +110,7 @@ def contact_state(
     )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def docking_derivative(
     state: np.ndarray,
     wrench: np.ndarray,
@@ -121,8 +121,12 @@ def docking_derivative(
     out: np.ndarray,
     ws: Workspace,
 ) -> bool:
-    """Time derivative of the coupled mechanism + target state (37,)."""
-    dissipation, power = generalised_forces(state, wrench, body, stiffness, damping, ws)
+    """Time derivative of the coupled mechanism + target state (37,).
+
+    The mechanism's J, f and solve are inlined from :mod:`dock_sim.kane_model`
+    (``_forces``, ``_solve``: the bodies of generalised_forces and solve_accelerations).
+    """
+    dissipation, power = _forces(state, wrench, body, stiffness, damping, ws)
     force = np.empty(3)
     point = np.empty(3)
     depth = contact_state(state, extra, ws, force, point)
@@ -151,7 +155,7 @@ def docking_derivative(
         lock[j] = extra[E_LOCKS + j] > 0.5
     if extra.shape[0] >= E_DEVICE_DOCKING + DEVICE_BLOCK:  # device block: slipping locks
         dissipation += apply_slip(state, extra[E_DEVICE_DOCKING:], ws)
-    ok = solve_accelerations(state, lock, ws, out, dissipation, power)
+    ok = _solve(state, lock, ws, out, dissipation, power)
     # target: Newton and Euler (inertia principal in the target frame)
     m_t = extra[E_TARGET_MASS]
     for i in range(3):

@@ -59,6 +59,10 @@ from dock_sim.layout import (  # noqa: E402 - re-exported for callers
 )
 from dock_sim.packed import Body, Workspace  # noqa: E402
 
+#: Number of generalised speeds left once the base translation y7..y9 is eliminated
+#: (y1..y6, y10; see :func:`solve_accelerations`).
+N_REDUCED = 7
+
 __all__ = ["DEVICE_BLOCK", "JOINT_DOF", "JOINT_X", "JOINT_Y", "N_DOF", "N_STATE"]
 
 
@@ -80,34 +84,34 @@ def _cross(a0, a1, a2, b0, b1, b2):
 # ---- 3-vectors as tuples (registers, no arrays on the hot path) ---------------------
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _cr(a, b):
     """a × b of two 3-tuples."""
     return a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _add(a, b):
     return a[0] + b[0], a[1] + b[1], a[2] + b[2]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _axpy(s, a, b):
     """s·a + b."""
     return s * a[0] + b[0], s * a[1] + b[1], s * a[2] + b[2]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _scale(s, a):
     return s * a[0], s * a[1], s * a[2]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _mv(A, v0, v1, v2):
     """A·v for A given by its columns (c0, c1, c2)."""
     c0, c1, c2 = A
@@ -121,7 +125,7 @@ def _mv(A, v0, v1, v2):
 # Symmetric 3x3 matrices as 6-tuples (xx, yy, zz, xy, xz, yz).
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rot_inertia(A, i0, i1, i2):
     """A·diag(i0, i1, i2)·Aᵀ (eq. 15) for A given by its columns."""
     c0, c1, c2 = A
@@ -136,7 +140,7 @@ def _rot_inertia(A, i0, i1, i2):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _point_inertia(m, p):
     """m·(|p|²·1 − p·pᵀ): inertia of a point mass m at p about the origin."""
     xx, yy, zz = p[0] * p[0], p[1] * p[1], p[2] * p[2]
@@ -150,12 +154,12 @@ def _point_inertia(m, p):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _sadd(a, b):
     return a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3], a[4] + b[4], a[5] + b[5]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _smv(S, v):
     """S·v for a symmetric S (6-tuple)."""
     return (
@@ -165,7 +169,7 @@ def _smv(S, v):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _quat_columns(qw, qx, qy, qz):
     """Columns of the rotation matrix of the quaternion (w, x, y, z), normalised."""
     n = np.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
@@ -177,7 +181,7 @@ def _quat_columns(qw, qx, qy, qz):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _kinematics(state, body):
     """Rotations, angular velocities and positions of eq. (2) to (9), as tuples.
 
@@ -191,11 +195,23 @@ def _kinematics(state, body):
     A1 = _quat_columns(state[I_QUAT], state[I_QUAT + 1], state[I_QUAT + 2], state[I_QUAT + 3])
     # eq. (2), (3): A2 = A1 Rot(X, x4), A3 = A2 Rot(Y, x5), A4 = A3 Rot(Z, x6), A5 = A4.
     c, s = np.cos(state[I_GYRO]), np.sin(state[I_GYRO])
-    A2 = (A1[0], _add(_scale(c, A1[1]), _scale(s, A1[2])), _add(_scale(-s, A1[1]), _scale(c, A1[2])))
+    A2 = (
+        A1[0],
+        _add(_scale(c, A1[1]), _scale(s, A1[2])),
+        _add(_scale(-s, A1[1]), _scale(c, A1[2])),
+    )
     c, s = np.cos(state[I_GYRO + 1]), np.sin(state[I_GYRO + 1])
-    A3 = (_add(_scale(c, A2[0]), _scale(-s, A2[2])), A2[1], _add(_scale(s, A2[0]), _scale(c, A2[2])))
+    A3 = (
+        _add(_scale(c, A2[0]), _scale(-s, A2[2])),
+        A2[1],
+        _add(_scale(s, A2[0]), _scale(c, A2[2])),
+    )
     c, s = np.cos(state[I_GYRO + 2]), np.sin(state[I_GYRO + 2])
-    A4 = (_add(_scale(c, A3[0]), _scale(s, A3[1])), _add(_scale(-s, A3[0]), _scale(c, A3[1])), A3[2])
+    A4 = (
+        _add(_scale(c, A3[0]), _scale(s, A3[1])),
+        _add(_scale(-s, A3[0]), _scale(c, A3[1])),
+        A3[2],
+    )
     # eq. (6), (7): Gyro-X = X of frame 1, Gyro-Y = Y of frame 2, Gyro-Z = Z of frame 3.
     w0 = (state[I_Y], state[I_Y + 1], state[I_Y + 2])
     w1 = _axpy(state[I_Y + 3], A1[0], w0)
@@ -213,7 +229,7 @@ def _kinematics(state, body):
     return A1, A2, A3, A4, w0, w1, w2, w3, g, c1, rho1, rho2, rho3, rho4, rho5
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _store_kinematics(kin, ws: Workspace) -> None:
     """ws.rot, ws.omega, ws.pos and ws.gyro from the tuples of :func:`_kinematics`."""
     A1, A2, A3, A4, w0, w1, w2, w3, g, c1, rho1, rho2, rho3, rho4, rho5 = kin
@@ -318,13 +334,14 @@ def make_workspace() -> Workspace:
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _cholesky_solve(A: np.ndarray, b: np.ndarray) -> bool:
-    """Solve A x = b in place (b ← x) for symmetric positive definite A (n, n).
+    """Solve A x = b in place (b ← x) for symmetric positive definite A (7, 7).
 
     Reads only the lower triangle of A and overwrites it with the Cholesky factor.
+    The size is the constant N_REDUCED so that the compiler unrolls the loops.
     """
-    n = A.shape[0]
+    n = N_REDUCED
     for j in range(n):
         s = A[j, j]
         for k in range(j):
@@ -352,37 +369,15 @@ def _cholesky_solve(A: np.ndarray, b: np.ndarray) -> bool:
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _set_sym(J, a, b, value):
     J[a, b] = value
     J[b, a] = value
 
 
-@njit(cache=True)
-def mass_matrix_and_bias(state: np.ndarray, body: Body, ws: Workspace) -> None:
-    """J(x) and the velocity-product part of f (eq. 15 to 17).
-
-    Fills ws.J (10, 10) with Σ m_k V_kᵀV_k + W_kᵀ I_k⁰ W_k and ws.f (10,) with the
-    bias Σ m_k V_kᵀ a_k^b + W_kᵀ (I_k⁰ α_k^b + ω_k × I_k⁰ ω_k), so that the equations
-    of motion read J ẏ = Q − bias; also the kinematics of :func:`segment_kinematics`
-    except the partial velocities (ws.rot, ws.omega, ws.pos, ws.gyro).
-
-    The sums of eq. (17) are formed with the structure of eq. (8) and (12) written
-    out (the composite-body form of the same sums): segments 2 to 5 rotate about the
-    gyro point G = s1 + g, joint j moves the segments distal to it, V_k's base
-    rotation columns are e_i × p_k and its translation columns the identity. With
-    C_j, h_j and m_j the inertia about G, first moment about G and mass of the
-    segments joint j moves, and a_j the joint axes:
-
-    * J_ij = a_iᵀ C_max(i,j) a_j between gyro joints;
-    * base rotation × joint j: C_j a_j + g × (a_j × h_j); translation × joint j:
-      a_j × h_j; Slide-Z: m_5 u with its lever arms;
-    * base rotation block: the inertia of all segments about s1; translation block
-      M·1; base rotation × translation: −[Σ m_k p_k]×.
-
-    The bias is projected the same way: Σ_k p_k × m_k a_k^b + τ_k for the base
-    rotation, a_j · Σ_{k distal to j} (ρ_k × m_k a_k^b + τ_k) for joint j.
-    """
+@njit(cache=True, inline="always", error_model="numpy")
+def _assemble(state: np.ndarray, body: Body, ws: Workspace) -> None:
+    """Body of :func:`mass_matrix_and_bias` (inlined into the right-hand side)."""
     kin = _kinematics(state, body)
     _store_kinematics(kin, ws)
     A1, A2, A3, A4, w0, w1, w2, w3, g, c1, rho1, rho2, rho3, rho4, rho5 = kin
@@ -394,7 +389,10 @@ def mass_matrix_and_bias(state: np.ndarray, body: Body, ws: Workspace) -> None:
     S1 = _rot_inertia(A2, inertia[1, 0], inertia[1, 1], inertia[1, 2])
     S2 = _rot_inertia(A3, inertia[2, 0], inertia[2, 1], inertia[2, 2])
     S34 = _rot_inertia(
-        A4, inertia[3, 0] + inertia[4, 0], inertia[3, 1] + inertia[4, 1], inertia[3, 2] + inertia[4, 2]
+        A4,
+        inertia[3, 0] + inertia[4, 0],
+        inertia[3, 1] + inertia[4, 1],
+        inertia[3, 2] + inertia[4, 2],
     )
     # segments moved by Gyro-Z, Gyro-Y, Gyro-X: mass, first moment and inertia about G
     mZ = m3 + m4
@@ -500,8 +498,36 @@ def mass_matrix_and_bias(state: np.ndarray, body: Body, ws: Workspace) -> None:
     bias[9] = _dot(u, F4)
 
 
-@njit(cache=True)
-def generalised_forces(
+@njit(cache=True, error_model="numpy")
+def mass_matrix_and_bias(state: np.ndarray, body: Body, ws: Workspace) -> None:
+    """J(x) and the velocity-product part of f (eq. 15 to 17).
+
+    Fills ws.J (10, 10) with Σ m_k V_kᵀV_k + W_kᵀ I_k⁰ W_k and ws.f (10,) with the
+    bias Σ m_k V_kᵀ a_k^b + W_kᵀ (I_k⁰ α_k^b + ω_k × I_k⁰ ω_k), so that the equations
+    of motion read J ẏ = Q − bias; also the kinematics of :func:`segment_kinematics`
+    except the partial velocities (ws.rot, ws.omega, ws.pos, ws.gyro).
+
+    The sums of eq. (17) are formed with the structure of eq. (8) and (12) written
+    out (the composite-body form of the same sums): segments 2 to 5 rotate about the
+    gyro point G = s1 + g, joint j moves the segments distal to it, V_k's base
+    rotation columns are e_i × p_k and its translation columns the identity. With
+    C_j, h_j and m_j the inertia about G, first moment about G and mass of the
+    segments joint j moves, and a_j the joint axes:
+
+    * J_ij = a_iᵀ C_max(i,j) a_j between gyro joints;
+    * base rotation × joint j: C_j a_j + g × (a_j × h_j); translation × joint j:
+      a_j × h_j; Slide-Z: m_5 u with its lever arms;
+    * base rotation block: the inertia of all segments about s1; translation block
+      M·1; base rotation × translation: −[Σ m_k p_k]×.
+
+    The bias is projected the same way: Σ_k p_k × m_k a_k^b + τ_k for the base
+    rotation, a_j · Σ_{k distal to j} (ρ_k × m_k a_k^b + τ_k) for joint j.
+    """
+    _assemble(state, body, ws)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _forces(
     state: np.ndarray,
     wrench: np.ndarray,
     body: Body,
@@ -509,17 +535,8 @@ def generalised_forces(
     damping: np.ndarray,
     ws: Workspace,
 ) -> tuple[float, float]:
-    """Assemble J (ws.J) and f = Q − bias (ws.f) of eq. (17).
-
-    Q holds the joint springs and dampers (eq. 13) and the external wrench
-    (eq. 14: tip force through the tip's partial velocity, torque through W_5).
-    Further point forces can be added to ws.f with :func:`add_point_force`
-    before :func:`solve_accelerations`.
-
-    Returns:
-        (power dissipated by the joint dampers [W], power of the wrench [W]).
-    """
-    mass_matrix_and_bias(state, body, ws)
+    """Body of :func:`generalised_forces` (inlined into the right-hand side)."""
+    _assemble(state, body, ws)
     f = ws.f
     for col in range(10):
         f[col] = -f[col]
@@ -551,6 +568,28 @@ def generalised_forces(
         f[6 + i] += force[i]
         power += base[i] * state[I_Y + i] + force[i] * state[I_Y + 6 + i]
     return dissipation, power
+
+
+@njit(cache=True, error_model="numpy")
+def generalised_forces(
+    state: np.ndarray,
+    wrench: np.ndarray,
+    body: Body,
+    stiffness: np.ndarray,
+    damping: np.ndarray,
+    ws: Workspace,
+) -> tuple[float, float]:
+    """Assemble J (ws.J) and f = Q − bias (ws.f) of eq. (17).
+
+    Q holds the joint springs and dampers (eq. 13) and the external wrench
+    (eq. 14: tip force through the tip's partial velocity, torque through W_5).
+    Further point forces can be added to ws.f with :func:`add_point_force`
+    before :func:`solve_accelerations`.
+
+    Returns:
+        (power dissipated by the joint dampers [W], power of the wrench [W]).
+    """
+    return _forces(state, wrench, body, stiffness, damping, ws)
 
 
 @njit(cache=True)
@@ -591,18 +630,14 @@ def add_point_force(point: np.ndarray, force: np.ndarray, ws: Workspace) -> None
     f[9] += rot[3, 0, 2] * F[0] + rot[3, 1, 2] * F[1] + rot[3, 2, 2] * F[2]
 
 
-#: Number of generalised speeds left once the base translation y7..y9 is eliminated.
-N_REDUCED = 7
-
-
 @njit(cache=True, inline="always")
 def _reduced_index(a: int) -> int:
     """Position in y of the a-th speed of the reduced system (y1..y6, y10)."""
     return a if a < 6 else 9
 
 
-@njit(cache=True)
-def solve_accelerations(
+@njit(cache=True, inline="always", error_model="numpy")
+def _solve(
     state: np.ndarray,
     lock: np.ndarray,
     ws: Workspace,
@@ -610,18 +645,7 @@ def solve_accelerations(
     dissipation: float,
     power: float,
 ) -> bool:
-    """Solve J ẏ = f and fill the mechanism's part of the state derivative (out[0:23]).
-
-    The base translation is eliminated first: its block of J is M·1 (M the total
-    mass), so ẏ7..9 = (f_T − J_T,r ẏ_r)/M and the other seven speeds solve the Schur
-    complement (J_rr − J_r,T J_T,r / M) ẏ_r = f_r − J_r,T f_T / M (a 7x7 Cholesky).
-
-    A joint with lock[j] true is held: its row and column are removed from J (the
-    constraint force of a lock does no work along the other coordinates), so its
-    acceleration is zero; its rate must be zero too (it is, when it was locked at rest).
-    ws.lam[j] receives the lock's reaction λ_j = (J ẏ)_j − f_j of the unconstrained
-    row j. ws.J and ws.f are left as they are.
-    """
+    """Body of :func:`solve_accelerations` (inlined into the right-hand side)."""
     J, f, lam, Jr, fr = ws.J, ws.f, ws.lam, ws.Jr, ws.fr
     inv_m = 1.0 / J[6, 6]
     fT0, fT1, fT2 = f[6], f[7], f[8]
@@ -680,6 +704,30 @@ def solve_accelerations(
 NO_LOCK = np.zeros(4, dtype=np.bool_)
 
 
+@njit(cache=True, error_model="numpy")
+def solve_accelerations(
+    state: np.ndarray,
+    lock: np.ndarray,
+    ws: Workspace,
+    out: np.ndarray,
+    dissipation: float,
+    power: float,
+) -> bool:
+    """Solve J ẏ = f and fill the mechanism's part of the state derivative (out[0:23]).
+
+    The base translation is eliminated first: its block of J is M·1 (M the total
+    mass), so ẏ7..9 = (f_T − J_T,r ẏ_r)/M and the other seven speeds solve the Schur
+    complement (J_rr − J_r,T J_T,r / M) ẏ_r = f_r − J_r,T f_T / M (a 7x7 Cholesky).
+
+    A joint with lock[j] true is held: its row and column are removed from J (the
+    constraint force of a lock does no work along the other coordinates), so its
+    acceleration is zero; its rate must be zero too (it is, when it was locked at rest).
+    ws.lam[j] receives the lock's reaction λ_j = (J ẏ)_j − f_j of the unconstrained
+    row j. ws.J and ws.f are left as they are.
+    """
+    return _solve(state, lock, ws, out, dissipation, power)
+
+
 @njit(cache=True)
 def device_damping(block: np.ndarray, t: float, out: np.ndarray) -> None:
     """MR damper coefficients (4,) at time t from a device block (first-order lag)."""
@@ -714,7 +762,7 @@ def mass_matrix(state: np.ndarray, body: Body) -> np.ndarray:
     return ws.J.copy()
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def derivative(
     state: np.ndarray,
     wrench: np.ndarray,
@@ -738,8 +786,8 @@ def derivative(
     Returns:
         False when J(x) is not positive definite (non-finite state), else True.
     """
-    dissipation, power = generalised_forces(state, wrench, body, stiffness, damping, ws)
-    return solve_accelerations(state, NO_LOCK, ws, out, dissipation, power)
+    dissipation, power = _forces(state, wrench, body, stiffness, damping, ws)
+    return _solve(state, NO_LOCK, ws, out, dissipation, power)
 
 
 @njit(cache=True)
