@@ -36,12 +36,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from dock_controller.controller_core import ControllerCore, stamp_seconds
+from dock_common.stamps import seconds
+from dock_controller.controller_core import ControllerCore
 from dock_sim import layout as L
 from dock_sim.attitude import to_body
 from dock_sim.devices import DeviceParameters, DeviceSimulator
-from dock_sim.docking import MODES as DOCKING_MODES
-from dock_sim.docking import DockingScenario
+from dock_sim.docking_experiment import MODES as DOCKING_MODES
+from dock_sim.docking_experiment import DockingScenario
 from dock_sim.integrator import KIND_DOCKING
 from dock_sim.loads import LoadSchedule, mean_wrench
 from dock_sim.parameters import DAMPING_TABLE3, STIFFNESS_TABLE6, TABLE2
@@ -59,7 +60,7 @@ SCENARIOS = ("pulse_6d", "docking")
 #: sim_node's integrator defaults (atol = rtol / 100, at most 100 000 steps per tick).
 _OPT = IntegratorOptions()
 MAX_STEPS_PER_TICK = 100_000
-#: Largest step of the docking model [s] (as sim_node and dock_sim.docking).
+#: Largest step of the docking model [s] (as sim_node and dock_sim.docking_experiment).
 DOCKING_H_MAX = 1e-3
 
 
@@ -268,7 +269,7 @@ def run(
     for k in range(n):
         t_prev = k * dt
         t_sim = (k + 1) * dt
-        t = stamp_seconds(round(t_sim * 1e9))  # the stamp as the node's messages carry it
+        t = seconds(round(t_sim * 1e9))  # the stamp as the node's messages carry it
         v_target = sim.state[L.TARGET_VEL].copy() if docking is not None else None
         dev.advance(t_sim)
         if not sim.ok:
