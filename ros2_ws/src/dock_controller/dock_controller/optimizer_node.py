@@ -56,7 +56,7 @@ from std_srvs.srv import Trigger
 from dock_common import topics
 from dock_common.node import DockNode
 from dock_common.node import main as run_node
-from dock_common.params import ParameterSet, custom, integer, one_of, param, scalar, vector
+from dock_common.params import ParameterSet, custom, floats, integer, one_of, param, scalar, vector
 from dock_controller.fitness import (
     DEFAULT_FEASIBILITY_MARGIN,
     DEFAULT_STAGE_ENDS,
@@ -155,8 +155,17 @@ def check_node_name(value: Any) -> str | None:
     return None
 
 
-def _floats(values: Any) -> list[float]:
-    return [float(v) for v in np.asarray(values, dtype=float).reshape(-1)]
+def _request_fields(request: OptimizeStiffness.Request) -> dict[str, Any]:
+    """The fields of the request that define the search, by name, arrays as lists of
+    floats: the keywords of :func:`dock_controller.fitness.problem_from_fields`, which
+    bear the same names (``apply_to_sim`` is the node's own: where the result goes)."""
+    fields = {}
+    for name, kind in request.get_fields_and_field_types().items():
+        if name == "apply_to_sim":
+            continue
+        value = getattr(request, name)
+        fields[name] = floats(value) if kind.startswith("sequence") else value
+    return fields
 
 
 class OptimizerNode(DockNode[OptimizerSettings]):
@@ -247,22 +256,7 @@ class OptimizerNode(DockNode[OptimizerSettings]):
         strict = self.settings.convergence_check == "refuse"
         try:
             problem, settings, report = problem_from_fields(
-                swarm_size=request.swarm_size,
-                max_iterations=request.max_iterations,
-                horizon=request.horizon,
-                lower_bound=_floats(request.lower_bound),
-                upper_bound=_floats(request.upper_bound),
-                weights=_floats(request.weights),
-                c1=request.c1,
-                c2=request.c2,
-                inertia_min=request.inertia_min,
-                inertia_max=request.inertia_max,
-                seed=request.seed,
-                run_all_iterations=request.run_all_iterations,
-                damping=_floats(request.damping),
-                force=_floats(request.force),
-                torque=_floats(request.torque),
-                pulse=request.pulse,
+                **_request_fields(request),
                 velocity_clamp=self.settings.velocity_clamp,
                 feasibility_margin=self.settings.feasibility_margin,
                 max_swarm_size=self.settings.max_swarm_size,
@@ -313,7 +307,7 @@ class OptimizerNode(DockNode[OptimizerSettings]):
             msg.simulations = report.evaluations
             msg.best_fitness = float(report.best_value)
             msg.best_stiffness = (
-                [] if report.best_position is None else _floats(report.best_position)
+                [] if report.best_position is None else floats(report.best_position)
             )
             msg.feasible_fraction = float(report.feasible_fraction)
             self._progress_pub.publish(msg)
@@ -336,7 +330,7 @@ class OptimizerNode(DockNode[OptimizerSettings]):
         request = SetParameters.Request()
         request.parameters = [
             Parameter(
-                "stiffness", Parameter.Type.DOUBLE_ARRAY, _floats(result.stiffness)
+                "stiffness", Parameter.Type.DOUBLE_ARRAY, floats(result.stiffness)
             ).to_parameter_msg()
         ]
         done = threading.Event()
@@ -355,9 +349,9 @@ def _fill_response(
 ) -> None:
     response.success = bool(result.success)
     response.message = message
-    response.stiffness = _floats(result.stiffness)
+    response.stiffness = floats(result.stiffness)
     response.fitness = float(result.fitness)
-    response.peaks = _floats(result.peaks)
+    response.peaks = floats(result.peaks)
     response.iterations = int(result.iterations)
     response.simulations = int(result.simulations)
     response.criterion_met = bool(result.criterion_met)

@@ -31,6 +31,7 @@ import math
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -38,6 +39,22 @@ from pathlib import Path
 from typing import Any
 
 from dock_common import proc as process_group
+from dock_common import topics as suite_topics
+
+#: The recorder is subscribed to these before the scenario starts: what the analysis
+#: (dock_tools.evaluation) and the lock-step tests read, the closed loop's every topic.
+RECORDED = (
+    suite_topics.CLOCK,
+    *suite_topics.ENCODERS,
+    suite_topics.SLIDE_DISPLACEMENT,
+    suite_topics.JOINT_STATES,
+    suite_topics.BASE_ODOM,
+    suite_topics.LOAD,
+    suite_topics.DAMPER_STATE,
+    suite_topics.DAMPER_COMMAND,
+    suite_topics.SCENARIO_EVENT,
+    suite_topics.DIAGNOSTICS,
+)
 
 PASSIVE_DEFAULT = ("passive_damping1", "passive_damping2")
 SEMI_ACTIVE = ("skyhook", "skyhook_on_off", "groundhook", "balance", "lyapunov")
@@ -50,6 +67,9 @@ DRAIN_S = 1.5
 LOCKSTEP_TIMEOUT_S = 10.0
 #: Lock-step: wall time the recorder gets to catch up while sim_node waits [s].
 LOCKSTEP_DRAIN_S = 3.0
+#: Lock-step: wall time the controller's commands get to reach the recorder while
+#: sim_node is frozen (more than the 3 s heartbeat period of a Fast DDS writer) [s].
+LOCKSTEP_COMMANDS_DRAIN_S = 4.0
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -93,8 +113,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         action="append",
         default=[],
         metavar="NAME=VALUE",
-        help="extra sim_node parameter (ROS syntax), repeatable, e.g. "
-        "--sim-set encoder_noise_std=1e-5 --sim-set noise_seed=3",
+        help="extra sim_node parameter, repeatable, NAME=VALUE or NAME:=VALUE (the value "
+        "in ROS/YAML syntax), e.g. --sim-set encoder_noise_std=1e-5 --sim-set noise_seed=3",
     )
     p.add_argument("--output", default=None, help="output folder (default out/evaluate/<scenario>)")
     p.add_argument(
@@ -102,7 +122,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         action="append",
         default=[],
         metavar="NAME=VALUE",
-        help="extra controller parameter (ROS syntax), repeatable",
+        help="extra controller parameter, repeatable, NAME=VALUE or NAME:=VALUE (the value "
+        "in ROS/YAML syntax), e.g. --set hold_time=0.05",
     )
     p.add_argument(
         "--sweep",
@@ -121,6 +142,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def _stop(procs: list[subprocess.Popen], grace: float = 10.0) -> None:
     """SIGINT to every process group, then SIGKILL to what is left after grace."""
     process_group.stop(procs, grace)
+
+
+def _signal(proc: subprocess.Popen, signum: int) -> bool:
+    """Send ``signum`` to a process that is still running; whether it was sent."""
+    if proc.poll() is not None:
+        return False
+    try:
+        os.kill(proc.pid, signum)
+    except ProcessLookupError:
+        return False
+    return True
 
 
 def ros_value(text: str) -> str:
@@ -156,6 +188,7 @@ def run_once(
     from dock_msgs.msg import DamperCommand
     from dock_msgs.srv import StartScenario
     from dock_sim import topics
+    from dock_tools.recorder_node import NODE_NAME as RECORDER_NODE
 
     safe = re.sub(r"[^A-Za-z0-9_.=-]+", "_", label)
     bag = out / "bags" / safe
@@ -173,7 +206,7 @@ def run_once(
     lockstep = step == "lockstep"
     ctl_args = ["-p", "use_sim_time:=true", "-p", f"mode:={mode}", "-p", f"step_mode:={step}"]
     for item in params:
-        name, value = item.split("=", 1)
+        name, value = split_item(item)
         ctl_args += ["-p", f"{name}:={ros_value(value)}"]
     sim_args = [
         "-p",
@@ -184,7 +217,7 @@ def run_once(
         f"lockstep_timeout:={LOCKSTEP_TIMEOUT_S}",
     ]
     for item in getattr(args, "sim_set", []):
-        name, value = item.split("=", 1)
+        name, value = split_item(item)
         sim_args += ["-p", f"{name}:={ros_value(value)}"]
     procs: list[subprocess.Popen] = []
     clock = [-math.inf]
@@ -218,6 +251,11 @@ def run_once(
         def on_command(msg: Any) -> None:
             commands[0] += 1
 
+        def recording(topic: str) -> bool:
+            return any(
+                i.node_name == RECORDER_NODE for i in node.get_subscriptions_info_by_topic(topic)
+            )
+
         subs.append(node.create_subscription(Clock, topics.CLOCK, on_clock, 10))
         cmd_sub = node.create_subscription(DamperCommand, topics.DAMPER_COMMAND, on_command, 10)
         subs.append(cmd_sub)
@@ -230,19 +268,21 @@ def run_once(
             check("waiting for the first DamperCommand")
         node.destroy_subscription(cmd_sub)
         subs.remove(cmd_sub)
-        # controller_node + recorder on the encoders (lock-step: on the odometry and the
-        # damper state too); the recorder alone on /joint_states
+        # controller_node on the encoders (lock-step: on the odometry and the damper
+        # state too); the recorder on every topic the analysis reads, the controller's
+        # commands included (under load it subscribes one topic after another over
+        # seconds, and a volatile topic's samples before its match are not recorded)
         both = 2 if lockstep else 1
         while (
             node.count_subscribers(topics.ENCODER_GYRO_X) < 2
-            or node.count_subscribers(topics.JOINT_STATES) < 1
             or node.count_subscribers(topics.BASE_ODOM) < both
             or node.count_subscribers(topics.DAMPER_STATE) < both
             or node.count_publishers(topics.DAMPER_COMMAND) < 1
+            or not all(recording(t) for t in RECORDED)
         ):
             rclpy.spin_once(node, timeout_sec=0.1)
             check("waiting for the controller and the recorder to subscribe")
-        time.sleep(1.0)  # it discovers the remaining topics on its next poll
+        time.sleep(0.5)  # the matches with the publishers follow the subscriptions
         if args.scenario == "docking":
             request = StartScenario.Request(scenario="docking", mode="damping1")
         else:
@@ -265,10 +305,21 @@ def run_once(
         for s in subs:
             node.destroy_subscription(s)
         if lockstep:
-            # the controller first: sim_node then waits at its next tick, alive, so the
-            # recorder receives every sample up to there (an exiting publisher takes
-            # the samples not yet delivered with it); then the recorder, then sim_node
-            _stop(procs[1:2])
+            # An exiting publisher takes the samples not yet delivered with it (under
+            # load the recorder lost the controller's last commands of the window). So
+            # sim_node is frozen first (SIGSTOP: no next tick) while the controller,
+            # alive, gets every command to the recorder (a lost one is repaired at the
+            # writer's next heartbeat, 3 s at most); then the controller stops, sim_node
+            # resumes and waits at its next tick, alive, while the recorder gets its
+            # samples; then the recorder, then sim_node.
+            frozen = len(procs) > 2 and _signal(procs[0], signal.SIGSTOP)
+            try:
+                if frozen:
+                    time.sleep(LOCKSTEP_COMMANDS_DRAIN_S)
+                _stop(procs[1:2])
+            finally:
+                if frozen:
+                    _signal(procs[0], signal.SIGCONT)
             if len(procs) > 2:
                 time.sleep(LOCKSTEP_DRAIN_S)
             _stop(procs[2:])
@@ -286,22 +337,80 @@ def _labels(args: argparse.Namespace) -> list[tuple[str, str, list[str]]]:
     """(label, mode, controller parameters) of every run."""
     if args.sweep:
         if len(args.sweep) < 2:
-            raise SystemExit("dock evaluate: --sweep needs NAME and at least one VALUE")
+            raise ValueError("--sweep needs NAME and at least one VALUE")
         if args.modes and len(args.modes) != 1:
-            raise SystemExit("dock evaluate: --sweep runs one mode; give one --modes")
+            raise ValueError("--sweep runs one mode; give one --modes")
         mode = args.modes[0] if args.modes else "skyhook"
         name, values = args.sweep[0], args.sweep[1:]
         return [(f"{mode} {name}={v}", mode, [*args.set, f"{name}={v}"]) for v in values]
     return [(m, m, list(args.set)) for m in (args.modes or DEFAULT_MODES)]
 
 
+def split_item(item: str) -> tuple[str, str]:
+    """``NAME=VALUE`` or ROS's ``NAME:=VALUE`` → (name, value); ValueError without '='."""
+    name, sep, value = item.partition(":=") if ":=" in item else item.partition("=")
+    if not sep or not name.strip():
+        raise ValueError("needs NAME=VALUE (or NAME:=VALUE)")
+    return name.strip(), value.strip()
+
+
+def check_items(flag: str, items: list[str], parameters: Any, fixed: dict[str, Any]) -> str | None:
+    """Why the ``--set``/``--sim-set`` items cannot go to the node, as one line naming
+    the item and the field (unknown name, refused value), or None. ``fixed`` are the
+    values this command sets itself (the mode of the run, step_mode)."""
+    import yaml
+
+    changed = dict(fixed)
+    for item in items:
+        try:
+            name, text = split_item(item)
+        except ValueError as err:
+            return f"{flag} {item!r}: {err}"
+        if name not in parameters:
+            return f"{flag} {item!r}: {parameters.node} has no parameter {name!r}"
+        try:
+            changed[name] = _numbers(yaml.safe_load(ros_value(text)))
+        except yaml.YAMLError:
+            return f"{flag} {item!r}: {name}: the value is not a ROS parameter value"
+        refused = parameters.by_name[name].check(changed[name])
+        if refused is not None:
+            return f"{flag} {item!r}: {name} {refused}"
+    problem = parameters.validate(changed)
+    return None if problem is None else f"{flag}: {problem}"
+
+
+def _numbers(value: Any) -> Any:
+    """YAML 1.1 reads ``2e-5`` as a string, ROS's parameter parser as a double."""
+    if isinstance(value, list):
+        return [_numbers(v) for v in value]
+    if isinstance(value, str):
+        for kind in (int, float):
+            try:
+                return kind(value)
+            except ValueError:
+                pass
+    return value
+
+
 def main(args: argparse.Namespace) -> int:
-    for flag, items in (("--set", args.set), ("--sim-set", args.sim_set)):
-        for item in items:
-            if "=" not in item:
-                print(f"dock evaluate: {flag} needs NAME=VALUE, got {item!r}", file=sys.stderr)
-                return 2
-    runs = _labels(args)
+    from dock_controller.controller_settings import PARAMETERS as CONTROLLER
+    from dock_sim.sim_settings import PARAMETERS as SIM
+
+    try:
+        runs = _labels(args)
+    except ValueError as err:
+        print(f"dock evaluate: {err}", file=sys.stderr)
+        return 2
+    step = {"step_mode": args.step_mode}
+    problem = check_items("--sim-set", args.sim_set, SIM, step) or next(
+        filter(
+            None, (check_items("--set", p, CONTROLLER, {**step, "mode": m}) for _, m, p in runs)
+        ),
+        None,
+    )
+    if problem is not None:
+        print(f"dock evaluate: {problem}", file=sys.stderr)
+        return 2
     root = Path(os.environ.get("DOCK_ROOT") or Path.cwd())
     out = Path(args.output) if args.output else root / "out" / "evaluate" / args.scenario
     out.mkdir(parents=True, exist_ok=True)
