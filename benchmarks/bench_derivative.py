@@ -19,7 +19,7 @@ import time
 import numpy as np
 from numba import njit
 
-from dock_sim import parameters as P
+from dock_common import paper_tables as P
 from dock_sim.kane_model import (
     NO_LOCK,
     derivative,

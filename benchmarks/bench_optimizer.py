@@ -46,6 +46,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from dock_common.units import displacement_to_paper, stiffness_to_paper
 from dock_controller.fitness import (
     CollisionCase,
     StiffnessObjective,
@@ -55,7 +56,6 @@ from dock_controller.fitness import (
 )
 from dock_controller.pso import PSOSettings
 from dock_controller.study import run_study, verify_study
-from dock_sim.units import displacement_to_paper, stiffness_to_paper
 
 
 @dataclass
@@ -128,8 +128,8 @@ def service_calls(
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
+    from dock_common import topics
     from dock_msgs.srv import OptimizeStiffness
-    from dock_sim import topics
 
     proc = subprocess.Popen(
         [sys.executable, "-m", "dock_controller.optimizer_node"],

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dock_sim import parameters as P
+from dock_common import paper_tables as P
 from dock_sim.layout import JOINT_X
 from dock_sim.loads import LoadSchedule
 from dock_sim.simulation import simulate

@@ -34,7 +34,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from dock_sim import parameters as P
+from dock_common import paper_tables as P
 from dock_sim.layout import JOINT_X
 from dock_sim.simulation import IntegratorOptions, simulate, simulate_batch
 

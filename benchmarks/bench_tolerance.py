@@ -15,8 +15,8 @@ import time
 
 import numpy as np
 
+from dock_common import paper_tables as P
 from dock_controller.fitness import DEFAULT_LOWER_BOUND, DEFAULT_UPPER_BOUND
-from dock_sim import parameters as P
 from dock_sim.simulation import IntegratorOptions, simulate_batch
 
 

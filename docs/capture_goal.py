@@ -32,9 +32,9 @@ import sys
 
 import numpy as np
 
+from dock_common.paper_tables import LIMITED_AMPLITUDE
 from dock_controller import tuning
 from dock_controller.control_laws import MODES
-from dock_sim.parameters import LIMITED_AMPLITUDE
 
 
 def _f(x: float | None, fmt: str = ".2f") -> str:

@@ -16,9 +16,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from dock_sim import topics
-from dock_sim.parameters import CONTROL_AMPLITUDE, LIMITED_AMPLITUDE
-from dock_sim.units import JOINT_NAMES
+from dock_common import topics
+from dock_common.paper_tables import CONTROL_AMPLITUDE, LIMITED_AMPLITUDE
+from dock_common.units import JOINT_NAMES
 
 OUTPUT = Path(__file__).with_name("dock_layout.json")
 LABELS = ("Gyro-X [rad]", "Gyro-Y [rad]", "Gyro-Z [rad]", "Slide-Z [m]")

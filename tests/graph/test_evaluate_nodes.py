@@ -47,7 +47,7 @@ def test_end_to_end_damping1_vs_skyhook(tmp_path: Path) -> None:
     assert (out / "bags" / "skyhook" / "metadata.yaml").is_file()
     # dock report on a bag the real recorder wrote agrees with dock evaluate's analysis
     # (t = 0 at the scenario start for both; the pulse acts from that instant on)
-    from dock_sim.units import JOINT_NAMES, displacement_to_paper
+    from dock_common.units import JOINT_NAMES, displacement_to_paper
 
     bag = out / "bags" / "skyhook"
     summary = dock_report(bag)

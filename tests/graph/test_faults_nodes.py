@@ -16,10 +16,10 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
+from dock_common import topics
 from dock_controller.optimizer_node import CANCEL_SERVICE
 from dock_msgs.msg import DamperCommand, OptimizationProgress
 from dock_msgs.srv import OptimizeStiffness, StartScenario
-from dock_sim import topics
 
 SMALL = {"swarm_size": 4, "max_iterations": 2, "horizon": 2.0, "run_all_iterations": True}
 

@@ -16,13 +16,13 @@ from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import MarkerArray
 
 from dock_common import topics
+from dock_common.paper_tables import TABLE2
 from dock_msgs.msg import DamperState
 from dock_sim import geometry as G
 from dock_sim import markers as M
 from dock_sim.docking_experiment import simulate_docking
 from dock_sim.kane_model import tip_positions
 from dock_sim.packed import body_of
-from dock_sim.parameters import TABLE2
 from dock_sim.viz_publisher import _stamp, marker_msg, transform_msg
 from dock_tools import animation as A
 from dock_tools.bag import BagWriter

@@ -27,17 +27,17 @@ from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
+from dock_common import topics
+from dock_common.paper_tables import TABLE2
 from dock_common.proc import node_command
+from dock_common.units import JOINT_NAMES
 from dock_msgs.srv import StartScenario
 from dock_sim import geometry as G
 from dock_sim import markers as M
-from dock_sim import topics
 from dock_sim.attitude import quat_to_matrix
 from dock_sim.docking_experiment import DockingScenario
 from dock_sim.kane_model import tip_positions
 from dock_sim.packed import body_of
-from dock_sim.parameters import TABLE2
-from dock_sim.units import JOINT_NAMES
 
 ROOT = Path(__file__).resolve().parents[2]
 PARAMS_FILE = ROOT / "ros2_ws/src/dock_sim/config/sim_node.yaml"

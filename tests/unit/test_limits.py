@@ -14,6 +14,7 @@ import threading
 import numpy as np
 import pytest
 
+from dock_common import paper_tables as P
 from dock_controller.fitness import (
     Cancelled,
     CollisionCase,
@@ -21,7 +22,6 @@ from dock_controller.fitness import (
     optimize_stiffness,
     problem_from_fields,
 )
-from dock_sim import parameters as P
 from dock_sim.limits import (
     MAX_FORCE,
     MIN_TIME_SCALE,

@@ -92,7 +92,7 @@ def test_bad_parameters_name_the_field() -> None:
 
 def test_section_51_pulse_captured_within_2_s_near_the_spring_zero() -> None:
     """True joint states, real devices: every joint held within 2 s, offsets ≤ 1 deg / 0.5 mm."""
-    from dock_sim import parameters as P
+    from dock_common import paper_tables as P
     from dock_sim.devices import LOCK_ENGAGED, DeviceSimulator
     from dock_sim.loads import LoadSchedule
     from dock_sim.simulation import Simulator

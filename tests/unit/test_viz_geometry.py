@@ -7,15 +7,15 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
+from dock_common import topics
+from dock_common.paper_tables import LIMITED_AMPLITUDE, TABLE2
+from dock_common.units import JOINT_NAMES
 from dock_sim import geometry as G
 from dock_sim import markers as M
-from dock_sim import topics
 from dock_sim.attitude import quat_to_matrix, rot_x, rot_y, rot_z
 from dock_sim.docking_experiment import DockingScenario, simulate_docking
 from dock_sim.kane_model import tip_positions
 from dock_sim.packed import body_of
-from dock_sim.parameters import LIMITED_AMPLITUDE, TABLE2
-from dock_sim.units import JOINT_NAMES
 from dock_sim.urdf import robot_description
 
 

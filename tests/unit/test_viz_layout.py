@@ -11,9 +11,9 @@ import pytest
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
+from dock_common import topics
+from dock_common.paper_tables import CONTROL_AMPLITUDE, LIMITED_AMPLITUDE
 from dock_msgs.msg import DamperState
-from dock_sim import topics
-from dock_sim.parameters import CONTROL_AMPLITUDE, LIMITED_AMPLITUDE
 
 ROOT = Path(__file__).resolve().parents[2]
 LAYOUT = ROOT / "docs/foxglove/dock_layout.json"

@@ -66,9 +66,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from dock_common.paper_tables import MR_DAMPING_MAX, MR_DAMPING_OFF
 from dock_controller.control_laws import CRITICAL_DAMPING, clip_damping
 from dock_controller.swing_capture import SwingCapture, SwingParameters
-from dock_sim.parameters import MR_DAMPING_MAX, MR_DAMPING_OFF
 
 Vec = NDArray[np.float64]
 

@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from dock_common.paper_tables import DAMPING_TABLE3, STIFFNESS_TABLE6, TABLE2
 from dock_common.stamps import seconds
 from dock_controller.controller_core import ControllerCore
 from dock_sim import layout as L
@@ -46,7 +47,6 @@ from dock_sim.docking_experiment import DockingScenario
 from dock_sim.docking_session import DOCKING_H_MAX
 from dock_sim.integrator import KIND_DOCKING
 from dock_sim.loads import LoadSchedule, mean_wrench
-from dock_sim.parameters import DAMPING_TABLE3, STIFFNESS_TABLE6, TABLE2
 from dock_sim.sensors import (
     COUNTS_PER_REVOLUTION_DEFAULT,
     DISPLACEMENT_RESOLUTION_DEFAULT,

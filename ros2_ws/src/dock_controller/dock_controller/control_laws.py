@@ -3,7 +3,7 @@
 Every law maps the joint state to the four commanded damping coefficients
 ``c`` [N·m·s/rad ×3, N·s/m], order Gyro-X, Gyro-Y, Gyro-Z, Slide-Z, clipped to
 what the MR dampers can give, ``[MR_DAMPING_OFF, MR_DAMPING_MAX]``
-(:mod:`dock_sim.parameters`). Inputs, all (4,) arrays in SI units:
+(:mod:`dock_common.paper_tables`). Inputs, all (4,) arrays in SI units:
 
 * ``q``: joint positions x4, x5, x6 [rad], x10 [m] (paper eq. 1);
 * ``qd``: joint rates y4, y5, y6 [rad/s], y10 [m/s];
@@ -54,7 +54,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dock_sim.parameters import (
+from dock_common.paper_tables import (
     DAMPING_1,
     DAMPING_2,
     MR_DAMPING_MAX,

@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from dock_common.paper_tables import MR_DAMPING_OFF
 from dock_controller.capture_sequence import (
     LOCKED_PHASES,
     CaptureSequence,
@@ -53,7 +54,6 @@ from dock_controller.control_laws import (
 )
 from dock_controller.rate_estimator import DEFAULT_RESOLUTION, RateEstimator, SampleHistory
 from dock_controller.swing_capture import SwingParameters
-from dock_sim.parameters import MR_DAMPING_OFF
 
 Vec = NDArray[np.float64]
 

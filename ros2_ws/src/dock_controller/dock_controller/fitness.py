@@ -56,6 +56,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from dock_common import paper_tables as P
+from dock_common.units import stiffness_from_paper
 from dock_controller.pso import (
     DEFAULT_C1,
     DEFAULT_C2,
@@ -70,11 +72,9 @@ from dock_controller.pso import (
     ParticleSwarm,
     PSOSettings,
 )
-from dock_sim import parameters as P
 from dock_sim.limits import check_joints, check_load, fastest_time_scale
 from dock_sim.loads import LoadSchedule
 from dock_sim.simulation import IntegratorOptions, simulate_batch
-from dock_sim.units import stiffness_from_paper
 
 JOINT_LABELS: tuple[str, str, str, str] = ("Gyro-X", "Gyro-Y", "Gyro-Z", "Slide-Z")
 """The paper's names of the four optimised joints, in the suite's order."""

@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from dock_common.units import displacement_to_paper, stiffness_to_paper
 from dock_controller.fitness import (
     StiffnessObjective,
     StiffnessProblem,
@@ -43,7 +44,6 @@ from dock_controller.fitness import (
 )
 from dock_controller.pso import PSOSettings
 from dock_sim.simulation import ACCURATE, Trajectory, simulate
-from dock_sim.units import displacement_to_paper, stiffness_to_paper
 
 VERIFY_RTOL = 1e-3
 """Relative tolerance between the optimiser's peaks/fitness and the accurate re-check."""

@@ -77,7 +77,7 @@ class SwingParameters:
     Attributes:
         stiffness: (4,) joint springs k [N·m/rad ×3, N/m] (default Table 6).
         slip_torque: (4,) the locks' kinetic (slipping) torque / force T_s (default:
-            rating × kinetic ratio of dock_sim.parameters).
+            rating × kinetic ratio of dock_common.paper_tables).
         brake_damping: (4,) MR coefficient while braking (default: the MR maximum).
         return_damping: (4,) MR coefficient during the spring's return (default: the
             off-state, Table 9 Damping 1).

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from dock_sim.units import MM
+from dock_common.units import MM
 
 
 @dataclass(frozen=True)

@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dock_sim import parameters as P
+from dock_common import paper_tables as P
 from dock_sim.integrator import KIND_DOCKING, lock_reactions
 from dock_sim.kane_model import DEVICE_BLOCK, mass_matrix
 from dock_sim.packed import Joints, Model, body_of
@@ -55,7 +55,7 @@ _DOF = np.array([3, 4, 5, 9])
 
 @dataclass(frozen=True)
 class DeviceParameters:
-    """MR damper and lock parameters (defaults in dock_sim.parameters), SI."""
+    """MR damper and lock parameters (defaults in dock_common.paper_tables), SI."""
 
     damping_off: NDArray[np.float64] = field(default_factory=lambda: P.MR_DAMPING_OFF.copy())
     damping_max: NDArray[np.float64] = field(default_factory=lambda: P.MR_DAMPING_MAX.copy())

@@ -34,7 +34,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from dock_sim import parameters as P
+from dock_common import paper_tables as P
 from dock_sim.attitude import quat_to_matrix
 from dock_sim.contact import TABLE8, ContactParameters, normal_component
 from dock_sim.docking_model import N_EXTRA, N_STATE_DOCKING, contact_state

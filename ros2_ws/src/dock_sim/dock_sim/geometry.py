@@ -3,7 +3,7 @@
 Pure kinematics (no rclpy): the world poses come from the model's own kinematics
 (:func:`dock_sim.kane_model.segment_kinematics`, eq. 2, 3 and 9; the contact from
 :func:`dock_sim.docking_model.contact_state`), so what a viewer shows is what the
-model integrates. Frames (names in :mod:`dock_sim.topics`, DESIGN.md conventions):
+model integrates. Frames (names in :mod:`dock_common.topics`, DESIGN.md conventions):
 
 =================  ===================================  ============================
 frame              origin                               axes
@@ -32,12 +32,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from dock_sim import topics
+from dock_common import topics
+from dock_common.paper_tables import TABLE2, MechanismParameters
 from dock_sim.attitude import quat_to_matrix, rot_x, rot_y, rot_z
 from dock_sim.docking_model import N_STATE_DOCKING, contact_state
 from dock_sim.kane_model import N_STATE, make_workspace, segment_kinematics
 from dock_sim.packed import Workspace, body_of
-from dock_sim.parameters import TABLE2, MechanismParameters
 
 FRAME_PLATE = "docking_plate"  # the docking plate at the tip of segment 5
 FRAME_PROBE = "probe"  # the target's spherical probe

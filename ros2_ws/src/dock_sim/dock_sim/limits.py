@@ -27,8 +27,8 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from dock_common.paper_tables import TABLE2, MechanismParameters
 from dock_sim import layout as L
-from dock_sim.parameters import TABLE2, MechanismParameters
 
 MAX_FORCE = 1.0e4
 """Largest |force component| of a collision load [N] (100 × Section 5.1's 100 N)."""

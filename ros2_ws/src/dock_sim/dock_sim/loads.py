@@ -16,7 +16,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dock_sim.parameters import PULSE_DURATION, PULSE_FORCE, PULSE_TORQUE, UNIDIRECTIONAL_MAGNITUDE
+from dock_common.paper_tables import (
+    PULSE_DURATION,
+    PULSE_FORCE,
+    PULSE_TORQUE,
+    UNIDIRECTIONAL_MAGNITUDE,
+)
 
 #: The six unidirectional collisions of Section 5.2 (Fig. 15), by wrench component.
 AXES: dict[str, int] = {"fx": 0, "fy": 1, "fz": 2, "mx": 3, "my": 4, "mz": 5}

@@ -32,7 +32,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from dock_sim import topics
+from dock_common import topics
+from dock_common.paper_tables import MR_DAMPING_MAX, MR_DAMPING_OFF, TABLE2, MechanismParameters
 from dock_sim.devices import LOCK_ENGAGED, LOCK_ENGAGING, LOCK_RELEASED, LOCK_SLIPPING
 from dock_sim.geometry import (
     FRAME_PLATE,
@@ -42,7 +43,6 @@ from dock_sim.geometry import (
     matrix_to_quat,
     world_poses,
 )
-from dock_sim.parameters import MR_DAMPING_MAX, MR_DAMPING_OFF, TABLE2, MechanismParameters
 
 Rgba = tuple[float, float, float, float]
 

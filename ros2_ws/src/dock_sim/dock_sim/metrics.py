@@ -16,9 +16,9 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from dock_common.paper_tables import TABLE2, MechanismParameters
 from dock_sim.kane_model import make_workspace, segment_kinematics
 from dock_sim.packed import body_of
-from dock_sim.parameters import TABLE2, MechanismParameters
 from dock_sim.response_times import SETTLING_FRACTION, SETTLING_HOLD_S, settling_time
 
 

@@ -26,7 +26,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from dock_sim.parameters import MechanismParameters
+from dock_common.paper_tables import MechanismParameters
 
 
 class Body(NamedTuple):

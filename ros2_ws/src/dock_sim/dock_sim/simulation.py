@@ -23,6 +23,11 @@ import numpy as np
 from numba import parallel_chunksize
 from numpy.typing import ArrayLike, NDArray
 
+from dock_common.paper_tables import (
+    DAMPING_TABLE3,
+    TABLE2,
+    MechanismParameters,
+)
 from dock_sim import layout as L
 from dock_sim.attitude import euler_xyz
 from dock_sim.integrator import (
@@ -46,11 +51,6 @@ from dock_sim.kane_model import invariants_many, tip_positions
 from dock_sim.layout import JOINT_X, N_STATE, N_STATE_DOCKING
 from dock_sim.loads import LoadSchedule
 from dock_sim.packed import Joints, Model, Options, Record, body_of, load_of, options
-from dock_sim.parameters import (
-    DAMPING_TABLE3,
-    TABLE2,
-    MechanismParameters,
-)
 
 NO_EXTRA = np.empty(0)
 METHOD_CODES = {"dop853": METHOD_DOP853, "dopri5": METHOD_DOPRI5, "rk4": METHOD_RK4}

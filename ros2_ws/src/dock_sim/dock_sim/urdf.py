@@ -18,17 +18,17 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from dock_sim import markers as M
-from dock_sim import topics
-from dock_sim.geometry import FRAME_PLATE
-from dock_sim.parameters import (
+from dock_common import topics
+from dock_common.paper_tables import (
     LIMITED_AMPLITUDE,
     LOCK_HOLDING,
     MR_DAMPING_OFF,
     TABLE2,
     MechanismParameters,
 )
-from dock_sim.units import JOINT_NAMES
+from dock_common.units import JOINT_NAMES
+from dock_sim import markers as M
+from dock_sim.geometry import FRAME_PLATE
 
 ROBOT_NAME = "dock_mechanism"
 #: URDF requires a velocity limit; the model has none (a documented placeholder) [rad/s | m/s].

@@ -30,11 +30,11 @@ from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
+from dock_common import topics
+from dock_common.paper_tables import MechanismParameters
 from dock_sim import geometry as G
 from dock_sim import markers as M
-from dock_sim import topics
 from dock_sim.docking_experiment import DockingScenario
-from dock_sim.parameters import MechanismParameters
 from dock_sim.urdf import robot_description
 
 MARKER_RATE_DEFAULT = M.MARKER_RATE_DEFAULT

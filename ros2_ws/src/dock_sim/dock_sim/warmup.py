@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 
-from dock_sim import parameters as P
+from dock_common import paper_tables as P
 from dock_sim.devices import DeviceSimulator
 from dock_sim.docking_experiment import simulate_docking
 from dock_sim.integrator import STATUS_OK

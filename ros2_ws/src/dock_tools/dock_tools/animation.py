@@ -23,9 +23,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from dock_common.paper_tables import LIMITED_AMPLITUDE
 from dock_sim import markers as M
 from dock_sim.attitude import quat_to_matrix
-from dock_sim.parameters import LIMITED_AMPLITUDE
 
 FPS_DEFAULT = 15.0
 CLOSE_UP_HALF_WIDTH = 0.35  # [m] of the wrist view

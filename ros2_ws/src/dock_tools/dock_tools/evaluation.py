@@ -36,7 +36,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from dock_sim.parameters import CONTROL_AMPLITUDE, LIMITED_AMPLITUDE
+from dock_common.paper_tables import CONTROL_AMPLITUDE, LIMITED_AMPLITUDE
+from dock_common.units import DEG, JOINT_NAMES, MM, displacement_to_paper
 from dock_sim.response_times import (
     SETTLING_FRACTION,
     SETTLING_HOLD_S,
@@ -44,7 +45,6 @@ from dock_sim.response_times import (
     rest_time,
     settling_time,
 )
-from dock_sim.units import DEG, JOINT_NAMES, MM, displacement_to_paper
 from dock_tools.analysis.signals import quat_rotate
 
 Array = NDArray[np.float64]
@@ -80,7 +80,7 @@ class RunData:
 def load_run(bag: str | Path, start_time: float) -> RunData:
     """Read one evaluation bag into :class:`RunData` (through
     :class:`dock_tools.bag.decoded.DecodedBag`, which imports rclpy's serialisation)."""
-    from dock_sim import topics
+    from dock_common import topics
     from dock_tools.bag.decoded import DecodedBag
 
     js: dict[float, tuple[list[float], list[float]]] = {}

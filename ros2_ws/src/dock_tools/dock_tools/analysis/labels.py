@@ -1,12 +1,12 @@
 """Names and paper units of what a report shows (joints, axes, dampers, locks).
 
 SI inside (DESIGN.md); the paper's units (deg, mm, N·mm·s/deg, N·s/mm) only on figures and
-in summaries, converted with :mod:`dock_sim.units`.
+in summaries, converted with :mod:`dock_common.units`.
 """
 
 from __future__ import annotations
 
-from dock_sim.units import DEG, MM
+from dock_common.units import DEG, MM
 
 JOINT_LABELS = {"gyro_x": "Gyro-X", "gyro_y": "Gyro-Y", "gyro_z": "Gyro-Z", "slide_z": "Slide-Z"}
 JOINT_SYMBOLS = {"gyro_x": "x4", "gyro_y": "x5", "gyro_z": "x6", "slide_z": "x10"}

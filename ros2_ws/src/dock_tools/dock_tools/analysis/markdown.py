@@ -6,7 +6,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from dock_sim.units import JOINT_NAMES
+from dock_common.units import JOINT_NAMES
 from dock_tools.analysis.labels import AXES, DAMPING_UNITS, JOINT_LABELS
 
 

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from dock_sim import topics
+from dock_common import topics
 from dock_tools.analysis.signals import find_gaps, nominal_period, quat_rotate
 
 FloatArray = NDArray[np.float64]

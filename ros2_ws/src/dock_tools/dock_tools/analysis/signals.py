@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dock_common.rotation import rotate
-from dock_sim.units import JOINT_NAMES
+from dock_common.units import JOINT_NAMES
 from dock_tools.analysis.labels import LOCK_NAMES
 
 FloatArray = NDArray[np.float64]

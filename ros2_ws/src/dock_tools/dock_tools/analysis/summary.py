@@ -12,14 +12,14 @@ from typing import Any
 
 import numpy as np
 
-from dock_sim.parameters import CONTROL_AMPLITUDE, LIMITED_AMPLITUDE
+from dock_common.paper_tables import CONTROL_AMPLITUDE, LIMITED_AMPLITUDE
+from dock_common.units import DEG, JOINT_NAMES, MM, damping_to_paper
 from dock_sim.response_times import (
     SETTLING_FRACTION,
     SETTLING_HOLD_S,
     capture_time,
     settling_time,
 )
-from dock_sim.units import DEG, JOINT_NAMES, MM, damping_to_paper
 from dock_tools.analysis.episodes import CONTACT_THRESHOLD, contact_episodes, contact_summary
 from dock_tools.analysis.labels import (
     AXES,

@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from dock_sim import topics
-from dock_sim.units import JOINT_NAMES
+from dock_common import topics
+from dock_common.units import JOINT_NAMES
 from dock_tools.analysis.run import (
     BaseOdometry,
     DamperCommands,

@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from dock_sim import parameters as P
+from dock_common import paper_tables as P
 from dock_tools.campaign.config import JOINTS, CampaignConfig, direction, draw_case
 
 STIFFNESS = {

@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from dock_sim import parameters as P
+from dock_common import paper_tables as P
 
 SCENARIOS = ("docking", "pulse")
 MAX_CASES = 100_000_000

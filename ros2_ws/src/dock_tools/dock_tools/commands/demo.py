@@ -23,11 +23,11 @@ from typing import Any
 
 import numpy as np
 
+from dock_common import paper_tables as P
 from dock_common import proc as process_group
-from dock_sim import parameters as P
-from dock_sim import topics
+from dock_common import topics
+from dock_common.units import displacement_to_paper
 from dock_sim.simulation import simulate
-from dock_sim.units import displacement_to_paper
 
 STIFFNESS_SETS = {
     "table6": P.STIFFNESS_TABLE6,

@@ -185,9 +185,9 @@ def run_once(
     import rclpy
     from rosgraph_msgs.msg import Clock
 
+    from dock_common import topics
     from dock_msgs.msg import DamperCommand
     from dock_msgs.srv import StartScenario
-    from dock_sim import topics
     from dock_tools.recorder_node import NODE_NAME as RECORDER_NODE
 
     safe = re.sub(r"[^A-Za-z0-9_.=-]+", "_", label)

@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from dock_common import proc as process_group
-from dock_sim.units import (
+from dock_common.units import (
     damping_from_paper,
     displacement_to_paper,
     stiffness_from_paper,
@@ -259,10 +259,10 @@ def main(args: argparse.Namespace) -> int:
     from rclpy.signals import SignalHandlerOptions
     from std_srvs.srv import Trigger
 
+    from dock_common import topics
     from dock_controller.optimizer_node import CANCEL_SERVICE
     from dock_msgs.msg import OptimizationProgress
     from dock_msgs.srv import OptimizeStiffness
-    from dock_sim import topics
 
     # Keep Python's own Ctrl-C handling: the context must stay up to send the cancel.
     rclpy.init(args=None, signal_handler_options=SignalHandlerOptions.NO)

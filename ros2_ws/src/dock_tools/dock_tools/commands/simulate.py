@@ -15,14 +15,14 @@ import sys
 
 import numpy as np
 
-from dock_sim import parameters as P
-from dock_sim.loads import AXES, LoadSchedule
-from dock_sim.simulation import IntegratorOptions, simulate
-from dock_sim.units import (
+from dock_common import paper_tables as P
+from dock_common.units import (
     damping_from_paper,
     displacement_to_paper,
     stiffness_from_paper,
 )
+from dock_sim.loads import AXES, LoadSchedule
+from dock_sim.simulation import IntegratorOptions, simulate
 from dock_tools.commands.options import (
     DAMPING,
     FORCE,

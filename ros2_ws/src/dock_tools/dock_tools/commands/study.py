@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dock_sim.units import stiffness_to_paper
+from dock_common.units import stiffness_to_paper
 from dock_tools.commands.optimize import add_pso_arguments, pso_fields
 from dock_tools.commands.options import fail
 

@@ -12,9 +12,9 @@ import json
 
 import numpy as np
 
-from dock_sim import parameters as P
+from dock_common import paper_tables as P
+from dock_common.units import displacement_to_paper, stiffness_to_paper
 from dock_sim.simulation import simulate
-from dock_sim.units import displacement_to_paper, stiffness_to_paper
 
 ROWS = {"min_fitness": P.STIFFNESS_MIN_FITNESS, "max_fitness": P.STIFFNESS_MAX_FITNESS}
 

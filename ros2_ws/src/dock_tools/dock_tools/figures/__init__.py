@@ -1,5 +1,5 @@
 """Figures in the paper's style (pure: matplotlib only, no rclpy; data in SI, axes in the
-paper's units through :mod:`dock_sim.units`).
+paper's units through :mod:`dock_common.units`).
 
 * :mod:`.common`: matplotlib set up once (:func:`~.common.pyplot`, the Agg backend) and the
   pieces every run figure shares (time axis, scenario marks, gaps, legend, saving);

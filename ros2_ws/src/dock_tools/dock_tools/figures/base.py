@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from dock_sim.units import DEG, MM
+from dock_common.units import DEG, MM
 from dock_tools.analysis.labels import AXES
 from dock_tools.analysis.run import Run
 from dock_tools.analysis.signals import break_gaps

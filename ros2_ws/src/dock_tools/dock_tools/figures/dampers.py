@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from dock_sim import topics
-from dock_sim.units import JOINT_NAMES, damping_to_paper
+from dock_common import topics
+from dock_common.units import JOINT_NAMES, damping_to_paper
 from dock_tools.analysis.labels import DAMPING_UNITS, EFFORT_UNITS, JOINT_LABELS, LOCK_NAMES
 from dock_tools.analysis.run import Run
 from dock_tools.analysis.signals import break_gaps, lock_events

@@ -13,8 +13,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from dock_sim.parameters import CONTROL_AMPLITUDE, LIMITED_AMPLITUDE
-from dock_sim.units import JOINT_NAMES, displacement_to_paper
+from dock_common.paper_tables import CONTROL_AMPLITUDE, LIMITED_AMPLITUDE
+from dock_common.units import JOINT_NAMES, displacement_to_paper
 from dock_tools.analysis.labels import JOINT_LABELS, JOINT_PAPER_UNIT, JOINT_SYMBOLS
 from dock_tools.analysis.run import Run
 from dock_tools.analysis.signals import break_gaps

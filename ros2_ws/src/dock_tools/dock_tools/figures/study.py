@@ -12,6 +12,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.ticker import MaxNLocator
 
+from dock_common import paper_tables as P
+from dock_common.units import displacement_to_paper, stiffness_to_paper
 from dock_controller.fitness import JOINT_LABELS
 from dock_controller.study import (
     PAPER_DISPLACEMENT_LABELS,
@@ -19,9 +21,7 @@ from dock_controller.study import (
     Study,
     resimulate,
 )
-from dock_sim import parameters as P
 from dock_sim.simulation import Trajectory
-from dock_sim.units import displacement_to_paper, stiffness_to_paper
 from dock_tools.figures.common import draw_signal, pyplot, save
 
 

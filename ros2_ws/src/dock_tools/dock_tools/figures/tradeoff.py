@@ -6,7 +6,7 @@ import re
 from pathlib import Path
 from typing import Any
 
-from dock_sim.units import DEG
+from dock_common.units import DEG
 from dock_tools.figures.common import pyplot, save
 
 
