@@ -22,9 +22,10 @@ Never run from tests. Prints, in one run:
    at the same evaluation cost; mean and median best F_g, how often ours is at least
    as good, wall and CPU time per simulation, and the per-seed ratios' median and
    min..max.
-3. The study (``dock study``): ``--study-runs`` runs (default 100, the paper's study)
-   with the paper's rule, re-checked accurately, timed as a whole (no projection);
-   goal: 100 runs under 30 minutes.
+3. The study (``dock study``): ``--study-runs`` runs (default 100, the paper's study),
+   by default with all 100 iterations of every run (``--study-rule all``: 300,000
+   simulations; goal under 15 minutes) or with the paper's rule (``--study-rule paper``:
+   stop at F_g < 1), re-checked accurately, timed as a whole (no projection).
 
 Ratios > 1 mean ours is faster (time) or better (peer fitness / our fitness). Wall
 times depend on what else runs on the machine; the CPU time of this process per
@@ -303,6 +304,12 @@ def main() -> int:
         default=100,
         help="runs of the study section (0 skips it; 100 = the paper's study)",
     )
+    ap.add_argument(
+        "--study-rule",
+        choices=("all", "paper"),
+        default="all",
+        help="all: every iteration of every run (the issue-11 goal); paper: stop at F_g < 1",
+    )
     args = ap.parse_args()
 
     print(
@@ -415,14 +422,16 @@ def main() -> int:
     study_line = ""
     if args.study_runs > 0:
         n = args.study_runs
+        run_all = args.study_rule == "all"
+        rule = "all iterations" if run_all else "paper rule (stop at F_g < 1)"
         print(
-            f"\n[3] study: {n} runs, paper rule (stop at F_g < 1), swarm {args.swarm}, up "
-            f"to {args.iterations} iterations, horizon {args.horizon:g} s",
+            f"\n[3] study: {n} runs, seeds {args.seed}..{args.seed + n - 1}, {rule}, swarm "
+            f"{args.swarm}, up to {args.iterations} iterations, horizon {args.horizon:g} s",
             flush=True,
         )
-        settings_rule = replace(settings_all, stop_below=1.0)
+        settings_study = settings_all if run_all else replace(settings_all, stop_below=1.0)
         t = time.perf_counter()
-        study = run_study(n, args.seed, problem, settings_rule)
+        study = run_study(n, args.seed, problem, settings_study)
         verify_study(study)
         wall = time.perf_counter() - t
         checked = [r.verification for r in study.runs if r.verification is not None]
@@ -449,10 +458,15 @@ def main() -> int:
                 f"{_fmt_k(best.result.stiffness)}, peaks [deg, mm] "
                 f"{np.round(displacement_to_paper(best.result.peaks), 2).tolist()}"
             )
+        goal = 900.0 if run_all else 1800.0
         study_line = (
-            f"{n}-run study (paper rule), measured: {wall:.0f} s "
+            f"{n}-run study ({rule}, {study.simulations} simulations), measured: {wall:.0f} s "
             f"({wall / 60:.1f} min) incl. re-checks"
-            + (f"; goal < 30 min: 1800/time = {1800.0 / wall:.2f}" if n == 100 else "")
+            + (
+                f"; goal < {goal / 60:.0f} min: {goal:.0f}/time = {goal / wall:.2f}"
+                if n == 100
+                else ""
+            )
         )
         print(f"    {study_line}", flush=True)
 
