@@ -10,7 +10,8 @@ accepted change it calls :meth:`DockNode.on_parameters_changed` with the names t
 changed.
 
 :func:`main` is every node's entry point: rclpy init, spin (single- or multi-threaded),
-a clean exit on Ctrl-C or SIGTERM (exit code 0, no traceback), exit code 2 for invalid
+a clean exit on Ctrl-C or SIGTERM (exit code 0, no traceback, every reliable
+publisher's samples acknowledged before the node goes), exit code 2 for invalid
 start-up parameters, and ``--print-params-yaml`` for the node's default parameter file.
 """
 
@@ -18,6 +19,7 @@ from __future__ import annotations
 
 import signal
 import sys
+import time
 from collections.abc import Callable, Sequence
 from typing import Any, Generic, TypeVar
 
@@ -28,10 +30,12 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
+from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 
 from dock_common.params import ParameterSet, ParamSpec
 
@@ -109,8 +113,45 @@ class DockNode(Node, Generic[S]):
         self.on_parameters_changed(frozenset(changed), before)
 
 
-def _ignore_signal(signum: int, frame: object) -> None:
-    """Python-level SIGINT handler: nothing to do, rclpy has shut the context down."""
+#: How often the spin loop looks at the stop flag [s]: a stop acts within this.
+STOP_POLL_S = 0.1
+#: Wall time every reliable publisher of an exiting node gets to be acknowledged [s].
+ACK_TIMEOUT_S = 2.0
+
+
+class _StopRequest:
+    """SIGINT/SIGTERM only ask the spin loop to stop (set a flag, Python-level).
+
+    rclpy's own handlers (off here) shut the context down at the signal, so the node
+    could no longer wait for its publishers' samples to be acknowledged and Fast DDS
+    dropped what a subscriber had not yet received when the process exited.
+    """
+
+    def __init__(self) -> None:
+        self.requested = False
+
+    def __call__(self, signum: int, frame: object) -> None:
+        self.requested = True
+
+
+def wait_for_acks(node: Node, timeout_s: float = ACK_TIMEOUT_S) -> bool:
+    """Wait until every reliable publisher's samples are acknowledged by its matched
+    subscribers, ``timeout_s`` in total; logs the topics still unacknowledged."""
+    deadline = time.monotonic() + timeout_s
+    late: list[str] = []
+    for pub in list(node.publishers):
+        left = max(0.0, deadline - time.monotonic())
+        try:
+            acked = pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+        except Exception:  # a publisher already destroyed by the node
+            continue
+        if not acked:
+            late.append(pub.topic_name)
+    if late:
+        node.get_logger().warning(
+            f"exiting with samples not acknowledged after {timeout_s:g} s on {', '.join(late)}"
+        )
+    return not late
 
 
 def main(
@@ -128,20 +169,22 @@ def main(
     ``make_node`` builds the node after rclpy.init; :class:`InvalidParameters`,
     rclpy's ParameterException (a value outside a descriptor's range, from a params
     file) and ``startup_errors`` raised there print ``"<name>: <reason>"`` on stderr
-    and give exit code 2. ``on_exit(node)`` runs before the node is destroyed (close a
-    file, stop a worker). With ``parameters``, ``--print-params-yaml`` prints the
-    default parameter file and exits.
+    and give exit code 2. On a stop the context is still up: ``on_exit(node)`` runs
+    (close a file, stop a worker), then every reliable publisher gets ``ACK_TIMEOUT_S``
+    to be acknowledged (nothing published is lost with the exiting process), then the
+    node is destroyed. With ``parameters``, ``--print-params-yaml`` prints the default
+    parameter file and exits.
     """
     argv = list(sys.argv if args is None else args)
     if parameters is not None and "--print-params-yaml" in argv:
         sys.stdout.write(parameters.yaml())
         return 0
-    # rclpy's own SIGINT/SIGTERM handler shuts the context down and spin() returns; the
-    # Python-level handler it chains to must not raise KeyboardInterrupt as well, which
-    # could land anywhere (even in a destructor, printing a traceback) on exit.
-    signal.signal(signal.SIGINT, _ignore_signal)
-    rclpy.init(args=argv)
+    stop = _StopRequest()
+    signal.signal(signal.SIGINT, stop)
+    signal.signal(signal.SIGTERM, stop)
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     node: N | None = None
+    spinner: Executor | None = None
     try:
         try:
             node = make_node()
@@ -150,23 +193,32 @@ def main(
             return 2
         spinner = executor()
         spinner.add_node(node)
-        spinner.spin()
+        # The signal's Python handler runs between two waits: a short wait bounds the stop.
+        while not stop.requested and rclpy.ok():
+            spinner.spin_once(timeout_sec=STOP_POLL_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:
-        # A signal shuts the context down at once, possibly in the middle of a publish,
+        # The context shut down from outside, possibly in the middle of a publish,
         # which then fails: that is a clean exit, anything else is a real error.
         if rclpy.ok():
             raise
     finally:
-        if node is not None:
-            if on_exit is not None:
-                on_exit(node)
-            node.destroy_node()
-        rclpy.try_shutdown()
-        # Stopping already: a repeated Ctrl-C/SIGTERM (dock up's, after its grace) must not
-        # kill the interpreter's teardown, which resets Python-level handlers to the
-        # default (exit -2) but leaves SIG_IGN alone. SIGKILL still ends a hung exit.
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        try:
+            if node is not None:
+                if on_exit is not None:
+                    on_exit(node)
+                if rclpy.ok():
+                    wait_for_acks(node)
+            if spinner is not None:
+                spinner.shutdown()
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
+        finally:
+            # Stopping already: a repeated Ctrl-C/SIGTERM (dock up's, after its grace) must
+            # not kill the interpreter's teardown, which resets Python-level handlers to the
+            # default (exit -2) but leaves SIG_IGN alone. SIGKILL still ends a hung exit.
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            signal.signal(signal.SIGTERM, signal.SIG_IGN)
     return 0

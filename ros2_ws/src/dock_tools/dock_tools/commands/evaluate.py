@@ -31,7 +31,6 @@ import math
 import os
 import re
 import shutil
-import signal
 import subprocess
 import sys
 import time
@@ -65,11 +64,6 @@ DRAIN_S = 1.5
 #: sim_node's lockstep_timeout here: a live controller on a loaded machine must never
 #: be skipped (a timeout makes the run depend on timing; counted and reported).
 LOCKSTEP_TIMEOUT_S = 10.0
-#: Lock-step: wall time the recorder gets to catch up while sim_node waits [s].
-LOCKSTEP_DRAIN_S = 3.0
-#: Lock-step: wall time the controller's commands get to reach the recorder while
-#: sim_node is frozen (more than the 3 s heartbeat period of a Fast DDS writer) [s].
-LOCKSTEP_COMMANDS_DRAIN_S = 4.0
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -142,17 +136,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def _stop(procs: list[subprocess.Popen], grace: float = 10.0) -> None:
     """SIGINT to every process group, then SIGKILL to what is left after grace."""
     process_group.stop(procs, grace)
-
-
-def _signal(proc: subprocess.Popen, signum: int) -> bool:
-    """Send ``signum`` to a process that is still running; whether it was sent."""
-    if proc.poll() is not None:
-        return False
-    try:
-        os.kill(proc.pid, signum)
-    except ProcessLookupError:
-        return False
-    return True
 
 
 def ros_value(text: str) -> str:
@@ -305,25 +288,14 @@ def run_once(
         for s in subs:
             node.destroy_subscription(s)
         if lockstep:
-            # An exiting publisher takes the samples not yet delivered with it (under
-            # load the recorder lost the controller's last commands of the window). So
-            # sim_node is frozen first (SIGSTOP: no next tick) while the controller,
-            # alive, gets every command to the recorder (a lost one is repaired at the
-            # writer's next heartbeat, 3 s at most); then the controller stops, sim_node
-            # resumes and waits at its next tick, alive, while the recorder gets its
-            # samples; then the recorder, then sim_node.
-            frozen = len(procs) > 2 and _signal(procs[0], signal.SIGSTOP)
-            try:
-                if frozen:
-                    time.sleep(LOCKSTEP_COMMANDS_DRAIN_S)
-                _stop(procs[1:2])
-            finally:
-                if frozen:
-                    _signal(procs[0], signal.SIGCONT)
-            if len(procs) > 2:
-                time.sleep(LOCKSTEP_DRAIN_S)
-            _stop(procs[2:])
+            # Upstream first, each exit waiting until a live subscriber acknowledged
+            # its samples (dock_common.node.main): sim_node (no new tick; its sensor
+            # samples reach the controller and the recorder), then the controller (its
+            # last commands reach the recorder), then the recorder, which writes what
+            # is still queued when it closes.
             _stop(procs[:1])
+            _stop(procs[1:2])
+            _stop(procs[2:])
         else:
             # sim_node and controller first; the recorder gets what is still in flight
             _stop(procs[:2])
