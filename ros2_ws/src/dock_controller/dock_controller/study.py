@@ -12,7 +12,7 @@ through ``dock_sim.simulation.simulate`` (the single-system path at the ACCURATE
 tolerance, DOP853 rtol 1e-9, no staged horizon), which must give peaks below the limited
 amplitudes of Table 1 and peaks and fitness equal to what the optimiser reported
 within a relative tolerance of ``VERIFY_RTOL`` = 1e-3 (the optimiser's integration,
-DOP853 rtol 1e-6, agrees with rtol 1e-11 to 6e-5 at worst; benchmarks/bench_tolerance.py).
+DOP853 rtol 1e-6, agrees with rtol 1e-11 to 4.5e-5 at worst; benchmarks/bench_tolerance.py).
 
 :func:`write_report` writes ``study.csv`` (one row per run), ``summary.json``, and the
 figures it is given (``dock study`` passes :func:`dock_tools.figures.study.write_figures`:
@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from dock_common.units import displacement_to_paper, stiffness_to_paper
 from dock_controller.fitness import (
     StiffnessObjective,
     StiffnessProblem,
@@ -43,7 +44,6 @@ from dock_controller.fitness import (
 )
 from dock_controller.pso import PSOSettings
 from dock_sim.simulation import ACCURATE, Trajectory, simulate
-from dock_sim.units import displacement_to_paper, stiffness_to_paper
 
 VERIFY_RTOL = 1e-3
 """Relative tolerance between the optimiser's peaks/fitness and the accurate re-check."""
