@@ -82,7 +82,8 @@ class Record(NamedTuple):
     peak_times (4,) in/out running joint peaks, info (INFO_SIZE = 6,) out
     (dock_sim.integrator.INFO_*: accepted and rejected steps, last step size, time
     reached, right-hand-side evaluations, steps that used the dense output; for a batch
-    info[:, INFO_STEP] is also in: each system's first step). With a batch axis first for a batch (sample_times shared)."""
+    info[:, INFO_STEP] is also in: each system's first step). With a batch axis first
+    for a batch (sample_times shared)."""
 
     sample_times: np.ndarray
     samples: np.ndarray
