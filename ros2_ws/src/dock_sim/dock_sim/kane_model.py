@@ -527,6 +527,33 @@ def mass_matrix_and_bias(state: np.ndarray, body: Body, ws: Workspace) -> None:
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _segment5_load(point, force, torque, ws: Workspace):
+    """Generalised forces (10-tuple) V_Pᵀ·F + W_5ᵀ·M of a force F at point P of segment 5
+    (relative to s_1, inertial axes) and a torque M on segment 5 (eq. 12, 14).
+
+    V_P has the structure of eq. (12): e_i × P for the base rotation, a_j × (P − G) for
+    the gyro joints (G the gyro point), the identity for the base translation and the
+    slide axis for Slide-Z; W_5 gives M on the base rotation and on every gyro axis.
+    Requires the kinematics of ws (rot, gyro) to be current.
+    """
+    rot, g = ws.rot, ws.gyro
+    base = _add(_cr(point, force), torque)
+    joint = _add(_cr((point[0] - g[0], point[1] - g[1], point[2] - g[2]), force), torque)
+    return (
+        base[0],
+        base[1],
+        base[2],
+        rot[0, 0, 0] * joint[0] + rot[0, 1, 0] * joint[1] + rot[0, 2, 0] * joint[2],
+        rot[1, 0, 1] * joint[0] + rot[1, 1, 1] * joint[1] + rot[1, 2, 1] * joint[2],
+        rot[2, 0, 2] * joint[0] + rot[2, 1, 2] * joint[1] + rot[2, 2, 2] * joint[2],
+        force[0],
+        force[1],
+        force[2],
+        rot[3, 0, 2] * force[0] + rot[3, 1, 2] * force[1] + rot[3, 2, 2] * force[2],
+    )
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _forces(
     state: np.ndarray,
     wrench: np.ndarray,
@@ -547,26 +574,19 @@ def _forces(
         f[dof] += -stiffness[j] * state[JOINT_X[j]] - damping[j] * rate
         dissipation += damping[j] * rate * rate
     # external wrench: Vtipᵀ F + W5ᵀ M (eq. 14)
-    force = (wrench[0], wrench[1], wrench[2])
-    torque = (wrench[3], wrench[4], wrench[5])
-    rot, pos, gyro = ws.rot, ws.pos, ws.gyro
-    tip = (pos[5, 0], pos[5, 1], pos[5, 2])
-    rel = (tip[0] - gyro[0], tip[1] - gyro[1], tip[2] - gyro[2])
-    base = _add(_cr(tip, force), torque)
-    joint = _add(_cr(rel, force), torque)
-    gX = rot[0, 0, 0] * joint[0] + rot[0, 1, 0] * joint[1] + rot[0, 2, 0] * joint[2]
-    gY = rot[1, 0, 1] * joint[0] + rot[1, 1, 1] * joint[1] + rot[1, 2, 1] * joint[2]
-    gZ = rot[2, 0, 2] * joint[0] + rot[2, 1, 2] * joint[1] + rot[2, 2, 2] * joint[2]
-    gS = rot[3, 0, 2] * force[0] + rot[3, 1, 2] * force[1] + rot[3, 2, 2] * force[2]
-    f[3] += gX
-    f[4] += gY
-    f[5] += gZ
-    f[9] += gS
-    power = gX * state[I_Y + 3] + gY * state[I_Y + 4] + gZ * state[I_Y + 5] + gS * state[I_Y + 9]
+    pos = ws.pos
+    q = _segment5_load(
+        (pos[5, 0], pos[5, 1], pos[5, 2]),
+        (wrench[0], wrench[1], wrench[2]),
+        (wrench[3], wrench[4], wrench[5]),
+        ws,
+    )
+    power = q[3] * state[I_Y + 3] + q[4] * state[I_Y + 4] + q[5] * state[I_Y + 5]
+    power += q[9] * state[I_Y + 9]
     for i in range(3):
-        f[i] += base[i]
-        f[6 + i] += force[i]
-        power += base[i] * state[I_Y + i] + force[i] * state[I_Y + 6 + i]
+        power += q[i] * state[I_Y + i] + q[6 + i] * state[I_Y + 6 + i]
+    for col in range(10):
+        f[col] += q[col]
     return dissipation, power
 
 
@@ -617,17 +637,12 @@ def add_point_force(point: np.ndarray, force: np.ndarray, ws: Workspace) -> None
     V_P has the structure of eq. (12): e_i × P for the base rotation, a_j × (P − G)
     for the gyro joints, the identity for the base translation and the slide axis.
     """
-    f, rot, g = ws.f, ws.rot, ws.gyro
-    F = (force[0], force[1], force[2])
-    c = _cr((point[0], point[1], point[2]), F)
-    m = _cr((point[0] - g[0], point[1] - g[1], point[2] - g[2]), F)
-    for i in range(3):
-        f[i] += c[i]
-        f[6 + i] += F[i]
-    f[3] += rot[0, 0, 0] * m[0] + rot[0, 1, 0] * m[1] + rot[0, 2, 0] * m[2]
-    f[4] += rot[1, 0, 1] * m[0] + rot[1, 1, 1] * m[1] + rot[1, 2, 1] * m[2]
-    f[5] += rot[2, 0, 2] * m[0] + rot[2, 1, 2] * m[1] + rot[2, 2, 2] * m[2]
-    f[9] += rot[3, 0, 2] * F[0] + rot[3, 1, 2] * F[1] + rot[3, 2, 2] * F[2]
+    f = ws.f
+    q = _segment5_load(
+        (point[0], point[1], point[2]), (force[0], force[1], force[2]), (0.0, 0.0, 0.0), ws
+    )
+    for col in range(10):
+        f[col] += q[col]
 
 
 @njit(cache=True, inline="always")
