@@ -328,7 +328,9 @@ def simulate_batch(
     )
     ts = _sample_times(0.0, duration, sample)
     samples = np.zeros((batch, ts.size, N_STATE))
-    peaks = np.abs(states[:, JOINT_X])
+    # C order whatever the batch size (column indexing can return F order): numba
+    # compiles each array layout separately, and the warm-up caches only one
+    peaks = np.ascontiguousarray(np.abs(states[:, JOINT_X]))
     peak_times = np.zeros((batch, 4))
     info = np.zeros((batch, INFO_SIZE))
     if step0 is not None:
