@@ -37,6 +37,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
+from dock_common import teardown
 from dock_common.params import ParameterSet, ParamSpec
 
 S = TypeVar("S")
@@ -172,8 +173,8 @@ def main(
     and give exit code 2. On a stop the context is still up: ``on_exit(node)`` runs
     (close a file, stop a worker), then every reliable publisher gets ``ACK_TIMEOUT_S``
     to be acknowledged (nothing published is lost with the exiting process), then the
-    node is destroyed. With ``parameters``, ``--print-params-yaml`` prints the default
-    parameter file and exits.
+    node is destroyed (within :func:`dock_common.teardown.bounded`). With ``parameters``,
+    ``--print-params-yaml`` prints the default parameter file and exits.
     """
     argv = list(sys.argv if args is None else args)
     if parameters is not None and "--print-params-yaml" in argv:
@@ -185,12 +186,14 @@ def main(
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     node: N | None = None
     spinner: Executor | None = None
+    exit_code = 0
     try:
         try:
             node = make_node()
         except (InvalidParameters, ParameterException, *startup_errors) as err:
             print(f"{name}: {err}", file=sys.stderr)
-            return 2
+            exit_code = 2
+            return exit_code
         spinner = executor()
         spinner.add_node(node)
         # The signal's Python handler runs between two waits: a short wait bounds the stop.
@@ -210,11 +213,12 @@ def main(
                     on_exit(node)
                 if rclpy.ok():
                     wait_for_acks(node)
-            if spinner is not None:
-                spinner.shutdown()
-            if node is not None:
-                node.destroy_node()
-            rclpy.try_shutdown()
+            with teardown.bounded(exit_code, what=name):
+                if spinner is not None:
+                    spinner.shutdown()
+                if node is not None:
+                    node.destroy_node()
+                rclpy.try_shutdown()
         finally:
             # Stopping already: a repeated Ctrl-C/SIGTERM (dock up's, after its grace) must
             # not kill the interpreter's teardown, which resets Python-level handlers to the

@@ -13,12 +13,24 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from dock_common import teardown
+
 from .cli import CliError
 
 T = TypeVar("T")
 
-#: A list is printed once it has not changed for this long [s].
-STABLE_S = 2.0
+#: Fast DDS's participant announcement period [s] (rmw_fastrtps keeps the default). A
+#: participant whose first announcements a new process missed is seen at its next one,
+#: and its endpoints and node name follow within about half a second:
+#: ``python docs/discovery_latency.py`` saw nodes already running appear up to 3.5 s after
+#: a new process's node was created (ten processes started at once, beside sim_node,
+#: optimizer_node and a recorder that had just stopped).
+ANNOUNCEMENT_PERIOD_S = 3.0
+#: A list waits one announcement period and this long for what follows it [s].
+EXCHANGE_S = 1.0
+#: ... and until the whole graph has not changed for this long [s]: a node's name (its
+#: participant's node info) arrives up to 0.4 s after the node's endpoints.
+QUIET_S = 1.0
 
 
 @contextmanager
@@ -28,11 +40,16 @@ def cli_node() -> Iterator[Node]:
     node = rclpy.create_node(
         f"_ros2cli_{os.getpid()}", start_parameter_services=False, enable_rosout=False
     )
+    code = 0
     try:
         yield node
+    except BaseException:
+        code = 1  # a CliError (or an interrupt) on its way out
+        raise
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+        with teardown.bounded(code, what="ros2"):
+            node.destroy_node()
+            rclpy.try_shutdown()
 
 
 def absolute_name(name: str) -> str:
@@ -45,22 +62,51 @@ def is_hidden(name: str) -> bool:
     return any(part.startswith("_") for part in name.split("/") if part)
 
 
-def settled(read: Callable[[], T], spin_time: float, nonempty: Callable[[T], bool]) -> T:
-    """``read()`` once it has been non-empty and unchanged for STABLE_S, or at spin_time."""
-    deadline = time.monotonic() + spin_time
-    last = read()
-    stable_since = time.monotonic()
-    while time.monotonic() < deadline:
-        time.sleep(0.1)
-        now = read()
-        if now != last:
-            last, stable_since = now, time.monotonic()
-        elif nonempty(now) and time.monotonic() - stable_since >= STABLE_S:
+def graph_snapshot(node: Node) -> tuple[frozenset, frozenset, frozenset]:
+    """The visible graph as seen by ``node``: node names, (topic, types), (service, types).
+
+    Hidden names are left out: other command-line processes coming and going (each with a
+    hidden node and its type-description service) do not make the graph look unsettled.
+    """
+
+    def visible(pairs: list[tuple[str, list[str]]]) -> frozenset:
+        return frozenset((name, tuple(types)) for name, types in pairs if not is_hidden(name))
+
+    return (
+        frozenset(node_names(node)),
+        visible(node.get_topic_names_and_types()),
+        visible(node.get_service_names_and_types()),
+    )
+
+
+def settled(
+    node: Node,
+    read: Callable[[], T],
+    spin_time: float,
+    nonempty: Callable[[T], bool] = bool,
+    min_wait: float = ANNOUNCEMENT_PERIOD_S + EXCHANGE_S,
+) -> T:
+    """``read()`` once discovery has settled, or at ``spin_time`` at the latest.
+
+    Settled: ``min_wait`` has passed (by default an announcement period and the exchange
+    that follows it), the whole visible graph (:func:`graph_snapshot`) has not changed for
+    QUIET_S, and ``read()`` is non-empty. Waiting on the whole graph rather than on the
+    list asked for matters: a late participant's endpoints come before its node name.
+    """
+    start = time.monotonic()
+    last, quiet_since = graph_snapshot(node), start
+    while (now := time.monotonic()) < start + spin_time:
+        snapshot = graph_snapshot(node)
+        if snapshot != last:
+            last, quiet_since = snapshot, now
+        elif now - start >= min_wait and now - quiet_since >= QUIET_S and nonempty(read()):
             break
-    return last
+        time.sleep(0.1)
+    return read()
 
 
 def print_list(
+    node: Node,
     query: Callable[[], list[tuple[str, list[str]]]],
     args: Any,
     include_hidden: bool,
@@ -74,7 +120,7 @@ def print_list(
     def read() -> list[tuple[str, list[str]]]:
         return sorted((n, t) for n, t in query() if include_hidden or not is_hidden(n))
 
-    for name, types in settled(read, args.spin_time, nonempty):
+    for name, types in settled(node, read, args.spin_time, nonempty):
         print(f"{name} [{', '.join(types)}]" if args.show_types else name)
     return 0
 

@@ -29,7 +29,7 @@ def main(args: argparse.Namespace) -> int:
 
     with cli_node() as node:
         if args.verb == "list":
-            names = settled(lambda: node_names(node, args.all), args.spin_time, bool)
+            names = settled(node, lambda: node_names(node, args.all), args.spin_time)
             if args.count_nodes:
                 print(len(names))
             else:
@@ -38,11 +38,12 @@ def main(args: argparse.Namespace) -> int:
         full = require_node(node, args.node_name, args.timeout)
         namespace, _, name = full.rpartition("/")
         namespace = namespace or "/"
-        # Give discovery a moment to deliver the node's endpoints as well as its name.
+        # The node's endpoints come before its name; still, let the graph go quiet first.
         settled(
+            node,
             lambda: node.get_publisher_names_and_types_by_node(name, namespace),
             min(args.timeout, 2.0),
-            bool,
+            min_wait=0.0,
         )
         sections = (
             ("Subscribers", node.get_subscriber_names_and_types_by_node),

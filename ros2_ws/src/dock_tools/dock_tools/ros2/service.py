@@ -59,7 +59,7 @@ def main(args: argparse.Namespace) -> int:
     with cli_node() as node:
         if args.verb == "list":
             query = node.get_service_names_and_types
-            return print_list(query, args, args.include_hidden_services)
+            return print_list(node, query, args, args.include_hidden_services)
         full = node.resolve_service_name(args.service_name)
         types = wait_until(lambda: dict(node.get_service_names_and_types()).get(full), args.timeout)
         if not types:

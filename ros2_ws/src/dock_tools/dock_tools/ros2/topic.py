@@ -112,6 +112,7 @@ def _list(node, args: argparse.Namespace) -> int:
 
     # /parameter_events and /rosout exist as soon as this node does: wait for more than those.
     return print_list(
+        node,
         node.get_topic_names_and_types,
         args,
         args.include_hidden_topics,
