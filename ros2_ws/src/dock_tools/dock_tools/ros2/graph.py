@@ -22,7 +22,7 @@ T = TypeVar("T")
 #: Fast DDS's participant announcement period [s] (rmw_fastrtps keeps the default). A
 #: participant whose first announcements a new process missed is seen at its next one,
 #: and its endpoints and node name follow within about half a second:
-#: ``python docs/discovery_latency.py`` saw nodes already running appear up to 3.5 s after
+#: ``python docs/discovery_latency.py`` saw nodes already running appear up to 3.4 s after
 #: a new process's node was created (ten processes started at once, beside sim_node,
 #: optimizer_node and a recorder that had just stopped).
 ANNOUNCEMENT_PERIOD_S = 3.0
