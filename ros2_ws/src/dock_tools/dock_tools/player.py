@@ -26,6 +26,8 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
+from dock_common import teardown
+
 from .bag.reader import BagError, BagMessage, BagReader, TopicInfo
 from .bag.schema import import_message_class, split_type_name
 
@@ -251,9 +253,11 @@ def play(options: PlayOptions) -> int:
         if node is not None:
             # Give reliable late readers a moment to get the last samples before teardown.
             time.sleep(0.2)
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+        with teardown.bounded(code, what="dock replay"):
+            if node is not None:
+                node.destroy_node()
+            if rclpy.ok():
+                rclpy.shutdown()
     return code
 
 

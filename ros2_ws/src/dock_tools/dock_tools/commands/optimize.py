@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from dock_common import proc as process_group
+from dock_common import teardown
 from dock_common.units import (
     damping_from_paper,
     displacement_to_paper,
@@ -325,7 +326,8 @@ def main(args: argparse.Namespace) -> int:
         bar.close()
         if child is not None:
             _stop_node(child)
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+        with teardown.bounded(code, what="dock optimize"):
+            executor.shutdown()
+            node.destroy_node()
+            rclpy.try_shutdown()
     return code
