@@ -39,6 +39,8 @@ def probe() -> None:
     """One probe process: print {"first": {item: seconds after node creation}} as JSON."""
     import rclpy
 
+    from dock_tools.ros2.graph import node_names
+
     rclpy.init(args=[])
     node = rclpy.create_node(
         f"_latency_probe_{os.getpid()}", start_parameter_services=False, enable_rosout=False
@@ -46,7 +48,7 @@ def probe() -> None:
     created = time.monotonic()
     first: dict[str, float] = {}
     while time.monotonic() < created + PROBE_S and len(first) < len(EXPECTED):
-        names = {ns.rstrip("/") + "/" + n for n, ns in node.get_node_names_and_namespaces()}
+        names = set(node_names(node, include_hidden=True))
         names |= {"svc:" + s for s, _ in node.get_service_names_and_types()}
         for item in EXPECTED:
             if item in names and item not in first:

@@ -14,6 +14,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from dock_common import teardown
+from dock_common.topics import absolute
 
 from .cli import CliError
 
@@ -50,11 +51,6 @@ def cli_node() -> Iterator[Node]:
         with teardown.bounded(code, what="ros2"):
             node.destroy_node()
             rclpy.try_shutdown()
-
-
-def absolute_name(name: str) -> str:
-    """``/name`` for ``name`` (node, topic and service names on the command line)."""
-    return name if name.startswith("/") else "/" + name
 
 
 def is_hidden(name: str) -> bool:
@@ -139,14 +135,14 @@ def wait_until(predicate: Callable[[], T], timeout: float) -> T | None:
 
 def node_names(node: Node, include_hidden: bool = False) -> list[str]:
     """Full names of the other nodes in the graph, sorted."""
-    names = {(ns.rstrip("/") + "/" + name) for name, ns in node.get_node_names_and_namespaces()}
+    names = {absolute(name, ns) for name, ns in node.get_node_names_and_namespaces()}
     names.discard(node.get_fully_qualified_name())
     return sorted(n for n in names if include_hidden or not is_hidden(n))
 
 
 def require_node(node: Node, name: str, timeout: float) -> str:
     """The full name of a node that is in the graph (waits up to ``timeout``)."""
-    full = absolute_name(name)
+    full = absolute(name)
     if wait_until(lambda: full in node_names(node, include_hidden=True), timeout) is None:
         raise CliError(
             f"Node not found: {full} (no such node in the graph after {timeout:g} s; "
