@@ -320,6 +320,7 @@ def test_start_scenario_service_crosses_processes(tmp_path, spawn, python_exe, r
         ("dock_sim", ["sim_node"]),
         ("dock_controller", ["controller_node", "optimizer_node"]),
         ("dock_tools", ["dock"]),
+        ("dock_foxglove", ["foxglove_bridge"]),
     ],
 )
 def test_python_packages_laid_out_for_ros2_run(package: str, executables: list[str]) -> None:

@@ -1,5 +1,6 @@
 """The pure layer imports no rclpy: dock_common's pure modules, the cores of dock_sim and
-dock_controller, and every test module in tests/unit (imported in a fresh interpreter)."""
+dock_controller, the Foxglove bridge's protocol, queues and server (dock_foxglove), and
+every test module in tests/unit (imported in a fresh interpreter)."""
 
 from __future__ import annotations
 
@@ -31,6 +32,10 @@ PURE_MODULES = (
     "dock_controller.control_laws",
     "dock_controller.rate_estimator",
     "dock_controller.pso",
+    "dock_foxglove.protocol",
+    "dock_foxglove.outbox",
+    "dock_foxglove.channels",
+    "dock_foxglove.server",
 )
 
 

@@ -143,12 +143,10 @@ class FoxgloveBridge(DockNode[BridgeSettings]):
         super().__init__(NODE_NAME, PARAMETERS, **node_kwargs)
         p = self.settings
         self.table = ChannelTable(p.topic_namespace)
-        self._subscriptions: dict[int, Any] = {}
+        self._ros_subscriptions: dict[int, Any] = {}
         self._latched: set[int] = set()
         self._requests: queue.SimpleQueue[tuple[bool, int]] = queue.SimpleQueue()
         self._wake = self.create_guard_condition(self._apply_requests)
-        logger = self.get_logger()
-        levels = {"info": logger.info, "warning": logger.warning, "error": logger.error}
         self.server = BridgeServer(
             name=f"dock {self.get_fully_qualified_name()}",
             host=p.address,
@@ -156,7 +154,7 @@ class FoxgloveBridge(DockNode[BridgeSettings]):
             client_queue_depth=p.client_queue_depth,
             on_first_subscribe=lambda cid: self._request(True, cid),
             on_last_unsubscribe=lambda cid: self._request(False, cid),
-            log=lambda level, text: levels[level](text),
+            log=self._log,
             drop_report_period=p.drop_report_period,
             send_buffer_bytes=p.send_buffer_bytes,
             ping_interval=p.client_timeout,
@@ -171,6 +169,17 @@ class FoxgloveBridge(DockNode[BridgeSettings]):
         )
         self._poll()
         self.create_timer(p.graph_poll_period, self._poll)
+
+    def _log(self, level: str, text: str) -> None:
+        """The server's log lines (from its thread). One call site per severity: rclpy
+        refuses a call site that logs at a severity other than its first one."""
+        logger = self.get_logger()
+        if level == "error":
+            logger.error(text)
+        elif level == "warning":
+            logger.warning(text)
+        else:
+            logger.info(text)
 
     # -- graph --------------------------------------------------------------
     def _poll(self) -> None:
@@ -233,14 +242,20 @@ class FoxgloveBridge(DockNode[BridgeSettings]):
                 subscribe, channel_id = self._requests.get_nowait()
             except queue.Empty:
                 return
-            if subscribe:
-                self._subscribe_ros(channel_id)
-            else:
-                self._unsubscribe_ros(channel_id, force=False)
+            try:
+                if subscribe:
+                    self._subscribe_ros(channel_id)
+                else:
+                    self._unsubscribe_ros(channel_id, force=False)
+            except Exception as exc:  # one topic's failure must not end the bridge
+                spec = self.table.by_id(channel_id)
+                topic = spec.topic if spec is not None else f"channel {channel_id}"
+                what = "subscribe to" if subscribe else "unsubscribe from"
+                self.get_logger().error(f"could not {what} {topic}: {exc}")
 
     def _subscribe_ros(self, channel_id: int) -> None:
         spec = self.table.by_id(channel_id)
-        if spec is None or channel_id in self._subscriptions:
+        if spec is None or channel_id in self._ros_subscriptions:
             return
         try:
             msg_class = import_message_class(spec.schema_name)
@@ -270,7 +285,7 @@ class FoxgloveBridge(DockNode[BridgeSettings]):
         def on_message(data: bytes, info: dict[str, Any]) -> None:
             publish(channel_id, info.get("received_timestamp") or time.time_ns(), data)
 
-        self._subscriptions[channel_id] = self.create_subscription(
+        self._ros_subscriptions[channel_id] = self.create_subscription(
             msg_class, spec.topic, on_message, qos, raw=True
         )
         self.get_logger().info(
@@ -283,7 +298,7 @@ class FoxgloveBridge(DockNode[BridgeSettings]):
         if channel_id in self._latched and not force:
             return
         self._latched.discard(channel_id)
-        sub = self._subscriptions.pop(channel_id, None)
+        sub = self._ros_subscriptions.pop(channel_id, None)
         if sub is not None:
             topic = sub.topic_name
             self.destroy_subscription(sub)
