@@ -6,6 +6,9 @@ Starts, as their own processes and in this order, the recorder (``recorder_node`
 namespace (``-n /chaser`` = ``--ros-args -r __ns:=/chaser``), each with its parameter
 YAML (default: the one its package installs, ``share/<pkg>/config/<node>.yaml``, where
 there is one) plus any ``--params-file`` given for all of them. Prints where the bag goes.
+``--foxglove [PORT]`` also starts ``foxglove_bridge`` (package dock_foxglove, port 8765 by
+default, 127.0.0.1 only) for a live view in the Foxglove app, serving the topics of the
+suite's namespace; it stops with the others.
 
 Ctrl-C in the terminal reaches every process of the group: the nodes shut down and the
 recorder closes its bag. A SIGTERM (or a SIGINT sent to this process alone) is passed on
@@ -28,6 +31,8 @@ from pathlib import Path
 SELF_STOP_S = 5.0
 #: After the SIGINT passed on: how long before SIGKILL [s].
 KILL_AFTER_S = 10.0
+#: The Foxglove app's default port for a Foxglove WebSocket connection.
+FOXGLOVE_PORT = 8765
 
 
 @dataclass(frozen=True)
@@ -69,11 +74,32 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "-n", "--namespace", default="", metavar="NS", help="namespace of every node, e.g. /chaser"
     )
     parser.add_argument(
+        "--foxglove",
+        nargs="?",
+        const=FOXGLOVE_PORT,
+        default=None,
+        type=_port,
+        metavar="PORT",
+        help=f"also start foxglove_bridge, a live view for the Foxglove app on "
+        f"ws://127.0.0.1:PORT (default {FOXGLOVE_PORT})",
+    )
+    parser.add_argument(
         "-o",
         "--output",
         metavar="BAG",
         help="bag folder to create (default: bags/<YYYYmmdd-HHMMSS>)",
     )
+
+
+def _port(text: str) -> int:
+    """A TCP port (argparse type): 1..65535."""
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a port number: {text!r}") from None
+    if not 1 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"a port is 1..65535, got {port}")
+    return port
 
 
 def installed_params(package: str, executable: str) -> Path | None:
@@ -142,9 +168,35 @@ def commands(args: argparse.Namespace, bag: Path | None) -> list[tuple[str, list
             ros_args += ["--params-file", str(extra)]
             notes.append(f"parameters {extra}")
         out.append((c.executable, [exe, *ros_args], ", ".join(notes) or "defaults"))
+    if getattr(args, "foxglove", None) is not None:
+        out.append(_foxglove_command(args, namespace))
     if not out:
         raise ValueError("nothing to start (every component is switched off)")
     return out
+
+
+def _foxglove_command(args: argparse.Namespace, namespace: str) -> tuple[str, list[str], str]:
+    """foxglove_bridge on ``args.foxglove`` (its port), serving the suite's namespace."""
+    from dock_tools.ros2.cli import CliError
+    from dock_tools.ros2.pkg import executables_of
+
+    try:
+        exe = executables_of("dock_foxglove").get("foxglove_bridge")
+    except CliError as exc:
+        raise ValueError(str(exc)) from None
+    if exe is None:
+        raise ValueError(
+            "dock_foxglove has no executable foxglove_bridge (run bash scripts/setup.sh)"
+        )
+    ros_args = ["--ros-args", "-p", f"port:={args.foxglove}"]
+    notes = [f"ws://127.0.0.1:{args.foxglove}"]
+    if namespace:
+        ros_args += ["-r", f"__ns:={namespace}", "-p", f"topic_namespace:={namespace}"]
+        notes.append(f"topics under {namespace}/")
+    for extra in args.params_file:
+        ros_args += ["--params-file", str(extra)]
+        notes.append(f"parameters {extra}")
+    return "foxglove_bridge", [exe, *ros_args], ", ".join(notes)
 
 
 def main(args: argparse.Namespace) -> int:
