@@ -65,6 +65,9 @@ class FoxgloveClient:
         )
         self.channels: dict[str, dict[str, Any]] = {}  # topic → advertised channel
         self.data: list[tuple[int, int, bytes]] = []
+        #: the connection graph: topic → publishers, service → providers
+        self.publishers: dict[str, list[str]] = {}
+        self.services: dict[str, list[str]] = {}
         self.lock = threading.Lock()
         self._thread: threading.Thread | None = None
 
@@ -78,6 +81,15 @@ class FoxgloveClient:
             if msg["op"] == "advertise":
                 for c in msg["channels"]:
                     self.channels[c["topic"]] = c
+            elif msg["op"] == "connectionGraphUpdate":
+                for t in msg["publishedTopics"]:
+                    self.publishers[t["name"]] = t["publisherIds"]
+                for srv in msg["advertisedServices"]:
+                    self.services[srv["name"]] = srv["providerIds"]
+                for name in msg["removedTopics"]:
+                    self.publishers.pop(name, None)
+                for name in msg["removedServices"]:
+                    self.services.pop(name, None)
             elif msg["op"] == "unadvertise":
                 gone = set(msg["channelIds"])
                 self.channels = {t: c for t, c in self.channels.items() if c["id"] not in gone}
@@ -208,6 +220,7 @@ def test_bridge_forwards_what_sim_node_publishes(spawn: Any, python_exe: str, pr
         # The shipped layout opens unchanged: every topic it names is advertised.
         client.wait_for_channels(needed | set(WATCHED), timeout=60)
         subs = client.subscribe(WATCHED)
+        client.ws.send(json.dumps({"op": "subscribeConnectionGraph"}))
         client.read_in_background()
         probe.spin_until(
             lambda: probe.node.count_subscribers(WATCHED[0]) >= 2, 20, "the bridge's subscription"
@@ -253,6 +266,16 @@ def test_bridge_forwards_what_sim_node_publishes(spawn: Any, python_exe: str, pr
         )
         moving = [v[1] for v in via_bridge["/joint_states"].values()]
         assert max(max(abs(x) for x in pos) for pos in moving) > 1e-3  # the pulse moved them
+
+        # The connection graph lists the nodes' topics and services.
+        def graph_seen() -> bool:
+            with client.lock:
+                return "/sim_node" in client.services.get("/dock/start_scenario", []) and (
+                    "/controller_node" in client.publishers.get("/dock/damper_command", [])
+                )
+
+        probe.spin_until(graph_seen, 20, "the connection graph with sim_node's service")
+        assert "/sim_node" in client.publishers["/joint_states"]
         # Log times are receive times on this host's clock (as the recorder's bag has them).
         assert all(abs(t - time.time_ns()) < 120e9 for t in log_times)
     finally:

@@ -217,3 +217,32 @@ def test_a_stalled_client_loses_counted_messages_and_blocks_nobody(
     # The stalled client answers no ping (it reads nothing): it is removed.
     wait_for(lambda: not server.clients(), "the stalled client's removal", timeout=15)
     stalled.close()
+
+
+def test_a_client_whose_control_messages_pile_up_is_disconnected(events: Events) -> None:
+    s = BridgeServer(
+        name="test",
+        host="127.0.0.1",
+        port=0,
+        client_queue_depth=8,
+        on_first_subscribe=events.first,
+        on_last_unsubscribe=events.last,
+        log=events.log,
+        send_buffer_bytes=4096,
+        control_limit=20,
+    )
+    s.start()
+    try:
+        sock = socket.socket()
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+        sock.connect(("127.0.0.1", s.port))
+        stalled = client(s, sock=sock, max_queue=1)
+        recv_json(stalled, "serverInfo")
+        big = P.ChannelSpec(1, "/big", "std_msgs/msg/String", "string data\n" * 2000)
+        for _ in range(200):  # 200 advertise messages of 24 kB, none read
+            s.advertise([big])
+        wait_for(lambda: not s.clients(), "the stuck client's removal", timeout=30)
+        assert any("more than 20 control messages unread" in t for _, t in events.logs)
+        stalled.close()
+    finally:
+        s.stop()

@@ -67,6 +67,7 @@ class _Client:
     subscriptions: dict[int, int] = field(default_factory=dict)  # sub id → channel id
     wants_graph: bool = False
     reported_drops: int = 0
+    closed_by_server: str = ""
 
 
 def _address(ws: ServerConnection) -> str:
@@ -89,6 +90,7 @@ class BridgeServer:
         drop_report_period: how often a client's new drops are logged [s].
         send_buffer_bytes: the kernel send buffer of each client socket (0: the system's).
         ping_interval, ping_timeout: keep-alive; a client silent this long is dropped [s].
+        control_limit: most control messages waiting per client before it is disconnected.
     """
 
     def __init__(
@@ -105,6 +107,7 @@ class BridgeServer:
         send_buffer_bytes: int = 0,
         ping_interval: float = 10.0,
         ping_timeout: float = 10.0,
+        control_limit: int = 1024,
     ) -> None:
         self.name = name
         self.host = host
@@ -117,6 +120,7 @@ class BridgeServer:
         self.send_buffer_bytes = int(send_buffer_bytes)
         self.ping_interval = float(ping_interval)
         self.ping_timeout = float(ping_timeout)
+        self.control_limit = int(control_limit)
         self.session_id = str(time.time_ns())
         self._loop = asyncio.new_event_loop()
         self._thread: threading.Thread | None = None
@@ -364,7 +368,11 @@ class BridgeServer:
         client = _Client(
             next(self._ids),
             _address(ws),
-            Outbox(self.client_queue_depth, lambda: loop.call_soon_threadsafe(wake.set)),
+            Outbox(
+                self.client_queue_depth,
+                lambda: loop.call_soon_threadsafe(wake.set),
+                self.control_limit,
+            ),
             time.monotonic(),
         )
         client.outbox.put_control(
@@ -387,16 +395,21 @@ class BridgeServer:
         except ConnectionClosed as exc:
             reason = f"went away ({exc})"
         finally:
-            if sender.done() and not sender.cancelled() and sender.exception() is not None:
-                reason = f"was disconnected ({sender.exception()})"
             sender.cancel()
-            self._remove(client, reason)
+            self._remove(client, client.closed_by_server or reason)
 
     async def _send(self, ws: ServerConnection, client: _Client, wake: asyncio.Event) -> None:
         outbox = client.outbox
         while True:
             if outbox.overflowed:
-                raise RuntimeError("its control messages piled up unread")
+                # Channels it does not know about would follow: end it (the close
+                # handshake times out on a client that reads nothing; then it is aborted).
+                client.closed_by_server = (
+                    f"was disconnected: more than {self.control_limit} control messages unread"
+                )
+                outbox.close()
+                await ws.close(1008, "control messages piled up unread")
+                return
             frame = outbox.take()
             if frame is None:
                 await wake.wait()
