@@ -20,9 +20,10 @@ ranges) and refuses bad values: exit code 2 at start-up, ``successful=False`` wi
 reason at run time. This module imports no rclpy.
 
 Rules (:class:`Rule`): :func:`vector` (n finite values within bounds), :func:`scalar`
-(a float range), :func:`integer` (an integer range), :func:`one_of`, :func:`positive`
-and :func:`custom` (any check returning the reason or None). A rule's range goes into
-the ParameterDescriptor, so ``ros2 param describe`` shows it.
+(a float range), :func:`zero_or` (0 or a float range), :func:`integer` (an integer
+range), :func:`one_of`, :func:`positive` and :func:`custom` (any check returning the
+reason or None). A rule's range goes into the ParameterDescriptor, so ``ros2 param
+describe`` shows it.
 """
 
 from __future__ import annotations
@@ -111,6 +112,22 @@ def scalar(lo: float, hi: float, *, strict_lo: bool = False) -> Rule:
         return None if ok else f"must be in {'(' if strict_lo else '['}{lo:g}, {hi:g}], got {value}"
 
     return Rule(check, float_range=(float(lo), float(hi)))
+
+
+def zero_or(lo: float, hi: float, zero: str) -> Rule:
+    """0 (meaning ``zero``, e.g. "off") or a finite number in [lo, hi] (lo > 0): for a
+    rate or factor that a period is derived from, so that the period stays bounded.
+    The descriptor's range is [0, hi]; the gap (0, lo) is refused by the check."""
+
+    def check(value: Any) -> str | None:
+        ok = (
+            isinstance(value, int | float)
+            and math.isfinite(value)
+            and (value == 0 or lo <= value <= hi)
+        )
+        return None if ok else f"must be 0 ({zero}) or in [{lo:g}, {hi:g}], got {value}"
+
+    return Rule(check, f"0 ({zero}) or in [{lo:g}, {hi:g}]", float_range=(0.0, float(hi)))
 
 
 def integer(lo: int, hi: int) -> Rule:

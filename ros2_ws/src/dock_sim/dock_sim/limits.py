@@ -16,6 +16,12 @@ blocking a node or running for hours.
   must be at least ``MIN_TIME_SCALE`` (10 µs). The paper's springs and dampers
   (Tables 3, 6) have time scales of about 0.1 s to a few s; 10 µs asks dopri5 for
   more than 10⁵ steps per simulated second.
+* Mechanism (Table 2 parameters): lengths |d_k|, |r_k| within ``MAX_LENGTH`` (100 m; the
+  paper's longest is d_1 = 6.71 m), masses and inertias positive and at most ``MAX_MASS``
+  (10⁶ kg) and ``MAX_INERTIA`` (10⁷ kg·m²), and a mass matrix J at the initial state
+  (eq. 17) that is finite, positive definite and conditioned well enough to solve
+  (condition number at most ``MAX_MASS_MATRIX_CONDITION``, 10¹²; the paper's is about
+  5·10³): otherwise every step fails with "mass matrix not positive definite".
 """
 
 from __future__ import annotations
@@ -40,6 +46,16 @@ MAX_PULSE_DURATION = 3600.0
 """Longest pulse [s]."""
 MIN_TIME_SCALE = 1.0e-5
 """Shortest joint natural period or damping time [s] a spring/damper set may give."""
+
+MAX_LENGTH = 100.0
+"""Largest |d_k|, |r_k| of a mechanism [m]."""
+MAX_MASS = 1.0e6
+"""Largest segment mass [kg]."""
+MAX_INERTIA = 1.0e7
+"""Largest principal inertia of a segment [kg·m²]."""
+MAX_MASS_MATRIX_CONDITION = 1.0e12
+"""Largest condition number of the mass matrix J at the initial state: beyond it a
+float64 solve of J·ẏ = f keeps fewer than 4 significant digits."""
 
 JOINT_NAMES = ("Gyro-X", "Gyro-Y", "Gyro-Z", "Slide-Z")
 _JOINT_SPEEDS = (
@@ -80,6 +96,34 @@ def _joint_inertias(mass: tuple, inertia: tuple, d: tuple, r: tuple) -> tuple[fl
     body = Body(arr(mass, (5,)), arr(inertia, (5, 3)), arr(d, (5, 3)), arr(r, (5, 3)))
     inv = np.linalg.inv(mass_matrix(zero_state(), body))
     return tuple(1.0 / float(inv[i, i]) for i in _JOINT_SPEEDS)
+
+
+def check_mass_matrix(mechanism: MechanismParameters) -> str | None:
+    """Why the model cannot integrate ``mechanism``, or None: its mass matrix J at the
+    initial state (eq. 17) must be finite, positive definite and have a condition number
+    of at most MAX_MASS_MATRIX_CONDITION."""
+    from dock_sim.kane_model import mass_matrix
+    from dock_sim.packed import Body
+    from dock_sim.simulation import zero_state
+
+    def arr(a: ArrayLike) -> NDArray[np.float64]:
+        return np.ascontiguousarray(np.asarray(a, dtype=float))
+
+    body = Body(arr(mechanism.mass), arr(mechanism.inertia), arr(mechanism.d), arr(mechanism.r))
+    with np.errstate(all="ignore"):
+        j = mass_matrix(zero_state(), body)
+        if not np.all(np.isfinite(j)):
+            return "the mass matrix J at the initial state is not finite"
+        eig = np.linalg.eigvalsh(0.5 * (j + j.T))
+    if eig[0] <= 0.0:
+        return "the mass matrix J at the initial state is not positive definite"
+    condition = float(eig[-1] / eig[0])
+    if condition > MAX_MASS_MATRIX_CONDITION:
+        return (
+            f"the mass matrix J at the initial state has condition number {condition:.3g}, "
+            f"above {MAX_MASS_MATRIX_CONDITION:g} (too ill-conditioned to integrate)"
+        )
+    return None
 
 
 def joint_inertias(mechanism: MechanismParameters = TABLE2) -> NDArray[np.float64]:

@@ -15,8 +15,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dock_common.paper_tables import DAMPING_TABLE3, STIFFNESS_TABLE6, TABLE2, MechanismParameters
-from dock_common.params import ParameterSet, custom, floats, integer, one_of, param, scalar, vector
-from dock_sim.limits import check_joints
+from dock_common.params import (
+    ParameterSet,
+    custom,
+    floats,
+    integer,
+    one_of,
+    param,
+    scalar,
+    vector,
+    zero_or,
+)
+from dock_sim.limits import MAX_INERTIA, MAX_LENGTH, MAX_MASS, check_joints, check_mass_matrix
 from dock_sim.markers import MARKER_RATE_DEFAULT
 from dock_sim.scenarios import check_autostart
 from dock_sim.sensors import COUNTS_PER_REVOLUTION_DEFAULT, DISPLACEMENT_RESOLUTION_DEFAULT
@@ -38,6 +48,13 @@ SENSOR_PARAMETERS = frozenset(
         "noise_seed",
     }
 )
+#: Smallest real_time_factor but 0: with sensor_rate 1 Hz a tick then comes every 1000 s
+#: of wall time; below it the tick timer's period overflows rcl's nanosecond clock
+#: (1e-17 asked for a 1e24 ns period) or is too long to mean anything.
+MIN_REAL_TIME_FACTOR = 1e-3
+#: Smallest marker_rate but 0 [Hz]: a marker array every 100 s of simulated time.
+MIN_MARKER_RATE = 0.01
+_LENGTHS = f"5 finite values within +-{MAX_LENGTH:g} m"
 _OPTIONS = IntegratorOptions()
 _U32 = 2**32 - 1
 
@@ -61,23 +78,28 @@ class SimSettings:
         floats(TABLE2.mass),
         "Table 2 segment masses m_1..m_5 [kg] (base, gyro frame 2, gyro frame 3, "
         "sliding frame 1, sliding frame 2).",
-        vector(5, constraints="5 finite values > 0"),
+        vector(5, 0.0, MAX_MASS, strict_lo=True),
     )
     inertia: tuple[float, ...] = param(
         floats(TABLE2.inertia),
         "Table 2 principal inertias about each centroid in frame k [kg*m^2], "
         "row-major (5 segments x (Ixx, Iyy, Izz)).",
-        vector(15, constraints="15 finite values > 0"),
+        vector(15, 0.0, MAX_INERTIA, strict_lo=True),
     )
     d: tuple[float, ...] = param(
         floats(TABLE2.d[:, 2]),
-        "Table 2 distal joint position d_k along the local +Z axis of frame k [m].",
-        vector(5, constraints="5 finite values; d_2 = d_3 = 0"),
+        "Table 2 distal joint position d_k along the local +Z axis of frame k [m]: where "
+        "segment k+1's joint sits on segment k (d_1 base to the gyro point, d_4 slide "
+        "joint, d_5 the tip where the load acts). The mass matrix must stay well "
+        "conditioned (dock_sim.limits).",
+        vector(5, -MAX_LENGTH, MAX_LENGTH, constraints=f"{_LENGTHS}; d_2 = d_3 = 0"),
     )
     r: tuple[float, ...] = param(
         floats(TABLE2.r[:, 2]),
-        "Table 2 centroid position r_k along the local +Z axis of frame k [m].",
-        vector(5, constraints="5 finite values"),
+        "Table 2 centroid position r_k along the local +Z axis of frame k [m]: the "
+        "centre of mass of segment k from the origin of frame k (its proximal joint; for "
+        "the base, the base frame origin).",
+        vector(5, -MAX_LENGTH, MAX_LENGTH, constraints=_LENGTHS),
     )
     sensor_rate: float = param(
         100.0,
@@ -87,8 +109,10 @@ class SimSettings:
     )
     real_time_factor: float = param(
         1.0,
-        "Simulated seconds per wall-clock second: 1 = real time, 0 = as fast as possible.",
-        scalar(0.0, 1000.0),
+        "Simulated seconds per wall-clock second: 1 = real time, 0 = as fast as possible. "
+        f"At least {MIN_REAL_TIME_FACTOR:g} otherwise: the tick timer's period is "
+        "1/(sensor_rate * real_time_factor), at most 1000 s at the lowest sensor_rate.",
+        zero_or(MIN_REAL_TIME_FACTOR, 1000.0, "as fast as possible"),
     )
     encoder_counts_per_revolution: int = param(
         COUNTS_PER_REVOLUTION_DEFAULT,
@@ -144,8 +168,10 @@ class SimSettings:
     )
     marker_rate: float = param(
         MARKER_RATE_DEFAULT,
-        "Rate [Hz] of simulated time of /dock/markers and /tf (0 = off).",
-        scalar(0.0, 1000.0),
+        "Rate [Hz] of simulated time of /dock/markers and /tf (0 = off). At least "
+        f"{MIN_MARKER_RATE:g} otherwise: one marker array per {1 / MIN_MARKER_RATE:g} s "
+        "of simulated time at the most.",
+        zero_or(MIN_MARKER_RATE, 1000.0, "off"),
     )
     autostart_scenario: str = param(
         "",
@@ -190,6 +216,9 @@ def _check_mechanism(settings: SimSettings) -> str | None:
         body = mechanism(settings)
     except ValueError as err:
         return f"Table 2 parameters (mass, inertia, d, r): {err}"
+    problem = check_mass_matrix(body)
+    if problem is not None:
+        return f"Table 2 parameters (mass, inertia, d, r): {problem}"
     # springs and dampers slow enough to integrate (dock_sim.limits.MIN_TIME_SCALE)
     return check_joints(
         "stiffness", settings.stiffness, damping=(0.0,) * 4, mechanism=body
