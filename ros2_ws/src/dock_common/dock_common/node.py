@@ -17,6 +17,8 @@ start-up parameters, and ``--print-params-yaml`` for the node's default paramete
 
 from __future__ import annotations
 
+import difflib
+import re
 import signal
 import sys
 import time
@@ -30,6 +32,7 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
@@ -37,11 +40,17 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
-from dock_common import teardown
+from dock_common import params_file, teardown
 from dock_common.params import ParameterSet, ParamSpec
 
 S = TypeVar("S")
 N = TypeVar("N", bound=Node)
+
+
+def rcl_error_line(err: BaseException) -> str:
+    """The first line of an RCLError without rcutils' ", at ./src/...c:123" context."""
+    text = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+    return re.sub(r",? at \S+\.c:\d+.*$", "", text).strip()
 
 
 class InvalidParameters(ValueError):
@@ -83,6 +92,12 @@ class DockNode(Node, Generic[S]):
         problem = parameters.validate(values)
         if problem is not None:
             raise InvalidParameters(f"invalid parameter {problem}")
+        unknown = undeclared_overrides(self._parameter_overrides, parameters)
+        if unknown:
+            self.get_logger().warning(
+                f"ignoring {', '.join(unknown)}: not a parameter of {self.get_name()} "
+                f"(see 'ros2 param list {self.get_fully_qualified_name()}')"
+            )
         self.settings: S = parameters.settings(values)
         self.add_on_set_parameters_callback(self._refuse_invalid)
         self.add_post_set_parameters_callback(self._apply_parameters)
@@ -98,6 +113,21 @@ class DockNode(Node, Generic[S]):
             self.get_logger().error(f"could not set parameters {sorted(values)}: {result.reason}")
         return bool(result.successful)
 
+    def set_parameters_atomically(self, parameter_list: list[Parameter]) -> SetParametersResult:
+        """rclpy's, but an undeclared name is refused naming it (rclpy raises
+        ParameterNotDeclaredException with an empty list, which its parameter service
+        turns into the reason "('Invalid access to undeclared parameter(s)', [])")."""
+        unknown = [p.name for p in parameter_list if not self.has_parameter(p.name)]
+        if unknown:
+            reason = (
+                f"{', '.join(unknown)}: not a parameter of {self.get_fully_qualified_name()}"
+                f"{_did_you_mean(unknown[0], self._parameters)} (see 'ros2 param list "
+                f"{self.get_fully_qualified_name()}')"
+            )
+            self.get_logger().warning(f"parameter change refused: {reason}")
+            return SetParametersResult(successful=False, reason=reason)
+        return super().set_parameters_atomically(parameter_list)
+
     def _refuse_invalid(self, params: list[Parameter]) -> SetParametersResult:
         problem = self.parameter_set.validate({p.name: p.value for p in params}, self.settings)
         if problem is not None:
@@ -112,6 +142,34 @@ class DockNode(Node, Generic[S]):
         before = self.settings
         self.settings = self.parameter_set.replace(before, changed)
         self.on_parameters_changed(frozenset(changed), before)
+
+
+#: Parameters rclpy itself declares or reads on every node: never "unknown".
+RCLPY_PARAMETERS = frozenset({"use_sim_time", "start_type_description_service"})
+
+
+def undeclared_overrides(overrides: Any, parameters: ParameterSet[Any]) -> list[str]:
+    """The start-up values (``-p NAME:=V``, ``--params-file``) that name no parameter of
+    the node, each with a close match if there is one, e.g. ``'rtf' (did you mean
+    'real_time_factor'?)``.
+
+    They are warned about, not refused: as in ROS, an undeclared override is ignored,
+    and one parameter file may serve several nodes (``/**:`` entries, ``dock up
+    --params-file``), so a name meant for another node is not an error.
+    """
+    names = sorted(
+        name
+        for name in overrides
+        if name not in parameters
+        and name not in RCLPY_PARAMETERS
+        and not name.startswith("qos_overrides.")
+    )
+    return [f"{name!r}{_did_you_mean(name, parameters.by_name)}" for name in names]
+
+
+def _did_you_mean(name: str, known: Any) -> str:
+    close = difflib.get_close_matches(name, list(known), n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""
 
 
 #: How often the spin loop looks at the stop flag [s]: a stop acts within this.
@@ -180,10 +238,19 @@ def main(
     if parameters is not None and "--print-params-yaml" in argv:
         sys.stdout.write(parameters.yaml())
         return 0
+    for path in params_file.params_files(argv):
+        problem = params_file.problem(path)
+        if problem is not None:
+            print(f"{name}: --params-file {path}: {problem}", file=sys.stderr)
+            return 2
     stop = _StopRequest()
     signal.signal(signal.SIGINT, stop)
     signal.signal(signal.SIGTERM, stop)
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    except RCLError as err:  # what rcl refuses in the ROS arguments themselves
+        print(f"{name}: invalid ROS arguments: {rcl_error_line(err)}", file=sys.stderr)
+        return 2
     node: N | None = None
     spinner: Executor | None = None
     exit_code = 0

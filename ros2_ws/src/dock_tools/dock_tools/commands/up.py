@@ -8,9 +8,11 @@ YAML (default: the one its package installs, ``share/<pkg>/config/<node>.yaml``,
 there is one) plus any ``--params-file`` given for all of them. Prints where the bag goes.
 
 Ctrl-C in the terminal reaches every process of the group: the nodes shut down and the
-recorder closes its bag. A SIGTERM (or a SIGINT sent to this process alone) is passed on
-to the nodes. Anything still running after the grace period is killed. If one component
-exits by itself, the others are stopped too and the exit code is 1.
+recorder closes its bag. A SIGINT or SIGTERM is passed on to the nodes at once as a
+SIGINT (so a SIGINT to this process alone stops the suite as fast as a Ctrl-C), and each
+component's exit time after the stop is logged. Anything still running after the grace
+period is killed. If one component exits by itself, the others are stopped too and the
+exit code is 1.
 """
 
 from __future__ import annotations
@@ -24,8 +26,6 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-#: After a Ctrl-C to the group: how long the nodes get to stop by themselves [s].
-SELF_STOP_S = 5.0
 #: After the SIGINT passed on: how long before SIGKILL [s].
 KILL_AFTER_S = 10.0
 
@@ -92,6 +92,7 @@ def commands(args: argparse.Namespace, bag: Path | None) -> list[tuple[str, list
     """
     from rclpy.validate_namespace import validate_namespace
 
+    from dock_common import params_file
     from dock_tools.ros2.cli import CliError
     from dock_tools.ros2.pkg import executables_of
 
@@ -104,8 +105,8 @@ def commands(args: argparse.Namespace, bag: Path | None) -> list[tuple[str, list
             reason = str(exc).splitlines()[0].rstrip(":")
             raise ValueError(f"--namespace {args.namespace!r}: {reason}") from None
     for extra in args.params_file:
-        if not Path(extra).is_file():
-            raise ValueError(f"--params-file {extra}: no such file")
+        if (problem := params_file.problem(extra)) is not None:
+            raise ValueError(f"--params-file {extra}: {problem}")
     out = []
     for c in COMPONENTS:
         if getattr(args, f"no_{c.key}"):
@@ -133,8 +134,8 @@ def commands(args: argparse.Namespace, bag: Path | None) -> list[tuple[str, list
         else:
             own = getattr(args, f"{c.key}_params")
             path = Path(own) if own else installed_params(c.package, c.executable)
-            if own and not path.is_file():
-                raise ValueError(f"--{c.key}-params {own}: no such file")
+            if own and (problem := params_file.problem(own)) is not None:
+                raise ValueError(f"--{c.key}-params {own}: {problem}")
             if path is not None:
                 ros_args += ["--params-file", str(path)]
                 notes.append(f"parameters {path}")
@@ -199,26 +200,42 @@ def main(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
-def _stop_all(running: list[tuple[str, subprocess.Popen]], cause: int) -> None:
-    """Stop the components: after a group Ctrl-C they stop by themselves; otherwise (or if
-    they do not) SIGINT each; SIGKILL what is left after the grace period."""
-    if cause == signal.SIGINT:
-        _wait_all(running, SELF_STOP_S)
+def _stop_all(running: list[tuple[str, subprocess.Popen]], cause: int) -> dict[str, float]:
+    """Stop the components: SIGINT to each at once (a Ctrl-C in the terminal reached them
+    already; a second SIGINT is harmless, and a SIGINT to this process alone or a SIGTERM
+    reaches them only so), SIGKILL what is left after KILL_AFTER_S. Returns each one's
+    exit time [s after the stop began], also logged as it happens."""
+    begun = time.monotonic()
     for _name, proc in running:
         if proc.poll() is None:
-            os.kill(proc.pid, signal.SIGINT)
-    _wait_all(running, KILL_AFTER_S)
+            try:
+                os.kill(proc.pid, signal.SIGINT)
+            except ProcessLookupError:
+                pass
+    exited = _wait_all(running, KILL_AFTER_S, begun)
     for name, proc in running:
         if proc.poll() is None:
             print(f"dock up: {name} did not stop; killing it", file=sys.stderr, flush=True)
             proc.kill()
             proc.wait()
+            exited[name] = time.monotonic() - begun
+    return exited
 
 
-def _wait_all(running: list[tuple[str, subprocess.Popen]], timeout: float) -> None:
-    deadline = time.monotonic() + timeout
-    for _name, proc in running:
-        try:
-            proc.wait(timeout=max(0.0, deadline - time.monotonic()))
-        except subprocess.TimeoutExpired:
-            pass
+def _wait_all(
+    running: list[tuple[str, subprocess.Popen]], timeout: float, begun: float
+) -> dict[str, float]:
+    """Wait up to ``timeout`` for every process, logging each exit as it comes."""
+    deadline = begun + timeout
+    exited: dict[str, float] = {}
+    while len(exited) < len(running) and time.monotonic() < deadline:
+        for name, proc in running:
+            if name not in exited and proc.poll() is not None:
+                exited[name] = time.monotonic() - begun
+                print(
+                    f"dock up: {name} exited {exited[name]:.2f} s after the stop "
+                    f"(exit code {proc.returncode})",
+                    flush=True,
+                )
+        time.sleep(0.02)
+    return exited
