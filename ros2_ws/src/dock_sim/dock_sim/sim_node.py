@@ -71,7 +71,7 @@ from diagnostic_msgs.msg import DiagnosticArray, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_services_default
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.service_introspection import ServiceIntrospectionState
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
@@ -123,6 +123,14 @@ LOCKSTEP_SENSOR_QOS = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+#: /dock/start_scenario (and its service events): every request is kept until it is
+#: answered. rclpy's default service QoS keeps the last 10, so of more than 10 requests
+#: arriving together (11 ``ros2 service call`` at once) the oldest were dropped unanswered.
+SERVICE_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_ALL,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
 EVENT_QOS = QoSProfile(
     depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
 )
@@ -163,10 +171,12 @@ class SimNode(DockNode[SimSettings]):
         self.create_subscription(
             DamperCommand, topics.DAMPER_COMMAND, self._on_damper_command, STATE_QOS
         )
-        srv = self.create_service(StartScenario, topics.START_SCENARIO, self._on_start_scenario)
+        srv = self.create_service(
+            StartScenario, topics.START_SCENARIO, self._on_start_scenario, qos_profile=SERVICE_QOS
+        )
         # requests and responses on /dock/start_scenario/_service_event, for the recorder
         srv.configure_introspection(
-            self.get_clock(), qos_profile_services_default, ServiceIntrospectionState.CONTENTS
+            self.get_clock(), SERVICE_QOS, ServiceIntrospectionState.CONTENTS
         )
 
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
