@@ -197,7 +197,13 @@ def _info(args: argparse.Namespace) -> int:
     from dock_tools.bag import BagError, describe_bag, repair_bag
 
     try:
-        print(describe_bag(args.bag) if args.verb == "info" else repair_bag(args.bag).summary())
+        if args.verb == "info":
+            print(describe_bag(args.bag))
+            return 0
+        report = repair_bag(args.bag)
     except BagError as exc:
         raise CliError(f"ros2 bag {args.verb}: {exc}") from None
+    print(report.summary())
+    if report.data_lost:  # what could be recovered is written; the rest is gone
+        raise CliError(f"ros2 bag reindex: {args.bag}: some data was not recoverable")
     return 0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -12,6 +13,9 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.validate_full_topic_name import validate_full_topic_name
+from rclpy.validate_namespace import validate_namespace
+from rclpy.validate_node_name import validate_node_name
 
 from dock_common import teardown
 from dock_common.topics import absolute
@@ -133,6 +137,38 @@ def wait_until(predicate: Callable[[], T], timeout: float) -> T | None:
         time.sleep(0.05)
 
 
+def resolve(node: Node, name: str, kind: str, verb: str) -> str:
+    """The full name of a topic or service (``kind``) given on the command line; a name
+    that rcl refuses is a CliError naming it: "ros2 topic echo: 'bad topic name' is not a
+    valid topic name: ..." (rclpy raises a bare RCLError or InvalidTopicNameException)."""
+    try:
+        full = (node.resolve_service_name if kind == "service" else node.resolve_topic_name)(name)
+        validate_full_topic_name(full, is_service=kind == "service")
+    except Exception as exc:  # noqa: BLE001 (RCLError, InvalidTopicNameException, ...)
+        raise CliError(f"{verb}: {name!r} is not a valid {kind} name: {_reason(exc)}") from None
+    return full
+
+
+def valid_node_name(name: str, verb: str) -> str:
+    """``name`` as a full node name; a name rcl refuses is a CliError naming it."""
+    full = absolute(name)
+    namespace, _, base = full.rpartition("/")
+    try:
+        validate_namespace(namespace or "/")
+        validate_node_name(base)
+    except Exception as exc:  # noqa: BLE001 (InvalidNodeNameException, ...)
+        raise CliError(f"{verb}: {name!r} is not a valid node name: {_reason(exc)}") from None
+    return full
+
+
+def _reason(exc: BaseException) -> str:
+    """rclpy's explanation without the pointer lines it appends (name, then '^')."""
+    text = str(exc).strip()
+    first = text.splitlines()[0] if text else type(exc).__name__
+    first = re.sub(r",? at \S+\.c:\d+.*$", "", first)
+    return first.rstrip(":").strip()
+
+
 def node_names(node: Node, include_hidden: bool = False) -> list[str]:
     """Full names of the other nodes in the graph, sorted."""
     names = {absolute(name, ns) for name, ns in node.get_node_names_and_namespaces()}
@@ -140,9 +176,9 @@ def node_names(node: Node, include_hidden: bool = False) -> list[str]:
     return sorted(n for n in names if include_hidden or not is_hidden(n))
 
 
-def require_node(node: Node, name: str, timeout: float) -> str:
+def require_node(node: Node, name: str, timeout: float, verb: str = "ros2") -> str:
     """The full name of a node that is in the graph (waits up to ``timeout``)."""
-    full = absolute(name)
+    full = valid_node_name(name, verb)
     if wait_until(lambda: full in node_names(node, include_hidden=True), timeout) is None:
         raise CliError(
             f"Node not found: {full} (no such node in the graph after {timeout:g} s; "
@@ -153,7 +189,7 @@ def require_node(node: Node, name: str, timeout: float) -> str:
 
 def topic_types(node: Node, topic: str, timeout: float) -> list[str]:
     """The types announced for a topic (waits up to ``timeout`` for it to appear)."""
-    full = node.resolve_topic_name(topic)
+    full = resolve(node, topic, "topic", "ros2 topic")
 
     def types() -> list[str]:
         return dict(node.get_topic_names_and_types()).get(full, [])

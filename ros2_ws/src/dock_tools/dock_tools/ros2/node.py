@@ -35,7 +35,7 @@ def main(args: argparse.Namespace) -> int:
             else:
                 print(*names, sep="\n") if names else None
             return 0
-        full = require_node(node, args.node_name, args.timeout)
+        full = require_node(node, args.node_name, args.timeout, "ros2 node info")
         namespace, _, name = full.rpartition("/")
         namespace = namespace or "/"
         # The node's endpoints come before its name; still, let the graph go quiet first.

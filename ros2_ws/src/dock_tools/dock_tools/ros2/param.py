@@ -65,7 +65,7 @@ def main(args: argparse.Namespace) -> int:
     from .graph import cli_node, require_node
 
     with cli_node() as node:
-        full = require_node(node, args.node_name, args.timeout)
+        full = require_node(node, args.node_name, args.timeout, f"ros2 param {args.verb}")
         client = AsyncParameterClient(node, full)
         if not client.wait_for_services(timeout_sec=args.timeout):
             raise CliError(

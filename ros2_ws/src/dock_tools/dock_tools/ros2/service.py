@@ -54,13 +54,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     if args.verb == "call":
         return _call(args)
-    from .graph import cli_node, print_list, wait_until
+    from .graph import cli_node, print_list, resolve, wait_until
 
     with cli_node() as node:
         if args.verb == "list":
             query = node.get_service_names_and_types
             return print_list(node, query, args, args.include_hidden_services)
-        full = node.resolve_service_name(args.service_name)
+        full = resolve(node, args.service_name, "service", "ros2 service type")
         types = wait_until(lambda: dict(node.get_service_names_and_types()).get(full), args.timeout)
         if not types:
             raise CliError(
@@ -81,10 +81,10 @@ def _call(args: argparse.Namespace) -> int:
     if args.rate is not None and args.rate <= 0:
         raise CliError("ros2 service call: --rate must be > 0")
 
-    from .graph import cli_node, spin_until_done
+    from .graph import cli_node, resolve, spin_until_done
 
     with cli_node() as node:
-        full = node.resolve_service_name(args.service_name)
+        full = resolve(node, args.service_name, "service", "ros2 service call")
         client = node.create_client(srv, full)
         if not client.service_is_ready():
             print("waiting for service to become available...", flush=True)

@@ -121,9 +121,9 @@ def _list(node, args: argparse.Namespace) -> int:
 
 
 def _message_class(node, args: argparse.Namespace) -> tuple[str, type]:
-    from .graph import topic_types
+    from .graph import resolve, topic_types
 
-    full = node.resolve_topic_name(args.topic_name)
+    full = resolve(node, args.topic_name, "topic", f"ros2 topic {args.verb}")
     type_name = args.message_type if getattr(args, "message_type", None) else None
     if type_name is None:
         types = topic_types(node, full, args.timeout)
@@ -198,9 +198,9 @@ def _hz(node, args: argparse.Namespace) -> int:
 
 
 def _info(node, args: argparse.Namespace) -> int:
-    from .graph import topic_types
+    from .graph import resolve, topic_types
 
-    full = node.resolve_topic_name(args.topic_name)
+    full = resolve(node, args.topic_name, "topic", "ros2 topic info")
     types = topic_types(node, full, args.timeout)
     print(f"Type: {', '.join(types)}")
     print(f"Publisher count: {node.count_publishers(full)}")
@@ -211,7 +211,7 @@ def _info(node, args: argparse.Namespace) -> int:
 def _pub(args: argparse.Namespace) -> int:
     import rclpy
 
-    from .graph import cli_node, wait_until
+    from .graph import cli_node, resolve, wait_until
 
     try:
         cls = interface_class(args.message_type, "msg")
@@ -225,11 +225,26 @@ def _pub(args: argparse.Namespace) -> int:
     if wait_for is None:
         wait_for = 1 if times else 0
     with cli_node() as node:
-        full = node.resolve_topic_name(args.topic_name)
+        full = resolve(node, args.topic_name, "topic", "ros2 topic pub")
         publisher = node.create_publisher(cls, full, 10)
         if wait_for > 0 and publisher.get_subscription_count() < wait_for:
             print(f"Waiting for at least {wait_for} matching subscription(s)...", flush=True)
-            wait_until(lambda: publisher.get_subscription_count() >= wait_for, math.inf)
+            ours = f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}"
+
+            def matched_or_mistyped() -> bool:
+                if publisher.get_subscription_count() >= wait_for:
+                    return True
+                announced = dict(node.get_topic_names_and_types()).get(full, [])
+                others = [t for t in announced if t != ours]
+                if others:  # a subscriber of another type never matches: say so, stop
+                    raise CliError(
+                        f"ros2 topic pub: {full} has type {', '.join(others)}, not {ours}; "
+                        "no subscription of that type will match (see 'ros2 topic info "
+                        f"{full}')"
+                    )
+                return False
+
+            wait_until(matched_or_mistyped, math.inf)
         print("publisher: beginning loop", flush=True)
         count = 0
         period = 1.0 / args.rate
