@@ -27,8 +27,11 @@ from mcap.opcode import Opcode
 from mcap.reader import SeekingReader
 from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Metadata, Schema
 from mcap.stream_reader import MAGIC_SIZE, StreamReader, breakup_chunk
+from mcap.summary import Summary
 
 from .writer import PROVISIONAL_KEY, normalize_qos_profiles
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 
 class BagError(RuntimeError):
@@ -83,7 +86,13 @@ def scan_mcap(
     """
     result = result if result is not None else ScanResult()
     _known_channels(stream, result)
-    reader = StreamReader(stream, emit_chunks=True, validate_crcs=False)
+    if leading_magic_ok(stream):
+        reader = StreamReader(stream, emit_chunks=True, validate_crcs=False)
+    else:  # the records after it may well be intact
+        result.error = "the leading MCAP magic is damaged"
+        stream.seek(MAGIC_SIZE)
+        result.good_bytes = MAGIC_SIZE
+        reader = StreamReader(stream, skip_magic=True, emit_chunks=True, validate_crcs=False)
     try:
         for record in reader.records:
             if isinstance(record, Chunk):
@@ -122,18 +131,67 @@ def scan_mcap(
             )
 
 
+def read_summary(stream: IO[bytes]) -> Summary | None:
+    """The summary section of an MCAP file, or None when it has none or it is damaged.
+
+    Works when the leading magic is damaged: SeekingReader checks the magic at the
+    stream's current position, so it is given the trailing one (the footer's).
+    """
+    start = stream.tell()
+    try:
+        stream.seek(0, os.SEEK_END)
+        stream.seek(max(0, stream.tell() - MAGIC_SIZE))
+        return SeekingReader(stream).get_summary()
+    except Exception:  # noqa: BLE001 (no footer, damaged summary: McapError, struct.error)
+        return None
+    finally:
+        stream.seek(start)
+
+
+def leading_magic_ok(stream: IO[bytes]) -> bool:
+    """True if the stream starts with the MCAP magic (the position is kept)."""
+    start = stream.tell()
+    try:
+        stream.seek(0)
+        return stream.read(MAGIC_SIZE) == MCAP_MAGIC
+    finally:
+        stream.seek(start)
+
+
 def _known_channels(stream: IO[bytes], result: ScanResult) -> None:
     """Schemas and channels from the file's summary, if it has an intact one: messages in
     chunks after a damaged first chunk (which declared the channels) stay readable."""
-    start = stream.tell()
-    try:
-        summary = SeekingReader(stream).get_summary()
-        if summary is not None:
-            result.schemas.update(summary.schemas)
-            result.channels.update(summary.channels)
-    except Exception:  # noqa: BLE001 (no or damaged summary: the scan finds them itself)
-        pass
-    stream.seek(start)
+    summary = read_summary(stream)
+    if summary is not None:
+        result.schemas.update(summary.schemas)
+        result.channels.update(summary.channels)
+
+
+def scan_indexed(
+    stream: IO[bytes], summary: Summary, result: ScanResult
+) -> Iterator[tuple[Channel, Message]]:
+    """Yield ``(channel, message)`` of every chunk listed in ``summary`` whose CRC and
+    content are intact, chunk by chunk (each read at its indexed offset, so a damaged
+    chunk does not hide the ones after it); damaged ones are counted in ``result``."""
+    result.schemas.update(summary.schemas)
+    result.channels.update(summary.channels)
+    for index in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+        try:
+            stream.seek(index.chunk_start_offset)
+            record = next(StreamReader(stream, skip_magic=True, emit_chunks=True).records)
+            if not isinstance(record, Chunk):
+                raise McapError(f"found {type(record).__name__}, not a chunk")
+            inner = breakup_chunk(record, validate_crc=True)
+        except Exception as exc:  # noqa: BLE001 (CRC mismatch, cut or garbled record)
+            result.damaged_chunks += 1
+            result.error = (
+                f"{result.damaged_chunks} damaged chunk(s) skipped, the last at offset "
+                f"{index.chunk_start_offset}: {exc}"
+            )
+            continue
+        for item in inner:
+            yield from _take(item, result)
+    result.complete = True
 
 
 def _partial_chunk_records(data: bytes) -> Iterator[Any]:
@@ -188,7 +246,7 @@ def has_summary(path: Path) -> bool:
             if size < 2 * MAGIC_SIZE + 29:
                 return False
             f.seek(size - MAGIC_SIZE)
-            return f.read(MAGIC_SIZE) == b"\x89MCAP0\r\n"
+            return f.read(MAGIC_SIZE) == MCAP_MAGIC
     except OSError:
         return False
 

@@ -10,6 +10,11 @@ and footer, and a metadata.yaml that is missing or provisional. rosbag2's own to
    file (same schemas, channels, times, bytes) and keeps the original beside it as
    ``<file>.orig`` — nothing written before the kill is discarded; a chunk whose CRC
    fails is skipped and the chunks after it are kept;
+2b. checks a complete file too: every chunk's CRC (each read at the offset its chunk
+   index gives) and the leading magic. A file with damaged chunks is rebuilt from its
+   valid chunks like a cut one, and the report says how many chunks and messages (the
+   summary's count less those recovered) were lost: :attr:`RepairReport.data_lost`,
+   which ``dock bag repair`` and ``ros2 bag reindex`` turn into exit code 1;
 3. rebuilds metadata.yaml from what the files really hold (topics, types, offered QoS
    and type hashes from the MCAP channels, counts, start and duration), keeping topics
    that the old metadata listed but that have no message yet.
@@ -26,10 +31,20 @@ from pathlib import Path
 
 from mcap.reader import SeekingReader
 from mcap.records import Channel, Schema
+from mcap.summary import Summary
 from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
 
-from .reader import BagError, ScanResult, has_summary, load_metadata, scan_mcap
+from .reader import (
+    BagError,
+    ScanResult,
+    has_summary,
+    leading_magic_ok,
+    load_metadata,
+    read_summary,
+    scan_indexed,
+    scan_mcap,
+)
 from .writer import (
     DEFAULT_CHUNK_SIZE,
     LIBRARY,
@@ -52,6 +67,23 @@ class FileRepair:
     backup: str = ""  #: where the original went
     messages: int = 0
     note: str = ""  #: why the old file ended early, if it did
+    damaged_chunks: int = 0  #: chunks whose CRC or content was wrong (not recovered)
+    lost_messages: int | None = None  #: messages the summary listed but were not recovered
+
+    @property
+    def data_lost(self) -> bool:
+        return self.damaged_chunks > 0 or bool(self.lost_messages)
+
+    def loss(self) -> str:
+        """What was not recoverable, one phrase ("" when nothing)."""
+        if not self.data_lost:
+            return ""
+        lost = (
+            f", {self.lost_messages} messages"
+            if self.lost_messages is not None
+            else " (message count unknown)"
+        )
+        return f"NOT RECOVERABLE: {self.damaged_chunks} damaged chunk(s){lost}"
 
 
 @dataclass
@@ -67,15 +99,24 @@ class RepairReport:
     def message_count(self) -> int:
         return sum(self.topics.values())
 
+    @property
+    def data_lost(self) -> bool:
+        """Some recorded data could not be recovered (damaged chunks)."""
+        return any(f.data_lost for f in self.files)
+
     def summary(self) -> str:
         """A few human-readable lines."""
         lines = [f"repaired {self.bag}: {self.message_count} messages on {len(self.topics)} topics"]
+        if self.data_lost:
+            lines[0] += "; some data was lost (see below)"
         for f in self.files:
             if f.rewritten:
                 lines.append(
                     f"  {f.path}: rebuilt a complete MCAP file ({f.messages} messages); "
                     f"original kept as {f.backup}" + (f" [{f.note}]" if f.note else "")
                 )
+                if f.data_lost:
+                    lines.append(f"  {f.path}: {f.loss()}")
             else:
                 lines.append(f"  {f.path}: complete ({f.messages} messages)")
         for topic, count in sorted(self.topics.items()):
@@ -105,9 +146,14 @@ def _topic_from_channel(channel: Channel, schema: Schema | None) -> TopicEntry:
 
 
 def _rewrite(
-    path: Path, report: FileRepair, file_entry: FileEntry, topics: dict[str, TopicEntry]
+    path: Path,
+    report: FileRepair,
+    file_entry: FileEntry,
+    topics: dict[str, TopicEntry],
+    summary: Summary | None = None,
 ) -> None:
-    """Copy the salvageable content of a cut MCAP file into a complete one."""
+    """Copy the salvageable content of a cut or damaged MCAP file into a complete one:
+    with its ``summary``, chunk by chunk from the chunk index; else record by record."""
     tmp = path.with_name(path.name + ".repairing")
     result = ScanResult()
     schema_ids: dict[int, int] = {}
@@ -115,7 +161,9 @@ def _rewrite(
     with open(path, "rb") as src, open(tmp, "wb") as dst:
         writer = McapWriter(dst, chunk_size=DEFAULT_CHUNK_SIZE, compression=CompressionType.NONE)
         writer.start(profile="ros2", library=LIBRARY + " (repaired)")
-        for channel, msg in scan_mcap(src, result):
+        indexed = summary is not None and bool(summary.chunk_indexes)
+        records = scan_indexed(src, summary, result) if indexed else scan_mcap(src, result)
+        for channel, msg in records:
             if channel.id not in channel_ids:
                 schema = result.schemas.get(channel.schema_id)
                 if schema is not None and schema.id not in schema_ids:
@@ -137,6 +185,9 @@ def _rewrite(
             file_entry.add_time(msg.log_time)
         report.messages = file_entry.message_count
         report.note = result.error
+        report.damaged_chunks = result.damaged_chunks
+        if summary is not None and summary.statistics is not None:
+            report.lost_messages = max(0, summary.statistics.message_count - report.messages)
         info = build_metadata([file_entry], topics.values())
         writer.add_metadata("rosbag2", mcap_metadata_record(info))
         writer.finish()
@@ -151,6 +202,23 @@ def _rewrite(
     os.replace(tmp, path)
     report.rewritten = True
     report.backup = backup.name
+
+
+def _check_complete(path: Path) -> tuple[Summary | None, bool]:
+    """(summary, intact) of a file with a footer: intact when the leading magic is right,
+    the summary reads and every indexed chunk's CRC and content are right."""
+    with open(path, "rb") as f:
+        summary = read_summary(f)
+        if not leading_magic_ok(f):
+            return summary, False
+        result = ScanResult()
+        if summary is not None and summary.chunk_indexes:
+            for _ in scan_indexed(f, summary, result):
+                pass
+            return summary, result.damaged_chunks == 0
+        for _ in scan_mcap(f, result):  # no chunk index: every record in file order
+            pass
+    return summary, result.complete and not result.damaged_chunks and not result.error
 
 
 def _count_complete(
@@ -204,10 +272,11 @@ def repair_bag(path: str | os.PathLike[str]) -> RepairReport:
     for storage in _storage_files(bag, old):
         file_report = FileRepair(storage.name)
         entry = FileEntry(storage.name)
-        if has_summary(storage):
+        summary, intact = _check_complete(storage) if has_summary(storage) else (None, False)
+        if intact:
             _count_complete(storage, file_report, entry, topics)
         else:
-            _rewrite(storage, file_report, entry, topics)
+            _rewrite(storage, file_report, entry, topics, summary)
         report.files.append(file_report)
         files.append(entry)
     # Topics the old metadata knew (subscribed, no message yet) stay listed.

@@ -2,12 +2,15 @@
 
 ``info`` prints files, duration, message counts and topics (like ``ros2 bag info``);
 ``repair`` rebuilds metadata.yaml and, for MCAP files cut short by a killed recorder,
-a complete MCAP file holding every message written before the kill.
+a complete MCAP file holding every message written before the kill; a complete file
+with damaged chunks (CRC) is rebuilt from its valid chunks, and the repair then says
+what was lost and exits with code 1.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -25,7 +28,13 @@ def main(args: argparse.Namespace) -> int:
         if args.bag_command == "info":
             print(describe_bag(args.bag))
         else:
-            print(repair_bag(args.bag).summary())
+            report = repair_bag(args.bag)
+            print(report.summary())
+            if report.data_lost:  # what could be recovered is written; the rest is gone
+                print(
+                    f"dock bag repair: {args.bag}: some data was not recoverable", file=sys.stderr
+                )
+                return 1
     except BagError as exc:
         print(f"dock bag {args.bag_command}: {exc}")
         return 2
