@@ -2,8 +2,9 @@
 
 A node started with :func:`start` runs in its own session, so it and every child it
 starts form one process group; :func:`stop` sends SIGINT to the group (the nodes'
-clean shutdown), waits up to ``grace`` seconds, and then SIGKILLs whatever is left of
-the group, so nothing outlives its caller. No rclpy here.
+clean shutdown; with a SIGCONT, so that a stopped group handles it too), waits up to
+``grace`` seconds, and then SIGKILLs whatever is left of the group, so nothing outlives
+its caller. No rclpy here.
 """
 
 from __future__ import annotations
@@ -83,6 +84,8 @@ def stop(procs: subprocess.Popen | Iterable[subprocess.Popen], grace: float = ST
     for proc in group:
         if proc.poll() is None:
             signal_group(proc.pid, signal.SIGINT)
+            # a stopped process (SIGSTOP, Ctrl-Z) handles the SIGINT only once continued
+            signal_group(proc.pid, signal.SIGCONT)
     end = time.monotonic() + grace
     for proc in group:
         try:

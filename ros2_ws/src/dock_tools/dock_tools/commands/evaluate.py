@@ -161,11 +161,29 @@ class RunFailed(RuntimeError):
     pass
 
 
+def silent_controller(controller: subprocess.Popen, logs: Path) -> str:
+    """The one line that fails a lock-step run at sim_node's first lockstep timeout: the
+    controller did not answer a tick within LOCKSTEP_TIMEOUT_S, so the run would go on at
+    one tick per timeout (and its result would depend on timing)."""
+    state = ""
+    try:
+        fields = Path(f"/proc/{controller.pid}/stat").read_text().rsplit(")", 1)[1].split()
+        if fields[0] in ("T", "t"):
+            state = " (its process is stopped, e.g. by SIGSTOP)"
+    except (OSError, IndexError):
+        pass
+    return (
+        f"controller_node sent no DamperCommand within sim_node's lockstep_timeout "
+        f"({LOCKSTEP_TIMEOUT_S:g} s){state}; run failed; see {logs}/controller_node.log"
+    )
+
+
 def run_once(
     node: Any, label: str, mode: str, params: list[str], args: argparse.Namespace, out: Path
 ) -> tuple[Path, float, float]:
     """One collision through the real nodes; returns (bag, scenario start, wall s)."""
     import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
     from rosgraph_msgs.msg import Clock
 
     from dock_common import topics
@@ -205,6 +223,7 @@ def run_once(
     procs: list[subprocess.Popen] = []
     clock = [-math.inf]
     commands = [0]
+    lockstep_timeouts = [0]  # as sim_node's /diagnostics count them
     subs: list[Any] = []
     wall0 = time.monotonic()
     deadline = wall0 + args.timeout
@@ -227,6 +246,8 @@ def run_once(
                     )
             if time.monotonic() > deadline:
                 raise RunFailed(f"timed out while {what}; see {logs}")
+            if lockstep and lockstep_timeouts[0]:
+                raise RunFailed(silent_controller(procs[1], logs))
 
         def on_clock(msg: Any) -> None:
             clock[0] = msg.clock.sec + 1e-9 * msg.clock.nanosec
@@ -234,12 +255,23 @@ def run_once(
         def on_command(msg: Any) -> None:
             commands[0] += 1
 
+        def on_diagnostics(msg: Any) -> None:
+            for status in msg.status:
+                values = {kv.key: kv.value for kv in status.values}
+                if values.get("lockstep_timeouts", "0").isdigit():
+                    lockstep_timeouts[0] = max(
+                        lockstep_timeouts[0], int(values["lockstep_timeouts"])
+                    )
+
         def recording(topic: str) -> bool:
             return any(
                 i.node_name == RECORDER_NODE for i in node.get_subscriptions_info_by_topic(topic)
             )
 
         subs.append(node.create_subscription(Clock, topics.CLOCK, on_clock, 10))
+        subs.append(
+            node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diagnostics, 10)
+        )
         cmd_sub = node.create_subscription(DamperCommand, topics.DAMPER_COMMAND, on_command, 10)
         subs.append(cmd_sub)
         client = node.create_client(StartScenario, topics.START_SCENARIO)
