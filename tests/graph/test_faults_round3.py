@@ -10,6 +10,7 @@ files through ``ros2 bag reindex``), 12 (invalid names), 14 and 17 (unknown para
 from __future__ import annotations
 
 import os
+import re
 import signal
 import struct
 import subprocess
@@ -173,22 +174,22 @@ def test_unknown_parameters_are_warned_at_start_and_refused_when_set(
 
 # --------------------------------------------------------------------------- item 12
 @pytest.mark.parametrize(
-    "args",
+    "args, name",
     [
-        ["topic", "echo", "bad topic name"],
-        ["topic", "hz", "bad topic name"],
-        ["topic", "info", "bad topic name"],
-        ["topic", "pub", "--once", "bad topic name", "std_msgs/msg/String", "{data: x}"],
-        ["service", "call", "bad service", "std_srvs/srv/Trigger", "{}"],
-        ["service", "type", "bad service"],
-        ["param", "get", "bad node", "x"],
-        ["node", "info", "bad node"],
+        (["topic", "echo", "bad topic name"], "bad topic name"),
+        (["topic", "hz", "bad topic name"], "bad topic name"),
+        (["topic", "info", "bad topic name"], "bad topic name"),
+        (["topic", "pub", "--once", "bad topic", "std_msgs/msg/String", "{data: x}"], "bad topic"),
+        (["service", "call", "bad service", "std_srvs/srv/Trigger", "{}"], "bad service"),
+        (["service", "type", "bad service"], "bad service"),
+        (["param", "get", "bad node", "x"], "bad node"),
+        (["node", "info", "bad node"], "bad node"),
     ],
-    ids=lambda a: "-".join(a[:2]),
+    ids=lambda a: "-".join(a[:2]) if isinstance(a, list) else None,
 )
-def test_an_invalid_name_is_one_line_for_every_verb(args: list[str]) -> None:
+def test_an_invalid_name_is_one_line_for_every_verb(args: list[str], name: str) -> None:
     proc = run("ros2", *args, timeout=30.0)
-    one_line_error(proc, 1, "is not a valid", repr(args[-1] if "pub" not in args else args[3]))
+    one_line_error(proc, 1, f"{name!r} is not a valid")
 
 
 # --------------------------------------------------------------------------- item 15
@@ -346,3 +347,22 @@ def test_evaluate_fails_a_run_at_the_first_lockstep_timeout_naming_the_controlle
     assert 9.0 < took < 25.0, took  # the first 10 s timeout, not --timeout's 180 s
     assert evaluate.popen.returncode != 0
     assert "Traceback" not in evaluate.stderr(), evaluate.describe()
+
+
+# --------------------------------------------------------------------------- item 27
+def test_dock_up_stops_on_a_sigint_to_itself_alone_and_logs_each_exit(
+    spawn: Any, tmp_path: Path
+) -> None:
+    """A SIGINT to ``dock up`` alone (not its group) is passed on at once: every
+    component exits by itself with code 0 (none killed) and its exit time is logged."""
+    up = spawn([sys.executable, "-m", "dock_tools.cli", "up", "-o", str(tmp_path / "up")])
+    up.wait_for_output(r"running; Ctrl-C stops everything", timeout=60)
+    up.wait_for_output(r"sim_node ready", timeout=120, stream="stderr")
+    up.wait_for_output(r"ready: /?optimize_stiffness", timeout=120, stream="stderr")
+    os.kill(up.pid, signal.SIGINT)
+    up.popen.wait(timeout=30)
+    out = up.stdout()
+    assert up.popen.returncode == 0, up.describe()
+    for name in ("recorder_node", "sim_node", "controller_node", "optimizer_node"):
+        assert re.search(rf"dock up: {name} exited \d+\.\d\d s after the stop \(exit code 0\)", out)
+    assert "killing it" not in up.stderr(), up.describe()
