@@ -38,6 +38,15 @@ def test_table2_is_checked_as_a_whole() -> None:
     s = PARAMETERS.settings()
     np.testing.assert_array_equal(mechanism(s).inertia, P.TABLE2.inertia)
     problem = PARAMETERS.validate({"mass": [200.0, 1.9, 1.7, 1.7, -8.0]}, s)
-    assert problem is not None and problem.startswith("Table 2 parameters")
+    assert problem is not None and problem.startswith("mass: values must be > 0")
+    problem = PARAMETERS.validate({"d": [6.71, 0.1, 0.0, 0.21, 0.22]}, s)
+    assert problem is not None and problem.startswith("Table 2 parameters"), problem
+    # issue 21 item 3: a mechanism the model cannot integrate, refused naming it
+    problem = PARAMETERS.validate({"d": [1.0e300, 0.0, 0.0, 0.21, 0.22]}, s)
+    assert problem is not None and problem.startswith("d: values must be >= -100"), problem
+    # within every bound, but J at the initial state too ill-conditioned to solve
+    tiny = {"inertia": [55.0, 55.0, 50.0] + [1e-12] * 12, "mass": [200.0] + [1e-9] * 4}
+    problem = PARAMETERS.validate(tiny, s)
+    assert problem is not None and "condition number" in problem, problem
     assert PARAMETERS.validate({"integrator": "euler"}, s).startswith("integrator: must be one")
     assert PARAMETERS.validate({"autostart_scenario": "warp"}, s).startswith("autostart")

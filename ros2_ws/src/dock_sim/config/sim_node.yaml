@@ -15,14 +15,20 @@ sim_node:
     # Table 2 principal inertias about each centroid in frame k [kg*m^2], row-major (5 segments
     # x (Ixx, Iyy, Izz)).
     inertia: [55.0, 55.0, 50.0, 0.03, 0.005, 0.03, 0.015, 0.01, 0.005, 0.02, 0.02, 0.004, 0.5, 0.5, 0.25]
-    # Table 2 distal joint position d_k along the local +Z axis of frame k [m].
+    # Table 2 distal joint position d_k along the local +Z axis of frame k [m]: where segment
+    # k+1's joint sits on segment k (d_1 base to the gyro point, d_4 slide joint, d_5 the tip
+    # where the load acts). The mass matrix must stay well conditioned (dock_sim.limits).
     d: [6.71, 0.0, 0.0, 0.21, 0.22]
-    # Table 2 centroid position r_k along the local +Z axis of frame k [m].
+    # Table 2 centroid position r_k along the local +Z axis of frame k [m]: the centre of mass
+    # of segment k from the origin of frame k (its proximal joint; for the base, the base frame
+    # origin).
     r: [1.51, 0.0, 0.0, 0.21, 0.13]
     # Tick rate [Hz] in simulated time: each tick advances the model by 1/sensor_rate and
     # publishes every sensor once.
     sensor_rate: 100.0
-    # Simulated seconds per wall-clock second: 1 = real time, 0 = as fast as possible.
+    # Simulated seconds per wall-clock second: 1 = real time, 0 = as fast as possible. At least
+    # 0.001 otherwise: the tick timer's period is 1/(sensor_rate * real_time_factor), at most
+    # 1000 s at the lowest sensor_rate.
     real_time_factor: 1.0
     # Gyro joint encoder resolution [counts per revolution] (default 17 bit).
     encoder_counts_per_revolution: 131072
@@ -51,7 +57,8 @@ sim_node:
     # lockstep: wall seconds to wait for the command of a tick; then the tick goes ahead with
     # the last command held and a WARN on /diagnostics.
     lockstep_timeout: 1.0
-    # Rate [Hz] of simulated time of /dock/markers and /tf (0 = off).
+    # Rate [Hz] of simulated time of /dock/markers and /tf (0 = off). At least 0.01 otherwise:
+    # one marker array per 100 s of simulated time at the most.
     marker_rate: 30.0
     # Scenario started at t = 0 (demos): '' (none), 'pulse_6d', 'custom' (= the Section 5.1
     # pulse) or 'unidirectional:<axis>' with axis fx..mz.
