@@ -257,11 +257,9 @@ def run_once(
 
         def on_diagnostics(msg: Any) -> None:
             for status in msg.status:
-                values = {kv.key: kv.value for kv in status.values}
-                if values.get("lockstep_timeouts", "0").isdigit():
-                    lockstep_timeouts[0] = max(
-                        lockstep_timeouts[0], int(values["lockstep_timeouts"])
-                    )
+                count = {kv.key: kv.value for kv in status.values}.get("lockstep_timeouts", "")
+                if count.isdigit():
+                    lockstep_timeouts[0] = max(lockstep_timeouts[0], int(count))
 
         def recording(topic: str) -> bool:
             return any(
