@@ -6,7 +6,7 @@ Run: ``source scripts/env.sh && python docs/capture_goal.py [--modes lyapunov ..
 Every row is one run of the in-process closed loop (dock_controller.closed_loop: the
 controller core of controller_node, the simulator, the 17-bit encoders and the 1 um
 Slide-Z sensor with about one count rms of Gaussian noise, seeded) judged with the
-``dock evaluate`` metrics (dock_tools.evaluation). Cases: dock_controller.tuning.cases
+``dock evaluate`` metrics (dock_sim.evaluation). Cases: dock_controller.tuning.cases
 (the pulse with Table 6 springs and the MR dampers starting at Damping 1, 4 s; the
 Section 6 docking in mode damping1, 3 s). Deterministic: the same seed prints the same
 table. Columns:

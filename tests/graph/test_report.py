@@ -9,7 +9,7 @@ test_episodes, test_response_times, test_summary, test_figures). Here:
   summary must give the known peaks, settling times, velocities, contact duration and lock
   events. The same bag through the sensor topics alone gives the same peaks.
 - ``dock report`` and ``dock evaluate``'s analysis (:func:`dock_tools.evaluation.load_run`,
-  :func:`~dock_tools.evaluation.evaluate_run`) on one bag give the same peaks, settling
+  :func:`~dock_sim.evaluation.evaluate_run`) on one bag give the same peaks, settling
   times and capture time, each equal to the closed-form answer the bag was made with.
 """
 
@@ -33,7 +33,7 @@ def test_analysis_imports_no_rclpy() -> None:
         "import sys, dock_tools.report, dock_tools.analysis.summary, "
         "dock_tools.analysis.markdown, dock_tools.figures.joints, dock_tools.figures.base, "
         "dock_tools.figures.contact, dock_tools.figures.dampers, "
-        "dock_tools.figures.tradeoff, dock_tools.evaluation as ev; "
+        "dock_tools.figures.tradeoff, dock_sim.evaluation as ev; "
         "from dock_sim.response_times import settling_time; "
         "settling_time([0, 1], [1, 0]); "
         "assert 'rclpy' not in sys.modules, 'rclpy imported'"
@@ -300,14 +300,15 @@ def test_report_and_evaluate_agree_on_one_bag(locks: str, tmp_path: Path) -> Non
     """The same bag through ``dock report`` (a subprocess) and through ``dock evaluate``'s
     analysis gives the same peaks, settling times (one definition) and capture time (one
     definition), each the closed-form answer the bag was made with."""
-    from dock_tools import evaluation as ev
+    from dock_sim import evaluation as ev
+    from dock_tools.evaluation import load_run
 
     bag = tmp_path / f"run-{locks}"
     _write_test_bag(bag, locks=locks)
     report = dock_report(bag)
     # dock evaluate: the scenario start it got from /dock/start_scenario, the horizon
     # up to the end of the record
-    r = ev.evaluate_run(ev.load_run(bag, T_SCENARIO), T_END - T_SCENARIO)
+    r = ev.evaluate_run(load_run(bag, T_SCENARIO), T_END - T_SCENARIO)
     assert r["collision_time_s"] == pytest.approx(report["time_origin_abs_s"]) == T_SCENARIO
     paper = displacement_to_paper(r["peaks"])
     for j, name in enumerate(PEAKS):

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from dock_common.units import DEG
-from dock_tools import evaluation as ev
+from dock_sim import evaluation as ev
 
 
 def _rotz(angle: float) -> np.ndarray:

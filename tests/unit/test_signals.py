@@ -1,4 +1,4 @@
-"""dock_tools.analysis.signals: peaks, the odometry rotation (against scipy), lock events and
+"""dock_sim.signals: peaks, the odometry rotation (against scipy), lock events and
 sample gaps, on hand-made signals with known answers (no rclpy)."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from dock_tools.analysis.signals import break_gaps, find_gaps, lock_events, peak, quat_rotate
+from dock_sim.signals import break_gaps, find_gaps, lock_events, peak, quat_rotate
 
 
 def test_peak_is_largest_magnitude_with_sign_and_time() -> None:

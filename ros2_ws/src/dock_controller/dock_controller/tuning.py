@@ -2,7 +2,7 @@
 
 Pure (no rclpy). Every evaluation is a run of :mod:`dock_controller.closed_loop` (the
 controller core of controller_node against the simulator and the quantised, seeded,
-noisy sensors), judged with the ``dock evaluate`` metrics (dock_tools.evaluation).
+noisy sensors), judged with the ``dock evaluate`` metrics (dock_sim.evaluation).
 
 Cases: the Section 5.1 pulse (Table 6 springs, MR dampers starting at Table 9
 Damping 1) and the Section 6 docking (mode ``damping1``), each with sensor noise and
@@ -102,7 +102,7 @@ class Outcome:
     peaks_over_limited: bool  #: any joint past Table 1's limited amplitude
     peaks: tuple[float, ...]
     base_peak_rate: float  #: [rad/s]
-    jolt_ratio: float | None  #: dock_tools.evaluation's jolt_ratio
+    jolt_ratio: float | None  #: dock_sim.evaluation's jolt_ratio
     jolt_ratio_before_lock: float | None
     energy_j: float | None
     first_lock_s: float | None

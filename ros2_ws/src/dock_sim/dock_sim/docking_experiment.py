@@ -31,23 +31,22 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
 from dock_common import paper_tables as P
 from dock_sim.attitude import quat_to_matrix
-from dock_sim.contact import TABLE8, ContactParameters, normal_component
-from dock_sim.docking_model import N_EXTRA, N_STATE_DOCKING, contact_state
+from dock_sim.contact import TABLE8, ContactParameters
+from dock_sim.contact_metrics import contact_history, normal_force
+from dock_sim.docking_model import N_EXTRA, N_STATE_DOCKING
 from dock_sim.integrator import KIND_DOCKING
-from dock_sim.kane_model import (
-    generalised_forces,
-    invariants_many,
-    make_workspace,
-    tip_positions,
-)
+from dock_sim.kane_model import invariants_many, tip_positions
 from dock_sim.packed import body_of
 from dock_sim.response_times import rest_time, settling_time
 from dock_sim.simulation import ACCURATE, IntegratorOptions, Simulator, zero_state
+
+#: Largest integration step of the docking model [s]: the stiff contact must not be
+#: stepped over (sim_node, the closed loop and :func:`simulate_docking` alike).
+DOCKING_H_MAX = 1e-3
 
 Mode = Literal["rigid", "damping1", "damping2"]
 MODES: dict[str, tuple[NDArray[np.float64], NDArray[np.float64], bool]] = {
@@ -102,6 +101,36 @@ class DockingScenario:
         out[17:21] = np.broadcast_to(np.asarray(lock, dtype=float), (4,))
         return out
 
+    def simulator(
+        self,
+        stiffness: NDArray[np.float64],
+        damping: NDArray[np.float64],
+        *,
+        locks: bool | NDArray[np.bool_] = False,
+        mechanism: P.MechanismParameters = P.TABLE2,
+        options: IntegratorOptions = ACCURATE,
+        h_max: float = DOCKING_H_MAX,
+        state0: NDArray[np.float64] | None = None,
+        t: float = 0.0,
+    ) -> Simulator:
+        """The coupled mechanism + target model (dock_sim.docking_model) of this scenario
+        in its initial state (or ``state0``) at time ``t``, the joints held where
+        ``locks`` (ideal locks: the rigid mode). The one place it is assembled: sim_node,
+        the closed loop (dock_sim.plant), :func:`simulate_docking` and its refinement."""
+        s0 = self.initial_state(mechanism) if state0 is None else state0
+        sim = Simulator(
+            stiffness,
+            damping,
+            mechanism=mechanism,
+            options=options,
+            state0=s0,
+            kind=KIND_DOCKING,
+            extra=self.extra(locks),
+            h_max=h_max,
+        )
+        sim.reset(s0, t=t)
+        return sim
+
     def initial_state(self, mechanism: P.MechanismParameters = P.TABLE2) -> NDArray[np.float64]:
         """Mechanism at rest in the zero state; the target at tip + offset."""
         s = np.zeros(N_STATE_DOCKING)
@@ -112,22 +141,6 @@ class DockingScenario:
         s[30:33] = self.target_velocity
         s[33:36] = self.target_angular_velocity
         return s
-
-
-@njit(cache=True)
-def _contact_history(states, extra, body, stiffness, damping):
-    ws = make_workspace()
-    n = states.shape[0]
-    depth = np.empty(n)
-    force = np.empty((n, 3))
-    point = np.empty((n, 3))
-    wrench = np.zeros(6)
-    for i in range(n):
-        generalised_forces(states[i], wrench, body, stiffness, damping, ws)
-        depth[i] = contact_state(states[i], extra, ws, force[i], point[i])
-        if depth[i] <= 0.0:
-            force[i, :] = 0.0
-    return depth, force, point
 
 
 @dataclass
@@ -286,7 +299,7 @@ def simulate_docking(
     damping: NDArray[np.float64] | None = None,
     mechanism: P.MechanismParameters = P.TABLE2,
     options: IntegratorOptions = ACCURATE,
-    h_max: float = 1e-3,
+    h_max: float = DOCKING_H_MAX,
     fine_until: float = 1.0,
     fine_dt: float = 1e-4,
     sample: float = 0.01,
@@ -307,16 +320,7 @@ def simulate_docking(
     k = k0 if stiffness is None else np.asarray(stiffness, dtype=float)
     b = b0 if damping is None else np.asarray(damping, dtype=float)
     extra = scenario.extra(locked)
-    sim = Simulator(
-        k,
-        b,
-        mechanism=mechanism,
-        options=options,
-        state0=scenario.initial_state(mechanism),
-        kind=KIND_DOCKING,
-        extra=extra,
-        h_max=h_max,
-    )
+    sim = scenario.simulator(k, b, locks=locked, mechanism=mechanism, options=options, h_max=h_max)
     fine_end = min(fine_until, duration)
     ts = np.unique(
         np.concatenate(
@@ -325,7 +329,7 @@ def simulate_docking(
     )
     states = sim.advance(duration, sample_times=ts)
     m = mechanism
-    depth, force, point = _contact_history(states, extra, body_of(m), sim.stiffness, sim.damping)
+    depth, force, point = contact_history(states, extra, body_of(m), sim.stiffness, sim.damping)
     tip = tip_positions(np.ascontiguousarray(states[:, :23]), body_of(m))
     torque = np.cross(point - tip, -force)
     run = DockingRun(
@@ -342,7 +346,7 @@ def simulate_docking(
         message=sim.message,
         scenario=scenario,
         mechanism=mechanism,
-        normal=_normal_force(states, force, point, scenario),
+        normal=normal_force(states, force, point, scenario.probe_offset),
     )
     if refine_dt > 0 and sim.ok:
         run.refined = [
@@ -367,27 +371,26 @@ def _refine(
     """
     i0 = max(int(np.searchsorted(run.t, start)) - 1, 0)
     i1 = min(int(np.searchsorted(run.t, end)), len(run.t) - 1)
-    sim = Simulator(
+    sim = run.scenario.simulator(
         run.stiffness,
         run.damping,
+        locks=extra[17:21] > 0.5,
         mechanism=run.mechanism,
         options=options,
-        kind=KIND_DOCKING,
-        extra=extra,
         h_max=min(h_max, dt * 10),
         state0=run.state[i0],
+        t=float(run.t[i0]),
     )
-    sim.reset(run.state[i0], t=float(run.t[i0]))
     ts = np.arange(run.t[i0], run.t[i1] + 0.5 * dt, dt)
     states = sim.advance(float(ts[-1]), sample_times=ts)
     m = run.mechanism
-    depth, force, point = _contact_history(states, extra, body_of(m), run.stiffness, run.damping)
+    depth, force, point = contact_history(states, extra, body_of(m), run.stiffness, run.damping)
     on = np.nonzero(np.linalg.norm(force, axis=1) > 0)[0]
     if on.size == 0:
         return start, end, 0.0, 0.0, 0.0
     tip = tip_positions(np.ascontiguousarray(states[:, :23]), body_of(m))
     torque = np.cross(point - tip, -force)
-    normal = _normal_force(states, force, point, run.scenario)
+    normal = normal_force(states, force, point, run.scenario.probe_offset)
     return (
         float(ts[on[0]]),
         float(ts[on[-1]] + dt),
@@ -395,14 +398,3 @@ def _refine(
         float(np.linalg.norm(torque, axis=1).max()),
         float(normal.max()),
     )
-
-
-def _normal_force(
-    states: NDArray[np.float64],
-    force: NDArray[np.float64],
-    point: NDArray[np.float64],
-    scenario: DockingScenario,
-) -> NDArray[np.float64]:
-    """(S,) normal (IMPACT) part of the contact force on the target [N]."""
-    centre = states[:, 23:26] + quat_to_matrix(states[:, 26:30]) @ scenario.probe_offset
-    return normal_component(force, centre, point)

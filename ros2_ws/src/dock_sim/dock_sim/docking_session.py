@@ -17,11 +17,9 @@ import numpy as np
 from dock_common import topics
 from dock_common.params import floats
 from dock_common.units import JOINT_NAMES
-from dock_sim.docking_experiment import MODES, DockingScenario
+from dock_sim.docking_experiment import DOCKING_H_MAX, MODES, DockingScenario
 
-#: Largest integration step of the docking model [s] (as
-#: dock_sim.docking_experiment.simulate_docking): the stiff contact must not be stepped over.
-DOCKING_H_MAX = 1e-3
+__all__ = ["DOCKING_H_MAX", "DockingSession"]
 JOINT_PARAMETERS = ("stiffness", "damping")
 _TABLE9 = {"rigid": "Damping 1", "damping1": "Damping 1", "damping2": "Damping 2"}
 
@@ -42,10 +40,12 @@ class DockingSession:
         mode: str,
         current: Mapping[str, Sequence[float]],
         previous: DockingSession | None = None,
+        scenario: DockingScenario | None = None,
     ) -> DockingSession:
         """A run in ``mode`` (a key of dock_sim.docking_experiment.MODES); ``current``: the
         stiffness and damping parameters now. A run that replaces a run keeps the first one's
-        saved values (those from before any docking)."""
+        saved values (those from before any docking). ``scenario``: the target and
+        geometry (None: the Section 6 default)."""
         stiffness, damping, lock = MODES[mode]
         locks = tuple(bool(v) for v in np.broadcast_to(lock, (4,)))
         saved = (
@@ -54,7 +54,7 @@ class DockingSession:
             else {name: floats(current[name]) for name in JOINT_PARAMETERS}
         )
         applied = {"stiffness": floats(stiffness), "damping": floats(damping)}
-        return cls(mode, locks, DockingScenario(), saved, applied)
+        return cls(mode, locks, scenario or DockingScenario(), saved, applied)
 
     @property
     def rigid(self) -> bool:

@@ -1,7 +1,7 @@
 """The times a collision response is read by: settling, rest and capture (one definition each).
 
 Pure numpy, no rclpy; every command that prints one of these times calls this module:
-``dock report`` and ``dock evaluate`` (:mod:`dock_tools.analysis`, :mod:`dock_tools.evaluation`),
+``dock report`` and ``dock evaluate`` (:mod:`dock_tools.analysis`, :mod:`dock_sim.evaluation`),
 ``dock simulate``'s docking summary (:mod:`dock_sim.docking_experiment`) and the base-relative
 settling of :mod:`dock_sim.metrics`.
 

@@ -27,11 +27,11 @@ from numpy.typing import NDArray
 from dock_common.paper_tables import MechanismParameters
 from dock_sim import layout as L
 from dock_sim.devices import DeviceSimulator
-from dock_sim.docking_session import DOCKING_H_MAX, DockingSession
-from dock_sim.integrator import KIND_DOCKING
+from dock_sim.docking_session import DockingSession
 from dock_sim.kane_model import tip_positions
 from dock_sim.loads import LoadSchedule
 from dock_sim.packed import body_of
+from dock_sim.plant import attach_devices
 from dock_sim.scenarios import ScenarioSpec
 from dock_sim.simulation import IntegratorOptions, Simulator
 from dock_sim.tick_wrench import contact_wrench, mean_wrench
@@ -134,16 +134,15 @@ class SimCore:
     ) -> None:
         """Fresh MR dampers (at ``damping``, no transient) and released locks on the
         current Simulator (dock_sim.devices)."""
-        self.dev = DeviceSimulator(self.sim, base_extra=base_extra)
-        self.dev.dampers.set_now(damping, self.sim.t)
-        self.dev.command()
+        self.dev = attach_devices(self.sim, damping, base_extra=base_extra)
 
     def start(self, spec: ScenarioSpec) -> float:
-        """Apply a pulse scenario's load from the current tick boundary on (the next
-        step; it replaces any load still pending); returns the start time."""
+        """Apply a scenario's load from the current tick boundary on (the next step; it
+        replaces any load still pending), delayed by its ``start``; returns the time
+        the load begins."""
         self.sim.load = spec.schedule(self.t)
         self.energy_offset = float(self.sim.state[L.I_DISSIPATED])
-        return self.t
+        return self.t + spec.start
 
     def refusal(self, spec: ScenarioSpec | None) -> str | None:
         """Why a StartScenario request without reset cannot be served now (``spec``
@@ -179,18 +178,14 @@ class SimCore:
         at the current simulated time, with the run's stiffness, damping and locks
         ("rigid": ideal locks, no MR devices); returns the start time."""
         scenario, applied = run.scenario, run.applied
-        state0 = scenario.initial_state(mechanism)
-        self.sim = Simulator(
+        self.sim = scenario.simulator(
             applied["stiffness"],
             applied["damping"],
+            locks=np.array(run.locks),
             mechanism=mechanism,
             options=options,
-            state0=state0,
-            kind=KIND_DOCKING,
-            extra=scenario.extra(np.array(run.locks)),
-            h_max=DOCKING_H_MAX,
+            t=self.t,
         )
-        self.sim.reset(state0, t=self.t)
         if run.rigid:
             self.dev = None
         else:

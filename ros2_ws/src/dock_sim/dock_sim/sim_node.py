@@ -66,7 +66,6 @@ from __future__ import annotations
 import sys
 import time
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
@@ -91,8 +90,8 @@ from dock_msgs.srv import StartScenario
 from dock_sim.docking_session import DockingSession
 from dock_sim.lockstep import LockStep, LockStepTicks, stamp_ns
 from dock_sim.pacing import RealTimePacer, timer_period
+from dock_sim.plant import make_sensors
 from dock_sim.scenarios import ScenarioError, ScenarioSpec, autostart_spec, request_spec
-from dock_sim.sensors import Encoder, LinearDisplacementSensor
 from dock_sim.sim_core import SimCore, Tick
 from dock_sim.sim_messages import TickMessages, diagnostic_status, set_vector3
 from dock_sim.sim_settings import (
@@ -187,10 +186,12 @@ class SimNode(DockNode[SimSettings]):
     # ----------------------------------------------------------------- set-up helpers
     def _make_sensors(self) -> None:
         p = self.settings
-        seeds = np.random.SeedSequence(int(p.noise_seed)).spawn(2)
-        self._encoder = Encoder(p.encoder_counts_per_revolution, p.encoder_noise_std, seed=seeds[0])
-        self._slide = LinearDisplacementSensor(
-            p.displacement_resolution, p.displacement_noise_std, seed=seeds[1]
+        self._encoder, self._slide = make_sensors(
+            p.encoder_counts_per_revolution,
+            p.displacement_resolution,
+            p.encoder_noise_std,
+            p.displacement_noise_std,
+            p.noise_seed,
         )
 
     def _schedule_ticks(self) -> None:
@@ -366,7 +367,7 @@ class SimNode(DockNode[SimSettings]):
             self.get_logger().warning(f"StartScenario refused: {err}")
             return response
         if spec is not None and spec.docking:  # reset implied
-            response.start_time = self._start_docking(spec.mode)
+            response.start_time = self._start_docking(spec)
             response.success = True
             response.message = core.docking.describe(response.start_time)
             self.get_logger().info(response.message)
@@ -409,12 +410,12 @@ class SimNode(DockNode[SimSettings]):
         self._schedule_ticks()
         self.get_logger().info(f"reset to the zero state at t = {self._core.t:.6g} s")
 
-    def _start_docking(self, mode: str) -> float:
-        """Switch to the Section 6 docking run in ``mode`` at the current simulated time
-        (a reset); the mode's values go into the stiffness and damping parameters."""
+    def _start_docking(self, spec: ScenarioSpec) -> float:
+        """Switch to the Section 6 docking run in ``spec.mode`` at the current simulated
+        time (a reset); the mode's values go into the stiffness and damping parameters."""
         p, core = self.settings, self._core
         current = {"stiffness": p.stiffness, "damping": p.damping}
-        run = DockingSession.begin(mode, current, core.docking)
+        run = DockingSession.begin(spec.mode, current, core.docking, spec.target)
         self._ls.begin()
         start = core.start_docking(run, mechanism(p), integrator_options(p))
         self.set_own_parameters(run.applied)

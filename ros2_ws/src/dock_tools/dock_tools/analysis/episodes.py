@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from dock_tools.analysis.signals import GAP_FACTOR, nominal_period
+from dock_sim.signals import GAP_FACTOR, nominal_period
 
 #: |component| above this [N, N·m] counts as a non-zero load/contact wrench.
 CONTACT_THRESHOLD = 1e-9

@@ -7,6 +7,7 @@ in summaries, converted with :mod:`dock_common.units`.
 from __future__ import annotations
 
 from dock_common.units import DEG, MM
+from dock_sim.signals import LOCK_NAMES  # noqa: F401  (said once, in dock_sim.signals)
 
 JOINT_LABELS = {"gyro_x": "Gyro-X", "gyro_y": "Gyro-Y", "gyro_z": "Gyro-Z", "slide_z": "Slide-Z"}
 JOINT_SYMBOLS = {"gyro_x": "x4", "gyro_y": "x5", "gyro_z": "x6", "slide_z": "x10"}
@@ -19,6 +20,5 @@ JOINT_PAPER_UNIT = {
 }
 DAMPING_UNITS = ("N·mm·s/deg", "N·mm·s/deg", "N·mm·s/deg", "N·s/mm")
 EFFORT_UNITS = ("N·m", "N·m", "N·m", "N")
-LOCK_NAMES = ("released", "engaging", "engaged", "slipping")  # DamperState.LOCK_* values
 AXES = ("X", "Y", "Z")
 WRENCH_LABELS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")

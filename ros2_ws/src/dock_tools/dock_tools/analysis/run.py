@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dock_common import topics
-from dock_tools.analysis.signals import find_gaps, nominal_period, quat_rotate
+from dock_sim.signals import find_gaps, nominal_period, quat_rotate
 
 FloatArray = NDArray[np.float64]
 

@@ -20,6 +20,7 @@ from dock_sim.response_times import (
     capture_time,
     settling_time,
 )
+from dock_sim.signals import lock_events, lock_name, nominal_period, peak
 from dock_tools.analysis.episodes import CONTACT_THRESHOLD, contact_episodes, contact_summary
 from dock_tools.analysis.labels import (
     AXES,
@@ -29,7 +30,6 @@ from dock_tools.analysis.labels import (
     WRENCH_LABELS,
 )
 from dock_tools.analysis.run import Run
-from dock_tools.analysis.signals import lock_events, lock_name, nominal_period, peak
 
 
 def _f(value: Any) -> Any:

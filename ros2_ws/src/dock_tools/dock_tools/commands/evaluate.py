@@ -8,7 +8,7 @@ the scenario service and for every subscription of the controller and the record
 triggers the scenario at simulated time 0 (``pulse_6d`` with reset, Section 5.1;
 or ``docking`` in mode ``damping1``, Section 6, where the controller's commands drive
 the MR dampers and locks); follows ``/clock`` to start + ``--duration``; stops the
-processes (SIGINT, then SIGKILL) and analyses the bag with :mod:`dock_tools.evaluation`.
+processes (SIGINT, then SIGKILL) and analyses the bag with :mod:`dock_sim.evaluation`.
 
 Lock-step (the default, dock_sim.lockstep) makes every run reproducible: the
 simulation advances a sensor period only once the controller answered the samples,
@@ -41,7 +41,7 @@ from dock_common import proc as process_group
 from dock_common import topics as suite_topics
 
 #: The recorder is subscribed to these before the scenario starts: what the analysis
-#: (dock_tools.evaluation) and the lock-step tests read, the closed loop's every topic.
+#: (dock_sim.evaluation) and the lock-step tests read, the closed loop's every topic.
 RECORDED = (
     suite_topics.CLOCK,
     *suite_topics.ENCODERS,
@@ -392,7 +392,8 @@ def main(args: argparse.Namespace) -> int:
 
     import rclpy
 
-    from dock_tools import evaluation as ev
+    from dock_sim import evaluation as ev
+    from dock_tools.evaluation import load_run
 
     rclpy.init()
     node = rclpy.create_node("dock_evaluate")
@@ -409,7 +410,7 @@ def main(args: argparse.Namespace) -> int:
                 print(f"[{label}] FAILED: {err}", file=sys.stderr, flush=True)
                 failed[label] = str(err)
                 continue
-            run = ev.load_run(bag, t0)
+            run = load_run(bag, t0)
             r = ev.evaluate_run(run, args.duration)
             r.update(
                 mode=mode,

@@ -5,9 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from dock_common.units import DEG, MM
+from dock_sim.signals import break_gaps
 from dock_tools.analysis.labels import AXES
 from dock_tools.analysis.run import Run
-from dock_tools.analysis.signals import break_gaps
 from dock_tools.figures.common import crop, finish, mark_scenarios, pyplot, shade_gaps, time_label
 
 

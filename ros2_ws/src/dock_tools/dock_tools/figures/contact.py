@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from dock_sim.signals import break_gaps, nominal_period
 from dock_tools.analysis.episodes import CONTACT_THRESHOLD, contact_episodes
 from dock_tools.analysis.labels import AXES
 from dock_tools.analysis.run import Run
-from dock_tools.analysis.signals import break_gaps, nominal_period
 from dock_tools.figures.common import finish, pyplot, time_label
 
 

@@ -8,9 +8,9 @@ import numpy as np
 
 from dock_common import topics
 from dock_common.units import JOINT_NAMES, damping_to_paper
+from dock_sim.signals import break_gaps, lock_events
 from dock_tools.analysis.labels import DAMPING_UNITS, EFFORT_UNITS, JOINT_LABELS, LOCK_NAMES
 from dock_tools.analysis.run import Run
-from dock_tools.analysis.signals import break_gaps, lock_events
 from dock_tools.figures.common import crop, finish, mark_scenarios, pyplot, shade_gaps, time_label
 
 

@@ -15,9 +15,9 @@ from numpy.typing import NDArray
 
 from dock_common.paper_tables import CONTROL_AMPLITUDE, LIMITED_AMPLITUDE
 from dock_common.units import JOINT_NAMES, displacement_to_paper
+from dock_sim.signals import break_gaps
 from dock_tools.analysis.labels import JOINT_LABELS, JOINT_PAPER_UNIT, JOINT_SYMBOLS
 from dock_tools.analysis.run import Run
-from dock_tools.analysis.signals import break_gaps
 from dock_tools.figures.common import (
     crop,
     draw_signal,

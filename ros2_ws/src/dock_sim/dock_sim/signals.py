@@ -13,9 +13,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from dock_common.rotation import rotate
 from dock_common.units import JOINT_NAMES
-from dock_tools.analysis.labels import LOCK_NAMES
 
 FloatArray = NDArray[np.float64]
+
+#: DamperState.LOCK_* values by code (released 0 .. slipping 3).
+LOCK_NAMES = ("released", "engaging", "engaged", "slipping")
 
 #: A spacing of more than this many nominal sample periods is a gap (messages lost).
 GAP_FACTOR = 3.0

@@ -1,0 +1,238 @@
+"""One rollout: a plant advanced for a duration, open loop or with a controller (pure).
+
+The shape of ``mujoco.rollout(model, data, ...)``: a plant built once
+(:class:`dock_sim.plant.Plant`), one call that advances it, one result type
+(:class:`Run`). Each control period k = 1..K (t_k = k / sensor_rate) it does what a
+``sim_node`` and a ``controller_node`` in ``step_mode: lockstep`` do over the topics,
+in the same order and with the same objects:
+
+1. advance the plant one sensor period (the MR dampers' lag, the clutches and the
+   brake: dock_sim.devices);
+2. measure: the quantised, seeded encoders and Slide-Z sensor, the base angular
+   velocity in base_link axes, the lock states (:class:`Sample`);
+3. give the sample to the controller, if any, and take its command for stamp t_k;
+4. apply the command; it acts over the next period (open loop: the dampers keep the
+   coefficients they started with, the locks stay released).
+
+In a docking run with ``refine_dt`` > 0 each period with contact is replayed from its
+start with samples ``refine_dt`` apart, so that the contact metrics are those of the
+passive experiment (dock_sim.contact_metrics), not the 10 ms means.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dock_common.stamps import seconds
+from dock_sim import contact_metrics
+from dock_sim import evaluation as ev
+from dock_sim import layout as L
+from dock_sim.attitude import to_body
+from dock_sim.loads import mean_wrench
+from dock_sim.plant import Plant
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Sample:
+    """What sim_node publishes for stamp ``t`` (the controller's inputs)."""
+
+    t: float  #: stamp [s] (as the messages carry it, whole nanoseconds)
+    angles: Array  #: (3,) measured Gyro-X/Y/Z angles [rad]
+    displacement: float  #: measured Slide-Z displacement [m]
+    encoder_resolution: float  #: [rad per count]
+    slide_resolution: float  #: [m per count]
+    base_rate: list[float]  #: (3,) base angular velocity, base_link axes [rad/s]
+    lock_state: NDArray[np.int64]  #: (4,) DamperState lock codes
+
+
+class Controller(Protocol):
+    """A controller a rollout can drive (dock_controller.closed_loop.CoreController)."""
+
+    phases: list[tuple[float, str]]
+
+    def step(self, sample: Sample) -> tuple[Array, NDArray[np.bool_]]:
+        """The command for the sample's stamp: (damping (4,), lock (4,))."""
+        ...
+
+
+@dataclass
+class Run:
+    """One run, sampled at every control period k = 1..K (t_k = k / sensor_rate).
+
+    The one result type of a rollout (open or closed loop, any scenario): what
+    ``dock evaluate``'s metrics (:meth:`run_data`), the campaign criteria and the
+    figures read.
+    """
+
+    t: Array  #: (K,) stamps [s]
+    state: Array  #: (K, n) plant state (kane_model layout; docking: 37 values)
+    samples: Array  #: (K, 4) measured x4, x5, x6 [rad], x10 [m] (the sensors)
+    damping: Array  #: (K, 4) commanded coefficients at t_k (applied from t_k on)
+    lock: NDArray[np.bool_]  #: (K, 4) commanded locks at t_k
+    lock_state: NDArray[np.int64]  #: (K, 4) DamperState lock codes at t_k
+    dissipated: Array  #: (K,) energy dissipated since the start [J]
+    lock_energy: Array  #: (K,) the locks' part [J]
+    force: Array  #: (K, 3) load on segment 5, mean over the period ending at t_k [N]
+    phases: list[tuple[float, str]] = field(default_factory=list)  #: controller events
+    status: str = "ok"  #: the integrator's message at the end
+    scenario: str = ""  #: the scenario's registered name
+    #: refined contact episodes (docking with refine_dt > 0), else None
+    contact: list[contact_metrics.Episode] | None = None
+
+    def run_data(self) -> ev.RunData:
+        """dock_sim.evaluation.RunData of this run (what a lock-step bag holds)."""
+        s = self.state
+        quat = s[:, L.QUAT].tolist()
+        w = np.array(
+            [to_body(q, v) for q, v in zip(quat, s[:, L.BASE_OMEGA].tolist(), strict=True)]
+        ).reshape(-1, 3)
+        v = np.array(
+            [to_body(q, v) for q, v in zip(quat, s[:, L.BASE_VEL].tolist(), strict=True)]
+        ).reshape(-1, 3)
+        return ev.RunData(
+            start_time=0.0,
+            js_t=self.t,
+            q=s[:, L.JOINT_X],
+            qd=s[:, L.JOINT_Y],
+            odom_t=self.t,
+            quat=s[:, L.QUAT],
+            pos=s[:, L.BASE_POS],
+            v_body=v,
+            w_body=w,
+            ds_t=self.t,
+            lock_state=self.lock_state,
+            dissipated=self.dissipated,
+            lock_energy=self.lock_energy,
+            load_t=self.t,
+            force=self.force,
+            phases=list(self.phases),
+        )
+
+    def contact_summary(self) -> dict[str, float | int | None] | None:
+        """The refined contact metrics (dock_sim.contact_metrics.summary), or None."""
+        return None if self.contact is None else contact_metrics.summary(self.contact)
+
+
+def _measure(plant: Plant, t: float) -> Sample:
+    s = plant.sim.state
+    _, angles = plant.encoder.measure(s[L.GYRO])
+    _, x = plant.slide.measure(s[L.I_SLIDE])
+    return Sample(
+        t=t,
+        angles=angles,
+        displacement=float(x),
+        encoder_resolution=2.0 * math.pi / plant.encoder.counts_per_revolution,
+        slide_resolution=plant.slide.resolution,
+        base_rate=to_body(s[L.QUAT].tolist(), s[L.BASE_OMEGA].tolist()),
+        lock_state=plant.dev.lock_state(),
+    )
+
+
+def _refine_period(plant: Plant, before, t_prev: float, t_end: float, dt: float):
+    """Replay one period from its start (a copy of the devices and model) with samples
+    dt apart: (t, force, torque, normal) of the contact."""
+    ts = np.arange(t_prev, t_end - 0.5 * dt, dt)
+    states = before.advance(t_end, sample_times=ts)[: ts.size]
+    target = plant.target
+    _, force, torque, normal = contact_metrics.contact_samples(
+        states,
+        np.ascontiguousarray(before.sim.extra),
+        target.probe_offset,
+        plant.sim.mechanism,
+        plant.sim.stiffness,
+        plant.sim.damping,
+    )
+    return ts[: states.shape[0]], force, torque, normal
+
+
+def rollout(plant: Plant, controller: Controller | None, duration: float) -> Run:
+    """Advance ``plant`` for ``duration`` simulated seconds after the scenario start.
+
+    Args:
+        plant: built by :meth:`dock_sim.plant.Plant.build` (it is advanced in place).
+        controller: None for open loop, else its command each control period.
+        duration: simulated time [s], finite and > 0.
+    """
+    if not (math.isfinite(duration) and duration > 0):
+        raise ValueError(f"duration: must be finite and > 0, got {duration}")
+    settings = plant.settings
+    sim, dev = plant.sim, plant.dev
+    docking = plant.target
+    refine = settings.refine_dt if docking is not None else 0.0
+    dt = 1.0 / settings.sensor_rate
+    n = int(round(duration * settings.sensor_rate))
+    out_t = np.zeros(n)
+    out_s = np.zeros((n, sim.n_state))
+    out_m = np.zeros((n, 4))
+    out_c = np.zeros((n, 4))
+    out_l = np.zeros((n, 4), dtype=bool)
+    out_ls = np.zeros((n, 4), dtype=np.int64)
+    out_e = np.zeros((n, 2))
+    out_f = np.zeros((n, 3))
+    phases = controller.phases if controller is not None else []
+    pieces: list[tuple[Array, Array, Array, Array]] = []
+    damping0 = dev.dampers.commanded.copy() / plant.damper_scale
+    no_lock = np.zeros(4, dtype=bool)
+    k_done = 0
+    for k in range(n):
+        t_prev = k * dt
+        t_sim = (k + 1) * dt
+        t = seconds(round(t_sim * 1e9))  # the stamp as the node's messages carry it
+        v_target = sim.state[L.TARGET_VEL].copy() if docking is not None else None
+        before = copy.deepcopy(dev) if refine > 0 else None
+        dev.advance(t_sim)
+        if not sim.ok:
+            break
+        s = sim.state
+        # --- what sim_node publishes for stamp t
+        sample = _measure(plant, t)
+        rep = dev.report()
+        # --- the controller's command for stamp t; it acts from t on
+        if controller is not None:
+            damping, lock = controller.step(sample)
+            plant.command(damping, lock)
+        else:
+            damping, lock = damping0, no_lock
+        out_t[k], out_s[k] = t, s
+        out_m[k, :3], out_m[k, 3] = sample.angles, sample.displacement
+        out_c[k], out_l[k], out_ls[k] = damping, lock, sample.lock_state
+        out_e[k] = float(rep["dissipated_energy"]), float(rep["lock_energy"])
+        if docking is not None:  # contact force on the plate: -m_t·Δv_t/dt
+            out_f[k] = -docking.target_mass * (s[L.TARGET_VEL] - v_target) / dt
+            if before is not None and np.any(out_f[k] != 0.0):
+                pieces.append(_refine_period(plant, before, t_prev, t_sim, refine))
+        else:
+            w = mean_wrench(plant.load, t_prev, t_sim)
+            out_f[k] = 0.0 if w is None else w[:3]
+        k_done = k + 1
+    contact = None
+    if refine > 0:
+        if pieces:
+            cat = [np.concatenate([p[i] for p in pieces]) for i in range(4)]
+            contact = contact_metrics.episodes(*cat, dt=refine)
+        else:
+            contact = []
+    sl = slice(0, k_done)
+    return Run(
+        t=out_t[sl],
+        state=out_s[sl],
+        samples=out_m[sl],
+        damping=out_c[sl],
+        lock=out_l[sl],
+        lock_state=out_ls[sl],
+        dissipated=out_e[sl, 0],
+        lock_energy=out_e[sl, 1],
+        force=out_f[sl],
+        phases=phases,
+        status=sim.message,
+        scenario=plant.spec.name,
+        contact=contact,
+    )

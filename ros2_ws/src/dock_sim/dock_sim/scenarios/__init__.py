@@ -1,0 +1,160 @@
+"""Collision scenarios as a registry (paper Sections 5.1, 5.2 and 6, and any wrench).
+
+Each scenario is one module of this package that registers itself
+(:mod:`dock_sim.scenarios.registry`): ``pulse_6d`` and ``custom``
+(:mod:`~dock_sim.scenarios.pulse`), ``unidirectional``
+(:mod:`~dock_sim.scenarios.unidirectional`), ``docking``
+(:mod:`~dock_sim.scenarios.docking`) and ``wrench_csv``
+(:mod:`~dock_sim.scenarios.wrench_csv`). sim_node's StartScenario, ``dock simulate``
+(open and closed loop), ``dock evaluate``, campaigns and ``dock tune`` all build their
+:class:`ScenarioSpec` here, so they offer the same set; docs/scenarios.md tells how to
+add one.
+
+Pure: sim_node turns each request (and its ``autostart_scenario`` parameter) into a
+spec with :func:`request_spec` / :func:`autostart_spec` and answers a
+:class:`ScenarioError`, whose text names the offending field, with ``success: false``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from dock_common import topics
+
+# isort: off
+# Each module registers its scenarios at import; this order is the one help texts list.
+from dock_sim.scenarios import pulse as _pulse  # noqa: F401  (pulse_6d, custom)
+from dock_sim.scenarios import unidirectional as _unidirectional  # noqa: F401
+from dock_sim.scenarios import docking as _docking
+from dock_sim.scenarios import wrench_csv as _wrench_csv  # noqa: F401
+
+# isort: on
+from dock_sim.scenarios.registry import (
+    FIELDS,
+    Scenario,
+    ScenarioError,
+    ScenarioRequest,
+    ScenarioSpec,
+    get,
+    make,
+    names,
+    register,
+    unused,
+)
+
+DOCKING_MODES = _docking.DOCKING_MODES
+DOCKING_DEFAULT_MODE = _docking.DOCKING_DEFAULT_MODE
+#: The registered scenarios (StartScenario's ``scenario`` values).
+SCENARIOS = names()
+
+__all__ = [
+    "DOCKING_DEFAULT_MODE",
+    "DOCKING_MODES",
+    "FIELDS",
+    "SCENARIOS",
+    "Scenario",
+    "ScenarioError",
+    "ScenarioRequest",
+    "ScenarioSpec",
+    "autostart_spec",
+    "check_autostart",
+    "get",
+    "make",
+    "names",
+    "register",
+    "request_spec",
+    "scenario_spec",
+    "unused",
+]
+
+
+def _given_triple(v: Sequence[float]) -> tuple[float, float, float] | None:
+    t = (float(v[0]), float(v[1]), float(v[2]))
+    return None if t == (0.0, 0.0, 0.0) else t
+
+
+def scenario_spec(
+    scenario: str,
+    axis: str = "",
+    magnitude: float = 0.0,
+    force: Sequence[float] = (0.0, 0.0, 0.0),
+    torque: Sequence[float] = (0.0, 0.0, 0.0),
+    duration: float = 0.0,
+    *,
+    mode: str = "",
+    start: float = 0.0,
+    file: str = "",
+    target: Any = None,
+) -> ScenarioSpec:
+    """The spec of a request in StartScenario's convention: a zero or empty field is
+    "not given" (the scenario's default: the paper's 100 N / N·m, 0.01 s, damping2).
+
+    Raises:
+        ScenarioError: naming the offending field.
+    """
+    request = ScenarioRequest(
+        axis=axis or None,
+        magnitude=None if magnitude == 0.0 else float(magnitude),
+        force=_given_triple(force),
+        torque=_given_triple(torque),
+        duration=None if duration == 0.0 else float(duration),
+        start=None if start == 0.0 else float(start),
+        mode=mode or None,
+        file=file or None,
+        target=target,
+    )
+    return make(scenario, request)
+
+
+def autostart_spec(value: str) -> ScenarioSpec:
+    """The scenario of sim_node's ``autostart_scenario`` parameter ('' is none: do not
+    call this): a registered name, 'unidirectional:<axis>' or 'wrench_csv:<file>'."""
+    name, _, arg = value.partition(":")
+    if name in names() and not get(name).autostart:
+        raise ScenarioError(
+            f"{name!r} cannot be autostarted; start it with the {topics.START_SCENARIO} service"
+        )
+    if name == "unidirectional":
+        if not arg:
+            raise ScenarioError("write 'unidirectional:<axis>' with axis one of fx..mz")
+        return scenario_spec(name, axis=arg)
+    if name == "wrench_csv":
+        if not arg:
+            raise ScenarioError("write 'wrench_csv:<file>' with the path of a CSV file")
+        return scenario_spec(name, file=arg)
+    return scenario_spec(name)
+
+
+def check_autostart(value: Any) -> str | None:
+    """Why ``value`` cannot be the ``autostart_scenario`` parameter, or None."""
+    if value == "":
+        return None
+    try:
+        autostart_spec(value)
+    except ScenarioError as err:
+        return str(err)
+    return None
+
+
+def request_spec(request: Any) -> ScenarioSpec | None:
+    """The collision of a StartScenario request (dock_msgs/srv/StartScenario fields), or
+    None for a reset alone (empty ``scenario`` with ``reset``).
+
+    Raises:
+        ScenarioError: naming the offending field.
+    """
+    if request.scenario == "" and request.reset:
+        return None
+    f, m = request.force, request.torque
+    return scenario_spec(
+        request.scenario,
+        request.axis,
+        request.magnitude,
+        (f.x, f.y, f.z),
+        (m.x, m.y, m.z),
+        request.duration,
+        mode=request.mode,
+        start=float(getattr(request, "start", 0.0)),
+        file=str(getattr(request, "file", "")),
+    )
