@@ -5,6 +5,8 @@
 #                (PYTEST_ARGS="tests/test_install.py -x" replaces the default "tests")
 #   make lint    ruff check, and ruff format --check of the files already formatted
 #   make bench   benchmarks/run_all.py
+#   make docs    the documentation site (mkdocs.yml, docs/) into site/, strict: a broken
+#                link, anchor or API reference fails the build
 SHELL := /bin/bash
 .SHELLFLAGS := -euo pipefail -c
 ROOT := $(abspath $(dir $(lastword $(MAKEFILE_LIST))))
@@ -15,7 +17,7 @@ LINT_PATHS := $(wildcard $(addprefix $(ROOT)/,ros2_ws/src tests benchmarks docs)
 FORMAT_PATHS := $(LINT_PATHS)
 PYTEST_ARGS ?=
 
-.PHONY: setup demo test lint bench
+.PHONY: setup demo test lint bench docs
 
 setup:
 	@$(SETUP)
@@ -35,3 +37,6 @@ lint: setup
 bench: setup
 	@$(ENV) && if [ -f benchmarks/run_all.py ]; then python benchmarks/run_all.py; \
 	else echo "make bench: benchmarks/run_all.py does not exist yet" >&2; fi
+
+docs: setup
+	@$(ENV) && mkdocs build --strict --clean
