@@ -1,7 +1,7 @@
-"""The model checks the README quotes: agreement with MuJoCo and the Fig. 16 coupling.
+"""The model checks docs/model.md quotes: agreement with MuJoCo and the Fig. 16 coupling.
 
 Run: ``source scripts/env.sh && python benchmarks/bench_reference.py`` (no timing; it
-is here so that every README figure has a script that prints it).
+is here so that every figure of the docs has a script that prints it).
 
 1. Ours at the default accuracy (``simulate``: DOP853 rtol 1e-9) against the
    independent MuJoCo model (tests/reference/mujoco_dock.py, RK4 at 1 ms), Section 5.1

@@ -90,7 +90,7 @@ def rows() -> list[Row]:
     m0 = P.TABLE2
     flip = np.array([100.0, -100.0, 100.0])
     return [
-        ("0", "DESIGN.md reading (= project model)", {}),
+        ("0", "docs/design.md reading (= project model)", {}),
         ("b1", "gyro damping 0.2 N·m·s/rad", {"damping": np.array([0.2, 0.2, 0.2, 0.01])}),
         (
             "b2",

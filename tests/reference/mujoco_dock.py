@@ -2,7 +2,7 @@
 
 This is a *reference* model: it is derived only from the paper
 (``paper/bionic-docking-mechanism.txt``, Sections 3 and 5, Tables 1-6) and the
-conventions of ``DESIGN.md``, and it shares no code with the project's Kane
+conventions of ``docs/design.md``, and it shares no code with the project's Kane
 model (``ros2_ws/src/dock_sim``).  Tests use it to cross-check trajectories and
 invariants; the benchmark uses :func:`rollout_peaks` as the speed peer.
 
@@ -83,7 +83,7 @@ TABLE2: dict[str, np.ndarray] = {
     "r": np.array([1.51, 0.0, 0.0, 0.21, 0.13]),
 }
 
-#: 1 N·mm/deg (and 1 N·mm·s/deg) in N·m/rad (N·m·s/rad): 0.0572958 (DESIGN.md "Conventions").
+#: 1 N·mm/deg (and 1 N·mm·s/deg) in N·m/rad (N·m·s/rad): 0.0572958 (docs/design.md "Conventions").
 N_M_PER_RAD_PER_N_MM_PER_DEG: float = 1e-3 * 180.0 / math.pi
 #: 1 N/mm in N/m (and 1 N·s/mm in N·s/m).
 N_PER_M_PER_N_PER_MM: float = 1000.0

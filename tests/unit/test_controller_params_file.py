@@ -15,5 +15,5 @@ PARAMS_FILE = ROOT / "ros2_ws/src/dock_controller/config/controller_node.yaml"
 def test_params_file_is_the_declared_defaults_and_current() -> None:
     loaded = yaml.safe_load(PARAMS_FILE.read_text())["controller_node"]["ros__parameters"]
     assert loaded == PARAMETERS.defaults()
-    assert loaded["mode"] == "lyapunov"  # the README's default law
+    assert loaded["mode"] == "lyapunov"  # the default law (docs/capture-and-tune.md)
     assert PARAMS_FILE.read_text() == PARAMETERS.yaml(), "regenerate with --print-params-yaml"

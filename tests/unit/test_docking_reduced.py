@@ -10,7 +10,7 @@ point, and the penetration obeys δ̇ = −u·n. Without friction this is one no
 coordinate with the effective mass m_eff = 1 / (nᵀ W n).
 
 Nothing of dock_sim's model is used to build the reference: the geometry comes from
-Table 2 and the README's docking scenario, and the contact law is MSC Adams'
+Table 2 and the docking scenario of docs/simulate.md, and the contact law is MSC Adams'
 IMPACT in its own distance form, F = max(0, k·(x1 − x)^e − STEP(x, x1 − d, c_max,
 x1, 0)·ẋ) for x < x1 (x the distance of the probe centre from the plate, x1 the
 probe radius), with the Adams contact friction law; the reference is integrated
@@ -47,7 +47,7 @@ from reference.mujoco_dock import (  # noqa: E402
     joint_coefficients_si,
 )
 
-# Table 9, Damping 2, the gyro unit read as N·mm·s/deg (DESIGN.md, misprints)
+# Table 9, Damping 2, the gyro unit read as N·mm·s/deg (docs/design.md, misprints)
 DAMPING_2 = joint_coefficients_si([17.5, 17.5, 17.5], 0.01)
 
 # Table 2: segment masses [kg], principal inertias [kg·m²] (frames aligned in the zero
@@ -66,7 +66,7 @@ INERTIA = np.array(
 GYRO, SLIDE, TIP = 6.71, 6.71 + 0.21, 6.71 + 0.21 + 0.22
 CENTROID_Z = np.array([1.51, GYRO, GYRO, GYRO + 0.21, SLIDE + 0.13])
 
-# Table 7 and the README's scenario: 2 kg target, 50,000 kg·mm² on each axis, probe of
+# Table 7 and the scenario of docs/simulate.md: 2 kg target, 50,000 kg·mm² on each axis, probe of
 # radius 50 mm at its centroid, starting at tip + 200 mm per axis with −500 mm/s and
 # +30 deg/s per axis; the plate normal is +Z. Contact starts when the probe centre is
 # 50 mm above the plate: after 0.3 s, 50 mm off the plate centre along X and Y.
@@ -253,7 +253,7 @@ def test_frictionless_rigid_contact_is_the_one_coordinate_impact():
 def test_table8_rigid_contact_with_friction():
     """With friction: the normal peak moves by about 1e-4 (friction turns the chaser a
     little), and the contact force's magnitude is the normal force times √(1 + μ²),
-    about 1.2 % more: the 3413 N the README quoted was that magnitude."""
+    about 1.2 % more: the 3413 N docs/simulate.md quotes was that magnitude."""
     ref = reference(locked_chaser_mobility(), friction=True)
     ours = _ours(DockingScenario())
     assert ours["normal"] == pytest.approx(ref["normal"], rel=1e-4)
@@ -332,7 +332,7 @@ def mujoco_reference(damping: np.ndarray) -> dict[str, float]:
     ("mode", "damping"), [("damping1", DAMPING_TABLE3), ("damping2", DAMPING_2)]
 )
 def test_first_contact_with_free_joints_against_mujoco(mode, damping):
-    """The README's damping rows: the free joints make the chaser lighter at the tip
+    """The damping rows of docs/simulate.md: the free joints make the chaser lighter at the tip
     (normal effective mass about 1.59 kg), the first peak lower than rigid."""
     ref = mujoco_reference(damping)
     ours = _ours(DockingScenario(), mode)

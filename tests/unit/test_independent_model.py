@@ -1,6 +1,6 @@
 """The Kane model against an independent formulation of the same system (MuJoCo).
 
-tests/reference/mujoco_dock.py builds the mechanism from the paper and DESIGN.md
+tests/reference/mujoco_dock.py builds the mechanism from the paper and docs/design.md
 alone (hinge and slide joints with stiffness and damping, free base, the pulse as
 an applied wrench) and integrates it with MuJoCo's RK4; here both run the paper's
 Section 5.1 case for the full 50 s horizon and must agree sample by sample.

@@ -3,7 +3,7 @@
 The reference is only useful for cross-checking the Kane model if it can be
 trusted on its own, so these tests check it against the paper's kinematics
 (eq. (2), (5), (9)), against MuJoCo's own frame conventions, and against the
-invariants of DESIGN.md ("Quality bar for the physics"): momentum and angular
+invariants of docs/design.md ("Quality bar for the physics"): momentum and angular
 momentum after the collision pulse, energy without damping, the Fig. 16
 decoupling of Section 5.2, and convergence in the time step.
 """
@@ -328,7 +328,7 @@ def test_fig16_unidirectional_pulse_moves_only_the_named_joint(component: str, m
     (d4 + d5)·peak|x_main| at 100 N / 100 N·m, is 2.11 % (Fx), 0.51 % (Fy),
     2.27 % (Mx), 8.07 % (My), 0 (Fz is the slide itself; Mz: every mass on the
     Z axis) -- in raw SI units (m per rad) 0.91 %, 0.22 %, 0.97 %, 3.47 %.  This
-    is the centrifugal coupling DESIGN.md calls real physics: it grows with the
+    is the centrifugal coupling docs/design.md calls real physics: it grows with the
     square of the load (100x from 1 to 10 N), so at 1 N it is 0.005-0.1 % of the arc.
     """
     peaks = {a: _unidirectional_peaks(component, a) for a in (100.0, 10.0, 1.0)}

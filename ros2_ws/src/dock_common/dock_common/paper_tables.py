@@ -26,7 +26,7 @@ from dock_common.units import (
 
 N_SEGMENTS = 5
 """Segments k = 1..5: base (with gyro frame 1), gyro frame 2, gyro frame 3,
-sliding frame 1, sliding frame 2 (DESIGN.md, paper Section 3)."""
+sliding frame 1, sliding frame 2 (docs/design.md, paper Section 3)."""
 
 
 def _z(values: list[float]) -> NDArray[np.float64]:
@@ -99,7 +99,7 @@ DAMPING_1: NDArray[np.float64] = DAMPING_TABLE3
 """Table 9, Damping 1 (identical to Table 3)."""
 
 DAMPING_2: NDArray[np.float64] = damping_from_paper([17.5, 17.5, 17.5, 0.01])
-"""Table 9, Damping 2 (gyro unit read as N·mm·s/deg, see DESIGN.md misprints)."""
+"""Table 9, Damping 2 (gyro unit read as N·mm·s/deg, see docs/design.md misprints)."""
 
 STIFFNESS_MIN_FITNESS: NDArray[np.float64] = stiffness_from_paper([29.4, 193.0, 42.7, 0.850])
 """Table 4, stiffness at the minimum fitness of the 100 runs."""

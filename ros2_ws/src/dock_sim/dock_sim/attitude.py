@@ -104,7 +104,7 @@ def euler_xyz(q: ArrayLike, unwrap: bool = True) -> tuple[NDArray[np.float64], N
 def euler_rates_to_omega(x: ArrayLike, xdot: ArrayLike) -> NDArray[np.float64]:
     """Inertial base angular velocity from Euler angles and rates (eq. 4, corrected).
 
-    ω = ẋ1·e_X + Rot(X,x1)·ẋ2·e_Y + Rot(X,x1)·Rot(Y,x2)·ẋ3·e_Z (DESIGN.md: the third
+    ω = ẋ1·e_X + Rot(X,x1)·ẋ2·e_Y + Rot(X,x1)·Rot(Y,x2)·ẋ3·e_Z (docs/design.md: the third
     term needs Rot(X,x1)·Rot(Y,x2)); eq. (5) is its inverse.
     """
     x1, x2, _ = np.asarray(x, dtype=float)

@@ -3,7 +3,7 @@
 Pure kinematics (no rclpy): the world poses come from the model's own kinematics
 (:func:`dock_sim.kane_model.segment_kinematics`, eq. 2, 3 and 9; the contact from
 :func:`dock_sim.docking_model.contact_state`), so what a viewer shows is what the
-model integrates. Frames (names in :mod:`dock_common.topics`, DESIGN.md conventions):
+model integrates. Frames (names in :mod:`dock_common.topics`, docs/design.md conventions):
 
 =================  ===================================  ============================
 frame              origin                               axes

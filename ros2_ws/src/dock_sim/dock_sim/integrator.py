@@ -13,7 +13,7 @@ Three methods, the user's choice:
 * ``METHOD_RK4``: classical fixed-step Runge–Kutta 4 with step ``dt``.
 
 Local error per step is below ``atol + rtol·|x|`` per state component (scaled RMS);
-see README for the measured global accuracy. Every method integrates each interval
+see docs/model.md for the measured global accuracy. Every method integrates each interval
 between *breakpoints* separately: the start and end of every load segment (so a
 pulse's discontinuity is never stepped over: the integrator stops exactly at it and
 restarts on the other side). Within an interval the load is one linear function of

@@ -1,7 +1,7 @@
 """The integrated 10-DOF Kane model of the docking mechanism on its free-floating base.
 
 Implements the paper's Section 3 (eq. 1 to 17) with the corrections listed in
-DESIGN.md ("Known misprints"):
+docs/design.md ("Known misprints"):
 
 * generalised coordinates x1..x10 and speeds y1..y10 exactly as eq. (1): y1..y3 the
   base angular velocity in the inertial frame, y4..y6 the Gyro-X/Y/Z joint rates,
@@ -21,7 +21,7 @@ DESIGN.md ("Known misprints"):
   J(x)·ẏ = f(x, y, t) with J = Σ m_k V_kᵀV_k + W_kᵀ I_k⁰ W_k (eq. 17).
 
 The base attitude is carried as a unit quaternion instead of the Euler angles of
-eq. (5), which are singular at x2 = ±90° (DESIGN.md); x1..x3 are derived from it
+eq. (5), which are singular at x2 = ±90° (docs/design.md); x1..x3 are derived from it
 for output (see :mod:`dock_sim.attitude`).
 
 State layout: :mod:`dock_sim.layout` (``N_STATE`` = 23 floats per system); the

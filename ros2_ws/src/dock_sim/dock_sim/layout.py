@@ -5,7 +5,7 @@ says which value sits where. Each block has an integer start (``I_*``, usable in
 ``@njit`` code as a compile-time constant) and, for Python callers, a ``slice``.
 
 Mechanism state (``N_STATE`` = 23 values, paper eq. 1; the base attitude is a
-quaternion instead of the Euler angles x1..x3, see DESIGN.md)::
+quaternion instead of the Euler angles x1..x3, see docs/design.md)::
 
     0..3    base attitude quaternion (w, x, y, z), frame 1 → inertial
     4..6    x4, x5, x6   Gyro-X, Gyro-Y, Gyro-Z joint angles [rad]

@@ -1,4 +1,4 @@
-"""URDF of the docking mechanism from Table 2 and the DESIGN.md conventions (pure).
+"""URDF of the docking mechanism from Table 2 and the docs/design.md conventions (pure).
 
 Links are the five segments (``base_link``, ``gyro_frame_2``, ``gyro_frame_3``,
 ``sliding_frame_1``, ``sliding_frame_2``) plus the massless ``docking_plate`` at the

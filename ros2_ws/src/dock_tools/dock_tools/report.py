@@ -3,7 +3,7 @@
 :func:`make_report` reads the bag (:func:`dock_tools.bag.run_reader.read_run`), summarises it
 (:mod:`dock_tools.analysis.summary`, :mod:`dock_tools.analysis.markdown`) and writes every
 entry of :data:`OUTPUTS` (the figures of :mod:`dock_tools.figures`), then summary.md and
-summary.json. Units: SI inside (DESIGN.md); the paper's units only on the figures and in the
+summary.json. Units: SI inside (docs/design.md); the paper's units only on the figures and in the
 summary.
 """
 

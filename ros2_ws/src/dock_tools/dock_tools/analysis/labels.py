@@ -1,6 +1,6 @@
 """Names and paper units of what a report shows (joints, axes, dampers, locks).
 
-SI inside (DESIGN.md); the paper's units (deg, mm, N·mm·s/deg, N·s/mm) only on figures and
+SI inside (docs/design.md); the paper's units (deg, mm, N·mm·s/deg, N·s/mm) only on figures and
 in summaries, converted with :mod:`dock_common.units`.
 """
 

@@ -1,6 +1,6 @@
 """Up-front checks of ``dock simulate``'s arguments: refused before any work is done.
 
-Limits (also in ``dock simulate --help`` and the README):
+Limits (also in ``dock simulate --help`` and docs/limits.md):
 
 * ``--duration`` in (0, MAX_DURATION] (1 h of simulated time);
 * ``--sample`` > 0 and at most MAX_SAMPLES (1e6) output samples (duration / sample);
