@@ -33,6 +33,18 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|").replace("\n", " ")
 
 
+def constraints(spec: Any) -> str:
+    """The rule's text, or else the range its ParameterDescriptor carries."""
+    if spec.constraints:
+        return spec.constraints
+    rule = spec.rule
+    if rule is not None and rule.int_range is not None:
+        return f"{rule.int_range[0]} to {rule.int_range[1]}"
+    if rule is not None and rule.float_range is not None:
+        return f"{rule.float_range[0]:g} to {rule.float_range[1]:g}"
+    return ""
+
+
 def parameter_tables() -> str:
     """One Markdown table per node: name, default, constraints, description."""
     from dock_common.params import yaml_value
@@ -58,9 +70,8 @@ def parameter_tables() -> str:
         for spec in parameters:
             name = f"`{spec.name}`" + (" (read-only)" if spec.read_only else "")
             default = f"`{_cell(yaml_value(spec.default))}`"
-            rows.append(
-                f"| {name} | {default} | {_cell(spec.constraints)} | {_cell(spec.description)} |"
-            )
+            rule = f"| {_cell(constraints(spec))} | {_cell(spec.description)} |"
+            rows.append(f"| {name} | {default} {rule}")
         parts.append("\n".join(rows))
     return "\n\n".join(parts)
 
