@@ -38,5 +38,6 @@ bench: setup
 	@$(ENV) && if [ -f benchmarks/run_all.py ]; then python benchmarks/run_all.py; \
 	else echo "make bench: benchmarks/run_all.py does not exist yet" >&2; fi
 
+# NO_MKDOCS_2_WARNING: mkdocs-material's end-of-life notice, printed on every build.
 docs: setup
-	@$(ENV) && mkdocs build --strict --clean
+	@$(ENV) && NO_MKDOCS_2_WARNING=1 mkdocs build --strict --clean
