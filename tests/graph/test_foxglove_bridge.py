@@ -6,9 +6,10 @@ What the client receives is decoded with the schema the bridge advertised by an
 independent ROS 2 decoder (mcap_ros2's, generated from the ``ros2msg`` text) and
 compared with what an rclpy subscriber in the test received from sim_node itself.
 A second test checks that a client which subscribes and never reads leaves sim_node's
-pace alone, that the bridge counts and logs what it drops for it, and that the client
-is removed, its ROS subscriptions with it, when it vanishes. A third starts the bridge
-with ``dock up --foxglove PORT`` and stops it with the suite.
+pace as a client that reads the same topics does, that the bridge counts and logs what
+it drops for it, and that the client is removed, its ROS subscriptions with it, when it
+vanishes. A third starts the bridge with ``dock up --foxglove PORT`` and stops it with
+the suite.
 """
 
 from __future__ import annotations
@@ -291,7 +292,11 @@ def _pace(probe: Probe, clock: list[Any], wall: float) -> float:
 
 
 def test_stalled_client_does_not_slow_sim_node(spawn: Any, python_exe: str, probe: Probe) -> None:
-    spawn(node_command("dock_sim.sim_node", params_file=SIM_PARAMS, python=python_exe))
+    # Half real time: sim_node keeps its pace on a loaded machine, so a stall would show.
+    sim = node_command(
+        "dock_sim.sim_node", "real_time_factor:=0.5", params_file=SIM_PARAMS, python=python_exe
+    )
+    spawn(sim)
     bridge, port = start_bridge(
         spawn,
         python_exe,
@@ -301,12 +306,25 @@ def test_stalled_client_does_not_slow_sim_node(spawn: Any, python_exe: str, prob
         "client_timeout:=120.0",
     )
     clock = probe.listen(Clock, topics.absolute(topics.CLOCK))
-    watcher = FoxgloveClient(port)  # reads everything; it lists the channels
-    watcher.wait_for_channels(WATCHED, timeout=60)
-    watcher.close()
     joint_states = WATCHED[0]
     before_subscribers = probe.node.count_subscribers(joint_states)
-    alone = _pace(probe, clock, 4.0)
+    response = probe.scenario(scenario="pulse_6d")  # markers, tf and joints all moving
+    assert response.success, response.message
+
+    # The same topics forwarded to a client that reads them (the bridge does the same
+    # work), then to one that does not.
+    reader = FoxgloveClient(port)
+    reader.wait_for_channels(WATCHED, timeout=60)
+    reader.subscribe(WATCHED)
+    reader.read_in_background()
+    probe.spin_until(lambda: len(reader.received()) > 50, 30, "data for the reading client")
+    served = _pace(probe, clock, 5.0)
+    reader.close()
+    probe.spin_until(
+        lambda: probe.node.count_subscribers(joint_states) == before_subscribers,
+        20,
+        "the bridge to unsubscribe after the reading client left",
+    )
 
     # A client with a tiny receive window that reads nothing after the handshake.
     sock = socket.socket()
@@ -320,12 +338,13 @@ def test_stalled_client_does_not_slow_sim_node(spawn: Any, python_exe: str, prob
         20,
         "the bridge's subscription for the stalled client",
     )
-    response = probe.scenario(scenario="pulse_6d")  # markers, tf and joints all moving
-    assert response.success, response.message
     bridge.wait_for_output(r"reads too slowly: dropped \d+ messages", timeout=30, stream="stderr")
-    with_stalled = _pace(probe, clock, 4.0)
-    print(f"\nsim_node pace: {alone:.3f} alone, {with_stalled:.3f} with a stalled client")
-    assert with_stalled > 0.6 * alone, (alone, with_stalled)
+    with_stalled = _pace(probe, clock, 5.0)
+    print(
+        f"\nsim_node pace [simulated s / wall s]: {served:.3f} with a reading client, "
+        f"{with_stalled:.3f} with a stalled one"
+    )
+    assert with_stalled > 0.6 * served, (served, with_stalled)
     assert bridge.poll() is None
 
     # The client vanishes (no closing handshake): removed, the ROS subscription with it.
