@@ -9,6 +9,8 @@ blocking a node or running for hours.
   pulse), every torque component within ``MAX_TORQUE`` (10 kN·m), a pulse lasting from
   ``MIN_PULSE_DURATION`` (10 µs; the shortest step the integrator is asked to resolve,
   ten times rk4's smallest allowed step) to ``MAX_PULSE_DURATION`` (1 h).
+* Runs: from ``MIN_RUN_DURATION`` (10 µs) to ``MAX_RUN_DURATION`` (1 h) of simulated
+  time, at most ``MAX_RUN_SAMPLES`` (10⁶) output samples (:func:`check_run_length`).
 * Springs and dampers: finite, non-negative, and slow enough to integrate: the
   fastest joint time scale, min over the joints of the natural period 2π·sqrt(I/K) and
   the damping time I/B, with I the joint's effective inertia 1/(J⁻¹)_ii at the initial
@@ -65,6 +67,39 @@ def check_load(force: Sequence[float], torque: Sequence[float], duration: float)
     d = float(duration)
     if not (math.isfinite(d) and MIN_PULSE_DURATION <= d <= MAX_PULSE_DURATION):
         return f"duration: must be in [{MIN_PULSE_DURATION:g}, {MAX_PULSE_DURATION:g}] s, got {d:g}"
+    return None
+
+
+MIN_RUN_DURATION = MIN_PULSE_DURATION
+"""Shortest simulated run [s] (the shortest pulse: nothing shorter is resolved)."""
+MAX_RUN_DURATION = 3600.0
+"""Longest simulated run [s] (1 h)."""
+MAX_RUN_SAMPLES = 1_000_000
+"""Most output samples of one run (duration / sample interval)."""
+
+
+def check_run_length(
+    duration: float, sample: float, names: tuple[str, str] = ("duration", "sample")
+) -> str | None:
+    """Why a run of ``duration`` [s] sampled every ``sample`` [s] is refused, as
+    "<field>: <reason>" with the field names ``names``, or None.
+
+    The duration lies in [MIN_RUN_DURATION, MAX_RUN_DURATION], the sample interval is
+    positive, at most the duration, and gives at most MAX_RUN_SAMPLES samples.
+    """
+    dname, sname = names
+    d, s = float(duration), float(sample)
+    if not (math.isfinite(d) and MIN_RUN_DURATION <= d <= MAX_RUN_DURATION):
+        return f"{dname}: must be in [{MIN_RUN_DURATION:g}, {MAX_RUN_DURATION:g}] s, got {d:g}"
+    if not (math.isfinite(s) and s > 0.0):
+        return f"{sname}: must be > 0 s, got {s:g}"
+    if s > d:
+        return f"{sname}: {s:g} s is longer than the {dname} {d:g} s"
+    if d / s > MAX_RUN_SAMPLES:
+        return (
+            f"{sname}: {s:g} s over {d:g} s is {d / s:.3g} samples, above the limit "
+            f"{MAX_RUN_SAMPLES:g}; use {d / MAX_RUN_SAMPLES:.3g} s or more"
+        )
     return None
 
 

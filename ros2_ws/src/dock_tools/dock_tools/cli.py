@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import NoReturn
 
 from dock_tools.lazy_commands import add_commands, parse_command
 
@@ -41,9 +42,17 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
+class OneLineErrors(argparse.ArgumentParser):
+    """argparse whose usage errors are one line, ``dock CMD: error: ...`` and exit 2, as
+    every other refusal of the dock commands (the usage is one ``--help`` away)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     """Top-level parser; fills in the arguments of ``command`` only (lazy import)."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineErrors(
         prog="dock", description="Bionic soft-docking mechanism suite (ROS 2 Jazzy)."
     )
     return add_commands(parser, COMMANDS, command)

@@ -24,7 +24,7 @@ import json
 import sys
 from pathlib import Path
 
-from dock_tools.commands.options import fail
+from dock_tools.commands.options import count, fail
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -41,7 +41,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="campaign folder (default out/campaigns/<config name>); an "
         "existing one with the same config resumes",
     )
-    p.add_argument("--cases", type=int, metavar="N", help="override the config's cases")
+    p.add_argument("--cases", type=count(1), metavar="N", help="override the config's cases")
     p.add_argument(
         "--engine",
         choices=["local", "dask"],
@@ -56,13 +56,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--workers",
-        type=int,
+        type=count(1, 256),
         default=2,
         help="local pool or LocalCluster worker processes (default 2)",
     )
     p.add_argument(
         "--chunk",
-        type=int,
+        type=count(1),
         default=1,
         metavar="N",
         help="cases per task (default 1; larger cuts scheduling overhead)",
@@ -86,10 +86,6 @@ def main(args: argparse.Namespace) -> int:
             config = parse_config({**config.raw, "cases": args.cases}, str(args.config))
     except ConfigError as err:
         return fail("campaign", str(err))
-    if args.workers < 1:
-        return fail("campaign", "--workers must be at least 1")
-    if args.chunk < 1:
-        return fail("campaign", "--chunk must be at least 1")
     out = args.out or Path("out/campaigns") / args.config.stem
 
     from dock_tools.campaign.engines import make_engine

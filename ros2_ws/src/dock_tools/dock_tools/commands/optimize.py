@@ -47,11 +47,14 @@ from dock_common.units import (
 from dock_tools.commands.options import (
     DAMPING,
     FORCE,
+    REAL,
+    SEED,
     STIFFNESS,
     TORQUE,
     WEIGHTS,
     add_seconds,
     add_vector,
+    count,
     fail,
 )
 
@@ -61,9 +64,15 @@ START_TIMEOUT_S = 120.0  # a first start may compile the integrator (numba) for 
 
 def add_pso_arguments(p: argparse.ArgumentParser, run_all_help: str) -> None:
     """The PSO settings shared by ``dock optimize`` and ``dock study`` (0/empty = paper's)."""
-    p.add_argument("--swarm-size", type=int, default=0, help="particles (default 30)")
-    p.add_argument("--iterations", type=int, default=0, help="iteration limit (default 100)")
-    add_seconds(p, "--horizon", 0.0, "simulated time of every evaluation [s] (default 50)")
+    p.add_argument("--swarm-size", type=count(0), default=0, help="particles (default 30)")
+    p.add_argument("--iterations", type=count(0), default=0, help="iteration limit (default 100)")
+    add_seconds(
+        p,
+        "--horizon",
+        0.0,
+        "simulated time of every evaluation [s] (default 50)",
+        zero_default=True,
+    )
     p.add_argument("--run-all", action="store_true", help=run_all_help)
     add_vector(
         p, "--lower", STIFFNESS, "lower stiffness bound (SI, or paper units with --paper-units)"
@@ -72,10 +81,10 @@ def add_pso_arguments(p: argparse.ArgumentParser, run_all_help: str) -> None:
         p, "--upper", STIFFNESS, "upper stiffness bound (SI, or paper units with --paper-units)"
     )
     add_vector(p, "--weights", WEIGHTS, "weights a_i of eq. (21), summing to 1 (default 0.25 each)")
-    p.add_argument("--c1", type=float, default=0.0, help="cognitive coefficient (default 2)")
-    p.add_argument("--c2", type=float, default=0.0, help="social coefficient (default 2)")
-    p.add_argument("--inertia-min", type=float, default=0.0, help="ω1 of eq. (22) (0.4)")
-    p.add_argument("--inertia-max", type=float, default=0.0, help="ω2 of eq. (22) (0.9)")
+    p.add_argument("--c1", type=REAL, default=0.0, help="cognitive coefficient (default 2)")
+    p.add_argument("--c2", type=REAL, default=0.0, help="social coefficient (default 2)")
+    p.add_argument("--inertia-min", type=REAL, default=0.0, help="ω1 of eq. (22) (0.4)")
+    p.add_argument("--inertia-max", type=REAL, default=0.0, help="ω2 of eq. (22) (0.9)")
     add_vector(
         p,
         "--damping",
@@ -91,24 +100,34 @@ def add_pso_arguments(p: argparse.ArgumentParser, run_all_help: str) -> None:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_pso_arguments(p, "run every iteration and return the best (default: stop at F_g < 1)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--seed", type=SEED, default=0, help="random seed (default 0)")
     add_vector(p, "--force", FORCE, "pulse force [N], inertial frame (default 100 100 100)")
     add_vector(p, "--torque", TORQUE, "pulse torque [N·m], inertial frame (default 100 100 100)")
-    add_seconds(p, "--pulse", 0.0, "pulse duration [s] (default 0.01)")
+    add_seconds(p, "--pulse", 0.0, "pulse duration [s] (default 0.01)", zero_default=True)
     p.add_argument(
         "--apply-to-sim",
         action="store_true",
         help="set the optimum on a running sim_node (its 'stiffness' parameter)",
     )
     p.add_argument("--json", action="store_true", help="print the response as one JSON line")
-    add_seconds(p, "--wait", 2.0, "how long to look for a running optimizer_node (default 2 s)")
+    add_seconds(
+        p,
+        "--wait",
+        2.0,
+        "how long to look for a running optimizer_node (default 2 s; 0 to 86400)",
+        wait=True,
+    )
     p.add_argument(
         "--no-start",
         action="store_true",
         help="fail instead of starting an optimizer_node when none is running",
     )
     add_seconds(
-        p, "--timeout", 3600.0, "give up waiting for the response after this long (default 1 h)"
+        p,
+        "--timeout",
+        3600.0,
+        "give up waiting for the response after this long (default 1 h; at most 1 day)",
+        high=86_400.0,
     )
 
 
@@ -141,9 +160,6 @@ def build_request(args: argparse.Namespace) -> Any:
     from dock_msgs.srv import OptimizeStiffness
 
     req = OptimizeStiffness.Request()
-    for name in ("swarm_size", "iterations", "seed"):
-        if getattr(args, name) < 0 or getattr(args, name) > 2**32 - 1:
-            raise ValueError(f"--{name.replace('_', '-')} must be in [0, 2^32 - 1]")
     for name, value in pso_fields(args).items():
         if value is not None:
             setattr(req, name, [float(v) for v in value] if np.ndim(value) else value)
@@ -285,7 +301,7 @@ def main(args: argparse.Namespace) -> int:
         )
         client = node.create_client(OptimizeStiffness, topics.OPTIMIZE_STIFFNESS)
         cancel = node.create_client(Trigger, CANCEL_SERVICE)
-        if not client.wait_for_service(timeout_sec=max(args.wait, 0.0)):
+        if not client.wait_for_service(timeout_sec=args.wait):
             if args.no_start:
                 return fail("optimize", f"no optimizer_node answers on {topics.OPTIMIZE_STIFFNESS}")
             print("dock optimize: no optimizer_node running; starting one", file=sys.stderr)

@@ -21,16 +21,21 @@ from dock_common.units import (
     displacement_to_paper,
     stiffness_from_paper,
 )
+from dock_sim.limits import MAX_PULSE_DURATION, MAX_RUN_DURATION
 from dock_sim.loads import AXES, LoadSchedule
 from dock_sim.simulation import IntegratorOptions, simulate
 from dock_tools.commands.options import (
     DAMPING,
     FORCE,
+    REAL,
     STIFFNESS,
     TORQUE,
+    Number,
     add_seconds,
     add_vector,
+    count,
     fail,
+    seconds,
 )
 from dock_tools.commands.simulate_checks import (
     allow_negative_numbers,
@@ -71,7 +76,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--magnitude",
-        type=float,
+        type=REAL,
         default=None,
         help="unidirectional pulse magnitude [N or N·m] (default 100)",
     )
@@ -106,15 +111,25 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         TORQUE,
         "pulse torque on segment 5 [N·m] (default 100 each; within +-1e4 N·m)",
     )
-    add_seconds(p, "--pulse", None, "pulse duration [s] (default 0.01; 1e-5 to 3600)")
+    add_seconds(
+        p,
+        "--pulse",
+        None,
+        "pulse duration [s] (default 0.01; 1e-5 to 3600)",
+        high=MAX_PULSE_DURATION,
+    )
     add_seconds(
         p,
         "--duration",
         None,
-        "simulated time [s] (default 50; docking: 10 as in Section 6; at most 3600)",
+        "simulated time [s] (default 50; docking: 10 as in Section 6; 1e-5 to 3600)",
+        high=MAX_RUN_DURATION,
     )
     add_seconds(
-        p, "--sample", 0.01, "output sample interval [s] (default 0.01; at most 1e6 samples)"
+        p,
+        "--sample",
+        0.01,
+        "output sample interval [s] (default 0.01; at most --duration and 1e6 samples)",
     )
     p.add_argument(
         "--output",
@@ -133,11 +148,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default="dopri5",
         help="dop853 | dopri5: adaptive with error control; rk4: fixed step --dt",
     )
-    p.add_argument("--rtol", type=float, default=1e-8, help="dopri5 relative tolerance")
-    p.add_argument("--atol", type=float, default=1e-10, help="dopri5 absolute tolerance")
+    tolerance = Number(0.0, 1.0, low_open=True)
+    p.add_argument("--rtol", type=tolerance, default=1e-8, help="dopri5 relative tolerance")
+    p.add_argument("--atol", type=tolerance, default=1e-10, help="dopri5 absolute tolerance")
     p.add_argument(
         "--dt",
-        type=float,
+        type=seconds(),
         default=1e-3,
         help="rk4 step [s]; refused above the fastest joint time scale / pi "
         "(natural period or damping time), warned above / 20; docking: at "
@@ -149,7 +165,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="re-run one case of a dock campaign "
         "folder (with --case; every other option comes from its config.yaml)",
     )
-    p.add_argument("--case", type=int, metavar="ID", help="case id for --campaign")
+    p.add_argument("--case", type=count(0), metavar="ID", help="case id for --campaign")
     from dock_tools.commands import simulate_loop
 
     simulate_loop.add_arguments(p)  # --controller MODE: the closed loop offline
@@ -185,7 +201,9 @@ def main(args: argparse.Namespace) -> int:
     pulse = P.PULSE_DURATION if args.pulse is None else args.pulse
     magnitude = P.UNIDIRECTIONAL_MAGNITUDE if args.magnitude is None else args.magnitude
     if args.scenario == "unidirectional":
-        refused = refused or check_pulse([magnitude, 0, 0], [0, 0, 0], pulse)
+        w = np.zeros(6)
+        w[AXES[args.axis or "fx"]] = magnitude
+        refused = refused or check_pulse(w[:3], w[3:], pulse, magnitude)
     else:
         refused = refused or check_pulse(force, torque, pulse)
     if refused:

@@ -2,9 +2,11 @@
 
 Limits (also in ``dock simulate --help`` and the README):
 
-* ``--duration`` in (0, MAX_DURATION] (1 h of simulated time);
-* ``--sample`` > 0 and at most MAX_SAMPLES (1e6) output samples (duration / sample);
-* ``--output``: its folder exists and it is not itself a folder;
+* ``--duration`` and ``--sample``: :func:`dock_sim.limits.check_run_length` (10 µs to 1 h
+  of simulated time, the sample interval at most the duration and at most 1e6 samples);
+* every number finite (the option types of :mod:`dock_tools.commands.options`);
+* ``--output`` and ``--animate``: the folder exists (none is created) and the path is
+  not itself a folder;
 * ``--method rk4``: ``--dt`` at most the fastest joint time scale / RK4_DT_REFUSE_FRACTION
   (the natural period 2π·sqrt(I/K) or the damping time I/B of :mod:`dock_sim.limits`;
   beyond it the fixed step cannot follow the motion: ω·dt > 2 and RK4 blows up or lies);
@@ -28,10 +30,19 @@ from collections.abc import Iterator, Sequence
 
 import numpy as np
 
-from dock_sim.limits import check_joints, check_load, fastest_time_scale
+from dock_sim.limits import (
+    MAX_FORCE,
+    MAX_RUN_DURATION,
+    MAX_RUN_SAMPLES,
+    MAX_TORQUE,
+    check_joints,
+    check_load,
+    check_run_length,
+    fastest_time_scale,
+)
 
-MAX_DURATION = 3600.0
-MAX_SAMPLES = 1_000_000
+MAX_DURATION = MAX_RUN_DURATION
+MAX_SAMPLES = MAX_RUN_SAMPLES
 RK4_DT_REFUSE_FRACTION = math.pi
 RK4_DT_WARN_FRACTION = 20.0
 DOCKING_MAX_STEP = 1e-3
@@ -46,14 +57,16 @@ def allow_negative_numbers(parser: argparse.ArgumentParser) -> None:
     parser._negative_number_matcher = NEGATIVE_NUMBER  # type: ignore[attr-defined]
 
 
-def _output_problem(path: str) -> str | None:
+def output_problem(path: str, flag: str = "--output", example: str = "run.csv") -> str | None:
+    """Why ``path`` cannot be written by option ``flag``: it is a folder, or its folder
+    does not exist (none is created) or is not writable; None if it can."""
     if os.path.isdir(path):
-        return f"--output: {path} is a folder; give a file name like {path}/run.csv"
+        return f"{flag}: {path} is a folder; give a file name like {path}/{example}"
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
-        return f"--output: folder {folder} does not exist"
+        return f"{flag}: folder {folder} does not exist"
     if not os.access(folder, os.W_OK):
-        return f"--output: folder {folder} is not writable"
+        return f"{flag}: folder {folder} is not writable"
     return None
 
 
@@ -70,17 +83,12 @@ def check_run(
     """
     notes: list[str] = []
     docking = args.scenario == "docking"
-    if not (math.isfinite(duration) and 0.0 < duration <= MAX_DURATION):
-        return f"--duration: must be in (0, {MAX_DURATION:g}] s, got {duration:g}", notes
-    if not (math.isfinite(args.sample) and args.sample > 0.0):
-        return f"--sample: must be > 0 s, got {args.sample:g}", notes
-    if duration / args.sample > MAX_SAMPLES:
-        return (
-            f"--sample: {args.sample:g} s over {duration:g} s is "
-            f"{duration / args.sample:.3g} samples, above the limit {MAX_SAMPLES:g}; "
-            f"use --sample {duration / MAX_SAMPLES:.3g} or more"
-        ), notes
-    if args.output and (problem := _output_problem(args.output)):
+    if problem := check_run_length(duration, args.sample, ("--duration", "--sample")):
+        return problem, notes
+    if args.output and (problem := output_problem(args.output)):
+        return problem, notes
+    animate = getattr(args, "animate", None)
+    if animate and (problem := output_problem(animate, "--animate", "run.gif")):
         return problem, notes
     if docking:
         given = [
@@ -136,12 +144,26 @@ def check_run(
     return None, notes
 
 
-def check_pulse(force: Sequence[float], torque: Sequence[float], pulse: float) -> str | None:
-    """The load limits as a ``dock simulate`` message (option names)."""
+def check_pulse(
+    force: Sequence[float],
+    torque: Sequence[float],
+    pulse: float,
+    magnitude: float | None = None,
+) -> str | None:
+    """The load limits as a ``dock simulate`` message (option names). ``magnitude``: the
+    load is ``--magnitude`` along one axis, so a bad force or torque is that option's."""
     problem = check_load(force, torque, pulse)
     if problem is None:
         return None
-    return "--" + problem.replace("duration:", "pulse:", 1)
+    problem = problem.replace("duration:", "pulse:", 1)
+    if magnitude is not None and problem.startswith(("force:", "torque:")):
+        field = problem.split(":", 1)[0]
+        limit, unit = (MAX_FORCE, "N") if field == "force" else (MAX_TORQUE, "N*m")
+        return (
+            f"--magnitude: must be finite and within +-{limit:g} {unit} (a {field} "
+            f"along --axis), got {magnitude:g}"
+        )
+    return "--" + problem
 
 
 @contextlib.contextmanager

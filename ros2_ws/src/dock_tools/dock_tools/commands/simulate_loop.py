@@ -12,13 +12,12 @@ from __future__ import annotations
 import argparse
 import difflib
 import json
-import math
 import textwrap
 from typing import Any
 
 import yaml
 
-from dock_tools.commands.options import fail
+from dock_tools.commands.options import SEED, Number, count, fail
 
 
 def _specs() -> tuple[Any, ...]:
@@ -75,35 +74,35 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument(
         "--noise-seed",
-        type=int,
+        type=SEED,
         default=0,
         metavar="SEED",
         help="seed of the sensor noise generators (default 0)",
     )
     g.add_argument(
         "--encoder-noise-std",
-        type=float,
+        type=Number(0.0),
         default=0.0,
         metavar="RAD",
         help="encoder noise before quantisation [rad] (default 0)",
     )
     g.add_argument(
         "--displacement-noise-std",
-        type=float,
+        type=Number(0.0),
         default=0.0,
         metavar="M",
         help="Slide-Z sensor noise before quantisation [m] (default 0)",
     )
     g.add_argument(
         "--encoder-counts-per-revolution",
-        type=int,
+        type=count(1),
         default=None,
         metavar="N",
         help="gyro encoder resolution [counts/rev] (default 2^17)",
     )
     g.add_argument(
         "--sensor-rate",
-        type=float,
+        type=Number(0.0, 1e6, low_open=True, unit="Hz"),
         default=100.0,
         metavar="HZ",
         help="sensor and control rate [Hz] (default 100)",
@@ -173,6 +172,8 @@ def controller_settings(mode: str, items: list[str]) -> tuple[dict[str, Any], li
 
 def main(args: argparse.Namespace) -> int:
     from dock_controller import closed_loop
+    from dock_sim.limits import check_run_length
+    from dock_tools.commands.simulate_checks import output_problem
 
     try:
         if args.scenario not in closed_loop.SCENARIOS:
@@ -181,14 +182,16 @@ def main(args: argparse.Namespace) -> int:
                 f"{' or '.join(closed_loop.SCENARIOS)}"
             )
         given = [item.split("=", 1)[0].strip() for item in args.set]
-        if not (math.isfinite(args.sensor_rate) and args.sensor_rate > 0):
-            raise InputError(f"--sensor-rate: must be finite and > 0, got {args.sensor_rate}")
         defaults = [] if "sensor_period" in given else [f"sensor_period={1 / args.sensor_rate}"]
         values, _ = controller_settings(args.controller, defaults + args.set)
         items = list(args.set)
         duration = 10.0 if args.duration is None else args.duration
-        if not (math.isfinite(duration) and duration > 0):
-            raise InputError(f"--duration: must be finite and > 0, got {duration}")
+        if problem := check_run_length(duration, duration, ("--duration", "--sample")):
+            raise InputError(problem)
+        if getattr(args, "animate", None):
+            raise InputError("--animate: not used with --controller (offline docking runs only)")
+        if args.output and (problem := output_problem(args.output)):
+            raise InputError(problem)
         plant_kw: dict[str, Any] = {
             "scenario": args.scenario,
             "sensor_rate": args.sensor_rate,

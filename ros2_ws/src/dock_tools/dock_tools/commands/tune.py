@@ -19,13 +19,18 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from dock_tools.commands.options import fail
+from dock_tools.commands.options import SEED, count, fail
+
+#: Most settings one ``dock tune`` evaluates (24 take 2-4 min on 2 cores: 1000 about 2 h).
+MAX_TRIALS = 1000
 
 OBJECTIVE_HELP = (
     "objectives (worst over the cases, minimised): capture = capture time / "
     "goal (2 s pulse, 1 s docking), offset = held offset / goal (2 deg, 1 mm), "
     "base_rate = peak base angular rate [rad/s], jolt = lock jolt over the "
-    "collision's peak before the first lock"
+    "collision's peak before the first lock. The printed front gives them in s, "
+    "deg and mm, and 'pick' names the setting that meets the goal with the most "
+    "margin (1 - the larger of the capture and offset ratios)"
 )
 
 
@@ -43,15 +48,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--trials",
-        type=int,
+        type=count(1, MAX_TRIALS),
         default=24,
-        help="settings evaluated (default 24: about 2-4 min on 2 cores)",
+        help=f"settings evaluated (default 24: about 2-4 min on 2 cores; at most {MAX_TRIALS})",
     )
     p.add_argument(
-        "--population", type=int, default=8, help="NSGA-II population per generation (default 8)"
+        "--population",
+        type=count(2, MAX_TRIALS),
+        default=8,
+        help="NSGA-II population per generation (default 8)",
     )
-    p.add_argument("--seed", type=int, default=0, help="sampler seed (default 0)")
-    p.add_argument("--noise-seed", type=int, default=0, help="sensor noise seed (default 0)")
+    p.add_argument("--seed", type=SEED, default=0, help="sampler seed (default 0)")
+    p.add_argument("--noise-seed", type=SEED, default=0, help="sensor noise seed (default 0)")
     p.add_argument(
         "--scenarios",
         nargs="+",
@@ -66,7 +74,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="a fixed controller parameter (dock simulate --help), repeatable",
     )
     p.add_argument(
-        "--processes", type=int, default=None, help="worker processes (default: one per core)"
+        "--processes",
+        type=count(1, 256),
+        default=None,
+        help="worker processes (default: one per core)",
     )
     p.add_argument("--output", default="tune_out", help="output directory (default tune_out)")
     p.epilog = OBJECTIVE_HELP
@@ -80,12 +91,6 @@ def _check(args: argparse.Namespace) -> None:
         raise InputError(
             f"--strategy: unknown {args.strategy!r}; expected one of {', '.join(tuning.SPACES)}"
         )
-    if args.trials < 1:
-        raise InputError(f"--trials: must be >= 1, got {args.trials}")
-    if args.population < 2:
-        raise InputError(f"--population: must be >= 2, got {args.population}")
-    if args.processes is not None and args.processes < 1:
-        raise InputError(f"--processes: must be >= 1, got {args.processes}")
     for sc in args.scenarios:
         if sc not in tuning.GOAL_TIME:
             raise InputError(f"--scenarios: unknown {sc!r}; expected pulse_6d or docking")
@@ -248,15 +253,67 @@ def main(args: argparse.Namespace) -> int:
         f"# {title}: {len(front)} distinct settings of {len(trials)} trials on the Pareto "
         "front (trial 0: the starting setting)"
     )
-    print(f"| trial | {' | '.join(dims)} | {' | '.join(tuning.OBJECTIVES)} |")
-    print("|" + "---:|" * (1 + len(dims) + len(tuning.OBJECTIVES)))
-    for t in front:
+    for line in front_table(front, dims, names):
+        print(line)
+    best, met = pick(front)
+    if best is not None:
+        what = "meets the goal with the most margin" if met else "comes closest to the goal"
         print(
-            f"| {t.number} | "
-            + " | ".join(f"{t.x[d]:.4g}" for d in dims)
-            + " | "
-            + " | ".join(f"{v:.3g}" for v in t.values)
-            + " |"
+            f"pick: trial {best.number} {what} ({goal_margin(best):+.0%} of the goal to "
+            f"spare; goal: capture within {_goal_text(names)}, held offsets within 2 deg "
+            f"and 1 mm){'' if met else '; no setting meets the goal'}"
+        )
+        print(
+            f"  dock simulate --controller {args.controller} "
+            + " ".join(f"--set {item}" for item in set_args(best.x, args.strategy, base).split())
         )
     print(f"wrote {out / 'pareto.csv'}, {out / 'trials.csv'}, {out / 'pareto.png'}")
     return 0
+
+
+def _goal_text(case_names: list[str]) -> str:
+    from dock_controller import tuning
+
+    return ", ".join(f"{tuning.GOAL_TIME[c]:g} s ({c})" for c in case_names)
+
+
+def goal_margin(trial: Any) -> float:
+    """How much of the goal a setting leaves unused: 1 − the larger of its capture and
+    offset objectives (each a ratio to its goal; > 0: the goal is met)."""
+    return 1.0 - max(trial.values[0], trial.values[1])
+
+
+def pick(front: list[Any]) -> tuple[Any | None, bool]:
+    """(the setting of ``front`` that meets the goal with the most margin, True), or the
+    one closest to it and False when none meets it; (None, False) for an empty front."""
+    if not front:
+        return None, False
+    best = max(front, key=lambda t: (goal_margin(t), -t.number))
+    return best, goal_margin(best) > 0.0
+
+
+def front_table(front: list[Any], dims: list[str], case_names: list[str]) -> list[str]:
+    """The front as a Markdown table in seconds, degrees and millimetres: per case the
+    capture time and held offsets, then the peak base rate and the lock jolt."""
+    cols = (
+        ["trial", *dims]
+        + [f"{c} capture [s]" for c in case_names]
+        + [f"{c} held gyro [deg]" for c in case_names]
+        + [f"{c} held slide [mm]" for c in case_names]
+        + ["base rate [deg/s]", "jolt", "goal margin"]
+    )
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---:|" * len(cols)]
+    for t in front:
+        caps = ["–" if o.capture_s is None else f"{o.capture_s:.3f}" for o in t.outcomes]
+        gyro = [f"{math.degrees(max(abs(v) for v in o.offsets[:3])):.2f}" for o in t.outcomes]
+        slide = [f"{abs(o.offsets[3]) * 1e3:.3f}" for o in t.outcomes]
+        rate = math.degrees(max(o.base_peak_rate for o in t.outcomes))
+        cells = (
+            [str(t.number), *(f"{t.x[d]:.4g}" for d in dims)]
+            + caps
+            + gyro
+            + slide
+            + [f"{rate:.3g}", f"{t.values[3]:.3g}", f"{goal_margin(t):+.0%}"]
+        )
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
