@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -35,6 +36,12 @@ CLOCK_TOPIC = "/clock"
 DEFAULT_CLOCK_HZ = 100.0
 #: After every publisher has a subscriber: time for the readers to match back [s].
 SETTLE_S = 0.3
+#: The playback speed factors ``--rate`` takes: 1/1000 (a 10 s bag in under 3 h) to 10^6.
+MIN_RATE, MAX_RATE = 1e-3, 1e6
+#: Fastest ``--clock`` rate [Hz].
+MAX_CLOCK_HZ = 1e4
+#: Longest ``--wait`` / ``--delay`` [s] (one day).
+MAX_WAIT_S = 86_400.0
 
 
 # ------------------------------------------------------------------ timing core
@@ -84,17 +91,31 @@ class PlayOptions:
 
     @classmethod
     def from_args(cls, args: Any, **more: Any) -> PlayOptions:
-        """The options of ``dock replay`` / ``ros2 bag play`` (negative waits count as 0)."""
+        """The options of ``dock replay`` / ``ros2 bag play`` (negative waits count as 0;
+        NaN stays, for :meth:`problem` to refuse)."""
         return cls(
             bag=args.bag,
             rate=args.rate,
             loop=args.loop,
             topics=args.topics,
             clock_hz=args.clock,
-            wait_for_subscribers=max(0.0, args.wait),
-            start_paused=max(0.0, args.delay),
+            wait_for_subscribers=args.wait if math.isnan(args.wait) else max(0.0, args.wait),
+            start_paused=args.delay if math.isnan(args.delay) else max(0.0, args.delay),
             **more,
         )
+
+    def problem(self) -> str | None:
+        """Why these options cannot play, naming the option ("--rate: ..."), or None."""
+        if not (math.isfinite(self.rate) and MIN_RATE <= self.rate <= MAX_RATE):
+            return f"--rate: must be a number in [{MIN_RATE:g}, {MAX_RATE:g}], got {self.rate:g}"
+        if self.clock_hz is not None and not (
+            math.isfinite(self.clock_hz) and 0.0 < self.clock_hz <= MAX_CLOCK_HZ
+        ):
+            return f"--clock: HZ must be in (0, {MAX_CLOCK_HZ:g}], got {self.clock_hz:g}"
+        for flag, value in (("--wait", self.wait_for_subscribers), ("--delay", self.start_paused)):
+            if not (math.isfinite(value) and value <= MAX_WAIT_S):
+                return f"{flag}: must be a number of seconds <= {MAX_WAIT_S:g}, got {value:g}"
+        return None
 
 
 @dataclass
@@ -186,8 +207,8 @@ def play(options: PlayOptions) -> int:
     only part of it was played (the WARN line gives the counts). Stops early on
     SIGINT/SIGTERM."""
     log = options.log
-    if options.rate <= 0:
-        log(f"dock replay: --rate must be > 0, got {options.rate}")
+    if problem := options.problem():
+        log(f"dock replay: error: {problem}")
         return 2
     try:
         reader = BagReader(options.bag)

@@ -8,6 +8,7 @@ so that nodes with ``use_sim_time`` follow. Plays bags of rosbag2 itself as well
 from __future__ import annotations
 
 import argparse
+import sys
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -54,7 +55,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     from dock_tools.player import PlayOptions, play
 
-    if args.clock is not None and args.clock <= 0:
-        print("dock replay: --clock HZ must be > 0")
-        return 2
-    return play(PlayOptions.from_args(args))
+    return play(PlayOptions.from_args(args, log=_log))
+
+
+def _log(text: str) -> None:
+    """The player's lines: errors (``dock replay: ...``) on stderr, the rest on stdout."""
+    print(text, file=sys.stderr if text.startswith("dock replay: ") else sys.stdout, flush=True)

@@ -175,10 +175,8 @@ def _record(args: argparse.Namespace) -> int:
 def _play(args: argparse.Namespace) -> int:
     from dock_tools.player import PlayOptions, play
 
-    if args.rate <= 0:
-        raise CliError(f"ros2 bag play: --rate must be > 0, got {args.rate:g}")
-    if args.clock is not None and args.clock <= 0:
-        raise CliError("ros2 bag play: --clock HZ must be > 0")
+    if problem := PlayOptions.from_args(args).problem():
+        raise CliError(f"ros2 bag play: {problem}")
     if not Path(args.bag).exists():
         raise CliError(f"ros2 bag play: no bag at {args.bag}")
 
