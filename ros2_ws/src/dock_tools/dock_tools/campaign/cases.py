@@ -30,6 +30,9 @@ Criteria and margins (relative, > 0 passes; ``margin_min`` the smallest):
   after the collision;
 * base rate: ``(B − max_t |ω_base|) / B`` (ω_base = y1..y3, inertial);
 * contact force (docking): ``(F − peak) / F``, peak from the 1 µs re-integration.
+
+A case whose simulation failed (status other than ``ok``) passes no criterion and has
+no margin (NaN): an error is never a pass.
 """
 
 from __future__ import annotations
@@ -156,11 +159,16 @@ def _criteria(config: CampaignConfig, row: dict[str, Any], t_after: float) -> No
     if F is not None and "peak_contact_force_n" in row:
         margins["contact_force"] = float((F - row["peak_contact_force_n"]) / F)
         passes["contact_force"] = margins["contact_force"] > 0
+    if row["status"] != "ok":
+        # a simulation that failed judged nothing: no margin, and it passes no criterion
+        margins = {name: math.nan for name in margins}
+        passes = {name: False for name in passes}
     for name, _ in CRITERIA:
         if name != "contact_force" or config.scenario == "docking":
             row[f"margin_{name}"] = margins.get(name, math.nan)
             row[f"pass_{name}"] = passes.get(name, True)
-    row["margin_min"] = min(margins.values()) if margins else math.nan
+    finite = [m for m in margins.values() if math.isfinite(m)]
+    row["margin_min"] = min(finite) if finite and row["status"] == "ok" else math.nan
     row["pass"] = row["status"] == "ok" and all(passes.values())
 
 

@@ -43,9 +43,43 @@ import numpy as np
 import yaml
 
 from dock_common import paper_tables as P
+from dock_sim.limits import (
+    MAX_FORCE,
+    MAX_PULSE_DURATION,
+    MAX_TORQUE,
+    MIN_PULSE_DURATION,
+    check_run_length,
+)
 
 SCENARIOS = ("docking", "pulse")
 MAX_CASES = 100_000_000
+
+# Physical ranges of the docking inputs (every real input has a finite one, so that a
+# value like 1e300 is refused before any case runs rather than failing every case).
+MAX_TARGET_MASS = 1000.0
+"""Heaviest target [kg] (500 × Table 7's 2 kg)."""
+MAX_TARGET_INERTIA = 100.0
+"""Largest target principal inertia [kg·m²] (about 10⁴ × Table 7's)."""
+MAX_APPROACH_SPEED = 10.0
+"""Fastest approach [m/s] (about 12 × Section 6's 0.87 m/s)."""
+MAX_TARGET_RATE = 10.0
+"""Fastest target spin [rad/s] (about 11 × Section 6's 0.91 rad/s)."""
+MAX_LATERAL_OFFSET = 1.0
+"""Farthest first contact from the plate's centre [m] (the plate's radius is 0.15 m)."""
+MAX_TOLERANCE = 10.0
+"""Largest relative spring/damper deviation (k·(1 + δ), δ at most +1000 %)."""
+#: Ranges of the top-level settings: key → (low, high, low excluded, note); the run
+#: length (duration_s, sample_s) is :func:`dock_sim.limits.check_run_length`'s.
+SETTING_RANGES: dict[str, tuple[float, float, bool, str]] = {
+    "seed": (0, 2**32 - 1, False, ""),
+    "worst_cases": (0, 10_000, False, ""),
+    "refine_dt_s": (0.0, 1e-3, False, " (0: off; the contact is refined to at most 1 ms)"),
+    "rtol": (1e-13, 1.0, False, ""),
+    "atol": (0.0, 1.0, True, ""),
+    "approach_time_s": (0.0, 3600.0, True, ""),
+}
+#: Smallest refine_dt_s other than 0 (off) [s]: a finer re-integration allocates too much.
+MIN_REFINE_DT = 1e-8
 
 #: Damping sets of dock simulate's pulse scenario and of the docking modes (Table 3, 9).
 PULSE_MODES = ("table3", "damping1", "damping2")
@@ -116,6 +150,7 @@ _COMMON_TAIL = (
         0.0,
         low=-1.0,
         low_open=True,
+        high=MAX_TOLERANCE,
         doc="relative deviation of each joint spring from its set (k·(1 + δ))",
     ),
     Input(
@@ -123,6 +158,7 @@ _COMMON_TAIL = (
         "tolerance",
         0.0,
         low=-1.0,
+        high=MAX_TOLERANCE,
         doc="relative deviation of each joint damper from its set (c·(1 + δ))",
     ),
     Input(
@@ -150,6 +186,7 @@ INPUTS: dict[str, tuple[Input, ...]] = {
             P.TARGET_MASS,
             low=0.0,
             low_open=True,
+            high=MAX_TARGET_MASS,
             doc="target mass (Table 7: 2 kg)",
         ),
         Input(
@@ -158,6 +195,7 @@ INPUTS: dict[str, tuple[Input, ...]] = {
             float(P.TARGET_INERTIA[0]),
             low=0.0,
             low_open=True,
+            high=MAX_TARGET_INERTIA,
             doc="target principal inertia, all three axes (Table 7)",
         ),
         Input(
@@ -166,6 +204,7 @@ INPUTS: dict[str, tuple[Input, ...]] = {
             _TARGET_SPEED,
             low=0.0,
             low_open=True,
+            high=MAX_APPROACH_SPEED,
             doc="target speed towards the plate",
         ),
         Input(
@@ -179,6 +218,7 @@ INPUTS: dict[str, tuple[Input, ...]] = {
             "real",
             _TARGET_RATE,
             low=0.0,
+            high=MAX_TARGET_RATE,
             doc="magnitude of the target's angular velocity",
         ),
         Input(
@@ -192,12 +232,15 @@ INPUTS: dict[str, tuple[Input, ...]] = {
             "real",
             float(np.hypot(0.05, 0.05)),
             low=0.0,
+            high=MAX_LATERAL_OFFSET,
             doc="distance of the first contact from the plate's centre",
         ),
         Input(
             "lateral_offset_azimuth_rad",
             "real",
             math.pi / 4,
+            low=-2.0 * math.pi,
+            high=2.0 * math.pi,
             doc="direction of that offset on the plate, from the plate's x axis",
         ),
         *_COMMON_TAIL,
@@ -216,6 +259,7 @@ INPUTS: dict[str, tuple[Input, ...]] = {
             "real",
             _PULSE_F,
             low=0.0,
+            high=MAX_FORCE,
             doc="magnitude of the pulse force at the tip (Section 5.1: |[100]·3|)",
         ),
         Input(
@@ -229,6 +273,7 @@ INPUTS: dict[str, tuple[Input, ...]] = {
             "real",
             _PULSE_M,
             low=0.0,
+            high=MAX_TORQUE,
             doc="magnitude of the pulse torque on segment 5",
         ),
         Input(
@@ -241,8 +286,8 @@ INPUTS: dict[str, tuple[Input, ...]] = {
             "pulse_duration_s",
             "real",
             P.PULSE_DURATION,
-            low=0.0,
-            low_open=True,
+            low=MIN_PULSE_DURATION,
+            high=MAX_PULSE_DURATION,
             doc="pulse duration (Section 5.1: 0.01 s)",
         ),
         *_COMMON_TAIL,
@@ -282,13 +327,6 @@ TOP_DEFAULTS: dict[str, dict[str, Any]] = {
         "atol": 1e-10,
         "worst_cases": 10,
     },
-}
-#: Top-level settings that must be ≥ 0 or > 0 (with a note for the message), in check order.
-SETTING_SIGNS: dict[str, tuple[str, str]] = {
-    "seed": ("≥", ""),
-    "refine_dt_s": ("≥", " (0: off)"),
-    "worst_cases": ("≥", ""),
-    **{key: (">", "") for key in ("duration_s", "sample_s", "rtol", "atol", "approach_time_s")},
 }
 DEFAULT_PLOTS = {
     "docking": [["approach_speed_m_s", "lateral_offset_m"]],
@@ -533,12 +571,28 @@ def parse_config(data: Any, source: str = "config") -> CampaignConfig:
         settings[key] = _number(key, value, integer=integer)
     if not 1 <= settings["cases"] <= MAX_CASES:
         raise ConfigError(f"cases: must be in [1, {MAX_CASES}], got {settings['cases']}")
-    for key, (sign, note) in SETTING_SIGNS.items():
+    if problem := check_run_length(
+        settings["duration_s"], settings["sample_s"], ("duration_s", "sample_s")
+    ):
+        raise ConfigError(problem)
+    for key, (low, high, low_open, note) in SETTING_RANGES.items():
         value = settings.get(key)
-        if value is not None and not (value > 0 if sign == ">" else value >= 0):
-            raise ConfigError(f"{key}: must be {sign} 0{note}, got {value}")
-    if settings["sample_s"] > settings["duration_s"]:
-        raise ConfigError("sample_s: must not exceed duration_s")
+        if value is None:  # not a setting of this scenario
+            continue
+        too_low = value <= low if low_open else value < low
+        if too_low or value > high:
+            left = "(" if low_open else "["
+            raise ConfigError(f"{key}: must be in {left}{low:g}, {high:g}]{note}, got {value:g}")
+    if 0.0 < settings.get("refine_dt_s", 0.0) < MIN_REFINE_DT:
+        raise ConfigError(
+            f"refine_dt_s: must be 0 (off) or at least {MIN_REFINE_DT:g} s, "
+            f"got {settings['refine_dt_s']:g}"
+        )
+    if settings.get("approach_time_s", 0.0) >= settings["duration_s"]:
+        raise ConfigError(
+            f"approach_time_s: {settings['approach_time_s']:g} s must be shorter than "
+            f"duration_s {settings['duration_s']:g} s (the contact would come after the run)"
+        )
 
     inputs = {inp.name: inp for inp in INPUTS[scenario]}
     disp_in = data.get("dispersions") or {}
@@ -645,9 +699,13 @@ def load_config(path: str | Path) -> CampaignConfig:
     """Read and check a YAML config file; ConfigError (naming the key) if it is bad."""
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as err:
         raise ConfigError(f"{path}: cannot read ({err.strerror})") from None
+    except UnicodeDecodeError as err:
+        raise ConfigError(
+            f"{path}: not a text file (byte {err.start} is not UTF-8); a config is YAML text"
+        ) from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as err:

@@ -73,6 +73,26 @@ class LocalEngine:
         return f"local process pool, {self.workers} workers"
 
 
+#: How long ``--scheduler ADDRESS`` may take to answer as a Dask scheduler [s]: a
+#: scheduler on a LAN answers in milliseconds, one just starting in about a second.
+CONNECT_TIMEOUT_S = 5.0
+
+
+def connect(address: str, timeout: float = CONNECT_TIMEOUT_S) -> Any:
+    """A ``distributed.Client`` of the scheduler at ``address``, within ``timeout``
+    seconds: TimeoutError (one line naming the address) when nothing listens there, or
+    what listens does not answer as a Dask scheduler (the client's handshake)."""
+    from distributed import Client
+
+    try:
+        return Client(address, timeout=f"{timeout}s")
+    except (OSError, TimeoutError) as err:
+        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise TimeoutError(
+            f"no Dask scheduler answered at {address} within {timeout:g} s ({reason})"
+        ) from None
+
+
 class DaskEngine:
     """A Dask distributed client: to ``address`` (a running scheduler) or, without
     one, to a LocalCluster of ``workers`` single-threaded worker processes."""
@@ -93,7 +113,7 @@ class DaskEngine:
             )
             self.client = Client(self._cluster)
         else:
-            self.client = Client(address, timeout=30)
+            self.client = connect(address)
         self.address = address
         self.client.run(_warm)
         self.workers = max(sum(self.client.nthreads().values()), 1)

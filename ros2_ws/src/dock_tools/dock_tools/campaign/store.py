@@ -5,7 +5,7 @@
 ``DIR/cases.jsonl``   one JSON line per finished case, appended and fsync'd as results
                       arrive, so a campaign killed at any point loses no finished case
                       (a line cut short by the kill is dropped on resume and the case
-                      runs again);
+                      runs again; a damaged line elsewhere goes to cases.jsonl.rejected);
 ``DIR/cases.csv``     every case by id: inputs, then results (written at the end from
                       cases.jsonl, so it is the same whatever the engine or worker count).
 """
@@ -16,6 +16,7 @@ import csv
 import json
 import math
 import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -81,7 +82,10 @@ class CampaignStore:
     # -------------------------------------------------------------- results
     def load(self) -> dict[int, dict[str, Any]]:
         """Every finished case by id. A last line without its newline (the process was
-        killed while writing it) is cut from the file: that case runs again."""
+        killed while writing it) is cut from the file: that case runs again. A line in
+        the middle that is not a case row (not JSON, or no ``case_id``: the file was
+        damaged) is moved to ``cases.jsonl.rejected`` with a warning on stderr: its case
+        runs again too, and nothing is lost."""
         rows: dict[int, dict[str, Any]] = {}
         if not self.results.exists():
             return rows
@@ -92,10 +96,41 @@ class CampaignStore:
                 fh.truncate(good)
                 fh.flush()
                 os.fsync(fh.fileno())
-        for line in data[:good].splitlines():
-            row = json.loads(line)
+        kept: list[bytes] = []
+        rejected: list[tuple[int, bytes]] = []
+        for number, line in enumerate(data[:good].splitlines(), start=1):
+            row = _case_row(line)
+            if row is None:
+                rejected.append((number, line))
+                continue
+            kept.append(line)
             rows.setdefault(int(row["case_id"]), row)
+        if rejected:
+            self._reject(kept, rejected)
         return rows
+
+    def _reject(self, kept: list[bytes], rejected: list[tuple[int, bytes]]) -> None:
+        """Move the ``rejected`` lines of cases.jsonl aside (appended to
+        cases.jsonl.rejected), rewrite it with the ``kept`` ones, and say so."""
+        aside = self.results.with_name(RESULTS_FILE + ".rejected")
+        with open(aside, "ab") as fh:
+            fh.write(b"".join(line + b"\n" for _, line in rejected))
+            fh.flush()
+            os.fsync(fh.fileno())
+        tmp = self.results.with_name(RESULTS_FILE + ".tmp")
+        with open(tmp, "wb") as fh:
+            fh.write(b"".join(line + b"\n" for line in kept))
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, self.results)
+        numbers = ", ".join(str(n) for n, _ in rejected[:5]) + (
+            ", ..." if len(rejected) > 5 else ""
+        )
+        print(
+            f"dock campaign: warning: {self.results}: {len(rejected)} line(s) are not case "
+            f"rows (line {numbers}); moved to {aside.name}, those cases run again",
+            file=sys.stderr,
+        )
 
     def append(self, rows: list[dict[str, Any]]) -> None:
         """Append finished cases and fsync before returning."""
@@ -120,6 +155,20 @@ class CampaignStore:
                 w.writerow([format_value(rows[cid].get(c)) for c in cols])
         os.replace(tmp, path)
         return path
+
+
+def _case_row(line: bytes) -> dict[str, Any] | None:
+    """The row of one cases.jsonl line, or None if it is not one (damaged)."""
+    try:
+        row = json.loads(line)
+    except (ValueError, UnicodeDecodeError):
+        return None
+    if not isinstance(row, dict):
+        return None
+    cid = row.get("case_id")
+    if isinstance(cid, bool) or not isinstance(cid, int) or cid < 0:
+        return None
+    return row
 
 
 def format_value(v: Any) -> str:
