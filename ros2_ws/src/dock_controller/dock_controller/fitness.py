@@ -465,6 +465,12 @@ def problem_from_fields(
     problem_text = check_load(case.force, case.torque, case.pulse)
     if problem_text is not None:
         raise ValueError(problem_text.replace("duration:", "pulse:", 1))
+    if not (np.any(case.force != 0.0) or np.any(case.torque != 0.0)):
+        raise ValueError(
+            "force, torque: the load is zero, so every peak would be 0 and the fitness of "
+            "eq. (21) (control amplitude / peak) is undefined; give a non-zero force or "
+            "torque (empty: the Section 5.1 pulse)"
+        )
     lower = _array_or_default("lower_bound", lower_bound, 4, DEFAULT_LOWER_BOUND)
     upper = _array_or_default("upper_bound", upper_bound, 4, DEFAULT_UPPER_BOUND)
     a = _array_or_default("weights", weights, 4, DEFAULT_WEIGHTS)
@@ -613,7 +619,11 @@ class StiffnessSearch:
         wall = (time.monotonic() if self.finished is None else self.finished) - self.started
         found = r.best_position is not None
         stiffness = r.best_position if found else np.full(4, np.nan)
-        if not found:
+        if not found and r.stop_reason == "cancelled":
+            message = (
+                f"{r.evaluations} simulations, before any feasible stiffness was found (no result)"
+            )
+        elif not found:
             message = (
                 f"no feasible stiffness found in {r.iterations} iterations "
                 f"({r.evaluations} simulations): every particle exceeded a "
