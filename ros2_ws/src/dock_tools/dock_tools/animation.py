@@ -28,6 +28,9 @@ from dock_sim import markers as M
 from dock_sim.attitude import quat_to_matrix
 
 FPS_DEFAULT = 15.0
+#: Most frames of a report's animation (``dock report --max-frames``): a longer run is
+#: sampled more sparsely (and played at that rate, so the GIF keeps real time).
+DEFAULT_MAX_FRAMES = 300
 CLOSE_UP_HALF_WIDTH = 0.35  # [m] of the wrist view
 JOINT_LABELS = ("Gyro-X", "Gyro-Y", "Gyro-Z", "Slide-Z")
 LOCK_ENGAGED = 2
@@ -55,6 +58,16 @@ class Frame:
 def frame_times(t0: float, t1: float, fps: float) -> NDArray[np.float64]:
     n = max(int(math.floor((t1 - t0) * fps + 1e-9)) + 1, 1)
     return t0 + np.arange(n) / fps
+
+
+def budget_fps(span: float, fps: float, max_frames: int | None) -> float:
+    """``fps``, lowered so that ``span`` seconds give at most ``max_frames`` frames
+    (:func:`frame_times`); None: no budget."""
+    if max_frames is None or span <= 0.0:
+        return fps
+    if max_frames < 2:
+        raise ValueError(f"max_frames: must be >= 2, got {max_frames}")
+    return min(fps, (max_frames - 1) / span)
 
 
 def frames_from_docking_run(run: Any, fps: float = FPS_DEFAULT) -> list[Frame]:
@@ -118,10 +131,15 @@ def _spec_of(m: Any) -> M.MarkerSpec | None:
 
 
 def frames_from_bag(
-    bag: str | Path, fps: float = FPS_DEFAULT, t_origin: float | None = None
-) -> list[Frame]:
+    bag: str | Path,
+    fps: float = FPS_DEFAULT,
+    t_origin: float | None = None,
+    max_frames: int | None = None,
+) -> tuple[list[Frame], float]:
     """Frames from a bag's ``/dock/markers``, with lock states from ``/dock/damper_state``
-    and joints from ``/joint_states`` (each the latest at or before the frame).
+    and joints from ``/joint_states`` (each the latest at or before the frame), and the
+    frame rate they were taken at [Hz]: ``fps``, or lower for ``max_frames``
+    (:func:`budget_fps`).
 
     ``t_origin``: simulated time shown as t = 0 (default: the first marker's stamp).
 
@@ -176,6 +194,7 @@ def frames_from_bag(
     out: list[Frame] = []
     last = -1
     first = float(t_m[0]) if t_origin is None else max(float(t_m[0]), float(t_origin))
+    fps = budget_fps(float(t_m[-1]) - first, fps, max_frames)
     for tf in frame_times(first, float(t_m[-1]), fps):
         i = min(int(np.searchsorted(t_m, tf - 1e-9)), len(t_m) - 1)  # first at or after tf
         specs = list(arrays[i][1])
@@ -190,7 +209,7 @@ def frames_from_bag(
         lk = locks[max(int(np.searchsorted(t_l, tf + 1e-9)) - 1, 0)][1] if locks else [0] * 4
         jt = joints[max(int(np.searchsorted(t_j, tf + 1e-9)) - 1, 0)][1] if joints else np.zeros(4)
         out.append(Frame(float(t_m[i]) - origin, specs, lk, jt))
-    return out
+    return out, fps
 
 
 # ------------------------------------------------------------------ drawing
@@ -453,6 +472,28 @@ def key_moments(frames: Sequence[Frame]) -> list[tuple[str, int]]:
     return unique
 
 
+#: Length of the film strip's scale bar [m].
+SCALE_BAR_M = 0.1
+
+
+def _scale_bar(ax: Any, centre: NDArray[np.float64], half_width: float) -> None:
+    """A SCALE_BAR_M bar along X at the front bottom edge of a 3-D view of
+    ``half_width`` about ``centre`` (its tick labels are hidden in the film strip, so
+    this is what gives the picture its size), labelled in mm."""
+    x0 = centre[0] - 0.9 * half_width
+    y = centre[1] - 0.95 * half_width
+    z = centre[2] - 0.95 * half_width
+    ax.plot([x0, x0 + SCALE_BAR_M], [y, y], [z, z], color="k", lw=2.5, solid_capstyle="butt")
+    ax.text(
+        x0 + 0.5 * SCALE_BAR_M,
+        y,
+        z + 0.06 * half_width,
+        f"{SCALE_BAR_M * 1e3:g} mm",
+        ha="center",
+        fontsize=7,
+    )
+
+
 def film_strip(frames: Sequence[Frame], path: str | Path, title: str = "", dpi: int = 90) -> Path:
     """One PNG with the wrist close-up at each key moment (:func:`key_moments`)."""
     from dock_tools.figures.common import pyplot
@@ -482,6 +523,7 @@ def film_strip(frames: Sequence[Frame], path: str | Path, title: str = "", dpi: 
         view.ax.set_yticklabels([])
         view.ax.set_zticklabels([])
         view.ax.set_title(f"{label}\nt = {f.t:.3f} s", fontsize=8)
+        _scale_bar(view.ax, centre, CLOSE_UP_HALF_WIDTH)
         locks = " ".join(M.LOCK_NAMES.get(int(v), "?")[0].upper() for v in f.locks)
         view.ax.text2D(
             0.5,
@@ -501,21 +543,25 @@ def film_strip(frames: Sequence[Frame], path: str | Path, title: str = "", dpi: 
     return out
 
 
-_REPORT_FRAMES: dict[tuple[str, float], list[Frame]] = {}
+_REPORT_FRAMES: dict[tuple[str, float, int | None], tuple[list[Frame], float]] = {}
 
 
-def _report_frames(run: Any, summary: dict[str, Any]) -> list[Frame] | None:
-    """The frames of a report's run (cached for its two outputs); None when the bag has no
-    /dock/markers (older bags, marker_rate 0): the report then has no animation."""
-    key = (str(run.bag), float(run.origin))
+def _report_frames(
+    run: Any, summary: dict[str, Any], max_frames: int | None
+) -> tuple[list[Frame], float] | None:
+    """The frames of a report's run and their rate (cached for its two outputs); None
+    when the bag has no /dock/markers (older bags, marker_rate 0): the report then has
+    no animation."""
+    key = (str(run.bag), float(run.origin), max_frames)
     if key not in _REPORT_FRAMES:
         origin = run.origin if run.time_base.startswith("header") else None
         try:
             _REPORT_FRAMES.clear()
-            _REPORT_FRAMES[key] = frames_from_bag(run.bag, FPS_DEFAULT, origin)
+            _REPORT_FRAMES[key] = frames_from_bag(run.bag, FPS_DEFAULT, origin, max_frames)
         except AnimationError:  # no /dock/markers: like any figure without its data
-            _REPORT_FRAMES[key] = []
-    return _REPORT_FRAMES[key] or None
+            _REPORT_FRAMES[key] = ([], FPS_DEFAULT)
+    frames, fps = _REPORT_FRAMES[key]
+    return (frames, fps) if frames else None
 
 
 def _report_title(run: Any) -> str:
@@ -523,22 +569,24 @@ def _report_title(run: Any) -> str:
     return f"{name}: {run.scenarios[0].name}" if run.scenarios else name
 
 
-def report_animation(run: Any, summary: dict[str, Any], out: Path) -> Path | None:
-    """``animation.gif`` of a report (dock_tools.report.OUTPUTS); t = 0 as the report's."""
-    frames = _report_frames(run, summary)
-    return (
-        None
-        if frames is None
-        else render_animation(frames, out / "animation.gif", _report_title(run))
-    )
+def report_animation(
+    run: Any, summary: dict[str, Any], out: Path, max_frames: int | None = DEFAULT_MAX_FRAMES
+) -> Path | None:
+    """``animation.gif`` of a report (dock_tools.report.OUTPUTS), at most ``max_frames``
+    frames; t = 0 as the report's."""
+    got = _report_frames(run, summary, max_frames)
+    if got is None:
+        return None
+    frames, fps = got
+    return render_animation(frames, out / "animation.gif", _report_title(run), fps)
 
 
-def report_film_strip(run: Any, summary: dict[str, Any], out: Path) -> Path | None:
+def report_film_strip(
+    run: Any, summary: dict[str, Any], out: Path, max_frames: int | None = DEFAULT_MAX_FRAMES
+) -> Path | None:
     """``film_strip.png`` of a report (dock_tools.report.OUTPUTS)."""
-    frames = _report_frames(run, summary)
-    return (
-        None if frames is None else film_strip(frames, out / "film_strip.png", _report_title(run))
-    )
+    got = _report_frames(run, summary, max_frames)
+    return None if got is None else film_strip(got[0], out / "film_strip.png", _report_title(run))
 
 
 def animate_bag(bag: str | Path, output: str | Path, fps: float = FPS_DEFAULT) -> list[Path]:
@@ -564,7 +612,7 @@ def animate_bag(bag: str | Path, output: str | Path, fps: float = FPS_DEFAULT) -
             ev = deserialize_message(msg.data, ScenarioEvent)
             origin, title = ev.start_time, f"{Path(bag).name}: {ev.scenario}"
             break
-    frames = frames_from_bag(bag, fps, origin)
+    frames, fps = frames_from_bag(bag, fps, origin)
     out = Path(output)
     return [
         render_animation(frames, out / "animation.gif", title, fps),

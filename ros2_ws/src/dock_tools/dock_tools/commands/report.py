@@ -14,10 +14,11 @@ from __future__ import annotations
 import argparse
 import sys
 
-from dock_tools.commands.options import fail
+from dock_tools.commands.options import Number, count, fail
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from dock_tools.animation import DEFAULT_MAX_FRAMES
     from dock_tools.report import CONTACT_THRESHOLD, SETTLING_FRACTION, SETTLING_HOLD_S
 
     parser.add_argument("bag", metavar="BAG", help="bag folder (or a single .mcap file)")
@@ -44,14 +45,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--settling-fraction",
-        type=float,
+        type=Number(0.0, 1.0, low_open=True),
         default=SETTLING_FRACTION,
         metavar="F",
         help="settling band as a fraction of the peak (default 0.02 = 2 %%)",
     )
     parser.add_argument(
         "--settling-hold",
-        type=float,
+        type=Number(0.0, unit="s"),
         default=SETTLING_HOLD_S,
         metavar="S",
         help="a joint still leaving the band within S seconds of the end of "
@@ -59,19 +60,37 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--contact-threshold",
-        type=float,
+        type=Number(0.0),
         default=CONTACT_THRESHOLD,
         metavar="W",
-        help="largest |force| [N] or |torque| [N·m] component counted as no contact (default 1e-9)",
+        help="largest |force| [N] or |torque| [N·m] component counted as no contact "
+        "(default 1e-9; >= 0)",
+    )
+    parser.add_argument(
+        "--no-animation",
+        action="store_true",
+        help="skip animation.gif (the slowest output; the film strip is still drawn)",
+    )
+    parser.add_argument(
+        "--max-frames",
+        type=count(2, 10_000),
+        default=None,
+        metavar="N",
+        help=f"at most N frames in animation.gif (default {DEFAULT_MAX_FRAMES}: a longer "
+        "run is sampled more sparsely, 15 frames/s at most; about 0.2 s per frame)",
     )
 
 
 def main(args: argparse.Namespace) -> int:
     from dock_tools.bag import BagError
-    from dock_tools.report import ReportError, make_report
+    from dock_tools.report import FigureOptions, ReportError, make_report
 
-    if not 0.0 < args.settling_fraction < 1.0:
+    if args.settling_fraction >= 1.0:
         return fail("report", "--settling-fraction must be in (0, 1)")
+    if args.no_animation and args.max_frames is not None:
+        return fail("report", "--max-frames: not used with --no-animation")
+    from dock_tools.animation import DEFAULT_MAX_FRAMES
+
     try:
         files = make_report(
             args.bag,
@@ -81,6 +100,10 @@ def main(args: argparse.Namespace) -> int:
             fraction=args.settling_fraction,
             hold=max(0.0, args.settling_hold),
             threshold=args.contact_threshold,
+            figure_options=FigureOptions(
+                animation=not args.no_animation,
+                max_frames=args.max_frames or DEFAULT_MAX_FRAMES,
+            ),
         )
     except (BagError, ReportError) as exc:
         return fail("report", str(exc))
@@ -88,4 +111,11 @@ def main(args: argparse.Namespace) -> int:
         print(f"dock report: warning: {warning}", file=sys.stderr)
     for path in files.paths:
         print(path)
+    spent = sorted(files.seconds.items(), key=lambda kv: -kv[1])
+    print(
+        f"dock report: {sum(files.seconds.values()):.1f} s ("
+        + ", ".join(f"{name} {sec:.1f} s" for name, sec in spent if sec >= 0.05)
+        + ")",
+        file=sys.stderr,
+    )
     return 0
