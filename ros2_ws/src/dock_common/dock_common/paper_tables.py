@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from dock_common.units import (
     DEG,
@@ -91,6 +91,17 @@ LIMITED_AMPLITUDE: NDArray[np.float64] = displacement_from_paper([70.0, 30.0, 90
 
 CONTROL_AMPLITUDE: NDArray[np.float64] = displacement_from_paper([50.0, 20.0, 70.0, 17.0])
 """Table 1: control amplitude |x_l|_C, l = 4, 5, 6, 10 [rad ×3, m]."""
+
+
+def amplitude_marks(peaks: ArrayLike) -> list[str]:
+    """Table 1 marks of (4,) joint peaks [rad ×3, m]: "!!" past the limited amplitude,
+    "!" past the control amplitude, "" within it (the marks of every peak table)."""
+    p = np.abs(np.asarray(peaks, dtype=float).reshape(4))
+    return [
+        "!!" if v > lim else "!" if v > ctl else ""
+        for v, ctl, lim in zip(p, CONTROL_AMPLITUDE, LIMITED_AMPLITUDE, strict=True)
+    ]
+
 
 DAMPING_TABLE3: NDArray[np.float64] = damping_from_paper([0.2, 0.2, 0.2, 0.00001])
 """Table 3: initial damping (also Table 6 and Table 9 "Damping 1")."""

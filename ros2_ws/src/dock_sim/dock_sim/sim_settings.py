@@ -71,12 +71,17 @@ class SimSettings:
     )
     d: tuple[float, ...] = param(
         floats(TABLE2.d[:, 2]),
-        "Table 2 distal joint position d_k along the local +Z axis of frame k [m].",
+        "Table 2 lever arms d_k [m], k = 1..5 (base, gyro frame 2, gyro frame 3, "
+        "sliding frame 1, sliding frame 2): how far segment k's next joint lies from its "
+        "own frame origin (its joint), along its local +Z axis; d_5 reaches the docking "
+        "plate, where the collision load acts. d_2 = d_3 = 0: the gyro axes cross.",
         vector(5, constraints="5 finite values; d_2 = d_3 = 0"),
     )
     r: tuple[float, ...] = param(
         floats(TABLE2.r[:, 2]),
-        "Table 2 centroid position r_k along the local +Z axis of frame k [m].",
+        "Table 2 centre-of-mass offsets r_k [m], k = 1..5 (same segments as d): how far "
+        "segment k's centre of mass lies from its own frame origin (its joint), along its "
+        "local +Z axis.",
         vector(5, constraints="5 finite values"),
     )
     sensor_rate: float = param(

@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from dock_common.paper_tables import CONTROL_AMPLITUDE, LIMITED_AMPLITUDE
+from dock_common.paper_tables import CONTROL_AMPLITUDE, LIMITED_AMPLITUDE, amplitude_marks
 from dock_common.units import DEG, JOINT_NAMES, MM, displacement_to_paper
 from dock_sim.response_times import (
     SETTLING_FRACTION,
@@ -453,10 +453,7 @@ def markdown_table(results: dict[str, dict[str, Any]], docking: bool = False) ->
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for label, r in results.items():
         p = to_paper(r)
-        marks = [
-            "!!" if a else "!" if c else ""
-            for c, a in zip(r["above_control_amplitude"], r["above_limited_amplitude"], strict=True)
-        ]
+        marks = amplitude_marks(r["peaks"])
         peaks = "/".join(f"{v:.1f}{m}" for v, m in zip(p["peaks"], marks, strict=True))
         end = f">{r['simulated_s']:.0f}"
         settle = (

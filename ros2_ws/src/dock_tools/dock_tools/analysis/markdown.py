@@ -24,6 +24,14 @@ def _fmt(value: Any, digits: int = 2) -> str:
     return str(value)
 
 
+def _settling(joint: dict[str, Any]) -> str:
+    """The settling column: the time; not settled but held by its lock: "held from t";
+    else "–"."""
+    if joint["settling_time_s"] is None and joint.get("held_by_lock_s") is not None:
+        return f"held from {joint['held_by_lock_s']:.3f}"
+    return _fmt(joint["settling_time_s"])
+
+
 def summary_markdown(summary: dict[str, Any], figures: Iterable[str] = ()) -> str:
     """The summary as a Markdown page (tables of peaks, settling, contact, dampers)."""
     lines = [f"# Run report: {Path(summary['bag']).name}", ""]
@@ -49,7 +57,10 @@ def summary_markdown(summary: dict[str, Any], figures: Iterable[str] = ()) -> st
         f"Settling time: the last time |x| exceeds "
         f"{100 * summary['settling']['fraction']:g} % of its peak (– = not settled "
         f"within the record, i.e. outside that band within "
-        f"{summary['settling']['hold_s']:g} s of its end)."
+        f"{summary['settling']['hold_s']:g} s of its end). A joint that has not "
+        "settled but is held by its clutch/brake at the end is marked *held from* the time "
+        "its lock engaged: it is captured where it stood, and that offset is not a "
+        "vibration that settles."
     )
     lines += [
         "",
@@ -63,7 +74,7 @@ def summary_markdown(summary: dict[str, Any], figures: Iterable[str] = ()) -> st
             f"| {j['label']} | {_fmt(j['peak'])} {unit} | {_fmt(j['peak_time_s'], 3)} | "
             f"{_fmt(j['control_amplitude'], 1)} {unit} | {_fmt(j['limited_amplitude'], 1)} "
             f"{unit} | {_fmt(j['peak_over_control'])} | {j['band'] or '–'} | "
-            f"{_fmt(j['settling_time_s'])} |"
+            f"{_settling(j)} |"
         )
     base = summary["base"]
     if base is not None:

@@ -199,6 +199,21 @@ def summarize_dampers(run: Run) -> dict[str, Any] | None:
     return out
 
 
+def mark_held_joints(joints: dict[str, Any], dampers: dict[str, Any] | None) -> None:
+    """``held_by_lock_s`` of every joint entry: the time its lock engaged for the last
+    time when it is still engaged at the end of the record (the joint is captured: held
+    at whatever offset it had, so its free vibration no longer "settles" about zero),
+    else None."""
+    state = (dampers or {}).get("state")
+    events = (dampers or {}).get("lock_events", [])
+    for j, name in enumerate(JOINT_NAMES):
+        held = None
+        if state is not None and state["final_lock_state"][j] == "engaged":
+            times = [e["time_s"] for e in events if e["joint"] == name and e["to"] == "engaged"]
+            held = times[-1] if times else 0.0
+        joints[name]["held_by_lock_s"] = held
+
+
 def summarize(
     run: Run,
     fraction: float = SETTLING_FRACTION,
@@ -207,6 +222,9 @@ def summarize(
 ) -> dict[str, Any]:
     """The report summary as a JSON-ready dict (paper units where named, seconds from t = 0)."""
     docking = any(s.name == "docking" for s in run.scenarios)
+    joints = summarize_joints(run, fraction, hold)
+    dampers = summarize_dampers(run)
+    mark_held_joints(joints, dampers)
     return {
         "bag": str(run.bag),
         "complete": run.complete,
@@ -230,13 +248,14 @@ def summarize(
             "fraction": fraction,
             "hold_s": hold,
             "rule": "last time |x| exceeds fraction × its peak (t ≥ 0); null = not "
-            "settled (still outside the band within hold_s of the end)",
+            "settled (still outside the band within hold_s of the end); held_by_lock_s: "
+            "when its lock engaged, if it holds the joint at the end (captured)",
         },
-        "joints": summarize_joints(run, fraction, hold),
+        "joints": joints,
         "joint_source": run.joint_source,
         "base": summarize_base(run),
         "contact": summarize_contact(run, threshold),
-        "dampers": summarize_dampers(run),
+        "dampers": dampers,
         "gaps": {topic: [list(g) for g in gaps] for topic, gaps in run.gaps.items()},
         "warnings": list(run.warnings),
     }

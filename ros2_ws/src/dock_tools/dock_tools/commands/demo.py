@@ -240,7 +240,7 @@ def main(args: argparse.Namespace) -> int:
         "peaks_model_si": model.peaks.tolist(),
         "peak_times_model_s": model.peak_times.tolist(),
         "within_limited_amplitude": bool(np.all(sensor_peaks <= P.LIMITED_AMPLITUDE)),
-        "above_control_amplitude": (sensor_peaks >= P.CONTROL_AMPLITUDE).tolist(),
+        "above_control_amplitude": [m != "" for m in P.amplitude_marks(sensor_peaks)],
         "bag": str(run_dir) if record else None,
     }
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
@@ -267,6 +267,10 @@ SET_TITLES = {
 
 
 def _print_table(sensor: np.ndarray, model: np.ndarray) -> None:
+    """The peaks beside Table 1; a peak marked ! exceeds the control amplitude, !! the
+    limited amplitude (:func:`dock_common.paper_tables.amplitude_marks`, as summary.json's
+    above_control_amplitude and every other peak table)."""
+    marks = [P.amplitude_marks(p) for p in (sensor, model)]
     rows = zip(
         ("Gyro-X", "Gyro-Y", "Gyro-Z", "Slide-Z"),
         displacement_to_paper(sensor),
@@ -274,18 +278,20 @@ def _print_table(sensor: np.ndarray, model: np.ndarray) -> None:
         displacement_to_paper(P.CONTROL_AMPLITUDE),
         displacement_to_paper(P.LIMITED_AMPLITUDE),
         ("deg",) * 3 + ("mm",),
+        *marks,
         strict=True,
     )
     print(
         f"\n{'joint':8} {'sensor peak':>12} {'model peak':>11} {'control':>8} {'limited':>8}  unit"
     )
-    over = False
-    for name, s, m, c, lim, unit in rows:
-        mark = "  * beyond the limited amplitude" if max(s, m) > lim else ""
-        over = over or bool(mark)
-        print(f"{name:8} {s:12.2f} {m:11.2f} {c:8.1f} {lim:8.1f}  {unit}{mark}")
-    if over:
+    seen: set[str] = set()
+    for name, s, m, c, lim, unit, ms, mm in rows:
+        seen.update({ms, mm} - {""})
+        print(f"{name:8} {s:10.2f}{ms:2} {m:9.2f}{mm:2} {c:8.1f} {lim:8.1f}  {unit}")
+    if seen:
+        print("! above the control amplitude (Table 1), !! above the limited amplitude")
+    if "!!" in seen:
         print(
-            "* this stiffness lets the joint move past its limited amplitude (Table 1): "
+            "!! this stiffness lets the joint move past its limited amplitude (Table 1): "
             "the mechanism would hit its stop."
         )

@@ -102,10 +102,11 @@ def finish(fig: Any, path: str | Path, axes: Iterable[Any], ncol: int) -> Path:
 def draw_signal(
     ax: Any, t: FloatArray, y: FloatArray, *, max_cycles: int = 40, **style: Any
 ) -> None:
-    """``ax.plot(t, y)``, or, for a signal with more than ``max_cycles`` oscillations
-    over the plot (a 50 s Slide-Z record: a solid block as a line), its envelope: the
-    band between the lines through its local minima and through its local maxima,
-    filled and labelled as an envelope."""
+    """``ax.plot(t, y)``; for a signal with more than ``max_cycles`` oscillations over
+    the plot (a 50 s Slide-Z record) the line is drawn thinner and its envelope, the
+    lines through its local maxima and through its local minima, over it, so that the
+    decay stays readable. Never a filled band: two filled series over each other are a
+    solid block that hides the signal (and which series is which)."""
     t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
     keep = np.isfinite(y)
     t, y = t[keep], y[keep]
@@ -115,19 +116,16 @@ def draw_signal(
     if min(top.size, bottom.size) <= max_cycles:
         ax.plot(t, y, **style)
         return
-    ends = [0, y.size - 1]
-    top, bottom = np.union1d(top, ends), np.union1d(bottom, ends)
-    upper = np.interp(t, t[top], y[top])
-    lower = np.interp(t, t[bottom], y[bottom])
-    (line,) = ax.plot([], [], **style)  # the colour the line would have had
+    thin = {**style, "lw": 0.35 * float(style.get("lw", 1.0)), "alpha": 0.6}
+    (line,) = ax.plot(t, y, **thin)
     label = style.get("label")
-    ax.fill_between(
-        t,
-        lower,
-        upper,
-        color=line.get_color(),
-        alpha=0.45,
-        lw=0,
-        label=None if label is None else f"{label} (envelope of {top.size - 2} oscillations)",
+    envelope = {k: v for k, v in style.items() if k not in ("label", "alpha", "lw", "ls")}
+    envelope.update(color=line.get_color(), lw=1.1, ls=style.get("ls", "-"))
+    ax.plot(
+        t[top],
+        y[top],
+        label=None if label is None else f"{label} (envelope of {top.size} oscillations)",
+        **envelope,
     )
+    ax.plot(t[bottom], y[bottom], **envelope)
     line.set_label(None)

@@ -1,8 +1,13 @@
-"""MR damping (commanded, reached, commands), damper/lock effort and clutch/brake lock states."""
+"""MR damping (commanded, reached, commands), damper/lock effort and clutch/brake lock states.
+
+The first three rows span the whole record; the fourth zooms in on the collision and the
+capture (:func:`zoom_window`): a 1.4 s capture on a 48 s axis is a few pixels wide.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -13,6 +18,36 @@ from dock_tools.analysis.run import Run
 from dock_tools.analysis.signals import break_gaps, lock_events
 from dock_tools.figures.common import crop, finish, mark_scenarios, pyplot, shade_gaps, time_label
 
+#: Zoom window margins [s]: before the collision, after the capture (or the last lock change).
+ZOOM_BEFORE_S, ZOOM_AFTER_S = 0.2, 0.5
+#: Zoom window without any lock change: this long after the collision [s].
+ZOOM_DEFAULT_S = 2.0
+
+
+def zoom_window(run: Run) -> tuple[float, float] | None:
+    """(start, end) [s] of the zoomed row: from just before the first scenario's load
+    (t = 0 without one) to just after the capture (all four locks engaged for good) or,
+    without a capture, the last lock state change after it; None when that window is
+    not much shorter than the record (nothing to zoom in on)."""
+    from dock_sim.response_times import capture_time
+
+    ds = run.damper_state
+    start = run.scenarios[0].time if run.scenarios else 0.0
+    end = start + ZOOM_DEFAULT_S
+    if ds is not None and ds.t.size:
+        locks = np.nan_to_num(ds.lock_state, nan=-1.0)
+        captured = capture_time(ds.t, locks, t_from=start)
+        changes = [e.time for e in lock_events(ds.t, ds.lock_state) if e.time >= start]
+        if captured is not None:
+            end = captured
+        elif changes:
+            end = max(changes)
+    window = (start - ZOOM_BEFORE_S, end + ZOOM_AFTER_S)
+    first = -0.03 * max(run.end, 1e-3)
+    if window[1] - window[0] > 0.5 * (run.end - first):
+        return None
+    return window
+
 
 def plot_dampers(path: str | Path, run: Run) -> Path | None:
     """MR damping (commanded, reached, commands), damper/lock effort and lock states."""
@@ -20,7 +55,12 @@ def plot_dampers(path: str | Path, run: Run) -> Path | None:
     if (ds is None or ds.t.size == 0) and (dc is None or dc.t.size == 0):
         return None
     plt = pyplot()
-    fig, axes = plt.subplots(3, 4, figsize=(15, 9), sharex=True, layout="constrained")
+    window = zoom_window(run)
+    rows = 3 if window is None else 4
+    fig, axes = plt.subplots(rows, 4, figsize=(15, 3 * rows), layout="constrained")
+    for ax in axes[:3].flat:  # the whole record shares one time axis; the zoom its own
+        if ax is not axes[0, 0]:
+            ax.sharex(axes[0, 0])
     for j, name in enumerate(JOINT_NAMES):
         ax_b, ax_e, ax_l = axes[0, j], axes[1, j], axes[2, j]
         first = j == 0
@@ -95,5 +135,47 @@ def plot_dampers(path: str | Path, run: Run) -> Path | None:
             shade_gaps(ax, run, topics.absolute(topics.DAMPER_STATE), label=first and ax is ax_b)
         for ax in (ax_b, ax_e):
             ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 4), useOffset=False)
+        for ax in (ax_b, ax_e):
+            ax.tick_params(labelbottom=False)
+        if window is not None:
+            _zoom(axes[3, j], j, run, window, first)
+    for ax in axes[:2].flat:
+        ax.set_xlabel("")
     fig.suptitle(f"MR dampers and clutch/brake locks — {run.bag.name}")
     return finish(fig, path, axes[:, 0], ncol=7)
+
+
+def _zoom(ax: Any, j: int, run: Run, window: tuple[float, float], first: bool) -> None:
+    """Joint ``j``'s reached damping (left axis) and lock state (right axis) in ``window``."""
+    ds = run.damper_state
+    lo, hi = window
+    ax.set_xlim(lo, hi)
+    ax.set_title(f"zoom: collision and capture, {lo:.2f} to {hi:.2f} s", fontsize=9)
+    ax.set_xlabel(time_label(run))
+    ax.grid(alpha=0.3)
+    mark_scenarios(ax, run, label=False)
+    if ds is None or not ds.t.size:
+        return
+    keep = (ds.t >= lo - 0.1) & (ds.t <= hi + 0.1)
+    t = ds.t[keep]
+    ax.plot(
+        *break_gaps(t, damping_to_paper(ds.damping[keep])[:, j]),
+        lw=1.0,
+        color="tab:green",
+    )
+    ax.set_ylabel(f"damping [{DAMPING_UNITS[j]}]")
+    ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 4), useOffset=False)
+    twin = ax.twinx()
+    twin.plot(
+        *break_gaps(t, ds.lock_state[keep, j]),
+        drawstyle="steps-post",
+        lw=1.3,
+        color="tab:brown",
+    )
+    twin.set_yticks(range(len(LOCK_NAMES)), LOCK_NAMES if j == 3 else [""] * 4, fontsize=8)
+    twin.set_ylim(-0.4, len(LOCK_NAMES) - 0.6)
+    from dock_sim.response_times import capture_time
+
+    captured = capture_time(ds.t, np.nan_to_num(ds.lock_state, nan=-1.0), t_from=lo)
+    if captured is not None and lo <= captured <= hi:
+        ax.axvline(captured, color="k", lw=0.8, ls="--", label="captured" if first else None)

@@ -90,8 +90,13 @@ def plot_joints_report(path: str | Path, run: Run, summary: dict[str, Any]) -> P
                     ls="--",
                     label=f"settled ({100 * summary['settling']['fraction']:g} % of peak)",
                 )
+            held = info.get("held_by_lock_s")
             title += f": peak {info['peak']:.1f} {unit} at {info['peak_time_s']:.2f} s, " + (
-                f"settled at {ts:.2f} s" if ts is not None else "not settled"
+                f"settled at {ts:.2f} s"
+                if ts is not None
+                else f"held by its lock from {held:.2f} s"
+                if held is not None
+                else "not settled"
             )
         ax.set_title(title, fontsize=11)
         peak = info["peak"] or 0.0
