@@ -101,8 +101,11 @@ def test_animation_from_a_bag_of_markers(run, tmp_path: Path) -> None:
         p = plate.pose.position
         np.testing.assert_allclose([p.x, p.y, p.z], tip, atol=1e-9, rtol=0)
 
-    frames = A.frames_from_bag(bag, FPS)
-    assert len(frames) == 7  # 0.0 .. 0.6 s
+    frames, fps = A.frames_from_bag(bag, FPS)
+    assert len(frames) == 7 and fps == FPS  # 0.0 .. 0.6 s
+    budget, slower = A.frames_from_bag(bag, FPS, max_frames=4)  # a frame budget
+    assert len(budget) == 4 and slower == pytest.approx(5.0)  # 0, 0.2, 0.4, 0.6 s
+    assert [f.t for f in budget] == pytest.approx([0.0, 0.2, 0.4, 0.6], abs=0.031)
     assert all(f.locks == [2, 2, 2, 2] for f in frames)
     assert A.key_moments(frames)[-1][0] == "end"  # engaged from the start: no transition
     np.testing.assert_allclose(frames[3].joints, run.state[sample[3], [4, 5, 6, 10]])
