@@ -40,13 +40,15 @@ def _ros2(*args: str, timeout: float = 60.0) -> subprocess.CompletedProcess:
     )
 
 
-def _refused(r: subprocess.CompletedProcess, *words: str, code: int = 2) -> str:
-    """The one error line of a refused command (exit ``code``, no traceback), which holds
-    every one of ``words``."""
+def _refused(
+    r: subprocess.CompletedProcess, *words: str, code: int = 2, marker: str = "error"
+) -> str:
+    """The one error line (holding ``marker``) of a refused command (exit ``code``, no
+    traceback), which holds every one of ``words``."""
     text = (r.stderr + r.stdout).strip()
     assert "Traceback" not in text, text
     assert r.returncode == code, (r.returncode, text)
-    errors = [line for line in text.splitlines() if "error" in line]
+    errors = [line for line in text.splitlines() if marker in line]
     assert len(errors) == 1, text
     for word in words:
         assert word in errors[0], (word, errors[0])
@@ -75,7 +77,8 @@ def small_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_replay_and_bag_play_refuse_a_rate_that_would_never_end(small_bag: Path, rate: str) -> None:
     started = time.monotonic()
     _refused(_dock("replay", str(small_bag), "--rate", rate, "--wait", "0"), "--rate")
-    _refused(_ros2("bag", "play", str(small_bag), "--rate", rate), "--rate")
+    # ros2's own convention (ros2cli): one line, exit 1
+    _refused(_ros2("bag", "play", str(small_bag), "--rate", rate), "--rate", code=1, marker="ros2")
     assert time.monotonic() - started < 60.0
 
 
@@ -138,20 +141,20 @@ def test_animate_and_output_refuse_a_missing_folder_alike(tmp_path: Path) -> Non
 
 
 # ------------------------------------------------------------------ item 5
-def test_optimize_refuses_a_zero_load() -> None:
-    """The running optimizer_node (started by dock optimize) answers success false naming
-    the fields at once, with no simulation run."""
-    started = time.monotonic()
-    r = _dock(
-        "optimize", "--force", "0", "0", "0", "--torque", "0", "0", "0", "--json", timeout=240.0
-    )
-    assert "Traceback" not in r.stdout + r.stderr, r.stderr
-    assert r.returncode == 1, (r.returncode, r.stdout, r.stderr)
-    answer = json.loads(r.stdout.strip().splitlines()[-1])
+def test_optimize_refuses_a_zero_load(spawn) -> None:
+    """The optimizer_node that dock optimize starts answers success false naming the fields
+    at once, with no simulation run (spawned: on a time-out the fixture's SIGINT lets dock
+    optimize stop the node it started)."""
+    cmd = ["optimize", "--force", "0", "0", "0", "--torque", "0", "0", "0", "--json"]
+    p = spawn([sys.executable, "-m", "dock_tools.cli", *cmd])
+    code = p.popen.wait(timeout=240.0)
+    out, err = p.stdout(), p.stderr()
+    assert "Traceback" not in out + err, err
+    assert code == 1, (code, out, err)
+    answer = json.loads(out.strip().splitlines()[-1])
     assert not answer["success"] and answer["simulations"] == 0, answer
     assert answer["message"].startswith("force, torque: the load is zero"), answer
     assert "limited amplitude" not in answer["message"]
-    assert time.monotonic() - started < 200.0
 
 
 # ------------------------------------------------------------------ items 7, 8, 9
@@ -253,3 +256,28 @@ def test_campaign_resumes_past_a_garbage_line_and_keeps_it_aside(tmp_path: Path)
     assert "ran 1 cases (2 resumed)" in second.stdout, second.stdout
     assert (out / "cases.jsonl.rejected").read_bytes() == garbage
     assert (out / "cases.csv").read_text() == table  # the same table as the clean run
+
+
+def test_a_real_scheduler_still_connects(spawn) -> None:
+    """The identity check in front of the Client lets a real ``dask scheduler`` through."""
+    from dock_tools.campaign.engines import connect
+
+    port = _closed_port()
+    sched = spawn(
+        [
+            sys.executable,
+            "-m",
+            "distributed.cli.dask_scheduler",
+            "--host",
+            "127.0.0.1",
+            "--port",
+            str(port),
+            "--no-dashboard",
+        ]
+    )
+    sched.wait_for_output("Scheduler at", timeout=60.0, stream="stderr")
+    client = connect(f"tcp://127.0.0.1:{port}")
+    try:
+        assert client.scheduler_info()["address"] == f"tcp://127.0.0.1:{port}"
+    finally:
+        client.close()

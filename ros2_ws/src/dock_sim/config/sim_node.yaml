@@ -15,9 +15,13 @@ sim_node:
     # Table 2 principal inertias about each centroid in frame k [kg*m^2], row-major (5 segments
     # x (Ixx, Iyy, Izz)).
     inertia: [55.0, 55.0, 50.0, 0.03, 0.005, 0.03, 0.015, 0.01, 0.005, 0.02, 0.02, 0.004, 0.5, 0.5, 0.25]
-    # Table 2 distal joint position d_k along the local +Z axis of frame k [m].
+    # Table 2 lever arms d_k [m], k = 1..5 (base, gyro frame 2, gyro frame 3, sliding frame 1,
+    # sliding frame 2): how far segment k's next joint lies from its own frame origin (its
+    # joint), along its local +Z axis; d_5 reaches the docking plate, where the collision load
+    # acts. d_2 = d_3 = 0: the gyro axes cross.
     d: [6.71, 0.0, 0.0, 0.21, 0.22]
-    # Table 2 centroid position r_k along the local +Z axis of frame k [m].
+    # Table 2 centre-of-mass offsets r_k [m], k = 1..5 (same segments as d): how far segment k's
+    # centre of mass lies from its own frame origin (its joint), along its local +Z axis.
     r: [1.51, 0.0, 0.0, 0.21, 0.13]
     # Tick rate [Hz] in simulated time: each tick advances the model by 1/sensor_rate and
     # publishes every sensor once.

@@ -79,18 +79,50 @@ CONNECT_TIMEOUT_S = 5.0
 
 
 def connect(address: str, timeout: float = CONNECT_TIMEOUT_S) -> Any:
-    """A ``distributed.Client`` of the scheduler at ``address``, within ``timeout``
-    seconds: TimeoutError (one line naming the address) when nothing listens there, or
-    what listens does not answer as a Dask scheduler (the client's handshake)."""
+    """A ``distributed.Client`` of the scheduler at ``address``, or TimeoutError (one line
+    naming the address) within ``timeout`` seconds when nothing listens there or what
+    listens does not answer as a Dask scheduler. The Client's own ``timeout`` bounds the
+    TCP connect only: a listener that accepts and never speaks held it for minutes, so
+    the scheduler is asked who it is first (its ``identity``) under a deadline."""
     from distributed import Client
 
+    _ask_identity(address, timeout)
     try:
         return Client(address, timeout=f"{timeout}s")
     except (OSError, TimeoutError) as err:
-        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
-        raise TimeoutError(
-            f"no Dask scheduler answered at {address} within {timeout:g} s ({reason})"
-        ) from None
+        raise TimeoutError(f"no Dask scheduler answered at {address}: {_first_line(err)}") from None
+
+
+def _first_line(err: BaseException) -> str:
+    return str(err).splitlines()[0] if str(err) else type(err).__name__
+
+
+def _ask_identity(address: str, timeout: float) -> None:
+    """Check within ``timeout`` seconds that a Dask scheduler answers at ``address``."""
+    import asyncio
+
+    from distributed.comm import connect as comm_connect
+
+    async def ask() -> Any:
+        comm = await comm_connect(address, timeout=timeout)
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    try:
+        reply = asyncio.run(asyncio.wait_for(ask(), timeout))
+    except TimeoutError:
+        reply = None
+        reason = f"nothing answered as a Dask scheduler within {timeout:g} s"
+    except Exception as err:  # noqa: BLE001 (refused, reset, not msgpack: all mean "no scheduler")
+        reply = None
+        reason = f"{type(err).__name__}: {_first_line(err)}"
+    else:
+        reason = f"it answered as {reply.get('type') if isinstance(reply, dict) else reply!r}"
+    if not (isinstance(reply, dict) and reply.get("type") == "Scheduler"):
+        raise TimeoutError(f"no Dask scheduler answered at {address} ({reason})")
 
 
 class DaskEngine:
