@@ -153,7 +153,7 @@ def test_optimize_refuses_a_zero_load(spawn) -> None:
     assert code == 1, (code, out, err)
     answer = json.loads(out.strip().splitlines()[-1])
     assert not answer["success"] and answer["simulations"] == 0, answer
-    assert answer["message"].startswith("force, torque: the load is zero"), answer
+    assert answer["message"].startswith("invalid request: force, torque: the load is zero"), answer
     assert "limited amplitude" not in answer["message"]
 
 
