@@ -150,11 +150,11 @@ def _zoom(ax: Any, j: int, run: Run, window: tuple[float, float], first: bool) -
     ds = run.damper_state
     lo, hi = window
     ax.set_xlim(lo, hi)
-    ax.set_title(f"zoom: collision and capture, {lo:.2f} to {hi:.2f} s", fontsize=9)
     ax.set_xlabel(time_label(run))
     ax.grid(alpha=0.3)
     mark_scenarios(ax, run, label=False)
     if ds is None or not ds.t.size:
+        ax.set_title(f"zoom: collision, {lo:.2f} to {hi:.2f} s", fontsize=9)
         return
     keep = (ds.t >= lo - 0.1) & (ds.t <= hi + 0.1)
     t = ds.t[keep]
@@ -177,5 +177,8 @@ def _zoom(ax: Any, j: int, run: Run, window: tuple[float, float], first: bool) -
     from dock_sim.response_times import capture_time
 
     captured = capture_time(ds.t, np.nan_to_num(ds.lock_state, nan=-1.0), t_from=lo)
-    if captured is not None and lo <= captured <= hi:
+    shown = captured is not None and lo <= captured <= hi
+    if shown:
         ax.axvline(captured, color="k", lw=0.8, ls="--", label="captured" if first else None)
+    what = "collision and capture" if shown else "collision"
+    ax.set_title(f"zoom: {what}, {lo:.2f} to {hi:.2f} s", fontsize=9)
