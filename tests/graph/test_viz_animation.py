@@ -3,6 +3,8 @@ ROS 2 decoder and by dock_tools.animation), a GIF and a film strip read back by 
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -113,3 +115,25 @@ def test_animation_from_a_bag_of_markers(run, tmp_path: Path) -> None:
     assert [p.name for p in out] == ["animation.gif", "film_strip.png"]
     with Image.open(out[0]) as im:
         assert im.n_frames == len(frames)
+    # dock report: a frame budget, no animation at all, and the time spent printed
+    budget = _report(bag, tmp_path / "r3", "--max-frames", "3")
+    assert budget.returncode == 0, budget.stderr
+    with Image.open(tmp_path / "r3" / "animation.gif") as im:
+        assert im.n_frames == 3
+    skipped = _report(bag, tmp_path / "r0", "--no-animation")
+    assert skipped.returncode == 0, skipped.stderr
+    assert not (tmp_path / "r0" / "animation.gif").exists()
+    assert (tmp_path / "r0" / "film_strip.png").is_file()
+    spent = [line for line in skipped.stderr.splitlines() if line.startswith("dock report: ")]
+    assert len(spent) == 1 and "film_strip.png" in spent[0] and " s (" in spent[0], spent
+    refused = _report(bag, tmp_path / "rx", "--no-animation", "--max-frames", "3")
+    assert refused.returncode == 2 and "--max-frames" in refused.stderr, refused.stderr
+
+
+def _report(bag: Path, out: Path, *more: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "dock_tools.cli", "report", str(bag), "-o", str(out), *more],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
