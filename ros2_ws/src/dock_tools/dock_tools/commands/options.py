@@ -56,14 +56,18 @@ class Number:
         kind = "an integer" if self.integer else "a finite number"
         unit = f" {self.unit}" if self.unit else ""
         lo, hi = math.isfinite(self.low), math.isfinite(self.high)
+        low, high = (self._text(v) for v in (self.low, self.high))
         if lo and hi:
             left = "(" if self.low_open else "["
-            return f"{kind} in {left}{self.low:g}, {self.high:g}]{unit}"
+            return f"{kind} in {left}{low}, {high}]{unit}"
         if lo:
-            return f"{kind} {'>' if self.low_open else '>='} {self.low:g}{unit}"
+            return f"{kind} {'>' if self.low_open else '>='} {low}{unit}"
         if hi:
-            return f"{kind} <= {self.high:g}{unit}"
+            return f"{kind} <= {high}{unit}"
         return kind
+
+    def _text(self, bound: float) -> str:
+        return str(int(bound)) if self.integer and math.isfinite(bound) else f"{bound:g}"
 
     def __call__(self, text: str) -> float | int:
         try:

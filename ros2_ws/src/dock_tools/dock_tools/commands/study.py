@@ -31,12 +31,14 @@ import numpy as np
 
 from dock_common.units import stiffness_to_paper
 from dock_tools.commands.optimize import add_pso_arguments, pso_fields
-from dock_tools.commands.options import fail
+from dock_tools.commands.options import SEED, count, fail
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--runs", type=int, default=100, help="number of runs (default 100)")
-    p.add_argument("--seed", type=int, default=1, help="seed of the first run (default 1)")
+    p.add_argument(
+        "--runs", type=count(1, 100_000), default=100, help="number of runs (default 100)"
+    )
+    p.add_argument("--seed", type=SEED, default=1, help="seed of the first run (default 1)")
     p.add_argument(
         "--out",
         type=Path,
@@ -60,15 +62,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="inprocess: all runs in lockstep here (default); local: a process "
         "pool; dask: a Dask LocalCluster (or --scheduler)",
     )
-    p.add_argument("--workers", type=int, default=2, help="pool / LocalCluster workers")
+    p.add_argument("--workers", type=count(1, 256), default=2, help="pool / LocalCluster workers")
 
 
 def main(args: argparse.Namespace) -> int:
     from dock_controller.fitness import problem_from_fields
     from dock_controller.study import run_study, verify_study, write_report
 
-    if args.runs < 1 or args.runs > 100_000:
-        return fail("study", "--runs must be in [1, 100000]")
     try:
         problem, settings, _ = problem_from_fields(**pso_fields(args))
     except ValueError as err:
