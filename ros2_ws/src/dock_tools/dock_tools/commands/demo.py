@@ -27,7 +27,9 @@ from dock_common import paper_tables as P
 from dock_common import proc as process_group
 from dock_common import topics
 from dock_common.units import displacement_to_paper
+from dock_sim.limits import MAX_RUN_DURATION
 from dock_sim.simulation import simulate
+from dock_tools.commands.options import Number, seconds
 
 STIFFNESS_SETS = {
     "table6": P.STIFFNESS_TABLE6,
@@ -39,13 +41,13 @@ STIFFNESS_SETS = {
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--duration",
-        type=float,
+        type=seconds(MAX_RUN_DURATION),
         default=P.HORIZON_SECTION_51,
         help="simulated seconds after the collision (default 50)",
     )
     p.add_argument(
         "--real-time-factor",
-        type=float,
+        type=Number(0.0, 1e6),
         default=5.0,
         help="sim_node pace: 1 = wall clock, 0 = as fast as possible; default 5, "
         "which the recorder keeps up with on 2 cores",
@@ -59,7 +61,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--name", help="run name under bags/ (default: demo-<timestamp>)")
     p.add_argument("--bags", default=None, help="folder for runs (default: <repo>/bags)")
     p.add_argument("--no-record", action="store_true", help="do not record a bag")
-    p.add_argument("--timeout", type=float, default=300.0, help="wall-clock limit [s]")
+    p.add_argument("--timeout", type=seconds(86_400.0), default=300.0, help="wall-clock limit [s]")
 
 
 def _repo_root() -> Path:

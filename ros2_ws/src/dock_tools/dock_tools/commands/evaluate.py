@@ -39,6 +39,8 @@ from typing import Any
 
 from dock_common import proc as process_group
 from dock_common import topics as suite_topics
+from dock_sim.limits import MAX_RUN_DURATION
+from dock_tools.commands.options import Number, seconds
 
 #: The recorder is subscribed to these before the scenario starts: what the analysis
 #: (dock_tools.evaluation) and the lock-step tests read, the closed loop's every topic.
@@ -84,13 +86,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--duration",
-        type=float,
+        type=seconds(MAX_RUN_DURATION),
         default=10.0,
         help="simulated seconds after the scenario start (default 10)",
     )
     p.add_argument(
         "--real-time-factor",
-        type=float,
+        type=Number(0.0, 1e6),
         default=0.0,
         help="sim_node pace; with lockstep an upper bound (default 0: as fast "
         "as the closed loop runs)",
@@ -129,7 +131,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "writes tradeoff.png",
     )
     p.add_argument(
-        "--timeout", type=float, default=180.0, help="wall-clock limit per run [s] (default 180)"
+        "--timeout",
+        type=seconds(86_400.0),
+        default=180.0,
+        help="wall-clock limit per run [s] (default 180)",
     )
 
 
