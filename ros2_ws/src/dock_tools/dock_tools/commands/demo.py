@@ -27,7 +27,9 @@ from dock_common import paper_tables as P
 from dock_common import proc as process_group
 from dock_common import topics
 from dock_common.units import displacement_to_paper
+from dock_sim.limits import MAX_RUN_DURATION
 from dock_sim.simulation import simulate
+from dock_tools.commands.options import Number, seconds
 
 STIFFNESS_SETS = {
     "table6": P.STIFFNESS_TABLE6,
@@ -39,13 +41,13 @@ STIFFNESS_SETS = {
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--duration",
-        type=float,
+        type=seconds(MAX_RUN_DURATION),
         default=P.HORIZON_SECTION_51,
         help="simulated seconds after the collision (default 50)",
     )
     p.add_argument(
         "--real-time-factor",
-        type=float,
+        type=Number(0.0, 1e6),
         default=5.0,
         help="sim_node pace: 1 = wall clock, 0 = as fast as possible; default 5, "
         "which the recorder keeps up with on 2 cores",
@@ -59,7 +61,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--name", help="run name under bags/ (default: demo-<timestamp>)")
     p.add_argument("--bags", default=None, help="folder for runs (default: <repo>/bags)")
     p.add_argument("--no-record", action="store_true", help="do not record a bag")
-    p.add_argument("--timeout", type=float, default=300.0, help="wall-clock limit [s]")
+    p.add_argument("--timeout", type=seconds(86_400.0), default=300.0, help="wall-clock limit [s]")
 
 
 def _repo_root() -> Path:
@@ -240,7 +242,7 @@ def main(args: argparse.Namespace) -> int:
         "peaks_model_si": model.peaks.tolist(),
         "peak_times_model_s": model.peak_times.tolist(),
         "within_limited_amplitude": bool(np.all(sensor_peaks <= P.LIMITED_AMPLITUDE)),
-        "above_control_amplitude": (sensor_peaks >= P.CONTROL_AMPLITUDE).tolist(),
+        "above_control_amplitude": [m != "" for m in P.amplitude_marks(sensor_peaks)],
         "bag": str(run_dir) if record else None,
     }
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
@@ -267,6 +269,10 @@ SET_TITLES = {
 
 
 def _print_table(sensor: np.ndarray, model: np.ndarray) -> None:
+    """The peaks beside Table 1; a peak marked ! exceeds the control amplitude, !! the
+    limited amplitude (:func:`dock_common.paper_tables.amplitude_marks`, as summary.json's
+    above_control_amplitude and every other peak table)."""
+    marks = [P.amplitude_marks(p) for p in (sensor, model)]
     rows = zip(
         ("Gyro-X", "Gyro-Y", "Gyro-Z", "Slide-Z"),
         displacement_to_paper(sensor),
@@ -274,18 +280,20 @@ def _print_table(sensor: np.ndarray, model: np.ndarray) -> None:
         displacement_to_paper(P.CONTROL_AMPLITUDE),
         displacement_to_paper(P.LIMITED_AMPLITUDE),
         ("deg",) * 3 + ("mm",),
+        *marks,
         strict=True,
     )
     print(
         f"\n{'joint':8} {'sensor peak':>12} {'model peak':>11} {'control':>8} {'limited':>8}  unit"
     )
-    over = False
-    for name, s, m, c, lim, unit in rows:
-        mark = "  * beyond the limited amplitude" if max(s, m) > lim else ""
-        over = over or bool(mark)
-        print(f"{name:8} {s:12.2f} {m:11.2f} {c:8.1f} {lim:8.1f}  {unit}{mark}")
-    if over:
+    seen: set[str] = set()
+    for name, s, m, c, lim, unit, ms, mm in rows:
+        seen.update({ms, mm} - {""})
+        print(f"{name:8} {s:10.2f}{ms:2} {m:9.2f}{mm:2} {c:8.1f} {lim:8.1f}  {unit}")
+    if seen:
+        print("! above the control amplitude (Table 1), !! above the limited amplitude")
+    if "!!" in seen:
         print(
-            "* this stiffness lets the joint move past its limited amplitude (Table 1): "
+            "!! this stiffness lets the joint move past its limited amplitude (Table 1): "
             "the mechanism would hit its stop."
         )
