@@ -9,6 +9,8 @@ data_files = [
     ("share/" + PACKAGE, ["package.xml"]),
     # Parameter files; an empty list (no yaml yet) installs nothing and is fine.
     ("share/" + PACKAGE + "/config", sorted(glob("config/*.yaml"))),
+    # The shipped robot descriptions (docs/mechanism.md): the paper's mechanism.
+    ("share/" + PACKAGE + "/description", sorted(glob("description/*.urdf"))),
 ]
 
 setup(
