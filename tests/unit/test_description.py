@@ -144,3 +144,43 @@ def test_gyro_joints_share_one_point():
         r'(<joint name="gyro_z".*?<origin xyz=")[^"]*"', r'\g<1>0.0 0.0 0.1"', TEXT, flags=re.S
     )
     assert "share one point" in _refused(text)
+
+
+# ---- the docking target (Table 7) ---------------------------------------------------
+
+
+def test_shipped_target_is_table7_and_edits_are_read():
+    from dock_sim.docking_experiment import DockingScenario
+    from dock_sim.target_description import default_target_file, parse_target, read_target
+
+    got, want = read_target(), DockingScenario()
+    for name in ("target_inertia", "target_offset", "target_velocity", "target_angular_velocity"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(want, name))
+    assert (got.target_mass, got.probe_radius) == (want.target_mass, want.probe_radius)
+    np.testing.assert_array_equal(got.probe_offset, want.probe_offset)
+    text = default_target_file().read_text().replace('<mass value="2.0"/>', '<mass value="20.0"/>')
+    assert parse_target(text).target_mass == 20.0
+
+
+@pytest.mark.parametrize(
+    "old,new,names",
+    [
+        ('<mass value="2.0"/>', '<mass value="0.0"/>', '<link name="target"> <mass>'),
+        (
+            '<origin xyz="0 0 0" rpy="0 0 0"/><mass',
+            '<origin xyz="0 0 0.1" rpy="0 0 0"/><mass',
+            "centroid",
+        ),
+        ('<dock:probe radius="0.05"/>', "", "<dock:probe> is missing"),
+        ('velocity="-0.5 -0.5 -0.5"', 'velocity="-0.5 -0.5"', "<dock:approach> velocity"),
+        ("</robot>", '<link name="second"/></robot>', '<link name="second">'),
+    ],
+)
+def test_target_refused_with_one_line_naming_the_element(old: str, new: str, names: str):
+    from dock_sim.target_description import default_target_file, parse_target
+
+    text = default_target_file().read_text()
+    assert old in text, old
+    with pytest.raises(MechanismError) as err:
+        parse_target(text.replace(old, new, 1), "target.urdf")
+    assert names in _one_line(err)
