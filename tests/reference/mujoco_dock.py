@@ -28,6 +28,21 @@ between the adjacent segments (MuJoCo joint ``stiffness``/``damping``, rest at
 force ``F`` (inertial frame) at the tip and a torque ``M`` (inertial frame) on
 segment 5.
 
+From a robot description (URDF)
+-------------------------------
+With ``urdf=`` (the text of a mechanism file, docs/mechanism.md) the model is compiled
+by MuJoCo's own URDF reader instead of from the Table 2 copy below: :func:`build_spec`
+lets ``mujoco.MjSpec`` parse the file (links -> bodies with the URDF ``<inertial>``,
+joint origins and axes as written; MuJoCo fuses the massless fixed tip link into
+segment 5 and discards the visuals), then adds what URDF has no element for: the
+free joint of the base, the joint springs and dampers of the run (MJCF ``stiffness``
+and ``damping``; the URDF joint limits are switched off, as the paper's model has
+none, and so is URDF's effort bound, with no actuator to act on), the tip site on the
+tip link, the world ``load_ref`` site and the load actuator, and the paper's options
+(no gravity, no contacts).  Bodies are renamed seg1..seg5 so that everything below
+works on either model.  This path shares no code with dock_sim's reader
+(dock_sim.description): the two read the file independently.
+
 MuJoCo modelling notes
 ----------------------
 * Free-joint velocities: ``qvel[0:3]`` is the world-frame velocity of the body
@@ -257,14 +272,88 @@ def build_mjcf(
 """
 
 
+#: URDF link names of segments 1..5 and of the tip (the mechanism file's, docs/mechanism.md).
+URDF_LINKS: tuple[str, ...] = (
+    "base_link",
+    "gyro_frame_2",
+    "gyro_frame_3",
+    "sliding_frame_1",
+    "sliding_frame_2",
+)
+URDF_TIP_LINK = "docking_plate"
+
+
+def build_spec(
+    urdf: str,
+    stiffness: np.ndarray,
+    damping: np.ndarray,
+    timestep: float,
+    integrator: str = "RK4",
+    load: ArrayLike | None = None,
+) -> mujoco.MjSpec:
+    """The mechanism of a URDF text as an ``MjSpec`` (module doc, "From a robot
+    description"); arguments as :func:`build_mjcf`."""
+    k = _coefficients(stiffness, "stiffness")
+    b = _coefficients(damping, "damping")
+    if integrator not in _INTEGRATORS:
+        raise ValueError(f"integrator must be one of {_INTEGRATORS}, got {integrator!r}")
+    if not (timestep > 0 and math.isfinite(timestep)):
+        raise ValueError(f"timestep must be positive, got {timestep}")
+    spec = mujoco.MjSpec.from_string(urdf)
+    spec.option.timestep = timestep
+    spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
+    spec.option.gravity = [0.0, 0.0, 0.0]
+    spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    for i, name in enumerate(URDF_LINKS):
+        body = spec.body(name)
+        if body is None:
+            raise ValueError(f"the URDF has no link {name!r}")
+        body.name = BODY_NAMES[i]
+    base = spec.body(BODY_NAMES[0])
+    base.add_freejoint(name="base")
+    for i, name in enumerate(JOINT_NAMES):
+        joint = spec.joint(name)
+        joint.stiffness = [float(k[i]), 0.0, 0.0]  # MuJoCo 4: linear term first
+        joint.springref = 0.0
+        joint.damping = [float(b[i]), 0.0, 0.0]
+        joint.armature = 0.0
+        joint.frictionloss = 0.0
+        joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE  # the paper's model has no stops
+        joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_FALSE  # URDF effort: no actuator
+    tip = spec.body(URDF_TIP_LINK)
+    if tip is None:
+        raise ValueError(f"the URDF has no link {URDF_TIP_LINK!r}")
+    tip.add_site(name="tip", pos=[0.0, 0.0, 0.0], size=[0.01, 0.01, 0.01])
+    spec.worldbody.add_site(name="load_ref", pos=[0.0, 0.0, 0.0], size=[0.01, 0.01, 0.01])
+    if load is not None:
+        gear = np.asarray(load, dtype=float).reshape(6)
+        if not np.all(np.isfinite(gear)):
+            raise ValueError(f"load must be finite, got {gear}")
+        spec.add_actuator(
+            name="load",
+            trntype=mujoco.mjtTrn.mjTRN_SITE,
+            target="tip",
+            refsite="load_ref",
+            gear=list(gear),
+            gainprm=[1.0] + [0.0] * 9,
+            biasprm=[0.0] * 10,
+            ctrllimited=mujoco.mjtLimited.mjLIMITED_FALSE,
+            forcelimited=mujoco.mjtLimited.mjLIMITED_FALSE,
+        )
+    return spec
+
+
 def build_model(
     stiffness: np.ndarray,
     damping: np.ndarray,
     timestep: float,
     integrator: str = "RK4",
     load: ArrayLike | None = None,
+    urdf: str | None = None,
 ) -> mujoco.MjModel:
-    """Compile :func:`build_mjcf` into an ``MjModel``."""
+    """Compile :func:`build_mjcf` (or, with ``urdf``, :func:`build_spec`) into an ``MjModel``."""
+    if urdf is not None:
+        return build_spec(urdf, stiffness, damping, timestep, integrator, load).compile()
     xml = build_mjcf(stiffness, damping, timestep, integrator, load)
     return mujoco.MjModel.from_xml_string(xml)
 
@@ -439,6 +528,7 @@ def simulate(
     sample: float = 0.01,
     integrator: str = "RK4",
     load: str = "site",
+    urdf: str | None = None,
 ) -> dict[str, np.ndarray]:
     """Simulate one collision pulse (Section 5.1 / 5.2) from the all-zero state.
 
@@ -454,6 +544,8 @@ def simulate(
         load: "site" (default: the ``load`` actuator of :func:`build_mjcf`, exact
             tip point at every RK stage) or "xfrc" (:func:`apply_xfrc`, lever arm
             refreshed once per step).
+        urdf: a mechanism file's text (module doc, "From a robot description");
+            None: the Table 2 copy of this module.
 
     Returns:
         dict with ``t (S,)``, ``x (S,10)``, ``y (S,10)`` (paper eq. (1)
@@ -472,10 +564,10 @@ def simulate(
     n_samples = n_total // n_sub + 1
 
     # free model for the motion after the pulse; a loaded twin for the pulse
-    free = build_model(stiffness, damping, timestep, integrator)
+    free = build_model(stiffness, damping, timestep, integrator, urdf=urdf)
     free_data = mujoco.MjData(free)
     if load == "site":
-        loaded = build_model(stiffness, damping, timestep, integrator, load=wrench)
+        loaded = build_model(stiffness, damping, timestep, integrator, load=wrench, urdf=urdf)
         loaded_data = mujoco.MjData(loaded)
         loaded_data.ctrl[:] = 1.0
     else:

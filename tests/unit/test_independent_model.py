@@ -59,3 +59,87 @@ def test_unidirectional_pulses_agree(axis):
     ours = simulate(P.STIFFNESS_TABLE6, P.DAMPING_TABLE3, load, 10.0, sample=0.01)
     n = min(len(ref["t"]), len(ours.t))
     assert np.abs(ours.x[:n] - ref["x"][:n]).max() < TOL_ANGLE
+
+
+# ---- the same robot description read by both engines (docs/mechanism.md) -------------
+# A non-paper mechanism: a 500 kg base with the inertia of the same box at that mass
+# (Table 2's x 2.5), segment 5's inertia doubled, the Slide-Z joint 50 mm further out and
+# the gyro point 40 mm off the base's Z axis. The file is written once; dock_sim reads it
+# with dock_sim.description (urdf_parser_py), MuJoCo compiles it with its own URDF reader.
+TOL_LENGTH_FILE = 1e-8  # m (1e-5 mm)
+
+
+def _non_paper_file(tmp_path):
+    from dock_sim.description import PAPER, Mechanism
+    from dock_sim.urdf import robot_description
+
+    body = P.MechanismParameters(
+        mass=np.array([500.0, 1.9, 1.7, 1.7, 8.0]),
+        inertia=np.array(
+            [
+                [137.5, 137.5, 125.0],
+                [0.03, 0.005, 0.03],
+                [0.015, 0.01, 0.005],
+                [0.02, 0.02, 0.004],
+                [1.0, 1.0, 0.5],
+            ]
+        ),
+        d=np.array([[0.04, 0.0, 6.71], [0, 0, 0], [0, 0, 0], [0.0, 0.0, 0.26], [0, 0, 0.22]]),
+        r=P.TABLE2.r,
+    )
+    path = tmp_path / "chaser_500kg.urdf"
+    path.write_text(robot_description(Mechanism(body=body, stiffness=PAPER.stiffness)))
+    return path
+
+
+def test_non_paper_mechanism_from_one_file_agrees_over_50s(tmp_path):
+    from dock_sim.description import read_mechanism
+
+    path = _non_paper_file(tmp_path)
+    mech = read_mechanism(path)
+    assert mech.body.mass[0] == 500.0 and mech.body.d[0, 0] == 0.04
+    k = P.STIFFNESS_MIN_FITNESS
+    text = path.read_text()
+    model = mujoco_dock.build_model(k, P.DAMPING_TABLE3, 1e-3, urdf=text)
+    # MuJoCo's reading of the file: the masses and the base inertia as written
+    np.testing.assert_allclose(model.body_mass[1:6], mech.body.mass, rtol=1e-12)
+    np.testing.assert_allclose(_tensor(model, 1), np.diag([137.5, 137.5, 125.0]), atol=1e-12)
+    np.testing.assert_allclose(_tensor(model, 5), np.diag([1.0, 1.0, 0.5]), atol=1e-15)
+    ref = mujoco_dock.simulate(
+        k, P.DAMPING_TABLE3, duration=50.0, timestep=1e-3, sample=0.01, urdf=text
+    )
+    ours = simulate(k, P.DAMPING_TABLE3, None, 50.0, sample=0.01, mechanism=mech.body)
+    n = min(len(ref["t"]), len(ours.t))
+    dx = np.abs(ours.x[:n] - ref["x"][:n])
+    assert dx[:, :6].max() < TOL_ANGLE, np.degrees(dx[:, :6].max(axis=0))
+    assert dx[:, 6:].max() < TOL_LENGTH_FILE, dx[:, 6:].max(axis=0)
+    # and it is not the paper's motion: the edits matter
+    paper = simulate(k, P.DAMPING_TABLE3, None, 50.0, sample=0.01)
+    assert np.abs(paper.x[:n, 3:6] - ours.x[:n, 3:6]).max() > np.radians(1.0)
+
+
+def test_shipped_file_in_mujoco_is_the_table2_reference():
+    """MuJoCo compiling dock_paper.urdf gives the model the reference builds from its own
+    Table 2 copy (masses, inertias, body and joint placement)."""
+    from dock_sim.description import default_file
+
+    k = P.STIFFNESS_TABLE6
+    from_file = mujoco_dock.build_model(k, P.DAMPING_TABLE3, 1e-3, urdf=default_file().read_text())
+    own = mujoco_dock.build_model(k, P.DAMPING_TABLE3, 1e-3)
+    assert (from_file.nq, from_file.nv, from_file.nbody) == (own.nq, own.nv, own.nbody)
+    for name in ("body_mass", "body_pos", "body_ipos", "jnt_axis", "jnt_pos", "jnt_limited"):
+        np.testing.assert_allclose(getattr(from_file, name), getattr(own, name), atol=1e-15)
+    np.testing.assert_allclose(from_file.site("tip").pos, own.site("tip").pos, atol=1e-15)
+    assert from_file.site_bodyid[from_file.site("tip").id] == own.body("seg5").id
+    # MuJoCo diagonalises a URDF inertia itself (axes may be reordered): compare tensors
+    for i in range(own.nbody):
+        np.testing.assert_allclose(_tensor(from_file, i), _tensor(own, i), atol=1e-15)
+
+
+def _tensor(model, i):
+    import mujoco
+
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, model.body_iquat[i])
+    rot = rot.reshape(3, 3)
+    return rot @ np.diag(model.body_inertia[i]) @ rot.T
