@@ -72,6 +72,7 @@ from dock_controller.pso import (
     ParticleSwarm,
     PSOSettings,
 )
+from dock_sim.description import PAPER, Mechanism, MechanismError, read_mechanism
 from dock_sim.limits import check_joints, check_load, fastest_time_scale
 from dock_sim.loads import LoadSchedule
 from dock_sim.simulation import IntegratorOptions, simulate_batch
@@ -248,14 +249,19 @@ class StiffnessObjective:
         case: CollisionCase | None = None,
         weights: ArrayLike = DEFAULT_WEIGHTS,
         *,
-        control: ArrayLike = P.CONTROL_AMPLITUDE,
-        limited: ArrayLike = P.LIMITED_AMPLITUDE,
+        mechanism: Mechanism = PAPER,
+        control: ArrayLike | None = None,
+        limited: ArrayLike | None = None,
         feasibility_margin: float = DEFAULT_FEASIBILITY_MARGIN,
         options: IntegratorOptions = OPTIMISER_OPTIONS,
         stage_ends: Sequence[float] | None = DEFAULT_STAGE_ENDS,
     ) -> None:
+        """``control``/``limited`` default to the mechanism's Table 1 amplitudes."""
         self.case = CollisionCase() if case is None else case
         self.weights = check_weights(weights)
+        self.mechanism = mechanism
+        control = mechanism.control_amplitude if control is None else control
+        limited = mechanism.limited_amplitude if limited is None else limited
         self.control = _vector("control amplitude", control, 4)
         self.limited = _vector("limited amplitude", limited, 4)
         if not (math.isfinite(feasibility_margin) and 0.0 <= feasibility_margin < 1.0):
@@ -320,6 +326,7 @@ class StiffnessObjective:
                         options=self.options,
                         state0=None if state is None else state[lo : lo + chunk_size],
                         step0=None if step is None else step[lo : lo + chunk_size],
+                        mechanism=self.mechanism.body,
                     )
                 )
             self.simulated_time += m * (t_end - t)
@@ -351,6 +358,8 @@ class StiffnessProblem:
         lower, upper: (4,) stiffness bounds [N·m/rad ×3, N/m], 0 < lower ≤ upper.
         weights: (4,) a_i of eq. (21).
         feasibility_margin: relative margin below the limited amplitudes.
+        mechanism: the mechanism simulated (its file: ``mechanism_file``), whose
+            Table 1 amplitudes eq. (21) and the feasibility test use.
     """
 
     case: CollisionCase = field(default_factory=CollisionCase)
@@ -358,6 +367,7 @@ class StiffnessProblem:
     upper: NDArray[np.float64] = field(default_factory=lambda: DEFAULT_UPPER_BOUND.copy())
     weights: NDArray[np.float64] = field(default_factory=lambda: DEFAULT_WEIGHTS.copy())
     feasibility_margin: float = DEFAULT_FEASIBILITY_MARGIN
+    mechanism: Mechanism = PAPER
 
     def __post_init__(self) -> None:
         lower = _vector("lower_bound", self.lower, 4)
@@ -379,8 +389,12 @@ class StiffnessProblem:
 
     def objective(self, **kwargs: object) -> StiffnessObjective:
         return StiffnessObjective(
-            self.case, self.weights, feasibility_margin=self.feasibility_margin, **kwargs
-        )  # type: ignore[arg-type]
+            self.case,
+            self.weights,
+            mechanism=self.mechanism,
+            feasibility_margin=self.feasibility_margin,
+            **kwargs,  # type: ignore[arg-type]
+        )
 
 
 def _or_default(name: str, value: float, default: float, maximum: float = math.inf) -> float:
@@ -437,6 +451,7 @@ def problem_from_fields(
     max_horizon: float = MAX_HORIZON,
     max_estimated_steps: float = MAX_ESTIMATED_STEPS,
     require_convergence: bool = True,
+    mechanism_file: str = "",
 ) -> tuple[StiffnessProblem, PSOSettings, ConvergenceReport]:
     """The fields of dock_msgs/srv/OptimizeStiffness → problem and PSO settings.
 
@@ -445,9 +460,14 @@ def problem_from_fields(
     (a warning when ``require_convergence`` is False and it failed). Refused besides:
     loads beyond :mod:`dock_sim.limits` (force, torque, pulse), springs or dampers
     faster than its MIN_TIME_SCALE (upper_bound, damping), c1, c2, inertia_min,
-    inertia_max above MAX_PSO_COEFFICIENT, and a request whose
-    :func:`estimated_steps` exceed ``max_estimated_steps``.
+    inertia_max above MAX_PSO_COEFFICIENT, a request whose
+    :func:`estimated_steps` exceed ``max_estimated_steps``, and a ``mechanism_file``
+    (a robot description, "" = the paper's) that :mod:`dock_sim.description` refuses.
     """
+    try:
+        mechanism = read_mechanism(mechanism_file) if mechanism_file else PAPER
+    except MechanismError as err:
+        raise ValueError(f"mechanism_file: {err}") from None
     n_swarm = _count_or_default("swarm_size", swarm_size, DEFAULT_SWARM_SIZE, max_swarm_size)
     n_iter = _count_or_default(
         "max_iterations", max_iterations, DEFAULT_MAX_ITERATIONS, max_iteration_limit
@@ -468,15 +488,16 @@ def problem_from_fields(
     lower = _array_or_default("lower_bound", lower_bound, 4, DEFAULT_LOWER_BOUND)
     upper = _array_or_default("upper_bound", upper_bound, 4, DEFAULT_UPPER_BOUND)
     a = _array_or_default("weights", weights, 4, DEFAULT_WEIGHTS)
-    problem = StiffnessProblem(case, lower, upper, a, feasibility_margin)
+    problem = StiffnessProblem(case, lower, upper, a, feasibility_margin, mechanism)
+    body = mechanism.body
     for problem_text in (
-        check_joints("damping", case.damping, stiffness=problem.lower),
-        check_joints("upper_bound", problem.upper, damping=case.damping),
+        check_joints("damping", case.damping, stiffness=problem.lower, mechanism=body),
+        check_joints("upper_bound", problem.upper, damping=case.damping, mechanism=body),
     ):
         if problem_text is not None:
             raise ValueError(problem_text)
     steps = estimated_steps(
-        n_swarm, n_iter, horizon_s, fastest_time_scale(problem.upper, case.damping)
+        n_swarm, n_iter, horizon_s, fastest_time_scale(problem.upper, case.damping, body)
     )
     if steps > max_estimated_steps:
         raise ValueError(

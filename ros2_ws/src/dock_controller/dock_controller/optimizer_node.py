@@ -74,6 +74,7 @@ from dock_controller.fitness import (
 from dock_controller.pso import DEFAULT_VELOCITY_CLAMP, IterationReport
 from dock_msgs.msg import OptimizationProgress
 from dock_msgs.srv import OptimizeStiffness
+from dock_sim.description import mechanism_file_param
 
 NODE_NAME = "optimizer_node"
 CANCEL_SERVICE = topics.OPTIMIZE_STIFFNESS_CANCEL
@@ -130,6 +131,7 @@ class OptimizerSettings:
         "10 x the paper's search).",
         scalar(1.0, 1e15),
     )
+    mechanism_file: str = mechanism_file_param(read_only=False)
     apply_timeout: float = param(
         3.0, "How long apply_to_sim waits for the sim_node to answer [s].", scalar(0.1, 60.0)
     )
@@ -256,7 +258,10 @@ class OptimizerNode(DockNode[OptimizerSettings]):
         strict = self.settings.convergence_check == "refuse"
         try:
             problem, settings, report = problem_from_fields(
-                **_request_fields(request),
+                **{
+                    **_request_fields(request),
+                    "mechanism_file": request.mechanism_file or self.settings.mechanism_file,
+                },
                 velocity_clamp=self.settings.velocity_clamp,
                 feasibility_margin=self.settings.feasibility_margin,
                 max_swarm_size=self.settings.max_swarm_size,

@@ -50,9 +50,11 @@ from dock_tools.commands.options import (
     STIFFNESS,
     TORQUE,
     WEIGHTS,
+    add_mechanism,
     add_seconds,
     add_vector,
     fail,
+    mechanism,
 )
 
 LABELS = ("Gyro-X", "Gyro-Y", "Gyro-Z", "Slide-Z")
@@ -87,6 +89,7 @@ def add_pso_arguments(p: argparse.ArgumentParser, run_all_help: str) -> None:
         action="store_true",
         help="--lower/--upper in N·mm/deg ×3, N/mm; --damping in N·mm·s/deg ×3, N·s/mm",
     )
+    add_mechanism(p)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -133,6 +136,8 @@ def pso_fields(args: argparse.Namespace) -> dict[str, Any]:
         "c2": args.c2,
         "inertia_min": args.inertia_min,
         "inertia_max": args.inertia_max,
+        # a full path: the optimizer_node that reads it may run in another folder
+        "mechanism_file": None if args.mechanism is None else os.path.abspath(args.mechanism),
     }
 
 
@@ -153,6 +158,7 @@ def build_request(args: argparse.Namespace) -> Any:
         req.torque = [float(v) for v in args.torque]
     req.pulse = args.pulse
     req.apply_to_sim = args.apply_to_sim
+    mechanism(args)  # a bad file is refused here with the reader's line (exit 2)
     return req
 
 
@@ -251,8 +257,12 @@ def _print_human(resp: Any) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from dock_sim.description import MechanismError
+
     try:
         request = build_request(args)
+    except MechanismError as err:
+        return fail("optimize", f"--mechanism: {err}")
     except ValueError as err:
         return fail("optimize", str(err))
     import rclpy

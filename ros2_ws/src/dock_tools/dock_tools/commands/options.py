@@ -34,6 +34,47 @@ def add_seconds(
     p.add_argument(flag, type=float, default=default, metavar="SECONDS", help=help_text)
 
 
+def add_mechanism(p: argparse.ArgumentParser) -> None:
+    """``--mechanism FILE``: the mechanism's robot description (one definition for every
+    command that simulates, optimises, tunes or designs; read by :func:`mechanism`)."""
+    p.add_argument(
+        "--mechanism",
+        metavar="FILE.urdf",
+        default=None,
+        help="the mechanism's robot description: a URDF with the dock: extension "
+        "(docs/mechanism.md; default: the paper's, dock_sim/description/dock_paper.urdf)",
+    )
+
+
+def mechanism(args: argparse.Namespace) -> Any:
+    """The :class:`dock_sim.description.Mechanism` of ``--mechanism`` (the paper's if not
+    given); MechanismError (one line naming the file and element) if it is refused."""
+    from dock_sim.description import PAPER, read_mechanism
+
+    path = getattr(args, "mechanism", None)
+    return PAPER if path is None else read_mechanism(path)
+
+
+def add_target(p: argparse.ArgumentParser) -> None:
+    """``--target FILE``: the docking target's description (Table 7; read by :func:`target`)."""
+    p.add_argument(
+        "--target",
+        metavar="FILE.urdf",
+        default=None,
+        help="docking: the target's description, a one-link URDF with the dock: extension "
+        "(docs/mechanism.md; default: Table 7, dock_sim/description/dock_target.urdf)",
+    )
+
+
+def target(args: argparse.Namespace) -> Any:
+    """The DockingScenario of ``--target`` (None if not given: the command's default);
+    MechanismError (one line naming the file and element) if it is refused."""
+    from dock_sim.target_description import read_target
+
+    path = getattr(args, "target", None)
+    return None if path is None else read_target(path)
+
+
 def fail(command: str, message: str, code: int = 2) -> int:
     """``dock COMMAND: error: MESSAGE`` on stderr; the exit code (2: bad input)."""
     print(f"dock {command}: error: {message}", file=sys.stderr)

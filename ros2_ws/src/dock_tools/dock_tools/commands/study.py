@@ -72,7 +72,7 @@ def main(args: argparse.Namespace) -> int:
     try:
         problem, settings, _ = problem_from_fields(**pso_fields(args))
     except ValueError as err:
-        return fail("study", str(err))
+        return fail("study", str(err).replace("mechanism_file:", "--mechanism:", 1))
 
     tty = sys.stderr.isatty()
 
