@@ -9,6 +9,9 @@ sim_node:
     # Joint viscous damping B, order Gyro-X, Gyro-Y, Gyro-Z, Slide-Z: [N*m*s/rad] x3, [N*s/m].
     # Default Table 3. A DamperCommand overrides it until the next change.
     damping: [0.011459155902616465, 0.011459155902616465, 0.011459155902616465, 0.01]
+    # The mechanism's robot description: a URDF with the dock: extension (docs/mechanism.md); ''
+    # = the paper's (share/dock_sim/description/dock_paper.urdf).
+    mechanism_file: ''
     # Table 2 segment masses m_1..m_5 [kg] (base, gyro frame 2, gyro frame 3, sliding frame 1,
     # sliding frame 2).
     mass: [200.0, 1.9, 1.7, 1.7, 8.0]

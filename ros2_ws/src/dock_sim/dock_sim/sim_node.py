@@ -79,6 +79,8 @@ from sensor_msgs.msg import JointState
 from dock_common import topics
 from dock_common.node import DockNode
 from dock_common.node import main as run_node
+from dock_common.paper_tables import MechanismParameters
+from dock_common.params import floats
 from dock_common.stamps import to_time
 from dock_msgs.msg import (
     DamperCommand,
@@ -88,6 +90,7 @@ from dock_msgs.msg import (
     ScenarioEvent,
 )
 from dock_msgs.srv import StartScenario
+from dock_sim.description import read_mechanism
 from dock_sim.docking_session import DockingSession
 from dock_sim.lockstep import LockStep, LockStepTicks, stamp_ns
 from dock_sim.pacing import RealTimePacer, timer_period
@@ -106,6 +109,7 @@ from dock_sim.sim_settings import (
     integrator_options,
     mechanism,
 )
+from dock_sim.urdf import robot_description
 from dock_sim.viz_publisher import VizPublisher
 
 #: With real_time_factor 0, ticks run back to back for this long [s] of wall time
@@ -159,7 +163,12 @@ class SimNode(DockNode[SimSettings]):
         self._pub_damper = pub(DamperState, topics.DAMPER_STATE, qos)
         self._pub_diag = pub(DiagnosticArray, topics.DIAGNOSTICS, STATE_QOS)
         self._pub_event = pub(ScenarioEvent, topics.SCENARIO_EVENT, EVENT_QOS)
-        self._viz = VizPublisher(self, self._core.sim.mechanism)  # markers, TF, URDF
+        self._viz = VizPublisher(self, self._core.sim.mechanism, self._describe)  # markers, TF
+        if p.mechanism_file and p.stiffness == PARAMETERS.settings().stiffness:
+            # the file's springs unless the stiffness parameter was given
+            self.set_own_parameters(
+                {"stiffness": floats(read_mechanism(p.mechanism_file).stiffness)}
+            )
         self.create_subscription(
             DamperCommand, topics.DAMPER_COMMAND, self._on_damper_command, STATE_QOS
         )
@@ -317,7 +326,7 @@ class SimNode(DockNode[SimSettings]):
             core.set_stiffness(p.stiffness)
         if "damping" in changed:
             core.set_damping(p.damping)
-        if changed & MECHANISM_PARAMETERS:
+        if changed & (MECHANISM_PARAMETERS | {"mechanism_file"}):
             core.sim.mechanism = mechanism(p)
         if changed & INTEGRATOR_PARAMETERS:
             core.sim.options = integrator_options(p)
@@ -328,6 +337,19 @@ class SimNode(DockNode[SimSettings]):
                 core.set_rate(p.sensor_rate)
             self._schedule_ticks()
         self.get_logger().info(f"parameters applied from the next step: {sorted(changed)}")
+
+    def _describe(self, body: MechanismParameters, plate_radius: float) -> str:
+        """/robot_description: the mechanism_file itself when the model is that file's
+        mechanism, else the URDF of the parameters (dock_sim.urdf)."""
+        path = self.settings.mechanism_file
+        if path:
+            described = read_mechanism(path)
+            if all(
+                np.array_equal(getattr(described.body, n), getattr(body, n))
+                for n in ("mass", "inertia", "d", "r")
+            ):
+                return described.urdf
+        return robot_description(body, plate_radius)
 
     # ----------------------------------------------------------------- commands
     def _on_damper_command(self, msg: DamperCommand) -> None:

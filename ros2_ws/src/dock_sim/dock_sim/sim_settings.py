@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 
 from dock_common.paper_tables import DAMPING_TABLE3, STIFFNESS_TABLE6, TABLE2, MechanismParameters
 from dock_common.params import ParameterSet, custom, floats, integer, one_of, param, scalar, vector
+from dock_sim.description import mechanism_file_param, read_mechanism
 from dock_sim.limits import check_joints
 from dock_sim.markers import MARKER_RATE_DEFAULT
 from dock_sim.scenarios import check_autostart
@@ -57,6 +58,7 @@ class SimSettings:
         "Default Table 3. A DamperCommand overrides it until the next change.",
         vector(4, lo=0.0, constraints="4 finite values >= 0"),
     )
+    mechanism_file: str = mechanism_file_param(read_only=False)
     mass: tuple[float, ...] = param(
         floats(TABLE2.mass),
         "Table 2 segment masses m_1..m_5 [kg] (base, gyro frame 2, gyro frame 3, "
@@ -156,7 +158,10 @@ class SimSettings:
 
 
 def mechanism(settings: SimSettings) -> MechanismParameters:
-    """Table 2 from the settings (MechanismParameters checks the values: ValueError)."""
+    """Table 2 from ``mechanism_file``, or without one from mass, inertia, d, r
+    (MechanismParameters checks the values: ValueError)."""
+    if settings.mechanism_file:
+        return read_mechanism(settings.mechanism_file).body
 
     def z(v: tuple[float, ...]) -> NDArray[np.float64]:
         out = np.zeros((5, 3))
@@ -185,7 +190,17 @@ def tick_options(method: str, rtol: float, dt: float) -> IntegratorOptions:
     )
 
 
+_DEFAULTS = SimSettings()
+
+
 def _check_mechanism(settings: SimSettings) -> str | None:
+    if settings.mechanism_file:
+        for name in sorted(MECHANISM_PARAMETERS):
+            if getattr(settings, name) != getattr(_DEFAULTS, name):
+                return (
+                    f"{name}: not used while mechanism_file is set (the file gives Table 2); "
+                    "set mechanism_file to '' to use the parameters"
+                )
     try:
         body = mechanism(settings)
     except ValueError as err:

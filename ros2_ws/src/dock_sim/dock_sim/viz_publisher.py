@@ -17,7 +17,7 @@ only converts it to messages.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -90,8 +90,16 @@ def marker_msg(spec: M.MarkerSpec, stamp: Time) -> Marker:
 class VizPublisher:
     """Markers, TF and the robot description of a node that integrates the model."""
 
-    def __init__(self, node: Node, mechanism: MechanismParameters) -> None:
+    def __init__(
+        self,
+        node: Node,
+        mechanism: MechanismParameters,
+        describe: Callable[[MechanismParameters, float], str] = robot_description,
+    ) -> None:
+        """``describe(mechanism, plate_radius)`` gives /robot_description's text (sim_node:
+        its mechanism_file's own text while the model is that file's)."""
         self._node = node
+        self._describe = describe
         self._pub_markers = node.create_publisher(MarkerArray, topics.MARKERS, STREAM_QOS)
         self._pub_tf = node.create_publisher(TFMessage, topics.TF, STREAM_QOS)
         self._pub_tf_static = node.create_publisher(TFMessage, topics.TF_STATIC, LATCHED_QOS)
@@ -111,7 +119,7 @@ class VizPublisher:
             return
         plate = scenario.plate_radius if scenario is not None else M.DEFAULT_PLATE_RADIUS
         if mechanism is not self._mechanism:
-            self._pub_description.publish(String(data=robot_description(mechanism, plate)))
+            self._pub_description.publish(String(data=self._describe(mechanism, plate)))
         self._mechanism, self._probe_offset = mechanism, offset
         stamp = _stamp(t)
         static = G.static_transforms(mechanism, np.array(offset))

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from typing import Any
 
 import numpy as np
 
@@ -28,9 +29,13 @@ from dock_tools.commands.options import (
     FORCE,
     STIFFNESS,
     TORQUE,
+    add_mechanism,
     add_seconds,
+    add_target,
     add_vector,
     fail,
+    mechanism,
+    target,
 )
 from dock_tools.commands.simulate_checks import (
     allow_negative_numbers,
@@ -75,7 +80,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         help="unidirectional pulse magnitude [N or N·m] (default 100)",
     )
-    add_vector(p, "--stiffness", STIFFNESS, "joint stiffness [N·m/rad ×3, N/m] (default: Table 6)")
+    add_mechanism(p)
+    add_target(p)
+    add_vector(
+        p,
+        "--stiffness",
+        STIFFNESS,
+        "joint stiffness [N·m/rad ×3, N/m] (default: the mechanism's springs, Table 6)",
+    )
     p.add_argument(
         "--stiffness-set",
         choices=sorted(STIFFNESS_SETS),
@@ -156,6 +168,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from dock_sim.description import MechanismError
+
+    try:
+        mech = mechanism(args)
+    except MechanismError as err:
+        return fail("simulate", f"--mechanism: {err}")
+    try:
+        scenario = target(args)
+    except MechanismError as err:
+        return fail("simulate", f"--target: {err}")
+    if scenario is not None and (args.scenario != "docking" or args.controller is not None):
+        return fail("simulate", "--target: only used by --scenario docking (without --controller)")
+    if args.mechanism is not None and (args.campaign is not None or args.controller is not None):
+        used = "--campaign (its config.yaml names the run)" if args.campaign else "--controller"
+        return fail("simulate", f"--mechanism: not used with {used}: the paper's mechanism runs")
     if args.campaign is not None or args.case is not None:
         from dock_tools.campaign.rerun import simulate_case
 
@@ -165,21 +192,23 @@ def main(args: argparse.Namespace) -> int:
 
         return simulate_loop.main(args)
     if args.scenario == "docking":
-        return _docking(args)
+        return _docking(args, mech, scenario)
     if args.animate:
         return fail("simulate", "--animate needs --scenario docking")
     if args.stiffness is not None:
         k = np.array(args.stiffness)
         k = stiffness_from_paper(k) if args.paper_units else k
+    elif args.stiffness_set is not None:
+        k = STIFFNESS_SETS[args.stiffness_set]
     else:
-        k = STIFFNESS_SETS[args.stiffness_set or "table6"]
+        k = mech.stiffness
     if args.damping is not None:
         b = np.array(args.damping)
         b = damping_from_paper(b) if args.paper_units else b
     else:
         b = DAMPING_SETS[args.damping_set]
     duration = P.HORIZON_SECTION_51 if args.duration is None else args.duration
-    refused, warnings = check_run(args, k, b, duration)
+    refused, warnings = check_run(args, k, b, duration, mechanism=mech.body)
     force = list(P.PULSE_FORCE) if args.force is None else args.force
     torque = list(P.PULSE_TORQUE) if args.torque is None else args.torque
     pulse = P.PULSE_DURATION if args.pulse is None else args.pulse
@@ -201,7 +230,9 @@ def main(args: argparse.Namespace) -> int:
         if np.any(k <= 0):
             raise ValueError("stiffness must be positive")
         with quiet_numpy():  # a failed integration is reported in status and message
-            traj = simulate(k, b, load, duration, sample=args.sample, options=options)
+            traj = simulate(
+                k, b, load, duration, sample=args.sample, options=options, mechanism=mech.body
+            )
     except ValueError as exc:
         return fail("simulate", str(exc))
     with quiet_numpy():
@@ -217,7 +248,9 @@ def main(args: argparse.Namespace) -> int:
             strict=True,
         )
     )
-    summary["exceeds_limited_amplitude"] = bool(np.any(traj.peaks > P.LIMITED_AMPLITUDE))
+    summary["exceeds_limited_amplitude"] = bool(np.any(traj.peaks > mech.limited_amplitude))
+    if args.mechanism is not None:
+        summary["mechanism"] = mech.source
     if args.output:
         traj.to_csv(args.output)
         summary["output"] = args.output
@@ -225,7 +258,7 @@ def main(args: argparse.Namespace) -> int:
     return 0 if traj.ok else 1
 
 
-def _docking(args: argparse.Namespace) -> int:
+def _docking(args: argparse.Namespace, mech: Any, scenario: Any) -> int:
     """Section 6: the free target against the docking plate (dock_sim.docking_experiment)."""
     from dock_sim.docking_experiment import simulate_docking
 
@@ -235,6 +268,8 @@ def _docking(args: argparse.Namespace) -> int:
         k = stiffness_from_paper(k) if args.paper_units else k
     elif args.stiffness_set is not None:
         k = STIFFNESS_SETS[args.stiffness_set]
+    elif args.mechanism is not None:
+        k = mech.stiffness
     b = None
     if args.damping is not None:
         b = np.array(args.damping)
@@ -244,7 +279,7 @@ def _docking(args: argparse.Namespace) -> int:
             "simulate", f"--animate {args.animate}: the animation must be a .gif or .mp4 file"
         )
     duration = 10.0 if args.duration is None else args.duration
-    refused, warnings = check_run(args, k, b, duration)
+    refused, warnings = check_run(args, k, b, duration, mechanism=mech.body)
     if refused:
         return fail("simulate", refused)
     for warning in warnings:
@@ -259,6 +294,8 @@ def _docking(args: argparse.Namespace) -> int:
                 damping=b,
                 options=options,
                 sample=args.sample,
+                mechanism=mech.body,
+                scenario=scenario,
             )
     except ValueError as exc:
         return fail("simulate", str(exc))

@@ -28,6 +28,7 @@ from collections.abc import Iterator, Sequence
 
 import numpy as np
 
+from dock_common.paper_tables import TABLE2, MechanismParameters
 from dock_sim.limits import check_joints, check_load, fastest_time_scale
 
 MAX_DURATION = 3600.0
@@ -62,11 +63,13 @@ def check_run(
     stiffness: Sequence[float] | None,
     damping: Sequence[float] | None,
     duration: float,
+    *,
+    mechanism: MechanismParameters = TABLE2,
 ) -> tuple[str | None, list[str]]:
     """(the first reason to refuse the run or None, warnings) for ``dock simulate``.
 
     ``stiffness``/``damping`` are the SI values the run will use (None: the scenario's
-    defaults, not checked here).
+    defaults, not checked here); ``mechanism`` the Table 2 body they act on.
     """
     notes: list[str] = []
     docking = args.scenario == "docking"
@@ -110,7 +113,7 @@ def check_run(
     ):
         if values is not None:
             given = {k: v for k, v in other.items() if v is not None}
-            if problem := check_joints(name, values, **given):
+            if problem := check_joints(name, values, mechanism=mechanism, **given):
                 return f"--{problem}", notes
     if args.method == "rk4":
         if not (math.isfinite(args.dt) and args.dt > 0.0):
@@ -121,7 +124,7 @@ def check_run(
                 f"{DOCKING_MAX_STEP:g} s"
             ), notes
         if stiffness is not None and damping is not None:
-            fastest = fastest_time_scale(stiffness, damping)
+            fastest = fastest_time_scale(stiffness, damping, mechanism)
             if args.dt > fastest / RK4_DT_REFUSE_FRACTION:
                 return (
                     f"--dt: {args.dt:g} s is too long for the fastest joint time scale "
