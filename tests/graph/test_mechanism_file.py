@@ -188,3 +188,24 @@ def test_optimize_stiffness_with_mechanism_file(
     r = _dock("optimize", "--mechanism", str(tmp_path / "missing.urdf"), "--no-start")
     assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
     assert r.stderr.strip().startswith("dock optimize: error: --mechanism:")
+
+
+def test_dock_simulate_docking_with_a_target_file(tmp_path: Path) -> None:
+    from dock_sim.target_description import default_target_file
+
+    heavy = tmp_path / "target_20kg.urdf"
+    heavy.write_text(
+        default_target_file().read_text().replace('<mass value="2.0"/>', '<mass value="20.0"/>')
+    )
+    runs = {}
+    for name, extra in (("table7", []), ("heavy", ["--target", str(heavy)])):
+        r = _dock("simulate", "--scenario", "docking", "--duration", "1", *extra)
+        assert r.returncode == 0, r.stderr
+        runs[name] = json.loads(r.stdout)
+    # ten times the target's mass: a harder impact on the plate
+    assert runs["heavy"]["peak_contact_force_n"] > 1.2 * runs["table7"]["peak_contact_force_n"]
+    r = _dock("simulate", "--target", str(heavy))
+    assert r.returncode == 2
+    assert r.stderr.strip() == (
+        "dock simulate: error: --target: only used by --scenario docking (without --controller)"
+    )
