@@ -27,6 +27,7 @@ from std_msgs.msg import String
 from dock_common import paper_tables as P
 from dock_common import topics
 from dock_common.stamps import seconds
+from dock_msgs.msg import DamperCommand, DamperState
 from dock_msgs.srv import OptimizeStiffness
 from dock_sim.description import PAPER, Mechanism, read_mechanism
 from dock_sim.loads import LoadSchedule
@@ -45,7 +46,9 @@ def _chaser(tmp_path: Path) -> Path:
     inertia[0] = [137.5, 137.5, 125.0]  # the same box at 500 kg
     body = P.MechanismParameters(P.TABLE2.mass * [2.5, 1, 1, 1, 1], inertia, P.TABLE2.d, P.TABLE2.r)
     path = tmp_path / "chaser_500kg.urdf"
-    path.write_text(robot_description(Mechanism(body=body, stiffness=PAPER.stiffness)))
+    # and its own MR dampers: saturated at 2 N*m*s/rad and 50 N*s/m
+    devices = {"damping_max": np.array([2.0, 2.0, 2.0, 50.0])}
+    path.write_text(robot_description(Mechanism(body=body, stiffness=PAPER.stiffness, **devices)))
     return path
 
 
@@ -151,6 +154,25 @@ def test_sim_node_with_mechanism_file(
     for k, q in got.items():
         np.testing.assert_allclose(q, traj.state[k][[4, 5, 6, 10]], atol=1e-6)
     assert max(abs(q[1]) for q in got.values()) > 0.01  # it moved
+
+    # the file's MR dampers: a command far above their range saturates at damping_max
+    command = probe.node.create_publisher(DamperCommand, topics.DAMPER_COMMAND, 10)
+    states = probe.listen(DamperState, topics.DAMPER_STATE)
+    probe.spin_until(lambda: command.get_subscription_count() > 0, 10.0, "sim_node's commands")
+    wanted = DamperCommand(damping=[1e3, 1e3, 1e3, 1e4])
+
+    def arrived() -> bool:  # re-sent until sim_node's end of the connection is up too
+        command.publish(wanted)
+        return bool(states) and states[-1].commanded_damping[0] > 1.0
+
+    probe.spin_until(arrived, 30.0, "the DamperCommand in DamperState")
+    t_cmd = seconds(states[-1])
+    probe.spin_until(
+        lambda: seconds(states[-1]) > t_cmd + 0.3, 60.0, "DamperState 0.3 s after the command"
+    )
+    np.testing.assert_allclose(states[-1].damping, mech.damping_max, rtol=1e-6)
+    np.testing.assert_allclose(states[-1].damping, mech.damping_max, rtol=1e-6)
+    np.testing.assert_array_equal(mech.damping_max, [2.0, 2.0, 2.0, 50.0])
 
     # a bad file is refused with the element named; the node keeps running
     result = probe.set_parameter("mechanism_file", str(_bad(tmp_path)))

@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from dock_common.paper_tables import MechanismParameters
 from dock_sim import layout as L
-from dock_sim.devices import DeviceSimulator
+from dock_sim.devices import DeviceParameters, DeviceSimulator
 from dock_sim.docking_session import DOCKING_H_MAX, DockingSession
 from dock_sim.integrator import KIND_DOCKING
 from dock_sim.kane_model import tip_positions
@@ -62,6 +62,8 @@ class SimCore:
         stiffness, damping: the joint parameters K, B (4,) (Gyro-X/Y/Z, Slide-Z).
         mechanism: Table 2 parameters; options: the integrator's.
         sensor_rate: ticks per simulated second [Hz].
+        devices: the MR dampers' and locks' parameters (None: the paper's); a new value
+            of the attribute applies from the next :meth:`attach_devices`.
     """
 
     def __init__(
@@ -71,7 +73,9 @@ class SimCore:
         mechanism: MechanismParameters,
         options: IntegratorOptions,
         sensor_rate: float,
+        devices: DeviceParameters | None = None,
     ) -> None:
+        self.devices = devices
         self.sim = Simulator(stiffness, damping, mechanism=mechanism, options=options)
         warm_up(self.sim)
         self.dev: DeviceSimulator | None = None  #: None: ideal locks (rigid docking)
@@ -134,7 +138,7 @@ class SimCore:
     ) -> None:
         """Fresh MR dampers (at ``damping``, no transient) and released locks on the
         current Simulator (dock_sim.devices)."""
-        self.dev = DeviceSimulator(self.sim, base_extra=base_extra)
+        self.dev = DeviceSimulator(self.sim, self.devices, base_extra=base_extra)
         self.dev.dampers.set_now(damping, self.sim.t)
         self.dev.command()
 

@@ -91,6 +91,7 @@ from dock_msgs.msg import (
 )
 from dock_msgs.srv import StartScenario
 from dock_sim.description import read_mechanism
+from dock_sim.devices import DeviceParameters
 from dock_sim.docking_session import DockingSession
 from dock_sim.lockstep import LockStep, LockStepTicks, stamp_ns
 from dock_sim.pacing import RealTimePacer, timer_period
@@ -140,7 +141,12 @@ class SimNode(DockNode[SimSettings]):
         super().__init__(NODE_NAME, PARAMETERS)
         p = self.settings
         self._core = SimCore(
-            p.stiffness, p.damping, mechanism(p), integrator_options(p), p.sensor_rate
+            p.stiffness,
+            p.damping,
+            mechanism(p),
+            integrator_options(p),
+            p.sensor_rate,
+            devices=self._file_devices(),
         )
         self._make_sensors()
         self._failure_logged = False
@@ -328,6 +334,7 @@ class SimNode(DockNode[SimSettings]):
             core.set_damping(p.damping)
         if changed & (MECHANISM_PARAMETERS | {"mechanism_file"}):
             core.sim.mechanism = mechanism(p)
+            core.devices = self._file_devices()  # from the next scenario start or reset
         if changed & INTEGRATOR_PARAMETERS:
             core.sim.options = integrator_options(p)
         if changed & SENSOR_PARAMETERS:
@@ -337,6 +344,11 @@ class SimNode(DockNode[SimSettings]):
                 core.set_rate(p.sensor_rate)
             self._schedule_ticks()
         self.get_logger().info(f"parameters applied from the next step: {sorted(changed)}")
+
+    def _file_devices(self) -> DeviceParameters | None:
+        """The MR dampers and locks of mechanism_file (None: the paper's)."""
+        path = self.settings.mechanism_file
+        return read_mechanism(path).devices() if path else None
 
     def _describe(self, body: MechanismParameters, plate_radius: float) -> str:
         """/robot_description: the mechanism_file itself when the model is that file's
