@@ -14,6 +14,8 @@ sample_s: 0.01
 rtol: 1.0e-8
 atol: 1.0e-10
 worst_cases: 10
+# mechanism: my_chaser.urdf  # a mechanism file (docs/mechanism.md), relative to this file;
+#                            # default: the paper's
 
 dispersions:
   mode: {choice: [table3, damping2]}          # damping sets (Tables 3, 9)

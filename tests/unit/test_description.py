@@ -184,3 +184,29 @@ def test_target_refused_with_one_line_naming_the_element(old: str, new: str, nam
     with pytest.raises(MechanismError) as err:
         parse_target(text.replace(old, new, 1), "target.urdf")
     assert names in _one_line(err)
+
+
+# ---- a campaign config's mechanism: key ----------------------------------------------
+
+
+def test_campaign_mechanism_key(tmp_path: Path):
+    import yaml
+
+    from dock_tools.campaign.cases import run_case
+    from dock_tools.campaign.config import ConfigError, load_config, parse_config
+
+    heavy = tmp_path / "chaser.urdf"
+    heavy.write_text(TEXT.replace('<mass value="200.0"/>', '<mass value="500.0"/>'))
+    base = {"scenario": "pulse", "cases": 2, "duration_s": 1.0, "rtol": 1e-6, "atol": 1e-8}
+    base["criteria"] = {"capture_within_s": None}
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump({**base, "mechanism": "chaser.urdf"}))
+    config = load_config(tmp_path / "c.yaml")  # relative to the config's folder
+    assert config.mechanism == str(heavy.resolve()) and config.raw["mechanism"] == config.mechanism
+    ours = run_case(config, 0)
+    paper = run_case(parse_config(base), 0)
+    assert ours["status"] == paper["status"] == "ok"
+    assert ours["peak_x4_rad"] != paper["peak_x4_rad"]  # the base mass matters
+    assert parse_config(config.raw).mechanism == config.mechanism  # what workers re-read
+    with pytest.raises(ConfigError) as err:
+        parse_config({**base, "mechanism": str(tmp_path / "none.urdf")})
+    assert str(err.value).startswith("mechanism: ") and "no such file" in str(err.value)

@@ -34,6 +34,7 @@ Criteria and margins (relative, > 0 passes; ``margin_min`` the smallest):
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from typing import Any
@@ -135,7 +136,7 @@ def _criteria(config: CampaignConfig, row: dict[str, Any], t_after: float) -> No
     passes: dict[str, bool] = {}
     f = crit.get("joint_limit_fraction")
     if f is not None:
-        limit = f * P.LIMITED_AMPLITUDE
+        limit = f * _mechanism(config.mechanism).limited_amplitude
         peaks = np.array([row[c] for c in PEAK_NAMES])
         margins["joint_limit"] = float(np.min((limit - peaks) / limit))
         passes["joint_limit"] = margins["joint_limit"] > 0
@@ -170,6 +171,14 @@ def _options(config: CampaignConfig):
     return IntegratorOptions(rtol=config.settings["rtol"], atol=config.settings["atol"])
 
 
+@functools.lru_cache(maxsize=4)
+def _mechanism(path: str) -> Any:
+    """The config's mechanism (read once per worker; "" = the paper's)."""
+    from dock_sim.description import PAPER, read_mechanism
+
+    return read_mechanism(path) if path else PAPER
+
+
 def _run_docking(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, Any]:
     from dock_sim.docking_experiment import MODES, simulate_docking
 
@@ -189,6 +198,7 @@ def _run_docking(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, An
         options=_options(config),
         sample=s["sample_s"],
         refine_dt=s["refine_dt_s"],
+        mechanism=_mechanism(config.mechanism).body,
     )
     summary = run.summary()
     row: dict[str, Any] = {"status": "ok" if run.status == 0 else str(summary["status"])}
@@ -222,6 +232,9 @@ def _run_controller(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str,
     the mean over each 10 ms control period, as a bag holds it (no contact episodes)."""
     from dock_controller import closed_loop
     from dock_tools.commands.simulate_loop import controller_settings
+
+    if config.mechanism:
+        raise ValueError("mechanism: not used by the controller modes yet (the paper's runs)")
 
     s = config.settings
     values, _ = controller_settings(inputs["mode"], [])
@@ -265,7 +278,15 @@ def _run_pulse(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, Any]
     load = LoadSchedule.pulse(force, torque, inputs["pulse_duration_s"])
     k = _joint_vector(STIFFNESS[inputs["stiffness_set"]], inputs, "spring_tolerance")
     b = _joint_vector(PULSE_DAMPING[inputs["mode"]], inputs, "damper_tolerance")
-    traj = simulate(k, b, load, s["duration_s"], sample=s["sample_s"], options=_options(config))
+    traj = simulate(
+        k,
+        b,
+        load,
+        s["duration_s"],
+        sample=s["sample_s"],
+        options=_options(config),
+        mechanism=_mechanism(config.mechanism).body,
+    )
     row: dict[str, Any] = {"status": "ok" if traj.ok else traj.message}
     for i, name in enumerate(PEAK_NAMES):
         row[name] = float(traj.peaks[i])

@@ -294,7 +294,7 @@ DEFAULT_PLOTS = {
     "docking": [["approach_speed_m_s", "lateral_offset_m"]],
     "pulse": [["pulse_force_n", "pulse_torque_nm"]],
 }
-ALWAYS_KEYS = ("scenario", "description", "dispersions", "criteria", "plots")
+ALWAYS_KEYS = ("scenario", "description", "mechanism", "dispersions", "criteria", "plots")
 
 
 @dataclass(frozen=True)
@@ -329,6 +329,8 @@ class CampaignConfig:
     criteria: dict[str, float | None]
     plots: list[list[str]]
     raw: dict[str, Any] = field(repr=False)
+    mechanism: str = ""
+    """The mechanism file of every case (docs/mechanism.md); "" = the paper's."""
 
     @property
     def inputs(self) -> tuple[Input, ...]:
@@ -598,10 +600,21 @@ def parse_config(data: Any, source: str = "config") -> CampaignConfig:
     description = data.get("description", "")
     if not isinstance(description, str):
         raise ConfigError("description: must be text")
+    mechanism = data.get("mechanism", "") or ""
+    if not isinstance(mechanism, str):
+        raise ConfigError("mechanism: must be the path of a mechanism file (docs/mechanism.md)")
+    if mechanism:
+        from dock_sim.description import MechanismError, read_mechanism
+
+        try:
+            read_mechanism(mechanism)
+        except MechanismError as err:
+            raise ConfigError(f"mechanism: {err}") from None
 
     raw: dict[str, Any] = {
         "scenario": scenario,
         "description": description,
+        **({"mechanism": mechanism} if mechanism else {}),
         **settings,
         "dispersions": {k: _to_plain(v) for k, v in disp_in.items()},
         "criteria": criteria,
@@ -616,6 +629,7 @@ def parse_config(data: Any, source: str = "config") -> CampaignConfig:
         criteria=criteria,
         plots=plots,
         raw=raw,
+        mechanism=mechanism,
     )
 
 
@@ -652,6 +666,9 @@ def load_config(path: str | Path) -> CampaignConfig:
         data = yaml.safe_load(text)
     except yaml.YAMLError as err:
         raise ConfigError(f"{path}: not valid YAML ({err})") from None
+    if isinstance(data, dict) and isinstance(data.get("mechanism"), str) and data["mechanism"]:
+        # a mechanism file relative to the config's folder; kept as a full path
+        data["mechanism"] = str((path.parent / data["mechanism"]).resolve())
     return parse_config(data, str(path))
 
 
