@@ -108,6 +108,7 @@ EXPECTED_SERVICES = {
             "torque": F64_SEQ,
             "pulse": "double",
             "apply_to_sim": "boolean",
+            "mechanism_file": "string",
         },
         {
             "success": "boolean",
