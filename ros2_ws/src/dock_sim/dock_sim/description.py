@@ -185,36 +185,41 @@ PAPER = Mechanism()
 # ------------------------------------------------------------------------------------
 
 
-def _fail(where: str, message: str) -> MechanismError:
+# The element readers below are shared with dock_sim.target_description.
+
+
+def element_fail(where: str, message: str) -> MechanismError:
+    """The refusal of the element ``where`` ("file <element ...>"), one line."""
     return MechanismError(f"{where}: {message}")
 
 
-def _xyz(text: str | None, where: str) -> NDArray[np.float64]:
+def element_xyz(text: str | None, where: str) -> NDArray[np.float64]:
+    """An ``xyz``/``rpy`` attribute (3 finite numbers; absent: 0 0 0)."""
     try:
         v = np.array([float(x) for x in (text or "0 0 0").split()])
     except ValueError:
-        raise _fail(where, f"needs 3 numbers, got {text!r}") from None
+        raise element_fail(where, f"needs 3 numbers, got {text!r}") from None
     if v.shape != (3,) or not np.all(np.isfinite(v)):
-        raise _fail(where, f"needs 3 finite numbers, got {text!r}")
+        raise element_fail(where, f"needs 3 finite numbers, got {text!r}")
     return v
 
 
-def _number(element: ET.Element, name: str, where: str, *, required: bool = True) -> float:
+def element_number(element: ET.Element, name: str, where: str, *, required: bool = True) -> float:
     text = element.get(name)
     if text is None:
         if required:
-            raise _fail(where, f"attribute {name!r} is missing")
+            raise element_fail(where, f"attribute {name!r} is missing")
         return 0.0
     try:
         value = float(text)
     except ValueError:
-        raise _fail(where, f"{name}={text!r} is not a number") from None
+        raise element_fail(where, f"{name}={text!r} is not a number") from None
     if not math.isfinite(value):
-        raise _fail(where, f"{name}={text!r} must be finite")
+        raise element_fail(where, f"{name}={text!r} must be finite")
     return value
 
 
-def _parse_with_urdf_parser(text: str, where: str) -> Any:
+def parse_with_urdf_parser(text: str, where: str) -> Any:
     """The URDF as urdf_parser_py reads it (ROS's Python URDF parser); its complaints
     about elements outside the dock: namespace become a MechanismError."""
     from urdf_parser_py import urdf as U
@@ -231,46 +236,56 @@ def _parse_with_urdf_parser(text: str, where: str) -> Any:
     try:
         robot = U.URDF.from_xml_string(text)
     except Exception as err:  # the parser raises its own ParseError and plain errors
-        raise _fail(where, f"not a URDF the parser accepts: {' '.join(str(err).split())}") from None
+        raise element_fail(
+            where, f"not a URDF the parser accepts: {' '.join(str(err).split())}"
+        ) from None
     finally:
         core.on_error = previous
     if complaints:
-        raise _fail(where, complaints[0])
+        raise element_fail(where, complaints[0])
     return robot
 
 
-def _link_parameters(
+def element_link_parameters(
     link: ET.Element, where: str
 ) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
     """(m_k, principal inertias (3,), r_k (3,)) of one segment's ``<inertial>``."""
     inertial = link.find("inertial")
     if inertial is None:
-        raise _fail(where, "<inertial> is missing (every segment has a mass)")
+        raise element_fail(where, "<inertial> is missing (every segment has a mass)")
     origin = inertial.find("origin")
-    r = _xyz(origin.get("xyz") if origin is not None else None, f"{where} <inertial><origin> xyz")
-    rpy = _xyz(origin.get("rpy") if origin is not None else None, f"{where} <inertial><origin> rpy")
+    r = element_xyz(
+        origin.get("xyz") if origin is not None else None, f"{where} <inertial><origin> xyz"
+    )
+    rpy = element_xyz(
+        origin.get("rpy") if origin is not None else None, f"{where} <inertial><origin> rpy"
+    )
     if np.any(rpy != 0.0):
-        raise _fail(
+        raise element_fail(
             f"{where} <inertial><origin> rpy",
             "must be 0 0 0: the model takes principal inertias along the link axes",
         )
     mass_el = inertial.find("mass")
     if mass_el is None:
-        raise _fail(where, "<inertial><mass> is missing")
-    mass = _number(mass_el, "value", f"{where} <mass>")
+        raise element_fail(where, "<inertial><mass> is missing")
+    mass = element_number(mass_el, "value", f"{where} <mass>")
     if mass <= 0.0:
-        raise _fail(f"{where} <mass>", f"value must be > 0 kg, got {mass:g}")
+        raise element_fail(f"{where} <mass>", f"value must be > 0 kg, got {mass:g}")
     inertia_el = inertial.find("inertia")
     if inertia_el is None:
-        raise _fail(where, "<inertial><inertia> is missing")
+        raise element_fail(where, "<inertial><inertia> is missing")
     w = f"{where} <inertia>"
-    ixx, iyy, izz = (_number(inertia_el, n, w) for n in ("ixx", "iyy", "izz"))
-    ixy, ixz, iyz = (_number(inertia_el, n, w, required=False) for n in ("ixy", "ixz", "iyz"))
+    ixx, iyy, izz = (element_number(inertia_el, n, w) for n in ("ixx", "iyy", "izz"))
+    ixy, ixz, iyz = (
+        element_number(inertia_el, n, w, required=False) for n in ("ixy", "ixz", "iyz")
+    )
     tensor = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
     if np.min(np.linalg.eigvalsh(tensor)) <= 0.0:
-        raise _fail(w, f"not positive definite (ixx={ixx:g}, iyy={iyy:g}, izz={izz:g} kg*m^2)")
+        raise element_fail(
+            w, f"not positive definite (ixx={ixx:g}, iyy={iyy:g}, izz={izz:g} kg*m^2)"
+        )
     if ixy != 0.0 or ixz != 0.0 or iyz != 0.0:
-        raise _fail(
+        raise element_fail(
             w,
             "ixy, ixz, iyz must be 0: the model takes principal inertias along the link "
             "axes (rotate the link frame onto the principal axes)",
@@ -279,7 +294,7 @@ def _link_parameters(
     for i in range(3):
         others = diag.sum() - diag[i]
         if diag[i] > others * (1.0 + 1e-9):
-            raise _fail(
+            raise element_fail(
                 w,
                 f"violates the triangle inequality ({'xyz'[i] * 2} {diag[i]:g} > sum of the "
                 f"other two {others:g}): no rigid body has these principal inertias",
@@ -297,28 +312,34 @@ def _dock_elements(root: ET.Element, where: str) -> tuple[dict[str, ET.Element],
         if tag == "joint":
             name = el.get("name", "")
             if name not in JOINTS:
-                raise _fail(f"{where} <dock:joint name={name!r}>", f"name must be one of {JOINTS}")
+                raise element_fail(
+                    f"{where} <dock:joint name={name!r}>", f"name must be one of {JOINTS}"
+                )
             if name in joints:
-                raise _fail(f"{where} <dock:joint name={name!r}>", "given twice")
+                raise element_fail(f"{where} <dock:joint name={name!r}>", "given twice")
             joints[name] = el
         elif tag == "devices":
             if devices is not None:
-                raise _fail(f"{where} <dock:devices>", "given twice")
+                raise element_fail(f"{where} <dock:devices>", "given twice")
             devices = el
         else:
-            raise _fail(f"{where} <dock:{tag}>", "unknown extension element (joint, devices)")
+            raise element_fail(
+                f"{where} <dock:{tag}>", "unknown extension element (joint, devices)"
+            )
     for name in JOINTS:
         if name not in joints:
-            raise _fail(where, f'<dock:joint name="{name}"> is missing (springs, dampers, Table 1)')
+            raise element_fail(
+                where, f'<dock:joint name="{name}"> is missing (springs, dampers, Table 1)'
+            )
     if devices is None:
-        raise _fail(where, "<dock:devices> is missing (MR damper lag and current, locks)")
+        raise element_fail(where, "<dock:devices> is missing (MR damper lag and current, locks)")
     return joints, devices
 
 
-def _check_attributes(el: ET.Element, allowed: tuple[str, ...], where: str) -> None:
+def element_check_attributes(el: ET.Element, allowed: tuple[str, ...], where: str) -> None:
     for name in el.attrib:
         if name not in allowed:
-            raise _fail(where, f"unknown attribute {name!r} (allowed: {', '.join(allowed)})")
+            raise element_fail(where, f"unknown attribute {name!r} (allowed: {', '.join(allowed)})")
 
 
 def parse_mechanism(text: str, source: str = "<string>") -> Mechanism:
@@ -326,44 +347,46 @@ def parse_mechanism(text: str, source: str = "<string>") -> Mechanism:
     try:
         root = ET.fromstring(text)
     except ET.ParseError as err:
-        raise _fail(source, f"not XML ({err})") from None
+        raise element_fail(source, f"not XML ({err})") from None
     if root.tag != "robot":
-        raise _fail(source, f"the root element must be <robot>, got <{root.tag}>")
-    _parse_with_urdf_parser(text, source)
+        raise element_fail(source, f"the root element must be <robot>, got <{root.tag}>")
+    parse_with_urdf_parser(text, source)
 
     links = {el.get("name", ""): el for el in root.findall("link")}
     joints = {el.get("name", ""): el for el in root.findall("joint")}
     expected_links = (*SEGMENT_LINKS, TIP_LINK)
     for name in links:
         if name not in expected_links:
-            raise _fail(
+            raise element_fail(
                 f'{source} <link name="{name}">',
                 "not a segment of the model (another topology: the model is the chain "
                 f"{' -> '.join(expected_links)})",
             )
     for name in expected_links:
         if name not in links:
-            raise _fail(source, f'<link name="{name}"> is missing')
+            raise element_fail(source, f'<link name="{name}"> is missing')
     for name in joints:
         if name not in (*JOINTS, TIP_JOINT):
-            raise _fail(
+            raise element_fail(
                 f'{source} <joint name="{name}">',
                 f"not a joint of the model (another topology: joints {(*JOINTS, TIP_JOINT)})",
             )
     for name in (*JOINTS, TIP_JOINT):
         if name not in joints:
-            raise _fail(source, f'<joint name="{name}"> is missing')
+            raise element_fail(source, f'<joint name="{name}"> is missing')
     if root.findall("transmission"):
-        raise _fail(f"{source} <transmission>", "the model has no actuators to transmit to")
+        raise element_fail(f"{source} <transmission>", "the model has no actuators to transmit to")
 
     mass = np.empty(5)
     inertia = np.empty((5, 3))
     r = np.empty((5, 3))
     d = np.empty((5, 3))
     for k, name in enumerate(SEGMENT_LINKS):
-        mass[k], inertia[k], r[k] = _link_parameters(links[name], f'{source} <link name="{name}">')
+        mass[k], inertia[k], r[k] = element_link_parameters(
+            links[name], f'{source} <link name="{name}">'
+        )
     if links[TIP_LINK].find("inertial") is not None:
-        raise _fail(
+        raise element_fail(
             f'{source} <link name="{TIP_LINK}"> <inertial>',
             "the tip link carries no mass in the model (put it in sliding_frame_2)",
         )
@@ -377,111 +400,119 @@ def parse_mechanism(text: str, source: str = "<string>") -> Mechanism:
         where = f'{source} <joint name="{name}">'
         kind = "fixed" if j == 4 else _KINDS[j]
         if el.get("type") != kind:
-            raise _fail(where, f"type must be {kind!r}, got {el.get('type')!r}")
+            raise element_fail(where, f"type must be {kind!r}, got {el.get('type')!r}")
         parent, child = el.find("parent"), el.find("child")
         for tag, found, want in (("parent", parent, chain[j]), ("child", child, chain[j + 1])):
             got = found.get("link") if found is not None else None
             if got != want:
-                raise _fail(f"{where} <{tag}>", f"link must be {want!r}, got {got!r}")
+                raise element_fail(f"{where} <{tag}>", f"link must be {want!r}, got {got!r}")
         origin = el.find("origin")
-        xyz = _xyz(origin.get("xyz") if origin is not None else None, f"{where} <origin> xyz")
-        rpy = _xyz(origin.get("rpy") if origin is not None else None, f"{where} <origin> rpy")
+        xyz = element_xyz(
+            origin.get("xyz") if origin is not None else None, f"{where} <origin> xyz"
+        )
+        rpy = element_xyz(
+            origin.get("rpy") if origin is not None else None, f"{where} <origin> rpy"
+        )
         if np.any(rpy != 0.0):
-            raise _fail(
+            raise element_fail(
                 f"{where} <origin> rpy", "must be 0 0 0: segment frames are parallel at x = 0"
             )
         if name in ("gyro_y", "gyro_z") and np.any(xyz != 0.0):
-            raise _fail(
+            raise element_fail(
                 f"{where} <origin> xyz", "must be 0 0 0: the three gyro joints share one point"
             )
         d[j] = xyz
         for tag in ("mimic", "calibration", "safety_controller"):
             if el.find(tag) is not None:
-                raise _fail(f"{where} <{tag}>", "the model has no such element")
+                raise element_fail(f"{where} <{tag}>", "the model has no such element")
         if j == 4:
             continue
         axis_el = el.find("axis")
-        axis = _xyz(axis_el.get("xyz") if axis_el is not None else "1 0 0", f"{where} <axis> xyz")
+        axis = element_xyz(
+            axis_el.get("xyz") if axis_el is not None else "1 0 0", f"{where} <axis> xyz"
+        )
         norm = float(np.linalg.norm(axis))
         if norm == 0.0 or not np.allclose(axis / norm, _AXES[j], rtol=0.0, atol=1e-12):
-            raise _fail(
+            raise element_fail(
                 f"{where} <axis> xyz",
                 f"must be {' '.join(f'{a:g}' for a in _AXES[j])} as in the model, "
                 f"got {' '.join(f'{a:g}' for a in axis)}",
             )
         limit = el.find("limit")
         if limit is None:
-            raise _fail(where, "<limit> is missing (Table 1's limited amplitude)")
-        lower = _number(limit, "lower", f"{where} <limit>")
-        upper = _number(limit, "upper", f"{where} <limit>")
+            raise element_fail(where, "<limit> is missing (Table 1's limited amplitude)")
+        lower = element_number(limit, "lower", f"{where} <limit>")
+        upper = element_number(limit, "upper", f"{where} <limit>")
         if not (upper > 0.0 and lower == -upper):
-            raise _fail(
+            raise element_fail(
                 f"{where} <limit>",
                 f"lower and upper must be -a and a with a > 0 (one limited amplitude), "
                 f"got {lower:g}, {upper:g}",
             )
         limited[j] = upper
-        holding[j] = _number(limit, "effort", f"{where} <limit>")
+        holding[j] = element_number(limit, "effort", f"{where} <limit>")
         if holding[j] < 0.0:
-            raise _fail(
+            raise element_fail(
                 f"{where} <limit>", f"effort (lock holding) must be >= 0, got {holding[j]:g}"
             )
         dynamics = el.find("dynamics")
         damping_off[j] = (
             0.0
             if dynamics is None
-            else _number(dynamics, "damping", f"{where} <dynamics>", required=False)
+            else element_number(dynamics, "damping", f"{where} <dynamics>", required=False)
         )
         friction = (
             0.0
             if dynamics is None
-            else _number(dynamics, "friction", f"{where} <dynamics>", required=False)
+            else element_number(dynamics, "friction", f"{where} <dynamics>", required=False)
         )
         if friction != 0.0:
-            raise _fail(
+            raise element_fail(
                 f"{where} <dynamics>", "friction must be 0: the model has no joint friction"
             )
         if damping_off[j] < 0.0:
-            raise _fail(f"{where} <dynamics>", f"damping must be >= 0, got {damping_off[j]:g}")
+            raise element_fail(
+                f"{where} <dynamics>", f"damping must be >= 0, got {damping_off[j]:g}"
+            )
     dock_joints, devices_el = _dock_elements(root, source)
     values = {n: np.empty(4) for n in _JOINT_ATTRIBUTES}
     for j, name in enumerate(JOINTS):
         el = dock_joints[name]
         where = f'{source} <dock:joint name="{name}">'
-        _check_attributes(el, ("name", *_JOINT_ATTRIBUTES), where)
+        element_check_attributes(el, ("name", *_JOINT_ATTRIBUTES), where)
         for attr in _JOINT_ATTRIBUTES:
-            v = _number(el, attr, where)
+            v = element_number(el, attr, where)
             if v < 0.0:
-                raise _fail(where, f"{attr} must be >= 0, got {v:g}")
+                raise element_fail(where, f"{attr} must be >= 0, got {v:g}")
             values[attr][j] = v
         c = values["control_amplitude"][j]
         if not 0.0 < c <= limited[j]:
-            raise _fail(
+            raise element_fail(
                 where,
                 f"control_amplitude must be in (0, limited amplitude {limited[j]:g}], got {c:g}",
             )
         if values["damping_max"][j] < damping_off[j]:
-            raise _fail(
+            raise element_fail(
                 where,
                 f"damping_max {values['damping_max'][j]:g} is below the <dynamics damping> "
                 f"(MR off-state) {damping_off[j]:g}",
             )
     where = f"{source} <dock:devices>"
-    _check_attributes(devices_el, _DEVICE_ATTRIBUTES, where)
-    dev = {a: _number(devices_el, a, where) for a in _DEVICE_ATTRIBUTES}
+    element_check_attributes(devices_el, _DEVICE_ATTRIBUTES, where)
+    dev = {a: element_number(devices_el, a, where) for a in _DEVICE_ATTRIBUTES}
     if not (dev["mr_time_constant"] > 0 and dev["mr_current_max"] > 0):
-        raise _fail(where, "mr_time_constant and mr_current_max must be > 0")
+        raise element_fail(where, "mr_time_constant and mr_current_max must be > 0")
     if not 0.0 < dev["lock_kinetic_ratio"] <= 1.0:
-        raise _fail(
+        raise element_fail(
             where, f"lock_kinetic_ratio must be in (0, 1], got {dev['lock_kinetic_ratio']:g}"
         )
     if dev["lock_engage_time"] < 0.0:
-        raise _fail(where, f"lock_engage_time must be >= 0, got {dev['lock_engage_time']:g}")
+        raise element_fail(where, f"lock_engage_time must be >= 0, got {dev['lock_engage_time']:g}")
 
     try:
         body = MechanismParameters(mass=mass, inertia=inertia, d=d, r=r)
     except ValueError as err:
-        raise _fail(source, str(err)) from None
+        raise element_fail(source, str(err)) from None
     return Mechanism(
         body=body,
         limited_amplitude=limited,
@@ -509,9 +540,9 @@ def read_mechanism(path: str | os.PathLike[str] | None = None) -> Mechanism:
     try:
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise _fail(str(p), "no such file") from None
+        raise element_fail(str(p), "no such file") from None
     except (OSError, UnicodeDecodeError) as err:
-        raise _fail(str(p), f"cannot be read ({err.__class__.__name__}: {err})") from None
+        raise element_fail(str(p), f"cannot be read ({err.__class__.__name__}: {err})") from None
     return parse_mechanism(text, str(p))
 
 

@@ -31,12 +31,12 @@ from dock_common import paper_tables as P
 from dock_sim.description import (
     DOCK_NS,
     MechanismError,
-    _check_attributes,
-    _fail,
-    _link_parameters,
-    _number,
-    _parse_with_urdf_parser,
-    _xyz,
+    element_check_attributes,
+    element_fail,
+    element_link_parameters,
+    element_number,
+    element_xyz,
+    parse_with_urdf_parser,
 )
 
 if TYPE_CHECKING:
@@ -105,77 +105,83 @@ def parse_target(text: str, source: str = "<string>") -> DockingScenario:
     try:
         root = ET.fromstring(text)
     except ET.ParseError as err:
-        raise _fail(source, f"not XML ({err})") from None
+        raise element_fail(source, f"not XML ({err})") from None
     if root.tag != "robot":
-        raise _fail(source, f"the root element must be <robot>, got <{root.tag}>")
-    _parse_with_urdf_parser(text, source)
+        raise element_fail(source, f"the root element must be <robot>, got <{root.tag}>")
+    parse_with_urdf_parser(text, source)
     links = {el.get("name", ""): el for el in root.findall("link")}
     joints = {el.get("name", ""): el for el in root.findall("joint")}
     for name in links:
         if name not in (TARGET_LINK, PROBE):
-            raise _fail(
+            raise element_fail(
                 f'{source} <link name="{name}">', "the target is one rigid body and its probe"
             )
     for name in joints:
         if name != PROBE:
-            raise _fail(
+            raise element_fail(
                 f'{source} <joint name="{name}">', "the target has only the fixed probe joint"
             )
     for name in (TARGET_LINK, PROBE):
         if name not in links:
-            raise _fail(source, f'<link name="{name}"> is missing')
+            raise element_fail(source, f'<link name="{name}"> is missing')
     if PROBE not in joints:
-        raise _fail(source, f'<joint name="{PROBE}"> is missing')
-    mass, inertia, centroid = _link_parameters(
+        raise element_fail(source, f'<joint name="{PROBE}"> is missing')
+    mass, inertia, centroid = element_link_parameters(
         links[TARGET_LINK], f'{source} <link name="{TARGET_LINK}">'
     )
     if np.any(centroid != 0.0):
-        raise _fail(
+        raise element_fail(
             f'{source} <link name="{TARGET_LINK}"> <inertial><origin> xyz',
             "must be 0 0 0: the target's frame is at its centroid",
         )
     if links[PROBE].find("inertial") is not None:
-        raise _fail(f'{source} <link name="{PROBE}"> <inertial>', "the probe carries no mass")
+        raise element_fail(
+            f'{source} <link name="{PROBE}"> <inertial>', "the probe carries no mass"
+        )
     joint = joints[PROBE]
     where = f'{source} <joint name="{PROBE}">'
     if joint.get("type") != "fixed":
-        raise _fail(where, f"type must be 'fixed', got {joint.get('type')!r}")
+        raise element_fail(where, f"type must be 'fixed', got {joint.get('type')!r}")
     for tag, want in (("parent", TARGET_LINK), ("child", PROBE)):
         el = joint.find(tag)
         got = el.get("link") if el is not None else None
         if got != want:
-            raise _fail(f"{where} <{tag}>", f"link must be {want!r}, got {got!r}")
+            raise element_fail(f"{where} <{tag}>", f"link must be {want!r}, got {got!r}")
     origin = joint.find("origin")
-    probe_offset = _xyz(origin.get("xyz") if origin is not None else None, f"{where} <origin> xyz")
-    rpy = _xyz(origin.get("rpy") if origin is not None else None, f"{where} <origin> rpy")
+    probe_offset = element_xyz(
+        origin.get("xyz") if origin is not None else None, f"{where} <origin> xyz"
+    )
+    rpy = element_xyz(origin.get("rpy") if origin is not None else None, f"{where} <origin> rpy")
     if np.any(rpy != 0.0):
-        raise _fail(f"{where} <origin> rpy", "must be 0 0 0")
+        raise element_fail(f"{where} <origin> rpy", "must be 0 0 0")
 
     found: dict[str, ET.Element] = {}
     for el in root:
         if isinstance(el.tag, str) and el.tag.startswith("{" + DOCK_NS + "}"):
             tag = el.tag.split("}", 1)[1]
             if tag not in ("probe", "approach"):
-                raise _fail(f"{source} <dock:{tag}>", "unknown extension element (probe, approach)")
+                raise element_fail(
+                    f"{source} <dock:{tag}>", "unknown extension element (probe, approach)"
+                )
             if tag in found:
-                raise _fail(f"{source} <dock:{tag}>", "given twice")
+                raise element_fail(f"{source} <dock:{tag}>", "given twice")
             found[tag] = el
     for tag in ("probe", "approach"):
         if tag not in found:
-            raise _fail(source, f"<dock:{tag}> is missing")
+            raise element_fail(source, f"<dock:{tag}> is missing")
     w = f"{source} <dock:probe>"
-    _check_attributes(found["probe"], ("radius",), w)
-    radius = _number(found["probe"], "radius", w)
+    element_check_attributes(found["probe"], ("radius",), w)
+    radius = element_number(found["probe"], "radius", w)
     if radius <= 0.0:
-        raise _fail(w, f"radius must be > 0 m, got {radius:g}")
+        raise element_fail(w, f"radius must be > 0 m, got {radius:g}")
     w = f"{source} <dock:approach>"
     names = ("offset", "velocity", "angular_velocity")
-    _check_attributes(found["approach"], names, w)
+    element_check_attributes(found["approach"], names, w)
     values = {}
     for name in names:
         if found["approach"].get(name) is None:
-            raise _fail(w, f"attribute {name!r} is missing")
-        values[name] = _xyz(found["approach"].get(name), f"{w} {name}")
+            raise element_fail(w, f"attribute {name!r} is missing")
+        values[name] = element_xyz(found["approach"].get(name), f"{w} {name}")
 
     from dock_sim.docking_experiment import DockingScenario
 
@@ -190,7 +196,7 @@ def parse_target(text: str, source: str = "<string>") -> DockingScenario:
             probe_offset=probe_offset,
         )
     except ValueError as err:
-        raise _fail(source, str(err)) from None
+        raise element_fail(source, str(err)) from None
 
 
 def read_target(path: str | os.PathLike[str] | None = None) -> DockingScenario:
@@ -199,9 +205,9 @@ def read_target(path: str | os.PathLike[str] | None = None) -> DockingScenario:
     try:
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise _fail(str(p), "no such file") from None
+        raise element_fail(str(p), "no such file") from None
     except (OSError, UnicodeDecodeError) as err:
-        raise _fail(str(p), f"cannot be read ({err.__class__.__name__}: {err})") from None
+        raise element_fail(str(p), f"cannot be read ({err.__class__.__name__}: {err})") from None
     return parse_target(text, str(p))
 
 
