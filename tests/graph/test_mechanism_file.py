@@ -197,7 +197,8 @@ def test_optimize_stiffness_with_mechanism_file(
         return probe.call(OptimizeStiffness, topics.OPTIMIZE_STIFFNESS, req, timeout=300.0)
 
     paper = request()
-    chaser = request(mechanism_file=str(_chaser(tmp_path)))
+    chaser_file = str(_chaser(tmp_path))
+    chaser = request(mechanism_file=chaser_file)
     assert paper.success and chaser.success, (paper.message, chaser.message)
     # same swarm (seed), other mechanism: other peaks, other fitness
     assert chaser.fitness != paper.fitness
@@ -205,6 +206,14 @@ def test_optimize_stiffness_with_mechanism_file(
     assert not bad.success
     assert bad.message.startswith("invalid request: mechanism_file:"), bad.message
     assert '<joint name="gyro_y"> <axis> xyz' in bad.message
+
+    # dock optimize --mechanism sends the same request (same seed: the same answer)
+    small_cli = ["--swarm-size", "4", "--iterations", "2", "--horizon", "2", "--run-all"]
+    r = _dock(
+        "optimize", "--mechanism", chaser_file, *small_cli, "--seed", "3", "--json", "--no-start"
+    )
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["fitness"] == chaser.fitness
 
     # dock optimize --mechanism: refused locally with one line, exit 2
     r = _dock("optimize", "--mechanism", str(tmp_path / "missing.urdf"), "--no-start")
