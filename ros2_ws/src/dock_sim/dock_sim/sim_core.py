@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from dock_common.paper_tables import MechanismParameters
 from dock_sim import layout as L
-from dock_sim.devices import DeviceSimulator
+from dock_sim.devices import DeviceParameters, DeviceSimulator
 from dock_sim.docking_session import DockingSession
 from dock_sim.kane_model import tip_positions
 from dock_sim.loads import LoadSchedule
@@ -62,6 +62,8 @@ class SimCore:
         stiffness, damping: the joint parameters K, B (4,) (Gyro-X/Y/Z, Slide-Z).
         mechanism: Table 2 parameters; options: the integrator's.
         sensor_rate: ticks per simulated second [Hz].
+        devices: the MR dampers' and locks' parameters (None: the paper's); a new value
+            of the attribute applies from the next :meth:`attach_devices`.
     """
 
     def __init__(
@@ -71,7 +73,9 @@ class SimCore:
         mechanism: MechanismParameters,
         options: IntegratorOptions,
         sensor_rate: float,
+        devices: DeviceParameters | None = None,
     ) -> None:
+        self.devices = devices
         self.sim = Simulator(stiffness, damping, mechanism=mechanism, options=options)
         warm_up(self.sim)
         self.dev: DeviceSimulator | None = None  #: None: ideal locks (rigid docking)
@@ -134,7 +138,7 @@ class SimCore:
     ) -> None:
         """Fresh MR dampers (at ``damping``, no transient) and released locks on the
         current Simulator (dock_sim.devices)."""
-        self.dev = attach_devices(self.sim, damping, base_extra=base_extra)
+        self.dev = attach_devices(self.sim, damping, self.devices, base_extra=base_extra)
 
     def start(self, spec: ScenarioSpec) -> float:
         """Apply a scenario's load from the current tick boundary on (the next step; it
