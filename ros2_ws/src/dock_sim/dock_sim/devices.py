@@ -29,6 +29,10 @@ is removed from J, see kane_model.solve_accelerations) and the small remaining
 rate is removed by a momentum-conserving impulse. A stuck joint whose required
 torque (the constraint reaction λ) exceeds the rated holding value slips again.
 Released, the joint is free. Mode changes are resolved every ``step`` (1 ms).
+
+The lock steps between two commands run compiled, in one call
+(:func:`dock_sim.device_kernel.advance_devices`); :meth:`DeviceSimulator.measure`
+reads the encoders and the Slide-Z sensor the same way (docs/compiled-tick.md).
 """
 
 from __future__ import annotations
@@ -39,9 +43,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dock_common import paper_tables as P
-from dock_sim.integrator import KIND_DOCKING, lock_reactions
-from dock_sim.kane_model import DEVICE_BLOCK, mass_matrix
-from dock_sim.packed import Joints, Model, body_of
+from dock_sim.device_kernel import Devices, advance_devices, measure_joints
+from dock_sim.integrator import INFO_ACCEPTED, INFO_SIZE, INFO_STEP, INFO_TIME, KIND_DOCKING
+from dock_sim.kane_model import DEVICE_BLOCK
+from dock_sim.packed import Joints, Model, Record, body_of, load_of
+from dock_sim.sensors import Encoder, LinearDisplacementSensor
 from dock_sim.simulation import Simulator
 
 LOCK_RELEASED = 0
@@ -50,7 +56,6 @@ LOCK_ENGAGED = 2
 LOCK_SLIPPING = 3
 _RATE = np.array([14, 15, 16, 20])  # state indices of y4, y5, y6, y10
 _POS = np.array([4, 5, 6, 10])
-_DOF = np.array([3, 4, 5, 9])
 
 
 @dataclass(frozen=True)
@@ -147,8 +152,7 @@ class DeviceSimulator:
         self.engaged = np.zeros(4, dtype=bool)
         self.stuck = np.zeros(4, dtype=bool)
         self._t_engage = np.zeros(4)
-        self.slip_energy = 0.0
-        self.impulse_energy = 0.0
+        self._energy = np.zeros(2)  # slip, sticking impulses [J]
         self.lock_effort = np.zeros(4)
         self._slip = np.zeros(4)
         self._apply_block()
@@ -204,88 +208,102 @@ class DeviceSimulator:
         assert block.size == DEVICE_BLOCK
         self.sim.extra = np.concatenate([self._base, block])
 
-    def _reactions(self, stuck: NDArray[np.bool_]) -> NDArray[np.float64]:
-        s = self.sim
-        m = s.mechanism
-        extra = s.extra.copy()
-        off = 17 if s.kind == KIND_DOCKING else 0
-        extra[off : off + 4] = stuck.astype(float)
-        extra[off + 4 : off + 8] = 0.0
-        return lock_reactions(
-            Model(body_of(m), s.kind, extra),
-            Joints(s.stiffness, s.damping),
-            s.t,
-            s.state,
-            s.load.at(s.t),
+    def _devices(self) -> Devices:
+        """The kernel's view of the devices (arrays shared, updated in place)."""
+        p = self.params
+        return Devices(
+            p.holding,
+            p.stick_velocity,
+            float(p.kinetic_ratio),
+            float(p.engage_time),
+            float(p.step),
+            np.ascontiguousarray(self.dampers.block(), dtype=float),
+            self.engaged,
+            self.stuck,
+            self._t_engage,
+            self._slip,
+            self.lock_effort,
+            self._energy,
         )
-
-    def _stick(self, j: int) -> None:
-        """Hold joint j: remove its rate with a momentum-conserving impulse.
-
-        The impulse acts along the held joints' coordinates only (those already
-        stuck and j), Δy = M⁻¹E (EᵀM⁻¹E)⁻¹(−Eᵀy), so it zeroes all their rates at
-        once and leaves the total linear and angular momentum unchanged.
-        """
-        s = self.sim
-        m = s.mechanism
-        Minv = np.linalg.inv(mass_matrix(s.state, body_of(m)))
-        self.stuck[j] = True
-        dofs = _DOF[self.stuck]
-        y = s.state[11:21].copy()
-        A = Minv[np.ix_(dofs, dofs)]
-        lam = np.linalg.solve(A, -y[dofs])
-        dy = Minv[:, dofs] @ lam
-        self.impulse_energy += 0.5 * float(lam @ A @ lam)
-        y = y + dy
-        y[dofs] = 0.0
-        s.state[11:21] = y
 
     def advance(self, t_end: float, sample_times: ArrayLike | None = None) -> NDArray[np.float64]:
-        """Integrate to t_end in device steps; returns states at sample_times."""
+        """Integrate to t_end in device steps; returns states at sample_times.
+
+        One compiled call (dock_sim.device_kernel.advance_devices) runs every lock step
+        up to t_end: the integration with the MR lag and the slipping locks, then the
+        lock update."""
         s = self.sim
         ts = np.empty(0) if sample_times is None else np.asarray(sample_times, dtype=float)
+        ts = np.ascontiguousarray(ts, dtype=float).reshape(-1)
         out = np.zeros((ts.size, s.n_state))
-        filled = 0
-        while s.t < t_end - 1e-12:
-            t1 = min(s.t + self.params.step, t_end)
-            self._apply_block()
-            inside = ts[(ts > s.t - 1e-12) & (ts <= t1 + 1e-12)] if ts.size else ts
-            x0 = s.state[_POS].copy()
-            rate0 = s.state[_RATE].copy()
-            got = s.advance(t1, sample_times=inside)
-            out[filled : filled + got.shape[0]] = got
-            filled += got.shape[0]
-            if not s.ok:
-                break
-            self.slip_energy += float(np.sum(self._slip * np.abs(s.state[_POS] - x0)))
-            self._update_locks(rate0)
+        if not s.t < t_end - 1e-12:
+            return out
+        if not s.ok:
+            raise RuntimeError(f"simulation stopped at t={s.t:.6g} s: {s.message}")
+        for name in ("engaged", "stuck"):  # the kernel updates them in place
+            setattr(self, name, np.ascontiguousarray(getattr(self, name), dtype=np.bool_))
+        for name in ("_t_engage", "_slip", "lock_effort"):
+            setattr(self, name, np.ascontiguousarray(getattr(self, name), dtype=float))
+        extra = np.ascontiguousarray(s.extra, dtype=float).copy()
+        info = np.zeros(INFO_SIZE)
+        s.status = advance_devices(
+            s.state,
+            s.t,
+            float(t_end),
+            Model(body_of(s.mechanism), s.kind, extra),
+            Joints(s.stiffness, s.damping),
+            load_of(s.load),
+            s.options.packed(s._h, s.h_max),
+            Record(ts, out, s.peaks, s.peak_times, info),
+            self._devices(),
+        )
+        s.steps += int(info[INFO_ACCEPTED])
+        s._h = float(info[INFO_STEP])
+        s.t = float(info[INFO_TIME])
+        s.extra = extra
         return out
 
-    def _update_locks(self, rate0: NDArray[np.float64]) -> None:
-        rate = self.sim.state[_RATE]
-        cap = self.capacity()
-        slipping = self.engaged & ~self.stuck
-        if slipping.any():
-            candidates = slipping & (
-                (np.abs(rate) < self.params.stick_velocity) | (np.sign(rate) != np.sign(rate0))
-            )
-            for j in np.nonzero(candidates)[0]:
-                trial = self.stuck.copy()
-                trial[j] = True
-                lam = self._reactions(trial)
-                if abs(lam[j]) <= cap[j]:
-                    self._stick(int(j))
-        if self.stuck.any():
-            lam = self._reactions(self.stuck)
-            self.lock_effort = np.where(self.stuck, lam, 0.0)
-            over = self.stuck & (np.abs(lam) > cap)
-            self.stuck[over] = False
-        else:
-            self.lock_effort = np.zeros(4)
-        ramp = np.clip(rate / self.params.stick_velocity, -1.0, 1.0)
-        self.lock_effort = np.where(
-            self.engaged & ~self.stuck, -self._slip * ramp, self.lock_effort
+    def measure(
+        self, encoder: Encoder, slide: LinearDisplacementSensor
+    ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+        """The Gyro-X/Y/Z encoders and the Slide-Z sensor read now: (counts (4,), values
+        (4,) [rad ×3, m]), in one compiled call (dock_sim.device_kernel.measure_joints):
+        the same noise draws from the sensors' generators and the same counts as
+        ``encoder.measure(x4..x6)`` followed by ``slide.measure(x10)``."""
+        state = self.sim.state
+        if not np.all(np.isfinite(state[_POS])):
+            raise ValueError("sensor input must be finite")
+        counts = measure_joints(
+            state,
+            encoder.rng,
+            encoder.noise_std,
+            1.0 / encoder.resolution,
+            encoder.counts_per_revolution,
+            encoder.wrap,
+            slide.rng,
+            slide.noise_std,
+            1.0 / slide.resolution,
         )
+        values = counts * np.array([encoder.resolution] * 3 + [slide.resolution])
+        return counts, values
+
+    @property
+    def slip_energy(self) -> float:
+        """Energy the slipping locks dissipated [J]."""
+        return float(self._energy[0])
+
+    @slip_energy.setter
+    def slip_energy(self, value: float) -> None:
+        self._energy[0] = value
+
+    @property
+    def impulse_energy(self) -> float:
+        """Energy the sticking impulses removed [J]."""
+        return float(self._energy[1])
+
+    @impulse_energy.setter
+    def impulse_energy(self, value: float) -> None:
+        self._energy[1] = value
 
     # ------------------------------------------------------------ reporting
     def damper_effort(self) -> NDArray[np.float64]:

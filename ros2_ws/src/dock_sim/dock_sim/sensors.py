@@ -97,6 +97,11 @@ class _QuantisingSensor:
         """Standard deviation of the additive noise in counts."""
         return self._noise_std / self._resolution
 
+    @property
+    def rng(self) -> np.random.Generator:
+        """The noise stream (shared with the compiled tick, dock_sim.device_kernel)."""
+        return self._rng
+
     def reseed(self, seed: SeedLike) -> None:
         """Restart the noise stream (same seed → same noise sequence)."""
         self._rng = make_rng(seed)

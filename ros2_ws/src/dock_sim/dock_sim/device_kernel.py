@@ -1,0 +1,318 @@
+"""The MR dampers and the locks between two control ticks, compiled (numba).
+
+One call of :func:`advance_devices` advances the plant from one control tick to the
+next: the lock steps of ``Devices.step`` (1 ms) that :mod:`dock_sim.devices`
+describes, each an integration of the Kane model (``integrator.integrate_one``)
+with the device block in ``model.extra`` (the MR lag law evaluated at every stage,
+the slipping locks' torque), followed by the lock update: a slipping lock whose
+joint rate fell below ``stick_velocity`` (or changed sign) sticks when the reaction
+that holds it is within the capacity (a momentum-conserving impulse removes the
+rest of the rate); a stuck lock whose reaction exceeds the capacity slips again.
+
+Every operation is the one :class:`dock_sim.devices.DeviceSimulator` did per lock
+step in Python until issue 20, in the same order with the same arithmetic, so a run
+gives the same states (the sticking impulse's linear solves go through LAPACK
+``gesv`` as numpy's ``inv`` and ``solve`` do).
+
+:func:`measure_joints` is the sensor side of the same tick: the three encoders and
+the Slide-Z sensor of :mod:`dock_sim.sensors` (noise from the sensors' numpy
+Generators, drawn in the order and with the algorithm numpy uses, then rounding
+to counts), so one compiled call can advance the plant and read its sensors.
+
+The lock step's helpers are inlined into :func:`advance_devices` (numba
+``inline="always"``): every separately compiled function that reaches the model's
+right-hand side costs a full optimisation and code generation of it.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from dock_sim.integrator import (
+    INFO_ACCEPTED,
+    INFO_SIZE,
+    INFO_STEP,
+    INFO_TIME,
+    KIND_DOCKING,
+    STATUS_OK,
+    _load_at,
+    _segment_of,
+    integrate_one,
+    lock_reactions,
+)
+from dock_sim.kane_model import mass_matrix
+from dock_sim.layout import (
+    D_C0,
+    D_LOCK,
+    D_SLIP,
+    D_STICK_RATE,
+    DEVICE_BLOCK,
+    E_DEVICE_DOCKING,
+    I_Y,
+    JOINT_DOF,
+    JOINT_X,
+    JOINT_Y,
+    N_DOF,
+)
+from dock_sim.packed import Joints, Load, Model, Options, Record
+
+
+class Devices(NamedTuple):
+    """The MR dampers and locks as :func:`advance_devices` takes them
+    (:class:`dock_sim.devices.DeviceSimulator` builds it; a packed tuple as those of
+    :mod:`dock_sim.packed`, kept here so that the kernels built on packed.py do not
+    depend on it). Parameters: holding, stick_velocity (4,), kinetic_ratio,
+    engage_time, step [s] (the lock step); dampers (13,): c0, c_target, τ (4,) each
+    and t0 of the lag law (the device block's layout, :mod:`dock_sim.layout`). State,
+    updated in place: engaged, stuck (4,) bool; t_engage (4,) [s]; slip (4,) the
+    slipping locks' torque/force in the current lock step; lock_effort (4,); energy (2,)
+    slip and sticking-impulse energy [J]."""
+
+    holding: np.ndarray
+    stick_velocity: np.ndarray
+    kinetic_ratio: float
+    engage_time: float
+    step: float
+    dampers: np.ndarray
+    engaged: np.ndarray
+    stuck: np.ndarray
+    t_engage: np.ndarray
+    slip: np.ndarray
+    lock_effort: np.ndarray
+    energy: np.ndarray
+
+
+@njit(cache=True, inline="always")
+def capacity(dev: Devices, t: float, out: np.ndarray) -> None:
+    """Holding capacity (4,) of each lock at time t [N·m | N] (linear build-up over
+    ``engage_time`` after the engage command, zero when released)."""
+    for j in range(4):
+        if not dev.engaged[j]:
+            out[j] = 0.0
+        elif dev.engage_time == 0.0:
+            out[j] = dev.holding[j]
+        else:
+            ramp = min(1.0, max(0.0, (t - dev.t_engage[j]) / dev.engage_time))
+            out[j] = dev.holding[j] * ramp
+
+
+@njit(cache=True, inline="always")
+def write_block(dev: Devices, t: float, extra: np.ndarray, offset: int) -> None:
+    """The device block for the lock step starting at t into extra[offset:]: lock
+    flags, the slip torque of each slipping lock at the step's midpoint capacity, the
+    damper lag law and the stick rates (layout: :mod:`dock_sim.layout`)."""
+    cap = np.empty(4)
+    capacity(dev, t + 0.5 * dev.step, cap)
+    for j in range(4):
+        slipping = dev.engaged[j] and not dev.stuck[j]
+        dev.slip[j] = dev.kinetic_ratio * cap[j] if slipping else 0.0
+        extra[offset + D_LOCK + j] = 1.0 if dev.stuck[j] else 0.0
+        extra[offset + D_SLIP + j] = dev.slip[j]
+        extra[offset + D_STICK_RATE + j] = dev.stick_velocity[j]
+    for i in range(13):
+        extra[offset + D_C0 + i] = dev.dampers[i]
+
+
+@njit(cache=True, inline="always")
+def _reactions(model, joints, load, t, state, stuck, offset):
+    """λ (4,): what each lock in ``stuck`` transmits at this state (the others free)."""
+    extra = model.extra.copy()
+    for j in range(4):
+        extra[offset + D_LOCK + j] = 1.0 if stuck[j] else 0.0
+        extra[offset + D_SLIP + j] = 0.0
+    wrench = np.empty(6)
+    _load_at(t, _segment_of(t, load.t0, load.t1), load, wrench)
+    return lock_reactions(Model(model.body, model.kind, extra), joints, t, state, wrench)
+
+
+@njit(cache=True, inline="always")
+def _stick(dev, model, state, j):
+    """Hold joint j: remove the held joints' rates with a momentum-conserving impulse
+    Δy = M⁻¹E (EᵀM⁻¹E)⁻¹(−Eᵀy) along the held coordinates (see dock_sim.devices)."""
+    minv = np.linalg.solve(mass_matrix(state, model.body), np.eye(N_DOF))
+    dev.stuck[j] = True
+    m = 0
+    dofs = np.empty(4, dtype=np.int64)
+    for i in range(4):
+        if dev.stuck[i]:
+            dofs[m] = JOINT_DOF[i]
+            m += 1
+    y = state[I_Y : I_Y + N_DOF].copy()
+    a = np.empty((m, m))
+    cols = np.empty((N_DOF, m))
+    rhs = np.empty(m)
+    for p in range(m):
+        rhs[p] = -y[dofs[p]]
+        for q in range(m):
+            a[p, q] = minv[dofs[p], dofs[q]]
+        for r in range(N_DOF):
+            cols[r, p] = minv[r, dofs[p]]
+    lam = np.linalg.solve(a, rhs)
+    dy = cols @ lam
+    dev.energy[1] += 0.5 * ((lam @ a) @ lam)
+    for r in range(N_DOF):
+        y[r] = y[r] + dy[r]
+    for p in range(m):
+        y[dofs[p]] = 0.0
+    state[I_Y : I_Y + N_DOF] = y
+
+
+@njit(cache=True, inline="always")
+def _sign(v):
+    return 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
+
+
+@njit(cache=True, inline="always")
+def update_locks(dev, model, joints, load, t, state, rate0, offset):
+    """The lock update at the end of a lock step (see the module docstring)."""
+    rate = np.empty(4)
+    for j in range(4):
+        rate[j] = state[JOINT_Y[j]]
+    cap = np.empty(4)
+    capacity(dev, t, cap)
+    candidate = np.zeros(4, dtype=np.bool_)
+    for j in range(4):
+        if dev.engaged[j] and not dev.stuck[j]:
+            candidate[j] = abs(rate[j]) < dev.stick_velocity[j] or _sign(rate[j]) != _sign(rate0[j])
+    for j in range(4):
+        if candidate[j]:
+            trial = dev.stuck.copy()
+            trial[j] = True
+            lam = _reactions(model, joints, load, t, state, trial, offset)
+            if abs(lam[j]) <= cap[j]:
+                _stick(dev, model, state, j)
+    held = False
+    for j in range(4):
+        held = held or dev.stuck[j]
+    if held:
+        lam = _reactions(model, joints, load, t, state, dev.stuck, offset)
+        for j in range(4):
+            dev.lock_effort[j] = lam[j] if dev.stuck[j] else 0.0
+        for j in range(4):
+            if dev.stuck[j] and abs(lam[j]) > cap[j]:
+                dev.stuck[j] = False
+    else:
+        dev.lock_effort[:] = 0.0
+    for j in range(4):
+        if dev.engaged[j] and not dev.stuck[j]:
+            ramp = min(1.0, max(-1.0, rate[j] / dev.stick_velocity[j]))
+            dev.lock_effort[j] = -dev.slip[j] * ramp
+
+
+@njit(cache=True)
+def advance_devices(
+    state: np.ndarray,
+    t_start: float,
+    t_end: float,
+    model: Model,
+    joints: Joints,
+    load: Load,
+    opts: Options,
+    rec: Record,
+    dev: Devices,
+) -> int:
+    """Advance the plant with its devices from t_start to t_end in lock steps.
+
+    Args:
+        state: (n,) in/out.
+        model: body, kind and ``extra``: the model's parameters followed by a device
+            block (:data:`dock_sim.layout.DEVICE_BLOCK` values), which each lock step
+            rewrites in place.
+        joints: (4,) stiffness and damping (the damping is replaced by the MR law).
+        load: the external load.
+        opts: integrator settings; h_init is the first step (≤ 0: automatic).
+        rec: sample_times (S,) increasing, samples (S, n) out (each sample taken once,
+            in the lock step that reaches it); peaks, peak_times (4,) in/out; info out:
+            INFO_ACCEPTED the steps of all lock steps, INFO_STEP the next step size,
+            INFO_TIME the time reached.
+        dev: the devices (:class:`Devices`), updated in place.
+
+    Returns:
+        The STATUS_* code of the last integration (the first that failed stops it).
+    """
+    sample_times, samples = rec.sample_times, rec.samples
+    n = state.shape[0]
+    n_samples = sample_times.shape[0]
+    offset = E_DEVICE_DOCKING if model.kind == KIND_DOCKING else 0
+    assert model.extra.shape[0] >= offset + DEVICE_BLOCK
+    info = np.zeros(INFO_SIZE)
+    x0 = np.empty(4)
+    rate0 = np.empty(4)
+    t = t_start
+    h = opts.h_init
+    steps = 0
+    si = 0
+    status = STATUS_OK
+    while t < t_end - 1e-12:
+        t1 = min(t + dev.step, t_end)
+        write_block(dev, t, model.extra, offset)
+        s0 = si
+        while si < n_samples and sample_times[si] <= t1 + 1e-12:
+            si += 1
+        sub_t = sample_times[s0:si].copy()
+        sub = np.zeros((si - s0, n))
+        for j in range(4):
+            x0[j] = state[JOINT_X[j]]
+            rate0[j] = state[JOINT_Y[j]]
+        sub_opts = Options(
+            opts.method, opts.rtol, opts.atol, opts.dt, h, opts.max_steps, opts.h_max
+        )
+        status = integrate_one(
+            state,
+            t,
+            t1,
+            model,
+            joints,
+            load,
+            sub_opts,
+            Record(sub_t, sub, rec.peaks, rec.peak_times, info),
+        )
+        samples[s0:si] = sub
+        steps += int(info[INFO_ACCEPTED])
+        h = info[INFO_STEP]
+        t = info[INFO_TIME]
+        if status != STATUS_OK:
+            break
+        slip_energy = 0.0
+        for j in range(4):
+            slip_energy += dev.slip[j] * abs(state[JOINT_X[j]] - x0[j])
+        dev.energy[0] += slip_energy
+        update_locks(dev, model, joints, load, t, state, rate0, offset)
+    rec.info[INFO_ACCEPTED] = steps
+    rec.info[INFO_STEP] = h
+    rec.info[INFO_TIME] = t
+    return status
+
+
+@njit(cache=True)
+def quantise(value, std, rng, inv_resolution):
+    """Counts of one value: Gaussian noise of std (drawn from rng when std > 0, as
+    numpy's ``Generator.normal`` draws it) added, then rounded to the nearest count."""
+    v = value
+    if std > 0.0:
+        v = v + rng.normal(0.0, std)
+    return np.int64(np.rint(v * inv_resolution))
+
+
+@njit(cache=True)
+def measure_joints(
+    state, enc_rng, enc_std, enc_inv_res, enc_cpr, wrap, slide_rng, slide_std, slide_inv_res
+):
+    """Counts (4,) of the Gyro-X/Y/Z encoders and the Slide-Z sensor at this state
+    (dock_sim.sensors: noise, rounding, a single-turn encoder's wrap-around)."""
+    counts = np.empty(4, dtype=np.int64)
+    noisy = np.empty(3)
+    for j in range(3):
+        noisy[j] = state[JOINT_X[j]]
+    if enc_std > 0.0:
+        for j in range(3):
+            noisy[j] = noisy[j] + enc_rng.normal(0.0, enc_std)
+    half = enc_cpr // 2
+    for j in range(3):
+        c = np.int64(np.rint(noisy[j] * enc_inv_res))
+        counts[j] = (c + half) % enc_cpr - half if wrap else c
+    counts[3] = quantise(state[JOINT_X[3]], slide_std, slide_rng, slide_inv_res)
+    return counts

@@ -1,0 +1,151 @@
+"""The compiled tick (dock_sim.device_kernel) against the Python lock steps it replaced.
+
+tests/reference/python_devices.py keeps the lock steps as dock_sim.devices ran them in
+Python before issue 20 (numpy, one ``Simulator.advance`` per 1 ms step); the compiled
+kernel must give the same run: states, lock states, efforts and energies. The sensors'
+compiled read-out must give numpy's noise draws and counts.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dock_common import paper_tables as P
+from dock_sim.devices import DeviceSimulator
+from dock_sim.docking_experiment import DockingScenario
+from dock_sim.integrator import KIND_DOCKING
+from dock_sim.loads import LoadSchedule
+from dock_sim.sensors import Encoder, LinearDisplacementSensor
+from dock_sim.simulation import Simulator
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from reference.python_devices import PythonDeviceSimulator  # noqa: E402
+
+TICK = 0.01
+
+
+def _pulse(cls: type[DeviceSimulator]) -> DeviceSimulator:
+    sim = Simulator(P.STIFFNESS_TABLE6, P.DAMPING_1)
+    sim.load = LoadSchedule.pulse()
+    return cls(sim)
+
+
+def _docking(cls: type[DeviceSimulator]) -> DeviceSimulator:
+    scenario = DockingScenario()
+    state0 = scenario.initial_state(P.TABLE2)
+    sim = Simulator(
+        P.STIFFNESS_TABLE6,
+        P.DAMPING_1,
+        state0=state0,
+        kind=KIND_DOCKING,
+        extra=scenario.extra(np.zeros(4, dtype=bool)),
+        h_max=0.002,
+    )
+    dev = cls(sim, base_extra=scenario.extra(False))
+    dev.dampers.set_now(P.DAMPING_1, 0.0)
+    dev.command()
+    return dev
+
+
+def _run(dev: DeviceSimulator, duration: float) -> dict[str, np.ndarray]:
+    """Ticks of 10 ms with a command schedule that engages, slips, sticks and releases."""
+    rows: dict[str, list] = {k: [] for k in ("state", "lock_state", "lock_effort", "energy")}
+    for k in range(round(duration / TICK)):
+        t = k * TICK
+        if k == 5:
+            dev.command(damping=P.MR_DAMPING_MAX, t=t)
+        if k == 12:  # the joints still move: the locks slip, then stick
+            dev.command(lock=[True, True, False, True], t=t)
+        if k == 40:
+            dev.command(damping=P.DAMPING_2, lock=[True, False, True, True], t=t)
+        if k == 70:
+            dev.command(lock=[True] * 4, t=t)
+        dev.advance((k + 1) * TICK)
+        assert dev.sim.ok, dev.sim.message
+        rep = dev.report()
+        rows["state"].append(dev.sim.state.copy())
+        rows["lock_state"].append(dev.lock_state())
+        rows["lock_effort"].append(np.asarray(rep["lock_effort"]))
+        rows["energy"].append([rep["dissipated_energy"], rep["lock_energy"]])
+    return {k: np.array(v) for k, v in rows.items()}
+
+
+@pytest.mark.parametrize(
+    ("plant", "duration", "codes"), [(_pulse, 1.2, {1, 2, 3}), (_docking, 0.8, {1, 2})]
+)
+def test_compiled_tick_is_the_python_lock_steps(plant, duration, codes):
+    compiled = _run(plant(DeviceSimulator), duration)
+    python = _run(plant(PythonDeviceSimulator), duration)
+    # the lock states the run goes through: engaging, engaged (stuck), slipping
+    assert codes <= set(np.unique(python["lock_state"]).tolist())
+    np.testing.assert_array_equal(compiled["lock_state"], python["lock_state"])
+    for key in ("state", "lock_effort", "energy"):
+        np.testing.assert_allclose(compiled[key], python[key], rtol=0, atol=1e-12, err_msg=key)
+
+
+def test_samples_inside_a_tick_are_each_taken_once():
+    dev = _pulse(DeviceSimulator)
+    ts = np.arange(0.0, 0.0205, 0.001)  # every lock-step bound, both ends included
+    got = dev.advance(0.02, sample_times=ts)
+    ref = _pulse(PythonDeviceSimulator)
+    for i, t in enumerate(ts[1:], start=1):
+        ref.advance(t)
+        np.testing.assert_allclose(got[i], ref.sim.state, rtol=0, atol=1e-15)
+
+
+def test_compiled_sensors_draw_numpys_noise_and_counts():
+    """DeviceSimulator.measure == Encoder.measure(x4..x6) then Slide.measure(x10), the
+    noise streams included (they stay in step afterwards)."""
+    mine = Encoder(noise_std=3e-4, seed=7), LinearDisplacementSensor(noise_std=2e-6, seed=8)
+    ref = Encoder(noise_std=3e-4, seed=7), LinearDisplacementSensor(noise_std=2e-6, seed=8)
+    dev = _pulse(DeviceSimulator)
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        dev.sim.state[[4, 5, 6]] = rng.uniform(-4.0, 4.0, 3)  # past ±π: the encoder wraps
+        dev.sim.state[10] = rng.uniform(-0.05, 0.05)
+        counts, values = dev.measure(*mine)
+        c_enc, a_enc = ref[0].measure(dev.sim.state[[4, 5, 6]])
+        c_sl, x_sl = ref[1].measure(dev.sim.state[10])
+        np.testing.assert_array_equal(counts, [*c_enc, int(c_sl)])
+        np.testing.assert_array_equal(values, [*a_enc, float(x_sl)])
+    assert np.all(np.abs(counts[:3]) <= Encoder().counts_per_revolution // 2)
+    assert mine[0].rng.normal() == ref[0].rng.normal()
+    assert mine[1].rng.normal() == ref[1].rng.normal()
+    quiet = Encoder(), LinearDisplacementSensor()
+    dev.sim.state[[4, 5, 6, 10]] = [0.1, -0.2, math.pi + 0.1, 0.0123]
+    counts, _ = dev.measure(*quiet)
+    assert counts.tolist() == [
+        round(0.1 * 2**17 / (2 * math.pi)),
+        round(-0.2 * 2**17 / (2 * math.pi)),
+        round((0.1 - math.pi) * 2**17 / (2 * math.pi)),
+        12300,
+    ]
+
+
+def test_capture_case_agrees_with_the_python_lock_steps(monkeypatch):
+    """docs/capture_goal.py's docking row (lyapunov, swing locking, seed 0) with the
+    compiled tick and with the Python lock steps: the same capture time and held offsets
+    to 1e-9. They are not bit-identical: the sticking impulse's solves go through
+    scipy's LAPACK in numba and numpy's in Python (about 1e-11 in the states); the jolt
+    ratio, a finite difference of the base rate over one tick, shows them most."""
+    from dock_controller import closed_loop, tuning
+    from dock_tools.commands.simulate_loop import controller_settings
+
+    values, _ = controller_settings("lyapunov", ["lock_strategy=swing"])
+    case = tuning.cases(noise_seed=0, scenarios=("docking",))[0]
+    compiled = tuning.run_all([("lyapunov", values, case)], processes=1)[0]
+    monkeypatch.setattr(closed_loop, "DeviceSimulator", PythonDeviceSimulator)
+    python = tuning.run_all([("lyapunov", values, case)], processes=1)[0]
+    assert compiled.captured and python.captured
+    assert compiled.capture_s == python.capture_s
+    assert compiled.first_lock_s == python.first_lock_s
+    np.testing.assert_allclose(compiled.offsets, python.offsets, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(compiled.peaks, python.peaks, rtol=0, atol=1e-9)
+    assert compiled.energy_j == pytest.approx(python.energy_j, abs=1e-9)
+    assert compiled.jolt_ratio == pytest.approx(python.jolt_ratio, rel=1e-6)
