@@ -220,17 +220,17 @@ fi
 # (__pycache__ beside the sources), so that nodes started later, by tests or by
 # users, do not each spend the first minute compiling.
 phase="compile"
-kernel_hash="$( { echo "req=$req_hash"; cat "$WS"/src/dock_sim/dock_sim/*.py; } | sha256_of_stdin)"
+kernel_hash="$( { echo "req=$req_hash"; cat "$WS"/src/dock_sim/dock_sim/*.py "$WS"/src/dock_common/dock_common/*.py; } | sha256_of_stdin)"
 KERNEL_STAMP="$WS/install/.dock-kernels.sha256"
 if [ "$(cat "$KERNEL_STAMP" 2>/dev/null)" = "$kernel_hash" ] \
   && compgen -G "$WS/src/dock_sim/dock_sim/__pycache__/*.nbi" >/dev/null; then
   note "compile: numba kernels cached"
 else
-  say "compile: numba kernels (about a minute the first time)"
+  say "compile: numba kernels (a few minutes the first time; after an edit only the modules it touches)"
   t0=$SECONDS
   # numba checks only each cached function's own file, not the modules it calls:
-  # after any change to the kernels every cached entry is dropped and rebuilt.
-  rm -f "$WS"/src/dock_sim/dock_sim/__pycache__/*.nbi "$WS"/src/dock_sim/dock_sim/__pycache__/*.nbc
+  # dock_sim.warmup drops the cached entries of every module whose source, or the source
+  # of a module it imports, changed since its last run, and rebuilds those only.
   log_cmd bash -c "source '$ROOT/scripts/env.sh' && python -m dock_sim.warmup"
   echo "$kernel_hash" >"$KERNEL_STAMP"
   say "compile: done in $((SECONDS - t0)) s"
