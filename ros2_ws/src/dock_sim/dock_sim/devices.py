@@ -153,6 +153,7 @@ class DeviceSimulator:
         self.stuck = np.zeros(4, dtype=bool)
         self._t_engage = np.zeros(4)
         self._energy = np.zeros(2)  # slip, sticking impulses [J]
+        self._packed_of: tuple[object, object] | None = None
         self.lock_effort = np.zeros(4)
         self._slip = np.zeros(4)
         self._apply_block()
@@ -244,15 +245,20 @@ class DeviceSimulator:
             setattr(self, name, np.ascontiguousarray(getattr(self, name), dtype=np.bool_))
         for name in ("_t_engage", "_slip", "lock_effort"):
             setattr(self, name, np.ascontiguousarray(getattr(self, name), dtype=float))
-        extra = np.ascontiguousarray(s.extra, dtype=float).copy()
+        extra = np.array(s.extra, dtype=float)
         info = np.zeros(INFO_SIZE)
+        key = self._packed_of
+        if key is None or key[0] is not s.mechanism or key[1] is not s.load:
+            self._packed_of = (s.mechanism, s.load)  # packed once per mechanism and load
+            self._packed = body_of(s.mechanism), load_of(s.load)
+        body, load = self._packed
         s.status = advance_devices(
             s.state,
             s.t,
             float(t_end),
-            Model(body_of(s.mechanism), s.kind, extra),
+            Model(body, s.kind, extra),
             Joints(s.stiffness, s.damping),
-            load_of(s.load),
+            load,
             s.options.packed(s._h, s.h_max),
             Record(ts, out, s.peaks, s.peak_times, info),
             self._devices(),
