@@ -269,8 +269,8 @@ def run(
             break
         s = sim.state
         # --- what sim_node publishes for stamp t
-        _, measured = dev.measure(encoder, slide)  # compiled: dock_sim.device_kernel
-        angles, x = measured[:3], measured[3]
+        _, angles = encoder.measure(s[L.GYRO])
+        _, x = slide.measure(s[L.I_SLIDE])
         omega = to_body(s[L.QUAT].tolist(), s[L.BASE_OMEGA].tolist())
         codes = dev.lock_state()
         rep = dev.report()
