@@ -42,9 +42,11 @@ dispersions:
 # Success criteria (null switches one off). Margins are relative: (limit - value)/limit.
 criteria:
   joint_limit_fraction: 1.0     # no joint past this fraction of its Table 1 limited amplitude
-  capture_within_s: 8.0         # joints at rest (dock_sim.response_times.rest_time) within T of the first contact
+  capture_within_s: 8.0         # captured within T of the first contact: joints at rest (dock_sim.response_times.rest_time) and, in a controller mode, every lock engaged (column capture_time_s)
+  rest_within_s: null           # joints at rest alone (column rest_time_s, every mode)
+  lock_within_s: null           # every lock engaged for good (column lock_time_s; a passive mode has none and fails it)
   peak_base_rate_rad_s: 0.004   # max |base angular velocity| over the run (0.23 deg/s)
-  peak_contact_force_n: 4000.0  # refined peak contact force
+  peak_contact_force_n: 4000.0  # refined peak contact force (1 us re-integration, every mode)
 
 # Envelope plots besides approach_speed_m_s x lateral_offset_m (always drawn):
 plots:

@@ -27,7 +27,9 @@ dispersions:
 
 criteria:
   joint_limit_fraction: 1.0     # Table 1 limited amplitudes
-  capture_within_s: 8.0         # from the pulse
+  capture_within_s: 8.0         # joints at rest within T of the pulse (column capture_time_s)
+  rest_within_s: null           # the same rest time alone (column rest_time_s)
+  lock_within_s: null           # locks engaged (lock_time_s): the pulse campaign's modes are passive
   peak_base_rate_rad_s: 0.1     # 5.7 deg/s
 
 plots:

@@ -307,7 +307,17 @@ def test_controller_mode_case_is_dock_simulate_controller() -> None:
     assert res.returncode == 0, res.stderr
     ref = json.loads(res.stdout.strip().splitlines()[-1])
     assert row["status"] == "ok"
-    assert row["capture_time_s"] == ref["capture_s"]
+    # the contact from the same refined integration (1 us), not the 10 ms means
+    contact = ref["contact"]
+    assert row["first_contact_s"] == pytest.approx(contact["first_contact_s"], rel=1e-9)
+    assert row["contact_episodes"] == contact["contact_episodes"] >= 1
+    assert row["peak_contact_force_n"] == pytest.approx(contact["peak_contact_force_n"], rel=1e-9)
+    # the lock (capture) and rest times under their own names, counted from the first
+    # contact (dock evaluate counts from the 10 ms period of the collision)
+    shift = ref["collision_time_s"] - contact["first_contact_s"]
+    assert row["lock_time_s"] == pytest.approx(ref["capture_s"] + shift, abs=1e-12)
+    assert row["rest_time_s"] == pytest.approx(ref["rest_s"] + shift, abs=1e-12)
+    assert row["capture_time_s"] == max(row["lock_time_s"], row["rest_time_s"])
     # the case builds the default geometry from offset and speed (equal to a few ulp)
     assert row["peak_base_rate_rad_s"] == pytest.approx(ref["base_peak_rate"], rel=1e-9)
     assert [
@@ -344,3 +354,35 @@ def test_study_on_dask_equals_the_lockstep_study(tmp_path: Path) -> None:
         tables[name] = [[r.split(",")[i] for i in keep] for r in rows]
     assert len(tables["dask"]) == 4
     assert tables["dask"] == tables["inprocess"]
+
+
+def test_passive_and_controller_cases_share_the_refined_contact() -> None:
+    """Issue 21 item 19: one docking case in passive mode damping1 and in controller mode
+    passive_damping1 (the dampers held at Damping 1 in both): the same contact metrics
+    from the same 1 us refinement; the rest and lock times under their own names."""
+    from dock_tools.campaign.cases import run_case
+
+    rows = {}
+    for mode in ("damping1", "passive_damping1"):
+        config = parse_config(
+            {
+                "scenario": "docking",
+                "cases": 1,
+                "duration_s": 1.0,
+                "criteria": {"capture_within_s": None, "rest_within_s": 0.9},
+                "dispersions": {"mode": mode, "sensor_noise_seed": 0},
+            }
+        )
+        rows[mode] = run_case(config, 0)
+    passive, controlled = rows["damping1"], rows["passive_damping1"]
+    assert passive["status"] == controlled["status"] == "ok"
+    assert controlled["contact_episodes"] == passive["contact_episodes"] >= 1
+    for key, rel in (
+        ("first_contact_s", 1e-4),
+        ("contact_duration_s", 2e-3),
+        ("peak_contact_force_n", 2e-3),
+    ):
+        assert controlled[key] == pytest.approx(passive[key], rel=rel), key
+    assert passive["lock_time_s"] is None  # a passive mode has no locks
+    assert passive["capture_time_s"] == passive["rest_time_s"]
+    assert "margin_rest" in passive and "pass_lock" in controlled

@@ -41,6 +41,8 @@ from dock_common.paper_tables import MR_DAMPING_MAX, MR_DAMPING_OFF
 from dock_controller import closed_loop
 from dock_controller.controller_settings import PARAMETERS
 from dock_sim import layout as L
+from dock_sim.plant import PlantSettings
+from dock_sim.scenarios import ScenarioSpec, spec_from_text
 
 #: Goal times [s] and durations of the runs [s] per scenario.
 GOAL_TIME = {"pulse_6d": 2.0, "docking": 1.0}
@@ -66,13 +68,35 @@ class Case:
 
     @property
     def goal_time(self) -> float:
-        return GOAL_TIME[self.plant.scenario]
+        return GOAL_TIME[_kind(self.name)]
+
+
+def _kind(scenario: str) -> str:
+    """ "docking" or "pulse_6d": whose goal time and duration a scenario takes."""
+    return "docking" if scenario.partition(":")[0] == "docking" else "pulse_6d"
+
+
+def check_scenario(scenario: str) -> str | None:
+    """Why ``scenario`` (a name of the registry, 'unidirectional:<axis>',
+    'wrench_csv:<file>', 'docking:<mode>') cannot be a tuning case, or None."""
+    try:
+        PlantSettings(scenario=_scenario(scenario))
+    except ValueError as err:
+        return str(err)
+    return None
+
+
+def _scenario(scenario: str) -> str | ScenarioSpec:
+    # the two named cases as names (the plant's own defaults), any other as a spec
+    return scenario if scenario in GOAL_TIME else spec_from_text(scenario)
 
 
 def cases(
     noise_seed: int = 0, scenarios: Sequence[str] = ("pulse_6d", "docking"), **plant: Any
 ) -> list[Case]:
-    """The tuning cases: each scenario with noise, quantisation and ``noise_seed``."""
+    """The tuning cases: each scenario with noise, quantisation and ``noise_seed``
+    (any scenario of the registry: a pulse takes the pulse's goal time and duration,
+    a docking the docking's)."""
     out = []
     for sc in scenarios:
         kw = {
@@ -83,8 +107,8 @@ def cases(
         out.append(
             Case(
                 sc,
-                closed_loop.PlantSettings(scenario=sc, noise_seed=noise_seed, **kw),
-                DURATION[sc],
+                closed_loop.PlantSettings(scenario=_scenario(sc), noise_seed=noise_seed, **kw),
+                DURATION[_kind(sc)],
             )
         )
     return out

@@ -75,6 +75,8 @@ class RunData:
     lock_energy: Array = field(default_factory=lambda: np.zeros(0))  #: locks' part [J]
     load_t: Array = field(default_factory=lambda: np.zeros(0))
     force: Array = field(default_factory=lambda: np.zeros((0, 3)))  #: /dock/load force [N]
+    #: /dock/load torque [N·m] (a torque-only load is a collision too); empty: none read
+    torque: Array = field(default_factory=lambda: np.zeros((0, 3)))
     phases: list[tuple[float, str]] = field(default_factory=list)  #: controller phases
 
 
@@ -110,10 +112,12 @@ def mechanism_states(
 
 
 def collision_time(run: RunData, threshold: float = 1e-9) -> float:
-    """First load stamp at or after the scenario start with a non-zero force (the
-    stamp ends the step the load acted in), else the scenario start."""
+    """First load stamp at or after the scenario start with a non-zero force or torque
+    (the stamp ends the step the load acted in), else the scenario start."""
     if run.load_t.size:
         mag = np.linalg.norm(run.force, axis=1)
+        if run.torque.shape == run.force.shape:
+            mag = mag + np.linalg.norm(run.torque, axis=1)
         hit = np.nonzero((run.load_t >= run.start_time - 1e-9) & (mag > threshold))[0]
         if hit.size:
             # the message is the mean over the step that ends at its stamp

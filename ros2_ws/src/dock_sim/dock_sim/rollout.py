@@ -81,6 +81,7 @@ class Run:
     dissipated: Array  #: (K,) energy dissipated since the start [J]
     lock_energy: Array  #: (K,) the locks' part [J]
     force: Array  #: (K, 3) load on segment 5, mean over the period ending at t_k [N]
+    torque: Array  #: (K, 3) external torque, the same mean [N·m] (docking: zero)
     phases: list[tuple[float, str]] = field(default_factory=list)  #: controller events
     status: str = "ok"  #: the integrator's message at the end
     scenario: str = ""  #: the scenario's registered name
@@ -113,6 +114,7 @@ class Run:
             lock_energy=self.lock_energy,
             load_t=self.t,
             force=self.force,
+            torque=self.torque,
             phases=list(self.phases),
         )
 
@@ -138,9 +140,13 @@ def _measure(plant: Plant, t: float) -> Sample:
 
 def _refine_period(plant: Plant, before, t_prev: float, t_end: float, dt: float):
     """Replay one period from its start (a copy of the devices and model) with samples
-    dt apart: (t, force, torque, normal) of the contact."""
-    ts = np.arange(t_prev, t_end - 0.5 * dt, dt)
-    states = before.advance(t_end, sample_times=ts)[: ts.size]
+    dt apart: (t, force, torque, normal) of the contact, a sample at t standing for
+    [t, t + dt] as in the docking experiment. The samples are taken at the middle of
+    each dt (t + dt/2), never on the devices' 1 ms step bounds (DeviceSimulator.advance
+    returns a sample on a bound twice)."""
+    n = max(int(round((t_end - t_prev) / dt)), 1)
+    ts = t_prev + dt * (np.arange(n) + 0.5)
+    states = before.advance(t_end, sample_times=ts)[:n]
     target = plant.target
     _, force, torque, normal = contact_metrics.contact_samples(
         states,
@@ -150,7 +156,7 @@ def _refine_period(plant: Plant, before, t_prev: float, t_end: float, dt: float)
         plant.sim.stiffness,
         plant.sim.damping,
     )
-    return ts[: states.shape[0]], force, torque, normal
+    return ts[: states.shape[0]] - 0.5 * dt, force, torque, normal
 
 
 def rollout(plant: Plant, controller: Controller | None, duration: float) -> Run:
@@ -177,6 +183,7 @@ def rollout(plant: Plant, controller: Controller | None, duration: float) -> Run
     out_ls = np.zeros((n, 4), dtype=np.int64)
     out_e = np.zeros((n, 2))
     out_f = np.zeros((n, 3))
+    out_m6 = np.zeros((n, 3))
     phases = controller.phases if controller is not None else []
     pieces: list[tuple[Array, Array, Array, Array]] = []
     damping0 = dev.dampers.commanded.copy() / plant.damper_scale
@@ -211,7 +218,8 @@ def rollout(plant: Plant, controller: Controller | None, duration: float) -> Run
                 pieces.append(_refine_period(plant, before, t_prev, t_sim, refine))
         else:
             w = mean_wrench(plant.load, t_prev, t_sim)
-            out_f[k] = 0.0 if w is None else w[:3]
+            if w is not None:
+                out_f[k], out_m6[k] = w[:3], w[3:]
         k_done = k + 1
     contact = None
     if refine > 0:
@@ -231,6 +239,7 @@ def rollout(plant: Plant, controller: Controller | None, duration: float) -> Run
         dissipated=out_e[sl, 0],
         lock_energy=out_e[sl, 1],
         force=out_f[sl],
+        torque=out_m6[sl],
         phases=phases,
         status=sim.message,
         scenario=plant.spec.name,

@@ -24,7 +24,7 @@ def load_run(bag: str | Path, start_time: float) -> RunData:
     js: dict[float, tuple[list[float], list[float]]] = {}
     od: dict[float, list[float]] = {}
     ds: list[tuple[float, list[int], float, float]] = []
-    ld: list[tuple[float, list[float]]] = []
+    ld: list[tuple[float, list[float], list[float]]] = []
     phases: list[tuple[float, str]] = []
     joint_states, base_odom, damper_state, load, diagnostics = (
         topics.absolute(n)
@@ -62,8 +62,8 @@ def load_run(bag: str | Path, start_time: float) -> RunData:
             locks = list(msg.lock_state) or [0, 0, 0, 0]
             ds.append((m.stamp, [int(v) for v in locks], msg.dissipated_energy, msg.lock_energy))
         elif m.topic == load:
-            f = msg.wrench.force
-            ld.append((m.stamp, [f.x, f.y, f.z]))
+            f, tq = msg.wrench.force, msg.wrench.torque
+            ld.append((m.stamp, [f.x, f.y, f.z], [tq.x, tq.y, tq.z]))
         elif m.topic == diagnostics:
             for st in msg.status:
                 if st.name.startswith("controller_node"):
@@ -93,6 +93,7 @@ def load_run(bag: str | Path, start_time: float) -> RunData:
         lock_energy=np.array([r[3] for r in ds]),
         load_t=np.array([r[0] for r in ld]),
         force=np.array([r[1] for r in ld]).reshape(-1, 3),
+        torque=np.array([r[2] for r in ld]).reshape(-1, 3),
         phases=phases,
     )
 

@@ -65,6 +65,7 @@ __all__ = [
     "register",
     "request_spec",
     "scenario_spec",
+    "spec_from_text",
     "unused",
 ]
 
@@ -107,14 +108,11 @@ def scenario_spec(
     return make(scenario, request)
 
 
-def autostart_spec(value: str) -> ScenarioSpec:
-    """The scenario of sim_node's ``autostart_scenario`` parameter ('' is none: do not
-    call this): a registered name, 'unidirectional:<axis>' or 'wrench_csv:<file>'."""
+def spec_from_text(value: str) -> ScenarioSpec:
+    """The scenario of a one-word setting (``dock tune --scenarios``, ``dock evaluate
+    --scenario``, sim_node's ``autostart_scenario``): a registered name with its
+    defaults, 'unidirectional:<axis>', 'wrench_csv:<file>' or 'docking:<mode>'."""
     name, _, arg = value.partition(":")
-    if name in names() and not get(name).autostart:
-        raise ScenarioError(
-            f"{name!r} cannot be autostarted; start it with the {topics.START_SCENARIO} service"
-        )
     if name == "unidirectional":
         if not arg:
             raise ScenarioError("write 'unidirectional:<axis>' with axis one of fx..mz")
@@ -123,7 +121,22 @@ def autostart_spec(value: str) -> ScenarioSpec:
         if not arg:
             raise ScenarioError("write 'wrench_csv:<file>' with the path of a CSV file")
         return scenario_spec(name, file=arg)
+    if name == "docking":
+        return scenario_spec(name, mode=arg)
+    if arg:
+        raise ScenarioError(f"scenario: {name!r} takes no ':<argument>', got {value!r}")
     return scenario_spec(name)
+
+
+def autostart_spec(value: str) -> ScenarioSpec:
+    """The scenario of sim_node's ``autostart_scenario`` parameter ('' is none: do not
+    call this): :func:`spec_from_text` of a scenario that may be autostarted."""
+    name = value.partition(":")[0]
+    if name in names() and not get(name).autostart:
+        raise ScenarioError(
+            f"{name!r} cannot be autostarted; start it with the {topics.START_SCENARIO} service"
+        )
+    return spec_from_text(value)
 
 
 def check_autostart(value: Any) -> str | None:

@@ -20,16 +20,21 @@ Criteria and margins (relative, > 0 passes; ``margin_min`` the smallest):
 
 * joint limit: ``min_j (f·L_j − peak_j) / (f·L_j)``, L the Table 1 limited amplitude,
   f ``joint_limit_fraction``;
-* capture: ``(T − t_c) / T`` with t_c (column ``capture_time_s``) counted from the first
-  contact (docking) or the pulse (pulse). A passive mode has no capture sequence, so
-  t_c is the joints' rest time (:func:`dock_sim.response_times.rest_time`: every gyro
-  rate below 1 deg/s and the slide below 1 mm/s from then on); a controller mode's is
-  its capture time (all locks engaged, :func:`~dock_sim.response_times.capture_time`).
-  Not captured within the run (or no contact):
-  fails, and the margin is the bound ``(T − t_run) / T`` with t_run the time simulated
-  after the collision;
+* rest, lock and capture: ``(T − t) / T`` with t counted from the first contact
+  (docking) or the pulse (pulse), each under its own name in every mode:
+  ``rest_time_s`` the joints' rest time (:func:`dock_sim.response_times.rest_time`:
+  every gyro rate below 1 deg/s and the slide below 1 mm/s from then on; criterion
+  ``rest_within_s``), ``lock_time_s`` the lock time (all four locks engaged for good,
+  :func:`~dock_sim.response_times.capture_time`; criterion ``lock_within_s``; none in a
+  passive mode, which has no locks), ``capture_time_s`` the later of the two where the
+  mode has locks, the rest time where it has none (at rest with every lock the mode
+  has engaged; criterion ``capture_within_s``). Not reached within the run (or no
+  contact): fails, and the margin is the bound ``(T − t_run) / T`` with t_run the time
+  simulated after the collision;
 * base rate: ``(B − max_t |ω_base|) / B`` (ω_base = y1..y3, inertial);
-* contact force (docking): ``(F − peak) / F``, peak from the 1 µs re-integration.
+* contact force (docking): ``(F − peak) / F``, peak from the 1 µs re-integration in
+  every mode (dock_sim.contact_metrics: a controller mode replays each control period
+  with contact at the same resolution), never from the 10 ms means.
 """
 
 from __future__ import annotations
@@ -53,10 +58,14 @@ PEAK_NAMES = ("peak_x4_rad", "peak_x5_rad", "peak_x6_rad", "peak_x10_m")
 CRITERIA = (
     ("joint_limit", "joint_limit_fraction"),
     ("capture", "capture_within_s"),
+    ("rest", "rest_within_s"),
+    ("lock", "lock_within_s"),
     ("base_rate", "peak_base_rate_rad_s"),
     ("contact_force", "peak_contact_force_n"),
 )
 PROBE_NORMAL = np.array([0.0, 0.0, 1.0])
+#: criterion -> the time column it judges
+TIME_COLUMNS = {"capture": "capture_time_s", "rest": "rest_time_s", "lock": "lock_time_s"}
 
 
 def result_columns(scenario: str) -> list[str]:
@@ -69,7 +78,7 @@ def result_columns(scenario: str) -> list[str]:
             "contact_duration_s",
             "peak_contact_force_n",
         ]
-    cols += [*PEAK_NAMES, "capture_time_s", "peak_base_rate_rad_s"]
+    cols += [*PEAK_NAMES, *TIME_COLUMNS.values(), "peak_base_rate_rad_s"]
     names = [c for c, _ in CRITERIA if scenario == "docking" or c != "contact_force"]
     cols += [f"margin_{c}" for c in names] + ["margin_min"]
     cols += [f"pass_{c}" for c in names] + ["pass"]
@@ -139,15 +148,18 @@ def _criteria(config: CampaignConfig, row: dict[str, Any], t_after: float) -> No
         peaks = np.array([row[c] for c in PEAK_NAMES])
         margins["joint_limit"] = float(np.min((limit - peaks) / limit))
         passes["joint_limit"] = margins["joint_limit"] > 0
-    T = crit.get("capture_within_s")
-    if T is not None:
-        tc = row["capture_time_s"]
-        if tc is None:
-            margins["capture"] = float((T - t_after) / T)
-            passes["capture"] = False
+    for name, key in CRITERIA:
+        column = TIME_COLUMNS.get(name)
+        T = crit.get(key)
+        if column is None or T is None:
+            continue
+        tc = row[column]
+        if tc is None or not math.isfinite(tc):
+            margins[name] = float((T - t_after) / T)
+            passes[name] = False
         else:
-            margins["capture"] = float((T - tc) / T)
-            passes["capture"] = tc <= T
+            margins[name] = float((T - tc) / T)
+            passes[name] = tc <= T
     B = crit.get("peak_base_rate_rad_s")
     if B is not None:
         margins["base_rate"] = float((B - row["peak_base_rate_rad_s"]) / B)
@@ -162,6 +174,17 @@ def _criteria(config: CampaignConfig, row: dict[str, Any], t_after: float) -> No
             row[f"pass_{name}"] = passes.get(name, True)
     row["margin_min"] = min(margins.values()) if margins else math.nan
     row["pass"] = row["status"] == "ok" and all(passes.values())
+
+
+def _times(row: dict[str, Any], rest: float | None, lock: float | None, locks: bool) -> None:
+    """The rest, lock and capture columns of a row (seconds after the collision;
+    ``locks``: the mode has a lock sequence, so capture needs the locks too)."""
+    row["rest_time_s"] = rest
+    row["lock_time_s"] = lock
+    if not locks:
+        row["capture_time_s"] = rest
+    else:
+        row["capture_time_s"] = None if rest is None or lock is None else max(rest, lock)
 
 
 def _options(config: CampaignConfig):
@@ -200,11 +223,9 @@ def _run_docking(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, An
     for name, key in zip(PEAK_NAMES, ("peak_x4", "peak_x5", "peak_x6", "peak_x10"), strict=True):
         row[name] = float(summary[key])
     tc = summary["rest_time_s"]
-    # no capture sequence in a passive run: the joints' rest time stands for the capture;
-    # it counts from the run's start, the criterion from the first contact
-    row["capture_time_s"] = (
-        None if tc is None or first is None else max(float(tc) - float(first), 0.0)
-    )
+    # from the run's start in the summary; the criteria count from the first contact
+    rest = None if tc is None or first is None else max(float(tc) - float(first), 0.0)
+    _times(row, rest, None, locks=False)
     from dock_sim.layout import BASE_OMEGA
 
     row["peak_base_rate_rad_s"] = float(np.linalg.norm(run.state[:, BASE_OMEGA], axis=1).max())
@@ -216,10 +237,11 @@ def _run_docking(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, An
 def _run_controller(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, Any]:
     """A controller mode: dock_controller.closed_loop (the controller core, sensor models
     and MR devices in one process, as ``dock simulate --controller``), metrics from
-    dock_tools.evaluation (``dock evaluate``'s). The springs are Table 6 and the dampers
-    start at Damping 1 as in ``dock simulate --controller`` (the spring, damper tolerance
-    and stiffness-set inputs are recorded but not applied); the peak contact force is
-    the mean over each 10 ms control period, as a bag holds it (no contact episodes)."""
+    dock_sim.evaluation (``dock evaluate``'s), the contact ones from the refined contact
+    integration of dock_sim.contact_metrics (``refine_dt_s``, as the passive modes).
+    The springs are Table 6 and the dampers start at Damping 1 as in ``dock simulate
+    --controller`` (the spring, damper tolerance and stiffness-set inputs are recorded
+    but not applied)."""
     from dock_controller import closed_loop
     from dock_tools.commands.simulate_loop import controller_settings
 
@@ -231,19 +253,29 @@ def _run_controller(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str,
         noise_seed=int(inputs["sensor_noise_seed"]),
         rtol=s["rtol"],
         docking_scenario=docking_scenario(config, inputs),
+        refine_dt=s["refine_dt_s"],
     )
     result = closed_loop.run(inputs["mode"], values, s["duration_s"], plant)
     r = closed_loop.evaluate(result, s["duration_s"])
+    contact = r.get("contact") or {}
+    first = contact.get("first_contact_s")
     row: dict[str, Any] = {
         "status": "ok" if result.status == "ok" else result.status,
-        "first_contact_s": float(r["collision_time_s"]),
-        "contact_episodes": math.nan,
-        "contact_duration_s": math.nan,
-        "peak_contact_force_n": float(r["peak_contact_force"]),
+        "first_contact_s": math.nan if first is None else float(first),
+        "contact_episodes": int(contact.get("contact_episodes", 0)),
+        "contact_duration_s": float(contact.get("contact_duration_s", math.nan)),
+        "peak_contact_force_n": float(contact.get("peak_contact_force_n", math.nan)),
     }
     for name, v in zip(PEAK_NAMES, r["peaks"], strict=True):
         row[name] = float(v)
-    row["capture_time_s"] = None if r["capture_s"] is None else float(r["capture_s"])
+    # evaluate's times count from its collision time (the first 10 ms period with a
+    # load); the criteria count from the first (refined) contact, as the passive modes
+    shift = r["collision_time_s"] - (first if first is not None else r["collision_time_s"])
+
+    def after_contact(x: float | None) -> float | None:
+        return None if x is None else max(float(x) + shift, 0.0)
+
+    _times(row, after_contact(r["rest_s"]), after_contact(r["capture_s"]), locks=True)
     row["peak_base_rate_rad_s"] = float(r["base_peak_rate"])
     _criteria(config, row, float(r["simulated_s"]))
     return row
@@ -270,7 +302,7 @@ def _run_pulse(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, Any]
     for i, name in enumerate(PEAK_NAMES):
         row[name] = float(traj.peaks[i])
     tc = rest_time(traj.t, traj.state[:, JOINT_Y])
-    row["capture_time_s"] = None if tc is None else float(tc)
+    _times(row, None if tc is None else float(tc), None, locks=False)
     row["peak_base_rate_rad_s"] = float(np.linalg.norm(traj.state[:, BASE_OMEGA], axis=1).max())
     _criteria(config, row, float(traj.t[-1]))
     return row

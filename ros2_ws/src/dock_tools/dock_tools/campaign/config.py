@@ -10,7 +10,8 @@ A config is a YAML mapping (examples with every key documented: ``docs/campaigns
       approach_speed_m_s: {uniform: [0.2, 1.5]}
       mode: {choice: [damping1, damping2]}
     criteria:                  # success criteria (null switches one off)
-      capture_within_s: 8.0
+      capture_within_s: 8.0    # at rest with every lock engaged (rest_within_s,
+                               # lock_within_s judge the two alone)
     plots: [[target_mass_kg, target_rate_rad_s]]
 
 Every input of the scenario is recorded for every case, at its nominal value (the
@@ -254,10 +255,18 @@ CRITERIA_DEFAULTS: dict[str, dict[str, float | None]] = {
     "docking": {
         "joint_limit_fraction": 1.0,
         "capture_within_s": 8.0,
+        "rest_within_s": None,
+        "lock_within_s": None,
         "peak_base_rate_rad_s": 0.05,
         "peak_contact_force_n": 5000.0,
     },
-    "pulse": {"joint_limit_fraction": 1.0, "capture_within_s": 8.0, "peak_base_rate_rad_s": 0.10},
+    "pulse": {
+        "joint_limit_fraction": 1.0,
+        "capture_within_s": 8.0,
+        "rest_within_s": None,
+        "lock_within_s": None,
+        "peak_base_rate_rad_s": 0.10,
+    },
 }
 
 #: Top-level keys with their defaults per scenario (None: required or scenario-set).
@@ -570,12 +579,13 @@ def parse_config(data: Any, source: str = "config") -> CampaignConfig:
             if not value > 0:
                 raise ConfigError(f"criteria.{key}: must be > 0 (or null), got {value:g}")
         criteria[key] = value
-    cap = criteria.get("capture_within_s")
-    if cap is not None and cap > settings["duration_s"]:
-        raise ConfigError(
-            f"criteria.capture_within_s: {cap:g} s exceeds duration_s "
-            f"{settings['duration_s']:g} s: the run could not tell"
-        )
+    for key in ("capture_within_s", "rest_within_s", "lock_within_s"):
+        cap = criteria.get(key)
+        if cap is not None and cap > settings["duration_s"]:
+            raise ConfigError(
+                f"criteria.{key}: {cap:g} s exceeds duration_s "
+                f"{settings['duration_s']:g} s: the run could not tell"
+            )
 
     columns = [c for inp in INPUTS[scenario] for c in inp.columns()]
     plots_in = data.get("plots")

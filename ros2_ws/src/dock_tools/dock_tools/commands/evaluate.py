@@ -69,10 +69,11 @@ LOCKSTEP_TIMEOUT_S = 10.0
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--scenario",
-        choices=("pulse_6d", "docking"),
         default="pulse_6d",
-        help="pulse_6d: Section 5.1 collision (reset); docking: Section 6 in "
-        "mode damping1, dampers and locks driven by the controller",
+        help="any scenario of the registry (docs/scenarios.md), started with reset: "
+        "pulse_6d (Section 5.1, default), custom, unidirectional:<axis>, "
+        "wrench_csv:<file>, docking (Section 6 in mode damping1, or docking:damping2; "
+        "dampers and locks driven by the controller)",
     )
     p.add_argument(
         "--modes",
@@ -159,6 +160,22 @@ def ros_value(text: str) -> str:
 
 class RunFailed(RuntimeError):
     pass
+
+
+def start_request(scenario: str) -> Any:
+    """The StartScenario request of ``--scenario`` (dock_sim.scenarios.spec_from_text's
+    forms), with reset; a docking starts its dampers at Damping 1 unless named."""
+    from dock_msgs.srv import StartScenario
+
+    name, _, arg = scenario.partition(":")
+    request = StartScenario.Request(scenario=name, reset=True)
+    if name == "unidirectional":
+        request.axis = arg
+    elif name == "wrench_csv":
+        request.file = str(Path(arg).resolve())
+    elif name == "docking":
+        request.mode = arg or "damping1"
+    return request
 
 
 def run_once(
@@ -266,10 +283,7 @@ def run_once(
             rclpy.spin_once(node, timeout_sec=0.1)
             check("waiting for the controller and the recorder to subscribe")
         time.sleep(0.5)  # the matches with the publishers follow the subscriptions
-        if args.scenario == "docking":
-            request = StartScenario.Request(scenario="docking", mode="damping1")
-        else:
-            request = StartScenario.Request(scenario="pulse_6d", reset=True)
+        request = start_request(args.scenario)
         future = client.call_async(request)
         rclpy.spin_until_future_complete(node, future, timeout_sec=30.0)
         response = future.result()
@@ -366,8 +380,16 @@ def _numbers(value: Any) -> Any:
 
 def main(args: argparse.Namespace) -> int:
     from dock_controller.controller_settings import PARAMETERS as CONTROLLER
+    from dock_sim.scenarios import ScenarioError, spec_from_text
     from dock_sim.sim_settings import PARAMETERS as SIM
 
+    try:
+        spec = spec_from_text(args.scenario)
+        if spec.docking and spec.mode == "rigid":
+            raise ScenarioError("mode: rigid holds every joint; the controller needs damping1/2")
+    except ScenarioError as err:
+        print(f"dock evaluate: --scenario: {err}", file=sys.stderr)
+        return 2
     try:
         runs = _labels(args)
     except ValueError as err:
@@ -384,7 +406,7 @@ def main(args: argparse.Namespace) -> int:
         print(f"dock evaluate: {problem}", file=sys.stderr)
         return 2
     root = Path(os.environ.get("DOCK_ROOT") or Path.cwd())
-    out = Path(args.output) if args.output else root / "out" / "evaluate" / args.scenario
+    out = Path(args.output) if args.output else root / "out" / "evaluate" / spec.name
     out.mkdir(parents=True, exist_ok=True)
     if "ROS_DOMAIN_ID" not in os.environ:  # keep away from other sessions on this host
         os.environ["ROS_DOMAIN_ID"] = str(120 + os.getpid() % 100)
@@ -443,7 +465,7 @@ def main(args: argparse.Namespace) -> int:
         node.destroy_node()
         rclpy.try_shutdown()
 
-    table = ev.markdown_table(results, docking=args.scenario == "docking")
+    table = ev.markdown_table(results, docking=spec.docking)
     pace = (
         "lock-step (reproducible)"
         if args.step_mode == "lockstep"

@@ -21,8 +21,10 @@ from dock_common.units import (
     displacement_to_paper,
     stiffness_from_paper,
 )
-from dock_sim.loads import AXES, LoadSchedule
+from dock_sim.loads import AXES
+from dock_sim.scenarios import SCENARIOS, ScenarioError
 from dock_sim.simulation import IntegratorOptions, simulate
+from dock_tools.commands import scenario_options
 from dock_tools.commands.options import (
     DAMPING,
     FORCE,
@@ -32,9 +34,9 @@ from dock_tools.commands.options import (
     add_vector,
     fail,
 )
+from dock_tools.commands.scenario_options import scenario_help
 from dock_tools.commands.simulate_checks import (
     allow_negative_numbers,
-    check_pulse,
     check_run,
     quiet_numpy,
 )
@@ -50,10 +52,10 @@ DAMPING_SETS = {"table3": P.DAMPING_TABLE3, "damping1": P.DAMPING_1, "damping2":
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--scenario",
-        default="pulse_6d",
-        choices=["pulse_6d", "unidirectional", "docking"],
-        help="pulse_6d: Section 5.1 (F and M on all axes); "
-        "unidirectional: Section 5.2 (one axis, see --axis)",
+        default=None,
+        choices=SCENARIOS,
+        help="the scenario registry (docs/scenarios.md; default pulse_6d, or custom when "
+        f"--force/--torque is given): {scenario_help()}",
     )
     allow_negative_numbers(p)  # --torque -1e12 0 0 is three numbers
     p.add_argument(
@@ -73,7 +75,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--magnitude",
         type=float,
         default=None,
-        help="unidirectional pulse magnitude [N or N·m] (default 100)",
+        help="pulse_6d or unidirectional pulse magnitude [N or N·m] (default 100)",
     )
     add_vector(p, "--stiffness", STIFFNESS, "joint stiffness [N·m/rad ×3, N/m] (default: Table 6)")
     p.add_argument(
@@ -107,6 +109,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "pulse torque on segment 5 [N·m] (default 100 each; within +-1e4 N·m)",
     )
     add_seconds(p, "--pulse", None, "pulse duration [s] (default 0.01; 1e-5 to 3600)")
+    scenario_options.add_arguments(p)  # --start, --file
     add_seconds(
         p,
         "--duration",
@@ -160,11 +163,17 @@ def main(args: argparse.Namespace) -> int:
         from dock_tools.campaign.rerun import simulate_case
 
         return simulate_case(args.campaign, args.case, args.output)
-    if args.controller is not None:
-        from dock_tools.commands import simulate_loop
+    try:  # the registry's scenario; an option it does not use is refused
+        spec = scenario_options.spec_from_args(args)
+    except ScenarioError as err:
+        return fail("simulate", str(err))
+    from dock_tools.commands import simulate_loop
 
-        return simulate_loop.main(args)
-    if args.scenario == "docking":
+    if args.controller is not None:
+        return simulate_loop.main(args, spec)
+    if (problem := simulate_loop.unused_option(args)) is not None:
+        return fail("simulate", problem)
+    if spec.docking:
         return _docking(args)
     if args.animate:
         return fail("simulate", "--animate needs --scenario docking")
@@ -180,23 +189,12 @@ def main(args: argparse.Namespace) -> int:
         b = DAMPING_SETS[args.damping_set]
     duration = P.HORIZON_SECTION_51 if args.duration is None else args.duration
     refused, warnings = check_run(args, k, b, duration)
-    force = list(P.PULSE_FORCE) if args.force is None else args.force
-    torque = list(P.PULSE_TORQUE) if args.torque is None else args.torque
-    pulse = P.PULSE_DURATION if args.pulse is None else args.pulse
-    magnitude = P.UNIDIRECTIONAL_MAGNITUDE if args.magnitude is None else args.magnitude
-    if args.scenario == "unidirectional":
-        refused = refused or check_pulse([magnitude, 0, 0], [0, 0, 0], pulse)
-    else:
-        refused = refused or check_pulse(force, torque, pulse)
     if refused:
         return fail("simulate", refused)
     for warning in warnings:
         print(f"dock simulate: warning: {warning}", file=sys.stderr)
     try:
-        if args.scenario == "unidirectional":
-            load = LoadSchedule.unidirectional(args.axis or "fx", magnitude, pulse)
-        else:
-            load = LoadSchedule.pulse(force, torque, pulse)
+        load = spec.schedule(0.0)
         options = IntegratorOptions(method=args.method, rtol=args.rtol, atol=args.atol, dt=args.dt)
         if np.any(k <= 0):
             raise ValueError("stiffness must be positive")
@@ -206,8 +204,7 @@ def main(args: argparse.Namespace) -> int:
         return fail("simulate", str(exc))
     with quiet_numpy():
         summary = traj.summary()
-    given_load = args.force is not None or args.torque is not None
-    summary["scenario"] = "custom" if args.scenario == "pulse_6d" and given_load else args.scenario
+    summary["scenario"] = spec.name
     summary["stiffness"] = k.tolist()
     summary["damping"] = b.tolist()
     summary["peaks_paper_units"] = dict(

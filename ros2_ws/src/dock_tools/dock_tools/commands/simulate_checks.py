@@ -13,7 +13,7 @@ Limits (also in ``dock simulate --help`` and the README):
 * loads: :func:`dock_sim.limits.check_load` (forces and torques within 10 kN, 10 kN·m,
   pulses from 10 µs to 1 h); springs and dampers: :func:`dock_sim.limits.check_joints`;
 * options that a scenario does not use are refused (``--force``/``--torque``/``--pulse``
-  with docking, ``--mode`` without it, ``--axis``/``--magnitude`` outside unidirectional).
+  with docking, ``--mode`` without it, ...: commands.scenario_options, from the registry).
 """
 
 from __future__ import annotations
@@ -82,28 +82,8 @@ def check_run(
         ), notes
     if args.output and (problem := _output_problem(args.output)):
         return problem, notes
-    if docking:
-        given = [
-            name
-            for name in ("force", "torque", "pulse", "axis", "magnitude")
-            if getattr(args, name, None) is not None
-        ]
-        if given:
-            return (
-                f"--{given[0]}: not used by --scenario docking (the load is the "
-                "contact with the target)"
-            ), notes
-    else:
-        if args.mode is not None:
-            return (f"--mode: only used by --scenario docking, not {args.scenario}"), notes
-        if args.scenario != "unidirectional":
-            for name in ("axis", "magnitude"):
-                if getattr(args, name, None) is not None:
-                    return f"--{name}: only used by --scenario unidirectional", notes
-        if args.scenario == "unidirectional":
-            for name in ("force", "torque"):
-                if getattr(args, name, None) is not None:
-                    return f"--{name}: not used by --scenario unidirectional", notes
+    # the scenario options (--axis, --force, --mode, ...) are checked against the
+    # scenario registry by commands.scenario_options before this
     for name, values, other in (
         ("stiffness", stiffness, {"damping": damping}),
         ("damping", damping, {"stiffness": stiffness}),

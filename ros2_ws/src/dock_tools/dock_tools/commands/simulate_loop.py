@@ -14,6 +14,7 @@ import difflib
 import json
 import math
 import textwrap
+from dataclasses import replace
 from typing import Any
 
 import yaml
@@ -63,8 +64,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         help="run the closed loop offline with this controller mode: "
         "passive_damping1, passive_damping2, passive, skyhook, "
-        "skyhook_on_off, groundhook, balance, lyapunov (scenario pulse_6d "
-        "or docking; default duration 10 s)",
+        "skyhook_on_off, groundhook, balance, lyapunov (every --scenario; docking: "
+        "the dampers start at --mode damping1 or damping2; default duration 10 s)",
     )
     g.add_argument(
         "--set",
@@ -171,15 +172,54 @@ def controller_settings(mode: str, items: list[str]) -> tuple[dict[str, Any], li
     return values, items
 
 
-def main(args: argparse.Namespace) -> int:
+#: dock simulate's open-loop options and their defaults: refused with --controller
+#: when set (the closed loop's plant is sim_node's: Table 6 springs, MR dampers).
+OPEN_LOOP_ONLY = {
+    "stiffness": None,
+    "stiffness_set": None,
+    "damping": None,
+    "damping_set": "table3",
+    "paper_units": False,
+    "sample": 0.01,
+    "animate": None,
+    "method": "dopri5",
+    "atol": 1e-10,
+    "dt": 1e-3,
+}
+#: the closed loop's options and their defaults: refused without --controller.
+CLOSED_LOOP_ONLY = {
+    "set": [],
+    "noise_seed": 0,
+    "encoder_noise_std": 0.0,
+    "displacement_noise_std": 0.0,
+    "encoder_counts_per_revolution": None,
+    "sensor_rate": 100.0,
+}
+
+
+def _option(name: str) -> str:
+    return "--" + name.replace("_", "-")
+
+
+def unused_option(args: argparse.Namespace) -> str | None:
+    """Why an option of ``dock simulate`` is not used by the path chosen (open loop or
+    ``--controller``), naming it; None when every option given is used."""
+    closed = args.controller is not None
+    for name, default in (OPEN_LOOP_ONLY if closed else CLOSED_LOOP_ONLY).items():
+        if getattr(args, name, default) != default:
+            path = "the closed loop (--controller)" if closed else "the open loop (no --controller)"
+            return f"{_option(name)}: not used by {path}"
+    return None
+
+
+def main(args: argparse.Namespace, spec: Any) -> int:
+    """The closed loop offline for ``spec`` (a dock_sim.scenarios.ScenarioSpec built
+    from the scenario options by commands.scenario_options)."""
     from dock_controller import closed_loop
 
     try:
-        if args.scenario not in closed_loop.SCENARIOS:
-            raise InputError(
-                f"--scenario: {args.scenario!r} has no closed loop; use "
-                f"{' or '.join(closed_loop.SCENARIOS)}"
-            )
+        if (problem := unused_option(args)) is not None:
+            raise InputError(problem)
         given = [item.split("=", 1)[0].strip() for item in args.set]
         if not (math.isfinite(args.sensor_rate) and args.sensor_rate > 0):
             raise InputError(f"--sensor-rate: must be finite and > 0, got {args.sensor_rate}")
@@ -189,18 +229,24 @@ def main(args: argparse.Namespace) -> int:
         duration = 10.0 if args.duration is None else args.duration
         if not (math.isfinite(duration) and duration > 0):
             raise InputError(f"--duration: must be finite and > 0, got {duration}")
+        if spec.docking:
+            if args.mode == "rigid":
+                raise InputError(
+                    "--mode: rigid holds every joint with ideal locks; the closed loop "
+                    "commands the MR dampers (damping1 or damping2)"
+                )
+            spec = replace(spec, mode=args.mode or "damping1")  # the dampers' start
         plant_kw: dict[str, Any] = {
-            "scenario": args.scenario,
+            "scenario": spec,
             "sensor_rate": args.sensor_rate,
             "encoder_noise_std": args.encoder_noise_std,
             "displacement_noise_std": args.displacement_noise_std,
             "noise_seed": args.noise_seed,
             "rtol": args.rtol,
+            "refine_dt": 1e-6 if spec.docking else 0.0,
         }
         if args.encoder_counts_per_revolution is not None:
             plant_kw["encoder_counts_per_revolution"] = args.encoder_counts_per_revolution
-        if args.scenario == "docking":
-            plant_kw["docking_mode"] = "damping1"
         try:
             plant = closed_loop.PlantSettings(**plant_kw)
             result = closed_loop.run(args.controller, values, duration, plant)
@@ -211,7 +257,7 @@ def main(args: argparse.Namespace) -> int:
     summary = closed_loop.evaluate(result, duration)
     summary.update(
         mode=args.controller,
-        scenario=args.scenario,
+        scenario=spec.name,
         parameters=items,
         noise_seed=args.noise_seed,
         encoder_noise_std=args.encoder_noise_std,

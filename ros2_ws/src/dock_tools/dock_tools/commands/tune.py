@@ -56,7 +56,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--scenarios",
         nargs="+",
         default=["pulse_6d", "docking"],
-        help="cases (default pulse_6d docking)",
+        help="cases (default pulse_6d docking): any scenario of the registry "
+        "(docs/scenarios.md) by name, or unidirectional:<axis>, wrench_csv:<file>, "
+        "docking:<mode>; a pulse takes the pulse's goal time, a docking the docking's",
     )
     p.add_argument(
         "--set",
@@ -87,8 +89,8 @@ def _check(args: argparse.Namespace) -> None:
     if args.processes is not None and args.processes < 1:
         raise InputError(f"--processes: must be >= 1, got {args.processes}")
     for sc in args.scenarios:
-        if sc not in tuning.GOAL_TIME:
-            raise InputError(f"--scenarios: unknown {sc!r}; expected pulse_6d or docking")
+        if (problem := tuning.check_scenario(sc)) is not None:
+            raise InputError(f"--scenarios: {sc!r}: {problem}")
     for item in args.set:
         name = item.split("=", 1)[0].strip()
         if name == "lock_strategy":
