@@ -222,6 +222,7 @@ def main(
     executor: Callable[[], Executor] = SingleThreadedExecutor,
     startup_errors: tuple[type[BaseException], ...] = (),
     on_exit: Callable[[N], None] | None = None,
+    exit_process: bool = True,
 ) -> int:
     """Run a node until Ctrl-C or SIGTERM; the exit code (0, or 2 for bad parameters).
 
@@ -231,8 +232,12 @@ def main(
     and give exit code 2. On a stop the context is still up: ``on_exit(node)`` runs
     (close a file, stop a worker), then every reliable publisher gets ``ACK_TIMEOUT_S``
     to be acknowledged (nothing published is lost with the exiting process), then the
-    node is destroyed (within :func:`dock_common.teardown.bounded`). With ``parameters``,
-    ``--print-params-yaml`` prints the default parameter file and exits.
+    node is destroyed (within :func:`dock_common.teardown.bounded`). Then, with
+    ``exit_process`` (every node's entry point), the process ends at once with the exit
+    code (:func:`dock_common.teardown.exit_now`): nothing is owed any more, and the
+    interpreter's own finalisation took 1 to 4 s per node at load 12-18, most of ``dock
+    up``'s stop time. With ``parameters``, ``--print-params-yaml`` prints the default
+    parameter file and exits.
     """
     argv = list(sys.argv if args is None else args)
     if parameters is not None and "--print-params-yaml" in argv:
@@ -260,12 +265,12 @@ def main(
         except (InvalidParameters, ParameterException, *startup_errors) as err:
             print(f"{name}: {err}", file=sys.stderr)
             exit_code = 2
-            return exit_code
-        spinner = executor()
-        spinner.add_node(node)
-        # The signal's Python handler runs between two waits: a short wait bounds the stop.
-        while not stop.requested and rclpy.ok():
-            spinner.spin_once(timeout_sec=STOP_POLL_S)
+        if node is not None:
+            spinner = executor()
+            spinner.add_node(node)
+            # The signal's Python handler runs between two waits: a short wait bounds the stop.
+            while not stop.requested and rclpy.ok():
+                spinner.spin_once(timeout_sec=STOP_POLL_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:
@@ -292,4 +297,6 @@ def main(
             # default (exit -2) but leaves SIG_IGN alone. SIGKILL still ends a hung exit.
             signal.signal(signal.SIGINT, signal.SIG_IGN)
             signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    return 0
+    if exit_process:
+        teardown.exit_now(exit_code)
+    return exit_code

@@ -21,6 +21,23 @@ from contextlib import contextmanager
 TEARDOWN_S = 5.0
 
 
+def exit_now(code: int) -> None:
+    """End the process with ``code`` once everything it owes is done: stdout and stderr
+    flushed, then ``os._exit``, skipping the interpreter's finalisation.
+
+    That finalisation (module teardown, then the destructors of rclpy's, Fast DDS's and
+    numba's globals) came after every node had destroyed its node and shut rclpy down,
+    and took 1.2 to 3.2 s per node at a load of 12 to 18 (issue 21 item 27: with a SIGINT
+    to ``dock up``'s group, the last node exited after 4.1 s, 0.9 s without it).
+    """
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # closed, or a reader that has gone
+            pass
+    os._exit(code)
+
+
 @contextmanager
 def bounded(code: int = 0, seconds: float = TEARDOWN_S, what: str = "") -> Iterator[None]:
     """Run the block (node destroy, rclpy shutdown); past ``seconds``, ``os._exit(code)``."""
