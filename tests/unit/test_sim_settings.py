@@ -50,3 +50,18 @@ def test_table2_is_checked_as_a_whole() -> None:
     assert problem is not None and "condition number" in problem, problem
     assert PARAMETERS.validate({"integrator": "euler"}, s).startswith("integrator: must be one")
     assert PARAMETERS.validate({"autostart_scenario": "warp"}, s).startswith("autostart")
+
+
+def test_every_period_a_parameter_makes_is_bounded() -> None:
+    """Issue 21 item 1: real_time_factor 1e-17 asked for a 1e24 ns tick period."""
+    s = PARAMETERS.settings()
+    for name in ("real_time_factor", "marker_rate"):
+        assert PARAMETERS.validate({name: 0.0}, s) is None  # as fast as possible / off
+        assert PARAMETERS.validate({name: 1.0e-17}, s).startswith(f"{name}: must be 0 (")
+        assert PARAMETERS.validate({name: float("nan")}, s) is not None
+    assert PARAMETERS.validate({"real_time_factor": 1e-3}, s) is None
+    assert PARAMETERS.validate({"marker_rate": 0.01}, s) is None
+    # the longest tick timer period the ranges allow: 1000 s (sensor_rate 1 Hz, rtf 1e-3)
+    from dock_sim.pacing import timer_period
+
+    assert timer_period(1.0, 1e-3) == 1000.0
