@@ -26,8 +26,11 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-#: After the SIGINT passed on: how long before SIGKILL [s].
-KILL_AFTER_S = 10.0
+#: After the SIGINT passed on: how long before SIGKILL [s]. Above a node's own bounded
+#: stop (dock_common.node: ACK_TIMEOUT_S 2 s + dock_common.teardown.TEARDOWN_S 5 s) and
+#: below the 10 s that a caller stopping ``dock up`` gives it (dock_common.proc.STOP_GRACE_S),
+#: so that dock up itself always exits before it is killed.
+KILL_AFTER_S = 8.0
 
 
 @dataclass(frozen=True)
