@@ -116,7 +116,7 @@ class DockNode(Node, Generic[S]):
     def set_parameters_atomically(self, parameter_list: list[Parameter]) -> SetParametersResult:
         """rclpy's, but an undeclared name is refused naming it (rclpy raises
         ParameterNotDeclaredException with an empty list, which its parameter service
-        turns into the reason "('Invalid access to undeclared parameter(s)', [])")."""
+        turns into the reason "Invalid access to undeclared parameter(s): []")."""
         unknown = [p.name for p in parameter_list if not self.has_parameter(p.name)]
         if unknown:
             reason = (
