@@ -22,19 +22,17 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 SRC = ROOT / "ros2_ws" / "src"
 #: The layers, lowest first: each may import the ones before it.
-LAYERS: tuple[str, ...] = ("dock_common", "dock_sim", "dock_controller", "dock_tools")
+LAYERS: tuple[str, ...] = (
+    "dock_common",
+    "dock_sim",
+    "dock_controller",
+    "dock_tools",
+    "dock_foxglove",
+)
 #: Packages any layer may import (interfaces, no code of ours).
 ANYWHERE: frozenset[str] = frozenset({"dock_msgs"})
-#: The upward imports of today that a change in progress removes, as (importing module,
-#: imported module). The lead empties this list after merging that change: the issue
-#: (22, step 1) wants none. Every entry must still be found (a stale one fails the test).
-KNOWN_UPWARD: frozenset[tuple[str, str]] = frozenset(
-    {
-        # closed_loop reads the run metrics from dock_tools.evaluation inside two
-        # functions; the plant change moves those metrics below the controller.
-        ("dock_controller.closed_loop", "dock_tools.evaluation"),
-    }
-)
+#: Upward imports allowed, as (importing module, imported module): none (issue 22 step 1).
+KNOWN_UPWARD: frozenset[tuple[str, str]] = frozenset()
 DEPEND_TAGS = ("depend", "exec_depend", "build_depend", "build_export_depend")
 
 
