@@ -112,8 +112,8 @@ class Mechanism:
         stiffness: (4,) the springs fitted [N·m/rad ×3, N/m] (default Table 6).
         damping_off, damping_max: (4,) MR damper range [N·m·s/rad ×3, N·s/m].
         lock_holding: (4,) rated holding torque [N·m ×3] and force [N].
-        mr_time_constant [s], mr_current_max [A], lock_kinetic_ratio [-],
-        lock_engage_time [s]: see :class:`dock_sim.devices.DeviceParameters`.
+        mr_time_constant, mr_current_max, lock_kinetic_ratio, lock_engage_time: [s],
+            [A], [-], [s]: see :class:`dock_sim.devices.DeviceParameters`.
         urdf: the file's text (what /robot_description publishes), "" if generated.
         source: the file's path, "" if generated.
     """
