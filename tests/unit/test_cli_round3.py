@@ -184,6 +184,16 @@ def test_optimiser_refuses_a_zero_load_and_says_cancelled() -> None:
     assert "limited amplitude" not in result.message and not result.success
 
 
+def test_a_horizon_shorter_than_the_pulse_names_the_horizon() -> None:
+    """Issue 21 item 17: a tiny horizon was reported as "pulse: must be in (0, horizon]"."""
+    from dock_controller.fitness import problem_from_fields
+
+    with pytest.raises(ValueError, match=r"^horizon: must be at least the pulse duration"):
+        problem_from_fields(horizon=0.001)
+    with pytest.raises(ValueError, match=r"^pulse: must be positive"):
+        problem_from_fields(pulse=-1.0)
+
+
 # ------------------------------------------------------------------ item 9
 def test_a_failed_campaign_case_passes_no_criterion() -> None:
     from dock_tools.campaign.cases import PEAK_NAMES, _criteria

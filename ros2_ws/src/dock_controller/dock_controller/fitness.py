@@ -201,8 +201,13 @@ class CollisionCase:
         object.__setattr__(self, "torque", _vector("torque", self.torque, 3))
         if not (math.isfinite(self.horizon) and self.horizon > 0.0):
             raise ValueError(f"horizon: must be positive and finite, got {self.horizon} s")
-        if not (math.isfinite(self.pulse) and 0.0 < self.pulse <= self.horizon):
-            raise ValueError(f"pulse: must be in (0, horizon] s, got {self.pulse}")
+        if not (math.isfinite(self.pulse) and self.pulse > 0.0):
+            raise ValueError(f"pulse: must be positive and finite, got {self.pulse} s")
+        if self.pulse > self.horizon:  # the field that is off is the short horizon
+            raise ValueError(
+                f"horizon: must be at least the pulse duration ({self.pulse:g} s), "
+                f"got {self.horizon:g} s"
+            )
 
     def load(self) -> LoadSchedule:
         return LoadSchedule.pulse(self.force, self.torque, self.pulse)
