@@ -117,6 +117,8 @@ def _make(store, type_name: str, i: int):
             vec(1.0, 2.0, 3.0),
             vec(0.0, 0.0, 0.5),
             0.01,
+            0.0,
+            "",
             False,
         )
         return T[ns](info, [req], [])
