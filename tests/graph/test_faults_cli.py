@@ -135,7 +135,12 @@ def test_flipped_bytes_warn_with_counts(good_bag: Path, tmp_path: Path) -> None:
     assert r.returncode == 0 and "damaged" in r.stderr, r.stdout + r.stderr
     r = _dock("bag", "repair", str(bag))
     _no_traceback(r)
-    assert r.returncode == 0, r.stdout + r.stderr
+    # The damaged chunks are lost: repair says so and exits 1 (issue 21 item 10); what it
+    # recovered is a complete bag that plays without a warning.
+    assert r.returncode == 1 and "NOT RECOVERABLE" in r.stdout, r.stdout + r.stderr
+    r = _dock("replay", str(bag), "--wait", "0", "--rate", "1000")
+    _no_traceback(r)
+    assert r.returncode == 0, (r.returncode, r.stdout, r.stderr)
 
 
 @pytest.mark.parametrize("storage", ["zero_bytes", "garbage"])
