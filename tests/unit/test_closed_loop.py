@@ -128,7 +128,8 @@ def test_help_lists_every_controller_parameter_with_units() -> None:
         ),
         (["--controller", "skyhook", "--set", "skyhook_gain=[1,2,nan,4]"], "skyhook_gain"),
         (["--controller", "lyapunov", "--duration", "nan"], "--duration"),
-        (["--controller", "lyapunov", "--scenario", "unidirectional"], "--scenario"),
+        # every scenario has a closed loop now (issue 20); one without its file is refused
+        (["--controller", "lyapunov", "--scenario", "wrench_csv"], "--file"),
     ],
 )
 def test_bad_input_is_one_line_naming_the_field(args: list[str], field: str) -> None:
