@@ -61,12 +61,15 @@ class ConfigError(ValueError):
 
 def controller_modes() -> tuple[str, ...]:
     """The controller laws (dock_controller.control_laws) a campaign could run in closed
-    loop; empty if dock_controller is not importable."""
+    loop; empty if dock_controller is not importable. The passive presets driven by the
+    controller (passive_damping1, passive_damping2: fixed coefficients, the capture
+    sequence and the locks) are among them: beside the passive modes damping1 and
+    damping2 they show what the controller's capture adds with the dampers held equal."""
     try:
-        from dock_controller.control_laws import MODES, PASSIVE_MODES
+        from dock_controller.control_laws import MODES
     except ImportError:
         return ()
-    return tuple(m for m in MODES if m not in PASSIVE_MODES)
+    return tuple(m for m in MODES if m != "passive")
 
 
 @dataclass(frozen=True)
