@@ -69,7 +69,16 @@ def _write_bag(path: Path, n: int) -> None:
             if i == n // 2:
                 vec = T["geometry_msgs/msg/Vector3"]
                 req = T["dock_msgs/msg/StartScenario_Request"](
-                    "pulse_6d", "", "", 100.0, vec(0.0, 0.0, 1.0), vec(0.0, 0.0, 0.0), 0.01, False
+                    "pulse_6d",
+                    "",
+                    "",
+                    100.0,
+                    vec(0.0, 0.0, 1.0),
+                    vec(0.0, 0.0, 0.0),
+                    0.01,
+                    0.0,
+                    "",
+                    False,
                 )
                 info = T["service_msgs/msg/ServiceEventInfo"](
                     1, Time(i, 0), np.zeros(16, np.uint8), 1
