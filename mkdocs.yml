@@ -53,6 +53,7 @@ plugins:
             - ros2_ws/src/dock_sim
             - ros2_ws/src/dock_controller
             - ros2_ws/src/dock_tools
+            - ros2_ws/src/dock_foxglove
           options:
             docstring_style: google
             # Args entries such as "stiffness, damping: ..." name two parameters at once:
@@ -97,3 +98,4 @@ nav:
       - dock_sim: api/dock_sim.md
       - dock_controller: api/dock_controller.md
       - dock_tools: api/dock_tools.md
+      - dock_foxglove: api/dock_foxglove.md
