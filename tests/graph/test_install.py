@@ -85,6 +85,8 @@ EXPECTED_SERVICES = {
             "force": "geometry_msgs/Vector3",
             "torque": "geometry_msgs/Vector3",
             "duration": "double",
+            "start": "double",
+            "file": "string",
             "reset": "boolean",
         },
         {"success": "boolean", "message": "string", "start_time": "double"},

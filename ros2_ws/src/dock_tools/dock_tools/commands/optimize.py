@@ -113,11 +113,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="set the optimum on a running sim_node (its 'stiffness' parameter)",
     )
     p.add_argument("--json", action="store_true", help="print the response as one JSON line")
+    # A running node can be discovered up to 3.4 s late (docs/discovery_latency.py; Fast DDS
+    # announces a participant every 3 s): a shorter look would start a second optimizer_node.
     add_seconds(
         p,
         "--wait",
-        2.0,
-        "how long to look for a running optimizer_node (default 2 s; 0 to 86400)",
+        5.0,
+        "how long to look for a running optimizer_node (default 5 s: discovery of a running "
+        "node can take 3.4 s; 0 to 86400)",
         wait=True,
     )
     p.add_argument(
