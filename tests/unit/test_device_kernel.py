@@ -134,13 +134,14 @@ def test_capture_case_agrees_with_the_python_lock_steps(monkeypatch):
     to 1e-9. They are not bit-identical: the sticking impulse's solves go through
     scipy's LAPACK in numba and numpy's in Python (about 1e-11 in the states); the jolt
     ratio, a finite difference of the base rate over one tick, shows them most."""
-    from dock_controller import closed_loop, tuning
+    from dock_controller import tuning
+    from dock_sim import plant
     from dock_tools.commands.simulate_loop import controller_settings
 
     values, _ = controller_settings("lyapunov", ["lock_strategy=swing"])
     case = tuning.cases(noise_seed=0, scenarios=("docking",))[0]
     compiled = tuning.run_all([("lyapunov", values, case)], processes=1)[0]
-    monkeypatch.setattr(closed_loop, "DeviceSimulator", PythonDeviceSimulator)
+    monkeypatch.setattr(plant, "DeviceSimulator", PythonDeviceSimulator)  # every plant builds
     python = tuning.run_all([("lyapunov", values, case)], processes=1)[0]
     assert compiled.captured and python.captured
     assert compiled.capture_s == python.capture_s
