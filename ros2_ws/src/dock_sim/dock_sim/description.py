@@ -342,8 +342,12 @@ def element_check_attributes(el: ET.Element, allowed: tuple[str, ...], where: st
             raise element_fail(where, f"unknown attribute {name!r} (allowed: {', '.join(allowed)})")
 
 
-def parse_mechanism(text: str, source: str = "<string>") -> Mechanism:
-    """The :class:`Mechanism` of URDF ``text`` (module doc); MechanismError otherwise."""
+def read_robot(
+    text: str, source: str
+) -> tuple[ET.Element, dict[str, ET.Element], dict[str, ET.Element]]:
+    """(root, links by name, joints by name) of URDF ``text``, checked as XML with a
+    <robot> root and by urdf_parser_py; MechanismError (one line) otherwise. Shared by the
+    mechanism and the target file (dock_sim.target_description)."""
     try:
         root = ET.fromstring(text)
     except ET.ParseError as err:
@@ -351,9 +355,14 @@ def parse_mechanism(text: str, source: str = "<string>") -> Mechanism:
     if root.tag != "robot":
         raise element_fail(source, f"the root element must be <robot>, got <{root.tag}>")
     parse_with_urdf_parser(text, source)
-
     links = {el.get("name", ""): el for el in root.findall("link")}
     joints = {el.get("name", ""): el for el in root.findall("joint")}
+    return root, links, joints
+
+
+def parse_mechanism(text: str, source: str = "<string>") -> Mechanism:
+    """The :class:`Mechanism` of URDF ``text`` (module doc); MechanismError otherwise."""
+    root, links, joints = read_robot(text, source)
     expected_links = (*SEGMENT_LINKS, TIP_LINK)
     for name in links:
         if name not in expected_links:

@@ -36,7 +36,7 @@ from dock_sim.description import (
     element_link_parameters,
     element_number,
     element_xyz,
-    parse_with_urdf_parser,
+    read_robot,
 )
 
 if TYPE_CHECKING:
@@ -102,15 +102,7 @@ def target_description(
 
 def parse_target(text: str, source: str = "<string>") -> DockingScenario:
     """The DockingScenario of target URDF ``text``; MechanismError (one line) otherwise."""
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as err:
-        raise element_fail(source, f"not XML ({err})") from None
-    if root.tag != "robot":
-        raise element_fail(source, f"the root element must be <robot>, got <{root.tag}>")
-    parse_with_urdf_parser(text, source)
-    links = {el.get("name", ""): el for el in root.findall("link")}
-    joints = {el.get("name", ""): el for el in root.findall("joint")}
+    root, links, joints = read_robot(text, source)
     for name in links:
         if name not in (TARGET_LINK, PROBE):
             raise element_fail(
