@@ -9,7 +9,8 @@ and keeps ``self.settings``, the typed frozen settings object, current; after an
 accepted change it calls :meth:`DockNode.on_parameters_changed` with the names that
 changed.
 
-:func:`main` is every node's entry point: rclpy init, spin (single- or multi-threaded),
+:func:`main` is every node's entry point: rclpy init, spin (the executor the node
+chooses: single-threaded, multi-threaded, or rclpy's EventsExecutor, :func:`events_executor`),
 a clean exit on Ctrl-C or SIGTERM (exit code 0, no traceback, every reliable
 publisher's samples acknowledged before the node goes), exit code 2 for invalid
 start-up parameters, and ``--print-params-yaml`` for the node's default parameter file.
@@ -213,13 +214,33 @@ def wait_for_acks(node: Node, timeout_s: float = ACK_TIMEOUT_S) -> bool:
     return not late
 
 
+def single_threaded(node: Node) -> Executor:
+    """rclpy's SingleThreadedExecutor (every node's default)."""
+    return SingleThreadedExecutor()
+
+
+def events_executor(node: Node) -> Executor:
+    """rclpy's EventsExecutor (``rclpy.experimental``, in Jazzy since rclpy 7.1.4).
+
+    It queues each subscription's, timer's and service's events in C++ as they happen
+    and runs the callbacks from that queue, where SingleThreadedExecutor rebuilds and
+    scans a wait set of every entity of the node for each callback it runs. For a node
+    whose work is one callback per message (a lock-step sim_node or controller_node: 7
+    to 10 messages per 10 ms tick) that scan was most of the node's CPU time
+    (docs/speed.md, "The lock-step node pair").
+    """
+    from rclpy.experimental import EventsExecutor
+
+    return EventsExecutor(context=node.context)
+
+
 def main(
     make_node: Callable[[], N],
     args: Sequence[str] | None = None,
     *,
     name: str,
     parameters: ParameterSet[Any] | None = None,
-    executor: Callable[[], Executor] = SingleThreadedExecutor,
+    executor: Callable[[N], Executor] = single_threaded,
     startup_errors: tuple[type[BaseException], ...] = (),
     on_exit: Callable[[N], None] | None = None,
     exit_process: bool = True,
@@ -237,7 +258,8 @@ def main(
     code (:func:`dock_common.teardown.exit_now`): nothing is owed any more, and the
     interpreter's own finalisation took 1 to 4 s per node at load 12-18, most of ``dock
     up``'s stop time. With ``parameters``, ``--print-params-yaml`` prints the default
-    parameter file and exits.
+    parameter file and exits. ``executor(node)`` gives the executor that spins the node
+    (:func:`single_threaded` unless the node needs another).
     """
     argv = list(sys.argv if args is None else args)
     if parameters is not None and "--print-params-yaml" in argv:
@@ -266,7 +288,7 @@ def main(
             print(f"{name}: {err}", file=sys.stderr)
             exit_code = 2
         if node is not None:
-            spinner = executor()
+            spinner = executor(node)
             spinner.add_node(node)
             # The signal's Python handler runs between two waits: a short wait bounds the stop.
             while not stop.requested and rclpy.ok():

@@ -56,12 +56,13 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
+from rclpy.executors import Executor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
 from std_srvs.srv import Trigger
 
 from dock_common import topics
-from dock_common.node import DockNode
+from dock_common.node import DockNode, events_executor, single_threaded
 from dock_common.node import main as run_node
 from dock_common.stamps import seconds
 from dock_controller.capture_sequence import Phase
@@ -388,10 +389,17 @@ class ControllerNode(DockNode[ControllerSettings]):
         self.get_logger().info(f"parameters applied: {sorted(changed)} (mode {self.settings.mode})")
 
 
+def executor(node: ControllerNode) -> Executor:
+    """lockstep: rclpy's EventsExecutor (one callback per message, each tick waits for the
+    other node; dock_common.node.events_executor); free: SingleThreadedExecutor."""
+    lockstep = node.settings.step_mode == "lockstep"
+    return events_executor(node) if lockstep else single_threaded(node)
+
+
 def main(args: list[str] | None = None) -> int:
     """Entry point: init, spin, clean exit on Ctrl-C or SIGTERM (exit code 0); exit code 2
     for invalid parameters."""
-    return run_node(ControllerNode, args, name=NODE_NAME, parameters=PARAMETERS)
+    return run_node(ControllerNode, args, name=NODE_NAME, parameters=PARAMETERS, executor=executor)
 
 
 if __name__ == "__main__":

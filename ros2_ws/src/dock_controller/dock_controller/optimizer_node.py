@@ -371,7 +371,7 @@ def main(args: list[str] | None = None) -> int:
         args,
         name=NODE_NAME,
         parameters=PARAMETERS,
-        executor=lambda: MultiThreadedExecutor(num_threads=4),
+        executor=lambda node: MultiThreadedExecutor(num_threads=4),
         on_exit=lambda node: node._cancel.set(),
     )
 

@@ -71,13 +71,14 @@ from diagnostic_msgs.msg import DiagnosticArray, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
+from rclpy.executors import Executor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.service_introspection import ServiceIntrospectionState
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
 from dock_common import topics
-from dock_common.node import DockNode
+from dock_common.node import DockNode, events_executor, single_threaded
 from dock_common.node import main as run_node
 from dock_common.paper_tables import MechanismParameters
 from dock_common.params import floats
@@ -486,10 +487,17 @@ class SimNode(DockNode[SimSettings]):
         self._pub_event.publish(event)
 
 
+def executor(node: SimNode) -> Executor:
+    """lockstep: rclpy's EventsExecutor (one callback per message, each tick waits for the
+    other node; dock_common.node.events_executor); free: SingleThreadedExecutor."""
+    lockstep = node.settings.step_mode == "lockstep"
+    return events_executor(node) if lockstep else single_threaded(node)
+
+
 def main(args: list[str] | None = None) -> int:
     """Entry point: init, spin, clean exit on Ctrl-C or SIGTERM (exit code 0, no traceback);
     exit code 2 for invalid parameters; ``--print-params-yaml`` prints the parameter file."""
-    return run_node(SimNode, args, name=NODE_NAME, parameters=PARAMETERS)
+    return run_node(SimNode, args, name=NODE_NAME, parameters=PARAMETERS, executor=executor)
 
 
 if __name__ == "__main__":
