@@ -13,7 +13,10 @@ at sim_node's tolerance, ``--duration`` simulated seconds (default 5).
    ``dock evaluate`` does, with its recorder).
 
 Both give the same commands (tests/graph/test_lockstep_nodes.py); this prints the pace of
-each, median and range over ``--repeat`` runs, and the ratio. Never run from tests.
+each, median and range over ``--repeat`` runs, the ratio, and where the node pair's time
+goes: the CPU milliseconds per tick of sim_node, controller_node, the recorder and the
+runner (this process, which follows /clock), from the scenario start to its end. Never
+run from tests.
 """
 
 from __future__ import annotations
@@ -39,7 +42,7 @@ def offline(duration: float) -> float:
     return duration / wall
 
 
-def nodes(duration: float, out: Path) -> float:
+def nodes(duration: float, out: Path, cpu: dict[str, list[float]]) -> float:
     import rclpy
 
     from dock_tools.commands import evaluate
@@ -54,8 +57,11 @@ def nodes(duration: float, out: Path) -> float:
     )
     rclpy.init()
     node = rclpy.create_node("bench_closed_loop")
+    spent: dict[str, float] = {}
     try:
-        _, _, sim_wall = evaluate.run_once(node, "bench", "lyapunov", [], args, out)
+        _, _, sim_wall = evaluate.run_once(node, "bench", "lyapunov", [], args, out, cpu=spent)
+        for name, seconds in spent.items():
+            cpu.setdefault(name, []).append(seconds / round(duration * 100) * 1e3)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
@@ -79,11 +85,15 @@ def main() -> int:
     offline(0.2)  # load the compiled kernels once
     off = [offline(a.duration) for _ in range(a.repeat)]
     with tempfile.TemporaryDirectory() as tmp:
-        pair = [nodes(a.duration, Path(tmp)) for _ in range(a.repeat)]
+        cpu: dict[str, list[float]] = {}
+        pair = [nodes(a.duration, Path(tmp), cpu) for _ in range(a.repeat)]
     print(f"load average at the end: {os.getloadavg()[0]:.2f} (1 min), {os.cpu_count()} cores")
     print(f"closed loop, Section 5.1 pulse, lyapunov, {a.duration:g} s simulated, 100 Hz")
     print(f"offline loop (one process)      {_fmt(off)} simulated s per wall s")
     print(f"lock-step sim_node + controller {_fmt(pair)} simulated s per wall s")
+    print("CPU per 10 ms tick of the node pair's processes (user + system, psutil), ms:")
+    for name, values in cpu.items():
+        print(f"  {name:<16} {_fmt(values)}")
     ratios = [o / n for o in off for n in pair]
     print(
         f"offline / node pair: {statistics.median(ratios):.1f}x (range {min(ratios):.1f} "

@@ -8,6 +8,17 @@ A thin rclpy shell around :class:`dock_tools.bag.writer.BagWriter`:
   ``services`` (the suite's ``/optimize_stiffness`` and ``/dock/start_scenario`` by
   default; they exist while the servers have introspection enabled);
 - subscribes with ``raw=True``: the serialized CDR bytes go to the bag untouched;
+- reads its subscriptions on a timer (``poll_period``, 10 ms) rather than one executor
+  callback per message: the subscriptions sit in a callback group the executor never
+  waits on (:class:`PolledGroup`), and the timer takes everything queued on every topic.
+  rclpy's SingleThreadedExecutor rebuilds a wait set of every subscription and its
+  event handlers for each callback it runs; with ~15 topics at 100 Hz that was 5.6 ms
+  of CPU per 10 ms tick of a lock-step run, more than sim_node's (benchmarks/
+  bench_closed_loop.py prints the figure). rclpy's EventsExecutor, which would avoid
+  the scan, fails on raw subscriptions in rclpy 7.1 ("SystemError: null argument to
+  internal routine"). The DDS history (``queue_depth``) holds what arrives between
+  two reads. (The subscriptions' QoS event handlers are in that group too, so an
+  incompatible QoS is not warned of: the recorder requests one every publisher matches.)
 - requests a QoS every publisher is compatible with (reliable / transient local only
   if all publishers offer it, like rosbag2) and re-subscribes if a later publisher
   would not match; the offered profiles go to the bag's metadata;
@@ -31,6 +42,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from rclpy.callback_groups import CallbackGroup
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -44,8 +56,6 @@ from dock_tools.bag.writer import DEFAULT_FLUSH_INTERVAL_S, BagWriter, qos_profi
 NODE_NAME = "dock_recorder"
 SERVICE_EVENT_SUFFIX = "/_service_event"
 DEFAULT_SERVICES = (dock_topics.OPTIMIZE_STIFFNESS, dock_topics.START_SCENARIO)
-#: Most messages one callback takes from its subscription before yielding to the executor.
-DRAIN_MAX = 256
 #: Not recorded with "all topics" unless asked for: every node's log and parameter chatter.
 DEFAULT_EXCLUDE = ("/rosout", "/parameter_events")
 
@@ -84,6 +94,13 @@ class RecorderSettings:
         positive(),
         read_only=True,
     )
+    poll_period: float = param(
+        0.01,
+        "how often every subscription's queue is read and written to the bag [s]; "
+        "queue_depth must hold what a topic receives in that time",
+        positive(),
+        read_only=True,
+    )
     queue_depth: int = param(
         1000,
         "subscription history depth (KEEP_LAST) per topic; deeper where a publisher's is",
@@ -100,6 +117,20 @@ class RecorderSettings:
 
 #: Every parameter of the node, declared once.
 PARAMETERS: ParameterSet[RecorderSettings] = ParameterSet(RecorderSettings, node=NODE_NAME)
+
+
+class PolledGroup(CallbackGroup):
+    """A callback group the executor never waits on or runs: its subscriptions are read
+    by the recorder's poll timer (``take_message`` on the handle), not by callbacks."""
+
+    def can_execute(self, entity: Any) -> bool:
+        return False
+
+    def beginning_execution(self, entity: Any) -> bool:
+        return False
+
+    def ending_execution(self, entity: Any) -> None:
+        pass
 
 
 @dataclass
@@ -148,9 +179,11 @@ class RecorderNode(DockNode[RecorderSettings]):
         self._recorded: dict[str, _Recorded] = {}
         self._refused: set[str] = set()
         self._closed = False
+        self._polled = PolledGroup()
         self.get_logger().info(f"recording to {self.writer.path}")
         self._discover()
         self.create_timer(float(p.discovery_period), self._discover)
+        self.create_timer(float(p.poll_period), self._poll)
         # Flushes are triggered by writes; this timer bounds the age of data when idle.
         self.create_timer(min(0.25, self.writer.flush_interval / 4), self.writer.maybe_flush)
 
@@ -232,22 +265,15 @@ class RecorderNode(DockNode[RecorderSettings]):
         )
 
     def _subscribe(self, topic: str, msg_class: type, recorded: _Recorded) -> Any:
-        """A raw subscription whose callback drains the topic's whole queue at once.
+        """A raw subscription in the polled group: :meth:`_poll` reads it."""
+        return self.create_subscription(
+            msg_class, topic, _never_called, recorded.qos, raw=True, callback_group=self._polled
+        )
 
-        rclpy's executor costs far more per callback (wait set, task) than writing a
-        message does, so after the message it was handed the callback takes what else is
-        waiting straight from the subscription handle (as the executor itself does), up to
-        ``DRAIN_MAX`` messages, before it gives the executor back.
-        """
-        write = self.writer.write
-        channel_id = recorded.channel_id
-
-        def on_message(data: bytes, info: dict[str, Any]) -> None:
-            received = info.get("received_timestamp") or time.time_ns()
-            write(channel_id, received, data, info.get("source_timestamp") or received)
-            recorded.count += 1 + self._drain(recorded, DRAIN_MAX - 1)
-
-        return self.create_subscription(msg_class, topic, on_message, recorded.qos, raw=True)
+    def _poll(self) -> None:
+        """Write every message waiting in every subscription's queue."""
+        for recorded in self._recorded.values():
+            recorded.count += self._drain(recorded, None)
 
     def _drain(self, recorded: _Recorded, most: int | None) -> int:
         """Write up to ``most`` (None: all) messages waiting in the topic's queue."""
@@ -308,6 +334,11 @@ class RecorderNode(DockNode[RecorderSettings]):
                     self.get_logger().warning(f"the queue of {topic} was not written: {exc}")
         self.writer.close()
         return RecorderStats({t: r.count for t, r in self._recorded.items()})
+
+
+def _never_called(msg: Any) -> None:
+    """The callback of a polled subscription (the executor never runs it)."""
+    raise AssertionError("a polled subscription's callback ran")
 
 
 def _policy(value: Any) -> str:

@@ -66,6 +66,9 @@ DRAIN_S = 1.5
 #: sim_node's lockstep_timeout here: a live controller on a loaded machine must never
 #: be skipped (a timeout makes the run depend on timing; counted and reported).
 LOCKSTEP_TIMEOUT_S = 10.0
+#: How often the runner reads the newest /clock while a run goes [s] (its end is seen
+#: within this).
+CLOCK_POLL_S = 0.02
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -201,9 +204,20 @@ def start_request(scenario: str) -> Any:
 
 
 def run_once(
-    node: Any, label: str, mode: str, params: list[str], args: argparse.Namespace, out: Path
+    node: Any,
+    label: str,
+    mode: str,
+    params: list[str],
+    args: argparse.Namespace,
+    out: Path,
+    cpu: dict[str, float] | None = None,
 ) -> tuple[Path, float, float]:
-    """One collision through the real nodes; returns (bag, scenario start, wall s)."""
+    """One collision through the real nodes; returns (bag, scenario start, wall s).
+
+    With ``cpu`` (a dict), it receives the CPU seconds (user + system, psutil) each
+    process spent from the scenario start until /clock passed the duration: keys
+    ``sim_node``, ``controller_node``, ``recorder`` and ``runner`` (this process).
+    """
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from rosgraph_msgs.msg import Clock
@@ -288,7 +302,9 @@ def run_once(
                 i.node_name == RECORDER_NODE for i in node.get_subscriptions_info_by_topic(topic)
             )
 
-        subs.append(node.create_subscription(Clock, topics.CLOCK, on_clock, 10))
+        # The newest /clock only, read every CLOCK_POLL_S: one callback per 100 Hz
+        # sample cost this process 1.1 to 1.5 ms of CPU per tick, beside the nodes.
+        subs.append(node.create_subscription(Clock, topics.CLOCK, on_clock, 1))
         subs.append(
             node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diagnostics, 10)
         )
@@ -327,11 +343,15 @@ def run_once(
                 "scenario refused: " + ("no answer" if response is None else response.message)
             )
         t0 = response.start_time
+        cpu0 = _cpu_seconds(procs, names) if cpu is not None else {}
         sim_wall = time.monotonic()
         while clock[0] < t0 + args.duration + 0.05:
+            time.sleep(CLOCK_POLL_S)
             rclpy.spin_once(node, timeout_sec=0.1)
             check("following /clock")
         sim_wall = time.monotonic() - sim_wall
+        if cpu is not None:
+            cpu.update({k: v - cpu0[k] for k, v in _cpu_seconds(procs, names).items()})
         node.destroy_client(client)
     finally:
         for s in subs:
@@ -352,6 +372,19 @@ def run_once(
                 time.sleep(DRAIN_S)
             _stop(procs[2:])
     return bag, t0, sim_wall
+
+
+def _cpu_seconds(procs: list[subprocess.Popen], names: tuple[str, ...]) -> dict[str, float]:
+    """CPU seconds (user + system) so far of each node process and of this one."""
+    import psutil
+
+    out = {}
+    for proc, name in zip(procs, names, strict=True):
+        t = psutil.Process(proc.pid).cpu_times()
+        out[name] = t.user + t.system
+    t = psutil.Process().cpu_times()
+    out["runner"] = t.user + t.system
+    return out
 
 
 def _labels(args: argparse.Namespace) -> list[tuple[str, str, list[str]]]:
