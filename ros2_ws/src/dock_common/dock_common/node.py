@@ -22,7 +22,7 @@ import re
 import signal
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Generic, TypeVar
 
 import rclpy
@@ -89,6 +89,12 @@ class DockNode(Node, Generic[S]):
         for spec in parameters:
             self.declare_parameter(spec.name, spec.default, descriptor(spec))
         values = {spec.name: self.get_parameter(spec.name).value for spec in parameters}
+        defaults = {spec.name: spec.default for spec in parameters}
+        given = frozenset(n for n, v in values.items() if _listed(v) != _listed(defaults[n]))
+        follow = self.following(values, defaults, given)
+        if follow:  # not given at start-up: the values another parameter gives them
+            values.update(follow)
+            self.set_parameters([Parameter(k, value=v) for k, v in follow.items()])
         problem = parameters.validate(values)
         if problem is not None:
             raise InvalidParameters(f"invalid parameter {problem}")
@@ -104,6 +110,18 @@ class DockNode(Node, Generic[S]):
 
     def on_parameters_changed(self, changed: frozenset[str], before: S) -> None:
         """Called after an accepted change; ``self.settings`` already holds the new values."""
+
+    def following(
+        self, changed: Mapping[str, Any], before: Mapping[str, Any], given: frozenset[str]
+    ) -> dict[str, Any]:
+        """Parameters whose values follow a change of others (none here; controller_node's
+        mechanism defaults follow mechanism_file): their new values, for ``changed`` on
+        top of the values ``before``, leaving the names in ``given`` alone. At start-up
+        ``before`` is the defaults and ``given`` the names given another value than their
+        default (a parameter file that lists the defaults gives none); at run time
+        ``given`` is the names of the change, and the values returned are checked with
+        it and set right after it."""
+        return {}
 
     def set_own_parameters(self, values: dict[str, Any]) -> bool:
         """Set some of the node's parameters at once (visible to ``ros2 param``; the
@@ -128,8 +146,13 @@ class DockNode(Node, Generic[S]):
             return SetParametersResult(successful=False, reason=reason)
         return super().set_parameters_atomically(parameter_list)
 
+    def _values(self) -> dict[str, Any]:
+        return {spec.name: getattr(self.settings, spec.name) for spec in self.parameter_set}
+
     def _refuse_invalid(self, params: list[Parameter]) -> SetParametersResult:
-        problem = self.parameter_set.validate({p.name: p.value for p in params}, self.settings)
+        changed = {p.name: p.value for p in params}
+        changed.update(self.following(changed, self._values(), frozenset(changed)))
+        problem = self.parameter_set.validate(changed, self.settings)
         if problem is not None:
             self.get_logger().warning(f"parameter change refused: {problem}")
             return SetParametersResult(successful=False, reason=problem)
@@ -140,8 +163,16 @@ class DockNode(Node, Generic[S]):
         if not changed:
             return
         before = self.settings
+        follow = self.following(changed, self._values(), frozenset(changed))
         self.settings = self.parameter_set.replace(before, changed)
         self.on_parameters_changed(frozenset(changed), before)
+        if follow:  # checked with the change; set as a change of their own
+            self.set_own_parameters(follow)
+
+
+def _listed(value: Any) -> Any:
+    """A parameter value with any array (rclpy's array.array, a tuple) as a list."""
+    return value if isinstance(value, str | bytes) or not hasattr(value, "__len__") else list(value)
 
 
 #: Parameters rclpy itself declares or reads on every node: never "unknown".

@@ -10,7 +10,7 @@ controller_node:
     # Command rate [Hz] on the node's clock (simulated time with use_sim_time).
     rate: 100.0
     # Joint springs K of the linearised model, order Gyro-X, Gyro-Y, Gyro-Z, Slide-Z: [N*m/rad]
-    # x3, [N/m]. Default Table 6.
+    # x3, [N/m]. Default: the mechanism's springs (Table 6).
     stiffness: [1.7188733853924696, 11.058085446024887, 2.4637185190625397, 850.0]
     # Coefficients of mode 'passive', order Gyro-X, Gyro-Y, Gyro-Z, Slide-Z: [N*m*s/rad] x3,
     # [N*s/m]. Default: critical damping of the linearised joints.
@@ -44,8 +44,8 @@ controller_node:
     # damper brakes while the lock does; see dock_controller.swing_capture).
     lock_strategy: 'rate'
     # swing: the locks' slipping (kinetic) torque / force, order Gyro-X, Gyro-Y, Gyro-Z,
-    # Slide-Z: [N*m] x3, [N]. Default: rating x kinetic ratio of the clutches and the brake (5
-    # N*m, 100 N x 0.8).
+    # Slide-Z: [N*m] x3, [N]. Default: rating x kinetic ratio of the mechanism's clutches and
+    # brake (paper: 5 N*m, 100 N x 0.8).
     lock_slip_torque: [4.0, 4.0, 4.0, 80.0]
     # swing: MR coefficients while a lock brakes a joint, order Gyro-X, Gyro-Y, Gyro-Z, Slide-Z:
     # [N*m*s/rad] x3, [N*s/m]. Default: the MR maximum.
@@ -79,3 +79,6 @@ controller_node:
     step_mode: 'free'
     # Sensor noise besides quantisation, order Gyro-X, Gyro-Y, Gyro-Z, Slide-Z: [rad] x3, [m].
     measurement_noise_std: [0.0, 0.0, 0.0, 0.0]
+    # The mechanism's robot description: a URDF with the dock: extension (docs/mechanism.md); ''
+    # = the paper's (share/dock_sim/description/dock_paper.urdf).
+    mechanism_file: ''

@@ -108,6 +108,9 @@ class SequenceParameters:
             once) or ``"swing"`` (each lock timed on its joint's swing, see
             :mod:`dock_controller.swing_capture`).
         swing: settings of the swing strategy.
+        damping_off, damping_max: (4,) the MR dampers' range (off-state in STANDBY and
+            BUFFERING, maximum while locked, every command clipped to it; default the
+            paper's, a mechanism file's off-state and damping_max).
     """
 
     collision_rate: Vec = field(default_factory=lambda: np.array([0.05, 0.05, 0.05, 0.01]))
@@ -120,6 +123,8 @@ class SequenceParameters:
     failsafe_damping: Vec = field(default_factory=lambda: CRITICAL_DAMPING.copy())
     lock_strategy: str = "rate"
     swing: SwingParameters = field(default_factory=SwingParameters)
+    damping_off: Vec = field(default_factory=lambda: MR_DAMPING_OFF.copy())
+    damping_max: Vec = field(default_factory=lambda: MR_DAMPING_MAX.copy())
 
     def __post_init__(self) -> None:
         for name in ("collision_rate", "lock_rate", "failsafe_damping"):
@@ -308,14 +313,18 @@ class CaptureSequence:
         if ph is Phase.FAILSAFE:
             damping = self.params.failsafe_damping
         elif ph in LOCKED_PHASES:
-            damping = MR_DAMPING_MAX
+            damping = self.params.damping_max
         elif ph in (Phase.STANDBY, Phase.BUFFERING) and not passive:
-            damping = MR_DAMPING_OFF
+            damping = self.params.damping_off
         elif ph is Phase.STABILISING and self._swinging:
             damping = self.swing.damping
         else:
             damping = law_damping
-        return Command(clip_damping(damping), self._locks, ph)
+        return Command(
+            clip_damping(damping, self.params.damping_off, self.params.damping_max),
+            self._locks,
+            ph,
+        )
 
     def watchdog(self, wall: float, last_arrival: ArrayLike) -> bool:
         """Check the sensors on the steady clock; True when the phase changed.

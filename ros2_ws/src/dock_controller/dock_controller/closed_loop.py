@@ -31,6 +31,7 @@ import numpy as np
 
 from dock_controller.controller_core import ControllerCore
 from dock_sim import evaluation as ev
+from dock_sim.description import PAPER, Mechanism, read_mechanism
 from dock_sim.plant import Plant, PlantSettings
 from dock_sim.rollout import Run, Sample, rollout
 from dock_sim.scenarios import SCENARIOS
@@ -46,8 +47,10 @@ class CoreController:
     :class:`~dock_controller.controller_core.ControllerCore`, its command out, in the
     order the node's callbacks run (dock_sim.rollout.Controller)."""
 
-    def __init__(self, mode: str, controller: Mapping[str, Any]) -> None:
-        self.core = ControllerCore({**controller, "mode": mode}, now=0.0)
+    def __init__(
+        self, mode: str, controller: Mapping[str, Any], mechanism: Mechanism = PAPER
+    ) -> None:
+        self.core = ControllerCore({**controller, "mode": mode}, now=0.0, mechanism=mechanism)
         self.phases: list[tuple[float, str]] = []
 
     def step(self, sample: Sample) -> tuple[np.ndarray, np.ndarray]:
@@ -75,11 +78,20 @@ def run(
         controller: every controller setting by name (controller_node's parameters).
         duration: simulated time [s] after the scenario start (t = 0).
         plant: the simulated side (default :class:`PlantSettings`: the Section 5.1 pulse).
+            The controller controls the plant's mechanism (``plant.mechanism``), as a
+            controller_node and a sim_node given the same ``mechanism_file``; a
+            ``mechanism_file`` among the settings must name that mechanism.
     """
     plant = plant or PlantSettings()
     if not (math.isfinite(duration) and duration > 0):
         raise ValueError(f"duration: must be finite and > 0, got {duration}")
-    core = CoreController(mode, controller)
+    named = str(controller.get("mechanism_file", "") or "")
+    if named and read_mechanism(named) != plant.mechanism:
+        raise ValueError(
+            f"mechanism_file: {named} is not the plant's mechanism "
+            f"({plant.mechanism.source or 'the paper'}'s); the closed loop controls the plant's"
+        )
+    core = CoreController(mode, controller, plant.mechanism)
     return rollout(Plant.build(plant), core, duration)
 
 

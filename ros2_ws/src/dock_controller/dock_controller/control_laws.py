@@ -120,9 +120,12 @@ def critical_damping(
     return 2.0 * np.sqrt(np.asarray(stiffness, dtype=float) * np.asarray(inertia, dtype=float))
 
 
-def clip_damping(c: ArrayLike) -> Vec:
-    """Clip to the MR dampers' range [MR_DAMPING_OFF, MR_DAMPING_MAX] (4,)."""
-    return np.clip(np.asarray(c, dtype=float), MR_DAMPING_OFF, MR_DAMPING_MAX)
+def clip_damping(
+    c: ArrayLike, c_min: ArrayLike = MR_DAMPING_OFF, c_max: ArrayLike = MR_DAMPING_MAX
+) -> Vec:
+    """Clip to the MR dampers' range [c_min, c_max] (4,) (default the paper's,
+    [MR_DAMPING_OFF, MR_DAMPING_MAX]; a mechanism file's: its off-state and damping_max)."""
+    return np.clip(np.asarray(c, dtype=float), c_min, c_max)
 
 
 CRITICAL_DAMPING: Vec = clip_damping(critical_damping())
@@ -153,13 +156,16 @@ def carrier_rates(q: ArrayLike, qd: ArrayLike, omega_base: ArrayLike | None) -> 
 
 
 # --------------------------------------------------------------------------- laws
-def passive(values: ArrayLike) -> Vec:
-    """A passive damper: the fixed coefficients ``values`` (4,), clipped to the MR range.
+def passive(
+    values: ArrayLike, c_min: ArrayLike = MR_DAMPING_OFF, c_max: ArrayLike = MR_DAMPING_MAX
+) -> Vec:
+    """A passive damper: the fixed coefficients ``values`` (4,), clipped to the MR range
+    [c_min, c_max].
 
     Presets: Table 9 Damping 1 (= MR_DAMPING_OFF, the paper's Table 3 initial state),
     Table 9 Damping 2, :data:`CRITICAL_DAMPING`.
     """
-    return clip_damping(values)
+    return clip_damping(values, c_min, c_max)
 
 
 def _ratio(num: Vec, den: Vec) -> Vec:
@@ -169,7 +175,15 @@ def _ratio(num: Vec, den: Vec) -> Vec:
     return out
 
 
-def skyhook(qd: ArrayLike, carrier: ArrayLike, gain: ArrayLike, *, on_off: bool = False) -> Vec:
+def skyhook(
+    qd: ArrayLike,
+    carrier: ArrayLike,
+    gain: ArrayLike,
+    *,
+    on_off: bool = False,
+    c_min: ArrayLike = MR_DAMPING_OFF,
+    c_max: ArrayLike = MR_DAMPING_MAX,
+) -> Vec:
     """Skyhook (Karnopp, Crosby & Harwood 1974, J. Eng. Ind. 96(2):619-626).
 
     The ideal skyhook damper of gain ``c_sky`` (4,) acts between the child body and
@@ -190,11 +204,19 @@ def skyhook(qd: ArrayLike, carrier: ArrayLike, gain: ArrayLike, *, on_off: bool 
     v = np.asarray(carrier, dtype=float) + qd
     active = v * qd > 0.0
     if on_off:
-        return np.where(active, MR_DAMPING_MAX, MR_DAMPING_OFF)
-    return clip_damping(np.where(active, np.asarray(gain, dtype=float) * _ratio(v, qd), 0.0))
+        return np.where(active, c_max, c_min)
+    return clip_damping(
+        np.where(active, np.asarray(gain, dtype=float) * _ratio(v, qd), 0.0), c_min, c_max
+    )
 
 
-def groundhook(qd: ArrayLike, carrier: ArrayLike, gain: ArrayLike) -> Vec:
+def groundhook(
+    qd: ArrayLike,
+    carrier: ArrayLike,
+    gain: ArrayLike,
+    c_min: ArrayLike = MR_DAMPING_OFF,
+    c_max: ArrayLike = MR_DAMPING_MAX,
+) -> Vec:
     """Groundhook (Valášek, Novák, Šika & Vaculín 1997, Veh. Syst. Dyn. 27(5-6):289-303).
 
     The ideal groundhook damper of gain ``c_g`` (4,) acts between the *parent* body
@@ -209,10 +231,17 @@ def groundhook(qd: ArrayLike, carrier: ArrayLike, gain: ArrayLike) -> Vec:
     qd = np.asarray(qd, dtype=float)
     r = np.asarray(carrier, dtype=float)
     active = r * qd < 0.0
-    return clip_damping(np.where(active, -np.asarray(gain, dtype=float) * _ratio(r, qd), 0.0))
+    return clip_damping(
+        np.where(active, -np.asarray(gain, dtype=float) * _ratio(r, qd), 0.0), c_min, c_max
+    )
 
 
-def balance(q: ArrayLike, qd: ArrayLike) -> Vec:
+def balance(
+    q: ArrayLike,
+    qd: ArrayLike,
+    c_min: ArrayLike = MR_DAMPING_OFF,
+    c_max: ArrayLike = MR_DAMPING_MAX,
+) -> Vec:
     """Balance logic (Rakheja & Sankar 1985, J. Vib. Acoust. Stress Reliab. 107:398-403).
 
     On-off on the relative displacement and rate: the damper is at c_max while the
@@ -223,7 +252,7 @@ def balance(q: ArrayLike, qd: ArrayLike) -> Vec:
     """
     q = np.asarray(q, dtype=float)
     qd = np.asarray(qd, dtype=float)
-    return np.where(q * qd > 0.0, MR_DAMPING_MAX, MR_DAMPING_OFF)
+    return np.where(q * qd > 0.0, c_max, c_min)
 
 
 def lyapunov_weights(
@@ -248,6 +277,8 @@ def lyapunov(
     zeta: float,
     stiffness: ArrayLike = STIFFNESS_TABLE6,
     inertia: ArrayLike = JOINT_INERTIA,
+    c_min: ArrayLike = MR_DAMPING_OFF,
+    c_max: ArrayLike = MR_DAMPING_MAX,
 ) -> Vec:
     """Lyapunov (maximum-decrease) law: Leitmann 1994, J. Intell. Mater. Syst. Struct.
     5(6):841-846; as used for MR dampers by Jansen & Dyke 2000, J. Eng. Mech.
@@ -265,7 +296,7 @@ def lyapunov(
     q = np.asarray(q, dtype=float)
     qd = np.asarray(qd, dtype=float)
     p12, p22 = lyapunov_weights(zeta, stiffness, inertia)
-    return np.where(qd * (p12 * q + p22 * qd) > 0.0, MR_DAMPING_MAX, MR_DAMPING_OFF)
+    return np.where(qd * (p12 * q + p22 * qd) > 0.0, c_max, c_min)
 
 
 # --------------------------------------------------------------------------- mode table
@@ -280,6 +311,8 @@ class LawParameters:
         lyapunov_zeta: nominal damping ratio of the Lyapunov law.
         stiffness: (4,) joint springs K of the linearised model [N·m/rad ×3, N/m].
         inertia: (4,) linearised joint inertias [kg·m² ×3, kg].
+        damping_off, damping_max: (4,) the MR dampers' range every law is clipped to
+            (default the paper's; a mechanism file's off-state and damping_max).
     """
 
     passive_damping: Vec = field(default_factory=lambda: CRITICAL_DAMPING.copy())
@@ -288,20 +321,34 @@ class LawParameters:
     lyapunov_zeta: float = 3.0
     stiffness: Vec = field(default_factory=lambda: STIFFNESS_TABLE6.copy())
     inertia: Vec = field(default_factory=lambda: JOINT_INERTIA.copy())
+    damping_off: Vec = field(default_factory=lambda: MR_DAMPING_OFF.copy())
+    damping_max: Vec = field(default_factory=lambda: MR_DAMPING_MAX.copy())
 
 
 Law = Callable[[Vec, Vec, Vec, LawParameters], Vec]
 
 LAWS: dict[str, Law] = {
-    "passive_damping1": lambda q, qd, r, p: passive(DAMPING_1),
-    "passive_damping2": lambda q, qd, r, p: passive(DAMPING_2),
-    "passive": lambda q, qd, r, p: passive(p.passive_damping),
-    "skyhook": lambda q, qd, r, p: skyhook(qd, r, p.skyhook_gain),
-    "skyhook_on_off": lambda q, qd, r, p: skyhook(qd, r, p.skyhook_gain, on_off=True),
-    "groundhook": lambda q, qd, r, p: groundhook(qd, r, p.groundhook_gain),
-    "balance": lambda q, qd, r, p: balance(q, qd),
+    "passive_damping1": lambda q, qd, r, p: passive(DAMPING_1, p.damping_off, p.damping_max),
+    "passive_damping2": lambda q, qd, r, p: passive(DAMPING_2, p.damping_off, p.damping_max),
+    "passive": lambda q, qd, r, p: passive(p.passive_damping, p.damping_off, p.damping_max),
+    "skyhook": lambda q, qd, r, p: skyhook(
+        qd, r, p.skyhook_gain, c_min=p.damping_off, c_max=p.damping_max
+    ),
+    "skyhook_on_off": lambda q, qd, r, p: skyhook(
+        qd, r, p.skyhook_gain, on_off=True, c_min=p.damping_off, c_max=p.damping_max
+    ),
+    "groundhook": lambda q, qd, r, p: groundhook(
+        qd, r, p.groundhook_gain, p.damping_off, p.damping_max
+    ),
+    "balance": lambda q, qd, r, p: balance(q, qd, p.damping_off, p.damping_max),
     "lyapunov": lambda q, qd, r, p: lyapunov(
-        q, qd, zeta=p.lyapunov_zeta, stiffness=p.stiffness, inertia=p.inertia
+        q,
+        qd,
+        zeta=p.lyapunov_zeta,
+        stiffness=p.stiffness,
+        inertia=p.inertia,
+        c_min=p.damping_off,
+        c_max=p.damping_max,
     ),
 }
 """Mode name → law (q, qd, carrier, parameters) → (4,) coefficients."""
@@ -327,5 +374,7 @@ def command(
             np.asarray(qd, dtype=float),
             np.asarray(carrier, dtype=float),
             p,
-        )
+        ),
+        p.damping_off,
+        p.damping_max,
     )

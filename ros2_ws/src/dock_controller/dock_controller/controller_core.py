@@ -24,7 +24,11 @@ with the content of dock_msgs/DamperCommand and the stamp of the sample it answe
 Settings: the controller_node parameter values by name (``controller_node``'s
 parameter table is where they are declared with units and checks);
 :func:`law_parameters` and :func:`sequence_parameters` turn them into the cores'
-parameter objects.
+parameter objects. The mechanism (:class:`dock_sim.description.Mechanism`, default the
+paper's; controller_node's ``mechanism_file``) gives what is physics rather than a
+setting: the linearised joint inertias of the Lyapunov law (Table 2 body), the MR
+dampers' range every command is clipped to, their off-state (STANDBY, BUFFERING, the
+swing's return) and maximum (locked phases).
 """
 
 from __future__ import annotations
@@ -37,7 +41,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dock_common.paper_tables import MR_DAMPING_OFF
 from dock_controller.capture_sequence import (
     LOCKED_PHASES,
     CaptureSequence,
@@ -51,9 +54,11 @@ from dock_controller.control_laws import (
     LawParameters,
     carrier_rates,
     command,
+    linearised_inertia,
 )
 from dock_controller.rate_estimator import DEFAULT_RESOLUTION, RateEstimator, SampleHistory
 from dock_controller.swing_capture import SwingParameters
+from dock_sim.description import PAPER, Mechanism
 
 Vec = NDArray[np.float64]
 
@@ -66,8 +71,11 @@ LOCK_ENGAGED = 2
 ESTIMATOR_SETTINGS = frozenset({"rate_filter_bandwidth", "sensor_period", "measurement_noise_std"})
 
 
-def sequence_parameters(values: Mapping[str, Any]) -> SequenceParameters:
-    """The capture sequence's parameters from the controller settings."""
+def sequence_parameters(
+    values: Mapping[str, Any], mechanism: Mechanism = PAPER
+) -> SequenceParameters:
+    """The capture sequence's parameters from the controller settings and the
+    mechanism's MR range."""
     return SequenceParameters(
         collision_rate=np.array(values["collision_rate_threshold"], dtype=float),
         buffer_time=float(values["buffer_time"]),
@@ -78,12 +86,15 @@ def sequence_parameters(values: Mapping[str, Any]) -> SequenceParameters:
         sensor_timeout=float(values["sensor_timeout"]),
         failsafe_damping=np.array(values["failsafe_damping"], dtype=float),
         lock_strategy=str(values.get("lock_strategy", "rate")),
-        swing=swing_parameters(values),
+        swing=swing_parameters(values, mechanism),
+        damping_off=mechanism.damping_off,
+        damping_max=mechanism.damping_max,
     )
 
 
-def swing_parameters(values: Mapping[str, Any]) -> SwingParameters:
-    """The swing-timed capture's parameters from the controller settings."""
+def swing_parameters(values: Mapping[str, Any], mechanism: Mechanism = PAPER) -> SwingParameters:
+    """The swing-timed capture's parameters from the controller settings (the return
+    at the mechanism's MR off-state)."""
     default = SwingParameters()
 
     def get(name: str, fallback: Any) -> Any:
@@ -95,17 +106,22 @@ def swing_parameters(values: Mapping[str, Any]) -> SwingParameters:
         brake_damping=get("swing_brake_damping", default.brake_damping),
         lead_time=float(values.get("swing_lead_time", default.lead_time)),
         offset_tolerance=get("swing_offset_tolerance", default.offset_tolerance),
+        return_damping=mechanism.damping_off,
     )
 
 
-def law_parameters(values: Mapping[str, Any]) -> LawParameters:
-    """The control laws' parameters from the controller settings."""
+def law_parameters(values: Mapping[str, Any], mechanism: Mechanism = PAPER) -> LawParameters:
+    """The control laws' parameters from the controller settings and the mechanism
+    (linearised inertias of its Table 2 body, its MR range)."""
     return LawParameters(
         passive_damping=np.array(values["passive_damping"], dtype=float),
         skyhook_gain=np.array(values["skyhook_gain"], dtype=float),
         groundhook_gain=np.array(values["groundhook_gain"], dtype=float),
         lyapunov_zeta=float(values["lyapunov_zeta"]),
         stiffness=np.array(values["stiffness"], dtype=float),
+        inertia=linearised_inertia(mechanism.body),
+        damping_off=mechanism.damping_off,
+        damping_max=mechanism.damping_max,
     )
 
 
@@ -134,12 +150,16 @@ class ControllerCore:
         values: controller settings by parameter name (all of controller_node's).
         now: the freshness clock at construction [s]; a sensor that never delivered
             counts as silent since then.
+        mechanism: the mechanism controlled (default the paper's; module docstring).
     """
 
-    def __init__(self, values: Mapping[str, Any], now: float = 0.0) -> None:
+    def __init__(
+        self, values: Mapping[str, Any], now: float = 0.0, mechanism: Mechanism = PAPER
+    ) -> None:
         self.values: dict[str, Any] = dict(values)
-        self.law = law_parameters(self.values)
-        self.sequence = CaptureSequence(sequence_parameters(self.values), wall=now)
+        self.mechanism = mechanism
+        self.law = law_parameters(self.values, mechanism)
+        self.sequence = CaptureSequence(sequence_parameters(self.values, mechanism), wall=now)
         self._make_estimator()
         self.arrival = np.full(4, -math.inf)  # freshness clock of each sensor's latest sample
         self.omega = SampleHistory()  # base angular rate (base_link axes) by stamp
@@ -160,11 +180,14 @@ class ControllerCore:
         )
         self.rate_delay = float(np.mean(self.estimator.rate_delay))
 
-    def configure(self, changed: Mapping[str, Any]) -> None:
-        """Apply changed settings (already validated) from the next tick on."""
+    def configure(self, changed: Mapping[str, Any], mechanism: Mechanism | None = None) -> None:
+        """Apply changed settings (already validated) and, if given, another mechanism,
+        from the next tick on."""
         self.values.update(changed)
-        self.law = law_parameters(self.values)
-        self.sequence.params = sequence_parameters(self.values)
+        if mechanism is not None:
+            self.mechanism = mechanism
+        self.law = law_parameters(self.values, self.mechanism)
+        self.sequence.params = sequence_parameters(self.values, self.mechanism)
         if ESTIMATOR_SETTINGS & set(changed):
             self._make_estimator()
         if "mode" in changed or "use_base_rate" in changed:
@@ -292,7 +315,7 @@ class ControllerCore:
 
     def failsafe_command(self) -> CoreCommand:
         """The command of FAILSAFE (no sample answered)."""
-        return self._out(self.sequence.command(MR_DAMPING_OFF), None)
+        return self._out(self.sequence.command(self.mechanism.damping_off), None)
 
     def sensor_age(self, now: float) -> Vec:
         return self.sequence.sensor_age(now, self.arrival)
@@ -303,7 +326,7 @@ class ControllerCore:
         state = self.law_now(now)
         out = None
         if state is not None or self.sequence.phase is Phase.FAILSAFE:  # locks open now
-            law = state[2] if state is not None else MR_DAMPING_OFF
+            law = state[2] if state is not None else self.mechanism.damping_off
             out = self._out(
                 self.sequence.command(law, passive=self.passive),
                 state[0] if state is not None else None,

@@ -40,6 +40,15 @@ Every parameter is declared once in :data:`PARAMETERS` with description, range a
 check; invalid values are refused with the reason, at start-up (exit code 2) and at
 run time. ``mode`` and every other parameter can be changed while running.
 
+``mechanism_file`` (docs/mechanism.md): the mechanism controlled, '' for the paper's.
+Its Table 2 body gives the linearised joint inertias, its MR range the clip of every
+command (off-state, maximum), and it gives the defaults of the parameters in
+:data:`~dock_controller.controller_settings.MECHANISM_DEFAULTS` (springs, critical
+damping, lock slip torques, the swing's brake damping): at start-up those not given,
+and when the file is set at run time (``ros2 param set``) those still at the previous
+file's values, take the file's. A file the model cannot use is refused naming the
+element (at start-up exit code 2; at run time the node keeps the one it has).
+
 Run: ``ros2 run dock_controller controller_node --ros-args -p use_sim_time:=true`` or
 ``python -m dock_controller.controller_node`` (same arguments).
 """
@@ -49,7 +58,7 @@ from __future__ import annotations
 import math
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -70,7 +79,9 @@ from dock_controller.controller_settings import (
     NODE_NAME,
     PARAMETERS,
     ControllerSettings,
+    following_mechanism,
     format_values,
+    read_mechanism,
 )
 from dock_msgs.msg import DamperCommand, DamperState, EncoderReading, LinearDisplacement
 
@@ -104,7 +115,9 @@ class ControllerNode(DockNode[ControllerSettings]):
         self._lockstep = self.settings.step_mode == "lockstep"
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._core = ControllerCore(
-            PARAMETERS.values(self.settings), now=0.0 if self._lockstep else self._wall()
+            PARAMETERS.values(self.settings),
+            now=0.0 if self._lockstep else self._wall(),
+            mechanism=read_mechanism(self.settings.mechanism_file),
         )
         # lock-step: newest stamp [ns] of each input (4 joints, base odometry, damper
         # state) and the stamp last answered
@@ -152,10 +165,14 @@ class ControllerNode(DockNode[ControllerSettings]):
         )
         self.get_logger().info(
             f"controller_node ready: mode {self.settings.mode}, {pace}, phase "
-            f"{self._core.phase.value}; release service {RELEASE_LOCKS}"
+            f"{self._core.phase.value}; mechanism {self._mechanism_name()}; "
+            f"release service {RELEASE_LOCKS}"
         )
 
     # ----------------------------------------------------------------- set-up helpers
+    def _mechanism_name(self) -> str:
+        return self.settings.mechanism_file or "the paper's"
+
     @staticmethod
     def _wall() -> float:
         """Steady clock [s] (CLOCK_MONOTONIC, as the steady timers; cheaper than Clock.now)."""
@@ -379,8 +396,22 @@ class ControllerNode(DockNode[ControllerSettings]):
         return response
 
     # ----------------------------------------------------------------- parameters
+    def following(
+        self, changed: Mapping[str, Any], before: Mapping[str, Any], given: frozenset[str]
+    ) -> dict[str, Any]:
+        """The mechanism defaults that follow mechanism_file (module docstring)."""
+        if "mechanism_file" not in changed:
+            return {}
+        return following_mechanism(before, str(changed["mechanism_file"]), given)
+
     def on_parameters_changed(self, changed: frozenset[str], before: ControllerSettings) -> None:
-        self._core.configure({name: getattr(self.settings, name) for name in changed})
+        mechanism = None
+        if "mechanism_file" in changed:
+            mechanism = read_mechanism(self.settings.mechanism_file)
+            self.get_logger().info(f"mechanism: {self._mechanism_name()}")
+        self._core.configure(
+            {name: getattr(self.settings, name) for name in changed}, mechanism=mechanism
+        )
         if changed & {"mode", "use_base_rate"}:
             self._update_subscriptions()
         if "rate" in changed:

@@ -4,23 +4,38 @@
 :class:`ControllerSettings`; the offline closed loop (``dock simulate --controller``)
 validates its ``--set`` values with the same set. Defaults: Table 6 springs, the
 capture sequence's and control laws' own defaults.
+
+The mechanism (``mechanism_file``, docs/mechanism.md) gives the defaults of
+:data:`MECHANISM_DEFAULTS` (:func:`mechanism_defaults`: its springs, the critical
+damping of its linearised joints, its MR maximum and lock ratings; the declared
+defaults are the paper's) and the MR range that the damping parameters must lie in.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import os
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
 
 from dock_common import topics
-from dock_common.paper_tables import MR_DAMPING_MAX, MR_DAMPING_OFF, STIFFNESS_TABLE6
-from dock_common.params import ParameterSet, custom, floats, one_of, param, scalar, vector
+from dock_common.params import ParameterSet, floats, one_of, param, scalar, vector
 from dock_controller.capture_sequence import SequenceParameters
-from dock_controller.control_laws import CRITICAL_DAMPING, MODES, LawParameters
+from dock_controller.control_laws import (
+    MODES,
+    LawParameters,
+    clip_damping,
+    critical_damping,
+    linearised_inertia,
+)
 from dock_controller.controller_core import sequence_parameters
 from dock_controller.swing_capture import SwingParameters
+from dock_sim.description import PAPER, Mechanism, MechanismError, mechanism_file_param
+from dock_sim.description import read_mechanism as _read_mechanism
 
 NODE_NAME = "controller_node"
 DEFAULT_MODE = "lyapunov"
@@ -28,18 +43,81 @@ _SEQ = SequenceParameters()
 _LAW = LawParameters()
 _SWING = SwingParameters()
 
+#: Parameters whose defaults the mechanism gives (:func:`mechanism_defaults`): with a
+#: mechanism_file, those not given at start-up take the file's values, and when
+#: mechanism_file changes at run time those still at the previous file's values follow.
+MECHANISM_DEFAULTS = (
+    "stiffness",
+    "passive_damping",
+    "skyhook_gain",
+    "groundhook_gain",
+    "failsafe_damping",
+    "lock_slip_torque",
+    "swing_brake_damping",
+)
+#: Parameters that must lie in the mechanism's MR range.
+MR_RANGE_PARAMETERS = ("passive_damping", "swing_brake_damping", "failsafe_damping")
 
-def _in_mr_range(value: Any) -> str | None:
-    problem = _FOUR(value)
-    if problem is not None:
-        return problem
-    v = np.asarray(value, dtype=float)
-    if np.any(v < MR_DAMPING_OFF * (1 - 1e-12)) or np.any(v > MR_DAMPING_MAX * (1 + 1e-12)):
-        return (
-            f"values must lie in the MR dampers' range [{format_values(MR_DAMPING_OFF)}] .. "
-            f"[{format_values(MR_DAMPING_MAX)}], got {v.tolist()}"
-        )
-    return None
+
+def mechanism_defaults(mechanism: Mechanism) -> dict[str, list[float]]:
+    """The values of :data:`MECHANISM_DEFAULTS` for ``mechanism``: its springs; the
+    critical damping ``2·sqrt(K·I)`` of its linearised joints (control_laws, with its
+    springs and Table 2 body) inside its MR range, for passive_damping, skyhook_gain
+    and failsafe_damping, 25 times it for groundhook_gain; rating × kinetic ratio of its
+    locks for lock_slip_torque; its MR maximum for swing_brake_damping."""
+    critical = clip_damping(
+        critical_damping(mechanism.stiffness, linearised_inertia(mechanism.body)),
+        mechanism.damping_off,
+        mechanism.damping_max,
+    )
+    return {
+        "stiffness": floats(mechanism.stiffness),
+        "passive_damping": floats(critical),
+        "skyhook_gain": floats(critical),
+        "groundhook_gain": floats(25.0 * critical),
+        "failsafe_damping": floats(critical),
+        "lock_slip_torque": floats(mechanism.lock_holding * mechanism.lock_kinetic_ratio),
+        "swing_brake_damping": floats(mechanism.damping_max),
+    }
+
+
+_PAPER = mechanism_defaults(PAPER)
+
+
+@lru_cache(maxsize=8)
+def _read_cached(path: str, stamp: tuple[int, int]) -> Mechanism:
+    return _read_mechanism(path)
+
+
+def read_mechanism(path: str) -> Mechanism:
+    """The mechanism of ``mechanism_file`` (PAPER for ''); a file is read again when it
+    changed on disk. Raises MechanismError naming the element."""
+    if not path:
+        return PAPER
+    try:
+        st = os.stat(path)
+    except OSError:
+        return _read_mechanism(path)  # the reader's one line for a missing file
+    return _read_cached(path, (st.st_mtime_ns, st.st_size))
+
+
+def following_mechanism(
+    before: Mapping[str, Any], mechanism_file: str, given: Collection[str]
+) -> dict[str, list[float]]:
+    """The :data:`MECHANISM_DEFAULTS` that follow a change to ``mechanism_file``: every
+    one not in ``given`` whose value in ``before`` (the settings before the change) is
+    the previous mechanism's default, with the new mechanism's value. {} when the file
+    cannot be read (its own check refuses it)."""
+    try:
+        old = mechanism_defaults(read_mechanism(str(before.get("mechanism_file", ""))))
+        new = mechanism_defaults(read_mechanism(str(mechanism_file)))
+    except MechanismError:
+        return {}
+    return {
+        name: new[name]
+        for name in MECHANISM_DEFAULTS
+        if name not in given and floats(before[name]) == old[name] and new[name] != old[name]
+    }
 
 
 def format_values(v: Any) -> str:
@@ -47,7 +125,7 @@ def format_values(v: Any) -> str:
 
 
 ORDER = "order Gyro-X, Gyro-Y, Gyro-Z, Slide-Z"
-MR = "4 values inside [MR_DAMPING_OFF, MR_DAMPING_MAX]"
+MR = "4 values inside the MR dampers' range (the mechanism's off-state .. damping_max)"
 
 LABELS = "Gyro-X, Gyro-Y, Gyro-Z, Slide-Z"
 _FOUR = vector(4, lo=0.0, labels=LABELS)
@@ -71,23 +149,24 @@ class ControllerSettings:
         scalar(1.0, 2000.0),
     )
     stiffness: tuple[float, ...] = param(
-        floats(STIFFNESS_TABLE6),
-        f"Joint springs K of the linearised model, {ORDER}: [N*m/rad] x3, [N/m]. Default Table 6.",
+        _PAPER["stiffness"],
+        f"Joint springs K of the linearised model, {ORDER}: [N*m/rad] x3, [N/m]. Default: "
+        "the mechanism's springs (Table 6).",
         _POSITIVE4,
     )
     passive_damping: tuple[float, ...] = param(
-        floats(CRITICAL_DAMPING),
+        _PAPER["passive_damping"],
         f"Coefficients of mode 'passive', {ORDER}: [N*m*s/rad] x3, [N*s/m]. Default: "
         "critical damping of the linearised joints.",
-        custom(_in_mr_range, MR),
+        vector(4, lo=0.0, labels=LABELS, constraints=MR),
     )
     skyhook_gain: tuple[float, ...] = param(
-        floats(_LAW.skyhook_gain),
+        _PAPER["skyhook_gain"],
         f"Skyhook gain c_sky, {ORDER}: [N*m*s/rad] x3, [N*s/m]. Default: critical damping.",
         _FOUR,
     )
     groundhook_gain: tuple[float, ...] = param(
-        floats(_LAW.groundhook_gain),
+        _PAPER["groundhook_gain"],
         f"Groundhook gain c_g, {ORDER}: [N*m*s/rad] x3, [N*s/m]. Default: 25 x critical "
         "(the base turns back at about 4 % of the Gyro-X/Y rates).",
         _FOUR,
@@ -143,16 +222,17 @@ class ControllerSettings:
         one_of("rate", "swing"),
     )
     lock_slip_torque: tuple[float, ...] = param(
-        floats(_SWING.slip_torque),
+        _PAPER["lock_slip_torque"],
         f"swing: the locks' slipping (kinetic) torque / force, {ORDER}: [N*m] x3, [N]. "
-        "Default: rating x kinetic ratio of the clutches and the brake (5 N*m, 100 N x 0.8).",
+        "Default: rating x kinetic ratio of the mechanism's clutches and brake (paper: "
+        "5 N*m, 100 N x 0.8).",
         _POSITIVE4,
     )
     swing_brake_damping: tuple[float, ...] = param(
-        floats(_SWING.brake_damping),
+        _PAPER["swing_brake_damping"],
         f"swing: MR coefficients while a lock brakes a joint, {ORDER}: [N*m*s/rad] x3, "
         "[N*s/m]. Default: the MR maximum.",
-        custom(_in_mr_range, MR),
+        vector(4, lo=0.0, labels=LABELS, constraints=MR),
     )
     swing_lead_time: float = param(
         _SWING.lead_time,
@@ -177,10 +257,10 @@ class ControllerSettings:
         scalar(0.01, 60.0),
     )
     failsafe_damping: tuple[float, ...] = param(
-        floats(_SEQ.failsafe_damping),
+        _PAPER["failsafe_damping"],
         f"Damping commanded in FAILSAFE (locks are kept as they were), {ORDER}: "
         "[N*m*s/rad] x3, [N*s/m]. Default: critical damping of the linearised joints.",
-        custom(_in_mr_range, MR),
+        vector(4, lo=0.0, labels=LABELS, constraints=MR),
     )
     use_base_rate: bool = param(
         True,
@@ -210,11 +290,27 @@ class ControllerSettings:
     measurement_noise_std: tuple[float, ...] = param(
         [0.0] * 4, f"Sensor noise besides quantisation, {ORDER}: [rad] x3, [m].", _FOUR
     )
+    mechanism_file: str = mechanism_file_param(read_only=False)
 
 
-def _check_thresholds(settings: ControllerSettings) -> str | None:
+def _check(settings: ControllerSettings) -> str | None:
+    """The rules that join parameters: the thresholds' order, the damping parameters
+    inside the MR range of mechanism_file."""
     try:
-        sequence_parameters(dataclasses.asdict(settings))
+        mech = read_mechanism(settings.mechanism_file)
+    except MechanismError as err:
+        return f"mechanism_file: {err}"
+    for name in MR_RANGE_PARAMETERS:
+        v = np.asarray(getattr(settings, name), dtype=float)
+        lo, hi = mech.damping_off, mech.damping_max
+        if np.any(v < lo * (1 - 1e-12)) or np.any(v > hi * (1 + 1e-12)):
+            of = f" of {settings.mechanism_file}" if settings.mechanism_file else ""
+            return (
+                f"{name}: values must lie in the MR dampers' range{of} [{format_values(lo)}] "
+                f".. [{format_values(hi)}], got {v.tolist()}"
+            )
+    try:
+        sequence_parameters(dataclasses.asdict(settings), mech)
     except ValueError as err:
         return f"lock_rate_threshold/collision_rate_threshold: {err}"
     return None
@@ -223,7 +319,7 @@ def _check_thresholds(settings: ControllerSettings) -> str | None:
 PARAMETERS: ParameterSet[ControllerSettings] = ParameterSet(
     ControllerSettings,
     node=NODE_NAME,
-    check=_check_thresholds,
+    check=_check,
     yaml_header=(
         "controller_node parameters: the defaults (SI units, radians; REP 103).",
         "Generated by `python -m dock_controller.controller_node --print-params-yaml`;",

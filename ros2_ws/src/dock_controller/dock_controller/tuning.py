@@ -37,9 +37,8 @@ from typing import Any
 
 import numpy as np
 
-from dock_common.paper_tables import MR_DAMPING_MAX, MR_DAMPING_OFF
 from dock_controller import closed_loop
-from dock_controller.controller_settings import PARAMETERS
+from dock_controller.controller_settings import PARAMETERS, read_mechanism
 from dock_sim import layout as L
 from dock_sim.plant import PlantSettings
 from dock_sim.scenarios import ScenarioSpec, spec_from_text
@@ -198,13 +197,21 @@ class Dimension:
     log: bool = False
 
 
+def _mr_range(v: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+    """The MR range (off-state, maximum) of the settings' mechanism_file (the paper's)."""
+    mech = read_mechanism(str(v.get("mechanism_file", "") or ""))
+    return mech.damping_off, mech.damping_max
+
+
 def _brake_scale(s: float, v: dict[str, Any]) -> None:
-    v["swing_brake_damping"] = (MR_DAMPING_OFF + s * (MR_DAMPING_MAX - MR_DAMPING_OFF)).tolist()
+    off, top = _mr_range(v)
+    v["swing_brake_damping"] = (off + s * (top - off)).tolist()
 
 
 def _brake_scale_of(v: Mapping[str, Any]) -> float:
     c = np.asarray(v["swing_brake_damping"], dtype=float)
-    return float(np.mean((c - MR_DAMPING_OFF) / (MR_DAMPING_MAX - MR_DAMPING_OFF)))
+    off, top = _mr_range(v)
+    return float(np.mean((c - off) / (top - off)))
 
 
 def _set(name: str) -> Callable[[float, dict[str, Any]], None]:
@@ -252,7 +259,8 @@ SPACES: dict[str, tuple[Dimension, ...]] = {
     ),
 }
 """Searched dimensions per ``lock_strategy``. swing_brake_scale sets
-swing_brake_damping = off + s·(max − off) on every joint; lock_rate_scale multiplies
+swing_brake_damping = off + s·(max − off) on every joint (the MR range of the
+settings' mechanism_file); lock_rate_scale multiplies
 the default lock_rate_threshold (which must stay below collision_rate_threshold)."""
 
 

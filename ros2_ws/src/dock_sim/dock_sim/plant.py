@@ -21,12 +21,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dock_common.paper_tables import DAMPING_TABLE3, STIFFNESS_TABLE6, TABLE2
+from dock_common.paper_tables import DAMPING_TABLE3
+from dock_sim.description import PAPER, Mechanism
 from dock_sim.devices import DeviceParameters, DeviceSimulator
 from dock_sim.docking_experiment import MODES as DOCKING_MODES
 from dock_sim.docking_experiment import DockingScenario
@@ -93,7 +94,8 @@ class PlantSettings:
         encoder_noise_std: Gaussian encoder noise before quantisation [rad].
         displacement_noise_std: Gaussian slide noise before quantisation [m].
         noise_seed: seed of both noise generators (as sim_node's ``noise_seed``).
-        stiffness: (4,) joint springs [N·m/rad ×3, N/m] (pulse; docking: Table 6).
+        stiffness: (4,) joint springs [N·m/rad ×3, N/m] (pulse; None: the mechanism's,
+            Table 6 for the paper's; docking: Table 6, as sim_node).
         damping: (4,) dampers' coefficients before the first command (pulse).
         rtol: dopri5 relative tolerance (atol = rtol / 100), as sim_node.
         stiffness_scale: (4,) the plant's springs are these times the nominal ones
@@ -104,6 +106,9 @@ class PlantSettings:
             "docking" (None: the Section 6 one; a spec carries its own target).
         refine_dt: docking: each contact is re-integrated with samples this far apart
             [s] for the contact metrics (dock_sim.contact_metrics; 0: off).
+        mechanism: the mechanism simulated (dock_sim.description; a robot description
+            file's, as sim_node's ``mechanism_file``): its Table 2 body, its MR dampers
+            and locks, and its springs when ``stiffness`` is None.
     """
 
     scenario: str | ScenarioSpec = "pulse_6d"
@@ -114,13 +119,14 @@ class PlantSettings:
     encoder_noise_std: float = 0.0
     displacement_noise_std: float = 0.0
     noise_seed: int = 0
-    stiffness: tuple[float, ...] = tuple(float(v) for v in STIFFNESS_TABLE6)
+    stiffness: tuple[float, ...] | None = None
     damping: tuple[float, ...] = tuple(float(v) for v in DAMPING_TABLE3)
     rtol: float = _OPT.rtol
     stiffness_scale: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0)
     damper_scale: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0)
     docking_scenario: DockingScenario | None = None
     refine_dt: float = 0.0
+    mechanism: Mechanism = PAPER
 
     def __post_init__(self) -> None:
         try:
@@ -195,24 +201,28 @@ class Plant:
         options = settings.options()
         k_scale = np.asarray(settings.stiffness_scale, dtype=float)
         c_scale = np.asarray(settings.damper_scale, dtype=float)
-        nominal = DeviceParameters()
-        devices = DeviceParameters(
-            damping_off=nominal.damping_off * c_scale, damping_max=nominal.damping_max * c_scale
+        mech = settings.mechanism
+        nominal: DeviceParameters = mech.devices()
+        devices = replace(
+            nominal,
+            damping_off=nominal.damping_off * c_scale,
+            damping_max=nominal.damping_max * c_scale,
         )
         if spec.docking:
             stiffness, damping, _ = DOCKING_MODES[spec.mode]
             stiffness, damping = np.asarray(stiffness) * k_scale, np.asarray(damping) * c_scale
             target = spec.target or settings.docking_scenario or DockingScenario()
-            sim = target.simulator(stiffness, damping, mechanism=TABLE2, options=options)
+            sim = target.simulator(stiffness, damping, mechanism=mech.body, options=options)
             dev = attach_devices(sim, damping, devices, base_extra=target.extra(False))
             load = LoadSchedule.none()
         else:
             target = None
             damping = np.asarray(settings.damping) * c_scale
+            k = mech.stiffness if settings.stiffness is None else settings.stiffness
             sim = Simulator(
-                np.asarray(settings.stiffness) * k_scale,
+                np.asarray(k, dtype=float) * k_scale,
                 damping,
-                mechanism=TABLE2,
+                mechanism=mech.body,
                 options=options,
             )
             sim.reset(t=0.0)

@@ -218,6 +218,9 @@ def _run_docking(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, An
     if mode not in MODES:
         return _run_controller(config, inputs)
     _, b0, _ = MODES[mode]
+    mech = _mechanism(config.mechanism)
+    if mode == "damping1":  # Table 9 Damping 1 is the MR dampers' off-state: the file's
+        b0 = mech.damping_off
     k = _joint_vector(STIFFNESS[inputs["stiffness_set"]], inputs, "spring_tolerance")
     b = _joint_vector(b0, inputs, "damper_tolerance")
     run = simulate_docking(
@@ -229,7 +232,7 @@ def _run_docking(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, An
         options=_options(config),
         sample=s["sample_s"],
         refine_dt=s["refine_dt_s"],
-        mechanism=_mechanism(config.mechanism).body,
+        mechanism=mech.body,
     )
     summary = run.summary()
     row: dict[str, Any] = {"status": "ok" if run.status == 0 else str(summary["status"])}
@@ -259,16 +262,17 @@ def _run_controller(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str,
     integration of dock_sim.contact_metrics (``refine_dt_s``, as the passive modes).
     The springs are Table 6 and the dampers start at Damping 1 as in ``dock simulate
     --controller`` (the spring, damper tolerance and stiffness-set inputs are recorded
-    but not applied)."""
+    but not applied). With ``mechanism:`` the plant and the controller are that file's
+    (its body, MR dampers and locks; the controller's linearised model, MR range and
+    the defaults that follow the file), as ``dock simulate --controller --mechanism``."""
     from dock_controller import closed_loop
     from dock_tools.commands.simulate_loop import controller_settings
 
-    if config.mechanism:
-        raise ValueError("mechanism: not used by the controller modes yet (the paper's runs)")
-
     s = config.settings
-    values, _ = controller_settings(inputs["mode"], [])
+    mech = _mechanism(config.mechanism)
+    values, _ = controller_settings(inputs["mode"], [], mech)
     plant = closed_loop.PlantSettings(
+        mechanism=mech,
         scenario="docking",
         docking_mode="damping1",
         noise_seed=int(inputs["sensor_noise_seed"]),

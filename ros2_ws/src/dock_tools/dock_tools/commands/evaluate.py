@@ -69,6 +69,9 @@ LOCKSTEP_TIMEOUT_S = 10.0
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    from dock_tools.commands.options import add_mechanism
+
+    add_mechanism(p)  # both nodes' mechanism_file
     p.add_argument(
         "--scenario",
         default="pulse_6d",
@@ -228,6 +231,9 @@ def run_once(
     step = getattr(args, "step_mode", "lockstep")
     lockstep = step == "lockstep"
     ctl_args = ["-p", "use_sim_time:=true", "-p", f"mode:={mode}", "-p", f"step_mode:={step}"]
+    mechanism_file = getattr(args, "mechanism_file", "")
+    if mechanism_file:  # the same file for both nodes
+        ctl_args += ["-p", f"mechanism_file:={mechanism_file}"]
     for item in params:
         name, value = split_item(item)
         ctl_args += ["-p", f"{name}:={ros_value(value)}"]
@@ -239,6 +245,8 @@ def run_once(
         "-p",
         f"lockstep_timeout:={LOCKSTEP_TIMEOUT_S}",
     ]
+    if mechanism_file:
+        sim_args += ["-p", f"mechanism_file:={mechanism_file}"]
     for item in getattr(args, "sim_set", []):
         name, value = split_item(item)
         sim_args += ["-p", f"{name}:={ros_value(value)}"]
@@ -375,6 +383,25 @@ def split_item(item: str) -> tuple[str, str]:
     return name.strip(), value.strip()
 
 
+def _mechanism_file(args: argparse.Namespace) -> str:
+    """The full path of ``--mechanism`` ("" if not given); ValueError naming the element
+    of a file the model cannot use, or a mechanism_file also given with --set/--sim-set."""
+    for flag, items in (("--set", args.set), ("--sim-set", args.sim_set)):
+        for item in items:
+            if item.split(":=", 1)[0].split("=", 1)[0].strip() == "mechanism_file":
+                raise ValueError(f"{flag} {item!r}: give mechanism_file with --mechanism")
+    if args.mechanism is None:
+        return ""
+    from dock_sim.description import MechanismError, read_mechanism
+
+    full = os.path.abspath(args.mechanism)
+    try:
+        read_mechanism(full)
+    except MechanismError as err:
+        raise ValueError(f"--mechanism: {err}") from None
+    return full
+
+
 def check_items(flag: str, items: list[str], parameters: Any, fixed: dict[str, Any]) -> str | None:
     """Why the ``--set``/``--sim-set`` items cannot go to the node, as one line naming
     the item and the field (unknown name, refused value), or None. ``fixed`` are the
@@ -430,10 +457,24 @@ def main(args: argparse.Namespace) -> int:
     except ValueError as err:
         print(f"dock evaluate: {err}", file=sys.stderr)
         return 2
+    try:
+        args.mechanism_file = _mechanism_file(args)
+    except ValueError as err:
+        print(f"dock evaluate: {err}", file=sys.stderr)
+        return 2
     step = {"step_mode": args.step_mode}
-    problem = check_items("--sim-set", args.sim_set, SIM, step) or next(
+    sim_fixed, ctl_fixed = dict(step), dict(step)
+    if args.mechanism_file:
+        from dock_controller.controller_settings import following_mechanism
+
+        sim_fixed["mechanism_file"] = args.mechanism_file
+        defaults = {p.name: p.default for p in CONTROLLER}
+        ctl_fixed.update(following_mechanism(defaults, args.mechanism_file, ()))
+        ctl_fixed["mechanism_file"] = args.mechanism_file
+    problem = check_items("--sim-set", args.sim_set, SIM, sim_fixed) or next(
         filter(
-            None, (check_items("--set", p, CONTROLLER, {**step, "mode": m}) for _, m, p in runs)
+            None,
+            (check_items("--set", p, CONTROLLER, {**ctl_fixed, "mode": m}) for _, m, p in runs),
         ),
         None,
     )
@@ -511,6 +552,8 @@ def main(args: argparse.Namespace) -> int:
         title += f"\nController parameters: {' '.join(args.set)}\n"
     if args.sim_set:
         title += f"\nsim_node parameters: {' '.join(args.sim_set)}\n"
+    if args.mechanism_file:
+        title += f"\nMechanism (both nodes' mechanism_file): {args.mechanism_file}\n"
     text = title + "\n" + table + "\n"
     late = {k: r["lockstep_timeouts"] for k, r in results.items() if r["lockstep_timeouts"]}
     if late:

@@ -199,9 +199,10 @@ def main(args: argparse.Namespace) -> int:
         return fail("simulate", f"--target: {err}")
     if scenario is not None and (args.scenario != "docking" or args.controller is not None):
         return fail("simulate", "--target: only used by --scenario docking (without --controller)")
-    if args.mechanism is not None and (args.campaign is not None or args.controller is not None):
-        used = "--campaign (its config.yaml names the run)" if args.campaign else "--controller"
-        return fail("simulate", f"--mechanism: not used with {used}: the paper's mechanism runs")
+    if args.mechanism is not None and args.campaign is not None:
+        return fail(
+            "simulate", "--mechanism: not used with --campaign (its config.yaml names the run)"
+        )
     if args.campaign is not None or args.case is not None:
         from dock_tools.campaign.rerun import simulate_case
 
@@ -213,7 +214,7 @@ def main(args: argparse.Namespace) -> int:
     from dock_tools.commands import simulate_loop
 
     if args.controller is not None:
-        return simulate_loop.main(args, spec)
+        return simulate_loop.main(args, spec, mech)
     if (problem := simulate_loop.unused_option(args)) is not None:
         return fail("simulate", problem)
     if spec.docking:
@@ -287,6 +288,8 @@ def _docking(args: argparse.Namespace, mech: Any, scenario: Any) -> int:
     if args.damping is not None:
         b = np.array(args.damping)
         b = damping_from_paper(b) if args.paper_units else b
+    elif args.mechanism is not None and args.mode == "damping1":
+        b = mech.damping_off  # Table 9 Damping 1 is the MR dampers' off-state: the file's
     if args.animate and not args.animate.lower().endswith((".gif", ".mp4")):
         return fail(
             "simulate", f"--animate {args.animate}: the animation must be a .gif or .mp4 file"

@@ -140,14 +140,22 @@ def _value(spec: Any, text: str) -> Any:
         raise InputError(f"{name}: not a number in {text!r}") from None
 
 
-def controller_settings(mode: str, items: list[str]) -> tuple[dict[str, Any], list[str]]:
-    """Every controller setting (defaults + ``--set``), validated; (values, the items)."""
+def controller_settings(
+    mode: str, items: list[str], mechanism: Any = None
+) -> tuple[dict[str, Any], list[str]]:
+    """Every controller setting (defaults + ``--set``), validated; (values, the items).
+
+    ``mechanism``: the dock_sim.description.Mechanism controlled (None: the paper's):
+    its file is the settings' ``mechanism_file`` and it gives the defaults of
+    controller_settings.MECHANISM_DEFAULTS, as controller_node's start-up does."""
     from dock_controller.control_laws import MODES
-    from dock_controller.controller_settings import PARAMETERS
+    from dock_controller.controller_settings import PARAMETERS, mechanism_defaults
 
     if mode not in MODES:
         raise InputError(f"--controller: unknown mode {mode!r}; expected one of {', '.join(MODES)}")
     values = {p.name: p.default for p in _specs()}
+    if mechanism is not None and mechanism.source:
+        values.update(mechanism_defaults(mechanism), mechanism_file=mechanism.source)
     changed: dict[str, Any] = {"mode": mode}
     for item in items:
         if "=" not in item:
@@ -157,6 +165,8 @@ def controller_settings(mode: str, items: list[str]) -> tuple[dict[str, Any], li
         spec = PARAMETERS.by_name.get(name)
         if name == "mode":
             raise InputError("--set: give the mode with --controller")
+        if name == "mechanism_file":
+            raise InputError("--set: give mechanism_file with --mechanism")
         if spec is None or name in HOST_ONLY:
             close = difflib.get_close_matches(name, list(PARAMETERS.by_name), n=1)
             hint = f" (did you mean {close[0]}?)" if close else ""
@@ -211,9 +221,11 @@ def unused_option(args: argparse.Namespace) -> str | None:
     return None
 
 
-def main(args: argparse.Namespace, spec: Any) -> int:
+def main(args: argparse.Namespace, spec: Any, mechanism: Any = None) -> int:
     """The closed loop offline for ``spec`` (a dock_sim.scenarios.ScenarioSpec built
-    from the scenario options by commands.scenario_options)."""
+    from the scenario options by commands.scenario_options) on ``mechanism`` (a
+    dock_sim.description.Mechanism, ``--mechanism``; None: the paper's), plant and
+    controller alike."""
     from dock_controller import closed_loop
     from dock_sim.limits import check_run_length
     from dock_tools.commands.simulate_checks import output_problem
@@ -223,7 +235,7 @@ def main(args: argparse.Namespace, spec: Any) -> int:
             raise InputError(problem)
         given = [item.split("=", 1)[0].strip() for item in args.set]
         defaults = [] if "sensor_period" in given else [f"sensor_period={1 / args.sensor_rate}"]
-        values, _ = controller_settings(args.controller, defaults + args.set)
+        values, _ = controller_settings(args.controller, defaults + args.set, mechanism)
         items = list(args.set)
         duration = 10.0 if args.duration is None else args.duration
         if problem := check_run_length(duration, duration, ("--duration", "--sample")):
@@ -248,6 +260,8 @@ def main(args: argparse.Namespace, spec: Any) -> int:
             "rtol": args.rtol,
             "refine_dt": 1e-6 if spec.docking else 0.0,
         }
+        if mechanism is not None:
+            plant_kw["mechanism"] = mechanism
         if args.encoder_counts_per_revolution is not None:
             plant_kw["encoder_counts_per_revolution"] = args.encoder_counts_per_revolution
         try:
@@ -266,6 +280,8 @@ def main(args: argparse.Namespace, spec: Any) -> int:
         encoder_noise_std=args.encoder_noise_std,
         displacement_noise_std=args.displacement_noise_std,
     )
+    if mechanism is not None and mechanism.source:
+        summary["mechanism"] = mechanism.source
     if args.output:
         _write_csv(args.output, result)
         summary["output"] = args.output

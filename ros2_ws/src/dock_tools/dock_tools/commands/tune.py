@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from dock_tools.commands.options import SEED, count, fail
+from dock_tools.commands.options import SEED, add_mechanism, count, fail, mechanism
 
 #: Most settings one ``dock tune`` evaluates (24 take 2-4 min on 2 cores: 1000 about 2 h).
 MAX_TRIALS = 1000
@@ -82,6 +82,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="worker processes (default: one per core)",
     )
     p.add_argument("--output", default="tune_out", help="output directory (default tune_out)")
+    add_mechanism(p)
     p.epilog = OBJECTIVE_HELP
 
 
@@ -100,6 +101,8 @@ def _check(args: argparse.Namespace) -> None:
         name = item.split("=", 1)[0].strip()
         if name == "lock_strategy":
             raise InputError("--set: give lock_strategy with --strategy")
+        if name == "mechanism_file":
+            raise InputError("--set: give mechanism_file with --mechanism")
 
 
 def set_args(x: dict[str, float], strategy: str, base: dict[str, Any]) -> str:
@@ -211,12 +214,19 @@ def plot(path: Path, trials: list[Any], title: str) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from dock_controller import tuning
+    from dock_sim.description import MechanismError
     from dock_tools.commands.simulate_loop import InputError, controller_settings
 
     try:
+        mech = mechanism(args)
+    except MechanismError as err:
+        return fail("tune", f"--mechanism: {err}")
+    try:
         _check(args)
-        base, _ = controller_settings(args.controller, args.set)
-        case_list = tuning.cases(noise_seed=args.noise_seed, scenarios=args.scenarios)
+        base, _ = controller_settings(args.controller, args.set, mech)
+        case_list = tuning.cases(
+            noise_seed=args.noise_seed, scenarios=args.scenarios, mechanism=mech
+        )
         out = Path(args.output)
         out.mkdir(parents=True, exist_ok=True)
 
@@ -249,6 +259,7 @@ def main(args: argparse.Namespace) -> int:
         f"dock tune --controller {args.controller} --strategy {args.strategy} "
         f"--trials {args.trials} --population {args.population} --seed {args.seed} "
         f"--noise-seed {args.noise_seed}"
+        + (f" --mechanism {args.mechanism}" if args.mechanism is not None else "")
     )
     plot(out / "pareto.png", trials, title)
     print(
@@ -267,6 +278,7 @@ def main(args: argparse.Namespace) -> int:
         )
         print(
             f"  dock simulate --controller {args.controller} "
+            + (f"--mechanism {args.mechanism} " if args.mechanism is not None else "")
             + " ".join(f"--set {item}" for item in set_args(best.x, args.strategy, base).split())
         )
     print(f"wrote {out / 'pareto.csv'}, {out / 'trials.csv'}, {out / 'pareto.png'}")

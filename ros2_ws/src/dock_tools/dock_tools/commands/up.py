@@ -6,6 +6,10 @@ Starts, as their own processes and in this order, the recorder (``recorder_node`
 namespace (``-n /chaser`` = ``--ros-args -r __ns:=/chaser``), each with its parameter
 YAML (default: the one its package installs, ``share/<pkg>/config/<node>.yaml``, where
 there is one) plus any ``--params-file`` given for all of them. Prints where the bag goes.
+``--mechanism FILE`` gives sim_node, controller_node and optimizer_node the same
+robot description (their ``mechanism_file`` parameter, the full path, after every
+parameter file; docs/mechanism.md); a file the model cannot use stops ``dock up``
+before anything starts.
 ``--foxglove [PORT]`` also starts ``foxglove_bridge`` (package dock_foxglove, port 8765 by
 default, 127.0.0.1 only) for a live view in the Foxglove app, serving the topics of the
 suite's namespace; it stops with the others.
@@ -73,6 +77,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="a parameter file for every node (after its own; repeatable; "
         "'/**:' entries apply to all)",
     )
+    from dock_tools.commands.options import add_mechanism
+
+    add_mechanism(parser)
     parser.add_argument(
         "-n", "--namespace", default="", metavar="NS", help="namespace of every node, e.g. /chaser"
     )
@@ -92,6 +99,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="BAG",
         help="bag folder to create (default: bags/<YYYYmmdd-HHMMSS>)",
     )
+
+
+#: The components with a ``mechanism_file`` parameter (``--mechanism``).
+MECHANISM_COMPONENTS = ("sim", "controller", "optimizer")
+
+
+def _mechanism_file(args: argparse.Namespace) -> str:
+    """The full path of ``--mechanism`` ("" if not given), read once here: a file the
+    model cannot use is refused (ValueError, the reader's one line) before any start."""
+    path = getattr(args, "mechanism", None)
+    if path is None:
+        return ""
+    from dock_sim.description import MechanismError, read_mechanism
+
+    full = os.path.abspath(path)
+    try:
+        read_mechanism(full)
+    except MechanismError as err:
+        raise ValueError(f"--mechanism: {err}") from None
+    return full
 
 
 def _port(text: str) -> int:
@@ -136,6 +163,7 @@ def commands(args: argparse.Namespace, bag: Path | None) -> list[tuple[str, list
     for extra in args.params_file:
         if (problem := params_file.problem(extra)) is not None:
             raise ValueError(f"--params-file {extra}: {problem}")
+    mechanism_file = _mechanism_file(args)
     out = []
     for c in COMPONENTS:
         if getattr(args, f"no_{c.key}"):
@@ -171,6 +199,9 @@ def commands(args: argparse.Namespace, bag: Path | None) -> list[tuple[str, list
         for extra in args.params_file:
             ros_args += ["--params-file", str(extra)]
             notes.append(f"parameters {extra}")
+        if mechanism_file and c.key in MECHANISM_COMPONENTS:
+            ros_args += ["-p", f"mechanism_file:={mechanism_file}"]
+            notes.append(f"mechanism {mechanism_file}")
         out.append((c.executable, [exe, *ros_args], ", ".join(notes) or "defaults"))
     if getattr(args, "foxglove", None) is not None:
         out.append(_foxglove_command(args, namespace))
