@@ -115,12 +115,14 @@ def test_the_core_controls_the_file_mechanism(tmp_path: Path) -> None:
     np.testing.assert_array_equal(cmd.damping, DAMPING_MAX)
     core.sequence._enter(Phase.CAPTURED, t, "test")
     np.testing.assert_array_equal(core.sequence.command(np.zeros(4)).damping, DAMPING_MAX)
+    assert core.watchdog(t + 1.0) and core.phase is Phase.FAILSAFE  # sensors silent
     np.testing.assert_array_equal(core.failsafe_command().damping, values["failsafe_damping"])
+    assert not np.allclose(values["failsafe_damping"], CL.CRITICAL_DAMPING)  # the file's
     # the swing capture's slip torque and return damping are the file's locks and off-state
     defaults = mechanism_defaults(mech)
     np.testing.assert_allclose(defaults["lock_slip_torque"], [5.6, 4.2, 2.8, 105.0])
     np.testing.assert_array_equal(core.sequence.params.swing.return_damping, DAMPING_OFF)
-    np.testing.assert_array_equal(core.sequence.params.swing.slip_torque, [5.6, 4.2, 2.8, 105.0])
+    np.testing.assert_allclose(core.sequence.params.swing.slip_torque, [5.6, 4.2, 2.8, 105.0])
 
 
 def test_settings_check_the_file_mr_range_and_follow_the_file(tmp_path: Path) -> None:
@@ -129,14 +131,19 @@ def test_settings_check_the_file_mr_range_and_follow_the_file(tmp_path: Path) ->
     inside_file = [15.0, 3.0, 15.0, 300.0]  # above the paper's maximum, inside the file's
     problem = PARAMETERS.validate({"passive_damping": inside_file}, base)
     assert problem is not None and problem.startswith("passive_damping: values must lie in")
-    assert PARAMETERS.validate({"mechanism_file": path, "passive_damping": inside_file}) is None
-    problem = PARAMETERS.validate({"mechanism_file": path, "failsafe_damping": [5.0] * 4})
+    defaults = {p.name: p.default for p in PARAMETERS}
+    # without the defaults that follow the file, the paper's critical damping is outside it
+    problem = PARAMETERS.validate({"mechanism_file": path})
+    assert problem is not None and problem.startswith("passive_damping: values must lie")
+    follow = following_mechanism(defaults, path, given={"passive_damping"})
+    change = {**follow, "mechanism_file": path, "passive_damping": inside_file}
+    assert PARAMETERS.validate(change) is None
+    problem = PARAMETERS.validate({**change, "failsafe_damping": [5.0] * 4})
     assert problem is not None
     assert problem.startswith(
         f"failsafe_damping: values must lie in the MR dampers' range of {path}"
     )
 
-    defaults = {p.name: p.default for p in PARAMETERS}
     mech = read_mechanism(path)
     follow = following_mechanism(defaults, path, given={"skyhook_gain"})
     new = mechanism_defaults(mech)

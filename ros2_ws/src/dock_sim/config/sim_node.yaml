@@ -22,10 +22,12 @@ sim_node:
     # sliding frame 2): how far segment k's next joint lies from its own frame origin (its
     # joint), along its local +Z axis; d_5 reaches the docking plate, where the collision load
     # acts. d_2 = d_3 = 0: the gyro axes cross. The mass matrix must stay well conditioned
-    # (dock_sim.limits).
+    # (dock_sim.limits). Z components only: offsets off the Z axis are given in a mechanism_file
+    # (docs/mechanism.md).
     d: [6.71, 0.0, 0.0, 0.21, 0.22]
     # Table 2 centre-of-mass offsets r_k [m], k = 1..5 (same segments as d): how far segment k's
-    # centre of mass lies from its own frame origin (its joint), along its local +Z axis.
+    # centre of mass lies from its own frame origin (its joint), along its local +Z axis. Z
+    # components only: offsets off the Z axis are given in a mechanism_file (docs/mechanism.md).
     r: [1.51, 0.0, 0.0, 0.21, 0.13]
     # Tick rate [Hz] in simulated time: each tick advances the model by 1/sensor_rate and
     # publishes every sensor once.

@@ -94,14 +94,16 @@ class SimSettings:
         "sliding frame 1, sliding frame 2): how far segment k's next joint lies from its "
         "own frame origin (its joint), along its local +Z axis; d_5 reaches the docking "
         "plate, where the collision load acts. d_2 = d_3 = 0: the gyro axes cross. The "
-        "mass matrix must stay well conditioned (dock_sim.limits).",
+        "mass matrix must stay well conditioned (dock_sim.limits). Z components only: "
+        "offsets off the Z axis are given in a mechanism_file (docs/mechanism.md).",
         vector(5, -MAX_LENGTH, MAX_LENGTH, constraints=f"{_LENGTHS}; d_2 = d_3 = 0"),
     )
     r: tuple[float, ...] = param(
         floats(TABLE2.r[:, 2]),
         "Table 2 centre-of-mass offsets r_k [m], k = 1..5 (same segments as d): how far "
         "segment k's centre of mass lies from its own frame origin (its joint), along its "
-        "local +Z axis.",
+        "local +Z axis. Z components only: offsets off the Z axis are given in a "
+        "mechanism_file (docs/mechanism.md).",
         vector(5, -MAX_LENGTH, MAX_LENGTH, constraints=_LENGTHS),
     )
     sensor_rate: float = param(
