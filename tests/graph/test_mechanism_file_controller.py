@@ -81,9 +81,9 @@ def _one_line(r: subprocess.CompletedProcess, prefix: str) -> str:
     return lines[0]
 
 
-def _values(mech: Mechanism, path: Path, **more: Any) -> dict[str, Any]:
+def _values(mech: Mechanism, path: Path | None, **more: Any) -> dict[str, Any]:
     values = {p.name: p.default for p in PARAMETERS}
-    values.update(mechanism_defaults(mech), mechanism_file=str(path), **more)
+    values.update(mechanism_defaults(mech), mechanism_file=str(path or ""), **more)
     return values
 
 
@@ -261,7 +261,7 @@ def test_lockstep_nodes_with_the_same_file_give_the_offline_loop(tmp_path: Path)
     node = json.loads((out / "evaluation.json").read_text())["runs"]["lyapunov"]
     np.testing.assert_allclose(node["peaks"], closed_loop.evaluate(offline, duration)["peaks"])
     # and not the paper's mechanism
-    paper = closed_loop.run("lyapunov", _values(PAPER, Path("")), duration)
+    paper = closed_loop.run("lyapunov", _values(PAPER, None), duration)
     assert not np.allclose(paper.damping, offline.damping)
 
     line = _one_line(
