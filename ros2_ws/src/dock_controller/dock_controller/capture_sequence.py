@@ -55,6 +55,10 @@ the target is acquired):
 Time: the physical timers (buffer, hold, lock engagement) run on ``t``, the stamp
 of the joint measurements (simulated time next to sim_node); a ``t`` that runs
 backwards restarts them. The sensor timeout runs on the caller's steady clock.
+
+The state machine runs compiled (:mod:`dock_controller.controller_kernel`, ``seq_*``)
+on the controller's packed state; :class:`CaptureSequence` is its Python face (the
+phase as a :class:`Phase`, the reasons as text, the transitions list).
 """
 
 from __future__ import annotations
@@ -67,8 +71,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dock_common.paper_tables import MR_DAMPING_MAX, MR_DAMPING_OFF
-from dock_controller.control_laws import CRITICAL_DAMPING, clip_damping
-from dock_controller.swing_capture import SwingCapture, SwingParameters
+from dock_controller import controller_kernel as K
+from dock_controller.control_laws import CRITICAL_DAMPING
+from dock_controller.swing_capture import SwingCapture, SwingParameters, pack_swing
 
 Vec = NDArray[np.float64]
 
@@ -161,6 +166,49 @@ RELEASED_LOCKS = (False, False, False, False)
 ENGAGED_LOCKS = (True, True, True, True)
 
 
+SENSOR_NAMES = ("gyro_x", "gyro_y", "gyro_z", "slide_z")
+
+
+def pack_sequence(par: NDArray[np.float64], p: SequenceParameters) -> None:
+    """Write the sequence's (and its swing rule's) parameters into the packed array."""
+    par[K.V_COLLISION : K.V_COLLISION + 4] = p.collision_rate
+    par[K.V_LOCK_RATE : K.V_LOCK_RATE + 4] = p.lock_rate
+    par[K.V_FAILSAFE : K.V_FAILSAFE + 4] = p.failsafe_damping
+    par[K.P_BUFFER_TIME] = p.buffer_time
+    par[K.P_HOLD_TIME] = p.hold_time
+    par[K.P_ENGAGE_TIME] = p.lock_engage_time
+    par[K.P_AUTO_LOCK] = 1.0 if p.auto_lock else 0.0
+    par[K.P_TIMEOUT] = p.sensor_timeout
+    par[K.P_SWING] = 1.0 if p.lock_strategy == "swing" else 0.0
+    pack_swing(par, p.swing)
+
+
+def reason_text(code: int, p: SequenceParameters, stale: int = 0) -> str:
+    """The text of a phase change's reason code (controller_kernel.REASONS)."""
+    names = ", ".join(n for j, n in enumerate(SENSOR_NAMES) if stale & (1 << j))
+    return {
+        K.R_WAITING: "waiting for a collision",
+        K.R_COLLISION: "joint motion above collision_rate: collision",
+        K.R_BUFFERED: f"buffered for {p.buffer_time:g} s",
+        K.R_SWING_DONE: "every joint held at its spring's zero (swing-timed locks, feedback)",
+        K.R_HELD: f"joints below lock_rate for {p.hold_time:g} s",
+        K.R_LOCKS_FEEDBACK: "locks engaged (feedback)",
+        K.R_LOCKS_TIME: f"locks engaged ({p.lock_engage_time:g} s engage time)",
+        K.R_SWING_SLIPPED: "a lock slipped while captured: swing capture of the joint resumed",
+        K.R_RATE_SLIPPED: "joint motion above collision_rate while "
+        "captured: a lock slipped; locks released, law damping",
+        K.R_RELEASED_REST: "released joints at rest: ready for a collision",
+        K.R_FAILSAFE: f"no sample from {names} for more than {p.sensor_timeout:g} s",
+        K.R_SENSORS_BACK: "sensors back: resumed after FAILSAFE",
+    }.get(code, "release requested")
+
+
+def default_law_range(par: NDArray[np.float64]) -> None:
+    """The MR range of dock_common.paper_tables into ``par`` (a sequence run alone)."""
+    par[K.V_C_OFF : K.V_C_OFF + 4] = MR_DAMPING_OFF
+    par[K.V_C_MAX : K.V_C_MAX + 4] = MR_DAMPING_MAX
+
+
 class CaptureSequence:
     """The capture state machine; feed it with :meth:`step` and :meth:`watchdog`.
 
@@ -168,47 +216,65 @@ class CaptureSequence:
         params: thresholds and times (default :class:`SequenceParameters`).
         wall: steady-clock time of construction [s]; a sensor that never delivered
             counts as silent since then.
+        state, par: the controller's packed arrays to run on (default: its own, with
+            the MR range of dock_common.paper_tables); ``state`` is reset.
     """
 
-    def __init__(self, params: SequenceParameters | None = None, wall: float = 0.0) -> None:
+    def __init__(
+        self,
+        params: SequenceParameters | None = None,
+        wall: float = 0.0,
+        *,
+        state: NDArray[np.float64] | None = None,
+        par: NDArray[np.float64] | None = None,
+    ) -> None:
+        if par is None:
+            par = np.zeros(K.N_PAR)
+            default_law_range(par)
+        self.st = K.new_state(float(wall)) if state is None else state
+        self.st[K.S_START_WALL] = float(wall)
+        self.par = par
+        self.swing = SwingCapture(state=self.st, par=self.par)
         self.params = SequenceParameters() if params is None else params
-        self.phase = Phase.STANDBY
-        self.reason = "waiting for a collision"
-        self._resume = Phase.STANDBY  # phase to resume after FAILSAFE
-        self._locks: tuple[bool, bool, bool, bool] = RELEASED_LOCKS
-        self._since: float | None = None  # t at which the current phase started
-        self._quiet_since: float | None = None  # t since which all rates are below lock_rate
-        self._t: float | None = None
-        self._start_wall = float(wall)
-        self.swing = SwingCapture(self.params.swing)
         self.transitions: list[tuple[Phase, Phase, str]] = []
+        self._release_reason = ""
 
-    # ------------------------------------------------------------------ inputs
-    def _enter(self, phase: Phase, t: float | None, reason: str) -> None:
-        if phase is not self.phase:
-            self.transitions.append((self.phase, phase, reason))
-        self.phase, self.reason = phase, reason
-        self._since, self._quiet_since = t, None
-        if phase in LOCKED_PHASES:
-            self._locks = ENGAGED_LOCKS
-        elif phase is not Phase.FAILSAFE:
-            self._locks = RELEASED_LOCKS
-        if phase is Phase.STABILISING and self._swinging:
-            if self.swing.phase.max() == 0:  # first STABILISING after a collision
-                self.swing.start()
-            self._locks = self.swing.locks
-        elif phase in (Phase.STANDBY, Phase.RELEASED):
-            self.swing.reset()
+    # ------------------------------------------------------------------ settings
+    @property
+    def params(self) -> SequenceParameters:
+        return self._params
+
+    @params.setter
+    def params(self, value: SequenceParameters) -> None:
+        self._params = value
+        pack_sequence(self.par, value)
+        self.swing._params = value.swing
+
+    # ------------------------------------------------------------------ state
+    @property
+    def phase(self) -> Phase:
+        return _PHASES[int(self.st[K.S_PHASE])]
 
     @property
-    def _swinging(self) -> bool:
-        return self.params.lock_strategy == "swing"
+    def reason(self) -> str:
+        if int(self.st[K.S_REASON]) == K.R_RELEASE:
+            return self._release_reason
+        return reason_text(int(self.st[K.S_REASON]), self.params, int(self.st[K.S_STALE]))
 
     @property
     def locks(self) -> tuple[bool, bool, bool, bool]:
         """The lock command of the current phase."""
-        return self._locks
+        return tuple(bool(v) for v in self.st[K.S_LOCKS : K.S_LOCKS + 4])  # type: ignore[return-value]
 
+    def note(self, before: Phase, count: float) -> None:
+        """Record a phase change a kernel made (``count``: S_TRANSITIONS before it)."""
+        if self.st[K.S_TRANSITIONS] != count:
+            self.transitions.append((before, self.phase, self.reason))
+
+    def _command(self, damping: Vec) -> Command:
+        return Command(damping, self.locks, self.phase)
+
+    # ------------------------------------------------------------------ inputs
     def step(
         self,
         t: float,
@@ -231,91 +297,40 @@ class CaptureSequence:
             q: (4,) joint position estimates [rad ×3, m]; the ``swing`` strategy needs
                 them and the lock feedback in STABILISING.
         """
-        t = float(t)
-        qd_signed = qd
-        qd = np.abs(np.asarray(qd, dtype=float))
-        p = self.params
-        if self._t is not None and t < self._t:  # time ran backwards: restart the timers
-            self._since = t if self._since is not None else None
-            self._quiet_since = None
-        self._t = t
-        if self._since is None:
-            self._since = t
-        moving = bool(np.any(qd > p.collision_rate))
-        quiet = bool(np.all(qd < p.lock_rate))
-        if not quiet:
-            self._quiet_since = None
-        elif self._quiet_since is None:
-            self._quiet_since = t
-        held = self._quiet_since is not None and t - self._quiet_since >= p.hold_time
-        ph = self.phase
-
-        if ph is Phase.STANDBY and moving:
-            self._enter(Phase.BUFFERING, t, "joint motion above collision_rate: collision")
-        elif ph is Phase.BUFFERING and t - self._since >= p.buffer_time:
-            self._enter(Phase.STABILISING, t, f"buffered for {p.buffer_time:g} s")
-        elif ph is Phase.STABILISING and self._swinging:
-            if q is None:
-                raise ValueError("the swing lock strategy needs the joint positions q")
-            # without (fresh) lock feedback no joint counts as held: braking and final
-            # locks stay engaged until the feedback confirms them
-            stuck = np.zeros(4, bool) if locks_engaged is None else locks_engaged
-            self.swing.step(t, q, np.asarray(qd_signed, dtype=float), stuck)
-            self._locks = self.swing.locks
-            if p.auto_lock and self.swing.done:
-                self._enter(
-                    Phase.CAPTURED,
-                    t,
-                    "every joint held at its spring's zero (swing-timed locks, feedback)",
-                )
-        elif ph is Phase.STABILISING and p.auto_lock and held:
-            self._enter(Phase.LOCKING, t, f"joints below lock_rate for {p.hold_time:g} s")
-        elif ph is Phase.LOCKING:
-            # with lock feedback, CAPTURED only once it confirms all four (a slipping
-            # lock is no capture); without feedback, after the engage time
-            confirmed = locks_engaged is not None and bool(np.all(locks_engaged))
-            if confirmed or (locks_engaged is None and t - self._since >= p.lock_engage_time):
-                self._enter(
-                    Phase.CAPTURED,
-                    t,
-                    "locks engaged (feedback)"
-                    if confirmed
-                    else f"locks engaged ({p.lock_engage_time:g} s engage time)",
-                )
-        elif ph is Phase.CAPTURED and self._swinging:
-            # the joints were stopped by the locks, so the rate estimates still decay
-            # for a while: a slip shows in the lock feedback first
-            if locks_engaged is not None and not bool(np.all(locks_engaged)):
-                self._enter(
-                    Phase.STABILISING,
-                    t,
-                    "a lock slipped while captured: swing capture of the joint resumed",
-                )
-        elif ph is Phase.CAPTURED and moving:
-            self._enter(
-                Phase.STABILISING,
-                t,
-                "joint motion above collision_rate while "
-                "captured: a lock slipped; locks released, law damping",
-            )
-        elif ph is Phase.RELEASED and held:
-            self._enter(Phase.STANDBY, t, "released joints at rest: ready for a collision")
-        return self.command(law_damping, passive=passive)
+        swinging = self.params.lock_strategy == "swing"
+        if q is None and swinging and self.phase is Phase.STABILISING:
+            raise ValueError("the swing lock strategy needs the joint positions q")
+        kept = self.par[K.P_PASSIVE]
+        self.par[K.P_PASSIVE] = 1.0 if passive else 0.0
+        has = locks_engaged is not None
+        feedback = np.asarray(locks_engaged, dtype=float).reshape(4) if has else np.zeros(4)
+        before, count = self.phase, float(self.st[K.S_TRANSITIONS])
+        out = np.empty(4)
+        K.seq_step(
+            self.st,
+            self.par,
+            float(t),
+            np.ascontiguousarray(qd, dtype=float).reshape(4),
+            np.ascontiguousarray(law_damping, dtype=float).reshape(4),
+            has,
+            np.ascontiguousarray(feedback),
+            np.zeros(4) if q is None else np.ascontiguousarray(q, dtype=float).reshape(4),
+            out,
+        )
+        self.par[K.P_PASSIVE] = kept
+        self.note(before, count)
+        return self._command(out)
 
     def command(self, law_damping: ArrayLike, *, passive: bool = False) -> Command:
         """The command of the current phase for the given law output."""
-        ph = self.phase
-        if ph is Phase.FAILSAFE:
-            damping = self.params.failsafe_damping
-        elif ph in LOCKED_PHASES:
-            damping = MR_DAMPING_MAX
-        elif ph in (Phase.STANDBY, Phase.BUFFERING) and not passive:
-            damping = MR_DAMPING_OFF
-        elif ph is Phase.STABILISING and self._swinging:
-            damping = self.swing.damping
-        else:
-            damping = law_damping
-        return Command(clip_damping(damping), self._locks, ph)
+        kept = self.par[K.P_PASSIVE]
+        self.par[K.P_PASSIVE] = 1.0 if passive else 0.0
+        out = np.empty(4)
+        K.seq_command(
+            self.st, self.par, np.ascontiguousarray(law_damping, dtype=float).reshape(4), out
+        )
+        self.par[K.P_PASSIVE] = kept
+        return self._command(out)
 
     def watchdog(self, wall: float, last_arrival: ArrayLike) -> bool:
         """Check the sensors on the steady clock; True when the phase changed.
@@ -325,35 +340,22 @@ class CaptureSequence:
             last_arrival: (4,) arrival time of each joint sensor's latest sample on
                 the same clock; NaN or -inf for never (counted from construction).
         """
-        last = np.asarray(last_arrival, dtype=float)
-        last = np.where(np.isfinite(last), last, self._start_wall)
-        age = float(wall) - last
-        stale = age > self.params.sensor_timeout
-        if self.phase is not Phase.FAILSAFE and np.any(stale):
-            names = ", ".join(
-                n
-                for n, s in zip(
-                    ("gyro_x", "gyro_y", "gyro_z", "slide_z"), stale.tolist(), strict=True
-                )
-                if s
+        before, count = self.phase, float(self.st[K.S_TRANSITIONS])
+        changed = bool(
+            K.seq_watchdog(
+                self.st,
+                self.par,
+                float(wall),
+                np.ascontiguousarray(last_arrival, dtype=float).reshape(4),
             )
-            self._resume = self.phase
-            self._enter(
-                Phase.FAILSAFE,
-                None,
-                f"no sample from {names} for more than {self.params.sensor_timeout:g} s",
-            )
-            return True
-        if self.phase is Phase.FAILSAFE and not np.any(stale):
-            resume = {Phase.BUFFERING: Phase.STABILISING}.get(self._resume, self._resume)
-            self._enter(resume, None, "sensors back: resumed after FAILSAFE")
-            return True
-        return False
+        )
+        self.note(before, count)
+        return changed
 
     def sensor_age(self, wall: float, last_arrival: ArrayLike) -> Vec:
         """(4,) seconds since each sensor's latest sample (since construction if none)."""
         last = np.asarray(last_arrival, dtype=float)
-        return float(wall) - np.where(np.isfinite(last), last, self._start_wall)
+        return float(wall) - np.where(np.isfinite(last), last, self.st[K.S_START_WALL])
 
     def request_release(self) -> tuple[bool, str]:
         """Release the clutches and the brake: (accepted, message).
@@ -361,14 +363,17 @@ class CaptureSequence:
         From any phase; in FAILSAFE the locks are released at once and the sequence
         resumes in RELEASED when the sensors return.
         """
-        before = self.phase
-        if before is Phase.RELEASED:
+        before, count = self.phase, float(self.st[K.S_TRANSITIONS])
+        self._release_reason = f"release requested in {before.value}"
+        code = K.seq_release(self.st, self.par)
+        self.note(before, count)
+        if code == 0:
             return True, "already RELEASED: locks released"
-        if before is Phase.FAILSAFE:
-            self._locks = RELEASED_LOCKS
-            self._resume = Phase.RELEASED
+        if code == 1:
             return True, (
                 "locks released in FAILSAFE (sensors lost); RELEASED when the sensors return"
             )
-        self._enter(Phase.RELEASED, self._t, f"release requested in {before.value}")
         return True, f"locks released ({before.value} -> RELEASED)"
+
+
+_PHASES: tuple[Phase, ...] = tuple(Phase(name) for name in K.PHASES)

@@ -29,6 +29,8 @@ from typing import Any
 
 import numpy as np
 
+from dock_controller import controller_kernel as K
+from dock_controller import fused_loop
 from dock_controller.controller_core import ControllerCore
 from dock_sim import evaluation as ev
 from dock_sim.plant import Plant, PlantSettings
@@ -52,17 +54,35 @@ class CoreController:
 
     def step(self, sample: Sample) -> tuple[np.ndarray, np.ndarray]:
         core, t = self.core, sample.t
-        for i, a in enumerate(sample.angles.tolist()):
-            core.joint_sample(i, t, a, sample.encoder_resolution, t)
-        core.joint_sample(3, t, sample.displacement, sample.slide_resolution, t)
-        core.base_rate_sample(t, sample.base_rate, t)
-        core.lock_state_sample(sample.lock_state, t)
+        K.controller_inputs(  # the samples, as joint_sample x4, base_rate_sample, lock_state
+            core.st,
+            core.par,
+            t,
+            np.ascontiguousarray(sample.angles, dtype=float),
+            float(sample.displacement),
+            float(sample.encoder_resolution),
+            float(sample.slide_resolution),
+            np.asarray(sample.base_rate, dtype=float),
+            np.asarray(sample.lock_state, dtype=np.int64),
+        )
         before = core.phase
         core.watchdog(t)
         cmd = core.tick(t) or core.failsafe_command()
         if core.phase is not before or not self.phases:
             self.phases.append((t, core.phase.value))
         return cmd.damping, cmd.lock
+
+    def fused_rollout(self, plant: Plant, duration: float) -> Run:
+        """The whole rollout in one compiled call (dock_controller.fused_loop): what
+        dock_sim.rollout.rollout calls for this controller instead of :meth:`step`
+        per period."""
+        run, codes = fused_loop.fused_rollout(plant, self.core, duration)
+        new = fused_loop.phase_list(run.t, codes)
+        if self.phases and new and new[0][1] == self.phases[-1][1]:
+            new = new[1:]
+        self.phases.extend(new)
+        run.phases = self.phases
+        return run
 
 
 def run(

@@ -48,7 +48,6 @@ al. 1997), balance logic (Rakheja & Sankar 1985) and the Lyapunov law (Leitmann
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -63,6 +62,7 @@ from dock_common.paper_tables import (
     TABLE2,
     MechanismParameters,
 )
+from dock_controller import controller_kernel as K
 
 Vec = NDArray[np.float64]
 
@@ -141,32 +141,38 @@ def carrier_rates(q: ArrayLike, qd: ArrayLike, omega_base: ArrayLike | None) -> 
     extra rate x4'·e_x is normal to the axis), gyro frame 3 (Gyro-Z, which adds
     x4'·sin x5). Slide-Z: the parent's velocity along the slide is not measured on a
     spacecraft (no linear-velocity sensor); it is taken as zero (the base, 26 times
-    the slider's mass, moves 4 % as much).
+    the slider's mass, moves 4 % as much). Compiled: controller_kernel.carrier_rates.
     """
-    q = np.asarray(q, dtype=float)
-    qd = np.asarray(qd, dtype=float)
-    w = np.zeros(3) if omega_base is None else np.asarray(omega_base, dtype=float)
-    c4, s4, c5, s5 = math.cos(q[0]), math.sin(q[0]), math.cos(q[1]), math.sin(q[1])
-    axis_y = np.array([0.0, c4, s4])
-    axis_z = np.array([s5, -s4 * c5, c4 * c5])
-    return np.array([w[0], float(w @ axis_y), float(w @ axis_z) + qd[0] * s5, 0.0])
+    have = omega_base is not None
+    w = np.zeros(3) if omega_base is None else np.asarray(omega_base, dtype=float).reshape(3)
+    out = np.empty(4)
+    K.carrier_rates(_vec4(q), _vec4(qd), np.ascontiguousarray(w), have, out)
+    return out
+
+
+def _vec4(v: ArrayLike) -> Vec:
+    return np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=float), (4,)))
 
 
 # --------------------------------------------------------------------------- laws
+# Each law below is one mode of the compiled law (controller_kernel.law); these
+# functions run it with the given gains, clipped to the MR range of paper_tables.
+def _law(mode: str, q: ArrayLike, qd: ArrayLike, carrier: ArrayLike, **gains: ArrayLike) -> Vec:
+    par = np.zeros(K.N_PAR)
+    values = {k: v if k == "lyapunov_zeta" else _vec4(v) for k, v in gains.items()}
+    pack_law(par, mode, LawParameters(**values))  # type: ignore[arg-type]
+    out = np.empty(4)
+    K.law(par, _vec4(q), _vec4(qd), _vec4(carrier), out)
+    return out
+
+
 def passive(values: ArrayLike) -> Vec:
     """A passive damper: the fixed coefficients ``values`` (4,), clipped to the MR range.
 
     Presets: Table 9 Damping 1 (= MR_DAMPING_OFF, the paper's Table 3 initial state),
     Table 9 Damping 2, :data:`CRITICAL_DAMPING`.
     """
-    return clip_damping(values)
-
-
-def _ratio(num: Vec, den: Vec) -> Vec:
-    """num/den where den ≠ 0, else 0 (no warnings, no NaN)."""
-    out = np.zeros_like(num)
-    np.divide(num, den, out=out, where=den != 0.0)
-    return out
+    return _law("passive", 0.0, 0.0, 0.0, passive_damping=values)
 
 
 def skyhook(qd: ArrayLike, carrier: ArrayLike, gain: ArrayLike, *, on_off: bool = False) -> Vec:
@@ -186,12 +192,8 @@ def skyhook(qd: ArrayLike, carrier: ArrayLike, gain: ArrayLike, *, on_off: bool 
     keeps) makes v·qd change sign near the end of the motion, where the law then
     releases or saturates.
     """
-    qd = np.asarray(qd, dtype=float)
-    v = np.asarray(carrier, dtype=float) + qd
-    active = v * qd > 0.0
-    if on_off:
-        return np.where(active, MR_DAMPING_MAX, MR_DAMPING_OFF)
-    return clip_damping(np.where(active, np.asarray(gain, dtype=float) * _ratio(v, qd), 0.0))
+    mode = "skyhook_on_off" if on_off else "skyhook"
+    return _law(mode, 0.0, qd, carrier, skyhook_gain=gain)
 
 
 def groundhook(qd: ArrayLike, carrier: ArrayLike, gain: ArrayLike) -> Vec:
@@ -206,10 +208,7 @@ def groundhook(qd: ArrayLike, carrier: ArrayLike, gain: ArrayLike) -> Vec:
     c_g = 25 × critical gives about critical damping there) and much less on Gyro-Z;
     Slide-Z has no measured carrier rate (r = 0) and stays at the off-state.
     """
-    qd = np.asarray(qd, dtype=float)
-    r = np.asarray(carrier, dtype=float)
-    active = r * qd < 0.0
-    return clip_damping(np.where(active, -np.asarray(gain, dtype=float) * _ratio(r, qd), 0.0))
+    return _law("groundhook", 0.0, qd, carrier, groundhook_gain=gain)
 
 
 def balance(q: ArrayLike, qd: ArrayLike) -> Vec:
@@ -221,9 +220,7 @@ def balance(q: ArrayLike, qd: ArrayLike) -> Vec:
     drives it back (q·qd < 0: a damper force would only oppose the spring). No
     parameters; the limit of :func:`lyapunov` for a large nominal damping ratio.
     """
-    q = np.asarray(q, dtype=float)
-    qd = np.asarray(qd, dtype=float)
-    return np.where(q * qd > 0.0, MR_DAMPING_MAX, MR_DAMPING_OFF)
+    return _law("balance", q, qd, 0.0)
 
 
 def lyapunov_weights(
@@ -262,10 +259,10 @@ def lyapunov(
     gives constant c_max, ζ → ∞ :func:`balance`. Default ζ = 3 (best decay of the
     Section 5.1 collision in closed-loop studies with 10-50 ms delay and MR lag).
     """
-    q = np.asarray(q, dtype=float)
-    qd = np.asarray(qd, dtype=float)
-    p12, p22 = lyapunov_weights(zeta, stiffness, inertia)
-    return np.where(qd * (p12 * q + p22 * qd) > 0.0, MR_DAMPING_MAX, MR_DAMPING_OFF)
+    lyapunov_weights(zeta, stiffness, inertia)  # checks zeta
+    return _law(
+        "lyapunov", q, qd, 0.0, lyapunov_zeta=float(zeta), stiffness=stiffness, inertia=inertia
+    )
 
 
 # --------------------------------------------------------------------------- mode table
@@ -280,6 +277,9 @@ class LawParameters:
         lyapunov_zeta: nominal damping ratio of the Lyapunov law.
         stiffness: (4,) joint springs K of the linearised model [N·m/rad ×3, N/m].
         inertia: (4,) linearised joint inertias [kg·m² ×3, kg].
+        damping_off, damping_max: (4,) the MR dampers' range every law output is
+            clipped to (default dock_common.paper_tables; a mechanism file's
+            ``damping_off``/``damping_max``, dock_sim.description.Mechanism).
     """
 
     passive_damping: Vec = field(default_factory=lambda: CRITICAL_DAMPING.copy())
@@ -288,25 +288,33 @@ class LawParameters:
     lyapunov_zeta: float = 3.0
     stiffness: Vec = field(default_factory=lambda: STIFFNESS_TABLE6.copy())
     inertia: Vec = field(default_factory=lambda: JOINT_INERTIA.copy())
+    damping_off: Vec = field(default_factory=lambda: MR_DAMPING_OFF.copy())
+    damping_max: Vec = field(default_factory=lambda: MR_DAMPING_MAX.copy())
 
 
-Law = Callable[[Vec, Vec, Vec, LawParameters], Vec]
+def pack_law(par: NDArray[np.float64], mode: str, p: LawParameters) -> None:
+    """Write the law of ``mode`` with parameters ``p`` into the packed parameter array
+    (controller_kernel: the mode's code, its passive coefficients or gains, the
+    Lyapunov weights of the linearised model, the MR range)."""
+    if mode not in MODES:
+        raise ValueError(f"unknown mode {mode!r}; expected one of {list(MODES)}")
+    par[K.P_MODE] = K.LAW_CODES.index(mode)
+    par[K.P_PASSIVE] = 1.0 if mode in PASSIVE_MODES else 0.0
+    preset = {"passive_damping1": DAMPING_1, "passive_damping2": DAMPING_2}
+    par[K.V_PASSIVE : K.V_PASSIVE + 4] = preset.get(mode, p.passive_damping)
+    par[K.V_SKYHOOK : K.V_SKYHOOK + 4] = p.skyhook_gain
+    par[K.V_GROUNDHOOK : K.V_GROUNDHOOK + 4] = p.groundhook_gain
+    if mode == "lyapunov":
+        p12, p22 = lyapunov_weights(p.lyapunov_zeta, p.stiffness, p.inertia)
+        par[K.V_P12 : K.V_P12 + 4] = p12
+        par[K.V_P22 : K.V_P22 + 4] = p22
+    par[K.V_C_OFF : K.V_C_OFF + 4] = p.damping_off
+    par[K.V_C_MAX : K.V_C_MAX + 4] = p.damping_max
 
-LAWS: dict[str, Law] = {
-    "passive_damping1": lambda q, qd, r, p: passive(DAMPING_1),
-    "passive_damping2": lambda q, qd, r, p: passive(DAMPING_2),
-    "passive": lambda q, qd, r, p: passive(p.passive_damping),
-    "skyhook": lambda q, qd, r, p: skyhook(qd, r, p.skyhook_gain),
-    "skyhook_on_off": lambda q, qd, r, p: skyhook(qd, r, p.skyhook_gain, on_off=True),
-    "groundhook": lambda q, qd, r, p: groundhook(qd, r, p.groundhook_gain),
-    "balance": lambda q, qd, r, p: balance(q, qd),
-    "lyapunov": lambda q, qd, r, p: lyapunov(
-        q, qd, zeta=p.lyapunov_zeta, stiffness=p.stiffness, inertia=p.inertia
-    ),
-}
-"""Mode name → law (q, qd, carrier, parameters) → (4,) coefficients."""
 
-MODES: tuple[str, ...] = tuple(LAWS)
+MODES: tuple[str, ...] = K.LAW_CODES
+"""The control modes (passive presets, skyhook, skyhook_on_off, groundhook, balance,
+lyapunov): the compiled law's codes (controller_kernel.LAW_CODES)."""
 PASSIVE_MODES: frozenset[str] = frozenset({"passive_damping1", "passive_damping2", "passive"})
 BASE_RATE_MODES: frozenset[str] = frozenset({"skyhook", "skyhook_on_off", "groundhook"})
 """Modes that use the carrier (base) rate."""
@@ -316,16 +324,8 @@ def command(
     mode: str, q: ArrayLike, qd: ArrayLike, carrier: ArrayLike, params: LawParameters | None = None
 ) -> Vec:
     """The law ``mode`` (one of :data:`MODES`) evaluated and clipped to the MR range (4,)."""
-    try:
-        law = LAWS[mode]
-    except KeyError:
-        raise ValueError(f"unknown mode {mode!r}; expected one of {list(MODES)}") from None
-    p = LawParameters() if params is None else params
-    return clip_damping(
-        law(
-            np.asarray(q, dtype=float),
-            np.asarray(qd, dtype=float),
-            np.asarray(carrier, dtype=float),
-            p,
-        )
-    )
+    par = np.zeros(K.N_PAR)
+    pack_law(par, mode, LawParameters() if params is None else params)
+    out = np.empty(4)
+    K.law(par, _vec4(q), _vec4(qd), _vec4(carrier), out)
+    return out

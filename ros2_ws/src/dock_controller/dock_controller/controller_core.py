@@ -24,7 +24,14 @@ with the content of dock_msgs/DamperCommand and the stamp of the sample it answe
 Settings: the controller_node parameter values by name (``controller_node``'s
 parameter table is where they are declared with units and checks);
 :func:`law_parameters` and :func:`sequence_parameters` turn them into the cores'
-parameter objects.
+parameter objects. The plant's mechanism (dock_sim.description.Mechanism, default the
+paper's) gives the MR damper range, the linearised model (the Lyapunov law's
+inertias) and the defaults of the swing rule's springs, slip torques and brake.
+
+Compiled: every input and the tick are calls of :mod:`dock_controller.controller_kernel`
+on the core's two packed arrays, :attr:`ControllerCore.st` (state) and
+:attr:`ControllerCore.par` (parameters, rebuilt by :meth:`ControllerCore.configure`);
+:mod:`dock_controller.fused_loop` runs the same kernels inside the compiled rollout.
 """
 
 from __future__ import annotations
@@ -32,14 +39,13 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dock_common.paper_tables import MR_DAMPING_OFF
+from dock_controller import controller_kernel as K
 from dock_controller.capture_sequence import (
-    LOCKED_PHASES,
     CaptureSequence,
     Command,
     Phase,
@@ -49,11 +55,14 @@ from dock_controller.control_laws import (
     BASE_RATE_MODES,
     PASSIVE_MODES,
     LawParameters,
-    carrier_rates,
-    command,
+    linearised_inertia,
+    pack_law,
 )
 from dock_controller.rate_estimator import DEFAULT_RESOLUTION, RateEstimator, SampleHistory
 from dock_controller.swing_capture import SwingParameters
+
+if TYPE_CHECKING:
+    from dock_sim.description import Mechanism
 
 Vec = NDArray[np.float64]
 
@@ -66,8 +75,11 @@ LOCK_ENGAGED = 2
 ESTIMATOR_SETTINGS = frozenset({"rate_filter_bandwidth", "sensor_period", "measurement_noise_std"})
 
 
-def sequence_parameters(values: Mapping[str, Any]) -> SequenceParameters:
-    """The capture sequence's parameters from the controller settings."""
+def sequence_parameters(
+    values: Mapping[str, Any], mechanism: Mechanism | None = None
+) -> SequenceParameters:
+    """The capture sequence's parameters from the controller settings (the swing
+    rule's defaults from ``mechanism``, see :func:`swing_parameters`)."""
     return SequenceParameters(
         collision_rate=np.array(values["collision_rate_threshold"], dtype=float),
         buffer_time=float(values["buffer_time"]),
@@ -78,13 +90,25 @@ def sequence_parameters(values: Mapping[str, Any]) -> SequenceParameters:
         sensor_timeout=float(values["sensor_timeout"]),
         failsafe_damping=np.array(values["failsafe_damping"], dtype=float),
         lock_strategy=str(values.get("lock_strategy", "rate")),
-        swing=swing_parameters(values),
+        swing=swing_parameters(values, mechanism),
     )
 
 
-def swing_parameters(values: Mapping[str, Any]) -> SwingParameters:
-    """The swing-timed capture's parameters from the controller settings."""
-    default = SwingParameters()
+def swing_parameters(
+    values: Mapping[str, Any], mechanism: Mechanism | None = None
+) -> SwingParameters:
+    """The swing-timed capture's parameters from the controller settings; what they do
+    not set comes from ``mechanism`` (springs, locks' rating × kinetic ratio, MR range)
+    or, without one, from dock_common.paper_tables."""
+    if mechanism is None:
+        default = SwingParameters()
+    else:
+        default = SwingParameters(
+            stiffness=mechanism.stiffness,
+            slip_torque=mechanism.lock_holding * mechanism.lock_kinetic_ratio,
+            brake_damping=mechanism.damping_max,
+            return_damping=mechanism.damping_off,
+        )
 
     def get(name: str, fallback: Any) -> Any:
         return np.array(values[name], dtype=float) if name in values else fallback
@@ -95,12 +119,22 @@ def swing_parameters(values: Mapping[str, Any]) -> SwingParameters:
         brake_damping=get("swing_brake_damping", default.brake_damping),
         lead_time=float(values.get("swing_lead_time", default.lead_time)),
         offset_tolerance=get("swing_offset_tolerance", default.offset_tolerance),
+        return_damping=default.return_damping,
     )
 
 
-def law_parameters(values: Mapping[str, Any]) -> LawParameters:
-    """The control laws' parameters from the controller settings."""
+def law_parameters(values: Mapping[str, Any], mechanism: Mechanism | None = None) -> LawParameters:
+    """The control laws' parameters from the controller settings; the MR range and the
+    linearised inertias from ``mechanism`` (default: dock_common.paper_tables)."""
+    extra: dict[str, Any] = {}
+    if mechanism is not None:
+        extra = {
+            "damping_off": mechanism.damping_off,
+            "damping_max": mechanism.damping_max,
+            "inertia": linearised_inertia(mechanism.body),
+        }
     return LawParameters(
+        **extra,
         passive_damping=np.array(values["passive_damping"], dtype=float),
         skyhook_gain=np.array(values["skyhook_gain"], dtype=float),
         groundhook_gain=np.array(values["groundhook_gain"], dtype=float),
@@ -134,21 +168,35 @@ class ControllerCore:
         values: controller settings by parameter name (all of controller_node's).
         now: the freshness clock at construction [s]; a sensor that never delivered
             counts as silent since then.
+        mechanism: the plant's mechanism (dock_sim.description.Mechanism: MR range,
+            linearised model, swing defaults); None: the paper's.
+
+    Attributes:
+        st: (controller_kernel.N_STATE,) the packed controller state.
+        par: (controller_kernel.N_PAR,) the packed parameters.
     """
 
-    def __init__(self, values: Mapping[str, Any], now: float = 0.0) -> None:
+    def __init__(
+        self, values: Mapping[str, Any], now: float = 0.0, mechanism: Mechanism | None = None
+    ) -> None:
         self.values: dict[str, Any] = dict(values)
-        self.law = law_parameters(self.values)
-        self.sequence = CaptureSequence(sequence_parameters(self.values), wall=now)
+        self.mechanism = mechanism
+        self.st = K.new_state(float(now))
+        self.par = np.zeros(K.N_PAR)
+        self.law = law_parameters(self.values, mechanism)
+        self.sequence = CaptureSequence(
+            sequence_parameters(self.values, mechanism), wall=now, state=self.st, par=self.par
+        )
+        self._pack_law()
         self._make_estimator()
-        self.arrival = np.full(4, -math.inf)  # freshness clock of each sensor's latest sample
-        self.omega = SampleHistory()  # base angular rate (base_link axes) by stamp
-        self._omega_arrival = -math.inf
-        self._lock_feedback: NDArray[np.bool_] | None = None
-        self._feedback_arrival = -math.inf
+        self.omega = SampleHistory(K.HISTORY, state=self.st)  # base rate, base_link axes
         self.last: CoreCommand | None = None  # last command returned
 
     # ----------------------------------------------------------------- settings
+    def _pack_law(self) -> None:
+        pack_law(self.par, self.mode, self.law)
+        self.par[K.P_USE_BASE_RATE] = 1.0 if self.values["use_base_rate"] else 0.0
+
     def _make_estimator(self) -> None:
         period = float(self.values["sensor_period"])
         self.estimator = RateEstimator(
@@ -157,14 +205,18 @@ class ControllerCore:
             noise_std=np.array(self.values["measurement_noise_std"], dtype=float),
             nominal_dt=period,
             max_gap=MAX_GAP_PERIODS * period,
+            state=self.st,
+            par=self.par,
         )
         self.rate_delay = float(np.mean(self.estimator.rate_delay))
+        self.par[K.P_RATE_DELAY] = self.rate_delay
 
     def configure(self, changed: Mapping[str, Any]) -> None:
         """Apply changed settings (already validated) from the next tick on."""
         self.values.update(changed)
-        self.law = law_parameters(self.values)
-        self.sequence.params = sequence_parameters(self.values)
+        self.law = law_parameters(self.values, self.mechanism)
+        self.sequence.params = sequence_parameters(self.values, self.mechanism)
+        self._pack_law()
         if ESTIMATOR_SETTINGS & set(changed):
             self._make_estimator()
         if "mode" in changed or "use_base_rate" in changed:
@@ -187,46 +239,47 @@ class ControllerCore:
     @property
     def wants_lock_feedback(self) -> bool:
         """The lock feedback (DamperState) is used in this phase."""
-        swinging = self.sequence.params.lock_strategy == "swing" and self.sequence.phase in (
-            Phase.BUFFERING,
-            Phase.STABILISING,
-        )
-        return swinging or self.sequence.phase in LOCKED_PHASES
+        return bool(K.wants_lock_feedback(self.st, self.par))
 
     @property
     def phase(self) -> Phase:
         return self.sequence.phase
+
+    @property
+    def arrival(self) -> Vec:
+        """(4,) freshness clock of each joint sensor's latest sample (-inf: none)."""
+        return self.st[K.S_ARRIVAL : K.S_ARRIVAL + 4]
 
     # ----------------------------------------------------------------- inputs
     def joint_sample(
         self, joint: int, t: float, value: float, resolution: float, now: float
     ) -> None:
         """One encoder angle [rad] or slide displacement [m] stamped t [s]."""
-        if resolution > 0.0 and math.isfinite(resolution):
-            self.estimator.set_resolution(joint, resolution)
-        self.estimator.update_one(joint, t, value)
-        self.arrival[joint] = now
+        K.core_joint_sample(
+            self.st, self.par, int(joint), float(t), float(value), float(resolution), float(now)
+        )
 
     def base_rate_sample(self, t: float, omega: ArrayLike, now: float) -> None:
         """The base angular velocity (3,) [rad/s] in base_link axes, stamped t."""
-        self.omega.push(t, omega)
-        self._omega_arrival = now
+        w = np.ascontiguousarray(omega, dtype=float).reshape(3)
+        K.core_base_rate_sample(self.st, float(t), w, float(now))
 
     def lock_state_sample(self, lock_state: ArrayLike, now: float) -> None:
         """DamperState ``lock_state`` (4 codes); others than 4 values are ignored."""
         codes = np.asarray(lock_state).reshape(-1)
         if codes.size == 4:
-            self._lock_feedback = codes == LOCK_ENGAGED
-            self._feedback_arrival = now
+            K.core_lock_state_sample(self.st, codes.astype(np.int64), float(now))
 
     @property
     def lock_feedback(self) -> NDArray[np.bool_] | None:
         """The latest lock feedback (True = engaged), None if none."""
-        return self._lock_feedback
+        if self.st[K.S_HAS_FEEDBACK] == 0.0:
+            return None
+        return self.st[K.S_FEEDBACK : K.S_FEEDBACK + 4] != 0.0
 
     def clear_lock_feedback(self) -> None:
         """Forget the lock feedback (a host that stopped receiving it)."""
-        self._lock_feedback = None
+        self.st[K.S_HAS_FEEDBACK] = 0.0
 
     def fresh(self, arrival: float, now: float) -> bool:
         return now - arrival <= float(self.values["sensor_timeout"])
@@ -238,53 +291,30 @@ class ControllerCore:
         Read at the joint rate estimate's delay behind t, so that the carrier rate and
         the joint rate refer to the same instant (their ratio is what skyhook and
         groundhook use)."""
-        if not (
-            self.values["use_base_rate"]
-            and len(self.omega)
-            and self.fresh(self._omega_arrival, now)
-        ):
-            return None
-        if t is None:
-            return self.omega.at(self.omega.latest_stamp)
-        return self.omega.at(t - self.rate_delay)
+        out = np.empty(3)
+        at = math.nan if t is None else float(t)
+        return out if K.core_base_rate(self.st, self.par, float(now), at, out) else None
 
     def law_now(self, now: float) -> tuple[float, Vec, Vec] | None:
         """(t, joint rates, law output) at the newest sample, or None before every
         joint has been measured."""
-        state = self._estimates(now)
-        return None if state is None else (state[0], state[2], state[3])
+        q, qd, law = np.empty(4), np.empty(4), np.empty(4)
+        ready, t = K.core_estimates(self.st, self.par, float(now), q, qd, law)
+        return (float(t), qd, law) if ready else None
 
-    def _estimates(self, now: float) -> tuple[float, Vec, Vec, Vec] | None:
-        """(t, joint positions, joint rates, law output) at the newest sample."""
-        est = self.estimator
-        if not np.all(np.isfinite(est.stamp)):
-            return None
-        t = float(np.max(est.stamp))
-        q, qd = est.predict(t)
-        carrier = carrier_rates(q, qd, self.base_rate(now, t))
-        return t, q, qd, command(self.mode, q, qd, carrier, self.law)
-
-    def _out(self, cmd: Command, stamp: float | None) -> CoreCommand:
-        self.last = CoreCommand(cmd.damping, cmd.lock, cmd.phase, stamp)
+    def _out(self, damping: Vec, stamp: float | None) -> CoreCommand:
+        seq = self.sequence
+        self.last = CoreCommand(damping.copy(), seq.locks, seq.phase, stamp)
         return self.last
 
     def tick(self, now: float) -> CoreCommand | None:
         """The control tick: the command for the newest samples, or None (nothing
         measured yet, or FAILSAFE: then :meth:`failsafe_command` is what to send)."""
-        state = self._estimates(now)
-        if self.sequence.phase is Phase.FAILSAFE or state is None:
+        before, count = self.sequence.phase, float(self.st[K.S_TRANSITIONS])
+        if not K.core_tick(self.st, self.par, float(now)):
             return None
-        t, q, qd, law = state
-        feedback = (
-            self._lock_feedback
-            if self.wants_lock_feedback and self.fresh(self._feedback_arrival, now)
-            else None
-        )
-        before = self.sequence.phase
-        cmd = self.sequence.step(t, qd, law, passive=self.passive, locks_engaged=feedback, q=q)
-        if self.sequence.phase is not before and not self.wants_lock_feedback:
-            self._lock_feedback = None
-        return self._out(cmd, t)
+        self.sequence.note(before, count)
+        return self._out(self.st[K.S_DAMPING : K.S_DAMPING + 4], float(self.st[K.S_STAMP_OUT]))
 
     def watchdog(self, now: float) -> bool:
         """Sensor timeout check on the freshness clock; True when the phase changed."""
@@ -292,7 +322,8 @@ class ControllerCore:
 
     def failsafe_command(self) -> CoreCommand:
         """The command of FAILSAFE (no sample answered)."""
-        return self._out(self.sequence.command(MR_DAMPING_OFF), None)
+        K.core_failsafe(self.st, self.par)
+        return self._out(self.st[K.S_DAMPING : K.S_DAMPING + 4], None)
 
     def sensor_age(self, now: float) -> Vec:
         return self.sequence.sensor_age(now, self.arrival)
@@ -303,9 +334,7 @@ class ControllerCore:
         state = self.law_now(now)
         out = None
         if state is not None or self.sequence.phase is Phase.FAILSAFE:  # locks open now
-            law = state[2] if state is not None else MR_DAMPING_OFF
-            out = self._out(
-                self.sequence.command(law, passive=self.passive),
-                state[0] if state is not None else None,
-            )
+            law = state[2] if state is not None else self.law.damping_off
+            cmd: Command = self.sequence.command(law, passive=self.passive)
+            out = self._out(cmd.damping, state[0] if state is not None else None)
         return ok, message, out

@@ -41,6 +41,10 @@ out of order and is ignored; a sample after a gap longer than ``max_gap`` (or a
 stamp that jumps back by more than ``max_gap``: a restarted source) restarts that
 joint's filter from the sample with rate 0 and a wide rate variance; the rate is
 then trusted again after a few samples (about 1/(2π·f_b) s).
+
+The filter runs compiled (:mod:`dock_controller.controller_kernel`, ``est_*``) on the
+controller's packed state; this class is its Python face (configuration, the
+steady-state analysis, views of the filter state).
 """
 
 from __future__ import annotations
@@ -50,6 +54,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from dock_controller import controller_kernel as K
 from dock_sim.sensors import COUNTS_PER_REVOLUTION_DEFAULT, DISPLACEMENT_RESOLUTION_DEFAULT
 
 Vec = NDArray[np.float64]
@@ -66,14 +71,18 @@ INITIAL_RATE_STD: float = 2.0
 
 
 class RateEstimator:
-    """Kalman rate estimator for N joints (default 4: Gyro-X, Gyro-Y, Gyro-Z, Slide-Z).
+    """Kalman rate estimator for the 4 joints (Gyro-X, Gyro-Y, Gyro-Z, Slide-Z).
 
     Args:
-        resolution: (N,) sensor resolution per count [rad | m].
-        bandwidth_hz: tracking bandwidth f_b [Hz], scalar or (N,).
-        noise_std: (N,) or scalar sensor noise σ besides quantisation [rad | m].
+        resolution: (4,) sensor resolution per count [rad | m].
+        bandwidth_hz: tracking bandwidth f_b [Hz], scalar or (4,).
+        noise_std: (4,) or scalar sensor noise σ besides quantisation [rad | m].
         nominal_dt: the sensors' nominal sample interval dt₀ [s] (fixes q).
         max_gap: longest interval [s] across which a joint's filter is continued.
+        state, par: the controller's packed state and parameter arrays
+            (dock_controller.controller_kernel) to run on (default: its own); the
+            estimator writes its parameters into ``par`` and resets its part of
+            ``state``.
     """
 
     def __init__(
@@ -83,15 +92,20 @@ class RateEstimator:
         noise_std: ArrayLike = 0.0,
         nominal_dt: float = DEFAULT_NOMINAL_DT,
         max_gap: float = DEFAULT_MAX_GAP,
+        *,
+        state: NDArray[np.float64] | None = None,
+        par: NDArray[np.float64] | None = None,
     ) -> None:
         res = np.array(resolution, dtype=float, ndmin=1)
-        self.n = res.size
-        self._bandwidth = np.broadcast_to(np.asarray(bandwidth_hz, dtype=float), (self.n,))
-        self._noise = np.broadcast_to(np.asarray(noise_std, dtype=float), (self.n,))
+        if res.shape != (4,):
+            raise ValueError(f"resolution must have 4 values (one per joint), got {res.size}")
+        self.n = 4
+        bandwidth = np.broadcast_to(np.asarray(bandwidth_hz, dtype=float), (self.n,))
+        noise = np.broadcast_to(np.asarray(noise_std, dtype=float), (self.n,))
         for name, value, positive in (
             ("resolution", res, True),
-            ("bandwidth_hz", self._bandwidth, True),
-            ("noise_std", self._noise, False),
+            ("bandwidth_hz", bandwidth, True),
+            ("noise_std", noise, False),
         ):
             if not np.all(np.isfinite(value)) or np.any(value <= 0 if positive else value < 0):
                 raise ValueError(
@@ -100,23 +114,37 @@ class RateEstimator:
         for name, value in (("nominal_dt", nominal_dt), ("max_gap", max_gap)):
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name} must be positive and finite, got {value}")
+        self.st = K.new_state() if state is None else state
+        self.par = np.zeros(K.N_PAR) if par is None else par
         self.nominal_dt = float(nominal_dt)
         self.max_gap = float(max_gap)
-        self._resolution = res
-        self._tune()
+        self.par[K.V_BANDWIDTH : K.V_BANDWIDTH + 4] = bandwidth
+        self.par[K.V_NOISE : K.V_NOISE + 4] = noise
+        self.par[K.P_NOMINAL_DT] = self.nominal_dt
+        self.par[K.P_MAX_GAP] = self.max_gap
+        self.st[K.S_RES : K.S_RES + 4] = res
+        K.est_tune(self.st, self.par)
         self.reset()
 
+    def _view(self, start: int) -> Vec:
+        return self.st[start : start + 4]
+
     # ------------------------------------------------------------------ configuration
-    def _tune(self) -> None:
-        self.measurement_var: Vec = self._resolution**2 / 12.0 + self._noise**2
-        omega = 2.0 * math.pi * self._bandwidth
-        self.process_density: Vec = omega**4 * self.measurement_var * self.nominal_dt
+    @property
+    def measurement_var(self) -> Vec:
+        """(4,) R = res²/12 + σ² [rad² | m²]."""
+        return self._view(K.S_MVAR)
+
+    @property
+    def process_density(self) -> Vec:
+        """(4,) q = (2π·f_b)⁴·R·dt₀."""
+        return self._view(K.S_QDENS)
 
     def steady_state_gains(self) -> tuple[Vec, Vec]:
         """(α, β) (N,) each: the Kalman gains for position and rate·dt₀ that the filter
         settles to with samples every nominal_dt (Riccati recursion iterated to
         convergence)."""
-        dt, q, r = self.nominal_dt, self.process_density, self.measurement_var
+        dt, q, r = self.nominal_dt, self.process_density.copy(), self.measurement_var.copy()
         p11, p12, p22 = r.copy(), np.zeros(self.n), np.full(self.n, INITIAL_RATE_STD**2)
         k1 = k2 = np.zeros(self.n)
         for _ in range(10_000):
@@ -141,128 +169,95 @@ class RateEstimator:
         """Change one joint's sensor resolution (e.g. from the first message); keeps state."""
         if not (math.isfinite(resolution) and resolution > 0.0):
             raise ValueError(f"resolution must be positive and finite, got {resolution}")
-        if resolution != self._resolution[joint]:
-            self._resolution = self._resolution.copy()
-            self._resolution[joint] = resolution
-            self._tune()
+        K.est_set_resolution(self.st, self.par, int(joint), float(resolution))
 
     @property
     def resolution(self) -> Vec:
-        return self._resolution.copy()
+        return self._view(K.S_RES).copy()
 
     @property
     def bandwidth_hz(self) -> Vec:
-        return np.array(self._bandwidth)
+        return self.par[K.V_BANDWIDTH : K.V_BANDWIDTH + 4].copy()
 
     def reset(self) -> None:
         """Forget every joint: the next sample of each starts its filter."""
-        n = self.n
-        self.x: Vec = np.zeros(n)
-        self.v: Vec = np.zeros(n)
-        self.p11: Vec = np.zeros(n)
-        self.p12: Vec = np.zeros(n)
-        self.p22: Vec = np.zeros(n)
-        self.stamp: Vec = np.full(n, -math.inf)
-        self.samples: NDArray[np.int64] = np.zeros(n, dtype=np.int64)
+        K.est_reset(self.st)
+
+    # ------------------------------------------------------------------ state views
+    @property
+    def x(self) -> Vec:
+        """(4,) position estimates at each joint's last sample."""
+        return self._view(K.S_X)
+
+    @property
+    def v(self) -> Vec:
+        """(4,) rate estimates."""
+        return self._view(K.S_V)
+
+    @property
+    def p11(self) -> Vec:
+        return self._view(K.S_P11)
+
+    @property
+    def p12(self) -> Vec:
+        return self._view(K.S_P12)
+
+    @property
+    def p22(self) -> Vec:
+        return self._view(K.S_P22)
+
+    @property
+    def stamp(self) -> Vec:
+        """(4,) stamp of each joint's last sample (-inf: none)."""
+        return self._view(K.S_STAMP)
+
+    @property
+    def samples(self) -> NDArray[np.int64]:
+        """(4,) samples since each joint's filter (re)started."""
+        return self._view(K.S_SAMPLES).astype(np.int64)
 
     # ------------------------------------------------------------------ filtering
     def update(self, t: ArrayLike, z: ArrayLike, valid: ArrayLike | None = None) -> None:
         """Add one sample per joint where ``valid`` (default: all).
 
         Args:
-            t: (N,) or scalar sample stamps [s].
-            z: (N,) or scalar measured positions [rad | m].
-            valid: (N,) bool, which joints have a new sample.
+            t: (4,) or scalar sample stamps [s].
+            z: (4,) or scalar measured positions [rad | m].
+            valid: (4,) bool, which joints have a new sample.
         """
         t = np.broadcast_to(np.asarray(t, dtype=float), (self.n,))
         z = np.broadcast_to(np.asarray(z, dtype=float), (self.n,))
-        use = np.isfinite(t) & np.isfinite(z)
-        if valid is not None:
-            use &= np.asarray(valid, dtype=bool)
-        dt = t - self.stamp
-        restart = use & ((self.samples == 0) | (dt > self.max_gap) | (dt < -self.max_gap))
-        step = use & ~restart & (dt > 0.0)
-        if np.any(step):
-            self._step(step, dt, z)
-            self.stamp = np.where(step, t, self.stamp)
-        if np.any(restart):
-            self.x = np.where(restart, z, self.x)
-            self.v = np.where(restart, 0.0, self.v)
-            self.p11 = np.where(restart, self.measurement_var, self.p11)
-            self.p12 = np.where(restart, 0.0, self.p12)
-            self.p22 = np.where(restart, INITIAL_RATE_STD**2, self.p22)
-            self.stamp = np.where(restart, t, self.stamp)
-            self.samples = np.where(restart, 0, self.samples)
-        self.samples = self.samples + (step | restart)
+        use = np.ones(self.n, bool) if valid is None else np.asarray(valid, dtype=bool)
+        for i in range(self.n):
+            if use[i]:
+                K.est_update(self.st, self.par, i, float(t[i]), float(z[i]))
 
     def update_one(self, joint: int, t: float, z: float) -> None:
-        """Add one sample of one joint: the same filter as :meth:`update`, in plain
-        floats (a node calls it once per message; about 30 times cheaper than the
-        vectorised path for a single joint)."""
-        t, z, i = float(t), float(z), int(joint)
-        if not (math.isfinite(t) and math.isfinite(z)):
-            return
-        dt = t - float(self.stamp[i])
-        if self.samples[i] == 0 or dt > self.max_gap or dt < -self.max_gap:
-            self.x[i], self.v[i], self.p11[i] = z, 0.0, self.measurement_var[i]
-            self.p12[i], self.p22[i] = 0.0, INITIAL_RATE_STD**2
-            self.stamp[i], self.samples[i] = t, 1
-            return
-        if dt <= 0.0:
-            return
-        q, r = float(self.process_density[i]), float(self.measurement_var[i])
-        p11, p12, p22 = float(self.p11[i]), float(self.p12[i]), float(self.p22[i])
-        p11 += dt * (2.0 * p12 + dt * p22) + q * dt**3 / 3.0
-        p12 += dt * p22 + q * dt**2 / 2.0
-        p22 += q * dt
-        x = float(self.x[i]) + float(self.v[i]) * dt
-        s = p11 + r
-        k1, k2 = p11 / s, p12 / s
-        innov = z - x
-        self.x[i] = x + k1 * innov
-        self.v[i] += k2 * innov
-        self.p11[i], self.p12[i], self.p22[i] = (1.0 - k1) * p11, (1.0 - k1) * p12, p22 - k2 * p12
-        self.stamp[i] = t
-        self.samples[i] += 1
-
-    def _step(self, mask: NDArray[np.bool_], dt: Vec, z: Vec) -> None:
-        dt = np.where(mask, dt, 0.0)
-        q = self.process_density
-        p11 = self.p11 + dt * (2.0 * self.p12 + dt * self.p22) + q * dt**3 / 3.0
-        p12 = self.p12 + dt * self.p22 + q * dt**2 / 2.0
-        p22 = self.p22 + q * dt
-        x = self.x + self.v * dt
-        s = p11 + self.measurement_var
-        k1, k2 = p11 / s, p12 / s
-        innov = z - x
-        self.x = np.where(mask, x + k1 * innov, self.x)
-        self.v = np.where(mask, self.v + k2 * innov, self.v)
-        self.p11 = np.where(mask, (1.0 - k1) * p11, self.p11)
-        self.p12 = np.where(mask, (1.0 - k1) * p12, self.p12)
-        self.p22 = np.where(mask, p22 - k2 * p12, self.p22)
+        """Add one sample of one joint (what a node calls once per message)."""
+        K.est_update(self.st, self.par, int(joint), float(t), float(z))
 
     # ------------------------------------------------------------------ output
     @property
     def ready(self) -> NDArray[np.bool_]:
-        """(N,) joints with at least 3 samples since their filter (re)started."""
-        return self.samples >= 3
+        """(4,) joints with at least 3 samples since their filter (re)started."""
+        return self._view(K.S_SAMPLES) >= 3
 
     @property
     def rate_std(self) -> Vec:
-        """(N,) standard deviation of the rate estimate (filter's own covariance)."""
+        """(4,) standard deviation of the rate estimate (filter's own covariance)."""
         return np.sqrt(np.maximum(self.p22, 0.0))
 
     def predict(self, t: float | None = None) -> tuple[Vec, Vec]:
-        """(positions, rates) (N,) each, extrapolated to time t (not past max_gap).
+        """(positions, rates) (4,) each, extrapolated to time t (not past max_gap).
 
         Without t: the estimates at each joint's last sample. Joints without any
         sample report 0, 0.
         """
         if t is None:
             return self.x.copy(), self.v.copy()
-        dt = np.clip(float(t) - self.stamp, 0.0, self.max_gap)
-        dt = np.where(np.isfinite(dt), dt, 0.0)
-        return self.x + self.v * dt, self.v.copy()
+        q, qd = np.empty(4), np.empty(4)
+        K.est_predict(self.st, self.par, float(t), q, qd)
+        return q, qd
 
 
 class SampleHistory:
@@ -272,44 +267,49 @@ class SampleHistory:
     estimates, which lag by :attr:`RateEstimator.rate_delay`: reading the gyro at
     ``t - rate_delay`` puts both on the same instant. Linear interpolation between
     samples, clamped to the oldest and newest one; out-of-order samples are ignored.
+    Compiled (controller_kernel ``hist_*``); with ``state`` it is the base-rate
+    history of the controller's packed state (size controller_kernel.HISTORY, 3
+    values), else a buffer of its own, sized by the first sample.
     """
 
-    def __init__(self, size: int = 64) -> None:
+    def __init__(self, size: int = 64, *, state: NDArray[np.float64] | None = None) -> None:
         if size < 1:
             raise ValueError(f"size must be at least 1, got {size}")
+        if state is not None and size != K.HISTORY:
+            raise ValueError(f"the packed history holds {K.HISTORY} samples, got size {size}")
         self.size = int(size)
-        self._t: list[float] = []
-        self._v: list[Vec] = []
+        self._buf = state
+        self._off = K.S_HIST_N if state is not None else 0
+        self._dim = 3 if state is not None else 0
+
+    def _ensure(self, dim: int) -> NDArray[np.float64]:
+        if self._buf is None:
+            self._buf = np.zeros(1 + self.size * (1 + dim))
+            self._dim = dim
+        if dim != self._dim:
+            raise ValueError(f"samples must have {self._dim} values, got {dim}")
+        return self._buf
 
     def __len__(self) -> int:
-        return len(self._t)
+        return 0 if self._buf is None else int(self._buf[self._off])
 
     def clear(self) -> None:
-        self._t.clear()
-        self._v.clear()
+        if self._buf is not None:
+            self._buf[self._off] = 0.0
 
     @property
     def latest_stamp(self) -> float:
-        return self._t[-1] if self._t else -math.inf
+        n = len(self)
+        return float(self._buf[self._off + n]) if n else -math.inf  # type: ignore[index]
 
     def push(self, t: float, value: ArrayLike) -> None:
-        t = float(t)
-        if not math.isfinite(t) or (self._t and t <= self._t[-1]):
-            return
-        self._t.append(t)
-        self._v.append(np.array(value, dtype=float))
-        if len(self._t) > self.size:
-            del self._t[0], self._v[0]
+        v = np.ascontiguousarray(value, dtype=float).reshape(-1)
+        K.hist_push(self._ensure(v.size), self._off, self.size, float(t), v)
 
     def at(self, t: float) -> Vec | None:
         """The signal at time t (interpolated), or None when empty."""
-        if not self._t:
+        if not len(self):
             return None
-        ts = self._t
-        if t <= ts[0]:
-            return self._v[0].copy()
-        if t >= ts[-1]:
-            return self._v[-1].copy()
-        k = int(np.searchsorted(ts, t))  # ts[k-1] < t <= ts[k]
-        w = (t - ts[k - 1]) / (ts[k] - ts[k - 1])
-        return (1.0 - w) * self._v[k - 1] + w * self._v[k]
+        out = np.empty(self._dim)
+        K.hist_at(self._buf, self._off, self.size, float(t), out)
+        return out

@@ -38,6 +38,9 @@ the braking time plus about a quarter of the joint's natural period (the spring'
 return), for Table 6 about 1.3 s on the Section 5.1 pulse.
 
 Units: SI and radians, joints ordered Gyro-X, Gyro-Y, Gyro-Z, Slide-Z.
+
+The rule runs compiled (:mod:`dock_controller.controller_kernel`, ``swing_*``) on the
+controller's packed state; :class:`SwingCapture` is its Python face.
 """
 
 from __future__ import annotations
@@ -56,6 +59,7 @@ from dock_common.paper_tables import (
     MR_DAMPING_OFF,
     STIFFNESS_TABLE6,
 )
+from dock_controller import controller_kernel as K
 
 Vec = NDArray[np.float64]
 
@@ -123,44 +127,89 @@ class SwingParameters:
         return 0.5 * self.stiffness * qs**2 / self.slip_torque
 
 
-class SwingCapture:
-    """The four joints' swing-timed capture; :meth:`step` once per control period."""
+def pack_swing(par: NDArray[np.float64], p: SwingParameters) -> None:
+    """Write the swing rule's parameters into the packed parameter array."""
+    par[K.V_SW_K : K.V_SW_K + 4] = p.stiffness
+    par[K.V_SW_TS : K.V_SW_TS + 4] = p.slip_torque
+    par[K.V_SW_BRAKE : K.V_SW_BRAKE + 4] = p.brake_damping
+    par[K.V_SW_RETURN : K.V_SW_RETURN + 4] = p.return_damping
+    par[K.V_SW_TOL : K.V_SW_TOL + 4] = p.offset_tolerance
+    par[K.P_LEAD_TIME] = p.lead_time
+    par[K.P_MAX_CYCLES] = p.max_cycles
 
-    def __init__(self, params: SwingParameters | None = None) -> None:
+
+class SwingCapture:
+    """The four joints' swing-timed capture; :meth:`step` once per control period.
+
+    Args:
+        params: the rule's settings.
+        state, par: the controller's packed arrays to run on (default: its own).
+    """
+
+    def __init__(
+        self,
+        params: SwingParameters | None = None,
+        *,
+        state: NDArray[np.float64] | None = None,
+        par: NDArray[np.float64] | None = None,
+    ) -> None:
+        self.st = K.new_state() if state is None else state
+        self.par = np.zeros(K.N_PAR) if par is None else par
         self.params = SwingParameters() if params is None else params
         self.reset()
 
+    @property
+    def params(self) -> SwingParameters:
+        return self._params
+
+    @params.setter
+    def params(self, value: SwingParameters) -> None:
+        self._params = value
+        pack_swing(self.par, value)
+
     def reset(self) -> None:
-        self.phase = np.full(4, JointPhase.FREE, dtype=np.int64)
-        self.turning_point = np.zeros(4)
-        self.cycles = np.zeros(4, dtype=np.int64)
-        self.captured_at = np.full(4, np.nan)
+        K.swing_reset(self.st)
 
     def start(self) -> None:
         """The collision is over (end of BUFFERING): brake every joint."""
-        self.phase[:] = JointPhase.BRAKE
+        K.swing_start(self.st)
+
+    @property
+    def phase(self) -> NDArray[np.int64]:
+        """(4,) JointPhase codes."""
+        return self.st[K.S_SW_PHASE : K.S_SW_PHASE + 4].astype(np.int64)
+
+    @property
+    def turning_point(self) -> Vec:
+        return self.st[K.S_SW_TURN : K.S_SW_TURN + 4]
+
+    @property
+    def cycles(self) -> NDArray[np.int64]:
+        return self.st[K.S_SW_CYCLES : K.S_SW_CYCLES + 4].astype(np.int64)
+
+    @property
+    def captured_at(self) -> Vec:
+        """(4,) time each joint was held [s] (NaN: not held)."""
+        return self.st[K.S_SW_CAPTURED : K.S_SW_CAPTURED + 4]
 
     @property
     def locks(self) -> tuple[bool, bool, bool, bool]:
         """Lock command per joint (True = engage)."""
-        on = (
-            (self.phase == JointPhase.BRAKE)
-            | (self.phase == JointPhase.FINAL)
-            | (self.phase == JointPhase.HELD)
-        )
-        return tuple(bool(v) for v in on)  # type: ignore[return-value]
+        out = np.empty(4)
+        K.swing_locks(self.st, out)
+        return tuple(bool(v) for v in out)  # type: ignore[return-value]
 
     @property
     def damping(self) -> Vec:
         """(4,) MR coefficients per joint for the current phases."""
-        p = self.params
-        braking = (self.phase == JointPhase.BRAKE) | (self.phase == JointPhase.HELD)
-        return np.where(braking, p.brake_damping, p.return_damping)
+        out = np.empty(4)
+        K.swing_damping(self.st, self.par, out)
+        return out
 
     @property
     def done(self) -> bool:
         """Every joint held."""
-        return bool(np.all(self.phase == JointPhase.HELD))
+        return bool(K.swing_done(self.st))
 
     def step(self, t: float, q: ArrayLike, qd: ArrayLike, stuck: ArrayLike) -> None:
         """Advance every joint's phase.
@@ -171,29 +220,11 @@ class SwingCapture:
             qd: (4,) joint rate estimates [rad/s ×3, m/s].
             stuck: (4,) lock feedback: the lock holds the joint (DamperState ENGAGED).
         """
-        q = np.asarray(q, dtype=float)
-        qd = np.asarray(qd, dtype=float)
-        stuck = np.asarray(stuck, dtype=bool)
-        p = self.params
-        for j in range(4):
-            ph = self.phase[j]
-            within = abs(q[j]) <= p.offset_tolerance[j]
-            if ph in (JointPhase.BRAKE, JointPhase.FINAL) and stuck[j]:
-                if within or self.cycles[j] >= p.max_cycles:
-                    self.phase[j] = JointPhase.HELD
-                    self.captured_at[j] = t
-                else:
-                    self.turning_point[j] = q[j]
-                    self.cycles[j] += 1
-                    self.phase[j] = JointPhase.RETURN
-            elif ph == JointPhase.RETURN:
-                toward = q[j] * qd[j] < 0.0
-                if not toward and q[j] * self.turning_point[j] < 0.0:
-                    self.phase[j] = JointPhase.BRAKE  # passed the zero: stop it again
-                elif toward:
-                    reach = p.engage_offset(self.turning_point)[j] + abs(qd[j]) * p.lead_time
-                    if abs(q[j]) <= reach:
-                        self.phase[j] = JointPhase.FINAL
-            elif ph == JointPhase.HELD and not stuck[j]:
-                self.phase[j] = JointPhase.BRAKE  # the lock slipped: stop it again
-                self.captured_at[j] = np.nan
+        K.swing_step(
+            self.st,
+            self.par,
+            float(t),
+            np.ascontiguousarray(q, dtype=float).reshape(4),
+            np.ascontiguousarray(qd, dtype=float).reshape(4),
+            np.ascontiguousarray(stuck, dtype=np.bool_).reshape(4),
+        )

@@ -14,6 +14,11 @@ in the same order and with the same objects:
 4. apply the command; it acts over the next period (open loop: the dampers keep the
    coefficients they started with, the locks stay released).
 
+A controller with a compiled path (:class:`FusedController`, the one
+dock_controller.closed_loop builds) runs these four steps for the whole run in one
+compiled call instead (dock_controller.fused_loop), except in a docking run with
+``refine_dt`` > 0.
+
 In a docking run with ``refine_dt`` > 0 each period with contact is replayed from its
 start with samples ``refine_dt`` apart, so that the contact metrics are those of the
 passive experiment (dock_sim.contact_metrics), not the 10 ms means.
@@ -60,6 +65,17 @@ class Controller(Protocol):
 
     def step(self, sample: Sample) -> tuple[Array, NDArray[np.bool_]]:
         """The command for the sample's stamp: (damping (4,), lock (4,))."""
+        ...
+
+
+class FusedController(Controller, Protocol):
+    """A controller with a compiled path: :func:`rollout` hands it the whole run
+    (dock_controller.closed_loop.CoreController runs plant and controller in one
+    compiled loop, dock_controller.fused_loop; it must give what :meth:`step` per
+    period gives)."""
+
+    def fused_rollout(self, plant: Plant, duration: float) -> Run:
+        """The rollout of ``plant`` for ``duration`` with this controller."""
         ...
 
 
@@ -173,6 +189,9 @@ def rollout(plant: Plant, controller: Controller | None, duration: float) -> Run
     sim, dev = plant.sim, plant.dev
     docking = plant.target
     refine = settings.refine_dt if docking is not None else 0.0
+    fused = getattr(controller, "fused_rollout", None)
+    if fused is not None and refine == 0.0:  # the compiled loop (FusedController)
+        return fused(plant, duration)
     dt = 1.0 / settings.sensor_rate
     n = int(round(duration * settings.sensor_rate))
     out_t = np.zeros(n)

@@ -1,0 +1,331 @@
+"""Passive presets and semi-active laws for the four MR dampers (no rclpy).
+
+Every law maps the joint state to the four commanded damping coefficients
+``c`` [N·m·s/rad ×3, N·s/m], order Gyro-X, Gyro-Y, Gyro-Z, Slide-Z, clipped to
+what the MR dampers can give, ``[MR_DAMPING_OFF, MR_DAMPING_MAX]``
+(:mod:`dock_common.paper_tables`). Inputs, all (4,) arrays in SI units:
+
+* ``q``: joint positions x4, x5, x6 [rad], x10 [m] (paper eq. 1);
+* ``qd``: joint rates y4, y5, y6 [rad/s], y10 [m/s];
+* ``carrier``: the rate of each joint's *parent* body along the joint axis
+  (:func:`carrier_rates`): for Gyro-X the base's angular rate about the Gyro-X axis,
+  and so on. The child body's absolute ("sky") rate along the axis is then
+  ``carrier + qd``.
+
+A damper on joint i exerts ``-c_i·qd_i`` on the child body and ``+c_i·qd_i`` on the
+parent; a semi-active damper can only choose ``c_i`` in its range, never the sign
+of the force.
+
+Linearised joint model (used by the Lyapunov law, the critical damping and the
+defaults): near the zero configuration the joints decouple (paper Fig. 16) into
+four oscillators ``I_i·q̈ + c_i·q̇ + K_i·q = 0``. ``I_i`` is the *free-floating*
+effective inertia of the joint, ``1/(M⁻¹)_qq`` of the linearised mass matrix over
+(base translation, base rotation, joint) with Table 2 masses, inertias and
+geometry (:func:`linearised_inertia`). With Table 2:
+
+=========  ====================  ==========================  ===================
+joint      fixed base (about O)  free-floating ``I_i``       ω_i with Table 6 K
+=========  ====================  ==========================  ===================
+Gyro-X     1.565 kg·m²           0.876 kg·m²                 1.401 rad/s
+Gyro-Y     1.530 kg·m²           0.844 kg·m²                 3.621 rad/s
+Gyro-Z     0.254 kg·m²           0.253 kg·m²                 3.123 rad/s
+Slide-Z    8.000 kg              7.700 kg                    10.51 rad/s
+=========  ====================  ==========================  ===================
+
+(O is the common point of the three gyro joints; the free base, 5.2 m from O, takes
+part of the distal segments' motion, which lowers the gyro inertias by about 45 %.)
+The free-floating values reproduce the Kane model's small-amplitude frequencies to
+0.1 %. Critical damping ``2·sqrt(K_i·I_i)`` with Table 6 springs: 2.45, 6.11, 1.58
+N·m·s/rad, 161.8 N·s/m, all inside the MR range.
+
+Laws (see each function for source and parameters): passive presets
+(:func:`passive`, Table 9 Damping 1 and 2, critical, any fixed values), skyhook
+(Karnopp, Crosby & Harwood 1974; continuous and on-off), groundhook (Valášek et
+al. 1997), balance logic (Rakheja & Sankar 1985) and the Lyapunov law (Leitmann
+1994; in the form of Jansen & Dyke 2000).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from dock_common.paper_tables import (
+    DAMPING_1,
+    DAMPING_2,
+    MR_DAMPING_MAX,
+    MR_DAMPING_OFF,
+    STIFFNESS_TABLE6,
+    TABLE2,
+    MechanismParameters,
+)
+
+Vec = NDArray[np.float64]
+
+
+# --------------------------------------------------------------------------- linear model
+def linearised_inertia(mechanism: MechanismParameters = TABLE2) -> Vec:
+    """Free-floating effective inertia of each joint at the zero configuration (4,).
+
+    [kg·m² ×3, kg]. For joint i the linearised kinetic energy of the five segments is
+    written over three coordinates: a translation of the base frame origin (across
+    the joint axis for the gyro joints, along it for Slide-Z), a rotation of the base
+    about the joint axis, and the joint coordinate; ``I_i = 1/(M⁻¹)_qq`` is then the
+    inertia the joint spring sees when the base is free (zero momentum). Segment
+    centroids and joints lie on the common Z axis (Table 2): base centroid at r_1,
+    gyro point O at d_1, segments 2 and 3 at O, segment 4 at O + r_4, segment 5 at
+    O + d_4 + r_5. Gyro-X moves segments 2..5, Gyro-Y 3..5, Gyro-Z 4..5 (about their
+    own centroids, all on the axis), Slide-Z segment 5.
+    """
+    m, inertia = mechanism.mass, mechanism.inertia
+    d, r = mechanism.d[:, 2], mechanism.r[:, 2]
+    z = np.array([r[0], d[0] + r[1], d[0] + r[2], d[0] + r[3], d[0] + d[3] + r[4]])
+    h = z - d[0]  # height of each centroid above O
+    out = np.zeros(4)
+    moving = ({1, 2, 3, 4}, {2, 3, 4}, {3, 4})
+    for axis in range(3):  # rotations about X, Y, Z
+        mat = np.zeros((3, 3))
+        for k in range(5):
+            child = k in moving[axis]
+            lever = 0.0 if axis == 2 else 1.0  # a Z rotation moves no centroid sideways
+            jv = np.array([1.0, -lever * z[k], -lever * h[k] if child else 0.0])
+            jw = np.array([0.0, 1.0, 1.0 if child else 0.0])
+            mat += m[k] * np.outer(jv, jv) + inertia[k, axis] * np.outer(jw, jw)
+        out[axis] = 1.0 / np.linalg.inv(mat)[2, 2]
+    m5, rest = m[4], m[:4].sum()
+    out[3] = m5 * rest / (m5 + rest)  # Slide-Z: segment 5 against the rest, axially
+    return out
+
+
+JOINT_INERTIA: Vec = linearised_inertia()
+"""Free-floating linearised joint inertias from Table 2: about [0.876, 0.844, 0.253] kg·m²
+and 7.700 kg."""
+
+
+def natural_frequency(
+    stiffness: ArrayLike = STIFFNESS_TABLE6, inertia: ArrayLike = JOINT_INERTIA
+) -> Vec:
+    """ω_i = sqrt(K_i / I_i) of the linearised joints [rad/s] (4,)."""
+    return np.sqrt(np.asarray(stiffness, dtype=float) / np.asarray(inertia, dtype=float))
+
+
+def critical_damping(
+    stiffness: ArrayLike = STIFFNESS_TABLE6, inertia: ArrayLike = JOINT_INERTIA
+) -> Vec:
+    """2·sqrt(K_i·I_i) of the linearised joints (4,), [N·m·s/rad ×3, N·s/m]."""
+    return 2.0 * np.sqrt(np.asarray(stiffness, dtype=float) * np.asarray(inertia, dtype=float))
+
+
+def clip_damping(c: ArrayLike) -> Vec:
+    """Clip to the MR dampers' range [MR_DAMPING_OFF, MR_DAMPING_MAX] (4,)."""
+    return np.clip(np.asarray(c, dtype=float), MR_DAMPING_OFF, MR_DAMPING_MAX)
+
+
+CRITICAL_DAMPING: Vec = clip_damping(critical_damping())
+"""Critical damping of the linearised joints with Table 6 springs, inside the MR range:
+about [2.45, 6.11, 1.58] N·m·s/rad and 161.8 N·s/m."""
+
+
+# --------------------------------------------------------------------------- kinematics
+def carrier_rates(q: ArrayLike, qd: ArrayLike, omega_base: ArrayLike | None) -> Vec:
+    """Angular rate of each gyro joint's parent body along the joint axis (4,).
+
+    ``omega_base``: the base angular velocity in base_link axes (3,) [rad/s] (the
+    spacecraft's gyro; sim_node's odometry twist.angular), or None (taken as zero).
+    Joint axes in base axes (eq. 3): Gyro-X e_x; Gyro-Y Rot(X,x4)·e_y; Gyro-Z
+    Rot(X,x4)·Rot(Y,x5)·e_z. Parents: the base (Gyro-X), gyro frame 2 (Gyro-Y, whose
+    extra rate x4'·e_x is normal to the axis), gyro frame 3 (Gyro-Z, which adds
+    x4'·sin x5). Slide-Z: the parent's velocity along the slide is not measured on a
+    spacecraft (no linear-velocity sensor); it is taken as zero (the base, 26 times
+    the slider's mass, moves 4 % as much).
+    """
+    q = np.asarray(q, dtype=float)
+    qd = np.asarray(qd, dtype=float)
+    w = np.zeros(3) if omega_base is None else np.asarray(omega_base, dtype=float)
+    c4, s4, c5, s5 = math.cos(q[0]), math.sin(q[0]), math.cos(q[1]), math.sin(q[1])
+    axis_y = np.array([0.0, c4, s4])
+    axis_z = np.array([s5, -s4 * c5, c4 * c5])
+    return np.array([w[0], float(w @ axis_y), float(w @ axis_z) + qd[0] * s5, 0.0])
+
+
+# --------------------------------------------------------------------------- laws
+def passive(values: ArrayLike) -> Vec:
+    """A passive damper: the fixed coefficients ``values`` (4,), clipped to the MR range.
+
+    Presets: Table 9 Damping 1 (= MR_DAMPING_OFF, the paper's Table 3 initial state),
+    Table 9 Damping 2, :data:`CRITICAL_DAMPING`.
+    """
+    return clip_damping(values)
+
+
+def _ratio(num: Vec, den: Vec) -> Vec:
+    """num/den where den ≠ 0, else 0 (no warnings, no NaN)."""
+    out = np.zeros_like(num)
+    np.divide(num, den, out=out, where=den != 0.0)
+    return out
+
+
+def skyhook(qd: ArrayLike, carrier: ArrayLike, gain: ArrayLike, *, on_off: bool = False) -> Vec:
+    """Skyhook (Karnopp, Crosby & Harwood 1974, J. Eng. Ind. 96(2):619-626).
+
+    The ideal skyhook damper of gain ``c_sky`` (4,) acts between the child body and
+    the inertial "sky": torque ``-c_sky·v`` on the child, v = carrier + qd its
+    absolute rate along the axis. The MR damper can produce it when v·qd > 0:
+
+    * continuous (clipped) form: c = clip(c_sky·v/qd) if v·qd > 0, else c_min;
+    * on-off form (``on_off``): c = c_max if v·qd > 0, else c_min.
+
+    In this mechanism the free base turns back at about 3.9 % of the Gyro-X/Y rates
+    and 0.5 % of the Gyro-Z rate (Kane model, small pulses), so v ≈ 0.96·qd and the
+    continuous form acts like a passive damper of about c_sky (default: critical
+    damping); the base's slow tumble after a collision (the angular momentum it
+    keeps) makes v·qd change sign near the end of the motion, where the law then
+    releases or saturates.
+    """
+    qd = np.asarray(qd, dtype=float)
+    v = np.asarray(carrier, dtype=float) + qd
+    active = v * qd > 0.0
+    if on_off:
+        return np.where(active, MR_DAMPING_MAX, MR_DAMPING_OFF)
+    return clip_damping(np.where(active, np.asarray(gain, dtype=float) * _ratio(v, qd), 0.0))
+
+
+def groundhook(qd: ArrayLike, carrier: ArrayLike, gain: ArrayLike) -> Vec:
+    """Groundhook (Valášek, Novák, Šika & Vaculín 1997, Veh. Syst. Dyn. 27(5-6):289-303).
+
+    The ideal groundhook damper of gain ``c_g`` (4,) acts between the *parent* body
+    (here: the spacecraft base side) and the ground: torque ``-c_g·r`` on the parent,
+    r = carrier rate. The MR damper puts ``+c·qd`` on the parent, so
+    c = clip(-c_g·r/qd) if r·qd < 0, else c_min. It protects the base attitude
+    rather than the joint. Here r ≈ -0.039·qd on Gyro-X/Y and -0.005·qd on Gyro-Z,
+    so the law acts like a passive damper of about 0.039·c_g on Gyro-X/Y (the default
+    c_g = 25 × critical gives about critical damping there) and much less on Gyro-Z;
+    Slide-Z has no measured carrier rate (r = 0) and stays at the off-state.
+    """
+    qd = np.asarray(qd, dtype=float)
+    r = np.asarray(carrier, dtype=float)
+    active = r * qd < 0.0
+    return clip_damping(np.where(active, -np.asarray(gain, dtype=float) * _ratio(r, qd), 0.0))
+
+
+def balance(q: ArrayLike, qd: ArrayLike) -> Vec:
+    """Balance logic (Rakheja & Sankar 1985, J. Vib. Acoust. Stress Reliab. 107:398-403).
+
+    On-off on the relative displacement and rate: the damper is at c_max while the
+    joint moves away from the spring's rest position (q·qd > 0: the damper force and
+    the spring force act together against the motion) and at c_min while the spring
+    drives it back (q·qd < 0: a damper force would only oppose the spring). No
+    parameters; the limit of :func:`lyapunov` for a large nominal damping ratio.
+    """
+    q = np.asarray(q, dtype=float)
+    qd = np.asarray(qd, dtype=float)
+    return np.where(q * qd > 0.0, MR_DAMPING_MAX, MR_DAMPING_OFF)
+
+
+def lyapunov_weights(
+    zeta: float, stiffness: ArrayLike = STIFFNESS_TABLE6, inertia: ArrayLike = JOINT_INERTIA
+) -> tuple[Vec, Vec]:
+    """(p12, p22) of P solving AᵀP + PA = -Q for each linearised joint (4,) each.
+
+    A = [[0, 1], [-ω², -2ζω]] (joint with nominal damping ratio ζ), Q = diag(ω², 1)
+    (the joint's energy per unit inertia, doubled): p12 = 1/2, p22 = 1/(2ζω),
+    p11 = ω²·p22 + 2ζω·p12.
+    """
+    if not (math.isfinite(zeta) and zeta > 0.0):
+        raise ValueError(f"zeta must be positive and finite, got {zeta}")
+    omega = natural_frequency(stiffness, inertia)
+    return np.full(4, 0.5), 1.0 / (2.0 * zeta * omega)
+
+
+def lyapunov(
+    q: ArrayLike,
+    qd: ArrayLike,
+    *,
+    zeta: float,
+    stiffness: ArrayLike = STIFFNESS_TABLE6,
+    inertia: ArrayLike = JOINT_INERTIA,
+) -> Vec:
+    """Lyapunov (maximum-decrease) law: Leitmann 1994, J. Intell. Mater. Syst. Struct.
+    5(6):841-846; as used for MR dampers by Jansen & Dyke 2000, J. Eng. Mech.
+    126(8):795-803 (v = V_max·H(-zᵀPB·f)).
+
+    Per linearised joint, state z = (q, qd), ż = A·z + B·f with B = (0, 1/I) and the
+    damper torque f = -c·qd; V = zᵀPz with P from :func:`lyapunov_weights`. The
+    damper's share of dV/dt is 2·zᵀPB·f = -2c·qd·(p12·q + p22·qd)/I, so V falls
+    fastest with c = c_max when qd·(p12·q + p22·qd) > 0 and c = c_min otherwise,
+    i.e. c_max unless the spring is driving the joint back with
+    |qd| < ζ·ω·|q|. Parameter: the nominal damping ratio ζ (``zeta``) of A; ζ → 0
+    gives constant c_max, ζ → ∞ :func:`balance`. Default ζ = 3 (best decay of the
+    Section 5.1 collision in closed-loop studies with 10-50 ms delay and MR lag).
+    """
+    q = np.asarray(q, dtype=float)
+    qd = np.asarray(qd, dtype=float)
+    p12, p22 = lyapunov_weights(zeta, stiffness, inertia)
+    return np.where(qd * (p12 * q + p22 * qd) > 0.0, MR_DAMPING_MAX, MR_DAMPING_OFF)
+
+
+# --------------------------------------------------------------------------- mode table
+@dataclass(frozen=True)
+class LawParameters:
+    """Parameters of every law (one set; each mode uses its own).
+
+    Attributes:
+        passive_damping: (4,) coefficients of mode "passive" (default critical).
+        skyhook_gain: (4,) c_sky of the skyhook modes (default critical).
+        groundhook_gain: (4,) c_g of mode "groundhook" [N·m·s/rad ×3, N·s/m].
+        lyapunov_zeta: nominal damping ratio of the Lyapunov law.
+        stiffness: (4,) joint springs K of the linearised model [N·m/rad ×3, N/m].
+        inertia: (4,) linearised joint inertias [kg·m² ×3, kg].
+    """
+
+    passive_damping: Vec = field(default_factory=lambda: CRITICAL_DAMPING.copy())
+    skyhook_gain: Vec = field(default_factory=lambda: CRITICAL_DAMPING.copy())
+    groundhook_gain: Vec = field(default_factory=lambda: 25.0 * CRITICAL_DAMPING)
+    lyapunov_zeta: float = 3.0
+    stiffness: Vec = field(default_factory=lambda: STIFFNESS_TABLE6.copy())
+    inertia: Vec = field(default_factory=lambda: JOINT_INERTIA.copy())
+
+
+Law = Callable[[Vec, Vec, Vec, LawParameters], Vec]
+
+LAWS: dict[str, Law] = {
+    "passive_damping1": lambda q, qd, r, p: passive(DAMPING_1),
+    "passive_damping2": lambda q, qd, r, p: passive(DAMPING_2),
+    "passive": lambda q, qd, r, p: passive(p.passive_damping),
+    "skyhook": lambda q, qd, r, p: skyhook(qd, r, p.skyhook_gain),
+    "skyhook_on_off": lambda q, qd, r, p: skyhook(qd, r, p.skyhook_gain, on_off=True),
+    "groundhook": lambda q, qd, r, p: groundhook(qd, r, p.groundhook_gain),
+    "balance": lambda q, qd, r, p: balance(q, qd),
+    "lyapunov": lambda q, qd, r, p: lyapunov(
+        q, qd, zeta=p.lyapunov_zeta, stiffness=p.stiffness, inertia=p.inertia
+    ),
+}
+"""Mode name → law (q, qd, carrier, parameters) → (4,) coefficients."""
+
+MODES: tuple[str, ...] = tuple(LAWS)
+PASSIVE_MODES: frozenset[str] = frozenset({"passive_damping1", "passive_damping2", "passive"})
+BASE_RATE_MODES: frozenset[str] = frozenset({"skyhook", "skyhook_on_off", "groundhook"})
+"""Modes that use the carrier (base) rate."""
+
+
+def command(
+    mode: str, q: ArrayLike, qd: ArrayLike, carrier: ArrayLike, params: LawParameters | None = None
+) -> Vec:
+    """The law ``mode`` (one of :data:`MODES`) evaluated and clipped to the MR range (4,)."""
+    try:
+        law = LAWS[mode]
+    except KeyError:
+        raise ValueError(f"unknown mode {mode!r}; expected one of {list(MODES)}") from None
+    p = LawParameters() if params is None else params
+    return clip_damping(
+        law(
+            np.asarray(q, dtype=float),
+            np.asarray(qd, dtype=float),
+            np.asarray(carrier, dtype=float),
+            p,
+        )
+    )

@@ -1,0 +1,199 @@
+"""Swing-timed capture: each lock engaged when its slip stops the joint at the spring's zero.
+
+A pure per-joint state machine (no rclpy) for the capture sequence's ``swing``
+locking strategy, the paper's future work on closed-loop capture made physical.
+
+Physics. A clutch (brake slide) that slips at its kinetic rating T_s opposes the
+joint rate with a constant torque (force), so it takes energy out at T_s·|q̇| and
+stops the joint within a known travel. On a joint with stiffness k moving toward the
+spring's zero from q_e with rate q̇_e, the clutch engaged there stops it at the zero
+when its work equals the joint's energy,
+
+    T_s·|q_e| = ½·I·q̇_e² + ½·k·q_e² = E,        i.e.   |q_e| = E / T_s.
+
+The effective inertia I of a joint on a free-floating, coupled chain is not known,
+but E is: at a turning point (q̇ = 0) it is all in the spring, E = ½·k·q_s². So the
+sequence makes the turning point itself:
+
+1. ``BRAKE``: right after the collision (the capture sequence's BUFFERING), the
+   lock is engaged and the MR damper is driven to ``brake_damping``: the joint is
+   stopped after a short travel q_s (both devices only dissipate). The lock sticks
+   (lock feedback ENGAGED).
+2. ``RETURN``: if |q_s| is beyond ``offset_tolerance`` the lock is released and the
+   damper set to its off-state: the spring drives the joint back toward its zero with
+   E = ½·k·q_s² (the off-state damping of Table 9 removes a fraction of a percent).
+3. ``FINAL``: the lock is engaged again when the joint, moving toward the zero,
+   reaches |q| ≤ E/T_s + |q̇|·``lead_time`` (the lead covers the lock's capacity ramp
+   and the rate estimator's delay): it slips to rest near the zero and sticks.
+4. ``HELD``: stuck within ``offset_tolerance`` of the zero: the joint is captured.
+   A joint that sticks farther out goes back to RETURN from its new turning point
+   (a smaller swing), at most ``max_cycles`` times; one that passes the zero moving
+   away is braked again (BRAKE). A held joint that moves again (the lock slipped) is
+   braked again.
+
+The energy rule needs k and T_s, which the controller knows (the fitted springs and
+the locks' ratings), and the joint's position, rate sign and lock feedback, which
+the sensors give; it needs no model of the coupled dynamics. The time to capture is
+the braking time plus about a quarter of the joint's natural period (the spring's
+return), for Table 6 about 1.3 s on the Section 5.1 pulse.
+
+Units: SI and radians, joints ordered Gyro-X, Gyro-Y, Gyro-Z, Slide-Z.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from dock_common.paper_tables import (
+    LOCK_HOLDING,
+    LOCK_KINETIC_RATIO,
+    MR_DAMPING_MAX,
+    MR_DAMPING_OFF,
+    STIFFNESS_TABLE6,
+)
+
+Vec = NDArray[np.float64]
+
+
+class JointPhase(enum.IntEnum):
+    """Per-joint phase of the swing-timed capture (module docstring)."""
+
+    FREE = 0
+    BRAKE = 1
+    RETURN = 2
+    FINAL = 3
+    HELD = 4
+
+
+@dataclass(frozen=True)
+class SwingParameters:
+    """Settings of the swing-timed capture (SI: N·m/rad ×3, N/m; N·m ×3, N; s).
+
+    Attributes:
+        stiffness: (4,) joint springs k [N·m/rad ×3, N/m] (default Table 6).
+        slip_torque: (4,) the locks' kinetic (slipping) torque / force T_s (default:
+            rating × kinetic ratio of dock_common.paper_tables).
+        brake_damping: (4,) MR coefficient while braking (default: the MR maximum).
+        return_damping: (4,) MR coefficient during the spring's return (default: the
+            off-state, Table 9 Damping 1).
+        lead_time: engagement lead [s]: the lock's capacity ramp (half of its 30 ms)
+            plus the rate estimator's delay.
+        offset_tolerance: (4,) a joint stuck within this of its spring's zero is
+            captured [rad ×3, m] (default 1 deg, 1 deg, 1 deg, 0.5 mm).
+        max_cycles: RETURN attempts per joint before it is held where it sticks.
+    """
+
+    stiffness: Vec = field(default_factory=lambda: STIFFNESS_TABLE6.copy())
+    slip_torque: Vec = field(default_factory=lambda: LOCK_HOLDING * LOCK_KINETIC_RATIO)
+    brake_damping: Vec = field(default_factory=lambda: MR_DAMPING_MAX.copy())
+    return_damping: Vec = field(default_factory=lambda: MR_DAMPING_OFF.copy())
+    lead_time: float = 0.02
+    offset_tolerance: Vec = field(
+        default_factory=lambda: np.array([math.radians(1.0)] * 3 + [0.5e-3])
+    )
+    max_cycles: int = 4
+
+    def __post_init__(self) -> None:
+        for name in (
+            "stiffness",
+            "slip_torque",
+            "brake_damping",
+            "return_damping",
+            "offset_tolerance",
+        ):
+            v = np.asarray(getattr(self, name), dtype=float)
+            if v.shape != (4,) or not np.all(np.isfinite(v)) or np.any(v < 0):
+                raise ValueError(f"{name} must be 4 finite values >= 0, got {v.tolist()}")
+            object.__setattr__(self, name, v)
+        if np.any(self.slip_torque <= 0):
+            raise ValueError("slip_torque must be positive on every joint")
+        if not (math.isfinite(self.lead_time) and self.lead_time >= 0):
+            raise ValueError(f"lead_time must be finite and >= 0, got {self.lead_time}")
+        if int(self.max_cycles) != self.max_cycles or self.max_cycles < 0:
+            raise ValueError(f"max_cycles must be an integer >= 0, got {self.max_cycles}")
+
+    def engage_offset(self, turning_point: ArrayLike) -> Vec:
+        """|q_e| = E/T_s with E = ½·k·q_s² (module docstring) (4,)."""
+        qs = np.asarray(turning_point, dtype=float)
+        return 0.5 * self.stiffness * qs**2 / self.slip_torque
+
+
+class SwingCapture:
+    """The four joints' swing-timed capture; :meth:`step` once per control period."""
+
+    def __init__(self, params: SwingParameters | None = None) -> None:
+        self.params = SwingParameters() if params is None else params
+        self.reset()
+
+    def reset(self) -> None:
+        self.phase = np.full(4, JointPhase.FREE, dtype=np.int64)
+        self.turning_point = np.zeros(4)
+        self.cycles = np.zeros(4, dtype=np.int64)
+        self.captured_at = np.full(4, np.nan)
+
+    def start(self) -> None:
+        """The collision is over (end of BUFFERING): brake every joint."""
+        self.phase[:] = JointPhase.BRAKE
+
+    @property
+    def locks(self) -> tuple[bool, bool, bool, bool]:
+        """Lock command per joint (True = engage)."""
+        on = (
+            (self.phase == JointPhase.BRAKE)
+            | (self.phase == JointPhase.FINAL)
+            | (self.phase == JointPhase.HELD)
+        )
+        return tuple(bool(v) for v in on)  # type: ignore[return-value]
+
+    @property
+    def damping(self) -> Vec:
+        """(4,) MR coefficients per joint for the current phases."""
+        p = self.params
+        braking = (self.phase == JointPhase.BRAKE) | (self.phase == JointPhase.HELD)
+        return np.where(braking, p.brake_damping, p.return_damping)
+
+    @property
+    def done(self) -> bool:
+        """Every joint held."""
+        return bool(np.all(self.phase == JointPhase.HELD))
+
+    def step(self, t: float, q: ArrayLike, qd: ArrayLike, stuck: ArrayLike) -> None:
+        """Advance every joint's phase.
+
+        Args:
+            t: stamp of the estimates [s].
+            q: (4,) joint positions [rad ×3, m] (encoders, Slide-Z sensor).
+            qd: (4,) joint rate estimates [rad/s ×3, m/s].
+            stuck: (4,) lock feedback: the lock holds the joint (DamperState ENGAGED).
+        """
+        q = np.asarray(q, dtype=float)
+        qd = np.asarray(qd, dtype=float)
+        stuck = np.asarray(stuck, dtype=bool)
+        p = self.params
+        for j in range(4):
+            ph = self.phase[j]
+            within = abs(q[j]) <= p.offset_tolerance[j]
+            if ph in (JointPhase.BRAKE, JointPhase.FINAL) and stuck[j]:
+                if within or self.cycles[j] >= p.max_cycles:
+                    self.phase[j] = JointPhase.HELD
+                    self.captured_at[j] = t
+                else:
+                    self.turning_point[j] = q[j]
+                    self.cycles[j] += 1
+                    self.phase[j] = JointPhase.RETURN
+            elif ph == JointPhase.RETURN:
+                toward = q[j] * qd[j] < 0.0
+                if not toward and q[j] * self.turning_point[j] < 0.0:
+                    self.phase[j] = JointPhase.BRAKE  # passed the zero: stop it again
+                elif toward:
+                    reach = p.engage_offset(self.turning_point)[j] + abs(qd[j]) * p.lead_time
+                    if abs(q[j]) <= reach:
+                        self.phase[j] = JointPhase.FINAL
+            elif ph == JointPhase.HELD and not stuck[j]:
+                self.phase[j] = JointPhase.BRAKE  # the lock slipped: stop it again
+                self.captured_at[j] = np.nan
