@@ -77,6 +77,7 @@ nav:
       - Capture and tune: capture-and-tune.md
       - controller_node: controller.md
       - Compiled tick: compiled-tick.md
+      - Compiled controller: compiled-controller.md
       - Optimise: optimise.md
       - Campaigns and design: campaigns.md
       - Your mechanism: mechanism.md

@@ -1,19 +1,25 @@
-"""Benchmark: closed-loop simulated seconds per wall second, offline and through the nodes.
+"""Benchmark: closed-loop simulated seconds per wall second, offline, batched and through the nodes.
 
 Run: ``source scripts/env.sh && python benchmarks/bench_closed_loop.py`` (or ``make
-bench``). The same work on both sides: the Section 5.1 pulse, controller mode
-``lyapunov`` with its defaults, 100 Hz sensors and control, 17-bit encoders, dopri5
-at sim_node's tolerance, ``--duration`` simulated seconds (default 5).
+bench``; ``--nodes`` adds the lock-step node pair). The same work on every side: the
+Section 5.1 pulse, controller mode ``lyapunov`` with its defaults, 100 Hz sensors and
+control, 17-bit encoders, dopri5 at sim_node's tolerance, ``--duration`` simulated
+seconds (default 5).
 
-1. The offline loop (dock_controller.closed_loop.run: controller core, simulator,
-   sensor models in one process).
-2. The lock-step node pair: sim_node (step_mode lockstep, real_time_factor 0) and
-   controller_node (step_mode lockstep, use_sim_time) as real processes over Fast DDS,
-   timed from the scenario start until /clock passes the duration (what
-   ``dock evaluate`` does, with its recorder).
+1. One offline case on one core (dock_controller.closed_loop.run: the fused compiled
+   loop of plant, devices, sensors and controller), against the MuJoCo + Python peer
+   of closed_loop_peer.py (MjData, RK4 at ``--peer-step``, the same law and MR lag in
+   numpy at 100 Hz, peaks by Hermite interpolation inside its steps), interleaved
+   ``--repeat`` times; the ratio best / best with the spread of the per-repeat ratios.
+2. A batch of ``--batch`` cases (lyapunov and skyhook_on_off, rate and swing capture,
+   seeded encoder noise) in one closed_loop.run_many call on both cores (worker
+   processes, one per core; the pool's start-up is inside the timer).
+3. With ``--nodes``: the lock-step node pair, sim_node (step_mode lockstep,
+   real_time_factor 0) and controller_node (step_mode lockstep, use_sim_time) as real
+   processes over Fast DDS, timed as ``dock evaluate`` does.
 
-Both give the same commands (tests/graph/test_lockstep_nodes.py); this prints the pace of
-each, median and range over ``--repeat`` runs, and the ratio. Never run from tests.
+Offline loop and node pair give the same commands (tests/graph/test_lockstep_nodes.py).
+Prints the load average (os.getloadavg) beside the figures. Never run from tests.
 """
 
 from __future__ import annotations
@@ -26,17 +32,53 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 from dock_controller import closed_loop
 from dock_controller.controller_settings import PARAMETERS
+from dock_sim.plant import Plant, PlantSettings
+from dock_sim.rollout import rollout
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from closed_loop_peer import MujocoClosedLoop  # noqa: E402
+
+VALUES = {p.name: p.default for p in PARAMETERS}
 
 
-def offline(duration: float) -> float:
-    values = {p.name: p.default for p in PARAMETERS}
+def offline(duration: float) -> tuple[float, np.ndarray]:
+    """(simulated s per wall s, joint peaks interpolated inside the steps) of one
+    offline case (closed_loop.run's work: the plant built, the rollout)."""
     t = time.perf_counter()
-    result = closed_loop.run("lyapunov", values, duration)
+    plant = Plant.build(PlantSettings())
+    result = rollout(plant, closed_loop.CoreController("lyapunov", VALUES), duration)
     wall = time.perf_counter() - t
     assert result.t.size == round(duration * 100)
-    return duration / wall
+    return duration / wall, np.asarray(plant.sim.peaks, dtype=float).copy()
+
+
+def peer(sim: MujocoClosedLoop, duration: float) -> tuple[float, np.ndarray]:
+    t = time.perf_counter()
+    peaks = sim.run(duration)
+    return duration / (time.perf_counter() - t), peaks
+
+
+def batch(n: int, duration: float) -> float:
+    """Simulated s per wall s of n cases in one run_many call on both cores."""
+    jobs = [
+        closed_loop.Job(
+            ("lyapunov", "skyhook_on_off")[i % 2],
+            VALUES | {"lock_strategy": ("rate", "swing")[(i // 2) % 2]},
+            duration,
+            PlantSettings(encoder_noise_std=1e-5, noise_seed=i),
+            metrics=False,
+        )
+        for i in range(n)
+    ]
+    t = time.perf_counter()
+    runs = closed_loop.run_many(jobs, processes=2)
+    wall = time.perf_counter() - t
+    assert all(r.t.size == round(duration * 100) for r, _ in runs)
+    return n * duration / wall
 
 
 def nodes(duration: float, out: Path) -> float:
@@ -73,22 +115,40 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--duration", type=float, default=5.0)
     p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--batch", type=int, default=64)
+    p.add_argument("--peer-step", type=float, default=5e-3, help="MuJoCo RK4 step [s]")
+    p.add_argument("--nodes", action="store_true", help="also time the lock-step node pair")
     a = p.parse_args()
     os.environ.setdefault("ROS_DOMAIN_ID", str(120 + os.getpid() % 100))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     offline(0.2)  # load the compiled kernels once
-    off = [offline(a.duration) for _ in range(a.repeat)]
-    with tempfile.TemporaryDirectory() as tmp:
-        pair = [nodes(a.duration, Path(tmp)) for _ in range(a.repeat)]
+    mj = MujocoClosedLoop(a.peer_step)
+    mj.run(0.2)
+    ours, theirs = [], []
+    for _ in range(a.repeat):
+        ours.append(offline(a.duration))
+        theirs.append(peer(mj, a.duration))
+    batches = [batch(a.batch, a.duration) for _ in range(a.repeat)]
     print(f"load average at the end: {os.getloadavg()[0]:.2f} (1 min), {os.cpu_count()} cores")
     print(f"closed loop, Section 5.1 pulse, lyapunov, {a.duration:g} s simulated, 100 Hz")
-    print(f"offline loop (one process)      {_fmt(off)} simulated s per wall s")
-    print(f"lock-step sim_node + controller {_fmt(pair)} simulated s per wall s")
-    ratios = [o / n for o in off for n in pair]
+    off = [r for r, _ in ours]
+    mjr = [r for r, _ in theirs]
+    print(f"offline loop, one case, one core  {_fmt(off)} simulated s per wall s")
+    print(f"MuJoCo + Python peer, RK4 {a.peer_step * 1e3:g} ms  {_fmt(mjr)} simulated s per wall s")
+    ratios = [o / m for o, m in zip(off, mjr, strict=True)]
     print(
-        f"offline / node pair: {statistics.median(ratios):.1f}x (range {min(ratios):.1f} "
-        f"to {max(ratios):.1f} over all pairs of runs)"
+        f"offline / peer: {max(off) / max(mjr):.2f}x best/best (per-repeat "
+        f"{min(ratios):.2f} to {max(ratios):.2f})"
     )
+    pk_o = np.degrees(ours[0][1][:3]).tolist() + [ours[0][1][3] * 1e3]
+    pk_m = np.degrees(theirs[0][1][:3]).tolist() + [theirs[0][1][3] * 1e3]
+    print("peaks [deg x3, mm]: ours " + " ".join(f"{v:.3f}" for v in pk_o))
+    print("                    peer " + " ".join(f"{v:.3f}" for v in pk_m))
+    print(f"batch of {a.batch} cases, both cores  {_fmt(batches)} simulated s per wall s")
+    if a.nodes:
+        with tempfile.TemporaryDirectory() as tmp:
+            pair = [nodes(a.duration, Path(tmp)) for _ in range(a.repeat)]
+        print(f"lock-step sim_node + controller   {_fmt(pair)} simulated s per wall s")
     return 0
 
 

@@ -33,15 +33,27 @@ def main() -> int:
         return 2
     from numba.core.registry import CPUDispatcher
 
+    from dock_controller import warmup as controller_warmup
     from dock_sim import warmup
 
     cpu, wall = time.process_time(), time.perf_counter()
     warmup.compile_all()
     cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
     print(f"compile_all: {cpu:.1f} s CPU, {wall:.1f} s wall, load {os.getloadavg()[0]:.1f}")
+    cpu, wall = time.process_time(), time.perf_counter()
+    controller_warmup.compile_all()  # the controller's kernels and the fused loop
+    cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
+    print(
+        f"dock_controller.warmup.compile_all: {cpu:.1f} s CPU, {wall:.1f} s wall, "
+        f"load {os.getloadavg()[0]:.1f}"
+    )
     rows = []
-    for name in KERNEL_MODULES:
-        mod = importlib.import_module(f"dock_sim.{name}")
+    modules = [f"dock_sim.{name}" for name in KERNEL_MODULES] + [
+        f"dock_controller.{name}" for name in controller_warmup.KERNEL_MODULES
+    ]
+    for qualified in modules:
+        name = qualified.split(".", 1)[1]
+        mod = importlib.import_module(qualified)
         for attr, obj in vars(mod).items():
             if isinstance(obj, CPUDispatcher) and obj.__module__ == mod.__name__:
                 for cres in obj.overloads.values():

@@ -216,11 +216,11 @@ else
   say "build: done in $((SECONDS - t0)) s"
 fi
 # ---------------------------------------------------------------- 5. compile
-# The numba kernels of dock_sim are compiled once into their on-disk cache
+# The numba kernels of dock_sim and dock_controller are compiled once into their on-disk cache
 # (__pycache__ beside the sources), so that nodes started later, by tests or by
 # users, do not each spend the first minute compiling.
 phase="compile"
-kernel_hash="$( { echo "req=$req_hash"; cat "$WS"/src/dock_sim/dock_sim/*.py "$WS"/src/dock_common/dock_common/*.py; } | sha256_of_stdin)"
+kernel_hash="$( { echo "req=$req_hash"; cat "$WS"/src/dock_sim/dock_sim/*.py "$WS"/src/dock_common/dock_common/*.py "$WS"/src/dock_controller/dock_controller/*.py; } | sha256_of_stdin)"
 KERNEL_STAMP="$WS/install/.dock-kernels.sha256"
 if [ "$(cat "$KERNEL_STAMP" 2>/dev/null)" = "$kernel_hash" ] \
   && compgen -G "$WS/src/dock_sim/dock_sim/__pycache__/*.nbi" >/dev/null; then
@@ -230,8 +230,9 @@ else
   t0=$SECONDS
   # numba checks only each cached function's own file, not the modules it calls:
   # dock_sim.warmup drops the cached entries of every module whose source, or the source
-  # of a module it imports, changed since its last run, and rebuilds those only.
-  log_cmd bash -c "source '$ROOT/scripts/env.sh' && python -m dock_sim.warmup"
+  # of a module it imports, changed since its last run, and rebuilds those only;
+  # dock_controller.warmup runs it, then does the same for the controller's kernels.
+  log_cmd bash -c "source '$ROOT/scripts/env.sh' && python -m dock_controller.warmup"
   echo "$kernel_hash" >"$KERNEL_STAMP"
   say "compile: done in $((SECONDS - t0)) s"
 fi

@@ -48,3 +48,25 @@ def test_a_new_numba_or_numpy_drops_everything():
     previous = dict(now, versions="numba 0.1 numpy 1.0")
     _, stale = warmup.stale_modules(previous)
     assert {"dock_sim.kane_model", "dock_sim.contact", "dock_sim.layout"} <= stale
+
+
+def _controller_stale_after_editing(module: str) -> set[str]:
+    from dock_controller import warmup as controller_warmup
+
+    now, _ = controller_warmup.stale_modules({})
+    _, stale = controller_warmup.stale_modules(dict(now, **{module: "an older version"}))
+    return stale
+
+
+def test_the_controller_kernels_follow_their_sources_and_the_plant_kernels():
+    from dock_controller import warmup as controller_warmup
+
+    now, _ = controller_warmup.stale_modules({})
+    assert controller_warmup.stale_modules(now)[1] == set()
+    both = {"dock_controller.controller_kernel", "dock_controller.fused_loop"}
+    assert _controller_stale_after_editing("dock_controller.controller_kernel") == both
+    # the fused loop compiles the device kernel in: an edit of it drops the fused loop only
+    assert _controller_stale_after_editing("dock_sim.device_kernel") == {
+        "dock_controller.fused_loop"
+    }
+    assert _controller_stale_after_editing("dock_controller.controller_node") == set()

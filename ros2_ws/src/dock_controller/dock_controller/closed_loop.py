@@ -136,12 +136,20 @@ def run_many(
     jobs: Sequence[Job], processes: int | None = None
 ) -> list[tuple[Run, dict[str, Any] | None]]:
     """Run every job, in order of the list, on ``processes`` worker processes (default:
-    one per core; 1: in this process). Returns (result, metrics or None) per job."""
+    one per core; 1: in this process). Returns (result, metrics or None) per job.
+
+    Each run is one compiled call (the fused loop); the jobs go to the workers in
+    chunks (about four per worker), so that a batch costs a handful of round trips,
+    not one per case. Worker processes rather than numba threads: each case carries
+    its own plant, devices and sensor generators, which the compiled loop takes as
+    objects, not as rows of one packed batch."""
     import os
     from concurrent.futures import ProcessPoolExecutor
 
     n = processes or os.cpu_count() or 1
     if n <= 1 or len(jobs) <= 1:
         return [_run_job(job) for job in jobs]
-    with ProcessPoolExecutor(max_workers=min(n, len(jobs))) as pool:
-        return list(pool.map(_run_job, jobs))
+    workers = min(n, len(jobs))
+    chunk = max(1, len(jobs) // (4 * workers))
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        return list(pool.map(_run_job, jobs, chunksize=chunk))

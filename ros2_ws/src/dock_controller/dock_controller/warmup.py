@@ -48,30 +48,43 @@ def _sources() -> dict[str, Path]:
     }
 
 
-def prune() -> tuple[dict[str, str], list[str]]:
-    """Drop the stale controller kernel caches; (hashes to stamp, modules dropped)."""
+def stale_modules(previous: dict[str, str]) -> tuple[dict[str, str], set[str]]:
+    """(hashes now, the controller kernel modules whose cached kernels may be out of
+    date): those whose own source or that of any module they import, directly or not,
+    differs from ``previous`` (all of them when the numba or numpy version changed)."""
     sources = _sources()
     hashes = {m: hashlib.sha256(p.read_bytes()).hexdigest() for m, p in sources.items()}
     hashes["versions"] = f"numba {numba.__version__} numpy {np.__version__}"
-    try:
-        previous = json.loads(STAMP.read_text())
-    except (OSError, ValueError):
-        previous = {}
     changed = {m for m in hashes if previous.get(m) != hashes[m]}
     graph = {m: sim_warmup._imports(p, sources) for m, p in sources.items()}
-    dropped = []
+    stale = set()
     for stem in KERNEL_MODULES:
-        seen, todo = {f"dock_controller.{stem}"}, [f"dock_controller.{stem}"]
+        module = f"dock_controller.{stem}"
+        seen, todo = {module}, [module]
         while todo:
             for dep in graph[todo.pop()] - seen:
                 seen.add(dep)
                 todo.append(dep)
         if "versions" in changed or seen & changed:
-            files = [*CACHE.glob(f"{stem}.*.nbi"), *CACHE.glob(f"{stem}.*.nbc")]
-            for f in files:
-                f.unlink(missing_ok=True)
-            if files:
-                dropped.append(stem)
+            stale.add(module)
+    return hashes, stale
+
+
+def prune() -> tuple[dict[str, str], list[str]]:
+    """Drop the stale controller kernel caches; (hashes to stamp, modules dropped)."""
+    try:
+        previous = json.loads(STAMP.read_text())
+    except (OSError, ValueError):
+        previous = {}
+    hashes, stale = stale_modules(previous)
+    dropped = []
+    for module in sorted(stale):
+        stem = module.split(".", 1)[1]
+        files = [*CACHE.glob(f"{stem}.*.nbi"), *CACHE.glob(f"{stem}.*.nbc")]
+        for f in files:
+            f.unlink(missing_ok=True)
+        if files:
+            dropped.append(stem)
     return hashes, dropped
 
 
