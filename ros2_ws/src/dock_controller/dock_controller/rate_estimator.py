@@ -70,6 +70,10 @@ DEFAULT_MAX_GAP: float = 0.1
 INITIAL_RATE_STD: float = 2.0
 
 
+#: Steady-state gains by (nominal_dt, q (4), R (4)).
+_GAINS: dict[tuple[float, ...], tuple[Vec, Vec]] = {}
+
+
 class RateEstimator:
     """Kalman rate estimator for the 4 joints (Gyro-X, Gyro-Y, Gyro-Z, Slide-Z).
 
@@ -143,7 +147,14 @@ class RateEstimator:
     def steady_state_gains(self) -> tuple[Vec, Vec]:
         """(α, β) (N,) each: the Kalman gains for position and rate·dt₀ that the filter
         settles to with samples every nominal_dt (Riccati recursion iterated to
-        convergence)."""
+        convergence; remembered per tuning, since every closed-loop run asks)."""
+        key = (self.nominal_dt, *self.process_density.tolist(), *self.measurement_var.tolist())
+        if key not in _GAINS:
+            _GAINS[key] = self._riccati()
+        alpha, beta = _GAINS[key]
+        return alpha.copy(), beta.copy()
+
+    def _riccati(self) -> tuple[Vec, Vec]:
         dt, q, r = self.nominal_dt, self.process_density.copy(), self.measurement_var.copy()
         p11, p12, p22 = r.copy(), np.zeros(self.n), np.full(self.n, INITIAL_RATE_STD**2)
         k1 = k2 = np.zeros(self.n)
