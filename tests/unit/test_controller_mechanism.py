@@ -20,6 +20,7 @@ import pytest
 
 from dock_common import paper_tables as P
 from dock_controller import control_laws as CL
+from dock_controller import controller_kernel as K
 from dock_controller.capture_sequence import Phase
 from dock_controller.controller_core import ControllerCore
 from dock_controller.controller_settings import (
@@ -67,7 +68,9 @@ def test_the_paper_gives_the_declared_defaults() -> None:
     core = ControllerCore(declared)
     np.testing.assert_array_equal(core.law.inertia, CL.JOINT_INERTIA)
     np.testing.assert_array_equal(core.law.damping_max, P.MR_DAMPING_MAX)
-    np.testing.assert_array_equal(core.sequence.params.damping_off, P.MR_DAMPING_OFF)
+    # the sequence's off-state and maximum: the packed MR range the kernels clip to
+    np.testing.assert_array_equal(core.par[K.V_C_OFF : K.V_C_OFF + 4], P.MR_DAMPING_OFF)
+    np.testing.assert_array_equal(core.par[K.V_C_MAX : K.V_C_MAX + 4], P.MR_DAMPING_MAX)
 
 
 def test_the_core_controls_the_file_mechanism(tmp_path: Path) -> None:
