@@ -104,6 +104,8 @@ class PlantSettings:
             "docking" (None: the Section 6 one; a spec carries its own target).
         refine_dt: docking: each contact is re-integrated with samples this far apart
             [s] for the contact metrics (dock_sim.contact_metrics; 0: off).
+        lock_holding: (4,) rated holding torque of the clutches [N·m ×3] and force of
+            the brake slide [N] (None: the paper's, dock_common.paper_tables).
     """
 
     scenario: str | ScenarioSpec = "pulse_6d"
@@ -121,6 +123,7 @@ class PlantSettings:
     damper_scale: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0)
     docking_scenario: DockingScenario | None = None
     refine_dt: float = 0.0
+    lock_holding: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         try:
@@ -137,7 +140,9 @@ class PlantSettings:
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name}: must be finite and >= 0, got {v}")
-        for name in ("stiffness_scale", "damper_scale"):
+        for name in ("stiffness_scale", "damper_scale", "lock_holding"):
+            if getattr(self, name) is None:
+                continue
             v = np.asarray(getattr(self, name), dtype=float)
             if v.shape != (4,) or not np.all(np.isfinite(v)) or np.any(v <= 0):
                 raise ValueError(f"{name}: must be 4 finite values > 0, got {v.tolist()}")
@@ -197,7 +202,9 @@ class Plant:
         c_scale = np.asarray(settings.damper_scale, dtype=float)
         nominal = DeviceParameters()
         devices = DeviceParameters(
-            damping_off=nominal.damping_off * c_scale, damping_max=nominal.damping_max * c_scale
+            damping_off=nominal.damping_off * c_scale,
+            damping_max=nominal.damping_max * c_scale,
+            holding=nominal.holding if settings.lock_holding is None else settings.lock_holding,
         )
         if spec.docking:
             stiffness, damping, _ = DOCKING_MODES[spec.mode]

@@ -35,6 +35,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "Pareto front of a controller mode's capture settings (offline closed loop)",
     ),  # noqa: E501
     "campaign": ("dock_tools.commands.campaign", "Monte Carlo capture campaign from a YAML config"),  # noqa: E501
+    "design": (
+        "dock_tools.commands.design",
+        "springs, dampers, locks and controller chosen for the capture rate over an envelope",
+    ),
     "evaluate": (
         "dock_tools.commands.evaluate",
         "controller modes through the real nodes: peaks, capture, base motion",

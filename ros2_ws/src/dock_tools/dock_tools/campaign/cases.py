@@ -112,6 +112,18 @@ def _joint_vector(base: np.ndarray, inputs: dict[str, Any], stem: str) -> np.nda
     return base * (1.0 + np.array([inputs[f"{stem}_{j}"] for j in JOINTS]))
 
 
+def springs(config: CampaignConfig, inputs: dict[str, Any]) -> np.ndarray:
+    """The nominal springs of a case (before its tolerance): ``hardware.stiffness``, else
+    the case's ``stiffness_set``."""
+    if config.hardware.stiffness is not None:
+        return np.asarray(config.hardware.stiffness, dtype=float)
+    return STIFFNESS[inputs["stiffness_set"]]
+
+
+def _damper_scale(config: CampaignConfig) -> np.ndarray:
+    return np.asarray(config.hardware.damper_scale, dtype=float)
+
+
 def docking_scenario(config: CampaignConfig, inputs: dict[str, Any]):
     """The DockingScenario of a case (see the module docstring for the geometry)."""
     from dock_sim.docking_experiment import DockingScenario
@@ -216,10 +228,10 @@ def _run_docking(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, An
     s = config.settings
     mode = inputs["mode"]
     if mode not in MODES:
-        return _run_controller(config, inputs)
+        return _run_controllers(config, [inputs])[0]
     _, b0, _ = MODES[mode]
-    k = _joint_vector(STIFFNESS[inputs["stiffness_set"]], inputs, "spring_tolerance")
-    b = _joint_vector(b0, inputs, "damper_tolerance")
+    k = _joint_vector(springs(config, inputs), inputs, "spring_tolerance")
+    b = _joint_vector(b0 * _damper_scale(config), inputs, "damper_tolerance")
     run = simulate_docking(
         mode,
         s["duration_s"],
@@ -252,32 +264,83 @@ def _run_docking(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, An
     return row
 
 
-def _run_controller(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, Any]:
-    """A controller mode: dock_controller.closed_loop (the controller core, sensor models
-    and MR devices in one process, as ``dock simulate --controller``), metrics from
-    dock_sim.evaluation (``dock evaluate``'s), the contact ones from the refined contact
-    integration of dock_sim.contact_metrics (``refine_dt_s``, as the passive modes).
-    The springs are Table 6 and the dampers start at Damping 1 as in ``dock simulate
-    --controller`` (the spring, damper tolerance and stiffness-set inputs are recorded
-    but not applied)."""
+def controller_plant(config: CampaignConfig, inputs: dict[str, Any]):
+    """The closed loop's plant of a controller-mode case: the case's docking, its sensor
+    noise seed, and the config's hardware with the case's tolerances (springs
+    ``k·(1 + δ)``, MR dampers ``hardware.damper_scale·(1 + δ)`` times the paper's, lock
+    ratings ``hardware.lock_holding``). The MR dampers start at Damping 1 (off-state)
+    as in ``dock simulate --controller``."""
+    from dock_common.paper_tables import STIFFNESS_TABLE6
     from dock_controller import closed_loop
-    from dock_tools.commands.simulate_loop import controller_settings
-
-    if config.mechanism:
-        raise ValueError("mechanism: not used by the controller modes yet (the paper's runs)")
 
     s = config.settings
-    values, _ = controller_settings(inputs["mode"], [])
-    plant = closed_loop.PlantSettings(
+    k = _joint_vector(springs(config, inputs), inputs, "spring_tolerance")
+    c = _joint_vector(_damper_scale(config), inputs, "damper_tolerance")
+    holding = config.hardware.lock_holding
+    return closed_loop.PlantSettings(
         scenario="docking",
         docking_mode="damping1",
         noise_seed=int(inputs["sensor_noise_seed"]),
         rtol=s["rtol"],
         docking_scenario=docking_scenario(config, inputs),
         refine_dt=s["refine_dt_s"],
+        stiffness_scale=tuple(float(v) for v in k / STIFFNESS_TABLE6),
+        damper_scale=tuple(float(v) for v in c),
+        lock_holding=None if holding is None else tuple(holding),
     )
-    result = closed_loop.run(inputs["mode"], values, s["duration_s"], plant)
-    r = closed_loop.evaluate(result, s["duration_s"])
+
+
+def controller_values(config: CampaignConfig, mode: str) -> dict[str, Any]:
+    """Every controller setting of a controller-mode case: controller_node's defaults,
+    the config's ``controller`` settings, and the springs the controller's linearised
+    model believes (the nominal ``hardware.stiffness``, Table 6 without one)."""
+    from dock_tools.commands.simulate_loop import controller_settings
+
+    values, _ = controller_settings(mode, [])
+    values.update(config.controller)
+    if config.hardware.stiffness is not None:
+        values["stiffness"] = [float(v) for v in config.hardware.stiffness]
+    return values
+
+
+def closed_loop_batch(jobs: list[Any]) -> list[tuple[Any, dict[str, Any]]]:
+    """Every closed-loop run of a campaign or design (dock_controller.closed_loop Jobs),
+    in order: (run, dock evaluate metrics) per job. The one place the campaign and
+    ``dock design`` call the closed loop, so that a batched closed loop (many cases in
+    one compiled call) replaces this body alone."""
+    from dock_controller import closed_loop
+
+    out = []
+    for job in jobs:
+        result = closed_loop.run(job.mode, job.controller, job.duration, job.plant)
+        out.append((result, closed_loop.evaluate(result, job.duration)))
+    return out
+
+
+def _run_controllers(config: CampaignConfig, cases: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Controller-mode cases: dock_controller.closed_loop (the controller core, sensor
+    models and MR devices in one process, as ``dock simulate --controller``) through
+    :func:`closed_loop_batch`, metrics from dock_sim.evaluation (``dock evaluate``'s),
+    the contact ones from the refined contact integration of dock_sim.contact_metrics
+    (``refine_dt_s``, as the passive modes). The plant: :func:`controller_plant`."""
+    from dock_controller import closed_loop
+
+    if config.mechanism:
+        raise ValueError("mechanism: not used by the controller modes yet (the paper's runs)")
+    s = config.settings
+    jobs = [
+        closed_loop.Job(
+            inputs["mode"],
+            controller_values(config, inputs["mode"]),
+            s["duration_s"],
+            controller_plant(config, inputs),
+        )
+        for inputs in cases
+    ]
+    return [_controller_row(config, result, r) for result, r in closed_loop_batch(jobs)]
+
+
+def _controller_row(config: CampaignConfig, result: Any, r: dict[str, Any]) -> dict[str, Any]:
     contact = r.get("contact") or {}
     first = contact.get("first_contact_s")
     row: dict[str, Any] = {
@@ -316,8 +379,10 @@ def _run_pulse(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, Any]
         config.axis("torque_direction"), inputs["torque_off_axis_rad"], inputs["torque_azimuth_rad"]
     )
     load = LoadSchedule.pulse(force, torque, inputs["pulse_duration_s"])
-    k = _joint_vector(STIFFNESS[inputs["stiffness_set"]], inputs, "spring_tolerance")
-    b = _joint_vector(PULSE_DAMPING[inputs["mode"]], inputs, "damper_tolerance")
+    k = _joint_vector(springs(config, inputs), inputs, "spring_tolerance")
+    b = _joint_vector(
+        PULSE_DAMPING[inputs["mode"]] * _damper_scale(config), inputs, "damper_tolerance"
+    )
     traj = simulate(
         k,
         b,

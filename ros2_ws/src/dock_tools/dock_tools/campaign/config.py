@@ -344,7 +344,41 @@ DEFAULT_PLOTS = {
     "docking": [["approach_speed_m_s", "lateral_offset_m"]],
     "pulse": [["pulse_force_n", "pulse_torque_nm"]],
 }
-ALWAYS_KEYS = ("scenario", "description", "mechanism", "dispersions", "criteria", "plots")
+ALWAYS_KEYS = (
+    "scenario",
+    "description",
+    "mechanism",
+    "hardware",
+    "controller",
+    "dispersions",
+    "criteria",
+    "plots",
+)
+#: Largest MR damper size relative to the paper's (hardware.damper_scale).
+MAX_DAMPER_SCALE = 100.0
+#: Largest spring [N·m/rad ×3, N/m] and lock rating [N·m ×3, N] a hardware key takes
+#: (about 1000 × the paper's largest: a finite range, so 1e300 is refused up front).
+MAX_HARDWARE = (1e4, 1e4, 1e4, 1e6)
+
+
+@dataclass(frozen=True)
+class Hardware:
+    """The mechanism variant every case runs with (config key ``hardware``), SI.
+
+    Attributes:
+        stiffness: (4,) joint springs [N·m/rad ×3, N/m], or None: ``stiffness_set``'s.
+        damper_scale: (4,) size of each MR damper against the paper's: its off-state and
+            saturated coefficients, hence every coefficient it gives, times this
+            (dock_sim.plant.PlantSettings.damper_scale's meaning; a passive mode's
+            preset gives this times its Table 3/9 coefficients).
+        lock_holding: (4,) rated holding torque of the clutches [N·m ×3] and force of the
+            brake slide [N], or None: the paper's (controller modes only: a passive mode
+            has no locks).
+    """
+
+    stiffness: tuple[float, ...] | None = None
+    damper_scale: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0)
+    lock_holding: tuple[float, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -381,6 +415,11 @@ class CampaignConfig:
     raw: dict[str, Any] = field(repr=False)
     mechanism: str = ""
     """The mechanism file of every case (docs/mechanism.md); "" = the paper's."""
+    hardware: Hardware = field(default_factory=Hardware)
+    """Springs, MR damper sizes and lock ratings of every case (key ``hardware``)."""
+    controller: dict[str, Any] = field(default_factory=dict)
+    """Controller settings of the controller modes (key ``controller``; the rest keep
+    controller_node's defaults)."""
 
     @property
     def inputs(self) -> tuple[Input, ...]:
@@ -678,10 +717,16 @@ def parse_config(data: Any, source: str = "config") -> CampaignConfig:
         except MechanismError as err:
             raise ConfigError(f"mechanism: {err}") from None
 
+    modes = _modes(dispersions, inputs["mode"])
+    hardware = _hardware(data.get("hardware"), dispersions, modes)
+    controller = _controller(data.get("controller"), modes)
+
     raw: dict[str, Any] = {
         "scenario": scenario,
         "description": description,
         **({"mechanism": mechanism} if mechanism else {}),
+        **({"hardware": _hardware_raw(hardware)} if hardware != Hardware() else {}),
+        **({"controller": controller} if controller else {}),
         **settings,
         "dispersions": {k: _to_plain(v) for k, v in disp_in.items()},
         "criteria": criteria,
@@ -697,7 +742,101 @@ def parse_config(data: Any, source: str = "config") -> CampaignConfig:
         plots=plots,
         raw=raw,
         mechanism=mechanism,
+        hardware=hardware,
+        controller=controller,
     )
+
+
+def _modes(dispersions: dict[str, Dispersion], inp: Input) -> tuple[str, ...]:
+    """Every mode a case of the config can run in."""
+    d = dispersions.get("mode")
+    return tuple(d.params) if d is not None else (str(inp.nominal),)
+
+
+def _hardware_raw(h: Hardware) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    if h.stiffness is not None:
+        out["stiffness"] = list(h.stiffness)
+    if h.damper_scale != Hardware().damper_scale:
+        out["damper_scale"] = list(h.damper_scale)
+    if h.lock_holding is not None:
+        out["lock_holding"] = list(h.lock_holding)
+    return out
+
+
+def _hardware(spec: Any, dispersions: dict[str, Dispersion], modes: tuple[str, ...]) -> Hardware:
+    """Check the ``hardware`` key (see :class:`Hardware`)."""
+    if spec is None:
+        return Hardware()
+    if not isinstance(spec, Mapping):
+        raise ConfigError("hardware: must be a mapping (stiffness, damper_scale, lock_holding)")
+    unknown = sorted(set(spec) - {"stiffness", "damper_scale", "lock_holding"})
+    if unknown:
+        raise ConfigError(
+            f"hardware.{unknown[0]}: unknown key (known: damper_scale, lock_holding, stiffness)"
+        )
+    values: dict[str, tuple[float, ...]] = {}
+    for key, high in (
+        ("stiffness", MAX_HARDWARE),
+        ("damper_scale", (MAX_DAMPER_SCALE,) * 4),
+        ("lock_holding", MAX_HARDWARE),
+    ):
+        if key not in spec:
+            continue
+        v = _numbers(f"hardware.{key}", spec[key], 4)
+        for i, (x, hi) in enumerate(zip(v, high, strict=True)):
+            if not 0.0 < x <= hi:
+                raise ConfigError(
+                    f"hardware.{key}[{i}]: must be > 0 and ≤ {hi:g} ({JOINTS[i]}), got {x:g}"
+                )
+        values[key] = tuple(v)
+    if "stiffness" in values and "stiffness_set" in dispersions:
+        raise ConfigError(
+            "hardware.stiffness: the springs are given; dispersions.stiffness_set would "
+            "pick others (leave one of the two out)"
+        )
+    passive = [m for m in modes if m not in controller_modes()]
+    if "lock_holding" in values and passive:
+        raise ConfigError(
+            f"hardware.lock_holding: mode {passive[0]!r} has no locks (a passive mode); "
+            "lock ratings are used by the controller modes only"
+        )
+    return Hardware(
+        stiffness=values.get("stiffness"),
+        damper_scale=values.get("damper_scale", Hardware().damper_scale),
+        lock_holding=values.get("lock_holding"),
+    )
+
+
+def _controller(spec: Any, modes: tuple[str, ...]) -> dict[str, Any]:
+    """Check the ``controller`` key: controller_node settings by name, validated by the
+    controller's own parameter rules (dock_controller.controller_settings)."""
+    if spec is None:
+        return {}
+    if not isinstance(spec, Mapping):
+        raise ConfigError("controller: must be a mapping of controller setting → value")
+    passive = [m for m in modes if m not in controller_modes()]
+    if spec and passive:
+        raise ConfigError(
+            f"controller.{next(iter(spec))}: mode {passive[0]!r} is passive and runs no "
+            "controller (controller settings are used by the controller modes only)"
+        )
+    if not spec:
+        return {}
+    from dock_controller.controller_settings import PARAMETERS
+    from dock_tools.commands.simulate_loop import HOST_ONLY
+
+    for name in spec:
+        if name not in PARAMETERS.by_name or name in HOST_ONLY or name in ("mode", "stiffness"):
+            raise ConfigError(
+                f"controller.{name}: not a controller setting a campaign sets (the mode is "
+                "dispersions.mode, the springs hardware.stiffness)"
+            )
+    values = {str(k): _to_plain(v) for k, v in spec.items()}
+    problem = PARAMETERS.validate(values, PARAMETERS.settings())
+    if problem is not None:
+        raise ConfigError(f"controller.{problem}")
+    return values
 
 
 def _check_docking_geometry(dispersions: dict[str, Dispersion], inputs: dict[str, Input]) -> None:

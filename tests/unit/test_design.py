@@ -1,0 +1,204 @@
+"""dock design: config checks, the same front through the pool and through Dask, a
+killed design that resumes to the same front, and the files a front design gets.
+
+Small: short docking cases (0.45 s, no contact refinement), a population of 4 over 2
+generations and 3 design cases; the engines are real (a spawned process pool, a Dask
+LocalCluster with two worker processes), the kill is a real SIGKILL of a real
+``dock design`` process group.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from dock_tools.campaign.config import ConfigError
+from dock_tools.design.config import parse_design
+
+ROOT = Path(__file__).resolve().parents[2]
+DOCK = [sys.executable, "-m", "dock_tools.cli"]
+
+SMALL = {
+    "scenario": "docking",
+    "cases": 3,
+    "seed": 5,
+    "duration_s": 0.45,
+    "rtol": 1e-6,
+    "atol": 1e-8,
+    "refine_dt_s": 0.0,
+    "approach_time_s": 0.05,
+    "dispersions": {
+        "mode": "damping2",
+        "approach_speed_m_s": {"uniform": [0.3, 1.2]},
+        "lateral_offset_m": {"uniform": [0.0, 0.12]},
+    },
+    "criteria": {"capture_within_s": 0.4, "peak_base_rate_rad_s": 0.004},
+    "design": {
+        "population": 4,
+        "generations": 2,
+        "seed": 3,
+        "variables": {
+            "stiffness_gyro_x": [0.3, 5.0],
+            "stiffness_gyro_y": [3.0, 20.0],
+            "damper_scale_gyro_x": [0.5, 4.0],
+            "mode": {"choice": ["damping1", "damping2"]},
+        },
+        "objectives": ["success_rate", "margin_min", "cost"],
+        "cost": {"damper_scale_gyro_x": 1.0},
+        "holdout": {"cases": 4, "seed": 6},
+        "verify": 1,
+    },
+}
+
+
+def _write(tmp_path: Path, data: dict, name: str = "design.yaml") -> Path:
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def _dock(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    return subprocess.run([*DOCK, *args], capture_output=True, text=True, timeout=timeout, cwd=ROOT)
+
+
+def _front(out: Path) -> list[dict[str, str]]:
+    with open(out / "front.csv") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _with(path: str, value) -> dict:
+    """SMALL with ``path`` (dotted) set to ``value`` (None: removed)."""
+    data = json.loads(json.dumps(SMALL))
+    *head, last = path.split(".")
+    node = data
+    for k in head:
+        node = node[k]
+    if value is None:
+        node.pop(last)
+    else:
+        node[last] = value
+    return data
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "key"),
+    [
+        ("design.variables.stiffness_gyro_x", [0.3, 500.0], "design.variables.stiffness_gyro_x[1]"),
+        ("design.variables.spring_x", [1.0, 2.0], "design.variables.spring_x"),
+        (
+            "design.variables.lock_holding_gyro_x",
+            [1.0, 9.0],
+            "design.variables.lock_holding_gyro_x",
+        ),
+        (
+            "design.variables.mode",
+            {"choice": ["damping2", "warp"]},
+            "design.variables.mode.choice[1]",
+        ),
+        ("design.objectives", ["cost"], "design.objectives"),
+        ("design.objectives", ["success_rate", "speed"], "design.objectives[1]"),
+        ("design.cost", {"mode": 1.0}, "design.cost.mode"),
+        ("design.population", 1, "design.population"),
+        ("design.holdout", {"cases": 10, "seed": 5}, "design.holdout.seed"),
+        ("design.colour", 3, "design.colour"),
+        ("dispersions.mode", {"choice": ["damping1", "damping2"]}, "dispersions.mode"),
+        ("criteria.peak_base_rate_rad_s", -1.0, "criteria.peak_base_rate_rad_s"),
+        ("design", None, "design"),
+    ],
+)
+def test_bad_design_config_names_the_key(path: str, value, key: str) -> None:
+    with pytest.raises(ConfigError) as err:
+        parse_design(_with(path, value))
+    assert str(err.value).startswith(key + ":"), str(err.value)
+
+
+def test_bad_config_cli_is_one_line_exit_2(tmp_path: Path) -> None:
+    path = _write(tmp_path, _with("design.variables.damper_scale_gyro_z", [0.0, 2.0]))
+    res = _dock("design", str(path), "--out", str(tmp_path / "out"))
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in res.stderr, res.stderr
+    assert lines[0].startswith("dock design: error: design.variables.damper_scale_gyro_z[0]:")
+    assert not (tmp_path / "out").exists(), "nothing runs (or is written) on a bad config"
+
+
+def test_pool_and_dask_give_the_same_front_and_the_files(tmp_path: Path) -> None:
+    path = _write(tmp_path, SMALL)
+    pool, dask = tmp_path / "pool", tmp_path / "dask"
+    res = _dock("design", str(path), "--out", str(pool), "--no-progress", "--chunk", "2")
+    assert res.returncode == 0, res.stderr
+    res = _dock(
+        "design", str(path), "--out", str(dask), "--no-progress", "--engine", "dask", "--chunk", "3"
+    )
+    assert res.returncode == 0, res.stderr
+    assert _front(pool) == _front(dask)
+    assert (pool / "front.png").stat().st_size > 10_000
+    summary = json.loads((pool / "summary.json").read_text())
+    for entry in ("baseline", "recommended"):
+        e = summary[entry]
+        assert 0.0 <= e["wilson_low"] <= e["success_rate"] <= e["wilson_high"] <= 1.0
+        assert e["limiting_criterion"] in (None, "capture", "base_rate", "joint_limit")
+    # every front design gets the files the rest of the suite takes
+    for e in summary["front"]:
+        d = pool / "designs" / e["name"]
+        assert (d / "sim_node.yaml").exists() and (d / "campaign.yaml").exists()
+        from dock_sim.description import read_mechanism
+
+        mech = read_mechanism(d / "mechanism.urdf")
+        assert mech.stiffness[0] == pytest.approx(e["values"]["stiffness_gyro_x"])
+    # the recommended design's worst held-out case replays alone with the same numbers
+    cmd = summary["recommended"]["replay_worst_case"].split()
+    assert cmd[:2] == ["dock", "simulate"]
+    res = _dock(*cmd[1:])
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout)["matches_campaign_table"] is True
+    # and its campaign config runs as a campaign: the held-out success rate again
+    res = _dock(
+        "campaign",
+        summary["recommended"]["files"]["campaign"],
+        "--out",
+        str(tmp_path / "c"),
+        "--json",
+        "--no-plots",
+        "--no-progress",
+    )
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout)["success"]["rate"] == summary["recommended"]["success_rate"]
+
+
+def test_killed_design_resumes_to_the_same_front(tmp_path: Path, spawn) -> None:
+    path = _write(tmp_path, SMALL)
+    out = tmp_path / "run"
+    args = ["design", str(path), "--out", str(out), "--workers", "1", "--chunk", "1"]
+    proc = spawn([*DOCK, *args, "--no-progress"], cwd=ROOT)
+    rows = out / "evaluations.jsonl"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        if rows.exists() and rows.read_bytes().count(b"\n") >= 8:
+            break
+        assert proc.poll() is None, proc.describe()
+        time.sleep(0.05)
+    else:
+        raise AssertionError("no run finished in time\n" + proc.describe())
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.popen.wait(timeout=10)
+    kept = rows.read_bytes()
+    assert not (out / "front.csv").exists(), "the kill must land half way"
+
+    res = _dock(*args, "--no-progress")
+    assert res.returncode == 0, res.stderr
+    assert rows.read_bytes().startswith(kept[: kept.rfind(b"\n") + 1])
+    whole = tmp_path / "whole"
+    res = _dock("design", str(path), "--out", str(whole), "--no-progress")
+    assert res.returncode == 0, res.stderr
+    assert _front(out) == _front(whole)
+    assert (out / "trials.csv").read_text() == (whole / "trials.csv").read_text()
