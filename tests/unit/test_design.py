@@ -202,3 +202,46 @@ def test_killed_design_resumes_to_the_same_front(tmp_path: Path, spawn) -> None:
     assert res.returncode == 0, res.stderr
     assert _front(out) == _front(whole)
     assert (out / "trials.csv").read_text() == (whole / "trials.csv").read_text()
+
+
+def test_hardware_key_is_the_stiffness_set_it_names() -> None:
+    """A campaign's hardware.stiffness equal to Table 4's springs runs the very case
+    that stiffness_set: min_fitness runs (two paths to the same plant), and a damper
+    twice the paper's in Damping 2 is the same case as Damping 2 with +100 % tolerance."""
+    from dock_common import paper_tables as P
+    from dock_tools.campaign.cases import run_case
+    from dock_tools.campaign.config import parse_config
+
+    pulse = {
+        "scenario": "pulse",
+        "cases": 1,
+        "duration_s": 1.5,
+        "rtol": 1e-8,
+        "atol": 1e-10,
+        "criteria": {"capture_within_s": None},
+    }
+    by_set = run_case(parse_config({**pulse, "dispersions": {"stiffness_set": "min_fitness"}}), 0)
+    by_hw = run_case(
+        parse_config({**pulse, "hardware": {"stiffness": P.STIFFNESS_MIN_FITNESS.tolist()}}), 0
+    )
+    assert by_set["peak_x4_rad"] == by_hw["peak_x4_rad"]
+    assert by_set["peak_base_rate_rad_s"] == by_hw["peak_base_rate_rad_s"]
+    scaled = run_case(parse_config({**pulse, "hardware": {"damper_scale": [2.0] * 4}}), 0)
+    tol = run_case(parse_config({**pulse, "dispersions": {"damper_tolerance": 1.0}}), 0)
+    assert scaled["peak_x5_rad"] == pytest.approx(tol["peak_x5_rad"], rel=1e-12)
+    assert scaled["peak_x5_rad"] != by_set["peak_x5_rad"]
+
+
+def test_passive_modes_refuse_lock_and_controller_keys() -> None:
+    from dock_tools.campaign.config import parse_config
+
+    base = {"scenario": "docking", "cases": 1, "dispersions": {"mode": "damping2"}}
+    with pytest.raises(ConfigError, match=r"^hardware\.lock_holding: mode 'damping2'"):
+        parse_config({**base, "hardware": {"lock_holding": [5.0, 5.0, 5.0, 100.0]}})
+    with pytest.raises(ConfigError, match=r"^controller\.hold_time: mode 'damping2'"):
+        parse_config({**base, "controller": {"hold_time": 0.1}})
+    ctl = {**base, "dispersions": {"mode": "skyhook_on_off"}}
+    with pytest.raises(ConfigError, match=r"^controller\.hold_time:"):
+        parse_config({**ctl, "controller": {"hold_time": -1.0}})
+    with pytest.raises(ConfigError, match=r"^hardware\.damper_scale\[2\]:"):
+        parse_config({**ctl, "hardware": {"damper_scale": [1.0, 1.0, 0.0, 1.0]}})
