@@ -79,6 +79,7 @@ nav:
       - Compiled tick: compiled-tick.md
       - Optimise: optimise.md
       - Campaigns and design: campaigns.md
+      - Design for the capture rate: dock-design.md
       - Your mechanism: mechanism.md
       - Bags and reports: bags-and-reports.md
       - Foxglove: foxglove.md

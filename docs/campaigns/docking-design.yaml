@@ -44,7 +44,7 @@ criteria:
 
 design:
   population: 12
-  generations: 4
+  generations: 2
   seed: 1
   variables:                                  # SI; springs inside the paper's PSO box
     stiffness_gyro_x: [0.2865, 5.729]         # N·m/rad (5 to 100 N·mm/deg)

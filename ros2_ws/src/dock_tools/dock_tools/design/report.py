@@ -185,6 +185,7 @@ def write_outputs(
     entries = []
     for i, t in enumerate(fr):
         e = _design_entry(t, f"d{i:02d}")
+        e["is_baseline"] = t.key == baseline.key
         rows = holdout_rows.get(t.key)
         if rows is not None:
             e["holdout"] = judge(rows)
@@ -330,7 +331,6 @@ def _figure(
         ax.set_xlabel(label)
         ax.set_ylabel("success [%]")
         ax.grid(alpha=0.3)
-    axes[1].set_xscale("log")
     axes[0].legend(fontsize=8, loc="lower right")
     fig.suptitle(
         f"dock design ({design.campaign.scenario}): {len(trials)} candidates × "
@@ -365,7 +365,9 @@ def _markdown(design: DesignConfig, s: dict[str, Any]) -> str:
         "design-case success | cost | peak base rate [rad/s] |",
         "|---|---|---|---|---|---|---|",
     ]
-    rows = [("baseline", b)] + [(e["name"], None) for e in s["front"] if "holdout" in e]
+    rows = [("baseline", b)] + [
+        (e["name"], None) for e in s["front"] if "holdout" in e and not e["is_baseline"]
+    ]
     for name, flat in rows:
         e = flat if flat is not None else next(x for x in s["front"] if x["name"] == name)
         h = e["holdout"]
@@ -393,7 +395,8 @@ def _markdown(design: DesignConfig, s: dict[str, Any]) -> str:
     for e in s["front"]:
         v = e["values"]
         lines.append(
-            f"- **{e['name']}** (trial {e['trial']}): mode {v['mode']}, springs "
+            f"- **{e['name']}**{' (the baseline)' if e['is_baseline'] else ''} "
+            f"(trial {e['trial']}): mode {v['mode']}, springs "
             + ", ".join(f"{v[f'stiffness_{j}']:.4g}" for j in JOINTS)
             + " [N·m/rad ×3, N/m], damper scale "
             + ", ".join(f"{v[f'damper_scale_{j}']:.3g}" for j in JOINTS)

@@ -65,7 +65,7 @@ def run_design(
     trials, info = search(design, out_dir, engine, chunk=chunk, progress=progress)
     base = baseline_trial(design, trials, out_dir, engine, chunk)
     t0 = time.monotonic()
-    chosen = [t.values for t in front(trials)[: design.verify]]
+    chosen = [t.values for t in front(trials) if t.key != base.key][: design.verify]
     holdout = verify(design, [base.values, *chosen], out_dir, engine, chunk)
     info["verify_wall_s"] = time.monotonic() - t0
     return write_outputs(design, trials, base, holdout, out_dir, info)
