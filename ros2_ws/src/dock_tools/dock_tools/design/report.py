@@ -358,7 +358,8 @@ def _markdown(design: DesignConfig, s: dict[str, Any]) -> str:
         f"{s['run']['candidates']} candidates ({s['run']['distinct_candidates']} distinct), "
         f"each over the same {design.campaign.cases} design cases (seed "
         f"{design.campaign.seed}); held-out verification on {design.holdout_cases} cases "
-        f"(seed {design.holdout_seed}). Search {s['run']['wall_s']:.0f} s, verification "
+        f"(seed {design.holdout_seed}). Search {s['run']['wall_s']:.0f} s ({s['run']['ran_rows']} "
+        f"runs, {s['run']['resumed_rows']} taken from an earlier run), verification "
         f"{s['run'].get('verify_wall_s', 0):.0f} s on {s['run']['engine']}.",
         "",
         "| design | held-out success (95 % Wilson) | above baseline | limited by | "
