@@ -131,28 +131,49 @@ def test_bad_config_cli_is_one_line_exit_2(tmp_path: Path) -> None:
     assert not (tmp_path / "out").exists(), "nothing runs (or is written) on a bad config"
 
 
-def test_pool_and_dask_give_the_same_front_and_the_files(tmp_path: Path) -> None:
-    path = _write(tmp_path, SMALL)
-    pool, dask = tmp_path / "pool", tmp_path / "dask"
-    res = _dock("design", str(path), "--out", str(pool), "--no-progress", "--chunk", "2")
-    assert res.returncode == 0, res.stderr
+@pytest.fixture(scope="module")
+def pool_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """SMALL designed once on the local pool (chunks of 2)."""
+    tmp = tmp_path_factory.mktemp("pool")
+    out = tmp / "pool"
     res = _dock(
-        "design", str(path), "--out", str(dask), "--no-progress", "--engine", "dask", "--chunk", "3"
+        "design", str(_write(tmp, SMALL)), "--out", str(out), "--no-progress", "--chunk", "2"
     )
     assert res.returncode == 0, res.stderr
-    assert _front(pool) == _front(dask)
-    assert (pool / "front.png").stat().st_size > 10_000
-    summary = json.loads((pool / "summary.json").read_text())
+    return out
+
+
+def test_pool_and_dask_give_the_same_front(pool_run: Path, tmp_path: Path) -> None:
+    dask = tmp_path / "dask"
+    res = _dock(
+        "design",
+        str(_write(tmp_path, SMALL)),
+        "--out",
+        str(dask),
+        "--no-progress",
+        "--engine",
+        "dask",
+        "--chunk",
+        "3",
+    )
+    assert res.returncode == 0, res.stderr
+    assert _front(pool_run) == _front(dask)
+    assert (pool_run / "trials.csv").read_text() == (dask / "trials.csv").read_text()
+
+
+def test_front_designs_get_the_files_and_replay(pool_run: Path, tmp_path: Path) -> None:
+    assert (pool_run / "front.png").stat().st_size > 10_000
+    summary = json.loads((pool_run / "summary.json").read_text())
     for entry in ("baseline", "recommended"):
         e = summary[entry]
         assert 0.0 <= e["wilson_low"] <= e["success_rate"] <= e["wilson_high"] <= 1.0
         assert e["limiting_criterion"] in (None, "capture", "base_rate", "joint_limit")
     # every front design gets the files the rest of the suite takes
-    for e in summary["front"]:
-        d = pool / "designs" / e["name"]
-        assert (d / "sim_node.yaml").exists() and (d / "campaign.yaml").exists()
-        from dock_sim.description import read_mechanism
+    from dock_sim.description import read_mechanism
 
+    for e in summary["front"]:
+        d = pool_run / "designs" / e["name"]
+        assert (d / "sim_node.yaml").exists() and (d / "campaign.yaml").exists()
         mech = read_mechanism(d / "mechanism.urdf")
         assert mech.stiffness[0] == pytest.approx(e["values"]["stiffness_gyro_x"])
     # the recommended design's worst held-out case replays alone with the same numbers
