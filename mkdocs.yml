@@ -80,6 +80,7 @@ nav:
       - Compiled controller: compiled-controller.md
       - Optimise: optimise.md
       - Campaigns and design: campaigns.md
+      - Design for the capture rate: dock-design.md
       - Your mechanism: mechanism.md
       - Bags and reports: bags-and-reports.md
       - Foxglove: foxglove.md

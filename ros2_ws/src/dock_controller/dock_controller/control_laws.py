@@ -120,9 +120,12 @@ def critical_damping(
     return 2.0 * np.sqrt(np.asarray(stiffness, dtype=float) * np.asarray(inertia, dtype=float))
 
 
-def clip_damping(c: ArrayLike) -> Vec:
-    """Clip to the MR dampers' range [MR_DAMPING_OFF, MR_DAMPING_MAX] (4,)."""
-    return np.clip(np.asarray(c, dtype=float), MR_DAMPING_OFF, MR_DAMPING_MAX)
+def clip_damping(
+    c: ArrayLike, c_min: ArrayLike = MR_DAMPING_OFF, c_max: ArrayLike = MR_DAMPING_MAX
+) -> Vec:
+    """Clip to the MR dampers' range [c_min, c_max] (4,; default the paper's
+    [MR_DAMPING_OFF, MR_DAMPING_MAX], else a mechanism file's off-state and maximum)."""
+    return np.clip(np.asarray(c, dtype=float), c_min, c_max)
 
 
 CRITICAL_DAMPING: Vec = clip_damping(critical_damping())

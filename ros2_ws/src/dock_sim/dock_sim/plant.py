@@ -109,6 +109,8 @@ class PlantSettings:
         mechanism: the mechanism simulated (dock_sim.description; a robot description
             file's, as sim_node's ``mechanism_file``): its Table 2 body, its MR dampers
             and locks, and its springs when ``stiffness`` is None.
+        lock_holding: (4,) rated holding torque of the clutches [N·m ×3] and force of
+            the brake slide [N] (None: the mechanism's).
     """
 
     scenario: str | ScenarioSpec = "pulse_6d"
@@ -127,6 +129,7 @@ class PlantSettings:
     docking_scenario: DockingScenario | None = None
     refine_dt: float = 0.0
     mechanism: Mechanism = PAPER
+    lock_holding: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         try:
@@ -143,7 +146,9 @@ class PlantSettings:
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name}: must be finite and >= 0, got {v}")
-        for name in ("stiffness_scale", "damper_scale"):
+        for name in ("stiffness_scale", "damper_scale", "lock_holding"):
+            if getattr(self, name) is None:
+                continue
             v = np.asarray(getattr(self, name), dtype=float)
             if v.shape != (4,) or not np.all(np.isfinite(v)) or np.any(v <= 0):
                 raise ValueError(f"{name}: must be 4 finite values > 0, got {v.tolist()}")
@@ -207,6 +212,7 @@ class Plant:
             nominal,
             damping_off=nominal.damping_off * c_scale,
             damping_max=nominal.damping_max * c_scale,
+            holding=nominal.holding if settings.lock_holding is None else settings.lock_holding,
         )
         if spec.docking:
             stiffness, damping, _ = DOCKING_MODES[spec.mode]
