@@ -216,21 +216,26 @@ else
   say "build: done in $((SECONDS - t0)) s"
 fi
 # ---------------------------------------------------------------- 5. compile
-# The numba kernels of dock_sim are compiled once into their on-disk cache
-# (__pycache__ beside the sources), so that nodes started later, by tests or by
-# users, do not each spend the first minute compiling.
+# The numba kernels (dock_sim, and every package in dock_sim.warmup.KERNEL_PACKAGES)
+# are compiled once into their on-disk cache (__pycache__ beside the sources), so that
+# nodes started later, by tests or by users, do not each spend the first minute compiling.
 phase="compile"
-kernel_hash="$( { echo "req=$req_hash"; cat "$WS"/src/dock_sim/dock_sim/*.py "$WS"/src/dock_common/dock_common/*.py; } | sha256_of_stdin)"
+# The packages of dock_sim.warmup.KERNEL_PACKAGES (tests/unit/test_warmup.py checks the two agree).
+KERNEL_PACKAGES="dock_common dock_sim dock_controller"
+kernel_hash="$( { echo "req=$req_hash"; for pkg in $KERNEL_PACKAGES; do
+  find "$WS/src/$pkg/$pkg" -name __pycache__ -prune -o -name '*.py' -print0; done \
+  | LC_ALL=C sort -z | xargs -0 -r sha256sum; } | sha256_of_stdin)"
 KERNEL_STAMP="$WS/install/.dock-kernels.sha256"
 if [ "$(cat "$KERNEL_STAMP" 2>/dev/null)" = "$kernel_hash" ] \
   && compgen -G "$WS/src/dock_sim/dock_sim/__pycache__/*.nbi" >/dev/null; then
   note "compile: numba kernels cached"
 else
-  say "compile: numba kernels (a few minutes the first time; after an edit only the modules it touches)"
+  say "compile: numba kernels (about a minute the first time; after an edit only the modules it touches)"
   t0=$SECONDS
   # numba checks only each cached function's own file, not the modules it calls:
-  # dock_sim.warmup drops the cached entries of every module whose source, or the source
-  # of a module it imports, changed since its last run, and rebuilds those only.
+  # dock_sim.warmup drops the cached entries of every kernel module whose source, or the
+  # source of a module it imports, changed since its last run, and rebuilds those only,
+  # its independent compile jobs in parallel processes (one per core).
   log_cmd bash -c "source '$ROOT/scripts/env.sh' && python -m dock_sim.warmup"
   echo "$kernel_hash" >"$KERNEL_STAMP"
   say "compile: done in $((SECONDS - t0)) s"

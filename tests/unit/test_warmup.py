@@ -2,6 +2,12 @@
 
 from __future__ import annotations
 
+import importlib
+import json
+from pathlib import Path
+
+import numba
+
 from dock_sim import warmup
 
 
@@ -48,3 +54,59 @@ def test_a_new_numba_or_numpy_drops_everything():
     previous = dict(now, versions="numba 0.1 numpy 1.0")
     _, stale = warmup.stale_modules(previous)
     assert {"dock_sim.kane_model", "dock_sim.contact", "dock_sim.layout"} <= stale
+
+
+def test_a_kernel_module_of_another_package_is_stale_when_what_it_imports_changed():
+    # dock_controller's modules reach the integrator through dock_sim.plant
+    stale = _stale_after_editing("dock_sim.kane_model")
+    assert "dock_controller.closed_loop" in stale
+    assert "dock_controller.closed_loop" not in _stale_after_editing("dock_sim.sim_node")
+
+
+def test_the_marker_finds_the_kernel_modules():
+    sources = warmup._sources()
+    kernels = {m for m, p in sources.items() if warmup.is_kernel_module(p)}
+    assert {"dock_sim.kane_model", "dock_sim.integrator", "dock_sim.device_kernel"} <= kernels
+    assert "dock_sim.simulation" not in kernels
+    assert "dock_sim.scenarios" in sources  # subpackages are walked too
+
+
+def test_the_cache_folder_is_where_numba_caches():
+    from dock_sim import kane_model
+
+    path = Path(kane_model.__file__)
+    assert warmup.cache_folder(path) == Path(kane_model.tip_positions._cache._cache_path)
+
+
+def test_prune_drops_exactly_the_stale_kernel_modules_files(tmp_path, monkeypatch):
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path / "cache"))
+    sources = warmup._sources()
+    files = {}
+    for m in ("dock_sim.kane_model", "dock_sim.integrator", "dock_sim.contact"):
+        folder = warmup.cache_folder(sources[m])
+        folder.mkdir(parents=True, exist_ok=True)
+        stem = sources[m].stem
+        files[m] = [folder / f"{stem}.f-1.py311.nbi", folder / f"{stem}.f-1.py311.1.nbc"]
+        for f in files[m]:
+            f.write_bytes(b"")
+    now, _ = warmup.stale_modules({})
+    warmup.stamp_path().parent.mkdir(parents=True, exist_ok=True)
+    warmup.stamp_path().write_text(json.dumps(dict(now, **{"dock_sim.kane_model": "older"})))
+    _, dropped = warmup.prune()
+    assert "dock_sim.kane_model" in dropped and "dock_sim.integrator" in dropped
+    assert "dock_sim.contact" not in dropped
+    assert not any(f.exists() for f in files["dock_sim.kane_model"] + files["dock_sim.integrator"])
+    assert all(f.exists() for f in files["dock_sim.contact"])
+
+
+def test_every_compile_job_names_a_function():
+    for stage in warmup.STAGES:
+        for job in stage:
+            module, _, name = job.partition(":")
+            assert callable(getattr(importlib.import_module(module), name)), job
+
+
+def test_setup_hashes_the_kernel_packages():
+    text = (Path(__file__).parents[2] / "scripts" / "setup.sh").read_text()
+    line = next(ln for ln in text.splitlines() if ln.startswith("KERNEL_PACKAGES="))
+    assert sorted(line.split("=", 1)[1].strip('"').split()) == sorted(warmup.KERNEL_PACKAGES)

@@ -18,12 +18,12 @@ from numba import njit
 from dock_sim.contact import sphere_plate_contact
 from dock_sim.kane_model import (
     _cross,
-    _forces,
-    _solve,
     add_point_force,
     apply_slip,
+    generalised_forces,
     point_velocity,
     quat_to_rot,
+    solve_accelerations,
 )
 from dock_sim.layout import (
     DEVICE_BLOCK,
@@ -47,7 +47,14 @@ from dock_sim.layout import (
 )
 from dock_sim.packed import Body, Workspace
 
-__all__ = ["N_EXTRA", "N_STATE_DOCKING", "contact_state", "docking_derivative"]
+__all__ = [
+    "N_EXTRA",
+    "N_STATE_DOCKING",
+    "contact_forces",
+    "contact_state",
+    "docking_derivative",
+    "target_derivative",
+]
 
 
 @njit(cache=True)
@@ -111,24 +118,20 @@ def contact_state(
 
 
 @njit(cache=True, error_model="numpy")
-def docking_derivative(
+def contact_forces(
     state: np.ndarray,
-    wrench: np.ndarray,
-    body: Body,
-    stiffness: np.ndarray,
-    damping: np.ndarray,
     extra: np.ndarray,
-    out: np.ndarray,
     ws: Workspace,
-) -> bool:
-    """Time derivative of the coupled mechanism + target state (37,).
+    force: np.ndarray,
+    point: np.ndarray,
+) -> tuple[float, float]:
+    """The contact's share of the coupled derivative: (depth, power of the pair).
 
-    The mechanism's J, f and solve are inlined from :mod:`dock_sim.kane_model`
-    (``_forces``, ``_solve``: the bodies of generalised_forces and solve_accelerations).
+    After :func:`dock_sim.kane_model.generalised_forces`: fills force (3,, on the
+    target) and point (3,, inertial) as :func:`contact_state` does and, in contact,
+    adds the reaction on the plate to ws.f. The power is F_target · (v_t − v_p) at
+    the contact point (zero out of contact).
     """
-    dissipation, power = _forces(state, wrench, body, stiffness, damping, ws)
-    force = np.empty(3)
-    point = np.empty(3)
     depth = contact_state(state, extra, ws, force, point)
     s = state[I_BASE_POS : I_BASE_POS + 3]
     tp, tv, tw = I_TARGET_POS, I_TARGET_VEL, I_TARGET_OMEGA
@@ -150,13 +153,22 @@ def docking_derivative(
             + force[1] * (state[tv + 1] + c1 - v_plate[1])
             + force[2] * (state[tv + 2] + c2 - v_plate[2])
         )
-    lock = np.empty(4, dtype=np.bool_)
-    for j in range(4):
-        lock[j] = extra[E_LOCKS + j] > 0.5
-    if extra.shape[0] >= E_DEVICE_DOCKING + DEVICE_BLOCK:  # device block: slipping locks
-        dissipation += apply_slip(state, extra[E_DEVICE_DOCKING:], ws)
-    ok = _solve(state, lock, ws, out, dissipation, power)
-    # target: Newton and Euler (inertia principal in the target frame)
+    return depth, contact_power
+
+
+@njit(cache=True, error_model="numpy")
+def target_derivative(
+    state: np.ndarray,
+    extra: np.ndarray,
+    force: np.ndarray,
+    point: np.ndarray,
+    depth: float,
+    out: np.ndarray,
+) -> None:
+    """The target's part of the derivative (out[23:37] but the contact work): Newton
+    and Euler of a free body (inertia principal in the target frame) under the contact
+    force ``force`` at ``point`` (no force when depth ≤ 0)."""
+    tp, tv, tw = I_TARGET_POS, I_TARGET_VEL, I_TARGET_OMEGA
     m_t = extra[E_TARGET_MASS]
     for i in range(3):
         out[tp + i] = state[tv + i]
@@ -192,5 +204,37 @@ def docking_derivative(
         for j in range(3):
             acc += Rt[i, j] * db[j]
         out[tw + i] = acc
+
+
+@njit(cache=True, error_model="numpy")
+def docking_derivative(
+    state: np.ndarray,
+    wrench: np.ndarray,
+    body: Body,
+    stiffness: np.ndarray,
+    damping: np.ndarray,
+    extra: np.ndarray,
+    out: np.ndarray,
+    ws: Workspace,
+) -> bool:
+    """Time derivative of the coupled mechanism + target state (37,).
+
+    The mechanism's J and f (:func:`dock_sim.kane_model.generalised_forces`), the
+    contact (:func:`contact_forces`), the slipping locks of a device block, the solve
+    with the locks of ``extra`` (:func:`dock_sim.kane_model.solve_accelerations`) and
+    the target (:func:`target_derivative`); the integrator's right-hand side calls
+    the same functions in the same order.
+    """
+    dissipation, power = generalised_forces(state, wrench, body, stiffness, damping, ws)
+    force = np.empty(3)
+    point = np.empty(3)
+    depth, contact_power = contact_forces(state, extra, ws, force, point)
+    lock = np.empty(4, dtype=np.bool_)
+    for j in range(4):
+        lock[j] = extra[E_LOCKS + j] > 0.5
+    if extra.shape[0] >= E_DEVICE_DOCKING + DEVICE_BLOCK:  # device block: slipping locks
+        dissipation += apply_slip(state, extra[E_DEVICE_DOCKING:], ws)
+    ok = solve_accelerations(state, lock, ws, out, dissipation, power)
+    target_derivative(state, extra, force, point, depth, out)
     out[I_CONTACT_WORK] = contact_power
     return ok

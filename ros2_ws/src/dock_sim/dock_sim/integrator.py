@@ -40,10 +40,9 @@ from numba import njit, prange
 from scipy.integrate._ivp import dop853_coefficients as _dop853
 from scipy.integrate._ivp.rk import RK45
 
-from dock_sim.docking_model import docking_derivative
+from dock_sim.docking_model import contact_forces, target_derivative
 from dock_sim.kane_model import (
     apply_slip,
-    derivative,
     device_damping,
     generalised_forces,
     make_workspace,
@@ -53,6 +52,8 @@ from dock_sim.layout import (
     D_LOCK,
     DEVICE_BLOCK,
     E_DEVICE_DOCKING,
+    E_LOCKS,
+    I_CONTACT_WORK,
     I_QUAT,
     I_TARGET_QUAT,
     JOINT_X,
@@ -178,24 +179,41 @@ def _rhs(model, joints, t, x, wrench, out, ws, damp, lock):
     after the docking parameters for KIND_DOCKING) the MR damping follows its lag law
     in time and the locks hold or slip (see dock_sim.devices); ``damp`` (4,) float and
     ``lock`` (4,) bool are their scratch, allocated once per integration.
+
+    One path for every kind, the operations of :func:`dock_sim.kane_model.derivative`
+    and :func:`dock_sim.docking_model.docking_derivative` in their order: so the
+    compiled right-hand side holds one copy of J, f and the solve (each compiled
+    function that reaches it, every integrator entry point, optimises and generates
+    the whole of it again).
     """
     kind = model.kind
     extra = model.extra
-    body = model.body
-    offset = E_DEVICE_DOCKING if kind == KIND_DOCKING else 0
-    if extra.shape[0] >= offset + DEVICE_BLOCK:
-        block = extra[offset : offset + DEVICE_BLOCK]
-        device_damping(block, t, damp)
-        if kind == KIND_DOCKING:
-            return docking_derivative(x, wrench, body, joints.stiffness, damp, extra, out, ws)
-        dissipation, power = generalised_forces(x, wrench, body, joints.stiffness, damp, ws)
-        dissipation += apply_slip(x, block, ws)
+    docking = kind == KIND_DOCKING
+    offset = E_DEVICE_DOCKING if docking else 0
+    devices = extra.shape[0] >= offset + DEVICE_BLOCK
+    damping = joints.damping
+    if devices:
+        device_damping(extra[offset : offset + DEVICE_BLOCK], t, damp)
+        damping = damp
+    dissipation, power = generalised_forces(x, wrench, model.body, joints.stiffness, damping, ws)
+    if docking:
+        force = np.empty(3)
+        point = np.empty(3)
+        depth, contact_power = contact_forces(x, extra, ws, force, point)
         for j in range(4):
-            lock[j] = block[D_LOCK + j] > 0.5
-        return solve_accelerations(x, lock, ws, out, dissipation, power)
-    if kind == KIND_DOCKING:
-        return docking_derivative(x, wrench, body, joints.stiffness, joints.damping, extra, out, ws)
-    return derivative(x, wrench, body, joints.stiffness, joints.damping, out, ws)
+            lock[j] = extra[E_LOCKS + j] > 0.5
+    elif devices:
+        for j in range(4):
+            lock[j] = extra[D_LOCK + j] > 0.5
+    else:
+        lock[:] = False
+    if devices:
+        dissipation += apply_slip(x, extra[offset : offset + DEVICE_BLOCK], ws)
+    ok = solve_accelerations(x, lock, ws, out, dissipation, power)
+    if docking:
+        target_derivative(x, extra, force, point, depth, out)
+        out[I_CONTACT_WORK] = contact_power
+    return ok
 
 
 @njit(cache=True)
@@ -237,7 +255,7 @@ def _scratch(n):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _stages(model, joints, load, seg, t, h, x, first, last, A, C, sc):
     """Stage derivatives k[first..last-1] of an explicit RK step from (t, x); False if J
     is singular. On return sc.x_tmp holds the last stage point. Zero coefficients of A
@@ -260,7 +278,7 @@ def _stages(model, joints, load, seg, t, h, x, first, last, A, C, sc):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _dense_stages(model, joints, load, seg, t, h, x, sc):
     """DOP853's three extra stages k[13:16] for its 7th-order interpolant."""
     return _stages(model, joints, load, seg, t, h, x, 13, 16, _A8, _C8, sc)
@@ -450,7 +468,7 @@ def _breakpoints(t_start, t_end, load, sample_times, with_samples):
     return np.unique(bp[:m])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rk4_interval(model, joints, load, seg, a, b, dt, limit, state, x_new, peaks, peak_times, sc):
     """Fixed-step RK4 from a to b (equal steps of at most dt), at most ``limit`` steps;
     (status, steps taken, step, time reached)."""

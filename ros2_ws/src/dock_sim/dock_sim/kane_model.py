@@ -771,9 +771,15 @@ def apply_slip(state: np.ndarray, block: np.ndarray, ws: Workspace) -> float:
 
 @njit(cache=True)
 def mass_matrix(state: np.ndarray, body: Body) -> np.ndarray:
-    """J(x) (10, 10) of eq. (17)."""
+    """J(x) (10, 10) of eq. (17).
+
+    Through :func:`generalised_forces` (J does not depend on the forces), the function
+    the right-hand side compiles anyway: the assembly is typed once per warm-up, not
+    once more for :func:`mass_matrix_and_bias`.
+    """
     ws = make_workspace()
-    mass_matrix_and_bias(state, body, ws)
+    zero = np.zeros(4)
+    generalised_forces(state, np.zeros(6), body, zero, zero, ws)
     return ws.J.copy()
 
 
