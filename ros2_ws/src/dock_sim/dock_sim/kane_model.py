@@ -806,9 +806,12 @@ def derivative(
 
     Returns:
         False when J(x) is not positive definite (non-finite state), else True.
+
+    Calls :func:`generalised_forces` and :func:`solve_accelerations` as the
+    integrator's right-hand side does (compiled once, linked here).
     """
-    dissipation, power = _forces(state, wrench, body, stiffness, damping, ws)
-    return _solve(state, NO_LOCK, ws, out, dissipation, power)
+    dissipation, power = generalised_forces(state, wrench, body, stiffness, damping, ws)
+    return solve_accelerations(state, NO_LOCK, ws, out, dissipation, power)
 
 
 @njit(cache=True)

@@ -251,17 +251,19 @@ def batch() -> None:
 
 
 def devices() -> None:
-    """advance_devices and measure_joints (the compiled tick and its sensors), and the
-    mass matrix (as dock_sim.limits calls it)."""
+    """advance_devices and measure_joints (the compiled tick and its sensors), the
+    mass matrix (as dock_sim.limits calls it) and the model's derivative."""
     from dock_common import paper_tables as P
     from dock_sim.devices import DeviceSimulator
-    from dock_sim.kane_model import mass_matrix
+    from dock_sim.kane_model import derivative, mass_matrix
     from dock_sim.loads import LoadSchedule
     from dock_sim.packed import body_of
     from dock_sim.sensors import Encoder, LinearDisplacementSensor
     from dock_sim.simulation import Simulator, zero_state
 
     mass_matrix(zero_state(), body_of(P.TABLE2))
+    x, wrench, body, stiffness, damping, ws = _rhs_arguments()
+    derivative(x, wrench, body, stiffness, damping, np.zeros(x.shape[0]), ws)
 
     sim = Simulator(P.STIFFNESS_TABLE6, P.DAMPING_1)
     sim.load = LoadSchedule.pulse()
