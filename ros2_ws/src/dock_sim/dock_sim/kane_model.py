@@ -771,9 +771,15 @@ def apply_slip(state: np.ndarray, block: np.ndarray, ws: Workspace) -> float:
 
 @njit(cache=True)
 def mass_matrix(state: np.ndarray, body: Body) -> np.ndarray:
-    """J(x) (10, 10) of eq. (17)."""
+    """J(x) (10, 10) of eq. (17).
+
+    Through :func:`generalised_forces` (J does not depend on the forces), the function
+    the right-hand side compiles anyway: the assembly is typed once per warm-up, not
+    once more for :func:`mass_matrix_and_bias`.
+    """
     ws = make_workspace()
-    mass_matrix_and_bias(state, body, ws)
+    zero = np.zeros(4)
+    generalised_forces(state, np.zeros(6), body, zero, zero, ws)
     return ws.J.copy()
 
 
@@ -800,9 +806,12 @@ def derivative(
 
     Returns:
         False when J(x) is not positive definite (non-finite state), else True.
+
+    Calls :func:`generalised_forces` and :func:`solve_accelerations` as the
+    integrator's right-hand side does (compiled once, linked here).
     """
-    dissipation, power = _forces(state, wrench, body, stiffness, damping, ws)
-    return _solve(state, NO_LOCK, ws, out, dissipation, power)
+    dissipation, power = generalised_forces(state, wrench, body, stiffness, damping, ws)
+    return solve_accelerations(state, NO_LOCK, ws, out, dissipation, power)
 
 
 @njit(cache=True)
