@@ -59,6 +59,8 @@ def wrench_values(msg: Any) -> list[float]:
 
 #: Deep enough that a test reading after the fact loses nothing.
 QOS = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
+#: Shortest time spin_until spins between two checks of its condition [s].
+SPIN_SLICE_S = 0.01
 
 
 class Probe:
@@ -93,13 +95,28 @@ class Probe:
 
     # ---------------------------------------------------------------- waiting
     def spin_until(self, cond: Callable[[], bool], timeout: float, what: str) -> None:
-        """Spin until ``cond()``; fails after ``timeout`` s naming ``what``."""
+        """Spin until ``cond()``; fails after ``timeout`` s naming ``what``.
+
+        ``cond`` is checked between slices of spinning, not after every callback: a slice
+        runs every callback that is ready for at least 10 ms and twice as long as the last
+        check took. A check that grows with what was received (a test comparing every
+        message so far) then cannot starve the subscriptions: with one callback per check,
+        a probe taking 200 messages/s behind a 20 ms check falls behind by 150 a second
+        until its KEEP_LAST history overwrites what it had not taken yet (a loaded machine
+        makes every check slower).
+        """
         deadline = time.monotonic() + timeout
-        while not cond():
-            if time.monotonic() > deadline:
+        while True:
+            t_check = time.monotonic()
+            if cond():
+                return
+            now = time.monotonic()
+            if now > deadline:
                 extra = f"; {self.describe_state()}" if self.describe_state else ""
                 raise AssertionError(f"timed out after {timeout} s waiting for {what}{extra}")
-            self.executor.spin_once(timeout_sec=0.01)
+            slice_end = now + max(SPIN_SLICE_S, 2.0 * (now - t_check))
+            while (left := slice_end - time.monotonic()) > 0:
+                self.executor.spin_once(timeout_sec=left)
 
     def wait_sim_time(self, clock: list[Any], t: float, timeout: float) -> None:
         """Spin until the last /clock message (in ``clock``) reaches t [s]."""

@@ -244,24 +244,23 @@ def test_bridge_forwards_what_sim_node_publishes(spawn: Any, python_exe: str, pr
             log_times.append(log_time)
 
         # Every message the bridge forwarded reached the test's own subscriber as well
-        # (it subscribed first): spin until the direct side has caught up.
+        # (it subscribed first): spin until the direct side has caught up (the messages
+        # that arrived since the last check are converted, not all of them each time).
+        direct_values: dict[str, dict] = {t: {} for t in WATCHED}
+        converted = dict.fromkeys(WATCHED, 0)
+
         def caught_up() -> bool:
             for t in WATCHED:
-                direct_values: dict = {}
-                for m in direct[t]:
-                    direct_values.update(VALUES[t][1](m))
-                if not set(via_bridge[t]) <= set(direct_values):
-                    return False
-            return True
+                for m in direct[t][converted[t] :]:
+                    direct_values[t].update(VALUES[t][1](m))
+                converted[t] = len(direct[t])
+            return all(set(via_bridge[t]) <= set(direct_values[t]) for t in WATCHED)
 
         probe.spin_until(caught_up, 20, "the direct subscriber to have every forwarded message")
         for t in WATCHED:
-            direct_values = {}
-            for m in direct[t]:
-                direct_values.update(VALUES[t][1](m))
             assert len(via_bridge[t]) >= 20, t
             for key, value in via_bridge[t].items():
-                assert value == direct_values[key], (t, key)
+                assert value == direct_values[t][key], (t, key)
         print(
             f"\ncompared with the direct subscriber: { {t: len(v) for t, v in via_bridge.items()} }"
         )
