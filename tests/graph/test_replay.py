@@ -145,6 +145,8 @@ def _have(type_name: str) -> bool:
 
 
 HAVE_TEST_MSGS = _have("test_msgs/msg/Strings")
+if HAVE_TEST_MSGS:
+    from test_msgs.msg import Strings
 
 
 @pytest.fixture
@@ -167,11 +169,26 @@ def _replay(spawn, python_exe: str, *args: str):
     return spawn([python_exe, "-m", "dock_tools.cli", "replay", "--wait", "20", *args])
 
 
-def _settle(listener: Listener, expected: int, timeout: float = 5.0) -> None:
+def _settle(listener: Listener, expected: int, clock_end: int | None, timeout: float) -> None:
+    """Wait until ``expected`` messages (and, given ``clock_end``, the /clock message of that
+    bag time) reached the listener's callbacks. The player exits once every reliable reader
+    acknowledged them, but the listener's executor thread may take them later on a loaded
+    machine. Fails naming what is missing."""
     end = time.monotonic() + timeout
-    while listener.count() < expected and time.monotonic() < end:
+
+    def done() -> bool:
+        with listener.lock:
+            clock_ok = clock_end is None or (
+                bool(listener.clock) and listener.clock[-1] == clock_end
+            )
+        return listener.count() >= expected and clock_ok
+
+    while not done():
+        assert time.monotonic() < end, (
+            f"after {timeout} s the listener has {listener.count()} of {expected} messages"
+            f", /clock at {listener.clock[-1] if listener.clock else None} of {clock_end}"
+        )
         time.sleep(0.05)
-    time.sleep(0.2)
 
 
 def test_replay_is_byte_identical_in_order_with_clock(
@@ -186,14 +203,14 @@ def test_replay_is_byte_identical_in_order_with_clock(
     player = _replay(spawn, python_exe, str(bag), "--rate", "2", "--clock", "50")
     player.wait_for_output(r"played \d+ messages", timeout=30)
     assert player.popen.wait(timeout=10) == 0, player.describe()
-    _settle(listener, 2 * n + 1)
+    end = T0 + (n - 1) * STEP_NS + 1000
+    _settle(listener, 2 * n + 1, end, timeout=20)
     out = player.stdout()
     assert f"played {2 * n + 1} messages" in out
     for topic in ("/joint_states", "/dock/encoders/gyro_x", EVENT):
         assert listener.received[topic] == expected[topic], topic  # bytes and order
     # /clock: from the first to the last bag time, never backwards, about 50 Hz of wall time.
     clock = listener.clock
-    end = T0 + (n - 1) * STEP_NS + 1000
     assert clock[0] == T0 and clock[-1] == end
     assert all(b >= a for a, b in zip(clock, clock[1:], strict=False))
     assert 15 <= len(clock) <= 60, len(clock)  # ~0.5 s of wall time at rate 2, 50 Hz
@@ -207,7 +224,7 @@ def test_replay_loops_until_sigint(spawn, python_exe, tmp_path, listener) -> Non
         spawn, python_exe, str(bag), "--loop", "--rate", "4", "--topics", "/joint_states"
     )
     player.wait_for_output("looping", timeout=30)
-    _settle(listener, 35, timeout=15)
+    _settle(listener, 35, None, timeout=15)
     os.killpg(player.pid, signal.SIGINT)
     assert player.popen.wait(timeout=10) == 0, player.describe()
     got = listener.received["/joint_states"]
@@ -216,27 +233,39 @@ def test_replay_loops_until_sigint(spawn, python_exe, tmp_path, listener) -> Non
     assert got[:30] == one_pass * 3
 
 
-def test_replay_of_a_rosbag2_recording(spawn, python_exe, listener) -> None:
+def test_replay_of_a_rosbag2_recording(spawn, python_exe) -> None:
     bag = TESTDATA / "bag_with_topics_and_service_events"
     reader = BagReader(bag)
-    player = _replay(spawn, python_exe, str(bag), "--clock", "200")
-    player.wait_for_output(r"played \d+ messages", timeout=30)
-    assert player.popen.wait(timeout=10) == 0, player.describe()
-    out = player.stdout()
     assert HAVE_TEST_MSGS, "ros-jazzy-test-msgs (requirements.txt) is not installed"
-    assert "skipping /test_topic1" not in out
-    assert "skipping /events/write_split" in out  # rosbag2_interfaces is not installed either
-    _settle(listener, 1, timeout=1.0)
-    start = reader.start_ns
-    assert listener.clock[0] == start and listener.clock[-1] == start + reader.duration_ns
-    # the contents, decoded (the CDR bytes may differ in trailing alignment padding)
-    from rclpy.serialization import deserialize_message
-    from test_msgs.msg import Strings
+    # A subscriber on every topic the player can play (rosbag2_interfaces is not installed:
+    # /events/write_split is skipped), so that it starts without waiting out --wait.
+    playable = {name: t.type for name, t in reader.topics.items() if _have(t.type)}
+    assert "/test_topic1" in playable and "/events/write_split" not in playable
+    listener = Listener(playable)
+    try:
+        player = _replay(spawn, python_exe, str(bag), "--clock", "200")
+        player.wait_for_output(r"played \d+ messages", timeout=30)
+        assert player.popen.wait(timeout=10) == 0, player.describe()
+        out = player.stdout()
+        assert "not every topic has a subscriber" not in out, out
+        assert "skipping /test_topic1" not in out
+        assert "skipping /events/write_split" in out
+        start, end = reader.start_ns, reader.start_ns + reader.duration_ns
+        count = sum(reader.topics[t].message_count for t in playable)
+        _settle(listener, count, end, timeout=20)
+        assert listener.clock[0] == start and listener.clock[-1] == end
+        # the contents, decoded (the CDR bytes may differ in trailing alignment padding)
+        from rclpy.serialization import deserialize_message
 
-    expected = [deserialize_message(m.data, Strings) for m in reader.messages(["/test_topic1"])]
-    got = [deserialize_message(d, Strings) for d in listener.received["/test_topic1"]]
-    assert expected and got == expected
-    assert expected[0].string_value_default1 == "Hello world!"  # rosbag2's test data
+        for topic, type_name in playable.items():
+            msg_class = import_message_class(type_name)
+            expected = [deserialize_message(m.data, msg_class) for m in reader.messages([topic])]
+            got = [deserialize_message(d, msg_class) for d in listener.received[topic]]
+            assert expected and got == expected, topic
+        first = deserialize_message(next(reader.messages(["/test_topic1"])).data, Strings)
+        assert first.string_value_default1 == "Hello world!"  # rosbag2's test data
+    finally:
+        listener.close()
 
 
 def test_clear_errors(tmp_path: Path) -> None:

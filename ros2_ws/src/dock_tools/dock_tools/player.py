@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -42,6 +43,12 @@ MIN_RATE, MAX_RATE = 1e-3, 1e6
 MAX_CLOCK_HZ = 1e4
 #: Longest ``--wait`` / ``--delay`` [s] (one day).
 MAX_WAIT_S = 86_400.0
+#: After the last message: how long every reliable subscriber has to acknowledge what was
+#: played before the player leaves the graph [s]. A reader acknowledges on the writer's
+#: periodic heartbeat (Fast DDS: every 3 s; 2.2-3.0 s measured here), and a sample lost on
+#: the way (a transport buffer full on a loaded machine) is sent again only then: a player
+#: that left earlier (it used to wait a fixed 0.2 s) lost it for good.
+ACK_WAIT_S = 5.0
 
 
 # ------------------------------------------------------------------ timing core
@@ -201,6 +208,20 @@ def _wait_for_subscribers(publishers: Iterable[Any], timeout: float) -> bool:
     return False
 
 
+def _wait_for_acks(publishers: Iterable[Any], timeout: float) -> bool:
+    """Wait up to ``timeout`` s in all until every reliable subscriber of every publisher
+    acknowledged all it was sent (best-effort publishers count as done). True if so.
+    Waits in 0.1 s pieces, so that Ctrl-C (rclpy's handler shuts the context down) ends it
+    at once."""
+    deadline = time.monotonic() + timeout
+    piece = Duration(nanoseconds=100_000_000)
+    for pub in publishers:
+        while not pub.wait_for_all_acked(piece):
+            if not rclpy.ok() or time.monotonic() > deadline:
+                return False
+    return True
+
+
 def play(options: PlayOptions) -> int:
     """Play a bag (rclpy init to shutdown); returns the exit code: 0 played every message,
     1 nothing to play, 2 bad input or no message could be read, 3 the bag is damaged and
@@ -225,6 +246,7 @@ def play(options: PlayOptions) -> int:
     result = PlayResult()
     node = None
     code = 0
+    interrupted = False
     try:
         node = PlayerNode(reader, topics, options.clock_hz is not None, result, log)
         publishers, clock_pub = node.publishers_by_topic, node.clock_publisher
@@ -248,7 +270,6 @@ def play(options: PlayOptions) -> int:
             )
         if options.start_paused > 0:
             time.sleep(options.start_paused)
-        interrupted = False
         try:
             _play_loop(reader, publishers, clock_pub, options, result)
         except KeyboardInterrupt:
@@ -271,9 +292,18 @@ def play(options: PlayOptions) -> int:
             code = 3
             log(f"WARN dock replay: the bag is damaged, only part was played: {short}")
     finally:
-        if node is not None:
-            # Give reliable late readers a moment to get the last samples before teardown.
-            time.sleep(0.2)
+        if node is not None and not interrupted and rclpy.ok():
+            pubs = list(node.publishers_by_topic.values())
+            if node.clock_publisher is not None:
+                pubs.append(node.clock_publisher)
+            try:
+                if not _wait_for_acks(pubs, ACK_WAIT_S):
+                    log(
+                        f"warning: not every subscriber acknowledged the last messages within "
+                        f"{ACK_WAIT_S:g} s; a reader that had not received them lost them"
+                    )
+            except KeyboardInterrupt:
+                log("stopped (Ctrl-C) while waiting for the subscribers' acknowledgements")
         with teardown.bounded(code, what="dock replay"):
             if node is not None:
                 node.destroy_node()
