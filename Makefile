@@ -1,7 +1,8 @@
 # Entry points of the dock suite. Every target first runs the idempotent set-up
 # (scripts/setup.sh: venv, packages, colcon build; a no-op when up to date).
 #   make demo    run the main job (./dock demo)
-#   make test    the whole test suite with real rclpy + Fast DDS
+#   make test    the whole test suite with real rclpy + Fast DDS, on TEST_WORKERS pytest-xdist
+#                workers (default 2; each in a ROS domain of its own, tests/conftest.py)
 #                (PYTEST_ARGS="tests/test_install.py -x" replaces the default "tests")
 #   make lint    ruff check, and ruff format --check of the files already formatted
 #   make bench   benchmarks/run_all.py
@@ -16,6 +17,7 @@ LINT_PATHS := $(wildcard $(addprefix $(ROOT)/,ros2_ws/src tests benchmarks docs)
 # The whole tree is in `ruff format` style (pyproject.toml [tool.ruff.format]).
 FORMAT_PATHS := $(LINT_PATHS)
 PYTEST_ARGS ?=
+TEST_WORKERS ?= 2
 
 .PHONY: setup demo test lint bench docs
 
@@ -27,7 +29,8 @@ demo: setup
 
 # pytest exit 5 ("no tests collected") counts as a failure.
 test: setup
-	@$(ENV) && rc=0 && python -m pytest $(if $(PYTEST_ARGS),$(PYTEST_ARGS),tests) || rc=$$?; \
+	@$(ENV) && rc=0 && python -m pytest -n $(TEST_WORKERS) --dist loadgroup \
+	  $(if $(PYTEST_ARGS),$(PYTEST_ARGS),tests) || rc=$$?; \
 	if [ "$$rc" -eq 5 ]; then echo "make test: pytest collected no tests" >&2; exit 1; fi; \
 	exit "$$rc"
 

@@ -1,7 +1,8 @@
 """Shared pytest fixtures for the dock suite's tests (real rclpy, real Fast DDS).
 
-- Every test run gets its own ROS_DOMAIN_ID and keeps DDS discovery on this
-  host, so parallel runs (two developers, CI) never see each other's nodes.
+- Every test run gets its own ROS_DOMAIN_ID, and every pytest-xdist worker of a run
+  (``make test`` runs two) one of its own, and DDS discovery stays on this host, so
+  parallel runs and workers (two developers, CI) never see each other's nodes.
   The values go into os.environ, so every spawned process inherits them.
 - ``spawn`` starts a real process in its own session (process group) with its
   output in files, and on teardown stops the whole group: SIGINT, up to 10 s
@@ -27,13 +28,33 @@ import pytest
 from dock_common import proc as process_group
 from dock_common.proc import STOP_GRACE_S
 
+#: Highest ROS_DOMAIN_ID a test run uses (Fast DDS's ports allow up to 232 on this host).
+MAX_DOMAIN_ID = 200
+
 
 def _run_domain_id() -> int:
-    """A ROS_DOMAIN_ID for this run: DOCK_TEST_ROS_DOMAIN_ID, else 1..101 from the pid."""
+    """A ROS_DOMAIN_ID for this process: a base plus the pytest-xdist worker's number.
+
+    The base is DOCK_TEST_ROS_DOMAIN_ID, else 1..101 from the pid (of the controlling
+    pytest under xdist: PYTEST_XDIST_TESTRUNUID is the same in every worker of a run).
+    Worker gwN gets base + N, so the graph tests of two workers never see each other's
+    nodes; a run of W workers uses the domains base .. base + W - 1.
+    """
     explicit = os.environ.get("DOCK_TEST_ROS_DOMAIN_ID")
     if explicit:
-        return int(explicit)
-    return 1 + os.getpid() % 101
+        base = int(explicit)
+    elif run_uid := os.environ.get("PYTEST_XDIST_TESTRUNUID"):
+        base = 1 + int(run_uid[:8], 16) % 101
+    else:
+        base = 1 + os.getpid() % 101
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
+    domain = base + int(worker.removeprefix("gw"))
+    if not 0 <= domain <= MAX_DOMAIN_ID:
+        raise pytest.UsageError(
+            f"ROS domain {domain} (DOCK_TEST_ROS_DOMAIN_ID {base} + worker {worker}) is not in "
+            f"0..{MAX_DOMAIN_ID}"
+        )
+    return domain
 
 
 def _configure_ros_environment() -> None:
