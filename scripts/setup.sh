@@ -126,8 +126,12 @@ else
   say "packages: installing requirements.txt (a few minutes on a fresh machine)"
   rm -f "$REQ_STAMP"
   t0=$SECONDS
+  # requirements.txt is a full lock: --no-deps skips pip's resolver (pip check below still
+  # checks every dependency), --no-compile the byte-compiling of every module (Python
+  # compiles those it imports when it first imports them). A fresh venv took 138 s of CPU
+  # without them, 80 s with them (pip collects 266 wheels in Python: CPU-bound).
   log_cmd env PIP_DISABLE_PIP_VERSION_CHECK=1 PIP_NO_INPUT=1 PIP_PROGRESS_BAR=off \
-    "$PY" -m pip install -r "$REQ"
+    "$PY" -m pip install --no-deps --no-compile -r "$REQ"
   log_cmd "$PY" -m pip check
   echo "$req_hash" >"$REQ_STAMP"
   say "packages: installed in $((SECONDS - t0)) s"
