@@ -115,8 +115,12 @@ class Probe:
                 extra = f"; {self.describe_state()}" if self.describe_state else ""
                 raise AssertionError(f"timed out after {timeout} s waiting for {what}{extra}")
             slice_end = now + max(SPIN_SLICE_S, 2.0 * (now - t_check))
-            while (left := slice_end - time.monotonic()) > 0:
-                self.executor.spin_once(timeout_sec=left)
+            # Always the same timeout: rclpy's executor keeps the ready list of one wait
+            # across spin_once calls only while their arguments stay the same; a new
+            # timeout each call starts a new wait that yields the subscriptions first
+            # again, and a service response behind a stream of messages never comes.
+            while time.monotonic() < slice_end:
+                self.executor.spin_once(timeout_sec=SPIN_SLICE_S)
 
     def wait_sim_time(self, clock: list[Any], t: float, timeout: float) -> None:
         """Spin until the last /clock message (in ``clock``) reaches t [s]."""
