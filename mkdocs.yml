@@ -50,6 +50,8 @@ plugins:
           # The packages are ament_python packages: ros2_ws/src/<pkg>/<pkg>.
           paths:
             - ros2_ws/src/dock_common
+            - ros2_ws/src/dock_bag
+            - ros2_ws/src/dock_ros2cli
             - ros2_ws/src/dock_sim
             - ros2_ws/src/dock_controller
             - ros2_ws/src/dock_tools
@@ -95,6 +97,8 @@ nav:
   - API reference:
       - api/index.md
       - dock_common: api/dock_common.md
+      - dock_bag: api/dock_bag.md
+      - dock_ros2cli: api/dock_ros2cli.md
       - dock_sim: api/dock_sim.md
       - dock_controller: api/dock_controller.md
       - dock_tools: api/dock_tools.md

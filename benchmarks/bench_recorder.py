@@ -108,7 +108,7 @@ topics = sys.argv[1].split(",")
 rclpy.init()
 node = Node("bench_peer")
 counts = dict.fromkeys(topics, 0)
-DRAIN_MAX = 256  # the recorder's batching (dock_tools.recorder_node.DRAIN_MAX)
+DRAIN_MAX = 256  # the recorder's batching (dock_bag.recorder_node.DRAIN_MAX)
 subs = {}
 def make(topic):
     def cb(data):
@@ -167,7 +167,7 @@ def _topics(prefix: str, rates: tuple[int, ...], n_topics: int) -> list[str]:
 def _recorder_command(bag: Path, discovery_period: float, topics: list[str]) -> list[str]:
     """recorder_node writing ``bag`` from ``topics`` (no rosbag2 plugins, no ros2 CLI)."""
     return node_command(
-        "dock_tools.recorder_node",
+        "dock_bag.recorder_node",
         f"output:={bag}",
         f"discovery_period:={discovery_period}",
         "topics:=[" + ",".join(topics) + "]",
@@ -209,7 +209,7 @@ def _throughput(
     pub.wait(timeout=30)
     stop(sub, grace=20.0)
     if kind == "recorder":
-        from dock_tools.bag import BagReader
+        from dock_bag import BagReader
 
         counts = {name: t.message_count for name, t in BagReader(bag).topics.items()}
     else:

@@ -11,7 +11,7 @@ appears, counted from the moment its own node was created. Printed: the spread o
 times over all probes, how many probes saw a node more than 2 s and 3 s late, and how many
 hung in the middleware's teardown (dock_common.teardown) after their report.
 
-The list verbs of ``ros2`` (dock_tools.ros2.graph.settled) wait one Fast DDS participant
+The list verbs of ``ros2`` (dock_ros2cli.graph.settled) wait one Fast DDS participant
 announcement period (3 s) and 1 s for the exchange that follows for this reason: a
 participant whose first announcements a new process missed is seen at its next periodic one.
 """
@@ -39,7 +39,7 @@ def probe() -> None:
     """One probe process: print {"first": {item: seconds after node creation}} as JSON."""
     import rclpy
 
-    from dock_tools.ros2.graph import node_names
+    from dock_ros2cli.graph import node_names
 
     rclpy.init(args=[])
     node = rclpy.create_node(

@@ -12,7 +12,7 @@
 #   4. build     colcon build --symlink-install of ros2_ws when a hash of ros2_ws/src
 #                changed since the last successful build (stamp: ros2_ws/install/.dock-build.sha256)
 #   5. compile   the numba kernels into their on-disk cache
-#   6. ros2      .venv/bin/ros2, the suite's own subset of ros2cli (dock_tools.ros2), unless
+#   6. ros2      .venv/bin/ros2, the suite's own subset of ros2cli (dock_ros2cli), unless
 #                an upstream ros2cli is importable (a full ROS 2 install keeps its own)
 #
 # Output: one line per phase on stderr; everything else goes to .venv/setup.log
@@ -237,7 +237,7 @@ else
 fi
 
 # ---------------------------------------------------------------- 6. ros2
-# The pip wheels have no ros2cli: the suite's own `ros2` (dock_tools.ros2) goes into the
+# The pip wheels have no ros2cli: the suite's own `ros2` (dock_ros2cli) goes into the
 # venv, as a small wrapper marked as ours, only where no upstream ros2cli is importable;
 # where one is, a wrapper of ours is removed so that the upstream command is found.
 phase="ros2"
@@ -251,11 +251,11 @@ elif [ -e "$ROS2_BIN" ] && ! grep -qsF "$ROS2_MARK" "$ROS2_BIN"; then
 else
   ros2_text="#!/usr/bin/env bash
 $ROS2_MARK, written by scripts/setup.sh: the dock suite's own subset of
-# ros2cli (python -m dock_tools.ros2); 'ros2 --help' lists the verbs.
+# ros2cli (python -m dock_ros2cli); 'ros2 --help' lists the verbs.
 if [ \"\${DOCK_ROOT:-}\" != '$ROOT' ]; then
   . '$ROOT/scripts/env.sh' || exit 1
 fi
-exec '$PY' -m dock_tools.ros2 \"\$@\""
+exec '$PY' -m dock_ros2cli \"\$@\""
   if [ "$(cat "$ROS2_BIN" 2>/dev/null)" = "$ros2_text" ]; then
     note "ros2: $ROS2_BIN up to date"
   else

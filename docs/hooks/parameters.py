@@ -24,7 +24,7 @@ NODES: tuple[tuple[str, str, str], ...] = (
         "dock_controller/config/controller_node.yaml",
     ),
     ("optimizer_node", "dock_controller.optimizer_node", ""),
-    ("dock_recorder", "dock_tools.recorder_node", ""),
+    ("dock_recorder", "dock_bag.recorder_node", ""),
 )
 
 

@@ -26,8 +26,8 @@ from rosbags.rosbag2 import Reader as RosbagsReader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.msg import normalize_msgtype
 
-from dock_tools.bag import BagError, BagReader, BagWriter, qos_profile, repair_bag
-from dock_tools.bag.schema import import_message_class, message_definition
+from dock_bag import BagError, BagReader, BagWriter, qos_profile, repair_bag
+from dock_bag.schema import import_message_class, message_definition
 
 TESTDATA = rosbag2_testdata()
 

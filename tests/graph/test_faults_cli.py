@@ -22,7 +22,7 @@ from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
-from dock_tools.bag import BagWriter
+from dock_bag import BagWriter
 
 RATE = 100.0
 SECONDS = 20.0

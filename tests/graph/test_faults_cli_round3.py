@@ -19,7 +19,7 @@ import yaml
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
-from dock_tools.bag import BagWriter
+from dock_bag import BagWriter
 
 
 def _dock(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
@@ -33,7 +33,7 @@ def _dock(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
 
 def _ros2(*args: str, timeout: float = 60.0) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "dock_tools.ros2", *args],
+        [sys.executable, "-m", "dock_ros2cli", *args],
         capture_output=True,
         text=True,
         timeout=timeout,

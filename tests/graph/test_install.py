@@ -320,6 +320,8 @@ def test_start_scenario_service_crosses_processes(tmp_path, spawn, python_exe, r
     ("package", "executables"),
     [
         ("dock_common", []),
+        ("dock_bag", ["recorder_node", "player_node"]),
+        ("dock_ros2cli", []),
         ("dock_sim", ["sim_node"]),
         ("dock_controller", ["controller_node", "optimizer_node"]),
         ("dock_tools", ["dock"]),

@@ -23,9 +23,9 @@ from pathlib import Path
 import pytest
 from rclpy.serialization import deserialize_message
 
+from dock_bag import BagReader
+from dock_bag.schema import import_message_class
 from dock_common.proc import node_command
-from dock_tools.bag import BagReader
-from dock_tools.bag.schema import import_message_class
 
 N = 200
 RATE_HZ = 100.0
@@ -115,7 +115,7 @@ def _publisher(tmp_path: Path) -> str:
 
 def _recorder(spawn, python_exe: str, bag: Path, *params: str):
     cmd = node_command(
-        "dock_tools.recorder_node",
+        "dock_bag.recorder_node",
         f"output:={bag}",
         "discovery_period:=0.1",
         *params,
@@ -267,7 +267,7 @@ def test_bad_parameters_and_existing_bag_are_refused(python_exe, tmp_path) -> No
     assert out.returncode == 2 and "exists already" in out.stdout
     out = subprocess.run(
         node_command(
-            "dock_tools.recorder_node",
+            "dock_bag.recorder_node",
             f"output:={tmp_path / 'x'}",
             "flush_interval:=-1.0",
             python=python_exe,

@@ -29,9 +29,9 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.msg import normalize_msgtype
 from rosgraph_msgs.msg import Clock
 
-from dock_tools.bag import BagReader, BagWriter
-from dock_tools.bag.schema import import_message_class, message_definition
-from dock_tools.player import PlayOptions, play
+from dock_bag import BagReader, BagWriter
+from dock_bag.player import PlayOptions, play
+from dock_bag.schema import import_message_class, message_definition
 
 TESTDATA = rosbag2_testdata()
 

@@ -20,11 +20,11 @@ import rclpy
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 
+from dock_bag.reader import BagReader
 from dock_common import topics
 from dock_common.proc import node_command
 from dock_msgs.msg import DamperCommand
 from dock_msgs.srv import StartScenario
-from dock_tools.bag.reader import BagReader
 
 PY = sys.executable
 SENSORS = [

@@ -95,6 +95,7 @@ def _write_test_bag(path: Path, locks: str = "gyro_x") -> None:
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
 
+    from dock_bag import BagWriter
     from dock_msgs.msg import (
         DamperCommand,
         DamperState,
@@ -102,7 +103,6 @@ def _write_test_bag(path: Path, locks: str = "gyro_x") -> None:
         LinearDisplacement,
         ScenarioEvent,
     )
-    from dock_tools.bag import BagWriter
 
     def stamp(t: float) -> Time:
         ns = round(t * 1e9)
@@ -278,7 +278,7 @@ def test_report_from_sensor_topics_and_errors(report_bag: Path, tmp_path: Path) 
         assert s["joints"][name]["peak_time_s"] == pytest.approx(BUMP_AT + 1.0)
     assert [p.name for p in files.figures][0] == "joints.png"
     # a bag with nothing to report on
-    from dock_tools.bag import BagWriter
+    from dock_bag import BagWriter
 
     empty = tmp_path / "only-clock"
     with BagWriter(empty) as w:

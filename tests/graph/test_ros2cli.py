@@ -384,7 +384,7 @@ def test_an_importable_upstream_ros2cli_takes_over(tmp_path: Path) -> None:
     (fake / "cli.py").write_text("def main():\n    print('upstream ros2cli')\n    return 0\n")
     env = dict(os.environ, PYTHONPATH=f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
     proc = subprocess.run(
-        [sys.executable, "-m", "dock_tools.ros2", "--help"],
+        [sys.executable, "-m", "dock_ros2cli", "--help"],
         env=env,
         capture_output=True,
         text=True,

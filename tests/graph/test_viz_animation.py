@@ -17,6 +17,7 @@ from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import MarkerArray
 
+from dock_bag import BagWriter
 from dock_common import topics
 from dock_common.paper_tables import TABLE2
 from dock_msgs.msg import DamperState
@@ -27,7 +28,6 @@ from dock_sim.kane_model import tip_positions
 from dock_sim.packed import body_of
 from dock_sim.viz_publisher import _stamp, marker_msg, transform_msg
 from dock_tools import animation as A
-from dock_tools.bag import BagWriter
 
 FPS = 10.0
 

@@ -8,9 +8,9 @@ import struct
 
 import pytest
 
+from dock_bag.schema import message_definition
 from dock_foxglove import protocol as P
 from dock_foxglove.channels import ChannelTable, OfferedQos, in_namespace, subscription_qos
-from dock_tools.bag.schema import message_definition
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 STRING = "std_msgs/msg/String"

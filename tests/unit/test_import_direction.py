@@ -1,4 +1,5 @@
-"""Dependencies point one way: dock_common -> dock_sim -> dock_controller -> dock_tools.
+"""Dependencies point one way: dock_common -> dock_bag -> dock_ros2cli -> dock_foxglove ->
+dock_sim -> dock_controller -> dock_tools.
 
 A module may import its own package and the packages before it in :data:`LAYERS`, never
 one after it; dock_msgs (interfaces only) may be imported anywhere. The imports are read
@@ -21,13 +22,18 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 SRC = ROOT / "ros2_ws" / "src"
-#: The layers, lowest first: each may import the ones before it.
+#: The layers, lowest first: each may import the ones before it. The ROS infrastructure
+#: (the bag library with its recorder and player, the ``ros2`` verbs, the Foxglove bridge)
+#: sits below the physics: it knows nothing of the mechanism, and the `dock` commands on
+#: top use all of it.
 LAYERS: tuple[str, ...] = (
     "dock_common",
+    "dock_bag",
+    "dock_ros2cli",
+    "dock_foxglove",
     "dock_sim",
     "dock_controller",
     "dock_tools",
-    "dock_foxglove",
 )
 #: Packages any layer may import (interfaces, no code of ours).
 ANYWHERE: frozenset[str] = frozenset({"dock_msgs"})
@@ -138,7 +144,7 @@ def test_every_package_has_a_place() -> None:
     placed = set(LAYERS) | ANYWHERE
     unplaced = [p for p in python_packages() if p not in placed]
     assert not unplaced, f"place these packages in LAYERS (or ANYWHERE): {unplaced}"
-    assert {"dock_common", "dock_sim", "dock_controller", "dock_tools"} <= set(python_packages())
+    assert set(LAYERS) <= set(python_packages())
 
 
 def test_no_upward_import() -> None:

@@ -1,6 +1,7 @@
-"""The pure layer imports no rclpy: dock_common's pure modules, the cores of dock_sim and
-dock_controller, the Foxglove bridge's protocol, queues and server (dock_foxglove), and
-every test module in tests/unit (imported in a fresh interpreter)."""
+"""The pure layer imports no rclpy: dock_common's pure modules, the bag library (dock_bag
+without its recorder and player), the ros2 verbs' message <-> YAML conversion, the cores of
+dock_sim and dock_controller, the Foxglove bridge's protocol, queues and server
+(dock_foxglove), and every test module in tests/unit (imported in a fresh interpreter)."""
 
 from __future__ import annotations
 
@@ -16,6 +17,14 @@ PURE_MODULES = (
     "dock_common.params",
     "dock_common.rotation",
     "dock_common.proc",
+    "dock_common.lazy_commands",
+    "dock_bag",
+    "dock_bag.schema",
+    "dock_bag.writer",
+    "dock_bag.reader",
+    "dock_bag.repair",
+    "dock_bag.decoded",
+    "dock_ros2cli.message_yaml",
     "dock_sim.scenarios",
     "dock_sim.scenarios.wrench_csv",
     "dock_sim.plant",

@@ -1,4 +1,4 @@
-"""dock_tools.ros2.message_yaml: message <-> YAML on the generated classes (no rclpy).
+"""dock_ros2cli.message_yaml: message <-> YAML on the generated classes (no rclpy).
 
 Expectations come from the interface definitions themselves (the .msg/.srv text and
 the generated classes' defaults), not from this module's own output.
@@ -16,7 +16,7 @@ from std_msgs.msg import Header
 
 from dock_msgs.msg import DamperCommand, EncoderReading
 from dock_msgs.srv import OptimizeStiffness, StartScenario
-from dock_tools.ros2.message_yaml import (
+from dock_ros2cli.message_yaml import (
     InterfaceTypeError,
     MessageFieldError,
     interface_class,

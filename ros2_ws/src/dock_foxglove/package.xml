@@ -8,7 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>dock_common</exec_depend>
-  <exec_depend>dock_tools</exec_depend>
+  <exec_depend>dock_bag</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>python3-websockets</exec_depend>
 

@@ -3,11 +3,13 @@
 <package format="3">
   <name>dock_tools</name>
   <version>0.1.0</version>
-  <description>The dock command line: runs the demo, records and replays bags, writes reports and plots.</description>
+  <description>The dock command line: runs the demo and the suite, records and replays bags (through dock_bag), evaluates, tunes, optimises, runs campaigns, writes reports and plots.</description>
   <maintainer email="dock@example.com">dock maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>dock_common</exec_depend>
+  <exec_depend>dock_bag</exec_depend>
+  <exec_depend>dock_ros2cli</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>dock_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

@@ -16,13 +16,11 @@ setup(
     zip_safe=True,
     maintainer="dock maintainers",
     maintainer_email="dock@example.com",
-    description="The dock command line and its tools: demo, recording, replay, reports.",
+    description="The dock command line and its tools: demo, evaluation, campaigns, reports.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
             "dock = dock_tools.cli:main",
-            "recorder_node = dock_tools.recorder_node:main",
-            "player_node = dock_tools.player:main",
         ],
     },
 )

@@ -3,7 +3,7 @@
 Pure Python cores (no rclpy): :mod:`.schema` (message definitions as rosbag2 stores
 them), :mod:`.writer` (:class:`BagWriter`), :mod:`.reader` (:class:`BagReader`) and
 :mod:`.repair` (:func:`repair_bag`). The ROS side lives in
-:mod:`dock_tools.recorder_node` and :mod:`dock_tools.player`.
+:mod:`dock_bag.recorder_node` and :mod:`dock_bag.player`.
 """
 
 from .reader import BagError, BagMessage, BagReader, TopicInfo, describe_bag

@@ -1,9 +1,9 @@
 """Decoded bag iteration: the one place that opens a bag, matches types and deserialises.
 
-``dock report`` (:mod:`dock_tools.bag.run_reader`), ``dock evaluate``
+``dock report`` (:mod:`dock_tools.run_reader`), ``dock evaluate``
 (:func:`dock_tools.evaluation.load_run`) and ``dock demo`` read recorded messages through
 :class:`DecodedBag`. Deserialisation is rclpy's CDR (imported on first use), the message
-classes come from :func:`dock_tools.bag.schema.import_message_class`.
+classes come from :func:`dock_bag.schema.import_message_class`.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from dock_tools.bag.reader import BagReader
-from dock_tools.bag.schema import import_message_class
+from dock_bag.reader import BagReader
+from dock_bag.schema import import_message_class
 
 
 def norm_type(type_name: str) -> str:
@@ -53,7 +53,7 @@ class DecodedBag:
     """A bag whose messages come out deserialised.
 
     Raises:
-        dock_tools.bag.BagError: ``path`` is no readable bag (from :class:`BagReader`).
+        dock_bag.BagError: ``path`` is no readable bag (from :class:`BagReader`).
     """
 
     def __init__(self, path: str | os.PathLike[str]) -> None:

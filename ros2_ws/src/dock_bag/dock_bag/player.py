@@ -29,8 +29,8 @@ from rosgraph_msgs.msg import Clock
 
 from dock_common import teardown
 
-from .bag.reader import BagError, BagMessage, BagReader, TopicInfo
-from .bag.schema import import_message_class, split_type_name
+from .reader import BagError, BagMessage, BagReader, TopicInfo
+from .schema import import_message_class, split_type_name
 
 CLOCK_TOPIC = "/clock"
 DEFAULT_CLOCK_HZ = 100.0
@@ -336,10 +336,10 @@ def _play_loop(
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m dock_tools.player BAG [RATE]`` (``dock replay`` has every option)."""
+    """``python -m dock_bag.player BAG [RATE]`` (``dock replay`` has every option)."""
     argv = sys.argv[1:] if argv is None else argv
     if not argv:
-        print("usage: python -m dock_tools.player BAG [RATE]", file=sys.stderr)
+        print("usage: python -m dock_bag.player BAG [RATE]", file=sys.stderr)
         return 2
     rate = float(argv[1]) if len(argv) > 1 else 1.0
     return play(PlayOptions(bag=argv[0], rate=rate))

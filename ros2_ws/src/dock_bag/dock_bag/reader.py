@@ -5,7 +5,7 @@
 data)`` with the raw CDR bytes, in time order. A storage file without its summary
 (the writer was killed) is still read, record by record, up to the last complete
 chunk; :func:`scan_mcap` is that salvaging scan, shared with
-:mod:`dock_tools.bag.repair`.
+:mod:`dock_bag.repair`.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """recorder_node: record topics of the ROS graph to a rosbag2 bag (MCAP storage).
 
-A thin rclpy shell around :class:`dock_tools.bag.writer.BagWriter`:
+A thin rclpy shell around :class:`dock_bag.writer.BagWriter`:
 
 - discovers topics at run time by polling ``get_topic_names_and_types()`` (so topics
   that appear later are recorded too), every topic (minus ``exclude``) or the chosen
@@ -34,12 +34,12 @@ from typing import Any
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from dock_bag.schema import DefinitionNotFoundError, import_message_class, message_definition
+from dock_bag.writer import DEFAULT_FLUSH_INTERVAL_S, BagWriter, qos_profile
 from dock_common import topics as dock_topics
 from dock_common.node import DockNode
 from dock_common.node import main as run_node
 from dock_common.params import ParameterSet, one_of, param, positive
-from dock_tools.bag.schema import DefinitionNotFoundError, import_message_class, message_definition
-from dock_tools.bag.writer import DEFAULT_FLUSH_INTERVAL_S, BagWriter, qos_profile
 
 NODE_NAME = "dock_recorder"
 SERVICE_EVENT_SUFFIX = "/_service_event"

@@ -15,7 +15,7 @@ Crash safety: messages are gathered in chunks; a chunk is closed and handed to t
 operating system whenever it is full or ``flush_interval`` seconds have passed
 since the last flush (checked on every write and by :meth:`BagWriter.maybe_flush`,
 which a recorder calls from a timer). A SIGKILL therefore loses at most the last
-``flush_interval`` seconds; :mod:`dock_tools.bag.repair` turns the remains into a
+``flush_interval`` seconds; :mod:`dock_bag.repair` turns the remains into a
 complete bag. ``metadata.yaml`` exists from :meth:`BagWriter.open` on, is rewritten
 (still marked as provisional in ``custom_data``) on every new topic and every flush,
 and gets its final content on :meth:`BagWriter.close`.
@@ -53,7 +53,7 @@ NO_MESSAGES_START_NS = INFINITE_NS
 PROVISIONAL_KEY = "dock_recording_state"
 PROVISIONAL_VALUE = "incomplete: the recorder has not closed this bag; if it is not running, "
 
-LIBRARY = "dock_tools bag writer (mcap-python)"
+LIBRARY = "dock_bag writer (mcap-python)"
 
 _COMPRESSION = {
     "none": CompressionType.NONE,
@@ -412,7 +412,7 @@ class BagWriter:
         """Register a topic (idempotent); returns its channel id for :meth:`write`.
 
         The schema comes from ``definition`` or else from the installed interfaces
-        (:func:`~dock_tools.bag.schema.message_definition`); ``type_hash`` overrides the
+        (:func:`~dock_bag.schema.message_definition`); ``type_hash`` overrides the
         hash found there (e.g. the one the publisher announces).
 
         Raises:

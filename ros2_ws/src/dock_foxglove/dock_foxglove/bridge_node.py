@@ -36,13 +36,13 @@ from typing import Any
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from dock_bag.schema import import_message_class
 from dock_common.node import DockNode
 from dock_common.node import main as run_node
 from dock_common.params import ParameterSet, custom, integer, param, scalar
 from dock_foxglove.channels import ChannelTable, OfferedQos, in_namespace, subscription_qos
 from dock_foxglove.protocol import GraphSnapshot
 from dock_foxglove.server import BridgeServer
-from dock_tools.bag.schema import import_message_class
 
 NODE_NAME = "foxglove_bridge"
 _NAMESPACE = re.compile(r"^(/[A-Za-z_][A-Za-z0-9_]*)+/?$")

@@ -5,7 +5,7 @@
 publisher), :meth:`ChannelTable.update` says which channels are new (with their
 ``ros2msg`` schema) and which are gone. A channel id is never reused, so a client
 never confuses a topic that came back with the one it had. The schema text is the one
-the bag writer stores (:func:`dock_tools.bag.schema.message_definition`: the type's
+the bag writer stores (:func:`dock_bag.schema.message_definition`: the type's
 ``.msg`` text with every nested definition appended, rosbag2-style), so a live view
 and a recording carry the same schema. A topic whose type has no installed definition
 is refused once, with the reason.
@@ -21,13 +21,13 @@ import itertools
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
-from dock_foxglove.protocol import ChannelSpec
-from dock_tools.bag.schema import (
+from dock_bag.schema import (
     DefinitionNotFoundError,
     MessageDefinition,
     message_definition,
     normalize_type_name,
 )
+from dock_foxglove.protocol import ChannelSpec
 
 
 @dataclass(frozen=True)

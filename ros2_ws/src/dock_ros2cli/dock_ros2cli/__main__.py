@@ -1,4 +1,4 @@
-"""``python -m dock_tools.ros2``: upstream ros2cli where it is importable, else ours."""
+"""``python -m dock_ros2cli``: upstream ros2cli where it is importable, else ours."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ def main() -> int:
         from ros2cli.cli import main as upstream_main
 
         return int(upstream_main() or 0)
-    from dock_tools.ros2.cli import main as dock_main
+    from dock_ros2cli.cli import main as dock_main
 
     return dock_main()
 

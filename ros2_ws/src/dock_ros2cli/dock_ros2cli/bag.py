@@ -2,7 +2,7 @@
 
 The options are upstream's (``-a``, ``-o``, ``-s mcap``, ``--topics``, ``-r/--rate``,
 ``-l/--loop``, ``--clock [HZ]``, ``-d/--delay``); the work is done by
-:mod:`dock_tools.recorder_node`, :mod:`dock_tools.player` and :mod:`dock_tools.bag`, as
+:mod:`dock_bag.recorder_node`, :mod:`dock_bag.player` and :mod:`dock_bag`, as
 ``dock record``, ``dock replay`` and ``dock bag`` do. Only MCAP storage exists here.
 """
 
@@ -162,7 +162,7 @@ def record_overrides(args: argparse.Namespace, output: Path) -> list:
 
 
 def _record(args: argparse.Namespace) -> int:
-    from dock_tools import recorder_node
+    from dock_bag import recorder_node
 
     output = Path(args.output) if args.output else recorder_node.default_bag_path()
     if output.exists():
@@ -173,7 +173,7 @@ def _record(args: argparse.Namespace) -> int:
 
 
 def _play(args: argparse.Namespace) -> int:
-    from dock_tools.player import PlayOptions, play
+    from dock_bag.player import PlayOptions, play
 
     if problem := PlayOptions.from_args(args).problem():
         raise CliError(f"ros2 bag play: {problem}")
@@ -192,7 +192,7 @@ def _play(args: argparse.Namespace) -> int:
 
 
 def _info(args: argparse.Namespace) -> int:
-    from dock_tools.bag import BagError, describe_bag, repair_bag
+    from dock_bag import BagError, describe_bag, repair_bag
 
     try:
         if args.verb == "info":

@@ -12,35 +12,35 @@ import argparse
 import importlib
 import sys
 
-from dock_tools.lazy_commands import add_commands, parse_command
+from dock_common.lazy_commands import add_commands, parse_command
 
 #: command → (module, one-line help, verbs). The order is the order of ``ros2 --help``.
 COMMANDS: dict[str, tuple[str, str, str]] = {
-    "run": ("dock_tools.ros2.run", "run an executable of a package", "PKG EXE [args]"),
+    "run": ("dock_ros2cli.run", "run an executable of a package", "PKG EXE [args]"),
     "pkg": (
-        "dock_tools.ros2.pkg",
+        "dock_ros2cli.pkg",
         "packages and their executables",
         "executables [PKG] | list | prefix PKG",
     ),
-    "node": ("dock_tools.ros2.node", "nodes of the graph", "list | info NODE"),
+    "node": ("dock_ros2cli.node", "nodes of the graph", "list | info NODE"),
     "topic": (
-        "dock_tools.ros2.topic",
+        "dock_ros2cli.topic",
         "topics of the graph",
         "list [-t] | echo TOPIC [--once] | hz TOPIC | info TOPIC | pub [--once] TOPIC TYPE 'YAML'",
     ),
     "service": (
-        "dock_tools.ros2.service",
+        "dock_ros2cli.service",
         "services of the graph",
         "list [-t] | type SRV | call SRV TYPE 'YAML'",
     ),
     "param": (
-        "dock_tools.ros2.param",
+        "dock_ros2cli.param",
         "parameters of a node",
         "list NODE | get NODE NAME | set NODE NAME VALUE | describe NODE NAME... | dump NODE",
     ),
-    "interface": ("dock_tools.ros2.interface", "message and service definitions", "show TYPE"),
+    "interface": ("dock_ros2cli.interface", "message and service definitions", "show TYPE"),
     "bag": (
-        "dock_tools.ros2.bag",
+        "dock_ros2cli.bag",
         "record and play rosbag2 (MCAP) bags with the suite's recorder and player",
         "record -a|TOPIC... [-o BAG] | play BAG [--rate R] [--loop] "
         "[--topics T...] [--clock [HZ]] | info BAG | reindex BAG",

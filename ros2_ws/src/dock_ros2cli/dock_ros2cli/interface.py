@@ -33,7 +33,7 @@ def _strip_comments(text: str) -> list[str]:
 def _expand(
     lines: list[str], package: str, depth: int, args: argparse.Namespace, out: list[str]
 ) -> None:
-    from dock_tools.bag.schema import PRIMITIVE_TYPES, DefinitionNotFoundError, own_definition
+    from dock_bag.schema import PRIMITIVE_TYPES, DefinitionNotFoundError, own_definition
 
     for line in lines:
         out.append("\t" * depth + line)
@@ -59,7 +59,7 @@ def _expand(
 
 
 def main(args: argparse.Namespace) -> int:
-    from dock_tools.bag.schema import (
+    from dock_bag.schema import (
         DefinitionNotFoundError,
         normalize_type_name,
         package_share_dir,

@@ -150,9 +150,9 @@ def frames_from_bag(
     from sensor_msgs.msg import JointState
     from visualization_msgs.msg import MarkerArray
 
+    from dock_bag import BagReader
     from dock_common import topics
     from dock_msgs.msg import DamperState
-    from dock_tools.bag import BagReader
 
     reader = BagReader(bag)
     markers, damper, joint_states = (
@@ -599,9 +599,9 @@ def animate_bag(bag: str | Path, output: str | Path, fps: float = FPS_DEFAULT) -
     """
     from rclpy.serialization import deserialize_message
 
+    from dock_bag import BagReader
     from dock_common import topics
     from dock_msgs.msg import ScenarioEvent
-    from dock_tools.bag import BagReader
 
     reader = BagReader(bag)
     origin = None

@@ -12,7 +12,7 @@ import argparse
 import sys
 from typing import NoReturn
 
-from dock_tools.lazy_commands import add_commands, parse_command
+from dock_common.lazy_commands import add_commands, parse_command
 
 #: name → (module, one-line help). The order is the order of ``dock --help``.
 COMMANDS: dict[str, tuple[str, str]] = {

@@ -2,7 +2,7 @@
 
 The metrics themselves are pure and live below the controller, in
 :mod:`dock_sim.evaluation`; this module only touches a bag (and imports rclpy's
-serialisation, lazily, through :class:`dock_tools.bag.decoded.DecodedBag`).
+serialisation, lazily, through :class:`dock_bag.decoded.DecodedBag`).
 """
 
 from __future__ import annotations
@@ -17,9 +17,9 @@ from dock_sim.evaluation import RunData
 
 def load_run(bag: str | Path, start_time: float) -> RunData:
     """Read one evaluation bag into :class:`RunData` (through
-    :class:`dock_tools.bag.decoded.DecodedBag`, which imports rclpy's serialisation)."""
+    :class:`dock_bag.decoded.DecodedBag`, which imports rclpy's serialisation)."""
+    from dock_bag.decoded import DecodedBag
     from dock_common import topics
-    from dock_tools.bag.decoded import DecodedBag
 
     js: dict[float, tuple[list[float], list[float]]] = {}
     od: dict[float, list[float]] = {}

@@ -1,6 +1,6 @@
 """The report of one recorded run (the core of ``dock report BAG``): figures and summaries.
 
-:func:`make_report` reads the bag (:func:`dock_tools.bag.run_reader.read_run`), summarises it
+:func:`make_report` reads the bag (:func:`dock_tools.run_reader.read_run`), summarises it
 (:mod:`dock_tools.analysis.summary`, :mod:`dock_tools.analysis.markdown`) and writes every
 entry of :data:`OUTPUTS` (the figures of :mod:`dock_tools.figures`), then summary.md and
 summary.json. Units: SI inside (docs/design.md); the paper's units only on the figures and in the
@@ -138,7 +138,7 @@ def make_report(
     contact_wrench.png (only if the wrench is non-zero somewhere), dampers.png,
     animation.gif and film_strip.png (from /dock/markers, :mod:`dock_tools.animation`).
     """
-    from dock_tools.bag.run_reader import read_run
+    from dock_tools.run_reader import read_run
 
     opt = FigureOptions() if figure_options is None else figure_options
     seconds: dict[str, float] = {}

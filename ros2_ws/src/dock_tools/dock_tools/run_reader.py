@@ -2,7 +2,7 @@
 
 :func:`read_run` in four steps: :func:`select_topics` (which topics play which role, matched
 by type), :func:`collect` (the numbers of each decoded message, through
-:class:`~dock_tools.bag.decoded.DecodedBag`), :func:`choose_time_base` and :func:`set_origin`
+:class:`~dock_bag.decoded.DecodedBag`), :func:`choose_time_base` and :func:`set_origin`
 (one time axis: header stamps or receive times, t = 0 at the first collision scenario's load
 start), then :func:`build_series` (the arrays). The pure checks of the result (gaps, a late
 start) are :mod:`dock_tools.analysis.run`. Needs rclpy for the CDR decoding.
@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from dock_bag.decoded import DecodedBag, norm_type
 from dock_common import topics
 from dock_common.units import JOINT_NAMES
 from dock_tools.analysis.run import (
@@ -33,7 +34,6 @@ from dock_tools.analysis.run import (
     note_gaps,
     note_late_start,
 )
-from dock_tools.bag.decoded import DecodedBag, norm_type
 
 TYPE_JOINT_STATE = "sensor_msgs/msg/JointState"
 TYPE_ENCODER = "dock_msgs/msg/EncoderReading"
@@ -318,7 +318,7 @@ def read_run(
             first sample if there is none) or "start" (the first sample).
 
     Raises:
-        dock_tools.bag.BagError: the path is no readable bag.
+        dock_bag.BagError: the path is no readable bag.
         ReportError: the bag has none of the topics a report uses.
     """
     if time_origin not in ("scenario", "start"):

@@ -7,6 +7,6 @@
 * :mod:`.run`: a run as SI arrays on one time axis (:class:`~.run.Run`) and its warnings;
 * :mod:`.summary`: the JSON-ready summary; :mod:`.markdown`: the same as a Markdown page.
 
-The bag side (decoding, choosing topics and the time axis) is :mod:`dock_tools.bag.run_reader`;
+The bag side (decoding, choosing topics and the time axis) is :mod:`dock_tools.run_reader`;
 the figures are :mod:`dock_tools.figures`.
 """

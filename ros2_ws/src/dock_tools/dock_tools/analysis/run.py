@@ -1,6 +1,6 @@
 """A recorded run as SI arrays on one time axis, and the warnings about its data (pure).
 
-:func:`dock_tools.bag.run_reader.read_run` fills a :class:`Run` from a bag; the summary and
+:func:`dock_tools.run_reader.read_run` fills a :class:`Run` from a bag; the summary and
 the figures read only this.
 """
 

@@ -22,7 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from dock_tools.bag import BagError, describe_bag, repair_bag
+    from dock_bag import BagError, describe_bag, repair_bag
 
     try:
         if args.bag_command == "info":

@@ -76,7 +76,7 @@ def _stop(proc: subprocess.Popen, grace: float = 10.0) -> None:
 def _recorder_available() -> bool:
     import importlib.util
 
-    return importlib.util.find_spec("dock_tools.recorder_node") is not None
+    return importlib.util.find_spec("dock_bag.recorder_node") is not None
 
 
 class _Listener:
@@ -112,7 +112,7 @@ class _Listener:
     def load_bag(self, bag: Path) -> None:
         """Replace the live samples by the recorded ones (the recorder loses nothing;
         a Python subscriber at many times real time may)."""
-        from dock_tools.bag.decoded import DecodedBag
+        from dock_bag.decoded import DecodedBag
 
         names = {topics.absolute(name): j for j, name in enumerate(topics.ENCODERS)}
         names[topics.absolute(topics.SLIDE_DISPLACEMENT)] = 3

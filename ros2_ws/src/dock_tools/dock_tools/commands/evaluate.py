@@ -208,10 +208,10 @@ def run_once(
     from diagnostic_msgs.msg import DiagnosticArray
     from rosgraph_msgs.msg import Clock
 
+    from dock_bag.recorder_node import NODE_NAME as RECORDER_NODE
     from dock_common import topics
     from dock_msgs.msg import DamperCommand
     from dock_msgs.srv import StartScenario
-    from dock_tools.recorder_node import NODE_NAME as RECORDER_NODE
 
     safe = re.sub(r"[^A-Za-z0-9_.=-]+", "_", label)
     bag = out / "bags" / safe

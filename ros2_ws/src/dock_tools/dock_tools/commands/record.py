@@ -1,6 +1,6 @@
 """``dock record [-o bags/NAME] [--topics T ...] [--all]``: record topics to a rosbag2 bag.
 
-Runs :mod:`dock_tools.recorder_node` in this process until Ctrl-C (or SIGTERM), then
+Runs :mod:`dock_bag.recorder_node` in this process until Ctrl-C (or SIGTERM), then
 closes the bag cleanly. Without ``-o`` the bag is ``bags/<YYYYmmdd-HHMMSS>`` in the
 checkout. Service events of ``/optimize_stiffness`` and ``/dock/start_scenario`` are
 always recorded (while their servers have introspection on).
@@ -57,7 +57,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     from rclpy.parameter import Parameter
 
-    from dock_tools import recorder_node
+    from dock_bag import recorder_node
 
     output = Path(args.output) if args.output else recorder_node.default_bag_path()
     if output.exists():

@@ -53,7 +53,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from dock_tools.player import PlayOptions, play
+    from dock_bag.player import PlayOptions, play
 
     return play(PlayOptions.from_args(args, log=_log))
 

@@ -82,7 +82,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from dock_tools.bag import BagError
+    from dock_bag import BagError
     from dock_tools.report import FigureOptions, ReportError, make_report
 
     if args.settling_fraction >= 1.0:

@@ -47,7 +47,7 @@ class Component:
 
 
 COMPONENTS = (
-    Component("record", "dock_tools", "recorder_node", "the bag recorder (every topic)"),
+    Component("record", "dock_bag", "recorder_node", "the bag recorder (every topic)"),
     Component("sim", "dock_sim", "sim_node", "the simulation"),
     Component("controller", "dock_controller", "controller_node", "MR damper and lock control"),
     Component("optimizer", "dock_controller", "optimizer_node", "the PSO stiffness service"),
@@ -122,8 +122,8 @@ def commands(args: argparse.Namespace, bag: Path | None) -> list[tuple[str, list
     from rclpy.validate_namespace import validate_namespace
 
     from dock_common import params_file
-    from dock_tools.ros2.cli import CliError
-    from dock_tools.ros2.pkg import executables_of
+    from dock_ros2cli.cli import CliError
+    from dock_ros2cli.pkg import executables_of
 
     namespace = args.namespace.strip()
     if namespace:
@@ -181,8 +181,8 @@ def commands(args: argparse.Namespace, bag: Path | None) -> list[tuple[str, list
 
 def _foxglove_command(args: argparse.Namespace, namespace: str) -> tuple[str, list[str], str]:
     """foxglove_bridge on ``args.foxglove`` (its port), serving the suite's namespace."""
-    from dock_tools.ros2.cli import CliError
-    from dock_tools.ros2.pkg import executables_of
+    from dock_ros2cli.cli import CliError
+    from dock_ros2cli.pkg import executables_of
 
     try:
         exe = executables_of("dock_foxglove").get("foxglove_bridge")
@@ -204,7 +204,7 @@ def _foxglove_command(args: argparse.Namespace, namespace: str) -> tuple[str, li
 
 
 def main(args: argparse.Namespace) -> int:
-    from dock_tools import recorder_node
+    from dock_bag import recorder_node
 
     bag = None
     if not args.no_record:
