@@ -368,14 +368,11 @@ def test_closed_loop_decays_faster_than_damping1(
     # Damping 1 is the paper's lightly damped case: long oscillation
     assert np.all(damping1 > [0.2, 0.1, 0.4, 0.005])
     # The Lyapunov law: typically 1e-4..5e-3 of it (captured after about 4 s). On a
-    # heavily loaded machine sim_node falls behind its pace and integrates bursts of up
-    # to 50 ticks with one stale command, which can cost two orders of magnitude; hence
-    # the margin, and one more run when the first one misses it.
-    for attempt in range(2):
-        controlled, pace = _collision_run(probe, encoders, "lyapunov")
-        ratio = controlled / damping1
-        print(f"lyapunov, run {attempt + 1}: {controlled} (pace {pace:.2f}x): ratio {ratio}")
-        if np.all(ratio < 0.9) and np.mean(ratio) < 0.5:
-            break
-    assert np.all(ratio < 0.9) and np.mean(ratio) < 0.5, (ratio, attempt)
+    # loaded machine sim_node falls behind its pace; it then catches up at most
+    # dock_sim.pacing.MAX_CATCH_UP_TICKS (5) ticks per callback and runs slower, so a
+    # command is at most 50 ms of simulated time stale; hence the margin. One run.
+    controlled, pace = _collision_run(probe, encoders, "lyapunov")
+    ratio = controlled / damping1
+    print(f"lyapunov: {controlled} (pace {pace:.2f}x): ratio {ratio}")
+    assert np.all(ratio < 0.9) and np.mean(ratio) < 0.5, ratio
     assert controller.poll() is None
