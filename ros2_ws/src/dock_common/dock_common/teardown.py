@@ -7,10 +7,18 @@ Fast DDS 2.14.5 (the Jazzy wheels) can spin for ever inside ``destroy_participan
 acknowledged, output printed) is done before the participant goes, so a teardown that
 has not finished within TEARDOWN_S ends the process with the exit code it was going to
 have, and one line on stderr.
+
+That spin can also hold the GIL (seen in ``ros2 param dump`` under two parallel test
+workers: ``destroy_node`` at 100 % CPU for minutes, in ``clock_gettime`` with the GIL),
+and then no Python thread runs, the timer of :func:`bounded` included. So
+:func:`bounded` also arms faulthandler's watchdog, a C thread that needs no GIL, one
+second later: it ends the process with exit code 1 (its thread dump goes to
+``os.devnull``), where the timer could not.
 """
 
 from __future__ import annotations
 
+import faulthandler
 import os
 import sys
 import threading
@@ -19,6 +27,9 @@ from contextlib import contextmanager
 
 #: Longest time given to rclpy/DDS teardown [s].
 TEARDOWN_S = 5.0
+#: After this much more [s], faulthandler's watchdog ends a teardown that holds the GIL.
+HARD_GRACE_S = 1.0
+_DEVNULL = open(os.devnull, "w")  # noqa: SIM115 (the watchdog's dump, for the process's life)
 
 
 def exit_now(code: int) -> None:
@@ -40,7 +51,9 @@ def exit_now(code: int) -> None:
 
 @contextmanager
 def bounded(code: int = 0, seconds: float = TEARDOWN_S, what: str = "") -> Iterator[None]:
-    """Run the block (node destroy, rclpy shutdown); past ``seconds``, ``os._exit(code)``."""
+    """Run the block (node destroy, rclpy shutdown); past ``seconds``, ``os._exit(code)``
+    (one line on stderr), and past ``seconds + HARD_GRACE_S`` exit code 1 from
+    faulthandler's watchdog when the block holds the GIL (module docstring)."""
 
     def give_up() -> None:
         print(
@@ -54,7 +67,9 @@ def bounded(code: int = 0, seconds: float = TEARDOWN_S, what: str = "") -> Itera
     timer = threading.Timer(seconds, give_up)
     timer.daemon = True
     timer.start()
+    faulthandler.dump_traceback_later(seconds + HARD_GRACE_S, exit=True, file=_DEVNULL)
     try:
         yield
     finally:
+        faulthandler.cancel_dump_traceback_later()
         timer.cancel()
