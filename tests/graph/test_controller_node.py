@@ -180,9 +180,12 @@ def test_every_mode_commands_from_sensor_messages(
     for mode in CL.MODES:
         assert probe.set_parameter("mode", mode).successful
         probe.feed(0.25, _motion, with_odom=True)  # switch, subscriptions, filter settle
+        # the window by the commands' stamps (wall time here), not by how many the probe
+        # had taken: on a loaded machine commands of the old mode are still queued then
+        settled = time.time()
         n0 = len(probe.commands)
         probe.feed(1.0, _motion, with_odom=True)
-        cmds = probe.commands[n0:]
+        cmds = [c for c in probe.commands[n0:] if _stamp(c) >= settled]
         assert len(cmds) > 20, (mode, len(cmds))  # about 100 at 100 Hz (fewer when loaded)
         got = np.array([c.damping for c in cmds])
         assert got.shape[1] == 4 and all(list(c.lock) == [False] * 4 for c in cmds)

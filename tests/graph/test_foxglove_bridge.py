@@ -249,14 +249,37 @@ def test_bridge_forwards_what_sim_node_publishes(spawn: Any, python_exe: str, pr
         direct_values: dict[str, dict] = {t: {} for t in WATCHED}
         converted = dict.fromkeys(WATCHED, 0)
 
+        # Compared from the direct subscriber's first sample of a topic on: its reader
+        # matched sim_node's writer (volatile) at some moment of its own, under load
+        # after the bridge's; from then on reliable delivery owes it every message.
+        def stamp_of(key: Any) -> int:
+            return key[0] if isinstance(key, tuple) else key
+
+        def missing(t: str) -> list:
+            if not direct_values[t]:
+                return sorted(via_bridge[t], key=stamp_of)
+            first = min(stamp_of(k) for k in direct_values[t])
+            return sorted(
+                (k for k in via_bridge[t] if stamp_of(k) >= first and k not in direct_values[t]),
+                key=stamp_of,
+            )
+
         def caught_up() -> bool:
             for t in WATCHED:
                 for m in direct[t][converted[t] :]:
                     direct_values[t].update(VALUES[t][1](m))
                 converted[t] = len(direct[t])
-            return all(set(via_bridge[t]) <= set(direct_values[t]) for t in WATCHED)
+            return not any(missing(t) for t in WATCHED)
 
+        state = probe.describe_state
+        probe.describe_state = lambda: (
+            f"{state()}\nmissing on the direct side: "
+            f"{ {t: (len(m), m[:3]) for t in WATCHED if (m := missing(t))} }"
+        )
         probe.spin_until(caught_up, 20, "the direct subscriber to have every forwarded message")
+        for t in WATCHED:  # only what both sides got from the direct reader's match on
+            first = min(stamp_of(k) for k in direct_values[t])
+            via_bridge[t] = {k: v for k, v in via_bridge[t].items() if stamp_of(k) >= first}
         for t in WATCHED:
             assert len(via_bridge[t]) >= 20, t
             for key, value in via_bridge[t].items():

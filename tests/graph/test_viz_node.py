@@ -105,10 +105,14 @@ def test_tf_and_markers_follow_the_model(spawn: Any, python_exe: str) -> None:
         assert resp.success, resp.message
         start = round(resp.start_time * 1e9)
         end = start + round(HORIZON * 1e9)
+        # every topic the check below reads must have reached the end (they arrive in
+        # no set order: on a loaded machine /tf was in while /odom of the same tick was not)
         spin_until(
             lambda: (
-                got[topics.TARGET_ODOM]
-                and _t(got[topics.TARGET_ODOM][-1].header) >= end
+                all(
+                    got[name] and _t(got[name][-1].header) >= end
+                    for name in (topics.TARGET_ODOM, topics.BASE_ODOM, topics.JOINT_STATES)
+                )
                 and got[topics.TF]
                 and _t(got[topics.TF][-1].transforms[0].header) >= end
             ),

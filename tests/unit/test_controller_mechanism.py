@@ -116,7 +116,8 @@ def test_the_core_controls_the_file_mechanism(tmp_path: Path) -> None:
         assert np.all(cmd.damping >= DAMPING_OFF) and np.all(cmd.damping <= DAMPING_MAX)
     assert cmd.phase is Phase.STABILISING
     np.testing.assert_array_equal(cmd.damping, DAMPING_MAX)
-    core.sequence._enter(Phase.CAPTURED, t, "test")
+    # straight into CAPTURED (the kernel's phase entry, as the sequence's own transitions)
+    K.seq_enter(core.st, core.par, K.CAPTURED, t, K.R_LOCKS_TIME)
     np.testing.assert_array_equal(core.sequence.command(np.zeros(4)).damping, DAMPING_MAX)
     assert core.watchdog(t + 1.0) and core.phase is Phase.FAILSAFE  # sensors silent
     np.testing.assert_array_equal(core.failsafe_command().damping, values["failsafe_damping"])

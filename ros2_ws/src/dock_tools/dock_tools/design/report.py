@@ -278,11 +278,9 @@ def _csv(path: Path, design: DesignConfig, trials: list[Trial], entries: Any) ->
 def _figure(
     path: Path, design: DesignConfig, trials: list[Trial], baseline: Trial, entries: list[dict]
 ) -> None:
-    import matplotlib
+    from dock_tools.figures.common import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     for ax, x, label in (
         (axes[0], "cost", "hardware cost (design.cost)"),
