@@ -728,7 +728,7 @@ def parse_config(data: Any, source: str = "config") -> CampaignConfig:
         **({"hardware": _hardware_raw(hardware)} if hardware != Hardware() else {}),
         **({"controller": controller} if controller else {}),
         **settings,
-        "dispersions": {k: _to_plain(v) for k, v in disp_in.items()},
+        "dispersions": {k: to_plain(v) for k, v in disp_in.items()},
         "criteria": criteria,
         "plots": plots,
     }
@@ -832,7 +832,7 @@ def _controller(spec: Any, modes: tuple[str, ...]) -> dict[str, Any]:
                 f"controller.{name}: not a controller setting a campaign sets (the mode is "
                 "dispersions.mode, the springs hardware.stiffness)"
             )
-    values = {str(k): _to_plain(v) for k, v in spec.items()}
+    values = {str(k): to_plain(v) for k, v in spec.items()}
     problem = PARAMETERS.validate(values, PARAMETERS.settings())
     if problem is not None:
         raise ConfigError(f"controller.{problem}")
@@ -853,17 +853,18 @@ def _check_docking_geometry(dispersions: dict[str, Dispersion], inputs: dict[str
         )
 
 
-def _to_plain(value: Any) -> Any:
+def to_plain(value: Any) -> Any:
+    """A YAML value with plain dict keys and lists (tuples as lists), for the config's copy."""
     if isinstance(value, Mapping):
-        return {str(k): _to_plain(v) for k, v in value.items()}
+        return {str(k): to_plain(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [_to_plain(v) for v in value]
+        return [to_plain(v) for v in value]
     return value
 
 
-def load_config(path: str | Path) -> CampaignConfig:
-    """Read and check a YAML config file; ConfigError (naming the key) if it is bad."""
-    path = Path(path)
+def read_yaml(path: Path) -> Any:
+    """A config file's YAML (campaign or design), a relative ``mechanism:`` made a full
+    path from the config's folder; ConfigError (one line) if it cannot be read."""
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as err:
@@ -875,11 +876,15 @@ def load_config(path: str | Path) -> CampaignConfig:
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as err:
-        raise ConfigError(f"{path}: not valid YAML ({err})") from None
+        raise ConfigError(f"{path}: not valid YAML ({' '.join(str(err).split())})") from None
     if isinstance(data, dict) and isinstance(data.get("mechanism"), str) and data["mechanism"]:
-        # a mechanism file relative to the config's folder; kept as a full path
         data["mechanism"] = str((path.parent / data["mechanism"]).resolve())
-    return parse_config(data, str(path))
+    return data
+
+
+def load_config(path: str | Path) -> CampaignConfig:
+    """Read and check a YAML config file; ConfigError (naming the key) if it is bad."""
+    return parse_config(read_yaml(Path(path)), str(path))
 
 
 def dump_config(config: CampaignConfig) -> str:

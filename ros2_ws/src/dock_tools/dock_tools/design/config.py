@@ -40,7 +40,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from dock_common import paper_tables as P
 from dock_tools.campaign.config import (
@@ -54,6 +53,8 @@ from dock_tools.campaign.config import (
     _number,
     controller_modes,
     parse_config,
+    read_yaml,
+    to_plain,
 )
 
 #: Objectives: name → (direction, what it is).
@@ -371,7 +372,7 @@ def parse_design(data: Any, source: str = "config") -> DesignConfig:
             "population": population,
             "generations": generations,
             "seed": seed,
-            "variables": {k: _plain(v) for k, v in variables_in.items()},
+            "variables": {k: to_plain(v) for k, v in variables_in.items()},
             "objectives": list(obj_in),
             "cost": cost,
             "baseline": baseline,
@@ -406,27 +407,6 @@ def _candidate_modes(variables: dict[str, Variable], baseline: dict[str, Any]) -
     return v.choices if v.kind == "choice" else (v.value,)
 
 
-def _plain(v: Any) -> Any:
-    if isinstance(v, Mapping):
-        return {str(k): _plain(x) for k, x in v.items()}
-    if isinstance(v, list | tuple):
-        return [_plain(x) for x in v]
-    return v
-
-
 def load_design(path: str | Path) -> DesignConfig:
     """Read and check a design config file; ConfigError (naming the key) if it is bad."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as err:
-        raise ConfigError(f"{path}: cannot read ({err.strerror})") from None
-    except UnicodeDecodeError as err:
-        raise ConfigError(f"{path}: not a text file (byte {err.start} is not UTF-8)") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise ConfigError(f"{path}: not valid YAML ({' '.join(str(err).split())})") from None
-    if isinstance(data, dict) and isinstance(data.get("mechanism"), str) and data["mechanism"]:
-        data["mechanism"] = str((path.parent / data["mechanism"]).resolve())
-    return parse_design(data, str(path))
+    return parse_design(read_yaml(Path(path)), str(path))
