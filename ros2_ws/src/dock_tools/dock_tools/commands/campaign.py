@@ -24,7 +24,7 @@ import json
 import sys
 from pathlib import Path
 
-from dock_tools.commands.options import count, fail
+from dock_tools.commands.options import add_engine_options, count, fail
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -42,24 +42,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "existing one with the same config resumes",
     )
     p.add_argument("--cases", type=count(1), metavar="N", help="override the config's cases")
-    p.add_argument(
-        "--engine",
-        choices=["local", "dask"],
-        default="local",
-        help="local: process pool (default); dask: Dask distributed "
-        "(LocalCluster here unless --scheduler)",
-    )
-    p.add_argument(
-        "--scheduler",
-        metavar="ADDRESS",
-        help="Dask scheduler address (tcp://host:8786): run on that cluster",
-    )
-    p.add_argument(
-        "--workers",
-        type=count(1, 256),
-        default=2,
-        help="local pool or LocalCluster worker processes (default 2)",
-    )
+    add_engine_options(p)
     p.add_argument(
         "--chunk",
         type=count(1),

@@ -21,7 +21,7 @@ import json
 import sys
 from pathlib import Path
 
-from dock_tools.commands.options import count, fail
+from dock_tools.commands.options import add_engine_options, count, fail
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -38,24 +38,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="design folder (default out/designs/<config name>); an existing one with the "
         "same config resumes",
     )
-    p.add_argument(
-        "--engine",
-        choices=["local", "dask"],
-        default="local",
-        help="local: process pool (default); dask: Dask distributed (LocalCluster here "
-        "unless --scheduler)",
-    )
-    p.add_argument(
-        "--scheduler",
-        metavar="ADDRESS",
-        help="Dask scheduler address (tcp://host:8786): run on that cluster",
-    )
-    p.add_argument(
-        "--workers",
-        type=count(1, 256),
-        default=2,
-        help="local pool or LocalCluster worker processes (default 2)",
-    )
+    add_engine_options(p)
     p.add_argument(
         "--chunk",
         type=count(1),

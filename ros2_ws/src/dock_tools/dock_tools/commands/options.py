@@ -168,3 +168,25 @@ def fail(command: str, message: str, code: int = 2) -> int:
     """``dock COMMAND: error: MESSAGE`` on stderr; the exit code (2: bad input)."""
     print(f"dock {command}: error: {message}", file=sys.stderr)
     return code
+
+
+def add_engine_options(p: argparse.ArgumentParser) -> None:
+    """--engine, --scheduler and --workers: where the cases run (dock campaign, dock design)."""
+    p.add_argument(
+        "--engine",
+        choices=["local", "dask"],
+        default="local",
+        help="local: process pool (default); dask: Dask distributed "
+        "(LocalCluster here unless --scheduler)",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="Dask scheduler address (tcp://host:8786): run on that cluster",
+    )
+    p.add_argument(
+        "--workers",
+        type=count(1, 256),
+        default=2,
+        help="local pool or LocalCluster worker processes (default 2)",
+    )
