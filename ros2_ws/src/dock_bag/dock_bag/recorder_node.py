@@ -273,16 +273,16 @@ class RecorderNode(DockNode[RecorderSettings]):
     def _poll(self) -> None:
         """Write every message waiting in every subscription's queue."""
         for recorded in self._recorded.values():
-            recorded.count += self._drain(recorded, None)
+            recorded.count += self._drain(recorded)
 
-    def _drain(self, recorded: _Recorded, most: int | None) -> int:
-        """Write up to ``most`` (None: all) messages waiting in the topic's queue."""
+    def _drain(self, recorded: _Recorded) -> int:
+        """Write every message waiting in the topic's queue; how many."""
         sub = recorded.subscription
         taken = 0
         if sub is None:
             return 0
         with sub.handle:
-            while most is None or taken < most:
+            while True:
                 more = sub.handle.take_message(recorded.msg_class, True)
                 if more is None:
                     break
@@ -329,7 +329,7 @@ class RecorderNode(DockNode[RecorderSettings]):
             self._closed = True
             for topic, recorded in self._recorded.items():
                 try:
-                    recorded.count += self._drain(recorded, None)
+                    recorded.count += self._drain(recorded)
                 except Exception as exc:  # rclpy: a handle already torn down
                     self.get_logger().warning(f"the queue of {topic} was not written: {exc}")
         self.writer.close()
