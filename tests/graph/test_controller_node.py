@@ -180,12 +180,20 @@ def test_every_mode_commands_from_sensor_messages(
     for mode in CL.MODES:
         assert probe.set_parameter("mode", mode).successful
         probe.feed(0.25, _motion, with_odom=True)  # switch, subscriptions, filter settle
-        # the window by the commands' stamps (wall time here), not by how many the probe
-        # had taken: on a loaded machine commands of the old mode are still queued then
+        # the window by the commands' header stamps (the controller's clock, wall time
+        # here), not by how many the probe had taken: on a loaded machine the probe's
+        # reader holds a backlog (seen: the newest command taken at the end of the feed
+        # was stamped 1.6 s before it, 223 taken, none inside the window), so the probe
+        # first takes every command stamped up to the end of the feed
         settled = time.time()
-        n0 = len(probe.commands)
         probe.feed(1.0, _motion, with_odom=True)
-        cmds = [c for c in probe.commands[n0:] if _stamp(c) >= settled]
+        fed = time.time()
+        probe.spin_until(
+            lambda fed=fed: bool(probe.commands) and _stamp(probe.commands[-1]) >= fed,
+            10.0,
+            f"{mode}: a command stamped after the feed",
+        )
+        cmds = [c for c in probe.commands if settled <= _stamp(c) <= fed]
         assert len(cmds) > 20, (mode, len(cmds))  # about 100 at 100 Hz (fewer when loaded)
         got = np.array([c.damping for c in cmds])
         assert got.shape[1] == 4 and all(list(c.lock) == [False] * 4 for c in cmds)
