@@ -53,7 +53,9 @@ class CoreController:
         self, mode: str, controller: Mapping[str, Any], mechanism: Mechanism = PAPER
     ) -> None:
         self.core = ControllerCore({**controller, "mode": mode}, now=0.0, mechanism=mechanism)
-        self.phases: list[tuple[float, str]] = []
+        # the phase it starts in, at the run's start (t = 0), as controller_node reports
+        # it in its first diagnostics (the node pair's phase list starts there too)
+        self.phases: list[tuple[float, str]] = [(0.0, self.core.phase.value)]
 
     def step(self, sample: Sample) -> tuple[np.ndarray, np.ndarray]:
         core, t = self.core, sample.t
@@ -71,7 +73,7 @@ class CoreController:
         before = core.phase
         core.watchdog(t)
         cmd = core.tick(t) or core.failsafe_command()
-        if core.phase is not before or not self.phases:
+        if core.phase is not before:
             self.phases.append((t, core.phase.value))
         return cmd.damping, cmd.lock
 
