@@ -6,7 +6,7 @@ rollout's Python loop, with the plant's DeviceSimulator, the sensors' own measur
 and the ControllerCore's per-input methods. Both must give the same run to the last
 bit: states, samples, commands, lock codes, energies, loads, phases, on the pulse
 with seeded sensor noise and plant scaling and on the docking, in rate and swing
-capture.
+capture, and the docking's refined contact episodes (refine_dt > 0).
 """
 
 from __future__ import annotations
@@ -69,6 +69,9 @@ CASES = [
         1.0,
     ),
     ("lyapunov", "swing", PlantSettings(scenario="docking"), 1.5),
+    # the contact periods replayed at 10 us: the fused loop stops after each, replays it
+    # from its period-start copy and goes on
+    ("skyhook_on_off", "swing", PlantSettings(scenario="docking", refine_dt=1e-5), 1.0),
 ]
 
 
@@ -82,6 +85,9 @@ def test_the_fused_loop_gives_the_per_period_loop_bit_for_bit(
     for name in FIELDS:
         np.testing.assert_array_equal(getattr(fused, name), getattr(python, name), err_msg=name)
     assert fused.phases == python.phases
+    assert fused.contact == python.contact  # the refined episodes (None without refine)
+    if plant.refine_dt > 0:
+        assert fused.contact and len(fused.contact) >= 1
     if plant.scenario != "docking":
         assert len(fused.phases) > 2  # the sequence went past BUFFERING
     assert fused.status == python.status == "ok"

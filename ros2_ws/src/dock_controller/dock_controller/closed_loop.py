@@ -16,8 +16,8 @@ series (Table 6 springs, the dampers starting at sim_node's default damping), an
 API: :func:`run` → :class:`dock_sim.rollout.Run` (arrays by tick; ``LoopResult`` is
 its old name), :meth:`~dock_sim.rollout.Run.run_data` → dock_sim.evaluation's RunData
 for the ``dock evaluate`` metrics (:func:`evaluate`); :func:`run_many` runs a list of
-:class:`Job` on worker processes (one per core by default), for searches and
-robustness studies.
+:class:`Job` on worker processes (one per core by default; :class:`Workers` keeps
+them across calls), for searches, campaigns and robustness studies.
 """
 
 from __future__ import annotations
@@ -38,7 +38,16 @@ from dock_sim.plant import Plant, PlantSettings
 from dock_sim.rollout import Run, Sample, rollout
 from dock_sim.scenarios import SCENARIOS
 
-__all__ = ["SCENARIOS", "CoreController", "Job", "LoopResult", "PlantSettings", "run"]
+__all__ = [
+    "SCENARIOS",
+    "CoreController",
+    "Job",
+    "LoopResult",
+    "PlantSettings",
+    "Workers",
+    "run",
+    "run_many",
+]
 
 #: The result of :func:`run` (one type for every run: dock_sim.rollout.Run).
 LoopResult = Run
@@ -144,24 +153,61 @@ def _run_job(job: Job) -> tuple[Run, dict[str, Any] | None]:
     return result, evaluate(result, job.duration) if job.metrics else None
 
 
+class Workers:
+    """Worker processes for :func:`run_many`, started on first use and kept until
+    :meth:`close` (a ``with`` block): a search that runs many batches (``dock tune``'s
+    generations) pays the start of the workers and the load of the compiled kernels
+    in each once, not once per batch.
+
+    Args:
+        processes: worker processes (default: one per core; 1: every job in this
+            process, no pool).
+    """
+
+    def __init__(self, processes: int | None = None) -> None:
+        import os
+
+        self.processes = processes or os.cpu_count() or 1
+        self._pool: Any = None
+
+    def __enter__(self) -> Workers:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Stop the worker processes (they finish the jobs they hold)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def run(self, jobs: Sequence[Job]) -> list[tuple[Run, dict[str, Any] | None]]:
+        """Every job, in order of the list: (result, metrics or None) per job. The jobs
+        go to the workers in chunks (about four per worker), so that a batch costs a
+        handful of round trips, not one per case."""
+        if self.processes <= 1 or len(jobs) <= 1:
+            return [_run_job(job) for job in jobs]
+        if self._pool is None:
+            from concurrent.futures import ProcessPoolExecutor
+
+            self._pool = ProcessPoolExecutor(max_workers=self.processes)
+        chunk = max(1, len(jobs) // (4 * min(self.processes, len(jobs))))
+        return list(self._pool.map(_run_job, jobs, chunksize=chunk))
+
+
 def run_many(
-    jobs: Sequence[Job], processes: int | None = None
+    jobs: Sequence[Job], processes: int | None = None, workers: Workers | None = None
 ) -> list[tuple[Run, dict[str, Any] | None]]:
-    """Run every job, in order of the list, on ``processes`` worker processes (default:
+    """Run every job, in order of the list, on ``workers`` (kept by the caller across
+    batches), else on ``processes`` worker processes started for this call (default:
     one per core; 1: in this process). Returns (result, metrics or None) per job.
 
-    Each run is one compiled call (the fused loop); the jobs go to the workers in
-    chunks (about four per worker), so that a batch costs a handful of round trips,
-    not one per case. Worker processes rather than numba threads: each case carries
+    Each run is one compiled call (the fused loop; a docking with refined contact one
+    per contact period). Worker processes rather than numba threads: each case carries
     its own plant, devices and sensor generators, which the compiled loop takes as
     objects, not as rows of one packed batch."""
-    import os
-    from concurrent.futures import ProcessPoolExecutor
-
-    n = processes or os.cpu_count() or 1
-    if n <= 1 or len(jobs) <= 1:
-        return [_run_job(job) for job in jobs]
-    workers = min(n, len(jobs))
-    chunk = max(1, len(jobs) // (4 * workers))
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        return list(pool.map(_run_job, jobs, chunksize=chunk))
+    if workers is not None:
+        return workers.run(jobs)
+    with Workers(processes) as own:
+        return own.run(jobs)

@@ -20,9 +20,15 @@ It writes the arrays of :class:`dock_sim.rollout.Run` (and one phase code per pe
 from which the Python side builds the phase list); the load's mean per period depends
 on the schedule only and is computed in Python. :func:`fused_rollout` is what
 :func:`dock_sim.rollout.rollout` calls for a :class:`FusedController` (dock_sim may
-not import dock_controller: the controller carries its compiled path). Not fused: a
-docking run with ``refine_dt`` > 0 (each contact period is replayed from a copy of the
-devices; the Python loop does that).
+not import dock_controller: the controller carries its compiled path).
+
+A docking run with ``refine_dt`` > 0 runs fused too: the kernel keeps a copy of the
+plant and devices at the start of every period (``before``, :data:`SNAP_DEVICE` after
+the state and the model's extra vector) and returns after each period with contact;
+:func:`fused_rollout` replays that period from the copy with samples ``refine_dt``
+apart (:func:`dock_sim.rollout.refine_period`, the per-period loop's replay) and calls
+the kernel again from the next period. The main run is untouched by the replay, so
+it is the run without refinement, bit for bit, plus the refined contact episodes.
 
 Every operation is the one the Python loop did, in the same order (the damper lag's
 ``exp`` through ``math.exp`` as numpy's scalar path), so the run is the same to the
@@ -50,6 +56,30 @@ if TYPE_CHECKING:
 
 #: DamperState lock codes (dock_sim.devices).
 _RELEASED, _ENGAGING, _ENGAGED, _SLIPPING = 0, 1, 2, 3
+#: The devices' part of the period-start copy ``before`` (after state (n,) and extra
+#: (m,)): t, h, the damper block (13,), engaged, stuck, t_engage, slip, lock_effort
+#: (4,) each, energy (2,).
+SNAP_T, SNAP_H, SNAP_DAMPERS, SNAP_ENGAGED, SNAP_STUCK = 0, 1, 2, 15, 19
+SNAP_T_ENGAGE, SNAP_SLIP, SNAP_EFFORT, SNAP_ENERGY, SNAP_DEVICE = 23, 27, 31, 35, 37
+
+
+@njit(cache=True)
+def _snapshot(state, t, h, extra, dev, before):
+    """The plant and devices at the start of a period into ``before`` (n + m +
+    SNAP_DEVICE,): what a replay of the period starts from."""
+    n, m = state.shape[0], extra.shape[0]
+    before[:n] = state
+    before[n : n + m] = extra
+    d = before[n + m :]
+    d[SNAP_T], d[SNAP_H] = t, h
+    d[SNAP_DAMPERS : SNAP_DAMPERS + 13] = dev.dampers
+    for j in range(4):
+        d[SNAP_ENGAGED + j] = 1.0 if dev.engaged[j] else 0.0
+        d[SNAP_STUCK + j] = 1.0 if dev.stuck[j] else 0.0
+        d[SNAP_T_ENGAGE + j] = dev.t_engage[j]
+        d[SNAP_SLIP + j] = dev.slip[j]
+        d[SNAP_EFFORT + j] = dev.lock_effort[j]
+    d[SNAP_ENERGY], d[SNAP_ENERGY + 1] = dev.energy[0], dev.energy[1]
 
 
 @njit(cache=True)
@@ -123,6 +153,8 @@ def closed_loop_kernel(
     enc_rng,
     slide_rng,
     docking,
+    stop_on_contact,
+    before,
     st,
     par,
     out_s,
@@ -154,6 +186,10 @@ def closed_loop_kernel(
             encoder resolution the sample reports (2π/cpr).
         enc_rng, slide_rng: the sensors' numpy Generators (their streams advance).
         docking: the plant is the docking model (force from the target's Δv).
+        stop_on_contact: (docking) keep the period-start copy in ``before`` and return
+            after the first period with contact (its force non-zero), for its replay.
+        before: (n + m + SNAP_DEVICE,) out: that copy (:func:`_snapshot`); any size
+            when not ``stop_on_contact``.
         st, par: the controller's packed state (in/out) and parameters.
         out_*: (K, ...) the Run arrays: states (K, n), samples (K, 4), damping (K, 4),
             lock (K, 4) bool, lock codes (K, 4), energies (K, 2) dissipated and lock
@@ -188,6 +224,8 @@ def closed_loop_kernel(
         if docking:
             for c in range(3):
                 v_target[c] = state[L.I_TARGET_VEL + c]
+        if stop_on_contact:
+            _snapshot(state, t, h, model.extra, dev, before)
         sub = Options(opts.method, opts.rtol, opts.atol, opts.dt, h, opts.max_steps, opts.h_max)
         status = advance_devices(
             state,
@@ -246,6 +284,8 @@ def closed_loop_kernel(
         for i in range(n):
             out_s[k, i] = state[i]
         done = k + 1
+        if stop_on_contact and (out_f[k, 0] != 0.0 or out_f[k, 1] != 0.0 or out_f[k, 2] != 0.0):
+            break
     info[INFO_ACCEPTED] = steps
     info[INFO_STEP] = h
     info[INFO_TIME] = t
@@ -263,29 +303,78 @@ def stamps_of(t_end: np.ndarray) -> np.ndarray:
 
 def fused_rollout(plant: Plant, core: ControllerCore, duration: float) -> tuple[Run, np.ndarray]:
     """The closed loop of ``plant`` with ``core``'s compiled controller for ``duration``
-    (dock_sim.rollout.rollout's loop in one compiled call): (the run without its phase
+    (dock_sim.rollout.rollout's loop in compiled calls): (the run without its phase
     list, the phase code of every period). ``plant`` and ``core.st`` are advanced in
-    place; the core's Python-side transition list is not kept (the run's phases are)."""
-    from dock_sim.loads import mean_wrench
+    place; the core's Python-side transition list is not kept (the run's phases are).
+
+    One compiled call for the whole run; a docking with ``refine_dt`` > 0 one call up
+    to each period with contact, whose replay gives the refined contact episodes
+    (``run.contact``, as the per-period loop's)."""
+    from dock_sim import contact_metrics
     from dock_sim.rollout import Run
 
-    settings, sim, dev = plant.settings, plant.sim, plant.dev
+    settings, sim = plant.settings, plant.sim
     if not sim.ok:
         raise RuntimeError(f"simulation stopped at t={sim.t:.6g} s: {sim.message}")
+    refine = settings.refine_dt if plant.target is not None else 0.0
     dt = 1.0 / settings.sensor_rate
     n = int(round(duration * settings.sensor_rate))
     t_end = np.arange(1, n + 1) * dt
     stamps = stamps_of(t_end)
-    for name in ("engaged", "stuck"):  # the kernel updates them in place
-        setattr(dev, name, np.ascontiguousarray(getattr(dev, name), dtype=np.bool_))
-    for name in ("_t_engage", "_slip", "lock_effort"):
-        setattr(dev, name, np.ascontiguousarray(getattr(dev, name), dtype=float))
-    extra = np.array(sim.extra, dtype=float)
-    body, load = body_of(sim.mechanism), load_of(sim.load)
-    devices = dev._devices()
-    p = dev.params
+    m = sim.n_state
+    out = _Outputs(n, m)
+    out_phase = np.zeros(n)
+    before = np.zeros(m + np.asarray(sim.extra).size + SNAP_DEVICE if refine > 0 else 1)
+    pieces: list[tuple[np.ndarray, ...]] = []
+    done = 0
+    while done < n:
+        k = done
+        done += _segment(plant, core, dt, t_end[k:], stamps[k:], out, k, out_phase, before, refine)
+        if done == k or not sim.ok:
+            break
+        if refine > 0 and np.any(out.force[done - 1] != 0.0):
+            pieces.append(_replay(plant, before, (done - 1) * dt, float(t_end[done - 1])))
+    if done:
+        plant.dev.dampers.commanded = out.damping[done - 1] * plant.damper_scale
+    if plant.target is None:
+        _load_means(plant, dt, t_end[:done], out)
+    contact = None
+    if refine > 0:
+        cat = [np.concatenate([p[i] for p in pieces]) for i in range(4)] if pieces else None
+        contact = [] if cat is None else contact_metrics.episodes(*cat, dt=refine)
+    sl = slice(0, done)
+    run = Run(
+        t=stamps[sl],
+        state=out.state[sl],
+        samples=out.samples[sl],
+        damping=out.damping[sl],
+        lock=out.lock[sl],
+        lock_state=out.lock_state[sl],
+        dissipated=out.energy[sl, 0],
+        lock_energy=out.energy[sl, 1],
+        force=out.force[sl],
+        torque=out.torque[sl],
+        status=sim.message,
+        scenario=plant.spec.name,
+        contact=contact,
+    )
+    return run, out_phase[sl]
+
+
+class _Outputs:
+    """The kernel's output arrays of a run of n periods (n_state m)."""
+
+    def __init__(self, n: int, m: int) -> None:
+        self.state, self.samples = np.zeros((n, m)), np.zeros((n, 4))
+        self.damping, self.lock = np.zeros((n, 4)), np.zeros((n, 4), dtype=bool)
+        self.lock_state, self.energy = np.zeros((n, 4), dtype=np.int64), np.zeros((n, 2))
+        self.force, self.torque = np.zeros((n, 3)), np.zeros((n, 3))
+
+
+def _sensors(plant: Plant) -> np.ndarray:
+    """The kernel's ``sensors`` vector of the plant (closed_loop_kernel)."""
     enc, slide = plant.encoder, plant.slide
-    sensors = np.array(
+    return np.array(
         [
             enc.noise_std,
             1.0 / enc.resolution,
@@ -299,12 +388,32 @@ def fused_rollout(plant: Plant, core: ControllerCore, duration: float) -> tuple[
             2.0 * math.pi / enc.counts_per_revolution,
         ]
     )
-    m = sim.n_state
-    out_s, out_m = np.zeros((n, m)), np.zeros((n, 4))
-    out_c, out_l = np.zeros((n, 4)), np.zeros((n, 4), dtype=bool)
-    out_ls, out_e = np.zeros((n, 4), dtype=np.int64), np.zeros((n, 2))
-    out_f, out_m6 = np.zeros((n, 3)), np.zeros((n, 3))
-    out_phase = np.zeros(n)
+
+
+def _segment(
+    plant: Plant,
+    core: ControllerCore,
+    dt: float,
+    t_end: np.ndarray,
+    stamps: np.ndarray,
+    out: _Outputs,
+    k0: int,
+    out_phase: np.ndarray,
+    before: np.ndarray,
+    refine: float,
+) -> int:
+    """One kernel call from period k0 (t_end, stamps: from k0 on; the outputs written
+    from row k0): the plant, its devices and the core advanced in place; returns the
+    periods done (fewer than asked when it stopped after a contact period, refine > 0,
+    or the integration failed)."""
+    sim, dev = plant.sim, plant.dev
+    for name in ("engaged", "stuck"):  # the kernel updates them in place
+        setattr(dev, name, np.ascontiguousarray(getattr(dev, name), dtype=np.bool_))
+    for name in ("_t_engage", "_slip", "lock_effort"):
+        setattr(dev, name, np.ascontiguousarray(getattr(dev, name), dtype=float))
+    extra = np.array(sim.extra, dtype=float)
+    devices = dev._devices()
+    p = dev.params
     info = np.zeros(INFO_SIZE + 1)
     sim.status = closed_loop_kernel(
         sim.state,
@@ -312,9 +421,9 @@ def fused_rollout(plant: Plant, core: ControllerCore, duration: float) -> tuple[
         dt,
         t_end,
         stamps,
-        Model(body, sim.kind, extra),
+        Model(body_of(sim.mechanism), sim.kind, extra),
         Joints(sim.stiffness, sim.damping),
-        load,
+        load_of(sim.load),
         sim.options.packed(sim._h, sim.h_max),
         sim.peaks,
         sim.peak_times,
@@ -322,57 +431,78 @@ def fused_rollout(plant: Plant, core: ControllerCore, duration: float) -> tuple[
         np.ascontiguousarray(p.damping_off, dtype=float),
         np.ascontiguousarray(p.damping_max, dtype=float),
         np.ascontiguousarray(plant.damper_scale, dtype=float),
-        sensors,
-        enc.rng,
-        slide.rng,
+        _sensors(plant),
+        plant.encoder.rng,
+        plant.slide.rng,
         plant.target is not None,
+        refine > 0,
+        before,
         core.st,
         core.par,
-        out_s,
-        out_m,
-        out_c,
-        out_l,
-        out_ls,
-        out_e,
-        out_f,
-        out_phase,
+        out.state[k0:],
+        out.samples[k0:],
+        out.damping[k0:],
+        out.lock[k0:],
+        out.lock_state[k0:],
+        out.energy[k0:],
+        out.force[k0:],
+        out_phase[k0:],
         info,
     )
     sim.steps += int(info[INFO_ACCEPTED])
     sim._h = float(info[INFO_STEP])
     sim.t = float(info[INFO_TIME])
     sim.extra = extra
-    done = int(info[INFO_SIZE])
-    block = devices.dampers  # the MR lag law as the kernel left it
-    dampers = dev.dampers
+    _store_dampers(dev.dampers, devices.dampers)
+    return int(info[INFO_SIZE])
+
+
+def _store_dampers(dampers, block: np.ndarray) -> None:
+    """The MR lag law as a kernel left it (block: c0, c_target, τ (4,) each, t0)."""
     dampers._start, dampers._target = block[0:4].copy(), block[4:8].copy()
     dampers._t = float(block[12])
-    if done:
-        dampers.commanded = out_c[done - 1] * plant.damper_scale
-    if plant.target is None:
-        load_t0, load_t1 = plant.load.t0, plant.load.t1
-        for k in range(done):
-            a, b = k * dt, float(t_end[k])
-            if load_t0.size and b > load_t0[0] and a < load_t1[-1]:
-                w = mean_wrench(plant.load, a, b)
-                if w is not None:
-                    out_f[k], out_m6[k] = w[:3], w[3:]
-    sl = slice(0, done)
-    run = Run(
-        t=stamps[sl],
-        state=out_s[sl],
-        samples=out_m[sl],
-        damping=out_c[sl],
-        lock=out_l[sl],
-        lock_state=out_ls[sl],
-        dissipated=out_e[sl, 0],
-        lock_energy=out_e[sl, 1],
-        force=out_f[sl],
-        torque=out_m6[sl],
-        status=sim.message,
-        scenario=plant.spec.name,
-    )
-    return run, out_phase[sl]
+
+
+def _replay(plant: Plant, before: np.ndarray, t_prev: float, t_end: float):
+    """The refined contact samples of the period [t_prev, t_end] replayed from the copy
+    ``before`` the kernel kept at its start (dock_sim.rollout.refine_period on a
+    DeviceSimulator holding that copy; the plant is not touched)."""
+    import copy
+
+    from dock_sim.rollout import refine_period
+
+    dev, sim = plant.dev, plant.sim
+    n, m = sim.n_state, np.asarray(sim.extra).size
+    d = before[n + m :]
+    sim0 = copy.copy(sim)
+    sim0.state = before[:n].copy()
+    sim0.extra = before[n : n + m].copy()
+    sim0.t, sim0._h = float(d[SNAP_T]), float(d[SNAP_H])
+    sim0.peaks, sim0.peak_times = sim.peaks.copy(), sim.peak_times.copy()
+    dev0 = copy.copy(dev)
+    dev0.sim = sim0
+    dev0.dampers = copy.copy(dev.dampers)
+    _store_dampers(dev0.dampers, d[SNAP_DAMPERS : SNAP_DAMPERS + 13])
+    dev0.engaged = d[SNAP_ENGAGED : SNAP_ENGAGED + 4] != 0.0
+    dev0.stuck = d[SNAP_STUCK : SNAP_STUCK + 4] != 0.0
+    dev0._t_engage = d[SNAP_T_ENGAGE : SNAP_T_ENGAGE + 4].copy()
+    dev0._slip = d[SNAP_SLIP : SNAP_SLIP + 4].copy()
+    dev0.lock_effort = d[SNAP_EFFORT : SNAP_EFFORT + 4].copy()
+    dev0._energy = d[SNAP_ENERGY : SNAP_ENERGY + 2].copy()
+    return refine_period(plant, dev0, t_prev, t_end, plant.settings.refine_dt)
+
+
+def _load_means(plant: Plant, dt: float, t_end: np.ndarray, out: _Outputs) -> None:
+    """The load's mean over each period (it depends on the schedule only)."""
+    from dock_sim.loads import mean_wrench
+
+    load_t0, load_t1 = plant.load.t0, plant.load.t1
+    for k in range(t_end.shape[0]):
+        a, b = k * dt, float(t_end[k])
+        if load_t0.size and b > load_t0[0] and a < load_t1[-1]:
+            w = mean_wrench(plant.load, a, b)
+            if w is not None:
+                out.force[k], out.torque[k] = w[:3], w[3:]
 
 
 def phase_list(stamps: np.ndarray, codes: np.ndarray) -> list[tuple[float, str]]:

@@ -22,10 +22,11 @@ at most 2 deg and 1 mm. Objectives of one setting, each the worst over the cases
   (``jolt_ratio_before_lock``; :data:`NOT_CAPTURED` when a case is not captured).
 
 Search (:func:`search`): optuna's NSGA-II sampler, seeded, one generation
-(``population`` settings) asked at a time and all its cases run in a process pool,
-then told; trial 0 is the starting setting; a point the sampler repeats is not run
-again. The Pareto front is optuna's (``study.best_trials``). Search spaces per
-locking strategy: :data:`SPACES`.
+(``population`` settings) asked at a time and all its cases run on one process
+pool kept for the whole search (closed_loop.Workers), then told; trial 0 is the
+starting setting; a point the sampler repeats is not run again. The Pareto front
+is optuna's (``study.best_trials``). Search spaces per locking strategy:
+:data:`SPACES`.
 """
 
 from __future__ import annotations
@@ -156,13 +157,17 @@ def outcome(case: Case, metrics: Mapping[str, Any], last_q: Sequence[float]) -> 
 
 
 def run_all(
-    jobs: Sequence[tuple[str, Mapping[str, Any], Case]], processes: int | None = None
+    jobs: Sequence[tuple[str, Mapping[str, Any], Case]],
+    processes: int | None = None,
+    workers: closed_loop.Workers | None = None,
 ) -> list[Outcome]:
-    """Every job (mode, settings, case), in order, on ``processes`` workers (default:
-    one per core): :func:`dock_controller.closed_loop.run_many`."""
+    """Every job (mode, settings, case), in order, on ``workers`` (else ``processes``
+    workers started for this call; default one per core):
+    :func:`dock_controller.closed_loop.run_many`."""
     runs = closed_loop.run_many(
         [closed_loop.Job(mode, settings, c.duration, c.plant) for mode, settings, c in jobs],
         processes,
+        workers,
     )
     out = []
     for (_, _, case), (result, metrics) in zip(jobs, runs, strict=True):
@@ -322,6 +327,42 @@ def search(
     )
     out: list[Trial] = []
     seen: dict[tuple[float, ...], list[Outcome]] = {}  # NSGA-II repeats points
+    with closed_loop.Workers(processes) as workers:  # one pool for every generation
+        _generations(
+            study,
+            dims,
+            mode,
+            base,
+            strategy,
+            trials,
+            population,
+            case_list,
+            workers,
+            progress,
+            out,
+            seen,
+        )
+    best = {t.number for t in study.best_trials}
+    for t in out:
+        t.front = t.number in best
+    return out
+
+
+def _generations(
+    study: Any,
+    dims: Mapping[str, Any],
+    mode: str,
+    base: Mapping[str, Any],
+    strategy: str,
+    trials: int,
+    population: int,
+    case_list: Sequence[Case],
+    workers: closed_loop.Workers,
+    progress: Callable[[int, int], None] | None,
+    out: list[Trial],
+    seen: dict[tuple[float, ...], list[Outcome]],
+) -> None:
+    """Ask, run and tell one generation at a time until ``trials`` are in ``out``."""
     n = len(case_list)
     while len(out) < trials:
         batch = [study.ask(dims) for _ in range(min(population, trials - len(out)))]
@@ -334,7 +375,7 @@ def search(
             for key in new
             for c in case_list
         ]
-        res = run_all(jobs, processes)
+        res = run_all(jobs, workers=workers)
         for i, key in enumerate(new):
             seen[key] = res[i * n : (i + 1) * n]
         for ot, p in zip(batch, points, strict=True):
@@ -344,7 +385,3 @@ def search(
             out.append(Trial(ot.number, p, outs, values))
         if progress is not None:
             progress(len(out), trials)
-    best = {t.number for t in study.best_trials}
-    for t in out:
-        t.front = t.number in best
-    return out

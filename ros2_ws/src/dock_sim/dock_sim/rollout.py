@@ -16,8 +16,8 @@ in the same order and with the same objects:
 
 A controller with a compiled path (:class:`FusedController`, the one
 dock_controller.closed_loop builds) runs these four steps for the whole run in one
-compiled call instead (dock_controller.fused_loop), except in a docking run with
-``refine_dt`` > 0.
+compiled call instead (dock_controller.fused_loop; a docking run with ``refine_dt``
+> 0 in one call up to each period with contact, replayed with :func:`refine_period`).
 
 In a docking run with ``refine_dt`` > 0 each period with contact is replayed from its
 start with samples ``refine_dt`` apart, so that the contact metrics are those of the
@@ -154,7 +154,7 @@ def _measure(plant: Plant, t: float) -> Sample:
     )
 
 
-def _refine_period(plant: Plant, before, t_prev: float, t_end: float, dt: float):
+def refine_period(plant: Plant, before, t_prev: float, t_end: float, dt: float):
     """Replay one period from its start (a copy of the devices and model) with samples
     dt apart: (t, force, torque, normal) of the contact, a sample at t standing for
     [t, t + dt] as in the docking experiment. The samples are taken at the middle of
@@ -190,7 +190,7 @@ def rollout(plant: Plant, controller: Controller | None, duration: float) -> Run
     docking = plant.target
     refine = settings.refine_dt if docking is not None else 0.0
     fused = getattr(controller, "fused_rollout", None)
-    if fused is not None and refine == 0.0:  # the compiled loop (FusedController)
+    if fused is not None:  # the compiled loop (FusedController)
         return fused(plant, duration)
     dt = 1.0 / settings.sensor_rate
     n = int(round(duration * settings.sensor_rate))
@@ -234,7 +234,7 @@ def rollout(plant: Plant, controller: Controller | None, duration: float) -> Run
         if docking is not None:  # contact force on the plate: -m_t·Δv_t/dt
             out_f[k] = -docking.target_mass * (s[L.TARGET_VEL] - v_target) / dt
             if before is not None and np.any(out_f[k] != 0.0):
-                pieces.append(_refine_period(plant, before, t_prev, t_sim, refine))
+                pieces.append(refine_period(plant, before, t_prev, t_sim, refine))
         else:
             w = mean_wrench(plant.load, t_prev, t_sim)
             if w is not None:

@@ -267,31 +267,59 @@ def _run_docking(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, An
     return row
 
 
+def pulse_load(config: CampaignConfig, inputs: dict[str, Any]) -> tuple[np.ndarray, ...]:
+    """(force [N] (3,), torque [N·m] (3,), duration [s]) of a pulse case's pulse."""
+    force = inputs["pulse_force_n"] * direction(
+        config.axis("force_direction"), inputs["force_off_axis_rad"], inputs["force_azimuth_rad"]
+    )
+    torque = inputs["pulse_torque_nm"] * direction(
+        config.axis("torque_direction"), inputs["torque_off_axis_rad"], inputs["torque_azimuth_rad"]
+    )
+    return force, torque, inputs["pulse_duration_s"]
+
+
 def controller_plant(config: CampaignConfig, inputs: dict[str, Any]):
-    """The closed loop's plant of a controller-mode case: the case's docking, its sensor
-    noise seed, and the config's hardware with the case's tolerances (springs
+    """The closed loop's plant of a controller-mode case: the case's docking or pulse,
+    its sensor noise seed, and the config's hardware with the case's tolerances (springs
     ``k·(1 + δ)``, MR dampers ``hardware.damper_scale·(1 + δ)`` times the paper's, lock
-    ratings ``hardware.lock_holding``). The MR dampers start at Damping 1 (off-state)
-    as in ``dock simulate --controller``. With ``mechanism:`` the plant is that file's
-    (its body, MR dampers and locks), as ``dock simulate --controller --mechanism``."""
+    ratings ``hardware.lock_holding``). In a docking the MR dampers start at Damping 1
+    (off-state), in a pulse at Table 3, as in ``dock simulate --controller`` (the first
+    command replaces them after one sensor period). With ``mechanism:`` the plant is
+    that file's (its body, MR dampers and locks), as ``dock simulate --controller
+    --mechanism``."""
     from dock_common.paper_tables import STIFFNESS_TABLE6
     from dock_controller import closed_loop
+    from dock_sim.scenarios import ScenarioSpec
 
     s = config.settings
     k = _joint_vector(springs(config, inputs), inputs, "spring_tolerance")
     c = _joint_vector(_damper_scale(config), inputs, "damper_tolerance")
     holding = config.hardware.lock_holding
+    common: dict[str, Any] = {
+        "mechanism": _mechanism(config.mechanism),
+        "noise_seed": int(inputs["sensor_noise_seed"]),
+        "rtol": s["rtol"],
+        "damper_scale": tuple(float(v) for v in c),
+        "lock_holding": None if holding is None else tuple(holding),
+    }
+    if config.scenario != "docking":
+        force, torque, duration = pulse_load(config, inputs)
+        spec = ScenarioSpec(
+            "custom",
+            tuple(float(v) for v in force),
+            tuple(float(v) for v in torque),
+            float(duration),
+        )
+        return closed_loop.PlantSettings(
+            scenario=spec, stiffness=tuple(float(v) for v in k), **common
+        )
     return closed_loop.PlantSettings(
-        mechanism=_mechanism(config.mechanism),
         scenario="docking",
         docking_mode="damping1",
-        noise_seed=int(inputs["sensor_noise_seed"]),
-        rtol=s["rtol"],
         docking_scenario=docking_scenario(config, inputs),
         refine_dt=s["refine_dt_s"],
         stiffness_scale=tuple(float(v) for v in k / STIFFNESS_TABLE6),
-        damper_scale=tuple(float(v) for v in c),
-        lock_holding=None if holding is None else tuple(holding),
+        **common,
     )
 
 
@@ -346,19 +374,20 @@ def _run_controllers(config: CampaignConfig, cases: list[dict[str, Any]]) -> lis
 
 
 def _controller_row(config: CampaignConfig, result: Any, r: dict[str, Any]) -> dict[str, Any]:
-    contact = r.get("contact") or {}
-    first = contact.get("first_contact_s")
-    row: dict[str, Any] = {
-        "status": "ok" if result.status == "ok" else result.status,
-        "first_contact_s": math.nan if first is None else float(first),
-        "contact_episodes": int(contact.get("contact_episodes", 0)),
-        "contact_duration_s": float(contact.get("contact_duration_s", math.nan)),
-        "peak_contact_force_n": float(contact.get("peak_contact_force_n", math.nan)),
-    }
+    row: dict[str, Any] = {"status": "ok" if result.status == "ok" else result.status}
+    first = None
+    if config.scenario == "docking":
+        contact = r.get("contact") or {}
+        first = contact.get("first_contact_s")
+        row["first_contact_s"] = math.nan if first is None else float(first)
+        row["contact_episodes"] = int(contact.get("contact_episodes", 0))
+        row["contact_duration_s"] = float(contact.get("contact_duration_s", math.nan))
+        row["peak_contact_force_n"] = float(contact.get("peak_contact_force_n", math.nan))
     for name, v in zip(PEAK_NAMES, r["peaks"], strict=True):
         row[name] = float(v)
-    # evaluate's times count from its collision time (the first 10 ms period with a
-    # load); the criteria count from the first (refined) contact, as the passive modes
+    # evaluate's times count from its collision time (the start of the first 10 ms
+    # period with a load: the pulse's start); the docking criteria count from the
+    # first (refined) contact, as the passive modes
     shift = r["collision_time_s"] - (first if first is not None else r["collision_time_s"])
 
     def after_contact(x: float | None) -> float | None:
@@ -376,14 +405,10 @@ def _run_pulse(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, Any]
     from dock_sim.response_times import rest_time
     from dock_sim.simulation import simulate
 
+    if inputs["mode"] not in PULSE_DAMPING:
+        return _run_controllers(config, [inputs])[0]
     s = config.settings
-    force = inputs["pulse_force_n"] * direction(
-        config.axis("force_direction"), inputs["force_off_axis_rad"], inputs["force_azimuth_rad"]
-    )
-    torque = inputs["pulse_torque_nm"] * direction(
-        config.axis("torque_direction"), inputs["torque_off_axis_rad"], inputs["torque_azimuth_rad"]
-    )
-    load = LoadSchedule.pulse(force, torque, inputs["pulse_duration_s"])
+    load = LoadSchedule.pulse(*pulse_load(config, inputs))
     k = _joint_vector(springs(config, inputs), inputs, "spring_tolerance")
     b = _joint_vector(
         PULSE_DAMPING[inputs["mode"]] * _damper_scale(config), inputs, "damper_tolerance"

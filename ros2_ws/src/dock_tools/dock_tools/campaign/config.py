@@ -585,11 +585,6 @@ def _check_choice(key: str, inp: Input, value: Any) -> None:
     if inp.name == "mode" and value in controller_modes():
         from dock_tools.campaign.cases import closed_loop_available
 
-        if inp.choices == PULSE_MODES:
-            raise ConfigError(
-                f"{key}: controller mode {value!r} runs in docking campaigns "
-                f"only; pulse modes: {list(inp.choices)}"
-            )
         if not closed_loop_available():
             raise ConfigError(
                 f"{key}: controller mode {value!r} needs the in-process closed loop "

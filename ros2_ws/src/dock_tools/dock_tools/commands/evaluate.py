@@ -16,6 +16,14 @@ so two runs give the same bag up to the run's end (message data and stamps) and 
 same table to the last digit, whatever the machine load. ``--step-mode free`` runs
 the two processes against each other in wall time as before (results then vary).
 
+``--offline`` gives the same table (the same metrics, dock_sim.evaluation, the same
+columns) without the nodes: every run through the fused offline closed loop
+(dock_controller.closed_loop.run_many, the plant and controller compiled, one worker
+process per core), which is the lock-step node pair's closed loop command for
+command (tests/graph/test_lockstep_nodes.py). It takes the ``--sim-set`` parameters
+the offline plant has (:data:`OFFLINE_SIM`) and refuses the others, and writes no
+bags.
+
 Writes ``<output>/evaluation.md`` and ``evaluation.json`` (default output
 ``out/evaluate/<scenario>/``; with ``--sweep`` also ``tradeoff.png``), keeps the bags
 under ``<output>/bags/`` and the node logs under ``<output>/logs/``. Unless
@@ -69,6 +77,21 @@ LOCKSTEP_TIMEOUT_S = 10.0
 #: How often the runner reads the newest /clock while a run goes [s] (its end is seen
 #: within this).
 CLOCK_POLL_S = 0.02
+#: The sim_node parameters ``--offline`` takes (dock_sim.plant.PlantSettings fields of
+#: the same name and meaning); stiffness and damping on a pulse only.
+OFFLINE_SIM = (
+    "encoder_noise_std",
+    "displacement_noise_std",
+    "noise_seed",
+    "encoder_counts_per_revolution",
+    "displacement_resolution",
+    "sensor_rate",
+    "rtol",
+    "stiffness",
+    "damping",
+)
+#: The node runs' options and their defaults, refused with ``--offline`` when changed.
+NODES_ONLY = {"real_time_factor": 0.0, "step_mode": "lockstep", "timeout": 180.0}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -142,6 +165,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         type=seconds(86_400.0),
         default=180.0,
         help="wall-clock limit per run [s] (default 180)",
+    )
+    p.add_argument(
+        "--offline",
+        action="store_true",
+        help="no nodes: the same table from the fused offline closed loop "
+        "(dock_controller.closed_loop), every run on one worker per core; --sim-set "
+        f"takes {', '.join(OFFLINE_SIM)} (stiffness, damping: pulses only)",
     )
 
 
@@ -514,9 +544,21 @@ def main(args: argparse.Namespace) -> int:
     if problem is not None:
         print(f"dock evaluate: {problem}", file=sys.stderr)
         return 2
+    offline = getattr(args, "offline", False)
+    if offline:
+        try:
+            jobs = offline_jobs(args, spec, runs, ctl_fixed)
+        except ValueError as err:
+            print(f"dock evaluate: {err}", file=sys.stderr)
+            return 2
     root = Path(os.environ.get("DOCK_ROOT") or Path.cwd())
     out = Path(args.output) if args.output else root / "out" / "evaluate" / spec.name
     out.mkdir(parents=True, exist_ok=True)
+    if offline:
+        total = time.monotonic()
+        print(f"running {len(jobs)} runs of {args.duration:g} s of {args.scenario} offline ...")
+        results, failed = run_offline(runs, jobs, args.duration)
+        return write_results(args, spec, out, results, failed, total)
     if "ROS_DOMAIN_ID" not in os.environ:  # keep away from other sessions on this host
         os.environ["ROS_DOMAIN_ID"] = str(120 + os.getpid() % 100)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -573,13 +615,101 @@ def main(args: argparse.Namespace) -> int:
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
+    return write_results(args, spec, out, results, failed, total)
+
+
+def offline_jobs(
+    args: argparse.Namespace, spec: Any, runs: list[tuple[str, str, list[str]]], fixed: dict
+) -> list[Any]:
+    """The closed_loop Jobs of ``--offline``: the plant from ``--scenario``,
+    ``--mechanism`` and ``--sim-set`` (:data:`OFFLINE_SIM`), each run's controller from
+    controller_node's defaults, ``fixed`` (the mechanism's) and its ``--set`` items, as
+    the node pair gets them. ValueError naming an option or item the offline loop does
+    not use."""
+    import yaml
+
+    from dock_controller import closed_loop
+    from dock_controller.controller_settings import PARAMETERS as CONTROLLER
+
+    for name, default in NODES_ONLY.items():
+        if getattr(args, name) != default:
+            raise ValueError(f"--{name.replace('_', '-')}: not used with --offline (no nodes)")
+    plant_kw: dict[str, Any] = {}
+    for item in args.sim_set:
+        name, text = split_item(item)
+        if name not in OFFLINE_SIM or (spec.docking and name in ("stiffness", "damping")):
+            raise ValueError(
+                f"--sim-set {item!r}: {name} is not used by --offline (it takes "
+                f"{', '.join(OFFLINE_SIM)}; stiffness and damping on a pulse only)"
+            )
+        value = _numbers(yaml.safe_load(ros_value(text)))
+        plant_kw[name] = tuple(float(v) for v in value) if isinstance(value, list) else value
+    if spec.docking and not args.scenario.partition(":")[2]:
+        from dataclasses import replace
+
+        spec = replace(spec, mode="damping1")  # as start_request: the dampers at Damping 1
+    if args.mechanism_file:
+        from dock_sim.description import read_mechanism
+
+        plant_kw["mechanism"] = read_mechanism(args.mechanism_file)
+    plant = closed_loop.PlantSettings(scenario=spec, **plant_kw)
+    defaults = {p.name: p.default for p in CONTROLLER}
+    jobs = []
+    for _, mode, params in runs:
+        values = {**defaults, **{k: v for k, v in fixed.items() if k != "step_mode"}}
+        for item in params:
+            name, text = split_item(item)
+            values[name] = _numbers(yaml.safe_load(ros_value(text)))
+        jobs.append(closed_loop.Job(mode, values, args.duration, plant))
+    return jobs
+
+
+def run_offline(
+    runs: list[tuple[str, str, list[str]]], jobs: list[Any], duration: float
+) -> tuple[dict[str, dict[str, Any]], dict[str, str]]:
+    """Every job through closed_loop.run_many: (results by label, failures by label),
+    the results dock_sim.evaluation's metrics of each run as the node path has them."""
+    from dock_controller import closed_loop
+
+    results: dict[str, dict[str, Any]] = {}
+    failed: dict[str, str] = {}
+    wall = time.monotonic()
+    done = closed_loop.run_many(jobs)
+    wall = time.monotonic() - wall
+    for (label, mode, params), (run, r) in zip(runs, done, strict=True):
+        if run.status != "ok":
+            failed[label] = f"the simulation stopped: {run.status}"
+            continue
+        r = dict(r or {})
+        r.pop("contact", None)  # refined contact: none offline (the node pair has none)
+        r.update(mode=mode, parameters=params, lockstep_timeouts=0)
+        results[label] = r
+        print(f"[{label}] done, {r['samples']} samples", flush=True)
+    print(
+        f"{len(jobs)} runs in {wall:.2f} s wall ({len(jobs) * duration / wall:.0f} simulated s/s)"
+    )
+    return results, failed
+
+
+def write_results(
+    args: argparse.Namespace,
+    spec: Any,
+    out: Path,
+    results: dict[str, dict[str, Any]],
+    failed: dict[str, str],
+    total: float,
+) -> int:
+    """evaluation.md, evaluation.json (and tradeoff.png with --sweep); the table
+    printed. Exit status 1 if a run failed."""
+    from dock_sim import evaluation as ev
 
     table = ev.markdown_table(results, docking=spec.docking)
-    pace = (
-        "lock-step (reproducible)"
-        if args.step_mode == "lockstep"
-        else f"free, real_time_factor {args.real_time_factor:g}"
-    )
+    if getattr(args, "offline", False):
+        pace = "offline (dock_controller.closed_loop, the lock-step pair's loop)"
+    elif args.step_mode == "lockstep":
+        pace = "lock-step (reproducible)"
+    else:
+        pace = f"free, real_time_factor {args.real_time_factor:g}"
     title = f"# dock evaluate: {args.scenario}, {args.duration:g} s simulated, {pace}\n"
     if args.set:
         title += f"\nController parameters: {' '.join(args.set)}\n"
@@ -600,6 +730,7 @@ def main(args: argparse.Namespace) -> int:
     (out / "evaluation.md").write_text(text)
     doc = {
         "scenario": args.scenario,
+        "offline": bool(getattr(args, "offline", False)),
         "duration_s": args.duration,
         "real_time_factor": args.real_time_factor,
         "step_mode": args.step_mode,
@@ -617,9 +748,10 @@ def main(args: argparse.Namespace) -> int:
 
         plot_tradeoff(out / "tradeoff.png", results, args.sweep[0], args.scenario, args.duration)
         print(f"trade-off plot: {out / 'tradeoff.png'}")
+    bags = "" if getattr(args, "offline", False) else f"; bags in {out / 'bags'}"
     print(
-        f"written: {out / 'evaluation.md'}, {out / 'evaluation.json'}; bags in "
-        f"{out / 'bags'}; total {doc['wall_s']:.1f} s wall"
+        f"written: {out / 'evaluation.md'}, {out / 'evaluation.json'}{bags}; "
+        f"total {doc['wall_s']:.1f} s wall"
     )
     return 1 if failed else 0
 
