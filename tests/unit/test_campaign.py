@@ -326,6 +326,40 @@ def test_controller_mode_case_is_dock_simulate_controller() -> None:
     assert row["pass_capture"] is True
 
 
+def test_controller_mode_pulse_case_is_dock_simulate_controller() -> None:
+    """A controller-mode pulse case with nominal inputs (the Section 5.1 pulse) is
+    ``dock simulate --controller``'s run: the same fused closed loop and metrics."""
+    config = parse_config(
+        {
+            "scenario": "pulse",
+            "cases": 1,
+            "duration_s": 3.0,
+            "criteria": {"capture_within_s": 2.5},
+            "dispersions": {"mode": "lyapunov", "sensor_noise_seed": 0},
+            "controller": {"lock_strategy": "swing"},
+        }
+    )
+    from dock_tools.campaign.cases import run_case
+
+    row = run_case(config, 0)
+    res = _dock(
+        "simulate", "--controller", "lyapunov", "--set", "lock_strategy=swing", "--duration", "3.0"
+    )
+    assert res.returncode == 0, res.stderr
+    ref = json.loads(res.stdout.strip().splitlines()[-1])
+    assert row["status"] == "ok" and ref["collision_time_s"] == 0.0
+    # times from the pulse's start in both (no contact column in a pulse campaign)
+    assert "peak_contact_force_n" not in row
+    assert row["lock_time_s"] == pytest.approx(ref["capture_s"], abs=1e-12)
+    assert row["rest_time_s"] == pytest.approx(ref["rest_s"], abs=1e-12)
+    assert row["capture_time_s"] == max(row["lock_time_s"], row["rest_time_s"])
+    assert row["peak_base_rate_rad_s"] == pytest.approx(ref["base_peak_rate"], rel=1e-9)
+    assert [row[c] for c in ("peak_x4_rad", "peak_x5_rad", "peak_x6_rad", "peak_x10_m")] == (
+        pytest.approx(ref["peaks"], rel=1e-9)
+    )
+    assert row["pass_capture"] is True
+
+
 def test_study_on_dask_equals_the_lockstep_study(tmp_path: Path) -> None:
     """dock study --engine dask: the same runs as the in-process lockstep study."""
     common = [

@@ -26,6 +26,24 @@ def to_body(q: Sequence[float], v: Sequence[float]) -> tuple[float, float, float
     return (vx - 2.0 * (w * cx - dx), vy - 2.0 * (w * cy - dy), vz - 2.0 * (w * cz - dz))
 
 
+def to_body_rows(q: ArrayLike, v: ArrayLike) -> NDArray[np.float64]:
+    """:func:`to_body` of every row, q (N, 4) and v (N, 3) → (N, 3): the same
+    arithmetic in the same order, column-wise (the same values to the last bit)."""
+    q = np.asarray(q, dtype=float)
+    v = np.asarray(v, dtype=float)
+    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    n = np.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / n, x / n, y / n, z / n
+    vx, vy, vz = v[:, 0], v[:, 1], v[:, 2]
+    cx, cy, cz = y * vz - z * vy, z * vx - x * vz, x * vy - y * vx
+    dx, dy, dz = y * cz - z * cy, z * cx - x * cz, x * cy - y * cx
+    out = np.empty((q.shape[0], 3))
+    out[:, 0] = vx - 2.0 * (w * cx - dx)
+    out[:, 1] = vy - 2.0 * (w * cy - dy)
+    out[:, 2] = vz - 2.0 * (w * cz - dz)
+    return out
+
+
 def to_world(q: Sequence[float], v: Sequence[float]) -> tuple[float, float, float]:
     """A·v: a body-axes vector in the inertial frame."""
     w, x, y, z = q

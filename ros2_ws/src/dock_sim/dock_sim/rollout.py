@@ -34,6 +34,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from dock_common.rotation import to_body_rows
 from dock_common.stamps import seconds
 from dock_sim import contact_metrics
 from dock_sim import evaluation as ev
@@ -107,13 +108,8 @@ class Run:
     def run_data(self) -> ev.RunData:
         """dock_sim.evaluation.RunData of this run (what a lock-step bag holds)."""
         s = self.state
-        quat = s[:, L.QUAT].tolist()
-        w = np.array(
-            [to_body(q, v) for q, v in zip(quat, s[:, L.BASE_OMEGA].tolist(), strict=True)]
-        ).reshape(-1, 3)
-        v = np.array(
-            [to_body(q, v) for q, v in zip(quat, s[:, L.BASE_VEL].tolist(), strict=True)]
-        ).reshape(-1, 3)
+        w = to_body_rows(s[:, L.QUAT], s[:, L.BASE_OMEGA])  # to_body per row, vectorised
+        v = to_body_rows(s[:, L.QUAT], s[:, L.BASE_VEL])
         return ev.RunData(
             start_time=0.0,
             js_t=self.t,
