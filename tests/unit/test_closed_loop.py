@@ -148,3 +148,24 @@ def test_run_many_gives_what_run_gives() -> None:
         alone = closed_loop.run(job.mode, job.controller, job.duration, job.plant)
         np.testing.assert_array_equal(result.damping, alone.damping)
         assert metrics is not None and metrics["samples"] == 50
+
+
+def test_workers_kept_across_batches_give_what_run_gives() -> None:
+    """closed_loop.Workers: one pool for several run_many calls (dock tune's
+    generations): the same workers serve every batch, and each run is run()'s."""
+    plant = closed_loop.PlantSettings(encoder_noise_std=1e-5, noise_seed=3)
+    batches = [
+        [closed_loop.Job(mode, _values(), 0.3, plant) for mode in ("skyhook", "lyapunov")],
+        [closed_loop.Job(mode, _values(), 0.3, plant) for mode in ("groundhook", "balance")],
+    ]
+    with closed_loop.Workers(2) as workers:
+        first = closed_loop.run_many(batches[0], workers=workers)
+        pool = workers._pool
+        second = closed_loop.run_many(batches[1], workers=workers)
+        assert pool is not None and workers._pool is pool  # not started again
+    assert workers._pool is None  # stopped at the end of the block
+    for jobs, many in zip(batches, (first, second), strict=True):
+        for job, (result, _) in zip(jobs, many, strict=True):
+            alone = closed_loop.run(job.mode, job.controller, job.duration, job.plant)
+            np.testing.assert_array_equal(result.damping, alone.damping)
+            np.testing.assert_array_equal(result.state, alone.state)

@@ -4,7 +4,8 @@ Searches ``dock_controller.tuning.SPACES[--strategy]`` (swing: brake damping sca
 lead time, buffer time; rate: lock-rate threshold scale, hold time, buffer time) with
 optuna's NSGA-II sampler (seeded), each setting run through the in-process closed loop
 (dock_controller.closed_loop) on the Section 5.1 pulse and the Section 6 docking with
-sensor noise and quantisation, the cases of a generation on a process pool. Writes
+sensor noise and quantisation, the cases of a generation on one process pool kept for
+the whole search; prints the budget with its wall and CPU time. Writes
 ``trials.csv`` (every setting), ``pareto.csv`` (the non-dominated ones, the settings
 as ``--set`` arguments a user can pass to ``dock simulate --controller`` or
 controller_node) and ``pareto.png``; prints the front.
@@ -15,14 +16,21 @@ from __future__ import annotations
 import argparse
 import csv
 import math
+import os
+import resource
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
 from dock_tools.commands.options import SEED, add_mechanism, count, fail, mechanism
 
-#: Most settings one ``dock tune`` evaluates (24 take 2-4 min on 2 cores: 1000 about 2 h).
+#: Most settings one ``dock tune`` evaluates (each costs about 0.15 CPU s: a 4 s pulse
+#: and a 3 s docking through the fused closed loop; 1000 about 2.5 CPU min).
 MAX_TRIALS = 1000
+#: The default budget: 200 settings, 25 generations of 8 (the front of the swing
+#: search then has about 25 distinct points; 30 CPU s, about 15 s on 2 free cores).
+DEFAULT_TRIALS = 200
 
 OBJECTIVE_HELP = (
     "objectives (worst over the cases, minimised): capture = capture time / "
@@ -49,8 +57,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--trials",
         type=count(1, MAX_TRIALS),
-        default=24,
-        help=f"settings evaluated (default 24: about 2-4 min on 2 cores; at most {MAX_TRIALS})",
+        default=DEFAULT_TRIALS,
+        help=f"settings evaluated (default {DEFAULT_TRIALS}: about 30 CPU s, 15 s on 2 free "
+        f"cores; at most {MAX_TRIALS})",
     )
     p.add_argument(
         "--population",
@@ -233,6 +242,7 @@ def main(args: argparse.Namespace) -> int:
         def progress(done: int, total: int) -> None:
             print(f"dock tune: {done}/{total} settings", file=sys.stderr, flush=True)
 
+        wall, cpu = time.monotonic(), _cpu_seconds()
         trials = tuning.search(
             args.controller,
             base,
@@ -246,6 +256,7 @@ def main(args: argparse.Namespace) -> int:
         )
     except (InputError, ValueError, OSError) as err:
         return fail("tune", str(err))
+    wall, cpu = time.monotonic() - wall, _cpu_seconds() - cpu
     dims = [d.name for d in tuning.SPACES[args.strategy]]
     names = [c.name for c in case_list]
     write_csv(out / "trials.csv", trials, dims, names, args.strategy, base)
@@ -268,6 +279,12 @@ def main(args: argparse.Namespace) -> int:
     )
     for line in front_table(front, dims, names):
         print(line)
+    generations = -(-args.trials // args.population)
+    print(
+        f"budget: {args.trials} trials ({generations} generations of {args.population}) x "
+        f"{len(names)} cases in {wall:.1f} s wall, {cpu:.1f} CPU s (this process and its "
+        f"workers; load average {os.getloadavg()[0]:.2f})"
+    )
     best, met = pick(front)
     if best is not None:
         what = "meets the goal with the most margin" if met else "comes closest to the goal"
@@ -283,6 +300,16 @@ def main(args: argparse.Namespace) -> int:
         )
     print(f"wrote {out / 'pareto.csv'}, {out / 'trials.csv'}, {out / 'pareto.png'}")
     return 0
+
+
+def _cpu_seconds() -> float:
+    """CPU seconds (user + system) of this process and of its finished children (the
+    search's worker pool, waited for when the search ends)."""
+    me, kids = (
+        resource.getrusage(resource.RUSAGE_SELF),
+        resource.getrusage(resource.RUSAGE_CHILDREN),
+    )
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
 
 
 def _goal_text(case_names: list[str]) -> str:
