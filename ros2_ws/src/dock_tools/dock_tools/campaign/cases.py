@@ -4,7 +4,9 @@ No second simulator: a docking case is :func:`dock_sim.docking_experiment.simula
 ``dock simulate --scenario docking`` path) with a :class:`~dock_sim.docking_experiment.
 DockingScenario` built from the case's inputs; a pulse case is
 :func:`dock_sim.simulation.simulate` with a :class:`~dock_sim.loads.LoadSchedule`
-pulse (``dock simulate``'s path). Metrics come from the suite's definitions: joint
+pulse (``dock simulate``'s path); a case in a controller mode, docking or pulse, is the
+closed loop offline (:func:`controller_plant`, dock_controller.closed_loop's fused loop,
+``dock simulate --controller``'s path). Metrics come from the suite's definitions: joint
 peaks tracked by the integrator, ``DockingRun.summary()`` (contact episodes, refined
 peak contact force, rest time) and :mod:`dock_sim.response_times`.
 
