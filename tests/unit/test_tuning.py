@@ -146,3 +146,20 @@ def test_tune_writes_front_csv_and_png(tmp_path) -> None:
     rows = list(csv.DictReader((out / "pareto.csv").open()))
     assert rows and all(r["set"].startswith("lock_strategy=swing") for r in rows)
     assert (out / "pareto.png").stat().st_size > 1000
+    # the budget the front came from, printed with what it cost
+    budget = [line for line in p.stdout.splitlines() if line.startswith("budget:")]
+    assert len(budget) == 1 and "2 trials (1 generation of 2) x 1 cases" in budget[0]
+    assert "CPU s" in budget[0]
+
+
+def test_default_budget_is_200_trials() -> None:
+    """dock tune's default budget fills the front (issue 20: more than a handful of
+    points): 200 settings, said in the help."""
+    import argparse
+
+    from dock_tools.commands import tune
+
+    parser = argparse.ArgumentParser()
+    tune.add_arguments(parser)
+    assert parser.parse_args([]).trials == tune.DEFAULT_TRIALS == 200
+    assert "default 200" in parser.format_help()

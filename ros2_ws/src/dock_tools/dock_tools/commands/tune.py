@@ -281,7 +281,8 @@ def main(args: argparse.Namespace) -> int:
         print(line)
     generations = -(-args.trials // args.population)
     print(
-        f"budget: {args.trials} trials ({generations} generations of {args.population}) x "
+        f"budget: {args.trials} trials ({generations} generation{'s' * (generations != 1)} "
+        f"of {args.population}) x "
         f"{len(names)} cases in {wall:.1f} s wall, {cpu:.1f} CPU s (this process and its "
         f"workers; load average {os.getloadavg()[0]:.2f})"
     )
