@@ -34,7 +34,8 @@ from dock_sim.scenarios import SCENARIOS
 ROOT = Path(__file__).resolve().parents[2]
 MODE = "lyapunov"
 #: keys one path reports and the other cannot: the node pair's wall clock, bag and
-#: lock-step timeouts; the offline run's settings echo and integrator status
+#: lock-step timeouts; the offline run's settings echo, integrator status and the peaks
+#: tracked inside its steps (a bag holds the 10 ms samples only)
 ONE_PATH_ONLY = {
     "achieved_real_time_factor",
     "bag",
@@ -45,6 +46,7 @@ ONE_PATH_ONLY = {
     "encoder_noise_std",
     "displacement_noise_std",
     "integrator_status",
+    "integrator_peaks",
     "contact",
 }
 

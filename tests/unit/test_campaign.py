@@ -320,9 +320,14 @@ def test_controller_mode_case_is_dock_simulate_controller() -> None:
     assert row["capture_time_s"] == max(row["lock_time_s"], row["rest_time_s"])
     # the case builds the default geometry from offset and speed (equal to a few ulp)
     assert row["peak_base_rate_rad_s"] == pytest.approx(ref["base_peak_rate"], rel=1e-9)
-    assert [
-        row[c] for c in ("peak_x4_rad", "peak_x5_rad", "peak_x6_rad", "peak_x10_m")
-    ] == pytest.approx(ref["peaks"], rel=1e-9)
+    # the peaks tracked inside the integrator's steps, as the passive modes' rows: at
+    # least the 10 ms samples' peaks (dock evaluate's "peaks")
+    peaks = [row[c] for c in ("peak_x4_rad", "peak_x5_rad", "peak_x6_rad", "peak_x10_m")]
+    assert peaks == pytest.approx(ref["integrator_peaks"], rel=1e-9)
+    assert all(p >= s * (1 - 1e-12) for p, s in zip(peaks, ref["peaks"], strict=True)), (
+        peaks,
+        ref["peaks"],
+    )
     assert row["pass_capture"] is True
 
 
@@ -354,8 +359,11 @@ def test_controller_mode_pulse_case_is_dock_simulate_controller() -> None:
     assert row["rest_time_s"] == pytest.approx(ref["rest_s"], abs=1e-12)
     assert row["capture_time_s"] == max(row["lock_time_s"], row["rest_time_s"])
     assert row["peak_base_rate_rad_s"] == pytest.approx(ref["base_peak_rate"], rel=1e-9)
-    assert [row[c] for c in ("peak_x4_rad", "peak_x5_rad", "peak_x6_rad", "peak_x10_m")] == (
-        pytest.approx(ref["peaks"], rel=1e-9)
+    peaks = [row[c] for c in ("peak_x4_rad", "peak_x5_rad", "peak_x6_rad", "peak_x10_m")]
+    assert peaks == pytest.approx(ref["integrator_peaks"], rel=1e-9)
+    assert all(p >= s * (1 - 1e-12) for p, s in zip(peaks, ref["peaks"], strict=True)), (
+        peaks,
+        ref["peaks"],
     )
     assert row["pass_capture"] is True
 
@@ -417,6 +425,10 @@ def test_passive_and_controller_cases_share_the_refined_contact() -> None:
         ("peak_contact_force_n", 2e-3),
     ):
         assert controlled[key] == pytest.approx(passive[key], rel=rel), key
+    # the joint peaks: tracked inside the integrator's steps in both modes (a controller
+    # row once took the 10 ms samples' peaks)
+    for key in ("peak_x4_rad", "peak_x5_rad", "peak_x6_rad", "peak_x10_m"):
+        assert controlled[key] == pytest.approx(passive[key], rel=2e-3), key
     assert passive["lock_time_s"] is None  # a passive mode has no locks
     assert passive["capture_time_s"] == passive["rest_time_s"]
     assert "margin_rest" in passive and "pass_lock" in controlled

@@ -136,6 +136,10 @@ def evaluate(result: Run, duration: float) -> dict[str, Any]:
         r["contact"] = contact
     r["paper_units"] = ev.to_paper(r)
     r["integrator_status"] = result.status
+    # "peaks" are the 10 ms samples' (what a bag holds, dock evaluate's); these are
+    # tracked inside the integrator's steps (dock simulate's open loop and campaigns')
+    if result.peaks is not None:
+        r["integrator_peaks"] = [float(v) for v in result.peaks]
     return r
 
 

@@ -357,6 +357,7 @@ def fused_rollout(plant: Plant, core: ControllerCore, duration: float) -> tuple[
         status=sim.message,
         scenario=plant.spec.name,
         contact=contact,
+        peaks=np.asarray(sim.peaks, dtype=float).copy(),
     )
     return run, out_phase[sl]
 

@@ -104,6 +104,10 @@ class Run:
     scenario: str = ""  #: the scenario's registered name
     #: refined contact episodes (docking with refine_dt > 0), else None
     contact: list[contact_metrics.Episode] | None = None
+    #: (4,) max |x4|, |x5|, |x6| [rad], |x10| [m] tracked inside the integrator's steps
+    #: (its dense output, as the open loop's Trajectory.peaks); the sampled peaks of
+    #: :meth:`run_data` are those of the 10 ms samples a bag holds
+    peaks: Array | None = None
 
     def run_data(self) -> ev.RunData:
         """dock_sim.evaluation.RunData of this run (what a lock-step bag holds)."""
@@ -259,4 +263,5 @@ def rollout(plant: Plant, controller: Controller | None, duration: float) -> Run
         status=sim.message,
         scenario=plant.spec.name,
         contact=contact,
+        peaks=np.asarray(sim.peaks, dtype=float).copy(),
     )

@@ -385,7 +385,9 @@ def _controller_row(config: CampaignConfig, result: Any, r: dict[str, Any]) -> d
         row["contact_episodes"] = int(contact.get("contact_episodes", 0))
         row["contact_duration_s"] = float(contact.get("contact_duration_s", math.nan))
         row["peak_contact_force_n"] = float(contact.get("peak_contact_force_n", math.nan))
-    for name, v in zip(PEAK_NAMES, r["peaks"], strict=True):
+    # the peaks tracked by the integrator, as the passive modes' rows (r["peaks"] are
+    # the 10 ms samples' peaks, dock evaluate's)
+    for name, v in zip(PEAK_NAMES, result.peaks, strict=True):
         row[name] = float(v)
     # evaluate's times count from its collision time (the start of the first 10 ms
     # period with a load: the pulse's start); the docking criteria count from the
