@@ -43,7 +43,7 @@ from dock_sim.plant import Plant, PlantSettings
 from dock_sim.rollout import rollout
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from closed_loop_peer import MujocoClosedLoop  # noqa: E402
+from closed_loop_peer import MujocoClosedLoop, step_error  # noqa: E402
 
 VALUES = {p.name: p.default for p in PARAMETERS}
 
@@ -150,6 +150,13 @@ def main() -> int:
     pk_m = np.degrees(theirs[0][1][:3]).tolist() + [theirs[0][1][3] * 1e3]
     print("peaks [deg x3, mm]: ours " + " ".join(f"{v:.3f}" for v in pk_o))
     print("                    peer " + " ".join(f"{v:.3f}" for v in pk_m))
+    err = step_error(a.peer_step, a.duration)
+    print(
+        f"peer's step error (peaks at {a.peer_step * 1e3:g} ms against {a.peer_step * 1e2:g} ms) "
+        f"[deg x3, mm]: "
+        + " ".join(f"{v:.1e}" for v in err)
+        + (" (within the 1e-3 bar)" if err.max() <= 1e-3 else " (OUTSIDE the 1e-3 bar)")
+    )
     print(f"batch of {a.batch} cases, both cores  {_fmt(batches)} simulated s per wall s")
     if a.nodes:
         cpu: dict[str, list[float]] = {}

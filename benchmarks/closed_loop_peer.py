@@ -93,3 +93,13 @@ class MujocoClosedLoop:
             mujoco.mj_step(m, d)
             qs[i + 1], vs[i + 1] = d.qpos[self.qadr], d.qvel[self.dadr]
         return hermite_peaks(qs[None], vs[None], self.h)[0]
+
+
+def step_error(timestep: float, duration: float, refine: int = 10) -> np.ndarray:
+    """|peaks at ``timestep`` − peaks at timestep/refine| (4,) in deg x3 and mm: how
+    far the peer's step is from converged, judged as bench_sim.py judges a step (the
+    1e-3 deg | mm bar)."""
+    coarse = MujocoClosedLoop(timestep).run(duration)
+    fine = MujocoClosedLoop(timestep / refine).run(duration)
+    d = np.abs(coarse - fine)
+    return np.concatenate([np.degrees(d[:3]), [d[3] * 1e3]])

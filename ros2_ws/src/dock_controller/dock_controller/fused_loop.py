@@ -39,7 +39,7 @@ from numba import njit
 
 from dock_controller import controller_kernel as K
 from dock_sim import layout as L
-from dock_sim.device_kernel import advance_devices, measure_joints
+from dock_sim.device_kernel import advance_devices, make_lock_work, measure_joints
 from dock_sim.integrator import INFO_ACCEPTED, INFO_SIZE, INFO_STEP, INFO_TIME, STATUS_OK
 from dock_sim.packed import Joints, Model, Options, Record, body_of, load_of
 
@@ -183,6 +183,7 @@ def closed_loop_kernel(
     slide_std, slide_inv, enc_res, slide_res = sensors[4], sensors[5], sensors[6], sensors[7]
     target_mass, enc_res_sample = sensors[8], sensors[9]
     done = 0
+    work = make_lock_work(n, model.extra.shape[0], load, 0, opts.method)
     for k in range(n_ticks):
         t_k = t_end[k]
         if docking:
@@ -199,6 +200,7 @@ def closed_loop_kernel(
             sub,
             Record(no_t, no_s, peaks, peak_times, rec_info),
             dev,
+            work,
         )
         steps += int(rec_info[INFO_ACCEPTED])
         h = rec_info[INFO_STEP]

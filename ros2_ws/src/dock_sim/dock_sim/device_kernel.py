@@ -38,10 +38,13 @@ from dock_sim.integrator import (
     INFO_TIME,
     KIND_DOCKING,
     STATUS_OK,
+    Scratch,
     _load_at,
     _segment_of,
-    integrate_one,
-    lock_reactions,
+    breakpoint_capacity,
+    integrate_span,
+    lock_reactions_into,
+    make_scratch,
 )
 from dock_sim.kane_model import mass_matrix
 from dock_sim.layout import (
@@ -85,6 +88,45 @@ class Devices(NamedTuple):
     energy: np.ndarray
 
 
+class LockWork(NamedTuple):
+    """The scratch of :func:`advance_devices`, allocated once per run
+    (:func:`make_lock_work`) so that a lock step allocates nothing: the integrator's
+    scratch (:class:`dock_sim.integrator.Scratch`), its info record (INFO_SIZE,), the
+    joint positions and rates at the step's start x0, rate0 (4,), the rates at its end
+    and the capacity rate, cap (4,), the stick candidates and a trial lock set
+    candidate, trial (4,) bool, the reactions' copy of the model's ``extra`` and their
+    wrench (6,)."""
+
+    sc: Scratch
+    info: np.ndarray
+    x0: np.ndarray
+    rate0: np.ndarray
+    rate: np.ndarray
+    cap: np.ndarray
+    candidate: np.ndarray
+    trial: np.ndarray
+    extra: np.ndarray
+    wrench: np.ndarray
+
+
+@njit(cache=True)
+def make_lock_work(n: int, n_extra: int, load: Load, n_samples: int, method: int) -> LockWork:
+    """A :class:`LockWork` for states of n values, ``extra`` of n_extra, this load and
+    up to n_samples sample times per call (breakpoints of the RK4 method)."""
+    return LockWork(
+        make_scratch(n, breakpoint_capacity(load, n_samples, method)),
+        np.zeros(INFO_SIZE),
+        np.empty(4),
+        np.empty(4),
+        np.empty(4),
+        np.empty(4),
+        np.zeros(4, dtype=np.bool_),
+        np.zeros(4, dtype=np.bool_),
+        np.empty(n_extra),
+        np.empty(6),
+    )
+
+
 @njit(cache=True, inline="always")
 def capacity(dev: Devices, t: float, out: np.ndarray) -> None:
     """Holding capacity (4,) of each lock at time t [N·m | N] (linear build-up over
@@ -100,11 +142,11 @@ def capacity(dev: Devices, t: float, out: np.ndarray) -> None:
 
 
 @njit(cache=True, inline="always")
-def write_block(dev: Devices, t: float, extra: np.ndarray, offset: int) -> None:
+def write_block(dev: Devices, t: float, extra: np.ndarray, offset: int, cap: np.ndarray) -> None:
     """The device block for the lock step starting at t into extra[offset:]: lock
     flags, the slip torque of each slipping lock at the step's midpoint capacity, the
-    damper lag law and the stick rates (layout: :mod:`dock_sim.layout`)."""
-    cap = np.empty(4)
+    damper lag law and the stick rates (layout: :mod:`dock_sim.layout`); cap (4,) is
+    scratch."""
     capacity(dev, t + 0.5 * dev.step, cap)
     for j in range(4):
         slipping = dev.engaged[j] and not dev.stuck[j]
@@ -117,15 +159,19 @@ def write_block(dev: Devices, t: float, extra: np.ndarray, offset: int) -> None:
 
 
 @njit(cache=True, inline="always")
-def _reactions(model, joints, load, t, state, stuck, offset):
-    """λ (4,): what each lock in ``stuck`` transmits at this state (the others free)."""
-    extra = model.extra.copy()
+def _reactions(model, joints, load, t, state, stuck, offset, work):
+    """λ (4,): what each lock in ``stuck`` transmits at this state (the others free);
+    a view into ``work``'s scratch, valid until the scratch is used again."""
+    extra = work.extra
+    extra[:] = model.extra
     for j in range(4):
         extra[offset + D_LOCK + j] = 1.0 if stuck[j] else 0.0
         extra[offset + D_SLIP + j] = 0.0
-    wrench = np.empty(6)
+    wrench = work.wrench
     _load_at(t, _segment_of(t, load.t0, load.t1), load, wrench)
-    return lock_reactions(Model(model.body, model.kind, extra), joints, t, state, wrench)
+    return lock_reactions_into(
+        Model(model.body, model.kind, extra), joints, t, state, wrench, work.sc
+    )
 
 
 @njit(cache=True, inline="always")
@@ -166,29 +212,29 @@ def _sign(v):
 
 
 @njit(cache=True, inline="always")
-def update_locks(dev, model, joints, load, t, state, rate0, offset):
-    """The lock update at the end of a lock step (see the module docstring)."""
-    rate = np.empty(4)
+def update_locks(dev, model, joints, load, t, state, offset, work):
+    """The lock update at the end of a lock step (see the module docstring); the
+    rates at the step's start in work.rate0."""
+    rate, rate0, cap, candidate, trial = work.rate, work.rate0, work.cap, work.candidate, work.trial
     for j in range(4):
         rate[j] = state[JOINT_Y[j]]
-    cap = np.empty(4)
     capacity(dev, t, cap)
-    candidate = np.zeros(4, dtype=np.bool_)
     for j in range(4):
+        candidate[j] = False
         if dev.engaged[j] and not dev.stuck[j]:
             candidate[j] = abs(rate[j]) < dev.stick_velocity[j] or _sign(rate[j]) != _sign(rate0[j])
     for j in range(4):
         if candidate[j]:
-            trial = dev.stuck.copy()
+            trial[:] = dev.stuck
             trial[j] = True
-            lam = _reactions(model, joints, load, t, state, trial, offset)
+            lam = _reactions(model, joints, load, t, state, trial, offset, work)
             if abs(lam[j]) <= cap[j]:
                 _stick(dev, model, state, j)
     held = False
     for j in range(4):
         held = held or dev.stuck[j]
     if held:
-        lam = _reactions(model, joints, load, t, state, dev.stuck, offset)
+        lam = _reactions(model, joints, load, t, state, dev.stuck, offset, work)
         for j in range(4):
             dev.lock_effort[j] = lam[j] if dev.stuck[j] else 0.0
         for j in range(4):
@@ -213,6 +259,7 @@ def advance_devices(
     opts: Options,
     rec: Record,
     dev: Devices,
+    work: LockWork,
 ) -> int:
     """Advance the plant with its devices from t_start to t_end in lock steps.
 
@@ -229,18 +276,20 @@ def advance_devices(
             INFO_ACCEPTED the steps of all lock steps, INFO_STEP the next step size,
             INFO_TIME the time reached.
         dev: the devices (:class:`Devices`), updated in place.
+        work: the scratch (:func:`make_lock_work` for this state, ``extra``, load and
+            at least S sample times), reused: a lock step allocates nothing.
 
     Returns:
         The STATUS_* code of the last integration (the first that failed stops it).
     """
-    sample_times, samples = rec.sample_times, rec.samples
-    n = state.shape[0]
+    sample_times = rec.sample_times
     n_samples = sample_times.shape[0]
     offset = E_DEVICE_DOCKING if model.kind == KIND_DOCKING else 0
     assert model.extra.shape[0] >= offset + DEVICE_BLOCK
-    info = np.zeros(INFO_SIZE)
-    x0 = np.empty(4)
-    rate0 = np.empty(4)
+    assert work.extra.shape[0] == model.extra.shape[0]
+    assert work.sc.x_new.shape[0] == state.shape[0]
+    info, x0, rate0, sc = work.info, work.x0, work.rate0, work.sc
+    sub_rec = Record(sample_times, rec.samples, rec.peaks, rec.peak_times, info)
     t = t_start
     h = opts.h_init
     steps = 0
@@ -248,29 +297,17 @@ def advance_devices(
     status = STATUS_OK
     while t < t_end - 1e-12:
         t1 = min(t + dev.step, t_end)
-        write_block(dev, t, model.extra, offset)
+        write_block(dev, t, model.extra, offset, work.cap)
         s0 = si
         while si < n_samples and sample_times[si] <= t1 + 1e-12:
             si += 1
-        sub_t = sample_times[s0:si].copy()
-        sub = np.zeros((si - s0, n))
         for j in range(4):
             x0[j] = state[JOINT_X[j]]
             rate0[j] = state[JOINT_Y[j]]
         sub_opts = Options(
             opts.method, opts.rtol, opts.atol, opts.dt, h, opts.max_steps, opts.h_max
         )
-        status = integrate_one(
-            state,
-            t,
-            t1,
-            model,
-            joints,
-            load,
-            sub_opts,
-            Record(sub_t, sub, rec.peaks, rec.peak_times, info),
-        )
-        samples[s0:si] = sub
+        status = integrate_span(state, t, t1, model, joints, load, sub_opts, sub_rec, s0, si, sc)
         steps += int(info[INFO_ACCEPTED])
         h = info[INFO_STEP]
         t = info[INFO_TIME]
@@ -280,7 +317,7 @@ def advance_devices(
         for j in range(4):
             slip_energy += dev.slip[j] * abs(state[JOINT_X[j]] - x0[j])
         dev.energy[0] += slip_energy
-        update_locks(dev, model, joints, load, t, state, rate0, offset)
+        update_locks(dev, model, joints, load, t, state, offset, work)
     rec.info[INFO_ACCEPTED] = steps
     rec.info[INFO_STEP] = h
     rec.info[INFO_TIME] = t

@@ -43,7 +43,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dock_common import paper_tables as P
-from dock_sim.device_kernel import Devices, advance_devices, measure_joints
+from dock_sim.device_kernel import (
+    Devices,
+    LockWork,
+    advance_devices,
+    make_lock_work,
+    measure_joints,
+)
 from dock_sim.integrator import INFO_ACCEPTED, INFO_SIZE, INFO_STEP, INFO_TIME, KIND_DOCKING
 from dock_sim.kane_model import DEVICE_BLOCK
 from dock_sim.packed import Joints, Model, Record, body_of, load_of
@@ -154,6 +160,7 @@ class DeviceSimulator:
         self._t_engage = np.zeros(4)
         self._energy = np.zeros(2)  # slip, sticking impulses [J]
         self._packed_of: tuple[object, object] | None = None
+        self._work: tuple[tuple[int, int, int, int], LockWork, int] | None = None
         self.lock_effort = np.zeros(4)
         self._slip = np.zeros(4)
         self._apply_block()
@@ -262,12 +269,24 @@ class DeviceSimulator:
             s.options.packed(s._h, s.h_max),
             Record(ts, out, s.peaks, s.peak_times, info),
             self._devices(),
+            self._lock_work(extra.size, load, ts.size),
         )
         s.steps += int(info[INFO_ACCEPTED])
         s._h = float(info[INFO_STEP])
         s.t = float(info[INFO_TIME])
         s.extra = extra
         return out
+
+    def _lock_work(self, n_extra: int, load: object, n_samples: int) -> LockWork:
+        """The kernel's scratch, allocated once and reused while the state size,
+        ``extra`` size, number of load segments and method stay (and it holds n_samples)."""
+        s = self.sim
+        method = s.options.method_code
+        key = (s.n_state, n_extra, load.t0.shape[0], method)  # type: ignore[attr-defined]
+        if self._work is None or self._work[0] != key or self._work[2] < n_samples:
+            work = make_lock_work(s.n_state, n_extra, load, max(n_samples, 16), method)
+            self._work = (key, work, max(n_samples, 16))
+        return self._work[1]
 
     def measure(
         self, encoder: Encoder, slide: LinearDisplacementSensor

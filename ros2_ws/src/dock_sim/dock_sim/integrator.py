@@ -225,15 +225,25 @@ def lock_reactions(
     λ_j = (J ẏ)_j − f_j of the unconstrained row j, with every force of the model
     (springs, dampers, load, contact) in f.
     """
-    ws = make_workspace()
-    out = np.empty(state.shape[0])
-    _rhs(model, joints, t, state, wrench, out, ws, np.empty(4), np.empty(4, dtype=np.bool_))
-    return ws.lam.copy()
+    sc = make_scratch(state.shape[0], 0)
+    return lock_reactions_into(model, joints, t, state, wrench, sc).copy()
 
 
-class _Scratch(NamedTuple):
-    """Per-integration scratch: stage derivatives k (16, n), the stage point x_tmp (n,),
-    the wrench (6,), the right-hand side's workspace and the device scratch."""
+@njit(cache=True, inline="always")
+def lock_reactions_into(model, joints, t, state, wrench, sc):
+    """:func:`lock_reactions` in the scratch ``sc`` (:func:`make_scratch`): returns
+    ``sc.ws.lam``, valid until the scratch is used again."""
+    _rhs(model, joints, t, state, wrench, sc.x_new, sc.ws, sc.damp, sc.lock)
+    return sc.ws.lam
+
+
+class Scratch(NamedTuple):
+    """Everything an integration writes besides its outputs, allocated once
+    (:func:`make_scratch`) and reused by every :func:`integrate_span` call: stage
+    derivatives k (16, n), the stage point x_tmp (n,), the wrench (6,), the right-hand
+    side's workspace, the device scratch damp (4,) and lock (4,) bool, the new state
+    x_new (n,), one component's dense-output coefficients coef (7,), every component's
+    dense (n, 7), and the breakpoint buffer bp (2 + 2·segments (+ samples for RK4))."""
 
     k: np.ndarray
     x_tmp: np.ndarray
@@ -241,18 +251,35 @@ class _Scratch(NamedTuple):
     ws: Workspace
     damp: np.ndarray
     lock: np.ndarray
+    x_new: np.ndarray
+    coef: np.ndarray
+    dense: np.ndarray
+    bp: np.ndarray
 
 
 @njit(cache=True)
-def _scratch(n):
-    return _Scratch(
+def make_scratch(n: int, n_breakpoints: int) -> Scratch:
+    """A :class:`Scratch` for states of n values and up to n_breakpoints interval
+    bounds (:func:`breakpoint_capacity`; a span that needs more allocates its own)."""
+    return Scratch(
         np.empty((16, n)),
         np.empty(n),
         np.empty(6),
         make_workspace(),
         np.empty(4),
         np.empty(4, dtype=np.bool_),
+        np.empty(n),
+        np.empty(7),
+        np.empty((n, 7)),
+        np.empty(n_breakpoints),
     )
+
+
+@njit(cache=True)
+def breakpoint_capacity(load: Load, n_samples: int, method: int) -> int:
+    """Interval bounds an integration may need: start, end, every load segment bound
+    and, for RK4, every sample time."""
+    return 2 + 2 * load.t0.shape[0] + (n_samples if method == METHOD_RK4 else 0)
 
 
 @njit(cache=True, inline="always")
@@ -447,12 +474,12 @@ def _initial_step(state, f, rtol, atol):
 
 
 @njit(cache=True)
-def _breakpoints(t_start, t_end, load, sample_times, with_samples):
-    """Sorted interval bounds: t_start, t_end, every load segment bound inside and, for
-    the fixed-step RK4 (``with_samples``), every sample time."""
+def _breakpoints(t_start, t_end, load, sample_times, s_lo, s_hi, with_samples, bp):
+    """Sorted distinct interval bounds into bp[:m], returns m: t_start, t_end, every
+    load segment bound inside and, for the fixed-step RK4 (``with_samples``), every
+    sample time of sample_times[s_lo:s_hi] (the values np.unique gives, sorted by
+    insertion: a handful of bounds)."""
     seg_t0, seg_t1 = load.t0, load.t1
-    n_samples = sample_times.shape[0] if with_samples else 0
-    bp = np.empty(2 + 2 * seg_t0.shape[0] + n_samples)
     bp[0] = t_start
     bp[1] = t_end
     m = 2
@@ -461,11 +488,24 @@ def _breakpoints(t_start, t_end, load, sample_times, with_samples):
             if t_start < tb < t_end:
                 bp[m] = tb
                 m += 1
-    for i in range(n_samples):
-        if t_start < sample_times[i] < t_end:
-            bp[m] = sample_times[i]
-            m += 1
-    return np.unique(bp[:m])
+    if with_samples:
+        for i in range(s_lo, s_hi):
+            if t_start < sample_times[i] < t_end:
+                bp[m] = sample_times[i]
+                m += 1
+    for i in range(1, m):  # insertion sort (already sorted but for the first values)
+        v = bp[i]
+        j = i - 1
+        while j >= 0 and bp[j] > v:
+            bp[j + 1] = bp[j]
+            j -= 1
+        bp[j + 1] = v
+    u = 0
+    for i in range(m):
+        if i == 0 or bp[i] != bp[u - 1]:
+            bp[u] = bp[i]
+            u += 1
+    return u
 
 
 @njit(cache=True, inline="always")
@@ -533,25 +573,52 @@ def integrate_one(
     Returns:
         A STATUS_* code.
     """
+    n_samples = rec.sample_times.shape[0]
+    sc = make_scratch(state.shape[0], breakpoint_capacity(load, n_samples, opts.method))
+    return integrate_span(state, t_start, t_end, model, joints, load, opts, rec, 0, n_samples, sc)
+
+
+@njit(cache=True)
+def integrate_span(
+    state: np.ndarray,
+    t_start: float,
+    t_end: float,
+    model: Model,
+    joints: Joints,
+    load: Load,
+    opts: Options,
+    rec: Record,
+    s_lo: int,
+    s_hi: int,
+    sc: Scratch,
+) -> int:
+    """:func:`integrate_one` without an allocation: the samples are rows s_lo..s_hi-1
+    of rec.sample_times and rec.samples (the others untouched), the scratch is ``sc``
+    (:func:`make_scratch`). The same operations in the same order, so the same result
+    to the last bit; what a loop of short integrations (the lock steps of
+    dock_sim.device_kernel) calls."""
     sample_times, samples = rec.sample_times, rec.samples
     peaks, peak_times, info = rec.peaks, rec.peak_times, rec.info
     method, rtol, atol = opts.method, opts.rtol, opts.atol
     max_steps, h_max = opts.max_steps, opts.h_max
     kind = model.kind
     n = state.shape[0]
-    n_samples = sample_times.shape[0]
-    bp = _breakpoints(t_start, t_end, load, sample_times, method == METHOD_RK4)
+    n_samples = s_hi
+    rk4 = method == METHOD_RK4
+    bp = sc.bp
+    if bp.shape[0] < breakpoint_capacity(load, s_hi - s_lo, method):
+        bp = np.empty(breakpoint_capacity(load, s_hi - s_lo, method))
+    n_bp = _breakpoints(t_start, t_end, load, sample_times, s_lo, s_hi, rk4, bp)
     if method == METHOD_DOP853:
         A, C, n_k = _A8, _C8, 13
         beta, expo, fac_min, fac_max = BETA_DOP853, EXPO_DOP853, FAC_MIN_DOP853, FAC_MAX_DOP853
     else:
         A, C, n_k = _A5, _C5, 7
         beta, expo, fac_min, fac_max = BETA_DOPRI5, EXPO_DOPRI5, FAC_MIN_DOPRI5, FAC_MAX_DOPRI5
-    sc = _scratch(n)
     k = sc.k
-    x_new = np.empty(n)
-    coef = np.empty(7)
-    dense = np.empty((n, 7))  # every component's interpolant of the current step
+    x_new = sc.x_new
+    coef = sc.coef
+    dense = sc.dense  # every component's interpolant of the current step
     accepted = 0
     rejected = 0
     evaluations = 0
@@ -559,7 +626,7 @@ def integrate_one(
     h = opts.h_init
     err_old = ERR_OLD_MIN  # the PI controller's previous error (Hairer's facold)
     status = STATUS_OK
-    si = 0
+    si = s_lo
     # samples at exactly t_start
     while si < n_samples and sample_times[si] <= t_start:
         samples[si, :] = state
@@ -568,11 +635,11 @@ def integrate_one(
     if not _all_finite(state):
         info[INFO_TIME] = t
         return STATUS_NONFINITE
-    for ib in range(bp.shape[0] - 1):
+    for ib in range(n_bp - 1):
         a, b = bp[ib], bp[ib + 1]
         seg = _segment_of(0.5 * (a + b), load.t0, load.t1)
         t = a
-        if method == METHOD_RK4:
+        if rk4:
             status, steps, h, t = _rk4_interval(
                 model,
                 joints,
