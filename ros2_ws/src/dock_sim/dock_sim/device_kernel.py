@@ -95,7 +95,9 @@ class LockWork(NamedTuple):
     joint positions and rates at the step's start x0, rate0 (4,), the rates at its end
     and the capacity rate, cap (4,), the stick candidates and a trial lock set
     candidate, trial (4,) bool, the reactions' copy of the model's ``extra`` and their
-    wrench (6,)."""
+    wrench (6,); for a steady span (:func:`_steady_span`) the sample times, states
+    and sources (the caller's sample index, or −1 − m for lock-step bound m) of its
+    integration and the state, peaks and peak times saved at its start (n + 8,)."""
 
     sc: Scratch
     info: np.ndarray
@@ -107,14 +109,23 @@ class LockWork(NamedTuple):
     trial: np.ndarray
     extra: np.ndarray
     wrench: np.ndarray
+    times: np.ndarray
+    states: np.ndarray
+    source: np.ndarray
+    saved: np.ndarray
+
+
+#: Lock-step bounds and caller's samples a steady span holds without allocating.
+STEADY_SAMPLES = 64
 
 
 @njit(cache=True)
 def make_lock_work(n: int, n_extra: int, load: Load, n_samples: int, method: int) -> LockWork:
     """A :class:`LockWork` for states of n values, ``extra`` of n_extra, this load and
     up to n_samples sample times per call (breakpoints of the RK4 method)."""
+    m = n_samples + STEADY_SAMPLES
     return LockWork(
-        make_scratch(n, breakpoint_capacity(load, n_samples, method)),
+        make_scratch(n, breakpoint_capacity(load, m, method)),
         np.zeros(INFO_SIZE),
         np.empty(4),
         np.empty(4),
@@ -124,6 +135,10 @@ def make_lock_work(n: int, n_extra: int, load: Load, n_samples: int, method: int
         np.zeros(4, dtype=np.bool_),
         np.empty(n_extra),
         np.empty(6),
+        np.empty(m),
+        np.empty((m, n)),
+        np.empty(m, dtype=np.int64),
+        np.empty(n + 8),
     )
 
 
@@ -248,6 +263,107 @@ def update_locks(dev, model, joints, load, t, state, offset, work):
             dev.lock_effort[j] = -dev.slip[j] * ramp
 
 
+@njit(cache=True, inline="always")
+def _steady(dev):
+    """No lock slips: each is released or stuck, so the device block (lock flags,
+    zero slip torque, the MR lag law, stick rates) stays as it is until the next
+    command."""
+    for j in range(4):
+        if dev.engaged[j] and not dev.stuck[j]:
+            return False
+    return True
+
+
+@njit(cache=True, inline="always")
+def _steady_span(state, t, t_end, model, joints, load, opts, rec, dev, work, si, offset):
+    """The lock steps from t to t_end in one integration, for devices that are
+    :func:`_steady`: the lock-step bounds t_m (the times the lock steps would reach)
+    become dense-output samples, at each the stuck locks' reactions are checked
+    against their capacity as the lock update does. Returns (accepted, the integration's
+    status, or −1 when a stuck lock's reaction exceeded its capacity at some t_m: the
+    caller restores the saved state and takes lock steps). The span ends at the last
+    bound, as the lock steps do; the caller's samples in it are taken from the same
+    integration."""
+    sample_times, samples = rec.sample_times, rec.samples
+    n = state.shape[0]
+    n_samples = sample_times.shape[0]
+    held = False
+    for j in range(4):
+        held = held or dev.stuck[j]
+    # the lock-step bounds (as advance_devices' loop computes them) and the caller's
+    # samples up to the last bound, merged in time order
+    n_bounds = 0
+    tb = t
+    while tb < t_end - 1e-12:
+        tb = min(tb + dev.step, t_end)
+        n_bounds += 1
+    t_last = tb
+    s_end = si
+    while s_end < n_samples and sample_times[s_end] <= t_last + 1e-12:
+        s_end += 1
+    m_all = (n_bounds if held else 0) + s_end - si
+    times, states, source = work.times, work.states, work.source
+    if times.shape[0] < m_all:
+        times, states = np.empty(m_all), np.empty((m_all, n))
+        source = np.empty(m_all, dtype=np.int64)
+    m = 0
+    tb = t
+    s = si
+    for b in range(n_bounds if held else 0):
+        tb = min(tb + dev.step, t_end)
+        while s < s_end and sample_times[s] <= tb:
+            times[m] = sample_times[s]
+            source[m] = s
+            s += 1
+            m += 1
+        times[m] = tb
+        source[m] = -1 - b
+        m += 1
+    while s < s_end:
+        times[m] = sample_times[s]
+        source[m] = s
+        s += 1
+        m += 1
+    write_block(dev, t, model.extra, offset, work.cap)
+    info = work.info
+    status = integrate_span(
+        state,
+        t,
+        t_last,
+        model,
+        joints,
+        load,
+        opts,
+        Record(times, states, rec.peaks, rec.peak_times, info),
+        0,
+        m,
+        work.sc,
+    )
+    accepted = int(info[INFO_ACCEPTED])
+    for i in range(m):
+        if source[i] >= 0:
+            samples[source[i]] = states[i]
+    if status != STATUS_OK:
+        return accepted, status
+    if not held:
+        dev.lock_effort[:] = 0.0
+        return accepted, status
+    cap = work.cap
+    tb = t
+    for i in range(m):
+        if source[i] >= 0:
+            continue
+        tb = times[i]
+        capacity(dev, tb, cap)
+        lam = _reactions(model, joints, load, tb, states[i], dev.stuck, offset, work)
+        for j in range(4):
+            if dev.stuck[j] and abs(lam[j]) > cap[j]:
+                return accepted, -1
+    for j in range(4):
+        dev.lock_effort[j] = lam[j] if dev.stuck[j] else 0.0
+    return accepted, status
+
+
 @njit(cache=True)
 def advance_devices(
     state: np.ndarray,
@@ -295,7 +411,33 @@ def advance_devices(
     steps = 0
     si = 0
     status = STATUS_OK
+    steady_ok = True  # a steady span is tried until one fails in this call
+    saved = work.saved
+    n = state.shape[0]
     while t < t_end - 1e-12:
+        if steady_ok and _steady(dev):
+            for i in range(n):
+                saved[i] = state[i]
+            for j in range(4):
+                saved[n + j] = rec.peaks[j]
+                saved[n + 4 + j] = rec.peak_times[j]
+            sub_opts = Options(
+                opts.method, opts.rtol, opts.atol, opts.dt, h, opts.max_steps, opts.h_max
+            )
+            accepted, status = _steady_span(
+                state, t, t_end, model, joints, load, sub_opts, rec, dev, work, si, offset
+            )
+            if status != -1:
+                steps += accepted
+                h = info[INFO_STEP]
+                t = info[INFO_TIME]
+                break
+            steady_ok = False  # a stuck lock slips within the span: take lock steps
+            for i in range(n):
+                state[i] = saved[i]
+            for j in range(4):
+                rec.peaks[j] = saved[n + j]
+                rec.peak_times[j] = saved[n + 4 + j]
         t1 = min(t + dev.step, t_end)
         write_block(dev, t, model.extra, offset, work.cap)
         s0 = si
