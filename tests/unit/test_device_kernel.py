@@ -2,8 +2,12 @@
 
 tests/reference/python_devices.py keeps the lock steps as dock_sim.devices ran them in
 Python before issue 20 (numpy, one ``Simulator.advance`` per 1 ms step); the compiled
-kernel must give the same run: states, lock states, efforts and energies. The sensors'
-compiled read-out must give numpy's noise draws and counts.
+kernel with one integration per lock step (``steady_spans=False``) must give the same
+run: states, lock states, efforts and energies. With steady spans (the default: a
+span in which no lock slips integrated at once) the lock decisions must be the same
+and the states within the integrator's tolerance of it (:data:`STEADY_ATOL`: the step
+sequence differs). The sensors' compiled read-out must give numpy's noise draws and
+counts.
 """
 
 from __future__ import annotations
@@ -16,7 +20,7 @@ import numpy as np
 import pytest
 
 from dock_common import paper_tables as P
-from dock_sim.devices import DeviceSimulator
+from dock_sim.devices import DeviceParameters, DeviceSimulator
 from dock_sim.docking_experiment import DockingScenario
 from dock_sim.integrator import KIND_DOCKING
 from dock_sim.loads import LoadSchedule
@@ -28,15 +32,21 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from reference.python_devices import PythonDeviceSimulator  # noqa: E402
 
 TICK = 0.01
+#: Steady spans against one integration per lock step: states [rad, m, rad/s, m/s, J]
+#: with dopri5 at rtol 1e-8, atol 1e-10: the pulse's 1.2 s (measured: below 1e-8) and
+#: the docking's 0.8 s (the contact's onset falls between other steps; measured: 4.4e-8
+#: in the target's velocity, 7e-7 relative).
+STEADY_ATOL = 1e-8
+STEADY_ATOL_DOCKING = 1e-7
 
 
-def _pulse(cls: type[DeviceSimulator]) -> DeviceSimulator:
+def _pulse(cls: type[DeviceSimulator], steady: bool = False) -> DeviceSimulator:
     sim = Simulator(P.STIFFNESS_TABLE6, P.DAMPING_1)
     sim.load = LoadSchedule.pulse()
-    return cls(sim)
+    return cls(sim, DeviceParameters(steady_spans=steady))
 
 
-def _docking(cls: type[DeviceSimulator]) -> DeviceSimulator:
+def _docking(cls: type[DeviceSimulator], steady: bool = False) -> DeviceSimulator:
     scenario = DockingScenario()
     state0 = scenario.initial_state(P.TABLE2)
     sim = Simulator(
@@ -47,7 +57,7 @@ def _docking(cls: type[DeviceSimulator]) -> DeviceSimulator:
         extra=scenario.extra(np.zeros(4, dtype=bool)),
         h_max=0.002,
     )
-    dev = cls(sim, base_extra=scenario.extra(False))
+    dev = cls(sim, DeviceParameters(steady_spans=steady), base_extra=scenario.extra(False))
     dev.dampers.set_now(P.DAMPING_1, 0.0)
     dev.command()
     return dev
@@ -77,9 +87,10 @@ def _run(dev: DeviceSimulator, duration: float) -> dict[str, np.ndarray]:
 
 
 @pytest.mark.parametrize(
-    ("plant", "duration", "codes"), [(_pulse, 1.2, {1, 2, 3}), (_docking, 0.8, {1, 2})]
+    ("plant", "duration", "codes", "steady_atol"),
+    [(_pulse, 1.2, {1, 2, 3}, STEADY_ATOL), (_docking, 0.8, {1, 2}, STEADY_ATOL_DOCKING)],
 )
-def test_compiled_tick_is_the_python_lock_steps(plant, duration, codes):
+def test_compiled_tick_is_the_python_lock_steps(plant, duration, codes, steady_atol):
     compiled = _run(plant(DeviceSimulator), duration)
     python = _run(plant(PythonDeviceSimulator), duration)
     # the lock states the run goes through: engaging, engaged (stuck), slipping
@@ -87,16 +98,25 @@ def test_compiled_tick_is_the_python_lock_steps(plant, duration, codes):
     np.testing.assert_array_equal(compiled["lock_state"], python["lock_state"])
     for key in ("state", "lock_effort", "energy"):
         np.testing.assert_allclose(compiled[key], python[key], rtol=0, atol=1e-12, err_msg=key)
+    steady = _run(plant(DeviceSimulator, steady=True), duration)
+    np.testing.assert_array_equal(steady["lock_state"], python["lock_state"])
+    for key in ("state", "energy"):
+        np.testing.assert_allclose(steady[key], python[key], rtol=0, atol=steady_atol, err_msg=key)
+    # the efforts of stuck locks are reactions, accelerations over states: looser
+    np.testing.assert_allclose(steady["lock_effort"], python["lock_effort"], rtol=1e-6, atol=1e-6)
 
 
-def test_samples_inside_a_tick_are_each_taken_once():
-    dev = _pulse(DeviceSimulator)
+@pytest.mark.parametrize(("steady", "atol"), [(False, 1e-15), (True, STEADY_ATOL)])
+def test_samples_inside_a_tick_are_each_taken_once(steady, atol):
+    dev = _pulse(DeviceSimulator, steady)
     ts = np.arange(0.0, 0.0205, 0.001)  # every lock-step bound, both ends included
     got = dev.advance(0.02, sample_times=ts)
     ref = _pulse(PythonDeviceSimulator)
     for i, t in enumerate(ts[1:], start=1):
         ref.advance(t)
-        np.testing.assert_allclose(got[i], ref.sim.state, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(got[i], ref.sim.state, rtol=0, atol=atol)
+    if steady:  # one integration for the tick: fewer steps than its 20 lock steps
+        assert dev.sim.steps < ref.sim.steps
 
 
 def test_compiled_sensors_draw_numpys_noise_and_counts():

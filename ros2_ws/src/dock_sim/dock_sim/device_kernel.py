@@ -12,7 +12,20 @@ rest of the rate); a stuck lock whose reaction exceeds the capacity slips again.
 Every operation is the one :class:`dock_sim.devices.DeviceSimulator` did per lock
 step in Python until issue 20, in the same order with the same arithmetic, so a run
 gives the same states (the sticking impulse's linear solves go through LAPACK
-``gesv`` as numpy's ``inv`` and ``solve`` do).
+``gesv`` as numpy's ``inv`` and ``solve`` do). A lock step allocates nothing: its
+scratch (:class:`LockWork`) is allocated once per run and passed down, and the
+integration is :func:`dock_sim.integrator.integrate_span` on it.
+
+Steady spans (``Devices.steady_spans``, the default): while no lock slips (each is
+released or stuck) nothing of the device block changes until the next command
+(lock flags, zero slip torque, the MR lag law c0, c_target, τ, t0, which the
+right-hand side evaluates in time), so the rest of the period is one integration
+instead of one per lock step; the lock-step bounds become dense-output samples, and
+at each the lock update's test (a stuck lock whose reaction exceeds its capacity
+slips) is made on the sampled state. If it fails anywhere, the span is undone and
+the period taken in lock steps from its start. The lock decisions are the same; the
+states differ from one integration per lock step by the integrator's different
+step sequence (within its tolerance: tests/unit/test_device_kernel.py).
 
 :func:`measure_joints` is the sensor side of the same tick: the three encoders and
 the Slide-Z sensor of :mod:`dock_sim.sensors` (noise from the sensors' numpy
@@ -68,7 +81,8 @@ class Devices(NamedTuple):
     (:class:`dock_sim.devices.DeviceSimulator` builds it; a packed tuple as those of
     :mod:`dock_sim.packed`, kept here so that the kernels built on packed.py do not
     depend on it). Parameters: holding, stick_velocity (4,), kinetic_ratio,
-    engage_time, step [s] (the lock step); dampers (13,): c0, c_target, τ (4,) each
+    engage_time, step [s] (the lock step), steady_spans (a span where no lock slips
+    in one integration, see :func:`advance_devices`); dampers (13,): c0, c_target, τ (4,) each
     and t0 of the lag law (the device block's layout, :mod:`dock_sim.layout`). State,
     updated in place: engaged, stuck (4,) bool; t_engage (4,) [s]; slip (4,) the
     slipping locks' torque/force in the current lock step; lock_effort (4,); energy (2,)
@@ -79,6 +93,7 @@ class Devices(NamedTuple):
     kinetic_ratio: float
     engage_time: float
     step: float
+    steady_spans: bool
     dampers: np.ndarray
     engaged: np.ndarray
     stuck: np.ndarray
@@ -411,7 +426,7 @@ def advance_devices(
     steps = 0
     si = 0
     status = STATUS_OK
-    steady_ok = True  # a steady span is tried until one fails in this call
+    steady_ok = dev.steady_spans  # a steady span is tried until one fails in this call
     saved = work.saved
     n = state.shape[0]
     while t < t_end - 1e-12:

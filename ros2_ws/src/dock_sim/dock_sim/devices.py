@@ -79,6 +79,11 @@ class DeviceParameters:
         default_factory=lambda: np.array([0.02, 0.02, 0.02, 0.005])
     )
     step: float = 1e-3
+    #: Integrate a span in which no lock slips at once (dock_sim.device_kernel: the
+    #: lock update still checks the stuck locks at every lock-step bound); False: one
+    #: integration per lock step, the pre-issue-20 step sequence bit for bit (the
+    #: reference tests/unit/test_device_kernel.py holds the spans to).
+    steady_spans: bool = True
 
     def __post_init__(self) -> None:
         for name in ("damping_off", "damping_max", "holding", "stick_velocity"):
@@ -225,6 +230,7 @@ class DeviceSimulator:
             float(p.kinetic_ratio),
             float(p.engage_time),
             float(p.step),
+            bool(p.steady_spans),
             np.ascontiguousarray(self.dampers.block(), dtype=float),
             self.engaged,
             self.stuck,
