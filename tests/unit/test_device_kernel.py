@@ -170,3 +170,40 @@ def test_capture_case_agrees_with_the_python_lock_steps(monkeypatch):
     np.testing.assert_allclose(compiled.peaks, python.peaks, rtol=0, atol=1e-9)
     assert compiled.energy_j == pytest.approx(python.energy_j, abs=1e-9)
     assert compiled.jolt_ratio == pytest.approx(python.jolt_ratio, rel=1e-6)
+
+
+class LockStepDevices(DeviceSimulator):
+    """A DeviceSimulator with one integration per lock step (no steady spans)."""
+
+    def _devices(self):  # type: ignore[no-untyped-def]
+        return super()._devices()._replace(steady_spans=False)
+
+
+def test_steady_spans_move_the_capture_table_within_the_integrators_error(monkeypatch):
+    """The goal table's row that steady spans move most (docs/capture_goal.py: lyapunov,
+    rate locking, the docking, seed 0; measured 7.6e-8 rad in a held offset, every
+    pulse row within 1e-9): the same capture and first-lock times, and its offsets as
+    close to a run at rtol 1e-11 as the lock steps' own (about 3e-8 and 5e-8 rad): the
+    difference is the integrator's error at sim_node's rtol 1e-8, not a new one."""
+    from dataclasses import replace
+
+    from dock_controller import tuning
+    from dock_sim import plant
+    from dock_tools.commands.simulate_loop import controller_settings
+
+    values, _ = controller_settings("lyapunov", ["lock_strategy=rate"])
+    case = tuning.cases(noise_seed=0, scenarios=("docking",))[0]
+    tight = replace(case, plant=replace(case.plant, rtol=1e-11))
+    steady = tuning.run_all([("lyapunov", values, case)], processes=1)[0]
+    monkeypatch.setattr(plant, "DeviceSimulator", LockStepDevices)
+    lock_steps, ref = tuning.run_all(
+        [("lyapunov", values, case), ("lyapunov", values, tight)], processes=1
+    )
+    assert steady.captured and lock_steps.captured and ref.captured
+    assert steady.offsets != lock_steps.offsets  # the two paths were taken
+    assert steady.capture_s == lock_steps.capture_s == ref.capture_s
+    assert steady.first_lock_s == lock_steps.first_lock_s
+    for run in (steady, lock_steps):
+        np.testing.assert_allclose(run.offsets, ref.offsets, rtol=0, atol=1e-7)
+        np.testing.assert_allclose(run.peaks, ref.peaks, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(steady.offsets, lock_steps.offsets, rtol=0, atol=1e-7)
