@@ -69,6 +69,7 @@ class MujocoClosedLoop:
         n_steps = int(round(duration / self.h))
         per_tick = int(round(TICK / self.h))
         n_pulse = int(round(PULSE / self.h))
+        n_off = int(round((BUFFER + TICK) / TICK))  # ticks with the off-state (to t = 60 ms)
         qs = np.empty((n_steps + 1, 4))
         vs = np.empty((n_steps + 1, 4))
         qs[0], vs[0] = d.qpos[self.qadr], d.qvel[self.dadr]
@@ -80,7 +81,7 @@ class MujocoClosedLoop:
             if i % per_tick == 0 and i > 0:  # the controller's tick
                 q = np.rint(d.qpos[self.qadr] / RES) * RES
                 qd = d.qvel[self.dadr].copy()
-                if t < BUFFER + TICK:
+                if i // per_tick <= n_off:  # by tick index: t = i·h rounds either way
                     law = self.c_off
                 else:
                     law = np.where(
