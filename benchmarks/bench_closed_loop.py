@@ -11,6 +11,9 @@ seconds (default 5).
    of closed_loop_peer.py (MjData, RK4 at ``--peer-step``, the same law and MR lag in
    numpy at 100 Hz, peaks by Hermite interpolation inside its steps), interleaved
    ``--repeat`` times; the ratio best / best with the spread of the per-repeat ratios.
+   Each side's accuracy, judged the same way against the 1e-3 deg | mm bar of
+   bench_sim.py: its joint peaks against its own at a finer setting (ours at 1/100
+   of the rtol, the peer at a tenth of its step).
 2. A batch of ``--batch`` cases (lyapunov and skyhook_on_off, rate and swing capture,
    seeded encoder noise) in one closed_loop.run_many call on both cores (worker
    processes, one per core; the pool's start-up is inside the timer).
@@ -48,11 +51,12 @@ from closed_loop_peer import MujocoClosedLoop, step_error  # noqa: E402
 VALUES = {p.name: p.default for p in PARAMETERS}
 
 
-def offline(duration: float) -> tuple[float, np.ndarray]:
+def offline(duration: float, rtol: float | None = None) -> tuple[float, np.ndarray]:
     """(simulated s per wall s, joint peaks interpolated inside the steps) of one
-    offline case (closed_loop.run's work: the plant built, the rollout)."""
+    offline case (closed_loop.run's work: the plant built, the rollout); rtol: the
+    integrator's (default sim_node's)."""
     t = time.perf_counter()
-    plant = Plant.build(PlantSettings())
+    plant = Plant.build(PlantSettings() if rtol is None else PlantSettings(rtol=rtol))
     result = rollout(plant, closed_loop.CoreController("lyapunov", VALUES), duration)
     wall = time.perf_counter() - t
     assert result.t.size == round(duration * 100)
@@ -150,6 +154,13 @@ def main() -> int:
     pk_m = np.degrees(theirs[0][1][:3]).tolist() + [theirs[0][1][3] * 1e3]
     print("peaks [deg x3, mm]: ours " + " ".join(f"{v:.3f}" for v in pk_o))
     print("                    peer " + " ".join(f"{v:.3f}" for v in pk_m))
+    ref = offline(a.duration, rtol=PlantSettings().rtol / 100)[1]
+    mine = np.abs(ours[0][1] - ref)
+    mine = np.concatenate([np.degrees(mine[:3]), [mine[3] * 1e3]])
+    print(
+        f"our step error (peaks at rtol {PlantSettings().rtol:g} against 1/100 of it) "
+        f"[deg x3, mm]: " + " ".join(f"{v:.1e}" for v in mine)
+    )
     err = step_error(a.peer_step, a.duration)
     print(
         f"peer's step error (peaks at {a.peer_step * 1e3:g} ms against {a.peer_step * 1e2:g} ms) "
