@@ -119,6 +119,32 @@ def test_samples_inside_a_tick_are_each_taken_once(steady, atol):
         assert dev.sim.steps < ref.sim.steps
 
 
+def test_a_steady_span_with_stuck_locks_takes_the_callers_samples_too():
+    """Locks engaged and stuck after the pulse: each tick is one steady span whose
+    dense-output samples hold the lock-step bounds (where the reactions are checked)
+    and the caller's own samples. Asking for samples changes nothing of the run, and
+    the samples are those of one integration per lock step within STEADY_ATOL."""
+    runs = {}
+    for steady in (True, False):
+        for with_samples in (True, False):
+            dev = _pulse(DeviceSimulator, steady)
+            dev.advance(0.05)
+            dev.command(lock=[True] * 4, t=0.05)
+            rows = []
+            for k in range(5, 60):
+                t = k * TICK
+                ts = np.array([t + 0.0033, t + 0.005, t + TICK]) if with_samples else None
+                rows.append(dev.advance(t + TICK, sample_times=ts))
+            assert dev.lock_state().tolist() == [2, 2, 2, 2]  # engaged and stuck
+            runs[steady, with_samples] = dev.sim.state.copy(), np.concatenate(rows), dev.sim.steps
+    np.testing.assert_array_equal(runs[True, True][0], runs[True, False][0])
+    assert runs[True, True][2] < runs[False, True][2]
+    for i in (0, 1):
+        np.testing.assert_allclose(
+            runs[True, True][i], runs[False, True][i], rtol=0, atol=STEADY_ATOL
+        )
+
+
 def test_compiled_sensors_draw_numpys_noise_and_counts():
     """DeviceSimulator.measure == Encoder.measure(x4..x6) then Slide.measure(x10), the
     noise streams included (they stay in step afterwards)."""
