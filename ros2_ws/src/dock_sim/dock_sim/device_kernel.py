@@ -12,7 +12,20 @@ rest of the rate); a stuck lock whose reaction exceeds the capacity slips again.
 Every operation is the one :class:`dock_sim.devices.DeviceSimulator` did per lock
 step in Python until issue 20, in the same order with the same arithmetic, so a run
 gives the same states (the sticking impulse's linear solves go through LAPACK
-``gesv`` as numpy's ``inv`` and ``solve`` do).
+``gesv`` as numpy's ``inv`` and ``solve`` do). A lock step allocates nothing: its
+scratch (:class:`LockWork`) is allocated once per run and passed down, and the
+integration is :func:`dock_sim.integrator.integrate_span` on it.
+
+Steady spans (``Devices.steady_spans``, the default): while no lock slips (each is
+released or stuck) nothing of the device block changes until the next command
+(lock flags, zero slip torque, the MR lag law c0, c_target, τ, t0, which the
+right-hand side evaluates in time), so the rest of the period is one integration
+instead of one per lock step; the lock-step bounds become dense-output samples, and
+at each the lock update's test (a stuck lock whose reaction exceeds its capacity
+slips) is made on the sampled state. If it fails anywhere, the span is undone and
+the period taken in lock steps from its start. The lock decisions are the same; the
+states differ from one integration per lock step by the integrator's different
+step sequence (within its tolerance: tests/unit/test_device_kernel.py).
 
 :func:`measure_joints` is the sensor side of the same tick: the three encoders and
 the Slide-Z sensor of :mod:`dock_sim.sensors` (noise from the sensors' numpy
@@ -38,10 +51,13 @@ from dock_sim.integrator import (
     INFO_TIME,
     KIND_DOCKING,
     STATUS_OK,
+    Scratch,
     _load_at,
     _segment_of,
-    integrate_one,
-    lock_reactions,
+    breakpoint_capacity,
+    integrate_span,
+    lock_reactions_into,
+    make_scratch,
 )
 from dock_sim.kane_model import mass_matrix
 from dock_sim.layout import (
@@ -65,7 +81,8 @@ class Devices(NamedTuple):
     (:class:`dock_sim.devices.DeviceSimulator` builds it; a packed tuple as those of
     :mod:`dock_sim.packed`, kept here so that the kernels built on packed.py do not
     depend on it). Parameters: holding, stick_velocity (4,), kinetic_ratio,
-    engage_time, step [s] (the lock step); dampers (13,): c0, c_target, τ (4,) each
+    engage_time, step [s] (the lock step), steady_spans (a span where no lock slips
+    in one integration, see :func:`advance_devices`); dampers (13,): c0, c_target, τ (4,) each
     and t0 of the lag law (the device block's layout, :mod:`dock_sim.layout`). State,
     updated in place: engaged, stuck (4,) bool; t_engage (4,) [s]; slip (4,) the
     slipping locks' torque/force in the current lock step; lock_effort (4,); energy (2,)
@@ -76,6 +93,7 @@ class Devices(NamedTuple):
     kinetic_ratio: float
     engage_time: float
     step: float
+    steady_spans: bool
     dampers: np.ndarray
     engaged: np.ndarray
     stuck: np.ndarray
@@ -83,6 +101,60 @@ class Devices(NamedTuple):
     slip: np.ndarray
     lock_effort: np.ndarray
     energy: np.ndarray
+
+
+class LockWork(NamedTuple):
+    """The scratch of :func:`advance_devices`, allocated once per run
+    (:func:`make_lock_work`) so that a lock step allocates nothing: the integrator's
+    scratch (:class:`dock_sim.integrator.Scratch`), its info record (INFO_SIZE,), the
+    joint positions and rates at the step's start x0, rate0 (4,), the rates at its end
+    and the capacity rate, cap (4,), the stick candidates and a trial lock set
+    candidate, trial (4,) bool, the reactions' copy of the model's ``extra`` and their
+    wrench (6,); for a steady span (:func:`_steady_span`) the sample times, states
+    and sources (the caller's sample index, or −1 − m for lock-step bound m) of its
+    integration and the state, peaks and peak times saved at its start (n + 8,)."""
+
+    sc: Scratch
+    info: np.ndarray
+    x0: np.ndarray
+    rate0: np.ndarray
+    rate: np.ndarray
+    cap: np.ndarray
+    candidate: np.ndarray
+    trial: np.ndarray
+    extra: np.ndarray
+    wrench: np.ndarray
+    times: np.ndarray
+    states: np.ndarray
+    source: np.ndarray
+    saved: np.ndarray
+
+
+#: Lock-step bounds and caller's samples a steady span holds without allocating.
+STEADY_SAMPLES = 64
+
+
+@njit(cache=True)
+def make_lock_work(n: int, n_extra: int, load: Load, n_samples: int, method: int) -> LockWork:
+    """A :class:`LockWork` for states of n values, ``extra`` of n_extra, this load and
+    up to n_samples sample times per call (breakpoints of the RK4 method)."""
+    m = n_samples + STEADY_SAMPLES
+    return LockWork(
+        make_scratch(n, breakpoint_capacity(load, m, method)),
+        np.zeros(INFO_SIZE),
+        np.empty(4),
+        np.empty(4),
+        np.empty(4),
+        np.empty(4),
+        np.zeros(4, dtype=np.bool_),
+        np.zeros(4, dtype=np.bool_),
+        np.empty(n_extra),
+        np.empty(6),
+        np.empty(m),
+        np.empty((m, n)),
+        np.empty(m, dtype=np.int64),
+        np.empty(n + 8),
+    )
 
 
 @njit(cache=True, inline="always")
@@ -100,11 +172,11 @@ def capacity(dev: Devices, t: float, out: np.ndarray) -> None:
 
 
 @njit(cache=True, inline="always")
-def write_block(dev: Devices, t: float, extra: np.ndarray, offset: int) -> None:
+def write_block(dev: Devices, t: float, extra: np.ndarray, offset: int, cap: np.ndarray) -> None:
     """The device block for the lock step starting at t into extra[offset:]: lock
     flags, the slip torque of each slipping lock at the step's midpoint capacity, the
-    damper lag law and the stick rates (layout: :mod:`dock_sim.layout`)."""
-    cap = np.empty(4)
+    damper lag law and the stick rates (layout: :mod:`dock_sim.layout`); cap (4,) is
+    scratch."""
     capacity(dev, t + 0.5 * dev.step, cap)
     for j in range(4):
         slipping = dev.engaged[j] and not dev.stuck[j]
@@ -117,15 +189,19 @@ def write_block(dev: Devices, t: float, extra: np.ndarray, offset: int) -> None:
 
 
 @njit(cache=True, inline="always")
-def _reactions(model, joints, load, t, state, stuck, offset):
-    """λ (4,): what each lock in ``stuck`` transmits at this state (the others free)."""
-    extra = model.extra.copy()
+def _reactions(model, joints, load, t, state, stuck, offset, work):
+    """λ (4,): what each lock in ``stuck`` transmits at this state (the others free);
+    a view into ``work``'s scratch, valid until the scratch is used again."""
+    extra = work.extra
+    extra[:] = model.extra
     for j in range(4):
         extra[offset + D_LOCK + j] = 1.0 if stuck[j] else 0.0
         extra[offset + D_SLIP + j] = 0.0
-    wrench = np.empty(6)
+    wrench = work.wrench
     _load_at(t, _segment_of(t, load.t0, load.t1), load, wrench)
-    return lock_reactions(Model(model.body, model.kind, extra), joints, t, state, wrench)
+    return lock_reactions_into(
+        Model(model.body, model.kind, extra), joints, t, state, wrench, work.sc
+    )
 
 
 @njit(cache=True, inline="always")
@@ -166,29 +242,29 @@ def _sign(v):
 
 
 @njit(cache=True, inline="always")
-def update_locks(dev, model, joints, load, t, state, rate0, offset):
-    """The lock update at the end of a lock step (see the module docstring)."""
-    rate = np.empty(4)
+def update_locks(dev, model, joints, load, t, state, offset, work):
+    """The lock update at the end of a lock step (see the module docstring); the
+    rates at the step's start in work.rate0."""
+    rate, rate0, cap, candidate, trial = work.rate, work.rate0, work.cap, work.candidate, work.trial
     for j in range(4):
         rate[j] = state[JOINT_Y[j]]
-    cap = np.empty(4)
     capacity(dev, t, cap)
-    candidate = np.zeros(4, dtype=np.bool_)
     for j in range(4):
+        candidate[j] = False
         if dev.engaged[j] and not dev.stuck[j]:
             candidate[j] = abs(rate[j]) < dev.stick_velocity[j] or _sign(rate[j]) != _sign(rate0[j])
     for j in range(4):
         if candidate[j]:
-            trial = dev.stuck.copy()
+            trial[:] = dev.stuck
             trial[j] = True
-            lam = _reactions(model, joints, load, t, state, trial, offset)
+            lam = _reactions(model, joints, load, t, state, trial, offset, work)
             if abs(lam[j]) <= cap[j]:
                 _stick(dev, model, state, j)
     held = False
     for j in range(4):
         held = held or dev.stuck[j]
     if held:
-        lam = _reactions(model, joints, load, t, state, dev.stuck, offset)
+        lam = _reactions(model, joints, load, t, state, dev.stuck, offset, work)
         for j in range(4):
             dev.lock_effort[j] = lam[j] if dev.stuck[j] else 0.0
         for j in range(4):
@@ -202,6 +278,107 @@ def update_locks(dev, model, joints, load, t, state, rate0, offset):
             dev.lock_effort[j] = -dev.slip[j] * ramp
 
 
+@njit(cache=True, inline="always")
+def _steady(dev):
+    """No lock slips: each is released or stuck, so the device block (lock flags,
+    zero slip torque, the MR lag law, stick rates) stays as it is until the next
+    command."""
+    for j in range(4):
+        if dev.engaged[j] and not dev.stuck[j]:
+            return False
+    return True
+
+
+@njit(cache=True, inline="always")
+def _steady_span(state, t, t_end, model, joints, load, opts, rec, dev, work, si, offset):
+    """The lock steps from t to t_end in one integration, for devices that are
+    :func:`_steady`: the lock-step bounds t_m (the times the lock steps would reach)
+    become dense-output samples, at each the stuck locks' reactions are checked
+    against their capacity as the lock update does. Returns (accepted, the integration's
+    status, or −1 when a stuck lock's reaction exceeded its capacity at some t_m: the
+    caller restores the saved state and takes lock steps). The span ends at the last
+    bound, as the lock steps do; the caller's samples in it are taken from the same
+    integration."""
+    sample_times, samples = rec.sample_times, rec.samples
+    n = state.shape[0]
+    n_samples = sample_times.shape[0]
+    held = False
+    for j in range(4):
+        held = held or dev.stuck[j]
+    # the lock-step bounds (as advance_devices' loop computes them) and the caller's
+    # samples up to the last bound, merged in time order
+    n_bounds = 0
+    tb = t
+    while tb < t_end - 1e-12:
+        tb = min(tb + dev.step, t_end)
+        n_bounds += 1
+    t_last = tb
+    s_end = si
+    while s_end < n_samples and sample_times[s_end] <= t_last + 1e-12:
+        s_end += 1
+    m_all = (n_bounds if held else 0) + s_end - si
+    times, states, source = work.times, work.states, work.source
+    if times.shape[0] < m_all:
+        times, states = np.empty(m_all), np.empty((m_all, n))
+        source = np.empty(m_all, dtype=np.int64)
+    m = 0
+    tb = t
+    s = si
+    for b in range(n_bounds if held else 0):
+        tb = min(tb + dev.step, t_end)
+        while s < s_end and sample_times[s] <= tb:
+            times[m] = sample_times[s]
+            source[m] = s
+            s += 1
+            m += 1
+        times[m] = tb
+        source[m] = -1 - b
+        m += 1
+    while s < s_end:
+        times[m] = sample_times[s]
+        source[m] = s
+        s += 1
+        m += 1
+    write_block(dev, t, model.extra, offset, work.cap)
+    info = work.info
+    status = integrate_span(
+        state,
+        t,
+        t_last,
+        model,
+        joints,
+        load,
+        opts,
+        Record(times, states, rec.peaks, rec.peak_times, info),
+        0,
+        m,
+        work.sc,
+    )
+    accepted = int(info[INFO_ACCEPTED])
+    for i in range(m):
+        if source[i] >= 0:
+            samples[source[i]] = states[i]
+    if status != STATUS_OK:
+        return accepted, status
+    if not held:
+        dev.lock_effort[:] = 0.0
+        return accepted, status
+    cap = work.cap
+    tb = t
+    for i in range(m):
+        if source[i] >= 0:
+            continue
+        tb = times[i]
+        capacity(dev, tb, cap)
+        lam = _reactions(model, joints, load, tb, states[i], dev.stuck, offset, work)
+        for j in range(4):
+            if dev.stuck[j] and abs(lam[j]) > cap[j]:
+                return accepted, -1
+    for j in range(4):
+        dev.lock_effort[j] = lam[j] if dev.stuck[j] else 0.0
+    return accepted, status
+
+
 @njit(cache=True)
 def advance_devices(
     state: np.ndarray,
@@ -213,6 +390,7 @@ def advance_devices(
     opts: Options,
     rec: Record,
     dev: Devices,
+    work: LockWork,
 ) -> int:
     """Advance the plant with its devices from t_start to t_end in lock steps.
 
@@ -229,48 +407,64 @@ def advance_devices(
             INFO_ACCEPTED the steps of all lock steps, INFO_STEP the next step size,
             INFO_TIME the time reached.
         dev: the devices (:class:`Devices`), updated in place.
+        work: the scratch (:func:`make_lock_work` for this state, ``extra``, load and
+            at least S sample times), reused: a lock step allocates nothing.
 
     Returns:
         The STATUS_* code of the last integration (the first that failed stops it).
     """
-    sample_times, samples = rec.sample_times, rec.samples
-    n = state.shape[0]
+    sample_times = rec.sample_times
     n_samples = sample_times.shape[0]
     offset = E_DEVICE_DOCKING if model.kind == KIND_DOCKING else 0
     assert model.extra.shape[0] >= offset + DEVICE_BLOCK
-    info = np.zeros(INFO_SIZE)
-    x0 = np.empty(4)
-    rate0 = np.empty(4)
+    assert work.extra.shape[0] == model.extra.shape[0]
+    assert work.sc.x_new.shape[0] == state.shape[0]
+    info, x0, rate0, sc = work.info, work.x0, work.rate0, work.sc
+    sub_rec = Record(sample_times, rec.samples, rec.peaks, rec.peak_times, info)
     t = t_start
     h = opts.h_init
     steps = 0
     si = 0
     status = STATUS_OK
+    steady_ok = dev.steady_spans  # a steady span is tried until one fails in this call
+    saved = work.saved
+    n = state.shape[0]
     while t < t_end - 1e-12:
+        if steady_ok and _steady(dev):
+            for i in range(n):
+                saved[i] = state[i]
+            for j in range(4):
+                saved[n + j] = rec.peaks[j]
+                saved[n + 4 + j] = rec.peak_times[j]
+            sub_opts = Options(
+                opts.method, opts.rtol, opts.atol, opts.dt, h, opts.max_steps, opts.h_max
+            )
+            accepted, status = _steady_span(
+                state, t, t_end, model, joints, load, sub_opts, rec, dev, work, si, offset
+            )
+            if status != -1:
+                steps += accepted
+                h = info[INFO_STEP]
+                t = info[INFO_TIME]
+                break
+            steady_ok = False  # a stuck lock slips within the span: take lock steps
+            for i in range(n):
+                state[i] = saved[i]
+            for j in range(4):
+                rec.peaks[j] = saved[n + j]
+                rec.peak_times[j] = saved[n + 4 + j]
         t1 = min(t + dev.step, t_end)
-        write_block(dev, t, model.extra, offset)
+        write_block(dev, t, model.extra, offset, work.cap)
         s0 = si
         while si < n_samples and sample_times[si] <= t1 + 1e-12:
             si += 1
-        sub_t = sample_times[s0:si].copy()
-        sub = np.zeros((si - s0, n))
         for j in range(4):
             x0[j] = state[JOINT_X[j]]
             rate0[j] = state[JOINT_Y[j]]
         sub_opts = Options(
             opts.method, opts.rtol, opts.atol, opts.dt, h, opts.max_steps, opts.h_max
         )
-        status = integrate_one(
-            state,
-            t,
-            t1,
-            model,
-            joints,
-            load,
-            sub_opts,
-            Record(sub_t, sub, rec.peaks, rec.peak_times, info),
-        )
-        samples[s0:si] = sub
+        status = integrate_span(state, t, t1, model, joints, load, sub_opts, sub_rec, s0, si, sc)
         steps += int(info[INFO_ACCEPTED])
         h = info[INFO_STEP]
         t = info[INFO_TIME]
@@ -280,7 +474,7 @@ def advance_devices(
         for j in range(4):
             slip_energy += dev.slip[j] * abs(state[JOINT_X[j]] - x0[j])
         dev.energy[0] += slip_energy
-        update_locks(dev, model, joints, load, t, state, rate0, offset)
+        update_locks(dev, model, joints, load, t, state, offset, work)
     rec.info[INFO_ACCEPTED] = steps
     rec.info[INFO_STEP] = h
     rec.info[INFO_TIME] = t
