@@ -20,8 +20,9 @@ Linearised joint model (used by the Lyapunov law, the critical damping and the
 defaults): near the zero configuration the joints decouple (paper Fig. 16) into
 four oscillators ``I_i·q̈ + c_i·q̇ + K_i·q = 0``. ``I_i`` is the *free-floating*
 effective inertia of the joint, ``1/(M⁻¹)_qq`` of the linearised mass matrix over
-(base translation, base rotation, joint) with Table 2 masses, inertias and
-geometry (:func:`linearised_inertia`). With Table 2:
+(base translation, base rotation, the four joints) with Table 2 masses, inertias and
+geometry, off-axis offsets included (:func:`dock_controller.linear_model.linearised_inertia`).
+With Table 2:
 
 =========  ====================  ==========================  ===================
 joint      fixed base (about O)  free-floating ``I_i``       ω_i with Table 6 K
@@ -59,48 +60,16 @@ from dock_common.paper_tables import (
     MR_DAMPING_MAX,
     MR_DAMPING_OFF,
     STIFFNESS_TABLE6,
-    TABLE2,
-    MechanismParameters,
 )
 from dock_controller import controller_kernel as K
+from dock_controller.linear_model import (
+    linearised_inertia,
+)  # re-exported: controller_core, settings
 
 Vec = NDArray[np.float64]
 
 
 # --------------------------------------------------------------------------- linear model
-def linearised_inertia(mechanism: MechanismParameters = TABLE2) -> Vec:
-    """Free-floating effective inertia of each joint at the zero configuration (4,).
-
-    [kg·m² ×3, kg]. For joint i the linearised kinetic energy of the five segments is
-    written over three coordinates: a translation of the base frame origin (across
-    the joint axis for the gyro joints, along it for Slide-Z), a rotation of the base
-    about the joint axis, and the joint coordinate; ``I_i = 1/(M⁻¹)_qq`` is then the
-    inertia the joint spring sees when the base is free (zero momentum). Segment
-    centroids and joints lie on the common Z axis (Table 2): base centroid at r_1,
-    gyro point O at d_1, segments 2 and 3 at O, segment 4 at O + r_4, segment 5 at
-    O + d_4 + r_5. Gyro-X moves segments 2..5, Gyro-Y 3..5, Gyro-Z 4..5 (about their
-    own centroids, all on the axis), Slide-Z segment 5.
-    """
-    m, inertia = mechanism.mass, mechanism.inertia
-    d, r = mechanism.d[:, 2], mechanism.r[:, 2]
-    z = np.array([r[0], d[0] + r[1], d[0] + r[2], d[0] + r[3], d[0] + d[3] + r[4]])
-    h = z - d[0]  # height of each centroid above O
-    out = np.zeros(4)
-    moving = ({1, 2, 3, 4}, {2, 3, 4}, {3, 4})
-    for axis in range(3):  # rotations about X, Y, Z
-        mat = np.zeros((3, 3))
-        for k in range(5):
-            child = k in moving[axis]
-            lever = 0.0 if axis == 2 else 1.0  # a Z rotation moves no centroid sideways
-            jv = np.array([1.0, -lever * z[k], -lever * h[k] if child else 0.0])
-            jw = np.array([0.0, 1.0, 1.0 if child else 0.0])
-            mat += m[k] * np.outer(jv, jv) + inertia[k, axis] * np.outer(jw, jw)
-        out[axis] = 1.0 / np.linalg.inv(mat)[2, 2]
-    m5, rest = m[4], m[:4].sum()
-    out[3] = m5 * rest / (m5 + rest)  # Slide-Z: segment 5 against the rest, axially
-    return out
-
-
 JOINT_INERTIA: Vec = linearised_inertia()
 """Free-floating linearised joint inertias from Table 2: about [0.876, 0.844, 0.253] kg·m²
 and 7.700 kg."""
