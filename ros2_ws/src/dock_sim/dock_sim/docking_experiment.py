@@ -37,6 +37,7 @@ from dock_common import paper_tables as P
 from dock_sim.attitude import quat_to_matrix
 from dock_sim.contact import TABLE8, ContactParameters
 from dock_sim.contact_metrics import contact_history, normal_force
+from dock_sim.description import Mechanism
 from dock_sim.docking_model import N_EXTRA, N_STATE_DOCKING
 from dock_sim.integrator import KIND_DOCKING
 from dock_sim.kane_model import invariants_many, tip_positions
@@ -54,6 +55,33 @@ MODES: dict[str, tuple[NDArray[np.float64], NDArray[np.float64], bool]] = {
     "damping1": (P.STIFFNESS_TABLE6, P.DAMPING_1, False),
     "damping2": (P.STIFFNESS_TABLE6, P.DAMPING_2, False),
 }
+"""Table 9's modes on the paper's mechanism: (springs, dampers, joints held)."""
+
+
+def mode_settings(
+    mode: str, mechanism: Mechanism | None = None
+) -> tuple[NDArray[np.float64], NDArray[np.float64], bool]:
+    """(springs, dampers, joints held) a docking run in ``mode`` starts with on
+    ``mechanism`` (None: the paper's, :data:`MODES`), the one definition every path uses
+    (sim_node, the closed loop, ``dock simulate --scenario docking``, campaigns).
+
+    On a mechanism file: its springs (``dock:joint stiffness``; Table 6 for the paper's);
+    Damping 1 is its MR dampers' off-state (``<dynamics damping>``, Table 9 Damping 1 =
+    the paper's off-state); Damping 2 is Table 9's coefficient inside its MR range
+    ``[off-state, damping_max]`` (what its MR dampers give when commanded it); "rigid"
+    holds every joint with ideal locks (the dampers then carry no load). For the paper's
+    file these are Table 9's values to the last digit.
+    """
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {sorted(MODES)}, got {mode!r}")
+    k, b, locked = MODES[mode]
+    if mechanism is None:
+        return k.copy(), b.copy(), locked
+    if mode == "damping2":
+        b = np.clip(b, mechanism.damping_off, mechanism.damping_max)
+    else:
+        b = mechanism.damping_off
+    return np.array(mechanism.stiffness, dtype=float), np.array(b, dtype=float), locked
 
 
 @dataclass(frozen=True)
@@ -171,6 +199,9 @@ class DockingRun:
     mechanism: P.MechanismParameters
     normal: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
     refined: list[tuple[float, float, float, float, float]] = field(default_factory=list)
+    limited_amplitude: NDArray[np.float64] = field(
+        default_factory=lambda: P.LIMITED_AMPLITUDE.copy()
+    )  # (4,) the mechanism's Table 1 limited amplitudes [rad, m]
 
     @property
     def joints(self) -> NDArray[np.float64]:
@@ -273,7 +304,7 @@ class DockingRun:
         for i, name in enumerate(joint_names):
             out[f"peak_{name}"] = float(self.peaks[i])
             out[f"settling_{name}_s"] = settling_time(self.t, self.joints[:, i])
-        out["exceeds_limited_amplitude"] = bool(np.any(self.peaks > P.LIMITED_AMPLITUDE))
+        out["exceeds_limited_amplitude"] = bool(np.any(self.peaks > self.limited_amplitude))
         # no capture sequence offline: when the joints come to rest (not a capture time)
         out["rest_time_s"] = rest_time(self.t, self.state[:, [14, 15, 16, 20]])
         return out
@@ -297,7 +328,7 @@ def simulate_docking(
     scenario: DockingScenario | None = None,
     stiffness: NDArray[np.float64] | None = None,
     damping: NDArray[np.float64] | None = None,
-    mechanism: P.MechanismParameters = P.TABLE2,
+    mechanism: Mechanism | P.MechanismParameters = P.TABLE2,
     options: IntegratorOptions = ACCURATE,
     h_max: float = DOCKING_H_MAX,
     fine_until: float = 1.0,
@@ -310,13 +341,20 @@ def simulate_docking(
     Samples every ``fine_dt`` up to ``fine_until`` and every ``sample`` after; each
     contact episode is then re-integrated with ``refine_dt`` samples (0: off) so
     that its duration and peak force are resolved to about a microsecond.
+
+    ``mechanism``: a mechanism file's (dock_sim.description.Mechanism): its body, and
+    the springs and dampers of :func:`mode_settings` unless ``stiffness`` or ``damping``
+    is given; or a Table 2 body alone (the paper's springs and dampers). No MR device
+    model is needed: nothing commands the dampers in this passive run, so they give the
+    mode's coefficient (inside the file's MR range) from start to end, as sim_node's MR
+    dampers do when set to it with no transient (tests/unit/test_mechanism_docking.py).
     """
-    if mode not in MODES:
-        raise ValueError(f"mode must be one of {sorted(MODES)}, got {mode!r}")
     if not (np.isfinite(duration) and duration > 0):
         raise ValueError(f"duration must be positive, got {duration}")
     scenario = scenario or DockingScenario()
-    k0, b0, locked = MODES[mode]
+    full = mechanism if isinstance(mechanism, Mechanism) else Mechanism(body=mechanism)
+    k0, b0, locked = mode_settings(mode, full if isinstance(mechanism, Mechanism) else None)
+    mechanism = full.body
     k = k0 if stiffness is None else np.asarray(stiffness, dtype=float)
     b = b0 if damping is None else np.asarray(damping, dtype=float)
     extra = scenario.extra(locked)
@@ -347,6 +385,7 @@ def simulate_docking(
         scenario=scenario,
         mechanism=mechanism,
         normal=normal_force(states, force, point, scenario.probe_offset),
+        limited_amplitude=full.limited_amplitude,
     )
     if refine_dt > 0 and sim.ok:
         run.refined = [

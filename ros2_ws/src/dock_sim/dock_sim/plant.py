@@ -29,8 +29,8 @@ from numpy.typing import ArrayLike, NDArray
 from dock_common.paper_tables import DAMPING_TABLE3
 from dock_sim.description import PAPER, Mechanism
 from dock_sim.devices import DeviceParameters, DeviceSimulator
-from dock_sim.docking_experiment import MODES as DOCKING_MODES
 from dock_sim.docking_experiment import DockingScenario
+from dock_sim.docking_experiment import mode_settings as docking_mode_settings
 from dock_sim.loads import LoadSchedule
 from dock_sim.scenarios import ScenarioError, ScenarioSpec, scenario_spec
 from dock_sim.sensors import (
@@ -95,7 +95,8 @@ class PlantSettings:
         displacement_noise_std: Gaussian slide noise before quantisation [m].
         noise_seed: seed of both noise generators (as sim_node's ``noise_seed``).
         stiffness: (4,) joint springs [N·m/rad ×3, N/m] (pulse; None: the mechanism's,
-            Table 6 for the paper's; docking: Table 6, as sim_node).
+            Table 6 for the paper's; docking: the mode's on the mechanism, as sim_node,
+            dock_sim.docking_experiment.mode_settings).
         damping: (4,) dampers' coefficients before the first command (pulse).
         rtol: dopri5 relative tolerance (atol = rtol / 100), as sim_node.
         stiffness_scale: (4,) the plant's springs are these times the nominal ones
@@ -215,7 +216,7 @@ class Plant:
             holding=nominal.holding if settings.lock_holding is None else settings.lock_holding,
         )
         if spec.docking:
-            stiffness, damping, _ = DOCKING_MODES[spec.mode]
+            stiffness, damping, _ = docking_mode_settings(spec.mode, mech)
             stiffness, damping = np.asarray(stiffness) * k_scale, np.asarray(damping) * c_scale
             target = spec.target or settings.docking_scenario or DockingScenario()
             sim = target.simulator(stiffness, damping, mechanism=mech.body, options=options)

@@ -461,7 +461,8 @@ class SimNode(DockNode[SimSettings]):
         time (a reset); the mode's values go into the stiffness and damping parameters."""
         p, core = self.settings, self._core
         current = {"stiffness": p.stiffness, "damping": p.damping}
-        run = DockingSession.begin(spec.mode, current, core.docking, spec.target)
+        described = read_mechanism(p.mechanism_file) if p.mechanism_file else None
+        run = DockingSession.begin(spec.mode, current, core.docking, spec.target, described)
         self._ls.begin()
         start = core.start_docking(run, mechanism(p), integrator_options(p))
         self.set_own_parameters(run.applied)

@@ -223,16 +223,14 @@ def _mechanism(path: str) -> Any:
 
 
 def _run_docking(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, Any]:
-    from dock_sim.docking_experiment import MODES, simulate_docking
+    from dock_sim.docking_experiment import MODES, mode_settings, simulate_docking
 
     s = config.settings
     mode = inputs["mode"]
     if mode not in MODES:
         return _run_controllers(config, [inputs])[0]
-    _, b0, _ = MODES[mode]
     mech = _mechanism(config.mechanism)
-    if mode == "damping1":  # Table 9 Damping 1 is the MR dampers' off-state: the file's
-        b0 = mech.damping_off
+    _, b0, _ = mode_settings(mode, mech)  # the file's MR off-state / range (Table 9's)
     k = _joint_vector(springs(config, inputs), inputs, "spring_tolerance")
     b = _joint_vector(b0 * _damper_scale(config), inputs, "damper_tolerance")
     run = simulate_docking(
@@ -244,7 +242,7 @@ def _run_docking(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, An
         options=_options(config),
         sample=s["sample_s"],
         refine_dt=s["refine_dt_s"],
-        mechanism=mech.body,
+        mechanism=mech,
     )
     summary = run.summary()
     row: dict[str, Any] = {"status": "ok" if run.status == 0 else str(summary["status"])}

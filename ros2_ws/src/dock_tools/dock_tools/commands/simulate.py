@@ -282,14 +282,10 @@ def _docking(args: argparse.Namespace, mech: Any, scenario: Any) -> int:
         k = stiffness_from_paper(k) if args.paper_units else k
     elif args.stiffness_set is not None:
         k = STIFFNESS_SETS[args.stiffness_set]
-    elif args.mechanism is not None:
-        k = mech.stiffness
-    b = None
+    b = None  # None: the mode's on the mechanism (docking_experiment.mode_settings)
     if args.damping is not None:
         b = np.array(args.damping)
         b = damping_from_paper(b) if args.paper_units else b
-    elif args.mechanism is not None and args.mode == "damping1":
-        b = mech.damping_off  # Table 9 Damping 1 is the MR dampers' off-state: the file's
     if args.animate and not args.animate.lower().endswith((".gif", ".mp4")):
         return fail(
             "simulate", f"--animate {args.animate}: the animation must be a .gif or .mp4 file"
@@ -310,7 +306,7 @@ def _docking(args: argparse.Namespace, mech: Any, scenario: Any) -> int:
                 damping=b,
                 options=options,
                 sample=args.sample,
-                mechanism=mech.body,
+                mechanism=mech,
                 scenario=scenario,
             )
     except ValueError as exc:
