@@ -17,7 +17,8 @@ The probe first touches the plate about 0.3 s after the start, 71 mm off the
 plate's centre, sliding across it, so the contact has both a normal (IMPACT) and a
 friction part. Modes (Table 9, Table 6 stiffness): ``rigid`` holds every joint
 (the lock of dock_sim.docking_model, as the clutches and the brake slide would),
-``damping1`` and ``damping2`` leave them free with Table 9's damping.
+``damping1`` and ``damping2`` leave them free with Table 9's damping. On a mechanism
+file the modes take its springs and MR range (:func:`mode_settings`).
 
 The contact is stiff (≈ 3000 to 7000 rad/s for the 2 kg target); the adaptive
 integrator resolves it with its error control and a maximum step of 1 ms, so the
