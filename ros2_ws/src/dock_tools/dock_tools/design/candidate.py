@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import json
 import math
-import time
 from typing import Any
 
 from dock_tools.campaign.config import JOINTS, controller_modes
@@ -43,9 +42,22 @@ def values_of(design: DesignConfig, params: dict[str, Any]) -> dict[str, Any]:
         if var.kind == "fixed":
             v[name] = var.value
     v.update(params)
-    if design.campaign.scenario == "docking" and not is_controller(v["mode"]):
-        v = {k: x for k, x in v.items() if k.startswith(("stiffness_", "damper_scale_", "mode"))}
-    return v
+    if design.campaign.scenario != "docking":
+        return v
+    if not is_controller(v["mode"]):
+        return {k: x for k, x in v.items() if k.startswith(("stiffness_", "damper_scale_", "mode"))}
+    # a controller candidate uses the settings of its lock strategy alone (dock tune's
+    # SPACES): the others' values are dropped, so that they do not make it another design
+    from dock_controller.tuning import SPACES
+
+    unused = set(_strategy_names()) - {d.name for d in SPACES[v["lock_strategy"]]}
+    return {k: x for k, x in v.items() if k not in unused}
+
+
+def _strategy_names() -> set[str]:
+    from dock_controller.tuning import SPACES
+
+    return {d.name for dims in SPACES.values() for d in dims}
 
 
 def cost_of(design: DesignConfig, values: dict[str, Any]) -> float:
@@ -98,31 +110,24 @@ def campaign_raw(design: DesignConfig, values: dict[str, Any], holdout: bool = F
 
 
 # ------------------------------------------------------------------ worker task
-_CONFIGS: dict[str, Any] = {}
-
-
 def evaluate(payload: dict[str, Any], chunk: list[list[Any]]) -> list[dict[str, Any]]:
     """Worker entry point (an engine task): ``chunk`` is a list of [candidate key, case
-    id]; ``payload["configs"]`` maps each key to its campaign config. Returns each
-    case's campaign row with ``candidate`` (its key) and ``wall_s``."""
-    from dock_tools.campaign.cases import run_case
-    from dock_tools.campaign.config import parse_config
+    id]; ``payload["configs"]`` maps each key to its campaign config. Each candidate's
+    cases of the chunk run in one call of the campaign's case API
+    (dock_tools.campaign.cases.run_cases: controller-mode cases go through its batched
+    closed loop). Returns each case's campaign row with ``candidate`` (its key) and
+    ``wall_s``, in the chunk's order."""
+    from dock_tools.campaign.cases import run_cases
 
-    out = []
+    by_key: dict[str, list[int]] = {}
     for key, case_id in chunk:
-        raw = payload["configs"][key]
-        ident = json.dumps(raw, sort_keys=True)  # the design's and the held-out config differ
-        config = _CONFIGS.get(ident)
-        if config is None:
-            if len(_CONFIGS) > 256:
-                _CONFIGS.clear()
-            config = _CONFIGS[ident] = parse_config(raw)
-        t0 = time.perf_counter()
-        row = run_case(config, int(case_id))
-        row["wall_s"] = time.perf_counter() - t0
-        row["candidate"] = key
-        out.append(row)
-    return out
+        by_key.setdefault(key, []).append(int(case_id))
+    done: dict[tuple[str, int], dict[str, Any]] = {}
+    for key, ids in by_key.items():
+        for case_id, row in zip(ids, run_cases(payload["configs"][key], ids), strict=True):
+            row["candidate"] = key
+            done[(key, case_id)] = row
+    return [done[(key, int(case_id))] for key, case_id in chunk]
 
 
 def objectives_of(

@@ -11,10 +11,11 @@ Files in ``DIR``: ``front.csv`` (every front design: variables, design-case obje
 held-out results where verified), ``trials.csv`` (every candidate), ``front.png``,
 ``summary.json``, ``summary.md``, and per front design ``designs/<name>/``:
 ``mechanism.urdf`` (the mechanism variant: springs, MR damper range, lock ratings),
-``sim_node.yaml`` and ``controller_node.yaml`` (``dock up --sim-params ...
---controller-params ...``), ``campaign.yaml`` (``dock campaign`` of the held-out set)
-and a campaign folder (``holdout/`` if verified, else ``design_cases/``) whose worst
-case ``dock simulate --campaign DIR --case ID`` replays.
+``sim_node.yaml`` and, for a controller design, ``controller_node.yaml`` (``dock up
+--sim-params ... --controller-params ...``; a passive design's ``dock up --sim-params ...
+--no-controller``, its dampers held as in its cases), ``campaign.yaml`` (``dock
+campaign`` of the held-out set) and a campaign folder (``holdout/`` if verified, else
+``design_cases/``) whose worst case ``dock simulate --campaign DIR --case ID`` replays.
 """
 
 from __future__ import annotations
@@ -103,17 +104,47 @@ def mechanism_urdf(values: dict[str, Any]) -> str:
     return text
 
 
-def node_params(values: dict[str, Any], mechanism: Path) -> tuple[str, str | None]:
-    """sim_node.yaml and (controller modes) controller_node.yaml for ``dock up``."""
+def passive_damping(scenario: str, values: dict[str, Any]) -> list[float]:
+    """The MR damper coefficients a passive candidate holds through the run, as its
+    campaign cases hold them (dock_tools.campaign.cases: the mode's Table 9 set, Damping 1
+    of a docking being the MR dampers' off-state, × damper_scale) [N·m·s/rad ×3, N·s/m]."""
+    from dock_tools.campaign.cases import PULSE_DAMPING
+
+    mode = values["mode"]
+    if scenario == "pulse":
+        b0 = PULSE_DAMPING[mode]
+    elif mode == "damping1":
+        from dock_sim.description import default_file, parse_mechanism
+
+        b0 = parse_mechanism(default_file().read_text()).damping_off
+    else:
+        from dock_sim.docking_experiment import MODES
+
+        b0 = MODES[mode][1]
+    scale = [float(values[f"damper_scale_{j}"]) for j in JOINTS]
+    return [float(b) * s for b, s in zip(b0, scale, strict=True)]
+
+
+def node_params(scenario: str, values: dict[str, Any], mechanism: Path) -> tuple[str, str | None]:
+    """sim_node.yaml and (controller modes) controller_node.yaml for ``dock up``.
+
+    sim_node gets the design's mechanism file (its MR range and lock ratings) and
+    springs; a passive design also its held damper coefficients (:func:`passive_damping`;
+    ``dock up --no-controller``, as its cases ran without one). A controller design's
+    controller_node gets its mode, the springs its linearised model believes and the
+    strategy settings that differ from the defaults (what its campaign cases ran)."""
     k = [float(values[f"stiffness_{j}"]) for j in JOINTS]
-    sim = {"sim_node": {"ros__parameters": {"mechanism_file": str(mechanism), "stiffness": k}}}
+    sim: dict[str, Any] = {"mechanism_file": str(mechanism), "stiffness": k}
     ctl = None
     if is_controller(values["mode"]):
         from dock_tools.design.candidate import _controller_settings
 
         params = {"mode": values["mode"], "stiffness": k, **_controller_settings(values)}
         ctl = yaml.safe_dump({"controller_node": {"ros__parameters": params}}, sort_keys=False)
-    return yaml.safe_dump(sim, sort_keys=False), ctl
+    else:
+        sim["damping"] = passive_damping(scenario, values)
+    text = yaml.safe_dump({"sim_node": {"ros__parameters": sim}}, sort_keys=False)
+    return text, ctl
 
 
 def write_design_files(
@@ -131,7 +162,7 @@ def write_design_files(
     d.mkdir(parents=True, exist_ok=True)
     mech = d / "mechanism.urdf"
     mech.write_text(mechanism_urdf(values))
-    sim, ctl = node_params(values, mech.resolve())
+    sim, ctl = node_params(design.campaign.scenario, values, mech.resolve())
     (d / "sim_node.yaml").write_text(sim)
     files = {"mechanism": str(mech), "sim_params": str(d / "sim_node.yaml")}
     up = f"dock up --sim-params {d / 'sim_node.yaml'}"
@@ -139,6 +170,8 @@ def write_design_files(
         (d / "controller_node.yaml").write_text(ctl)
         files["controller_params"] = str(d / "controller_node.yaml")
         up += f" --controller-params {d / 'controller_node.yaml'}"
+    else:
+        up += " --no-controller"
     hold_cfg = parse_config(campaign_raw(design, values, holdout=True))
     (d / "campaign.yaml").write_text(
         "# dock campaign of this design over the held-out cases (written by dock design)\n"
