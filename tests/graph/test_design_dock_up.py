@@ -31,7 +31,7 @@ TINY = {
     "duration_s": 0.3,
     "rtol": 1e-6,
     "atol": 1e-8,
-    "refine_dt_s": 0.0,
+    "refine_dt_s": 1e-4,
     "approach_time_s": 0.05,
     "dispersions": {"mode": "damping2", "approach_speed_m_s": {"uniform": [0.3, 1.2]}},
     "criteria": {"capture_within_s": 0.25},

@@ -34,14 +34,14 @@ CONTROLLER = {
     "duration_s": 0.45,
     "rtol": 1e-6,
     "atol": 1e-8,
-    "refine_dt_s": 0.0,
+    "refine_dt_s": 1e-4,
     "approach_time_s": 0.05,
     "dispersions": {
         "mode": "damping2",
         "approach_speed_m_s": {"uniform": [0.3, 1.2]},
         "lateral_offset_m": {"uniform": [0.0, 0.12]},
     },
-    "criteria": {"capture_within_s": 0.4, "peak_base_rate_rad_s": 0.004},
+    "criteria": {"capture_within_s": 0.35, "peak_base_rate_rad_s": 0.004},
     "design": {
         "population": 3,
         "generations": 2,
@@ -128,6 +128,9 @@ def test_controller_design_runs_end_to_end(controller_run: Path, tmp_path: Path)
     rows = [json.loads(line) for line in (out / "evaluations.jsonl").read_text().splitlines()]
     assert len(rows) == len({(r["candidate"], r["case_id"]) for r in rows})
     assert all(r["status"] == "ok" for r in rows), [r["status"] for r in rows]
+    assert all(r["first_contact_s"] > 0.0 for r in rows)  # the contact metrics came through
+    # the candidates differ: the search saw passes and failures
+    assert 0 < sum(r["pass"] for r in rows) < len(rows)
 
     summary = json.loads((out / "summary.json").read_text())
     rec = summary["recommended"]

@@ -252,6 +252,10 @@ def parse_design(data: Any, source: str = "config") -> DesignConfig:
     if "design" not in data:
         raise ConfigError("design: missing (what dock design chooses; see docs/dock-design.md)")
     spec = data["design"]
+    if data.get("controller"):
+        raise ConfigError(
+            "controller: a design sets the controller (design.variables, design.baseline)"
+        )
     campaign = parse_config({k: v for k, v in data.items() if k != "design"}, source)
     if not isinstance(spec, Mapping):
         raise ConfigError("design: must be a mapping (variables, objectives, cost, ...)")
@@ -278,11 +282,6 @@ def parse_design(data: Any, source: str = "config") -> DesignConfig:
                 f"dispersions.{key}: a design chooses this (design.variables); give the "
                 "baseline's value alone or leave it out"
             )
-    if campaign.controller:
-        raise ConfigError(
-            "controller: a design sets the controller (design.variables, design.baseline)"
-        )
-
     variables_in = spec.get("variables")
     if not isinstance(variables_in, Mapping) or not variables_in:
         raise ConfigError("design.variables: must be a non-empty mapping of variable → bounds")
