@@ -121,14 +121,56 @@ def test_bad_design_config_names_the_key(path: str, value, key: str) -> None:
     assert str(err.value).startswith(key + ":"), str(err.value)
 
 
-def test_bad_config_cli_is_one_line_exit_2(tmp_path: Path) -> None:
-    path = _write(tmp_path, _with("design.variables.damper_scale_gyro_z", [0.0, 2.0]))
+def _yaml_text(data: dict) -> str:
+    return yaml.safe_dump(data)
+
+
+@pytest.mark.parametrize(
+    ("text", "prefix"),
+    [
+        (
+            _yaml_text(_with("design.variables.damper_scale_gyro_z", [0.0, 2.0])),
+            "design.variables.damper_scale_gyro_z[0]:",
+        ),
+        (
+            _yaml_text(_with("design.variables.lock_strategy", "rate")),
+            "design.variables.lock_strategy:",
+        ),
+        (_yaml_text({**SMALL, "controller": {"hold_time": 0.2}}), "controller:"),
+        (_yaml_text(_with("design", None)), "design:"),
+        (
+            _yaml_text(_with("dispersions.approach_speed_m_s", {"uniform": [2.0, 1.0]})),
+            "dispersions.approach_speed_m_s.uniform:",
+        ),
+        (_yaml_text(_with("design.holdout", {"cases": 0})), "design.holdout.cases:"),
+        ("scenario: docking\ndesign: [1, 2\n", "{path}: not valid YAML"),
+    ],
+    ids=["bounds", "unused", "controller", "no-design", "campaign-key", "holdout", "yaml"],
+)
+def test_bad_config_cli_is_one_line_exit_2(tmp_path: Path, text: str, prefix: str) -> None:
+    path = tmp_path / "design.yaml"
+    path.write_text(text)
     res = _dock("design", str(path), "--out", str(tmp_path / "out"))
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in res.stderr, res.stderr
-    assert lines[0].startswith("dock design: error: design.variables.damper_scale_gyro_z[0]:")
+    assert lines[0].startswith("dock design: error: " + prefix.format(path=path)), lines[0]
     assert not (tmp_path / "out").exists(), "nothing runs (or is written) on a bad config"
+
+
+def test_resume_with_another_config_is_one_line(tmp_path: Path) -> None:
+    """A folder holds one design: another config there names the first key that differs."""
+    from dock_tools.design.run import open_folder
+
+    out = tmp_path / "out"
+    open_folder(parse_design(SMALL), out)
+    before = sorted(p.name for p in out.iterdir())
+    res = _dock("design", str(_write(tmp_path, _with("seed", 9))), "--out", str(out))
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in res.stderr, res.stderr
+    assert lines[0].startswith("dock design: error: seed: differs from the design already in")
+    assert sorted(p.name for p in out.iterdir()) == before
 
 
 @pytest.fixture(scope="module")
