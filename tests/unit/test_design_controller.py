@@ -178,3 +178,17 @@ def test_controller_design_runs_end_to_end(controller_run: Path, tmp_path: Path)
     from dock_common import paper_tables as P
 
     assert sim["sim_node"]["ros__parameters"]["damping"] == pytest.approx(list(P.DAMPING_2))
+
+
+def test_controller_design_on_dask_gives_the_same_front(
+    controller_run: Path, tmp_path: Path
+) -> None:
+    path = tmp_path / "design.yaml"
+    path.write_text(yaml.safe_dump(CONTROLLER))
+    out = tmp_path / "dask"
+    res = _dock(
+        "design", str(path), "--out", str(out), "--no-progress", "--engine", "dask", "--chunk", "3"
+    )
+    assert res.returncode == 0, res.stderr
+    for name in ("front.csv", "trials.csv"):
+        assert (out / name).read_text() == (controller_run / name).read_text(), name
