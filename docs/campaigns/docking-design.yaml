@@ -56,8 +56,8 @@ design:
     damper_scale_gyro_z: [0.25, 10.0]
     damper_scale_slide_z: [0.25, 10.0]
     mode: {choice: [damping1, damping2]}      # the Table 9 preset the dampers hold
-    # controller candidates (each case 2.3x a passive one's cost today, see
-    # docs/dock-design.md) add e.g.:
+    # controller candidates (a controller case costs 4.4x a passive one's CPU
+    # time today, see docs/dock-design.md) add e.g.:
     #   mode: {choice: [damping1, damping2, skyhook_on_off]}
     #   lock_holding_gyro_x: [1.0, 10.0]      # N·m (clutch rating)
     #   lock_strategy: {choice: [rate, swing]}
