@@ -42,20 +42,19 @@ Laws (see each function for source and parameters): passive presets
 (:func:`passive`, Table 9 Damping 1 and 2, critical, any fixed values), skyhook
 (Karnopp, Crosby & Harwood 1974; continuous and on-off), groundhook (Valášek et
 al. 1997), balance logic (Rakheja & Sankar 1985) and the Lyapunov law (Leitmann
-1994; in the form of Jansen & Dyke 2000).
+1994; in the form of Jansen & Dyke 2000). Each is one module of
+:mod:`dock_controller.laws` that registers its compiled kernel; :data:`MODES` is the
+registry's list (with the laws that other distributions register, docs/controller.md).
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dock_common.paper_tables import (
-    DAMPING_1,
-    DAMPING_2,
     MR_DAMPING_MAX,
     MR_DAMPING_OFF,
     STIFFNESS_TABLE6,
@@ -63,6 +62,8 @@ from dock_common.paper_tables import (
     MechanismParameters,
 )
 from dock_controller import controller_kernel as K
+from dock_controller import laws
+from dock_controller.laws.lyapunov import weights as _lyapunov_weights
 
 Vec = NDArray[np.float64]
 
@@ -154,18 +155,18 @@ def carrier_rates(q: ArrayLike, qd: ArrayLike, omega_base: ArrayLike | None) -> 
 
 
 def _vec4(v: ArrayLike) -> Vec:
-    return np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=float), (4,)))
+    return np.array(np.broadcast_to(np.asarray(v, dtype=float), (4,)))  # a writable copy
 
 
 # --------------------------------------------------------------------------- laws
-# Each law below is one mode of the compiled law (controller_kernel.law); these
-# functions run it with the given gains, clipped to the MR range of paper_tables.
+# Each law below is one registered mode (dock_controller.laws); these functions run
+# its compiled kernel with the given gains, clipped to the MR range of paper_tables.
 def _law(mode: str, q: ArrayLike, qd: ArrayLike, carrier: ArrayLike, **gains: ArrayLike) -> Vec:
     par = np.zeros(K.N_PAR)
     values = {k: v if k == "lyapunov_zeta" else _vec4(v) for k, v in gains.items()}
     pack_law(par, mode, LawParameters(**values))  # type: ignore[arg-type]
     out = np.empty(4)
-    K.law(par, _vec4(q), _vec4(qd), _vec4(carrier), out)
+    K.law(laws.compiled(mode), par, _vec4(q), _vec4(qd), _vec4(carrier), out)
     return out
 
 
@@ -235,10 +236,7 @@ def lyapunov_weights(
     (the joint's energy per unit inertia, doubled): p12 = 1/2, p22 = 1/(2ζω),
     p11 = ω²·p22 + 2ζω·p12.
     """
-    if not (math.isfinite(zeta) and zeta > 0.0):
-        raise ValueError(f"zeta must be positive and finite, got {zeta}")
-    omega = natural_frequency(stiffness, inertia)
-    return np.full(4, 0.5), 1.0 / (2.0 * zeta * omega)
+    return _lyapunov_weights(zeta, stiffness, inertia)
 
 
 def lyapunov(
@@ -297,29 +295,27 @@ class LawParameters:
 
 def pack_law(par: NDArray[np.float64], mode: str, p: LawParameters) -> None:
     """Write the law of ``mode`` with parameters ``p`` into the packed parameter array
-    (controller_kernel: the mode's code, its passive coefficients or gains, the
-    Lyapunov weights of the linearised model, the MR range)."""
-    if mode not in MODES:
-        raise ValueError(f"unknown mode {mode!r}; expected one of {list(MODES)}")
-    par[K.P_MODE] = K.LAW_CODES.index(mode)
-    par[K.P_PASSIVE] = 1.0 if mode in PASSIVE_MODES else 0.0
-    preset = {"passive_damping1": DAMPING_1, "passive_damping2": DAMPING_2}
-    par[K.V_PASSIVE : K.V_PASSIVE + 4] = preset.get(mode, p.passive_damping)
+    (controller_kernel): the mode's index and passive flag, the common slots (the MR
+    range, the passive coefficients, the gains), then what the law's own ``pack``
+    writes (dock_controller.laws.registry.ControlLaw). ValueError naming ``mode`` for
+    an unregistered mode."""
+    law = laws.get(mode)
+    par[K.P_MODE] = laws.names().index(mode)
+    par[K.P_PASSIVE] = 1.0 if law.passive else 0.0
+    par[K.V_PASSIVE : K.V_PASSIVE + 4] = p.passive_damping
     par[K.V_SKYHOOK : K.V_SKYHOOK + 4] = p.skyhook_gain
     par[K.V_GROUNDHOOK : K.V_GROUNDHOOK + 4] = p.groundhook_gain
-    if mode == "lyapunov":
-        p12, p22 = lyapunov_weights(p.lyapunov_zeta, p.stiffness, p.inertia)
-        par[K.V_P12 : K.V_P12 + 4] = p12
-        par[K.V_P22 : K.V_P22 + 4] = p22
     par[K.V_C_OFF : K.V_C_OFF + 4] = p.damping_off
     par[K.V_C_MAX : K.V_C_MAX + 4] = p.damping_max
+    if law.pack is not None:
+        law.pack(par, mode, p)
 
 
-MODES: tuple[str, ...] = K.LAW_CODES
-"""The control modes (passive presets, skyhook, skyhook_on_off, groundhook, balance,
-lyapunov): the compiled law's codes (controller_kernel.LAW_CODES)."""
-PASSIVE_MODES: frozenset[str] = frozenset({"passive_damping1", "passive_damping2", "passive"})
-BASE_RATE_MODES: frozenset[str] = frozenset({"skyhook", "skyhook_on_off", "groundhook"})
+MODES: tuple[str, ...] = laws.names()
+"""The control modes: the registered laws (dock_controller.laws: passive presets,
+skyhook, skyhook_on_off, groundhook, balance, lyapunov, then any plug-in's)."""
+PASSIVE_MODES: frozenset[str] = frozenset(m for m in MODES if laws.get(m).passive)
+BASE_RATE_MODES: frozenset[str] = frozenset(m for m in MODES if laws.get(m).base_rate)
 """Modes that use the carrier (base) rate."""
 
 
@@ -330,5 +326,5 @@ def command(
     par = np.zeros(K.N_PAR)
     pack_law(par, mode, LawParameters() if params is None else params)
     out = np.empty(4)
-    K.law(par, _vec4(q), _vec4(qd), _vec4(carrier), out)
+    K.law(laws.compiled(mode), par, _vec4(q), _vec4(qd), _vec4(carrier), out)
     return out

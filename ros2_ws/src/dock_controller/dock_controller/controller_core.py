@@ -45,6 +45,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dock_controller import controller_kernel as K
+from dock_controller import laws
 from dock_controller.capture_sequence import (
     CaptureSequence,
     Command,
@@ -174,6 +175,8 @@ class ControllerCore:
     Attributes:
         st: (controller_kernel.N_STATE,) the packed controller state.
         par: (controller_kernel.N_PAR,) the packed parameters.
+        law_fn: the mode's compiled law (dock_controller.laws.CompiledLaw), passed to
+            the kernels with st and par.
     """
 
     def __init__(
@@ -195,6 +198,7 @@ class ControllerCore:
     # ----------------------------------------------------------------- settings
     def _pack_law(self) -> None:
         pack_law(self.par, self.mode, self.law)
+        self.law_fn = laws.compiled(self.mode)  # the kernels' first-class law
         self.par[K.P_USE_BASE_RATE] = 1.0 if self.values["use_base_rate"] else 0.0
 
     def _make_estimator(self) -> None:
@@ -302,7 +306,7 @@ class ControllerCore:
         """(t, joint rates, law output) at the newest sample, or None before every
         joint has been measured."""
         q, qd, law = np.empty(4), np.empty(4), np.empty(4)
-        ready, t = K.core_estimates(self.st, self.par, float(now), q, qd, law)
+        ready, t = K.core_estimates(self.law_fn, self.st, self.par, float(now), q, qd, law)
         return (float(t), qd, law) if ready else None
 
     def _out(self, damping: Vec, stamp: float | None) -> CoreCommand:
@@ -314,7 +318,7 @@ class ControllerCore:
         """The control tick: the command for the newest samples, or None (nothing
         measured yet, or FAILSAFE: then :meth:`failsafe_command` is what to send)."""
         before, count = self.sequence.phase, float(self.st[K.S_TRANSITIONS])
-        if not K.core_tick(self.st, self.par, float(now)):
+        if not K.core_tick(self.law_fn, self.st, self.par, float(now)):
             return None
         self.sequence.note(before, count)
         return self._out(self.st[K.S_DAMPING : K.S_DAMPING + 4], float(self.st[K.S_STAMP_OUT]))

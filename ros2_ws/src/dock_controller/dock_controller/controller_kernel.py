@@ -37,7 +37,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 
 # ----------------------------------------------------------------------------- codes
 #: Phase codes (dock_controller.capture_sequence.Phase, in that order).
@@ -53,27 +53,6 @@ PHASES: tuple[str, ...] = (
 STANDBY, BUFFERING, STABILISING, LOCKING, CAPTURED, RELEASED, FAILSAFE = range(7)
 #: Swing joint phases (dock_controller.swing_capture.JointPhase).
 FREE, BRAKE, RETURN, FINAL, HELD = range(5)
-#: Law codes (dock_controller.control_laws.MODES, in that order).
-LAW_CODES: tuple[str, ...] = (
-    "passive_damping1",
-    "passive_damping2",
-    "passive",
-    "skyhook",
-    "skyhook_on_off",
-    "groundhook",
-    "balance",
-    "lyapunov",
-)
-(
-    LAW_DAMPING1,
-    LAW_DAMPING2,
-    LAW_PASSIVE,
-    LAW_SKYHOOK,
-    LAW_SKYHOOK_ON_OFF,
-    LAW_GROUNDHOOK,
-    LAW_BALANCE,
-    LAW_LYAPUNOV,
-) = range(8)
 #: Reason codes of the phase changes (the texts: capture_sequence.reason_text).
 REASONS: tuple[str, ...] = (
     "waiting",
@@ -112,8 +91,13 @@ INITIAL_RATE_VAR = 4.0
 #: Length of the base-rate history (rate_estimator.SampleHistory default).
 HISTORY = 64
 
+#: The signature of a control law's kernel (dock_controller.laws.registry):
+#: ``law(par (N_PAR,), q (4,), qd (4,), carrier (4,), out (4,))``, out the damping asked
+#: for (clipped to the MR range by :func:`law`).
+LAW_SIGNATURE = types.void(*(types.float64[::1],) * 5)
+
 # ----------------------------------------------------------------------------- par
-P_MODE = 0  #: law code (LAW_CODES)
+P_MODE = 0  #: the mode's index in the law registry (dock_controller.laws.names(); informative)
 P_PASSIVE = 1  #: the mode is a passive preset (1.0 / 0.0)
 P_USE_BASE_RATE = 2  #: the ``use_base_rate`` setting
 P_SWING = 3  #: lock_strategy "swing" (1.0) or "rate" (0.0)
@@ -359,32 +343,11 @@ def carrier_rates(q, qd, w, have_w, out):
 
 
 @njit(cache=True)
-def law(par, q, qd, carrier, out):
-    """The mode's law (control_laws), clipped to the MR range, into out (4,)."""
-    mode = int(par[P_MODE])
+def law(law_fn, par, q, qd, carrier, out):
+    """The mode's law ``law_fn`` (a dock_controller.laws.CompiledLaw, numba's
+    first-class function of :data:`LAW_SIGNATURE`), clipped to the MR range, into out."""
     raw = np.empty(4)
-    for j in range(4):
-        lo, hi = par[V_C_OFF + j], par[V_C_MAX + j]
-        if mode == LAW_DAMPING1 or mode == LAW_DAMPING2 or mode == LAW_PASSIVE:
-            c = par[V_PASSIVE + j]
-        elif mode == LAW_SKYHOOK or mode == LAW_SKYHOOK_ON_OFF:
-            v = carrier[j] + qd[j]
-            active = v * qd[j] > 0.0
-            if mode == LAW_SKYHOOK_ON_OFF:
-                c = hi if active else lo
-            else:
-                ratio = v / qd[j] if qd[j] != 0.0 else 0.0
-                c = par[V_SKYHOOK + j] * ratio if active else 0.0
-        elif mode == LAW_GROUNDHOOK:
-            r = carrier[j]
-            ratio = r / qd[j] if qd[j] != 0.0 else 0.0
-            c = -par[V_GROUNDHOOK + j] * ratio if r * qd[j] < 0.0 else 0.0
-        elif mode == LAW_BALANCE:
-            c = hi if q[j] * qd[j] > 0.0 else lo
-        else:  # LAW_LYAPUNOV
-            s = qd[j] * (par[V_P12 + j] * q[j] + par[V_P22 + j] * qd[j])
-            c = hi if s > 0.0 else lo
-        raw[j] = c
+    law_fn(par, q, qd, carrier, raw)
     clip4(par, raw, out)
 
 
@@ -637,9 +600,10 @@ def core_base_rate(st, par, now, t, out):
 
 
 @njit(cache=True)
-def core_estimates(st, par, now, q, qd, out):
-    """(ready, t): q, qd (4,) at the newest sample and the law's output into out (4,)
-    (ControllerCore._estimates); not ready before every joint has been measured."""
+def core_estimates(law_fn, st, par, now, q, qd, out):
+    """(ready, t): q, qd (4,) at the newest sample and the output of the law ``law_fn``
+    into out (4,) (ControllerCore._estimates); not ready before every joint has been
+    measured."""
     t = -math.inf
     for j in range(4):
         if not math.isfinite(st[S_STAMP + j]):
@@ -650,7 +614,7 @@ def core_estimates(st, par, now, q, qd, out):
     have = core_base_rate(st, par, now, t, w)
     carrier = np.empty(4)
     carrier_rates(q, qd, w, have, carrier)
-    law(par, q, qd, carrier, out)
+    law(law_fn, par, q, qd, carrier, out)
     return True, t
 
 
@@ -673,14 +637,14 @@ def core_lock_state_sample(st, codes, now):
 
 
 @njit(cache=True)
-def core_tick(st, par, now):
-    """The control tick (ControllerCore.tick): True with the command in st (damping
-    S_DAMPING, locks S_LOCKS, stamp S_STAMP_OUT), False when nothing is measured yet or
-    in FAILSAFE (then :func:`core_failsafe` is the command)."""
+def core_tick(law_fn, st, par, now):
+    """The control tick (ControllerCore.tick) with the law ``law_fn``: True with the
+    command in st (damping S_DAMPING, locks S_LOCKS, stamp S_STAMP_OUT), False when
+    nothing is measured yet or in FAILSAFE (then :func:`core_failsafe` is the command)."""
     q = np.empty(4)
     qd = np.empty(4)
     lawc = np.empty(4)
-    ready, t = core_estimates(st, par, now, q, qd, lawc)
+    ready, t = core_estimates(law_fn, st, par, now, q, qd, lawc)
     if st[S_PHASE] == FAILSAFE or not ready:
         return False
     use = (
@@ -726,11 +690,12 @@ def controller_inputs(st, par, t, angles, displacement, enc_res, slide_res, omeg
 
 
 @njit(cache=True)
-def controller_step(st, par, t, angles, displacement, enc_res, slide_res, omega, codes):
-    """One control period of the offline loop (closed_loop.CoreController.step):
+def controller_step(law_fn, st, par, t, angles, displacement, enc_res, slide_res, omega, codes):
+    """One control period of the offline loop (closed_loop.CoreController.step) with
+    the law ``law_fn``:
     :func:`controller_inputs`, the watchdog and the tick on the sensor clock. The
     command is in st (S_DAMPING, S_LOCKS, S_PHASE)."""
     controller_inputs(st, par, t, angles, displacement, enc_res, slide_res, omega, codes)
     seq_watchdog(st, par, t, st[S_ARRIVAL : S_ARRIVAL + 4])
-    if not core_tick(st, par, t):
+    if not core_tick(law_fn, st, par, t):
         core_failsafe(st, par)

@@ -123,6 +123,7 @@ def closed_loop_kernel(
     enc_rng,
     slide_rng,
     docking,
+    law_fn,
     st,
     par,
     out_s,
@@ -154,6 +155,7 @@ def closed_loop_kernel(
             encoder resolution the sample reports (2π/cpr).
         enc_rng, slide_rng: the sensors' numpy Generators (their streams advance).
         docking: the plant is the docking model (force from the target's Δv).
+        law_fn: the controller's law (dock_controller.laws.CompiledLaw).
         st, par: the controller's packed state (in/out) and parameters.
         out_*: (K, ...) the Run arrays: states (K, n), samples (K, 4), damping (K, 4),
             lock (K, 4) bool, lock codes (K, 4), energies (K, 2) dissipated and lock
@@ -225,7 +227,16 @@ def closed_loop_kernel(
         _lock_codes(dev, t, codes)
         # --- the controller's command for the stamp; it acts from t on
         K.controller_step(
-            st, par, stamps[k], angles, displacement, enc_res_sample, slide_res, omega, codes
+            law_fn,
+            st,
+            par,
+            stamps[k],
+            angles,
+            displacement,
+            enc_res_sample,
+            slide_res,
+            omega,
+            codes,
         )
         for j in range(4):
             out_c[k, j] = st[K.S_DAMPING + j]
@@ -326,6 +337,7 @@ def fused_rollout(plant: Plant, core: ControllerCore, duration: float) -> tuple[
         enc.rng,
         slide.rng,
         plant.target is not None,
+        core.law_fn,
         core.st,
         core.par,
         out_s,
