@@ -3,9 +3,10 @@
 # tests/unit/test_controller_params_file.py checks that it is current.
 controller_node:
   ros__parameters:
-    # Law used in STABILISING: passive_damping1 | passive_damping2 (Table 9) | passive
-    # (passive_damping) | skyhook | skyhook_on_off (Karnopp 1974) | groundhook (Valasek 1997) |
-    # balance (Rakheja & Sankar 1985) | lyapunov (Leitmann 1994).
+    # Law used in STABILISING (dock_controller.laws): passive_damping1 (Table 9 Damping 1) |
+    # passive_damping2 (Table 9 Damping 2) | passive (passive_damping) | skyhook (Karnopp 1974)
+    # | skyhook_on_off (Karnopp 1974) | groundhook (Valasek 1997) | balance (Rakheja & Sankar
+    # 1985) | lyapunov (Leitmann 1994).
     mode: 'lyapunov'
     # Command rate [Hz] on the node's clock (simulated time with use_sim_time).
     rate: 100.0

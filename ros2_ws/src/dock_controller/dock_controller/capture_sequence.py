@@ -72,7 +72,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from dock_common.paper_tables import MR_DAMPING_MAX, MR_DAMPING_OFF
 from dock_controller import controller_kernel as K
+from dock_controller import lock_strategies
 from dock_controller.control_laws import CRITICAL_DAMPING
+from dock_controller.lock_strategies import LockStrategy
 from dock_controller.swing_capture import SwingCapture, SwingParameters, pack_swing
 
 Vec = NDArray[np.float64]
@@ -91,7 +93,17 @@ class Phase(enum.Enum):
 
 
 LOCKED_PHASES = frozenset({Phase.LOCKING, Phase.CAPTURED})
-LOCK_STRATEGIES = ("rate", "swing")
+RATE = lock_strategies.register(
+    LockStrategy(
+        "rate",
+        "LOCKING once every joint rate stays below lock_rate_threshold for hold_time, "
+        "all locks at once",
+        0.0,
+    )
+)
+#: The registered lock strategies (dock_controller.lock_strategies; "swing" registers
+#: in dock_controller.swing_capture).
+LOCK_STRATEGIES = lock_strategies.names()
 
 
 @dataclass(frozen=True)
@@ -140,11 +152,7 @@ class SequenceParameters:
                 raise ValueError(f"{name} must be finite and >= 0, got {v}")
         if not (math.isfinite(self.sensor_timeout) and self.sensor_timeout > 0.0):
             raise ValueError(f"sensor_timeout must be positive, got {self.sensor_timeout}")
-        if self.lock_strategy not in LOCK_STRATEGIES:
-            raise ValueError(
-                f"lock_strategy must be one of {', '.join(LOCK_STRATEGIES)}, "
-                f"got {self.lock_strategy!r}"
-            )
+        lock_strategies.get(self.lock_strategy)  # ValueError naming lock_strategy
 
 
 @dataclass(frozen=True)
@@ -179,7 +187,7 @@ def pack_sequence(par: NDArray[np.float64], p: SequenceParameters) -> None:
     par[K.P_ENGAGE_TIME] = p.lock_engage_time
     par[K.P_AUTO_LOCK] = 1.0 if p.auto_lock else 0.0
     par[K.P_TIMEOUT] = p.sensor_timeout
-    par[K.P_SWING] = 1.0 if p.lock_strategy == "swing" else 0.0
+    par[K.P_SWING] = lock_strategies.get(p.lock_strategy).code
     pack_swing(par, p.swing)
 
 

@@ -24,6 +24,7 @@ import numpy as np
 
 from dock_common import topics
 from dock_common.params import ParameterSet, floats, one_of, param, scalar, vector
+from dock_controller import laws, lock_strategies
 from dock_controller.capture_sequence import SequenceParameters
 from dock_controller.control_laws import (
     MODES,
@@ -138,9 +139,7 @@ class ControllerSettings:
 
     mode: str = param(
         DEFAULT_MODE,
-        "Law used in STABILISING: passive_damping1 | passive_damping2 (Table 9) | passive "
-        "(passive_damping) | skyhook | skyhook_on_off (Karnopp 1974) | groundhook "
-        "(Valasek 1997) | balance (Rakheja & Sankar 1985) | lyapunov (Leitmann 1994).",
+        f"Law used in STABILISING (dock_controller.laws): {laws.help_text()}.",
         one_of(*MODES),
     )
     rate: float = param(
@@ -214,12 +213,8 @@ class ControllerSettings:
     )
     lock_strategy: str = param(
         _SEQ.lock_strategy,
-        "How the locks are engaged: rate (LOCKING once every joint rate stays below "
-        "lock_rate_threshold for hold_time, all locks at once) | swing (each lock "
-        "engaged at the point of its joint's swing where its slip stops the joint at the "
-        "spring's zero; the MR damper brakes while the lock does; see "
-        "dock_controller.swing_capture).",
-        one_of("rate", "swing"),
+        f"How the locks are engaged: {lock_strategies.help_text()}.",
+        one_of(*lock_strategies.names()),
     )
     lock_slip_torque: tuple[float, ...] = param(
         _PAPER["lock_slip_torque"],

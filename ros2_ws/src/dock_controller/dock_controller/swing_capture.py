@@ -60,6 +60,8 @@ from dock_common.paper_tables import (
     STIFFNESS_TABLE6,
 )
 from dock_controller import controller_kernel as K
+from dock_controller import lock_strategies
+from dock_controller.lock_strategies import LockStrategy
 
 Vec = NDArray[np.float64]
 
@@ -228,3 +230,14 @@ class SwingCapture:
             np.ascontiguousarray(qd, dtype=float).reshape(4),
             np.ascontiguousarray(stuck, dtype=np.bool_).reshape(4),
         )
+
+
+SWING = lock_strategies.register(
+    LockStrategy(
+        "swing",
+        "each lock engaged at the point of its joint's swing where its slip stops the "
+        "joint at the spring's zero; the MR damper brakes while the lock does; see "
+        "dock_controller.swing_capture",
+        1.0,
+    )
+)

@@ -39,6 +39,7 @@ from typing import Any
 
 from dock_common import proc as process_group
 from dock_common import topics as suite_topics
+from dock_controller.control_laws import MODES, PASSIVE_MODES
 from dock_sim.limits import MAX_RUN_DURATION
 from dock_tools.commands.options import Number, seconds
 
@@ -58,9 +59,10 @@ RECORDED = (
 )
 
 PASSIVE_DEFAULT = ("passive_damping1", "passive_damping2")
-SEMI_ACTIVE = ("skyhook", "skyhook_on_off", "groundhook", "balance", "lyapunov")
+#: The registered modes that are not passive presets (dock_controller.laws).
+SEMI_ACTIVE = tuple(m for m in MODES if m not in PASSIVE_MODES)
 DEFAULT_MODES = PASSIVE_DEFAULT + SEMI_ACTIVE
-ALL_MODES = PASSIVE_DEFAULT + ("passive",) + SEMI_ACTIVE
+ALL_MODES = MODES
 #: Wall time the recorder gets to write what is in flight once sim_node stopped [s].
 DRAIN_S = 1.5
 #: sim_node's lockstep_timeout here: a live controller on a loaded machine must never

@@ -27,6 +27,13 @@ def _specs() -> tuple[Any, ...]:
     return PARAMETERS
 
 
+def _modes() -> tuple[str, ...]:
+    """The registered control modes (dock_controller.laws)."""
+    from dock_controller.control_laws import MODES
+
+    return MODES
+
+
 #: Parameters of controller_node that a host sets, not a user of the offline loop
 #: (the mode is --controller).
 HOST_ONLY = ("rate", "step_mode", "mode")
@@ -62,8 +69,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="MODE",
         default=None,
         help="run the closed loop offline with this controller mode: "
-        "passive_damping1, passive_damping2, passive, skyhook, "
-        "skyhook_on_off, groundhook, balance, lyapunov (every --scenario; docking: "
+        f"{', '.join(_modes())} (every --scenario; docking: "
         "the dampers start at --mode damping1 or damping2; default duration 10 s)",
     )
     g.add_argument(

@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from dock_common import paper_tables as P
+from dock_controller.capture_sequence import LOCK_STRATEGIES
 from dock_tools.campaign.config import (
     DOCKING_PASSIVE_MODES,
     JOINTS,
@@ -67,7 +68,7 @@ OBJECTIVES: dict[str, tuple[str, str]] = {
 }
 DEFAULT_OBJECTIVES = ("success_rate", "margin_min", "peak_base_rate", "cost")
 HARDWARE_GROUPS = ("stiffness", "damper_scale", "lock_holding")
-STRATEGIES = ("rate", "swing")
+STRATEGIES = LOCK_STRATEGIES  # the registered lock strategies (dock_controller)
 MAX_CANDIDATES = 100_000
 MAX_VERIFY = 50
 
