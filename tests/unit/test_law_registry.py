@@ -1,0 +1,167 @@
+"""A new control law is one file: the registry, its entry point and the compiled loop.
+
+- a law module written here (in a temporary folder, with the dist-info of a tiny
+  distribution that declares it in the ``dock_controller.laws`` entry point group, as
+  ``pip install`` of a plug-in would leave it) is listed by ``dock simulate --help``
+  and runs through ``dock simulate --controller`` as a real subprocess;
+- physics: the toy law commands the MR maximum on every damper at every tick (a
+  passive preset, no locks: ``auto_lock=false``); its peaks are those of the open-loop
+  passive run with every damper at the MR maximum (``dock simulate --damping``, the
+  plant alone: no sensors, no controller, no MR lag; the pulse comes once the MR
+  dampers have reached the maximum) within the 100 Hz sampling of the closed loop's
+  peaks, and exactly those of the built-in ``passive`` law asked for the same
+  coefficients (the same loop, another law kernel);
+- the registry: the built-in modes in their order, one summary per mode in the help,
+  a kernel of another signature or a second law of the same name refused, an unknown
+  mode refused with a one-line error naming it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numba import njit
+
+from dock_common.paper_tables import MR_DAMPING_MAX
+from dock_controller import controller_kernel as K
+from dock_controller import laws
+from dock_controller.controller_settings import PARAMETERS
+
+TOY = textwrap.dedent(
+    '''
+    """A toy control law: the MR maximum on every damper, always."""
+
+    from numba import njit
+
+    from dock_controller import controller_kernel as K
+    from dock_controller.laws import ControlLaw, register
+
+
+    @njit(K.LAW_SIGNATURE, cache=True)
+    def kernel(par, q, qd, carrier, out):
+        for j in range(4):
+            out[j] = par[K.V_C_MAX + j]
+
+
+    register(ControlLaw("toy_max", "test: the MR maximum always", kernel, passive=True))
+    '''
+)
+
+MAX = ",".join(f"{c:g}" for c in MR_DAMPING_MAX)
+DURATION = "1.3"
+#: The pulse comes 0.3 s after the start: 20 MR time constants, the dampers are at the
+#: maximum by then in the closed loop as in the open loop.
+START = "0.3"
+
+
+def _plugin(tmp_path: Path) -> dict[str, str]:
+    """The toy law as an installed plug-in: its module and its distribution's
+    dist-info on PYTHONPATH; the environment for the subprocesses."""
+    (tmp_path / "toy_max_law.py").write_text(TOY)
+    info = tmp_path / "toy_max_law-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: toy-max-law\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text(f"[{laws.ENTRY_POINT_GROUP}]\ntoy_max = toy_max_law\n")
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(tmp_path), env.get("PYTHONPATH", "")])
+    return env
+
+
+def _dock(env: dict[str, str], *args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "dock_tools.cli", "simulate", *args],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=env,
+    )
+
+
+def _json(proc: subprocess.CompletedProcess[str]) -> dict:
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def test_a_toy_law_module_runs_through_dock_simulate(tmp_path: Path) -> None:
+    env = _plugin(tmp_path)
+    helped = _dock(env, "--help")
+    assert helped.returncode == 0, helped.stderr
+    assert "toy_max" in helped.stdout
+
+    no_locks = ["--set", "auto_lock=false", "--duration", DURATION, "--start", START]
+    toy = _json(_dock(env, "--controller", "toy_max", *no_locks))
+    assert toy["mode"] == "toy_max"
+    assert toy["locked"] is False
+    same = _json(
+        _dock(env, "--controller", "passive", *no_locks, "--set", f"passive_damping=[{MAX}]")
+    )
+    assert toy["peaks"] == same["peaks"]  # the same loop, bit for bit
+
+    open_loop = _json(
+        _dock(
+            env,
+            *("--damping", *(f"{c:g}" for c in MR_DAMPING_MAX)),
+            *("--duration", DURATION, "--start", START),
+        )
+    )
+    passive = np.array([open_loop[f"peak_x{i}"] for i in (4, 5, 6, 10)])
+    # The closed loop reads its peaks from the 100 Hz samples (at most a sample's
+    # curvature below the integrator's); measured: within 4e-4.
+    np.testing.assert_allclose(toy["peaks"], passive, rtol=2e-3)
+
+
+def test_the_registry_lists_the_built_in_laws_and_refuses_bad_ones() -> None:
+    assert laws.names()[:8] == (
+        "passive_damping1",
+        "passive_damping2",
+        "passive",
+        "skyhook",
+        "skyhook_on_off",
+        "groundhook",
+        "balance",
+        "lyapunov",
+    )
+    mode = PARAMETERS.by_name["mode"]
+    for name in laws.names():
+        assert f"{name} ({laws.get(name).summary})" in mode.description
+
+    @njit(cache=False)
+    def untyped(par, q, qd, carrier, out):
+        out[0] = 0.0
+
+    with pytest.raises(TypeError, match="LAW_SIGNATURE"):
+        laws.ControlLaw("untyped", "no signature", untyped)
+    with pytest.raises(ValueError, match="registered twice"):
+        laws.register(laws.ControlLaw("balance", "again", laws.get("lyapunov").kernel))
+    with pytest.raises(ValueError, match="unknown mode 'nope'"):
+        laws.get("nope")
+
+
+def test_an_unknown_mode_is_one_line_naming_it(tmp_path: Path) -> None:
+    proc = _dock(dict(os.environ), "--controller", "toy_max", "--duration", "0.1")
+    assert proc.returncode == 2
+    assert "toy_max" in proc.stderr and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_the_law_kernels_share_one_numba_type() -> None:
+    """Every law is passed to the kernels as FunctionType(LAW_SIGNATURE): the
+    controller and the fused loop are compiled once for every law."""
+    from numba import typeof
+
+    kinds = {typeof(laws.compiled(name)) for name in laws.names()}
+    assert len(kinds) == 1
+    out = np.empty(4)
+    par = np.zeros(K.N_PAR)
+    par[K.V_C_OFF : K.V_C_OFF + 4] = 0.1
+    par[K.V_C_MAX : K.V_C_MAX + 4] = MR_DAMPING_MAX
+    q, qd = np.array([0.1, -0.1, 0.1, 0.0]), np.array([0.2, 0.2, -0.2, 0.0])
+    K.law(laws.compiled("balance"), par, q, qd, np.zeros(4), out)
+    np.testing.assert_array_equal(out, [MR_DAMPING_MAX[0], 0.1, 0.1, 0.1])
