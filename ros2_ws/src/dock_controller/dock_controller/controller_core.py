@@ -53,8 +53,6 @@ from dock_controller.capture_sequence import (
     SequenceParameters,
 )
 from dock_controller.control_laws import (
-    BASE_RATE_MODES,
-    PASSIVE_MODES,
     LawParameters,
     linearised_inertia,
     pack_law,
@@ -236,12 +234,12 @@ class ControllerCore:
 
     @property
     def passive(self) -> bool:
-        return self.mode in PASSIVE_MODES
+        return laws.get(self.mode).passive
 
     @property
     def uses_base_rate(self) -> bool:
         """The mode's law uses the base rate (and ``use_base_rate`` is on)."""
-        return bool(self.values["use_base_rate"]) and self.mode in BASE_RATE_MODES
+        return bool(self.values["use_base_rate"]) and laws.get(self.mode).base_rate
 
     @property
     def wants_lock_feedback(self) -> bool:
