@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import os
+import pickle
 import subprocess
 import sys
 import textwrap
@@ -158,6 +159,8 @@ def test_the_law_kernels_share_one_numba_type() -> None:
 
     kinds = {typeof(laws.compiled(name)) for name in laws.names()}
     assert len(kinds) == 1
+    # A pickled law (a worker process's ControllerCore) is its mode's law there.
+    assert pickle.loads(pickle.dumps(laws.compiled("balance"))) is laws.compiled("balance")
     out = np.empty(4)
     par = np.zeros(K.N_PAR)
     par[K.V_C_OFF : K.V_C_OFF + 4] = 0.1
