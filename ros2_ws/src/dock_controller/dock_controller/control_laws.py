@@ -49,7 +49,7 @@ registry's list (with the laws that other distributions register, docs/controlle
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -291,6 +291,12 @@ class LawParameters:
     inertia: Vec = field(default_factory=lambda: JOINT_INERTIA.copy())
     damping_off: Vec = field(default_factory=lambda: MR_DAMPING_OFF.copy())
     damping_max: Vec = field(default_factory=lambda: MR_DAMPING_MAX.copy())
+
+    def __post_init__(self) -> None:
+        for f in fields(self):  # settings values (lists, tuples) as float arrays
+            v = getattr(self, f.name)
+            v = float(v) if f.name == "lyapunov_zeta" else np.array(v, dtype=float)
+            object.__setattr__(self, f.name, v)
 
 
 def pack_law(par: NDArray[np.float64], mode: str, p: LawParameters) -> None:

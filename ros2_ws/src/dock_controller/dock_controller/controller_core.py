@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -123,8 +123,10 @@ def swing_parameters(
 
 
 def law_parameters(values: Mapping[str, Any], mechanism: Mechanism | None = None) -> LawParameters:
-    """The control laws' parameters from the controller settings; the MR range and the
-    linearised inertias from ``mechanism`` (default: dock_common.paper_tables)."""
+    """The control laws' parameters from the controller settings: every LawParameters
+    field that is a setting of the same name (passive_damping, skyhook_gain,
+    groundhook_gain, lyapunov_zeta, stiffness); the MR range and the linearised
+    inertias from ``mechanism`` (default: dock_common.paper_tables)."""
     extra: dict[str, Any] = {}
     if mechanism is not None:
         extra = {
@@ -132,14 +134,8 @@ def law_parameters(values: Mapping[str, Any], mechanism: Mechanism | None = None
             "damping_max": mechanism.damping_max,
             "inertia": linearised_inertia(mechanism.body),
         }
-    return LawParameters(
-        **extra,
-        passive_damping=np.array(values["passive_damping"], dtype=float),
-        skyhook_gain=np.array(values["skyhook_gain"], dtype=float),
-        groundhook_gain=np.array(values["groundhook_gain"], dtype=float),
-        lyapunov_zeta=float(values["lyapunov_zeta"]),
-        stiffness=np.array(values["stiffness"], dtype=float),
-    )
+    given = {f.name: values[f.name] for f in fields(LawParameters) if f.name in values}
+    return LawParameters(**extra, **given)
 
 
 @dataclass(frozen=True)
