@@ -168,3 +168,21 @@ def test_the_law_kernels_share_one_numba_type() -> None:
     q, qd = np.array([0.1, -0.1, 0.1, 0.0]), np.array([0.2, 0.2, -0.2, 0.0])
     K.law(laws.compiled("balance"), par, q, qd, np.zeros(4), out)
     np.testing.assert_array_equal(out, [MR_DAMPING_MAX[0], 0.1, 0.1, 0.1])
+
+
+def test_an_edit_of_the_kernel_layout_drops_the_law_caches() -> None:
+    """A law kernel compiles the slot constants of controller_kernel in (numba checks
+    only its own file): the set-up's warm-up drops its cache when controller_kernel
+    changes, and an edit of a law drops the law's own."""
+    from dock_sim import warmup
+
+    now, _ = warmup.stale_modules({})
+
+    def stale_after(module: str) -> set[str]:
+        return warmup.stale_modules(dict(now, **{module: "an older version"}))[1]
+
+    kernel_edit = stale_after("dock_controller.controller_kernel")
+    for name in laws.BUILTIN:
+        assert f"dock_controller.laws.{name}" in kernel_edit
+    law_edit = stale_after("dock_controller.laws.lyapunov")
+    assert "dock_controller.laws.lyapunov" in law_edit
