@@ -1,4 +1,4 @@
-"""The controller compiled: rate estimator, control laws and capture sequence (numba).
+"""The controller compiled: rate estimator, capture sequence and the law call (numba).
 
 The one implementation of the controller's arithmetic and logic. The Python classes
 (:class:`~dock_controller.rate_estimator.RateEstimator`,
@@ -7,10 +7,13 @@ The one implementation of the controller's arithmetic and logic. The Python clas
 :func:`~dock_controller.control_laws.command`,
 :class:`~dock_controller.controller_core.ControllerCore`) keep their interfaces and
 call these kernels on two packed arrays, so controller_node, the offline loop and the
-fused closed-loop rollout (:mod:`dock_controller.fused_loop`) run the same code:
+fused closed-loop rollout (:mod:`dock_controller.fused_loop`) run the same code. The
+control laws are registered kernels (:mod:`dock_controller.laws`), passed to
+:func:`law` and the kernels above it as a first-class function ``law_fn`` of
+:data:`LAW_SIGNATURE`. Two packed arrays:
 
 * the **parameter array** ``par`` (:data:`N_PAR`,) float64: everything the settings
-  and the plant's mechanism fix (the mode's code, the MR damper range
+  and the plant's mechanism fix (the mode's index and passive flag, the MR damper range
   ``[c_off, c_max]`` and the linearised model's Lyapunov weights from the mechanism,
   the sequence's thresholds and times, the swing rule's springs and slip torques, the
   estimator's bandwidth and noise); built by :func:`dock_controller.controller_core.
