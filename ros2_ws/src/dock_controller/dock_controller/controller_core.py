@@ -38,13 +38,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dock_controller import controller_kernel as K
+from dock_controller import laws
 from dock_controller.capture_sequence import (
     CaptureSequence,
     Command,
@@ -52,8 +53,6 @@ from dock_controller.capture_sequence import (
     SequenceParameters,
 )
 from dock_controller.control_laws import (
-    BASE_RATE_MODES,
-    PASSIVE_MODES,
     LawParameters,
     linearised_inertia,
     pack_law,
@@ -124,8 +123,10 @@ def swing_parameters(
 
 
 def law_parameters(values: Mapping[str, Any], mechanism: Mechanism | None = None) -> LawParameters:
-    """The control laws' parameters from the controller settings; the MR range and the
-    linearised inertias from ``mechanism`` (default: dock_common.paper_tables)."""
+    """The control laws' parameters from the controller settings: every LawParameters
+    field that is a setting of the same name (passive_damping, skyhook_gain,
+    groundhook_gain, lyapunov_zeta, stiffness); the MR range and the linearised
+    inertias from ``mechanism`` (default: dock_common.paper_tables)."""
     extra: dict[str, Any] = {}
     if mechanism is not None:
         extra = {
@@ -133,14 +134,8 @@ def law_parameters(values: Mapping[str, Any], mechanism: Mechanism | None = None
             "damping_max": mechanism.damping_max,
             "inertia": linearised_inertia(mechanism.body),
         }
-    return LawParameters(
-        **extra,
-        passive_damping=np.array(values["passive_damping"], dtype=float),
-        skyhook_gain=np.array(values["skyhook_gain"], dtype=float),
-        groundhook_gain=np.array(values["groundhook_gain"], dtype=float),
-        lyapunov_zeta=float(values["lyapunov_zeta"]),
-        stiffness=np.array(values["stiffness"], dtype=float),
-    )
+    given = {f.name: values[f.name] for f in fields(LawParameters) if f.name in values}
+    return LawParameters(**extra, **given)
 
 
 @dataclass(frozen=True)
@@ -174,6 +169,8 @@ class ControllerCore:
     Attributes:
         st: (controller_kernel.N_STATE,) the packed controller state.
         par: (controller_kernel.N_PAR,) the packed parameters.
+        law_fn: the mode's compiled law (dock_controller.laws.CompiledLaw), passed to
+            the kernels with st and par.
     """
 
     def __init__(
@@ -195,6 +192,7 @@ class ControllerCore:
     # ----------------------------------------------------------------- settings
     def _pack_law(self) -> None:
         pack_law(self.par, self.mode, self.law)
+        self.law_fn = laws.compiled(self.mode)  # the kernels' first-class law
         self.par[K.P_USE_BASE_RATE] = 1.0 if self.values["use_base_rate"] else 0.0
 
     def _make_estimator(self) -> None:
@@ -232,12 +230,12 @@ class ControllerCore:
 
     @property
     def passive(self) -> bool:
-        return self.mode in PASSIVE_MODES
+        return laws.get(self.mode).passive
 
     @property
     def uses_base_rate(self) -> bool:
         """The mode's law uses the base rate (and ``use_base_rate`` is on)."""
-        return bool(self.values["use_base_rate"]) and self.mode in BASE_RATE_MODES
+        return bool(self.values["use_base_rate"]) and laws.get(self.mode).base_rate
 
     @property
     def wants_lock_feedback(self) -> bool:
@@ -302,7 +300,7 @@ class ControllerCore:
         """(t, joint rates, law output) at the newest sample, or None before every
         joint has been measured."""
         q, qd, law = np.empty(4), np.empty(4), np.empty(4)
-        ready, t = K.core_estimates(self.st, self.par, float(now), q, qd, law)
+        ready, t = K.core_estimates(self.law_fn, self.st, self.par, float(now), q, qd, law)
         return (float(t), qd, law) if ready else None
 
     def _out(self, damping: Vec, stamp: float | None) -> CoreCommand:
@@ -314,7 +312,7 @@ class ControllerCore:
         """The control tick: the command for the newest samples, or None (nothing
         measured yet, or FAILSAFE: then :meth:`failsafe_command` is what to send)."""
         before, count = self.sequence.phase, float(self.st[K.S_TRANSITIONS])
-        if not K.core_tick(self.st, self.par, float(now)):
+        if not K.core_tick(self.law_fn, self.st, self.par, float(now)):
             return None
         self.sequence.note(before, count)
         return self._out(self.st[K.S_DAMPING : K.S_DAMPING + 4], float(self.st[K.S_STAMP_OUT]))

@@ -155,6 +155,7 @@ def closed_loop_kernel(
     docking,
     stop_on_contact,
     before,
+    law_fn,
     st,
     par,
     out_s,
@@ -190,6 +191,7 @@ def closed_loop_kernel(
             after the first period with contact (its force non-zero), for its replay.
         before: (n + m + SNAP_DEVICE,) out: that copy (:func:`_snapshot`); any size
             when not ``stop_on_contact``.
+        law_fn: the controller's law (dock_controller.laws.CompiledLaw).
         st, par: the controller's packed state (in/out) and parameters.
         out_*: (K, ...) the Run arrays: states (K, n), samples (K, 4), damping (K, 4),
             lock (K, 4) bool, lock codes (K, 4), energies (K, 2) dissipated and lock
@@ -265,7 +267,16 @@ def closed_loop_kernel(
         _lock_codes(dev, t, codes)
         # --- the controller's command for the stamp; it acts from t on
         K.controller_step(
-            st, par, stamps[k], angles, displacement, enc_res_sample, slide_res, omega, codes
+            law_fn,
+            st,
+            par,
+            stamps[k],
+            angles,
+            displacement,
+            enc_res_sample,
+            slide_res,
+            omega,
+            codes,
         )
         for j in range(4):
             out_c[k, j] = st[K.S_DAMPING + j]
@@ -440,6 +451,7 @@ def _segment(
         plant.target is not None,
         refine > 0,
         before,
+        core.law_fn,
         core.st,
         core.par,
         out.state[k0:],
