@@ -142,7 +142,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=[],
         metavar="NAME=VALUE",
         help="extra sim_node parameter, repeatable, NAME=VALUE or NAME:=VALUE (the value "
-        "in ROS/YAML syntax), e.g. --sim-set encoder_noise_std=1e-5 --sim-set noise_seed=3",
+        "in ROS/YAML syntax), e.g. --sim-set encoder_noise_std=1e-5 --sim-set noise_seed=3; "
+        "sim_node runs headless (marker_rate 0: no /dock/markers, /tf) unless "
+        "--sim-set marker_rate=30.0",
     )
     p.add_argument("--output", default=None, help="output folder (default out/evaluate/<scenario>)")
     p.add_argument(
@@ -290,6 +292,10 @@ def run_once(
         f"step_mode:={step}",
         "-p",
         f"lockstep_timeout:={LOCKSTEP_TIMEOUT_S}",
+        # headless: no /dock/markers and /tf (a quarter of sim_node's CPU per tick at
+        # 30 Hz; nothing here reads them); --sim-set marker_rate=30.0 to watch a run live
+        "-p",
+        "marker_rate:=0.0",
     ]
     if mechanism_file:
         sim_args += ["-p", f"mechanism_file:={mechanism_file}"]
