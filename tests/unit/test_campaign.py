@@ -109,6 +109,19 @@ def test_bad_config_names_the_key(patch: dict, key: str) -> None:
     assert str(err.value).startswith(key + ":"), str(err.value)
 
 
+def test_controller_modes_need_the_refined_contact() -> None:
+    """A docking campaign with a controller mode and refine_dt_s 0 is refused naming it:
+    its controller cases would have no contact metrics (the closed loop keeps 10 ms means
+    only) where the passive cases measure theirs; passive modes alone may switch it off."""
+    modes = {"choice": ["damping2", "skyhook_on_off"]}
+    bad = {**DOCKING_SHORT, "dispersions": {**DOCKING_SHORT["dispersions"], "mode": modes}}
+    with pytest.raises(ConfigError) as err:
+        parse_config(bad)
+    assert str(err.value).startswith("refine_dt_s: 0 (off) leaves controller mode 'skyhook_on_off'")
+    assert parse_config({**bad, "refine_dt_s": 1e-5}).settings["refine_dt_s"] == 1e-5
+    assert parse_config(DOCKING_SHORT).settings["refine_dt_s"] == 0.0  # passive only
+
+
 def test_docking_cone_must_approach_the_plate() -> None:
     bad = {**DOCKING_SHORT, "dispersions": {"approach_direction": {"cone_rad": 0.7}}}
     with pytest.raises(ConfigError, match=r"^dispersions.approach_direction:"):

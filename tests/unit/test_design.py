@@ -113,6 +113,8 @@ def _with(path: str, value) -> dict:
         ("dispersions.mode", {"choice": ["damping1", "damping2"]}, "dispersions.mode"),
         ("criteria.peak_base_rate_rad_s", -1.0, "criteria.peak_base_rate_rad_s"),
         ("design", None, "design"),
+        # a controller candidate with the contact refinement off (SMALL: refine_dt_s 0)
+        ("design.variables.mode", {"choice": ["damping2", "skyhook_on_off"]}, "refine_dt_s"),
     ],
 )
 def test_bad_design_config_names_the_key(path: str, value, key: str) -> None:

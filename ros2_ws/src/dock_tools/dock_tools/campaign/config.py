@@ -713,6 +713,15 @@ def parse_config(data: Any, source: str = "config") -> CampaignConfig:
             raise ConfigError(f"mechanism: {err}") from None
 
     modes = _modes(dispersions, inputs["mode"])
+    in_loop = [m for m in modes if m in controller_modes()]
+    if scenario == "docking" and in_loop and settings["refine_dt_s"] == 0.0:
+        # a passive case would measure its contact from the samples, a controller case
+        # has only 10 ms means: the contact metrics must mean the same in every mode
+        raise ConfigError(
+            f"refine_dt_s: 0 (off) leaves controller mode {in_loop[0]!r} without contact "
+            "metrics (the closed loop has only 10 ms means of the contact force); give "
+            "refine_dt_s > 0 (default 1e-6) for a campaign with controller modes"
+        )
     hardware = _hardware(data.get("hardware"), dispersions, modes)
     controller = _controller(data.get("controller"), modes)
 
