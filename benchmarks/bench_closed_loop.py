@@ -8,12 +8,15 @@ seconds (default 5).
 
 1. One offline case on one core (dock_controller.closed_loop.run: the fused compiled
    loop of plant, devices, sensors and controller), against the MuJoCo + Python peer
-   of closed_loop_peer.py (MjData, RK4 at ``--peer-step``, the same law and MR lag in
-   numpy at 100 Hz, peaks by Hermite interpolation inside its steps), interleaved
-   ``--repeat`` times; the ratio best / best with the spread of the per-repeat ratios.
-   Each side's accuracy, judged the same way against the 1e-3 deg | mm bar of
-   bench_sim.py: its joint peaks against its own at a finer setting (ours at 1/100
-   of the rtol, the peer at a tenth of its step).
+   of closed_loop_peer.py (MjData, RK4, the same law in numpy at 100 Hz and the same
+   MR lag, continuous in time, as filter actuators; peaks by Hermite interpolation
+   inside its steps), interleaved ``--repeat`` times; the ratio best / best with the
+   spread of the per-repeat ratios. The peer's step is the largest of
+   closed_loop_peer.STEPS (10 to 0.25 ms) whose step error meets the 1e-3 deg | mm
+   bar of bench_sim.py on every joint (all of the list printed with its errors;
+   chosen outside the timer), or ``--peer-step`` to force one. Each side's accuracy,
+   judged the same way: its joint peaks against its own at a finer setting (ours at
+   1/100 of the rtol, the peer at a tenth of its step), printed side by side.
 2. A batch of ``--batch`` cases (lyapunov and skyhook_on_off, rate and swing capture,
    seeded encoder noise) in one closed_loop.run_many call on both cores (worker
    processes, one per core; the pool's start-up is inside the timer).
@@ -46,7 +49,7 @@ from dock_sim.plant import Plant, PlantSettings
 from dock_sim.rollout import rollout
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from closed_loop_peer import MujocoClosedLoop, step_error  # noqa: E402
+from closed_loop_peer import BAR, MujocoClosedLoop, choose_step, step_error  # noqa: E402
 
 VALUES = {p.name: p.default for p in PARAMETERS}
 
@@ -126,13 +129,35 @@ def main() -> int:
     p.add_argument("--duration", type=float, default=5.0)
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument("--batch", type=int, default=64)
-    p.add_argument("--peer-step", type=float, default=5e-3, help="MuJoCo RK4 step [s]")
+    p.add_argument(
+        "--peer-step",
+        type=float,
+        default=None,
+        help="force the MuJoCo RK4 step [s] (default: the largest of "
+        "closed_loop_peer.STEPS that meets the 1e-3 deg | mm bar)",
+    )
     p.add_argument("--nodes", action="store_true", help="also time the lock-step node pair")
     a = p.parse_args()
     os.environ.setdefault("ROS_DOMAIN_ID", str(120 + os.getpid() % 100))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     offline(0.2)  # load the compiled kernels once
-    mj = MujocoClosedLoop(a.peer_step)
+    if a.peer_step is not None:
+        try:
+            MujocoClosedLoop(a.peer_step)
+        except ValueError as e:
+            p.error(str(e))
+        step, err = a.peer_step, step_error(a.peer_step, a.duration)
+    else:  # outside the timer: the largest step of the list that meets the bar
+        step, errors = choose_step(a.duration)
+        print(f"peer's step errors, RK4 at h against h/10 [deg x3, mm], bar {BAR:g}:")
+        for h, e in errors:
+            mark = "meets" if e.max() <= BAR else "misses"
+            print(f"  {h * 1e3:6g} ms  " + " ".join(f"{v:.1e}" for v in e) + f"  {mark}")
+        if step is None:
+            print("no step of the list meets the bar: the peer is timed at the smallest")
+            step = errors[-1][0]
+        err = dict(errors)[step]
+    mj = MujocoClosedLoop(step)
     mj.run(0.2)
     ours, theirs = [], []
     for _ in range(a.repeat):
@@ -144,7 +169,7 @@ def main() -> int:
     off = [r for r, _ in ours]
     mjr = [r for r, _ in theirs]
     print(f"offline loop, one case, one core  {_fmt(off)} simulated s per wall s")
-    print(f"MuJoCo + Python peer, RK4 {a.peer_step * 1e3:g} ms  {_fmt(mjr)} simulated s per wall s")
+    print(f"MuJoCo + Python peer, RK4 {step * 1e3:g} ms  {_fmt(mjr)} simulated s per wall s")
     ratios = [o / m for o, m in zip(off, mjr, strict=True)]
     print(
         f"offline / peer: {max(off) / max(mjr):.2f}x best/best (per-repeat "
@@ -157,17 +182,13 @@ def main() -> int:
     ref = offline(a.duration, rtol=PlantSettings().rtol / 100)[1]
     mine = np.abs(ours[0][1] - ref)
     mine = np.concatenate([np.degrees(mine[:3]), [mine[3] * 1e3]])
-    print(
-        f"our step error (peaks at rtol {PlantSettings().rtol:g} against 1/100 of it) "
-        f"[deg x3, mm]: " + " ".join(f"{v:.1e}" for v in mine)
-    )
-    err = step_error(a.peer_step, a.duration)
-    print(
-        f"peer's step error (peaks at {a.peer_step * 1e3:g} ms against {a.peer_step * 1e2:g} ms) "
-        f"[deg x3, mm]: "
-        + " ".join(f"{v:.1e}" for v in err)
-        + (" (within the 1e-3 bar)" if err.max() <= 1e-3 else " (OUTSIDE the 1e-3 bar)")
-    )
+    print(f"step errors [deg x3, mm] (peaks against a finer run of the same side), bar {BAR:g}:")
+    for name, what, e in (
+        ("ours", f"dopri5 rtol {PlantSettings().rtol:g} vs rtol/100", mine),
+        ("peer", f"RK4 {step * 1e3:g} ms vs {step * 1e2:g} ms", err),
+    ):
+        mark = "within the bar" if e.max() <= BAR else "OUTSIDE the bar"
+        print(f"  {name}  {what:<30} " + " ".join(f"{v:.1e}" for v in e) + f"  ({mark})")
     print(f"batch of {a.batch} cases, both cores  {_fmt(batches)} simulated s per wall s")
     if a.nodes:
         cpu: dict[str, list[float]] = {}

@@ -69,6 +69,10 @@ class MujocoClosedLoop:
 
     def __init__(self, timestep: float) -> None:
         self.h = float(timestep)
+        for span, what in ((TICK, "the 10 ms tick"), (PULSE, "the pulse")):
+            n = round(span / self.h) if 0 < self.h < math.inf else 0
+            if not (n >= 1 and abs(n * self.h - span) <= 1e-9 * span):
+                raise ValueError(f"peer step {self.h:g} s must divide {what} ({span:g} s)")
         tau = P.MR_TIME_CONSTANT
         xml = build_mjcf(
             P.STIFFNESS_TABLE6,
