@@ -9,6 +9,12 @@
   of grace, then SIGKILL (dock_common.proc, as the CLI commands do). No process
   outlives its test.
 
+- Scheduling on pytest-xdist workers (``make test``: ``--dist loadgroup``): a test that
+  uses a fixture shared by its module (or class, package) joins the ``xdist_group`` of
+  its module, so that the fixture is built once, on one worker, not once on each; the
+  tests of :data:`LONG_TESTS` go first, so that the longest ones do not start last and
+  leave one worker idle at the end of the run.
+
 Layout: tests/unit holds the pure tests (no rclpy imported), tests/graph the tests with
 real nodes (their ``probe`` fixture is in tests/graph/conftest.py), tests/reference
 the independent MuJoCo model.
@@ -67,6 +73,47 @@ def _configure_ros_environment() -> None:
 # Set at import time as well, so that a test module which initialises rclpy
 # while it is being collected already sees the run's domain.
 _configure_ros_environment()
+
+
+#: Tests that take far longer than most (seconds measured on a run of ``make test``, 2
+#: workers on 2 loaded cores), by node id prefix, longest first: collected first, so that
+#: the xdist workers start them first. Only the order changes, never what runs.
+LONG_TESTS = (
+    "tests/graph/test_ros2cli.py::test_readme_quick_start_and_record_replay",  # 184 s
+    "tests/graph/test_evaluate_nodes.py",  # 74 s
+    "tests/graph/test_replay_controller.py",  # 54 s
+    "tests/graph/test_lockstep_nodes.py",  # 45-50 s for each of its two evaluate runs
+)
+#: Fixture scopes that one build serves several tests with.
+SHARED_SCOPES = ("class", "module", "package")
+
+
+def _uses_shared_fixture(item: pytest.Item) -> bool:
+    info = getattr(item, "_fixtureinfo", None)
+    if info is None:
+        return False
+    return any(
+        fixturedef.scope in SHARED_SCOPES
+        for fixturedefs in info.name2fixturedefs.values()
+        for fixturedef in fixturedefs
+    )
+
+
+def _long_rank(item: pytest.Item) -> int:
+    """Position in :data:`LONG_TESTS`, or its length for every other test."""
+    return next(
+        (k for k, prefix in enumerate(LONG_TESTS) if item.nodeid.startswith(prefix)),
+        len(LONG_TESTS),
+    )
+
+
+@pytest.hookimpl(tryfirst=True)  # before xdist's own hook reads the xdist_group marks
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """The scheduling of the module docstring: groups by shared fixture, long tests first."""
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None and _uses_shared_fixture(item):
+            item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::", 1)[0]))
+    items.sort(key=_long_rank)  # stable: the rest keep their order
 
 
 @pytest.fixture(scope="session", autouse=True)
