@@ -167,9 +167,20 @@ def scene_markers(
     poses = world_poses(state, mechanism, probe_offset)
     levels = damper_levels(MR_DAMPING_OFF if damping is None else damping)
     locks = [LOCK_RELEASED] * 4 if lock_state is None else [int(v) for v in lock_state]
+    out = _base_markers(poses, mechanism)
+    out += _joint_markers(poses, mechanism, levels, locks)
+    out += _plate_markers(poses, plate_radius)
+    if topics.FRAME_TARGET in poses:
+        out += _target_markers(poses, probe_radius)
+    if contact is not None and contact.active:
+        out += _contact_markers(contact)
+    return out
+
+
+def _base_markers(poses: dict[str, Pose], mechanism: MechanismParameters) -> list[MarkerSpec]:
+    """The base box and the mast from its top to the gyro joints."""
     base = poses[topics.FRAME_BASE]
     out: list[MarkerSpec] = []
-
     box = base_box(mechanism)
     centroid = base.position + base.rotation @ mechanism.r[0]
     out.append(MarkerSpec("base", 0, CUBE, centroid, base.quaternion, tuple(box), BASE_COLOUR))
@@ -179,7 +190,19 @@ def scene_markers(
     out.append(
         MarkerSpec("base", 1, CYLINDER, c, q, (MAST_DIAMETER, MAST_DIAMETER, n), SEGMENT_COLOUR)
     )
+    return out
 
+
+def _joint_markers(
+    poses: dict[str, Pose],
+    mechanism: MechanismParameters,
+    levels: NDArray[np.float64],
+    locks: list[int],
+) -> list[MarkerSpec]:
+    """The four joints coloured by damper level, and their lock collars."""
+    base = poses[topics.FRAME_BASE]
+    gyro = poses[topics.FRAME_GYRO_2].position
+    out: list[MarkerSpec] = []
     # Gyro-X: X of frame 1; Gyro-Y: Y of frame 2; Gyro-Z: Z of frame 3; Slide-Z: Z of frame 4.
     axes = [(base, 0), (poses[topics.FRAME_GYRO_2], 1), (poses[topics.FRAME_GYRO_3], 2)]
     for j, (pose, axis) in enumerate(axes):
@@ -227,7 +250,12 @@ def scene_markers(
             LOCK_COLOURS.get(locks[3], LOCK_COLOURS[LOCK_RELEASED]),
         )
     )
+    return out
 
+
+def _plate_markers(poses: dict[str, Pose], plate_radius: float) -> list[MarkerSpec]:
+    """The rod from the slide to the plate, and the plate."""
+    out: list[MarkerSpec] = []
     plate = poses[FRAME_PLATE]
     s2 = poses[topics.FRAME_SLIDING_2]
     c, q, n = _along(s2.position - ROD_INSET * s2.rotation[:, 2], plate.position)
@@ -245,50 +273,57 @@ def scene_markers(
             PLATE_COLOUR,
         )
     )
+    return out
 
-    if topics.FRAME_TARGET in poses:
-        target: Pose = poses[topics.FRAME_TARGET]
-        probe = poses[FRAME_PROBE]
-        out.append(
-            MarkerSpec(
-                "target",
-                0,
-                CUBE,
-                target.position.copy(),
-                target.quaternion,
-                (TARGET_CUBE,) * 3,
-                TARGET_COLOUR,
-            )
+
+def _target_markers(poses: dict[str, Pose], probe_radius: float) -> list[MarkerSpec]:
+    """The target cube and its probe (docking states only)."""
+    out: list[MarkerSpec] = []
+    target: Pose = poses[topics.FRAME_TARGET]
+    probe = poses[FRAME_PROBE]
+    out.append(
+        MarkerSpec(
+            "target",
+            0,
+            CUBE,
+            target.position.copy(),
+            target.quaternion,
+            (TARGET_CUBE,) * 3,
+            TARGET_COLOUR,
         )
-        out.append(
-            MarkerSpec(
-                "target",
-                1,
-                SPHERE,
-                probe.position.copy(),
-                np.array([1.0, 0.0, 0.0, 0.0]),
-                (2 * probe_radius,) * 3,
-                PROBE_COLOUR,
-            )
+    )
+    out.append(
+        MarkerSpec(
+            "target",
+            1,
+            SPHERE,
+            probe.position.copy(),
+            np.array([1.0, 0.0, 0.0, 0.0]),
+            (2 * probe_radius,) * 3,
+            PROBE_COLOUR,
         )
-    if contact is not None and contact.active:
-        ident = np.array([1.0, 0.0, 0.0, 0.0])
-        out.append(
-            MarkerSpec(
-                "contact", 0, SPHERE, contact.point.copy(), ident, (0.02,) * 3, CONTACT_COLOUR
-            )
+    )
+    return out
+
+
+def _contact_markers(contact: Contact) -> list[MarkerSpec]:
+    """The contact point and the force on the plate (an active contact only)."""
+    out: list[MarkerSpec] = []
+    ident = np.array([1.0, 0.0, 0.0, 0.0])
+    out.append(
+        MarkerSpec("contact", 0, SPHERE, contact.point.copy(), ident, (0.02,) * 3, CONTACT_COLOUR)
+    )
+    end = contact.point + FORCE_SCALE * contact.force_on_plate
+    out.append(
+        MarkerSpec(
+            "contact",
+            1,
+            ARROW,
+            np.zeros(3),
+            ident,
+            (0.01, 0.025, 0.03),
+            CONTACT_COLOUR,
+            points=(contact.point.copy(), end),
         )
-        end = contact.point + FORCE_SCALE * contact.force_on_plate
-        out.append(
-            MarkerSpec(
-                "contact",
-                1,
-                ARROW,
-                np.zeros(3),
-                ident,
-                (0.01, 0.025, 0.03),
-                CONTACT_COLOUR,
-                points=(contact.point.copy(), end),
-            )
-        )
+    )
     return out
