@@ -130,10 +130,14 @@ class _Listener:
         return np.array(stamps) - t0, joints.reshape(-1, 4)
 
 
-def main(args: argparse.Namespace) -> int:
-    import rclpy
+class _Failed(Exception):
+    """A step of the demo failed: its one-line reason (``dock demo: error: ...``, exit 1)."""
 
-    from dock_msgs.srv import StartScenario
+
+def main(args: argparse.Namespace) -> int:
+    import rclpy  # noqa: F401  (imported before any node starts: a broken install fails here)
+
+    from dock_msgs.srv import StartScenario  # noqa: F401
 
     root = _repo_root()
     bags = Path(args.bags) if args.bags else root / "bags"
@@ -146,6 +150,23 @@ def main(args: argparse.Namespace) -> int:
     stiffness = STIFFNESS_SETS[args.stiffness_set]
     logs = bags / f".{name}-logs"
     logs.mkdir(parents=True, exist_ok=True)
+    sim, recorder = _start_nodes(args, stiffness, run_dir, logs)
+    try:
+        listener, t0, wall = _collision_run(args, sim, recorder, logs)
+    except _Failed as e:
+        print(f"dock demo: error: {e}", file=sys.stderr)
+        return 1
+    if recorder is not None:
+        listener.load_bag(run_dir)
+    _report(args, stiffness, run_dir, listener.series(t0), wall, record=recorder is not None)
+    return 0
+
+
+def _start_nodes(
+    args: argparse.Namespace, stiffness: np.ndarray, run_dir: Path, logs: Path
+) -> tuple[subprocess.Popen, subprocess.Popen | None]:
+    """sim_node, and the recorder into ``run_dir`` unless --no-record or none is
+    available (then ``run_dir`` is made for the summary): (sim_node, recorder or None)."""
 
     def start(cmd: list[str], log: str) -> subprocess.Popen:
         return process_group.start(cmd, logs / f"{log}.log")
@@ -171,6 +192,21 @@ def main(args: argparse.Namespace) -> int:
         )
     else:
         run_dir.mkdir(parents=True)
+    return sim, recorder
+
+
+def _collision_run(
+    args: argparse.Namespace,
+    sim: subprocess.Popen,
+    recorder: subprocess.Popen | None,
+    logs: Path,
+) -> tuple[_Listener, float, float]:
+    """The Section 5.1 collision through sim_node, listened to until ``args.duration``
+    after it; stops the nodes. (listener, collision time [s, simulated], wall time [s])."""
+    import rclpy
+
+    from dock_msgs.srv import StartScenario
+
     rclpy.init()
     node = rclpy.create_node("dock_demo")
     listener = _Listener(node)
@@ -179,11 +215,7 @@ def main(args: argparse.Namespace) -> int:
         client = node.create_client(StartScenario, topics.START_SCENARIO)
         while not client.wait_for_service(timeout_sec=0.5):
             if sim.poll() is not None or time.monotonic() > deadline:
-                print(
-                    f"dock demo: error: sim_node did not start; see {logs}/sim_node.log",
-                    file=sys.stderr,
-                )
-                return 1
+                raise _Failed(f"sim_node did not start; see {logs}/sim_node.log")
         if recorder is not None:  # let the recorder subscribe before the collision
             while node.count_subscribers(topics.ENCODER_GYRO_X) < 2:
                 rclpy.spin_once(node, timeout_sec=0.1)
@@ -199,8 +231,7 @@ def main(args: argparse.Namespace) -> int:
         response = future.result()
         if response is None or not response.success:
             reason = "no answer" if response is None else response.message
-            print(f"dock demo: error: scenario refused: {reason}", file=sys.stderr)
-            return 1
+            raise _Failed(f"scenario refused: {reason}")
         t0 = response.start_time
         print(
             f"Section 5.1 collision applied at t = {t0:.3f} s (simulated); "
@@ -211,8 +242,7 @@ def main(args: argparse.Namespace) -> int:
         while listener.clock < t0 + args.duration:
             rclpy.spin_once(node, timeout_sec=0.1)
             if sim.poll() is not None or time.monotonic() > deadline:
-                print("dock demo: error: sim_node stopped or the run timed out", file=sys.stderr)
-                return 1
+                raise _Failed("sim_node stopped or the run timed out")
         for _ in range(20):  # drain what is still in flight
             rclpy.spin_once(node, timeout_sec=0.02)
         wall = time.monotonic() - wall
@@ -222,10 +252,20 @@ def main(args: argparse.Namespace) -> int:
         if recorder is not None:
             _stop(recorder)
         _stop(sim)
+    return listener, t0, wall
 
-    if record:
-        listener.load_bag(run_dir)
-    t, measured = listener.series(t0)
+
+def _report(
+    args: argparse.Namespace,
+    stiffness: np.ndarray,
+    run_dir: Path,
+    series: tuple[np.ndarray, np.ndarray],
+    wall: float,
+    record: bool,
+) -> None:
+    """summary.json and joints.png in ``run_dir``, the peak table on stdout: the sensor
+    samples (t from the collision, joints) beside the offline model."""
+    t, measured = series
     keep = t <= args.duration + 1e-9
     t, measured = t[keep], measured[keep]
     model = simulate(stiffness, P.DAMPING_TABLE3, None, args.duration)
@@ -258,7 +298,6 @@ def main(args: argparse.Namespace) -> int:
     print(
         f"Run data: {run_dir}/ ({'rosbag2 MCAP bag, ' if record else ''}summary.json, joints.png)"
     )
-    return 0
 
 
 SET_TITLES = {

@@ -26,12 +26,18 @@ import json
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from dock_common.units import stiffness_to_paper
 from dock_tools.commands.optimize import add_pso_arguments, pso_fields
 from dock_tools.commands.options import SEED, count, fail
+
+if TYPE_CHECKING:
+    from dock_controller.fitness import StiffnessProblem
+    from dock_controller.pso import PSOSettings
+    from dock_controller.study import Study
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -67,7 +73,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from dock_controller.fitness import problem_from_fields
-    from dock_controller.study import run_study, verify_study, write_report
+    from dock_controller.study import verify_study, write_report
 
     try:
         problem, settings, _ = problem_from_fields(**pso_fields(args))
@@ -75,19 +81,6 @@ def main(args: argparse.Namespace) -> int:
         return fail("study", str(err).replace("mechanism_file:", "--mechanism:", 1))
 
     tty = sys.stderr.isatty()
-
-    def progress(iteration: int, active: int, sims: int, elapsed: float) -> None:
-        line = (
-            f"iteration {iteration}/{settings.max_iterations}: {active} of {args.runs} "
-            f"runs active, {sims} simulations, {elapsed:.0f} s"
-        )
-        print(
-            ("\r" + line + "\x1b[K") if tty else line,
-            end="" if tty else "\n",
-            file=sys.stderr,
-            flush=True,
-        )
-
     print(
         f"dock study: {args.runs} runs, seeds {args.seed}..{args.seed + args.runs - 1}, "
         f"swarm {settings.swarm_size}, up to {settings.max_iterations} iterations, "
@@ -97,31 +90,9 @@ def main(args: argparse.Namespace) -> int:
         file=sys.stderr,
     )
     started = time.monotonic()
-    if args.engine == "inprocess" and args.scheduler is None:
-        study = run_study(args.runs, args.seed, problem, settings, progress=progress)
-    else:  # dock_tools.campaign: the same runs, groups of seeds on the engine's workers
-        from dock_tools.campaign.engines import make_engine
-        from dock_tools.campaign.study_engine import run_study_on
-
-        try:
-            engine = make_engine(args.engine, args.workers, args.scheduler)
-        except (OSError, TimeoutError, ValueError) as err:
-            return fail("study", f"cannot start the engine: {err}")
-        print(f"dock study: on {engine.describe()}", file=sys.stderr)
-
-        def done(n: int, total: int, elapsed: float) -> None:
-            line = f"{n} of {total} runs done, {elapsed:.0f} s"
-            print(
-                ("\r" + line + "\x1b[K") if tty else line,
-                end="" if tty else "\n",
-                file=sys.stderr,
-                flush=True,
-            )
-
-        try:
-            study = run_study_on(engine, args.runs, args.seed, problem, settings, done)
-        finally:
-            engine.close()
+    study = _run(args, problem, settings, tty)
+    if isinstance(study, int):
+        return study
     if tty:
         print(file=sys.stderr)
     if not args.no_check:
@@ -140,26 +111,77 @@ def main(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result))
     else:
-        print(
-            f"{args.runs} runs in {total:.1f} s (optimisation {study.wall_time:.1f} s, "
-            f"{study.simulations} simulations; re-checks {study.verify_time:.1f} s)"
-        )
-        print(
-            f"optimum found in {result['runs_with_optimum']} runs, F_g < 1 in "
-            f"{result['runs_meeting_criterion']}; F_g min {result['fitness_min']}, "
-            f"max {result['fitness_max']}"
-        )
-        if not args.no_check:
-            print(
-                f"re-check (rel. tol. {result['check_tolerance_rel']:g}): "
-                f"{result['checks_ok']}/{result['checked']} ok, max peak error "
-                f"{result['check_max_peaks_rel_err']}, max fitness error "
-                f"{result['check_max_fitness_rel_err']}"
-            )
-        print(
-            f"wrote {args.out}/ (study.csv, summary.json"
-            f"{', fig09..fig14 PNGs' if not args.no_plots else ''})"
-        )
+        _print_result(args, study, result, total)
     all_found = result["runs_with_optimum"] == args.runs
     checks_ok = args.no_check or result["checks_ok"] == result["checked"]
     return 0 if all_found and checks_ok else 1
+
+
+def _status(line: str, tty: bool) -> None:
+    """A progress line on stderr: rewritten in place on a terminal, one per line else."""
+    print(
+        ("\r" + line + "\x1b[K") if tty else line,
+        end="" if tty else "\n",
+        file=sys.stderr,
+        flush=True,
+    )
+
+
+def _run(
+    args: argparse.Namespace, problem: StiffnessProblem, settings: PSOSettings, tty: bool
+) -> Study | int:
+    """The runs, in this process or on the engine's workers: the study, or the exit
+    status of a failure to start the engine."""
+    from dock_controller.study import run_study
+
+    if args.engine == "inprocess" and args.scheduler is None:
+
+        def progress(iteration: int, active: int, sims: int, elapsed: float) -> None:
+            _status(
+                f"iteration {iteration}/{settings.max_iterations}: {active} of {args.runs} "
+                f"runs active, {sims} simulations, {elapsed:.0f} s",
+                tty,
+            )
+
+        return run_study(args.runs, args.seed, problem, settings, progress=progress)
+    # dock_tools.campaign: the same runs, groups of seeds on the engine's workers
+    from dock_tools.campaign.engines import make_engine
+    from dock_tools.campaign.study_engine import run_study_on
+
+    try:
+        engine = make_engine(args.engine, args.workers, args.scheduler)
+    except (OSError, TimeoutError, ValueError) as err:
+        return fail("study", f"cannot start the engine: {err}")
+    print(f"dock study: on {engine.describe()}", file=sys.stderr)
+
+    def done(n: int, total: int, elapsed: float) -> None:
+        _status(f"{n} of {total} runs done, {elapsed:.0f} s", tty)
+
+    try:
+        return run_study_on(engine, args.runs, args.seed, problem, settings, done)
+    finally:
+        engine.close()
+
+
+def _print_result(args: argparse.Namespace, study: Study, result: dict, total: float) -> None:
+    """The study's outcome in a few lines on stdout (without --json)."""
+    print(
+        f"{args.runs} runs in {total:.1f} s (optimisation {study.wall_time:.1f} s, "
+        f"{study.simulations} simulations; re-checks {study.verify_time:.1f} s)"
+    )
+    print(
+        f"optimum found in {result['runs_with_optimum']} runs, F_g < 1 in "
+        f"{result['runs_meeting_criterion']}; F_g min {result['fitness_min']}, "
+        f"max {result['fitness_max']}"
+    )
+    if not args.no_check:
+        print(
+            f"re-check (rel. tol. {result['check_tolerance_rel']:g}): "
+            f"{result['checks_ok']}/{result['checked']} ok, max peak error "
+            f"{result['check_max_peaks_rel_err']}, max fitness error "
+            f"{result['check_max_fitness_rel_err']}"
+        )
+    print(
+        f"wrote {args.out}/ (study.csv, summary.json"
+        f"{', fig09..fig14 PNGs' if not args.no_plots else ''})"
+    )

@@ -61,88 +61,107 @@ def plot_dampers(path: str | Path, run: Run) -> Path | None:
     for ax in axes[:3].flat:  # the whole record shares one time axis; the zoom its own
         if ax is not axes[0, 0]:
             ax.sharex(axes[0, 0])
-    for j, name in enumerate(JOINT_NAMES):
+    for j in range(len(JOINT_NAMES)):
         ax_b, ax_e, ax_l = axes[0, j], axes[1, j], axes[2, j]
         first = j == 0
         if ds is not None and ds.t.size:
-            keep = crop(ds.t, run)
-            t = ds.t[keep]
-            lines = (
-                (
-                    ax_b,
-                    damping_to_paper(ds.commanded[keep])[:, j],
-                    "commanded (DamperState)",
-                    {"lw": 2.2, "alpha": 0.45, "color": "tab:blue"},
-                ),
-                (
-                    ax_b,
-                    damping_to_paper(ds.damping[keep])[:, j],
-                    "reached (DamperState)",
-                    {"lw": 1.0, "color": "tab:green"},
-                ),
-                (ax_e, ds.effort[keep, j], "damper effort", {"lw": 1.0, "color": "tab:blue"}),
-                (
-                    ax_e,
-                    ds.lock_effort[keep, j],
-                    "lock effort",
-                    {"lw": 1.0, "color": "tab:red", "ls": "--"},
-                ),
-                (
-                    ax_l,
-                    ds.lock_state[keep, j],
-                    "lock state",
-                    {"drawstyle": "steps-post", "lw": 1.3, "color": "tab:brown"},
-                ),
-            )
-            for ax, y, label, style in lines:
-                ax.plot(*break_gaps(t, y), label=label if first else None, **style)
-            for e in lock_events(ds.t, ds.lock_state):
-                if e.joint == name:
-                    ax_l.axvline(e.time, color="tab:brown", lw=0.6, alpha=0.4)
+            _plot_state(ax_b, ax_e, ax_l, j, run, first)
         if dc is not None and dc.t.size:
-            keep = crop(dc.t, run)
-            ax_b.plot(
-                dc.t[keep],
-                damping_to_paper(dc.damping[keep])[:, j],
-                ".",
-                ms=3,
-                color="tab:orange",
-                label="DamperCommand" if first else None,
-            )
-            lock = dc.lock[keep, j]
-            sel = np.isfinite(lock)
-            if sel.any():
-                # Commands drawn on the state axis: engage → "engaged" level, release → 0.
-                ax_l.plot(
-                    dc.t[keep][sel],
-                    np.where(lock[sel] > 0.5, 2.0, 0.0),
-                    "v",
-                    ms=5,
-                    color="tab:orange",
-                    label="lock command" if first else None,
-                )
-        ax_b.set_title(f"{JOINT_LABELS[name]} damper")
-        ax_b.set_ylabel(f"damping [{DAMPING_UNITS[j]}]")
-        ax_e.set_ylabel(f"effort [{EFFORT_UNITS[j]}]")
-        lock_kind = "brake" if name == "slide_z" else "clutch"
-        ax_l.set_ylabel(f"{lock_kind} state")
-        ax_l.set_yticks(range(len(LOCK_NAMES)), LOCK_NAMES if first else [""] * 4)
-        ax_l.set_ylim(-0.4, len(LOCK_NAMES) - 0.6)
-        ax_l.set_xlabel(time_label(run))
-        for ax in (ax_b, ax_e, ax_l):
-            ax.grid(alpha=0.3)
-            mark_scenarios(ax, run, label=first and ax is ax_b)
-            shade_gaps(ax, run, topics.absolute(topics.DAMPER_STATE), label=first and ax is ax_b)
-        for ax in (ax_b, ax_e):
-            ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 4), useOffset=False)
-        for ax in (ax_b, ax_e):
-            ax.tick_params(labelbottom=False)
+            _plot_commands(ax_b, ax_l, j, run, first)
+        _label_joint(ax_b, ax_e, ax_l, j, run, first)
         if window is not None:
             _zoom(axes[3, j], j, run, window, first)
     for ax in axes[:2].flat:
         ax.set_xlabel("")
     fig.suptitle(f"MR dampers and clutch/brake locks — {run.bag.name}")
     return finish(fig, path, axes[:, 0], ncol=7)
+
+
+def _plot_state(ax_b: Any, ax_e: Any, ax_l: Any, j: int, run: Run, first: bool) -> None:
+    """Joint ``j``'s DamperState: commanded and reached damping, efforts, lock state."""
+    ds = run.damper_state
+    name = JOINT_NAMES[j]
+    keep = crop(ds.t, run)
+    t = ds.t[keep]
+    lines = (
+        (
+            ax_b,
+            damping_to_paper(ds.commanded[keep])[:, j],
+            "commanded (DamperState)",
+            {"lw": 2.2, "alpha": 0.45, "color": "tab:blue"},
+        ),
+        (
+            ax_b,
+            damping_to_paper(ds.damping[keep])[:, j],
+            "reached (DamperState)",
+            {"lw": 1.0, "color": "tab:green"},
+        ),
+        (ax_e, ds.effort[keep, j], "damper effort", {"lw": 1.0, "color": "tab:blue"}),
+        (
+            ax_e,
+            ds.lock_effort[keep, j],
+            "lock effort",
+            {"lw": 1.0, "color": "tab:red", "ls": "--"},
+        ),
+        (
+            ax_l,
+            ds.lock_state[keep, j],
+            "lock state",
+            {"drawstyle": "steps-post", "lw": 1.3, "color": "tab:brown"},
+        ),
+    )
+    for ax, y, label, style in lines:
+        ax.plot(*break_gaps(t, y), label=label if first else None, **style)
+    for e in lock_events(ds.t, ds.lock_state):
+        if e.joint == name:
+            ax_l.axvline(e.time, color="tab:brown", lw=0.6, alpha=0.4)
+
+
+def _plot_commands(ax_b: Any, ax_l: Any, j: int, run: Run, first: bool) -> None:
+    """Joint ``j``'s DamperCommands: the damping asked for and the lock commands."""
+    dc = run.damper_command
+    keep = crop(dc.t, run)
+    ax_b.plot(
+        dc.t[keep],
+        damping_to_paper(dc.damping[keep])[:, j],
+        ".",
+        ms=3,
+        color="tab:orange",
+        label="DamperCommand" if first else None,
+    )
+    lock = dc.lock[keep, j]
+    sel = np.isfinite(lock)
+    if sel.any():
+        # Commands drawn on the state axis: engage → "engaged" level, release → 0.
+        ax_l.plot(
+            dc.t[keep][sel],
+            np.where(lock[sel] > 0.5, 2.0, 0.0),
+            "v",
+            ms=5,
+            color="tab:orange",
+            label="lock command" if first else None,
+        )
+
+
+def _label_joint(ax_b: Any, ax_e: Any, ax_l: Any, j: int, run: Run, first: bool) -> None:
+    """Titles, units, lock levels, scenario marks and gaps of joint ``j``'s column."""
+    name = JOINT_NAMES[j]
+    ax_b.set_title(f"{JOINT_LABELS[name]} damper")
+    ax_b.set_ylabel(f"damping [{DAMPING_UNITS[j]}]")
+    ax_e.set_ylabel(f"effort [{EFFORT_UNITS[j]}]")
+    lock_kind = "brake" if name == "slide_z" else "clutch"
+    ax_l.set_ylabel(f"{lock_kind} state")
+    ax_l.set_yticks(range(len(LOCK_NAMES)), LOCK_NAMES if first else [""] * 4)
+    ax_l.set_ylim(-0.4, len(LOCK_NAMES) - 0.6)
+    ax_l.set_xlabel(time_label(run))
+    for ax in (ax_b, ax_e, ax_l):
+        ax.grid(alpha=0.3)
+        mark_scenarios(ax, run, label=first and ax is ax_b)
+        shade_gaps(ax, run, topics.absolute(topics.DAMPER_STATE), label=first and ax is ax_b)
+    for ax in (ax_b, ax_e):
+        ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 4), useOffset=False)
+    for ax in (ax_b, ax_e):
+        ax.tick_params(labelbottom=False)
 
 
 def _zoom(ax: Any, j: int, run: Run, window: tuple[float, float], first: bool) -> None:
