@@ -27,8 +27,18 @@ def _storage(value: str) -> str:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = add_verbs(parser)
+    _add_record(sub.add_parser("record", help="record topics to a bag until Ctrl-C"))
+    _add_play(sub.add_parser("play", help="play a bag back on its topics"))
+    info = sub.add_parser("info", help="files, duration, counts and topics of a bag")
+    info.add_argument("bag", metavar="BAG")
+    info.add_argument("-s", "--storage", type=_storage, default="mcap", metavar="mcap")
+    reindex = sub.add_parser("reindex", help="rebuild metadata.yaml (and a cut MCAP file)")
+    reindex.add_argument("bag", metavar="BAG")
+    reindex.add_argument("-s", "--storage", type=_storage, default="mcap", metavar="mcap")
 
-    rec = sub.add_parser("record", help="record topics to a bag until Ctrl-C")
+
+def _add_record(rec: argparse.ArgumentParser) -> None:
+    """The options of ``ros2 bag record``."""
     rec.add_argument("topics_positional", nargs="*", metavar="TOPIC", help="topics to record")
     rec.add_argument(
         "--topics",
@@ -86,7 +96,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="longest time a message stays in memory (default 1 s)",
     )
 
-    play = sub.add_parser("play", help="play a bag back on its topics")
+
+def _add_play(play: argparse.ArgumentParser) -> None:
+    """The options of ``ros2 bag play``."""
     play.add_argument("bag", metavar="BAG", help="bag folder (metadata.yaml + .mcap) or .mcap")
     play.add_argument(
         "-r",
@@ -119,13 +131,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="wait up to S seconds for a subscriber on every topic (default 3)",
     )
     play.add_argument("-s", "--storage", type=_storage, default="mcap", metavar="mcap")
-
-    info = sub.add_parser("info", help="files, duration, counts and topics of a bag")
-    info.add_argument("bag", metavar="BAG")
-    info.add_argument("-s", "--storage", type=_storage, default="mcap", metavar="mcap")
-    reindex = sub.add_parser("reindex", help="rebuild metadata.yaml (and a cut MCAP file)")
-    reindex.add_argument("bag", metavar="BAG")
-    reindex.add_argument("-s", "--storage", type=_storage, default="mcap", metavar="mcap")
 
 
 def main(args: argparse.Namespace) -> int:

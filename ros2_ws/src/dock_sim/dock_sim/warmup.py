@@ -35,7 +35,6 @@ import importlib
 import importlib.util
 import json
 import os
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -56,6 +55,9 @@ STAGES: tuple[tuple[str, ...], ...] = (
 )
 #: Processes per stage: the machine's cores (2 here), at most one per job.
 WORKERS = max(1, min(2, os.cpu_count() or 1))
+#: Jobs that run a parallel kernel, and so always run in a process of their own
+#: (numba's workqueue threading layer, once started, is not safe to fork from).
+FORK_ONLY = frozenset({"dock_sim.warmup:batch"})
 
 
 def stamp_path() -> Path:
@@ -283,23 +285,70 @@ def run_job(job: str) -> None:
     getattr(importlib.import_module(module), name)()
 
 
+def _timed_job(job: str) -> None:
+    """Run one job and print its wall and CPU seconds (the set-up log's per-job account)."""
+    wall, cpu = time.perf_counter(), time.process_time()
+    run_job(job)
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    print(f"  {job}: {wall:.1f} s wall, {cpu:.1f} s CPU", flush=True)
+
+
+def preload() -> None:
+    """Import numba's compiler and every kernel module (none is compiled by importing it),
+    so that the job processes forked from this one start warm: each used to spend a few
+    seconds of CPU importing the same modules again (:func:`compile_all`)."""
+    import numba.core.typed_passes  # noqa: F401  (the compiler pipeline, imported lazily)
+
+    for module, path in _sources().items():
+        if path.name != "__init__.py" and is_kernel_module(path):
+            importlib.import_module(module)
+
+
+def _forked(job: str) -> None:
+    """The body of a job's process: exit status 0 when the job succeeded."""
+    try:
+        _timed_job(job)
+    except BaseException:
+        import traceback
+
+        traceback.print_exc()
+        sys.stdout.flush()
+        os._exit(1)
+    sys.stdout.flush()
+    os._exit(0)
+
+
 def compile_all(workers: int = WORKERS, stages: tuple[tuple[str, ...], ...] = STAGES) -> None:
-    """Every job of every stage, a stage's jobs in parallel processes when workers > 1."""
+    """Every job of every stage, a stage's jobs in parallel processes when workers > 1.
+
+    The processes are forked from this warm interpreter (:func:`preload`), not started
+    afresh. A stage of one job runs in this process, so that its kernels are in the
+    memory of the processes forked after it, not only in the cache. Only the jobs that
+    run a parallel kernel (``batch``: numba's threading layer is not safe to fork from)
+    must not be single: such a stage runs in a forked process too.
+    """
+    fork = workers > 1 and hasattr(os, "fork")
+    if fork:
+        preload()
     for stage in stages:
-        if workers <= 1 or len(stage) == 1:
+        if not fork or (len(stage) == 1 and not any(job in FORK_ONLY for job in stage)):
             for job in stage:
-                run_job(job)
+                _timed_job(job)
             continue
         todo = list(stage)
-        running: list[tuple[str, subprocess.Popen]] = []
+        running: dict[int, str] = {}
         failed = []
         while todo or running:
             while todo and len(running) < workers:
                 job = todo.pop(0)
-                cmd = [sys.executable, "-m", "dock_sim.warmup", "--job", job]
-                running.append((job, subprocess.Popen(cmd)))
-            job, proc = running.pop(0)
-            if proc.wait() != 0:
+                sys.stdout.flush()
+                pid = os.fork()
+                if pid == 0:
+                    _forked(job)
+                running[pid] = job
+            pid, status = os.wait()
+            job = running.pop(pid, None)
+            if job is not None and os.waitstatus_to_exitcode(status) != 0:
                 failed.append(job)
         if failed:
             raise RuntimeError(f"warm-up job(s) failed: {', '.join(failed)}")
