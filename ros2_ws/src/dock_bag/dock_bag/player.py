@@ -228,6 +228,49 @@ def play(options: PlayOptions) -> int:
     only part of it was played (the WARN line gives the counts). Stops early on
     SIGINT/SIGTERM."""
     log = options.log
+    opened = _open_bag(options)
+    if isinstance(opened, int):
+        return opened
+    reader, topics = opened
+    rclpy.init()
+    result = PlayResult()
+    node = None
+    code = 0
+    interrupted = False
+    try:
+        node = PlayerNode(reader, topics, options.clock_hz is not None, result, log)
+        publishers, clock_pub = node.publishers_by_topic, node.clock_publisher
+        if not publishers and clock_pub is None:
+            log("dock replay: nothing to play (every topic was skipped)")
+            return 1
+        count = sum(reader.topics[t].message_count for t in publishers)
+        _announce(reader, publishers, clock_pub, count, options)
+        try:
+            _play_loop(reader, publishers, clock_pub, options, result)
+        except KeyboardInterrupt:
+            log("stopped (Ctrl-C)")
+            interrupted = True
+        log(
+            f"played {result.published} messages"
+            + (f" in {result.loops} loops" if options.loop else "")
+            + (f", {result.clock_messages} /clock messages" if clock_pub is not None else "")
+        )
+        if not interrupted and rclpy.ok():
+            code = _shortfall_code(reader, publishers, clock_pub, result, count, log)
+    finally:
+        if node is not None and not interrupted and rclpy.ok():
+            _wait_for_last_acks(node, log)
+        with teardown.bounded(code, what="dock replay"):
+            if node is not None:
+                node.destroy_node()
+            if rclpy.ok():
+                rclpy.shutdown()
+    return code
+
+
+def _open_bag(options: PlayOptions) -> tuple[BagReader, list[str]] | int:
+    """The bag's reader and the topics to play, or exit code 2 (bad options or bag)."""
+    log = options.log
     if problem := options.problem():
         log(f"dock replay: error: {problem}")
         return 2
@@ -242,74 +285,69 @@ def play(options: PlayOptions) -> int:
             f"warning: {reader.path} was not closed cleanly; playing what it holds "
             f"(repair it with: dock bag repair {reader.path})"
         )
-    rclpy.init()
-    result = PlayResult()
-    node = None
-    code = 0
-    interrupted = False
+    return reader, topics
+
+
+def _announce(
+    reader: BagReader,
+    publishers: dict[str, Any],
+    clock_pub: Any,
+    count: int,
+    options: PlayOptions,
+) -> None:
+    """Say what is played, wait for the subscribers, then the --delay."""
+    log = options.log
+    log(
+        f"playing {count} messages on {len(publishers)} topics from {reader.path} "
+        f"at rate {options.rate:g}"
+        + (" (looping)" if options.loop else "")
+        + (f" with /clock at {options.clock_hz:g} Hz" if clock_pub is not None else "")
+    )
+    if not _wait_for_subscribers(
+        list(publishers.values()) + ([clock_pub] if clock_pub is not None else []),
+        options.wait_for_subscribers,
+    ):
+        log(
+            f"not every topic has a subscriber after {options.wait_for_subscribers:g} s; "
+            "playing anyway"
+        )
+    if options.start_paused > 0:
+        time.sleep(options.start_paused)
+
+
+def _shortfall_code(
+    reader: BagReader,
+    publishers: dict[str, Any],
+    clock_pub: Any,
+    result: PlayResult,
+    count: int,
+    log: Callable[[str], None],
+) -> int:
+    """After a whole play: 0, or 2 when no message could be read, 3 when the bag is damaged
+    and only part was played (the messages the reader could not read)."""
+    short = reader.shortfall(list(publishers) if clock_pub is None else None)
+    if short and result.published == 0 and count > 0:
+        log(f"dock replay: error: no message could be read: {short}")
+        return 2
+    if short:
+        log(f"WARN dock replay: the bag is damaged, only part was played: {short}")
+        return 3
+    return 0
+
+
+def _wait_for_last_acks(node: PlayerNode, log: Callable[[str], None]) -> None:
+    """Wait up to ACK_WAIT_S for the subscribers to acknowledge the last messages."""
+    pubs = list(node.publishers_by_topic.values())
+    if node.clock_publisher is not None:
+        pubs.append(node.clock_publisher)
     try:
-        node = PlayerNode(reader, topics, options.clock_hz is not None, result, log)
-        publishers, clock_pub = node.publishers_by_topic, node.clock_publisher
-        if not publishers and clock_pub is None:
-            log("dock replay: nothing to play (every topic was skipped)")
-            return 1
-        count = sum(reader.topics[t].message_count for t in publishers)
-        log(
-            f"playing {count} messages on {len(publishers)} topics from {reader.path} "
-            f"at rate {options.rate:g}"
-            + (" (looping)" if options.loop else "")
-            + (f" with /clock at {options.clock_hz:g} Hz" if clock_pub is not None else "")
-        )
-        if not _wait_for_subscribers(
-            list(publishers.values()) + ([clock_pub] if clock_pub is not None else []),
-            options.wait_for_subscribers,
-        ):
+        if not _wait_for_acks(pubs, ACK_WAIT_S):
             log(
-                f"not every topic has a subscriber after {options.wait_for_subscribers:g} s; "
-                "playing anyway"
+                f"warning: not every subscriber acknowledged the last messages within "
+                f"{ACK_WAIT_S:g} s; a reader that had not received them lost them"
             )
-        if options.start_paused > 0:
-            time.sleep(options.start_paused)
-        try:
-            _play_loop(reader, publishers, clock_pub, options, result)
-        except KeyboardInterrupt:
-            log("stopped (Ctrl-C)")
-            interrupted = True
-        log(
-            f"played {result.published} messages"
-            + (f" in {result.loops} loops" if options.loop else "")
-            + (f", {result.clock_messages} /clock messages" if clock_pub is not None else "")
-        )
-        short = (
-            ""
-            if interrupted or not rclpy.ok()
-            else reader.shortfall(list(publishers) if clock_pub is None else None)
-        )
-        if short and result.published == 0 and count > 0:
-            code = 2
-            log(f"dock replay: error: no message could be read: {short}")
-        elif short:
-            code = 3
-            log(f"WARN dock replay: the bag is damaged, only part was played: {short}")
-    finally:
-        if node is not None and not interrupted and rclpy.ok():
-            pubs = list(node.publishers_by_topic.values())
-            if node.clock_publisher is not None:
-                pubs.append(node.clock_publisher)
-            try:
-                if not _wait_for_acks(pubs, ACK_WAIT_S):
-                    log(
-                        f"warning: not every subscriber acknowledged the last messages within "
-                        f"{ACK_WAIT_S:g} s; a reader that had not received them lost them"
-                    )
-            except KeyboardInterrupt:
-                log("stopped (Ctrl-C) while waiting for the subscribers' acknowledgements")
-        with teardown.bounded(code, what="dock replay"):
-            if node is not None:
-                node.destroy_node()
-            if rclpy.ok():
-                rclpy.shutdown()
-    return code
+    except KeyboardInterrupt:
+        log("stopped (Ctrl-C) while waiting for the subscribers' acknowledgements")
 
 
 def _play_loop(

@@ -293,14 +293,9 @@ def main(
     (:func:`single_threaded` unless the node needs another).
     """
     argv = list(sys.argv if args is None else args)
-    if parameters is not None and "--print-params-yaml" in argv:
-        sys.stdout.write(parameters.yaml())
-        return 0
-    for path in params_file.params_files(argv):
-        problem = params_file.problem(path)
-        if problem is not None:
-            print(f"{name}: --params-file {path}: {problem}", file=sys.stderr)
-            return 2
+    early = _before_init(argv, name, parameters)
+    if early is not None:
+        return early
     stop = _StopRequest()
     signal.signal(signal.SIGINT, stop)
     signal.signal(signal.SIGTERM, stop)
@@ -321,9 +316,7 @@ def main(
         if node is not None:
             spinner = executor(node)
             spinner.add_node(node)
-            # The signal's Python handler runs between two waits: a short wait bounds the stop.
-            while not stop.requested and rclpy.ok():
-                spinner.spin_once(timeout_sec=STOP_POLL_S)
+            _spin_until_stopped(spinner, stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:
@@ -332,24 +325,57 @@ def main(
         if rclpy.ok():
             raise
     finally:
-        try:
-            if node is not None:
-                if on_exit is not None:
-                    on_exit(node)
-                if rclpy.ok():
-                    wait_for_acks(node)
-            with teardown.bounded(exit_code, what=name):
-                if spinner is not None:
-                    spinner.shutdown()
-                if node is not None:
-                    node.destroy_node()
-                rclpy.try_shutdown()
-        finally:
-            # Stopping already: a repeated Ctrl-C/SIGTERM (dock up's, after its grace) must
-            # not kill the interpreter's teardown, which resets Python-level handlers to the
-            # default (exit -2) but leaves SIG_IGN alone. SIGKILL still ends a hung exit.
-            signal.signal(signal.SIGINT, signal.SIG_IGN)
-            signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        _stop_node(node, spinner, on_exit, exit_code, name)
     if exit_process:
         teardown.exit_now(exit_code)
     return exit_code
+
+
+def _before_init(argv: list[str], name: str, parameters: ParameterSet[Any] | None) -> int | None:
+    """What ends :func:`main` before rclpy starts: ``--print-params-yaml`` (exit 0), a
+    --params-file that cannot be used (exit 2, one line on stderr); None to go on."""
+    if parameters is not None and "--print-params-yaml" in argv:
+        sys.stdout.write(parameters.yaml())
+        return 0
+    for path in params_file.params_files(argv):
+        problem = params_file.problem(path)
+        if problem is not None:
+            print(f"{name}: --params-file {path}: {problem}", file=sys.stderr)
+            return 2
+    return None
+
+
+def _spin_until_stopped(spinner: Executor, stop: _StopRequest) -> None:
+    """Spin until a stop is requested or the context shuts down."""
+    # The signal's Python handler runs between two waits: a short wait bounds the stop.
+    while not stop.requested and rclpy.ok():
+        spinner.spin_once(timeout_sec=STOP_POLL_S)
+
+
+def _stop_node(
+    node: N | None,
+    spinner: Executor | None,
+    on_exit: Callable[[N], None] | None,
+    exit_code: int,
+    name: str,
+) -> None:
+    """The stop of :func:`main`: ``on_exit``, the acknowledgements, the bounded teardown;
+    then further Ctrl-C/SIGTERM are ignored."""
+    try:
+        if node is not None:
+            if on_exit is not None:
+                on_exit(node)
+            if rclpy.ok():
+                wait_for_acks(node)
+        with teardown.bounded(exit_code, what=name):
+            if spinner is not None:
+                spinner.shutdown()
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
+    finally:
+        # Stopping already: a repeated Ctrl-C/SIGTERM (dock up's, after its grace) must
+        # not kill the interpreter's teardown, which resets Python-level handlers to the
+        # default (exit -2) but leaves SIG_IGN alone. SIGKILL still ends a hung exit.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
