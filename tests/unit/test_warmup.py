@@ -109,12 +109,37 @@ def test_the_controller_kernels_follow_their_sources_and_the_plant_kernels():
     assert not both & _stale_after_editing("dock_controller.controller_node")
 
 
-def test_the_controller_stage_comes_after_the_plant_stages():
+def test_the_fused_loop_is_compiled_after_every_kernel_it_calls():
     from dock_controller import warmup as controller_warmup
 
-    assert controller_warmup.STAGES[: len(warmup.STAGES)] == warmup.STAGES
-    jobs = {job for stage in controller_warmup.STAGES[len(warmup.STAGES) :] for job in stage}
-    assert jobs == {"dock_controller.warmup:fused", "dock_controller.warmup:controller"}
+    stages = controller_warmup.STAGES
+    jobs = [job for stage in stages for job in stage]
+    plant = [job for stage in warmup.STAGES for job in stage]
+    assert sorted(jobs) == sorted(
+        [*plant, "dock_controller.warmup:fused", "dock_controller.warmup:controller"]
+    )
+
+    def stage_of(job: str) -> int:
+        return next(k for k, stage in enumerate(stages) if job in stage)
+
+    # each job in a stage after the jobs whose kernels it calls (the job docstrings): the
+    # right-hand side's parts before the integrator, the integrator before the batch and
+    # the device tick, those and the controller kernels (which call no plant kernel)
+    # before the fused loop
+    needs = {
+        "dock_sim.warmup:integrator": ("model", "kinematics"),
+        "dock_sim.warmup:batch": ("integrator",),
+        "dock_sim.warmup:devices": ("integrator",),
+        "dock_controller.warmup:fused": ("devices", "integrator", "controller"),
+    }
+    for job, earlier in needs.items():
+        for name in earlier:
+            needed = next(j for j in jobs if j.endswith(f":{name}"))
+            assert stage_of(needed) < stage_of(job), (needed, job)
+            if job in plant and needed in plant:  # dock_sim's own order says the same
+                assert next(k for k, st in enumerate(warmup.STAGES) if needed in st) < next(
+                    k for k, st in enumerate(warmup.STAGES) if job in st
+                )
 
 
 def test_every_compile_job_names_a_function():

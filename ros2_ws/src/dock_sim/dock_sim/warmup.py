@@ -48,9 +48,12 @@ import dock_sim
 #: Packages whose modules may hold cached kernels or code and constants compiled into them.
 KERNEL_PACKAGES = ("dock_common", "dock_sim", "dock_controller")
 #: The warm-up's compile jobs by stage (see the module docstring).
+#: ``invariants`` needs none of the integrator's kernels, nor does any later job need its
+#: kernels: it shares stage 2 (one job alone left a core idle), and stage 1 keeps what the
+#: integrator's job calls.
 STAGES: tuple[tuple[str, ...], ...] = (
     ("dock_sim.warmup:model", "dock_sim.warmup:kinematics"),
-    ("dock_sim.warmup:integrator",),
+    ("dock_sim.warmup:integrator", "dock_sim.warmup:invariants"),
     ("dock_sim.warmup:batch", "dock_sim.warmup:devices"),
 )
 #: Processes per stage: the machine's cores (2 here), at most one per job.
@@ -209,25 +212,33 @@ def model() -> None:
     generalised_forces(x, wrench, body, stiffness, damping, ws)
 
 
-def kinematics() -> None:
-    """The kernels that neither integrate nor assemble J: invariants, tip positions,
-    rigid-body rate (with the argument types of Trajectory and DockingRun), and the
-    right-hand side's parts besides J and f."""
+def invariants() -> None:
+    """The kernels that neither integrate nor assemble J and that no other job calls: the
+    invariants and the rigid-body rate (with the argument types of Trajectory and
+    DockingRun). Their segment kinematics come from :func:`kinematics`'s tip positions."""
     from dock_common import paper_tables as P
-    from dock_sim.kane_model import invariants_many, tip_positions
+    from dock_sim.kane_model import invariants_many
     from dock_sim.metrics import rigid_body_rate
     from dock_sim.packed import body_of
     from dock_sim.simulation import zero_state
 
     states = zero_state(2)
-    body = body_of(P.TABLE2)
-    invariants_many(states, body, np.array(P.STIFFNESS_TABLE6, dtype=float))
-    tip_positions(states, body)
+    invariants_many(states, body_of(P.TABLE2), np.array(P.STIFFNESS_TABLE6, dtype=float))
     rigid_body_rate(states)
-    # the right-hand side's other parts: the solve, the contact, the target
+
+
+def kinematics() -> None:
+    """The tip positions (which simulate_docking calls, so the integrator's job needs
+    them) and the right-hand side's parts besides J and f: the solve, the contact, the
+    target."""
+    from dock_common import paper_tables as P
     from dock_sim.docking_model import contact_forces, target_derivative
-    from dock_sim.kane_model import solve_accelerations
+    from dock_sim.kane_model import solve_accelerations, tip_positions
     from dock_sim.layout import N_EXTRA, N_STATE_DOCKING
+    from dock_sim.packed import body_of
+    from dock_sim.simulation import zero_state
+
+    tip_positions(zero_state(2), body_of(P.TABLE2))
 
     x, _, _, _, _, ws = _rhs_arguments()
     out = np.zeros(x.shape[0])
