@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import functools
 import hashlib
 import importlib
 import importlib.util
@@ -92,18 +93,24 @@ def _sources() -> dict[str, Path]:
     return out
 
 
-def _imports(path: Path, known: dict[str, Path]) -> set[str]:
+def _imports(path: Path, known: dict[str, Path], digest: str = "") -> set[str]:
     """The known modules a source file imports (``import a.b``, ``from a.b import c``,
-    ``from a import b``)."""
+    ``from a import b``). ``digest`` (the source's hash) lets a parse be reused."""
+    return set(_imported_names(str(path), digest)) & set(known)
+
+
+@functools.lru_cache(maxsize=1024)
+def _imported_names(path: str, digest: str) -> frozenset[str]:
+    """Every dotted name a source file imports; parsed once per (path, source hash)
+    (the prune's tests ask for the same graph many times)."""
     found = set()
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
-        names: list[str] = []
+    for node in ast.walk(ast.parse(Path(path).read_text(), path)):
         if isinstance(node, ast.Import):
-            names = [a.name for a in node.names]
+            found.update(a.name for a in node.names)
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            names = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
-        found.update(n for n in names if n in known)
-    return found
+            found.add(node.module)
+            found.update(f"{node.module}.{a.name}" for a in node.names)
+    return frozenset(found)
 
 
 def is_kernel_module(path: Path) -> bool:
@@ -124,7 +131,7 @@ def stale_modules(previous: dict[str, str]) -> tuple[dict[str, str], set[str]]:
     if previous.get("versions") != hashes["versions"]:
         return hashes, set(sources)
     changed = {m for m in sources if previous.get(m) != hashes[m]}
-    graph = {m: _imports(p, sources) for m, p in sources.items()}
+    graph = {m: _imports(p, sources, hashes[m]) for m, p in sources.items()}
     stale = set()
     for m in sources:
         seen, todo = {m}, [m]
