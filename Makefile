@@ -2,8 +2,9 @@
 # (scripts/setup.sh: venv, packages, colcon build; a no-op when up to date).
 #   make demo    run the main job (./dock demo)
 #   make test    the whole test suite with real rclpy + Fast DDS, on TEST_WORKERS pytest-xdist
-#                workers (default 2; each in a ROS domain of its own, tests/conftest.py);
-#                --no-loadscope-reorder keeps tests/conftest.py's order (the long tests first)
+#                workers (default 2; each in a ROS domain of its own, tests/conftest.py),
+#                a test file at a time (its module fixtures built once), in tests/conftest.py's
+#                order (the long files first: --no-loadscope-reorder)
 #                (PYTEST_ARGS="tests/test_install.py -x" replaces the default "tests")
 #   make lint    ruff check, and ruff format --check of the files already formatted
 #   make bench   benchmarks/run_all.py
@@ -30,7 +31,7 @@ demo: setup
 
 # pytest exit 5 ("no tests collected") counts as a failure.
 test: setup
-	@$(ENV) && rc=0 && python -m pytest -n $(TEST_WORKERS) --dist loadgroup --no-loadscope-reorder \
+	@$(ENV) && rc=0 && python -m pytest -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder \
 	  $(if $(PYTEST_ARGS),$(PYTEST_ARGS),tests) || rc=$$?; \
 	if [ "$$rc" -eq 5 ]; then echo "make test: pytest collected no tests" >&2; exit 1; fi; \
 	exit "$$rc"

@@ -9,11 +9,13 @@
   of grace, then SIGKILL (dock_common.proc, as the CLI commands do). No process
   outlives its test.
 
-- Scheduling on pytest-xdist workers (``make test``: ``--dist loadgroup``): a test that
-  uses a fixture shared by its module (or class, package) joins the ``xdist_group`` of
-  its module, so that the fixture is built once, on one worker, not once on each; the
-  tests of :data:`LONG_TESTS` go first, so that the longest ones do not start last and
-  leave one worker idle at the end of the run.
+- Scheduling on pytest-xdist workers (``make test``: ``--dist loadfile
+  --no-loadscope-reorder``): the files go to the workers whole, so that a fixture shared
+  by a module's tests is built once, on one worker, not once on each (``loadgroup``'s
+  ``xdist_group`` marks do nothing here: pytest-xdist 3.8 renames the item's
+  ``_nodeid``, which pytest 9's ``nodeid`` no longer reads); the files of
+  :data:`LONG_TESTS` are collected first, so that the longest do not start last and leave
+  one worker idle at the end of the run.
 
 Layout: tests/unit holds the pure tests (no rclpy imported), tests/graph the tests with
 real nodes (their ``probe`` fixture is in tests/graph/conftest.py), tests/reference
@@ -75,45 +77,29 @@ def _configure_ros_environment() -> None:
 _configure_ros_environment()
 
 
-#: Tests that take far longer than most (seconds measured on a run of ``make test``, 2
-#: workers on 2 loaded cores), by node id prefix, longest first: collected first, so that
-#: the xdist workers start them first. Only the order changes, never what runs.
+#: Test files that take far longer than most (seconds measured on a run of ``make test``,
+#: 2 workers on 2 cores), longest first: collected first, so that the xdist workers start
+#: them first. Only the order changes, never what runs.
 LONG_TESTS = (
-    "tests/graph/test_ros2cli.py::test_readme_quick_start_and_record_replay",  # 184 s
+    "tests/graph/test_ros2cli.py",  # its README quick start test: 184 s
+    "tests/graph/test_report.py",  # 4 tests of 50-100 s each at load 13
     "tests/graph/test_evaluate_nodes.py",  # 74 s
     "tests/graph/test_replay_controller.py",  # 54 s
     "tests/graph/test_lockstep_nodes.py",  # 45-50 s for each of its two evaluate runs
 )
-#: Fixture scopes that one build serves several tests with.
-SHARED_SCOPES = ("class", "module", "package")
-
-
-def _uses_shared_fixture(item: pytest.Item) -> bool:
-    info = getattr(item, "_fixtureinfo", None)
-    if info is None:
-        return False
-    return any(
-        fixturedef.scope in SHARED_SCOPES
-        for fixturedefs in info.name2fixturedefs.values()
-        for fixturedef in fixturedefs
-    )
 
 
 def _long_rank(item: pytest.Item) -> int:
-    """Position in :data:`LONG_TESTS`, or its length for every other test."""
+    """Position of the item's file in :data:`LONG_TESTS`, or its length for every other."""
     return next(
         (k for k, prefix in enumerate(LONG_TESTS) if item.nodeid.startswith(prefix)),
         len(LONG_TESTS),
     )
 
 
-@pytest.hookimpl(tryfirst=True)  # before xdist's own hook reads the xdist_group marks
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """The scheduling of the module docstring: groups by shared fixture, long tests first."""
-    for item in items:
-        if item.get_closest_marker("xdist_group") is None and _uses_shared_fixture(item):
-            item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::", 1)[0]))
-    items.sort(key=_long_rank)  # stable: the rest keep their order
+    """The long files first (module docstring); the rest keep their order (a stable sort)."""
+    items.sort(key=_long_rank)
 
 
 @pytest.fixture(scope="session", autouse=True)
