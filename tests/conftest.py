@@ -9,6 +9,14 @@
   of grace, then SIGKILL (dock_common.proc, as the CLI commands do). No process
   outlives its test.
 
+- Scheduling on pytest-xdist workers (``make test``: ``--dist loadfile
+  --no-loadscope-reorder``): the files go to the workers whole, so that a fixture shared
+  by a module's tests is built once, on one worker, not once on each (``loadgroup``'s
+  ``xdist_group`` marks do nothing here: pytest-xdist 3.8 renames the item's
+  ``_nodeid``, which pytest 9's ``nodeid`` no longer reads); the files of
+  :data:`LONG_TESTS` are collected first, so that the longest do not start last and leave
+  one worker idle at the end of the run.
+
 Layout: tests/unit holds the pure tests (no rclpy imported), tests/graph the tests with
 real nodes (their ``probe`` fixture is in tests/graph/conftest.py), tests/reference
 the independent MuJoCo model.
@@ -67,6 +75,31 @@ def _configure_ros_environment() -> None:
 # Set at import time as well, so that a test module which initialises rclpy
 # while it is being collected already sees the run's domain.
 _configure_ros_environment()
+
+
+#: Test files that take far longer than most (seconds measured on a run of ``make test``,
+#: 2 workers on 2 cores), longest first: collected first, so that the xdist workers start
+#: them first. Only the order changes, never what runs.
+LONG_TESTS = (
+    "tests/graph/test_ros2cli.py",  # its README quick start test: 184 s
+    "tests/graph/test_report.py",  # 4 tests of 50-100 s each at load 13
+    "tests/graph/test_evaluate_nodes.py",  # 74 s
+    "tests/graph/test_replay_controller.py",  # 54 s
+    "tests/graph/test_lockstep_nodes.py",  # 45-50 s for each of its two evaluate runs
+)
+
+
+def _long_rank(item: pytest.Item) -> int:
+    """Position of the item's file in :data:`LONG_TESTS`, or its length for every other."""
+    return next(
+        (k for k, prefix in enumerate(LONG_TESTS) if item.nodeid.startswith(prefix)),
+        len(LONG_TESTS),
+    )
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """The long files first (module docstring); the rest keep their order (a stable sort)."""
+    items.sort(key=_long_rank)
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -30,12 +30,12 @@ from __future__ import annotations
 
 import argparse
 import ast
+import functools
 import hashlib
 import importlib
 import importlib.util
 import json
 import os
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -49,13 +49,19 @@ import dock_sim
 #: Packages whose modules may hold cached kernels or code and constants compiled into them.
 KERNEL_PACKAGES = ("dock_common", "dock_sim", "dock_controller")
 #: The warm-up's compile jobs by stage (see the module docstring).
+#: ``invariants`` needs none of the integrator's kernels, nor does any later job need its
+#: kernels: it shares stage 2 (one job alone left a core idle), and stage 1 keeps what the
+#: integrator's job calls.
 STAGES: tuple[tuple[str, ...], ...] = (
     ("dock_sim.warmup:model", "dock_sim.warmup:kinematics"),
-    ("dock_sim.warmup:integrator",),
+    ("dock_sim.warmup:integrator", "dock_sim.warmup:invariants"),
     ("dock_sim.warmup:batch", "dock_sim.warmup:devices"),
 )
 #: Processes per stage: the machine's cores (2 here), at most one per job.
 WORKERS = max(1, min(2, os.cpu_count() or 1))
+#: Jobs that run a parallel kernel, and so always run in a process of their own
+#: (numba's workqueue threading layer, once started, is not safe to fork from).
+FORK_ONLY = frozenset({"dock_sim.warmup:batch"})
 
 
 def stamp_path() -> Path:
@@ -87,18 +93,24 @@ def _sources() -> dict[str, Path]:
     return out
 
 
-def _imports(path: Path, known: dict[str, Path]) -> set[str]:
+def _imports(path: Path, known: dict[str, Path], digest: str = "") -> set[str]:
     """The known modules a source file imports (``import a.b``, ``from a.b import c``,
-    ``from a import b``)."""
+    ``from a import b``). ``digest`` (the source's hash) lets a parse be reused."""
+    return set(_imported_names(str(path), digest)) & set(known)
+
+
+@functools.lru_cache(maxsize=1024)
+def _imported_names(path: str, digest: str) -> frozenset[str]:
+    """Every dotted name a source file imports; parsed once per (path, source hash)
+    (the prune's tests ask for the same graph many times)."""
     found = set()
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
-        names: list[str] = []
+    for node in ast.walk(ast.parse(Path(path).read_text(), path)):
         if isinstance(node, ast.Import):
-            names = [a.name for a in node.names]
+            found.update(a.name for a in node.names)
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            names = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
-        found.update(n for n in names if n in known)
-    return found
+            found.add(node.module)
+            found.update(f"{node.module}.{a.name}" for a in node.names)
+    return frozenset(found)
 
 
 def is_kernel_module(path: Path) -> bool:
@@ -119,7 +131,7 @@ def stale_modules(previous: dict[str, str]) -> tuple[dict[str, str], set[str]]:
     if previous.get("versions") != hashes["versions"]:
         return hashes, set(sources)
     changed = {m for m in sources if previous.get(m) != hashes[m]}
-    graph = {m: _imports(p, sources) for m, p in sources.items()}
+    graph = {m: _imports(p, sources, hashes[m]) for m, p in sources.items()}
     stale = set()
     for m in sources:
         seen, todo = {m}, [m]
@@ -207,25 +219,33 @@ def model() -> None:
     generalised_forces(x, wrench, body, stiffness, damping, ws)
 
 
-def kinematics() -> None:
-    """The kernels that neither integrate nor assemble J: invariants, tip positions,
-    rigid-body rate (with the argument types of Trajectory and DockingRun), and the
-    right-hand side's parts besides J and f."""
+def invariants() -> None:
+    """The kernels that neither integrate nor assemble J and that no other job calls: the
+    invariants and the rigid-body rate (with the argument types of Trajectory and
+    DockingRun). Their segment kinematics come from :func:`kinematics`'s tip positions."""
     from dock_common import paper_tables as P
-    from dock_sim.kane_model import invariants_many, tip_positions
+    from dock_sim.kane_model import invariants_many
     from dock_sim.metrics import rigid_body_rate
     from dock_sim.packed import body_of
     from dock_sim.simulation import zero_state
 
     states = zero_state(2)
-    body = body_of(P.TABLE2)
-    invariants_many(states, body, np.array(P.STIFFNESS_TABLE6, dtype=float))
-    tip_positions(states, body)
+    invariants_many(states, body_of(P.TABLE2), np.array(P.STIFFNESS_TABLE6, dtype=float))
     rigid_body_rate(states)
-    # the right-hand side's other parts: the solve, the contact, the target
+
+
+def kinematics() -> None:
+    """The tip positions (which simulate_docking calls, so the integrator's job needs
+    them) and the right-hand side's parts besides J and f: the solve, the contact, the
+    target."""
+    from dock_common import paper_tables as P
     from dock_sim.docking_model import contact_forces, target_derivative
-    from dock_sim.kane_model import solve_accelerations
+    from dock_sim.kane_model import solve_accelerations, tip_positions
     from dock_sim.layout import N_EXTRA, N_STATE_DOCKING
+    from dock_sim.packed import body_of
+    from dock_sim.simulation import zero_state
+
+    tip_positions(zero_state(2), body_of(P.TABLE2))
 
     x, _, _, _, _, ws = _rhs_arguments()
     out = np.zeros(x.shape[0])
@@ -283,23 +303,70 @@ def run_job(job: str) -> None:
     getattr(importlib.import_module(module), name)()
 
 
+def _timed_job(job: str) -> None:
+    """Run one job and print its wall and CPU seconds (the set-up log's per-job account)."""
+    wall, cpu = time.perf_counter(), time.process_time()
+    run_job(job)
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    print(f"  {job}: {wall:.1f} s wall, {cpu:.1f} s CPU", flush=True)
+
+
+def preload() -> None:
+    """Import numba's compiler and every kernel module (none is compiled by importing it),
+    so that the job processes forked from this one start warm: each used to spend a few
+    seconds of CPU importing the same modules again (:func:`compile_all`)."""
+    import numba.core.typed_passes  # noqa: F401  (the compiler pipeline, imported lazily)
+
+    for module, path in _sources().items():
+        if path.name != "__init__.py" and is_kernel_module(path):
+            importlib.import_module(module)
+
+
+def _forked(job: str) -> None:
+    """The body of a job's process: exit status 0 when the job succeeded."""
+    try:
+        _timed_job(job)
+    except BaseException:
+        import traceback
+
+        traceback.print_exc()
+        sys.stdout.flush()
+        os._exit(1)
+    sys.stdout.flush()
+    os._exit(0)
+
+
 def compile_all(workers: int = WORKERS, stages: tuple[tuple[str, ...], ...] = STAGES) -> None:
-    """Every job of every stage, a stage's jobs in parallel processes when workers > 1."""
+    """Every job of every stage, a stage's jobs in parallel processes when workers > 1.
+
+    The processes are forked from this warm interpreter (:func:`preload`), not started
+    afresh. A stage of one job runs in this process, so that its kernels are in the
+    memory of the processes forked after it, not only in the cache. Only the jobs that
+    run a parallel kernel (``batch``: numba's threading layer is not safe to fork from)
+    must not be single: such a stage runs in a forked process too.
+    """
+    fork = workers > 1 and hasattr(os, "fork")
+    if fork:
+        preload()
     for stage in stages:
-        if workers <= 1 or len(stage) == 1:
+        if not fork or (len(stage) == 1 and not any(job in FORK_ONLY for job in stage)):
             for job in stage:
-                run_job(job)
+                _timed_job(job)
             continue
         todo = list(stage)
-        running: list[tuple[str, subprocess.Popen]] = []
+        running: dict[int, str] = {}
         failed = []
         while todo or running:
             while todo and len(running) < workers:
                 job = todo.pop(0)
-                cmd = [sys.executable, "-m", "dock_sim.warmup", "--job", job]
-                running.append((job, subprocess.Popen(cmd)))
-            job, proc = running.pop(0)
-            if proc.wait() != 0:
+                sys.stdout.flush()
+                pid = os.fork()
+                if pid == 0:
+                    _forked(job)
+                running[pid] = job
+            pid, status = os.wait()
+            job = running.pop(pid, None)
+            if job is not None and os.waitstatus_to_exitcode(status) != 0:
                 failed.append(job)
         if failed:
             raise RuntimeError(f"warm-up job(s) failed: {', '.join(failed)}")
