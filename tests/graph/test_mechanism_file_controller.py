@@ -213,7 +213,10 @@ def test_campaign_controller_mode_with_mechanism(tmp_path: Path) -> None:
     )
     assert r.returncode == 0, r.stderr
     ref = json.loads(r.stdout.strip().splitlines()[-1])
-    assert [rows["file"][p] for p in peaks] == pytest.approx(ref["peaks"], rel=1e-9)
+    # a campaign row's peaks are tracked inside the integrator's steps (every mode); the
+    # case builds the start geometry from offset and speed, a few ulp from the command's,
+    # which moves the step sequence of the rtol 1e-8 integration (seen: 2.2e-9 relative)
+    assert [rows["file"][p] for p in peaks] == pytest.approx(ref["integrator_peaks"], rel=1e-7)
 
 
 def _bag_commands(bag: Path) -> list[DamperCommand]:
