@@ -434,10 +434,13 @@ def render_animation(
         raise AnimationError(f"{out.name}: the animation must be a .gif or .mp4 file")
     out.parent.mkdir(parents=True, exist_ok=True)
     scene = _Scene(frames[0], title)
-    anim = animation.FuncAnimation(
-        scene.fig, lambda i: scene.draw(frames[i]), frames=len(frames), blit=False, repeat=False
-    )
-    anim.save(str(out), writer=writer)
+    # the writer's own loop (matplotlib's "saving" pattern): one draw per frame, in
+    # grab_frame. FuncAnimation.save drew every frame twice (its draw_idle after each
+    # update, then grab_frame's savefig): half of dock report's time on a long bag.
+    with writer.saving(scene.fig, str(out), scene.fig.dpi):
+        for frame in frames:
+            scene.draw(frame)
+            writer.grab_frame()
     from dock_tools.figures.common import pyplot
 
     pyplot().close(scene.fig)
