@@ -40,7 +40,7 @@ __all__ = [
 @dataclass(frozen=True)
 class FigureOptions:
     """What the outputs of a report may cost: ``animation`` False skips animation.gif
-    (the slowest output: about 0.2 s a frame on this machine), ``max_frames`` bounds its
+    (the slowest output: about 0.1 s a frame on this machine), ``max_frames`` bounds its
     frames (a longer run is sampled more sparsely; None: every 1/15 s)."""
 
     animation: bool = True

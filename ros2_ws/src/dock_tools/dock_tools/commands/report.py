@@ -77,7 +77,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="N",
         help=f"at most N frames in animation.gif (default {DEFAULT_MAX_FRAMES}: a longer "
-        "run is sampled more sparsely, 15 frames/s at most; about 0.2 s per frame)",
+        "run is sampled more sparsely, 15 frames/s at most; about 0.1 s per frame)",
     )
 
 
