@@ -234,8 +234,30 @@ def test_bridge_forwards_what_sim_node_publishes(spawn: Any, python_exe: str, pr
             60,
             "20 messages of each watched topic through the bridge",
         )
-        received = client.received()
         decode = {t: decoder(client.channels[t]) for t in WATCHED}
+        # ... and 20 of them from the direct subscriber's first sample on (the comparison
+        # below starts there): under load the direct reader matched sim_node late and only
+        # 19 forwarded /joint_states were left after it (seen in a fresh-clone CI run)
+        stamps: dict[str, list[int]] = {t: [] for t in WATCHED}
+        taken = [0]
+
+        def overlap() -> bool:
+            new = client.received()[taken[0] :]
+            taken[0] += len(new)
+            for sub_id, _, payload in new:
+                topic = subs[sub_id]
+                keys = VALUES[topic][1](decode[topic](payload))
+                stamps[topic] += [k[0] if isinstance(k, tuple) else k for k in keys]
+            for t in WATCHED:
+                if not direct[t]:
+                    return False
+                first = min(k[0] if isinstance(k, tuple) else k for k in VALUES[t][1](direct[t][0]))
+                if sum(1 for s in stamps[t] if s >= first) < 20:
+                    return False
+            return True
+
+        probe.spin_until(overlap, 60, "20 forwarded messages of each topic from the direct first")
+        received = client.received()
         via_bridge: dict[str, dict] = {t: {} for t in WATCHED}
         log_times = []
         for sub_id, log_time, payload in received:
