@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -713,15 +713,7 @@ def parse_config(data: Any, source: str = "config") -> CampaignConfig:
             raise ConfigError(f"mechanism: {err}") from None
 
     modes = _modes(dispersions, inputs["mode"])
-    in_loop = [m for m in modes if m in controller_modes()]
-    if scenario == "docking" and in_loop and settings["refine_dt_s"] == 0.0:
-        # a passive case would measure its contact from the samples, a controller case
-        # has only 10 ms means: the contact metrics must mean the same in every mode
-        raise ConfigError(
-            f"refine_dt_s: 0 (off) leaves controller mode {in_loop[0]!r} without contact "
-            "metrics (the closed loop has only 10 ms means of the contact force); give "
-            "refine_dt_s > 0 (default 1e-6) for a campaign with controller modes"
-        )
+    check_contact_refinement(scenario, settings, modes)
     hardware = _hardware(data.get("hardware"), dispersions, modes)
     controller = _controller(data.get("controller"), modes)
 
@@ -749,6 +741,22 @@ def parse_config(data: Any, source: str = "config") -> CampaignConfig:
         hardware=hardware,
         controller=controller,
     )
+
+
+def check_contact_refinement(
+    scenario: str, settings: Mapping[str, Any], modes: Sequence[str], where: str = ""
+) -> None:
+    """A docking whose cases may run a controller mode needs ``refine_dt_s`` > 0: a
+    passive case measures its contact from its samples, a controller case has only the
+    closed loop's 10 ms means, so the contact metrics would not mean the same in every
+    mode. ``where`` names the modes' key in the message (a design's variable)."""
+    in_loop = [m for m in modes if m in controller_modes()]
+    if scenario == "docking" and in_loop and settings["refine_dt_s"] == 0.0:
+        raise ConfigError(
+            f"refine_dt_s: 0 (off) leaves controller mode {in_loop[0]!r}{where} without "
+            "contact metrics (the closed loop has only 10 ms means of the contact force); "
+            "give refine_dt_s > 0 (default 1e-6) for a run with controller modes"
+        )
 
 
 def _modes(dispersions: dict[str, Dispersion], inp: Input) -> tuple[str, ...]:

@@ -52,6 +52,7 @@ from dock_tools.campaign.config import (
     CampaignConfig,
     ConfigError,
     _number,
+    check_contact_refinement,
     controller_modes,
     parse_config,
     read_yaml,
@@ -294,15 +295,10 @@ def parse_design(data: Any, source: str = "config") -> DesignConfig:
                 f"(known: {names})"
             )
         variables[name] = _variable(scenario, str(name), v)
-    mode = variables.get("mode")
-    if mode is not None and scenario == "docking" and campaign.settings["refine_dt_s"] == 0.0:
-        in_loop = [m for m in (mode.choices or (mode.value,)) if m in controller_modes()]
-        if in_loop:  # the campaign's own check, for the modes the design searches
-            raise ConfigError(
-                f"refine_dt_s: 0 (off) leaves controller mode {in_loop[0]!r} of "
-                "design.variables.mode without contact metrics (the closed loop has only "
-                "10 ms means of the contact force); give refine_dt_s > 0"
-            )
+    if (mode := variables.get("mode")) is not None:  # the modes the design searches
+        check_contact_refinement(
+            scenario, campaign.settings, mode.choices or (mode.value,), " of design.variables.mode"
+        )
 
     baseline = _nominal(campaign)
     base_in = spec.get("baseline") or {}
