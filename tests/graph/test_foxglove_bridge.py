@@ -235,6 +235,10 @@ def test_bridge_forwards_what_sim_node_publishes(spawn: Any, python_exe: str, pr
             "20 messages of each watched topic through the bridge",
         )
         decode = {t: decoder(client.channels[t]) for t in WATCHED}
+
+        def stamp_of(key: Any) -> int:
+            return key[0] if isinstance(key, tuple) else key
+
         # ... and 20 of them from the direct subscriber's first sample on (the comparison
         # below starts there): under load the direct reader matched sim_node late and only
         # 19 forwarded /joint_states were left after it (seen in a fresh-clone CI run)
@@ -247,11 +251,11 @@ def test_bridge_forwards_what_sim_node_publishes(spawn: Any, python_exe: str, pr
             for sub_id, _, payload in new:
                 topic = subs[sub_id]
                 keys = VALUES[topic][1](decode[topic](payload))
-                stamps[topic] += [k[0] if isinstance(k, tuple) else k for k in keys]
+                stamps[topic] += [stamp_of(k) for k in keys]
             for t in WATCHED:
                 if not direct[t]:
                     return False
-                first = min(k[0] if isinstance(k, tuple) else k for k in VALUES[t][1](direct[t][0]))
+                first = min(stamp_of(k) for k in VALUES[t][1](direct[t][0]))
                 if sum(1 for s in stamps[t] if s >= first) < 20:
                     return False
             return True
@@ -274,9 +278,6 @@ def test_bridge_forwards_what_sim_node_publishes(spawn: Any, python_exe: str, pr
         # Compared from the direct subscriber's first sample of a topic on: its reader
         # matched sim_node's writer (volatile) at some moment of its own, under load
         # after the bridge's; from then on reliable delivery owes it every message.
-        def stamp_of(key: Any) -> int:
-            return key[0] if isinstance(key, tuple) else key
-
         def missing(t: str) -> list:
             if not direct_values[t]:
                 return sorted(via_bridge[t], key=stamp_of)

@@ -300,6 +300,18 @@ def test_killed_campaign_resumes_and_loses_nothing(tmp_path: Path, spawn) -> Non
     assert json.loads(res.stdout)["matches_campaign_table"] is True
 
 
+def _assert_tracked_peaks(row: dict, ref: dict) -> None:
+    """A controller row's peaks are those tracked inside the integrator's steps, as the
+    passive modes' rows: ``dock simulate --controller``'s integrator_peaks, and at least
+    the 10 ms samples' peaks (dock evaluate's "peaks")."""
+    peaks = [row[c] for c in ("peak_x4_rad", "peak_x5_rad", "peak_x6_rad", "peak_x10_m")]
+    assert peaks == pytest.approx(ref["integrator_peaks"], rel=1e-9)
+    assert all(p >= s * (1 - 1e-12) for p, s in zip(peaks, ref["peaks"], strict=True)), (
+        peaks,
+        ref["peaks"],
+    )
+
+
 def test_controller_mode_case_is_dock_simulate_controller() -> None:
     """A controller-mode case with nominal inputs is ``dock simulate --controller``'s run."""
     config = parse_config(
@@ -333,14 +345,7 @@ def test_controller_mode_case_is_dock_simulate_controller() -> None:
     assert row["capture_time_s"] == max(row["lock_time_s"], row["rest_time_s"])
     # the case builds the default geometry from offset and speed (equal to a few ulp)
     assert row["peak_base_rate_rad_s"] == pytest.approx(ref["base_peak_rate"], rel=1e-9)
-    # the peaks tracked inside the integrator's steps, as the passive modes' rows: at
-    # least the 10 ms samples' peaks (dock evaluate's "peaks")
-    peaks = [row[c] for c in ("peak_x4_rad", "peak_x5_rad", "peak_x6_rad", "peak_x10_m")]
-    assert peaks == pytest.approx(ref["integrator_peaks"], rel=1e-9)
-    assert all(p >= s * (1 - 1e-12) for p, s in zip(peaks, ref["peaks"], strict=True)), (
-        peaks,
-        ref["peaks"],
-    )
+    _assert_tracked_peaks(row, ref)
     assert row["pass_capture"] is True
 
 
@@ -372,12 +377,7 @@ def test_controller_mode_pulse_case_is_dock_simulate_controller() -> None:
     assert row["rest_time_s"] == pytest.approx(ref["rest_s"], abs=1e-12)
     assert row["capture_time_s"] == max(row["lock_time_s"], row["rest_time_s"])
     assert row["peak_base_rate_rad_s"] == pytest.approx(ref["base_peak_rate"], rel=1e-9)
-    peaks = [row[c] for c in ("peak_x4_rad", "peak_x5_rad", "peak_x6_rad", "peak_x10_m")]
-    assert peaks == pytest.approx(ref["integrator_peaks"], rel=1e-9)
-    assert all(p >= s * (1 - 1e-12) for p, s in zip(peaks, ref["peaks"], strict=True)), (
-        peaks,
-        ref["peaks"],
-    )
+    _assert_tracked_peaks(row, ref)
     assert row["pass_capture"] is True
 
 
