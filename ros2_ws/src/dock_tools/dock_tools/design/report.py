@@ -23,6 +23,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import sys
 import xml.etree.ElementTree as ET
 from collections import Counter
 from pathlib import Path
@@ -68,14 +69,32 @@ def judge(rows: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def verify(
-    design: DesignConfig, candidates: list[dict[str, Any]], out_dir: Path, engine: Any, chunk: int
+    design: DesignConfig,
+    candidates: list[dict[str, Any]],
+    out_dir: Path,
+    engine: Any,
+    chunk: int,
+    progress: bool = True,
 ) -> dict[str, list[dict[str, Any]]]:
-    """Held-out rows of every candidate (values dicts), by key (resumable)."""
+    """Held-out rows of every candidate (values dicts), by key (resumable); a progress bar
+    on stderr as the search has (the verification is most of a run's wall time)."""
+    from tqdm import tqdm
+
     store = RowStore(out_dir / HOLDOUT)
     store.load()
     configs = {key_of(v): campaign_raw(design, v, holdout=True) for v in candidates}
     pairs = [(k, c) for k in configs for c in range(design.holdout_cases)]
-    run_pairs(store, configs, pairs, engine, chunk)
+    with tqdm(
+        total=len(pairs),
+        initial=sum(1 for p in pairs if p in store.rows),
+        unit="case",
+        desc="dock design: held-out",
+        file=sys.stderr,
+        disable=not progress,
+        dynamic_ncols=True,
+        mininterval=0.5 if sys.stderr.isatty() else 10.0,
+    ) as bar:
+        run_pairs(store, configs, pairs, engine, chunk, bar.update)
     return {k: [store.rows[(k, c)] for c in range(design.holdout_cases)] for k in configs}
 
 

@@ -66,6 +66,6 @@ def run_design(
     base = baseline_trial(design, trials, out_dir, engine, chunk)
     t0 = time.monotonic()
     chosen = [t.values for t in front(trials) if t.key != base.key][: design.verify]
-    holdout = verify(design, [base.values, *chosen], out_dir, engine, chunk)
+    holdout = verify(design, [base.values, *chosen], out_dir, engine, chunk, progress)
     info["verify_wall_s"] = time.monotonic() - t0
     return write_outputs(design, trials, base, holdout, out_dir, info)
