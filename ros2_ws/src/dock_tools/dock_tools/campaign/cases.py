@@ -2,11 +2,12 @@
 
 No second simulator: a docking case is :func:`dock_sim.docking_experiment.simulate_docking` (the
 ``dock simulate --scenario docking`` path) with a :class:`~dock_sim.docking_experiment.
-DockingScenario` built from the case's inputs; a pulse case is
-:func:`dock_sim.simulation.simulate` with a :class:`~dock_sim.loads.LoadSchedule`
-pulse (``dock simulate``'s path); a case in a controller mode, docking or pulse, is the
-closed loop offline (:func:`controller_plant`, dock_controller.closed_loop's fused loop,
-``dock simulate --controller``'s path). Metrics come from the suite's definitions: joint
+DockingScenario` built from the case's inputs; a load case (pulse, unidirectional,
+wrench_csv) is :func:`dock_sim.simulation.simulate` with the load of the scenario
+registry's spec (:func:`load_spec`: ``dock simulate --scenario custom``,
+``unidirectional``, ``wrench_csv``'s path); a case in a controller mode, docking or a
+load, is the closed loop offline (:func:`controller_plant`, dock_controller.closed_loop's
+fused loop, ``dock simulate --controller``'s path). Metrics come from the suite's definitions: joint
 peaks tracked by the integrator, ``DockingRun.summary()`` (contact episodes, refined
 peak contact force, rest time) and :mod:`dock_sim.response_times`.
 
@@ -23,7 +24,8 @@ Criteria and margins (relative, > 0 passes; ``margin_min`` the smallest):
 * joint limit: ``min_j (f·L_j − peak_j) / (f·L_j)``, L the Table 1 limited amplitude,
   f ``joint_limit_fraction``;
 * rest, lock and capture: ``(T − t) / T`` with t counted from the first contact
-  (docking) or the pulse (pulse), each under its own name in every mode:
+  (docking) or the load's beginning (the pulse's start, ``load_start_s``; a wrench
+  series' first sample), each under its own name in every mode:
   ``rest_time_s`` the joints' rest time (:func:`dock_sim.response_times.rest_time`:
   every gyro rate below 1 deg/s and the slide below 1 mm/s from then on; criterion
   ``rest_within_s``), ``lock_time_s`` the lock time (all four locks engaged for good,
@@ -278,18 +280,73 @@ def pulse_load(config: CampaignConfig, inputs: dict[str, Any]) -> tuple[np.ndarr
     return force, torque, inputs["pulse_duration_s"]
 
 
+@functools.lru_cache(maxsize=2)
+def _wrench_series(path: str) -> Any:
+    """The registry's spec of a wrench_csv file (read once per worker)."""
+    from dock_sim.scenarios import ScenarioRequest, make
+
+    return make("wrench_csv", ScenarioRequest(file=path))
+
+
+def load_spec(config: CampaignConfig, inputs: dict[str, Any]) -> Any:
+    """The scenario registry's spec (dock_sim.scenarios.ScenarioSpec) of a load case,
+    the one every path runs: ``custom`` for a pulse case (:func:`pulse_load`),
+    ``unidirectional`` (``axis``, ``pulse_magnitude``, ``pulse_duration_s``) or
+    ``wrench_csv`` (the config's ``file``, every component × ``wrench_scale``, every
+    time × ``wrench_time_scale``), each started ``load_start_s`` after t = 0.
+
+    Raises:
+        dock_sim.scenarios.ScenarioError (a ValueError): a load the registry refuses.
+    """
+    from dataclasses import replace
+
+    from dock_sim.loads import LoadSchedule
+    from dock_sim.scenarios import ScenarioRequest, make
+
+    start = float(inputs["load_start_s"])
+    if config.scenario == "pulse":
+        force, torque, duration = pulse_load(config, inputs)
+        request = ScenarioRequest(
+            force=tuple(float(v) for v in force),
+            torque=tuple(float(v) for v in torque),
+            duration=float(duration),
+            start=start,
+        )
+        return make("custom", request)
+    if config.scenario == "unidirectional":
+        request = ScenarioRequest(
+            axis=inputs["axis"],
+            magnitude=float(inputs["pulse_magnitude"]),
+            duration=float(inputs["pulse_duration_s"]),
+            start=start,
+        )
+        return make("unidirectional", request)
+    if config.scenario != "wrench_csv":
+        raise AssertionError(config.scenario)
+    spec = _wrench_series(config.file)
+    a, ts, w = float(inputs["wrench_scale"]), float(inputs["wrench_time_scale"]), spec.wrench
+    scaled = LoadSchedule(w.t0 * ts, w.t1 * ts, w.w0 * a, w.w1 * a)
+    return replace(spec, start=start, duration=spec.duration * ts, wrench=scaled)
+
+
+def load_origin(spec: Any) -> float:
+    """When a load case's load begins [s] (the origin of its rest, lock and capture
+    times): the pulse's start, or a wrench series' first sample."""
+    load = spec.schedule(0.0)
+    return float(load.t0[0]) if load.t0.size else float(spec.start)
+
+
 def controller_plant(config: CampaignConfig, inputs: dict[str, Any]):
     """The closed loop's plant of a controller-mode case: the case's docking or pulse,
     its sensor noise seed, and the config's hardware with the case's tolerances (springs
     ``k·(1 + δ)``, MR dampers ``hardware.damper_scale·(1 + δ)`` times the paper's, lock
     ratings ``hardware.lock_holding``). In a docking the MR dampers start at Damping 1
-    (off-state), in a pulse at Table 3, as in ``dock simulate --controller`` (the first
+    (off-state), in a load case at Table 3, as in ``dock simulate --controller`` (the first
     command replaces them after one sensor period). With ``mechanism:`` the plant is
     that file's (its body, MR dampers and locks), as ``dock simulate --controller
     --mechanism``."""
     from dock_common.paper_tables import STIFFNESS_TABLE6
     from dock_controller import closed_loop
-    from dock_sim.scenarios import ScenarioSpec
 
     s = config.settings
     k = _joint_vector(springs(config, inputs), inputs, "spring_tolerance")
@@ -303,15 +360,8 @@ def controller_plant(config: CampaignConfig, inputs: dict[str, Any]):
         "lock_holding": None if holding is None else tuple(holding),
     }
     if config.scenario != "docking":
-        force, torque, duration = pulse_load(config, inputs)
-        spec = ScenarioSpec(
-            "custom",
-            tuple(float(v) for v in force),
-            tuple(float(v) for v in torque),
-            float(duration),
-        )
         return closed_loop.PlantSettings(
-            scenario=spec, stiffness=tuple(float(v) for v in k), **common
+            scenario=load_spec(config, inputs), stiffness=tuple(float(v) for v in k), **common
         )
     return closed_loop.PlantSettings(
         scenario="docking",
@@ -370,12 +420,21 @@ def _run_controllers(config: CampaignConfig, cases: list[dict[str, Any]]) -> lis
         )
         for inputs in cases
     ]
-    return [_controller_row(config, result, r) for result, r in closed_loop_batch(jobs)]
+    origins = [
+        None if config.scenario == "docking" else load_origin(job.plant.scenario) for job in jobs
+    ]
+    return [
+        _controller_row(config, result, r, origin)
+        for (result, r), origin in zip(closed_loop_batch(jobs), origins, strict=True)
+    ]
 
 
-def _controller_row(config: CampaignConfig, result: Any, r: dict[str, Any]) -> dict[str, Any]:
+def _controller_row(
+    config: CampaignConfig, result: Any, r: dict[str, Any], origin: float | None
+) -> dict[str, Any]:
+    """A controller case's row; ``origin``: a load case's load beginning (load_origin)."""
     row: dict[str, Any] = {"status": "ok" if result.status == "ok" else result.status}
-    first = None
+    first = origin
     if config.scenario == "docking":
         contact = r.get("contact") or {}
         first = contact.get("first_contact_s")
@@ -388,8 +447,8 @@ def _controller_row(config: CampaignConfig, result: Any, r: dict[str, Any]) -> d
     for name, v in zip(PEAK_NAMES, result.peaks, strict=True):
         row[name] = float(v)
     # evaluate's times count from its collision time (the start of the first 10 ms
-    # period with a load: the pulse's start); the docking criteria count from the
-    # first (refined) contact, as the passive modes
+    # period with a load); the criteria count from the first (refined) contact of a
+    # docking, the load's beginning of a load case, as the passive modes
     shift = r["collision_time_s"] - (first if first is not None else r["collision_time_s"])
 
     def after_contact(x: float | None) -> float | None:
@@ -401,16 +460,18 @@ def _controller_row(config: CampaignConfig, result: Any, r: dict[str, Any]) -> d
     return row
 
 
-def _run_pulse(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, Any]:
+def _run_load(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, Any]:
+    """A passive load case (pulse, unidirectional, wrench_csv): ``dock simulate``'s open
+    loop with the registry spec's load; times from the load's beginning."""
     from dock_sim.layout import BASE_OMEGA, JOINT_Y
-    from dock_sim.loads import LoadSchedule
     from dock_sim.response_times import rest_time
     from dock_sim.simulation import simulate
 
     if inputs["mode"] not in PULSE_DAMPING:
         return _run_controllers(config, [inputs])[0]
     s = config.settings
-    load = LoadSchedule.pulse(*pulse_load(config, inputs))
+    spec = load_spec(config, inputs)
+    load, origin = spec.schedule(0.0), load_origin(spec)
     k = _joint_vector(springs(config, inputs), inputs, "spring_tolerance")
     b = _joint_vector(
         PULSE_DAMPING[inputs["mode"]] * _damper_scale(config), inputs, "damper_tolerance"
@@ -428,9 +489,9 @@ def _run_pulse(config: CampaignConfig, inputs: dict[str, Any]) -> dict[str, Any]
     for i, name in enumerate(PEAK_NAMES):
         row[name] = float(traj.peaks[i])
     tc = rest_time(traj.t, traj.state[:, JOINT_Y])
-    _times(row, None if tc is None else float(tc), None, locks=False)
+    _times(row, None if tc is None else max(float(tc) - origin, 0.0), None, locks=False)
     row["peak_base_rate_rad_s"] = float(np.linalg.norm(traj.state[:, BASE_OMEGA], axis=1).max())
-    _criteria(config, row, float(traj.t[-1]))
+    _criteria(config, row, float(traj.t[-1]) - origin)
     return row
 
 
@@ -445,7 +506,7 @@ def run_case(config: CampaignConfig, case_id: int) -> dict[str, Any]:
         if config.scenario == "docking":
             results = _run_docking(config, inputs)
         else:
-            results = _run_pulse(config, inputs)
+            results = _run_load(config, inputs)
     except (ValueError, RuntimeError, FloatingPointError) as err:
         results = _nan_row(config.scenario, f"error: {err}")
     return {**inputs, **results}

@@ -2,7 +2,8 @@
 
 A config is a YAML mapping (examples with every key documented: ``docs/campaigns/``)::
 
-    scenario: docking          # docking (Section 6) or pulse (Section 5)
+    scenario: docking          # docking (Section 6), pulse (Section 5.1),
+                               # unidirectional (Section 5.2) or wrench_csv (a series)
     cases: 1000                # N (default 1000)
     seed: 2026                 # campaign seed (default 0)
     duration_s: 10.0           # simulated time of each case
@@ -13,6 +14,14 @@ A config is a YAML mapping (examples with every key documented: ``docs/campaigns
       capture_within_s: 8.0    # at rest with every lock engaged (rest_within_s,
                                # lock_within_s judge the two alone)
     plots: [[target_mass_kg, target_rate_rad_s]]
+
+The campaign scenarios cover the scenario registry (dock_sim.scenarios, every path's
+set; :data:`REGISTRY_SCENARIOS`): ``pulse`` runs its ``pulse_6d`` and ``custom``
+(force and torque dispersed in magnitude and direction), ``unidirectional`` one
+component ``axis`` of magnitude ``pulse_magnitude``, ``wrench_csv`` the series of the
+key ``file`` (a CSV, relative to the config's folder) scaled by ``wrench_scale`` in
+amplitude and ``wrench_time_scale`` in time; the three loads start ``load_start_s``
+after t = 0 and the criteria count from there. ``docking`` is the docking.
 
 Every input of the scenario is recorded for every case, at its nominal value (the
 paper's, ``DockingScenario``'s or the Section 5.1 load) unless the config disperses it.
@@ -52,7 +61,21 @@ from dock_sim.limits import (
     check_run_length,
 )
 
-SCENARIOS = ("docking", "pulse")
+#: The campaign scenarios; all but docking apply an external load (the Section 5 paths).
+SCENARIOS = ("docking", "pulse", "unidirectional", "wrench_csv")
+LOAD_SCENARIOS = ("pulse", "unidirectional", "wrench_csv")
+#: Every registered scenario (dock_sim.scenarios.names()) -> the campaign scenario that
+#: runs it; tests/unit/test_campaign_scenarios.py fails for a registered one missing here.
+REGISTRY_SCENARIOS = {
+    "pulse_6d": "pulse",
+    "custom": "pulse",
+    "unidirectional": "unidirectional",
+    "docking": "docking",
+    "wrench_csv": "wrench_csv",
+}
+#: Keys of one scenario only (besides TOP_DEFAULTS): ``file`` is the wrench series, its
+#: ``file_sha256`` (filled in) makes a resume or a re-run refuse a file since changed.
+SCENARIO_KEYS: dict[str, tuple[str, ...]] = {"wrench_csv": ("file", "file_sha256")}
 MAX_CASES = 100_000_000
 
 # Physical ranges of the docking inputs (every real input has a finite one, so that a
@@ -69,6 +92,9 @@ MAX_LATERAL_OFFSET = 1.0
 """Farthest first contact from the plate's centre [m] (the plate's radius is 0.15 m)."""
 MAX_TOLERANCE = 10.0
 """Largest relative spring/damper deviation (k·(1 + δ), δ at most +1000 %)."""
+MAX_WRENCH_SCALE = 100.0
+"""Largest factor on a wrench series' amplitude or time axis (wrench_scale,
+wrench_time_scale); the scaled series must stay within the load limits too."""
 #: Ranges of the top-level settings: key → (low, high, low excluded, note); the run
 #: length (duration_s, sample_s) is :func:`dock_sim.limits.check_run_length`'s.
 SETTING_RANGES: dict[str, tuple[float, float, bool, str]] = {
@@ -173,6 +199,32 @@ _COMMON_TAIL = (
     ),
 )
 
+_MODE_LOAD = Input(
+    "mode",
+    "choice",
+    "table3",
+    choices=PULSE_MODES,
+    doc="damping set: table3, damping1, damping2 (Tables 3, 9)",
+)
+_PULSE_DURATION = Input(
+    "pulse_duration_s",
+    "real",
+    P.PULSE_DURATION,
+    low=MIN_PULSE_DURATION,
+    high=MAX_PULSE_DURATION,
+    doc="pulse duration (Section 5.1: 0.01 s)",
+)
+#: Last in every load scenario (so that adding it kept the pulse inputs' seed streams).
+_LOAD_START = Input(
+    "load_start_s",
+    "real",
+    0.0,
+    low=0.0,
+    high=MAX_PULSE_DURATION,
+    doc="delay of the load after t = 0; rest, lock and capture times count from it",
+)
+AXES = ("fx", "fy", "fz", "mx", "my", "mz")  # dock_sim.loads.AXES, Section 5.2's order
+
 #: The inputs of each scenario, in a fixed order (their index k seeds their stream).
 INPUTS: dict[str, tuple[Input, ...]] = {
     "docking": (
@@ -250,13 +302,7 @@ INPUTS: dict[str, tuple[Input, ...]] = {
         *_COMMON_TAIL,
     ),
     "pulse": (
-        Input(
-            "mode",
-            "choice",
-            "table3",
-            choices=PULSE_MODES,
-            doc="damping set: table3, damping1, damping2 (Tables 3, 9)",
-        ),
+        _MODE_LOAD,
         _STIFFNESS_SET,
         Input(
             "pulse_force_n",
@@ -286,15 +332,58 @@ INPUTS: dict[str, tuple[Input, ...]] = {
             axis=(1.0, 1.0, 1.0),
             doc="direction of the pulse torque (nominal [1, 1, 1]/√3, inertial)",
         ),
+        _PULSE_DURATION,
+        *_COMMON_TAIL,
+        _LOAD_START,
+    ),
+    "unidirectional": (
+        _MODE_LOAD,
+        _STIFFNESS_SET,
         Input(
-            "pulse_duration_s",
+            "axis",
+            "choice",
+            "fx",
+            choices=AXES,
+            doc="the component loaded: fx, fy, fz (force at the tip) or mx, my, mz "
+            "(torque on segment 5), inertial (Section 5.2, Fig. 15)",
+        ),
+        Input(
+            "pulse_magnitude",
             "real",
-            P.PULSE_DURATION,
-            low=MIN_PULSE_DURATION,
-            high=MAX_PULSE_DURATION,
-            doc="pulse duration (Section 5.1: 0.01 s)",
+            P.UNIDIRECTIONAL_MAGNITUDE,
+            low=-MAX_FORCE,
+            high=MAX_FORCE,
+            doc="signed magnitude of that component [N for fx..fz, N·m for mx..mz] "
+            "(Section 5.2: 100)",
+        ),
+        _PULSE_DURATION,
+        *_COMMON_TAIL,
+        _LOAD_START,
+    ),
+    "wrench_csv": (
+        _MODE_LOAD,
+        _STIFFNESS_SET,
+        Input(
+            "wrench_scale",
+            "real",
+            1.0,
+            low=0.0,
+            high=MAX_WRENCH_SCALE,
+            doc="factor on every component of the series (its amplitude; the impulse "
+            "scales with it)",
+        ),
+        Input(
+            "wrench_time_scale",
+            "real",
+            1.0,
+            low=0.0,
+            low_open=True,
+            high=MAX_WRENCH_SCALE,
+            doc="factor on the series' time axis (a longer, softer contact of the same "
+            "peak; the impulse scales with it)",
         ),
         *_COMMON_TAIL,
+        _LOAD_START,
     ),
 }
 
@@ -308,12 +397,15 @@ CRITERIA_DEFAULTS: dict[str, dict[str, float | None]] = {
         "peak_base_rate_rad_s": 0.05,
         "peak_contact_force_n": 5000.0,
     },
-    "pulse": {
-        "joint_limit_fraction": 1.0,
-        "capture_within_s": 8.0,
-        "rest_within_s": None,
-        "lock_within_s": None,
-        "peak_base_rate_rad_s": 0.10,
+    **{
+        name: {
+            "joint_limit_fraction": 1.0,
+            "capture_within_s": 8.0,
+            "rest_within_s": None,
+            "lock_within_s": None,
+            "peak_base_rate_rad_s": 0.10,
+        }
+        for name in LOAD_SCENARIOS
     },
 }
 
@@ -330,19 +422,24 @@ TOP_DEFAULTS: dict[str, dict[str, Any]] = {
         "refine_dt_s": 1e-6,
         "worst_cases": 10,
     },
-    "pulse": {
-        "cases": 1000,
-        "seed": 0,
-        "duration_s": 10.0,
-        "sample_s": 0.01,
-        "rtol": 1e-8,
-        "atol": 1e-10,
-        "worst_cases": 10,
+    **{
+        name: {
+            "cases": 1000,
+            "seed": 0,
+            "duration_s": 10.0,
+            "sample_s": 0.01,
+            "rtol": 1e-8,
+            "atol": 1e-10,
+            "worst_cases": 10,
+        }
+        for name in LOAD_SCENARIOS
     },
 }
 DEFAULT_PLOTS = {
     "docking": [["approach_speed_m_s", "lateral_offset_m"]],
     "pulse": [["pulse_force_n", "pulse_torque_nm"]],
+    "unidirectional": [["pulse_magnitude", "pulse_duration_s"]],
+    "wrench_csv": [["wrench_scale", "wrench_time_scale"]],
 }
 ALWAYS_KEYS = (
     "scenario",
@@ -420,6 +517,8 @@ class CampaignConfig:
     controller: dict[str, Any] = field(default_factory=dict)
     """Controller settings of the controller modes (key ``controller``; the rest keep
     controller_node's defaults)."""
+    file: str = ""
+    """wrench_csv: the wrench series (full path, checked by the registry's reader)."""
 
     @property
     def inputs(self) -> tuple[Input, ...]:
@@ -606,11 +705,18 @@ def parse_config(data: Any, source: str = "config") -> CampaignConfig:
     if scenario not in SCENARIOS:
         raise ConfigError(f"scenario: must be one of {list(SCENARIOS)}, got {scenario!r}")
     defaults = TOP_DEFAULTS[scenario]
-    unknown = sorted(set(data) - set(defaults) - set(ALWAYS_KEYS))
+    own = SCENARIO_KEYS.get(scenario, ())
+    unknown = sorted(set(data) - set(defaults) - set(ALWAYS_KEYS) - set(own))
     if unknown:
+        users = [n for n, keys in SCENARIO_KEYS.items() if unknown[0] in keys]
         raise ConfigError(
-            f"{unknown[0]}: unknown key for scenario {scenario!r} "
-            f"(known: {sorted(set(defaults) | set(ALWAYS_KEYS))})"
+            f"{unknown[0]}: "
+            + (
+                f"not used by scenario {scenario!r} (only by {users[0]!r})"
+                if users
+                else f"unknown key for scenario {scenario!r}"
+            )
+            + f" (known: {sorted(set(defaults) | set(ALWAYS_KEYS) | set(own))})"
         )
     settings: dict[str, Any] = {}
     for key, default in defaults.items():
@@ -656,6 +762,9 @@ def parse_config(data: Any, source: str = "config") -> CampaignConfig:
         dispersions[name] = _dispersion(f"dispersions.{name}", inputs[name], spec)
     if scenario == "docking":
         _check_docking_geometry(dispersions, inputs)
+    wrench = _wrench_file(data) if scenario == "wrench_csv" else None
+    if scenario in LOAD_SCENARIOS:
+        _check_load(scenario, dispersions, inputs, settings, wrench)
 
     crit_in = data.get("criteria") or {}
     if not isinstance(crit_in, Mapping):
@@ -723,6 +832,7 @@ def parse_config(data: Any, source: str = "config") -> CampaignConfig:
         **({"mechanism": mechanism} if mechanism else {}),
         **({"hardware": _hardware_raw(hardware)} if hardware != Hardware() else {}),
         **({"controller": controller} if controller else {}),
+        **({"file": wrench[0], "file_sha256": wrench[1]} if wrench else {}),
         **settings,
         "dispersions": {k: to_plain(v) for k, v in disp_in.items()},
         "criteria": criteria,
@@ -740,7 +850,78 @@ def parse_config(data: Any, source: str = "config") -> CampaignConfig:
         mechanism=mechanism,
         hardware=hardware,
         controller=controller,
+        file=wrench[0] if wrench else "",
     )
+
+
+def _wrench_file(data: Mapping[str, Any]) -> tuple[str, str, float, float, float]:
+    """The ``file`` of a wrench_csv campaign, read by the scenario registry's reader
+    (dock_sim.scenarios.wrench_csv): (full path, sha256, series end [s], largest |force|
+    [N], largest |torque| [N·m]); a ``file_sha256`` given must match the file."""
+    import hashlib
+
+    path = data.get("file")
+    if not isinstance(path, str) or not path:
+        raise ConfigError(
+            "file: scenario 'wrench_csv' needs the path of a CSV file "
+            "(t, Fx, Fy, Fz, Mx, My, Mz; SI; relative to the config's folder)"
+        )
+    from dock_sim.scenarios import ScenarioError
+    from dock_sim.scenarios.wrench_csv import read_wrench_csv
+
+    try:
+        t, w = read_wrench_csv(path)
+    except ScenarioError as err:
+        raise ConfigError(str(err)) from None  # "file: PATH: line N: ..."
+    digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    given = data.get("file_sha256")
+    if given is not None and given != digest:
+        raise ConfigError(
+            f"file_sha256: {path} has changed since the campaign was set up (its sha256 "
+            f"is {digest}, the config holds {given})"
+        )
+    full = str(Path(path).resolve())
+    return full, digest, float(t[-1]), float(np.abs(w[:, :3]).max()), float(np.abs(w[:, 3:]).max())
+
+
+def _check_load(
+    scenario: str,
+    dispersions: dict[str, Dispersion],
+    inputs: dict[str, Input],
+    settings: Mapping[str, Any],
+    wrench: tuple[str, str, float, float, float] | None,
+) -> None:
+    """A load scenario's load starts within the run and, scaled, stays within the load
+    limits (dock_sim.limits), so that no case fails on its drawn inputs."""
+
+    def high(name: str) -> float:
+        d = dispersions.get(name)
+        return d.support()[1] if d is not None else float(inputs[name].nominal)
+
+    start = high("load_start_s")
+    if start >= settings["duration_s"]:
+        raise ConfigError(
+            f"dispersions.load_start_s: a load starting at {start:g} s would come after "
+            f"the run (duration_s {settings['duration_s']:g} s)"
+        )
+    if wrench is None:
+        return
+    _, _, t_end, f_max, m_max = wrench
+    scale, stretch = high("wrench_scale"), high("wrench_time_scale")
+    for what, peak, limit, unit in (
+        ("force", f_max, MAX_FORCE, "N"),
+        ("torque", m_max, MAX_TORQUE, "N*m"),
+    ):
+        if scale * peak > limit:
+            raise ConfigError(
+                f"dispersions.wrench_scale: up to {scale:g} × the series' largest {what} "
+                f"{peak:g} {unit} exceeds the limit of {limit:g} {unit} per component"
+            )
+    if stretch * t_end > MAX_PULSE_DURATION:
+        raise ConfigError(
+            f"dispersions.wrench_time_scale: up to {stretch:g} × the series' {t_end:g} s "
+            f"exceeds {MAX_PULSE_DURATION:g} s"
+        )
 
 
 def check_contact_refinement(
@@ -889,8 +1070,9 @@ def read_yaml(path: Path) -> Any:
         data = yaml.safe_load(text)
     except yaml.YAMLError as err:
         raise ConfigError(f"{path}: not valid YAML ({' '.join(str(err).split())})") from None
-    if isinstance(data, dict) and isinstance(data.get("mechanism"), str) and data["mechanism"]:
-        data["mechanism"] = str((path.parent / data["mechanism"]).resolve())
+    for key in ("mechanism", "file"):  # paths relative to the config's folder
+        if isinstance(data, dict) and isinstance(data.get(key), str) and data[key]:
+            data[key] = str((path.parent / data[key]).resolve())
     return data
 
 

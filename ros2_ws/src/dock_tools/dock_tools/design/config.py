@@ -189,7 +189,9 @@ def _bounds(name: str) -> tuple[float, float, bool]:
 
 
 def _modes(scenario: str) -> tuple[str, ...]:
-    if scenario == "pulse":
+    """The modes a design of ``scenario`` may choose: a load scenario's (pulse,
+    unidirectional, wrench_csv) damping sets, a docking's passive and controller modes."""
+    if scenario != "docking":
         return PULSE_MODES
     return tuple(m for m in DOCKING_PASSIVE_MODES if m != "rigid") + controller_modes()
 

@@ -111,7 +111,7 @@ def passive_damping(scenario: str, values: dict[str, Any]) -> list[float]:
     from dock_tools.campaign.cases import PULSE_DAMPING
 
     mode = values["mode"]
-    if scenario == "pulse":
+    if scenario != "docking":  # a load scenario: pulse, unidirectional, wrench_csv
         b0 = PULSE_DAMPING[mode]
     elif mode == "damping1":
         from dock_sim.description import default_file, parse_mechanism
