@@ -357,3 +357,17 @@ def test_bad_wrench_file_cli_is_one_line_exit_2(tmp_path: Path) -> None:
     assert res.stderr.strip().count("\n") == 0, res.stderr
     assert "file:" in res.stderr and "line 3" in res.stderr, res.stderr
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    "path", sorted((ROOT / "docs" / "campaigns").glob("*.yaml")), ids=lambda p: p.name
+)
+def test_example_configs_are_valid(path: Path) -> None:
+    """Every shipped example (docs/campaigns/*.yaml) passes the checks as shipped."""
+    from dock_tools.campaign.config import load_config
+    from dock_tools.design.config import load_design
+
+    if "design" in yaml.safe_load(path.read_text()):
+        assert load_design(path).campaign.cases >= 1
+    else:
+        assert load_config(path).cases >= 1

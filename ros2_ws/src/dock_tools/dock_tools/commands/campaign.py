@@ -1,7 +1,9 @@
 """``dock campaign CONFIG.yaml``: a Monte Carlo capture campaign, no ROS graph.
 
 Draws ``cases`` cases with the config's seed over the dispersions it names, runs each
-through the offline simulation (the ``dock simulate`` paths), judges it against the
+through the offline simulation (the ``dock simulate`` paths; ``scenario:`` docking,
+pulse, unidirectional or wrench_csv, which cover every scenario of the registry,
+docs/campaigns.md), judges it against the
 config's success criteria and writes into ``--out`` (default
 ``out/campaigns/<config name>``): ``cases.csv`` (every case, inputs and results),
 ``summary.json`` / ``summary.md`` (success rate with its 95 % Wilson interval, margins,
