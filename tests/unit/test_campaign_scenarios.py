@@ -299,6 +299,7 @@ def test_unidirectional_campaign_draws_every_axis(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("patch", "key"),
     [
+        ({"scenario": "custom"}, "scenario"),  # registered; drawn by scenario: pulse
         (
             {"scenario": "unidirectional", "dispersions": {"axis": "fw"}},
             "dispersions.axis.choice[0]",

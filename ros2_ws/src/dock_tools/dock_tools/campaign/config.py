@@ -703,7 +703,11 @@ def parse_config(data: Any, source: str = "config") -> CampaignConfig:
         raise ConfigError(f"{source}: must be a YAML mapping, got {type(data).__name__}")
     scenario = data.get("scenario")
     if scenario not in SCENARIOS:
-        raise ConfigError(f"scenario: must be one of {list(SCENARIOS)}, got {scenario!r}")
+        hint = ""
+        if isinstance(scenario, str) and scenario in REGISTRY_SCENARIOS:
+            runs = REGISTRY_SCENARIOS[scenario]
+            hint = f" (the registry's {scenario!r} is drawn by scenario: {runs})"
+        raise ConfigError(f"scenario: must be one of {list(SCENARIOS)}, got {scenario!r}{hint}")
     defaults = TOP_DEFAULTS[scenario]
     own = SCENARIO_KEYS.get(scenario, ())
     unknown = sorted(set(data) - set(defaults) - set(ALWAYS_KEYS) - set(own))
