@@ -60,6 +60,7 @@ from dock_sim.limits import (
     MIN_PULSE_DURATION,
     check_run_length,
 )
+from dock_sim.loads import AXES
 
 #: The campaign scenarios; all but docking apply an external load (the Section 5 paths).
 SCENARIOS = ("docking", "pulse", "unidirectional", "wrench_csv")
@@ -223,7 +224,6 @@ _LOAD_START = Input(
     high=MAX_PULSE_DURATION,
     doc="delay of the load after t = 0; rest, lock and capture times count from it",
 )
-AXES = ("fx", "fy", "fz", "mx", "my", "mz")  # dock_sim.loads.AXES, Section 5.2's order
 
 #: The inputs of each scenario, in a fixed order (their index k seeds their stream).
 INPUTS: dict[str, tuple[Input, ...]] = {
@@ -343,7 +343,7 @@ INPUTS: dict[str, tuple[Input, ...]] = {
             "axis",
             "choice",
             "fx",
-            choices=AXES,
+            choices=tuple(AXES),  # Section 5.2's order
             doc="the component loaded: fx, fy, fz (force at the tip) or mx, my, mz "
             "(torque on segment 5), inertial (Section 5.2, Fig. 15)",
         ),
