@@ -7,7 +7,7 @@
 scenario: unidirectional
 description: >
   Section 5.2 unidirectional pulses (nominal 100 N or N m for 0.01 s) on a drawn axis,
-  dispersed magnitude, duration and start; Table 3 damping, Table 6 springs.
+  dispersed magnitude, duration and start; Table 3 or Damping 2 damping, Table 6 springs.
 cases: 1000
 seed: 7
 duration_s: 10.0
@@ -17,7 +17,7 @@ atol: 1.0e-10
 worst_cases: 10
 
 dispersions:
-  mode: table3                                 # damping set (Table 3); or {choice: [...]}
+  mode: {choice: [table3, damping2]}           # damping sets (Tables 3, 9)
   axis: {choice: [fx, fy, fz, mx, my, mz]}     # one axis alone: `axis: mx`
   pulse_magnitude: {uniform: [50.0, 200.0]}    # N (fx..fz) or N m (mx..mz); signed
   pulse_duration_s: {uniform: [0.005, 0.02]}
