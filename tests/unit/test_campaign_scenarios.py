@@ -279,7 +279,7 @@ def test_wrench_csv_campaign_on_pool_and_dask(tmp_path: Path) -> None:
     assert res.returncode == 2 and "file_sha256" in res.stderr, res.stderr
 
 
-def test_unidirectional_campaign_draws_every_axis(tmp_path: Path) -> None:
+def test_unidirectional_example_runs_as_a_campaign(tmp_path: Path) -> None:
     """``dock campaign`` of docs/campaigns/unidirectional.yaml, cut to 12 cases of 0.5 s:
     every case runs and the axes drawn cover several of the six."""
     src = yaml.safe_load((ROOT / "docs" / "campaigns" / "unidirectional.yaml").read_text())
