@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from dock_common import paper_tables as P
+from dock_sim.device_kernel import NEAR_LIMIT
 from dock_sim.devices import DeviceParameters, DeviceSimulator
 from dock_sim.docking_experiment import DockingScenario
 from dock_sim.integrator import KIND_DOCKING
@@ -40,13 +41,17 @@ STEADY_ATOL = 1e-8
 STEADY_ATOL_DOCKING = 1e-7
 
 
-def _pulse(cls: type[DeviceSimulator], steady: bool = False) -> DeviceSimulator:
+def _pulse(
+    cls: type[DeviceSimulator], steady: bool = False, holding: float = 1.0
+) -> DeviceSimulator:
     sim = Simulator(P.STIFFNESS_TABLE6, P.DAMPING_1)
     sim.load = LoadSchedule.pulse()
-    return cls(sim, DeviceParameters(steady_spans=steady))
+    return cls(sim, DeviceParameters(steady_spans=steady, holding=holding * P.LOCK_HOLDING))
 
 
-def _docking(cls: type[DeviceSimulator], steady: bool = False) -> DeviceSimulator:
+def _docking(
+    cls: type[DeviceSimulator], steady: bool = False, holding: float = 1.0
+) -> DeviceSimulator:
     scenario = DockingScenario()
     state0 = scenario.initial_state(P.TABLE2)
     sim = Simulator(
@@ -57,7 +62,8 @@ def _docking(cls: type[DeviceSimulator], steady: bool = False) -> DeviceSimulato
         extra=scenario.extra(np.zeros(4, dtype=bool)),
         h_max=0.002,
     )
-    dev = cls(sim, DeviceParameters(steady_spans=steady), base_extra=scenario.extra(False))
+    params = DeviceParameters(steady_spans=steady, holding=holding * P.LOCK_HOLDING)
+    dev = cls(sim, params, base_extra=scenario.extra(False))
     dev.dampers.set_now(P.DAMPING_1, 0.0)
     dev.command()
     return dev
@@ -233,3 +239,45 @@ def test_steady_spans_move_the_capture_table_within_the_integrators_error(monkey
         np.testing.assert_allclose(run.offsets, ref.offsets, rtol=0, atol=1e-7)
         np.testing.assert_allclose(run.peaks, ref.peaks, rtol=0, atol=1e-8)
     np.testing.assert_allclose(steady.offsets, lock_steps.offsets, rtol=0, atol=1e-7)
+
+
+class GridTestDevices(DeviceSimulator):
+    """A DeviceSimulator whose steady spans test the stuck locks on the lock steps' 1 ms
+    grid only (``near_limit`` 0), as they did before the step-end tests."""
+
+    def _devices(self):  # type: ignore[no-untyped-def]
+        return super()._devices()._replace(near_limit=0.0)
+
+
+@pytest.mark.parametrize(
+    ("plant", "holding", "expect"),
+    [
+        (_pulse, 1.0, "far"),  # held reactions up to 0.35 of the capacity
+        (_pulse, 0.2, "near"),  # up to 0.71: the grid's tests
+        (_pulse, 0.05, "slip"),  # a stuck lock lets go inside a span
+        (_docking, 1.0, "far"),
+        (_docking, 5e-5, "near"),
+    ],
+)
+def test_step_end_reaction_tests_give_the_grids_run(plant, holding, expect):
+    """A steady span tests its stuck locks' reactions at the integrator's points (the
+    FSAL stage of each step: free) and stands while they stay within NEAR_LIMIT (0.5) of
+    the capacity; nearer, it is tested on the 1 ms grid as before. The bound: a lock is
+    missed only if its reaction more than doubles between two step ends. With the
+    locks' holding scaled so that the held reactions stay far from it, come near it, or
+    exceed it inside a span, the run is the grid-only run bit for bit (the same
+    integrations; only the tests' points differ) and its lock decisions are the lock
+    steps' (steady_spans False)."""
+    duration = 1.2 if plant is _pulse else 0.8
+    fast = _run(plant(DeviceSimulator, True, holding), duration)
+    grid = _run(plant(GridTestDevices, True, holding), duration)
+    steps = _run(plant(DeviceSimulator, False, holding), duration)
+    for key in fast:
+        np.testing.assert_array_equal(fast[key], grid[key], err_msg=key)
+    np.testing.assert_array_equal(fast["lock_state"], steps["lock_state"])
+    codes = fast["lock_state"]
+    held = codes == 2
+    ratio = np.abs(fast["lock_effort"][held]) / (holding * P.LOCK_HOLDING[np.nonzero(held)[1]])
+    slips = np.sum((codes[:-1] == 2) & (codes[1:] == 3))
+    assert (ratio.max() > NEAR_LIMIT) == (expect != "far"), ratio.max()
+    assert (slips > 0) == (expect == "slip")

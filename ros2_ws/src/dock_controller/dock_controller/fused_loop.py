@@ -512,12 +512,17 @@ def _load_means(plant: Plant, dt: float, t_end: np.ndarray, out: _Outputs) -> No
     from dock_sim.loads import mean_wrench
 
     load_t0, load_t1 = plant.load.t0, plant.load.t1
-    for k in range(t_end.shape[0]):
+    if not load_t0.size:
+        return
+    # only the periods that overlap the schedule (b > t0[0] and a < t1[-1]; t_end rises)
+    first = int(np.searchsorted(t_end, load_t0[0], side="right"))
+    for k in range(first, t_end.shape[0]):
         a, b = k * dt, float(t_end[k])
-        if load_t0.size and b > load_t0[0] and a < load_t1[-1]:
-            w = mean_wrench(plant.load, a, b)
-            if w is not None:
-                out.force[k], out.torque[k] = w[:3], w[3:]
+        if a >= load_t1[-1]:
+            break
+        w = mean_wrench(plant.load, a, b)
+        if w is not None:
+            out.force[k], out.torque[k] = w[:3], w[3:]
 
 
 def phase_list(stamps: np.ndarray, codes: np.ndarray) -> list[tuple[float, str]]:

@@ -75,6 +75,13 @@ from dock_sim.layout import (
 )
 from dock_sim.packed import Joints, Load, Model, Options, Record
 
+#: A steady span whose held locks' reactions at the integrator's points (interval
+#: starts, step ends) stay at most this fraction of their capacity stands without the
+#: 1 ms grid of tests (:func:`_steady_span`): a lock can only be missed if its reaction
+#: more than doubles between two step ends and comes back, within one step of at most
+#: a period. Above it the span is tested on the lock steps' grid as before.
+NEAR_LIMIT = 0.5
+
 
 class Devices(NamedTuple):
     """The MR dampers and locks as :func:`advance_devices` takes them
@@ -86,7 +93,10 @@ class Devices(NamedTuple):
     and t0 of the lag law (the device block's layout, :mod:`dock_sim.layout`). State,
     updated in place: engaged, stuck (4,) bool; t_engage (4,) [s]; slip (4,) the
     slipping locks' torque/force in the current lock step; lock_effort (4,); energy (2,)
-    slip and sticking-impulse energy [J]."""
+    slip and sticking-impulse energy [J]; near_limit: a steady span's reactions are
+    tested at the integrator's points while below this fraction of the capacity
+    (:data:`NEAR_LIMIT`; 0: always on the lock steps' 1 ms grid, as before issue 20's
+    step-end tests)."""
 
     holding: np.ndarray
     stick_velocity: np.ndarray
@@ -101,6 +111,7 @@ class Devices(NamedTuple):
     slip: np.ndarray
     lock_effort: np.ndarray
     energy: np.ndarray
+    near_limit: float = NEAR_LIMIT
 
 
 class LockWork(NamedTuple):
@@ -290,15 +301,26 @@ def _steady(dev):
 
 
 @njit(cache=True, inline="always")
-def _steady_span(state, t, t_end, model, joints, load, opts, rec, dev, work, si, offset):
+def _steady_span(state, t, t_end, model, joints, load, opts, rec, dev, work, si, offset, grid):
     """The lock steps from t to t_end in one integration, for devices that are
-    :func:`_steady`: the lock-step bounds t_m (the times the lock steps would reach)
-    become dense-output samples, at each the stuck locks' reactions are checked
-    against their capacity as the lock update does. Returns (accepted, the integration's
-    status, or −1 when a stuck lock's reaction exceeded its capacity at some t_m: the
-    caller restores the saved state and takes lock steps). The span ends at the last
-    bound, as the lock steps do; the caller's samples in it are taken from the same
-    integration."""
+    :func:`_steady`. The span ends at the last lock-step bound, as the lock steps do;
+    the caller's samples in it are taken from the same integration. The stuck locks'
+    reactions are tested against their capacity (the lock update's one possible
+    event, a stuck lock that slips) in one of two ways:
+
+    * ``grid`` False (tried first): at the integrator's own points, the start of each
+      interval and each accepted step's end, where the right-hand side has the held
+      locks' reactions λ at no extra evaluation (``Scratch.lam_max``). The span stands
+      if every stuck lock's largest |λ_j| there is at most ``dev.near_limit``
+      (:data:`NEAR_LIMIT`) times its capacity at the span's start (the capacity only
+      grows while engaged); otherwise returns −2 (a lock near its limit: the caller
+      restores the saved state and calls again with ``grid``).
+    * ``grid`` True: the lock-step bounds t_m (the times the lock steps would reach)
+      become dense-output samples and each is tested as the lock update does.
+
+    Returns (accepted, the integration's status, −1 when a stuck lock's reaction
+    exceeded its capacity at some t_m (the caller restores the saved state and takes
+    lock steps) or −2 as above)."""
     sample_times, samples = rec.sample_times, rec.samples
     n = state.shape[0]
     n_samples = sample_times.shape[0]
@@ -316,7 +338,8 @@ def _steady_span(state, t, t_end, model, joints, load, opts, rec, dev, work, si,
     s_end = si
     while s_end < n_samples and sample_times[s_end] <= t_last + 1e-12:
         s_end += 1
-    m_all = (n_bounds if held else 0) + s_end - si
+    tested = held and grid  # the lock-step bounds are samples, tested one by one
+    m_all = (n_bounds if tested else 0) + s_end - si
     times, states, source = work.times, work.states, work.source
     if times.shape[0] < m_all:
         times, states = np.empty(m_all), np.empty((m_all, n))
@@ -324,7 +347,7 @@ def _steady_span(state, t, t_end, model, joints, load, opts, rec, dev, work, si,
     m = 0
     tb = t
     s = si
-    for b in range(n_bounds if held else 0):
+    for b in range(n_bounds if tested else 0):
         tb = min(tb + dev.step, t_end)
         while s < s_end and sample_times[s] <= tb:
             times[m] = sample_times[s]
@@ -364,6 +387,17 @@ def _steady_span(state, t, t_end, model, joints, load, opts, rec, dev, work, si,
         dev.lock_effort[:] = 0.0
         return accepted, status
     cap = work.cap
+    if not grid:
+        capacity(dev, t, cap)  # the smallest capacity of the span
+        lam_max = work.sc.lam_max
+        for j in range(4):
+            if dev.stuck[j] and lam_max[j] > dev.near_limit * cap[j]:
+                return accepted, -2
+        capacity(dev, t_last, cap)
+        lam = _reactions(model, joints, load, t_last, state, dev.stuck, offset, work)
+        for j in range(4):
+            dev.lock_effort[j] = lam[j] if dev.stuck[j] else 0.0
+        return accepted, status
     tb = t
     for i in range(m):
         if source[i] >= 0:
@@ -439,20 +473,27 @@ def advance_devices(
             sub_opts = Options(
                 opts.method, opts.rtol, opts.atol, opts.dt, h, opts.max_steps, opts.h_max
             )
-            accepted, status = _steady_span(
-                state, t, t_end, model, joints, load, sub_opts, rec, dev, work, si, offset
-            )
-            if status != -1:
+            grid = False  # the reactions tested at the step ends first
+            while True:
+                accepted, status = _steady_span(
+                    state, t, t_end, model, joints, load, sub_opts, rec, dev, work, si, offset, grid
+                )
+                if status >= 0:
+                    break
+                for i in range(n):  # undo the span
+                    state[i] = saved[i]
+                for j in range(4):
+                    rec.peaks[j] = saved[n + j]
+                    rec.peak_times[j] = saved[n + 4 + j]
+                if status == -1 or grid:
+                    break
+                grid = True  # a lock near its limit: test the reactions on the lock steps' grid
+            if status >= 0:
                 steps += accepted
                 h = info[INFO_STEP]
                 t = info[INFO_TIME]
                 break
             steady_ok = False  # a stuck lock slips within the span: take lock steps
-            for i in range(n):
-                state[i] = saved[i]
-            for j in range(4):
-                rec.peaks[j] = saved[n + j]
-                rec.peak_times[j] = saved[n + 4 + j]
         t1 = min(t + dev.step, t_end)
         write_block(dev, t, model.extra, offset, work.cap)
         s0 = si

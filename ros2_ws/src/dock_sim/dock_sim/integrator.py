@@ -243,7 +243,10 @@ class Scratch(NamedTuple):
     derivatives k (16, n), the stage point x_tmp (n,), the wrench (6,), the right-hand
     side's workspace, the device scratch damp (4,) and lock (4,) bool, the new state
     x_new (n,), one component's dense-output coefficients coef (7,), every component's
-    dense (n, 7), and the breakpoint buffer bp (2 + 2·segments (+ samples for RK4))."""
+    dense (n, 7), the breakpoint buffer bp (2 + 2·segments (+ samples for RK4)) and
+    lam_max (4,): the largest |λ_j| (the lock reactions the right-hand side leaves in
+    ``ws.lam``, zero for a free joint) over the interval starts and the accepted step
+    ends of the last adaptive integration (see :func:`integrate_span`)."""
 
     k: np.ndarray
     x_tmp: np.ndarray
@@ -255,6 +258,7 @@ class Scratch(NamedTuple):
     coef: np.ndarray
     dense: np.ndarray
     bp: np.ndarray
+    lam_max: np.ndarray
 
 
 @njit(cache=True)
@@ -272,6 +276,7 @@ def make_scratch(n: int, n_breakpoints: int) -> Scratch:
         np.empty(7),
         np.empty((n, 7)),
         np.empty(n_breakpoints),
+        np.zeros(4),
     )
 
 
@@ -596,7 +601,13 @@ def integrate_span(
     of rec.sample_times and rec.samples (the others untouched), the scratch is ``sc``
     (:func:`make_scratch`). The same operations in the same order, so the same result
     to the last bit; what a loop of short integrations (the lock steps of
-    dock_sim.device_kernel) calls."""
+    dock_sim.device_kernel) calls.
+
+    It also leaves in ``sc.lam_max`` the largest |λ_j| the right-hand side computed at
+    the start of each interval and at each accepted step's end (the FSAL stage at
+    (t + h, x_new): DOPRI5's and DOP853's last stage is the new solution), at no extra
+    evaluation: the held locks' reactions at the step ends (dock_sim.device_kernel's
+    steady spans test them against the capacity). RK4 leaves it zero."""
     sample_times, samples = rec.sample_times, rec.samples
     peaks, peak_times, info = rec.peaks, rec.peak_times, rec.info
     method, rtol, atol = opts.method, opts.rtol, opts.atol
@@ -618,6 +629,9 @@ def integrate_span(
     k = sc.k
     x_new = sc.x_new
     coef = sc.coef
+    lam, lam_max = sc.ws.lam, sc.lam_max
+    for j in range(4):
+        lam_max[j] = 0.0
     dense = sc.dense  # every component's interpolant of the current step
     accepted = 0
     rejected = 0
@@ -670,6 +684,8 @@ def integrate_span(
         if not _rhs(model, joints, a, state, sc.wrench, k[0], sc.ws, sc.damp, sc.lock):
             status = STATUS_SINGULAR_MASS_MATRIX
             break
+        for j in range(4):
+            lam_max[j] = max(lam_max[j], abs(lam[j]))
         if h <= 0.0:
             h = _initial_step(state, k[0], rtol, atol)
         if not (np.isfinite(h) and h > 0.0):
@@ -703,6 +719,8 @@ def integrate_span(
                     status = STATUS_STEP_UNDERFLOW
                     break
                 continue
+            for j in range(4):  # the FSAL stage's reactions, at the step's end
+                lam_max[j] = max(lam_max[j], abs(lam[j]))
             _normalise_quaternions(x_new, kind)
             if not _all_finite(x_new):
                 status = STATUS_NONFINITE
