@@ -20,12 +20,18 @@ Steady spans (``Devices.steady_spans``, the default): while no lock slips (each 
 released or stuck) nothing of the device block changes until the next command
 (lock flags, zero slip torque, the MR lag law c0, c_target, τ, t0, which the
 right-hand side evaluates in time), so the rest of the period is one integration
-instead of one per lock step; the lock-step bounds become dense-output samples, and
-at each the lock update's test (a stuck lock whose reaction exceeds its capacity
-slips) is made on the sampled state. If it fails anywhere, the span is undone and
-the period taken in lock steps from its start. The lock decisions are the same; the
-states differ from one integration per lock step by the integrator's different
-step sequence (within its tolerance: tests/unit/test_device_kernel.py).
+instead of one per lock step. The lock update's one possible event in such a span, a
+stuck lock whose reaction exceeds its capacity (it slips), is tested first at the
+integrator's own points, the start of each interval and each accepted step's end,
+where the right-hand side has just computed the held locks' reactions (the FSAL
+stage: no extra evaluation). While every one stays within :data:`NEAR_LIMIT` of its
+capacity the span stands; nearer, the span is integrated again with the lock-step
+bounds as dense-output samples and the test made at each, as the lock steps do. If it
+fails anywhere, the span is undone and the period taken in lock steps from its start.
+The lock decisions are the same; the states differ from one integration per lock
+step by the integrator's different step sequence (within its tolerance:
+tests/unit/test_device_kernel.py), and not at all from testing on the grid only
+(``Devices.near_limit`` 0).
 
 :func:`measure_joints` is the sensor side of the same tick: the three encoders and
 the Slide-Z sensor of :mod:`dock_sim.sensors` (noise from the sensors' numpy
