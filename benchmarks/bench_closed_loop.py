@@ -18,8 +18,9 @@ seconds (default 5).
    judged the same way: its joint peaks against its own at a finer setting (ours at
    1/100 of the rtol, the peer at a tenth of its step), printed side by side.
 2. A batch of ``--batch`` cases (lyapunov and skyhook_on_off, rate and swing capture,
-   seeded encoder noise) in one closed_loop.run_many call on both cores (worker
-   processes, one per core; the pool's start-up is inside the timer).
+   seeded encoder noise) in one closed_loop.run_many call on both cores (its default
+   pool: one thread per core, the fused loop releasing the GIL; ``--pool processes``
+   for worker processes; the pool's start-up is inside the timer).
 3. With ``--nodes``: the lock-step node pair, sim_node (step_mode lockstep,
    real_time_factor 0) and controller_node (step_mode lockstep, use_sim_time) as real
    processes over Fast DDS, timed as ``dock evaluate`` does.
@@ -72,7 +73,7 @@ def peer(sim: MujocoClosedLoop, duration: float) -> tuple[float, np.ndarray]:
     return duration / (time.perf_counter() - t), peaks
 
 
-def batch(n: int, duration: float) -> float:
+def batch(n: int, duration: float, pool: str = "threads") -> float:
     """Simulated s per wall s of n cases in one run_many call on both cores."""
     jobs = [
         closed_loop.Job(
@@ -85,7 +86,7 @@ def batch(n: int, duration: float) -> float:
         for i in range(n)
     ]
     t = time.perf_counter()
-    runs = closed_loop.run_many(jobs, processes=2)
+    runs = closed_loop.run_many(jobs, processes=2, pool=pool)
     wall = time.perf_counter() - t
     assert all(r.t.size == round(duration * 100) for r, _ in runs)
     return n * duration / wall
@@ -137,6 +138,12 @@ def main() -> int:
         "closed_loop_peer.STEPS that meets the 1e-3 deg | mm bar)",
     )
     p.add_argument("--nodes", action="store_true", help="also time the lock-step node pair")
+    p.add_argument(
+        "--pool",
+        choices=closed_loop.POOLS,
+        default="threads",
+        help="the batch's workers (closed_loop.Workers; default threads)",
+    )
     a = p.parse_args()
     os.environ.setdefault("ROS_DOMAIN_ID", str(120 + os.getpid() % 100))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -163,7 +170,7 @@ def main() -> int:
     for _ in range(a.repeat):
         ours.append(offline(a.duration))
         theirs.append(peer(mj, a.duration))
-    batches = [batch(a.batch, a.duration) for _ in range(a.repeat)]
+    batches = [batch(a.batch, a.duration, a.pool) for _ in range(a.repeat)]
     print(f"load average at the end: {os.getloadavg()[0]:.2f} (1 min), {os.cpu_count()} cores")
     print(f"closed loop, Section 5.1 pulse, lyapunov, {a.duration:g} s simulated, 100 Hz")
     off = [r for r, _ in ours]
@@ -189,7 +196,9 @@ def main() -> int:
     ):
         mark = "within the bar" if e.max() <= BAR else "OUTSIDE the bar"
         print(f"  {name}  {what:<30} " + " ".join(f"{v:.1e}" for v in e) + f"  ({mark})")
-    print(f"batch of {a.batch} cases, both cores  {_fmt(batches)} simulated s per wall s")
+    print(
+        f"batch of {a.batch} cases, both cores ({a.pool})  {_fmt(batches)} simulated s per wall s"
+    )
     if a.nodes:
         cpu: dict[str, list[float]] = {}
         with tempfile.TemporaryDirectory() as tmp:

@@ -16,8 +16,8 @@ series (Table 6 springs, the dampers starting at sim_node's default damping), an
 API: :func:`run` → :class:`dock_sim.rollout.Run` (arrays by tick; ``LoopResult`` is
 its old name), :meth:`~dock_sim.rollout.Run.run_data` → dock_sim.evaluation's RunData
 for the ``dock evaluate`` metrics (:func:`evaluate`); :func:`run_many` runs a list of
-:class:`Job` on worker processes (one per core by default; :class:`Workers` keeps
-them across calls), for searches, campaigns and robustness studies.
+:class:`Job` on workers (one thread per core by default; :class:`Workers` keeps them
+across calls), for searches, campaigns and robustness studies.
 """
 
 from __future__ import annotations
@@ -159,21 +159,35 @@ def _run_job(job: Job) -> tuple[Run, dict[str, Any] | None]:
     return result, evaluate(result, job.duration) if job.metrics else None
 
 
+#: The kinds of worker pool :class:`Workers` runs the jobs on.
+POOLS = ("threads", "processes")
+
+
 class Workers:
-    """Worker processes for :func:`run_many`, started on first use and kept until
-    :meth:`close` (a ``with`` block): a search that runs many batches (``dock tune``'s
-    generations) pays the start of the workers and the load of the compiled kernels
-    in each once, not once per batch.
+    """Workers for :func:`run_many`, started on first use and kept until :meth:`close`
+    (a ``with`` block): a search that runs many batches (``dock tune``'s generations)
+    pays their start once, not once per batch.
+
+    Threads by default: the fused loop's compiled call (the plant, devices, sensors
+    and controller of a whole run, about four fifths of a job's CPU) releases the
+    GIL, so two threads run two cases at once on two cores, with no process to start,
+    no kernels to load again and no result to pickle; the jobs' Python (the plant's
+    and controller's construction, the metrics) takes turns. ``pool="processes"``:
+    worker processes, for jobs whose Python part dominates.
 
     Args:
-        processes: worker processes (default: one per core; 1: every job in this
-            process, no pool).
+        processes: workers (default: one per core; 1: every job in this process, no
+            pool).
+        pool: ``"threads"`` or ``"processes"`` (:data:`POOLS`).
     """
 
-    def __init__(self, processes: int | None = None) -> None:
+    def __init__(self, processes: int | None = None, pool: str = "threads") -> None:
         import os
 
+        if pool not in POOLS:
+            raise ValueError(f"pool: must be one of {', '.join(POOLS)}, got {pool!r}")
         self.processes = processes or os.cpu_count() or 1
+        self.pool = pool
         self._pool: Any = None
 
     def __enter__(self) -> Workers:
@@ -183,7 +197,7 @@ class Workers:
         self.close()
 
     def close(self) -> None:
-        """Stop the worker processes (they finish the jobs they hold)."""
+        """Stop the workers (they finish the jobs they hold)."""
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
@@ -195,25 +209,33 @@ class Workers:
         if self.processes <= 1 or len(jobs) <= 1:
             return [_run_job(job) for job in jobs]
         if self._pool is None:
-            from concurrent.futures import ProcessPoolExecutor
+            from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
-            self._pool = ProcessPoolExecutor(max_workers=self.processes)
+            kind = ThreadPoolExecutor if self.pool == "threads" else ProcessPoolExecutor
+            self._pool = kind(max_workers=self.processes)
+        if self.pool == "threads":
+            return list(self._pool.map(_run_job, jobs))
         chunk = max(1, len(jobs) // (4 * min(self.processes, len(jobs))))
         return list(self._pool.map(_run_job, jobs, chunksize=chunk))
 
 
 def run_many(
-    jobs: Sequence[Job], processes: int | None = None, workers: Workers | None = None
+    jobs: Sequence[Job],
+    processes: int | None = None,
+    workers: Workers | None = None,
+    pool: str = "threads",
 ) -> list[tuple[Run, dict[str, Any] | None]]:
     """Run every job, in order of the list, on ``workers`` (kept by the caller across
-    batches), else on ``processes`` worker processes started for this call (default:
-    one per core; 1: in this process). Returns (result, metrics or None) per job.
+    batches), else on ``processes`` workers of kind ``pool`` started for this call
+    (default: one thread per core; 1: in this process; :class:`Workers`). Returns
+    (result, metrics or None) per job.
 
-    Each run is one compiled call (the fused loop; a docking with refined contact one
-    per contact period). Worker processes rather than numba threads: each case carries
-    its own plant, devices and sensor generators, which the compiled loop takes as
-    objects, not as rows of one packed batch."""
+    Each run is one compiled call (the fused loop, which releases the GIL; a docking
+    with refined contact one per contact period). A pool of workers rather than one
+    numba ``prange`` call: each case carries its own plant, devices and sensor
+    generators, which the compiled loop takes as objects, not as rows of one packed
+    batch."""
     if workers is not None:
         return workers.run(jobs)
-    with Workers(processes) as own:
+    with Workers(processes, pool) as own:
         return own.run(jobs)

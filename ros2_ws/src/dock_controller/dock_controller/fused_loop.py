@@ -132,7 +132,7 @@ def _command(dev, c_off, c_max, t, damping, lock):
         dev.engaged[j] = want
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)  # the GIL released: closed_loop.Workers' threads run in parallel
 def closed_loop_kernel(
     state,
     t_start,
