@@ -19,7 +19,7 @@ the two processes against each other in wall time as before (results then vary).
 ``--offline`` gives the same table (the same metrics, dock_sim.evaluation, the same
 columns) without the nodes: every run through the fused offline closed loop
 (dock_controller.closed_loop.run_many, the plant and controller compiled, one worker
-process per core), which is the lock-step node pair's closed loop command for
+thread per core), which is the lock-step node pair's closed loop command for
 command (tests/graph/test_lockstep_nodes.py). It takes the ``--sim-set`` parameters
 the offline plant has (:data:`OFFLINE_SIM`) and refuses the others, and writes no
 bags.
