@@ -528,10 +528,10 @@ def _load_means(plant: Plant, dt: float, t_end: np.ndarray, out: _Outputs) -> No
 def phase_list(stamps: np.ndarray, codes: np.ndarray) -> list[tuple[float, str]]:
     """(stamp, phase name) of the first period and of every period whose phase differs
     from the one before (closed_loop.CoreController's list)."""
-    out: list[tuple[float, str]] = []
-    prev = -1.0
-    for t, c in zip(stamps.tolist(), codes.tolist(), strict=True):
-        if c != prev:
-            out.append((t, K.PHASES[int(c)]))
-            prev = c
-    return out
+    if stamps.shape != codes.shape:
+        raise ValueError(f"stamps {stamps.shape} and codes {codes.shape} differ in shape")
+    if codes.size == 0:
+        return []
+    first = np.flatnonzero(np.concatenate(([True], codes[1:] != codes[:-1])))
+    names = [K.PHASES[int(c)] for c in codes[first].tolist()]
+    return list(zip(stamps[first].tolist(), names, strict=True))
