@@ -281,3 +281,24 @@ def test_step_end_reaction_tests_give_the_grids_run(plant, holding, expect):
     slips = np.sum((codes[:-1] == 2) & (codes[1:] == 3))
     assert (ratio.max() > NEAR_LIMIT) == (expect != "far"), ratio.max()
     assert (slips > 0) == (expect == "slip")
+
+
+def test_rk4_steady_spans_test_on_the_grid():
+    """RK4 keeps no step-end reactions (Scratch.lam_max stays zero), so its steady spans
+    are tested on the 1 ms grid: with the holding that lets a stuck lock go under the
+    pulse, the lock decisions are the lock steps' and the run the grid-only run's."""
+    from dataclasses import replace
+
+    from dock_sim.simulation import LIVE
+
+    def rk4(cls, steady):
+        dev = _pulse(cls, steady, 0.05)
+        dev.sim.options = replace(LIVE, method="rk4", dt=5e-4)
+        return _run(dev, 1.2)
+
+    fast, grid = rk4(DeviceSimulator, True), rk4(GridTestDevices, True)
+    for key in fast:
+        np.testing.assert_array_equal(fast[key], grid[key], err_msg=key)
+    codes = fast["lock_state"]
+    assert np.sum((codes[:-1] == 2) & (codes[1:] == 3)) > 0  # a stuck lock let go
+    np.testing.assert_array_equal(codes, rk4(DeviceSimulator, False)["lock_state"])

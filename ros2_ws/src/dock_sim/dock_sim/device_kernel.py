@@ -56,6 +56,7 @@ from dock_sim.integrator import (
     INFO_STEP,
     INFO_TIME,
     KIND_DOCKING,
+    METHOD_RK4,
     STATUS_OK,
     Scratch,
     _load_at,
@@ -314,9 +315,10 @@ def _steady_span(state, t, t_end, model, joints, load, opts, rec, dev, work, si,
     reactions are tested against their capacity (the lock update's one possible
     event, a stuck lock that slips) in one of two ways:
 
-    * ``grid`` False (tried first): at the integrator's own points, the start of each
-      interval and each accepted step's end, where the right-hand side has the held
-      locks' reactions λ at no extra evaluation (``Scratch.lam_max``). The span stands
+    * ``grid`` False (tried first, DOPRI5 and DOP853; RK4 keeps no reactions): at the
+      integrator's own points, the start of each interval and each accepted step's
+      end, where the right-hand side has the held locks' reactions λ at no extra
+      evaluation (``Scratch.lam_max``). The span stands
       if every stuck lock's largest |λ_j| there is at most ``dev.near_limit``
       (:data:`NEAR_LIMIT`) times its capacity at the span's start (the capacity only
       grows while engaged); otherwise returns −2 (a lock near its limit: the caller
@@ -479,7 +481,9 @@ def advance_devices(
             sub_opts = Options(
                 opts.method, opts.rtol, opts.atol, opts.dt, h, opts.max_steps, opts.h_max
             )
-            grid = False  # the reactions tested at the step ends first
+            # the reactions tested at the step ends first (RK4 keeps no step-end
+            # reactions: the grid)
+            grid = opts.method == METHOD_RK4
             while True:
                 accepted, status = _steady_span(
                     state, t, t_end, model, joints, load, sub_opts, rec, dev, work, si, offset, grid
