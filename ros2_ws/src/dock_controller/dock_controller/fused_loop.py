@@ -132,7 +132,7 @@ def _command(dev, c_off, c_max, t, damping, lock):
         dev.engaged[j] = want
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)  # the GIL released: closed_loop.Workers' threads run in parallel
 def closed_loop_kernel(
     state,
     t_start,
@@ -512,21 +512,26 @@ def _load_means(plant: Plant, dt: float, t_end: np.ndarray, out: _Outputs) -> No
     from dock_sim.loads import mean_wrench
 
     load_t0, load_t1 = plant.load.t0, plant.load.t1
-    for k in range(t_end.shape[0]):
+    if not load_t0.size:
+        return
+    # only the periods that overlap the schedule (b > t0[0] and a < t1[-1]; t_end rises)
+    first = int(np.searchsorted(t_end, load_t0[0], side="right"))
+    for k in range(first, t_end.shape[0]):
         a, b = k * dt, float(t_end[k])
-        if load_t0.size and b > load_t0[0] and a < load_t1[-1]:
-            w = mean_wrench(plant.load, a, b)
-            if w is not None:
-                out.force[k], out.torque[k] = w[:3], w[3:]
+        if a >= load_t1[-1]:
+            break
+        w = mean_wrench(plant.load, a, b)
+        if w is not None:
+            out.force[k], out.torque[k] = w[:3], w[3:]
 
 
 def phase_list(stamps: np.ndarray, codes: np.ndarray) -> list[tuple[float, str]]:
     """(stamp, phase name) of the first period and of every period whose phase differs
     from the one before (closed_loop.CoreController's list)."""
-    out: list[tuple[float, str]] = []
-    prev = -1.0
-    for t, c in zip(stamps.tolist(), codes.tolist(), strict=True):
-        if c != prev:
-            out.append((t, K.PHASES[int(c)]))
-            prev = c
-    return out
+    if stamps.shape != codes.shape:
+        raise ValueError(f"stamps {stamps.shape} and codes {codes.shape} differ in shape")
+    if codes.size == 0:
+        return []
+    first = np.flatnonzero(np.concatenate(([True], codes[1:] != codes[:-1])))
+    names = [K.PHASES[int(c)] for c in codes[first].tolist()]
+    return list(zip(stamps[first].tolist(), names, strict=True))
