@@ -31,10 +31,14 @@ alone, SI units and radians:
   released).
 
 ``step_mode: lockstep`` (next to a sim_node in lock-step, with ``use_sim_time``): all
-six inputs are subscribed from the start (reliable), and once every input of one stamp
-has arrived the node answers it with one DamperCommand whose ``sensor_stamp`` and
-header stamp are that stamp; no timers command, and ``sensor_timeout`` counts simulated
-time between samples (a paused simulation is not a sensor failure).
+six inputs are subscribed from the start (reliable), and once every input the next tick
+uses has arrived for one stamp (:meth:`ControllerNode._awaited`: the four joint sensors;
+the base odometry while the law uses the base rate; the damper state while the phase
+uses the lock feedback, and in FAILSAFE) the node answers it with one DamperCommand
+whose ``sensor_stamp`` and header stamp are that stamp. The inputs it does not await are
+still taken as they come (each topic's samples arrive in order, so a later wait for one
+finds all its earlier samples in). No timers command, and ``sensor_timeout`` counts
+simulated time between samples (a paused simulation is not a sensor failure).
 
 Every parameter is declared once in :data:`PARAMETERS` with description, range and
 check; invalid values are refused with the reason, at start-up (exit code 2) and at
@@ -105,6 +109,16 @@ LOCKSTEP_QOS = QoSProfile(
 """Lock-step inputs: reliable, every sample is answered (the simulation waits for it);
 transient local like sim_node's lock-step publishers, so that samples sent just before
 the match still arrive (needs a sim_node in step_mode lockstep)."""
+
+#: Lock-step inputs awaited per (base rate used, lock feedback used): indices of
+#: ``ControllerNode._stamps`` (0..3 the joint sensors, 4 the base odometry, 5 the
+#: damper state).
+_AWAITED = {
+    (False, False): (0, 1, 2, 3),
+    (True, False): (0, 1, 2, 3, 4),
+    (False, True): (0, 1, 2, 3, 5),
+    (True, True): (0, 1, 2, 3, 4, 5),
+}
 
 
 # --------------------------------------------------------------------------- node
@@ -267,7 +281,7 @@ class ControllerNode(DockNode[ControllerSettings]):
         if not self._lockstep:
             return
         s = self._stamps[0]
-        if s < 0 or s == self._answered or any(v != s for v in self._stamps):
+        if s < 0 or s == self._answered or any(self._stamps[k] != s for k in self._awaited()):
             return
         self._answered = s
         t = seconds(s)
@@ -279,6 +293,16 @@ class ControllerNode(DockNode[ControllerSettings]):
         self._publish(cmd, stamp=s)
         if self._core.phase is not before:
             self._phase_changed(before)
+
+    def _awaited(self) -> tuple[int, ...]:
+        """Lock-step: the inputs (indices of ``_stamps``) a tick waits for: the four joint
+        sensors; the base odometry while the law uses the base rate; the damper state
+        while the phase uses the lock feedback (the tick reads it in the phase it starts
+        from) or is FAILSAFE (the watchdog may resume a phase that does). What the tick
+        does not read need not hold it up: sim_node publishes it after the joints."""
+        core = self._core
+        feedback = core.wants_lock_feedback or core.phase is Phase.FAILSAFE
+        return _AWAITED[(core.uses_base_rate, feedback)]
 
     def _on_control(self) -> None:
         before = self._core.phase

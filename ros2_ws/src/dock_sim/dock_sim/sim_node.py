@@ -280,24 +280,28 @@ class SimNode(DockNode[SimSettings]):
             )
 
     def _publish(self, tick: Tick) -> None:
-        """Every topic of one tick."""
+        """Every topic of one tick, the controller's inputs first: the joint sensors
+        (every lock-step answer waits for them), the base odometry and the damper state
+        (awaited while used), then /clock, /joint_states, the target and the load. In
+        lock-step controller_node computes its answer while the rest goes out (one
+        core each); the order of topics within a tick is not part of any interface."""
         core, m = self._core, self._msgs
         s, stamp = core.sim.state, to_time(tick.t)
         m.fill_sensors(s, stamp, self._encoder, self._slide)
-        self._pub_clock.publish(m.clock)
         for pub, msg in zip(self._pub_enc, m.encoders, strict=True):
             pub.publish(msg)
         self._pub_disp.publish(m.displacement)
-        self._pub_joints.publish(m.joints)
         self._max_sin_x2 = max(self._max_sin_x2, m.fill_odometry(s, stamp))
         self._pub_odom.publish(m.odom)
+        m.fill_damper_state(s, stamp, core.dev, core.sim, core.energy_offset)
+        self._pub_damper.publish(m.damper)
+        self._pub_clock.publish(m.clock)
+        self._pub_joints.publish(m.joints)
         if core.docking is not None:
             m.fill_target(s, stamp)
             self._pub_target.publish(m.target)
         m.fill_load(tick.wrench, stamp)
         self._pub_load.publish(m.load)
-        m.fill_damper_state(s, stamp, core.dev, core.sim, core.energy_offset)
-        self._pub_damper.publish(m.damper)
         self._viz.publish(
             tick.t,
             s,
