@@ -26,7 +26,8 @@ alone, SI units and radians:
   physical timers of the capture sequence always run on the sensor stamps;
 * publishes diagnostic_msgs/DiagnosticArray on ``/diagnostics`` at 1 Hz and at every
   phase change: OK, or WARN in FAILSAFE (and when a law that needs the base rate has
-  none), with the phase, mode, command and estimates as key/values;
+  none), with the phase, mode, command and estimates as key/values; stamped with the
+  node's clock, in lock-step with the stamp of the samples last answered;
 * serves std_srvs/Trigger ``/dock/release_locks`` (RELEASED: clutches and brake
   released).
 
@@ -110,14 +111,14 @@ LOCKSTEP_QOS = QoSProfile(
 transient local like sim_node's lock-step publishers, so that samples sent just before
 the match still arrive (needs a sim_node in step_mode lockstep)."""
 
-#: Lock-step inputs awaited per (base rate used, lock feedback used): indices of
-#: ``ControllerNode._stamps`` (0..3 the joint sensors, 4 the base odometry, 5 the
-#: damper state).
-_AWAITED = {
-    (False, False): (0, 1, 2, 3),
-    (True, False): (0, 1, 2, 3, 4),
-    (False, True): (0, 1, 2, 3, 5),
-    (True, True): (0, 1, 2, 3, 4, 5),
+#: Lock-step inputs awaited besides the joint sensors (indices 0..3 of
+#: ``ControllerNode._stamps``) per (base rate used, lock feedback used): 4 the base
+#: odometry, 5 the damper state.
+_AWAITED: dict[tuple[bool, bool], tuple[int, ...]] = {
+    (False, False): (),
+    (True, False): (4,),
+    (False, True): (5,),
+    (True, True): (4, 5),
 }
 
 
@@ -277,11 +278,15 @@ class ControllerNode(DockNode[ControllerSettings]):
 
     # ----------------------------------------------------------------- control
     def _lockstep_answer(self) -> None:
-        """Lock-step: once every input of one stamp is in, answer it with one command."""
+        """Lock-step: once every input the tick reads (:meth:`_awaited`) is in for one
+        stamp, answer it with one command."""
         if not self._lockstep:
             return
-        s = self._stamps[0]
-        if s < 0 or s == self._answered or any(self._stamps[k] != s for k in self._awaited()):
+        stamps = self._stamps
+        s = stamps[0]
+        if s < 0 or s == self._answered or not stamps[1] == stamps[2] == stamps[3] == s:
+            return  # the joint sensors first: the cheap test of every callback
+        if any(stamps[k] != s for k in self._awaited()):
             return
         self._answered = s
         t = seconds(s)
@@ -295,8 +300,8 @@ class ControllerNode(DockNode[ControllerSettings]):
             self._phase_changed(before)
 
     def _awaited(self) -> tuple[int, ...]:
-        """Lock-step: the inputs (indices of ``_stamps``) a tick waits for: the four joint
-        sensors; the base odometry while the law uses the base rate; the damper state
+        """Lock-step: the inputs (indices of ``_stamps``) a tick waits for besides the
+        four joint sensors: the base odometry while the law uses the base rate; the damper state
         while the phase uses the lock feedback (the tick reads it in the phase it starts
         from) or is FAILSAFE (the watchdog may resume a phase that does). What the tick
         does not read need not hold it up: sim_node publishes it after the joints."""
@@ -405,7 +410,13 @@ class ControllerNode(DockNode[ControllerSettings]):
             )
         ]
         msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.get_clock().now().to_msg()
+        if self._lockstep and self._answered >= 0:
+            # the stamp of the samples last answered: a phase change is stamped with the
+            # tick that made it, whether or not that tick's /clock is in yet (sim_node
+            # publishes /clock after the controller's inputs)
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(self._answered, 1_000_000_000)
+        else:
+            msg.header.stamp = self.get_clock().now().to_msg()
         self._pub_diag.publish(msg)
 
     # ----------------------------------------------------------------- services
