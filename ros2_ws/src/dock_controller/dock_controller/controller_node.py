@@ -149,6 +149,7 @@ class ControllerNode(DockNode[ControllerSettings]):
             else COMMAND_QOS
         )
         self._pub_cmd = self.create_publisher(DamperCommand, topics.DAMPER_COMMAND, cmd_qos)
+        self._cmd_msg = DamperCommand()  # refilled by every _publish
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         qos = LOCKSTEP_QOS if self._lockstep else SENSOR_QOS
         for i, name in enumerate(topics.ENCODERS):
@@ -326,14 +327,20 @@ class ControllerNode(DockNode[ControllerSettings]):
             self._publish(self._core.failsafe_command())
 
     def _publish(self, cmd: CoreCommand, stamp: int | None = None) -> None:
-        """DamperCommand; ``sensor_stamp`` = the sample answered. In lock-step the header
-        stamp is that sample's stamp too (the simulation waits at that instant)."""
-        msg = DamperCommand(damping=cmd.damping.tolist(), lock=list(cmd.lock))
+        """DamperCommand; ``sensor_stamp`` = the sample answered (zero for none). In
+        lock-step the header stamp is that sample's stamp too (the simulation waits at
+        that instant). One message object, refilled (publish serialises it at once):
+        building a new one cost about 45 µs of every lock-step answer."""
+        msg = self._cmd_msg
+        msg.damping = cmd.damping.tolist()
+        msg.lock = list(cmd.lock)
+        sec = nanosec = 0
         if cmd.sensor_stamp is not None:
             ns = round(cmd.sensor_stamp * 1e9) if stamp is None else stamp
-            msg.sensor_stamp.sec, msg.sensor_stamp.nanosec = divmod(ns, 1_000_000_000)
+            sec, nanosec = divmod(ns, 1_000_000_000)
+        msg.sensor_stamp.sec, msg.sensor_stamp.nanosec = sec, nanosec
         if stamp is not None:
-            msg.header.stamp = msg.sensor_stamp
+            msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
         else:
             msg.header.stamp = self.get_clock().now().to_msg()
         self._pub_cmd.publish(msg)
