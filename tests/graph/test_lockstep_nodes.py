@@ -10,7 +10,9 @@
 - each bag holds every tick: /clock without a gap from the first tick to past the
   evaluated window, every sensor topic once per tick, a command for every tick;
 - the offline loop (dock_controller.closed_loop) with the same settings gives the same
-  command sequence as the node run (from its bag) and the same capture time;
+  command sequence as the node run (from its bag) and the same capture time; also for
+  skyhook_on_off with swing capture, whose ticks also wait for the base odometry and,
+  in the swing's phases, the damper state;
 - a controller that falls silent: sim_node goes on after lockstep_timeout (changed at
   run time) with the last command held and says so with a WARN on /diagnostics.
 """
@@ -64,20 +66,22 @@ TICKS = int(round(DURATION * 100))
 TICK_NS = 10_000_000  # sim_node's default sensor_rate, 100 Hz
 
 
-def _evaluate(out: Path) -> subprocess.CompletedProcess[str]:
+def _evaluate(
+    out: Path, mode: str = "lyapunov", controller: list[str] = CONTROLLER
+) -> subprocess.CompletedProcess[str]:
     args = [
         sys.executable,
         "-m",
         "dock_tools.cli",
         "evaluate",
         "--modes",
-        "lyapunov",
+        mode,
         "--duration",
         str(DURATION),
         "--output",
         str(out),
     ]
-    for item in CONTROLLER:
+    for item in controller:
         args += ["--set", item]
     for name, value in NOISE.items():
         args += ["--sim-set", f"{name}={value}"]
@@ -95,8 +99,10 @@ def two_runs(tmp_path_factory: pytest.TempPathFactory) -> list[Path]:
     return outs
 
 
-def _bag_messages(out: Path, names: tuple[str, ...] = LOOP_TOPICS) -> dict[str, list[bytes]]:
-    bag = out / "bags" / "lyapunov"
+def _bag_messages(
+    out: Path, names: tuple[str, ...] = LOOP_TOPICS, mode: str = "lyapunov"
+) -> dict[str, list[bytes]]:
+    bag = out / "bags" / mode
     msgs: dict[str, list[bytes]] = {t: [] for t in names}
     for path in sorted(bag.glob("*.mcap")):
         with open(path, "rb") as f:
@@ -165,10 +171,14 @@ def test_lockstep_runs_had_no_timeout_and_their_bags_hold_every_tick(
         np.testing.assert_array_equal(commands, ticks[: commands.size])
 
 
-def test_offline_loop_gives_the_node_run_commands_and_capture(two_runs: list[Path]) -> None:
+def _node_commands_and_offline(
+    out: Path, mode: str = "lyapunov", controller: list[str] = CONTROLLER
+) -> tuple[list[DamperCommand], Any]:
+    """The node run's commands of the window (from its bag) and the offline loop's run
+    with the same settings."""
     node_cmds = [
         deserialize_message(data, DamperCommand)
-        for data in _bag_messages(two_runs[0])[topics.DAMPER_COMMAND]
+        for data in _bag_messages(out, mode=mode)[topics.DAMPER_COMMAND]
     ]
     node_cmds = [
         m
@@ -176,13 +186,21 @@ def test_offline_loop_gives_the_node_run_commands_and_capture(two_runs: list[Pat
         if m.sensor_stamp.sec + 1e-9 * m.sensor_stamp.nanosec <= DURATION + 1e-9
     ]
     values = {p.name: p.default for p in PARAMETERS}
-    for item in CONTROLLER:
+    for item in controller:
         name, text = split_item(item)
         values[name] = (
-            [float(v) for v in text.strip("[]").split(",")] if "[" in text else float(text)
+            [float(v) for v in text.strip("[]").split(",")]
+            if "[" in text
+            else text
+            if isinstance(values[name], str)
+            else float(text)
         )
     plant = closed_loop.PlantSettings(**NOISE)
-    offline = closed_loop.run("lyapunov", values, DURATION, plant)
+    return node_cmds, closed_loop.run(mode, values, DURATION, plant)
+
+
+def test_offline_loop_gives_the_node_run_commands_and_capture(two_runs: list[Path]) -> None:
+    node_cmds, offline = _node_commands_and_offline(two_runs[0])
     assert len(node_cmds) == offline.t.size == TICKS
     stamps = np.array([m.sensor_stamp.sec + 1e-9 * m.sensor_stamp.nanosec for m in node_cmds])
     np.testing.assert_allclose(stamps, offline.t, rtol=0, atol=1e-9)
@@ -195,6 +213,25 @@ def test_offline_loop_gives_the_node_run_commands_and_capture(two_runs: list[Pat
     assert node["capture_s"] is not None and off["capture_s"] is not None
     assert abs(node["capture_s"] - off["capture_s"]) < 1e-6
     np.testing.assert_allclose(node["peaks"], off["peaks"], rtol=1e-7)
+
+
+def test_base_rate_law_with_swing_capture_gives_the_offline_commands(
+    tmp_path: Path,
+) -> None:
+    """skyhook_on_off (reads the base rate) with swing capture (reads the lock feedback
+    in BUFFERING and STABILISING as well): the controller awaits the odometry and, in
+    those phases, the damper state of every tick (controller_node._awaited), so the
+    node run's commands are the offline loop's, command for command."""
+    mode, controller = "skyhook_on_off", [*CONTROLLER, "lock_strategy=swing"]
+    done = _evaluate(tmp_path, mode, controller)
+    assert done.returncode == 0, done.stdout + done.stderr
+    node_cmds, offline = _node_commands_and_offline(tmp_path, mode, controller)
+    assert len(node_cmds) == offline.t.size == TICKS
+    np.testing.assert_array_equal(np.array([list(m.lock) for m in node_cmds]), offline.lock)
+    np.testing.assert_allclose(
+        np.array([list(m.damping) for m in node_cmds]), offline.damping, rtol=1e-9, atol=1e-12
+    )
+    assert offline.lock.any(), "the swing engaged no lock in the window: nothing was tested"
 
 
 def test_silent_controller_times_out_holds_the_last_command_and_warns(
