@@ -3,7 +3,8 @@
 Per mode (or per value of ``--sweep``) it starts three real processes, sim_node
 (``step_mode`` lockstep, ``real_time_factor``, ``--sim-set`` parameters),
 controller_node (``use_sim_time``, ``step_mode`` lockstep, ``mode``, ``--set``
-parameters) and the recorder (``dock record -o <output>/bags/<run>``); waits for
+parameters) and the recorder (``recorder_node``, as ``dock record -o
+<output>/bags/<run>`` starts it, polling every :data:`RECORDER_POLL_S`); waits for
 the scenario service and for every subscription of the controller and the recorder;
 triggers the scenario at simulated time 0 (``pulse_6d`` with reset, Section 5.1;
 or ``docking`` in mode ``damping1``, Section 6, where the controller's commands drive
@@ -76,6 +77,11 @@ DRAIN_S = 1.5
 #: sim_node's lockstep_timeout here: a live controller on a loaded machine must never
 #: be skipped (a timeout makes the run depend on timing; counted and reported).
 LOCKSTEP_TIMEOUT_S = 10.0
+#: The recorder's poll_period here [s] (its default 0.01): each poll is a turn of its
+#: executor, whose wait-set scan cost as much CPU as the bag writing itself (py-spy: 50 %
+#: of the recorder's samples) at 100 polls a second; the lock-step topics' histories
+#: (LOCKSTEP_HISTORY_DEPTH) and the recorder's queue_depth hold what 50 ms bring.
+RECORDER_POLL_S = 0.05
 #: How often the runner reads the newest /clock while a run goes [s] (its end is seen
 #: within this).
 CLOCK_POLL_S = 0.02
@@ -317,7 +323,9 @@ def run_once(
                 "controller_node",
             )
         )
-        procs.append(start([py, "-m", "dock_tools.cli", "record", "-o", str(bag)], "recorder"))
+        recorder = [py, "-m", "dock_bag.recorder_node", "--ros-args", "-p", f"output:={bag}"]
+        recorder += ["-p", f"poll_period:={RECORDER_POLL_S}"]
+        procs.append(start(recorder, "recorder"))
         names = ("sim_node", "controller_node", "recorder")
 
         def check(what: str) -> None:
