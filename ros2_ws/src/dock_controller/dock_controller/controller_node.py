@@ -26,15 +26,20 @@ alone, SI units and radians:
   physical timers of the capture sequence always run on the sensor stamps;
 * publishes diagnostic_msgs/DiagnosticArray on ``/diagnostics`` at 1 Hz and at every
   phase change: OK, or WARN in FAILSAFE (and when a law that needs the base rate has
-  none), with the phase, mode, command and estimates as key/values;
+  none), with the phase, mode, command and estimates as key/values; stamped with the
+  node's clock, in lock-step with the stamp of the samples last answered;
 * serves std_srvs/Trigger ``/dock/release_locks`` (RELEASED: clutches and brake
   released).
 
 ``step_mode: lockstep`` (next to a sim_node in lock-step, with ``use_sim_time``): all
-six inputs are subscribed from the start (reliable), and once every input of one stamp
-has arrived the node answers it with one DamperCommand whose ``sensor_stamp`` and
-header stamp are that stamp; no timers command, and ``sensor_timeout`` counts simulated
-time between samples (a paused simulation is not a sensor failure).
+six inputs are subscribed from the start (reliable), and once every input the next tick
+uses has arrived for one stamp (:meth:`ControllerNode._awaited`: the four joint sensors;
+the base odometry while the law uses the base rate; the damper state while the phase
+uses the lock feedback, and in FAILSAFE) the node answers it with one DamperCommand
+whose ``sensor_stamp`` and header stamp are that stamp. The inputs it does not await are
+still taken as they come (each topic's samples arrive in order, so a later wait for one
+finds all its earlier samples in). No timers command, and ``sensor_timeout`` counts
+simulated time between samples (a paused simulation is not a sensor failure).
 
 Every parameter is declared once in :data:`PARAMETERS` with description, range and
 check; invalid values are refused with the reason, at start-up (exit code 2) and at
@@ -106,6 +111,16 @@ LOCKSTEP_QOS = QoSProfile(
 transient local like sim_node's lock-step publishers, so that samples sent just before
 the match still arrive (needs a sim_node in step_mode lockstep)."""
 
+#: Lock-step inputs awaited besides the joint sensors (indices 0..3 of
+#: ``ControllerNode._stamps``) per (base rate used, lock feedback used): 4 the base
+#: odometry, 5 the damper state.
+_AWAITED: dict[tuple[bool, bool], tuple[int, ...]] = {
+    (False, False): (),
+    (True, False): (4,),
+    (False, True): (5,),
+    (True, True): (4, 5),
+}
+
 
 # --------------------------------------------------------------------------- node
 class ControllerNode(DockNode[ControllerSettings]):
@@ -134,6 +149,7 @@ class ControllerNode(DockNode[ControllerSettings]):
             else COMMAND_QOS
         )
         self._pub_cmd = self.create_publisher(DamperCommand, topics.DAMPER_COMMAND, cmd_qos)
+        self._cmd_msg = DamperCommand()  # refilled by every _publish
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         qos = LOCKSTEP_QOS if self._lockstep else SENSOR_QOS
         for i, name in enumerate(topics.ENCODERS):
@@ -263,11 +279,15 @@ class ControllerNode(DockNode[ControllerSettings]):
 
     # ----------------------------------------------------------------- control
     def _lockstep_answer(self) -> None:
-        """Lock-step: once every input of one stamp is in, answer it with one command."""
+        """Lock-step: once every input the tick reads (:meth:`_awaited`) is in for one
+        stamp, answer it with one command."""
         if not self._lockstep:
             return
-        s = self._stamps[0]
-        if s < 0 or s == self._answered or any(v != s for v in self._stamps):
+        stamps = self._stamps
+        s = stamps[0]
+        if s < 0 or s == self._answered or not stamps[1] == stamps[2] == stamps[3] == s:
+            return  # the joint sensors first: the cheap test of every callback
+        if any(stamps[k] != s for k in self._awaited()):
             return
         self._answered = s
         t = seconds(s)
@@ -279,6 +299,16 @@ class ControllerNode(DockNode[ControllerSettings]):
         self._publish(cmd, stamp=s)
         if self._core.phase is not before:
             self._phase_changed(before)
+
+    def _awaited(self) -> tuple[int, ...]:
+        """Lock-step: the inputs (indices of ``_stamps``) a tick waits for besides the
+        four joint sensors: the base odometry while the law uses the base rate; the damper state
+        while the phase uses the lock feedback (the tick reads it in the phase it starts
+        from) or is FAILSAFE (the watchdog may resume a phase that does). What the tick
+        does not read need not hold it up: sim_node publishes it after the joints."""
+        core = self._core
+        feedback = core.wants_lock_feedback or core.phase is Phase.FAILSAFE
+        return _AWAITED[(core.uses_base_rate, feedback)]
 
     def _on_control(self) -> None:
         before = self._core.phase
@@ -297,14 +327,20 @@ class ControllerNode(DockNode[ControllerSettings]):
             self._publish(self._core.failsafe_command())
 
     def _publish(self, cmd: CoreCommand, stamp: int | None = None) -> None:
-        """DamperCommand; ``sensor_stamp`` = the sample answered. In lock-step the header
-        stamp is that sample's stamp too (the simulation waits at that instant)."""
-        msg = DamperCommand(damping=cmd.damping.tolist(), lock=list(cmd.lock))
+        """DamperCommand; ``sensor_stamp`` = the sample answered (zero for none). In
+        lock-step the header stamp is that sample's stamp too (the simulation waits at
+        that instant). One message object, refilled (publish serialises it at once):
+        building a new one cost about 45 µs of every lock-step answer."""
+        msg = self._cmd_msg
+        msg.damping = cmd.damping.tolist()
+        msg.lock = list(cmd.lock)
+        sec = nanosec = 0
         if cmd.sensor_stamp is not None:
             ns = round(cmd.sensor_stamp * 1e9) if stamp is None else stamp
-            msg.sensor_stamp.sec, msg.sensor_stamp.nanosec = divmod(ns, 1_000_000_000)
+            sec, nanosec = divmod(ns, 1_000_000_000)
+        msg.sensor_stamp.sec, msg.sensor_stamp.nanosec = sec, nanosec
         if stamp is not None:
-            msg.header.stamp = msg.sensor_stamp
+            msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
         else:
             msg.header.stamp = self.get_clock().now().to_msg()
         self._pub_cmd.publish(msg)
@@ -381,7 +417,13 @@ class ControllerNode(DockNode[ControllerSettings]):
             )
         ]
         msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.get_clock().now().to_msg()
+        if self._lockstep and self._answered >= 0:
+            # the stamp of the samples last answered: a phase change is stamped with the
+            # tick that made it, whether or not that tick's /clock is in yet (sim_node
+            # publishes /clock after the controller's inputs)
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(self._answered, 1_000_000_000)
+        else:
+            msg.header.stamp = self.get_clock().now().to_msg()
         self._pub_diag.publish(msg)
 
     # ----------------------------------------------------------------- services
