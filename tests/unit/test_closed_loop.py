@@ -6,7 +6,9 @@
   locked run holds;
 - ``dock simulate --controller`` prints the ``dock evaluate`` fields as JSON; its help
   lists every controller parameter with its unit; unknown mode or parameter, NaN and
-  negative thresholds give one line naming the field, exit code 2, no traceback.
+  negative thresholds give one line naming the field, exit code 2, no traceback;
+- the closed loop's controller is the typed ControllerSettings: values by name are
+  checked by controller_node's rules (its reason, word for word) before a run.
 """
 
 from __future__ import annotations
@@ -169,3 +171,21 @@ def test_workers_kept_across_batches_give_what_run_gives() -> None:
             alone = closed_loop.run(job.mode, job.controller, job.duration, job.plant)
             np.testing.assert_array_equal(result.damping, alone.damping)
             np.testing.assert_array_equal(result.state, alone.state)
+
+
+def test_values_by_name_are_checked_by_the_node_rules() -> None:
+    typed = closed_loop.controller_settings(_values(hold_time=0.2), "balance")
+    assert typed.mode == "balance" and typed.hold_time == 0.2
+    assert closed_loop.controller_settings(typed) == typed
+    for bad in (
+        {"lock_rate_threshold": [1.0, 1.0, 1.0, 1.0]},
+        {"passive_damping": [1e6, 1.0, 1.0, 1.0]},
+        {"hold_time": float("nan")},
+    ):
+        reason = PARAMETERS.validate(bad)
+        assert reason is not None
+        with pytest.raises(ValueError) as err:
+            closed_loop.run("passive", _values(**bad), 0.1)
+        assert str(err.value) == reason
+    with pytest.raises(ValueError, match="^mode: must be one of"):
+        closed_loop.controller_settings(typed, "nope")

@@ -16,7 +16,7 @@ import numpy as np
 from dock_common.paper_tables import MR_DAMPING_MAX, MR_DAMPING_OFF
 from dock_controller.capture_sequence import Phase
 from dock_controller.controller_core import LOCK_ENGAGED, ControllerCore
-from dock_controller.controller_settings import PARAMETERS
+from dock_controller.controller_settings import PARAMETERS, ControllerSettings
 
 DT = 0.01
 RES = np.array([2 * math.pi / 2**17] * 3 + [1e-6])
@@ -34,10 +34,10 @@ def motion(t: float) -> tuple[np.ndarray, np.ndarray]:
     return q, qd
 
 
-def settings(**changes: object) -> dict[str, object]:
-    values = {p.name: p.default for p in PARAMETERS}
-    values.update(hold_time=0.1, **changes)
-    return values
+def settings(**changes: object) -> ControllerSettings:
+    values: dict[str, object] = {"hold_time": 0.1, **changes}
+    assert PARAMETERS.validate(values) is None
+    return PARAMETERS.settings(values)
 
 
 def feed(core: ControllerCore, t: float, locks: list[int], skip: int | None = None) -> None:
@@ -85,7 +85,7 @@ def test_phases_commands_and_rate_estimate_on_a_known_motion() -> None:
     assert float(np.max(errors)) < 0.05
 
     # one sensor falls silent: FAILSAFE after sensor_timeout on the freshness clock
-    timeout = float(core.values["sensor_timeout"])
+    timeout = float(core.settings.sensor_timeout)
     t_last = t
     for k in range(1, 40):
         t = t_last + k * DT
@@ -105,7 +105,8 @@ def test_configure_switches_the_law_at_the_next_tick() -> None:
     for k in range(1, 60):
         feed(core, k * DT, [0, 0, 0, 0])
         cmd = core.tick(k * DT)
-    core.configure({"mode": "passive", "passive_damping": [5.0, 5.0, 5.0, 100.0]})
+    changed = {"mode": "passive", "passive_damping": [5.0, 5.0, 5.0, 100.0]}
+    core.configure(PARAMETERS.replace(core.settings, changed))
     feed(core, 60 * DT, [0, 0, 0, 0])
     cmd = core.tick(60 * DT)
     assert cmd is not None and cmd.phase is Phase.STABILISING

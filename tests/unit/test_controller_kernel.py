@@ -122,7 +122,7 @@ def _stream(rng: np.random.Generator, n: int) -> list[dict[str, object]]:
 def test_controller_core_gives_the_python_core_commands(mode: str, strategy: str) -> None:
     rng = np.random.default_rng(abs(hash((mode, strategy))) % 2**32)
     values = _values(mode=mode, lock_strategy=strategy, hold_time=0.2, sensor_timeout=0.05)
-    ours, theirs = ControllerCore(values), PyCore(values)
+    ours, theirs = ControllerCore(PARAMETERS.settings(values)), PyCore(values)
     codes = np.zeros(4, dtype=np.int64)
     silent_until, silent_joint = -1.0, -1
     for k, x in enumerate(_stream(rng, 600)):
@@ -151,8 +151,9 @@ def test_controller_core_gives_the_python_core_commands(mode: str, strategy: str
         # the plant's locks follow the command with a lag (feedback for the swing rule)
         codes = np.where(np.array(a.lock), 2, 0) if rng.random() < 0.5 else codes
         if k == 300:  # a setting changed on the fly
-            for core in (ours, theirs):
-                core.configure({"lyapunov_zeta": 2.0, "rate_filter_bandwidth": 12.0})
+            changed = {"lyapunov_zeta": 2.0, "rate_filter_bandwidth": 12.0}
+            ours.configure(PARAMETERS.replace(ours.settings, changed))
+            theirs.configure(changed)
     got = [(a.value, b.value, r) for a, b, r in ours.sequence.transitions]
     want = [(a.value, b.value, r) for a, b, r in theirs.sequence.transitions]
     assert got == want

@@ -65,7 +65,7 @@ def test_the_paper_gives_the_declared_defaults() -> None:
     assert got["passive_damping"] == [float(v) for v in CL.CRITICAL_DAMPING]
     assert got["lock_slip_torque"] == [float(v) for v in P.LOCK_HOLDING * P.LOCK_KINETIC_RATIO]
     assert declared["mechanism_file"] == ""
-    core = ControllerCore(declared)
+    core = ControllerCore(PARAMETERS.settings(declared))
     np.testing.assert_array_equal(core.law.inertia, CL.JOINT_INERTIA)
     np.testing.assert_array_equal(core.law.damping_max, P.MR_DAMPING_MAX)
     # the sequence's off-state and maximum: the packed MR range the kernels clip to
@@ -79,7 +79,7 @@ def test_the_core_controls_the_file_mechanism(tmp_path: Path) -> None:
     values = {p.name: p.default for p in PARAMETERS}
     values.update(mechanism_defaults(mech), mechanism_file=str(path), mode="balance")
     assert PARAMETERS.validate(values) is None
-    core = ControllerCore(values, mechanism=mech)
+    core = ControllerCore(PARAMETERS.settings(values), mechanism=mech)
 
     # independent check of the linearised model the core took from the file: the Kane
     # model's small-pulse frequencies of that mechanism with zero damping

@@ -7,6 +7,9 @@
   tolerance, the MR dampers held at the same coefficients;
 - every registered scenario runs through the closed loop offline with the load it names
   (recorded on the run as the 10 ms mean, compared with the load's own mean);
+- issue 22 step 3: the plant's fields that are sim_node parameters are refused by
+  sim_node's own rules with sim_node's reason (values a sim_node refuses and the old
+  ">0" checks let through, and one each of the plant's own factors);
 - issue 21 item 19: the contact metrics of a controller mode come from the same refined
   contact integration as the passive experiment: with the dampers held equal (Damping 1,
   no locks) both give the same contact duration, episodes and peak force.
@@ -25,9 +28,10 @@ from dock_controller.controller_settings import PARAMETERS
 from dock_sim import layout as L
 from dock_sim.docking_experiment import simulate_docking
 from dock_sim.loads import mean_wrench
-from dock_sim.plant import Plant, PlantSettings, make_sensors
+from dock_sim.plant import SIM_NODE_FIELDS, Plant, PlantSettings, make_sensors
 from dock_sim.rollout import rollout
 from dock_sim.scenarios import SCENARIOS, scenario_spec
+from dock_sim.sim_settings import PARAMETERS as SIM
 from dock_sim.simulation import IntegratorOptions, simulate
 
 
@@ -122,3 +126,36 @@ def test_contact_metrics_agree_between_passive_and_controller_modes() -> None:
         assert controlled[key] == pytest.approx(passive[key], rel=rel), key
     # the 10 ms means the run records beside them are a different, far smaller quantity
     assert np.linalg.norm(run.force, axis=1).max() < 0.5 * passive["peak_contact_force_n"]
+
+
+@pytest.mark.parametrize(
+    ("name", "value"),
+    [
+        ("sensor_rate", 0.5),  # > 0, but below sim_node's 1 Hz
+        ("encoder_counts_per_revolution", 2),
+        ("displacement_resolution", 1.0),
+        ("encoder_noise_std", -1e-3),
+        ("noise_seed", -1),
+        ("stiffness", (1.0, 1.0, float("nan"), 1.0)),
+        ("damping", (1.0, 1.0, 1.0)),
+        ("rtol", 0.5),
+    ],
+)
+def test_the_plant_refuses_what_sim_node_refuses(name: str, value: object) -> None:
+    assert name in SIM_NODE_FIELDS
+    ros = list(value) if isinstance(value, tuple) else value
+    reason = SIM.validate({name: ros})
+    assert reason is not None and reason.startswith(f"{name}: ")
+    with pytest.raises(ValueError) as err:
+        PlantSettings(**{name: value})
+    assert str(err.value) == reason
+
+
+def test_the_plant_sim_node_fields_are_sim_node_parameters() -> None:
+    for name in SIM_NODE_FIELDS:
+        assert name in SIM, name
+    assert PlantSettings(sensor_rate=np.float64(200.0), noise_seed=np.int64(3)).noise_seed == 3
+    with pytest.raises(ValueError, match=r"^damper_scale: values must be > 0"):
+        PlantSettings(damper_scale=(1.0, 0.0, 1.0, 1.0))
+    with pytest.raises(ValueError, match=r"^refine_dt: must be in \[0, inf\]"):
+        PlantSettings(refine_dt=-1.0)

@@ -39,8 +39,12 @@ def test_table2_is_checked_as_a_whole() -> None:
     np.testing.assert_array_equal(mechanism(s).inertia, P.TABLE2.inertia)
     problem = PARAMETERS.validate({"mass": [200.0, 1.9, 1.7, 1.7, -8.0]}, s)
     assert problem is not None and problem.startswith("mass: values must be > 0")
+    # the gyro axes cross: the rule of d itself (the one MechanismParameters applies)
     problem = PARAMETERS.validate({"d": [6.71, 0.1, 0.0, 0.21, 0.22]}, s)
-    assert problem is not None and problem.startswith("Table 2 parameters"), problem
+    assert problem is not None and problem.startswith("d: d_2 and d_3 must be zero"), problem
+    with pytest.raises(ValueError, match="d_2 and d_3 must be zero"):
+        mechanism(PARAMETERS.replace(s, {"d": [6.71, 0.1, 0.0, 0.21, 0.22]}))
+    assert "d_2 = d_3 = 0" in PARAMETERS.by_name["d"].constraints
     # issue 21 item 3: a mechanism the model cannot integrate, refused naming it
     problem = PARAMETERS.validate({"d": [1.0e300, 0.0, 0.0, 0.21, 0.22]}, s)
     assert problem is not None and problem.startswith("d: values must be >= -100"), problem

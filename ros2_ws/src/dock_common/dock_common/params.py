@@ -21,9 +21,13 @@ reason at run time. This module imports no rclpy.
 
 Rules (:class:`Rule`): :func:`vector` (n finite values within bounds), :func:`scalar`
 (a float range), :func:`zero_or` (0 or a float range), :func:`integer` (an integer
-range), :func:`one_of`, :func:`positive` and :func:`custom` (any check returning the
-reason or None). A rule's range goes into the ParameterDescriptor, so ``ros2 param
-describe`` shows it.
+range), :func:`one_of`, :func:`positive`, :func:`below` (entry by entry below another
+parameter), :func:`related` (any check that reads the other settings too) and
+:func:`custom` (any check returning the reason or None), joined by :func:`every`. A
+rule's range goes into the ParameterDescriptor, so ``ros2 param describe`` shows it;
+its constraint text (``additional_constraints``) is derived from the rule's own
+arguments, so that it cannot say something else than the check does (a custom check
+states its text beside itself).
 """
 
 from __future__ import annotations
@@ -45,17 +49,35 @@ _KEY = "dock_param"
 
 
 # --------------------------------------------------------------------------- rules
+Joint = Callable[[Any, Any], str | None]
+"""A validator that also reads the other settings: (value, settings) -> reason or None."""
+
+
 @dataclass(frozen=True)
 class Rule:
-    """A validator with what a ParameterDescriptor can say about it."""
+    """A validator with what a ParameterDescriptor can say about it.
+
+    ``joint``: checks that read the other settings too (:func:`below`, :func:`related`),
+    run by :meth:`ParameterSet.validate` on the settings after a change."""
 
     check: Check
     constraints: str = ""
     float_range: tuple[float, float] | None = None
     int_range: tuple[int, int] | None = None
+    joint: tuple[Joint, ...] = ()
 
     def __call__(self, value: Any) -> str | None:
         return self.check(value)
+
+
+def _bounds(lo: float | None, hi: float | None, strict_lo: bool) -> str:
+    """The bounds of a rule as its text and its refusal say them (">= 0 and <= 5")."""
+    parts = []
+    if lo is not None:
+        parts.append(f"{'>' if strict_lo else '>='} {lo:g}")
+    if hi is not None:
+        parts.append(f"<= {hi:g}")
+    return " and ".join(parts)
 
 
 def vector(
@@ -68,7 +90,9 @@ def vector(
     constraints: str = "",
 ) -> Rule:
     """Exactly ``n`` finite values (any number when None), each ≥ lo (> lo with
-    ``strict_lo``) and ≤ hi where given; ``labels`` names the entries in the reason."""
+    ``strict_lo``) and ≤ hi where given; ``labels`` names the entries in the reason.
+    The constraint text says the same ("4 finite values > 0"); ``constraints`` adds to
+    it what a joint rule of the parameter checks, e.g. :func:`below`."""
 
     def check(value: Any) -> str | None:
         v = list(value)
@@ -80,27 +104,19 @@ def vector(
         low = lo is not None and any(x < lo or (strict_lo and x == lo) for x in v)
         high = hi is not None and any(x > hi for x in v)
         if low or high:
-            parts = []
-            if lo is not None:
-                parts.append(f"{'>' if strict_lo else '>='} {lo:g}")
-            if hi is not None:
-                parts.append(f"<= {hi:g}")
-            return f"values must be {' and '.join(parts)}, got {v}"
+            return f"values must be {_bounds(lo, hi, strict_lo)}, got {v}"
         return None
 
-    if not constraints:
-        count = f"{n} finite values" if n is not None else "finite values"
-        bound = []
-        if lo is not None:
-            bound.append(f"{'>' if strict_lo else '>='} {lo:g}")
-        if hi is not None:
-            bound.append(f"<= {hi:g}")
-        constraints = count + (" " + " and ".join(bound) if bound else "")
-    return Rule(check, constraints)
+    count = f"{n} finite values" if n is not None else "finite values"
+    bound = _bounds(lo, hi, strict_lo)
+    text = count + (" " + bound if bound else "")
+    return Rule(check, f"{text}; {constraints}" if constraints else text)
 
 
 def scalar(lo: float, hi: float, *, strict_lo: bool = False) -> Rule:
     """A finite number in [lo, hi] ((lo, hi] with ``strict_lo``); the descriptor's range."""
+
+    interval = f"{'(' if strict_lo else '['}{lo:g}, {hi:g}]"
 
     def check(value: Any) -> str | None:
         ok = (
@@ -109,9 +125,9 @@ def scalar(lo: float, hi: float, *, strict_lo: bool = False) -> Rule:
             and (value > lo if strict_lo else value >= lo)
             and value <= hi
         )
-        return None if ok else f"must be in {'(' if strict_lo else '['}{lo:g}, {hi:g}], got {value}"
+        return None if ok else f"must be in {interval}, got {value}"
 
-    return Rule(check, float_range=(float(lo), float(hi)))
+    return Rule(check, f"a finite number in {interval}", float_range=(float(lo), float(hi)))
 
 
 def zero_or(lo: float, hi: float, zero: str) -> Rule:
@@ -137,7 +153,7 @@ def integer(lo: int, hi: int) -> Rule:
         ok = isinstance(value, int) and not isinstance(value, bool) and lo <= value <= hi
         return None if ok else f"must be in [{lo}, {hi}], got {value}"
 
-    return Rule(check, int_range=(int(lo), int(hi)))
+    return Rule(check, f"an integer in [{lo}, {hi}]", int_range=(int(lo), int(hi)))
 
 
 def one_of(*choices: str) -> Rule:
@@ -164,8 +180,32 @@ def custom(check: Check, constraints: str = "") -> Rule:
     return Rule(check, constraints)
 
 
-def every(*rules: Rule, constraints: str = "") -> Rule:
-    """All the rules, in order; the first reason wins. Ranges from the rules that have one."""
+def _no_check(value: Any) -> str | None:
+    return None
+
+
+def related(check: Joint, constraints: str) -> Rule:
+    """A check that reads the other settings: ``check(value, settings)`` returns the
+    reason for refusing, or None (run on the settings after a change)."""
+    return Rule(_no_check, constraints, joint=(check,))
+
+
+def below(other: str) -> Rule:
+    """Every entry below the same entry of the parameter ``other`` (same length)."""
+
+    def check(value: Any, settings: Any) -> str | None:
+        limit = list(getattr(settings, other))
+        v = list(value)
+        if len(v) == len(limit) and all(a < b for a, b in zip(v, limit, strict=True)):
+            return None
+        return f"values must be below {other} ({limit}) entry by entry, got {v}"
+
+    return related(check, f"below {other} entry by entry")
+
+
+def every(*rules: Rule) -> Rule:
+    """All the rules, in order; the first reason wins. Ranges from the rules that have
+    one; the constraint texts and the joint checks of all."""
 
     def check(value: Any) -> str | None:
         for rule in rules:
@@ -176,8 +216,9 @@ def every(*rules: Rule, constraints: str = "") -> Rule:
 
     floats = next((r.float_range for r in rules if r.float_range is not None), None)
     ints = next((r.int_range for r in rules if r.int_range is not None), None)
-    text = constraints or "; ".join(r.constraints for r in rules if r.constraints)
-    return Rule(check, text, floats, ints)
+    text = "; ".join(r.constraints for r in rules if r.constraints)
+    joint = tuple(j for r in rules for j in r.joint)
+    return Rule(check, text, floats, ints, joint)
 
 
 # --------------------------------------------------------------------------- fields
@@ -298,11 +339,17 @@ class ParameterSet(Generic[S]):
             problem = spec.check(value)
             if problem is not None:
                 return f"{name}: {problem}"
+        base = self.settings() if current is None else current
+        after = self.replace(base, changed)
+        for spec in self.specs:
+            for joint in () if spec.rule is None else spec.rule.joint:
+                problem = joint(getattr(after, spec.name), after)
+                if problem is not None:
+                    return f"{spec.name}: {problem}"
         if self._check is None:
             return None
-        base = self.settings() if current is None else current
         try:
-            return self._check(self.replace(base, changed))
+            return self._check(after)
         except ValueError as err:
             return str(err)
 

@@ -32,6 +32,7 @@ import numpy as np
 from dock_controller import controller_kernel as K
 from dock_controller import fused_loop
 from dock_controller.controller_core import ControllerCore
+from dock_controller.controller_settings import PARAMETERS, ControllerSettings
 from dock_sim import evaluation as ev
 from dock_sim.description import PAPER, Mechanism, read_mechanism
 from dock_sim.plant import Plant, PlantSettings
@@ -45,6 +46,7 @@ __all__ = [
     "LoopResult",
     "PlantSettings",
     "Workers",
+    "controller_settings",
     "run",
     "run_many",
 ]
@@ -52,16 +54,35 @@ __all__ = [
 #: The result of :func:`run` (one type for every run: dock_sim.rollout.Run).
 LoopResult = Run
 
+#: What a closed loop is given as its controller: the typed settings, or the parameter
+#: values by name (validated by :func:`controller_settings`).
+Controller = ControllerSettings | Mapping[str, Any]
+
+
+def controller_settings(controller: Controller, mode: str | None = None) -> ControllerSettings:
+    """The typed controller settings of ``controller`` with ``mode`` (if given): values by
+    name are checked by controller_node's rules (controller_settings.PARAMETERS; the
+    defaults for those not given). ValueError "name: reason" for a refused value."""
+    changes: dict[str, Any] = {} if mode is None else {"mode": mode}
+    if isinstance(controller, ControllerSettings):
+        base = controller
+    else:
+        base = PARAMETERS.settings()
+        changes = {**controller, **changes}
+    problem = PARAMETERS.validate(changes, base)
+    if problem is not None:
+        raise ValueError(problem)
+    return PARAMETERS.replace(base, changes)
+
 
 class CoreController:
     """controller_node's side of a rollout: the samples of one stamp into
     :class:`~dock_controller.controller_core.ControllerCore`, its command out, in the
     order the node's callbacks run (dock_sim.rollout.Controller)."""
 
-    def __init__(
-        self, mode: str, controller: Mapping[str, Any], mechanism: Mechanism = PAPER
-    ) -> None:
-        self.core = ControllerCore({**controller, "mode": mode}, now=0.0, mechanism=mechanism)
+    def __init__(self, mode: str, controller: Controller, mechanism: Mechanism = PAPER) -> None:
+        settings = controller_settings(controller, mode)
+        self.core = ControllerCore(settings, now=0.0, mechanism=mechanism)
         # the phase it starts in, at the run's start (t = 0), as controller_node reports
         # it in its first diagnostics (the node pair's phase list starts there too)
         self.phases: list[tuple[float, str]] = [(0.0, self.core.phase.value)]
@@ -100,13 +121,14 @@ class CoreController:
 
 
 def run(
-    mode: str, controller: Mapping[str, Any], duration: float, plant: PlantSettings | None = None
+    mode: str, controller: Controller, duration: float, plant: PlantSettings | None = None
 ) -> Run:
     """One closed-loop run of ``duration`` simulated seconds.
 
     Args:
         mode: the controller mode (overrides ``controller["mode"]``).
-        controller: every controller setting by name (controller_node's parameters).
+        controller: the controller settings (typed, or controller_node's parameter
+            values by name: :func:`controller_settings`).
         duration: simulated time [s] after the scenario start (t = 0).
         plant: the simulated side (default :class:`PlantSettings`: the Section 5.1 pulse).
             The controller controls the plant's mechanism (``plant.mechanism``), as a
@@ -116,13 +138,14 @@ def run(
     plant = plant or PlantSettings()
     if not (math.isfinite(duration) and duration > 0):
         raise ValueError(f"duration: must be finite and > 0, got {duration}")
-    named = str(controller.get("mechanism_file", "") or "")
+    settings = controller_settings(controller, mode)
+    named = settings.mechanism_file
     if named and read_mechanism(named) != plant.mechanism:
         raise ValueError(
             f"mechanism_file: {named} is not the plant's mechanism "
             f"({plant.mechanism.source or 'the paper'}'s); the closed loop controls the plant's"
         )
-    core = CoreController(mode, controller, plant.mechanism)
+    core = CoreController(mode, settings, plant.mechanism)
     return rollout(Plant.build(plant), core, duration)
 
 
@@ -148,7 +171,7 @@ class Job:
     """One closed-loop run for :func:`run_many`."""
 
     mode: str
-    controller: Mapping[str, Any]
+    controller: Controller
     duration: float
     plant: PlantSettings = field(default_factory=PlantSettings)
     metrics: bool = True  #: also compute the dock evaluate metrics (in the worker)

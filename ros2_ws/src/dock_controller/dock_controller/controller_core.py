@@ -21,12 +21,13 @@ freshness clock: the steady clock in a free-running node, the sensor stamps
 sensor failure. Output: :meth:`tick` at each control tick, a :class:`CoreCommand`
 with the content of dock_msgs/DamperCommand and the stamp of the sample it answers.
 
-Settings: the controller_node parameter values by name (``controller_node``'s
-parameter table is where they are declared with units and checks);
-:func:`law_parameters` and :func:`sequence_parameters` turn them into the cores'
-parameter objects. The plant's mechanism (dock_sim.description.Mechanism, default the
-paper's) gives the MR damper range, the linearised model (the Lyapunov law's
-inertias) and the defaults of the swing rule's springs, slip torques and brake.
+Settings: the typed :class:`~dock_controller.controller_settings.ControllerSettings`
+(controller_node's parameters, declared once with units and checks in
+:data:`~dock_controller.controller_settings.PARAMETERS`); :func:`law_parameters` and
+:func:`sequence_parameters` turn it into the cores' parameter objects. The plant's
+mechanism (dock_sim.description.Mechanism, default the paper's) gives the MR damper
+range, the linearised model (the Lyapunov law's inertias) and the swing rule's return
+damping (the settings' defaults follow it: controller_settings.MECHANISM_DEFAULTS).
 
 Compiled: every input and the tick are calls of :mod:`dock_controller.controller_kernel`
 on the core's two packed arrays, :attr:`ControllerCore.st` (state) and
@@ -37,7 +38,6 @@ on the core's two packed arrays, :attr:`ControllerCore.st` (state) and
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Any
 
@@ -61,6 +61,7 @@ from dock_controller.rate_estimator import DEFAULT_RESOLUTION, RateEstimator, Sa
 from dock_controller.swing_capture import SwingParameters
 
 if TYPE_CHECKING:
+    from dock_controller.controller_settings import ControllerSettings
     from dock_sim.description import Mechanism
 
 Vec = NDArray[np.float64]
@@ -75,58 +76,48 @@ ESTIMATOR_SETTINGS = frozenset({"rate_filter_bandwidth", "sensor_period", "measu
 
 
 def sequence_parameters(
-    values: Mapping[str, Any], mechanism: Mechanism | None = None
+    settings: ControllerSettings, mechanism: Mechanism | None = None
 ) -> SequenceParameters:
     """The capture sequence's parameters from the controller settings (the swing
     rule's defaults from ``mechanism``, see :func:`swing_parameters`)."""
     return SequenceParameters(
-        collision_rate=np.array(values["collision_rate_threshold"], dtype=float),
-        buffer_time=float(values["buffer_time"]),
-        lock_rate=np.array(values["lock_rate_threshold"], dtype=float),
-        hold_time=float(values["hold_time"]),
-        lock_engage_time=float(values["lock_engage_time"]),
-        auto_lock=bool(values["auto_lock"]),
-        sensor_timeout=float(values["sensor_timeout"]),
-        failsafe_damping=np.array(values["failsafe_damping"], dtype=float),
-        lock_strategy=str(values.get("lock_strategy", "rate")),
-        swing=swing_parameters(values, mechanism),
+        collision_rate=np.array(settings.collision_rate_threshold, dtype=float),
+        buffer_time=float(settings.buffer_time),
+        lock_rate=np.array(settings.lock_rate_threshold, dtype=float),
+        hold_time=float(settings.hold_time),
+        lock_engage_time=float(settings.lock_engage_time),
+        auto_lock=bool(settings.auto_lock),
+        sensor_timeout=float(settings.sensor_timeout),
+        failsafe_damping=np.array(settings.failsafe_damping, dtype=float),
+        lock_strategy=str(settings.lock_strategy),
+        swing=swing_parameters(settings, mechanism),
     )
 
 
 def swing_parameters(
-    values: Mapping[str, Any], mechanism: Mechanism | None = None
+    settings: ControllerSettings, mechanism: Mechanism | None = None
 ) -> SwingParameters:
-    """The swing-timed capture's parameters from the controller settings; what they do
-    not set comes from ``mechanism`` (springs, locks' rating × kinetic ratio, MR range)
-    or, without one, from dock_common.paper_tables."""
-    if mechanism is None:
-        default = SwingParameters()
-    else:
-        default = SwingParameters(
-            stiffness=mechanism.stiffness,
-            slip_torque=mechanism.lock_holding * mechanism.lock_kinetic_ratio,
-            brake_damping=mechanism.damping_max,
-            return_damping=mechanism.damping_off,
-        )
-
-    def get(name: str, fallback: Any) -> Any:
-        return np.array(values[name], dtype=float) if name in values else fallback
-
+    """The swing-timed capture's parameters from the controller settings; the return
+    damping comes from ``mechanism`` (its MR off-state) or, without one, from
+    dock_common.paper_tables (the other defaults are those of the settings, which
+    follow the mechanism: controller_settings.MECHANISM_DEFAULTS)."""
+    off = SwingParameters().return_damping if mechanism is None else mechanism.damping_off
     return SwingParameters(
-        stiffness=get("stiffness", default.stiffness),
-        slip_torque=get("lock_slip_torque", default.slip_torque),
-        brake_damping=get("swing_brake_damping", default.brake_damping),
-        lead_time=float(values.get("swing_lead_time", default.lead_time)),
-        offset_tolerance=get("swing_offset_tolerance", default.offset_tolerance),
-        return_damping=default.return_damping,
+        stiffness=np.array(settings.stiffness, dtype=float),
+        slip_torque=np.array(settings.lock_slip_torque, dtype=float),
+        brake_damping=np.array(settings.swing_brake_damping, dtype=float),
+        lead_time=float(settings.swing_lead_time),
+        offset_tolerance=np.array(settings.swing_offset_tolerance, dtype=float),
+        return_damping=off,
     )
 
 
-def law_parameters(values: Mapping[str, Any], mechanism: Mechanism | None = None) -> LawParameters:
-    """The control laws' parameters from the controller settings: every LawParameters
-    field that is a setting of the same name (passive_damping, skyhook_gain,
-    groundhook_gain, lyapunov_zeta, stiffness); the MR range and the linearised
-    inertias from ``mechanism`` (default: dock_common.paper_tables)."""
+def law_parameters(
+    settings: ControllerSettings, mechanism: Mechanism | None = None
+) -> LawParameters:
+    """The control laws' parameters from the controller settings (their gains and the
+    linearised model's springs); the MR range and the linearised inertias from
+    ``mechanism`` (default: dock_common.paper_tables)."""
     extra: dict[str, Any] = {}
     if mechanism is not None:
         extra = {
@@ -134,8 +125,14 @@ def law_parameters(values: Mapping[str, Any], mechanism: Mechanism | None = None
             "damping_max": mechanism.damping_max,
             "inertia": linearised_inertia(mechanism.body),
         }
-    given = {f.name: values[f.name] for f in fields(LawParameters) if f.name in values}
-    return LawParameters(**extra, **given)
+    return LawParameters(
+        passive_damping=settings.passive_damping,
+        skyhook_gain=settings.skyhook_gain,
+        groundhook_gain=settings.groundhook_gain,
+        lyapunov_zeta=settings.lyapunov_zeta,
+        stiffness=settings.stiffness,
+        **extra,
+    )
 
 
 @dataclass(frozen=True)
@@ -160,7 +157,8 @@ class ControllerCore:
     """The controller (module docstring): feed samples, call :meth:`tick`.
 
     Args:
-        values: controller settings by parameter name (all of controller_node's).
+        settings: the controller settings (controller_node's parameters, validated:
+            controller_settings.PARAMETERS).
         now: the freshness clock at construction [s]; a sensor that never delivered
             counts as silent since then.
         mechanism: the plant's mechanism (dock_sim.description.Mechanism: MR range,
@@ -174,15 +172,15 @@ class ControllerCore:
     """
 
     def __init__(
-        self, values: Mapping[str, Any], now: float = 0.0, mechanism: Mechanism | None = None
+        self, settings: ControllerSettings, now: float = 0.0, mechanism: Mechanism | None = None
     ) -> None:
-        self.values: dict[str, Any] = dict(values)
+        self.settings = settings
         self.mechanism = mechanism
         self.st = K.new_state(float(now))
         self.par = np.zeros(K.N_PAR)
-        self.law = law_parameters(self.values, mechanism)
+        self.law = law_parameters(settings, mechanism)
         self.sequence = CaptureSequence(
-            sequence_parameters(self.values, mechanism), wall=now, state=self.st, par=self.par
+            sequence_parameters(settings, mechanism), wall=now, state=self.st, par=self.par
         )
         self._pack_law()
         self._make_estimator()
@@ -193,14 +191,14 @@ class ControllerCore:
     def _pack_law(self) -> None:
         pack_law(self.par, self.mode, self.law)
         self.law_fn = laws.compiled(self.mode)  # the kernels' first-class law
-        self.par[K.P_USE_BASE_RATE] = 1.0 if self.values["use_base_rate"] else 0.0
+        self.par[K.P_USE_BASE_RATE] = 1.0 if self.settings.use_base_rate else 0.0
 
     def _make_estimator(self) -> None:
-        period = float(self.values["sensor_period"])
+        period = float(self.settings.sensor_period)
         self.estimator = RateEstimator(
             resolution=DEFAULT_RESOLUTION,
-            bandwidth_hz=float(self.values["rate_filter_bandwidth"]),
-            noise_std=np.array(self.values["measurement_noise_std"], dtype=float),
+            bandwidth_hz=float(self.settings.rate_filter_bandwidth),
+            noise_std=np.array(self.settings.measurement_noise_std, dtype=float),
             nominal_dt=period,
             max_gap=MAX_GAP_PERIODS * period,
             state=self.st,
@@ -209,14 +207,19 @@ class ControllerCore:
         self.rate_delay = float(np.mean(self.estimator.rate_delay))
         self.par[K.P_RATE_DELAY] = self.rate_delay
 
-    def configure(self, changed: Mapping[str, Any], mechanism: Mechanism | None = None) -> None:
-        """Apply changed settings (already validated) and, if given, another mechanism,
-        from the next tick on."""
-        self.values.update(changed)
+    def configure(self, settings: ControllerSettings, mechanism: Mechanism | None = None) -> None:
+        """Apply new settings (already validated) and, if given, another mechanism, from
+        the next tick on."""
+        changed = {
+            f.name
+            for f in fields(settings)  # type: ignore[arg-type]
+            if getattr(settings, f.name) != getattr(self.settings, f.name)
+        }
+        self.settings = settings
         if mechanism is not None:
             self.mechanism = mechanism
-        self.law = law_parameters(self.values, self.mechanism)
-        self.sequence.params = sequence_parameters(self.values, self.mechanism)
+        self.law = law_parameters(settings, self.mechanism)
+        self.sequence.params = sequence_parameters(settings, self.mechanism)
         self._pack_law()
         if ESTIMATOR_SETTINGS & set(changed):
             self._make_estimator()
@@ -226,7 +229,7 @@ class ControllerCore:
 
     @property
     def mode(self) -> str:
-        return str(self.values["mode"])
+        return str(self.settings.mode)
 
     @property
     def passive(self) -> bool:
@@ -235,7 +238,7 @@ class ControllerCore:
     @property
     def uses_base_rate(self) -> bool:
         """The mode's law uses the base rate (and ``use_base_rate`` is on)."""
-        return bool(self.values["use_base_rate"]) and laws.get(self.mode).base_rate
+        return bool(self.settings.use_base_rate) and laws.get(self.mode).base_rate
 
     @property
     def wants_lock_feedback(self) -> bool:
@@ -283,7 +286,7 @@ class ControllerCore:
         self.st[K.S_HAS_FEEDBACK] = 0.0
 
     def fresh(self, arrival: float, now: float) -> bool:
-        return now - arrival <= float(self.values["sensor_timeout"])
+        return now - arrival <= float(self.settings.sensor_timeout)
 
     # ----------------------------------------------------------------- outputs
     def base_rate(self, now: float, t: float | None = None) -> Vec | None:

@@ -116,7 +116,7 @@ class ControllerNode(DockNode[ControllerSettings]):
         self._lockstep = self.settings.step_mode == "lockstep"
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._core = ControllerCore(
-            PARAMETERS.values(self.settings),
+            self.settings,
             now=0.0 if self._lockstep else self._wall(),
             mechanism=read_mechanism(self.settings.mechanism_file),
         )
@@ -410,9 +410,7 @@ class ControllerNode(DockNode[ControllerSettings]):
         if "mechanism_file" in changed:
             mechanism = read_mechanism(self.settings.mechanism_file)
             self.get_logger().info(f"mechanism: {self._mechanism_name()}")
-        self._core.configure(
-            {name: getattr(self.settings, name) for name in changed}, mechanism=mechanism
-        )
+        self._core.configure(self.settings, mechanism=mechanism)
         if changed & {"mode", "use_base_rate"}:
             self._update_subscriptions()
         if "rate" in changed:

@@ -13,7 +13,6 @@ defaults are the paper's) and the MR range that the damping parameters must lie 
 
 from __future__ import annotations
 
-import dataclasses
 import os
 from collections.abc import Collection, Mapping
 from dataclasses import dataclass
@@ -23,7 +22,17 @@ from typing import Any
 import numpy as np
 
 from dock_common import topics
-from dock_common.params import ParameterSet, floats, one_of, param, scalar, vector
+from dock_common.params import (
+    ParameterSet,
+    below,
+    every,
+    floats,
+    one_of,
+    param,
+    related,
+    scalar,
+    vector,
+)
 from dock_controller import laws, lock_strategies
 from dock_controller.capture_sequence import SequenceParameters
 from dock_controller.control_laws import (
@@ -56,8 +65,6 @@ MECHANISM_DEFAULTS = (
     "lock_slip_torque",
     "swing_brake_damping",
 )
-#: Parameters that must lie in the mechanism's MR range.
-MR_RANGE_PARAMETERS = ("passive_damping", "swing_brake_damping", "failsafe_damping")
 
 
 def mechanism_defaults(mechanism: Mechanism) -> dict[str, list[float]]:
@@ -126,11 +133,35 @@ def format_values(v: Any) -> str:
 
 
 ORDER = "order Gyro-X, Gyro-Y, Gyro-Z, Slide-Z"
-MR = "4 values inside the MR dampers' range (the mechanism's off-state .. damping_max)"
+
+
+def _inside_mr_range(value: Any, settings: Any) -> str | None:
+    """Why ``value`` (4 damping coefficients) is not inside the MR dampers' range of the
+    mechanism of ``settings.mechanism_file`` (its off-state .. its maximum), or None (also
+    when the file cannot be read: its own check refuses it)."""
+    try:
+        mech = read_mechanism(settings.mechanism_file)
+    except MechanismError:
+        return None
+    v = np.asarray(value, dtype=float)
+    lo, hi = mech.damping_off, mech.damping_max
+    if np.any(v < lo * (1 - 1e-12)) or np.any(v > hi * (1 + 1e-12)):
+        of = f" of {settings.mechanism_file}" if settings.mechanism_file else ""
+        return (
+            f"values must lie in the MR dampers' range{of} [{format_values(lo)}] "
+            f".. [{format_values(hi)}], got {v.tolist()}"
+        )
+    return None
+
 
 LABELS = "Gyro-X, Gyro-Y, Gyro-Z, Slide-Z"
 _FOUR = vector(4, lo=0.0, labels=LABELS)
 _POSITIVE4 = vector(4, lo=0.0, strict_lo=True, labels=LABELS)
+#: 4 damping coefficients the MR dampers of mechanism_file can give.
+_MR = every(
+    _FOUR,
+    related(_inside_mr_range, "inside the MR dampers' range of mechanism_file (off .. max)"),
+)
 
 
 @dataclass(frozen=True)
@@ -157,7 +188,7 @@ class ControllerSettings:
         _PAPER["passive_damping"],
         f"Coefficients of mode 'passive', {ORDER}: [N*m*s/rad] x3, [N*s/m]. Default: "
         "critical damping of the linearised joints.",
-        vector(4, lo=0.0, labels=LABELS, constraints=MR),
+        _MR,
     )
     skyhook_gain: tuple[float, ...] = param(
         _PAPER["skyhook_gain"],
@@ -186,13 +217,7 @@ class ControllerSettings:
         floats(_SEQ.lock_rate),
         f"Every joint rate below this for hold_time starts LOCKING, {ORDER}: [rad/s] x3, "
         "[m/s]; below collision_rate_threshold.",
-        vector(
-            4,
-            lo=0.0,
-            strict_lo=True,
-            labels=LABELS,
-            constraints="4 finite values > 0, below collision_rate_threshold",
-        ),
+        every(_POSITIVE4, below("collision_rate_threshold")),
     )
     buffer_time: float = param(
         _SEQ.buffer_time,
@@ -227,7 +252,7 @@ class ControllerSettings:
         _PAPER["swing_brake_damping"],
         f"swing: MR coefficients while a lock brakes a joint, {ORDER}: [N*m*s/rad] x3, "
         "[N*s/m]. Default: the MR maximum.",
-        vector(4, lo=0.0, labels=LABELS, constraints=MR),
+        _MR,
     )
     swing_lead_time: float = param(
         _SWING.lead_time,
@@ -255,7 +280,7 @@ class ControllerSettings:
         _PAPER["failsafe_damping"],
         f"Damping commanded in FAILSAFE (locks are kept as they were), {ORDER}: "
         "[N*m*s/rad] x3, [N*s/m]. Default: critical damping of the linearised joints.",
-        vector(4, lo=0.0, labels=LABELS, constraints=MR),
+        _MR,
     )
     use_base_rate: bool = param(
         True,
@@ -289,23 +314,15 @@ class ControllerSettings:
 
 
 def _check(settings: ControllerSettings) -> str | None:
-    """The rules that join parameters: the thresholds' order, the damping parameters
-    inside the MR range of mechanism_file."""
+    """The whole set (after the joint rules of the parameters: the thresholds' order,
+    the damping parameters inside the MR range of mechanism_file): the mechanism file
+    readable, the capture sequence's parameters accepted."""
     try:
         mech = read_mechanism(settings.mechanism_file)
     except MechanismError as err:
         return f"mechanism_file: {err}"
-    for name in MR_RANGE_PARAMETERS:
-        v = np.asarray(getattr(settings, name), dtype=float)
-        lo, hi = mech.damping_off, mech.damping_max
-        if np.any(v < lo * (1 - 1e-12)) or np.any(v > hi * (1 + 1e-12)):
-            of = f" of {settings.mechanism_file}" if settings.mechanism_file else ""
-            return (
-                f"{name}: values must lie in the MR dampers' range{of} [{format_values(lo)}] "
-                f".. [{format_values(hi)}], got {v.tolist()}"
-            )
     try:
-        sequence_parameters(dataclasses.asdict(settings), mech)
+        sequence_parameters(settings, mech)
     except ValueError as err:
         return f"lock_rate_threshold/collision_rate_threshold: {err}"
     return None

@@ -110,7 +110,7 @@ class OptimizerSettings:
         list(DEFAULT_STAGE_ENDS),
         "Times [s] at which particles that already exceeded a limited amplitude are "
         "dropped from the rest of the horizon (empty: one stage).",
-        vector(None, lo=0.0, strict_lo=True, constraints="positive finite times [s]"),
+        vector(None, lo=0.0, strict_lo=True),
     )
     convergence_check: str = param(
         "refuse",

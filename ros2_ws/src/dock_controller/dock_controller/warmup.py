@@ -38,9 +38,9 @@ def fused() -> None:
     from dock_controller import closed_loop
     from dock_controller.controller_settings import PARAMETERS
 
-    values = {p.name: p.default for p in PARAMETERS}
     for strategy in ("rate", "swing"):
-        run = closed_loop.run("lyapunov", values | {"lock_strategy": strategy}, 0.05)
+        settings = PARAMETERS.settings({"lock_strategy": strategy})
+        run = closed_loop.run("lyapunov", settings, 0.05)
         assert run.status == "ok" or run.t.size, run.status
 
 
@@ -49,8 +49,7 @@ def controller() -> None:
     from dock_controller.controller_core import ControllerCore
     from dock_controller.controller_settings import PARAMETERS
 
-    values = {p.name: p.default for p in PARAMETERS}
-    core = ControllerCore(values | {"mode": "skyhook"})
+    core = ControllerCore(PARAMETERS.settings({"mode": "skyhook"}))
     for j in range(4):
         core.joint_sample(j, 0.01, 0.0, 1e-6, 0.01)
     core.base_rate_sample(0.01, (0.0, 0.0, 0.0), 0.01)

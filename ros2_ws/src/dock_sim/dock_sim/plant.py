@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dock_common.paper_tables import DAMPING_TABLE3
+from dock_common.params import scalar, vector
 from dock_sim.description import PAPER, Mechanism
 from dock_sim.devices import DeviceParameters, DeviceSimulator
 from dock_sim.docking_experiment import DockingScenario
@@ -39,11 +40,45 @@ from dock_sim.sensors import (
     Encoder,
     LinearDisplacementSensor,
 )
+from dock_sim.sim_settings import PARAMETERS as SIM_PARAMETERS
 from dock_sim.sim_settings import tick_options
 from dock_sim.simulation import IntegratorOptions, Simulator
 
 #: sim_node's integrator defaults (method, rtol, rk4 step).
 _OPT = IntegratorOptions()
+
+#: The :class:`PlantSettings` fields that are sim_node parameters of the same name and
+#: meaning: each is checked by sim_node's rule (dock_sim.sim_settings.PARAMETERS).
+SIM_NODE_FIELDS = (
+    "sensor_rate",
+    "encoder_counts_per_revolution",
+    "displacement_resolution",
+    "encoder_noise_std",
+    "displacement_noise_std",
+    "noise_seed",
+    "stiffness",
+    "damping",
+    "rtol",
+)
+#: The rules of the fields that are the plant's own (robustness factors, lock ratings,
+#: the contact refinement).
+_FACTORS = vector(4, lo=0.0, strict_lo=True, labels="Gyro-X, Gyro-Y, Gyro-Z, Slide-Z")
+_OWN_RULES = {
+    "stiffness_scale": _FACTORS,
+    "damper_scale": _FACTORS,
+    "lock_holding": _FACTORS,
+    "refine_dt": scalar(0.0, math.inf),
+}
+
+
+def _ros_value(value: object) -> object:
+    """A field's value in the form a parameter rule reads (numpy scalars and arrays as
+    Python numbers and lists)."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray | tuple | list):
+        return [v.item() if isinstance(v, np.generic) else v for v in value]
+    return value
 
 
 def make_sensors(
@@ -80,6 +115,10 @@ def attach_devices(
 @dataclass(frozen=True)
 class PlantSettings:
     """The simulated side: sim_node's parameters that a run depends on.
+
+    The fields of :data:`SIM_NODE_FIELDS` are sim_node parameters and are checked by
+    sim_node's rules (one rule each, dock_sim.sim_settings.PARAMETERS: a value a
+    sim_node refuses is refused here with the same reason); ValueError "name: reason".
 
     Attributes:
         scenario: a registered scenario's name with its defaults ("pulse_6d",
@@ -139,20 +178,14 @@ class PlantSettings:
             raise ValueError(str(err)) from None
         if spec.docking and spec.mode not in ("damping1", "damping2"):
             raise ValueError(f"docking_mode: must be 'damping1' or 'damping2', got {spec.mode!r}")
-        for name in ("sensor_rate", "displacement_resolution", "rtol"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"{name}: must be finite and > 0, got {v}")
-        for name in ("encoder_noise_std", "displacement_noise_std", "refine_dt"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"{name}: must be finite and >= 0, got {v}")
-        for name in ("stiffness_scale", "damper_scale", "lock_holding"):
-            if getattr(self, name) is None:
+        rules = {name: SIM_PARAMETERS.by_name[name].check for name in SIM_NODE_FIELDS}
+        for name, check in {**rules, **_OWN_RULES}.items():
+            value = getattr(self, name)
+            if value is None:  # stiffness, lock_holding: the mechanism's
                 continue
-            v = np.asarray(getattr(self, name), dtype=float)
-            if v.shape != (4,) or not np.all(np.isfinite(v)) or np.any(v <= 0):
-                raise ValueError(f"{name}: must be 4 finite values > 0, got {v.tolist()}")
+            problem = check(_ros_value(value))
+            if problem is not None:
+                raise ValueError(f"{name}: {problem}")
 
     def spec(self) -> ScenarioSpec:
         """The scenario as a spec (a name: the registered scenario with its defaults;

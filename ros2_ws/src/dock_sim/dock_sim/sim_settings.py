@@ -18,6 +18,7 @@ from dock_common.paper_tables import DAMPING_TABLE3, STIFFNESS_TABLE6, TABLE2, M
 from dock_common.params import (
     ParameterSet,
     custom,
+    every,
     floats,
     integer,
     one_of,
@@ -55,9 +56,17 @@ SENSOR_PARAMETERS = frozenset(
 MIN_REAL_TIME_FACTOR = 1e-3
 #: Smallest marker_rate but 0 [Hz]: a marker array every 100 s of simulated time.
 MIN_MARKER_RATE = 0.01
-_LENGTHS = f"5 finite values within +-{MAX_LENGTH:g} m"
 _OPTIONS = IntegratorOptions()
 _U32 = 2**32 - 1
+
+
+def _gyro_axes_cross(d: Sequence[float]) -> str | None:
+    """d_2 = d_3 = 0: the three gyro joints share one point (paper Table 2; the check of
+    dock_common.paper_tables.MechanismParameters, stated for the parameter)."""
+    v = list(d)
+    if len(v) == 5 and (v[1] != 0 or v[2] != 0):
+        return "d_2 and d_3 must be zero: the three gyro joints share one point"
+    return None
 
 
 @dataclass(frozen=True)
@@ -67,13 +76,13 @@ class SimSettings:
     stiffness: tuple[float, ...] = param(
         floats(STIFFNESS_TABLE6),
         f"Joint stiffness K, {JOINT_ORDER}: [N*m/rad] x3, [N/m]. Default Table 6.",
-        vector(4, lo=0.0, constraints="4 finite values >= 0"),
+        vector(4, lo=0.0),
     )
     damping: tuple[float, ...] = param(
         floats(DAMPING_TABLE3),
         f"Joint viscous damping B, {JOINT_ORDER}: [N*m*s/rad] x3, [N*s/m]. "
         "Default Table 3. A DamperCommand overrides it until the next change.",
-        vector(4, lo=0.0, constraints="4 finite values >= 0"),
+        vector(4, lo=0.0),
     )
     mechanism_file: str = mechanism_file_param(read_only=False)
     mass: tuple[float, ...] = param(
@@ -96,7 +105,7 @@ class SimSettings:
         "plate, where the collision load acts. d_2 = d_3 = 0: the gyro axes cross. The "
         "mass matrix must stay well conditioned (dock_sim.limits). Z components only: "
         "offsets off the Z axis are given in a mechanism_file (docs/mechanism.md).",
-        vector(5, -MAX_LENGTH, MAX_LENGTH, constraints=f"{_LENGTHS}; d_2 = d_3 = 0"),
+        every(vector(5, -MAX_LENGTH, MAX_LENGTH), custom(_gyro_axes_cross, "d_2 = d_3 = 0")),
     )
     r: tuple[float, ...] = param(
         floats(TABLE2.r[:, 2]),
@@ -104,7 +113,7 @@ class SimSettings:
         "segment k's centre of mass lies from its own frame origin (its joint), along its "
         "local +Z axis. Z components only: offsets off the Z axis are given in a "
         "mechanism_file (docs/mechanism.md).",
-        vector(5, -MAX_LENGTH, MAX_LENGTH, constraints=_LENGTHS),
+        vector(5, -MAX_LENGTH, MAX_LENGTH),
     )
     sensor_rate: float = param(
         100.0,
@@ -148,7 +157,7 @@ class SimSettings:
         _OPTIONS.method,
         "'dopri5' (adaptive Dormand-Prince 5(4), tolerance rtol, atol = rtol/100) or "
         "'rk4' (fixed step rk4_dt).",
-        custom(one_of("dopri5", "rk4").check, "'dopri5' | 'rk4'"),
+        one_of("dopri5", "rk4"),
     )
     rtol: float = param(
         _OPTIONS.rtol, "Relative tolerance of dopri5 (atol = rtol/100).", scalar(1e-13, 1e-2)
@@ -162,7 +171,7 @@ class SimSettings:
         "lockstep: each tick waits for the DamperCommand that answers the samples just "
         "published (its sensor_stamp), so a closed-loop run is the same whatever the "
         "load; the simulation starts with the first scenario. Fixed at start-up.",
-        custom(one_of("free", "lockstep").check, "'free' | 'lockstep'"),
+        one_of("free", "lockstep"),
         read_only=True,
     )
     lockstep_timeout: float = param(
