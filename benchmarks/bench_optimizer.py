@@ -53,9 +53,12 @@ from dock_controller.fitness import (
     StiffnessObjective,
     StiffnessProblem,
     optimize_stiffness,
-    problem_from_fields,
 )
 from dock_controller.pso import PSOSettings
+from dock_controller.stiffness_request import (
+    problem_from_request,
+    stiffness_request,
+)
 from dock_controller.study import run_study, verify_study
 
 
@@ -108,7 +111,9 @@ def service_calls(
     out = []
     if not use_ros:
         for label, run_all in (("paper rule (stop at F_g < 1)", False), ("all iterations", True)):
-            problem, settings, _ = problem_from_fields(**fields, run_all_iterations=run_all)
+            problem, settings, _ = problem_from_request(
+                stiffness_request({**fields, "run_all_iterations": run_all})
+            )
             t = time.perf_counter()
             r = optimize_stiffness(problem, settings)
             out.append(
@@ -319,12 +324,16 @@ def main() -> int:
     )
     print("warming up (numba cache) ...", flush=True)
     _warm_up()
-    problem, settings_all, _ = problem_from_fields(
-        swarm_size=args.swarm,
-        max_iterations=args.iterations,
-        horizon=args.horizon,
-        seed=args.seed,
-        run_all_iterations=True,
+    problem, settings_all, _ = problem_from_request(
+        stiffness_request(
+            dict(
+                swarm_size=args.swarm,
+                max_iterations=args.iterations,
+                horizon=args.horizon,
+                seed=args.seed,
+                run_all_iterations=True,
+            )
+        )
     )
     budget = args.swarm * args.iterations
 

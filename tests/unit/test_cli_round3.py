@@ -169,12 +169,15 @@ def test_a_dense_signal_is_drawn_as_lines_not_a_solid_band() -> None:
 
 # ------------------------------------------------------------------ item 5
 def test_optimiser_refuses_a_zero_load_and_says_cancelled() -> None:
-    from dock_controller.fitness import StiffnessProblem, optimize_stiffness, problem_from_fields
+    from dock_controller.fitness import StiffnessProblem, optimize_stiffness
     from dock_controller.pso import PSOSettings
+    from dock_controller.stiffness_request import problem_from_request, stiffness_request
 
     with pytest.raises(ValueError, match=r"^force, torque: the load is zero"):
-        problem_from_fields(force=[0.0, 0.0, 0.0], torque=[0.0, 0.0, 0.0])
-    problem_from_fields(force=[0.0, 0.0, 0.0], torque=[0.0, 0.0, 1.0])  # one non-zero is a load
+        problem_from_request(stiffness_request(dict(force=[0.0, 0.0, 0.0], torque=[0.0, 0.0, 0.0])))
+    problem_from_request(
+        stiffness_request(dict(force=[0.0, 0.0, 0.0], torque=[0.0, 0.0, 1.0]))
+    )  # one non-zero is a load
     cancel = threading.Event()
     cancel.set()
     result = optimize_stiffness(
@@ -186,12 +189,12 @@ def test_optimiser_refuses_a_zero_load_and_says_cancelled() -> None:
 
 def test_a_horizon_shorter_than_the_pulse_names_the_horizon() -> None:
     """Issue 21 item 17: a tiny horizon was reported as "pulse: must be in (0, horizon]"."""
-    from dock_controller.fitness import problem_from_fields
+    from dock_controller.stiffness_request import problem_from_request, stiffness_request
 
     with pytest.raises(ValueError, match=r"^horizon: must be at least the pulse duration"):
-        problem_from_fields(horizon=0.001)
-    with pytest.raises(ValueError, match=r"^pulse: must be positive"):
-        problem_from_fields(pulse=-1.0)
+        problem_from_request(stiffness_request(dict(horizon=0.001)))
+    with pytest.raises(ValueError, match=r"^pulse: must be finite and >= 0"):
+        problem_from_request(stiffness_request(dict(pulse=-1.0)))
 
 
 # ------------------------------------------------------------------ item 9

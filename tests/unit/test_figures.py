@@ -108,11 +108,13 @@ def test_figures_import_no_rclpy() -> None:
 def test_study_figures_and_report(tmp_path: Path) -> None:
     """A tiny study (2 runs, 4 particles, 3 iterations, 5 s): write_report with the study
     figures writes Figs. 9 to 14 and lists them in summary.json; without, the CSV only."""
-    from dock_controller.fitness import problem_from_fields
+    from dock_controller.stiffness_request import problem_from_request, stiffness_request
     from dock_controller.study import run_study, write_report
     from dock_tools.figures.study import FIGURE_NAMES, write_figures
 
-    problem, settings, _ = problem_from_fields(swarm_size=4, max_iterations=3, horizon=5.0, seed=1)
+    problem, settings, _ = problem_from_request(
+        stiffness_request(dict(swarm_size=4, max_iterations=3, horizon=5.0, seed=1))
+    )
     study = run_study(2, 1, problem, settings)
     result = write_report(study, tmp_path / "plots", figures=write_figures)
     names = ["fig09_fitness.png", "fig10_stiffness.png", *FIGURE_NAMES]

@@ -25,9 +25,14 @@ from dock_controller.fitness import (
     fitness_from_peaks,
     is_feasible,
     optimize_stiffness,
-    problem_from_fields,
 )
 from dock_controller.pso import PSOSettings
+from dock_controller.stiffness_request import (
+    SearchLimits,
+    StiffnessRequest,
+    problem_from_request,
+    stiffness_request,
+)
 from dock_controller.study import run_study, verify
 from dock_sim.simulation import ACCURATE, simulate
 
@@ -86,7 +91,7 @@ def test_weights_must_be_four_non_negative_values_summing_to_one() -> None:
 
 
 def test_request_fields_take_the_papers_defaults() -> None:
-    problem, settings, report = problem_from_fields()
+    problem, settings, report = problem_from_request(StiffnessRequest())
     assert report.ok
     assert settings.swarm_size == 30 and settings.max_iterations == 100
     assert settings.c1 == settings.c2 == 2.0
@@ -102,7 +107,9 @@ def test_request_fields_take_the_papers_defaults() -> None:
     # the default box brackets the paper's Table 4 (min and max fitness runs)
     for k in (P.STIFFNESS_MIN_FITNESS, P.STIFFNESS_MAX_FITNESS, P.STIFFNESS_TABLE6):
         assert np.all(problem.lower < k) and np.all(k < problem.upper)
-    _, every, _ = problem_from_fields(run_all_iterations=True, seed=7, swarm_size=5)
+    _, every, _ = problem_from_request(
+        stiffness_request(dict(run_all_iterations=True, seed=7, swarm_size=5))
+    )
     assert every.stop_below is None and every.seed == 7 and every.swarm_size == 5
 
 
@@ -138,13 +145,15 @@ def test_request_fields_take_the_papers_defaults() -> None:
 )
 def test_bad_request_fields_are_refused_naming_the_field(fields: dict, name: str) -> None:
     with pytest.raises(ValueError, match=f"^{name}"):
-        problem_from_fields(**fields)
+        problem_from_request(stiffness_request(fields))
 
 
 def test_eq23_violation_can_be_downgraded_to_a_warning() -> None:
     with pytest.raises(ValueError, match="eq. \\(23\\)"):
-        problem_from_fields(c1=1.0, c2=1.0)
-    _, settings, report = problem_from_fields(c1=1.0, c2=1.0, require_convergence=False)
+        problem_from_request(stiffness_request(dict(c1=1.0, c2=1.0)))
+    _, settings, report = problem_from_request(
+        stiffness_request({"c1": 1.0, "c2": 1.0}), SearchLimits(require_convergence=False)
+    )
     assert not report.ok and settings.c1 == 1.0
 
 
@@ -216,3 +225,32 @@ def test_lockstep_study_equals_single_runs_and_passes_the_accurate_recheck() -> 
         check = verify(run.result, problem)
         assert check.ok, check
         assert check.peaks_rel_err < 1e-3 and check.fitness_rel_err < 1e-3
+
+
+def test_the_request_is_one_typed_object_checked_by_the_field_rules() -> None:
+    """Issue 22: the OptimizeStiffness fields are declared once (StiffnessRequest, the
+    .srv's fields but apply_to_sim) with parameter rules; the refusal names the field
+    and is the rule's own reason, the constraint text is the rule's."""
+    from dock_common.params import ParameterSet
+    from dock_controller.stiffness_request import REQUEST
+    from dock_msgs.srv import OptimizeStiffness
+
+    srv = set(OptimizeStiffness.Request.get_fields_and_field_types()) - {"apply_to_sim"}
+    assert set(REQUEST.by_name) == srv
+    assert isinstance(REQUEST, ParameterSet)
+    typed = stiffness_request({"swarm_size": 5, "force": (1.0, 2.0, 3.0), "seed": None})
+    assert typed == StiffnessRequest(swarm_size=5, force=(1.0, 2.0, 3.0))
+    for fields in ({"pulse": -1.0}, {"damping": [0.1, 0.1]}, {"swarm_size": -3}):
+        (name,) = fields
+        reason = REQUEST.validate(fields)
+        assert reason is not None and reason.startswith(f"{name}: ")
+        with pytest.raises(ValueError) as err:
+            stiffness_request(fields)
+        assert str(err.value) == reason
+    with pytest.raises(ValueError, match="^swarm: not a field of OptimizeStiffness"):
+        stiffness_request({"swarm": 5})
+    assert REQUEST.by_name["lower_bound"].constraints == "empty or 4 finite values > 0"
+    assert REQUEST.by_name["pulse"].constraints == "a finite number >= 0 (0: the default)"
+    # the limits are the host's, packed apart from the request
+    with pytest.raises(ValueError, match="^swarm_size: 50 is above the limit 40"):
+        problem_from_request(stiffness_request({"swarm_size": 50}), SearchLimits(max_swarm_size=40))

@@ -20,7 +20,11 @@ from dock_controller.fitness import (
     CollisionCase,
     StiffnessObjective,
     optimize_stiffness,
-    problem_from_fields,
+)
+from dock_controller.stiffness_request import (
+    StiffnessRequest,
+    problem_from_request,
+    stiffness_request,
 )
 from dock_sim.limits import (
     MAX_FORCE,
@@ -107,12 +111,16 @@ def test_sim_node_refuses_stiffness_1e300() -> None:
 )
 def test_optimizer_requests_refused_with_the_field(fields: dict, word: str) -> None:
     with pytest.raises(ValueError, match=f"^{word}"):
-        problem_from_fields(**fields)
+        problem_from_request(stiffness_request(fields))
 
 
 def test_papers_default_request_is_accepted() -> None:
-    problem_from_fields()
-    problem_from_fields(swarm_size=30, max_iterations=100, horizon=50.0, run_all_iterations=True)
+    problem_from_request(StiffnessRequest())
+    problem_from_request(
+        stiffness_request(
+            dict(swarm_size=30, max_iterations=100, horizon=50.0, run_all_iterations=True)
+        )
+    )
 
 
 def test_chunked_evaluation_equals_the_batch_and_stops_on_cancel() -> None:
@@ -127,6 +135,8 @@ def test_chunked_evaluation_equals_the_batch_and_stops_on_cancel() -> None:
     stop.set()
     with pytest.raises(Cancelled):
         objective.evaluate(k, cancel=stop)
-    problem, settings, _ = problem_from_fields(swarm_size=4, max_iterations=5, horizon=1.0)
+    problem, settings, _ = problem_from_request(
+        stiffness_request(dict(swarm_size=4, max_iterations=5, horizon=1.0))
+    )
     result = optimize_stiffness(problem, settings, cancel=stop)
     assert not result.success and result.stop_reason == "cancelled"

@@ -157,5 +157,5 @@ def test_the_plant_sim_node_fields_are_sim_node_parameters() -> None:
     assert PlantSettings(sensor_rate=np.float64(200.0), noise_seed=np.int64(3)).noise_seed == 3
     with pytest.raises(ValueError, match=r"^damper_scale: values must be > 0"):
         PlantSettings(damper_scale=(1.0, 0.0, 1.0, 1.0))
-    with pytest.raises(ValueError, match=r"^refine_dt: must be in \[0, inf\]"):
+    with pytest.raises(ValueError, match=r"^refine_dt: must be finite and >= 0 \(0: off\)"):
         PlantSettings(refine_dt=-1.0)

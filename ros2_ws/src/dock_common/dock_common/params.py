@@ -20,10 +20,11 @@ ranges) and refuses bad values: exit code 2 at start-up, ``successful=False`` wi
 reason at run time. This module imports no rclpy.
 
 Rules (:class:`Rule`): :func:`vector` (n finite values within bounds), :func:`scalar`
-(a float range), :func:`zero_or` (0 or a float range), :func:`integer` (an integer
-range), :func:`one_of`, :func:`positive`, :func:`below` (entry by entry below another
-parameter), :func:`related` (any check that reads the other settings too) and
-:func:`custom` (any check returning the reason or None), joined by :func:`every`. A
+(a float range), :func:`at_least` (a lower bound alone), :func:`zero_or` (0 or a float
+range), :func:`integer` (an integer range), :func:`one_of`, :func:`positive`,
+:func:`empty_or`, :func:`below` (entry by entry below another parameter),
+:func:`related` (any check that reads the other settings too) and :func:`custom` (any
+check returning the reason or None), joined by :func:`every`. A
 rule's range goes into the ParameterDescriptor, so ``ros2 param describe`` shows it;
 its constraint text (``additional_constraints``) is derived from the rule's own
 arguments, so that it cannot say something else than the check does (a custom check
@@ -130,6 +131,23 @@ def scalar(lo: float, hi: float, *, strict_lo: bool = False) -> Rule:
     return Rule(check, f"a finite number in {interval}", float_range=(float(lo), float(hi)))
 
 
+def at_least(lo: float, zero: str = "") -> Rule:
+    """A finite number >= lo, no upper bound; ``zero`` says what 0 means (a request's
+    "0: the default"). No descriptor range (it needs both ends)."""
+    meaning = f" (0: {zero})" if zero else ""
+
+    def check(value: Any) -> str | None:
+        ok = (
+            isinstance(value, int | float)
+            and not isinstance(value, bool)
+            and math.isfinite(value)
+            and value >= lo
+        )
+        return None if ok else f"must be finite and >= {lo:g}{meaning}, got {value}"
+
+    return Rule(check, f"a finite number >= {lo:g}{meaning}")
+
+
 def zero_or(lo: float, hi: float, zero: str) -> Rule:
     """0 (meaning ``zero``, e.g. "off") or a finite number in [lo, hi] (lo > 0): for a
     rate or factor that a period is derived from, so that the period stays bounded.
@@ -178,6 +196,15 @@ def positive() -> Rule:
 def custom(check: Check, constraints: str = "") -> Rule:
     """Any check: ``check(value)`` returns the reason for refusing, or None."""
     return Rule(check, constraints)
+
+
+def empty_or(rule: Rule) -> Rule:
+    """No value at all (a request's "empty: the default"), or what ``rule`` accepts."""
+
+    def check(value: Any) -> str | None:
+        return None if len(list(value)) == 0 else rule(value)
+
+    return Rule(check, f"empty or {rule.constraints}", joint=rule.joint)
 
 
 def _no_check(value: Any) -> str | None:

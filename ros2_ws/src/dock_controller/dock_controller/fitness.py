@@ -59,21 +59,11 @@ from numpy.typing import ArrayLike, NDArray
 from dock_common import paper_tables as P
 from dock_common.units import stiffness_from_paper
 from dock_controller.pso import (
-    DEFAULT_C1,
-    DEFAULT_C2,
-    DEFAULT_INERTIA_MAX,
-    DEFAULT_INERTIA_MIN,
-    DEFAULT_MAX_ITERATIONS,
-    DEFAULT_STOP_BELOW,
-    DEFAULT_SWARM_SIZE,
-    DEFAULT_VELOCITY_CLAMP,
-    ConvergenceReport,
     IterationReport,
     ParticleSwarm,
     PSOSettings,
 )
-from dock_sim.description import PAPER, Mechanism, MechanismError, read_mechanism
-from dock_sim.limits import check_joints, check_load, fastest_time_scale
+from dock_sim.description import PAPER, Mechanism
 from dock_sim.loads import LoadSchedule
 from dock_sim.simulation import IntegratorOptions, simulate_batch
 
@@ -400,151 +390,6 @@ class StiffnessProblem:
             feasibility_margin=self.feasibility_margin,
             **kwargs,  # type: ignore[arg-type]
         )
-
-
-def _or_default(name: str, value: float, default: float, maximum: float = math.inf) -> float:
-    value = float(value)
-    if math.isnan(value) or math.isinf(value):
-        raise ValueError(f"{name}: must be finite, got {value}")
-    if value < 0:
-        raise ValueError(f"{name}: must be positive (0 means the default), got {value}")
-    if value > maximum:
-        raise ValueError(f"{name}: {value:g} is above the limit {maximum:g}")
-    return default if value == 0.0 else value
-
-
-def _array_or_default(
-    name: str, value: ArrayLike | None, n: int, default: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    arr = np.asarray([] if value is None else value, dtype=float).reshape(-1)
-    if arr.size == 0:
-        return default.copy()
-    return _vector(name, arr, n)
-
-
-def _count_or_default(name: str, value: int, default: int, limit: int) -> int:
-    value = int(value)
-    if value < 0:
-        raise ValueError(f"{name}: must be positive (0 means the default), got {value}")
-    if value > limit:
-        raise ValueError(f"{name}: {value} is above the limit {limit}")
-    return default if value == 0 else value
-
-
-def problem_from_fields(
-    *,
-    swarm_size: int = 0,
-    max_iterations: int = 0,
-    horizon: float = 0.0,
-    lower_bound: ArrayLike | None = None,
-    upper_bound: ArrayLike | None = None,
-    weights: ArrayLike | None = None,
-    c1: float = 0.0,
-    c2: float = 0.0,
-    inertia_min: float = 0.0,
-    inertia_max: float = 0.0,
-    seed: int = 0,
-    run_all_iterations: bool = False,
-    damping: ArrayLike | None = None,
-    force: ArrayLike | None = None,
-    torque: ArrayLike | None = None,
-    pulse: float = 0.0,
-    velocity_clamp: float = DEFAULT_VELOCITY_CLAMP,
-    feasibility_margin: float = DEFAULT_FEASIBILITY_MARGIN,
-    max_swarm_size: int = MAX_SWARM_SIZE,
-    max_iteration_limit: int = MAX_ITERATIONS,
-    max_horizon: float = MAX_HORIZON,
-    max_estimated_steps: float = MAX_ESTIMATED_STEPS,
-    require_convergence: bool = True,
-    mechanism_file: str = "",
-) -> tuple[StiffnessProblem, PSOSettings, ConvergenceReport]:
-    """The fields of dock_msgs/srv/OptimizeStiffness → problem and PSO settings.
-
-    Empty arrays and zero numbers take the paper's defaults. Raises ValueError whose
-    message starts with the name of the offending field. Returns the eq. (23) report
-    (a warning when ``require_convergence`` is False and it failed). Refused besides:
-    loads beyond :mod:`dock_sim.limits` (force, torque, pulse), springs or dampers
-    faster than its MIN_TIME_SCALE (upper_bound, damping), c1, c2, inertia_min,
-    inertia_max above MAX_PSO_COEFFICIENT, a request whose
-    :func:`estimated_steps` exceed ``max_estimated_steps``, and a ``mechanism_file``
-    (a robot description, "" = the paper's) that :mod:`dock_sim.description` refuses.
-    """
-    try:
-        mechanism = read_mechanism(mechanism_file) if mechanism_file else PAPER
-    except MechanismError as err:
-        raise ValueError(f"mechanism_file: {err}") from None
-    n_swarm = _count_or_default("swarm_size", swarm_size, DEFAULT_SWARM_SIZE, max_swarm_size)
-    n_iter = _count_or_default(
-        "max_iterations", max_iterations, DEFAULT_MAX_ITERATIONS, max_iteration_limit
-    )
-    horizon_s = _or_default("horizon", horizon, P.HORIZON_SECTION_51)
-    if horizon_s > max_horizon:
-        raise ValueError(f"horizon: {horizon_s:g} s is above the limit {max_horizon:g} s")
-    case = CollisionCase(
-        damping=_array_or_default("damping", damping, 4, P.DAMPING_TABLE3),
-        force=_array_or_default("force", force, 3, P.PULSE_FORCE),
-        torque=_array_or_default("torque", torque, 3, P.PULSE_TORQUE),
-        pulse=_or_default("pulse", pulse, P.PULSE_DURATION),
-        horizon=horizon_s,
-    )
-    problem_text = check_load(case.force, case.torque, case.pulse)
-    if problem_text is not None:
-        raise ValueError(problem_text.replace("duration:", "pulse:", 1))
-    if not (np.any(case.force != 0.0) or np.any(case.torque != 0.0)):
-        raise ValueError(
-            "force, torque: the load is zero, so every peak would be 0 and the fitness of "
-            "eq. (21) (control amplitude / peak) is undefined; give a non-zero force or "
-            "torque (empty: the Section 5.1 pulse)"
-        )
-    lower = _array_or_default("lower_bound", lower_bound, 4, DEFAULT_LOWER_BOUND)
-    upper = _array_or_default("upper_bound", upper_bound, 4, DEFAULT_UPPER_BOUND)
-    a = _array_or_default("weights", weights, 4, DEFAULT_WEIGHTS)
-    problem = StiffnessProblem(case, lower, upper, a, feasibility_margin, mechanism)
-    body = mechanism.body
-    for problem_text in (
-        check_joints("damping", case.damping, stiffness=problem.lower, mechanism=body),
-        check_joints("upper_bound", problem.upper, damping=case.damping, mechanism=body),
-    ):
-        if problem_text is not None:
-            raise ValueError(problem_text)
-    steps = estimated_steps(
-        n_swarm, n_iter, horizon_s, fastest_time_scale(problem.upper, case.damping, body)
-    )
-    if steps > max_estimated_steps:
-        raise ValueError(
-            f"swarm_size, max_iterations, horizon: {n_swarm} x {n_iter} x {horizon_s:g} s "
-            f"is about {steps:.2g} integrator steps, above the limit "
-            f"{max_estimated_steps:.2g} (the paper's search is 1.5e8)"
-        )
-    pso_max = MAX_PSO_COEFFICIENT
-    settings = PSOSettings(
-        swarm_size=n_swarm,
-        max_iterations=n_iter,
-        c1=_or_default("c1", c1, DEFAULT_C1, pso_max),
-        c2=_or_default("c2", c2, DEFAULT_C2, pso_max),
-        inertia_min=_or_default("inertia_min", inertia_min, DEFAULT_INERTIA_MIN, pso_max),
-        inertia_max=_or_default("inertia_max", inertia_max, DEFAULT_INERTIA_MAX, pso_max),
-        velocity_clamp=velocity_clamp,
-        stop_below=None if run_all_iterations else DEFAULT_STOP_BELOW,
-        seed=int(seed),
-    )
-    if settings.inertia_min > settings.inertia_max:
-        raise ValueError(
-            f"inertia_min: ω1 = {settings.inertia_min} is above inertia_max ω2 = "
-            f"{settings.inertia_max}"
-        )
-    report = settings.validate(require_convergence=False)
-    if require_convergence and not report.ok:
-        first = report.reasons[0]
-        name = (
-            "inertia_max"
-            if "(23a)" in first
-            else "c1, c2, inertia_max"
-            if "(23b)" in first
-            else "c1, c2, inertia_min"
-        )
-        raise ValueError(f"{name}: PSO parameters violate eq. (23): {report}")
-    return problem, settings, report
 
 
 @dataclass

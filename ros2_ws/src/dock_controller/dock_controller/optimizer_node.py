@@ -69,9 +69,13 @@ from dock_controller.fitness import (
     StiffnessObjective,
     StiffnessResult,
     optimize_stiffness,
-    problem_from_fields,
 )
 from dock_controller.pso import DEFAULT_VELOCITY_CLAMP, IterationReport
+from dock_controller.stiffness_request import (
+    SearchLimits,
+    problem_from_request,
+    stiffness_request,
+)
 from dock_msgs.msg import OptimizationProgress
 from dock_msgs.srv import OptimizeStiffness
 from dock_sim.description import mechanism_file_param
@@ -159,7 +163,7 @@ def check_node_name(value: Any) -> str | None:
 
 def _request_fields(request: OptimizeStiffness.Request) -> dict[str, Any]:
     """The fields of the request that define the search, by name, arrays as lists of
-    floats: the keywords of :func:`dock_controller.fitness.problem_from_fields`, which
+    floats: those of :class:`dock_controller.stiffness_request.StiffnessRequest`, which
     bear the same names (``apply_to_sim`` is the node's own: where the result goes)."""
     fields = {}
     for name, kind in request.get_fields_and_field_types().items():
@@ -213,6 +217,19 @@ class OptimizerNode(DockNode[OptimizerSettings]):
         objective = StiffnessObjective(CollisionCase(horizon=0.05), stage_ends=(0.02,))
         objective.evaluate(np.tile(DEFAULT_UPPER_BOUND, (2, 1)))
 
+    def _limits(self) -> SearchLimits:
+        """What this node fixes besides a request: its parameters of the same names."""
+        s = self.settings
+        return SearchLimits(
+            max_swarm_size=s.max_swarm_size,
+            max_iterations_limit=s.max_iterations_limit,
+            max_horizon=s.max_horizon,
+            max_estimated_steps=s.max_estimated_steps,
+            velocity_clamp=s.velocity_clamp,
+            feasibility_margin=s.feasibility_margin,
+            require_convergence=s.convergence_check == "refuse",
+        )
+
     # ------------------------------------------------------------------ services
     def _on_cancel(self, request: Trigger.Request, response: Trigger.Response) -> Any:
         if not self._busy.locked():
@@ -255,20 +272,11 @@ class OptimizerNode(DockNode[OptimizerSettings]):
     def _optimize(
         self, request: OptimizeStiffness.Request, response: OptimizeStiffness.Response
     ) -> OptimizeStiffness.Response:
-        strict = self.settings.convergence_check == "refuse"
+        fields = _request_fields(request)
+        fields["mechanism_file"] = request.mechanism_file or self.settings.mechanism_file
         try:
-            problem, settings, report = problem_from_fields(
-                **{
-                    **_request_fields(request),
-                    "mechanism_file": request.mechanism_file or self.settings.mechanism_file,
-                },
-                velocity_clamp=self.settings.velocity_clamp,
-                feasibility_margin=self.settings.feasibility_margin,
-                max_swarm_size=self.settings.max_swarm_size,
-                max_iteration_limit=self.settings.max_iterations_limit,
-                max_horizon=self.settings.max_horizon,
-                max_estimated_steps=self.settings.max_estimated_steps,
-                require_convergence=strict,
+            problem, settings, report = problem_from_request(
+                stiffness_request(fields), self._limits()
             )
         except ValueError as err:
             response.success = False

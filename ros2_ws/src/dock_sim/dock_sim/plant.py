@@ -19,7 +19,6 @@ the scenario started at t = 0:
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
@@ -27,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dock_common.paper_tables import DAMPING_TABLE3
-from dock_common.params import scalar, vector
+from dock_common.params import at_least, vector
 from dock_sim.description import PAPER, Mechanism
 from dock_sim.devices import DeviceParameters, DeviceSimulator
 from dock_sim.docking_experiment import DockingScenario
@@ -67,7 +66,7 @@ _OWN_RULES = {
     "stiffness_scale": _FACTORS,
     "damper_scale": _FACTORS,
     "lock_holding": _FACTORS,
-    "refine_dt": scalar(0.0, math.inf),
+    "refine_dt": at_least(0.0, "off"),
 }
 
 

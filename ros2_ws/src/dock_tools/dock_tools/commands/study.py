@@ -72,11 +72,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from dock_controller.fitness import problem_from_fields
+    from dock_controller.stiffness_request import problem_from_request, stiffness_request
     from dock_controller.study import verify_study, write_report
 
     try:
-        problem, settings, _ = problem_from_fields(**pso_fields(args))
+        problem, settings, _ = problem_from_request(stiffness_request(pso_fields(args)))
     except ValueError as err:
         return fail("study", str(err).replace("mechanism_file:", "--mechanism:", 1))
 
