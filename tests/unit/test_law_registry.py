@@ -4,13 +4,20 @@
   distribution that declares it in the ``dock_controller.laws`` entry point group, as
   ``pip install`` of a plug-in would leave it) is listed by ``dock simulate --help``
   and runs through ``dock simulate --controller`` as a real subprocess;
-- physics: the toy law commands the MR maximum on every damper at every tick (a
-  passive preset, no locks: ``auto_lock=false``); its peaks are those of the open-loop
-  passive run with every damper at the MR maximum (``dock simulate --damping``, the
-  plant alone: no sensors, no controller, no MR lag; the pulse comes once the MR
-  dampers have reached the maximum) within the 100 Hz sampling of the closed loop's
-  peaks, and exactly those of the built-in ``passive`` law asked for the same
-  coefficients (the same loop, another law kernel);
+- physics: the toy law commands a fraction ``toy_fraction`` of the MR range on every
+  damper at every tick, by default 1: the MR maximum (a passive preset, no locks:
+  ``auto_lock=false``); its peaks are those of the open-loop passive run with every
+  damper at the MR maximum (``dock simulate --damping``, the plant alone: no sensors,
+  no controller, no MR lag; the pulse comes once the MR dampers have reached the
+  maximum) within the 100 Hz sampling of the closed loop's peaks, and exactly those of
+  the built-in ``passive`` law asked for the same coefficients (the same loop, another
+  law kernel);
+- the law's own parameter, declared in its module: ``--set toy_fraction=0.5`` gives
+  exactly the run of ``passive`` at the middle of the MR range, a fraction outside
+  [0, 1] is one line naming it; it is a parameter of a real controller_node process
+  (``ros2 param get``/``describe``/``set``: the value given at start-up, the
+  description and range declared in the law module, a value out of range refused with
+  the rule's range) and an entry of its YAML;
 - the registry: the built-in modes in their order, one summary per mode in the help,
   a kernel of another signature or a second law of the same name refused, an unknown
   mode refused with a one-line error naming it.
@@ -25,33 +32,57 @@ import subprocess
 import sys
 import textwrap
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 from numba import njit
 
-from dock_common.paper_tables import MR_DAMPING_MAX
+from dock_common.paper_tables import MR_DAMPING_MAX, MR_DAMPING_OFF
+from dock_controller import control_laws as CL
 from dock_controller import controller_kernel as K
 from dock_controller import laws
 from dock_controller.controller_settings import PARAMETERS
 
 TOY = textwrap.dedent(
     '''
-    """A toy control law: the MR maximum on every damper, always."""
+    """A toy control law: a fixed fraction of the MR range on every damper, always."""
 
     from numba import njit
 
+    from dock_common.params import scalar
     from dock_controller import controller_kernel as K
-    from dock_controller.laws import ControlLaw, register
+    from dock_controller.laws import ControlLaw, LawParameter, register
+
+    FRACTION = LawParameter(
+        "toy_fraction",
+        1.0,
+        "test: the fraction of the MR range commanded (0: off-state, 1: maximum).",
+        scalar(0.0, 1.0),
+    )
 
 
     @njit(K.LAW_SIGNATURE, cache=True)
     def kernel(par, q, qd, carrier, out):
         for j in range(4):
-            out[j] = par[K.V_C_MAX + j]
+            out[j] = par[K.V_PASSIVE + j]
 
 
-    register(ControlLaw("toy_max", "test: the MR maximum always", kernel, passive=True))
+    def pack(par, mode, p):
+        off, top = p.damping_off, p.damping_max
+        par[K.V_PASSIVE : K.V_PASSIVE + 4] = off + p.toy_fraction * (top - off)
+
+
+    register(
+        ControlLaw(
+            "toy_max",
+            "test: a fraction of the MR range, the maximum by default",
+            kernel,
+            pack,
+            passive=True,
+            parameters=(FRACTION,),
+        )
+    )
     '''
 )
 
@@ -118,6 +149,66 @@ def test_a_toy_law_module_runs_through_dock_simulate(tmp_path: Path) -> None:
     np.testing.assert_allclose(toy["peaks"], passive, rtol=2e-3)
 
 
+def test_a_toy_laws_own_parameter_is_a_set_option(tmp_path: Path) -> None:
+    env = _plugin(tmp_path)
+    helped = _dock(env, "--help")
+    assert "toy_fraction" in helped.stdout
+    no_locks = ["--set", "auto_lock=false", "--duration", DURATION, "--start", START]
+    half = _json(_dock(env, "--controller", "toy_max", *no_locks, "--set", "toy_fraction=0.5"))
+    middle = MR_DAMPING_OFF + 0.5 * (MR_DAMPING_MAX - MR_DAMPING_OFF)
+    text = ",".join(repr(float(c)) for c in middle)  # exact: repr round-trips
+    same = _json(
+        _dock(env, "--controller", "passive", *no_locks, "--set", f"passive_damping=[{text}]")
+    )
+    assert half["peaks"] == same["peaks"]
+    full = _json(_dock(env, "--controller", "toy_max", *no_locks))
+    assert all(h > f for h, f in zip(half["peaks"], full["peaks"], strict=True))  # less damped
+    refused = _dock(env, "--controller", "toy_max", "--set", "toy_fraction=1.5")
+    assert refused.returncode == 2 and "Traceback" not in refused.stderr
+    assert (
+        refused.stderr.strip() == "dock simulate: error: toy_fraction: must be in [0, 1], got 1.5"
+    )
+
+
+def _ros2(env: dict[str, str], *args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(["ros2", *args], capture_output=True, text=True, timeout=120, env=env)
+
+
+def test_a_toy_laws_own_parameter_is_a_controller_node_parameter(
+    tmp_path: Path, spawn: Any
+) -> None:
+    env = _plugin(tmp_path)
+    yaml_text = subprocess.run(
+        [sys.executable, "-m", "dock_controller.controller_node", "--print-params-yaml"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+        check=True,
+    ).stdout
+    assert "    toy_fraction: 1.0\n" in yaml_text
+    node = spawn(
+        [sys.executable, "-m", "dock_controller.controller_node", "--ros-args"]
+        + ["-p", "mode:=toy_max", "-p", "toy_fraction:=0.25"],
+        env=env,
+    )
+    node.wait_for_output(r"controller_node ready: mode toy_max", timeout=120, stream="stderr")
+    got = _ros2(env, "param", "get", "/controller_node", "toy_fraction")
+    assert got.returncode == 0 and got.stdout.strip() == "Double value is: 0.25", got
+    described = _ros2(env, "param", "describe", "/controller_node", "toy_fraction").stdout
+    assert "the fraction of the MR range commanded" in described, described
+    assert "Min value: 0.0" in described and "Max value: 1.0" in described, described
+    refused = _ros2(env, "param", "set", "/controller_node", "toy_fraction", "2.0")
+    # refused by rclpy with the descriptor's range, which is the rule's
+    assert refused.returncode != 0
+    assert "toy_fraction out of range Min: 0.0, Max: 1.0, value: 2.0" in refused.stderr, refused
+    accepted = _ros2(env, "param", "set", "/controller_node", "toy_fraction", "0.5")
+    assert accepted.stdout.strip() == "Set parameter successful", accepted
+    after = _ros2(env, "param", "get", "/controller_node", "toy_fraction").stdout.strip()
+    assert after == "Double value is: 0.5"
+    assert node.poll() is None  # still running
+
+
 def test_the_registry_lists_the_built_in_laws_and_refuses_bad_ones() -> None:
     assert laws.names()[:8] == (
         "passive_damping1",
@@ -143,6 +234,17 @@ def test_the_registry_lists_the_built_in_laws_and_refuses_bad_ones() -> None:
         laws.register(laws.ControlLaw("balance", "again", laws.get("lyapunov").kernel))
     with pytest.raises(ValueError, match="unknown mode 'nope'"):
         laws.get("nope")
+    # a law's own parameters: declared once, by one law; each a settings field
+    other_zeta = laws.LawParameter("lyapunov_zeta", 2.0, "another zeta")
+    with pytest.raises(ValueError, match="'lyapunov_zeta' is declared by another law"):
+        laws.register(
+            laws.ControlLaw("zeta2", "again", laws.get("lyapunov").kernel, parameters=(other_zeta,))
+        )
+    assert "zeta2" not in laws.names()
+    for p in laws.parameters():
+        assert p.name in PARAMETERS and PARAMETERS.by_name[p.name].description == p.description
+    with pytest.raises(TypeError, match="'nope_gain' is no control law's parameter"):
+        CL.LawParameters(nope_gain=[1.0] * 4)
 
 
 def test_an_unknown_mode_is_one_line_naming_it(tmp_path: Path) -> None:

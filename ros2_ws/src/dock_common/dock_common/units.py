@@ -30,6 +30,8 @@ KG_MM2: float = 1e-6
 
 #: Joint order used throughout the suite: Gyro-X, Gyro-Y, Gyro-Z, Slide-Z.
 JOINT_NAMES: tuple[str, str, str, str] = ("gyro_x", "gyro_y", "gyro_z", "slide_z")
+#: The same order in the paper's names, for descriptions and refusals.
+JOINT_ORDER = "Gyro-X, Gyro-Y, Gyro-Z, Slide-Z"
 
 #: Factor from SI to paper units for a joint displacement vector (deg ×3, mm).
 _DISPLACEMENT_TO_PAPER = np.array([1 / DEG, 1 / DEG, 1 / DEG, 1 / MM])

@@ -50,7 +50,7 @@ registry's list (with the laws that other distributions register, docs/controlle
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -236,52 +236,82 @@ def lyapunov(
 
 
 # --------------------------------------------------------------------------- mode table
-@dataclass(frozen=True)
 class LawParameters:
     """Parameters of every law (one set; each mode uses its own).
 
-    Attributes:
-        passive_damping: (4,) coefficients of mode "passive" (default critical).
-        skyhook_gain: (4,) c_sky of the skyhook modes (default critical).
-        groundhook_gain: (4,) c_g of mode "groundhook" [N·m·s/rad ×3, N·s/m].
-        lyapunov_zeta: nominal damping ratio of the Lyapunov law.
+    Keyword arguments and attributes:
+        every registered law's own parameters (dock_controller.laws.parameters():
+            passive_damping, skyhook_gain, groundhook_gain, lyapunov_zeta and those of
+            the laws of other distributions), by name; not given: the declared
+            default (critical damping, or its multiple, of the linearised joints with
+            Table 6 springs). Arrays as float arrays, numbers as float.
         stiffness: (4,) joint springs K of the linearised model [N·m/rad ×3, N/m].
         inertia: (4,) linearised joint inertias [kg·m² ×3, kg].
         damping_off, damping_max: (4,) the MR dampers' range every law output is
             clipped to (default dock_common.paper_tables; a mechanism file's
             ``damping_off``/``damping_max``, dock_sim.description.Mechanism).
+
+    A name that no law declares is a TypeError naming it.
     """
 
-    passive_damping: Vec = field(default_factory=lambda: CRITICAL_DAMPING.copy())
-    skyhook_gain: Vec = field(default_factory=lambda: CRITICAL_DAMPING.copy())
-    groundhook_gain: Vec = field(default_factory=lambda: 25.0 * CRITICAL_DAMPING)
-    lyapunov_zeta: float = 3.0
-    stiffness: Vec = field(default_factory=lambda: STIFFNESS_TABLE6.copy())
-    inertia: Vec = field(default_factory=lambda: JOINT_INERTIA.copy())
-    damping_off: Vec = field(default_factory=lambda: MR_DAMPING_OFF.copy())
-    damping_max: Vec = field(default_factory=lambda: MR_DAMPING_MAX.copy())
+    def __init__(
+        self,
+        *,
+        stiffness: ArrayLike = STIFFNESS_TABLE6,
+        inertia: ArrayLike = JOINT_INERTIA,
+        damping_off: ArrayLike = MR_DAMPING_OFF,
+        damping_max: ArrayLike = MR_DAMPING_MAX,
+        **gains: Any,
+    ) -> None:
+        declared = {p.name: p for p in laws.parameters()}
+        unknown = sorted(set(gains) - set(declared))
+        if unknown:
+            raise TypeError(
+                f"LawParameters: {unknown[0]!r} is no control law's parameter "
+                f"(declared: {', '.join(declared)})"
+            )
+        self.stiffness = np.array(stiffness, dtype=float)
+        self.inertia = np.array(inertia, dtype=float)
+        self.damping_off = np.array(damping_off, dtype=float)
+        self.damping_max = np.array(damping_max, dtype=float)
+        for name, p in declared.items():
+            value = gains[name] if name in gains else default_value(p)
+            setattr(self, name, _typed(p, value))
 
-    def __post_init__(self) -> None:
-        for f in fields(self):  # settings values (lists, tuples) as float arrays
-            v = getattr(self, f.name)
-            v = float(v) if f.name == "lyapunov_zeta" else np.array(v, dtype=float)
-            object.__setattr__(self, f.name, v)
+    def __repr__(self) -> str:
+        return f"LawParameters({', '.join(f'{k}={v!r}' for k, v in vars(self).items())})"
+
+
+def default_value(p: laws.LawParameter, critical: ArrayLike = CRITICAL_DAMPING) -> Any:
+    """The default of a law's parameter: its declared default, or its multiple of
+    ``critical`` (default: the paper's critical damping, :data:`CRITICAL_DAMPING`)."""
+    if p.critical_multiple is not None:
+        return p.critical_multiple * np.asarray(critical, dtype=float)
+    return p.default
+
+
+def _typed(p: laws.LawParameter, value: Any) -> Any:
+    """A law parameter's value as the law's pack reads it: a float array for an array
+    parameter, a float for a float one, else as it is."""
+    if p.annotation is float:
+        return float(value)
+    if p.default is None or isinstance(p.default, list | tuple):
+        return np.array(value, dtype=float)
+    return value
 
 
 def pack_law(par: NDArray[np.float64], mode: str, p: LawParameters) -> None:
     """Write the law of ``mode`` with parameters ``p`` into the packed parameter array
-    (controller_kernel): the mode's index and passive flag, the common slots (the MR
-    range, the passive coefficients, the gains), then what the law's own ``pack``
-    writes (dock_controller.laws.registry.ControlLaw). ValueError naming ``mode`` for
-    an unregistered mode."""
+    (controller_kernel): the mode's index and passive flag, the MR range, then what the
+    law's own ``pack`` writes into the law slots (dock_controller.laws.LAW_SLOTS,
+    cleared first: they are the running mode's). ValueError naming ``mode`` for an
+    unregistered mode."""
     law = laws.get(mode)
     par[K.P_MODE] = laws.names().index(mode)
     par[K.P_PASSIVE] = 1.0 if law.passive else 0.0
-    par[K.V_PASSIVE : K.V_PASSIVE + 4] = p.passive_damping
-    par[K.V_SKYHOOK : K.V_SKYHOOK + 4] = p.skyhook_gain
-    par[K.V_GROUNDHOOK : K.V_GROUNDHOOK + 4] = p.groundhook_gain
     par[K.V_C_OFF : K.V_C_OFF + 4] = p.damping_off
     par[K.V_C_MAX : K.V_C_MAX + 4] = p.damping_max
+    par[laws.LAW_SLOTS] = 0.0
     if law.pack is not None:
         law.pack(par, mode, p)
 

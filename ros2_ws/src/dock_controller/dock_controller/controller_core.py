@@ -115,8 +115,9 @@ def swing_parameters(
 def law_parameters(
     settings: ControllerSettings, mechanism: Mechanism | None = None
 ) -> LawParameters:
-    """The control laws' parameters from the controller settings (their gains and the
-    linearised model's springs); the MR range and the linearised inertias from
+    """The control laws' parameters from the controller settings: every law's own
+    parameters (the settings fields that dock_controller.laws.parameters() declares)
+    and the linearised model's springs; the MR range and the linearised inertias from
     ``mechanism`` (default: dock_common.paper_tables)."""
     extra: dict[str, Any] = {}
     if mechanism is not None:
@@ -125,14 +126,8 @@ def law_parameters(
             "damping_max": mechanism.damping_max,
             "inertia": linearised_inertia(mechanism.body),
         }
-    return LawParameters(
-        passive_damping=settings.passive_damping,
-        skyhook_gain=settings.skyhook_gain,
-        groundhook_gain=settings.groundhook_gain,
-        lyapunov_zeta=settings.lyapunov_zeta,
-        stiffness=settings.stiffness,
-        **extra,
-    )
+    own = {p.name: getattr(settings, p.name) for p in laws.parameters()}
+    return LawParameters(stiffness=settings.stiffness, **own, **extra)
 
 
 @dataclass(frozen=True)

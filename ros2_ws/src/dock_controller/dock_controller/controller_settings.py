@@ -5,6 +5,13 @@
 validates its ``--set`` values with the same set. Defaults: Table 6 springs, the
 capture sequence's and control laws' own defaults.
 
+The control laws' own parameters (passive_damping, skyhook_gain, groundhook_gain,
+lyapunov_zeta and those of any plug-in law) are declared in the law modules
+(dock_controller.laws, :class:`~dock_controller.laws.LawParameter`) and become fields
+of :class:`ControllerSettings` from the registry, after the node's own
+(:class:`NodeSettings`), so a new law's gains are controller_node parameters, ``dock
+simulate --set`` options and YAML entries without an edit here.
+
 The mechanism (``mechanism_file``, docs/mechanism.md) gives the defaults of
 :data:`MECHANISM_DEFAULTS` (:func:`mechanism_defaults`: its springs, the critical
 damping of its linearised joints, its MR maximum and lock ratings; the declared
@@ -13,6 +20,7 @@ defaults are the paper's) and the MR range that the damping parameters must lie 
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from collections.abc import Collection, Mapping
 from dataclasses import dataclass
@@ -24,6 +32,7 @@ import numpy as np
 from dock_common import topics
 from dock_common.params import (
     ParameterSet,
+    Rule,
     below,
     every,
     floats,
@@ -33,11 +42,11 @@ from dock_common.params import (
     scalar,
     vector,
 )
+from dock_common.units import JOINT_ORDER
 from dock_controller import laws, lock_strategies
 from dock_controller.capture_sequence import SequenceParameters
 from dock_controller.control_laws import (
     MODES,
-    LawParameters,
     clip_damping,
     critical_damping,
     linearised_inertia,
@@ -50,17 +59,16 @@ from dock_sim.description import read_mechanism as _read_mechanism
 NODE_NAME = "controller_node"
 DEFAULT_MODE = "lyapunov"
 _SEQ = SequenceParameters()
-_LAW = LawParameters()
 _SWING = SwingParameters()
+#: The laws' own parameters whose default is a multiple of the critical damping.
+_CRITICAL_LAW_PARAMETERS = tuple(p for p in laws.parameters() if p.critical_multiple is not None)
 
 #: Parameters whose defaults the mechanism gives (:func:`mechanism_defaults`): with a
 #: mechanism_file, those not given at start-up take the file's values, and when
 #: mechanism_file changes at run time those still at the previous file's values follow.
 MECHANISM_DEFAULTS = (
     "stiffness",
-    "passive_damping",
-    "skyhook_gain",
-    "groundhook_gain",
+    *(p.name for p in _CRITICAL_LAW_PARAMETERS),
     "failsafe_damping",
     "lock_slip_torque",
     "swing_brake_damping",
@@ -70,9 +78,11 @@ MECHANISM_DEFAULTS = (
 def mechanism_defaults(mechanism: Mechanism) -> dict[str, list[float]]:
     """The values of :data:`MECHANISM_DEFAULTS` for ``mechanism``: its springs; the
     critical damping ``2·sqrt(K·I)`` of its linearised joints (control_laws, with its
-    springs and Table 2 body) inside its MR range, for passive_damping, skyhook_gain
-    and failsafe_damping, 25 times it for groundhook_gain; rating × kinetic ratio of its
-    locks for lock_slip_torque; its MR maximum for swing_brake_damping."""
+    springs and Table 2 body) inside its MR range, for failsafe_damping, and its
+    multiple that a law declares for each of its parameters with a
+    ``critical_multiple`` (passive_damping and skyhook_gain 1, groundhook_gain 25);
+    rating × kinetic ratio of its locks for lock_slip_torque; its MR maximum for
+    swing_brake_damping."""
     critical = clip_damping(
         critical_damping(mechanism.stiffness, linearised_inertia(mechanism.body)),
         mechanism.damping_off,
@@ -80,9 +90,7 @@ def mechanism_defaults(mechanism: Mechanism) -> dict[str, list[float]]:
     )
     return {
         "stiffness": floats(mechanism.stiffness),
-        "passive_damping": floats(critical),
-        "skyhook_gain": floats(critical),
-        "groundhook_gain": floats(25.0 * critical),
+        **{p.name: floats(p.critical_multiple * critical) for p in _CRITICAL_LAW_PARAMETERS},  # type: ignore[operator]
         "failsafe_damping": floats(critical),
         "lock_slip_torque": floats(mechanism.lock_holding * mechanism.lock_kinetic_ratio),
         "swing_brake_damping": floats(mechanism.damping_max),
@@ -132,7 +140,7 @@ def format_values(v: Any) -> str:
     return " ".join(f"{x:.6g}" for x in np.asarray(v, dtype=float).reshape(-1))
 
 
-ORDER = "order Gyro-X, Gyro-Y, Gyro-Z, Slide-Z"
+ORDER = f"order {JOINT_ORDER}"
 
 
 def _inside_mr_range(value: Any, settings: Any) -> str | None:
@@ -154,19 +162,20 @@ def _inside_mr_range(value: Any, settings: Any) -> str | None:
     return None
 
 
-LABELS = "Gyro-X, Gyro-Y, Gyro-Z, Slide-Z"
+LABELS = JOINT_ORDER
 _FOUR = vector(4, lo=0.0, labels=LABELS)
 _POSITIVE4 = vector(4, lo=0.0, strict_lo=True, labels=LABELS)
 #: 4 damping coefficients the MR dampers of mechanism_file can give.
-_MR = every(
-    _FOUR,
-    related(_inside_mr_range, "inside the MR dampers' range of mechanism_file (off .. max)"),
+_IN_MR_RANGE = related(
+    _inside_mr_range, "inside the MR dampers' range of mechanism_file (off .. max)"
 )
+_MR = every(_FOUR, _IN_MR_RANGE)
 
 
 @dataclass(frozen=True)
-class ControllerSettings:
-    """Every controller_node parameter (SI units, radians)."""
+class NodeSettings:
+    """controller_node's own parameters (SI units, radians): the template of
+    :class:`ControllerSettings`, which adds the laws' own."""
 
     mode: str = param(
         DEFAULT_MODE,
@@ -183,29 +192,6 @@ class ControllerSettings:
         f"Joint springs K of the linearised model, {ORDER}: [N*m/rad] x3, [N/m]. Default: "
         "the mechanism's springs (Table 6).",
         _POSITIVE4,
-    )
-    passive_damping: tuple[float, ...] = param(
-        _PAPER["passive_damping"],
-        f"Coefficients of mode 'passive', {ORDER}: [N*m*s/rad] x3, [N*s/m]. Default: "
-        "critical damping of the linearised joints.",
-        _MR,
-    )
-    skyhook_gain: tuple[float, ...] = param(
-        _PAPER["skyhook_gain"],
-        f"Skyhook gain c_sky, {ORDER}: [N*m*s/rad] x3, [N*s/m]. Default: critical damping.",
-        _FOUR,
-    )
-    groundhook_gain: tuple[float, ...] = param(
-        _PAPER["groundhook_gain"],
-        f"Groundhook gain c_g, {ORDER}: [N*m*s/rad] x3, [N*s/m]. Default: 25 x critical "
-        "(the base turns back at about 4 % of the Gyro-X/Y rates).",
-        _FOUR,
-    )
-    lyapunov_zeta: float = param(
-        _LAW.lyapunov_zeta,
-        "Nominal damping ratio of the linearised joint model that sets the Lyapunov "
-        "matrix P (dimensionless).",
-        scalar(0.0, 1000.0, strict_lo=True),
     )
     collision_rate_threshold: tuple[float, ...] = param(
         floats(_SEQ.collision_rate),
@@ -311,6 +297,48 @@ class ControllerSettings:
         [0.0] * 4, f"Sensor noise besides quantisation, {ORDER}: [rad] x3, [m].", _FOUR
     )
     mechanism_file: str = mechanism_file_param(read_only=False)
+
+
+def _law_field(p: laws.LawParameter) -> tuple[str, Any, Any]:
+    """The settings field of a law's own parameter: its default (a critical multiple:
+    the paper's, :func:`mechanism_defaults`), description and rule (and the MR range of
+    mechanism_file for damping coefficients)."""
+    default = _PAPER[p.name] if p.critical_multiple is not None else p.default
+    rule: Rule | None = p.rule
+    if p.mr_range:
+        rule = _MR if p.rule is None else every(p.rule, _IN_MR_RANGE)
+    return p.name, p.annotation, param(default, p.description, rule)
+
+
+#: The node parameter after which the laws' own come (the order of the YAML file).
+LAWS_AFTER = "stiffness"
+
+
+def _settings_type() -> type:
+    """:class:`NodeSettings`'s fields with a field per registered law parameter after
+    :data:`LAWS_AFTER`, as one frozen dataclass."""
+    node = dataclasses.fields(NodeSettings)
+    clash = [p.name for p in laws.parameters() if p.name in {f.name for f in node}]
+    if clash:
+        raise ValueError(
+            f"control law parameter {clash[0]!r} has the name of a controller_node parameter"
+        )
+    fields: list[tuple[str, Any, Any]] = []
+    for f in node:
+        fields.append((f.name, f.type, dataclasses.field(default=f.default, metadata=f.metadata)))
+        if f.name == LAWS_AFTER:
+            fields.extend(_law_field(p) for p in laws.parameters())
+    cls = dataclasses.make_dataclass("ControllerSettings", fields, frozen=True)
+    cls.__module__ = __name__  # pickled settings (worker processes) are found by name
+    cls.__doc__ = (
+        "Every controller_node parameter (SI units, radians): those of :class:`NodeSettings` "
+        "and the registered laws' own (dock_controller.laws.parameters())."
+    )
+    return cls
+
+
+#: Every controller_node parameter: the node's own and the laws' (module docstring).
+ControllerSettings: Any = _settings_type()
 
 
 def _check(settings: ControllerSettings) -> str | None:

@@ -9,25 +9,31 @@ from importlib import import_module
 
 from dock_controller.laws.registry import (
     ENTRY_POINT_GROUP,
+    LAW_SLOTS,
     CompiledLaw,
     ControlLaw,
+    LawParameter,
     compiled,
     get,
     help_text,
     load_plugins,
     names,
+    parameters,
     register,
 )
 
 __all__ = [
     "ENTRY_POINT_GROUP",
+    "LAW_SLOTS",
     "CompiledLaw",
     "ControlLaw",
+    "LawParameter",
     "compiled",
     "get",
     "help_text",
     "load_plugins",
     "names",
+    "parameters",
     "register",
 ]
 

@@ -8,10 +8,27 @@ c = -c_g·r/qd if r·qd < 0, else c_min (dock_controller.control_laws.groundhook
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+import numpy as np
 from numba import njit
 
+from dock_common.params import vector
+from dock_common.units import JOINT_ORDER
 from dock_controller import controller_kernel as K
-from dock_controller.laws.registry import ControlLaw, register
+from dock_controller.laws.registry import ControlLaw, LawParameter, register
+
+if TYPE_CHECKING:
+    from dock_controller.control_laws import LawParameters
+
+GROUNDHOOK_GAIN = LawParameter(
+    "groundhook_gain",
+    None,
+    f"Groundhook gain c_g, order {JOINT_ORDER}: [N*m*s/rad] x3, [N*s/m]. Default: 25 x "
+    "critical (the base turns back at about 4 % of the Gyro-X/Y rates).",
+    vector(4, lo=0.0, labels=JOINT_ORDER),
+    critical_multiple=25.0,
+)
 
 
 @njit(K.LAW_SIGNATURE, cache=True)
@@ -23,4 +40,13 @@ def kernel(par, q, qd, carrier, out):
         out[j] = -par[K.V_GROUNDHOOK + j] * ratio if r * qd[j] < 0.0 else 0.0
 
 
-register(ControlLaw("groundhook", "Valasek 1997", kernel, base_rate=True))
+def pack(par: np.ndarray, mode: str, p: LawParameters) -> None:
+    """V_GROUNDHOOK: ``groundhook_gain``."""
+    par[K.V_GROUNDHOOK : K.V_GROUNDHOOK + 4] = p.groundhook_gain
+
+
+register(
+    ControlLaw(
+        "groundhook", "Valasek 1997", kernel, pack, base_rate=True, parameters=(GROUNDHOOK_GAIN,)
+    )
+)

@@ -15,13 +15,22 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from dock_common.params import scalar
 from dock_controller import controller_kernel as K
-from dock_controller.laws.registry import ControlLaw, register
+from dock_controller.laws.registry import ControlLaw, LawParameter, register
 
 if TYPE_CHECKING:
     from dock_controller.control_laws import LawParameters
 
 Vec = NDArray[np.float64]
+
+LYAPUNOV_ZETA = LawParameter(
+    "lyapunov_zeta",
+    3.0,
+    "Nominal damping ratio of the linearised joint model that sets the Lyapunov "
+    "matrix P (dimensionless).",
+    scalar(0.0, 1000.0, strict_lo=True),
+)
 
 
 def weights(zeta: float, stiffness: ArrayLike, inertia: ArrayLike) -> tuple[Vec, Vec]:
@@ -52,4 +61,4 @@ def pack(par: np.ndarray, mode: str, p: LawParameters) -> None:
     par[K.V_P22 : K.V_P22 + 4] = p22
 
 
-register(ControlLaw("lyapunov", "Leitmann 1994", kernel, pack))
+register(ControlLaw("lyapunov", "Leitmann 1994", kernel, pack, parameters=(LYAPUNOV_ZETA,)))

@@ -12,10 +12,26 @@ See dock_controller.control_laws.skyhook for its behaviour on this mechanism.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+import numpy as np
 from numba import njit
 
+from dock_common.params import vector
+from dock_common.units import JOINT_ORDER
 from dock_controller import controller_kernel as K
-from dock_controller.laws.registry import ControlLaw, register
+from dock_controller.laws.registry import ControlLaw, LawParameter, register
+
+if TYPE_CHECKING:
+    from dock_controller.control_laws import LawParameters
+
+SKYHOOK_GAIN = LawParameter(
+    "skyhook_gain",
+    None,
+    f"Skyhook gain c_sky, order {JOINT_ORDER}: [N*m*s/rad] x3, [N*s/m]. Default: critical damping.",
+    vector(4, lo=0.0, labels=JOINT_ORDER),
+    critical_multiple=1.0,
+)
 
 
 @njit(K.LAW_SIGNATURE, cache=True)
@@ -35,5 +51,14 @@ def on_off(par, q, qd, carrier, out):
         out[j] = par[K.V_C_MAX + j] if v * qd[j] > 0.0 else par[K.V_C_OFF + j]
 
 
-register(ControlLaw("skyhook", "Karnopp 1974", continuous, base_rate=True))
+def pack(par: np.ndarray, mode: str, p: LawParameters) -> None:
+    """V_SKYHOOK: ``skyhook_gain``."""
+    par[K.V_SKYHOOK : K.V_SKYHOOK + 4] = p.skyhook_gain
+
+
+register(
+    ControlLaw(
+        "skyhook", "Karnopp 1974", continuous, pack, base_rate=True, parameters=(SKYHOOK_GAIN,)
+    )
+)
 register(ControlLaw("skyhook_on_off", "Karnopp 1974", on_off, base_rate=True))
