@@ -360,9 +360,54 @@ def read_robot(
     return root, links, joints
 
 
+Vec = NDArray[np.float64]
+
+
 def parse_mechanism(text: str, source: str = "<string>") -> Mechanism:
-    """The :class:`Mechanism` of URDF ``text`` (module doc); MechanismError otherwise."""
+    """The :class:`Mechanism` of URDF ``text`` (module doc); MechanismError otherwise.
+
+    The steps: the model's topology (:func:`_check_topology`), the segments' Table 2
+    values (:func:`_segments`), each URDF joint's frame (:func:`_joint_frame`) and its
+    limits and MR off-state (:func:`_joint_limits`), the ``dock:`` joints
+    (:func:`_dock_joints`) and devices (:func:`_devices`)."""
     root, links, joints = read_robot(text, source)
+    _check_topology(root, links, joints, source)
+    mass, inertia, r = _segments(links, source)
+    d = np.empty((5, 3))
+    limited, holding, damping_off = np.empty(4), np.empty(4), np.empty(4)
+    for j, name in enumerate((*JOINTS, TIP_JOINT)):
+        where = f'{source} <joint name="{name}">'
+        d[j] = _joint_frame(joints[name], j, name, where)
+        if j < 4:
+            limited[j], holding[j], damping_off[j] = _joint_limits(joints[name], j, where)
+    dock_joints, devices_el = _dock_elements(root, source)
+    values = _dock_joints(dock_joints, limited, damping_off, source)
+    dev = _devices(devices_el, source)
+    try:
+        body = MechanismParameters(mass=mass, inertia=inertia, d=d, r=r)
+    except ValueError as err:
+        raise element_fail(source, str(err)) from None
+    return Mechanism(
+        body=body,
+        limited_amplitude=limited,
+        control_amplitude=values["control_amplitude"],
+        stiffness=values["stiffness"],
+        damping_off=damping_off,
+        damping_max=values["damping_max"],
+        lock_holding=holding,
+        mr_time_constant=dev["mr_time_constant"],
+        mr_current_max=dev["mr_current_max"],
+        lock_kinetic_ratio=dev["lock_kinetic_ratio"],
+        lock_engage_time=dev["lock_engage_time"],
+        urdf=text,
+        source=source,
+    )
+
+
+def _check_topology(
+    root: ET.Element, links: dict[str, ET.Element], joints: dict[str, ET.Element], source: str
+) -> None:
+    """The model's chain: exactly its links and joints, no transmission."""
     expected_links = (*SEGMENT_LINKS, TIP_LINK)
     for name in links:
         if name not in expected_links:
@@ -386,10 +431,13 @@ def parse_mechanism(text: str, source: str = "<string>") -> Mechanism:
     if root.findall("transmission"):
         raise element_fail(f"{source} <transmission>", "the model has no actuators to transmit to")
 
+
+def _segments(links: dict[str, ET.Element], source: str) -> tuple[Vec, Vec, Vec]:
+    """Table 2 of the segment links: mass (5,), principal inertias (5, 3), centroid r
+    (5, 3); the tip link carries no mass."""
     mass = np.empty(5)
     inertia = np.empty((5, 3))
     r = np.empty((5, 3))
-    d = np.empty((5, 3))
     for k, name in enumerate(SEGMENT_LINKS):
         mass[k], inertia[k], r[k] = element_link_parameters(
             links[name], f'{source} <link name="{name}">'
@@ -399,91 +447,93 @@ def parse_mechanism(text: str, source: str = "<string>") -> Mechanism:
             f'{source} <link name="{TIP_LINK}"> <inertial>',
             "the tip link carries no mass in the model (put it in sliding_frame_2)",
         )
+    return mass, inertia, r
 
-    limited = np.empty(4)
-    holding = np.empty(4)
-    damping_off = np.empty(4)
+
+def _joint_frame(el: ET.Element, j: int, name: str, where: str) -> Vec:
+    """Joint ``j``'s type, parent and child, origin (d of Table 2, (3,)), no element
+    the model does not have."""
     chain = (*SEGMENT_LINKS, TIP_LINK)
-    for j, name in enumerate((*JOINTS, TIP_JOINT)):
-        el = joints[name]
-        where = f'{source} <joint name="{name}">'
-        kind = "fixed" if j == 4 else _KINDS[j]
-        if el.get("type") != kind:
-            raise element_fail(where, f"type must be {kind!r}, got {el.get('type')!r}")
-        parent, child = el.find("parent"), el.find("child")
-        for tag, found, want in (("parent", parent, chain[j]), ("child", child, chain[j + 1])):
-            got = found.get("link") if found is not None else None
-            if got != want:
-                raise element_fail(f"{where} <{tag}>", f"link must be {want!r}, got {got!r}")
-        origin = el.find("origin")
-        xyz = element_xyz(
-            origin.get("xyz") if origin is not None else None, f"{where} <origin> xyz"
+    kind = "fixed" if j == 4 else _KINDS[j]
+    if el.get("type") != kind:
+        raise element_fail(where, f"type must be {kind!r}, got {el.get('type')!r}")
+    parent, child = el.find("parent"), el.find("child")
+    for tag, found, want in (("parent", parent, chain[j]), ("child", child, chain[j + 1])):
+        got = found.get("link") if found is not None else None
+        if got != want:
+            raise element_fail(f"{where} <{tag}>", f"link must be {want!r}, got {got!r}")
+    origin = el.find("origin")
+    xyz = element_xyz(origin.get("xyz") if origin is not None else None, f"{where} <origin> xyz")
+    rpy = element_xyz(origin.get("rpy") if origin is not None else None, f"{where} <origin> rpy")
+    if np.any(rpy != 0.0):
+        raise element_fail(
+            f"{where} <origin> rpy", "must be 0 0 0: segment frames are parallel at x = 0"
         )
-        rpy = element_xyz(
-            origin.get("rpy") if origin is not None else None, f"{where} <origin> rpy"
+    if name in ("gyro_y", "gyro_z") and np.any(xyz != 0.0):
+        raise element_fail(
+            f"{where} <origin> xyz", "must be 0 0 0: the three gyro joints share one point"
         )
-        if np.any(rpy != 0.0):
-            raise element_fail(
-                f"{where} <origin> rpy", "must be 0 0 0: segment frames are parallel at x = 0"
-            )
-        if name in ("gyro_y", "gyro_z") and np.any(xyz != 0.0):
-            raise element_fail(
-                f"{where} <origin> xyz", "must be 0 0 0: the three gyro joints share one point"
-            )
-        d[j] = xyz
-        for tag in ("mimic", "calibration", "safety_controller"):
-            if el.find(tag) is not None:
-                raise element_fail(f"{where} <{tag}>", "the model has no such element")
-        if j == 4:
-            continue
-        axis_el = el.find("axis")
-        axis = element_xyz(
-            axis_el.get("xyz") if axis_el is not None else "1 0 0", f"{where} <axis> xyz"
+    for tag in ("mimic", "calibration", "safety_controller"):
+        if el.find(tag) is not None:
+            raise element_fail(f"{where} <{tag}>", "the model has no such element")
+    return xyz
+
+
+def _joint_limits(el: ET.Element, j: int, where: str) -> tuple[float, float, float]:
+    """Moving joint ``j``'s axis (the model's), its (limited amplitude, lock holding,
+    MR off-state damping) from <limit> and <dynamics>."""
+    axis_el = el.find("axis")
+    axis = element_xyz(
+        axis_el.get("xyz") if axis_el is not None else "1 0 0", f"{where} <axis> xyz"
+    )
+    norm = float(np.linalg.norm(axis))
+    if norm == 0.0 or not np.allclose(axis / norm, _AXES[j], rtol=0.0, atol=1e-12):
+        raise element_fail(
+            f"{where} <axis> xyz",
+            f"must be {' '.join(f'{a:g}' for a in _AXES[j])} as in the model, "
+            f"got {' '.join(f'{a:g}' for a in axis)}",
         )
-        norm = float(np.linalg.norm(axis))
-        if norm == 0.0 or not np.allclose(axis / norm, _AXES[j], rtol=0.0, atol=1e-12):
-            raise element_fail(
-                f"{where} <axis> xyz",
-                f"must be {' '.join(f'{a:g}' for a in _AXES[j])} as in the model, "
-                f"got {' '.join(f'{a:g}' for a in axis)}",
-            )
-        limit = el.find("limit")
-        if limit is None:
-            raise element_fail(where, "<limit> is missing (Table 1's limited amplitude)")
-        lower = element_number(limit, "lower", f"{where} <limit>")
-        upper = element_number(limit, "upper", f"{where} <limit>")
-        if not (upper > 0.0 and lower == -upper):
-            raise element_fail(
-                f"{where} <limit>",
-                f"lower and upper must be -a and a with a > 0 (one limited amplitude), "
-                f"got {lower:g}, {upper:g}",
-            )
-        limited[j] = upper
-        holding[j] = element_number(limit, "effort", f"{where} <limit>")
-        if holding[j] < 0.0:
-            raise element_fail(
-                f"{where} <limit>", f"effort (lock holding) must be >= 0, got {holding[j]:g}"
-            )
-        dynamics = el.find("dynamics")
-        damping_off[j] = (
-            0.0
-            if dynamics is None
-            else element_number(dynamics, "damping", f"{where} <dynamics>", required=False)
+    limit = el.find("limit")
+    if limit is None:
+        raise element_fail(where, "<limit> is missing (Table 1's limited amplitude)")
+    lower = element_number(limit, "lower", f"{where} <limit>")
+    upper = element_number(limit, "upper", f"{where} <limit>")
+    if not (upper > 0.0 and lower == -upper):
+        raise element_fail(
+            f"{where} <limit>",
+            f"lower and upper must be -a and a with a > 0 (one limited amplitude), "
+            f"got {lower:g}, {upper:g}",
         )
-        friction = (
-            0.0
-            if dynamics is None
-            else element_number(dynamics, "friction", f"{where} <dynamics>", required=False)
+    holding = element_number(limit, "effort", f"{where} <limit>")
+    if holding < 0.0:
+        raise element_fail(
+            f"{where} <limit>", f"effort (lock holding) must be >= 0, got {holding:g}"
         )
-        if friction != 0.0:
-            raise element_fail(
-                f"{where} <dynamics>", "friction must be 0: the model has no joint friction"
-            )
-        if damping_off[j] < 0.0:
-            raise element_fail(
-                f"{where} <dynamics>", f"damping must be >= 0, got {damping_off[j]:g}"
-            )
-    dock_joints, devices_el = _dock_elements(root, source)
+    dynamics = el.find("dynamics")
+    damping_off = (
+        0.0
+        if dynamics is None
+        else element_number(dynamics, "damping", f"{where} <dynamics>", required=False)
+    )
+    friction = (
+        0.0
+        if dynamics is None
+        else element_number(dynamics, "friction", f"{where} <dynamics>", required=False)
+    )
+    if friction != 0.0:
+        raise element_fail(
+            f"{where} <dynamics>", "friction must be 0: the model has no joint friction"
+        )
+    if damping_off < 0.0:
+        raise element_fail(f"{where} <dynamics>", f"damping must be >= 0, got {damping_off:g}")
+    return upper, holding, damping_off
+
+
+def _dock_joints(
+    dock_joints: dict[str, ET.Element], limited: Vec, damping_off: Vec, source: str
+) -> dict[str, Vec]:
+    """The ``dock:joint`` attributes (4,) each, by name: control amplitude within the
+    limited one, springs, MR maximum not below the off-state."""
     values = {n: np.empty(4) for n in _JOINT_ATTRIBUTES}
     for j, name in enumerate(JOINTS):
         el = dock_joints[name]
@@ -506,6 +556,12 @@ def parse_mechanism(text: str, source: str = "<string>") -> Mechanism:
                 f"damping_max {values['damping_max'][j]:g} is below the <dynamics damping> "
                 f"(MR off-state) {damping_off[j]:g}",
             )
+    return values
+
+
+def _devices(devices_el: ET.Element, source: str) -> dict[str, float]:
+    """The ``dock:devices`` attributes: MR lag and current, the locks' kinetic ratio and
+    engage time."""
     where = f"{source} <dock:devices>"
     element_check_attributes(devices_el, _DEVICE_ATTRIBUTES, where)
     dev = {a: element_number(devices_el, a, where) for a in _DEVICE_ATTRIBUTES}
@@ -517,26 +573,7 @@ def parse_mechanism(text: str, source: str = "<string>") -> Mechanism:
         )
     if dev["lock_engage_time"] < 0.0:
         raise element_fail(where, f"lock_engage_time must be >= 0, got {dev['lock_engage_time']:g}")
-
-    try:
-        body = MechanismParameters(mass=mass, inertia=inertia, d=d, r=r)
-    except ValueError as err:
-        raise element_fail(source, str(err)) from None
-    return Mechanism(
-        body=body,
-        limited_amplitude=limited,
-        control_amplitude=values["control_amplitude"],
-        stiffness=values["stiffness"],
-        damping_off=damping_off,
-        damping_max=values["damping_max"],
-        lock_holding=holding,
-        mr_time_constant=dev["mr_time_constant"],
-        mr_current_max=dev["mr_current_max"],
-        lock_kinetic_ratio=dev["lock_kinetic_ratio"],
-        lock_engage_time=dev["lock_engage_time"],
-        urdf=text,
-        source=source,
-    )
+    return dev
 
 
 def read_mechanism(path: str | os.PathLike[str] | None = None) -> Mechanism:
