@@ -240,44 +240,11 @@ def start_request(scenario: str) -> Any:
     return request
 
 
-def run_once(
-    node: Any,
-    label: str,
-    mode: str,
-    params: list[str],
-    args: argparse.Namespace,
-    out: Path,
-    cpu: dict[str, float] | None = None,
-) -> tuple[Path, float, float]:
-    """One collision through the real nodes; returns (bag, scenario start, wall s).
-
-    With ``cpu`` (a dict), it receives the CPU seconds (user + system, psutil) each
-    process spent from the scenario start until /clock passed the duration: keys
-    ``sim_node``, ``controller_node``, ``recorder`` and ``runner`` (this process).
-    """
-    import rclpy
-    from diagnostic_msgs.msg import DiagnosticArray
-    from rosgraph_msgs.msg import Clock
-
-    from dock_bag.recorder_node import NODE_NAME as RECORDER_NODE
-    from dock_common import topics
-    from dock_msgs.msg import DamperCommand
-    from dock_msgs.srv import StartScenario
-
-    safe = re.sub(r"[^A-Za-z0-9_.=-]+", "_", label)
-    bag = out / "bags" / safe
-    logs = out / "logs" / safe
-    if bag.exists():
-        shutil.rmtree(bag)
-    bag.parent.mkdir(parents=True, exist_ok=True)
-    logs.mkdir(parents=True, exist_ok=True)
-
-    def start(cmd: list[str], name: str) -> subprocess.Popen:
-        return process_group.start(cmd, logs / f"{name}.log")
-
-    py = sys.executable
+def node_arguments(
+    mode: str, params: list[str], args: argparse.Namespace
+) -> tuple[list[str], list[str]]:
+    """The ``--ros-args`` of sim_node and controller_node for one run: (sim, controller)."""
     step = getattr(args, "step_mode", "lockstep")
-    lockstep = step == "lockstep"
     ctl_args = ["-p", "use_sim_time:=true", "-p", f"mode:={mode}", "-p", f"step_mode:={step}"]
     mechanism_file = getattr(args, "mechanism_file", "")
     if mechanism_file:  # the same file for both nodes
@@ -302,121 +269,200 @@ def run_once(
     for item in getattr(args, "sim_set", []):
         name, value = split_item(item)
         sim_args += ["-p", f"{name}:={ros_value(value)}"]
-    procs: list[subprocess.Popen] = []
-    clock = [-math.inf]
-    commands = [0]
-    lockstep_timeouts = [0]  # as sim_node's /diagnostics count them
-    subs: list[Any] = []
-    wall0 = time.monotonic()
-    deadline = wall0 + args.timeout
+    return sim_args, ctl_args
+
+
+#: The node processes of one run, in the order :func:`run_once` starts them.
+NODE_NAMES = ("sim_node", "controller_node", "recorder")
+
+
+class _Watch:
+    """What :func:`run_once` follows on the graph while the nodes run: the newest
+    /clock, the DamperCommands seen, sim_node's lockstep_timeouts (its /diagnostics),
+    and whether the processes are alive and in time."""
+
+    def __init__(self, procs: list[subprocess.Popen], logs: Path, deadline: float, lockstep: bool):
+        self.procs, self.logs, self.deadline, self.lockstep = procs, logs, deadline, lockstep
+        self.clock = -math.inf
+        self.commands = 0
+        self.lockstep_timeouts = 0
+
+    def on_clock(self, msg: Any) -> None:
+        self.clock = msg.clock.sec + 1e-9 * msg.clock.nanosec
+
+    def on_command(self, msg: Any) -> None:
+        self.commands += 1
+
+    def on_diagnostics(self, msg: Any) -> None:
+        for status in msg.status:
+            count = {kv.key: kv.value for kv in status.values}.get("lockstep_timeouts", "")
+            if count.isdigit():
+                self.lockstep_timeouts = max(self.lockstep_timeouts, int(count))
+
+    def check(self, what: str) -> None:
+        """RunFailed if a node exited, the run timed out or the controller went silent."""
+        for proc, name in zip(self.procs, NODE_NAMES, strict=True):
+            if proc.poll() is not None:
+                raise RunFailed(
+                    f"{name} exited ({proc.returncode}) while {what}; see {self.logs}/{name}.log"
+                )
+        if time.monotonic() > self.deadline:
+            raise RunFailed(f"timed out while {what}; see {self.logs}")
+        if self.lockstep and self.lockstep_timeouts:
+            raise RunFailed(silent_controller(self.procs[1], self.logs))
+
+
+def _wait_until_ready(node: Any, client: Any, watch: _Watch) -> None:
+    """Until the scenario service answers, the controller commands (free running) and
+    the controller and the recorder have subscribed to what the run needs."""
+    import rclpy
+
+    from dock_bag.recorder_node import NODE_NAME as RECORDER_NODE
+    from dock_common import topics
+    from dock_msgs.msg import DamperCommand
+
+    def recording(topic: str) -> bool:
+        return any(
+            i.node_name == RECORDER_NODE for i in node.get_subscriptions_info_by_topic(topic)
+        )
+
+    cmd_sub = node.create_subscription(DamperCommand, topics.DAMPER_COMMAND, watch.on_command, 10)
     try:
-        procs.append(start([py, "-m", "dock_sim.sim_node", "--ros-args", *sim_args], "sim_node"))
-        procs.append(
-            start(
+        while not client.wait_for_service(timeout_sec=0.2):
+            watch.check("waiting for /dock/start_scenario")
+        # lock-step: the simulation waits for the scenario, the controller for samples
+        while watch.commands == 0 and not watch.lockstep:
+            rclpy.spin_once(node, timeout_sec=0.1)
+            watch.check("waiting for the first DamperCommand")
+    finally:
+        node.destroy_subscription(cmd_sub)
+    # controller_node on the encoders (lock-step: on the odometry and the damper
+    # state too); the recorder on every topic the analysis reads, the controller's
+    # commands included (under load it subscribes one topic after another over
+    # seconds, and a volatile topic's samples before its match are not recorded)
+    both = 2 if watch.lockstep else 1
+    while (
+        node.count_subscribers(topics.ENCODER_GYRO_X) < 2
+        or node.count_subscribers(topics.BASE_ODOM) < both
+        or node.count_subscribers(topics.DAMPER_STATE) < both
+        or node.count_publishers(topics.DAMPER_COMMAND) < 1
+        or not all(recording(t) for t in RECORDED)
+    ):
+        rclpy.spin_once(node, timeout_sec=0.1)
+        watch.check("waiting for the controller and the recorder to subscribe")
+    time.sleep(0.5)  # the matches with the publishers follow the subscriptions
+
+
+def _start_scenario(node: Any, client: Any, scenario: str) -> float:
+    """Call /dock/start_scenario; the scenario's start time [s] (RunFailed if refused)."""
+    import rclpy
+
+    future = client.call_async(start_request(scenario))
+    rclpy.spin_until_future_complete(node, future, timeout_sec=30.0)
+    response = future.result()
+    if response is None or not response.success:
+        raise RunFailed(
+            "scenario refused: " + ("no answer" if response is None else response.message)
+        )
+    return float(response.start_time)
+
+
+def _stop_nodes(procs: list[subprocess.Popen], lockstep: bool) -> None:
+    """Stop the node processes so that the recorder gets every sample and command."""
+    if lockstep:
+        # Upstream first, each exit waiting until a live subscriber acknowledged
+        # its samples (dock_common.node.main): sim_node (no new tick; its sensor
+        # samples reach the controller and the recorder), then the controller (its
+        # last commands reach the recorder), then the recorder, which writes what
+        # is still queued when it closes.
+        _stop(procs[:1])
+        _stop(procs[1:2])
+        _stop(procs[2:])
+    else:
+        # sim_node and controller first; the recorder gets what is still in flight
+        _stop(procs[:2])
+        if len(procs) > 2:
+            time.sleep(DRAIN_S)
+        _stop(procs[2:])
+
+
+def run_once(
+    node: Any,
+    label: str,
+    mode: str,
+    params: list[str],
+    args: argparse.Namespace,
+    out: Path,
+    cpu: dict[str, float] | None = None,
+) -> tuple[Path, float, float]:
+    """One collision through the real nodes; returns (bag, scenario start, wall s).
+
+    With ``cpu`` (a dict), it receives the CPU seconds (user + system, psutil) each
+    process spent from the scenario start until /clock passed the duration: keys
+    ``sim_node``, ``controller_node``, ``recorder`` and ``runner`` (this process).
+    Steps: the nodes' arguments (:func:`node_arguments`), the processes, the wait for
+    their subscriptions (:func:`_wait_until_ready`), the scenario
+    (:func:`_start_scenario`), /clock followed to the duration, the stop
+    (:func:`_stop_nodes`).
+    """
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rosgraph_msgs.msg import Clock
+
+    from dock_common import topics
+    from dock_msgs.srv import StartScenario
+
+    safe = re.sub(r"[^A-Za-z0-9_.=-]+", "_", label)
+    bag = out / "bags" / safe
+    logs = out / "logs" / safe
+    if bag.exists():
+        shutil.rmtree(bag)
+    bag.parent.mkdir(parents=True, exist_ok=True)
+    logs.mkdir(parents=True, exist_ok=True)
+
+    py = sys.executable
+    sim_args, ctl_args = node_arguments(mode, params, args)
+    procs: list[subprocess.Popen] = []
+    watch = _Watch(
+        procs,
+        logs,
+        time.monotonic() + args.timeout,
+        getattr(args, "step_mode", "lockstep") == "lockstep",
+    )
+    subs: list[Any] = []
+    try:
+        for cmd, name in (
+            ([py, "-m", "dock_sim.sim_node", "--ros-args", *sim_args], "sim_node"),
+            (
                 [py, "-m", "dock_controller.controller_node", "--ros-args", *ctl_args],
                 "controller_node",
-            )
-        )
-        procs.append(start([py, "-m", "dock_tools.cli", "record", "-o", str(bag)], "recorder"))
-        names = ("sim_node", "controller_node", "recorder")
-
-        def check(what: str) -> None:
-            for proc, name in zip(procs, names, strict=True):
-                if proc.poll() is not None:
-                    raise RunFailed(
-                        f"{name} exited ({proc.returncode}) while {what}; see {logs}/{name}.log"
-                    )
-            if time.monotonic() > deadline:
-                raise RunFailed(f"timed out while {what}; see {logs}")
-            if lockstep and lockstep_timeouts[0]:
-                raise RunFailed(silent_controller(procs[1], logs))
-
-        def on_clock(msg: Any) -> None:
-            clock[0] = msg.clock.sec + 1e-9 * msg.clock.nanosec
-
-        def on_command(msg: Any) -> None:
-            commands[0] += 1
-
-        def on_diagnostics(msg: Any) -> None:
-            for status in msg.status:
-                count = {kv.key: kv.value for kv in status.values}.get("lockstep_timeouts", "")
-                if count.isdigit():
-                    lockstep_timeouts[0] = max(lockstep_timeouts[0], int(count))
-
-        def recording(topic: str) -> bool:
-            return any(
-                i.node_name == RECORDER_NODE for i in node.get_subscriptions_info_by_topic(topic)
-            )
-
+            ),
+            ([py, "-m", "dock_tools.cli", "record", "-o", str(bag)], "recorder"),
+        ):
+            procs.append(process_group.start(cmd, logs / f"{name}.log"))
         # The newest /clock only, read every CLOCK_POLL_S: one callback per 100 Hz
         # sample cost this process 1.1 to 1.5 ms of CPU per tick, beside the nodes.
-        subs.append(node.create_subscription(Clock, topics.CLOCK, on_clock, 1))
+        subs.append(node.create_subscription(Clock, topics.CLOCK, watch.on_clock, 1))
         subs.append(
-            node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diagnostics, 10)
+            node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, watch.on_diagnostics, 10)
         )
-        cmd_sub = node.create_subscription(DamperCommand, topics.DAMPER_COMMAND, on_command, 10)
-        subs.append(cmd_sub)
         client = node.create_client(StartScenario, topics.START_SCENARIO)
-        while not client.wait_for_service(timeout_sec=0.2):
-            check("waiting for /dock/start_scenario")
-        # lock-step: the simulation waits for the scenario, the controller for samples
-        while commands[0] == 0 and not lockstep:
-            rclpy.spin_once(node, timeout_sec=0.1)
-            check("waiting for the first DamperCommand")
-        node.destroy_subscription(cmd_sub)
-        subs.remove(cmd_sub)
-        # controller_node on the encoders (lock-step: on the odometry and the damper
-        # state too); the recorder on every topic the analysis reads, the controller's
-        # commands included (under load it subscribes one topic after another over
-        # seconds, and a volatile topic's samples before its match are not recorded)
-        both = 2 if lockstep else 1
-        while (
-            node.count_subscribers(topics.ENCODER_GYRO_X) < 2
-            or node.count_subscribers(topics.BASE_ODOM) < both
-            or node.count_subscribers(topics.DAMPER_STATE) < both
-            or node.count_publishers(topics.DAMPER_COMMAND) < 1
-            or not all(recording(t) for t in RECORDED)
-        ):
-            rclpy.spin_once(node, timeout_sec=0.1)
-            check("waiting for the controller and the recorder to subscribe")
-        time.sleep(0.5)  # the matches with the publishers follow the subscriptions
-        request = start_request(args.scenario)
-        future = client.call_async(request)
-        rclpy.spin_until_future_complete(node, future, timeout_sec=30.0)
-        response = future.result()
-        if response is None or not response.success:
-            raise RunFailed(
-                "scenario refused: " + ("no answer" if response is None else response.message)
-            )
-        t0 = response.start_time
-        cpu0 = _cpu_seconds(procs, names) if cpu is not None else {}
+        _wait_until_ready(node, client, watch)
+        t0 = _start_scenario(node, client, args.scenario)
+        cpu0 = _cpu_seconds(procs, NODE_NAMES) if cpu is not None else {}
         sim_wall = time.monotonic()
-        while clock[0] < t0 + args.duration + 0.05:
+        while watch.clock < t0 + args.duration + 0.05:
             time.sleep(CLOCK_POLL_S)
             rclpy.spin_once(node, timeout_sec=0.1)
-            check("following /clock")
+            watch.check("following /clock")
         sim_wall = time.monotonic() - sim_wall
         if cpu is not None:
-            cpu.update({k: v - cpu0[k] for k, v in _cpu_seconds(procs, names).items()})
+            cpu.update({k: v - cpu0[k] for k, v in _cpu_seconds(procs, NODE_NAMES).items()})
         node.destroy_client(client)
     finally:
         for s in subs:
             node.destroy_subscription(s)
-        if lockstep:
-            # Upstream first, each exit waiting until a live subscriber acknowledged
-            # its samples (dock_common.node.main): sim_node (no new tick; its sensor
-            # samples reach the controller and the recorder), then the controller (its
-            # last commands reach the recorder), then the recorder, which writes what
-            # is still queued when it closes.
-            _stop(procs[:1])
-            _stop(procs[1:2])
-            _stop(procs[2:])
-        else:
-            # sim_node and controller first; the recorder gets what is still in flight
-            _stop(procs[:2])
-            if len(procs) > 2:
-                time.sleep(DRAIN_S)
-            _stop(procs[2:])
+        _stop_nodes(procs, watch.lockstep)
     return bag, t0, sim_wall
 
 
@@ -511,7 +557,10 @@ def _numbers(value: Any) -> Any:
     return value
 
 
-def main(args: argparse.Namespace) -> int:
+def _inputs(args: argparse.Namespace) -> tuple[Any, list[tuple[str, str, list[str]]], dict]:
+    """The checked inputs: (scenario spec, runs (label, mode, --set items), the
+    controller values this command fixes). ValueError with the one line to print;
+    sets ``args.mechanism_file`` (the full path of --mechanism, or "")."""
     from dock_controller.controller_settings import PARAMETERS as CONTROLLER
     from dock_sim.scenarios import ScenarioError, spec_from_text
     from dock_sim.sim_settings import PARAMETERS as SIM
@@ -521,18 +570,9 @@ def main(args: argparse.Namespace) -> int:
         if spec.docking and spec.mode == "rigid":
             raise ScenarioError("mode: rigid holds every joint; the controller needs damping1/2")
     except ScenarioError as err:
-        print(f"dock evaluate: --scenario: {err}", file=sys.stderr)
-        return 2
-    try:
-        runs = _labels(args)
-    except ValueError as err:
-        print(f"dock evaluate: {err}", file=sys.stderr)
-        return 2
-    try:
-        args.mechanism_file = _mechanism_file(args)
-    except ValueError as err:
-        print(f"dock evaluate: {err}", file=sys.stderr)
-        return 2
+        raise ValueError(f"--scenario: {err}") from None
+    runs = _labels(args)
+    args.mechanism_file = _mechanism_file(args)
     step = {"step_mode": args.step_mode}
     sim_fixed, ctl_fixed = dict(step), dict(step)
     if args.mechanism_file:
@@ -550,15 +590,21 @@ def main(args: argparse.Namespace) -> int:
         None,
     )
     if problem is not None:
-        print(f"dock evaluate: {problem}", file=sys.stderr)
-        return 2
+        raise ValueError(problem)
+    return spec, runs, ctl_fixed
+
+
+def main(args: argparse.Namespace) -> int:
+    """``dock evaluate``: the inputs checked (:func:`_inputs`), then every run offline
+    (:func:`run_offline`) or through the real nodes (:func:`_run_on_graph`), then the
+    results written (:func:`write_results`)."""
     offline = getattr(args, "offline", False)
-    if offline:
-        try:
-            jobs = offline_jobs(args, spec, runs, ctl_fixed)
-        except ValueError as err:
-            print(f"dock evaluate: {err}", file=sys.stderr)
-            return 2
+    try:
+        spec, runs, ctl_fixed = _inputs(args)
+        jobs = offline_jobs(args, spec, runs, ctl_fixed) if offline else []
+    except ValueError as err:
+        print(f"dock evaluate: {err}", file=sys.stderr)
+        return 2
     root = Path(os.environ.get("DOCK_ROOT") or Path.cwd())
     out = Path(args.output) if args.output else root / "out" / "evaluate" / spec.name
     out.mkdir(parents=True, exist_ok=True)
@@ -567,14 +613,19 @@ def main(args: argparse.Namespace) -> int:
         print(f"running {len(jobs)} runs of {args.duration:g} s of {args.scenario} offline ...")
         results, failed = run_offline(runs, jobs, args.duration)
         return write_results(args, spec, out, results, failed, total)
+    return _run_on_graph(args, spec, runs, out)
+
+
+def _run_on_graph(
+    args: argparse.Namespace, spec: Any, runs: list[tuple[str, str, list[str]]], out: Path
+) -> int:
+    """Every run through the real nodes (:func:`run_once`), each bag evaluated
+    (:func:`_bag_result`); the exit code of :func:`write_results` (130: interrupted)."""
     if "ROS_DOMAIN_ID" not in os.environ:  # keep away from other sessions on this host
         os.environ["ROS_DOMAIN_ID"] = str(120 + os.getpid() % 100)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
     import rclpy
-
-    from dock_sim import evaluation as ev
-    from dock_tools.evaluation import load_run
 
     rclpy.init()
     node = rclpy.create_node("dock_evaluate")
@@ -591,19 +642,7 @@ def main(args: argparse.Namespace) -> int:
                 print(f"[{label}] FAILED: {err}", file=sys.stderr, flush=True)
                 failed[label] = str(err)
                 continue
-            run = load_run(bag, t0)
-            r = ev.evaluate_run(run, args.duration)
-            r.update(
-                mode=mode,
-                parameters=params,
-                bag=str(bag),
-                wall_s=round(time.monotonic() - wall, 2),
-                achieved_real_time_factor=round(args.duration / sim_wall, 2)
-                if sim_wall > 0
-                else None,
-                paper_units=ev.to_paper(r),
-                lockstep_timeouts=_lockstep_timeouts(out / "logs" / bag.name),
-            )
+            r = _bag_result(args, out, mode, params, bag, t0, sim_wall, wall)
             results[label] = r
             if r["lockstep_timeouts"]:
                 print(
@@ -624,6 +663,34 @@ def main(args: argparse.Namespace) -> int:
         node.destroy_node()
         rclpy.try_shutdown()
     return write_results(args, spec, out, results, failed, total)
+
+
+def _bag_result(
+    args: argparse.Namespace,
+    out: Path,
+    mode: str,
+    params: list[str],
+    bag: Path,
+    t0: float,
+    sim_wall: float,
+    wall: float,
+) -> dict[str, Any]:
+    """The dock evaluate metrics of one run's bag (dock_sim.evaluation, read back by
+    dock_tools.evaluation.load_run) with the run's mode, parameters, bag and timing."""
+    from dock_sim import evaluation as ev
+    from dock_tools.evaluation import load_run
+
+    r = ev.evaluate_run(load_run(bag, t0), args.duration)
+    r.update(
+        mode=mode,
+        parameters=params,
+        bag=str(bag),
+        wall_s=round(time.monotonic() - wall, 2),
+        achieved_real_time_factor=round(args.duration / sim_wall, 2) if sim_wall > 0 else None,
+        paper_units=ev.to_paper(r),
+        lockstep_timeouts=_lockstep_timeouts(out / "logs" / bag.name),
+    )
+    return r
 
 
 def offline_jobs(

@@ -248,7 +248,58 @@ def _count(key: str, value: Any, lo: int, hi: int) -> int:
 
 
 def parse_design(data: Any, source: str = "config") -> DesignConfig:
-    """Check a design config mapping (module docstring); ConfigError names the key."""
+    """Check a design config mapping (module docstring); ConfigError names the key.
+
+    The steps: the campaign part and the ``design`` mapping (:func:`_design_mapping`),
+    the variables (:func:`_design_variables`), the baseline (:func:`_design_baseline`),
+    that a controller mode uses every controller variable, the objectives
+    (:func:`_design_objectives`), the cost weights (:func:`_design_cost`), and the
+    search's budget (:func:`_design_budget`)."""
+    campaign, spec = _design_mapping(data, source)
+    names = variable_names(campaign.scenario)
+    variables = _design_variables(spec, campaign, names)
+    baseline = _design_baseline(spec, campaign, names)
+    modes = _candidate_modes(variables, baseline)
+    controllers = [m for m in modes if m in controller_modes()]
+    for name in variables:
+        if (name.startswith("lock_holding_") or name not in _hardware_or_mode()) and not (
+            controllers
+        ):
+            raise ConfigError(
+                f"design.variables.{name}: no candidate mode uses it (modes {list(modes)} "
+                "are passive: no locks, no controller)"
+            )
+    obj_in = _design_objectives(spec)
+    cost = _design_cost(spec, names, obj_in)
+    budget = _design_budget(spec, campaign)
+    raw = {
+        **campaign.raw,
+        "design": {
+            "population": budget["population"],
+            "generations": budget["generations"],
+            "seed": budget["seed"],
+            "variables": {k: to_plain(v) for k, v in spec["variables"].items()},
+            "objectives": list(obj_in),
+            "cost": cost,
+            "baseline": baseline,
+            "holdout": {"cases": budget["holdout_cases"], "seed": budget["holdout_seed"]},
+            "verify": budget["verify"],
+        },
+    }
+    return DesignConfig(
+        campaign=campaign,
+        variables=variables,
+        baseline=baseline,
+        objectives=tuple(obj_in),
+        cost=cost,
+        raw=raw,
+        **budget,
+    )
+
+
+def _design_mapping(data: Any, source: str) -> tuple[CampaignConfig, Mapping[str, Any]]:
+    """The campaign part (parse_config of every key but ``design``) and the ``design``
+    mapping with known keys only."""
     if not isinstance(data, Mapping):
         raise ConfigError(f"{source}: must be a YAML mapping, got {type(data).__name__}")
     if "design" not in data:
@@ -275,8 +326,6 @@ def parse_design(data: Any, source: str = "config") -> DesignConfig:
     unknown = sorted(set(spec) - known)
     if unknown:
         raise ConfigError(f"design.{unknown[0]}: unknown key (known: {sorted(known)})")
-    scenario = campaign.scenario
-    names = variable_names(scenario)
     for key in ("mode", "stiffness_set"):
         d = campaign.dispersions.get(key)
         if d is not None and len(d.params) > 1:
@@ -284,6 +333,15 @@ def parse_design(data: Any, source: str = "config") -> DesignConfig:
                 f"dispersions.{key}: a design chooses this (design.variables); give the "
                 "baseline's value alone or leave it out"
             )
+    return campaign, spec
+
+
+def _design_variables(
+    spec: Mapping[str, Any], campaign: CampaignConfig, names: list[str]
+) -> dict[str, Variable]:
+    """``design.variables``: each a known variable of the scenario with its bounds or
+    choices; the searched modes' contact refinement checked."""
+    scenario = campaign.scenario
     variables_in = spec.get("variables")
     if not isinstance(variables_in, Mapping) or not variables_in:
         raise ConfigError("design.variables: must be a non-empty mapping of variable → bounds")
@@ -299,7 +357,14 @@ def parse_design(data: Any, source: str = "config") -> DesignConfig:
         check_contact_refinement(
             scenario, campaign.settings, mode.choices or (mode.value,), " of design.variables.mode"
         )
+    return variables
 
+
+def _design_baseline(
+    spec: Mapping[str, Any], campaign: CampaignConfig, names: list[str]
+) -> dict[str, Any]:
+    """The baseline design: the campaign's nominal values, overridden by
+    ``design.baseline`` (one value per variable)."""
     baseline = _nominal(campaign)
     base_in = spec.get("baseline") or {}
     if not isinstance(base_in, Mapping):
@@ -307,22 +372,15 @@ def parse_design(data: Any, source: str = "config") -> DesignConfig:
     for name, v in base_in.items():
         if name not in names:
             raise ConfigError(f"design.baseline.{name}: unknown variable (known: {names})")
-        var = _variable(scenario, str(name), v)
+        var = _variable(campaign.scenario, str(name), v)
         if var.kind != "fixed":
             raise ConfigError(f"design.baseline.{name}: must be one value, got {v!r}")
         baseline[str(name)] = var.value
+    return baseline
 
-    modes = _candidate_modes(variables, baseline)
-    controllers = [m for m in modes if m in controller_modes()]
-    for name in variables:
-        if (name.startswith("lock_holding_") or name not in _hardware_or_mode()) and not (
-            controllers
-        ):
-            raise ConfigError(
-                f"design.variables.{name}: no candidate mode uses it (modes {list(modes)} "
-                "are passive: no locks, no controller)"
-            )
 
+def _design_objectives(spec: Mapping[str, Any]) -> list[str]:
+    """``design.objectives``: known, distinct, success_rate among them."""
     obj_in = spec.get("objectives", list(DEFAULT_OBJECTIVES))
     if not isinstance(obj_in, list) or not obj_in:
         raise ConfigError(f"design.objectives: must be a non-empty list of {list(OBJECTIVES)}")
@@ -336,7 +394,13 @@ def parse_design(data: Any, source: str = "config") -> DesignConfig:
         raise ConfigError("design.objectives: names an objective twice")
     if "success_rate" not in obj_in:
         raise ConfigError("design.objectives: must include success_rate (what a design is for)")
+    return obj_in
 
+
+def _design_cost(
+    spec: Mapping[str, Any], names: list[str], objectives: list[str]
+) -> dict[str, float]:
+    """``design.cost``: a weight per real-valued variable (needed by objective cost)."""
     cost_in = spec.get("cost") or {}
     if not isinstance(cost_in, Mapping):
         raise ConfigError("design.cost: must be a mapping of variable → weight")
@@ -348,9 +412,14 @@ def parse_design(data: Any, source: str = "config") -> DesignConfig:
                 f"{[n for n in names if n not in ('mode', 'lock_strategy')]})"
             )
         cost[str(name)] = _number(f"design.cost.{name}", w)
-    if "cost" in obj_in and not cost:
+    if "cost" in objectives and not cost:
         raise ConfigError("design.cost: the objective 'cost' needs weights (variable → weight)")
+    return cost
 
+
+def _design_budget(spec: Mapping[str, Any], campaign: CampaignConfig) -> dict[str, int]:
+    """The search's size and seeds: population, generations (at most MAX_CANDIDATES
+    candidates), seed, held-out cases and their seed (not the design cases'), verify."""
     population = _count("design.population", spec.get("population", 16), 2, 10_000)
     generations = _count("design.generations", spec.get("generations", 8), 1, 10_000)
     if population * generations > MAX_CANDIDATES:
@@ -370,35 +439,14 @@ def parse_design(data: Any, source: str = "config") -> DesignConfig:
             "need another"
         )
     verify = _count("design.verify", spec.get("verify", 3), 0, MAX_VERIFY)
-
-    raw = {
-        **campaign.raw,
-        "design": {
-            "population": population,
-            "generations": generations,
-            "seed": seed,
-            "variables": {k: to_plain(v) for k, v in variables_in.items()},
-            "objectives": list(obj_in),
-            "cost": cost,
-            "baseline": baseline,
-            "holdout": {"cases": holdout_cases, "seed": holdout_seed},
-            "verify": verify,
-        },
+    return {
+        "population": population,
+        "generations": generations,
+        "seed": seed,
+        "holdout_cases": holdout_cases,
+        "holdout_seed": holdout_seed,
+        "verify": verify,
     }
-    return DesignConfig(
-        campaign=campaign,
-        variables=variables,
-        baseline=baseline,
-        objectives=tuple(obj_in),
-        cost=cost,
-        population=population,
-        generations=generations,
-        seed=seed,
-        holdout_cases=holdout_cases,
-        holdout_seed=holdout_seed,
-        verify=verify,
-        raw=raw,
-    )
 
 
 def _hardware_or_mode() -> set[str]:
