@@ -245,6 +245,21 @@ def test_the_registry_lists_the_built_in_laws_and_refuses_bad_ones() -> None:
         assert p.name in PARAMETERS and PARAMETERS.by_name[p.name].description == p.description
     with pytest.raises(TypeError, match="'nope_gain' is no control law's parameter"):
         CL.LawParameters(nope_gain=[1.0] * 4)
+    # a lock strategy declares its own the same way: swing's, after lock_strategy
+    from dock_controller import lock_strategies
+
+    swing = [p.name for p in lock_strategies.get("swing").parameters]
+    assert swing == [
+        "lock_slip_torque",
+        "swing_brake_damping",
+        "swing_lead_time",
+        "swing_offset_tolerance",
+    ]
+    order = [p.name for p in PARAMETERS]
+    at = order.index("lock_strategy")
+    assert order[at + 1 : at + 5] == swing
+    for p in lock_strategies.parameters():
+        assert PARAMETERS.by_name[p.name].description == p.description
 
 
 def test_an_unknown_mode_is_one_line_naming_it(tmp_path: Path) -> None:

@@ -52,16 +52,20 @@ from dock_controller.control_laws import (
     linearised_inertia,
 )
 from dock_controller.controller_core import sequence_parameters
-from dock_controller.swing_capture import SwingParameters
 from dock_sim.description import PAPER, Mechanism, MechanismError, mechanism_file_param
 from dock_sim.description import read_mechanism as _read_mechanism
 
 NODE_NAME = "controller_node"
 DEFAULT_MODE = "lyapunov"
 _SEQ = SequenceParameters()
-_SWING = SwingParameters()
 #: The laws' own parameters whose default is a multiple of the critical damping.
 _CRITICAL_LAW_PARAMETERS = tuple(p for p in laws.parameters() if p.critical_multiple is not None)
+#: The laws' and lock strategies' own parameters whose default the mechanism gives.
+_MECHANISM_PARAMETERS = tuple(
+    p
+    for p in (*laws.parameters(), *lock_strategies.parameters())
+    if p.mechanism_default is not None
+)
 
 #: Parameters whose defaults the mechanism gives (:func:`mechanism_defaults`): with a
 #: mechanism_file, those not given at start-up take the file's values, and when
@@ -70,8 +74,7 @@ MECHANISM_DEFAULTS = (
     "stiffness",
     *(p.name for p in _CRITICAL_LAW_PARAMETERS),
     "failsafe_damping",
-    "lock_slip_torque",
-    "swing_brake_damping",
+    *(p.name for p in _MECHANISM_PARAMETERS),
 )
 
 
@@ -81,8 +84,9 @@ def mechanism_defaults(mechanism: Mechanism) -> dict[str, list[float]]:
     springs and Table 2 body) inside its MR range, for failsafe_damping, and its
     multiple that a law declares for each of its parameters with a
     ``critical_multiple`` (passive_damping and skyhook_gain 1, groundhook_gain 25);
-    rating × kinetic ratio of its locks for lock_slip_torque; its MR maximum for
-    swing_brake_damping."""
+    and what a law's or lock strategy's ``mechanism_default`` gives (swing: rating ×
+    kinetic ratio of its locks for lock_slip_torque, its MR maximum for
+    swing_brake_damping)."""
     critical = clip_damping(
         critical_damping(mechanism.stiffness, linearised_inertia(mechanism.body)),
         mechanism.damping_off,
@@ -92,8 +96,7 @@ def mechanism_defaults(mechanism: Mechanism) -> dict[str, list[float]]:
         "stiffness": floats(mechanism.stiffness),
         **{p.name: floats(p.critical_multiple * critical) for p in _CRITICAL_LAW_PARAMETERS},  # type: ignore[operator]
         "failsafe_damping": floats(critical),
-        "lock_slip_torque": floats(mechanism.lock_holding * mechanism.lock_kinetic_ratio),
-        "swing_brake_damping": floats(mechanism.damping_max),
+        **{p.name: p.mechanism_default(mechanism) for p in _MECHANISM_PARAMETERS},  # type: ignore[misc]
     }
 
 
@@ -227,31 +230,6 @@ class NodeSettings:
         f"How the locks are engaged: {lock_strategies.help_text()}.",
         one_of(*lock_strategies.names()),
     )
-    lock_slip_torque: tuple[float, ...] = param(
-        _PAPER["lock_slip_torque"],
-        f"swing: the locks' slipping (kinetic) torque / force, {ORDER}: [N*m] x3, [N]. "
-        "Default: rating x kinetic ratio of the mechanism's clutches and brake (paper: "
-        "5 N*m, 100 N x 0.8).",
-        _POSITIVE4,
-    )
-    swing_brake_damping: tuple[float, ...] = param(
-        _PAPER["swing_brake_damping"],
-        f"swing: MR coefficients while a lock brakes a joint, {ORDER}: [N*m*s/rad] x3, "
-        "[N*s/m]. Default: the MR maximum.",
-        _MR,
-    )
-    swing_lead_time: float = param(
-        _SWING.lead_time,
-        "swing: the final lock is engaged this much early (the lock's capacity ramp and "
-        "the rate estimate's delay) [s].",
-        scalar(0.0, 1.0),
-    )
-    swing_offset_tolerance: tuple[float, ...] = param(
-        floats(_SWING.offset_tolerance),
-        f"swing: a joint held within this of its spring's zero is captured, {ORDER}: "
-        "[rad] x3, [m].",
-        _POSITIVE4,
-    )
     auto_lock: bool = param(
         True,
         "Engage the clutches and the brake once the joints are at rest (false: stay in "
@@ -303,31 +281,38 @@ def _law_field(p: laws.LawParameter) -> tuple[str, Any, Any]:
     """The settings field of a law's own parameter: its default (a critical multiple:
     the paper's, :func:`mechanism_defaults`), description and rule (and the MR range of
     mechanism_file for damping coefficients)."""
-    default = _PAPER[p.name] if p.critical_multiple is not None else p.default
+    default = _PAPER[p.name] if p.name in MECHANISM_DEFAULTS else p.default
     rule: Rule | None = p.rule
     if p.mr_range:
         rule = _MR if p.rule is None else every(p.rule, _IN_MR_RANGE)
     return p.name, p.annotation, param(default, p.description, rule)
 
 
-#: The node parameter after which the laws' own come (the order of the YAML file).
+#: The node parameters after which the laws' own and the lock strategies' own come
+#: (the order of the YAML file).
 LAWS_AFTER = "stiffness"
+STRATEGIES_AFTER = "lock_strategy"
 
 
 def _settings_type() -> type:
     """:class:`NodeSettings`'s fields with a field per registered law parameter after
     :data:`LAWS_AFTER`, as one frozen dataclass."""
     node = dataclasses.fields(NodeSettings)
-    clash = [p.name for p in laws.parameters() if p.name in {f.name for f in node}]
-    if clash:
-        raise ValueError(
-            f"control law parameter {clash[0]!r} has the name of a controller_node parameter"
-        )
+    seen = {f.name for f in node}
+    for p in (*laws.parameters(), *lock_strategies.parameters()):
+        if p.name in seen:
+            raise ValueError(
+                f"parameter {p.name!r} of a control law or lock strategy is declared twice "
+                "or has the name of a controller_node parameter"
+            )
+        seen.add(p.name)
     fields: list[tuple[str, Any, Any]] = []
     for f in node:
         fields.append((f.name, f.type, dataclasses.field(default=f.default, metadata=f.metadata)))
         if f.name == LAWS_AFTER:
             fields.extend(_law_field(p) for p in laws.parameters())
+        if f.name == STRATEGIES_AFTER:
+            fields.extend(_law_field(p) for p in lock_strategies.parameters())
     cls = dataclasses.make_dataclass("ControllerSettings", fields, frozen=True)
     cls.__module__ = __name__  # pickled settings (worker processes) are found by name
     cls.__doc__ = (

@@ -59,9 +59,11 @@ from dock_common.paper_tables import (
     MR_DAMPING_OFF,
     STIFFNESS_TABLE6,
 )
+from dock_common.params import floats, scalar, vector
+from dock_common.units import JOINT_ORDER
 from dock_controller import controller_kernel as K
 from dock_controller import lock_strategies
-from dock_controller.lock_strategies import LockStrategy
+from dock_controller.lock_strategies import LockStrategy, StrategyParameter
 
 Vec = NDArray[np.float64]
 
@@ -232,6 +234,47 @@ class SwingCapture:
         )
 
 
+_ORDER = f"order {JOINT_ORDER}"
+_POSITIVE4 = vector(4, lo=0.0, strict_lo=True, labels=JOINT_ORDER)
+_DEFAULTS = SwingParameters()
+
+#: The swing strategy's own parameters (controller_node parameters, ControllerSettings
+#: fields; :func:`dock_controller.controller_core.swing_parameters` reads them).
+PARAMETERS = (
+    StrategyParameter(
+        "lock_slip_torque",
+        floats(_DEFAULTS.slip_torque),
+        f"swing: the locks' slipping (kinetic) torque / force, {_ORDER}: [N*m] x3, [N]. "
+        "Default: rating x kinetic ratio of the mechanism's clutches and brake (paper: "
+        "5 N*m, 100 N x 0.8).",
+        _POSITIVE4,
+        mechanism_default=lambda m: floats(m.lock_holding * m.lock_kinetic_ratio),
+    ),
+    StrategyParameter(
+        "swing_brake_damping",
+        floats(_DEFAULTS.brake_damping),
+        f"swing: MR coefficients while a lock brakes a joint, {_ORDER}: [N*m*s/rad] x3, "
+        "[N*s/m]. Default: the MR maximum.",
+        vector(4, lo=0.0, labels=JOINT_ORDER),
+        mr_range=True,
+        mechanism_default=lambda m: floats(m.damping_max),
+    ),
+    StrategyParameter(
+        "swing_lead_time",
+        _DEFAULTS.lead_time,
+        "swing: the final lock is engaged this much early (the lock's capacity ramp and "
+        "the rate estimate's delay) [s].",
+        scalar(0.0, 1.0),
+    ),
+    StrategyParameter(
+        "swing_offset_tolerance",
+        floats(_DEFAULTS.offset_tolerance),
+        f"swing: a joint held within this of its spring's zero is captured, {_ORDER}: "
+        "[rad] x3, [m].",
+        _POSITIVE4,
+    ),
+)
+
 SWING = lock_strategies.register(
     LockStrategy(
         "swing",
@@ -239,5 +282,6 @@ SWING = lock_strategies.register(
         "joint at the spring's zero; the MR damper brakes while the lock does; see "
         "dock_controller.swing_capture",
         1.0,
+        parameters=PARAMETERS,
     )
 )

@@ -95,6 +95,11 @@ class LawParameter:
             ``mechanism_file``, the file's, as controller_settings.MECHANISM_DEFAULTS).
         mr_range: the values are damping coefficients that must lie inside the MR
             dampers' range of ``mechanism_file``.
+        mechanism_default: the default for a mechanism (dock_sim.description.Mechanism
+            -> the ROS value); ``default`` is then the paper's, and with a
+            ``mechanism_file`` the file's applies (controller_settings.MECHANISM_DEFAULTS).
+
+    A lock strategy declares its parameters the same way (dock_controller.lock_strategies).
     """
 
     name: str
@@ -103,6 +108,7 @@ class LawParameter:
     rule: Rule | None = None
     critical_multiple: float | None = None
     mr_range: bool = False
+    mechanism_default: Callable[[Any], Any] | None = None
 
     def __post_init__(self) -> None:
         if not self.name.isidentifier():
