@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
 
 from dock_common import paper_tables as P
 from dock_sim.description import (
@@ -101,8 +102,37 @@ def target_description(
 
 
 def parse_target(text: str, source: str = "<string>") -> DockingScenario:
-    """The DockingScenario of target URDF ``text``; MechanismError (one line) otherwise."""
+    """The DockingScenario of target URDF ``text``; MechanismError (one line) otherwise.
+
+    The steps: the target's links and joint (:func:`_check_topology`), its body
+    (:func:`_body`), the probe joint's frame (:func:`_probe_offset`), the ``dock:``
+    probe and approach (:func:`_extension`)."""
     root, links, joints = read_robot(text, source)
+    _check_topology(links, joints, source)
+    mass, inertia = _body(links, source)
+    probe_offset = _probe_offset(joints[PROBE], source)
+    radius, values = _extension(root, source)
+
+    from dock_sim.docking_experiment import DockingScenario
+
+    try:
+        return DockingScenario(
+            target_mass=mass,
+            target_inertia=inertia,
+            target_offset=values["offset"],
+            target_velocity=values["velocity"],
+            target_angular_velocity=values["angular_velocity"],
+            probe_radius=radius,
+            probe_offset=probe_offset,
+        )
+    except ValueError as err:
+        raise element_fail(source, str(err)) from None
+
+
+def _check_topology(
+    links: dict[str, ET.Element], joints: dict[str, ET.Element], source: str
+) -> None:
+    """One rigid body and its probe, joined by the probe joint."""
     for name in links:
         if name not in (TARGET_LINK, PROBE):
             raise element_fail(
@@ -118,6 +148,11 @@ def parse_target(text: str, source: str = "<string>") -> DockingScenario:
             raise element_fail(source, f'<link name="{name}"> is missing')
     if PROBE not in joints:
         raise element_fail(source, f'<joint name="{PROBE}"> is missing')
+
+
+def _body(links: dict[str, ET.Element], source: str) -> tuple[float, NDArray[np.float64]]:
+    """The target's mass and principal inertias (its frame at its centroid); the probe
+    massless."""
     mass, inertia, centroid = element_link_parameters(
         links[TARGET_LINK], f'{source} <link name="{TARGET_LINK}">'
     )
@@ -130,7 +165,11 @@ def parse_target(text: str, source: str = "<string>") -> DockingScenario:
         raise element_fail(
             f'{source} <link name="{PROBE}"> <inertial>', "the probe carries no mass"
         )
-    joint = joints[PROBE]
+    return mass, inertia
+
+
+def _probe_offset(joint: ET.Element, source: str) -> NDArray[np.float64]:
+    """The fixed probe joint's origin (3,): target frame to probe, no rotation."""
     where = f'{source} <joint name="{PROBE}">'
     if joint.get("type") != "fixed":
         raise element_fail(where, f"type must be 'fixed', got {joint.get('type')!r}")
@@ -146,7 +185,12 @@ def parse_target(text: str, source: str = "<string>") -> DockingScenario:
     rpy = element_xyz(origin.get("rpy") if origin is not None else None, f"{where} <origin> rpy")
     if np.any(rpy != 0.0):
         raise element_fail(f"{where} <origin> rpy", "must be 0 0 0")
+    return probe_offset
 
+
+def _extension(root: ET.Element, source: str) -> tuple[float, dict[str, NDArray[np.float64]]]:
+    """The ``dock:probe`` radius and the ``dock:approach`` vectors (offset, velocity,
+    angular_velocity)."""
     found: dict[str, ET.Element] = {}
     for el in root:
         if isinstance(el.tag, str) and el.tag.startswith("{" + DOCK_NS + "}"):
@@ -174,21 +218,7 @@ def parse_target(text: str, source: str = "<string>") -> DockingScenario:
         if found["approach"].get(name) is None:
             raise element_fail(w, f"attribute {name!r} is missing")
         values[name] = element_xyz(found["approach"].get(name), f"{w} {name}")
-
-    from dock_sim.docking_experiment import DockingScenario
-
-    try:
-        return DockingScenario(
-            target_mass=mass,
-            target_inertia=inertia,
-            target_offset=values["offset"],
-            target_velocity=values["velocity"],
-            target_angular_velocity=values["angular_velocity"],
-            probe_radius=radius,
-            probe_offset=probe_offset,
-        )
-    except ValueError as err:
-        raise element_fail(source, str(err)) from None
+    return radius, values
 
 
 def read_target(path: str | os.PathLike[str] | None = None) -> DockingScenario:
