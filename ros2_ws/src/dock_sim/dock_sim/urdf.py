@@ -66,11 +66,12 @@ def robot_description(
     mechanism: Mechanism | MechanismParameters = PAPER,
     plate_radius: float = M.DEFAULT_PLATE_RADIUS,
 ) -> str:
-    """The URDF (XML text) of the mechanism (Table 2 alone: the paper's devices)."""
+    """The URDF (XML text) of the mechanism (Table 2 alone: the paper's devices).
+
+    The parts: the header, the links with their inertials and visuals (:func:`_links`,
+    :func:`_visuals`), the joints (:func:`_joints`), the ``dock:`` extension
+    (:func:`_extension`)."""
     full = mechanism if isinstance(mechanism, Mechanism) else Mechanism(body=mechanism)
-    mechanism = full.body
-    m, inertia, d, r = mechanism.mass, mechanism.inertia, mechanism.d, mechanism.r
-    grey = _material("segment", M.SEGMENT_COLOUR)
     lines = [
         '<?xml version="1.0"?>',
         f'<robot name={quoteattr(ROBOT_NAME)} xmlns:dock="{DOCK_NS}">',
@@ -78,6 +79,18 @@ def robot_description(
         "       Written by dock_sim.urdf; edit a copy and name it in the mechanism option",
         "       of the dock commands or the mechanism_file parameter of the nodes. -->",
     ]
+    lines += _links(full.body, plate_radius)
+    lines += _joints(full)
+    lines += _extension(full)
+    lines.append("</robot>")
+    return "\n".join(lines) + "\n"
+
+
+def _visuals(mechanism: MechanismParameters) -> dict[str, list[str]]:
+    """The <visual> elements of each segment link: the base box and mast, the gyro
+    axes, the slide's rail and rod (dock_sim.markers' shapes)."""
+    r, d = mechanism.r, mechanism.d
+    grey = _material("segment", M.SEGMENT_COLOUR)
     box = M.base_box(mechanism)
     visuals: dict[str, list[str]] = {name: [] for name in LINKS}
     visuals[topics.FRAME_BASE].append(
@@ -115,7 +128,14 @@ def robot_description(
             grey,
         )
     )
+    return visuals
 
+
+def _links(mechanism: MechanismParameters, plate_radius: float) -> list[str]:
+    """The segment links (Table 2 inertials, visuals) and the docking plate's link."""
+    m, inertia, r = mechanism.mass, mechanism.inertia, mechanism.r
+    visuals = _visuals(mechanism)
+    lines = []
     for k, name in enumerate(LINKS):
         ixx, iyy, izz = inertia[k]
         lines.append(f'  <link name="{name}">')
@@ -138,9 +158,16 @@ def robot_description(
         )
     )
     lines.append("  </link>")
+    return lines
 
+
+def _joints(full: Mechanism) -> list[str]:
+    """The four joints (origin d_k, axis, Table 1 limit, lock holding, MR off-state)
+    and the fixed plate joint."""
+    d = full.body.d
     kinds = ("revolute", "revolute", "revolute", "prismatic")
     axes = ("1 0 0", "0 1 0", "0 0 1", "0 0 1")
+    lines = []
     for j, name in enumerate(JOINT_NAMES):
         lim = float(full.limited_amplitude[j])
         lines.append(f'  <joint name="{name}" type="{kinds[j]}">')
@@ -156,10 +183,15 @@ def robot_description(
         f'  <joint name="plate" type="fixed"><parent link="{LINKS[-1]}"/>'
         f'<child link="{FRAME_PLATE}"/><origin xyz="{_v(d[4])}" rpy="0 0 0"/></joint>'
     )
-    lines.append(
+    return lines
+
+
+def _extension(full: Mechanism) -> list[str]:
+    """The ``dock:`` joints (springs, control amplitude, MR maximum) and devices."""
+    lines = [
         "  <!-- dock: extension: the spring fitted [N*m/rad | N/m], Table 1's control"
         " amplitude [rad | m], the saturated MR coefficient [N*m*s/rad | N*s/m] -->"
-    )
+    ]
     for j, name in enumerate(JOINT_NAMES):
         lines.append(
             f'  <dock:joint name="{name}" stiffness="{_f(full.stiffness[j])}" '
@@ -172,8 +204,7 @@ def robot_description(
         f'lock_kinetic_ratio="{_f(full.lock_kinetic_ratio)}" '
         f'lock_engage_time="{_f(full.lock_engage_time)}"/>'
     )
-    lines.append("</robot>")
-    return "\n".join(lines) + "\n"
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:
