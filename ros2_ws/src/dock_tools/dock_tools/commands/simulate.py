@@ -60,6 +60,28 @@ DAMPING_SETS = {"table3": P.DAMPING_TABLE3, "damping1": P.DAMPING_1, "damping2":
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``dock simulate``, in the order of its help: the scenario, the
+    plant, the pulse and its timing, the output, the integrator, a campaign case, the
+    closed loop (dock_tools.commands.simulate_loop)."""
+    _scenario_arguments(p)
+    _plant_arguments(p)
+    _timing_arguments(p)
+    _output_arguments(p)
+    _integrator_arguments(p)
+    p.add_argument(
+        "--campaign",
+        metavar="DIR",
+        help="re-run one case of a dock campaign "
+        "folder (with --case; every other option comes from its config.yaml)",
+    )
+    p.add_argument("--case", type=count(0), metavar="ID", help="case id for --campaign")
+    from dock_tools.commands import simulate_loop
+
+    simulate_loop.add_arguments(p)  # --controller MODE: the closed loop offline
+
+
+def _scenario_arguments(p: argparse.ArgumentParser) -> None:
+    """--scenario, --mode, --axis, --magnitude."""
     p.add_argument(
         "--scenario",
         default=None,
@@ -87,6 +109,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         help="pulse_6d or unidirectional pulse magnitude [N or N·m] (default 100)",
     )
+
+
+def _plant_arguments(p: argparse.ArgumentParser) -> None:
+    """--mechanism, --target, the springs and dampers, --paper-units, the pulse's load."""
     add_mechanism(p)
     add_target(p)
     add_vector(
@@ -125,6 +151,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         TORQUE,
         "pulse torque on segment 5 [N·m] (default 100 each; within +-1e4 N·m)",
     )
+
+
+def _timing_arguments(p: argparse.ArgumentParser) -> None:
+    """--pulse, --start, --file, --duration, --sample."""
     add_seconds(
         p,
         "--pulse",
@@ -146,6 +176,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         0.01,
         "output sample interval [s] (default 0.01; at most --duration and 1e6 samples)",
     )
+
+
+def _output_arguments(p: argparse.ArgumentParser) -> None:
+    """--output, --animate."""
     p.add_argument(
         "--output",
         metavar="FILE.csv",
@@ -157,6 +191,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="docking: write the 3-D motion here (.gif, or .mp4 where ffmpeg is "
         "installed) and FILE_film_strip.png beside it",
     )
+
+
+def _integrator_arguments(p: argparse.ArgumentParser) -> None:
+    """--method, --rtol, --atol, --dt."""
     p.add_argument(
         "--method",
         choices=["dop853", "dopri5", "rk4"],
@@ -174,16 +212,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "(natural period or damping time), warned above / 20; docking: at "
         "most 1e-3",
     )
-    p.add_argument(
-        "--campaign",
-        metavar="DIR",
-        help="re-run one case of a dock campaign "
-        "folder (with --case; every other option comes from its config.yaml)",
-    )
-    p.add_argument("--case", type=count(0), metavar="ID", help="case id for --campaign")
-    from dock_tools.commands import simulate_loop
-
-    simulate_loop.add_arguments(p)  # --controller MODE: the closed loop offline
 
 
 def main(args: argparse.Namespace) -> int:
