@@ -214,23 +214,51 @@ def _integrator_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
-def main(args: argparse.Namespace) -> int:
+def _mechanism_and_target(args: argparse.Namespace) -> tuple[Any, Any]:
+    """The mechanism and docking target of ``--mechanism`` and ``--target``; ValueError
+    with the line to print for a file the model refuses or an option not used."""
     from dock_sim.description import MechanismError
 
     try:
         mech = mechanism(args)
     except MechanismError as err:
-        return fail("simulate", f"--mechanism: {err}")
+        raise ValueError(f"--mechanism: {err}") from None
     try:
         scenario = target(args)
     except MechanismError as err:
-        return fail("simulate", f"--target: {err}")
+        raise ValueError(f"--target: {err}") from None
     if scenario is not None and (args.scenario != "docking" or args.controller is not None):
-        return fail("simulate", "--target: only used by --scenario docking (without --controller)")
+        raise ValueError("--target: only used by --scenario docking (without --controller)")
     if args.mechanism is not None and args.campaign is not None:
-        return fail(
-            "simulate", "--mechanism: not used with --campaign (its config.yaml names the run)"
-        )
+        raise ValueError("--mechanism: not used with --campaign (its config.yaml names the run)")
+    return mech, scenario
+
+
+def _springs(args: argparse.Namespace) -> np.ndarray | None:
+    """--stiffness (SI, or the paper's units) or --stiffness-set; None: not given."""
+    if args.stiffness is not None:
+        k = np.array(args.stiffness)
+        return stiffness_from_paper(k) if args.paper_units else k
+    if args.stiffness_set is not None:
+        return STIFFNESS_SETS[args.stiffness_set]
+    return None
+
+
+def _dampers(args: argparse.Namespace) -> np.ndarray | None:
+    """--damping (SI, or the paper's units); None: not given."""
+    if args.damping is None:
+        return None
+    b = np.array(args.damping)
+    return damping_from_paper(b) if args.paper_units else b
+
+
+def main(args: argparse.Namespace) -> int:
+    """``dock simulate``: a campaign case again, the closed loop (--controller), the
+    docking (Section 6) or a pulse's open loop (:func:`_pulse`)."""
+    try:
+        mech, scenario = _mechanism_and_target(args)
+    except ValueError as err:
+        return fail("simulate", str(err))
     if args.campaign is not None or args.case is not None:
         from dock_tools.campaign.rerun import simulate_case
 
@@ -249,18 +277,16 @@ def main(args: argparse.Namespace) -> int:
         return _docking(args, mech, scenario)
     if args.animate:
         return fail("simulate", "--animate needs --scenario docking")
-    if args.stiffness is not None:
-        k = np.array(args.stiffness)
-        k = stiffness_from_paper(k) if args.paper_units else k
-    elif args.stiffness_set is not None:
-        k = STIFFNESS_SETS[args.stiffness_set]
-    else:
-        k = mech.stiffness
-    if args.damping is not None:
-        b = np.array(args.damping)
-        b = damping_from_paper(b) if args.paper_units else b
-    else:
-        b = DAMPING_SETS[args.damping_set]
+    return _pulse(args, mech, spec)
+
+
+def _pulse(args: argparse.Namespace, mech: Any, spec: Any) -> int:
+    """The open loop of a pulse scenario (dock_sim.simulation.simulate): its summary as
+    JSON, the samples to --output."""
+    k = _springs(args)
+    k = mech.stiffness if k is None else k
+    b = _dampers(args)
+    b = DAMPING_SETS[args.damping_set] if b is None else b
     duration = P.HORIZON_SECTION_51 if args.duration is None else args.duration
     refused, warnings = check_run(args, k, b, duration, mechanism=mech.body)
     if refused:
@@ -304,16 +330,8 @@ def _docking(args: argparse.Namespace, mech: Any, scenario: Any) -> int:
     """Section 6: the free target against the docking plate (dock_sim.docking_experiment)."""
     from dock_sim.docking_experiment import simulate_docking
 
-    k = None
-    if args.stiffness is not None:
-        k = np.array(args.stiffness)
-        k = stiffness_from_paper(k) if args.paper_units else k
-    elif args.stiffness_set is not None:
-        k = STIFFNESS_SETS[args.stiffness_set]
-    b = None  # None: the mode's on the mechanism (docking_experiment.mode_settings)
-    if args.damping is not None:
-        b = np.array(args.damping)
-        b = damping_from_paper(b) if args.paper_units else b
+    k = _springs(args)
+    b = _dampers(args)  # None: the mode's on the mechanism (docking_experiment.mode_settings)
     if args.animate and not args.animate.lower().endswith((".gif", ".mp4")):
         return fail(
             "simulate", f"--animate {args.animate}: the animation must be a .gif or .mp4 file"
@@ -350,43 +368,7 @@ def _docking(args: argparse.Namespace, mech: Any, scenario: Any) -> int:
     summary["stiffness"] = run.stiffness.tolist()
     summary["damping"] = run.damping.tolist()
     if args.output:
-        from dock_sim.attitude import euler_xyz
-
-        angles, _ = euler_xyz(run.state[:, 0:4])
-        header = (
-            ["t"]
-            + [f"x{i}" for i in range(1, 11)]
-            + [f"y{i}" for i in range(1, 11)]
-            + [
-                "target_x",
-                "target_y",
-                "target_z",
-                "target_vx",
-                "target_vy",
-                "target_vz",
-                "contact_fx",
-                "contact_fy",
-                "contact_fz",
-                "contact_mx",
-                "contact_my",
-                "contact_mz",
-            ]
-        )
-        data = np.column_stack(
-            [
-                run.t,
-                angles,
-                run.state[:, 4:11],
-                run.state[:, 11:21],
-                run.state[:, 23:26],
-                run.state[:, 30:33],
-                -run.force,
-                run.torque,
-            ]
-        )
-        np.savetxt(
-            args.output, data, delimiter=",", header=",".join(header), comments="", fmt="%.10g"
-        )
+        _write_docking_csv(args.output, run)
         summary["output"] = args.output
         summary["output_columns"] = (
             "SI; contact force and torque act on the plate (tip of "
@@ -394,3 +376,43 @@ def _docking(args: argparse.Namespace, mech: Any, scenario: Any) -> int:
         )
     print(json.dumps(summary))
     return 0 if run.status == 0 else 1
+
+
+def _write_docking_csv(path: str, run: Any) -> None:
+    """The docking run's samples as CSV: t, x1..x10, y1..y10, the target's position and
+    velocity, the contact force and torque on the plate (SI, inertial frame)."""
+    from dock_sim.attitude import euler_xyz
+
+    angles, _ = euler_xyz(run.state[:, 0:4])
+    header = (
+        ["t"]
+        + [f"x{i}" for i in range(1, 11)]
+        + [f"y{i}" for i in range(1, 11)]
+        + [
+            "target_x",
+            "target_y",
+            "target_z",
+            "target_vx",
+            "target_vy",
+            "target_vz",
+            "contact_fx",
+            "contact_fy",
+            "contact_fz",
+            "contact_mx",
+            "contact_my",
+            "contact_mz",
+        ]
+    )
+    data = np.column_stack(
+        [
+            run.t,
+            angles,
+            run.state[:, 4:11],
+            run.state[:, 11:21],
+            run.state[:, 23:26],
+            run.state[:, 30:33],
+            -run.force,
+            run.torque,
+        ]
+    )
+    np.savetxt(path, data, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
