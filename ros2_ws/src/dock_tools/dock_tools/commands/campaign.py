@@ -23,6 +23,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 from dock_tools.commands.options import add_engine_options, count, fail
 
@@ -125,38 +126,45 @@ def main(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(summary))
     else:
-        s = summary["success"]
-        lo, hi = s["wilson95"]
-        run = summary["run"]
-        if summary["cases_done"] < config.cases:
-            print(
-                f"partial: {summary['cases_done']} of {config.cases} cases done (run "
-                "without --report-only to finish)"
-            )
-        print(
-            f"{s['passed']} of {s['cases']} cases passed: {100 * s['rate']:.1f} % "
-            f"(95 % Wilson interval {100 * lo:.1f} % to {100 * hi:.1f} %); "
-            f"{summary['errors']} simulation errors"
-        )
-        for name, c in summary["criteria"].items():
-            print(
-                f"  {name:14s} {c['setting']} = {c['limit']:g}: {100 * c['rate']:.1f} % "
-                f"pass, smallest margin {c['margin']['min']:.4g}"
-                if c["margin"]
-                else f"  {name}: no finite margin"
-            )
-        if summary["worst_cases"]:
-            w = summary["worst_cases"][0]
-            print(
-                f"worst case {w['case_id']} (margin {w['margin_min']:.4g}, failed: "
-                f"{', '.join(w['failed']) or 'none'}): {w['rerun']}"
-            )
-        rate = run["cases_per_s"]
-        print(
-            f"ran {run['ran_cases']} cases ({run['resumed_cases']} resumed) in "
-            f"{run['wall_s']:.1f} s"
-            + (f", {rate:.2f} cases/s" if rate else "")
-            + f"; wrote {out}/ (cases.csv, summary.json, summary.md"
-            + (", envelope PNGs)" if summary["images"] else ")")
-        )
+        _print_summary(summary, config.cases, out)
     return 0
+
+
+def _print_summary(summary: dict[str, Any], cases: int, out: Path) -> None:
+    """The campaign's summary as text: success rate with its Wilson interval, each
+    criterion's pass rate and smallest margin, the worst case and how to re-run it, the
+    run's pace and the files written."""
+    s = summary["success"]
+    lo, hi = s["wilson95"]
+    run = summary["run"]
+    if summary["cases_done"] < cases:
+        print(
+            f"partial: {summary['cases_done']} of {cases} cases done (run "
+            "without --report-only to finish)"
+        )
+    print(
+        f"{s['passed']} of {s['cases']} cases passed: {100 * s['rate']:.1f} % "
+        f"(95 % Wilson interval {100 * lo:.1f} % to {100 * hi:.1f} %); "
+        f"{summary['errors']} simulation errors"
+    )
+    for name, c in summary["criteria"].items():
+        print(
+            f"  {name:14s} {c['setting']} = {c['limit']:g}: {100 * c['rate']:.1f} % "
+            f"pass, smallest margin {c['margin']['min']:.4g}"
+            if c["margin"]
+            else f"  {name}: no finite margin"
+        )
+    if summary["worst_cases"]:
+        w = summary["worst_cases"][0]
+        print(
+            f"worst case {w['case_id']} (margin {w['margin_min']:.4g}, failed: "
+            f"{', '.join(w['failed']) or 'none'}): {w['rerun']}"
+        )
+    rate = run["cases_per_s"]
+    print(
+        f"ran {run['ran_cases']} cases ({run['resumed_cases']} resumed) in "
+        f"{run['wall_s']:.1f} s"
+        + (f", {rate:.2f} cases/s" if rate else "")
+        + f"; wrote {out}/ (cases.csv, summary.json, summary.md"
+        + (", envelope PNGs)" if summary["images"] else ")")
+    )
