@@ -5,6 +5,13 @@
 validates its ``--set`` values with the same set. Defaults: Table 6 springs, the
 capture sequence's and control laws' own defaults.
 
+The control laws' own parameters (passive_damping, skyhook_gain, groundhook_gain,
+lyapunov_zeta and those of any plug-in law) are declared in the law modules
+(dock_controller.laws, :class:`~dock_controller.laws.LawParameter`) and become fields
+of :class:`ControllerSettings` from the registry, after the node's own
+(:class:`NodeSettings`), so a new law's gains are controller_node parameters, ``dock
+simulate --set`` options and YAML entries without an edit here.
+
 The mechanism (``mechanism_file``, docs/mechanism.md) gives the defaults of
 :data:`MECHANISM_DEFAULTS` (:func:`mechanism_defaults`: its springs, the critical
 damping of its linearised joints, its MR maximum and lock ratings; the declared
@@ -23,49 +30,63 @@ from typing import Any
 import numpy as np
 
 from dock_common import topics
-from dock_common.params import ParameterSet, floats, one_of, param, scalar, vector
+from dock_common.params import (
+    ParameterSet,
+    Rule,
+    below,
+    every,
+    floats,
+    one_of,
+    param,
+    related,
+    scalar,
+    vector,
+)
+from dock_common.units import JOINT_ORDER
 from dock_controller import laws, lock_strategies
 from dock_controller.capture_sequence import SequenceParameters
 from dock_controller.control_laws import (
     MODES,
-    LawParameters,
     clip_damping,
     critical_damping,
     linearised_inertia,
 )
 from dock_controller.controller_core import sequence_parameters
-from dock_controller.swing_capture import SwingParameters
 from dock_sim.description import PAPER, Mechanism, MechanismError, mechanism_file_param
 from dock_sim.description import read_mechanism as _read_mechanism
 
 NODE_NAME = "controller_node"
 DEFAULT_MODE = "lyapunov"
 _SEQ = SequenceParameters()
-_LAW = LawParameters()
-_SWING = SwingParameters()
+#: The laws' own parameters whose default is a multiple of the critical damping.
+_CRITICAL_LAW_PARAMETERS = tuple(p for p in laws.parameters() if p.critical_multiple is not None)
+#: The laws' and lock strategies' own parameters whose default the mechanism gives.
+_MECHANISM_PARAMETERS = tuple(
+    p
+    for p in (*laws.parameters(), *lock_strategies.parameters())
+    if p.mechanism_default is not None
+)
 
 #: Parameters whose defaults the mechanism gives (:func:`mechanism_defaults`): with a
 #: mechanism_file, those not given at start-up take the file's values, and when
 #: mechanism_file changes at run time those still at the previous file's values follow.
 MECHANISM_DEFAULTS = (
     "stiffness",
-    "passive_damping",
-    "skyhook_gain",
-    "groundhook_gain",
+    *(p.name for p in _CRITICAL_LAW_PARAMETERS),
     "failsafe_damping",
-    "lock_slip_torque",
-    "swing_brake_damping",
+    *(p.name for p in _MECHANISM_PARAMETERS),
 )
-#: Parameters that must lie in the mechanism's MR range.
-MR_RANGE_PARAMETERS = ("passive_damping", "swing_brake_damping", "failsafe_damping")
 
 
 def mechanism_defaults(mechanism: Mechanism) -> dict[str, list[float]]:
     """The values of :data:`MECHANISM_DEFAULTS` for ``mechanism``: its springs; the
     critical damping ``2·sqrt(K·I)`` of its linearised joints (control_laws, with its
-    springs and Table 2 body) inside its MR range, for passive_damping, skyhook_gain
-    and failsafe_damping, 25 times it for groundhook_gain; rating × kinetic ratio of its
-    locks for lock_slip_torque; its MR maximum for swing_brake_damping."""
+    springs and Table 2 body) inside its MR range, for failsafe_damping, and its
+    multiple that a law declares for each of its parameters with a
+    ``critical_multiple`` (passive_damping and skyhook_gain 1, groundhook_gain 25);
+    and what a law's or lock strategy's ``mechanism_default`` gives (swing: rating ×
+    kinetic ratio of its locks for lock_slip_torque, its MR maximum for
+    swing_brake_damping)."""
     critical = clip_damping(
         critical_damping(mechanism.stiffness, linearised_inertia(mechanism.body)),
         mechanism.damping_off,
@@ -73,12 +94,9 @@ def mechanism_defaults(mechanism: Mechanism) -> dict[str, list[float]]:
     )
     return {
         "stiffness": floats(mechanism.stiffness),
-        "passive_damping": floats(critical),
-        "skyhook_gain": floats(critical),
-        "groundhook_gain": floats(25.0 * critical),
+        **{p.name: floats(p.critical_multiple * critical) for p in _CRITICAL_LAW_PARAMETERS},  # type: ignore[operator]
         "failsafe_damping": floats(critical),
-        "lock_slip_torque": floats(mechanism.lock_holding * mechanism.lock_kinetic_ratio),
-        "swing_brake_damping": floats(mechanism.damping_max),
+        **{p.name: p.mechanism_default(mechanism) for p in _MECHANISM_PARAMETERS},  # type: ignore[misc]
     }
 
 
@@ -125,17 +143,42 @@ def format_values(v: Any) -> str:
     return " ".join(f"{x:.6g}" for x in np.asarray(v, dtype=float).reshape(-1))
 
 
-ORDER = "order Gyro-X, Gyro-Y, Gyro-Z, Slide-Z"
-MR = "4 values inside the MR dampers' range (the mechanism's off-state .. damping_max)"
+ORDER = f"order {JOINT_ORDER}"
 
-LABELS = "Gyro-X, Gyro-Y, Gyro-Z, Slide-Z"
+
+def _inside_mr_range(value: Any, settings: Any) -> str | None:
+    """Why ``value`` (4 damping coefficients) is not inside the MR dampers' range of the
+    mechanism of ``settings.mechanism_file`` (its off-state .. its maximum), or None (also
+    when the file cannot be read: its own check refuses it)."""
+    try:
+        mech = read_mechanism(settings.mechanism_file)
+    except MechanismError:
+        return None
+    v = np.asarray(value, dtype=float)
+    lo, hi = mech.damping_off, mech.damping_max
+    if np.any(v < lo * (1 - 1e-12)) or np.any(v > hi * (1 + 1e-12)):
+        of = f" of {settings.mechanism_file}" if settings.mechanism_file else ""
+        return (
+            f"values must lie in the MR dampers' range{of} [{format_values(lo)}] "
+            f".. [{format_values(hi)}], got {v.tolist()}"
+        )
+    return None
+
+
+LABELS = JOINT_ORDER
 _FOUR = vector(4, lo=0.0, labels=LABELS)
 _POSITIVE4 = vector(4, lo=0.0, strict_lo=True, labels=LABELS)
+#: 4 damping coefficients the MR dampers of mechanism_file can give.
+_IN_MR_RANGE = related(
+    _inside_mr_range, "inside the MR dampers' range of mechanism_file (off .. max)"
+)
+_MR = every(_FOUR, _IN_MR_RANGE)
 
 
 @dataclass(frozen=True)
-class ControllerSettings:
-    """Every controller_node parameter (SI units, radians)."""
+class NodeSettings:
+    """controller_node's own parameters (SI units, radians): the template of
+    :class:`ControllerSettings`, which adds the laws' own."""
 
     mode: str = param(
         DEFAULT_MODE,
@@ -153,29 +196,6 @@ class ControllerSettings:
         "the mechanism's springs (Table 6).",
         _POSITIVE4,
     )
-    passive_damping: tuple[float, ...] = param(
-        _PAPER["passive_damping"],
-        f"Coefficients of mode 'passive', {ORDER}: [N*m*s/rad] x3, [N*s/m]. Default: "
-        "critical damping of the linearised joints.",
-        vector(4, lo=0.0, labels=LABELS, constraints=MR),
-    )
-    skyhook_gain: tuple[float, ...] = param(
-        _PAPER["skyhook_gain"],
-        f"Skyhook gain c_sky, {ORDER}: [N*m*s/rad] x3, [N*s/m]. Default: critical damping.",
-        _FOUR,
-    )
-    groundhook_gain: tuple[float, ...] = param(
-        _PAPER["groundhook_gain"],
-        f"Groundhook gain c_g, {ORDER}: [N*m*s/rad] x3, [N*s/m]. Default: 25 x critical "
-        "(the base turns back at about 4 % of the Gyro-X/Y rates).",
-        _FOUR,
-    )
-    lyapunov_zeta: float = param(
-        _LAW.lyapunov_zeta,
-        "Nominal damping ratio of the linearised joint model that sets the Lyapunov "
-        "matrix P (dimensionless).",
-        scalar(0.0, 1000.0, strict_lo=True),
-    )
     collision_rate_threshold: tuple[float, ...] = param(
         floats(_SEQ.collision_rate),
         f"A joint rate above this starts BUFFERING (collision detected), {ORDER}: "
@@ -186,13 +206,7 @@ class ControllerSettings:
         floats(_SEQ.lock_rate),
         f"Every joint rate below this for hold_time starts LOCKING, {ORDER}: [rad/s] x3, "
         "[m/s]; below collision_rate_threshold.",
-        vector(
-            4,
-            lo=0.0,
-            strict_lo=True,
-            labels=LABELS,
-            constraints="4 finite values > 0, below collision_rate_threshold",
-        ),
+        every(_POSITIVE4, below("collision_rate_threshold")),
     )
     buffer_time: float = param(
         _SEQ.buffer_time,
@@ -216,31 +230,6 @@ class ControllerSettings:
         f"How the locks are engaged: {lock_strategies.help_text()}.",
         one_of(*lock_strategies.names()),
     )
-    lock_slip_torque: tuple[float, ...] = param(
-        _PAPER["lock_slip_torque"],
-        f"swing: the locks' slipping (kinetic) torque / force, {ORDER}: [N*m] x3, [N]. "
-        "Default: rating x kinetic ratio of the mechanism's clutches and brake (paper: "
-        "5 N*m, 100 N x 0.8).",
-        _POSITIVE4,
-    )
-    swing_brake_damping: tuple[float, ...] = param(
-        _PAPER["swing_brake_damping"],
-        f"swing: MR coefficients while a lock brakes a joint, {ORDER}: [N*m*s/rad] x3, "
-        "[N*s/m]. Default: the MR maximum.",
-        vector(4, lo=0.0, labels=LABELS, constraints=MR),
-    )
-    swing_lead_time: float = param(
-        _SWING.lead_time,
-        "swing: the final lock is engaged this much early (the lock's capacity ramp and "
-        "the rate estimate's delay) [s].",
-        scalar(0.0, 1.0),
-    )
-    swing_offset_tolerance: tuple[float, ...] = param(
-        floats(_SWING.offset_tolerance),
-        f"swing: a joint held within this of its spring's zero is captured, {ORDER}: "
-        "[rad] x3, [m].",
-        _POSITIVE4,
-    )
     auto_lock: bool = param(
         True,
         "Engage the clutches and the brake once the joints are at rest (false: stay in "
@@ -255,7 +244,7 @@ class ControllerSettings:
         _PAPER["failsafe_damping"],
         f"Damping commanded in FAILSAFE (locks are kept as they were), {ORDER}: "
         "[N*m*s/rad] x3, [N*s/m]. Default: critical damping of the linearised joints.",
-        vector(4, lo=0.0, labels=LABELS, constraints=MR),
+        _MR,
     )
     use_base_rate: bool = param(
         True,
@@ -288,24 +277,65 @@ class ControllerSettings:
     mechanism_file: str = mechanism_file_param(read_only=False)
 
 
+def _law_field(p: laws.LawParameter) -> tuple[str, Any, Any]:
+    """The settings field of a law's own parameter: its default (a critical multiple:
+    the paper's, :func:`mechanism_defaults`), description and rule (and the MR range of
+    mechanism_file for damping coefficients)."""
+    default = _PAPER[p.name] if p.name in MECHANISM_DEFAULTS else p.default
+    rule: Rule | None = p.rule
+    if p.mr_range:
+        rule = _MR if p.rule is None else every(p.rule, _IN_MR_RANGE)
+    return p.name, p.annotation, param(default, p.description, rule)
+
+
+#: The node parameters after which the laws' own and the lock strategies' own come
+#: (the order of the YAML file).
+LAWS_AFTER = "stiffness"
+STRATEGIES_AFTER = "lock_strategy"
+
+
+def _settings_type() -> type:
+    """:class:`NodeSettings`'s fields with a field per registered law parameter after
+    :data:`LAWS_AFTER`, as one frozen dataclass."""
+    node = dataclasses.fields(NodeSettings)
+    seen = {f.name for f in node}
+    for p in (*laws.parameters(), *lock_strategies.parameters()):
+        if p.name in seen:
+            raise ValueError(
+                f"parameter {p.name!r} of a control law or lock strategy is declared twice "
+                "or has the name of a controller_node parameter"
+            )
+        seen.add(p.name)
+    fields: list[tuple[str, Any, Any]] = []
+    for f in node:
+        fields.append((f.name, f.type, dataclasses.field(default=f.default, metadata=f.metadata)))
+        if f.name == LAWS_AFTER:
+            fields.extend(_law_field(p) for p in laws.parameters())
+        if f.name == STRATEGIES_AFTER:
+            fields.extend(_law_field(p) for p in lock_strategies.parameters())
+    cls = dataclasses.make_dataclass("ControllerSettings", fields, frozen=True)
+    cls.__module__ = __name__  # pickled settings (worker processes) are found by name
+    cls.__doc__ = (
+        "Every controller_node parameter (SI units, radians): those of :class:`NodeSettings` "
+        "and the registered laws' own (dock_controller.laws.parameters())."
+    )
+    return cls
+
+
+#: Every controller_node parameter: the node's own and the laws' (module docstring).
+ControllerSettings: Any = _settings_type()
+
+
 def _check(settings: ControllerSettings) -> str | None:
-    """The rules that join parameters: the thresholds' order, the damping parameters
-    inside the MR range of mechanism_file."""
+    """The whole set (after the joint rules of the parameters: the thresholds' order,
+    the damping parameters inside the MR range of mechanism_file): the mechanism file
+    readable, the capture sequence's parameters accepted."""
     try:
         mech = read_mechanism(settings.mechanism_file)
     except MechanismError as err:
         return f"mechanism_file: {err}"
-    for name in MR_RANGE_PARAMETERS:
-        v = np.asarray(getattr(settings, name), dtype=float)
-        lo, hi = mech.damping_off, mech.damping_max
-        if np.any(v < lo * (1 - 1e-12)) or np.any(v > hi * (1 + 1e-12)):
-            of = f" of {settings.mechanism_file}" if settings.mechanism_file else ""
-            return (
-                f"{name}: values must lie in the MR dampers' range{of} [{format_values(lo)}] "
-                f".. [{format_values(hi)}], got {v.tolist()}"
-            )
     try:
-        sequence_parameters(dataclasses.asdict(settings), mech)
+        sequence_parameters(settings, mech)
     except ValueError as err:
         return f"lock_rate_threshold/collision_rate_threshold: {err}"
     return None
