@@ -378,27 +378,49 @@ def controller_values(config: CampaignConfig, mode: str) -> dict[str, Any]:
     the config's ``controller`` settings, and the springs the controller's linearised
     model believes (the nominal ``hardware.stiffness``, Table 6 without one). With
     ``mechanism:`` the controller's linearised model, MR range and the defaults that
-    follow the file are that file's."""
-    from dock_tools.commands.simulate_loop import controller_settings
+    follow the file are that file's. The same for every case of a config and mode:
+    built and validated once per worker (:data:`_VALUES`), a copy returned."""
+    key = (id(config), mode)
+    held = _VALUES.get(key)
+    if held is None or held[0] is not config:
+        from dock_tools.commands.simulate_loop import controller_settings
 
-    values, _ = controller_settings(mode, [], _mechanism(config.mechanism))
-    values.update(config.controller)
-    if config.hardware.stiffness is not None:
-        values["stiffness"] = [float(v) for v in config.hardware.stiffness]
-    return values
+        values, _ = controller_settings(mode, [], _mechanism(config.mechanism))
+        values.update(config.controller)
+        if config.hardware.stiffness is not None:
+            values["stiffness"] = [float(v) for v in config.hardware.stiffness]
+        if len(_VALUES) >= 16:
+            _VALUES.clear()
+        held = _VALUES[key] = (config, values)
+    return dict(held[1])
+
+
+#: (id(config), mode) -> (the config, its controller_values): the config is held, so
+#: its id is not reused while the entry lives
+_VALUES: dict[tuple[int, str], tuple[CampaignConfig, dict[str, Any]]] = {}
 
 
 def closed_loop_batch(jobs: list[Any]) -> list[tuple[Any, dict[str, Any]]]:
     """Every closed-loop run of a campaign or design (dock_controller.closed_loop Jobs),
     in order: (run, dock evaluate metrics) per job. The one place the campaign and
     ``dock design`` call the closed loop, so that a batched closed loop (many cases in
-    one compiled call) replaces this body alone."""
+    one compiled call) replaces this body alone.
+
+    The metrics are dock_sim.evaluation.evaluate_run's (closed_loop.evaluate's, the
+    same values) without the base-relative rigid-body rate, which no row reads (it was
+    2.4 ms of a pulse case's 37 ms), and with the refined contact metrics
+    (``"contact"``) of a docking."""
     from dock_controller import closed_loop
+    from dock_sim.evaluation import evaluate_run
 
     out = []
     for job in jobs:
         result = closed_loop.run(job.mode, job.controller, job.duration, job.plant)
-        out.append((result, closed_loop.evaluate(result, job.duration)))
+        r = evaluate_run(result.run_data(), job.duration, with_rigid_rate=False)
+        contact = result.contact_summary()
+        if contact is not None:
+            r["contact"] = contact
+        out.append((result, r))
     return out
 
 

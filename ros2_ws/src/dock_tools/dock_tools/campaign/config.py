@@ -1103,15 +1103,31 @@ def _draw_real(d: Dispersion, rng: np.random.Generator) -> float:
     if d.kind == "normal":
         return float(rng.normal(d.params[0], d.params[1]))
     if d.kind == "truncnormal":
-        from scipy.stats import truncnorm
-
-        mean, std, lo, hi = d.params
-        return float(
-            truncnorm.ppf(rng.uniform(), (lo - mean) / std, (hi - mean) / std, loc=mean, scale=std)
-        )
+        return _truncnormal(d, rng, 1)[0]
     if d.kind == "choice":
         return float(d.params[int(rng.choice(len(d.params), p=d.weights))])
     raise AssertionError(d.kind)
+
+
+def _truncnormal(d: Dispersion, rng: np.random.Generator, n: int) -> list[float]:
+    """n draws of a truncnormal dispersion by inversion: n uniforms from ``rng`` in one
+    call (the values of n single calls), their quantiles in one scipy call (scipy's
+    per-call overhead was 0.3 ms, a docking case's 4 joints 1.1 ms)."""
+    from scipy.stats import truncnorm
+
+    mean, std, lo, hi = d.params
+    u = rng.uniform(size=n)
+    return [
+        float(x)
+        for x in truncnorm.ppf(u, (lo - mean) / std, (hi - mean) / std, loc=mean, scale=std)
+    ]
+
+
+def _draw_reals(d: Dispersion, rng: np.random.Generator, n: int) -> list[float]:
+    """n successive draws of ``d`` from ``rng`` (a tolerance's joints)."""
+    if d.kind == "truncnormal":
+        return _truncnormal(d, rng, n)
+    return [_draw_real(d, rng) for _ in range(n)]
 
 
 def _basis(axis: tuple[float, float, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -1158,8 +1174,9 @@ def draw_case(config: CampaignConfig, case_id: int) -> dict[str, Any]:
             out[c_theta] = theta
             out[c_phi] = phi
         elif inp.kind == "tolerance":
-            for col in inp.columns():
-                out[col] = _draw_real(d, rng) if d else float(inp.nominal)
+            cols = inp.columns()
+            values = _draw_reals(d, rng, len(cols)) if d else [float(inp.nominal)] * len(cols)
+            out.update(zip(cols, values, strict=True))
         else:
             out[inp.name] = _draw_real(d, rng) if d else float(inp.nominal)
     return out
