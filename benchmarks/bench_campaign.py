@@ -15,6 +15,18 @@ Run: ``source scripts/env.sh && python benchmarks/bench_campaign.py [--cases 24]
 
 Every timing is the best of ``--repeat`` runs. Prints the load average before and
 after (the machine is shared; throughput scales with the cores actually free).
+
+``--config FILE`` takes another campaign config (default docking.yaml). ``--split``
+measures only where a case's CPU time goes: ``--cases`` cases of the config through
+the campaign's worker entry point (cases.run_cases, as a worker runs them, after one
+warm-up case), with process-time counters around the parts it calls (restored after):
+the compiled closed loop (fused_loop.closed_loop_kernel), the contact refinement
+(fused_loop._replay), the rest of fused_loop.fused_rollout (Python), building the
+controller core and the plant, the case's inputs (draw_case), controller settings and
+plant settings, the metrics (dock_sim.evaluation.evaluate_run) and the row; "other"
+is the remainder (a case's open-loop simulation in a passive mode). Example:
+``python benchmarks/bench_campaign.py --split --cases 100 --config
+docs/campaigns/pulse-controller.yaml``.
 """
 
 from __future__ import annotations
@@ -50,6 +62,65 @@ def _cpu_tree() -> float:
     return total
 
 
+#: (module, function, part) timed by --split; a part timed inside another is taken
+#: out of it (kernel and refine out of fused_rollout)
+SPLIT = (
+    ("dock_controller.fused_loop", "closed_loop_kernel", "closed-loop kernel"),
+    ("dock_controller.fused_loop", "_replay", "contact refinement"),
+    ("dock_controller.fused_loop", "fused_rollout", "fused_rollout Python"),
+    ("dock_controller.closed_loop", "CoreController", "controller core build"),
+    ("dock_sim.evaluation", "evaluate_run", "metrics (evaluate_run)"),
+    ("dock_tools.campaign.cases", "draw_case", "inputs (draw_case)"),
+    ("dock_tools.campaign.cases", "controller_values", "controller settings"),
+    ("dock_tools.campaign.cases", "controller_plant", "plant settings"),
+    ("dock_tools.campaign.cases", "_controller_row", "row"),
+)
+
+
+def split(config, n: int) -> None:
+    """Print the per-case CPU split of ``n`` cases (module docstring, ``--split``)."""
+    import importlib
+    from collections import defaultdict
+
+    from dock_sim.plant import Plant
+
+    spent: dict[str, float] = defaultdict(float)
+    saved = []
+
+    def timed(fn, part):
+        def wrapper(*a, **k):
+            c0 = time.process_time()
+            try:
+                return fn(*a, **k)
+            finally:
+                spent[part] += time.process_time() - c0
+
+        return wrapper
+
+    run_cases(config.raw, [0])  # compile / load the kernels here
+    for mod, name, part in SPLIT:
+        m = importlib.import_module(mod)
+        saved.append((m, name, getattr(m, name)))
+        setattr(m, name, timed(getattr(m, name), part))
+    build = Plant.__dict__["build"]
+    Plant.build = classmethod(timed(build.__func__, "plant build"))
+    try:
+        c0 = time.process_time()
+        run_cases(config.raw, list(range(n)))
+        total = time.process_time() - c0
+    finally:
+        Plant.build = build
+        for m, name, fn in saved:
+            setattr(m, name, fn)
+    python = "fused_rollout Python"
+    if python in spent:
+        spent[python] -= spent["closed-loop kernel"] + spent.get("contact refinement", 0.0)
+    spent["other"] = total - sum(spent.values())
+    print(f"CPU {1e3 * total / n:.1f} ms per case over {n} cases ({total:.2f} s):")
+    for part, t in sorted(spent.items(), key=lambda kv: -kv[1]):
+        print(f"  {part:24s} {1e3 * t / n:8.2f} ms/case {100 * t / total:5.1f} %")
+
+
 def _through(engine, raw, ids: list[int], fn=run_cases) -> tuple[float, list]:
     t = time.perf_counter()
     rows = [r for batch in engine.map(fn, raw, chunks(ids, 1)) for r in batch]
@@ -67,10 +138,16 @@ def main() -> int:
         action="store_true",
         help="measure the engines' per-task overhead only (part 3)",
     )
+    ap.add_argument("--config", type=Path, default=CONFIG, help="campaign config")
+    ap.add_argument("--split", action="store_true", help="only the per-case CPU split (docstring)")
     args = ap.parse_args()
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
-    config = load_config(CONFIG)
+    config = load_config(args.config)
     config = parse_config({**config.raw, "cases": max(args.cases, 1)})
+    if args.split:
+        split(config, args.cases)
+        print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+        return 0
     ids = list(range(args.cases))
     run_case(config, 0)  # compile / load the kernels here
     cpu, wall, serial = [], [], []
@@ -82,7 +159,7 @@ def main() -> int:
     cost = statistics.mean(cpu)
     print(
         f"{config.scenario} case ({config.settings['duration_s']:g} s simulated, rtol "
-        f"{config.settings['rtol']:g}, refine {config.settings['refine_dt_s']:g} s), "
+        f"{config.settings['rtol']:g}, refine {config.settings.get('refine_dt_s', 0.0):g} s), "
         f"serial in-process over {args.cases} cases: CPU {cost:.3f} s/case (min "
         f"{min(cpu):.3f}, max {max(cpu):.3f}), wall {statistics.mean(wall):.3f} s/case"
     )
