@@ -170,6 +170,57 @@ def test_case_inputs_depend_only_on_seed_and_id() -> None:
     assert draw_case(other, 3)["pulse_force_n"] != forward[3]["pulse_force_n"]
 
 
+def test_truncnormal_tolerance_is_the_inversion_of_successive_uniforms() -> None:
+    """A truncnormal tolerance draws its four joints as four single inversions of the
+    input's generator (SeedSequence(seed, (case id, k))), scipy's quantile of each
+    uniform in turn: the one-call draw of the campaign gives those values exactly."""
+    from scipy.stats import truncnorm
+
+    mean, std, lo, hi = 0.0, 0.05, -0.15, 0.15
+    config = parse_config(
+        {
+            "scenario": "docking",
+            "cases": 20,
+            "seed": 3,
+            "dispersions": {"spring_tolerance": {"truncnormal": [mean, std, lo, hi]}},
+        }
+    )
+    k = [inp.name for inp in config.inputs].index("spring_tolerance")
+    cols = config.inputs[k].columns()
+    for case_id in range(20):
+        rng = np.random.default_rng(np.random.SeedSequence(3, spawn_key=(case_id, k)))
+        want = [
+            float(truncnorm.ppf(rng.uniform(), (lo - mean) / std, (hi - mean) / std, mean, std))
+            for _ in cols
+        ]
+        row = draw_case(config, case_id)
+        assert [row[c] for c in cols] == want
+        assert all(lo <= v <= hi for v in want)
+
+
+def test_controller_values_are_the_settings_of_the_mode_and_a_copy() -> None:
+    """controller_values (built once per worker and mode) gives dock simulate
+    --controller's settings with the config's over them, a fresh dict each call."""
+    from dock_tools.campaign.cases import controller_values
+    from dock_tools.commands.simulate_loop import controller_settings
+
+    config = parse_config(
+        {
+            "scenario": "pulse",
+            "cases": 1,
+            "dispersions": {"mode": {"choice": ["skyhook_on_off", "lyapunov"]}},
+            "controller": {"lock_strategy": "swing"},
+        }
+    )
+    for mode in ("skyhook_on_off", "lyapunov"):
+        want, _ = controller_settings(mode, ["lock_strategy=swing"])
+        first = controller_values(config, mode)
+        assert first == want
+        first["lock_strategy"] = "changed"
+        assert controller_values(config, mode) == want
+    assert controller_values(config, "lyapunov") != controller_values(config, "skyhook_on_off")
+
+
 def test_nominal_docking_case_is_the_default_scenario() -> None:
     """With nothing dispersed the geometry is exactly DockingScenario()'s default."""
     from dock_sim.docking_experiment import DockingScenario
