@@ -99,6 +99,14 @@ class DeviceParameters:
             raise ValueError("kinetic_ratio must be in (0, 1]")
 
 
+def _finite_non_negative(v: NDArray[np.float64]) -> bool:
+    """True when every value of v is finite and ≥ 0 (a NaN fails both tests)."""
+    return bool(v.min() >= 0.0 and v.max() <= _FLOAT_MAX)
+
+
+_FLOAT_MAX = float(np.finfo(float).max)
+
+
 class MRDampers:
     """The four MR dampers: commanded coefficient → current → lagged coefficient."""
 
@@ -108,14 +116,21 @@ class MRDampers:
         self._start = params.damping_off.copy()
         self._target = params.damping_off.copy()
         self._t = float(t)
+        p = params
+        #: (c_max − c_off), 1 where c_max = c_off: the current's denominator, once
+        self._span = np.where(p.damping_max > p.damping_off, p.damping_max - p.damping_off, 1.0)
+        self._tau = np.full(4, p.time_constant)
+        self._block_of: tuple[object, object, float] | None = None
+        self._block = np.empty(13)
 
     def command(self, coefficients: ArrayLike, t: float) -> None:
-        c = np.asarray(coefficients, dtype=float)
-        if c.shape != (4,) or not np.all(np.isfinite(c)) or np.any(c < 0):
+        c = np.array(coefficients, dtype=float)  # a copy: the caller keeps its own
+        if c.shape != (4,) or not _finite_non_negative(c):
             raise ValueError("damping command must be 4 finite non-negative values")
         self._start = self.coefficient(t)
-        self.commanded = c.copy()
-        self._target = np.clip(c, self.params.damping_off, self.params.damping_max)
+        self.commanded = c
+        # clip(c, c_off, c_max): the same values for finite c, without np.clip's overhead
+        self._target = np.minimum(np.maximum(c, self.params.damping_off), self.params.damping_max)
         self._t = float(t)
 
     def set_now(self, coefficients: ArrayLike, t: float) -> None:
@@ -130,15 +145,26 @@ class MRDampers:
 
     def current(self, t: float) -> NDArray[np.float64]:
         """Coil currents (4,) [A] behind the coefficients at time t."""
+        return self.current_of(self.coefficient(t))
+
+    def current_of(self, coefficient: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Coil currents (4,) [A] behind these coefficients (4,)."""
         p = self.params
-        span = np.where(p.damping_max > p.damping_off, p.damping_max - p.damping_off, 1.0)
-        return p.current_max * (self.coefficient(t) - p.damping_off) / span
+        return p.current_max * (coefficient - p.damping_off) / self._span
 
     def block(self) -> NDArray[np.float64]:
-        """c0, c_target, τ, t0 part of the kernel's device block (13,)."""
-        return np.concatenate(
-            [self._start, self._target, np.full(4, self.params.time_constant), [self._t]]
-        )
+        """c0, c_target, τ, t0 part of the kernel's device block (13,), built again only
+        when the lag law changed (a command, or a kernel's law stored back)."""
+        key = self._block_of
+        if (
+            key is None
+            or key[0] is not self._start
+            or key[1] is not self._target
+            or key[2] != self._t
+        ):
+            self._block = np.concatenate([self._start, self._target, self._tau, [self._t]])
+            self._block_of = (self._start, self._target, self._t)
+        return self._block
 
 
 class DeviceSimulator:
@@ -194,32 +220,70 @@ class DeviceSimulator:
 
     def capacity(self, t: float | None = None) -> NDArray[np.float64]:
         """Holding capacity (4,) of each lock at time t [N·m | N]."""
-        t = self.sim.t if t is None else t
-        if self.params.engage_time == 0:
-            ramp = np.ones(4)
-        else:
-            ramp = np.clip((t - self._t_engage) / self.params.engage_time, 0.0, 1.0)
-        return np.where(self.engaged, self.params.holding * ramp, 0.0)
+        return np.array(self._capacity(self.sim.t if t is None else t))
+
+    def _capacity(self, t: float) -> list[float]:
+        """:meth:`capacity` as 4 floats: the ramp clip((t − t_engage)/engage_time, 0, 1)
+        times the holding value where engaged, else 0, in scalar IEEE arithmetic (the
+        same values as numpy's, a fraction of its cost on 4 elements)."""
+        p = self.params
+        holding = p.holding.tolist()
+        engaged = self.engaged.tolist()
+        if p.engage_time == 0:
+            return [h * 1.0 if e else 0.0 for h, e in zip(holding, engaged, strict=True)]
+        et = p.engage_time
+        return [
+            h * min(max((t - te) / et, 0.0), 1.0) if e else 0.0
+            for h, e, te in zip(holding, engaged, self._t_engage.tolist(), strict=True)
+        ]
 
     def lock_state(self) -> NDArray[np.int64]:
         """DamperState lock codes (4,)."""
-        full = self.capacity() >= self.params.holding - 1e-12
-        out = np.full(4, LOCK_RELEASED)
-        out[self.engaged & ~full] = LOCK_ENGAGING
-        out[self.engaged & full & self.stuck] = LOCK_ENGAGED
-        out[self.engaged & full & ~self.stuck] = LOCK_SLIPPING
+        return np.array(self.lock_codes())
+
+    def lock_codes(self) -> list[int]:
+        """:meth:`lock_state` as 4 ints: released, engaging (capacity below the holding
+        value), engaged (stuck) or slipping."""
+        out = []
+        for cap, h, e, st in zip(
+            self._capacity(self.sim.t),
+            self.params.holding.tolist(),
+            self.engaged.tolist(),
+            self.stuck.tolist(),
+            strict=True,
+        ):
+            if not e:
+                out.append(LOCK_RELEASED)
+            elif not cap >= h - 1e-12:
+                out.append(LOCK_ENGAGING)
+            else:
+                out.append(LOCK_ENGAGED if st else LOCK_SLIPPING)
         return out
 
     # ------------------------------------------------------------ stepping
     def _apply_block(self, t: float | None = None) -> None:
         t = self.sim.t if t is None else t
-        cap = self.capacity(t + 0.5 * self.params.step)
-        self._slip = np.where(self.engaged & ~self.stuck, self.params.kinetic_ratio * cap, 0.0)
-        block = np.concatenate(
-            [self.stuck.astype(float), self._slip, self.dampers.block(), self.params.stick_velocity]
+        p = self.params
+        kr = p.kinetic_ratio
+        stuck = self.stuck.tolist()
+        cap = self._capacity(t + 0.5 * p.step)
+        self._slip = np.array(
+            [
+                kr * c if e and not st else 0.0
+                for c, e, st in zip(cap, self.engaged.tolist(), stuck, strict=True)
+            ]
         )
-        assert block.size == DEVICE_BLOCK
-        self.sim.extra = np.concatenate([self._base, block])
+        extra = np.concatenate(
+            [
+                self._base,
+                np.array(stuck, dtype=float),
+                self._slip,
+                self.dampers.block(),
+                p.stick_velocity,
+            ]
+        )
+        assert extra.size == self._base.size + DEVICE_BLOCK
+        self.sim.extra = extra
 
     def _devices(self) -> Devices:
         """The kernel's view of the devices (arrays shared, updated in place)."""
@@ -342,12 +406,12 @@ class DeviceSimulator:
         return -self.dampers.coefficient(self.sim.t) * self.sim.state[_RATE]
 
     def report(self) -> dict[str, NDArray[np.float64] | float]:
-        t = self.sim.t
+        damping = self.dampers.coefficient(self.sim.t)
         return {
             "commanded_damping": self.dampers.commanded.copy(),
-            "damping": self.dampers.coefficient(t),
-            "coil_current": self.dampers.current(t),
-            "effort": self.damper_effort(),
+            "damping": damping,
+            "coil_current": self.dampers.current_of(damping),
+            "effort": -damping * self.sim.state[_RATE],
             "lock_state": self.lock_state(),
             "lock_effort": self.lock_effort.copy(),
             # state[21] integrates damper and lock-slip power; sticking impulses add theirs

@@ -11,6 +11,7 @@ integrator stopped.
 
 from __future__ import annotations
 
+import array
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -38,6 +39,13 @@ from dock_sim.simulation import Simulator
 def set_vector3(v: Any, values: Sequence[float]) -> None:
     """Set a geometry_msgs Vector3/Point from three floats."""
     v.x, v.y, v.z = float(values[0]), float(values[1]), float(values[2])
+
+
+def doubles(values: NDArray[np.float64]) -> array.array:
+    """A float64[] message field's value from a float array: the array.array the field
+    holds, made from the array's bytes (assigned as is: no per-element check or copy in
+    Python; the same values as ``values.tolist()``)."""
+    return array.array("d", np.asarray(values, dtype=np.float64).tobytes())
 
 
 class TickMessages:
@@ -91,8 +99,8 @@ class TickMessages:
         disp.displacement = float(x)
         js = self.joints
         js.header.stamp = stamp
-        js.position = s[L.JOINT_X].tolist()
-        js.velocity = s[L.JOINT_Y].tolist()
+        js.position = doubles(s[L.JOINT_X])
+        js.velocity = doubles(s[L.JOINT_Y])
 
     def fill_odometry(self, s: NDArray[np.float64], stamp: Time) -> float:
         """The base odometry; returns |sin x2| = |A_1[0, 2]| (eq. 2), which sim_node
@@ -145,12 +153,12 @@ class TickMessages:
         ds.header.stamp = stamp
         if dev is not None:
             rep = dev.report()
-            ds.commanded_damping = rep["commanded_damping"].tolist()
-            ds.damping = rep["damping"].tolist()
-            ds.coil_current = rep["coil_current"].tolist()
-            ds.effort = rep["effort"].tolist()
-            ds.lock_state = [int(v) for v in rep["lock_state"]]
-            ds.lock_effort = rep["lock_effort"].tolist()
+            ds.commanded_damping = doubles(rep["commanded_damping"])
+            ds.damping = doubles(rep["damping"])
+            ds.coil_current = doubles(rep["coil_current"])
+            ds.effort = doubles(rep["effort"])
+            ds.lock_state = array.array("B", rep["lock_state"].tolist())
+            ds.lock_effort = doubles(rep["lock_effort"])
             ds.dissipated_energy = float(rep["dissipated_energy"]) - energy_offset
             ds.lock_energy = float(rep["lock_energy"])
         else:
