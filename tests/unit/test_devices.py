@@ -145,3 +145,39 @@ def test_rigid_body_rate_is_the_base_rate_once_the_joints_are_locked():
     rigid = rigid_body_rate(states)
     np.testing.assert_allclose(rigid[1], sim.state[11:14], atol=1e-9)
     assert np.linalg.norm(rigid[0] - moving[11:14]) > 1e-3
+
+
+def test_damper_block_follows_every_change_of_the_lag_law():
+    """The kernel's c0, c_target, τ, t0 block (kept between commands) is the law now:
+    after a command, after set_now, and after a law stored into the attributes (as
+    dock_controller.fused_loop stores a kernel's)."""
+    d = MRDampers(DeviceParameters(), t=0.0)
+
+    def law() -> np.ndarray:
+        return np.concatenate([d._start, d._target, np.full(4, P.MR_TIME_CONSTANT), [d._t]])
+
+    np.testing.assert_array_equal(d.block(), law())
+    d.command(P.DAMPING_2, t=0.25)
+    np.testing.assert_array_equal(d.block(), law())
+    assert d.block()[12] == 0.25 and d.block()[4:8].tolist() == P.DAMPING_2.tolist()
+    d.set_now(P.DAMPING_1, t=0.5)
+    np.testing.assert_array_equal(d.block(), law())
+    d._start, d._target, d._t = P.DAMPING_2.copy(), P.DAMPING_1.copy(), 0.75
+    np.testing.assert_array_equal(d.block(), law())
+
+
+@pytest.mark.parametrize("bad", [[1.0, 2.0, np.nan, 1.0], [1.0, -1e-9, 0.0, 1.0], [np.inf] * 4])
+def test_damper_command_refuses_nan_negative_and_infinite_values(bad):
+    d = MRDampers(DeviceParameters(), t=0.0)
+    with pytest.raises(ValueError, match="finite non-negative"):
+        d.command(bad, t=0.1)
+    np.testing.assert_array_equal(d.commanded, P.MR_DAMPING_OFF)  # unchanged
+
+
+def test_locks_without_engage_time_hold_at_once_and_released_locks_hold_nothing():
+    sim = Simulator(K6, P.DAMPING_1)
+    dev = DeviceSimulator(sim, DeviceParameters(engage_time=0.0))
+    dev.command(lock=[True, False, True, False])
+    np.testing.assert_array_equal(dev.capacity(), [P.LOCK_HOLDING[0], 0.0, P.LOCK_HOLDING[2], 0.0])
+    assert dev.lock_state().tolist()[1::2] == [LOCK_RELEASED] * 2
+    assert set(dev.lock_state().tolist()[0::2]) <= {LOCK_ENGAGED, LOCK_SLIPPING}
