@@ -74,9 +74,10 @@ controller_node:
     # filter's process noise, and 10 periods are the longest gap the filter bridges.
     sensor_period: 0.01
     # free: commands at 'rate' Hz on the node's clock; lockstep: one command per sensor sample,
-    # sent once every input of a stamp (4 joint sensors, base odometry, damper state) is in, for
-    # a sim_node with step_mode lockstep (use with use_sim_time; sensor_timeout then counts
-    # simulated time). Fixed at start-up.
+    # sent once the inputs the tick reads are in for its stamp (the 4 joint sensors; the base
+    # odometry while the law uses the base rate; the damper state while the phase uses the lock
+    # feedback, and in FAILSAFE), for a sim_node with step_mode lockstep (use with use_sim_time;
+    # sensor_timeout then counts simulated time). Fixed at start-up.
     step_mode: 'free'
     # Sensor noise besides quantisation, order Gyro-X, Gyro-Y, Gyro-Z, Slide-Z: [rad] x3, [m].
     measurement_noise_std: [0.0, 0.0, 0.0, 0.0]

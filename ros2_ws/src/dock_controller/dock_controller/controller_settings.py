@@ -264,10 +264,11 @@ class NodeSettings:
     step_mode: str = param(
         "free",
         "free: commands at 'rate' Hz on the node's clock; lockstep: one command per "
-        "sensor sample, sent once every input of a stamp (4 joint sensors, base "
-        "odometry, damper state) is in, for a sim_node with step_mode lockstep (use "
-        "with use_sim_time; sensor_timeout then counts simulated time). Fixed at "
-        "start-up.",
+        "sensor sample, sent once the inputs the tick reads are in for its stamp (the 4 "
+        "joint sensors; the base odometry while the law uses the base rate; the damper "
+        "state while the phase uses the lock feedback, and in FAILSAFE), for a sim_node "
+        "with step_mode lockstep (use with use_sim_time; sensor_timeout then counts "
+        "simulated time). Fixed at start-up.",
         one_of("free", "lockstep"),
         read_only=True,
     )

@@ -121,7 +121,7 @@ DIAGNOSTICS_PERIOD_S = 1.0
 
 SENSOR_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 #: lockstep: the samples of a tick also reach a reader matched just after they went out
-#: (the controller waits for every one of them; a lost first sample would stall the tick)
+#: (the controller waits for those its tick reads; a lost first sample would stall the tick)
 #: and deep enough that a reader falling behind (the recorder) loses none of a run's samples
 LOCKSTEP_SENSOR_QOS = QoSProfile(
     depth=topics.LOCKSTEP_HISTORY_DEPTH,
