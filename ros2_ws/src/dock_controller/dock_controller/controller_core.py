@@ -38,10 +38,12 @@ on the core's two packed arrays, :attr:`ControllerCore.st` (state) and
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numba import typeof
 from numpy.typing import ArrayLike, NDArray
 
 from dock_controller import controller_kernel as K
@@ -73,6 +75,15 @@ LOCK_ENGAGED = 2
 
 #: Settings that rebuild the rate estimator when changed.
 ESTIMATOR_SETTINGS = frozenset({"rate_filter_bandwidth", "sensor_period", "measurement_noise_std"})
+
+
+def compiled_overload(kernel: Any, *example: Any) -> Callable[..., Any]:
+    """The compiled overload of the numba kernel for the types of ``example``: called
+    directly, it skips the dispatcher's typing of every argument at every call, which
+    for a CompiledLaw (a ``FunctionType`` found by numba's Python ``typeof``) costs
+    more than the tick itself. Same machine code as ``kernel(*args)``; the caller
+    passes arguments of exactly these types (float64 C arrays, floats)."""
+    return kernel.compile(tuple(typeof(a) for a in example))
 
 
 def sequence_parameters(
@@ -163,7 +174,8 @@ class ControllerCore:
         st: (controller_kernel.N_STATE,) the packed controller state.
         par: (controller_kernel.N_PAR,) the packed parameters.
         law_fn: the mode's compiled law (dock_controller.laws.CompiledLaw), passed to
-            the kernels with st and par.
+            the kernels with st and par (through :func:`compiled_overload`: one
+            specialisation for every law, resolved when the law is set).
     """
 
     def __init__(
@@ -186,6 +198,11 @@ class ControllerCore:
     def _pack_law(self) -> None:
         pack_law(self.par, self.mode, self.law)
         self.law_fn = laws.compiled(self.mode)  # the kernels' first-class law
+        v = np.empty(4)
+        self._core_tick = compiled_overload(K.core_tick, self.law_fn, self.st, self.par, 0.0)
+        self._core_estimates = compiled_overload(
+            K.core_estimates, self.law_fn, self.st, self.par, 0.0, v, v, v
+        )
         self.par[K.P_USE_BASE_RATE] = 1.0 if self.settings.use_base_rate else 0.0
 
     def _make_estimator(self) -> None:
@@ -298,7 +315,7 @@ class ControllerCore:
         """(t, joint rates, law output) at the newest sample, or None before every
         joint has been measured."""
         q, qd, law = np.empty(4), np.empty(4), np.empty(4)
-        ready, t = K.core_estimates(self.law_fn, self.st, self.par, float(now), q, qd, law)
+        ready, t = self._core_estimates(self.law_fn, self.st, self.par, float(now), q, qd, law)
         return (float(t), qd, law) if ready else None
 
     def _out(self, damping: Vec, stamp: float | None) -> CoreCommand:
@@ -310,7 +327,7 @@ class ControllerCore:
         """The control tick: the command for the newest samples, or None (nothing
         measured yet, or FAILSAFE: then :meth:`failsafe_command` is what to send)."""
         before, count = self.sequence.phase, float(self.st[K.S_TRANSITIONS])
-        if not K.core_tick(self.law_fn, self.st, self.par, float(now)):
+        if not self._core_tick(self.law_fn, self.st, self.par, float(now)):
             return None
         self.sequence.note(before, count)
         return self._out(self.st[K.S_DAMPING : K.S_DAMPING + 4], float(self.st[K.S_STAMP_OUT]))
