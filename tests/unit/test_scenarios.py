@@ -6,7 +6,15 @@ import math
 
 import pytest
 
-from dock_sim.scenarios import ScenarioError, autostart_spec, check_autostart, scenario_spec
+from dock_sim.scenarios import (
+    ScenarioError,
+    autostart_spec,
+    check_autostart,
+    names,
+    scenario_spec,
+    text_forms,
+)
+from dock_sim.sim_settings import PARAMETERS as SIM_PARAMETERS
 
 
 def test_scenario_requests_map_to_the_papers_loads() -> None:
@@ -64,3 +72,21 @@ def test_autostart_values() -> None:
     sched = scenario_spec("pulse_6d").schedule(2.0)
     assert sched.t0[0] == 2.0 and sched.t1[-1] == pytest.approx(2.01)
     assert scenario_spec("docking").schedule(2.0).t0.size == 0
+
+
+def test_autostart_constraint_text_is_what_the_rule_accepts() -> None:
+    """sim_node's autostart_scenario lists exactly the forms its check accepts: a bare
+    name is started, a 'name:<argument>' without its argument is refused with that
+    form, and every registered scenario left out is one the check refuses."""
+    forms = text_forms(autostart=True)
+    (constraint,) = [p.constraints for p in SIM_PARAMETERS if p.name == "autostart_scenario"]
+    assert constraint == " | ".join(["''", *forms])
+    for form in forms:
+        name, _, arg = form.partition(":")
+        if arg:
+            assert form in check_autostart(name)
+        else:
+            assert check_autostart(name) is None, form
+    assert "unidirectional:<axis>" in forms and "wrench_csv:<file>" in forms
+    for name in set(names()) - {f.partition(":")[0] for f in forms}:
+        assert "cannot be autostarted" in check_autostart(name)

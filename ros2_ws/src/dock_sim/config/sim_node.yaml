@@ -67,5 +67,6 @@ sim_node:
     # one marker array per 100 s of simulated time at the most.
     marker_rate: 30.0
     # Scenario started at t = 0 (demos): '' (none), 'pulse_6d', 'custom' (= the Section 5.1
-    # pulse) or 'unidirectional:<axis>' with axis fx..mz.
+    # pulse), 'unidirectional:<axis>' with axis fx..mz or 'wrench_csv:<file>'
+    # (docs/scenarios.md).
     autostart_scenario: ''

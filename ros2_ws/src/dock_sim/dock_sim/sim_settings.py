@@ -30,7 +30,7 @@ from dock_common.params import (
 from dock_sim.description import mechanism_file_param, read_mechanism
 from dock_sim.limits import MAX_INERTIA, MAX_LENGTH, MAX_MASS, check_joints, check_mass_matrix
 from dock_sim.markers import MARKER_RATE_DEFAULT
-from dock_sim.scenarios import check_autostart
+from dock_sim.scenarios import check_autostart, text_forms
 from dock_sim.sensors import COUNTS_PER_REVOLUTION_DEFAULT, DISPLACEMENT_RESOLUTION_DEFAULT
 from dock_sim.simulation import IntegratorOptions
 
@@ -190,8 +190,9 @@ class SimSettings:
     autostart_scenario: str = param(
         "",
         "Scenario started at t = 0 (demos): '' (none), 'pulse_6d', 'custom' "
-        "(= the Section 5.1 pulse) or 'unidirectional:<axis>' with axis fx..mz.",
-        custom(check_autostart, "'' | pulse_6d | custom | unidirectional:<axis>"),
+        "(= the Section 5.1 pulse), 'unidirectional:<axis>' with axis fx..mz or "
+        "'wrench_csv:<file>' (docs/scenarios.md).",
+        custom(check_autostart, " | ".join(["''", *text_forms(autostart=True)])),
     )
 
 

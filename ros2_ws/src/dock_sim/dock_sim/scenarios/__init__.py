@@ -53,6 +53,7 @@ __all__ = [
     "DOCKING_MODES",
     "FIELDS",
     "SCENARIOS",
+    "TEXT_ARGUMENTS",
     "Scenario",
     "ScenarioError",
     "ScenarioRequest",
@@ -66,6 +67,7 @@ __all__ = [
     "request_spec",
     "scenario_spec",
     "spec_from_text",
+    "text_forms",
     "unused",
 ]
 
@@ -108,24 +110,45 @@ def scenario_spec(
     return make(scenario, request)
 
 
+#: The scenarios a one-word setting writes 'name:<argument>': the request field the
+#: argument sets, and what to write when it is missing ('' = optional).
+TEXT_ARGUMENTS: dict[str, tuple[str, str]] = {
+    "unidirectional": ("axis", "with axis one of fx..mz"),
+    "wrench_csv": ("file", "with the path of a CSV file"),
+    "docking": ("mode", ""),
+}
+
+
 def spec_from_text(value: str) -> ScenarioSpec:
     """The scenario of a one-word setting (``dock tune --scenarios``, ``dock evaluate
     --scenario``, sim_node's ``autostart_scenario``): a registered name with its
-    defaults, 'unidirectional:<axis>', 'wrench_csv:<file>' or 'docking:<mode>'."""
+    defaults, or 'name:<argument>' (:data:`TEXT_ARGUMENTS`: 'unidirectional:<axis>',
+    'wrench_csv:<file>', 'docking[:<mode>]')."""
     name, _, arg = value.partition(":")
-    if name == "unidirectional":
-        if not arg:
-            raise ScenarioError("write 'unidirectional:<axis>' with axis one of fx..mz")
-        return scenario_spec(name, axis=arg)
-    if name == "wrench_csv":
-        if not arg:
-            raise ScenarioError("write 'wrench_csv:<file>' with the path of a CSV file")
-        return scenario_spec(name, file=arg)
-    if name == "docking":
-        return scenario_spec(name, mode=arg)
+    if name in TEXT_ARGUMENTS:
+        field, missing = TEXT_ARGUMENTS[name]
+        if missing and not arg:
+            raise ScenarioError(f"write '{name}:<{field}>' {missing}")
+        return scenario_spec(name, **{field: arg})
     if arg:
         raise ScenarioError(f"scenario: {name!r} takes no ':<argument>', got {value!r}")
     return scenario_spec(name)
+
+
+def text_forms(*, autostart: bool = False) -> list[str]:
+    """How :func:`spec_from_text` writes each registered scenario ('name',
+    'name:<argument>', 'name[:<argument>]' when optional); with ``autostart`` only those
+    :func:`autostart_spec` accepts."""
+    out = []
+    for name in names():
+        if autostart and not get(name).autostart:
+            continue
+        if name not in TEXT_ARGUMENTS:
+            out.append(name)
+            continue
+        field, missing = TEXT_ARGUMENTS[name]
+        out.append(f"{name}:<{field}>" if missing else f"{name}[:<{field}>]")
+    return out
 
 
 def autostart_spec(value: str) -> ScenarioSpec:
