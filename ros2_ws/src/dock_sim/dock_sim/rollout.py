@@ -29,7 +29,7 @@ from __future__ import annotations
 import copy
 import math
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -175,39 +175,75 @@ def refine_period(plant: Plant, before, t_prev: float, t_end: float, dt: float):
     return ts[: states.shape[0]] - 0.5 * dt, force, torque, normal
 
 
-def rollout(plant: Plant, controller: Controller | None, duration: float) -> Run:
-    """Advance ``plant`` for ``duration`` simulated seconds after the scenario start.
+class _Record:
+    """The outputs of :func:`rollout`'s periods, preallocated for ``n`` (the fields of
+    :class:`Run` up to ``torque``)."""
 
-    Args:
-        plant: built by :meth:`dock_sim.plant.Plant.build` (it is advanced in place).
-        controller: None for open loop, else its command each control period.
-        duration: simulated time [s], finite and > 0.
-    """
-    if not (math.isfinite(duration) and duration > 0):
-        raise ValueError(f"duration: must be finite and > 0, got {duration}")
-    settings = plant.settings
-    sim, dev = plant.sim, plant.dev
-    docking = plant.target
-    refine = settings.refine_dt if docking is not None else 0.0
-    fused = getattr(controller, "fused_rollout", None)
-    if fused is not None:  # the compiled loop (FusedController)
-        return fused(plant, duration)
-    dt = 1.0 / settings.sensor_rate
-    n = int(round(duration * settings.sensor_rate))
-    out_t = np.zeros(n)
-    out_s = np.zeros((n, sim.n_state))
-    out_m = np.zeros((n, 4))
-    out_c = np.zeros((n, 4))
-    out_l = np.zeros((n, 4), dtype=bool)
-    out_ls = np.zeros((n, 4), dtype=np.int64)
-    out_e = np.zeros((n, 2))
-    out_f = np.zeros((n, 3))
-    out_m6 = np.zeros((n, 3))
-    phases = controller.phases if controller is not None else []
+    def __init__(self, n: int, n_state: int) -> None:
+        self.t = np.zeros(n)
+        self.state = np.zeros((n, n_state))
+        self.samples = np.zeros((n, 4))
+        self.damping = np.zeros((n, 4))
+        self.lock = np.zeros((n, 4), dtype=bool)
+        self.lock_state = np.zeros((n, 4), dtype=np.int64)
+        self.energy = np.zeros((n, 2))  # dissipated, lock energy
+        self.force = np.zeros((n, 3))
+        self.torque = np.zeros((n, 3))
+
+    def put(
+        self,
+        k: int,
+        sample: Sample,
+        state: Array,
+        damping: Array,
+        lock: NDArray[np.bool_],
+        report: dict[str, Any],
+    ) -> None:
+        """Period k: the plant state and sample of stamp ``sample.t``, the command, the
+        devices' energies."""
+        self.t[k], self.state[k] = sample.t, state
+        self.samples[k, :3], self.samples[k, 3] = sample.angles, sample.displacement
+        self.damping[k], self.lock[k], self.lock_state[k] = damping, lock, sample.lock_state
+        self.energy[k] = float(report["dissipated_energy"]), float(report["lock_energy"])
+
+    def run(
+        self,
+        k_done: int,
+        plant: Plant,
+        phases: list[tuple[float, str]],
+        contact: list[contact_metrics.Episode] | None,
+    ) -> Run:
+        """The :class:`Run` of the first ``k_done`` periods."""
+        sl = slice(0, k_done)
+        return Run(
+            t=self.t[sl],
+            state=self.state[sl],
+            samples=self.samples[sl],
+            damping=self.damping[sl],
+            lock=self.lock[sl],
+            lock_state=self.lock_state[sl],
+            dissipated=self.energy[sl, 0],
+            lock_energy=self.energy[sl, 1],
+            force=self.force[sl],
+            torque=self.torque[sl],
+            phases=phases,
+            status=plant.sim.message,
+            scenario=plant.spec.name,
+            contact=contact,
+            peaks=np.asarray(plant.sim.peaks, dtype=float).copy(),
+        )
+
+
+def _periods(
+    plant: Plant, controller: Controller | None, n: int, refine: float, rec: _Record
+) -> tuple[int, list[tuple[Array, Array, Array, Array]]]:
+    """Steps 1-4 of the module docstring for periods k = 0..n-1 into ``rec``: (the
+    periods done (fewer if the integrator stopped), the refined contact pieces)."""
+    sim, dev, docking = plant.sim, plant.dev, plant.target
+    dt = 1.0 / plant.settings.sensor_rate
     pieces: list[tuple[Array, Array, Array, Array]] = []
     damping0 = dev.dampers.commanded.copy() / plant.damper_scale
     no_lock = np.zeros(4, dtype=bool)
-    k_done = 0
     for k in range(n):
         t_prev = k * dt
         t_sim = (k + 1) * dt
@@ -216,7 +252,7 @@ def rollout(plant: Plant, controller: Controller | None, duration: float) -> Run
         before = copy.deepcopy(dev) if refine > 0 else None
         dev.advance(t_sim)
         if not sim.ok:
-            break
+            return k, pieces
         s = sim.state
         # --- what sim_node publishes for stamp t
         sample = _measure(plant, t)
@@ -227,19 +263,36 @@ def rollout(plant: Plant, controller: Controller | None, duration: float) -> Run
             plant.command(damping, lock)
         else:
             damping, lock = damping0, no_lock
-        out_t[k], out_s[k] = t, s
-        out_m[k, :3], out_m[k, 3] = sample.angles, sample.displacement
-        out_c[k], out_l[k], out_ls[k] = damping, lock, sample.lock_state
-        out_e[k] = float(rep["dissipated_energy"]), float(rep["lock_energy"])
+        rec.put(k, sample, s, damping, lock, rep)
         if docking is not None:  # contact force on the plate: -m_t·Δv_t/dt
-            out_f[k] = -docking.target_mass * (s[L.TARGET_VEL] - v_target) / dt
-            if before is not None and np.any(out_f[k] != 0.0):
+            rec.force[k] = -docking.target_mass * (s[L.TARGET_VEL] - v_target) / dt
+            if before is not None and np.any(rec.force[k] != 0.0):
                 pieces.append(refine_period(plant, before, t_prev, t_sim, refine))
         else:
             w = mean_wrench(plant.load, t_prev, t_sim)
             if w is not None:
-                out_f[k], out_m6[k] = w[:3], w[3:]
-        k_done = k + 1
+                rec.force[k], rec.torque[k] = w[:3], w[3:]
+    return n, pieces
+
+
+def rollout(plant: Plant, controller: Controller | None, duration: float) -> Run:
+    """Advance ``plant`` for ``duration`` simulated seconds after the scenario start.
+
+    Args:
+        plant: built by :meth:`dock_sim.plant.Plant.build` (it is advanced in place).
+        controller: None for open loop, else its command each control period.
+        duration: simulated time [s], finite and > 0.
+    """
+    if not (math.isfinite(duration) and duration > 0):
+        raise ValueError(f"duration: must be finite and > 0, got {duration}")
+    refine = plant.settings.refine_dt if plant.target is not None else 0.0
+    fused = getattr(controller, "fused_rollout", None)
+    if fused is not None:  # the compiled loop (FusedController)
+        return fused(plant, duration)
+    n = int(round(duration * plant.settings.sensor_rate))
+    rec = _Record(n, plant.sim.n_state)
+    phases = controller.phases if controller is not None else []
+    k_done, pieces = _periods(plant, controller, n, refine, rec)
     contact = None
     if refine > 0:
         if pieces:
@@ -247,21 +300,4 @@ def rollout(plant: Plant, controller: Controller | None, duration: float) -> Run
             contact = contact_metrics.episodes(*cat, dt=refine)
         else:
             contact = []
-    sl = slice(0, k_done)
-    return Run(
-        t=out_t[sl],
-        state=out_s[sl],
-        samples=out_m[sl],
-        damping=out_c[sl],
-        lock=out_l[sl],
-        lock_state=out_ls[sl],
-        dissipated=out_e[sl, 0],
-        lock_energy=out_e[sl, 1],
-        force=out_f[sl],
-        torque=out_m6[sl],
-        phases=phases,
-        status=sim.message,
-        scenario=plant.spec.name,
-        contact=contact,
-        peaks=np.asarray(sim.peaks, dtype=float).copy(),
-    )
+    return rec.run(k_done, plant, phases, contact)
