@@ -10,6 +10,7 @@ clock when one sensor falls silent (locks held, fail-safe damping).
 from __future__ import annotations
 
 import math
+import pickle
 
 import numpy as np
 
@@ -111,3 +112,24 @@ def test_configure_switches_the_law_at_the_next_tick() -> None:
     cmd = core.tick(60 * DT)
     assert cmd is not None and cmd.phase is Phase.STABILISING
     np.testing.assert_allclose(cmd.damping, [5.0, 5.0, 5.0, 100.0])
+
+
+def test_a_pickled_core_goes_on_with_the_same_commands() -> None:
+    """The compiled overloads the core calls (controller_core.compiled_overload) are
+    resolved again after unpickling: the copy answers the same samples the same way."""
+    core = ControllerCore(settings(mode="skyhook"))
+    locks = [0, 0, 0, 0]
+    for k in range(1, 40):
+        feed(core, k * DT, locks)
+        core.tick(k * DT)
+    copy = pickle.loads(pickle.dumps(core))
+    for k in range(40, 80):
+        t = k * DT
+        feed(core, t, locks)
+        feed(copy, t, locks)
+        a, b = core.tick(t), copy.tick(t)
+        assert a is not None and b is not None and a.phase is b.phase
+        np.testing.assert_array_equal(a.damping, b.damping)
+        assert a.lock == b.lock and a.sensor_stamp == b.sensor_stamp
+    assert core.law_now(0.8) is not None and copy.law_now(0.8) is not None
+    np.testing.assert_array_equal(core.law_now(0.8)[2], copy.law_now(0.8)[2])

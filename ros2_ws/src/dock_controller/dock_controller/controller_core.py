@@ -198,12 +198,26 @@ class ControllerCore:
     def _pack_law(self) -> None:
         pack_law(self.par, self.mode, self.law)
         self.law_fn = laws.compiled(self.mode)  # the kernels' first-class law
+        self._resolve_kernels()
+        self.par[K.P_USE_BASE_RATE] = 1.0 if self.settings.use_base_rate else 0.0
+
+    def _resolve_kernels(self) -> None:
+        """The law-taking kernels' compiled overloads for law_fn, st and par."""
         v = np.empty(4)
         self._core_tick = compiled_overload(K.core_tick, self.law_fn, self.st, self.par, 0.0)
         self._core_estimates = compiled_overload(
             K.core_estimates, self.law_fn, self.st, self.par, 0.0, v, v, v
         )
-        self.par[K.P_USE_BASE_RATE] = 1.0 if self.settings.use_base_rate else 0.0
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Picklable: the compiled overloads are resolved again where it is loaded."""
+        state = dict(self.__dict__)
+        del state["_core_tick"], state["_core_estimates"]
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._resolve_kernels()
 
     def _make_estimator(self) -> None:
         period = float(self.settings.sensor_period)
