@@ -12,55 +12,40 @@ file and ``dock up --no-controller`` with its held dampers.
 
 from __future__ import annotations
 
+import copy
 import csv
 import json
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
+from test_design import DOCK, ROOT, SMALL  # tests/unit: its small design, one place
 
 from dock_tools.campaign.config import ConfigError
 from dock_tools.design.config import parse_design
 
-ROOT = Path(__file__).resolve().parents[2]
-DOCK = [sys.executable, "-m", "dock_tools.cli"]
-
-CONTROLLER = {
-    "scenario": "docking",
-    "cases": 2,
-    "seed": 5,
-    "duration_s": 0.45,
-    "rtol": 1e-6,
-    "atol": 1e-8,
-    "refine_dt_s": 1e-4,
-    "approach_time_s": 0.05,
-    "dispersions": {
-        "mode": "damping2",
-        "approach_speed_m_s": {"uniform": [0.3, 1.2]},
-        "lateral_offset_m": {"uniform": [0.0, 0.12]},
+#: test_design's SMALL docking design with controller-mode candidates: 2 cases with the
+#: contact refinement on, a population of 3 and the clutch rating, lock strategy and
+#: strategy settings searched.
+CONTROLLER = copy.deepcopy(SMALL)
+CONTROLLER.update(cases=2, refine_dt_s=1e-4)
+CONTROLLER["criteria"]["capture_within_s"] = 0.35
+CONTROLLER["design"].update(
+    population=3,
+    seed=4,
+    variables={
+        "stiffness_gyro_x": [0.3, 5.0],
+        "damper_scale_gyro_y": [0.5, 4.0],
+        "mode": {"choice": ["skyhook_on_off", "passive_damping2"]},
+        "lock_holding_gyro_x": [2.0, 10.0],
+        "lock_strategy": {"choice": ["rate", "swing"]},
+        "hold_time": [0.0, 0.5],
+        "swing_lead_time": [0.0, 0.08],
     },
-    "criteria": {"capture_within_s": 0.35, "peak_base_rate_rad_s": 0.004},
-    "design": {
-        "population": 3,
-        "generations": 2,
-        "seed": 4,
-        "variables": {
-            "stiffness_gyro_x": [0.3, 5.0],
-            "damper_scale_gyro_y": [0.5, 4.0],
-            "mode": {"choice": ["skyhook_on_off", "passive_damping2"]},
-            "lock_holding_gyro_x": [2.0, 10.0],
-            "lock_strategy": {"choice": ["rate", "swing"]},
-            "hold_time": [0.0, 0.5],
-            "swing_lead_time": [0.0, 0.08],
-        },
-        "objectives": ["success_rate", "margin_min", "cost"],
-        "cost": {"lock_holding_gyro_x": 1.0},
-        "holdout": {"cases": 2, "seed": 6},
-        "verify": 1,
-    },
-}
+    cost={"lock_holding_gyro_x": 1.0},
+    holdout={"cases": 2, "seed": 6},
+)
 
 
 def _dock(*args: str, timeout: float = 900) -> subprocess.CompletedProcess:

@@ -19,6 +19,7 @@ from dock_sim.loads import LoadSchedule
 from dock_sim.simulation import simulate
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from mechanism_files import non_paper_file  # noqa: E402  (tests/unit)
 from reference import mujoco_dock  # noqa: E402  (the test folder is not a package)
 
 # Largest differences measured over 50 s (ACCURATE = DOP853 rtol 1e-9 against MuJoCo
@@ -70,26 +71,7 @@ TOL_LENGTH_FILE = 1e-8  # m (1e-5 mm)
 
 
 def _non_paper_file(tmp_path):
-    from dock_sim.description import PAPER, Mechanism
-    from dock_sim.urdf import robot_description
-
-    body = P.MechanismParameters(
-        mass=np.array([500.0, 1.9, 1.7, 1.7, 8.0]),
-        inertia=np.array(
-            [
-                [137.5, 137.5, 125.0],
-                [0.03, 0.005, 0.03],
-                [0.015, 0.01, 0.005],
-                [0.02, 0.02, 0.004],
-                [1.0, 1.0, 0.5],
-            ]
-        ),
-        d=np.array([[0.04, 0.0, 6.71], [0, 0, 0], [0, 0, 0], [0.0, 0.0, 0.26], [0, 0, 0.22]]),
-        r=P.TABLE2.r,
-    )
-    path = tmp_path / "chaser_500kg.urdf"
-    path.write_text(robot_description(Mechanism(body=body, stiffness=PAPER.stiffness)))
-    return path
+    return non_paper_file(tmp_path / "chaser_500kg.urdf")
 
 
 def test_non_paper_mechanism_from_one_file_agrees_over_50s(tmp_path):

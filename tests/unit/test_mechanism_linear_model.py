@@ -20,10 +20,10 @@ from dock_common import paper_tables as P
 from dock_controller import linear_model as L
 from dock_controller.control_laws import JOINT_INERTIA, critical_damping
 from dock_controller.controller_settings import mechanism_defaults
-from dock_sim.description import PAPER, Mechanism, default_file, read_mechanism
-from dock_sim.urdf import robot_description
+from dock_sim.description import default_file, read_mechanism
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from mechanism_files import non_paper_body, non_paper_file  # noqa: E402  (tests/unit)
 from reference import mujoco_dock  # noqa: E402  (the test folder is not a package)
 
 mujoco = pytest.importorskip("mujoco")
@@ -41,26 +41,10 @@ def _mujoco_mass_matrix(urdf: str) -> np.ndarray:
 
 
 def _off_axis_file(tmp_path: Path) -> Path:
-    """A non-paper mechanism: 500 kg base (the same box), segment 5's inertia doubled, and
-    offsets off the Z axis: the gyro point 40 mm off the base's axis, segment 4's centroid
-    100 mm along X and segment 5's 60 mm along Y, Slide-Z 50 mm further out."""
-    body = P.MechanismParameters(
-        mass=np.array([500.0, 1.9, 1.7, 1.7, 8.0]),
-        inertia=np.array(
-            [
-                [137.5, 137.5, 125.0],
-                [0.03, 0.005, 0.03],
-                [0.015, 0.01, 0.005],
-                [0.02, 0.02, 0.004],
-                [1.0, 1.0, 0.5],
-            ]
-        ),
-        d=np.array([[0.04, 0.0, 6.71], [0, 0, 0], [0, 0, 0], [0.0, 0.0, 0.26], [0, 0, 0.22]]),
-        r=np.array([[0, 0, 1.51], [0, 0, 0], [0, 0, 0], [0.1, 0.0, 0.21], [0.0, 0.06, 0.13]]),
-    )
-    path = tmp_path / "chaser_off_axis.urdf"
-    path.write_text(robot_description(Mechanism(body=body, stiffness=PAPER.stiffness)))
-    return path
+    """A non-paper mechanism (mechanism_files.non_paper_body) with offsets off the Z axis
+    as well: segment 4's centroid 100 mm along X and segment 5's 60 mm along Y."""
+    r = [[0, 0, 1.51], [0, 0, 0], [0, 0, 0], [0.1, 0.0, 0.21], [0.0, 0.06, 0.13]]
+    return non_paper_file(tmp_path / "chaser_off_axis.urdf", non_paper_body(r))
 
 
 def _free_floating_inertia(mass_matrix: np.ndarray) -> np.ndarray:
