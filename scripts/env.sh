@@ -5,8 +5,10 @@
 #
 # Activates .venv, puts the venv's ROS prefix first on AMENT_PREFIX_PATH and
 # sources ros2_ws/install/setup.bash (the built dock_* packages), and sets the
-# middleware defaults: RMW_IMPLEMENTATION=rmw_fastrtps_cpp and
-# ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, each unless already set.
+# middleware defaults: RMW_IMPLEMENTATION=rmw_fastrtps_cpp,
+# ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and FASTRTPS_DEFAULT_PROFILES_FILE=
+# scripts/fastdds_profiles.xml (a service server waits up to 5 s, not 100 ms, for a new
+# client's response reader before it drops the response), each unless already set.
 # Safe to source with `set -u` (and `set -e`) active; sourcing twice is harmless.
 
 _dock_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -43,6 +45,7 @@ esac
 
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$_dock_root/scripts/fastdds_profiles.xml}"
 export DOCK_ROOT="$_dock_root"
 case ":$PATH:" in
   *":$_dock_root:"*) ;;
