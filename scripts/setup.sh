@@ -5,7 +5,7 @@
 #
 # Phases (each skipped when already up to date, so a second run takes seconds):
 #   1. venv      create .venv with python3 -m venv if it is missing or broken
-#   2. packages  pip install -r requirements.txt when the file's hash changed
+#   2. packages  uv pip install (pip as the fallback) -r requirements.txt when the file's hash changed
 #                since the last successful install (stamp: .venv/.dock-requirements.sha256)
 #   3. cmake     point the exported CMake files of the ROS wheels at this
 #                interpreter's include folders (they name the wheel builder's paths)
@@ -126,15 +126,30 @@ else
   say "packages: installing requirements.txt (a few minutes on a fresh machine)"
   rm -f "$REQ_STAMP"
   t0=$SECONDS
-  # requirements.txt is a full lock: --no-deps skips pip's resolver (pip check below still
-  # checks every dependency), --no-compile the byte-compiling of every module (Python
-  # compiles those it imports when it first imports them). A fresh venv took 138 s of CPU
-  # without them, 80 s with them (pip collects 266 wheels in Python: CPU-bound).
-  log_cmd env PIP_DISABLE_PIP_VERSION_CHECK=1 PIP_NO_INPUT=1 PIP_PROGRESS_BAR=off \
-    "$PY" -m pip install --no-deps --no-compile -r "$REQ"
+  # requirements.txt is a full lock: --no-deps skips the resolver (pip check below still
+  # checks every dependency); nothing is byte-compiled (Python compiles the modules it
+  # imports when it first imports them). pip spends 80 s of CPU on the 266 wheels (138 s
+  # with byte-compiling); uv, pinned in the lock and installed first by pip, installs
+  # them in 9 s of CPU (downloads in parallel; from its cache, ~/.cache/uv, 2 s). uv does
+  # not read pip's settings: the PIP_* ones used here are passed on. pip is the fallback.
+  pipenv=(env PIP_DISABLE_PIP_VERSION_CHECK=1 PIP_NO_INPUT=1 PIP_PROGRESS_BAR=off)
+  uv_pin="$(grep -m1 -E '^uv==' "$REQ" || true)"
+  uv_args=(--python "$PY" --no-deps --no-progress)
+  for links in ${PIP_FIND_LINKS:-}; do uv_args+=(--find-links "$links"); done
+  [ -z "${PIP_INDEX_URL:-}" ] || uv_args+=(--index-url "$PIP_INDEX_URL")
+  for extra in ${PIP_EXTRA_INDEX_URL:-}; do uv_args+=(--extra-index-url "$extra"); done
+  if [ -n "$uv_pin" ] \
+    && log_cmd "${pipenv[@]}" "$PY" -m pip install --no-deps --no-compile "$uv_pin" \
+    && log_cmd env ${PIP_CERT:+SSL_CERT_FILE="$PIP_CERT"} "$VENV/bin/uv" pip install "${uv_args[@]}" -r "$REQ"; then
+    installer="uv"
+  else
+    installer="pip"
+    say "packages: uv failed (see $LOG); installing with pip"
+    log_cmd "${pipenv[@]}" "$PY" -m pip install --no-deps --no-compile -r "$REQ"
+  fi
   log_cmd "$PY" -m pip check
   echo "$req_hash" >"$REQ_STAMP"
-  say "packages: installed in $((SECONDS - t0)) s"
+  say "packages: installed in $((SECONDS - t0)) s ($installer)"
 fi
 
 # ---------------------------------------------------------------- 3. cmake

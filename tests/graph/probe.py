@@ -40,9 +40,11 @@ def rosbag2_testdata() -> Path:
 
 
 def dock_report(bag: Path) -> dict[str, Any]:
-    """``dock report BAG`` in a child process (it must succeed); the summary.json it wrote."""
+    """``dock report BAG --no-animation`` in a child process (it must succeed); the
+    summary.json it wrote. The callers judge the summary only; animation.gif, the slowest
+    output, is judged by test_viz_animation and test_report's full report."""
     proc = subprocess.run(
-        [sys.executable, "-m", "dock_tools.cli", "report", str(bag)],
+        [sys.executable, "-m", "dock_tools.cli", "report", str(bag), "--no-animation"],
         capture_output=True,
         text=True,
         timeout=120,
