@@ -77,15 +77,25 @@ def _configure_ros_environment() -> None:
 _configure_ros_environment()
 
 
-#: Test files that take far longer than most (seconds measured on a run of ``make test``,
-#: 2 workers on 2 cores), longest first: collected first, so that the xdist workers start
-#: them first. Only the order changes, never what runs.
+#: Test files that take far longer than most, longest first (the sum of their tests'
+#: durations in seconds, measured on a ``make test`` of 2 workers on 2 cores beside four
+#: other developers' work, load 7-12, 2052 s in all): collected first, so that the xdist
+#: workers start them first and the run does not end with one worker on a long file while
+#: the other idles. Only the order changes, never what runs.
 LONG_TESTS = (
-    "tests/graph/test_ros2cli.py",  # its README quick start test: 184 s
-    "tests/graph/test_report.py",  # 4 tests of 50-100 s each at load 13
-    "tests/graph/test_evaluate_nodes.py",  # 74 s
-    "tests/graph/test_replay_controller.py",  # 54 s
-    "tests/graph/test_lockstep_nodes.py",  # 45-50 s for each of its two evaluate runs
+    "tests/unit/test_design.py",  # 425 s (pool against Dask, a killed design resumed)
+    "tests/graph/test_ros2cli.py",  # 283 s (its README quick start test: 252 s)
+    "tests/graph/test_faults_cli_round3.py",  # 283 s
+    "tests/graph/test_faults_cli.py",  # 258 s
+    "tests/unit/test_simulate_scenarios.py",  # 210 s
+    "tests/unit/test_design_controller.py",  # 202 s
+    "tests/graph/test_evaluate_nodes.py",  # 198 s
+    "tests/unit/test_campaign.py",  # 179 s
+    "tests/graph/test_faults_round3.py",  # 176 s
+    "tests/graph/test_report.py",  # 169 s
+    "tests/graph/test_every_path.py",  # 120 s
+    "tests/graph/test_viz_animation.py",  # 103 s
+    "tests/graph/test_mechanism_file_controller.py",  # 101 s
 )
 
 
