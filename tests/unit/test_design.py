@@ -240,7 +240,10 @@ def test_front_designs_get_the_files_and_replay(pool_run: Path, tmp_path: Path) 
     assert json.loads(res.stdout)["success"]["rate"] == summary["recommended"]["success_rate"]
 
 
-def test_killed_design_resumes_to_the_same_front(tmp_path: Path, spawn) -> None:
+def test_killed_design_resumes_to_the_same_front(pool_run: Path, tmp_path: Path, spawn) -> None:
+    """Killed half way (one worker, chunks of 1) and resumed: the front and trials of the
+    uninterrupted design (pool_run; the front does not depend on the engine or the chunk
+    size, test_pool_and_dask_give_the_same_front)."""
     path = _write(tmp_path, SMALL)
     out = tmp_path / "run"
     args = ["design", str(path), "--out", str(out), "--workers", "1", "--chunk", "1"]
@@ -262,11 +265,8 @@ def test_killed_design_resumes_to_the_same_front(tmp_path: Path, spawn) -> None:
     res = _dock(*args, "--no-progress")
     assert res.returncode == 0, res.stderr
     assert rows.read_bytes().startswith(kept[: kept.rfind(b"\n") + 1])
-    whole = tmp_path / "whole"
-    res = _dock("design", str(path), "--out", str(whole), "--no-progress")
-    assert res.returncode == 0, res.stderr
-    assert _front(out) == _front(whole)
-    assert (out / "trials.csv").read_text() == (whole / "trials.csv").read_text()
+    assert _front(out) == _front(pool_run)
+    assert (out / "trials.csv").read_text() == (pool_run / "trials.csv").read_text()
 
 
 def test_hardware_key_is_the_stiffness_set_it_names() -> None:
