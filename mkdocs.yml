@@ -92,6 +92,7 @@ nav:
       - Limits, round three: limits-round3.md
       - Limits on the command line, round three: limits-cli-round3.md
       - Speed: speed.md
+      - Tests, set-up and CI: testing.md
   - The model:
       - How the model works: model.md
       - Table 5 investigation: table5_investigation.md
