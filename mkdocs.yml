@@ -93,6 +93,7 @@ nav:
       - Limits on the command line, round three: limits-cli-round3.md
       - Speed: speed.md
       - Node pair speed: node-pair-speed.md
+      - Tests, set-up and CI: testing.md
   - The model:
       - How the model works: model.md
       - Table 5 investigation: table5_investigation.md
