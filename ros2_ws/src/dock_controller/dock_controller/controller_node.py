@@ -24,8 +24,9 @@ alone, SI units and radians:
   wall second). In FAILSAFE it publishes the fail-safe command at ``rate`` Hz on the
   steady clock instead, since a stopped sim_node also stops simulated time. The
   physical timers of the capture sequence always run on the sensor stamps;
-* publishes diagnostic_msgs/DiagnosticArray on ``/diagnostics`` at 1 Hz and at every
-  phase change: OK, or WARN in FAILSAFE (and when a law that needs the base rate has
+* publishes diagnostic_msgs/DiagnosticArray on ``/diagnostics`` at 1 Hz, at every
+  phase change and, in lock-step, at the first sample answered (the phase a run starts
+  from): OK, or WARN in FAILSAFE (and when a law that needs the base rate has
   none), with the phase, mode, command and estimates as key/values; stamped with the
   node's clock, in lock-step with the stamp of the samples last answered;
 * serves std_srvs/Trigger ``/dock/release_locks`` (RELEASED: clutches and brake
@@ -289,7 +290,14 @@ class ControllerNode(DockNode[ControllerSettings]):
             return  # the joint sensors first: the cheap test of every callback
         if any(stamps[k] != s for k in self._awaited()):
             return
+        first = self._answered < 0
         self._answered = s
+        if first:
+            # the phase the run starts from, stamped with its first sample: the 1 Hz
+            # diagnostics before it may come before or after the recorder matched, so a
+            # run's phase list would start with it or not by timing (the offline loop's
+            # starts with it at t = 0)
+            self._publish_diagnostics()
         t = seconds(s)
         before = self._core.phase
         self._core.watchdog(t)

@@ -225,6 +225,17 @@ def _opt(x: float | None) -> float | None:
 
 
 # ------------------------------------------------------------------ all metrics
+def phases_from_start(run: RunData, tc: float, t_end: float) -> list[tuple[float, str]]:
+    """The controller's phases [s from the collision]: the first is the phase the run
+    starts in, at the scenario's start (controller_node reports it with its first answered
+    sample, or earlier in its 1 Hz diagnostics; the offline loop at t = 0), then every
+    change up to ``t_end``."""
+    out = [(p_t - tc, name) for p_t, name in run.phases if p_t <= t_end]
+    if out:
+        out[0] = (run.start_time - tc, out[0][1])
+    return out
+
+
 def evaluate_run(run: RunData, duration: float, with_rigid_rate: bool = True) -> dict[str, Any]:
     """Every metric of one run (SI, times after the collision); JSON-ready."""
     tc = collision_time(run)
@@ -293,7 +304,7 @@ def evaluate_run(run: RunData, duration: float, with_rigid_rate: bool = True) ->
         "jolt_ratio_before_lock": _opt(jolt["ratio_before_lock"]),
         "peak_contact_force": _opt(force_peak),
         "late_motion": _opt(window_motion(t, q, duration / 2, duration)),
-        "phases": [(p_t - tc, name) for p_t, name in run.phases if p_t <= t_end],
+        "phases": phases_from_start(run, tc, t_end),
         "failsafe_after_collision": sum(
             1 for p_t, name in run.phases if tc <= p_t <= t_end and name == "FAILSAFE"
         ),
