@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -248,6 +249,12 @@ def play(options: PlayOptions) -> int:
         try:
             _play_loop(reader, publishers, clock_pub, options, result)
         except KeyboardInterrupt:
+            log("stopped (Ctrl-C)")
+            interrupted = True
+        except RCLError:
+            if rclpy.ok():
+                raise
+            # SIGINT shut the context down between the loop's rclpy.ok() and a publish
             log("stopped (Ctrl-C)")
             interrupted = True
         log(
