@@ -12,6 +12,24 @@ from dock_tools.campaign.config import CampaignConfig
 from dock_tools.campaign.store import CampaignStore, table_columns
 
 
+def case_bar(total: int, desc: str, progress: bool, initial: int = 0, **options: Any) -> Any:
+    """The cases' progress bar on stderr of dock campaign and dock design (tqdm; off
+    with ``progress`` False; redrawn every 10 s when stderr is not a terminal)."""
+    from tqdm import tqdm
+
+    return tqdm(
+        total=total,
+        initial=initial,
+        unit="case",
+        desc=desc,
+        file=sys.stderr,
+        disable=not progress,
+        dynamic_ncols=True,
+        mininterval=0.5 if sys.stderr.isatty() else 10.0,
+        **options,
+    )
+
+
 def chunks(ids: list[int], size: int) -> list[list[int]]:
     return [ids[i : i + size] for i in range(0, len(ids), size)]
 
@@ -39,7 +57,6 @@ def run_campaign(
     second call with the same folder and config skips them (resume). ``run=False``
     (``engine`` may be None) writes table and report of the cases done so far.
     """
-    from tqdm import tqdm
 
     from dock_tools.campaign.report import write_report
 
@@ -49,17 +66,7 @@ def run_campaign(
     resumed = len(rows)
     todo = [i for i in range(config.cases) if i not in rows] if run else []
     started = time.monotonic()
-    bar = tqdm(
-        total=config.cases,
-        initial=resumed,
-        unit="case",
-        desc="dock campaign",
-        file=sys.stderr,
-        disable=not progress,
-        dynamic_ncols=True,
-        mininterval=0.5 if sys.stderr.isatty() else 10.0,
-        smoothing=0.1,
-    )
+    bar = case_bar(config.cases, "dock campaign", progress, initial=resumed, smoothing=0.1)
     wall = 0.0
     try:
         for batch in engine.map(run_cases, config.raw, chunks(todo, chunk)) if todo else []:

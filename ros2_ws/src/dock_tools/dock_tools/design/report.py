@@ -23,7 +23,6 @@ from __future__ import annotations
 import csv
 import json
 import math
-import sys
 import xml.etree.ElementTree as ET
 from collections import Counter
 from pathlib import Path
@@ -78,22 +77,14 @@ def verify(
 ) -> dict[str, list[dict[str, Any]]]:
     """Held-out rows of every candidate (values dicts), by key (resumable); a progress bar
     on stderr as the search has (the verification is most of a run's wall time)."""
-    from tqdm import tqdm
+    from dock_tools.campaign.run import case_bar
 
     store = RowStore(out_dir / HOLDOUT)
     store.load()
     configs = {key_of(v): campaign_raw(design, v, holdout=True) for v in candidates}
     pairs = [(k, c) for k in configs for c in range(design.holdout_cases)]
-    with tqdm(
-        total=len(pairs),
-        initial=sum(1 for p in pairs if p in store.rows),
-        unit="case",
-        desc="dock design: held-out",
-        file=sys.stderr,
-        disable=not progress,
-        dynamic_ncols=True,
-        mininterval=0.5 if sys.stderr.isatty() else 10.0,
-    ) as bar:
+    done = sum(1 for p in pairs if p in store.rows)
+    with case_bar(len(pairs), "dock design: held-out", progress, initial=done) as bar:
         run_pairs(store, configs, pairs, engine, chunk, bar.update)
     return {k: [store.rows[(k, c)] for c in range(design.holdout_cases)] for k in configs}
 

@@ -22,7 +22,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import sys
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -149,7 +148,8 @@ def search(
 ) -> tuple[list[Trial], dict[str, Any]]:
     """The whole NSGA-II search (resuming from ``out_dir``); (trials, run info)."""
     import optuna
-    from tqdm import tqdm
+
+    from dock_tools.campaign.run import case_bar
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     store = RowStore(out_dir / EVALUATIONS)
@@ -171,15 +171,7 @@ def search(
     dists = _distributions(design)
     n = design.campaign.cases
     total = design.population * design.generations * n
-    bar = tqdm(
-        total=total,
-        unit="case",
-        desc="dock design",
-        file=sys.stderr,
-        disable=not progress,
-        dynamic_ncols=True,
-        mininterval=0.5 if sys.stderr.isatty() else 10.0,
-    )
+    bar = case_bar(total, "dock design", progress)
     started = time.monotonic()
     wall = 0.0
     ran_before = len(store.rows)
